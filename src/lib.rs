@@ -1,0 +1,18 @@
+//! wirecal: a virtual test bench and identifier for the kinematic calibration
+//! of 6-DOF robot arms with draw-wire sensors (after Tiboni & Legnani).
+//!
+//! Flow: scenario → truth → bench → recorder → identifier → report. The
+//! identifier ([`identify`], [`identifiability`]) knows only nominal models
+//! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
+
+pub mod assets;
+pub mod error;
+pub mod frame;
+pub mod kinematics;
+pub mod model;
+pub mod poses;
+pub mod rig;
+pub mod robot;
+pub mod truth;
+
+pub use error::{Error, Result};
