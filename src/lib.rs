@@ -7,7 +7,10 @@
 
 pub mod assets;
 pub mod error;
+pub mod evaluate;
 pub mod frame;
+pub mod identifiability;
+pub mod identify;
 pub mod kinematics;
 pub mod model;
 pub mod poses;

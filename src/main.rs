@@ -1,1 +1,150 @@
-fn main() {}
+//! The `wirecal` command line.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+use wirecal::identifiability::{self, Analysis, Priority};
+use wirecal::model::Model;
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+
+#[derive(Parser)]
+#[command(
+    name = "wirecal",
+    version,
+    about = "Virtual test bench and identifier for robot calibration with draw-wire sensors"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Which parameters a rig can identify over a pose set: SVD rank, named null space, subset, O1–O5.
+    Identifiability {
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long, default_value = "doghi")]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long, default_value = "isotropic")]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Number of poses, drawn uniformly in the rig's workspace.
+        #[arg(long, default_value_t = 102)]
+        poses: usize,
+        /// Seed of the pose draw.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Relative rank tolerance: σ_i > RTOL·σ_1 counts as identifiable.
+        #[arg(long, default_value_t = identifiability::RTOL)]
+        rtol: f64,
+        /// Priority order for the subset: groups (robot, gripper, dl, ground, tool) and parameter names.
+        #[arg(long, default_value = identifiability::DEFAULT_PRIORITY)]
+        priority: String,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("wirecal: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> wirecal::Result<()> {
+    match cli.command {
+        Command::Identifiability {
+            robot,
+            rig,
+            sensors,
+            poses: n_poses,
+            seed,
+            rtol,
+            priority,
+            json,
+        } => {
+            let robot = Robot::load(&robot)?;
+            let mut rig = Rig::load(&rig)?;
+            if let Some(n) = sensors {
+                rig = rig.with_sensors(n)?;
+            }
+            let model = Model::new(robot, rig);
+            let priority = Priority::parse(&model, &priority)?;
+            let set = poses::uniform(&model.rig.workspace, n_poses, seed);
+            let analysis =
+                identifiability::analyse(&model, &model.nominal_params(), &set, &priority, rtol)?;
+            if json {
+                let text = serde_json::to_string_pretty(&analysis)
+                    .map_err(|e| wirecal::Error::msg(format!("JSON encoding failed: {e}")))?;
+                println!("{text}");
+            } else {
+                print_analysis(&model, &analysis);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn print_analysis(model: &Model, a: &Analysis) {
+    println!(
+        "rig `{}` ({:?}), {} sensors, {} poses, {} readings",
+        model.rig.name,
+        model.rig.layout,
+        model.n_sensors(),
+        a.poses,
+        a.readings
+    );
+    println!(
+        "parameters: {}   numerical rank: {}   (tolerance σ > {:.0e}·σ1; gap σ{}/σ{} = {:.2e})",
+        a.names.len(),
+        a.rank,
+        a.rtol,
+        a.rank,
+        a.rank + 1,
+        a.gap
+    );
+    let sv = &a.singular_values;
+    println!(
+        "singular values of the column-scaled Jacobian: σ1 = {:.4e}, σ{} = {:.4e}{}",
+        sv[0],
+        a.rank,
+        sv[a.rank - 1],
+        if a.rank < sv.len() {
+            format!(", σ{} = {:.2e}", a.rank + 1, sv[a.rank])
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "\nnull space ({} directions; moving along one leaves every reading unchanged):",
+        a.null_space.len()
+    );
+    for c in &a.null_space {
+        println!("  {c}");
+    }
+    println!(
+        "\nidentifiable subset ({}): {}",
+        a.selected.len(),
+        a.selected_names().join(" ")
+    );
+    println!(
+        "held at nominal ({}): {}",
+        a.fixed.len(),
+        a.fixed_names().join(" ")
+    );
+    let o = &a.observability;
+    println!(
+        "\nobservability of the subset: O1 {:.4e}  O2 {:.4e}  O3 {:.4e}  O4 {:.4e}  O5 {:.4e}  condition {:.4e}",
+        o.o1, o.o2, o.o3, o.o4, o.o5, o.condition
+    );
+}
