@@ -107,3 +107,153 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         );
     }
 }
+
+/// Reading noise of 0.1 mm: E_T lands near it, and the reported standard
+/// deviations match the scatter of the estimates over repeated seeds.
+#[test]
+fn noisy_estimates_scatter_as_their_reported_covariance() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let sigma = 1e-4;
+    for (rig, n) in [("isotropic", None), ("portal", Some(6))] {
+        let model = model(rig, n);
+        let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
+        let cal = poses::uniform(&model.rig.workspace, 100, 3);
+        let clean = simulate(&model, &x_true, &cal);
+        let sel = subset(&model, &cal);
+        let opts = Options::default();
+        // The truth in the identifier's gauge: the noise-free estimate.
+        let reference = identify::newton_raphson(
+            &model,
+            &Data {
+                poses: &cal,
+                readings: &clean,
+            },
+            &sel,
+            &opts,
+        )
+        .unwrap();
+        let noise = Normal::new(0.0, sigma).unwrap();
+        let (mut z2, mut count, mut et) = (0.0, 0usize, Vec::new());
+        let trials = 40;
+        for seed in 0..trials {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(1000 + seed);
+            let noisy: Vec<f64> = clean.iter().map(|r| r + noise.sample(&mut rng)).collect();
+            let data = Data {
+                poses: &cal,
+                readings: &noisy,
+            };
+            let est = identify::newton_raphson(&model, &data, &sel, &opts).unwrap();
+            assert!(
+                est.summary.termination.converged(),
+                "{}",
+                est.summary.report()
+            );
+            et.push(evaluate::transducer_errors(&model, &est.params, &data).rms);
+            assert!(
+                (est.noise_sigma / sigma - 1.0).abs() < 0.1,
+                "σ̂ = {}",
+                est.noise_sigma
+            );
+            for (k, &i) in sel.iter().enumerate() {
+                let z = (est.params[i] - reference.params[i]) / est.std_dev[k];
+                z2 += z * z;
+                count += 1;
+            }
+        }
+        let rms_z = (z2 / count as f64).sqrt();
+        let mean_et = et.iter().sum::<f64>() / et.len() as f64;
+        // E_T of a least-squares fit: σ·√((m − p)/m).
+        let m = clean.len() as f64;
+        let expected = sigma * ((m - sel.len() as f64) / m).sqrt();
+        println!("{rig}: E_T {mean_et:.4e} m (expected {expected:.4e}), RMS(error/σ) = {rms_z:.3}");
+        assert!(
+            (mean_et / expected - 1.0).abs() < 0.05,
+            "{rig}: E_T {mean_et} vs {expected}"
+        );
+        assert!(
+            (0.8..=1.25).contains(&rms_z),
+            "{rig}: RMS(error/σ) = {rms_z}"
+        );
+    }
+}
+
+#[test]
+fn summary_reports_every_iteration_and_why_it_stopped() {
+    let model = model("isotropic", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 8);
+    let cal = poses::uniform(&model.rig.workspace, 60, 4);
+    let r = simulate(&model, &x_true, &cal);
+    let sel = subset(&model, &cal);
+    let est = identify::newton_raphson(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r,
+        },
+        &sel,
+        &Options::default(),
+    )
+    .unwrap();
+    let s = &est.summary;
+    let costs: Vec<f64> = s.iterations.iter().map(|i| i.cost).collect();
+    assert!(
+        costs.windows(2).all(|w| w[1] < w[0]),
+        "accepted steps lower the cost: {costs:?}"
+    );
+    assert!(costs[0] < s.initial_cost);
+    let report = s.report();
+    assert_eq!(report.lines().count(), s.iterations.len() + 4, "{report}");
+    assert!(report.contains("stopped: converged"), "{report}");
+    // One iteration only: the cap is reported as such.
+    let capped = identify::newton_raphson(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r,
+        },
+        &sel,
+        &Options {
+            max_iterations: 1,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        capped.summary.termination,
+        identify::Termination::MaxIterations
+    );
+    assert!(capped.summary.report().contains("NOT converged"));
+}
+
+#[test]
+fn bad_readings_are_rejected_with_their_place() {
+    let model = model("portal", Some(2));
+    let cal = poses::uniform(&model.rig.workspace, 10, 4);
+    let mut r = simulate(&model, &model.nominal_params(), &cal);
+    r[7] = f64::NAN;
+    let err = identify::newton_raphson(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r,
+        },
+        &[0, 1],
+        &Options::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("reading 2 of pose 3"), "{err}");
+    let err = identify::newton_raphson(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r[..5],
+        },
+        &[0],
+        &Options::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("expected 20 readings"), "{err}");
+}

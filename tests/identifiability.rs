@@ -1,0 +1,166 @@
+//! Identifiability: the rank, the null space and the subset, checked against
+//! independent constructions.
+
+use nalgebra::DVector;
+use wirecal::frame::{Frame, rot_x, rot_y, rot_z};
+use wirecal::identifiability::{self, Observability, Priority};
+use wirecal::kinematics;
+use wirecal::model::{Model, ParamLayout};
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+
+fn model(rig: &str, sensors: Option<usize>) -> Model {
+    let mut r = Rig::load(rig).unwrap();
+    if let Some(n) = sensors {
+        r = r.with_sensors(n).unwrap();
+    }
+    Model::new(Robot::load("doghi").unwrap(), r)
+}
+
+fn analyse(model: &Model, priority: &str) -> identifiability::Analysis {
+    let set = poses::uniform(&model.rig.workspace, 102, 1);
+    let p = Priority::parse(model, priority).unwrap();
+    identifiability::analyse(
+        model,
+        &model.nominal_params(),
+        &set,
+        &p,
+        identifiability::RTOL,
+    )
+    .unwrap()
+}
+
+fn readings_over(model: &Model, x: &DVector<f64>) -> Vec<f64> {
+    poses::uniform(&model.rig.workspace, 30, 9)
+        .iter()
+        .flat_map(|q| kinematics::readings(model, x, q))
+        .collect()
+}
+
+/// Every named combination leaves the readings unchanged (central differences
+/// along it vanish to second order), and the counts are those measured.
+#[test]
+fn named_null_space_leaves_readings_unchanged() {
+    let mut counts = Vec::new();
+    for (rig, n) in (1..=6)
+        .map(|n| ("portal", Some(n)))
+        .chain([("isotropic", None)])
+    {
+        let model = model(rig, n);
+        let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
+        counts.push(a.rank);
+        assert_eq!(a.selected.len(), a.rank);
+        assert_eq!(a.null_space.len(), model.n_params() - a.rank);
+        assert!(a.gap > 1e6, "{rig} {n:?}: rank gap {}", a.gap);
+        let x0 = model.nominal_params();
+        for c in &a.null_space {
+            let mut d = DVector::zeros(model.n_params());
+            for (name, v) in &c.terms {
+                d[model.index_of(name).unwrap()] = *v;
+            }
+            let h = 1e-5;
+            let rp = readings_over(&model, &(&x0 + &d * h));
+            let rm = readings_over(&model, &(&x0 - &d * h));
+            let worst = rp
+                .iter()
+                .zip(&rm)
+                .map(|(p, m)| (p - m).abs() / (2.0 * h))
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 1e-8,
+                "{rig} {n:?}: `{c}` changes readings at rate {worst:e}"
+            );
+        }
+    }
+    // Twelve gauge directions in every case: 6 of the world frame, 6 of the gripper frame.
+    assert_eq!(counts, vec![25, 32, 39, 46, 53, 60, 51]);
+}
+
+/// Redefining the gripper frame by a finite rigid motion while the gripper
+/// points follow changes no reading: an exact construction of six null
+/// directions, independent of the SVD.
+#[test]
+fn gripper_frame_gauge_is_exact_and_in_the_null_space() {
+    let model = model("isotropic", None);
+    let x0 = model.nominal_params();
+    let g = ParamLayout::GRIPPER_FRAME;
+    let x_motion = Frame {
+        r: rot_z(0.02) * rot_y(-0.01) * rot_x(0.015),
+        p: nalgebra::Vector3::new(0.003, -0.002, 0.004),
+    };
+    let mut x1 = x0.clone();
+    // E7 is identity at nominal, so E7·X = X: decompose X as Trans·Rx·Ry·Rz.
+    let r = x_motion.r;
+    let beta = r[(0, 2)].asin();
+    let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
+    let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
+    let vals = [x_motion.p.x, x_motion.p.y, x_motion.p.z, alpha, beta, gamma];
+    for (k, v) in vals.iter().enumerate() {
+        x1[g + k] = *v;
+    }
+    let inv = x_motion.inverse();
+    for k in 0..model.rig.gripper.len() {
+        let i = model.layout.gripper(k);
+        let p = inv.point(&kinematics::gripper_point(&model, &x0, k));
+        x1.fixed_rows_mut::<3>(i).copy_from(&p);
+    }
+    let (r0, r1) = (readings_over(&model, &x0), readings_over(&model, &x1));
+    let worst = r0
+        .iter()
+        .zip(&r1)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-14, "readings changed by {worst}");
+    // And the nominal tool-frame parameters are what the default subset fixes.
+    let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
+    for k in 0..6 {
+        assert!(
+            a.fixed.contains(&(g + k)),
+            "{} should be fixed",
+            model.names()[g + k]
+        );
+    }
+}
+
+/// The priority order decides what is fixed; any order gives a full-rank subset.
+#[test]
+fn priority_order_is_the_users() {
+    let model = model("portal", Some(6));
+    let a = analyse(&model, "tool,ground,robot,dl,gripper");
+    let names = a.selected_names();
+    for p in [
+        "a7", "b7", "c7", "alpha7", "beta7", "gamma7", "B1.x", "B6.z",
+    ] {
+        assert!(
+            names.contains(&p),
+            "{p} should be selected first: {names:?}"
+        );
+    }
+    // The tool frame entered, so six gripper-point coordinates stand down instead.
+    let fixed_g = a
+        .fixed_names()
+        .iter()
+        .filter(|n| n.starts_with('G'))
+        .count();
+    assert_eq!(fixed_g, 6, "{:?}", a.fixed_names());
+    assert!(a.observability.o2 > identifiability::RTOL);
+    assert!(
+        Priority::parse(&model, "robot,nonsense")
+            .unwrap_err()
+            .to_string()
+            .contains("nonsense")
+    );
+}
+
+#[test]
+fn observability_indices_follow_their_definitions() {
+    let sv = [4.0, 2.0, 1.0, 0.5];
+    let o = Observability::from_singular_values(&sv, 16);
+    assert!((o.o1 - (4.0f64 * 2.0 * 1.0 * 0.5).powf(0.25) / 4.0).abs() < 1e-15);
+    assert_eq!(o.o2, 0.125);
+    assert_eq!(o.o3, 0.5);
+    assert_eq!(o.o4, 0.0625);
+    assert!((o.o5 - 1.0 / (0.25 + 0.5 + 1.0 + 2.0)).abs() < 1e-15);
+    assert_eq!(o.condition, 8.0);
+}
