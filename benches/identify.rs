@@ -1,1 +1,66 @@
-fn main() {}
+//! One Newton–Raphson identification of the six-sensor isotropic rig on 102
+//! poses from nominal (noise-free readings of a perturbed truth).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use wirecal::identifiability::{self, Priority};
+use wirecal::identify::{self, Data, Options};
+use wirecal::kinematics;
+use wirecal::model::Model;
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{self, Perturbation};
+
+fn bench(c: &mut Criterion) {
+    let model = Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load("isotropic").unwrap(),
+    );
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 1);
+    let set = poses::uniform(&model.rig.workspace, 102, 1);
+    let readings: Vec<f64> = set
+        .iter()
+        .flat_map(|q| kinematics::readings(&model, &x_true, q))
+        .collect();
+    let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
+    let analysis = identifiability::analyse(
+        &model,
+        &model.nominal_params(),
+        &set,
+        &priority,
+        identifiability::RTOL,
+    )
+    .unwrap();
+    let data = Data {
+        poses: &set,
+        readings: &readings,
+    };
+    let opts = Options::default();
+    c.bench_function("nr_isotropic6_102poses", |b| {
+        b.iter(|| {
+            identify::newton_raphson(
+                black_box(&model),
+                black_box(&data),
+                &analysis.selected,
+                &opts,
+            )
+            .unwrap()
+        })
+    });
+    c.bench_function("identifiability_isotropic6_102poses", |b| {
+        b.iter(|| {
+            identifiability::analyse(
+                &model,
+                &model.nominal_params(),
+                black_box(&set),
+                &priority,
+                identifiability::RTOL,
+            )
+            .unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

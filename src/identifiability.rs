@@ -353,11 +353,12 @@ fn name_null_space(
         if pivots.contains(&col) {
             continue;
         }
-        let (best, val) = (row..k)
-            .map(|r| (r, a[(r, col)] * norms[col]))
-            .fold((row, 0.0f64), |acc, (r, v)| {
-                if v.abs() > acc.1.abs() { (r, v) } else { acc }
-            });
+        let (best, val) =
+            (row..k)
+                .map(|r| (r, a[(r, col)] * norms[col]))
+                .fold((row, 0.0f64), |acc, (r, v)| {
+                    if v.abs() > acc.1.abs() { (r, v) } else { acc }
+                });
         if val.abs() < 1e-6 {
             continue;
         }

@@ -332,14 +332,15 @@ pub fn newton_raphson_from(
         }
     }
 
-    // Covariance at the solution, from the scaled normal matrix.
+    // Covariance at the solution, from the scaled normal matrix's eigenpairs.
     let mut jac = stacked_jacobian(model, &x, data.poses)
         .1
         .select_columns(subset);
     let scale = scale_columns(&mut jac);
+    normal.factor(&jac, &e, options.truncation);
     let dof = (m - p).max(1) as f64;
     let noise_sigma = (2.0 * cost / dof).sqrt();
-    let inv = normal_inverse(&jac, options.truncation);
+    let inv = normal.inverse();
     let covariance = DMatrix::from_fn(p, p, |a, b| {
         noise_sigma.powi(2) * inv[(a, b)] / (scale[a] * scale[b])
     });
@@ -427,6 +428,16 @@ impl Normal {
         &self.eigen.eigenvectors * w
     }
 
+    /// `(JᵀJ)⁻¹` over the kept eigenpairs (the truncated pseudo-inverse).
+    fn inverse(&self) -> DMatrix<f64> {
+        let v = &self.eigen.eigenvectors;
+        let w = DVector::from_fn(self.vt_g.len(), |i, _| {
+            let l = self.eigen.eigenvalues[i];
+            if l > self.cut { 1.0 / l } else { 0.0 }
+        });
+        v * DMatrix::from_diagonal(&w) * v.transpose()
+    }
+
     /// The linear model's cost decrease for step `z`: `gᵀz − ½ zᵀJᵀJz`.
     fn predicted_decrease(&self, z: &DVector<f64>) -> f64 {
         let vz = self.eigen.eigenvectors.tr_mul(z);
@@ -437,20 +448,4 @@ impl Normal {
             .sum();
         self.g.dot(z) - 0.5 * quad
     }
-}
-
-/// `(JᵀJ)⁻¹` of a scaled Jacobian through its SVD, truncated like the steps.
-fn normal_inverse(jac: &DMatrix<f64>, truncation: f64) -> DMatrix<f64> {
-    let svd = jac.clone().svd(false, true);
-    let v_t = svd.v_t.expect("SVD was asked for V");
-    let smax = svd.singular_values.max();
-    let p = jac.ncols();
-    let mut inv = DMatrix::zeros(p, p);
-    for (i, &s) in svd.singular_values.iter().enumerate() {
-        if s > truncation * smax {
-            let v = v_t.row(i);
-            inv += v.transpose() * v / (s * s);
-        }
-    }
-    inv
 }

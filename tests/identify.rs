@@ -257,3 +257,36 @@ fn bad_readings_are_rejected_with_their_place() {
     .to_string();
     assert!(err.contains("expected 20 readings"), "{err}");
 }
+
+/// The covariance comes from the normal matrix's eigenpairs; a direct SVD of
+/// the scaled Jacobian must give the same matrix.
+#[test]
+fn covariance_matches_an_svd_of_the_jacobian() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let model = model("isotropic", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 6);
+    let cal = poses::uniform(&model.rig.workspace, 102, 7);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let noise = Normal::new(0.0, 1e-4).unwrap();
+    let r: Vec<f64> = simulate(&model, &x_true, &cal).into_iter().map(|v| v + noise.sample(&mut rng)).collect();
+    let sel = subset(&model, &cal);
+    let est = identify::newton_raphson(&model, &Data { poses: &cal, readings: &r }, &sel, &Options::default()).unwrap();
+    let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal).1.select_columns(&sel);
+    let norms = identifiability::scale_columns(&mut jac);
+    let svd = jac.svd(false, true);
+    let vt = svd.v_t.unwrap();
+    let p = sel.len();
+    let mut cov = nalgebra::DMatrix::zeros(p, p);
+    for (i, s) in svd.singular_values.iter().enumerate() {
+        let v = vt.row(i);
+        cov += v.transpose() * v / (s * s);
+    }
+    let s2 = est.noise_sigma.powi(2);
+    let cov = nalgebra::DMatrix::from_fn(p, p, |a, b| s2 * cov[(a, b)] / (norms[a] * norms[b]));
+    let rel = (&cov - &est.covariance).norm() / cov.norm();
+    assert!(rel < 1e-8, "relative difference {rel:e}");
+    for k in 0..p {
+        assert!((est.correlation[(k, k)] - 1.0).abs() < 1e-12);
+    }
+}
