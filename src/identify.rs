@@ -402,8 +402,10 @@ impl Normal {
     }
 
     fn factor(&mut self, jac: &DMatrix<f64>, e: &DVector<f64>, truncation: f64) {
-        let a = jac.tr_mul(jac);
-        self.g = jac.tr_mul(e);
+        // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
+        let jt = jac.transpose();
+        let a = &jt * jac;
+        self.g = &jt * e;
         self.eigen = SymmetricEigen::new(a);
         self.largest = self.eigen.eigenvalues.max();
         self.cut = (truncation * truncation) * self.largest;

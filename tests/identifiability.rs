@@ -164,3 +164,48 @@ fn observability_indices_follow_their_definitions() {
     assert!((o.o5 - 1.0 / (0.25 + 0.5 + 1.0 + 2.0)).abs() < 1e-15);
     assert_eq!(o.condition, 8.0);
 }
+
+/// The paper's Table 4 parameter choice, tested for rank on our Jacobian:
+/// robot axes 2..6, and for three or more sensors `B1.x`, `G1.z`, points
+/// 2..n and every `dl`; for fewer, every point coordinate and `dl`.
+/// Measured: for one and two sensors the choice is rank-deficient by two
+/// (translation along and rotation about axis 1 stay free); from three on it
+/// has full rank, with `G1.x` and `G1.y` held although identifiable.
+#[test]
+fn paper_table_4_choice_has_the_rank_we_explain() {
+    let mut found = Vec::new();
+    for n in 1..=6usize {
+        let model = model("portal", Some(n));
+        let mut names: Vec<String> = Vec::new();
+        for j in 2..=6 {
+            for p in ["a", "b", "alpha", "beta"] {
+                names.push(format!("{p}{j}"));
+            }
+        }
+        let first = if n >= 3 {
+            names.push("B1.x".into());
+            names.push("G1.z".into());
+            2
+        } else {
+            1
+        };
+        for i in first..=n {
+            for c in ["x", "y", "z"] {
+                names.push(format!("B{i}.{c}"));
+                names.push(format!("G{i}.{c}"));
+            }
+        }
+        for i in 1..=n {
+            names.push(format!("dl{i}"));
+        }
+        let cols: Vec<usize> = names.iter().map(|s| model.index_of(s).unwrap()).collect();
+        let set = poses::uniform(&model.rig.workspace, 102, 1);
+        let (_, jac) = kinematics::stacked_jacobian(&model, &model.nominal_params(), &set);
+        let mut sub = jac.select_columns(&cols);
+        identifiability::scale_columns(&mut sub);
+        let sv = sub.singular_values();
+        let rank = sv.iter().filter(|&&s| s > identifiability::RTOL * sv.max()).count();
+        found.push((cols.len(), rank));
+    }
+    assert_eq!(found, vec![(27, 25), (34, 32), (37, 37), (44, 44), (51, 51), (58, 58)]);
+}
