@@ -133,10 +133,10 @@ impl Rig {
         let path = &src.path;
         assets::finite(path, "home_deg", &raw.home_deg)?;
         let mut workspace = [(0.0, 0.0); JOINTS];
-        for j in 0..JOINTS {
+        for (j, w) in workspace.iter_mut().enumerate() {
             let (lo, hi) = (raw.workspace.min_deg[j], raw.workspace.max_deg[j]);
             assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-            workspace[j] = (lo.to_radians(), hi.to_radians());
+            *w = (lo.to_radians(), hi.to_radians());
         }
         let ground = points(src, "ground", &raw.ground)?;
         let gripper = points(src, "gripper", &raw.gripper)?;
@@ -184,7 +184,7 @@ impl Rig {
             if let Some(t) = sensors.iter().find(|t| t.ground == g && t.gripper == k) {
                 return Err(Error::at(
                     path,
-                    format!("{key}"),
+                    key.clone(),
                     format!(
                         "sensor `{}` joins the same two points as `{}`: expected distinct wires",
                         s.name, t.name

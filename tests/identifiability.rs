@@ -204,8 +204,14 @@ fn paper_table_4_choice_has_the_rank_we_explain() {
         let mut sub = jac.select_columns(&cols);
         identifiability::scale_columns(&mut sub);
         let sv = sub.singular_values();
-        let rank = sv.iter().filter(|&&s| s > identifiability::RTOL * sv.max()).count();
+        let rank = sv
+            .iter()
+            .filter(|&&s| s > identifiability::RTOL * sv.max())
+            .count();
         found.push((cols.len(), rank));
     }
-    assert_eq!(found, vec![(27, 25), (34, 32), (37, 37), (44, 44), (51, 51), (58, 58)]);
+    assert_eq!(
+        found,
+        vec![(27, 25), (34, 32), (37, 37), (44, 44), (51, 51), (58, 58)]
+    );
 }

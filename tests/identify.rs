@@ -269,10 +269,24 @@ fn covariance_matches_an_svd_of_the_jacobian() {
     let cal = poses::uniform(&model.rig.workspace, 102, 7);
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);
     let noise = Normal::new(0.0, 1e-4).unwrap();
-    let r: Vec<f64> = simulate(&model, &x_true, &cal).into_iter().map(|v| v + noise.sample(&mut rng)).collect();
+    let r: Vec<f64> = simulate(&model, &x_true, &cal)
+        .into_iter()
+        .map(|v| v + noise.sample(&mut rng))
+        .collect();
     let sel = subset(&model, &cal);
-    let est = identify::newton_raphson(&model, &Data { poses: &cal, readings: &r }, &sel, &Options::default()).unwrap();
-    let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal).1.select_columns(&sel);
+    let est = identify::newton_raphson(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r,
+        },
+        &sel,
+        &Options::default(),
+    )
+    .unwrap();
+    let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)
+        .1
+        .select_columns(&sel);
     let norms = identifiability::scale_columns(&mut jac);
     let svd = jac.svd(false, true);
     let vt = svd.v_t.unwrap();
