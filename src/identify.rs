@@ -122,7 +122,8 @@ pub struct Iteration {
     pub cost: f64,
     /// RMS residual after the step (E_T on the calibration set), m.
     pub rms: f64,
-    /// Norm of the parameter step, in scaled units (metres of reading change).
+    /// Norm of the parameter step, scaled: metres of reading change for
+    /// Newton–Raphson, prior standard deviations for the EKF passes.
     pub step_norm: f64,
     /// Levenberg–Marquardt damping used (0: a pure Gauss–Newton step).
     pub damping: f64,
@@ -132,9 +133,38 @@ pub struct Iteration {
     pub kept: usize,
 }
 
+/// Which estimator produced an estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// Gauss–Newton with truncated-SVD steps and an LM safeguard.
+    NewtonRaphson,
+    /// Extended Kalman filter, one pass, one linearisation per update.
+    Ekf,
+    /// Iterated EKF: iterated updates, then passes relinearised at the last estimate.
+    IteratedEkf,
+}
+
+impl Algorithm {
+    /// A short description for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Algorithm::NewtonRaphson => {
+                "Newton–Raphson (Gauss–Newton, truncated SVD, LM safeguard)"
+            }
+            Algorithm::Ekf => "extended Kalman filter (one pass)",
+            Algorithm::IteratedEkf => {
+                "iterated extended Kalman filter (iterated updates, relinearised passes)"
+            }
+        }
+    }
+}
+
 /// What happened, Ceres-style.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// The estimator.
+    pub algorithm: Algorithm,
     /// Cost at the start (nominal model), m².
     pub initial_cost: f64,
     /// RMS residual at the start, m.
@@ -163,8 +193,10 @@ impl Summary {
     /// The full report, one line per iteration.
     pub fn report(&self) -> String {
         let mut s = format!(
-            "Newton–Raphson (Gauss–Newton, truncated SVD, LM safeguard): {} parameters from {} readings\n",
-            self.parameters, self.readings
+            "{}: {} parameters from {} readings\n",
+            self.algorithm.describe(),
+            self.parameters,
+            self.readings
         );
         s += &format!(
             "{:>4}  {:>12}  {:>12}  {:>11}  {:>9}  {:>4}\n",
@@ -344,11 +376,7 @@ pub fn newton_raphson_from(
     let covariance = DMatrix::from_fn(p, p, |a, b| {
         noise_sigma.powi(2) * inv[(a, b)] / (scale[a] * scale[b])
     });
-    let std_dev = DVector::from_fn(p, |a, _| covariance[(a, a)].sqrt());
-    let correlation = DMatrix::from_fn(p, p, |a, b| {
-        let d = std_dev[a] * std_dev[b];
-        if d > 0.0 { covariance[(a, b)] / d } else { 0.0 }
-    });
+    let (std_dev, correlation) = std_and_correlation(&covariance);
     Ok(Estimate {
         params: x,
         subset: subset.to_vec(),
@@ -357,6 +385,7 @@ pub fn newton_raphson_from(
         std_dev,
         correlation,
         summary: Summary {
+            algorithm: Algorithm::NewtonRaphson,
             initial_cost,
             initial_rms: (2.0 * initial_cost / m as f64).sqrt(),
             iterations,
@@ -365,6 +394,17 @@ pub fn newton_raphson_from(
             parameters: p,
         },
     })
+}
+
+/// Standard deviations and the correlation matrix of a covariance.
+pub(crate) fn std_and_correlation(cov: &DMatrix<f64>) -> (DVector<f64>, DMatrix<f64>) {
+    let p = cov.nrows();
+    let std_dev = DVector::from_fn(p, |a, _| cov[(a, a)].max(0.0).sqrt());
+    let correlation = DMatrix::from_fn(p, p, |a, b| {
+        let d = std_dev[a] * std_dev[b];
+        if d > 0.0 { cov[(a, b)] / d } else { 0.0 }
+    });
+    (std_dev, correlation)
 }
 
 /// Cost below which residuals are rounding noise: a few ulps of each reading.

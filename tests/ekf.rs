@@ -1,0 +1,186 @@
+//! The Kalman identifiers against the model and against Newton–Raphson.
+
+use nalgebra::DVector;
+use wirecal::ekf::{self, EkfOptions};
+use wirecal::evaluate;
+use wirecal::identifiability::{self, Priority};
+use wirecal::identify::{self, Data, Options};
+use wirecal::kinematics;
+use wirecal::model::Model;
+use wirecal::poses::{self, Pose};
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{self, Perturbation};
+
+fn model(rig: &str, sensors: Option<usize>) -> Model {
+    let mut r = Rig::load(rig).unwrap();
+    if let Some(n) = sensors {
+        r = r.with_sensors(n).unwrap();
+    }
+    Model::new(Robot::load("doghi").unwrap(), r)
+}
+
+fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
+    poses
+        .iter()
+        .flat_map(|q| kinematics::readings(model, x, q))
+        .collect()
+}
+
+fn subset(model: &Model, poses: &[Pose]) -> Vec<usize> {
+    let p = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
+    identifiability::analyse(
+        model,
+        &model.nominal_params(),
+        poses,
+        &p,
+        identifiability::RTOL,
+    )
+    .unwrap()
+    .selected
+}
+
+#[test]
+fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
+    for (rig, n) in [
+        ("isotropic", None),
+        ("portal", Some(6)),
+        ("portal", Some(1)),
+    ] {
+        let model = model(rig, n);
+        let x_true = truth::draw(&model, &Perturbation::DEFAULT, 21);
+        let cal = poses::uniform(&model.rig.workspace, 100, 5);
+        let ctl = poses::uniform(&model.rig.workspace, 40, 6);
+        let r = simulate(&model, &x_true, &cal);
+        let sel = subset(&model, &cal);
+        let prior = Perturbation::DEFAULT.sigmas(&model);
+        let data = Data {
+            poses: &cal,
+            readings: &r,
+        };
+        let opts = EkfOptions {
+            noise_sigma: 0.0,
+            ..EkfOptions::default()
+        };
+        let it = ekf::ekf(&model, &data, &sel, &prior, &opts).unwrap();
+        let plain = ekf::ekf(
+            &model,
+            &data,
+            &sel,
+            &prior,
+            &EkfOptions {
+                iterated: false,
+                ..opts
+            },
+        )
+        .unwrap();
+        let e_it = evaluate::transducer_errors(&model, &it.params, &data);
+        let e_plain = evaluate::transducer_errors(&model, &plain.params, &data);
+        let r_ctl = simulate(&model, &x_true, &ctl);
+        let e_ctl = evaluate::transducer_errors(
+            &model,
+            &it.params,
+            &Data {
+                poses: &ctl,
+                readings: &r_ctl,
+            },
+        );
+        println!(
+            "{rig} {n:?}: plain EKF E_T {:.2e} m, iterated {:.2e} m (control {:.2e}) after {} passes",
+            e_plain.rms,
+            e_it.rms,
+            e_ctl.rms,
+            it.summary.iterations.len()
+        );
+        assert!(
+            it.summary.termination.converged(),
+            "{}",
+            it.summary.report()
+        );
+        assert!(
+            e_it.rms <= 1e-9 && e_ctl.rms <= 1e-9,
+            "{rig}: {e_it:?} {e_ctl:?}\n{}",
+            it.summary.report()
+        );
+        // The plain filter improves on nominal but keeps its linearisation error.
+        let before = evaluate::transducer_errors(&model, &model.nominal_params(), &data);
+        assert!(
+            e_plain.rms < 0.1 * before.rms && e_plain.rms > e_it.rms,
+            "{e_plain:?}"
+        );
+    }
+}
+
+/// With 0.1 mm noise and a weak prior, the MAP estimate of the iterated EKF
+/// and the least-squares estimate of Newton–Raphson agree well inside their σ,
+/// and so do their covariances.
+#[test]
+fn iterated_ekf_agrees_with_newton_raphson_on_noisy_readings() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let model = model("isotropic", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 22);
+    let cal = poses::uniform(&model.rig.workspace, 102, 7);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    let noise = Normal::new(0.0, 1e-4).unwrap();
+    let r: Vec<f64> = simulate(&model, &x_true, &cal)
+        .into_iter()
+        .map(|v| v + noise.sample(&mut rng))
+        .collect();
+    let sel = subset(&model, &cal);
+    let data = Data {
+        poses: &cal,
+        readings: &r,
+    };
+    let nr = identify::newton_raphson(&model, &data, &sel, &Options::default()).unwrap();
+    let prior = Perturbation::DEFAULT.sigmas(&model) * 10.0;
+    let k = ekf::ekf(
+        &model,
+        &data,
+        &sel,
+        &prior,
+        &EkfOptions {
+            noise_sigma: 1e-4,
+            ..EkfOptions::default()
+        },
+    )
+    .unwrap();
+    let worst = sel
+        .iter()
+        .enumerate()
+        .map(|(a, &i)| ((k.params[i] - nr.params[i]) / nr.std_dev[a]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.1, "EKF and N–R differ by {worst} σ");
+    let ratio: Vec<f64> = (0..sel.len())
+        .map(|a| k.std_dev[a] / nr.std_dev[a])
+        .collect();
+    assert!(
+        ratio.iter().all(|r| (0.8..1.25).contains(r)),
+        "σ ratios {ratio:?}"
+    );
+    let e_k = evaluate::transducer_errors(&model, &k.params, &data).rms;
+    let e_nr = evaluate::transducer_errors(&model, &nr.params, &data).rms;
+    assert!((e_k / e_nr - 1.0).abs() < 1e-3, "E_T {e_k} vs {e_nr}");
+}
+
+#[test]
+fn bad_priors_are_rejected() {
+    let model = model("portal", Some(2));
+    let cal = poses::uniform(&model.rig.workspace, 10, 1);
+    let r = simulate(&model, &model.nominal_params(), &cal);
+    let mut prior = Perturbation::DEFAULT.sigmas(&model);
+    prior[3] = 0.0;
+    let err = ekf::ekf(
+        &model,
+        &Data {
+            poses: &cal,
+            readings: &r,
+        },
+        &[2, 3],
+        &prior,
+        &EkfOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("beta1") && err.contains("positive"), "{err}");
+}
