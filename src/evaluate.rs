@@ -110,20 +110,45 @@ pub fn kabsch(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> Option<Frame> {
     Some(Frame { r, p: cb - r * ca })
 }
 
+/// Which frame the world is aligned on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorldFrame {
+    /// The rig's frame: a Kabsch fit of the estimated ground points onto the
+    /// true ones (three or more, not collinear). The estimate's uncertainty in
+    /// the nozzle positions enters the figures, as it would for a user who
+    /// works in the rig's frame.
+    RigPoints,
+    /// The best fit: a Kabsch fit of the gripper points' world positions over
+    /// all poses. What remains is the model's own error, whatever frame is chosen.
+    BestFit,
+}
+
 /// Expresses the estimated model in the true model's world and gripper frames.
 ///
-/// World: Kabsch fit of the estimated ground points onto the true ones when
-/// there are three non-collinear ones, else of the gripper points' world
-/// positions over the poses. Gripper: Kabsch fit of the gripper points when
-/// there are three non-collinear ones, else the least-squares `X` over the poses.
-pub fn align(model: &Model, est: &DVector<f64>, truth: &DVector<f64>, poses: &[Pose]) -> Alignment {
+/// World: as `world` says; with fewer than three usable ground points the
+/// rig frame is undefined and the best fit is used. Gripper: Kabsch fit of the
+/// gripper points when there are three non-collinear ones, else the
+/// least-squares `X` over the poses.
+pub fn align(
+    model: &Model,
+    est: &DVector<f64>,
+    truth: &DVector<f64>,
+    poses: &[Pose],
+    world: WorldFrame,
+) -> Alignment {
     let nb = model.rig.ground.len();
     let ng = model.rig.gripper.len();
     let b_est: Vec<_> = (0..nb).map(|i| ground_point(model, est, i)).collect();
     let b_true: Vec<_> = (0..nb).map(|i| ground_point(model, truth, i)).collect();
-    let (world, world_fit) = match kabsch(&b_est, &b_true) {
+    let rig_fit = match world {
+        WorldFrame::RigPoints => kabsch(&b_est, &b_true),
+        WorldFrame::BestFit => None,
+    };
+    let (world, world_fit) = match rig_fit {
         Some(w) => (w, FitMethod::Points),
         None => {
+            // Gripper points' world positions do not depend on the gripper gauge.
             let (mut pe, mut pt) = (Vec::new(), Vec::new());
             for q in poses {
                 let (fe, ft) = (tool_frame(model, est, q), tool_frame(model, truth, q));

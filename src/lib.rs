@@ -6,6 +6,7 @@
 //! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
 
 pub mod assets;
+pub mod calibrate;
 pub mod ekf;
 pub mod error;
 pub mod evaluate;
@@ -15,6 +16,7 @@ pub mod identify;
 pub mod kinematics;
 pub mod model;
 pub mod poses;
+pub mod report;
 pub mod rig;
 pub mod robot;
 pub mod truth;

@@ -89,7 +89,13 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
             "{label}: control E_T {e_ctl:?}"
         );
 
-        let a = evaluate::align(&model, &est.params, &x_true, &cal);
+        let a = evaluate::align(
+            &model,
+            &est.params,
+            &x_true,
+            &cal,
+            evaluate::WorldFrame::RigPoints,
+        );
         let pe = evaluate::pose_errors(&model, &est.params, &x_true, &ctl, &a);
         assert!(pe.position_max <= 1e-9, "{label}: aligned position {pe:?}");
         assert!(pe.rotation_max <= 1e-9, "{label}: aligned rotation {pe:?}");

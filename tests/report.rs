@@ -1,0 +1,88 @@
+//! The calibration job and its report.
+
+use wirecal::calibrate::{self, Method, Plan};
+use wirecal::identifiability;
+use wirecal::identify::Options;
+use wirecal::kinematics;
+use wirecal::model::Model;
+use wirecal::poses;
+use wirecal::report::Report;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{self, Perturbation};
+
+#[test]
+fn splits_and_methods_are_reported_like_tables_7_and_8() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let model = Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load("isotropic").unwrap(),
+    );
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 3);
+    let set = poses::uniform(&model.rig.workspace, 102, 2);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let noise = Normal::new(0.0, 1e-4).unwrap();
+    let readings: Vec<f64> = set
+        .iter()
+        .flat_map(|q| kinematics::readings(&model, &x_true, q))
+        .map(|r| r + noise.sample(&mut rng))
+        .collect();
+    let plan = Plan {
+        splits: vec![50, 80, 102],
+        methods: vec![Method::Nr, Method::Ekf],
+        priority: identifiability::DEFAULT_PRIORITY.into(),
+        rtol: identifiability::RTOL,
+        prior_sigma: Perturbation::DEFAULT.sigmas(&model),
+        noise_sigma: 1e-4,
+        nr: Options::default(),
+    };
+    let splits = calibrate::calibrate(&model, &set, &readings, &plan, Some(&x_true)).unwrap();
+    assert_eq!(splits.len(), 3);
+    assert_eq!(
+        (splits[0].calibration_poses, splits[0].control_poses),
+        (50, 52)
+    );
+    assert!(splits[2].before_control.is_none() && splits[2].runs[0].control.is_none());
+    for sp in &splits {
+        for r in &sp.runs {
+            // After calibration the readings fit to the noise; pose errors shrink far below before.
+            assert!(r.calibration.rms < 1.2e-4, "{:?}", r.calibration);
+            let t = r.truth.unwrap();
+            println!(
+                "{} {:?}: E_Spos best fit {:.3e} m (rig frame {:.3e} m), E_Srot {:.3e} rad",
+                sp.calibration_poses,
+                r.method,
+                t.after_aligned.position_rms,
+                t.after_rig_frame.position_rms,
+                t.after_aligned.rotation_rms
+            );
+            assert!(
+                t.after_aligned.position_rms < 0.1 * t.before_aligned.position_rms,
+                "{t:?}"
+            );
+        }
+    }
+    let report = Report::new(&model, "simulation", set.len(), splits);
+    let json: serde_json::Value = serde_json::from_str(&report.json().unwrap()).unwrap();
+    assert_eq!(json["schema"], "wirecal.report/1");
+    assert_eq!(json["splits"][1]["runs"][1]["method"], "ekf");
+    let md = report.markdown();
+    assert!(
+        md.contains("| 50/52 | N-R |") && md.contains("| 102/- | K |"),
+        "{md}"
+    );
+    let dir = std::env::temp_dir().join(format!("wirecal-report-{}", std::process::id()));
+    report.write(&dir).unwrap();
+    assert!(dir.join("report.json").exists() && dir.join("report.md").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+    // A split larger than the data is an error that says so.
+    let bad = Plan {
+        splits: vec![200],
+        ..plan
+    };
+    let e = calibrate::calibrate(&model, &set, &readings, &bad, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected a calibration set of 1..=102"), "{e}");
+}
