@@ -8,7 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::kinematics::stacked_jacobian;
-use crate::model::{Model, ParamKind};
+use crate::model::{Model, ParamKind, ParamLayout};
 use crate::poses::Pose;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -35,9 +35,23 @@ pub const DEFAULT_PRIORITY: &str = "robot,gripper,dl,ground,tool";
 /// One named direction in parameter space that leaves every reading unchanged.
 #[derive(Debug, Clone, Serialize)]
 pub struct Combination {
+    /// Which gauge the direction belongs to, judged by the parameters it moves.
+    pub gauge: Gauge,
     /// `(parameter, coefficient)` in SI units; the first term has coefficient 1
     /// and is a parameter the subset leaves out.
     pub terms: Vec<(String, f64)>,
+}
+
+/// The physical reading of a null direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gauge {
+    /// Only gripper-frame errors and gripper points: redefining the gripper frame.
+    GripperFrame,
+    /// Only robot axes and ground points: moving the world frame.
+    WorldFrame,
+    /// Anything else: a dependency of the rig or pose set, not a gauge.
+    Other,
 }
 
 impl std::fmt::Display for Combination {
@@ -170,7 +184,7 @@ impl Priority {
 
 fn group_members(model: &Model, group: &str) -> Option<Vec<usize>> {
     let n = model.n_params();
-    let tool = crate::model::ParamLayout::GRIPPER_FRAME;
+    let tool = ParamLayout::GRIPPER_FRAME;
     let pick = |f: &dyn Fn(usize) -> bool| (0..n).filter(|&i| f(i)).collect::<Vec<_>>();
     let kind = |i: usize| model.layout.kind(i);
     Some(match group {
@@ -394,8 +408,30 @@ fn name_null_space(
                     .abs()
                     .total_cmp(&(x.1 * norms[x.0]).abs())
             });
+            let all_idx: Vec<usize> = std::iter::once(lead)
+                .chain(rest.iter().map(|&(c, _)| c))
+                .collect();
             terms.extend(rest.into_iter().map(|(c, v)| (names[c].clone(), v)));
-            Combination { terms }
+            let in_tool = |i: usize| {
+                (ParamLayout::GRIPPER_FRAME..ParamLayout::GRIPPER_FRAME + 6).contains(&i)
+            };
+            let gauge = if all_idx
+                .iter()
+                .all(|&i| in_tool(i) || model.layout.kind(i) == ParamKind::Gripper)
+            {
+                Gauge::GripperFrame
+            } else if all_idx.iter().all(|&i| {
+                !in_tool(i)
+                    && matches!(
+                        model.layout.kind(i),
+                        ParamKind::Ground | ParamKind::RobotRotation | ParamKind::RobotTranslation
+                    )
+            }) {
+                Gauge::WorldFrame
+            } else {
+                Gauge::Other
+            };
+            Combination { gauge, terms }
         })
         .collect()
 }

@@ -130,7 +130,12 @@ fn print_analysis(model: &Model, a: &Analysis) {
         a.null_space.len()
     );
     for c in &a.null_space {
-        println!("  {c}");
+        let tag = match c.gauge {
+            identifiability::Gauge::GripperFrame => "gripper frame",
+            identifiability::Gauge::WorldFrame => "world frame  ",
+            identifiability::Gauge::Other => "other        ",
+        };
+        println!("  [{tag}] {c}");
     }
     println!(
         "\nidentifiable subset ({}): {}",

@@ -3,7 +3,7 @@
 
 use nalgebra::DVector;
 use wirecal::frame::{Frame, rot_x, rot_y, rot_z};
-use wirecal::identifiability::{self, Observability, Priority};
+use wirecal::identifiability::{self, Gauge, Observability, Priority};
 use wirecal::kinematics;
 use wirecal::model::{Model, ParamLayout};
 use wirecal::poses;
@@ -53,6 +53,13 @@ fn named_null_space_leaves_readings_unchanged() {
         assert_eq!(a.selected.len(), a.rank);
         assert_eq!(a.null_space.len(), model.n_params() - a.rank);
         assert!(a.gap > 1e6, "{rig} {n:?}: rank gap {}", a.gap);
+        let count = |g| a.null_space.iter().filter(|c| c.gauge == g).count();
+        assert_eq!(
+            (count(Gauge::WorldFrame), count(Gauge::GripperFrame)),
+            (6, 6),
+            "{rig} {n:?}: {:?}",
+            a.null_space
+        );
         let x0 = model.nominal_params();
         for c in &a.null_space {
             let mut d = DVector::zeros(model.n_params());
