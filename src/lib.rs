@@ -6,6 +6,7 @@
 //! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
 
 pub mod assets;
+pub mod bench;
 pub mod error;
 pub mod evaluate;
 pub mod frame;

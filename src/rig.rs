@@ -60,6 +60,108 @@ pub struct Rig {
     pub sensors: Vec<Sensor>,
     /// Fixed support-structure shapes, world frame.
     pub structure: Vec<Shape>,
+    /// The draw-wire sensors' hardware figures (shared by every sensor of the rig).
+    pub hardware: SensorHardware,
+}
+
+/// Hardware figures of the draw-wire sensors: drum, encoder, spring, wire, nozzle guide.
+///
+/// Defaults are typical of commercial draw-wire sensors with an incremental
+/// encoder (datasheet figures: 2–8 N retraction force, 0.01–0.35 % FS
+/// linearity) and the paper's measured 0.1 mm repeatability (§III.B).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorHardware {
+    /// Drum radius, m (the wire paid out per radian of drum rotation).
+    pub drum_radius: f64,
+    /// Encoder counts per drum revolution (after quadrature decoding).
+    pub counts_per_rev: u32,
+    /// Wire tension with the wire fully retracted, N.
+    pub tension_at_zero: f64,
+    /// Spring rate of the retraction spring, N per metre of wire paid out.
+    pub spring_rate: f64,
+    /// Axial stiffness EA of the wire, N.
+    pub wire_ea: f64,
+    /// Drum non-linearity: largest deviation from linear as a fraction of full scale
+    /// (cubic for the first sensor, quadratic for the others, as the paper measured).
+    pub nonlinearity: f64,
+    /// Repeatability, one standard deviation, m.
+    pub repeatability: f64,
+    /// Radius of the nozzle's rounded lip the wire wraps around, m.
+    pub lip_radius: f64,
+    /// Largest exit angle from the nozzle axis the guide accepts, degrees.
+    pub guide_limit_deg: f64,
+    /// Zero-setting error at the home pose, one standard deviation, m.
+    pub zero_setting_sigma: f64,
+}
+
+impl Default for SensorHardware {
+    fn default() -> Self {
+        SensorHardware {
+            drum_radius: 0.025,
+            counts_per_rev: 4096,
+            tension_at_zero: 2.0,
+            spring_rate: 3.0,
+            wire_ea: 1.5e4,
+            nonlinearity: 5e-4,
+            repeatability: 1e-4,
+            lip_radius: 2e-3,
+            guide_limit_deg: 60.0,
+            zero_setting_sigma: 1e-3,
+        }
+    }
+}
+
+impl SensorHardware {
+    /// Length of wire per encoder count, m.
+    pub fn resolution(&self) -> f64 {
+        std::f64::consts::TAU * self.drum_radius / f64::from(self.counts_per_rev)
+    }
+
+    /// Checks every figure, naming `key.field` in `path` when one is out of range.
+    pub fn validate(&self, path: &std::path::Path, key: &str) -> Result<()> {
+        let figures = [
+            ("drum_radius", self.drum_radius, true),
+            ("tension_at_zero", self.tension_at_zero, true),
+            ("spring_rate", self.spring_rate, false),
+            ("wire_ea", self.wire_ea, true),
+            ("nonlinearity", self.nonlinearity, false),
+            ("repeatability", self.repeatability, false),
+            ("lip_radius", self.lip_radius, false),
+            ("guide_limit_deg", self.guide_limit_deg, true),
+            ("zero_setting_sigma", self.zero_setting_sigma, false),
+        ];
+        for (name, v, strictly) in figures {
+            let place = format!("{key}.{name}");
+            assets::finite(path, &place, &[v])?;
+            if v < 0.0 || (strictly && v == 0.0) {
+                let want = if strictly { "positive" } else { "non-negative" };
+                return Err(Error::at(
+                    path,
+                    place,
+                    format!("expected a {want} number, found {v}"),
+                ));
+            }
+        }
+        if self.counts_per_rev == 0 {
+            return Err(Error::at(
+                path,
+                format!("{key}.counts_per_rev"),
+                "expected a positive number of counts per revolution, found 0",
+            ));
+        }
+        if self.guide_limit_deg >= 90.0 {
+            return Err(Error::at(
+                path,
+                format!("{key}.guide_limit_deg"),
+                format!(
+                    "expected an exit-angle limit below 90 degrees, found {}",
+                    self.guide_limit_deg
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 #[derive(Deserialize)]
@@ -76,6 +178,8 @@ struct RawRig {
     sensor: Vec<RawSensor>,
     #[serde(default)]
     structure: Vec<Shape>,
+    #[serde(default)]
+    sensor_hardware: SensorHardware,
 }
 
 #[derive(Deserialize)]
@@ -133,10 +237,10 @@ impl Rig {
         let path = &src.path;
         assets::finite(path, "home_deg", &raw.home_deg)?;
         let mut workspace = [(0.0, 0.0); JOINTS];
-        for j in 0..JOINTS {
+        for (j, w) in workspace.iter_mut().enumerate() {
             let (lo, hi) = (raw.workspace.min_deg[j], raw.workspace.max_deg[j]);
             assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-            workspace[j] = (lo.to_radians(), hi.to_radians());
+            *w = (lo.to_radians(), hi.to_radians());
         }
         let ground = points(src, "ground", &raw.ground)?;
         let gripper = points(src, "gripper", &raw.gripper)?;
@@ -184,7 +288,7 @@ impl Rig {
             if let Some(t) = sensors.iter().find(|t| t.ground == g && t.gripper == k) {
                 return Err(Error::at(
                     path,
-                    format!("{key}"),
+                    key.clone(),
                     format!(
                         "sensor `{}` joins the same two points as `{}`: expected distinct wires",
                         s.name, t.name
@@ -208,7 +312,9 @@ impl Rig {
             gripper,
             sensors,
             structure: raw.structure,
+            hardware: raw.sensor_hardware,
         };
+        rig.hardware.validate(path, "sensor_hardware")?;
         for (s, shape) in rig.structure.iter().enumerate() {
             shape.validate(path, &format!("structure[{s}]"))?;
         }

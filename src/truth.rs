@@ -4,8 +4,8 @@
 
 use crate::model::{Model, ParamKind};
 use nalgebra::DVector;
-use rand::SeedableRng;
 use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
@@ -61,4 +61,60 @@ pub fn draw(model: &Model, spec: &Perturbation, seed: u64) -> DVector<f64> {
         x[i] += spec.sigma(model.layout.kind(i)) * unit.sample(&mut rng);
     }
     x
+}
+
+/// Everything true about one bench: the robot and rig parameters in model
+/// terms, and the sensors' own hidden figures. Only the bench and the
+/// evaluation see it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    /// The true parameter vector in the model's layout. Its `dl` entries are the
+    /// ones zeroing implies (see [`zeroing_dl`]), not independent draws.
+    pub params: DVector<f64>,
+    /// Each sensor's zero-setting error: the counter's preset at zeroing, m.
+    pub zero_error: Vec<f64>,
+    /// Sign (±1) of each sensor's drum non-linearity.
+    pub nonlinearity_sign: Vec<f64>,
+    /// Each encoder's edge phase at zero payout, in counts, `[0, 1)`.
+    pub encoder_phase: Vec<f64>,
+}
+
+impl Truth {
+    /// Draws the truth: robot and rig parameters by [`draw`], then the sensors'
+    /// zero-setting errors (σ from the rig's sensor hardware), non-linearity
+    /// signs and encoder phases from a second stream of the same seed.
+    pub fn draw(model: &Model, spec: &Perturbation, seed: u64) -> Truth {
+        let mut params = draw(model, spec, seed);
+        // A distinct stream, so the parameters stay those of `draw(seed)`.
+        let mut rng = StdRng::seed_from_u64(seed ^ 0x5EB5_0125_7E40_D1A1);
+        let unit = Normal::new(0.0, 1.0).expect("unit normal is valid");
+        let n = model.n_sensors();
+        let sigma = model.rig.hardware.zero_setting_sigma;
+        let zero_error: Vec<f64> = (0..n).map(|_| sigma * unit.sample(&mut rng)).collect();
+        let nonlinearity_sign = (0..n)
+            .map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 })
+            .collect();
+        let encoder_phase = (0..n).map(|_| rng.random::<f64>()).collect();
+        let dl = zeroing_dl(model, &params, &zero_error);
+        for (i, v) in dl.iter().enumerate() {
+            params[model.layout.dl(i)] = *v;
+        }
+        Truth {
+            params,
+            zero_error,
+            nonlinearity_sign,
+            encoder_phase,
+        }
+    }
+}
+
+/// The `dl` that zeroing at the home pose implies in model terms:
+/// `dl_i = L0_i − d_i(home) + e_i`, with `d_i` the true nozzle-to-wire-end
+/// distance at home and `e_i` the zero-setting error. The model's reading
+/// `d − L0 + dl` then equals the bench's `d − d(home) + e`.
+pub fn zeroing_dl(model: &Model, x: &DVector<f64>, zero_error: &[f64]) -> Vec<f64> {
+    let d = crate::kinematics::distances(model, x, &model.rig.home);
+    (0..model.n_sensors())
+        .map(|i| model.l0[i] - d[i] + zero_error[i])
+        .collect()
 }

@@ -1,0 +1,56 @@
+//! Settling 102 poses of the six-wire isotropic scene: with the minimum-jerk
+//! moves between poses (the bench's default), and with the drive targets
+//! stepped to each pose (settling alone). Steps per pose are printed first.
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::time::Instant;
+use wirecal::bench::{Bench, PhysicsConfig};
+use wirecal::model::Model;
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{Perturbation, Truth};
+
+fn bench(c: &mut Criterion) {
+    let model = Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load("isotropic").unwrap(),
+    );
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+    let set = poses::uniform(&model.rig.workspace, 102, 1);
+    let mut group = c.benchmark_group("settle_102_poses");
+    group.sample_size(10);
+    for (name, moves) in [("with_moves", true), ("stepped_targets", false)] {
+        let config = PhysicsConfig {
+            moves,
+            ..PhysicsConfig::default()
+        };
+        let mut bench = Bench::new(&model, &truth, &config, 1).unwrap();
+        let start = Instant::now();
+        let visits = bench.visit_all(&set).unwrap();
+        let wall = start.elapsed();
+        let (mv, st): (usize, usize) = visits
+            .iter()
+            .fold((0, 0), |(m, s), v| (m + v.move_steps, s + v.settle_steps));
+        let n = visits.len() as f64;
+        println!(
+            "{name}: {:.0} move + {:.0} settle steps per pose, {:.2} µs per step, {:.3} s for 102 poses (one run)",
+            mv as f64 / n,
+            st as f64 / n,
+            wall.as_secs_f64() * 1e6 / (mv + st) as f64,
+            wall.as_secs_f64()
+        );
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || Bench::new(&model, &truth, &config, 1).unwrap(),
+                |mut bench| black_box(bench.visit_all(black_box(&set)).unwrap()),
+                BatchSize::PerIteration,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

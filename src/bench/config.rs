@@ -1,0 +1,178 @@
+//! The bench's physics settings: time step, drives, settling, noise, sampling.
+
+use crate::error::{Error, Result};
+use crate::robot::JOINTS;
+use serde::{Deserialize, Serialize};
+
+/// Joint stiffness used in ideal mode, N·m/rad: rigid for any practical purpose
+/// (a 50 N·m wire load deflects a joint by 5e-11 rad).
+pub const IDEAL_STIFFNESS: f64 = 1e12;
+
+/// How the joint drives hold the commanded angle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Drive {
+    /// Rapier's implicit multibody joint springs: settle to the exact static
+    /// deflection τ/K whatever the time step (the default).
+    Spring,
+    /// Rapier's force-based position motors: keep a static bias that depends on
+    /// the time step; kept to show why the springs are the default.
+    Motor,
+}
+
+/// Physics settings of the bench. Every field has a default; a scenario may override any.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhysicsConfig {
+    /// Time step, s.
+    pub dt: f64,
+    /// Joint drive stiffness per joint, N·m/rad (Harmonic Drive order: 1e4–1e5).
+    pub stiffness: [f64; JOINTS],
+    /// Drive damping as a fraction of critical, `D = 2ζ√(K·I)` with `I` the
+    /// inertia about the joint axis at the target pose.
+    pub damping_ratio: f64,
+    /// Joint drive model.
+    pub drive: Drive,
+    /// Constraint solver iterations per step (1 is enough for springs; motors need ~4).
+    pub solver_iterations: usize,
+    /// Gravity (−z, 9.81 m/s²) on the links.
+    pub gravity: bool,
+    /// Ideal mode: rigid joints, no gravity, no backlash, ideal sensors (no lip,
+    /// stretch, non-linearity, quantisation or noise). Readings then equal the
+    /// kinematic model at the true parameters.
+    pub ideal: bool,
+    /// Joint repeatability (backlash), one standard deviation per joint and visit, rad.
+    pub backlash_sigma: f64,
+    /// Settled when the largest joint change over one step is below this, rad.
+    pub settle_dq: f64,
+    /// … and the largest joint rate `|Δq|/dt` is below this, rad/s.
+    pub settle_velocity: f64,
+    /// Steps allowed for settling after a move before the visit fails.
+    pub max_settle_steps: usize,
+    /// Rate of the samples a visit yields through the move and the dwell, Hz.
+    pub sample_rate: f64,
+    /// Move along a minimum-jerk trajectory between poses; false steps the
+    /// drive targets to the next pose at once (for settling studies).
+    pub moves: bool,
+    /// Peak joint speed of the moves between poses, rad/s.
+    pub max_joint_speed: f64,
+    /// Peak joint acceleration of the moves between poses, rad/s².
+    pub max_joint_accel: f64,
+    /// Least distance between two wires' centre lines, m (a 0.45 mm wire
+    /// diameter plus a margin for sag and vibration).
+    pub wire_clearance: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig {
+            dt: 1e-3,
+            stiffness: [5e4; JOINTS],
+            damping_ratio: 1.0,
+            drive: Drive::Spring,
+            solver_iterations: 1,
+            gravity: true,
+            ideal: false,
+            backlash_sigma: 2e-5,
+            settle_dq: 1e-9,
+            settle_velocity: 1e-6,
+            max_settle_steps: 3000,
+            sample_rate: 100.0,
+            moves: true,
+            max_joint_speed: 1.0,
+            max_joint_accel: 4.0,
+            wire_clearance: 1e-3,
+        }
+    }
+}
+
+impl PhysicsConfig {
+    /// The ideal-mode settings (see [`PhysicsConfig::ideal`]), other fields at their defaults.
+    pub fn ideal() -> Self {
+        PhysicsConfig {
+            ideal: true,
+            ..PhysicsConfig::default()
+        }
+    }
+
+    /// Joint stiffness in effect: the configured one, or rigid in ideal mode.
+    pub fn effective_stiffness(&self) -> [f64; JOINTS] {
+        if self.ideal {
+            [IDEAL_STIFFNESS; JOINTS]
+        } else {
+            self.stiffness
+        }
+    }
+
+    /// Whether gravity acts (never in ideal mode).
+    pub fn effective_gravity(&self) -> bool {
+        self.gravity && !self.ideal
+    }
+
+    /// Steps between two samples: the sample period must be a whole number of steps.
+    pub fn sample_every(&self) -> Result<usize> {
+        let n = 1.0 / (self.sample_rate * self.dt);
+        let k = n.round();
+        if (n - k).abs() > 1e-9 * n.max(1.0) || k < 1.0 {
+            return Err(Error::msg(format!(
+                "physics.sample_rate: expected a rate whose period is a whole number of time steps (dt = {} s), found {} Hz",
+                self.dt, self.sample_rate
+            )));
+        }
+        Ok(k as usize)
+    }
+
+    /// Checks every setting; errors name the key under `physics.`.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, want: &str, v: f64| {
+            Err(Error::msg(format!(
+                "physics.{key}: expected {want}, found {v}"
+            )))
+        };
+        let positive = [
+            ("dt", self.dt),
+            ("damping_ratio", self.damping_ratio),
+            ("settle_dq", self.settle_dq),
+            ("settle_velocity", self.settle_velocity),
+            ("sample_rate", self.sample_rate),
+            ("max_joint_speed", self.max_joint_speed),
+            ("max_joint_accel", self.max_joint_accel),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, "a finite positive number", v);
+            }
+        }
+        for (j, k) in self.stiffness.iter().enumerate() {
+            if !(k.is_finite() && *k > 0.0) {
+                return bad(
+                    &format!("stiffness[{j}]"),
+                    "a positive stiffness in N·m/rad",
+                    *k,
+                );
+            }
+        }
+        for (key, v) in [
+            ("backlash_sigma", self.backlash_sigma),
+            ("wire_clearance", self.wire_clearance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, "a finite non-negative number", v);
+            }
+        }
+        if self.dt > 0.01 {
+            return bad("dt", "a time step of at most 0.01 s", self.dt);
+        }
+        if self.solver_iterations == 0 {
+            return Err(Error::msg(
+                "physics.solver_iterations: expected at least 1 iteration, found 0",
+            ));
+        }
+        if self.max_settle_steps == 0 {
+            return Err(Error::msg(
+                "physics.max_settle_steps: expected at least 1 step, found 0",
+            ));
+        }
+        self.sample_every().map(|_| ())
+    }
+}

@@ -1,0 +1,277 @@
+//! Whether a pose can be measured, by parry3d: every wire against every link
+//! and the support structure, wire-to-wire clearance, wire extension and exit
+//! angle, robot self-collision and robot against the structure.
+
+use super::reel::Wire;
+use super::scene::{Owner, Scene, to_vec};
+use crate::rig::Sensor;
+use nalgebra::Vector3;
+use parry3d_f64::math::Pose;
+use parry3d_f64::query::{self, Ray};
+use parry3d_f64::shape::{Segment, Shape};
+use std::fmt;
+
+/// A wire is trimmed this far past where it leaves the body it is attached to, m:
+/// touching its own attachment is not a collision.
+const ATTACH_TRIM: f64 = 1e-4;
+/// Two wires that share an end are compared this far from it, m (about the size
+/// of the attachment): closer than the clearance there, they rub.
+const SHARED_END_TRIM: f64 = 0.02;
+
+/// Why a pose cannot be measured.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Infeasible {
+    /// A commanded joint angle is outside the robot's range.
+    JointRange {
+        /// Joint index, 0-based.
+        joint: usize,
+        /// Commanded angle, rad.
+        q: f64,
+        /// Range, rad.
+        range: (f64, f64),
+    },
+    /// A wire is extended outside its sensor's range.
+    WireRange {
+        /// Sensor name.
+        sensor: String,
+        /// Wire length, m.
+        length: f64,
+        /// Range, m.
+        range: (f64, f64),
+    },
+    /// A wire leaves its nozzle past the guide's angle limit.
+    GuideAngle {
+        /// Sensor name.
+        sensor: String,
+        /// Exit angle, rad.
+        angle: f64,
+        /// Limit, rad.
+        limit: f64,
+    },
+    /// A wire touches a robot link, the base or the support structure.
+    WireContact {
+        /// Sensor name.
+        sensor: String,
+        /// What it touches.
+        what: Owner,
+    },
+    /// Two wires come closer than the clearance.
+    WiresTooClose {
+        /// First sensor.
+        a: String,
+        /// Second sensor.
+        b: String,
+        /// Their distance, m.
+        distance: f64,
+        /// The clearance, m.
+        clearance: f64,
+    },
+    /// Two robot parts, or the robot and the structure, intersect.
+    Collision {
+        /// One part.
+        a: Owner,
+        /// The other.
+        b: Owner,
+    },
+}
+
+impl fmt::Display for Infeasible {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Infeasible::JointRange { joint, q, range } => write!(
+                f,
+                "joint {} commanded to {:.3}° outside its range [{:.1}°, {:.1}°]",
+                joint + 1,
+                q.to_degrees(),
+                range.0.to_degrees(),
+                range.1.to_degrees()
+            ),
+            Infeasible::WireRange {
+                sensor,
+                length,
+                range,
+            } => write!(
+                f,
+                "wire {sensor} extended to {length:.4} m, outside its range [{}, {}] m",
+                range.0, range.1
+            ),
+            Infeasible::GuideAngle {
+                sensor,
+                angle,
+                limit,
+            } => write!(
+                f,
+                "wire {sensor} leaves its nozzle at {:.1}°, past the guide's {:.1}° limit",
+                angle.to_degrees(),
+                limit.to_degrees()
+            ),
+            Infeasible::WireContact { sensor, what } => write!(f, "wire {sensor} touches {what}"),
+            Infeasible::WiresTooClose {
+                a,
+                b,
+                distance,
+                clearance,
+            } => write!(
+                f,
+                "wires {a} and {b} are {:.1} mm apart, under the {:.1} mm clearance",
+                distance * 1e3,
+                clearance * 1e3
+            ),
+            Infeasible::Collision { a, b } => write!(f, "{a} intersects {b}"),
+        }
+    }
+}
+
+fn segment(a: &Vector3<f64>, b: &Vector3<f64>) -> Segment {
+    Segment::new(to_vec(a), to_vec(b))
+}
+
+/// Whether the segment from `free` to `attached` meets `shape`, ignoring where
+/// it leaves `shape` at the `attached` end when `trim` is set.
+fn wire_meets(
+    free: &Vector3<f64>,
+    attached: &Vector3<f64>,
+    shape: &dyn Shape,
+    pose: &Pose,
+    trim: bool,
+) -> bool {
+    let d = free - attached;
+    let len = d.norm();
+    if len == 0.0 {
+        return false;
+    }
+    let dir = d / len;
+    let mut start = 0.0;
+    if trim {
+        // From inside, a non-solid cast finds where the wire leaves the shape.
+        let ray = Ray::new(to_vec(attached), to_vec(&dir));
+        start = ATTACH_TRIM;
+        if shape.contains_point(pose, to_vec(attached)) {
+            match shape.cast_ray(pose, &ray, len, false) {
+                Some(toi) => start += toi,
+                None => return true,
+            }
+        }
+    }
+    if start >= len {
+        return false;
+    }
+    let seg = segment(&(attached + dir * start), free);
+    query::intersection_test(&Pose::IDENTITY, &seg, pose, shape).is_ok_and(|r| r.intersecting)
+}
+
+fn shares_end(a: &Sensor, b: &Sensor) -> bool {
+    a.ground == b.ground || a.gripper == b.gripper
+}
+
+/// The segment of a wire that is compared with another wire sharing an end.
+fn trimmed(wire: &Wire, from_exit: bool, from_end: bool) -> (Vector3<f64>, Vector3<f64>) {
+    let d = wire.end - wire.exit;
+    let len = d.norm();
+    let u = if len > 0.0 { d / len } else { d };
+    let s = SHARED_END_TRIM.min(0.5 * len);
+    let a = if from_exit {
+        wire.exit + u * s
+    } else {
+        wire.exit
+    };
+    let b = if from_end { wire.end - u * s } else { wire.end };
+    (a, b)
+}
+
+/// Every reason the pose described by `scene` and `wires` cannot be measured (empty if it can).
+///
+/// `sensors[i]` owns `wires[i]` and `limits[i]` is its guide's exit-angle limit, rad.
+pub fn check(
+    scene: &Scene,
+    sensors: &[Sensor],
+    wires: &[Wire],
+    limits: &[f64],
+    clearance: f64,
+) -> Vec<Infeasible> {
+    let mut out: Vec<Infeasible> = Vec::new();
+    let mut push = |r: Infeasible| {
+        if !out.contains(&r) {
+            out.push(r);
+        }
+    };
+    for ((s, w), limit) in sensors.iter().zip(wires).zip(limits) {
+        if !(s.range.0..=s.range.1).contains(&w.length) {
+            push(Infeasible::WireRange {
+                sensor: s.name.clone(),
+                length: w.length,
+                range: s.range,
+            });
+        }
+        if w.angle > *limit {
+            push(Infeasible::GuideAngle {
+                sensor: s.name.clone(),
+                angle: w.angle,
+                limit: *limit,
+            });
+        }
+    }
+    let shapes: Vec<_> = scene.shapes().collect();
+    let gripper_link = Owner::Link(crate::robot::JOINTS - 1);
+    for (s, w) in sensors.iter().zip(wires) {
+        for (owner, shape, pose) in &shapes {
+            let hit = match owner {
+                // Anchored on the gripper: trim where the wire leaves its own link.
+                o if *o == gripper_link => wire_meets(&w.exit, &w.end, *shape, pose, true),
+                // Anchored at the nozzle on the structure: trim there.
+                Owner::Structure(_) => wire_meets(&w.end, &w.exit, *shape, pose, true),
+                _ => wire_meets(&w.end, &w.exit, *shape, pose, false),
+            };
+            if hit {
+                push(Infeasible::WireContact {
+                    sensor: s.name.clone(),
+                    what: *owner,
+                });
+            }
+        }
+    }
+    for i in 0..wires.len() {
+        for k in i + 1..wires.len() {
+            let (a, b) = (&sensors[i], &sensors[k]);
+            let shared_ground = a.ground == b.ground;
+            let shared_gripper = a.gripper == b.gripper;
+            let (a0, a1) = trimmed(&wires[i], shared_ground, shared_gripper);
+            let (b0, b1) = trimmed(&wires[k], shared_ground, shared_gripper);
+            let distance = query::distance(
+                &Pose::IDENTITY,
+                &segment(&a0, &a1),
+                &Pose::IDENTITY,
+                &segment(&b0, &b1),
+            )
+            .map_or(0.0, |d| d.distance);
+            let too_close = if shares_end(a, b) {
+                distance < clearance.min(SHARED_END_TRIM)
+            } else {
+                distance < clearance
+            };
+            if too_close {
+                push(Infeasible::WiresTooClose {
+                    a: a.name.clone(),
+                    b: b.name.clone(),
+                    distance,
+                    clearance,
+                });
+            }
+        }
+    }
+    for (n, (oa, sa, pa)) in shapes.iter().enumerate() {
+        for (ob, sb, pb) in &shapes[n + 1..] {
+            let checked = match (oa, ob) {
+                (Owner::Link(x), Owner::Link(y)) => x.abs_diff(*y) >= 2,
+                (Owner::Base, Owner::Link(y)) | (Owner::Link(y), Owner::Base) => *y >= 1,
+                (Owner::Structure(_), Owner::Structure(_)) => false,
+                (Owner::Base, Owner::Base) => false,
+                _ => true,
+            };
+            if checked && query::intersection_test(pa, *sa, pb, *sb).is_ok_and(|r| r.intersecting) {
+                push(Infeasible::Collision { a: *oa, b: *ob });
+            }
+        }
+    }
+    out
+}

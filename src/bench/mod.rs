@@ -1,0 +1,495 @@
+//! The virtual bench: the true robot in Rapier with compliant drives, the
+//! rig's spring-tensioned wire reels with nozzle guides and quantised
+//! encoders, and parry3d feasibility checks.
+//!
+//! A [`Bench`] is built from the nominal model (for the rig's design: where
+//! the nozzles aim) and a [`Truth`]; it zeroes its encoders at the rig's home
+//! pose, then [`Bench::visit`]s poses: a minimum-jerk move, a dwell until
+//! the joints settle, a feasibility check and a reading. What a visit reports
+//! as measured is what a real rig gives — the commanded joint angles (the
+//! motor encoders report the command) and the wire encoders' counts; the true
+//! state sits apart in [`VisitTruth`].
+
+mod config;
+pub mod feasibility;
+pub mod reel;
+pub mod scene;
+pub mod trajectory;
+
+pub use config::{Drive, IDEAL_STIFFNESS, PhysicsConfig};
+pub use feasibility::Infeasible;
+pub use reel::{Reel, Wire};
+pub use scene::Scene;
+
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+use crate::kinematics;
+use crate::model::Model;
+use crate::poses::Pose;
+use crate::rig::Sensor;
+use crate::robot::JOINTS;
+use crate::truth::Truth;
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+use trajectory::MinJerk;
+
+/// Where a sample was taken in a visit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Moving along the trajectory to the pose.
+    Move,
+    /// Dwelling at the pose until the joints settle.
+    Dwell,
+}
+
+/// The bench's state at one instant, at the sampling rate, for recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Simulation time, s.
+    pub t: f64,
+    /// Move or dwell.
+    pub phase: Phase,
+    /// Index of the visit, counting the zeroing visit as 0.
+    pub visit: usize,
+    /// The joint encoders, rad: a motor encoder reports the drive's command, so
+    /// this is the commanded trajectory.
+    pub q_encoder: Pose,
+    /// Wire encoder counts since zeroing.
+    pub counts: Vec<i64>,
+    /// Wire readings, m (counts × resolution; exact lengths in ideal mode).
+    pub readings: Vec<f64>,
+    /// Truth: the links' joint angles, rad.
+    pub q_true: Pose,
+    /// Truth: the gripper frame.
+    pub tool: Frame,
+    /// Truth: each wire's length from nozzle to end, m.
+    pub lengths: Vec<f64>,
+    /// Truth: each wire's tension, N.
+    pub tensions: Vec<f64>,
+}
+
+/// What the rig gives at a settled pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reading {
+    /// Wire encoder counts since zeroing.
+    pub counts: Vec<i64>,
+    /// Wire readings, m (counts × resolution; exact lengths in ideal mode).
+    pub metres: Vec<f64>,
+}
+
+/// The result of a visit: a reading, or why there is none.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The pose was measured.
+    Measured(Reading),
+    /// The pose cannot be measured; every reason found.
+    Infeasible(Vec<Infeasible>),
+}
+
+/// The true state at the end of a visit (for evaluation and recording only).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisitTruth {
+    /// The drives' targets: command plus this visit's backlash, rad.
+    pub q_drive: Pose,
+    /// The settled joint angles, rad.
+    pub q: Pose,
+    /// The settled gripper frame.
+    pub tool: Frame,
+    /// Each wire at the settled pose.
+    pub wires: Vec<Wire>,
+}
+
+/// One visit of one pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Visit {
+    /// Index of the visit (the zeroing visit is 0).
+    pub index: usize,
+    /// The commanded pose, which the joint encoders report, rad.
+    pub q: Pose,
+    /// Reading or reasons.
+    pub outcome: Outcome,
+    /// Steps of the move.
+    pub move_steps: usize,
+    /// Steps of the dwell until settled.
+    pub settle_steps: usize,
+    /// Simulation time when the dwell started (the move ended), s.
+    pub dwell_start: f64,
+    /// Simulation time when the joints had settled and the reading was taken, s.
+    pub dwell_end: f64,
+    /// The true state.
+    pub truth: VisitTruth,
+}
+
+impl Visit {
+    /// The readings in metres, if the pose was measured.
+    pub fn readings(&self) -> Option<&[f64]> {
+        match &self.outcome {
+            Outcome::Measured(r) => Some(&r.metres),
+            Outcome::Infeasible(_) => None,
+        }
+    }
+}
+
+/// The virtual bench.
+pub struct Bench {
+    scene: Scene,
+    reels: Vec<Reel>,
+    sensors: Vec<Sensor>,
+    /// True gripper points of each sensor, gripper frame.
+    ends: Vec<Vector3<f64>>,
+    limits: Vec<f64>,
+    /// Wire repeatability, one standard deviation, m.
+    repeatability: f64,
+    ranges: [(f64, f64); JOINTS],
+    config: PhysicsConfig,
+    sample_every: usize,
+    rng: StdRng,
+    unit: Normal<f64>,
+    q_cmd: Pose,
+    time: f64,
+    steps: u64,
+    visits: usize,
+    forces: Vec<(Vector3<f64>, Vector3<f64>)>,
+    home: Option<Visit>,
+}
+
+fn degrees(q: &Pose) -> String {
+    let v: Vec<String> = q.iter().map(|a| format!("{:.3}", a.to_degrees())).collect();
+    format!("[{}]°", v.join(", "))
+}
+
+impl Bench {
+    /// Builds the bench for `truth` and zeroes its encoders at the rig's home pose.
+    ///
+    /// `model` is the nominal model: the nozzles are aimed, as designed, at
+    /// the nominal wire ends at home. `seed` drives the per-visit noise.
+    pub fn new(model: &Model, truth: &Truth, config: &PhysicsConfig, seed: u64) -> Result<Bench> {
+        config.validate()?;
+        let n = model.n_sensors();
+        if truth.params.len() != model.n_params()
+            || truth.zero_error.len() != n
+            || truth.nonlinearity_sign.len() != n
+            || truth.encoder_phase.len() != n
+        {
+            return Err(Error::msg(format!(
+                "the truth does not fit rig `{}`: expected {} parameters and {n} sensors",
+                model.rig.name,
+                model.n_params()
+            )));
+        }
+        let x = &truth.params;
+        let nominal = model.nominal_params();
+        let home_tool = kinematics::tool_frame(model, &nominal, &model.rig.home);
+        let hw = &model.rig.hardware;
+        let mut reels = Vec::with_capacity(n);
+        let mut ends = Vec::with_capacity(n);
+        for (i, s) in model.rig.sensors.iter().enumerate() {
+            let aim =
+                home_tool.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
+            if aim.norm() <= 0.0 || !aim.norm().is_finite() {
+                return Err(Error::msg(format!(
+                    "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
+                    model.rig.name, s.name
+                )));
+            }
+            reels.push(Reel::new(
+                hw,
+                kinematics::ground_point(model, x, s.ground),
+                aim,
+                s.range.1,
+                i == 0,
+                truth.nonlinearity_sign[i],
+                truth.encoder_phase[i],
+                truth.zero_error[i],
+                config.ideal,
+            ));
+            ends.push(kinematics::gripper_point(model, x, s.gripper));
+        }
+        let mut bench = Bench {
+            scene: Scene::new(&model.robot, &model.rig, x, config)?,
+            limits: reels.iter().map(|r| r.guide_limit).collect(),
+            repeatability: hw.repeatability,
+            reels,
+            sensors: model.rig.sensors.clone(),
+            ends,
+            ranges: model.robot.ranges(),
+            config: config.clone(),
+            sample_every: config.sample_every()?,
+            rng: StdRng::seed_from_u64(seed),
+            unit: Normal::new(0.0, 1.0).map_err(|e| Error::msg(e.to_string()))?,
+            q_cmd: [0.0; JOINTS],
+            time: 0.0,
+            steps: 0,
+            visits: 0,
+            forces: Vec::with_capacity(n),
+            home: None,
+        };
+        let home = bench.run(&model.rig.home, true, None)?;
+        if let Outcome::Infeasible(why) = &home.outcome {
+            let why: Vec<String> = why.iter().map(|r| r.to_string()).collect();
+            return Err(Error::msg(format!(
+                "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
+                model.rig.name,
+                degrees(&model.rig.home),
+                why.join("; ")
+            )));
+        }
+        bench.home = Some(home);
+        Ok(bench)
+    }
+
+    /// The zeroing visit at the home pose.
+    pub fn home_visit(&self) -> Option<&Visit> {
+        self.home.as_ref()
+    }
+
+    /// The physics settings.
+    pub fn config(&self) -> &PhysicsConfig {
+        &self.config
+    }
+
+    /// Simulation time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Physics steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The sensors' reels (their true hardware).
+    pub fn reels(&self) -> &[Reel] {
+        &self.reels
+    }
+
+    /// The Rapier scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Moves to `q`, settles and reads.
+    pub fn visit(&mut self, q: &Pose) -> Result<Visit> {
+        self.run(q, false, None)
+    }
+
+    /// As [`Bench::visit`], handing `sink` a [`Sample`] at the sampling rate
+    /// through the move and the dwell.
+    pub fn visit_sampled(&mut self, q: &Pose, sink: &mut dyn FnMut(&Sample)) -> Result<Visit> {
+        self.run(q, false, Some(sink))
+    }
+
+    /// Visits every pose in turn.
+    pub fn visit_all(&mut self, poses: &[Pose]) -> Result<Vec<Visit>> {
+        poses.iter().map(|q| self.visit(q)).collect()
+    }
+
+    fn wires(&self) -> Vec<Wire> {
+        let tool = self.scene.tool();
+        self.reels
+            .iter()
+            .zip(&self.ends)
+            .map(|(r, g)| r.wire(&tool.point(g)))
+            .collect()
+    }
+
+    /// One physics step with the wires pulling on the gripper.
+    fn step(&mut self) {
+        let tool = self.scene.tool();
+        self.forces.clear();
+        for (r, g) in self.reels.iter().zip(&self.ends) {
+            let w = r.wire(&tool.point(g));
+            self.forces.push((w.force(), w.end));
+        }
+        self.scene.step(&self.forces);
+        self.steps += 1;
+        self.time = self.steps as f64 * self.config.dt;
+    }
+
+    fn read(&self, wires: &[Wire], noise: &[f64]) -> Option<Reading> {
+        let mut counts = Vec::with_capacity(wires.len());
+        let mut metres = Vec::with_capacity(wires.len());
+        for ((r, w), e) in self.reels.iter().zip(wires).zip(noise) {
+            let (c, m) = r.read(r.drum_length(w, *e))?;
+            counts.push(c);
+            metres.push(m);
+        }
+        Some(Reading { counts, metres })
+    }
+
+    fn emit(
+        &self,
+        sink: &mut Option<&mut dyn FnMut(&Sample)>,
+        phase: Phase,
+        visit: usize,
+        q: &Pose,
+        noise: &[f64],
+    ) {
+        let Some(sink) = sink else { return };
+        if !self.steps.is_multiple_of(self.sample_every as u64) {
+            return;
+        }
+        let wires = self.wires();
+        let Some(reading) = self.read(&wires, noise) else {
+            return;
+        };
+        sink(&Sample {
+            t: self.time,
+            phase,
+            visit,
+            q_encoder: *q,
+            counts: reading.counts,
+            readings: reading.metres,
+            q_true: self.scene.q(),
+            tool: self.scene.tool(),
+            lengths: wires.iter().map(|w| w.length).collect(),
+            tensions: wires.iter().map(|w| w.tension).collect(),
+        });
+    }
+
+    fn run(
+        &mut self,
+        q: &Pose,
+        zeroing: bool,
+        mut sink: Option<&mut dyn FnMut(&Sample)>,
+    ) -> Result<Visit> {
+        let index = self.visits;
+        if let Some(j) = q.iter().position(|a| !a.is_finite()) {
+            return Err(Error::msg(format!(
+                "visit {index}: joint {} is commanded to {}; expected a finite angle",
+                j + 1,
+                q[j]
+            )));
+        }
+        self.visits += 1;
+        let out_of_range: Vec<Infeasible> = (0..JOINTS)
+            .filter(|&j| !(self.ranges[j].0..=self.ranges[j].1).contains(&q[j]))
+            .map(|j| Infeasible::JointRange {
+                joint: j,
+                q: q[j],
+                range: self.ranges[j],
+            })
+            .collect();
+        if !out_of_range.is_empty() {
+            // Not moved: the controller refuses the command.
+            return Ok(Visit {
+                index,
+                q: *q,
+                outcome: Outcome::Infeasible(out_of_range),
+                move_steps: 0,
+                settle_steps: 0,
+                dwell_start: self.time,
+                dwell_end: self.time,
+                truth: VisitTruth {
+                    q_drive: self.q_cmd,
+                    q: self.scene.q(),
+                    tool: self.scene.tool(),
+                    wires: self.wires(),
+                },
+            });
+        }
+        let (backlash_sigma, repeatability) = if self.config.ideal {
+            (0.0, 0.0)
+        } else {
+            (self.config.backlash_sigma, self.repeatability)
+        };
+        let backlash: Pose =
+            std::array::from_fn(|_| backlash_sigma * self.unit.sample(&mut self.rng));
+        let noise: Vec<f64> = (0..self.reels.len())
+            .map(|_| repeatability * self.unit.sample(&mut self.rng))
+            .collect();
+        let with_backlash = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + backlash[j]) };
+        let q_drive = with_backlash(q);
+        let dt = self.config.dt;
+        let path = if self.config.moves {
+            MinJerk::new(
+                self.q_cmd,
+                *q,
+                self.config.max_joint_speed,
+                self.config.max_joint_accel,
+            )
+        } else {
+            MinJerk {
+                from: self.q_cmd,
+                to: *q,
+                duration: 0.0,
+            }
+        };
+        self.scene.set_target(&q_drive);
+        let move_steps = (path.duration / dt).ceil() as usize;
+        for k in 1..=move_steps {
+            let c = path.at(k as f64 * dt);
+            self.scene.move_target(&with_backlash(&c));
+            self.step();
+            self.emit(&mut sink, Phase::Move, index, &c, &noise);
+        }
+        self.q_cmd = *q;
+        self.scene.move_target(&q_drive);
+        let dwell_start = self.time;
+        let mut prev = self.scene.q();
+        let mut settle_steps = 0;
+        let mut dq = f64::INFINITY;
+        while settle_steps < self.config.max_settle_steps {
+            self.step();
+            settle_steps += 1;
+            self.emit(&mut sink, Phase::Dwell, index, q, &noise);
+            let now = self.scene.q();
+            dq = (0..JOINTS)
+                .map(|j| (now[j] - prev[j]).abs())
+                .fold(0.0, f64::max);
+            prev = now;
+            if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
+                break;
+            }
+        }
+        if !(dq < self.config.settle_dq && dq / dt < self.config.settle_velocity) {
+            return Err(Error::msg(format!(
+                "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
+                degrees(q),
+                self.config.max_settle_steps,
+                self.config.max_settle_steps as f64 * dt,
+                self.config.settle_dq,
+                self.config.settle_velocity,
+            )));
+        }
+        let wires = self.wires();
+        if zeroing {
+            for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
+                let drum = r.drum_length(w, *e);
+                r.zero(drum);
+            }
+        }
+        let reasons = feasibility::check(
+            &self.scene,
+            &self.sensors,
+            &wires,
+            &self.limits,
+            self.config.wire_clearance,
+        );
+        let outcome = if reasons.is_empty() {
+            let reading = self.read(&wires, &noise).ok_or_else(|| {
+                Error::msg("the wire encoders were read before zeroing".to_string())
+            })?;
+            Outcome::Measured(reading)
+        } else {
+            Outcome::Infeasible(reasons)
+        };
+        Ok(Visit {
+            index,
+            q: *q,
+            outcome,
+            move_steps,
+            settle_steps,
+            dwell_start,
+            dwell_end: self.time,
+            truth: VisitTruth {
+                q_drive,
+                q: self.scene.q(),
+                tool: self.scene.tool(),
+                wires,
+            },
+        })
+    }
+}

@@ -1,0 +1,100 @@
+//! Closed loop through physics: ideal-mode bench readings, identified by the
+//! Newton–Raphson identifier from the nominal model, recover the truth as the
+//! model-generated readings do in the core issue.
+
+use wirecal::bench::{Bench, Outcome, PhysicsConfig};
+use wirecal::evaluate::{self, Alignment};
+use wirecal::identifiability::{self, Priority};
+use wirecal::identify::{self, Data, Options};
+use wirecal::model::Model;
+use wirecal::poses::{self, Pose};
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{Perturbation, Truth};
+
+/// The first `n` feasible poses of `candidates`, with their readings.
+fn measure(bench: &mut Bench, candidates: &[Pose], n: usize) -> (Vec<Pose>, Vec<f64>) {
+    let mut poses = Vec::new();
+    let mut readings = Vec::new();
+    for q in candidates {
+        let v = bench.visit(q).unwrap();
+        if let Outcome::Measured(r) = &v.outcome {
+            poses.push(v.q);
+            readings.extend_from_slice(&r.metres);
+            if poses.len() == n {
+                break;
+            }
+        }
+    }
+    assert_eq!(poses.len(), n, "too few feasible poses");
+    (poses, readings)
+}
+
+#[test]
+fn ideal_bench_readings_identify_the_truth() {
+    for rig in ["isotropic", "portal"] {
+        let model = Model::new(Robot::load("doghi").unwrap(), Rig::load(rig).unwrap());
+        let truth = Truth::draw(&model, &Perturbation::DEFAULT, 42);
+        let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
+        let candidates = poses::uniform(&model.rig.workspace, 400, 1);
+        let (cal, r_cal) = measure(&mut bench, &candidates, 100);
+        let (ctl, r_ctl) = measure(
+            &mut bench,
+            &poses::uniform(&model.rig.workspace, 200, 2),
+            50,
+        );
+        let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
+        let subset = identifiability::analyse(
+            &model,
+            &model.nominal_params(),
+            &cal,
+            &priority,
+            identifiability::RTOL,
+        )
+        .unwrap()
+        .selected;
+        let data = Data {
+            poses: &cal,
+            readings: &r_cal,
+        };
+        let est = identify::newton_raphson(&model, &data, &subset, &Options::default()).unwrap();
+        assert!(
+            est.summary.termination.converged(),
+            "{rig}: {}",
+            est.summary.report()
+        );
+        let before = evaluate::transducer_errors(&model, &model.nominal_params(), &data);
+        let e_cal = evaluate::transducer_errors(&model, &est.params, &data);
+        let e_ctl = evaluate::transducer_errors(
+            &model,
+            &est.params,
+            &Data {
+                poses: &ctl,
+                readings: &r_ctl,
+            },
+        );
+        let a = evaluate::align(&model, &est.params, &truth.params, &cal);
+        let pe = evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &a);
+        let raw =
+            evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &Alignment::none());
+        println!(
+            "{rig}: E_T {:.2e} -> {:.2e} m (control {:.2e} m), aligned pose error {:.1e} m {:.1e} rad (raw {:.1e} m), {} iterations",
+            before.rms,
+            e_cal.rms,
+            e_ctl.rms,
+            pe.position_max,
+            pe.rotation_max,
+            raw.position_rms,
+            est.summary.iterations.len()
+        );
+        assert!(
+            before.rms > 1e-4,
+            "{rig}: the perturbation must show: {}",
+            before.rms
+        );
+        assert!(e_cal.max <= 1e-8, "{rig}: calibration E_T {e_cal:?}");
+        assert!(e_ctl.max <= 1e-8, "{rig}: control E_T {e_ctl:?}");
+        assert!(pe.position_max <= 1e-8, "{rig}: aligned position {pe:?}");
+        assert!(pe.rotation_max <= 1e-8, "{rig}: aligned rotation {pe:?}");
+    }
+}

@@ -1,0 +1,148 @@
+//! Compliance: the settled deflection of every joint under gravity and the
+//! wires' pull equals τ/K, with τ computed here from the settled configuration
+//! (link centres of mass × gravity and the wire forces, moments about each
+//! true joint axis), independently of the physics engine. Also shows why the
+//! bench drives its joints with implicit springs rather than motors.
+
+use nalgebra::Vector3;
+use wirecal::bench::{Bench, Drive, PhysicsConfig, Visit};
+use wirecal::kinematics;
+use wirecal::model::Model;
+use wirecal::poses::{self, Pose};
+use wirecal::rig::Rig;
+use wirecal::robot::{JOINTS, Robot};
+use wirecal::truth::{Perturbation, Truth};
+
+const G: f64 = 9.81;
+
+fn model() -> Model {
+    Model::new(Robot::load("doghi").unwrap(), Rig::load("portal").unwrap())
+}
+
+/// Static joint torques at the settled pose of `visit`: gravity on every link
+/// downstream of each joint and every wire's force at its end.
+fn static_torques(model: &Model, truth: &Truth, bench: &Bench, visit: &Visit) -> [f64; JOINTS] {
+    let x = &truth.params;
+    let frames = kinematics::link_frames(model, x, &visit.truth.q);
+    let tool = frames[JOINTS];
+    let gravity = Vector3::new(0.0, 0.0, -G);
+    // Point forces: link weights at their centres of mass, wire pulls at their ends.
+    let mut forces: Vec<(usize, Vector3<f64>, Vector3<f64>)> = (0..JOINTS)
+        .map(|k| {
+            let link = &model.robot.joints[k].link;
+            (k, frames[k].point(&link.com), gravity * link.mass)
+        })
+        .collect();
+    for (i, s) in model.rig.sensors.iter().enumerate() {
+        let end = tool.point(&kinematics::gripper_point(model, x, s.gripper));
+        let wire = bench.reels()[i].wire(&end);
+        forces.push((JOINTS - 1, end, wire.force()));
+    }
+    std::array::from_fn(|j| {
+        let axis: Vector3<f64> = frames[j].r.column(2).into();
+        let origin = frames[j].p;
+        forces
+            .iter()
+            .filter(|(k, _, _)| *k >= j)
+            .map(|(_, p, f)| axis.dot(&(p - origin).cross(f)))
+            .sum()
+    })
+}
+
+/// Largest `|deflection − τ/K|` over the joints and the largest `|τ/K|`.
+fn compliance_error(
+    model: &Model,
+    truth: &Truth,
+    bench: &Bench,
+    visit: &Visit,
+    k: &[f64; JOINTS],
+) -> (f64, f64) {
+    let tau = static_torques(model, truth, bench, visit);
+    let mut worst: f64 = 0.0;
+    let mut largest: f64 = 0.0;
+    for j in 0..JOINTS {
+        let deflection = visit.truth.q[j] - visit.truth.q_drive[j];
+        worst = worst.max((deflection - tau[j] / k[j]).abs());
+        largest = largest.max((tau[j] / k[j]).abs());
+    }
+    (worst, largest)
+}
+
+fn tight(stiffness: [f64; JOINTS]) -> PhysicsConfig {
+    PhysicsConfig {
+        stiffness,
+        // Settled to far below the bound, so the test measures the drive, not the stop rule.
+        settle_dq: 1e-13,
+        settle_velocity: 1e-10,
+        max_settle_steps: 20_000,
+        ..PhysicsConfig::default()
+    }
+}
+
+fn measured_poses(model: &Model, n: usize) -> Vec<Pose> {
+    poses::uniform(&model.rig.workspace, n, 77)
+}
+
+#[test]
+fn settled_deflection_is_static_torque_over_stiffness() {
+    let model = model();
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 3);
+    // Distinct stiffness per joint, so a mix-up of joints cannot pass.
+    for k in [[5e4; JOINTS], [1e4, 2e4, 3e4, 4e4, 6e4, 1e5]] {
+        let cfg = tight(k);
+        let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
+        let mut worst: f64 = 0.0;
+        let mut largest: f64 = 0.0;
+        for q in measured_poses(&model, 8) {
+            let v = bench.visit(&q).unwrap();
+            let (e, l) = compliance_error(&model, &truth, &bench, &v, &k);
+            worst = worst.max(e);
+            largest = largest.max(l);
+        }
+        println!("K = {k:?}: |deflection − τ/K| ≤ {worst:.2e} rad, largest τ/K {largest:.2e} rad");
+        assert!(worst <= 1e-8, "K = {k:?}: {worst:e} rad");
+        // The load is real: gravity deflects the shoulder by far more than the bound.
+        assert!(
+            largest > 1e-4,
+            "K = {k:?}: largest deflection {largest:e} rad"
+        );
+    }
+}
+
+#[test]
+fn springs_settle_exactly_whatever_dt_while_motors_keep_a_bias() {
+    let model = model();
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 3);
+    let k = [5e4; JOINTS];
+    let q = measured_poses(&model, 1)[0];
+    let mut settled = Vec::new();
+    for dt in [1e-3, 5e-4] {
+        let cfg = PhysicsConfig { dt, ..tight(k) };
+        let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
+        let v = bench.visit(&q).unwrap();
+        let (e, _) = compliance_error(&model, &truth, &bench, &v, &k);
+        println!("springs, dt = {dt}: |deflection − τ/K| = {e:.2e} rad");
+        assert!(e <= 1e-8, "springs at dt = {dt}: {e:e} rad");
+        settled.push(v.truth.q);
+    }
+    let spread = (0..JOINTS)
+        .map(|j| (settled[0][j] - settled[1][j]).abs())
+        .fold(0.0, f64::max);
+    assert!(spread <= 1e-9, "springs depend on dt: {spread:e} rad");
+
+    let cfg = PhysicsConfig {
+        drive: Drive::Motor,
+        solver_iterations: 4,
+        settle_dq: 1e-12,
+        settle_velocity: 1e-9,
+        ..tight(k)
+    };
+    let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
+    let v = bench.visit(&q).unwrap();
+    let (e, _) = compliance_error(&model, &truth, &bench, &v, &k);
+    println!("force-based motors, dt = 1e-3, 4 iterations: |deflection − τ/K| = {e:.2e} rad");
+    assert!(
+        e > 1e-7,
+        "the motors' static bias ({e:e} rad) has vanished: revisit the choice of springs"
+    );
+}
