@@ -6,6 +6,7 @@
 //! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
 
 pub mod assets;
+pub mod bench;
 pub mod calibrate;
 pub mod ekf;
 pub mod error;
@@ -17,6 +18,7 @@ pub mod kinematics;
 pub mod model;
 pub mod poses;
 pub mod report;
+pub mod scenario;
 pub mod rig;
 pub mod robot;
 pub mod truth;
