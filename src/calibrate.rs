@@ -79,6 +79,8 @@ pub struct Run {
     pub calibration: TransducerErrors,
     /// The same on the control set, if there is one.
     pub control: Option<TransducerErrors>,
+    /// RMS residual of each sensor after calibration, on the calibration set, m.
+    pub per_sensor: Vec<f64>,
     /// The solver's summary.
     pub summary: Summary,
     /// Estimated parameters (subset) with their standard deviations.
@@ -131,6 +133,8 @@ pub struct Split {
     pub before_calibration: TransducerErrors,
     /// The same on the control set.
     pub before_control: Option<TransducerErrors>,
+    /// RMS residual of each sensor before calibration, on the calibration set, m.
+    pub before_per_sensor: Vec<f64>,
     /// Identifiability on the calibration set.
     pub identifiability: Analysis,
     /// One entry per estimator.
@@ -216,6 +220,7 @@ pub fn calibrate(
             runs.push(Run {
                 method,
                 calibration: evaluate::transducer_errors(model, &est.params, &cal),
+                per_sensor: per_sensor_rms(model, &est.params, &cal),
                 control: has_ctl.then(|| evaluate::transducer_errors(model, &est.params, &ctl)),
                 summary: est.summary.clone(),
                 parameters,
@@ -228,9 +233,26 @@ pub fn calibrate(
             control_poses: ctl.poses.len(),
             before_calibration: evaluate::transducer_errors(model, &nominal, &cal),
             before_control: has_ctl.then(|| evaluate::transducer_errors(model, &nominal, &ctl)),
+            before_per_sensor: per_sensor_rms(model, &nominal, &cal),
             identifiability: analysis,
             runs,
         });
     }
     Ok(out)
+}
+
+/// RMS residual of each sensor over `data`, m.
+fn per_sensor_rms(model: &Model, x: &DVector<f64>, data: &Data) -> Vec<f64> {
+    let n = model.n_sensors();
+    let e = identify::residuals(model, x, data);
+    (0..n)
+        .map(|i| {
+            let (s, c) = e
+                .iter()
+                .skip(i)
+                .step_by(n)
+                .fold((0.0, 0usize), |(s, c), v| (s + v * v, c + 1));
+            (s / c.max(1) as f64).sqrt()
+        })
+        .collect()
 }

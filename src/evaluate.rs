@@ -22,6 +22,10 @@ pub struct TransducerErrors {
     pub rms: f64,
     /// E_T^max: the largest |measured − predicted|, m.
     pub max: f64,
+    /// Mean |measured − predicted|, m.
+    pub mean_abs: f64,
+    /// Smallest |measured − predicted|, m.
+    pub min_abs: f64,
 }
 
 /// E_T and E_T^max of model `x` on `data`.
@@ -31,6 +35,8 @@ pub fn transducer_errors(model: &Model, x: &DVector<f64>, data: &Data) -> Transd
     TransducerErrors {
         rms: (e.norm_squared() / n).sqrt(),
         max: e.amax(),
+        mean_abs: e.iter().map(|v| v.abs()).sum::<f64>() / n,
+        min_abs: e.iter().fold(f64::INFINITY, |a, v| a.min(v.abs())),
     }
 }
 

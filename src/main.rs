@@ -1,12 +1,16 @@
 //! The `wirecal` command line.
 
+mod run;
+
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use wirecal::identifiability::{self, Analysis, Priority};
 use wirecal::model::Model;
 use wirecal::poses;
 use wirecal::rig::Rig;
 use wirecal::robot::Robot;
+use wirecal::{scenario, sweep};
 
 #[derive(Parser)]
 #[command(
@@ -21,6 +25,40 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Runs a scenario headless: simulate, record, identify, report (the embedded default when no file is given).
+    Run {
+        /// Scenario TOML file (default: the embedded default scenario).
+        scenario: Option<PathBuf>,
+        /// Overrides a field, e.g. `--set physics.dt=0.002 --set identification.splits=[50,102]`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Sets the master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder (default: out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+        /// Fewer trials in sweeps (every scenario still runs).
+        #[arg(long)]
+        quick: bool,
+        /// Run only shard K of N of a sweep's trials and write them to the output folder.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+    },
+    /// Merges the shards of a sweep (`wirecal run --shard K/N` outputs) into one report.
+    Merge {
+        /// Shard files (`shard-K-of-N.json`) or folders holding them.
+        inputs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+    },
     /// Which parameters a rig can identify over a pose set: SVD rank, named null space, subset, O1–O5.
     Identifiability {
         /// Robot asset: a built-in name (doghi) or a TOML file.
@@ -63,6 +101,21 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> wirecal::Result<()> {
     match cli.command {
+        Command::Run {
+            scenario,
+            set,
+            seed,
+            out,
+            check,
+            quick,
+            shard,
+        } => {
+            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
+            run::run(&loaded, &out, check, quick, shard)
+        }
+        Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
         Command::Identifiability {
             robot,
             rig,

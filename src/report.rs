@@ -5,6 +5,7 @@
 use crate::calibrate::Split;
 use crate::error::{Error, Result};
 use crate::model::Model;
+use crate::plot;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -33,6 +34,19 @@ pub struct Report {
     pub truth_known: bool,
     /// One entry per calibration/control split.
     pub splits: Vec<Split>,
+    /// Poses that could not be measured, with the reasons.
+    pub infeasible: Vec<InfeasiblePose>,
+}
+
+/// A pose the bench refused to measure.
+#[derive(Debug, Clone, Serialize)]
+pub struct InfeasiblePose {
+    /// Index in the pose set.
+    pub pose: usize,
+    /// Commanded joint angles, rad.
+    pub q: [f64; 6],
+    /// Every reason found.
+    pub reasons: Vec<String>,
 }
 
 impl Report {
@@ -52,6 +66,7 @@ impl Report {
             poses,
             truth_known,
             splits,
+            infeasible: Vec::new(),
         }
     }
 
@@ -149,6 +164,12 @@ impl Report {
                 }
             }
         }
+        if !self.infeasible.is_empty() {
+            let _ = writeln!(s, "\n## Poses not measured ({})\n", self.infeasible.len());
+            for p in &self.infeasible {
+                let _ = writeln!(s, "- pose {}: {}", p.pose, p.reasons.join("; "));
+            }
+        }
         let _ = writeln!(s, "\n## Identifiability (per calibration set)\n");
         for sp in &self.splits {
             let a = &sp.identifiability;
@@ -188,6 +209,83 @@ impl Report {
         std::fs::write(&json, self.json()? + "\n").map_err(|e| Error::io(&json, e))?;
         let md = dir.join("report.md");
         std::fs::write(&md, self.markdown()).map_err(|e| Error::io(&md, e))?;
+        Ok(())
+    }
+
+    /// The plots, by file name: the singular value spectrum, per-sensor
+    /// residuals before and after, and residual ranges per split and estimator
+    /// in the style of Figure 10.
+    pub fn plots(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        let Some(last) = self.splits.last() else {
+            return out;
+        };
+        let a = &last.identifiability;
+        let threshold = a.rtol * a.singular_values.first().copied().unwrap_or(1.0);
+        out.push((
+            "spectrum.svg",
+            plot::spectrum(
+                &format!(
+                    "Singular values, {} parameters, rank {}",
+                    a.names.len(),
+                    a.rank
+                ),
+                &a.singular_values,
+                threshold,
+            ),
+        ));
+        let labels: Vec<String> = (1..=self.sensors).map(|i| format!("S{i}")).collect();
+        let mut series: Vec<(&str, Vec<f64>)> = vec![(
+            "before",
+            last.before_per_sensor.iter().map(|v| v * 1e3).collect(),
+        )];
+        for r in &last.runs {
+            series.push((
+                r.method.label(),
+                r.per_sensor.iter().map(|v| v * 1e3).collect(),
+            ));
+        }
+        out.push((
+            "residuals.svg",
+            plot::bars(
+                &format!(
+                    "RMS residual per sensor, {} calibration poses",
+                    last.calibration_poses
+                ),
+                "RMS residual [mm]",
+                &labels,
+                &series,
+            ),
+        ));
+        let mut ranges = Vec::new();
+        for sp in &self.splits {
+            for r in &sp.runs {
+                let e = r.control.unwrap_or(r.calibration);
+                ranges.push(plot::Range {
+                    label: format!("{} {}", sp.calibration_poses, r.method.label()),
+                    mean: e.mean_abs * 1e3,
+                    min: e.min_abs * 1e3,
+                    max: e.max * 1e3,
+                });
+            }
+        }
+        out.push((
+            "ranges.svg",
+            plot::ranges(
+                "|residual| after calibration: mean and range (control set, else calibration set)",
+                "|residual| [mm]",
+                &ranges,
+            ),
+        ));
+        out
+    }
+
+    /// Writes the plots into `dir`.
+    pub fn write_plots(&self, dir: &Path) -> Result<()> {
+        for (name, svg) in self.plots() {
+            let p = dir.join(name);
+            std::fs::write(&p, svg).map_err(|e| Error::io(&p, e))?;
+        }
         Ok(())
     }
 }

@@ -1,0 +1,274 @@
+//! One direction of flow: scenario → truth → bench → readings → calibration →
+//! report. A sweep runs that flow per configuration and trial, in parallel.
+
+use crate::bench::{Bench, Outcome, Visit};
+use crate::calibrate::{self, Plan, Split};
+use crate::error::{Error, Result};
+use crate::identify::Options;
+use crate::model::Model;
+use crate::poses::{self, Pose};
+use crate::report::{InfeasiblePose, Report};
+use crate::rig::Rig;
+use crate::robot::Robot;
+use crate::scenario::{Loaded, RigSpec, Scenario};
+use crate::truth::Truth;
+use serde::{Deserialize, Serialize};
+
+/// Seeds of the independent random streams of one run, derived from the master seed.
+#[derive(Debug, Clone, Copy)]
+pub struct Seeds {
+    /// The truth draw.
+    pub truth: u64,
+    /// The pose draw.
+    pub poses: u64,
+    /// The bench's per-visit noise.
+    pub bench: u64,
+}
+
+impl Seeds {
+    /// Splits a master seed into streams (SplitMix64 steps, so nearby seeds do not correlate).
+    pub fn from_master(seed: u64) -> Seeds {
+        let mut s = seed;
+        let mut next = || {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        Seeds {
+            truth: next(),
+            poses: next(),
+            bench: next(),
+        }
+    }
+}
+
+/// The nominal model a scenario (or one sweep configuration) describes.
+pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
+    let robot = Robot::load(&loaded.asset(&loaded.scenario.robot.asset))?;
+    let mut r = Rig::load(&loaded.asset(&rig.asset))?;
+    if let Some(n) = rig.sensors {
+        r = r.with_sensors(n)?;
+    }
+    Ok(Model::new(robot, r))
+}
+
+/// What a bench run produced.
+pub struct Simulation {
+    /// The nominal model.
+    pub model: Model,
+    /// The truth (for evaluation only).
+    pub truth: Truth,
+    /// Every visit, the zeroing visit excluded.
+    pub visits: Vec<Visit>,
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Simulated time, s.
+    pub sim_time: f64,
+}
+
+impl Simulation {
+    /// The measured poses and their readings, pose-major; infeasible visits left out.
+    pub fn measurements(&self) -> (Vec<Pose>, Vec<f64>) {
+        let mut poses = Vec::new();
+        let mut readings = Vec::new();
+        for v in &self.visits {
+            if let Some(r) = v.readings() {
+                poses.push(v.q);
+                readings.extend_from_slice(r);
+            }
+        }
+        (poses, readings)
+    }
+
+    /// The visits that could not be measured, with their reasons.
+    pub fn infeasible(&self) -> Vec<InfeasiblePose> {
+        self.visits
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| match &v.outcome {
+                Outcome::Infeasible(reasons) => Some(InfeasiblePose {
+                    pose: k,
+                    q: v.q,
+                    reasons: reasons.iter().map(|r| r.to_string()).collect(),
+                }),
+                Outcome::Measured(_) => None,
+            })
+            .collect()
+    }
+}
+
+/// Draws the truth and the poses, and visits them on the bench.
+/// `sink` sees every sample of every visit (for the recorder and the viewer).
+pub fn simulate(
+    scenario: &Scenario,
+    model: Model,
+    seed: u64,
+    sink: &mut dyn FnMut(&crate::bench::Sample),
+) -> Result<Simulation> {
+    let seeds = Seeds::from_master(seed);
+    let truth = Truth::draw(&model, &scenario.truth.perturbation(), seeds.truth);
+    let poses = poses::uniform(&model.rig.workspace, scenario.poses.count, seeds.poses);
+    let mut bench = Bench::new(&model, &truth, &scenario.physics, seeds.bench)?;
+    let mut visits = Vec::with_capacity(poses.len());
+    for q in &poses {
+        visits.push(bench.visit_sampled(q, sink)?);
+    }
+    Ok(Simulation {
+        steps: bench.steps(),
+        sim_time: bench.time(),
+        model,
+        truth,
+        visits,
+    })
+}
+
+/// The identification plan of a scenario for `model`.
+pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
+    let id = &scenario.identification;
+    Plan {
+        // A split larger than what could be measured shrinks to all measured poses.
+        splits: {
+            let mut s: Vec<usize> = id.splits.iter().map(|&n| n.min(measured)).collect();
+            s.dedup();
+            s
+        },
+        methods: id.algorithms.clone(),
+        priority: id.priority.clone(),
+        rtol: id.rtol,
+        prior_sigma: scenario.truth.perturbation().sigmas(model),
+        noise_sigma: id
+            .noise_mm
+            .map_or(model.rig.hardware.repeatability, |n| n * 1e-3),
+        nr: Options::default(),
+    }
+}
+
+/// Calibrates from a simulation and builds the report.
+pub fn calibrate_simulation(scenario: &Scenario, sim: &Simulation) -> Result<Report> {
+    let (poses, readings) = sim.measurements();
+    if poses.is_empty() {
+        return Err(Error::msg(
+            "no pose could be measured: every visit was infeasible (see the reasons in the log)",
+        ));
+    }
+    let plan = plan(scenario, &sim.model, poses.len());
+    let splits = calibrate::calibrate(
+        &sim.model,
+        &poses,
+        &readings,
+        &plan,
+        Some(&sim.truth.params),
+    )?;
+    let mut report = Report::new(&sim.model, "simulation", poses.len(), splits);
+    report.infeasible = sim.infeasible();
+    Ok(report)
+}
+
+/// The figures of one trial of a sweep.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Trial {
+    /// Configuration index in the sweep.
+    pub config: usize,
+    /// Trial index within the configuration.
+    pub trial: usize,
+    /// Master seed of the trial.
+    pub seed: u64,
+    /// Measured poses.
+    pub poses: usize,
+    /// Sensors of the configuration.
+    pub sensors: usize,
+    /// Per estimator (first split): method label, E_T, E_Spos, E_Srot after (m, m, rad).
+    pub after: Vec<TrialFigures>,
+    /// E_T before calibration, m.
+    pub before_e_t: f64,
+    /// E_Spos before calibration (best fit), m.
+    pub before_e_spos: f64,
+    /// Rank of the identification Jacobian.
+    pub rank: usize,
+}
+
+/// One estimator's figures in a trial.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrialFigures {
+    /// Estimator.
+    pub method: calibrate::Method,
+    /// E_T on the calibration set, m.
+    pub e_t: f64,
+    /// E_Spos (best-fit frames), m.
+    pub e_spos: f64,
+    /// E_Srot (best-fit frames), rad.
+    pub e_srot: f64,
+}
+
+/// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
+pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<Trial> {
+    let sweep = loaded
+        .scenario
+        .sweep
+        .as_ref()
+        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+    let spec = &sweep.configs[config];
+    let model = model(loaded, spec)?;
+    let sim = simulate(&loaded.scenario, model, seed, &mut |_| {})?;
+    let report = calibrate_simulation(&loaded.scenario, &sim)?;
+    Ok(figures(
+        &report.splits[0],
+        config,
+        trial,
+        seed,
+        report.poses,
+        report.sensors,
+    ))
+}
+
+fn figures(
+    split: &Split,
+    config: usize,
+    trial: usize,
+    seed: u64,
+    poses: usize,
+    sensors: usize,
+) -> Trial {
+    let before = split.runs.first().and_then(|r| r.truth);
+    Trial {
+        config,
+        trial,
+        seed,
+        poses,
+        sensors,
+        after: split
+            .runs
+            .iter()
+            .map(|r| TrialFigures {
+                method: r.method,
+                e_t: r.calibration.rms,
+                e_spos: r.truth.map_or(f64::NAN, |t| t.after_aligned.position_rms),
+                e_srot: r.truth.map_or(f64::NAN, |t| t.after_aligned.rotation_rms),
+            })
+            .collect(),
+        before_e_t: split.before_calibration.rms,
+        before_e_spos: before.map_or(f64::NAN, |t| t.before_aligned.position_rms),
+        rank: split.identifiability.rank,
+    }
+}
+
+/// The trial parameters (config, trial, seed) of a sweep, in a fixed order.
+pub fn sweep_jobs(loaded: &Loaded, quick: bool) -> Vec<(usize, usize, u64)> {
+    let Some(sw) = &loaded.scenario.sweep else {
+        return Vec::new();
+    };
+    let trials = if quick {
+        sw.quick_trials.unwrap_or(sw.trials).min(sw.trials)
+    } else {
+        sw.trials
+    };
+    let mut jobs = Vec::new();
+    for c in 0..sw.configs.len() {
+        for t in 0..trials {
+            jobs.push((c, t, loaded.scenario.seed.wrapping_add(t as u64)));
+        }
+    }
+    jobs
+}

@@ -1,0 +1,285 @@
+//! Small, dependency-free SVG plots: deterministic text, no fonts to load.
+
+use std::fmt::Write as _;
+
+const W: f64 = 640.0;
+const H: f64 = 400.0;
+const LEFT: f64 = 80.0;
+const RIGHT: f64 = 20.0;
+const TOP: f64 = 40.0;
+const BOTTOM: f64 = 70.0;
+const COLORS: [&str; 4] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
+
+/// A mean with its range, for Figure-10-style plots.
+#[derive(Debug, Clone)]
+pub struct Range {
+    /// Category label.
+    pub label: String,
+    /// Mean.
+    pub mean: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+/// A y axis, linear or (when the data spans more than two decades) logarithmic.
+struct Axis {
+    lo: f64,
+    hi: f64,
+    log: bool,
+}
+
+impl Axis {
+    fn fit(values: impl Iterator<Item = f64>, zero_based: bool) -> Axis {
+        let v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+        let (mut lo, mut hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        if !lo.is_finite() {
+            return Axis {
+                lo: 0.0,
+                hi: 1.0,
+                log: false,
+            };
+        }
+        let log = lo > 0.0 && hi / lo > 100.0;
+        if log {
+            Axis {
+                lo: lo.log10().floor(),
+                hi: hi.log10().ceil().max(lo.log10().floor() + 1.0),
+                log,
+            }
+        } else {
+            if zero_based {
+                lo = lo.min(0.0);
+            }
+            if hi <= lo {
+                hi = lo + 1.0;
+            }
+            let pad = 0.05 * (hi - lo);
+            Axis {
+                lo: if zero_based && lo >= 0.0 {
+                    0.0
+                } else {
+                    lo - pad
+                },
+                hi: hi + pad,
+                log,
+            }
+        }
+    }
+
+    fn y(&self, v: f64) -> f64 {
+        let t = if self.log {
+            (v.max(1e-300).log10() - self.lo) / (self.hi - self.lo)
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        };
+        TOP + (1.0 - t.clamp(0.0, 1.0)) * (H - TOP - BOTTOM)
+    }
+
+    fn ticks(&self) -> Vec<(f64, String)> {
+        if self.log {
+            (self.lo as i32..=self.hi as i32)
+                .map(|e| (10f64.powi(e), format!("1e{e}")))
+                .collect()
+        } else {
+            (0..=5)
+                .map(|i| {
+                    let v = self.lo + (self.hi - self.lo) * i as f64 / 5.0;
+                    (v, format!("{v:.3}"))
+                })
+                .collect()
+        }
+    }
+}
+
+fn frame(s: &mut String, title: &str, ylabel: &str, axis: &Axis) {
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">
+<rect width="{W}" height="{H}" fill="white"/>
+<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>
+<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>
+<line x1="{LEFT}" y1="{TOP}" x2="{LEFT}" y2="{}" stroke="black"/>
+<line x1="{LEFT}" y1="{}" x2="{}" y2="{}" stroke="black"/>
+"#,
+        W / 2.0,
+        escape(title),
+        (TOP + H - BOTTOM) / 2.0,
+        (TOP + H - BOTTOM) / 2.0,
+        escape(ylabel),
+        H - BOTTOM,
+        H - BOTTOM,
+        W - RIGHT,
+        H - BOTTOM
+    );
+    for (v, label) in axis.ticks() {
+        let y = axis.y(v);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{label}</text>"##,
+            LEFT,
+            W - RIGHT,
+            LEFT - 6.0,
+            y + 4.0
+        );
+    }
+}
+
+fn x_of(i: usize, n: usize) -> f64 {
+    LEFT + (i as f64 + 0.5) * (W - LEFT - RIGHT) / n.max(1) as f64
+}
+
+fn category_labels(s: &mut String, labels: &[String]) {
+    for (i, l) in labels.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
+            x_of(i, labels.len()),
+            H - BOTTOM + 18.0,
+            escape(l)
+        );
+    }
+}
+
+fn escape(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Means as points with their ranges as vertical segments (the paper's Figure 10).
+pub fn ranges(title: &str, ylabel: &str, data: &[Range]) -> String {
+    let axis = Axis::fit(data.iter().flat_map(|r| [r.min, r.max, r.mean]), true);
+    let mut s = String::new();
+    frame(&mut s, title, ylabel, &axis);
+    for (i, r) in data.iter().enumerate() {
+        let x = x_of(i, data.len());
+        let _ = writeln!(
+            s,
+            r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="{}" stroke-width="2"/><circle cx="{x:.1}" cy="{:.1}" r="4" fill="{}"/>"#,
+            axis.y(r.min),
+            axis.y(r.max),
+            COLORS[0],
+            axis.y(r.mean),
+            COLORS[0]
+        );
+    }
+    category_labels(
+        &mut s,
+        &data.iter().map(|r| r.label.clone()).collect::<Vec<_>>(),
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
+/// Grouped bars: one group per label, one bar per series (e.g. residuals before and after).
+pub fn bars(title: &str, ylabel: &str, labels: &[String], series: &[(&str, Vec<f64>)]) -> String {
+    let axis = Axis::fit(series.iter().flat_map(|(_, v)| v.iter().cloned()), true);
+    let mut s = String::new();
+    frame(&mut s, title, ylabel, &axis);
+    let group = (W - LEFT - RIGHT) / labels.len().max(1) as f64;
+    let bar = 0.8 * group / series.len().max(1) as f64;
+    for (k, (_, values)) in series.iter().enumerate() {
+        for (i, v) in values.iter().enumerate() {
+            let x = LEFT + i as f64 * group + 0.1 * group + k as f64 * bar;
+            let y = axis.y(*v);
+            let _ = writeln!(
+                s,
+                r#"<rect x="{x:.1}" y="{y:.1}" width="{:.1}" height="{:.1}" fill="{}"/>"#,
+                bar * 0.95,
+                (H - BOTTOM - y).max(0.0),
+                COLORS[k % COLORS.len()]
+            );
+        }
+    }
+    category_labels(&mut s, labels);
+    for (k, (name, _)) in series.iter().enumerate() {
+        let x = LEFT + 10.0 + 140.0 * k as f64;
+        let _ = writeln!(
+            s,
+            r#"<rect x="{x:.1}" y="{}" width="12" height="12" fill="{}"/><text x="{:.1}" y="{}">{}</text>"#,
+            H - 30.0,
+            COLORS[k % COLORS.len()],
+            x + 16.0,
+            H - 20.0,
+            escape(name)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// A descending spectrum on a log axis, with the rank threshold as a line.
+pub fn spectrum(title: &str, values: &[f64], threshold: f64) -> String {
+    let floor = values
+        .iter()
+        .cloned()
+        .filter(|v| *v > 0.0)
+        .fold(threshold, f64::min);
+    let axis = Axis {
+        lo: floor.max(1e-300).log10().floor(),
+        hi: values
+            .iter()
+            .cloned()
+            .fold(threshold, f64::max)
+            .log10()
+            .ceil(),
+        log: true,
+    };
+    let axis = if axis.hi <= axis.lo {
+        Axis {
+            hi: axis.lo + 1.0,
+            ..axis
+        }
+    } else {
+        axis
+    };
+    let mut s = String::new();
+    frame(&mut s, title, "singular value (column-scaled)", &axis);
+    let n = values.len();
+    let mut path = String::new();
+    for (i, v) in values.iter().enumerate() {
+        let _ = write!(
+            path,
+            "{}{:.1},{:.1}",
+            if i == 0 { "M" } else { " L" },
+            x_of(i, n),
+            axis.y(v.max(10f64.powf(axis.lo)))
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<path d="{path}" fill="none" stroke="{}"/>"#,
+        COLORS[0]
+    );
+    for (i, v) in values.iter().enumerate() {
+        let color = if *v > threshold { COLORS[0] } else { COLORS[1] };
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="{color}"/>"#,
+            x_of(i, n),
+            axis.y(v.max(10f64.powf(axis.lo)))
+        );
+    }
+    let y = axis.y(threshold);
+    let _ = writeln!(
+        s,
+        r##"<line x1="{LEFT}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#d62728" stroke-dasharray="4 3"/><text x="{}" y="{:.1}" text-anchor="end" fill="#d62728">rank tolerance</text>"##,
+        W - RIGHT,
+        W - RIGHT - 4.0,
+        y - 4.0
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">index (1..{n})</text>"#,
+        W / 2.0,
+        H - BOTTOM + 36.0
+    );
+    s.push_str("</svg>\n");
+    s
+}

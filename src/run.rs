@@ -1,0 +1,248 @@
+//! The `run` and `merge` commands: outputs, progress and the `--check` verdict.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use wirecal::error::{Error, Result};
+use wirecal::expect::{self, Verdict};
+use wirecal::pipeline;
+use wirecal::scenario::{self, Loaded};
+use wirecal::sweep::{self, Shard};
+
+/// Runs a loaded scenario into `out`.
+pub fn run(
+    loaded: &Loaded,
+    out: &Path,
+    check: bool,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> Result<()> {
+    if loaded.scenario.sweep.is_some() {
+        return run_sweep(loaded, out, check, quick, shard);
+    }
+    if shard.is_some() {
+        return Err(Error::msg("--shard needs a scenario with a [sweep]"));
+    }
+    let s = &loaded.scenario;
+    let model = pipeline::model(loaded, &s.rig)?;
+    eprintln!(
+        "wirecal: scenario `{}`: {} poses on rig `{}` ({} sensors), seed {}",
+        s.name,
+        s.poses.count,
+        model.rig.name,
+        model.n_sensors(),
+        s.seed
+    );
+    let sim = pipeline::simulate(s, model, s.seed, &mut |_| {})?;
+    let report = pipeline::calibrate_simulation(s, &sim)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    report.write(out)?;
+    if s.outputs.plots {
+        report.write_plots(out)?;
+    }
+    eprintln!(
+        "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
+        report.poses,
+        s.poses.count,
+        sim.steps,
+        sim.sim_time,
+        out.join("report.md").display()
+    );
+    for sp in &report.splits {
+        for r in &sp.runs {
+            eprintln!(
+                "  {}/{} {:<4} E_T {:.4} -> {:.4} mm{}",
+                sp.calibration_poses,
+                sp.control_poses,
+                r.method.label(),
+                sp.before_calibration.rms * 1e3,
+                r.calibration.rms * 1e3,
+                r.control.map_or(String::new(), |c| format!(
+                    " (control {:.4} mm)",
+                    c.rms * 1e3
+                ))
+            );
+        }
+    }
+    let verdicts = expect::check_report(&s.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+fn progress(len: usize) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    // Silent in CI and when stderr is not a terminal.
+    if std::env::var_os("CI").is_some() || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials, {elapsed} elapsed, ETA {eta}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn run_sweep(
+    loaded: &Loaded,
+    out: &Path,
+    check: bool,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> Result<()> {
+    let all = pipeline::sweep_jobs(loaded, quick);
+    let jobs: Vec<_> = match shard {
+        Some((k, n)) => all
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k - 1)
+            .map(|(_, j)| *j)
+            .collect(),
+        None => all.clone(),
+    };
+    eprintln!(
+        "wirecal: sweep `{}`: {} trials{}{}",
+        loaded.scenario.name,
+        jobs.len(),
+        if quick { " (quick)" } else { "" },
+        shard.map_or(String::new(), |(k, n)| format!(
+            ", shard {k}/{n} of {}",
+            all.len()
+        ))
+    );
+    let bar = progress(jobs.len());
+    let trials: Vec<pipeline::Trial> = jobs
+        .par_iter()
+        .map(|&(c, t, seed)| {
+            let r = pipeline::trial(loaded, c, t, seed);
+            bar.inc(1);
+            r
+        })
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    if let Some((k, n)) = shard {
+        let file = Shard {
+            schema: "wirecal.shard/1".into(),
+            scenario: loaded.text.clone(),
+            shard: k,
+            shards: n,
+            quick,
+            trials,
+        };
+        let p = out.join(format!("shard-{k}-of-{n}.json"));
+        let text = serde_json::to_string_pretty(&file)
+            .map_err(|e| Error::msg(format!("shard JSON encoding failed: {e}")))?;
+        std::fs::write(&p, text + "\n").map_err(|e| Error::io(&p, e))?;
+        eprintln!(
+            "wirecal: wrote {}; merge all shards with `wirecal merge`",
+            p.display()
+        );
+        return Ok(());
+    }
+    let report = sweep::aggregate(&loaded.scenario, trials)?;
+    report.write(out)?;
+    eprintln!("wirecal: wrote {}", out.join("report.md").display());
+    let verdicts = expect::check_sweep(&loaded.scenario.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+/// Merges shard files into one sweep report.
+pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Error::io(p, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("shard-") && n.ends_with(".json"))
+                })
+                .collect();
+            found.sort();
+            files.extend(found);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    if files.is_empty() {
+        return Err(Error::msg(
+            "merge: expected shard files (shard-K-of-N.json) or folders holding them",
+        ));
+    }
+    let mut shards = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).map_err(|e| Error::io(f, e))?;
+        let s: Shard = serde_json::from_str(&text).map_err(|e| {
+            Error::at(
+                f,
+                format!("line {}, column {}", e.line(), e.column()),
+                format!("expected a wirecal shard file: {e}"),
+            )
+        })?;
+        if s.schema != "wirecal.shard/1" {
+            return Err(Error::at(
+                f,
+                "schema",
+                format!("expected wirecal.shard/1, found {}", s.schema),
+            ));
+        }
+        shards.push((f.clone(), s));
+    }
+    let (first_path, first) = shards[0].clone();
+    for (p, s) in &shards[1..] {
+        if s.scenario != first.scenario || s.shards != first.shards || s.quick != first.quick {
+            return Err(Error::at(
+                p,
+                "scenario",
+                format!(
+                    "expected the same scenario, shard count and mode as {}",
+                    first_path.display()
+                ),
+            ));
+        }
+    }
+    let loaded = scenario::load_text(&first_path, &first.scenario)?;
+    let mut have: Vec<usize> = shards.iter().map(|(_, s)| s.shard).collect();
+    have.sort_unstable();
+    have.dedup();
+    let missing: Vec<usize> = (1..=first.shards).filter(|k| !have.contains(k)).collect();
+    if !missing.is_empty() {
+        return Err(Error::msg(format!(
+            "merge: shards {missing:?} of {} are missing; expected all of them",
+            first.shards
+        )));
+    }
+    let trials = shards.into_iter().flat_map(|(_, s)| s.trials).collect();
+    let report = sweep::aggregate(&loaded.scenario, trials)?;
+    report.write(out)?;
+    eprintln!(
+        "wirecal: merged {} shards into {}",
+        first.shards,
+        out.join("report.md").display()
+    );
+    let verdicts = expect::check_sweep(&loaded.scenario.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
+    if verdicts.is_empty() {
+        return Ok(());
+    }
+    let text: Vec<String> = verdicts.iter().map(Verdict::describe).collect();
+    for t in &text {
+        eprintln!("  {t}");
+    }
+    let p = out.join("expectations.txt");
+    std::fs::write(&p, text.join("\n") + "\n").map_err(|e| Error::io(&p, e))?;
+    let missed = verdicts.iter().filter(|v| !v.ok).count();
+    if check && missed > 0 {
+        return Err(Error::msg(format!(
+            "{missed} of {} expectations missed",
+            verdicts.len()
+        )));
+    }
+    Ok(())
+}
