@@ -1,0 +1,165 @@
+//! `wirecal run` and `wirecal merge` end to end, as a user runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wirecal-run-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn wirecal(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args(args)
+        .env("CI", "true")
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const SMALL: &str = r#"
+name = "small"
+seed = 3
+[rig]
+asset = "isotropic"
+[poses]
+count = 14
+[identification]
+algorithms = ["nr", "ekf"]
+splits = [10, 14]
+[outputs]
+plots = true
+[[expect]]
+index = "E_T"
+algorithm = "nr"
+split = 14
+max = 1.0
+[[expect]]
+index = "E_T"
+stage = "before"
+split = 14
+min = 1e6
+"#;
+
+#[test]
+fn a_run_is_deterministic_and_check_reports_what_was_missed() {
+    let dir = tmp("det");
+    let scn = dir.join("small.toml");
+    std::fs::write(&scn, SMALL).unwrap();
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let s = scn.to_str().unwrap();
+    let (ok, err) = wirecal(&["run", s, "--out", a.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let (ok, _) = wirecal(&["run", s, "--out", b.to_str().unwrap()]);
+    assert!(ok);
+    for f in [
+        "report.json",
+        "report.md",
+        "spectrum.svg",
+        "residuals.svg",
+        "ranges.svg",
+    ] {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between two runs");
+    }
+    // The second expectation cannot hold; --check must fail and say which and by how much.
+    let (ok, err) = wirecal(&["run", s, "--out", a.to_str().unwrap(), "--check"]);
+    assert!(!ok);
+    assert!(
+        err.contains("MISSED  E_T [mm] before") && err.contains("under"),
+        "{err}"
+    );
+    assert!(err.contains("ok      E_T [mm] after N-R"), "{err}");
+    assert!(err.contains("1 of 2 expectations missed"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["splits"].as_array().unwrap().len(), 2);
+    // Another seed gives another truth.
+    let (ok, _) = wirecal(&["run", s, "--seed", "4", "--out", b.to_str().unwrap()]);
+    assert!(ok);
+    assert_ne!(
+        std::fs::read(a.join("report.json")).unwrap(),
+        std::fs::read(b.join("report.json")).unwrap()
+    );
+}
+
+const SWEEP: &str = r#"
+name = "tiny-sweep"
+seed = 11
+[poses]
+count = 10
+[physics]
+ideal = true
+[identification]
+algorithms = ["nr"]
+splits = [10]
+[sweep]
+configs = [{ asset = "portal", sensors = 2 }, { asset = "isotropic" }]
+trials = 3
+quick_trials = 2
+[[expect]]
+index = "E_Spos"
+config = { asset = "isotropic" }
+over_trials = "max"
+max = 1e-3
+"#;
+
+fn report(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn shards_merge_into_the_unsharded_sweep() {
+    let dir = tmp("sweep");
+    let scn = dir.join("sweep.toml");
+    std::fs::write(&scn, SWEEP).unwrap();
+    let s = scn.to_str().unwrap();
+    let whole = dir.join("whole");
+    let (ok, err) = wirecal(&["run", s, "--out", whole.to_str().unwrap(), "--check"]);
+    assert!(ok, "{err}");
+    let parts = dir.join("parts");
+    for k in ["1/2", "2/2"] {
+        let (ok, err) = wirecal(&["run", s, "--shard", k, "--out", parts.to_str().unwrap()]);
+        assert!(ok, "{err}");
+    }
+    let merged = dir.join("merged");
+    let (ok, err) = wirecal(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+        "--check",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(report(&whole), report(&merged));
+    let r = report(&whole);
+    assert_eq!(r["trials"].as_array().unwrap().len(), 6);
+    assert_eq!(r["configs"][0]["sensors"], 2);
+    assert!(
+        std::fs::read_to_string(whole.join("e_spos.svg"))
+            .unwrap()
+            .starts_with("<svg")
+    );
+    // Quick mode cuts trials, not configurations.
+    let quick = dir.join("quick");
+    let (ok, _) = wirecal(&["run", s, "--quick", "--out", quick.to_str().unwrap()]);
+    assert!(ok);
+    assert_eq!(report(&quick)["trials"].as_array().unwrap().len(), 4);
+    // A missing shard is named.
+    std::fs::remove_file(parts.join("shard-2-of-2.json")).unwrap();
+    let (ok, err) = wirecal(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("shards [2] of 2 are missing"), "{err}");
+}

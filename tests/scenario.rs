@@ -1,0 +1,87 @@
+//! Scenario files: loading, overrides, validation.
+
+use std::path::Path;
+use wirecal::scenario;
+
+fn write(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("wirecal-scn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn the_default_and_every_shipped_scenario_load() {
+    let d = scenario::load(None, &[], None).unwrap();
+    assert_eq!(d.scenario.name, "default");
+    assert_eq!(d.scenario.poses.count, 102);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            scenario::load(Some(&p), &[], None).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 1);
+}
+
+#[test]
+fn unknown_keys_and_bad_values_name_file_line_and_column() {
+    let p = write("typo.toml", "name = \"t\"\n[poses]\ncout = 5\n");
+    let e = scenario::load(Some(&p), &[], None).unwrap_err().to_string();
+    assert!(
+        e.contains("typo.toml: line 3, column 1") && e.contains("unknown field `cout`"),
+        "{e}"
+    );
+    let p = write("type.toml", "name = \"t\"\n[physics]\ndt = \"fast\"\n");
+    let e = scenario::load(Some(&p), &[], None).unwrap_err().to_string();
+    assert!(e.contains("line 3") && e.contains("expected"), "{e}");
+    let p = write(
+        "split.toml",
+        "name = \"t\"\n[poses]\ncount = 10\n[identification]\nsplits = [20]\n",
+    );
+    let e = scenario::load(Some(&p), &[], None).unwrap_err().to_string();
+    assert!(
+        e.contains("identification.splits") && e.contains("1..=10"),
+        "{e}"
+    );
+    let p = write(
+        "expect.toml",
+        "name = \"t\"\n[[expect]]\nindex = \"E_X\"\nmax = 1.0\n",
+    );
+    let e = scenario::load(Some(&p), &[], None).unwrap_err().to_string();
+    assert!(e.contains("expect[0]") && e.contains("E_X"), "{e}");
+}
+
+#[test]
+fn overrides_and_seed_apply_and_are_recorded() {
+    let d = scenario::load(
+        None,
+        &[
+            "physics.dt=0.002".into(),
+            "identification.splits=[40, 102]".into(),
+            "rig.asset=portal".into(),
+        ],
+        Some(7),
+    )
+    .unwrap();
+    assert_eq!(d.scenario.physics.dt, 0.002);
+    assert_eq!(d.scenario.identification.splits, vec![40, 102]);
+    assert_eq!(d.scenario.rig.asset, "portal");
+    assert_eq!(d.scenario.seed, 7);
+    assert!(d.text.contains("seed = 7"), "{}", d.text);
+    let e = scenario::load(None, &["physics.dtt=0.002".into()], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("after --set") && e.contains("unknown field `dtt`"),
+        "{e}"
+    );
+    let e = scenario::load(None, &["nokey".into()], None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected key=value"), "{e}");
+}
