@@ -198,17 +198,28 @@ pub fn ekf(
 }
 
 /// `K = P·Hᵀ·(H·P·Hᵀ + R)⁻¹`.
+///
+/// With noise-free readings `R` is tiny and `H·P·Hᵀ` can lose definiteness to
+/// rounding late in a pass; the pseudo-inverse then drops the directions
+/// already known to rounding instead of failing.
 fn kalman_gain(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<DMatrix<f64>> {
     let pht = cov * h.transpose();
     let mut s = h * &pht;
+    s = (&s + s.transpose()) * 0.5;
     for i in 0..s.nrows() {
         s[(i, i)] += r_var;
     }
-    let chol = s
-        .cholesky()
-        .ok_or_else(|| Error::msg("EKF innovation covariance is not positive definite"))?;
-    // K = P Hᵀ S⁻¹, solved as S Kᵀ = H P.
-    Ok(chol.solve(&pht.transpose()).transpose())
+    if let Some(chol) = s.clone().cholesky() {
+        // K = P Hᵀ S⁻¹, solved as S Kᵀ = H P.
+        return Ok(chol.solve(&pht.transpose()).transpose());
+    }
+    let smax = s.amax();
+    let inv = s.pseudo_inverse(1e-14 * smax).map_err(|e| {
+        Error::msg(format!(
+            "EKF innovation covariance could not be inverted: {e}"
+        ))
+    })?;
+    Ok(pht * inv)
 }
 
 /// Joseph-form covariance update, which stays symmetric positive semi-definite.

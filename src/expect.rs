@@ -44,15 +44,20 @@ impl Verdict {
             (None, Some(b)) => format!("expected ≤ {b}"),
             (None, None) => String::new(),
         };
+        let v = if self.value != 0.0 && self.value.abs() < 1e-3 {
+            format!("{:.3e}", self.value)
+        } else {
+            format!("{:.4}", self.value)
+        };
         if self.ok {
-            format!("ok      {} = {:.4} ({bounds})", self.what, self.value)
+            format!("ok      {} = {v} ({bounds})", self.what)
         } else {
             let by = match (self.min, self.max) {
                 (_, Some(b)) if self.value > b => format!("{:.4} over", self.value - b),
                 (Some(a), _) if self.value < a => format!("{:.4} under", a - self.value),
                 _ => "not a number".into(),
             };
-            format!("MISSED  {} = {:.4} ({bounds}; {by})", self.what, self.value)
+            format!("MISSED  {} = {v} ({bounds}; {by})", self.what)
         }
     }
 }

@@ -8,7 +8,7 @@ use crate::identify::Options;
 use crate::model::Model;
 use crate::poses::{self, Pose};
 use crate::report::{InfeasiblePose, Report};
-use crate::rig::Rig;
+use crate::rig::{Rig, SensorHardware};
 use crate::robot::Robot;
 use crate::scenario::{Loaded, RigSpec, Scenario};
 use crate::truth::Truth;
@@ -51,7 +51,28 @@ pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     if let Some(n) = rig.sensors {
         r = r.with_sensors(n)?;
     }
+    if let Some(overrides) = &rig.hardware {
+        r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
+    }
     Ok(Model::new(robot, r))
+}
+
+/// The rig's sensor hardware with a scenario's `[rig.hardware]` fields laid over it.
+fn hardware_with(
+    base: &SensorHardware,
+    overrides: &toml::Table,
+    scenario: &std::path::Path,
+) -> Result<SensorHardware> {
+    let mut table =
+        toml::Table::try_from(base).map_err(|e| Error::msg(format!("rig.hardware: {e}")))?;
+    for (k, v) in overrides {
+        table.insert(k.clone(), v.clone());
+    }
+    let hw: SensorHardware = table
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::at(scenario, "rig.hardware", e.message()))?;
+    hw.validate(scenario, "rig.hardware")?;
+    Ok(hw)
 }
 
 /// What a bench run produced.
@@ -138,9 +159,15 @@ pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
         priority: id.priority.clone(),
         rtol: id.rtol,
         prior_sigma: scenario.truth.perturbation().sigmas(model),
-        noise_sigma: id
-            .noise_mm
-            .map_or(model.rig.hardware.repeatability, |n| n * 1e-3),
+        // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
+        noise_sigma: id.noise_mm.map_or(
+            if scenario.physics.ideal {
+                0.0
+            } else {
+                model.rig.hardware.repeatability
+            },
+            |n| n * 1e-3,
+        ),
         nr: Options::default(),
     }
 }

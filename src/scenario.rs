@@ -83,6 +83,8 @@ pub struct RigSpec {
     pub asset: String,
     /// Use only the first N sensors (all when absent).
     pub sensors: Option<usize>,
+    /// Overrides of the asset's `[sensor_hardware]` fields (same names and units).
+    pub hardware: Option<toml::Table>,
 }
 
 impl Default for RigSpec {
@@ -90,6 +92,7 @@ impl Default for RigSpec {
         RigSpec {
             asset: "isotropic".into(),
             sensors: None,
+            hardware: None,
         }
     }
 }
