@@ -70,10 +70,19 @@ fn unit(index: &str) -> (&'static str, f64) {
     }
 }
 
-fn pick_split<'a>(splits: &'a [Split], e: &Expectation, i: usize) -> Result<&'a Split> {
+/// The split an expectation names; a split larger than the measured poses
+/// was run on all of them, so it is looked up the same way.
+fn pick_split<'a>(
+    splits: &'a [Split],
+    measured: usize,
+    e: &Expectation,
+    i: usize,
+) -> Result<&'a Split> {
     match e.split {
         None => splits.first(),
-        Some(n) => splits.iter().find(|s| s.calibration_poses == n),
+        Some(n) => splits
+            .iter()
+            .find(|s| s.calibration_poses == n.min(measured)),
     }
     .ok_or_else(|| {
         Error::msg(format!(
@@ -96,7 +105,7 @@ fn pick_run<'a>(split: &'a Split, e: &Expectation, i: usize) -> Result<&'a Run> 
 pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdict>> {
     let mut out = Vec::new();
     for (i, e) in expect.iter().enumerate() {
-        let split = pick_split(&report.splits, e, i)?;
+        let split = pick_split(&report.splits, report.poses, e, i)?;
         let (u, scale) = unit(&e.index);
         let before = e.stage == "before";
         let control = e.set == "control";
