@@ -58,6 +58,48 @@ pub fn parse_toml<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) -> Resu
     })
 }
 
+/// Where a dotted key path (`identification.splits`, `joint[1].range_deg`,
+/// `ground[0].xyz[1]`) sits in a TOML text: 1-based line and column of its value.
+pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    use toml::de::{DeTable, DeValue};
+    let root = DeTable::parse(text).ok()?;
+    let mut table: &DeTable = root.get_ref();
+    let mut span = None;
+    let segments: Vec<&str> = path.split('.').collect();
+    for (n, seg) in segments.iter().enumerate() {
+        let (name, indices) = match seg.find('[') {
+            Some(i) => (&seg[..i], &seg[i..]),
+            None => (*seg, ""),
+        };
+        let mut value = table.get(name)?;
+        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            let i: usize = idx.parse().ok()?;
+            match value.get_ref() {
+                DeValue::Array(a) => value = a.get(i)?,
+                _ => return None,
+            }
+        }
+        span = Some(value.span());
+        if n + 1 < segments.len() {
+            match value.get_ref() {
+                DeValue::Table(t) => table = t,
+                _ => return None,
+            }
+        }
+    }
+    span.map(|s| line_col(text, s.start))
+}
+
+/// Adds the line and column of the error's key path, when the text has it.
+pub fn with_location(mut err: Error, text: &str) -> Error {
+    if let Some(place) = &err.place
+        && let Some((line, col)) = locate(text, place)
+    {
+        err.place = Some(format!("{place} (line {line}, column {col})"));
+    }
+    err
+}
+
 /// 1-based line and column of a byte offset.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];

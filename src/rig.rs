@@ -233,6 +233,10 @@ impl Rig {
 
     /// Parses and validates a rig asset.
     pub fn parse(src: &Source) -> Result<Rig> {
+        Rig::parse_raw(src).map_err(|e| assets::with_location(e, &src.text))
+    }
+
+    fn parse_raw(src: &Source) -> Result<Rig> {
         let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
         let path = &src.path;
         assets::finite(path, "home_deg", &raw.home_deg)?;

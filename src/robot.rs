@@ -121,6 +121,10 @@ impl Robot {
 
     /// Parses and validates a robot asset.
     pub fn parse(src: &Source) -> Result<Robot> {
+        Robot::parse_raw(src).map_err(|e| assets::with_location(e, &src.text))
+    }
+
+    fn parse_raw(src: &Source) -> Result<Robot> {
         let raw: RawRobot = assets::parse_toml(&src.path, &src.text)?;
         if raw.joint.len() != JOINTS {
             return Err(Error::at(

@@ -324,7 +324,7 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
     } else {
         toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?
     };
-    validate(&scenario).map_err(|e| e.in_file(&path))?;
+    validate(&scenario).map_err(|e| assets::with_location(e.in_file(&path), &final_text))?;
     Ok(Loaded {
         scenario,
         text: final_text,
