@@ -1,6 +1,7 @@
 //! The `wirecal` command line.
 
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use wirecal::identifiability::{self, Analysis, Priority};
 use wirecal::model::Model;
@@ -48,6 +49,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
+    Replay {
+        /// The log.
+        log: PathBuf,
+        /// Identification algorithm: nr (ekf is not in this build yet).
+        #[arg(long, default_value = "nr")]
+        algorithm: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
+    Import {
+        /// The CSV file.
+        csv: PathBuf,
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long)]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long)]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Wire encoder resolution, metres per count.
+        #[arg(long)]
+        resolution: f64,
+        /// The log to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -90,6 +122,44 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             } else {
                 print_analysis(&model, &analysis);
             }
+            Ok(())
+        }
+        Command::Replay {
+            log,
+            algorithm,
+            out,
+        } => {
+            let report = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            for w in &report.warnings {
+                eprintln!("wirecal: warning: {w}");
+            }
+            println!(
+                "{} poses from {} samples; E_T {:.4} mm → {:.6} mm; {}",
+                report.windows.len(),
+                report.samples,
+                report.before.rms * 1e3,
+                report.after.rms * 1e3,
+                report.summary.termination.describe()
+            );
+            println!("wrote {}/report.json and report.md", out.display());
+            Ok(())
+        }
+        Command::Import {
+            csv,
+            robot,
+            rig,
+            sensors,
+            resolution,
+            output,
+        } => {
+            let s =
+                wirecal::import::import_command(&csv, &robot, &rig, sensors, resolution, &output)?;
+            println!(
+                "wrote {}: {} samples, {} stationary windows",
+                output.display(),
+                s.rows,
+                s.windows
+            );
             Ok(())
         }
     }

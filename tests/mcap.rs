@@ -1,0 +1,600 @@
+//! The log path: record, replay, import, and logs that are cut, damaged or wrong.
+
+use nalgebra::DVector;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+use wirecal::identifiability::{self, Priority};
+use wirecal::identify::{self, Data, Options};
+use wirecal::import;
+use wirecal::model::Model;
+use wirecal::poses::{self, Pose};
+use wirecal::recorder::{
+    self, Origin, Recorder, RunMetadata, SampleRecord, asset_sources, record_model_run, schema_for,
+    topic,
+};
+use wirecal::replay::{self, Algorithm, WindowOptions};
+use wirecal::truth::{self, Perturbation};
+
+struct Run {
+    bytes: Vec<u8>,
+    model: Model,
+    x: DVector<f64>,
+    poses: Vec<Pose>,
+    readings: Vec<f64>,
+}
+
+fn meta(origin: Origin) -> RunMetadata {
+    let (robot, rig) = asset_sources("doghi", "isotropic").unwrap();
+    RunMetadata::new(origin, &robot, &rig, 6, 100.0)
+}
+
+/// A model-generated run: `n` poses, moves and dwells of `move_s` and `dwell_s`.
+fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), &meta(Origin::Bench), true).unwrap();
+    let model = rec.model().clone();
+    let x = truth::draw(&model, &Perturbation::DEFAULT, seed);
+    let set = poses::uniform(&model.rig.workspace, n, seed);
+    rec.truth_params(&x).unwrap();
+    let readings = record_model_run(
+        &mut rec,
+        &x,
+        &model.rig.home,
+        &set,
+        (move_s, dwell_s, 100.0),
+    )
+    .unwrap();
+    Run {
+        bytes: rec.finish().unwrap().into_inner(),
+        model,
+        x,
+        poses: set,
+        readings,
+    }
+}
+
+fn read(bytes: &[u8]) -> wirecal::Result<replay::Replay> {
+    Ok(replay::windows(
+        replay::read_log(bytes, Path::new("test.mcap"))?,
+        &WindowOptions::default(),
+    ))
+}
+
+/// End offsets of the chunks; chunk 0 holds the metadata, chunk k ≥ 1 pose k − 1.
+fn chunk_ends(bytes: &[u8]) -> Vec<u64> {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let mut ends: Vec<u64> = summary
+        .chunk_indexes
+        .iter()
+        .map(|c| c.chunk_start_offset + c.chunk_length)
+        .collect();
+    ends.sort();
+    ends
+}
+
+#[test]
+fn replay_reproduces_direct_identification_to_the_bit() {
+    let run = model_run(102, 0.5, 0.5, 3);
+    let r = read(&run.bytes).unwrap();
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    assert_eq!(r.poses.len(), 102);
+    for (a, b) in r.poses.iter().zip(&run.poses) {
+        for j in 0..6 {
+            assert_eq!(a[j].to_bits(), b[j].to_bits());
+        }
+    }
+    for (a, b) in r.readings.iter().zip(&run.readings) {
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+    // The run's own identification, straight from its poses and readings.
+    let model = &run.model;
+    let priority = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
+    let analysis = identifiability::analyse(
+        model,
+        &model.nominal_params(),
+        &run.poses,
+        &priority,
+        identifiability::RTOL,
+    )
+    .unwrap();
+    let data = Data {
+        poses: &run.poses,
+        readings: &run.readings,
+    };
+    let direct =
+        identify::newton_raphson(model, &data, &analysis.selected, &Options::default()).unwrap();
+    let (replayed, report) =
+        replay::identify_replay(&r, Algorithm::Nr, "test.mcap", &WindowOptions::default()).unwrap();
+    assert_eq!(direct.subset, replayed.subset);
+    for (a, b) in direct.params.iter().zip(replayed.params.iter()) {
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+    for (a, b) in direct.std_dev.iter().zip(replayed.std_dev.iter()) {
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+    assert_eq!(
+        direct.summary.final_cost().to_bits(),
+        replayed.summary.final_cost().to_bits()
+    );
+    // Noise-free readings of the truth: the fit is exact and the gripper matches once aligned.
+    assert!(report.after.rms < 1e-12, "E_T after {}", report.after.rms);
+    let t = report.truth.unwrap();
+    assert!(
+        t.estimate_aligned.position_rms < 1e-9,
+        "{:?}",
+        t.estimate_aligned
+    );
+    assert!(t.nominal_raw.position_rms > 1e-4);
+    assert_eq!(r.log.truth.as_ref().unwrap(), &run.x);
+}
+
+#[test]
+fn same_inputs_give_the_same_bytes() {
+    let a = model_run(5, 0.3, 0.3, 7);
+    let b = model_run(5, 0.3, 0.3, 7);
+    assert_eq!(a.bytes, b.bytes);
+    let c = model_run(5, 0.3, 0.3, 8);
+    assert_ne!(a.bytes, c.bytes);
+}
+
+#[test]
+fn the_summary_counts_match_the_messages_and_chunks_end_at_dwells() {
+    let run = model_run(4, 0.3, 0.3, 1);
+    let summary = mcap::Summary::read(&run.bytes).unwrap().unwrap();
+    let stats = summary.stats.unwrap();
+    let mut counted: BTreeMap<String, u64> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&run.bytes).unwrap() {
+        let m = m.unwrap();
+        serde_json::from_slice::<serde_json::Value>(&m.data).unwrap();
+        *counted.entry(m.channel.topic.clone()).or_insert(0) += 1;
+    }
+    for (id, n) in &stats.channel_message_counts {
+        assert_eq!(counted[&summary.channels[id].topic], *n);
+    }
+    // 29 move + 30 dwell samples per pose, 8 messages each with truth, plus markers.
+    assert_eq!(counted[topic::JOINT_ENCODER], 4 * 59);
+    assert_eq!(counted[topic::POSE_MARKER], 8);
+    assert_eq!(counted[topic::METADATA], 1);
+    assert_eq!(counted[topic::TRUTH_PARAMS], 1);
+    assert_eq!(summary.chunk_indexes.len(), 5);
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
+    }
+    for (_, s) in summary.schemas.iter() {
+        assert_eq!(s.encoding, "jsonschema");
+        let v: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
+        assert_eq!(v["title"], s.name.as_str());
+    }
+    let names: Vec<&str> = summary.schemas.values().map(|s| s.name.as_str()).collect();
+    assert!(names.contains(&"foxglove.FrameTransforms"));
+    assert!(names.contains(&"foxglove.SceneUpdate"));
+}
+
+#[test]
+fn a_cut_log_yields_every_pose_recorded_whole_before_the_cut() {
+    let run = model_run(12, 0.3, 0.3, 2);
+    let ends = chunk_ends(&run.bytes);
+    assert_eq!(ends.len(), 13);
+    let mut rng = StdRng::seed_from_u64(11);
+    let mut cuts: Vec<usize> = (0..300)
+        .map(|_| rng.random_range(0..run.bytes.len()))
+        .collect();
+    for &e in &ends {
+        cuts.extend([e as usize - 1, e as usize, e as usize + 1]);
+    }
+    cuts.extend([0, 1, 8, run.bytes.len() - 1]);
+    for cut in cuts {
+        let expected = ends[1..].iter().filter(|&&e| e as usize <= cut).count();
+        match read(&run.bytes[..cut]) {
+            Ok(r) => {
+                assert!(
+                    cut >= ends[0] as usize,
+                    "cut {cut} inside the metadata chunk read Ok"
+                );
+                assert_eq!(
+                    r.poses.len(),
+                    expected,
+                    "cut at byte {cut}: {:?}",
+                    r.warnings
+                );
+                assert!(!r.warnings.is_empty(), "cut at {cut} gave no warning");
+            }
+            Err(e) => {
+                assert!(cut < ends[0] as usize, "cut {cut}: {e}");
+                assert!(e.to_string().contains("/run/metadata"), "{e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
+    let run = model_run(12, 0.3, 0.3, 4);
+    let ends = chunk_ends(&run.bytes);
+    let full = read(&run.bytes).unwrap().poses.len();
+    assert_eq!(full, 12);
+    let mut rng = StdRng::seed_from_u64(5);
+    let mut crc_warnings = 0;
+    for _ in 0..400 {
+        let mut b = run.bytes.clone();
+        let at = rng.random_range(0..b.len());
+        b[at] ^= 1 << rng.random_range(0..8u32);
+        let before = ends[1..].iter().filter(|&&e| e as usize <= at).count();
+        match read(&b) {
+            Ok(r) => {
+                let n = r.poses.len();
+                assert!(n >= before && n <= full, "flip at {at}: {n} poses");
+                if n < full {
+                    assert!(!r.warnings.is_empty(), "flip at {at} lost poses silently");
+                }
+                if r.warnings.iter().any(|w| w.to_lowercase().contains("crc")) {
+                    crc_warnings += 1;
+                }
+            }
+            Err(e) => assert!(at < ends[0] as usize, "flip at {at}: {e}"),
+        }
+    }
+    assert!(crc_warnings > 100, "only {crc_warnings} CRC warnings");
+    // A flip in the middle of pose 2's chunk: poses 0 and 1 survive, with a CRC warning.
+    let summary = mcap::Summary::read(&run.bytes).unwrap().unwrap();
+    let mut idx = summary.chunk_indexes.clone();
+    idx.sort_by_key(|c| c.chunk_start_offset);
+    let c = &idx[3];
+    let mut b = run.bytes.clone();
+    b[(c.chunk_start_offset + c.chunk_length / 2) as usize] ^= 0x10;
+    let r = read(&b).unwrap();
+    assert_eq!(r.poses.len(), 2);
+    assert!(
+        r.warnings[0].starts_with("stopped reading: ")
+            && r.warnings[0].contains("the records after it were skipped"),
+        "{:?}",
+        r.warnings
+    );
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("the summary counts") && w.contains("/wire/length")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+/// A hand-written log: metadata, then the given (topic, schema) channels and messages.
+fn raw_log(channels: &[(&str, &str)], messages: &[(usize, u64, String)]) -> Vec<u8> {
+    let mut w = mcap::Writer::with_options(
+        Cursor::new(Vec::new()),
+        mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)),
+    )
+    .unwrap();
+    let none = BTreeMap::new();
+    let mut ids = Vec::new();
+    let all: Vec<(&str, &str)> = std::iter::once((topic::METADATA, "wirecal.RunMetadata"))
+        .chain(channels.iter().copied())
+        .collect();
+    for (t, s) in &all {
+        let sid = w
+            .add_schema(s, "jsonschema", schema_for(s).as_bytes())
+            .unwrap();
+        ids.push(w.add_channel(sid, t, "json", &none).unwrap());
+    }
+    let m = serde_json::to_vec(&meta(Origin::Import)).unwrap();
+    let h = |channel_id, sequence, log_time| mcap::records::MessageHeader {
+        channel_id,
+        sequence,
+        log_time,
+        publish_time: log_time,
+    };
+    w.write_to_known_channel(&h(ids[0], 1, 0), &m).unwrap();
+    let mut seq = vec![0u32; ids.len()];
+    for (c, t, data) in messages {
+        seq[c + 1] += 1;
+        w.write_to_known_channel(&h(ids[c + 1], seq[c + 1], *t), data.as_bytes())
+            .unwrap();
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
+
+fn joint(q: &Pose) -> String {
+    serde_json::to_string(&recorder::JointState {
+        t_s: 0.0,
+        position_rad: q.to_vec(),
+    })
+    .unwrap()
+}
+
+fn lengths(r: &[f64]) -> String {
+    serde_json::to_string(&recorder::WireLength {
+        t_s: 0.0,
+        length_m: r.iter().map(|v| v.is_finite().then_some(*v)).collect(),
+    })
+    .unwrap()
+}
+
+#[test]
+fn missing_channels_and_wrong_schemas_are_named() {
+    let q = [0.1; 6];
+    let only_joints = raw_log(
+        &[(topic::JOINT_ENCODER, "wirecal.JointState")],
+        &[(0, 1, joint(&q))],
+    );
+    let e = read(&only_joints).unwrap_err().to_string();
+    assert!(
+        e.contains("channel /wire/length") && e.contains("no such channel"),
+        "{e}"
+    );
+    let wrong = raw_log(
+        &[
+            (topic::JOINT_ENCODER, "wirecal.WireLength"),
+            (topic::WIRE_LENGTH, "wirecal.WireLength"),
+        ],
+        &[],
+    );
+    let e = read(&wrong).unwrap_err().to_string();
+    assert!(
+        e.contains("channel /joint/encoder")
+            && e.contains("expected schema `wirecal.JointState`")
+            && e.contains("found schema `wirecal.WireLength`"),
+        "{e}"
+    );
+    let no_metadata = {
+        let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
+        w.finish().unwrap();
+        w.into_inner().into_inner()
+    };
+    let e = read(&no_metadata).unwrap_err().to_string();
+    assert!(e.contains("no run metadata"), "{e}");
+    let e = read(b"not an mcap file at all").unwrap_err().to_string();
+    assert!(e.contains("no run metadata"), "{e}");
+}
+
+/// Messages for two dwells of 20 samples at 100 Hz with a move between.
+fn two_dwells(model: &Model) -> (Vec<(usize, u64, String)>, [Pose; 2], [Vec<f64>; 2]) {
+    let x = model.nominal_params();
+    let qa = [0.1, -0.2, 0.1, 0.3, 0.4, 0.2];
+    let qb = [0.3, -0.1, 0.0, 0.2, 0.5, -0.2];
+    let ra = wirecal::kinematics::readings(model, &x, &qa);
+    let rb = wirecal::kinematics::readings(model, &x, &qb);
+    let mut msgs = Vec::new();
+    let mut t = 0u64;
+    let mut push = |q: &Pose, r: &[f64], msgs: &mut Vec<(usize, u64, String)>| {
+        msgs.push((0, t, joint(q)));
+        msgs.push((1, t, lengths(r)));
+        t += 10_000_000;
+    };
+    for _ in 0..20 {
+        push(&qa, &ra, &mut msgs);
+    }
+    for k in 1..10 {
+        let u = k as f64 / 10.0;
+        let q: Pose = std::array::from_fn(|j| qa[j] + (qb[j] - qa[j]) * u);
+        push(&q, &wirecal::kinematics::readings(model, &x, &q), &mut msgs);
+    }
+    for _ in 0..20 {
+        push(&qb, &rb, &mut msgs);
+    }
+    (msgs, [qa, qb], [ra, rb])
+}
+
+const DATA: &[(&str, &str)] = &[
+    (topic::JOINT_ENCODER, "wirecal.JointState"),
+    (topic::WIRE_LENGTH, "wirecal.WireLength"),
+];
+
+#[test]
+fn out_of_order_messages_are_reordered_with_a_warning() {
+    let model = meta(Origin::Import).model(Path::new("m")).unwrap();
+    let (mut msgs, q, r) = two_dwells(&model);
+    let in_order = read(&raw_log(DATA, &msgs)).unwrap();
+    assert!(in_order.warnings.is_empty(), "{:?}", in_order.warnings);
+    msgs[10..30].reverse();
+    let shuffled = read(&raw_log(DATA, &msgs)).unwrap();
+    assert!(
+        shuffled
+            .warnings
+            .iter()
+            .any(|w| w.contains("out of time order") && w.contains(topic::JOINT_ENCODER)),
+        "{:?}",
+        shuffled.warnings
+    );
+    assert_eq!(shuffled.poses, vec![q[0], q[1]]);
+    assert_eq!(shuffled.readings, [r[0].clone(), r[1].clone()].concat());
+}
+
+#[test]
+fn nan_readings_are_skipped_by_name() {
+    let model = meta(Origin::Import).model(Path::new("m")).unwrap();
+    let (mut msgs, q, r) = two_dwells(&model);
+    // Three NaN samples in the first dwell; every sample of the second.
+    for k in [3, 5, 7] {
+        msgs[2 * k + 1].2 = lengths(&[f64::NAN, 0.1, 0.1, 0.1, 0.1, 0.1]);
+    }
+    for k in 29..49 {
+        msgs[2 * k + 1].2 = lengths(&[0.1, 0.1, f64::NAN, 0.1, 0.1, 0.1]);
+    }
+    let rep = read(&raw_log(DATA, &msgs)).unwrap();
+    assert!(
+        rep.warnings
+            .iter()
+            .any(|w| w.contains("skipped 23 samples with a NaN")),
+        "{:?}",
+        rep.warnings
+    );
+    assert_eq!(rep.poses, vec![q[0]]);
+    assert_eq!(rep.windows[0].samples, 17);
+    assert_eq!(rep.readings, r[0]);
+    // Garbage JSON on a data channel is skipped and named too.
+    msgs[1].2 = "{not json".into();
+    let rep = read(&raw_log(DATA, &msgs)).unwrap();
+    assert!(
+        rep.warnings
+            .iter()
+            .any(|w| w.contains("unreadable messages on /wire/length")),
+        "{:?}",
+        rep.warnings
+    );
+}
+
+#[test]
+fn dwells_marked_unmeasurable_are_left_out() {
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), &meta(Origin::Bench), false).unwrap();
+    let model = rec.model().clone();
+    let x = model.nominal_params();
+    let set = poses::uniform(&model.rig.workspace, 3, 9);
+    let mut t = 0.0;
+    for (i, q) in set.iter().enumerate() {
+        rec.dwell_start(i, t).unwrap();
+        let r = wirecal::kinematics::readings(&model, &x, q);
+        let c: Vec<i64> = r.iter().map(|v| (v * 1e6) as i64).collect();
+        for _ in 0..10 {
+            rec.sample(&SampleRecord {
+                t,
+                q_command: q,
+                q_encoder: q,
+                counts: &c,
+                readings: &r,
+                truth: None,
+            })
+            .unwrap();
+            t += 0.01;
+        }
+        let why = ["wire S3 touches link 4".to_string()];
+        rec.dwell_end(i, t - 0.01, (i == 1).then_some(&why[..]))
+            .unwrap();
+    }
+    let r = read(&rec.finish().unwrap().into_inner()).unwrap();
+    assert_eq!(r.poses, vec![set[0], set[2]]);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("pose 1") && w.contains("wire S3 touches link 4")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+fn csv_of(model: &Model, x: &DVector<f64>, set: &[Pose], res: f64) -> String {
+    let mut s = String::from(
+        "# a real rig's log\nt_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2,c3,c4,c5,c6\n",
+    );
+    let mut t = 0.0;
+    let mut row = |q: &Pose, s: &mut String| {
+        let r = wirecal::kinematics::readings(model, x, q);
+        let qs: Vec<String> = q.iter().map(|v| format!("{}", v.to_degrees())).collect();
+        let cs: Vec<String> = r.iter().map(|v| format!("{}", (v / res).round())).collect();
+        s.push_str(&format!("{t:.2},{},{}\n", qs.join(","), cs.join(",")));
+        t += 0.01;
+    };
+    let mut from = model.rig.home;
+    for q in set {
+        for k in 1..30 {
+            let u = k as f64 / 30.0;
+            let m: Pose = std::array::from_fn(|j| from[j] + (q[j] - from[j]) * u);
+            row(&m, &mut s);
+        }
+        for _ in 0..40 {
+            row(q, &mut s);
+        }
+        from = *q;
+    }
+    s
+}
+
+#[test]
+fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
+    let dir = std::env::temp_dir().join(format!("wirecal-import-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = meta(Origin::Import).model(Path::new("m")).unwrap();
+    let x = truth::draw(&model, &Perturbation::DEFAULT, 5);
+    let set = poses::uniform(&model.rig.workspace, 40, 5);
+    let res = 2e-5;
+    let csv = dir.join("data.csv");
+    std::fs::write(&csv, csv_of(&model, &x, &set, res)).unwrap();
+    let log = dir.join("log.mcap");
+    let s = import::import_command(&csv, "doghi", "isotropic", None, res, &log).unwrap();
+    assert_eq!(s.windows, 40);
+    assert_eq!(s.rows, 40 * 69);
+    let bytes = std::fs::read(&log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    assert!(
+        !topics.iter().any(|t| t.starts_with("/truth")),
+        "{topics:?}"
+    );
+    assert!(topics.contains(&topic::TF) && topics.contains(&topic::WIRE_COUNTS));
+    // One chunk for the metadata, one per stationary window.
+    assert_eq!(summary.chunk_indexes.len(), 41);
+    let out = dir.join("report");
+    let report = replay::replay_command(&log, "nr", &out).unwrap();
+    assert_eq!(report.windows.len(), 40);
+    assert!(report.truth.is_none());
+    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+    // Quantised to 20 µm: the fit leaves the rounding, about res/√12.
+    assert!(report.after.rms < res, "E_T {}", report.after.rms);
+    assert!(report.before.rms > 10.0 * report.after.rms);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["windows"].as_array().unwrap().len(), 40);
+    assert!(
+        std::fs::read_to_string(out.join("report.md"))
+            .unwrap()
+            .contains("| nominal |")
+    );
+    let e = replay::replay_command(&log, "ekf", &out)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not in this build"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_csv_rows_name_the_line_the_column_and_what_was_expected() {
+    let f = Path::new("data.csv");
+    let head = "t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2\n";
+    let ok = "0.0,1,2,3,4,5,6,10,20\n";
+    let cases = [
+        (
+            format!("{head}{ok}0.01,1,2,x,4,5,6,10,20\n"),
+            "data.csv: line 3, column 4 (q3_deg): expected a finite joint angle in deg, found `x`",
+        ),
+        (
+            format!("{head}{ok}0.01,1,2,3,4,5,6,10,2.5\n"),
+            "data.csv: line 3, column 9 (c2): expected an integer count, found `2.5`",
+        ),
+        (
+            format!("{head}{ok}0.0,1,2,3,4,5,6,10,20\n"),
+            "data.csv: line 3, column 1 (t_s): expected a time after the previous row's 0 s, found 0",
+        ),
+        (
+            format!("{head}{ok}0.01,1,2,3\n"),
+            "data.csv: line 3: expected 9 comma-separated fields, found 4",
+        ),
+        (
+            format!("t_s,q1_deg,q2_rad,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2\n{ok}"),
+            "data.csv: line 1, column 3: expected header column `q2_deg`, found `q2_rad`",
+        ),
+        (
+            format!("{head}0.0,1,2,3,4,5,NaN,10,20\n"),
+            "data.csv: line 2, column 7 (q6_deg): expected a finite joint angle in deg, found `NaN`",
+        ),
+        (
+            "# only a comment\n".to_string(),
+            "data.csv: line 1: the file is empty",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = import::parse_csv(f, &text, 2).unwrap_err().to_string();
+        assert!(e.starts_with(want), "got: {e}\nwanted: {want}");
+    }
+    let rad =
+        "t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,c1,c2\n0.5,0.1,0.2,0.3,0.4,0.5,0.6,-3,4\n";
+    let rows = import::parse_csv(f, rad, 2).unwrap();
+    assert_eq!(rows[0].q, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+    assert_eq!(rows[0].counts, vec![-3, 4]);
+}
