@@ -3,13 +3,13 @@
 //!
 //! `cargo run --no-default-features --example sample_log -- OUT.mcap`
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wirecal::poses;
 use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, record_model_run};
 use wirecal::truth::{self, Perturbation};
 
-fn write(out: &PathBuf) -> wirecal::Result<()> {
+fn write(out: &Path) -> wirecal::Result<()> {
     let (robot, rig) = asset_sources("doghi", "isotropic")?;
     let meta = RunMetadata::new(Origin::Bench, &robot, &rig, 6, 100.0);
     let mut rec = Recorder::create(out, &meta, true)?;

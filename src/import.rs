@@ -121,17 +121,17 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
                 format!("expected a non-negative time, found {t}"),
             ));
         }
-        if let Some(prev) = rows.last() {
-            if t <= prev.t {
-                return Err(Error::at(
-                    file,
-                    at(0),
-                    format!(
-                        "expected a time after the previous row's {} s, found {t}",
-                        prev.t
-                    ),
-                ));
-            }
+        if let Some(prev) = rows.last()
+            && t <= prev.t
+        {
+            return Err(Error::at(
+                file,
+                at(0),
+                format!(
+                    "expected a time after the previous row's {} s, found {t}",
+                    prev.t
+                ),
+            ));
         }
         let mut q = [0.0; JOINTS];
         for (j, qj) in q.iter_mut().enumerate() {

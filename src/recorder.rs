@@ -339,7 +339,7 @@ fn to_json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
 
 /// Simulation time in seconds to an MCAP timestamp in nanoseconds.
 pub fn nanos(t: f64) -> Result<u64> {
-    if !(t.is_finite() && t >= 0.0 && t < 1.8e10) {
+    if !(0.0..1.8e10).contains(&t) {
         return Err(Error::msg(format!(
             "sample time {t} s: expected a finite time between 0 and 1.8e10 s"
         )));

@@ -281,19 +281,19 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
         }
     }
     // The summary, when it can be read, says how many messages were written.
-    if let Ok(Some(summary)) = mcap::Summary::read(bytes) {
-        if let Some(stats) = &summary.stats {
-            for (id, n) in &stats.channel_message_counts {
-                let Some(c) = summary.channels.get(id) else {
-                    continue;
-                };
-                let read = st.messages.get(&c.topic).copied().unwrap_or(0) as u64;
-                if read != *n {
-                    warnings.push(format!(
-                        "the summary counts {n} messages on {}, but {read} could be read",
-                        c.topic
-                    ));
-                }
+    if let Ok(Some(summary)) = mcap::Summary::read(bytes)
+        && let Some(stats) = &summary.stats
+    {
+        for (id, n) in &stats.channel_message_counts {
+            let Some(c) = summary.channels.get(id) else {
+                continue;
+            };
+            let read = st.messages.get(&c.topic).copied().unwrap_or(0) as u64;
+            if read != *n {
+                warnings.push(format!(
+                    "the summary counts {n} messages on {}, but {read} could be read",
+                    c.topic
+                ));
             }
         }
     }

@@ -350,8 +350,11 @@ fn missing_channels_and_wrong_schemas_are_named() {
     assert!(e.contains("no run metadata"), "{e}");
 }
 
+/// Hand-written messages: (channel index after the metadata, log time ns, JSON).
+type Messages = Vec<(usize, u64, String)>;
+
 /// Messages for two dwells of 20 samples at 100 Hz with a move between.
-fn two_dwells(model: &Model) -> (Vec<(usize, u64, String)>, [Pose; 2], [Vec<f64>; 2]) {
+fn two_dwells(model: &Model) -> (Messages, [Pose; 2], [Vec<f64>; 2]) {
     let x = model.nominal_params();
     let qa = [0.1, -0.2, 0.1, 0.3, 0.4, 0.2];
     let qb = [0.3, -0.1, 0.0, 0.2, 0.5, -0.2];
@@ -359,7 +362,7 @@ fn two_dwells(model: &Model) -> (Vec<(usize, u64, String)>, [Pose; 2], [Vec<f64>
     let rb = wirecal::kinematics::readings(model, &x, &qb);
     let mut msgs = Vec::new();
     let mut t = 0u64;
-    let mut push = |q: &Pose, r: &[f64], msgs: &mut Vec<(usize, u64, String)>| {
+    let mut push = |q: &Pose, r: &[f64], msgs: &mut Messages| {
         msgs.push((0, t, joint(q)));
         msgs.push((1, t, lengths(r)));
         t += 10_000_000;
@@ -597,4 +600,68 @@ fn bad_csv_rows_name_the_line_the_column_and_what_was_expected() {
     let rows = import::parse_csv(f, rad, 2).unwrap();
     assert_eq!(rows[0].q, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
     assert_eq!(rows[0].counts, vec![-3, 4]);
+}
+
+#[test]
+fn the_cli_imports_and_replays() {
+    let dir = std::env::temp_dir().join(format!("wirecal-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = meta(Origin::Import).model(Path::new("m")).unwrap();
+    let x = truth::draw(&model, &Perturbation::DEFAULT, 6);
+    let set = poses::uniform(&model.rig.workspace, 30, 6);
+    let csv = dir.join("data.csv");
+    std::fs::write(&csv, csv_of(&model, &x, &set, 1e-5)).unwrap();
+    let log = dir.join("log.mcap");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let s = |v: &str| std::ffi::OsString::from(v);
+    let (ok, stdout, stderr) = run(&[
+        &s("import"),
+        csv.as_os_str(),
+        &s("--robot"),
+        &s("doghi"),
+        &s("--rig"),
+        &s("isotropic"),
+        &s("--resolution"),
+        &s("1e-5"),
+        &s("-o"),
+        log.as_os_str(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("30 stationary windows"), "{stdout}");
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = run(&[&s("replay"), log.as_os_str(), &s("--out"), out.as_os_str()]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.starts_with("30 poses from 2070 samples"), "{stdout}");
+    assert!(out.join("report.json").exists() && out.join("report.md").exists());
+    std::fs::write(&csv, "t_s,q1_deg\n").unwrap();
+    let (ok, _, stderr) = run(&[
+        &s("import"),
+        csv.as_os_str(),
+        &s("--robot"),
+        &s("doghi"),
+        &s("--rig"),
+        &s("portal"),
+        &s("--resolution"),
+        &s("1e-5"),
+        &s("-o"),
+        log.as_os_str(),
+    ]);
+    assert!(!ok);
+    assert!(
+        stderr.contains(
+            "data.csv: line 1, column 3: expected header column `q2_deg`, found `<nothing>`"
+        ),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
