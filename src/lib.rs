@@ -6,19 +6,28 @@
 //! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
 
 pub mod assets;
+pub mod bench;
+pub mod calibrate;
+pub mod ekf;
 pub mod error;
 pub mod evaluate;
+pub mod expect;
 pub mod frame;
 pub mod identifiability;
 pub mod identify;
 pub mod import;
 pub mod kinematics;
 pub mod model;
+pub mod pipeline;
+pub mod plot;
 pub mod poses;
 pub mod recorder;
 pub mod replay;
+pub mod report;
 pub mod rig;
 pub mod robot;
+pub mod scenario;
+pub mod sweep;
 pub mod truth;
 
 pub use error::{Error, Result};
