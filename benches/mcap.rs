@@ -1,46 +1,57 @@
-//! Record, then replay, a 102-pose run of the six-sensor isotropic rig:
-//! model readings at the truth, 100 Hz samples through 1 s minimum-jerk moves
-//! and 1 s dwells (about 20 400 samples, 8 channels each, with truth).
+//! Record, then replay, the 102-pose default run (`scenarios/default.toml`:
+//! the physics bench, six sensors on the isotropic rig, 100 Hz samples through
+//! the moves and dwells). The physics is simulated once, outside the timings.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::poses;
-use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, record_model_run};
-use wirecal::replay::{self, Algorithm, WindowOptions};
-use wirecal::truth::{self, Perturbation};
-
-fn record(meta: &RunMetadata) -> Vec<u8> {
-    let mut rec = Recorder::new(Cursor::new(Vec::new()), meta, true).unwrap();
-    let model = rec.model().clone();
-    let x = truth::draw(&model, &Perturbation::DEFAULT, 1);
-    let set = poses::uniform(&model.rig.workspace, 102, 1);
-    rec.truth_params(&x).unwrap();
-    record_model_run(&mut rec, &x, &model.rig.home, &set, (1.0, 1.0, 100.0)).unwrap();
-    rec.finish().unwrap().into_inner()
-}
+use wirecal::calibrate::Method;
+use wirecal::pipeline;
+use wirecal::recorder::record_simulation;
+use wirecal::replay::{self, WindowOptions};
+use wirecal::scenario;
 
 fn bench(c: &mut Criterion) {
-    let (robot, rig) = asset_sources("doghi", "isotropic").unwrap();
-    let meta = RunMetadata::new(Origin::Bench, &robot, &rig, 6, 100.0);
-    let bytes = record(&meta);
-    eprintln!("log: {} bytes for 102 poses", bytes.len());
+    let loaded = scenario::load(None, &[], None).unwrap();
+    let s = &loaded.scenario;
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let mut samples = Vec::new();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| samples.push(x.clone())).unwrap();
+    let record = || {
+        record_simulation(Cursor::new(Vec::new()), &loaded, &sim, black_box(&samples))
+            .unwrap()
+            .into_inner()
+    };
+    let bytes = record();
     let opts = WindowOptions::default();
-    let mut g = c.benchmark_group("mcap_102poses");
+    let r = replay::windows(
+        replay::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
+        &opts,
+    );
+    eprintln!(
+        "default run: {} visits, {} measured, {} samples; log {} bytes; replay finds {} windows",
+        sim.visits.len(),
+        sim.measurements().0.len(),
+        samples.len(),
+        bytes.len(),
+        r.windows.len()
+    );
+    let scenario = replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
+    let mut g = c.benchmark_group("mcap_default_102poses");
     g.sample_size(10);
-    g.bench_function("record", |b| b.iter(|| record(black_box(&meta))));
+    g.bench_function("record", |b| b.iter(record));
     g.bench_function("read_and_window", |b| {
         b.iter(|| {
             let log = replay::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
             replay::windows(log, &opts)
         })
     });
-    g.bench_function("replay_and_identify", |b| {
+    g.bench_function("replay_and_identify_nr", |b| {
         b.iter(|| {
             let log = replay::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
             let r = replay::windows(log, &opts);
-            replay::identify_replay(&r, Algorithm::Nr, "bench.mcap", &opts).unwrap()
+            replay::calibrate_replay(&r, &scenario, &[Method::Nr]).unwrap()
         })
     });
     g.finish();

@@ -90,7 +90,7 @@ enum Command {
     Replay {
         /// The log.
         log: PathBuf,
-        /// Identification algorithm: nr (ekf is not in this build yet).
+        /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
         #[arg(long, default_value = "nr")]
         algorithm: String,
         /// Output directory.
@@ -181,19 +181,29 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             algorithm,
             out,
         } => {
-            let report = wirecal::replay::replay_command(&log, &algorithm, &out)?;
-            for w in &report.warnings {
+            let (report, info) = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            for w in &info.warnings {
                 eprintln!("wirecal: warning: {w}");
             }
-            println!(
-                "{} poses from {} samples; E_T {:.4} mm → {:.6} mm; {}",
-                report.windows.len(),
-                report.samples,
-                report.before.rms * 1e3,
-                report.after.rms * 1e3,
-                report.summary.termination.describe()
+            eprintln!(
+                "wirecal: {} poses from {} samples of {}",
+                report.poses,
+                info.samples,
+                log.display()
             );
-            println!("wrote {}/report.json and report.md", out.display());
+            for sp in &report.splits {
+                for r in &sp.runs {
+                    eprintln!(
+                        "  {}/{} {:<4} E_T {:.4} -> {:.4} mm",
+                        sp.calibration_poses,
+                        sp.control_poses,
+                        r.method.label(),
+                        sp.before_calibration.rms * 1e3,
+                        r.calibration.rms * 1e3
+                    );
+                }
+            }
+            eprintln!("wirecal: wrote {}", out.join("report.md").display());
             Ok(())
         }
         Command::Import {

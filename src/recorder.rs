@@ -901,3 +901,77 @@ pub fn asset_sources(robot: &str, rig: &str) -> Result<(Source, Source)> {
         assets::source(rig, assets::BUILTIN_RIGS, "rigs")?,
     ))
 }
+
+/// Records a bench run from the samples its sink was handed and the visits
+/// it returned (the zeroing visit excluded): the samples in time order, the
+/// true parameters first, and each visit's dwell markers where they fall, with
+/// why a pose could not be measured. Pose `k` is `visits[k]`.
+pub fn write_bench_run<W: Write + Seek>(
+    rec: &mut Recorder<W>,
+    truth: &DVector<f64>,
+    samples: &[crate::bench::Sample],
+    visits: &[crate::bench::Visit],
+) -> Result<()> {
+    rec.truth_params(truth)?;
+    let mut next = 0;
+    let write_until = |rec: &mut Recorder<W>, t: f64, next: &mut usize| -> Result<()> {
+        while let Some(s) = samples.get(*next).filter(|s| s.t <= t) {
+            rec.sample(&SampleRecord {
+                t: s.t,
+                q_command: &s.q_encoder,
+                q_encoder: &s.q_encoder,
+                counts: &s.counts,
+                readings: &s.readings,
+                truth: Some(SampleTruth {
+                    q: &s.q_true,
+                    tool: &s.tool,
+                    lengths: &s.lengths,
+                    tensions: &s.tensions,
+                }),
+            })?;
+            *next += 1;
+        }
+        Ok(())
+    };
+    for (k, v) in visits.iter().enumerate() {
+        write_until(rec, v.dwell_start, &mut next)?;
+        rec.dwell_start(k, v.dwell_start)?;
+        write_until(rec, v.dwell_end, &mut next)?;
+        let reasons: Option<Vec<String>> = match &v.outcome {
+            crate::bench::Outcome::Measured(_) => None,
+            crate::bench::Outcome::Infeasible(r) => Some(r.iter().map(|x| x.to_string()).collect()),
+        };
+        rec.dwell_end(k, v.dwell_end, reasons.as_deref())?;
+    }
+    write_until(rec, f64::INFINITY, &mut next)
+}
+
+/// Records a scenario's bench run: the metadata (the scenario text as run,
+/// the asset texts, versions), then [`write_bench_run`]. `samples` are what
+/// [`crate::pipeline::simulate`]'s sink was handed. Returns the sink.
+pub fn record_simulation<W: Write + Seek>(
+    w: W,
+    loaded: &crate::scenario::Loaded,
+    sim: &crate::pipeline::Simulation,
+    samples: &[crate::bench::Sample],
+) -> Result<W> {
+    let s = &loaded.scenario;
+    let robot = assets::source(
+        &loaded.asset(&s.robot.asset),
+        assets::BUILTIN_ROBOTS,
+        "robots",
+    )?;
+    let rig = assets::source(&loaded.asset(&s.rig.asset), assets::BUILTIN_RIGS, "rigs")?;
+    let mut meta = RunMetadata::new(
+        Origin::Bench,
+        &robot,
+        &rig,
+        sim.model.n_sensors(),
+        s.physics.sample_rate,
+    );
+    meta.scenario = loaded.text.clone();
+    meta.resolution_m = Some(sim.model.rig.hardware.resolution());
+    let mut rec = Recorder::new(w, &meta, true)?;
+    write_bench_run(&mut rec, &sim.truth.params, samples, &sim.visits)?;
+    rec.finish()
+}

@@ -10,24 +10,26 @@
 //! whole before the cut, a chunk whose CRC does not match stops the reading
 //! with a warning, and nothing in the file can make it panic.
 
+use crate::calibrate::{self, Method};
 use crate::error::{Error, Result};
-use crate::evaluate::{self, PoseErrors, TransducerErrors};
-use crate::identifiability::{self, Priority};
-use crate::identify::{self, Data, Estimate, Options, Summary};
+use crate::identify::Data;
 use crate::model::Model;
+use crate::pipeline;
 use crate::poses::Pose;
 use crate::recorder::{
     FORMAT_VERSION, JointState, MarkerEvent, PoseMarker, RunMetadata, TrueParameters, WireLength,
     topic,
 };
+use crate::report::Report;
 use crate::robot::JOINTS;
+use crate::scenario::{self, Scenario};
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use nalgebra::DVector;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// How stationary windows are told apart from motion.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -115,6 +117,10 @@ const EXPECTED: &[(&str, &str)] = &[
 
 impl Reading {
     fn record(&mut self, file: &Path, rec: Record) -> Result<()> {
+        // The summary repeats schemas and channels; the data section has been read.
+        if self.complete {
+            return Ok(());
+        }
         match rec {
             Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, header.name.clone());
@@ -455,7 +461,7 @@ pub struct Window {
     pub start_s: f64,
     /// Last sample's time, s.
     pub end_s: f64,
-    /// Samples averaged.
+    /// Samples averaged (the window's inner samples, its two edge samples left out).
     pub samples: usize,
 }
 
@@ -484,7 +490,9 @@ impl Replay {
     }
 }
 
-/// Finds the stationary windows of `log` and averages each into a pose.
+/// Finds the stationary windows of `log` and averages each into a pose: the
+/// mean joint angles and readings of the window's samples, its first and last
+/// left out.
 ///
 /// Markers, where a logger wrote them, are used only to leave out the dwells
 /// it marked as not measurable (e.g. a wire touching a link).
@@ -515,6 +523,9 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
             ));
             continue;
         }
+        // The edge samples may straddle the arrival and the departure; the
+        // inner ones are the dwell itself (a kept window has three or more).
+        let w = if w.len() >= 3 { &w[1..w.len() - 1] } else { w };
         poses.push(std::array::from_fn(|j| mean(w.iter().map(|s| s.q[j]))));
         for i in 0..log.model.n_sensors() {
             readings.push(mean(w.iter().map(|s| s.readings[i])));
@@ -551,256 +562,84 @@ pub fn replay_file(path: &Path, opts: &WindowOptions) -> Result<Replay> {
     Ok(windows(read_log(&bytes, path)?, opts))
 }
 
-/// Identification algorithms replay can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Algorithm {
-    /// The Newton–Raphson (Gauss–Newton) identifier.
-    Nr,
-}
-
-impl Algorithm {
-    /// Parses `nr` (`ekf` is named as not available yet).
-    pub fn parse(s: &str) -> Result<Algorithm> {
-        match s {
-            "nr" => Ok(Algorithm::Nr),
-            "ekf" => Err(Error::msg(
-                "--algorithm ekf: the extended Kalman filter is not in this build yet; expected nr",
-            )),
-            other => Err(Error::msg(format!(
-                "--algorithm {other}: expected nr or ekf"
-            ))),
-        }
-    }
-}
-
-/// An estimated parameter with its standard deviation and, if known, the truth.
+/// What replay adds to the run's report: how the log was turned into poses.
 #[derive(Debug, Clone, Serialize)]
-pub struct ParamRow {
-    /// Name.
-    pub name: String,
-    /// Nominal value, SI.
-    pub nominal: f64,
-    /// Estimate, SI.
-    pub estimate: f64,
-    /// One standard deviation, SI.
-    pub sigma: f64,
-    /// True value, SI, when the log has truth.
-    pub truth: Option<f64>,
-}
-
-/// The truth comparison, when the log has truth.
-#[derive(Debug, Clone, Serialize)]
-pub struct TruthComparison {
-    /// Gripper pose errors of the nominal model, raw (no frame alignment).
-    pub nominal_raw: PoseErrors,
-    /// Gripper pose errors of the estimate, raw.
-    pub estimate_raw: PoseErrors,
-    /// Gripper pose errors of the estimate after aligning world and gripper frames.
-    pub estimate_aligned: PoseErrors,
-}
-
-/// What replay reports: the same content as a run's identification.
-#[derive(Debug, Clone, Serialize)]
-pub struct ReplayReport {
+pub struct ReplayInfo {
     /// The log file.
     pub log: String,
     /// Bench or import.
     pub origin: crate::recorder::Origin,
-    /// Robot and rig names.
-    pub robot: String,
-    /// Rig name.
-    pub rig: String,
-    /// Sensors used.
-    pub sensors: usize,
-    /// Samples read.
+    /// Joint and wire samples read.
     pub samples: usize,
-    /// Windows used, one per pose.
-    pub windows: Vec<Window>,
+    /// Messages read per topic.
+    pub messages: BTreeMap<String, usize>,
     /// Window settings.
     pub window_options: WindowOptions,
-    /// What was skipped.
+    /// The windows used, one per pose.
+    pub windows: Vec<Window>,
+    /// What was skipped, and why.
     pub warnings: Vec<String>,
-    /// Algorithm.
-    pub algorithm: Algorithm,
-    /// Names of the estimated parameters.
-    pub subset: Vec<String>,
-    /// The solver's summary.
-    pub summary: Summary,
-    /// Readings' E_T, E_T^max at nominal.
-    pub before: TransducerErrors,
-    /// … and at the estimate.
-    pub after: TransducerErrors,
-    /// Estimated reading noise, m.
-    pub noise_sigma: f64,
-    /// Estimated parameters.
-    pub parameters: Vec<ParamRow>,
-    /// Against the truth, if the log has it.
-    pub truth: Option<TruthComparison>,
 }
 
-/// Identifies from a replay with `algorithm`: the default identifiable
-/// subset at nominal, then the solver. Returns the estimate and the report.
-pub fn identify_replay(
+/// The scenario a log was recorded from, or the defaults when it has none (an import).
+pub fn scenario_of(log: &Log, file: &Path) -> Result<Scenario> {
+    let path = PathBuf::from(format!("{}#scenario", file.display()));
+    let text = if log.metadata.scenario.trim().is_empty() {
+        "name = \"replay\"\n"
+    } else {
+        &log.metadata.scenario
+    };
+    Ok(scenario::load_text(&path, text)?.scenario)
+}
+
+/// Identifies from a replay exactly as a run does from its visits (the
+/// scenario's splits and priority, the logged truth for the pose errors),
+/// with the estimators `methods`.
+pub fn calibrate_replay(
     replay: &Replay,
-    algorithm: Algorithm,
-    log_name: &str,
-    opts: &WindowOptions,
-) -> Result<(Estimate, ReplayReport)> {
+    scenario: &Scenario,
+    methods: &[Method],
+) -> Result<Report> {
     let model = &replay.log.model;
     if replay.poses.is_empty() {
-        return Err(Error::at(
-            Path::new(log_name),
-            topic::JOINT_ENCODER,
+        return Err(Error::msg(
             "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
         ));
     }
-    let data = replay.data();
-    let nominal = model.nominal_params();
-    let priority = Priority::parse(model, identifiability::DEFAULT_PRIORITY)?;
-    let analysis = identifiability::analyse(
+    let mut plan = pipeline::plan(scenario, model, replay.poses.len());
+    plan.methods = methods.to_vec();
+    let splits = calibrate::calibrate(
         model,
-        &nominal,
         &replay.poses,
-        &priority,
-        identifiability::RTOL,
+        &replay.readings,
+        &plan,
+        replay.log.truth.as_ref(),
     )?;
-    let est = match algorithm {
-        Algorithm::Nr => {
-            identify::newton_raphson(model, &data, &analysis.selected, &Options::default())?
-        }
-    };
-    let parameters = est
-        .subset
-        .iter()
-        .enumerate()
-        .map(|(k, &i)| ParamRow {
-            name: model.names()[i].clone(),
-            nominal: nominal[i],
-            estimate: est.params[i],
-            sigma: est.std_dev[k],
-            truth: replay.log.truth.as_ref().map(|t| t[i]),
-        })
-        .collect();
-    let truth = replay.log.truth.as_ref().map(|t| {
-        let none = evaluate::Alignment::none();
-        let aligned = evaluate::align(model, &est.params, t, &replay.poses);
-        TruthComparison {
-            nominal_raw: evaluate::pose_errors(model, &nominal, t, &replay.poses, &none),
-            estimate_raw: evaluate::pose_errors(model, &est.params, t, &replay.poses, &none),
-            estimate_aligned: evaluate::pose_errors(model, &est.params, t, &replay.poses, &aligned),
-        }
-    });
-    let report = ReplayReport {
-        log: log_name.to_string(),
-        origin: replay.log.metadata.origin,
-        robot: model.robot.name.clone(),
-        rig: model.rig.name.clone(),
-        sensors: model.n_sensors(),
-        samples: replay.log.samples.len(),
-        windows: replay.windows.clone(),
-        window_options: *opts,
-        warnings: replay.warnings.clone(),
-        algorithm,
-        subset: analysis
-            .selected_names()
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        summary: est.summary.clone(),
-        before: evaluate::transducer_errors(model, &nominal, &data),
-        after: evaluate::transducer_errors(model, &est.params, &data),
-        noise_sigma: est.noise_sigma,
-        parameters,
-        truth,
-    };
-    Ok((est, report))
+    Ok(Report::new(model, "log", replay.poses.len(), splits))
 }
 
-impl ReplayReport {
-    /// The report as Markdown (lengths in mm, angles in mrad).
-    pub fn markdown(&self) -> String {
-        let mut s = format!("# wirecal replay of `{}`\n\n", self.log);
-        s += &format!(
-            "Robot `{}`, rig `{}` ({} sensors), origin: {:?}. {} samples; {} stationary windows (joint tolerance {:e} rad, at least {} samples over {} s).\n\n",
-            self.robot,
-            self.rig,
-            self.sensors,
-            self.origin,
-            self.samples,
-            self.windows.len(),
-            self.window_options.joint_tolerance,
-            self.window_options.min_samples,
-            self.window_options.min_duration
-        );
-        if !self.warnings.is_empty() {
-            s += "## Warnings\n\n";
-            for w in &self.warnings {
-                s += &format!("- {w}\n");
-            }
-            s += "\n";
-        }
-        s += "## Identification\n\n```\n";
-        s += &self.summary.report();
-        s += "```\n\n";
-        s += &format!(
-            "| | E_T [mm] | E_T^max [mm] |\n|---|---|---|\n| nominal | {:.4} | {:.4} |\n| estimate | {:.6} | {:.6} |\n\n",
-            self.before.rms * 1e3,
-            self.before.max * 1e3,
-            self.after.rms * 1e3,
-            self.after.max * 1e3
-        );
-        s += &format!(
-            "Estimated reading noise σ̂ = {:.4e} mm.\n\n",
-            self.noise_sigma * 1e3
-        );
-        s += "## Parameters (mm or mrad)\n\n| name | nominal | estimate | σ | truth |\n|---|---|---|---|---|\n";
-        for p in &self.parameters {
-            let k = 1e3;
-            let t = p.truth.map_or("—".into(), |v| format!("{:.5}", v * k));
-            s += &format!(
-                "| {} | {:.5} | {:.5} | {:.2e} | {t} |\n",
-                p.name,
-                p.nominal * k,
-                p.estimate * k,
-                p.sigma * k
-            );
-        }
-        if let Some(t) = &self.truth {
-            s += "\n## Against the truth (gripper pose over the replayed poses)\n\n";
-            s += "| | E_Spos RMS [mm] | max [mm] | E_Srot RMS [mrad] | max [mrad] |\n|---|---|---|---|---|\n";
-            for (name, e) in [
-                ("nominal, raw", &t.nominal_raw),
-                ("estimate, raw", &t.estimate_raw),
-                ("estimate, frames aligned", &t.estimate_aligned),
-            ] {
-                s += &format!(
-                    "| {name} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
-                    e.position_rms * 1e3,
-                    e.position_max * 1e3,
-                    e.rotation_rms * 1e3,
-                    e.rotation_max * 1e3
-                );
-            }
-            s += "\nRaw: the estimate as identified. Aligned: world frame fitted on the ground points, gripper frame on the gripper points (wire lengths cannot fix those frames).\n";
-        }
-        s
-    }
-}
-
-/// `wirecal replay LOG --algorithm A --out DIR`: reads, identifies, writes
-/// `DIR/report.json` and `DIR/report.md`, and returns the report.
-pub fn replay_command(log: &Path, algorithm: &str, out: &Path) -> Result<ReplayReport> {
-    let algorithm = Algorithm::parse(algorithm)?;
+/// `wirecal replay LOG --algorithm A --out DIR`: reads the log, identifies,
+/// and writes the run's `report.json` and `report.md` plus `replay.json`
+/// (windows and warnings) into `DIR`.
+pub fn replay_command(log: &Path, algorithm: &str, out: &Path) -> Result<(Report, ReplayInfo)> {
+    let method = Method::parse(algorithm)?;
     let opts = WindowOptions::default();
     let replay = replay_file(log, &opts)?;
-    let (_, report) = identify_replay(&replay, algorithm, &log.display().to_string(), &opts)?;
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let json = serde_json::to_string_pretty(&report)
+    let scenario = scenario_of(&replay.log, log)?;
+    let report = calibrate_replay(&replay, &scenario, &[method])?;
+    report.write(out)?;
+    let info = ReplayInfo {
+        log: log.display().to_string(),
+        origin: replay.log.metadata.origin,
+        samples: replay.log.samples.len(),
+        messages: replay.log.messages.clone(),
+        window_options: opts,
+        windows: replay.windows.clone(),
+        warnings: replay.warnings.clone(),
+    };
+    let json = serde_json::to_string_pretty(&info)
         .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
-    let pj = out.join("report.json");
-    std::fs::write(&pj, json + "\n").map_err(|e| Error::io(&pj, e))?;
-    let pm = out.join("report.md");
-    std::fs::write(&pm, report.markdown()).map_err(|e| Error::io(&pm, e))?;
-    Ok(report)
+    let p = out.join("replay.json");
+    std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
+    Ok((report, info))
 }

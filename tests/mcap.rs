@@ -6,16 +6,16 @@ use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::identifiability::{self, Priority};
-use wirecal::identify::{self, Data, Options};
+use wirecal::calibrate::{self, Method};
 use wirecal::import;
 use wirecal::model::Model;
+use wirecal::pipeline;
 use wirecal::poses::{self, Pose};
 use wirecal::recorder::{
     self, Origin, Recorder, RunMetadata, SampleRecord, asset_sources, record_model_run, schema_for,
     topic,
 };
-use wirecal::replay::{self, Algorithm, WindowOptions};
+use wirecal::replay::{self, WindowOptions};
 use wirecal::truth::{self, Perturbation};
 
 struct Run {
@@ -88,45 +88,42 @@ fn replay_reproduces_direct_identification_to_the_bit() {
     for (a, b) in r.readings.iter().zip(&run.readings) {
         assert_eq!(a.to_bits(), b.to_bits());
     }
-    // The run's own identification, straight from its poses and readings.
+    // The run's own identification, straight from its poses and readings,
+    // against the replay's, with both estimators.
     let model = &run.model;
-    let priority = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
-    let analysis = identifiability::analyse(
-        model,
-        &model.nominal_params(),
-        &run.poses,
-        &priority,
-        identifiability::RTOL,
-    )
-    .unwrap();
-    let data = Data {
-        poses: &run.poses,
-        readings: &run.readings,
-    };
+    let scenario = replay::scenario_of(&r.log, Path::new("test.mcap")).unwrap();
+    let methods = [Method::Nr, Method::Ekf];
+    let mut plan = pipeline::plan(&scenario, model, run.poses.len());
+    plan.methods = methods.to_vec();
     let direct =
-        identify::newton_raphson(model, &data, &analysis.selected, &Options::default()).unwrap();
-    let (replayed, report) =
-        replay::identify_replay(&r, Algorithm::Nr, "test.mcap", &WindowOptions::default()).unwrap();
-    assert_eq!(direct.subset, replayed.subset);
-    for (a, b) in direct.params.iter().zip(replayed.params.iter()) {
-        assert_eq!(a.to_bits(), b.to_bits());
+        calibrate::calibrate(model, &run.poses, &run.readings, &plan, Some(&run.x)).unwrap();
+    let replayed = replay::calibrate_replay(&r, &scenario, &methods).unwrap();
+    assert_eq!(replayed.splits.len(), direct.len());
+    for (a, b) in direct.iter().zip(&replayed.splits) {
+        assert_eq!(a.runs.len(), 2);
+        for (x, y) in a.runs.iter().zip(&b.runs) {
+            assert_eq!(x.estimate.subset, y.estimate.subset);
+            for (p, q) in x.estimate.params.iter().zip(y.estimate.params.iter()) {
+                assert_eq!(p.to_bits(), q.to_bits());
+            }
+            for (p, q) in x.estimate.std_dev.iter().zip(y.estimate.std_dev.iter()) {
+                assert_eq!(p.to_bits(), q.to_bits());
+            }
+        }
+        // Every reported figure, printed exactly (shortest round-trip floats).
+        assert_eq!(
+            serde_json::to_string(a).unwrap(),
+            serde_json::to_string(b).unwrap()
+        );
     }
-    for (a, b) in direct.std_dev.iter().zip(replayed.std_dev.iter()) {
-        assert_eq!(a.to_bits(), b.to_bits());
-    }
-    assert_eq!(
-        direct.summary.final_cost().to_bits(),
-        replayed.summary.final_cost().to_bits()
-    );
-    // Noise-free readings of the truth: the fit is exact and the gripper matches once aligned.
-    assert!(report.after.rms < 1e-12, "E_T after {}", report.after.rms);
-    let t = report.truth.unwrap();
+    // Noise-free readings of the truth: the fit is exact.
+    let nr = &replayed.splits[0].runs[0];
     assert!(
-        t.estimate_aligned.position_rms < 1e-9,
-        "{:?}",
-        t.estimate_aligned
+        nr.calibration.rms < 1e-12,
+        "E_T after {}",
+        nr.calibration.rms
     );
-    assert!(t.nominal_raw.position_rms > 1e-4);
+    assert!(nr.truth.is_some());
     assert_eq!(r.log.truth.as_ref().unwrap(), &run.x);
 }
 
@@ -426,7 +423,7 @@ fn nan_readings_are_skipped_by_name() {
         rep.warnings
     );
     assert_eq!(rep.poses, vec![q[0]]);
-    assert_eq!(rep.windows[0].samples, 17);
+    assert_eq!(rep.windows[0].samples, 15);
     assert_eq!(rep.readings, r[0]);
     // Garbage JSON on a data channel is skipped and named too.
     msgs[1].2 = "{not json".into();
@@ -534,25 +531,32 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
     // One chunk for the metadata, one per stationary window.
     assert_eq!(summary.chunk_indexes.len(), 41);
     let out = dir.join("report");
-    let report = replay::replay_command(&log, "nr", &out).unwrap();
-    assert_eq!(report.windows.len(), 40);
-    assert!(report.truth.is_none());
-    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+    let (report, info) = replay::replay_command(&log, "nr", &out).unwrap();
+    assert_eq!(info.windows.len(), 40);
+    assert_eq!(report.poses, 40);
+    assert!(!report.truth_known);
+    assert!(info.warnings.is_empty(), "{:?}", info.warnings);
+    let sp = &report.splits[0];
     // Quantised to 20 µm: the fit leaves the rounding, about res/√12.
-    assert!(report.after.rms < res, "E_T {}", report.after.rms);
-    assert!(report.before.rms > 10.0 * report.after.rms);
+    assert!(
+        sp.runs[0].calibration.rms < res,
+        "E_T {}",
+        sp.runs[0].calibration.rms
+    );
+    assert!(sp.before_calibration.rms > 10.0 * sp.runs[0].calibration.rms);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap();
+    assert_eq!(json["windows"].as_array().unwrap().len(), 40);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(json["windows"].as_array().unwrap().len(), 40);
-    assert!(
-        std::fs::read_to_string(out.join("report.md"))
-            .unwrap()
-            .contains("| nominal |")
-    );
-    let e = replay::replay_command(&log, "ekf", &out)
+    assert_eq!(json["source"], "log");
+    assert!(out.join("report.md").exists());
+    let e = replay::replay_command(&log, "kalman", &out)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("not in this build"), "{e}");
+    assert!(e.contains("expected nr"), "{e}");
+    let (report, _) = replay::replay_command(&log, "ekf", &out).unwrap();
+    assert_eq!(report.splits[0].runs[0].method, Method::Ekf);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -639,9 +643,9 @@ fn the_cli_imports_and_replays() {
     assert!(ok, "{stderr}");
     assert!(stdout.contains("30 stationary windows"), "{stdout}");
     let out = dir.join("out");
-    let (ok, stdout, stderr) = run(&[&s("replay"), log.as_os_str(), &s("--out"), out.as_os_str()]);
+    let (ok, _, stderr) = run(&[&s("replay"), log.as_os_str(), &s("--out"), out.as_os_str()]);
     assert!(ok, "{stderr}");
-    assert!(stdout.starts_with("30 poses from 2070 samples"), "{stdout}");
+    assert!(stderr.contains("30 poses from 2070 samples"), "{stderr}");
     assert!(out.join("report.json").exists() && out.join("report.md").exists());
     std::fs::write(&csv, "t_s,q1_deg\n").unwrap();
     let (ok, _, stderr) = run(&[

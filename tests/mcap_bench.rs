@@ -1,0 +1,137 @@
+//! Bench runs through the log: record what the physics bench gave, replay the
+//! log alone, and compare with the identification straight from the visits.
+
+use std::io::Cursor;
+use std::path::Path;
+use wirecal::bench::{Bench, PhysicsConfig, Visit};
+use wirecal::calibrate::{self, Method};
+use wirecal::pipeline;
+use wirecal::poses::{self, Pose};
+use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, write_bench_run};
+use wirecal::replay::{self, WindowOptions};
+use wirecal::truth::{Perturbation, Truth};
+
+/// The measured visits' poses and readings, as a run identifies from them.
+fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
+    let mut poses = Vec::new();
+    let mut readings = Vec::new();
+    for v in visits {
+        if let Some(r) = v.readings() {
+            poses.push(v.q);
+            readings.extend_from_slice(r);
+        }
+    }
+    (poses, readings)
+}
+
+fn bench_log(config: &PhysicsConfig, n: usize) -> (Vec<u8>, Vec<Visit>, Truth) {
+    let (robot, rig) = asset_sources("doghi", "isotropic").unwrap();
+    let meta = RunMetadata::new(Origin::Bench, &robot, &rig, 6, config.sample_rate);
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), &meta, true).unwrap();
+    let model = rec.model().clone();
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+    let set = poses::uniform(&model.rig.workspace, n, 1);
+    let mut bench = Bench::new(&model, &truth, config, 1).unwrap();
+    let mut samples = Vec::new();
+    let visits: Vec<Visit> = set
+        .iter()
+        .map(|q| {
+            bench
+                .visit_sampled(q, &mut |s| samples.push(s.clone()))
+                .unwrap()
+        })
+        .collect();
+    write_bench_run(&mut rec, &truth.params, &samples, &visits).unwrap();
+    (rec.finish().unwrap().into_inner(), visits, truth)
+}
+
+/// With compliant drives, gravity and quantised encoders, settled strictly
+/// enough that each dwell spans several 100 Hz samples, the log alone gives
+/// the visits' poses to the bit and their readings to within one encoder
+/// count. Not to the bit: the bench reads once, at the settled instant, and
+/// ends the dwell there, so a window's samples include the settling, during
+/// which a wire may still cross a count edge. Bit-equality needs the bench to
+/// hold the settled pose for a while (a real logger's dwell).
+#[test]
+fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
+    let config = PhysicsConfig {
+        settle_dq: 1e-13,
+        settle_velocity: 1e-10,
+        ..PhysicsConfig::default()
+    };
+    let (bytes, visits, truth) = bench_log(&config, 30);
+    let (poses, readings) = measured(&visits);
+    let r = replay::windows(
+        replay::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
+        &WindowOptions::default(),
+    );
+    let unmeasured = visits.len() - poses.len();
+    assert!(
+        unmeasured > 0,
+        "the check of marked dwells needs an infeasible pose"
+    );
+    assert_eq!(
+        r.warnings.len(),
+        unmeasured,
+        "only the unmeasurable poses' windows are skipped: {:?}",
+        r.warnings
+    );
+    assert_eq!(r.poses.len(), poses.len());
+    for (a, b) in r.poses.iter().zip(&poses) {
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+    }
+    let model = &r.log.model;
+    let resolution = model.rig.hardware.resolution();
+    let mut exact = 0;
+    for (k, (a, b)) in r.readings.iter().zip(&readings).enumerate() {
+        assert!((a - b).abs() <= resolution, "reading {k}: {a} vs {b}");
+        exact += usize::from(a.to_bits() == b.to_bits());
+    }
+    assert!(
+        exact * 10 >= readings.len() * 8,
+        "{exact} of {} exact",
+        readings.len()
+    );
+    // Identified from the log alone, the estimate is as good as the run's.
+    let scenario = replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
+    let mut plan = pipeline::plan(&scenario, model, poses.len());
+    plan.methods = vec![Method::Nr];
+    let direct =
+        calibrate::calibrate(model, &poses, &readings, &plan, Some(&truth.params)).unwrap();
+    let replayed = replay::calibrate_replay(&r, &scenario, &plan.methods).unwrap();
+    let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
+    eprintln!(
+        "{exact} of {} readings bit-equal; E_T after N-R: run {:.4e} m, replay {:.4e} m",
+        readings.len(),
+        d.calibration.rms,
+        e.calibration.rms
+    );
+    assert!(
+        (d.calibration.rms - e.calibration.rms).abs() < 0.1 * d.calibration.rms,
+        "E_T {} vs {}",
+        d.calibration.rms,
+        e.calibration.rms
+    );
+}
+
+/// In ideal mode the joints settle within a step or two, so a dwell holds no
+/// stationary window at 100 Hz: replay says so instead of guessing.
+#[test]
+fn ideal_mode_dwells_are_too_short_to_replay_and_replay_says_so() {
+    let (bytes, visits, _) = bench_log(&PhysicsConfig::ideal(), 4);
+    let measured_n = visits.iter().filter(|v| v.readings().is_some()).count();
+    let r = replay::windows(
+        replay::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
+        &WindowOptions::default(),
+    );
+    assert!(visits.iter().all(|v| v.settle_steps <= 3));
+    assert!(r.poses.is_empty());
+    assert!(
+        r.warnings.iter().any(|w| w
+            == &format!(
+                "found 0 stationary windows from joint motion, but the logger marked {measured_n} measured dwells"
+            )),
+        "{:?}",
+        r.warnings
+    );
+}
