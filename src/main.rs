@@ -86,6 +86,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
+    Replay {
+        /// The log.
+        log: PathBuf,
+        /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
+        #[arg(long, default_value = "nr")]
+        algorithm: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
+    Import {
+        /// The CSV file.
+        csv: PathBuf,
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long)]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long)]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Wire encoder resolution, metres per count.
+        #[arg(long)]
+        resolution: f64,
+        /// The log to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -143,6 +174,54 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             } else {
                 print_analysis(&model, &analysis);
             }
+            Ok(())
+        }
+        Command::Replay {
+            log,
+            algorithm,
+            out,
+        } => {
+            let (report, info) = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            for w in &info.warnings {
+                eprintln!("wirecal: warning: {w}");
+            }
+            eprintln!(
+                "wirecal: {} poses from {} samples of {}",
+                report.poses,
+                info.samples,
+                log.display()
+            );
+            for sp in &report.splits {
+                for r in &sp.runs {
+                    eprintln!(
+                        "  {}/{} {:<4} E_T {:.4} -> {:.4} mm",
+                        sp.calibration_poses,
+                        sp.control_poses,
+                        r.method.label(),
+                        sp.before_calibration.rms * 1e3,
+                        r.calibration.rms * 1e3
+                    );
+                }
+            }
+            eprintln!("wirecal: wrote {}", out.join("report.md").display());
+            Ok(())
+        }
+        Command::Import {
+            csv,
+            robot,
+            rig,
+            sensors,
+            resolution,
+            output,
+        } => {
+            let s =
+                wirecal::import::import_command(&csv, &robot, &rig, sensors, resolution, &output)?;
+            println!(
+                "wrote {}: {} samples, {} stationary windows",
+                output.display(),
+                s.rows,
+                s.windows
+            );
             Ok(())
         }
     }
