@@ -17,5 +17,7 @@ pub mod poses;
 pub mod rig;
 pub mod robot;
 pub mod truth;
+#[cfg(feature = "viz")]
+pub mod viz;
 
 pub use error::{Error, Result};

@@ -1,0 +1,144 @@
+//! Drawing a bench run: the true robot and wires at every sample and visit,
+//! the reels' nozzle guides, and why a pose is infeasible.
+
+use super::{Guide, Recording, Variant, WireColour, WireLine};
+use crate::bench::{Bench, Infeasible, Outcome, Reel, Sample, Visit};
+use crate::error::{Error, Result};
+use crate::kinematics;
+use nalgebra::DVector;
+
+impl Guide {
+    /// The guide of a reel (its true nozzle, axis and angle limit).
+    pub fn from_reel(r: &Reel) -> Guide {
+        Guide {
+            nozzle: r.nozzle,
+            axis: r.axis,
+            limit: r.guide_limit,
+        }
+    }
+}
+
+/// The wires a reason concerns, by sensor name (none for joint ranges and collisions).
+fn sensors_of(why: &Infeasible) -> Vec<&str> {
+    match why {
+        Infeasible::WireRange { sensor, .. }
+        | Infeasible::GuideAngle { sensor, .. }
+        | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
+        Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
+        Infeasible::JointRange { .. } | Infeasible::Collision { .. } => Vec::new(),
+    }
+}
+
+impl Recording {
+    /// Logs the true robot and rig of a bench (parameters `x_true`) with its
+    /// reels' guides, and colours wires by tension over the reels' span, from
+    /// fully retracted to full scale. Call before [`Recording::log_sample`]
+    /// and [`Recording::log_visit`].
+    pub fn log_bench(&mut self, bench: &Bench, x_true: &DVector<f64>) -> Result<()> {
+        let guides: Vec<Guide> = bench.reels().iter().map(Guide::from_reel).collect();
+        self.log_model(Variant::Truth, x_true, &guides)?;
+        let low = bench
+            .reels()
+            .iter()
+            .map(|r| r.tension_at_zero)
+            .fold(f64::INFINITY, f64::min);
+        let high = bench
+            .reels()
+            .iter()
+            .map(|r| r.tension_at_zero + r.spring_rate * r.full_scale)
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.tension = WireColour::Tension { low, high };
+        self.truth = Some(x_true.clone());
+        Ok(())
+    }
+
+    fn truth(&self) -> Result<&DVector<f64>> {
+        self.truth.as_ref().ok_or_else(|| {
+            Error::msg("the bench's truth was not logged: call Recording::log_bench first")
+        })
+    }
+
+    /// Logs one bench sample at its time point (`pose` = the visit, `sim_time`
+    /// = the sample's time): the true robot, the wires coloured by tension,
+    /// and the tensions and readings as scalars.
+    pub fn log_sample(&self, s: &Sample) -> Result<()> {
+        let x = self.truth()?.clone();
+        self.set_time(s.visit, s.t);
+        self.log_robot_with_tool(Variant::Truth, &x, &s.q_true, &s.tool)?;
+        let m = &self.model;
+        let wires: Vec<WireLine> = m
+            .rig
+            .sensors
+            .iter()
+            .zip(&s.tensions)
+            .map(|(sensor, t)| WireLine {
+                points: vec![
+                    kinematics::ground_point(m, &x, sensor.ground),
+                    s.tool
+                        .point(&kinematics::gripper_point(m, &x, sensor.gripper)),
+                ],
+                value: *t,
+                infeasible: None,
+            })
+            .collect();
+        self.log_wires(Variant::Truth, &wires, self.tension)?;
+        self.log_sensor_scalars("tension", &s.tensions)?;
+        self.log_sensor_scalars("reading", &s.readings)
+    }
+
+    /// Logs the end of a visit at its time point (`pose` = its index,
+    /// `sim_time` = the end of the dwell): the settled true robot, its wires
+    /// around the nozzle lips coloured by tension, and either the readings or
+    /// every reason the pose is infeasible — on the wires concerned (red,
+    /// labelled) and in the `events` log.
+    pub fn log_visit(&self, v: &Visit) -> Result<()> {
+        let x = self.truth()?.clone();
+        self.set_time(v.index, v.dwell_end);
+        self.log_robot_with_tool(Variant::Truth, &x, &v.truth.q, &v.truth.tool)?;
+        let reasons: &[Infeasible] = match &v.outcome {
+            Outcome::Infeasible(why) => why,
+            Outcome::Measured(_) => &[],
+        };
+        let m = &self.model;
+        let wires: Vec<WireLine> = m
+            .rig
+            .sensors
+            .iter()
+            .zip(&v.truth.wires)
+            .map(|(sensor, w)| {
+                let why: Vec<String> = reasons
+                    .iter()
+                    .filter(|r| sensors_of(r).contains(&sensor.name.as_str()))
+                    .map(|r| r.to_string())
+                    .collect();
+                WireLine {
+                    points: vec![
+                        kinematics::ground_point(m, &x, sensor.ground),
+                        w.exit,
+                        w.end,
+                    ],
+                    value: w.tension,
+                    infeasible: (!why.is_empty()).then(|| why.join("; ")),
+                }
+            })
+            .collect();
+        self.log_wires(Variant::Truth, &wires, self.tension)?;
+        self.log_sensor_scalars(
+            "tension",
+            &v.truth.wires.iter().map(|w| w.tension).collect::<Vec<_>>(),
+        )?;
+        match &v.outcome {
+            Outcome::Measured(r) => {
+                self.log_sensor_scalars("reading", &r.metres)?;
+                self.log_event(&format!("visit {}: measured", v.index), false)
+            }
+            Outcome::Infeasible(why) => {
+                let why: Vec<String> = why.iter().map(|r| r.to_string()).collect();
+                self.log_event(
+                    &format!("visit {}: infeasible: {}", v.index, why.join("; ")),
+                    true,
+                )
+            }
+        }
+    }
+}

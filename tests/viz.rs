@@ -1,0 +1,127 @@
+//! Rerun recordings: the replay path (readings and the nominal model, no
+//! truth) and the identification, written to a file; and the errors on bad
+//! calls. `tools/check_rrd.sh` reads such files back with rerun's own tools.
+#![cfg(feature = "viz")]
+
+use nalgebra::DVector;
+use std::path::PathBuf;
+use wirecal::identifiability::{self, Priority};
+use wirecal::identify::{self, Data};
+use wirecal::kinematics;
+use wirecal::model::Model;
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::{self, Perturbation};
+use wirecal::viz::{Options, Recording, Variant};
+
+fn model() -> Model {
+    Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load("isotropic").unwrap(),
+    )
+}
+
+fn out(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("viz")
+        .join(name)
+}
+
+/// Writes a replay-style recording: model readings at the truth, drawn on the
+/// nominal model, then identified.
+fn write_replay(path: &std::path::Path) -> usize {
+    let model = model();
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 7);
+    let set = poses::uniform(&model.rig.workspace, 20, 3);
+    let readings: Vec<f64> = set
+        .iter()
+        .flat_map(|q| kinematics::readings(&model, &x_true, q))
+        .collect();
+    let nominal = model.nominal_params();
+    let mut rec = Recording::create(path, &model, &Options::default()).unwrap();
+    let n = model.n_sensors();
+    for (k, q) in set.iter().enumerate() {
+        rec.set_time(k, k as f64 * 2.0);
+        rec.log_measurement(
+            Variant::Nominal,
+            &nominal,
+            q,
+            &readings[k * n..(k + 1) * n],
+            1e-3,
+        )
+        .unwrap();
+    }
+    let p = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
+    let subset = identifiability::analyse(&model, &nominal, &set, &p, identifiability::RTOL)
+        .unwrap()
+        .selected;
+    let data = Data {
+        poses: &set,
+        readings: &readings,
+    };
+    let est = identify::newton_raphson(&model, &data, &subset, &Default::default()).unwrap();
+    let stamps: Vec<(usize, f64)> = (0..set.len()).map(|k| (k, k as f64 * 2.0)).collect();
+    rec.log_identification(&est, &data, &stamps, 1e-3).unwrap();
+    rec.finish().unwrap();
+    est.summary.iterations.len()
+}
+
+#[test]
+fn a_replay_recording_is_written_as_an_rrd_file() {
+    let path = out("replay.rrd");
+    let _ = std::fs::remove_file(&path);
+    let iterations = write_replay(&path);
+    assert!(iterations >= 1);
+    let bytes = std::fs::read(&path).unwrap();
+    // Rerun's RRD stream header.
+    assert_eq!(&bytes[..4], b"RRF2", "not an RRD file: {:?}", &bytes[..4]);
+    // 20 poses × two ghosts of 7 transforms and 6 wires at least: well over a few kB.
+    assert!(bytes.len() > 20_000, "only {} bytes", bytes.len());
+}
+
+#[test]
+fn spawn_without_a_viewer_fails_clearly_before_writing() {
+    let path = out("spawn.rrd");
+    let _ = std::fs::remove_file(&path);
+    let options = Options {
+        spawn: true,
+        viewer: Some(PathBuf::from("/nonexistent/rerun")),
+        ..Options::default()
+    };
+    let err = match Recording::create(&path, &model(), &options) {
+        Ok(_) => panic!("spawning a missing viewer succeeded"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("--spawn"), "{err}");
+    assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
+    assert!(
+        !path.exists(),
+        "a file was written although the viewer failed"
+    );
+}
+
+#[test]
+fn bad_calls_get_errors_that_say_what_was_expected() {
+    let model = model();
+    let mut rec = Recording::create(&out("bad.rrd"), &model, &Options::default()).unwrap();
+    let short = DVector::zeros(3);
+    let q = model.rig.home;
+    let e = rec.log_robot(Variant::Nominal, &short, &q).unwrap_err();
+    assert!(e.to_string().contains("expected"), "{e}");
+    let nominal = model.nominal_params();
+    let e = rec
+        .log_measurement(Variant::Nominal, &nominal, &q, &[0.0; 2], 1e-3)
+        .unwrap_err();
+    assert!(e.to_string().contains("6 readings"), "{e}");
+    let wires = rec.model_wires(&nominal, &q, &[0.0; 6]);
+    let e = rec
+        .log_wires(
+            Variant::Nominal,
+            &wires[..5],
+            wirecal::viz::WireColour::Residual { scale: 1e-3 },
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("expected 6 wires"), "{e}");
+    rec.finish().unwrap();
+}
