@@ -21,7 +21,13 @@ fn model() -> Model {
 
 /// Static joint torques at the settled pose of `visit`: gravity on every link
 /// downstream of each joint and every wire's force at its end.
-fn static_torques(model: &Model, truth: &Truth, bench: &Bench, visit: &Visit) -> [f64; JOINTS] {
+fn static_torques(
+    model: &Model,
+    truth: &Truth,
+    bench: &Bench,
+    visit: &Visit,
+    wires: bool,
+) -> [f64; JOINTS] {
     let x = &truth.params;
     let frames = kinematics::link_frames(model, x, &visit.truth.q);
     let tool = frames[JOINTS];
@@ -33,7 +39,7 @@ fn static_torques(model: &Model, truth: &Truth, bench: &Bench, visit: &Visit) ->
             (k, frames[k].point(&link.com), gravity * link.mass)
         })
         .collect();
-    for (i, s) in model.rig.sensors.iter().enumerate() {
+    for (i, s) in model.rig.sensors.iter().enumerate().filter(|_| wires) {
         let end = tool.point(&kinematics::gripper_point(model, x, s.gripper));
         let wire = bench.reels()[i].wire(&end);
         forces.push((JOINTS - 1, end, wire.force()));
@@ -56,8 +62,9 @@ fn compliance_error(
     bench: &Bench,
     visit: &Visit,
     k: &[f64; JOINTS],
+    wires: bool,
 ) -> (f64, f64) {
-    let tau = static_torques(model, truth, bench, visit);
+    let tau = static_torques(model, truth, bench, visit, wires);
     let mut worst: f64 = 0.0;
     let mut largest: f64 = 0.0;
     for j in 0..JOINTS {
@@ -93,13 +100,18 @@ fn settled_deflection_is_static_torque_over_stiffness() {
         let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
         let mut worst: f64 = 0.0;
         let mut largest: f64 = 0.0;
+        let mut gravity_only: f64 = 0.0;
         for q in measured_poses(&model, 8) {
             let v = bench.visit(&q).unwrap();
-            let (e, l) = compliance_error(&model, &truth, &bench, &v, &k);
+            let (e, l) = compliance_error(&model, &truth, &bench, &v, &k, true);
             worst = worst.max(e);
             largest = largest.max(l);
+            gravity_only =
+                gravity_only.max(compliance_error(&model, &truth, &bench, &v, &k, false).0);
         }
-        println!("K = {k:?}: |deflection − τ/K| ≤ {worst:.2e} rad, largest τ/K {largest:.2e} rad");
+        println!(
+            "K = {k:?}: |deflection − τ/K| ≤ {worst:.2e} rad, largest τ/K {largest:.2e} rad, {gravity_only:.2e} rad if the wires are left out"
+        );
         assert!(worst <= 1e-8, "K = {k:?}: {worst:e} rad");
         // The load is real: gravity deflects the shoulder by far more than the bound.
         assert!(
@@ -120,7 +132,7 @@ fn springs_settle_exactly_whatever_dt_while_motors_keep_a_bias() {
         let cfg = PhysicsConfig { dt, ..tight(k) };
         let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
         let v = bench.visit(&q).unwrap();
-        let (e, _) = compliance_error(&model, &truth, &bench, &v, &k);
+        let (e, _) = compliance_error(&model, &truth, &bench, &v, &k, true);
         println!("springs, dt = {dt}: |deflection − τ/K| = {e:.2e} rad");
         assert!(e <= 1e-8, "springs at dt = {dt}: {e:e} rad");
         settled.push(v.truth.q);
@@ -139,7 +151,7 @@ fn springs_settle_exactly_whatever_dt_while_motors_keep_a_bias() {
     };
     let mut bench = Bench::new(&model, &truth, &cfg, 4).unwrap();
     let v = bench.visit(&q).unwrap();
-    let (e, _) = compliance_error(&model, &truth, &bench, &v, &k);
+    let (e, _) = compliance_error(&model, &truth, &bench, &v, &k, true);
     println!("force-based motors, dt = 1e-3, 4 iterations: |deflection − τ/K| = {e:.2e} rad");
     assert!(
         e > 1e-7,

@@ -412,3 +412,19 @@ fn bad_physics_settings_are_rejected_by_name() {
     let e = Bench::new(&model, &truth, &cfg, 1).err().unwrap();
     assert!(e.message.contains("did not settle within 3 steps"), "{e}");
 }
+
+#[test]
+fn physics_settings_read_from_toml_with_defaults() {
+    let cfg: PhysicsConfig = toml::from_str(
+        "dt = 5e-4\nstiffness = [1e4, 1e4, 1e4, 2e4, 2e4, 2e4]\ndrive = \"spring\"\n",
+    )
+    .unwrap();
+    assert_eq!(cfg.dt, 5e-4);
+    assert_eq!(cfg.stiffness[3], 2e4);
+    assert_eq!(cfg.sample_rate, PhysicsConfig::default().sample_rate);
+    cfg.validate().unwrap();
+    let e = toml::from_str::<PhysicsConfig>("dt = 5e-4\nstifness = 1.0\n").unwrap_err();
+    assert!(e.to_string().contains("stifness"), "{e}");
+    let e = toml::from_str::<PhysicsConfig>("drive = \"hydraulic\"\n").unwrap_err();
+    assert!(e.to_string().contains("hydraulic"), "{e}");
+}
