@@ -41,7 +41,8 @@ pub struct PhysicsConfig {
     /// stretch, non-linearity, quantisation or noise). Readings then equal the
     /// kinematic model at the true parameters.
     pub ideal: bool,
-    /// Joint repeatability (backlash), one standard deviation per joint and visit, rad.
+    /// Joint repeatability (backlash), one standard deviation per joint and
+    /// visit, rad (default 2e-5 rad: some ±0.05 mm at a 1 m reach, as arms of this size quote).
     pub backlash_sigma: f64,
     /// Settled when the largest joint change over one step is below this, rad.
     pub settle_dq: f64,

@@ -9,6 +9,26 @@
 //! as measured is what a real rig gives — the commanded joint angles (the
 //! motor encoders report the command) and the wire encoders' counts; the true
 //! state sits apart in [`VisitTruth`].
+//!
+//! ```no_run
+//! use wirecal::bench::{Bench, PhysicsConfig};
+//! use wirecal::model::Model;
+//! use wirecal::rig::Rig;
+//! use wirecal::robot::Robot;
+//! use wirecal::truth::{Perturbation, Truth};
+//!
+//! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
+//! let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+//! let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 1)?;
+//! for q in wirecal::poses::uniform(&model.rig.workspace, 10, 2) {
+//!     let visit = bench.visit(&q)?;
+//!     match visit.readings() {
+//!         Some(r) => println!("{:?}: {r:?}", visit.q),
+//!         None => println!("{:?}: {:?}", visit.q, visit.outcome),
+//!     }
+//! }
+//! # Ok::<(), wirecal::Error>(())
+//! ```
 
 mod config;
 pub mod feasibility;
@@ -196,13 +216,11 @@ impl Bench {
             }
             reels.push(Reel::new(
                 hw,
+                s,
+                i,
                 kinematics::ground_point(model, x, s.ground),
                 aim,
-                s.range.1,
-                i == 0,
-                truth.nonlinearity_sign[i],
-                truth.encoder_phase[i],
-                truth.zero_error[i],
+                truth,
                 config.ideal,
             ));
             ends.push(kinematics::gripper_point(model, x, s.gripper));

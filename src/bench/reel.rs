@@ -8,7 +8,8 @@
 //! from the count it was zeroed at. Only counts (and counts × resolution)
 //! leave the sensor.
 
-use crate::rig::SensorHardware;
+use crate::rig::{Sensor, SensorHardware};
+use crate::truth::Truth;
 use nalgebra::Vector3;
 
 /// `6√3`: scales `s(1−s)(1−2s)` to a largest magnitude of 1 on `[0, 1]`.
@@ -77,23 +78,24 @@ pub struct Reel {
 }
 
 impl Reel {
-    /// A reel with the given hardware, nozzle and axis; not yet zeroed.
+    /// Sensor `index` of a rig (`sensor`), with the rig's hardware, its true
+    /// nozzle and the axis it was aimed along; not yet zeroed.
     ///
-    /// `nonlinearity_sign` (±1) and `phase` are the instrument's own truths;
-    /// `ideal` drops the lip, stretch, non-linearity and quantisation.
-    #[allow(clippy::too_many_arguments)]
+    /// The drum's non-linearity is cubic for the first sensor and quadratic for
+    /// the others; its sign, the encoder's phase and the zero-setting error are
+    /// the sensor's own truths, from `truth`. `ideal` drops the lip, stretch,
+    /// non-linearity and quantisation.
     pub fn new(
         hw: &SensorHardware,
+        sensor: &Sensor,
+        index: usize,
         nozzle: Vector3<f64>,
         axis: Vector3<f64>,
-        full_scale: f64,
-        cubic: bool,
-        nonlinearity_sign: f64,
-        phase: f64,
-        zero_error: f64,
+        truth: &Truth,
         ideal: bool,
     ) -> Reel {
         let real = if ideal { 0.0 } else { 1.0 };
+        let full_scale = sensor.range.1;
         Reel {
             nozzle,
             axis: axis.normalize(),
@@ -102,13 +104,13 @@ impl Reel {
             tension_at_zero: hw.tension_at_zero,
             spring_rate: hw.spring_rate,
             compliance: real / hw.wire_ea,
-            nonlinearity: real * nonlinearity_sign * hw.nonlinearity * full_scale,
-            cubic,
+            nonlinearity: real * truth.nonlinearity_sign[index] * hw.nonlinearity * full_scale,
+            cubic: index == 0,
             full_scale,
             resolution: hw.resolution(),
             quantise: !ideal,
-            phase,
-            zero_error,
+            phase: truth.encoder_phase[index],
+            zero_error: truth.zero_error[index],
             zero: None,
         }
     }
@@ -205,15 +207,25 @@ mod tests {
             lip_radius: lip,
             ..SensorHardware::default()
         };
+        let sensor = Sensor {
+            name: "S2".into(),
+            ground: 0,
+            gripper: 0,
+            range: (0.05, 2.0),
+        };
+        let truth = Truth {
+            params: nalgebra::DVector::zeros(0),
+            zero_error: vec![0.0; 2],
+            nonlinearity_sign: vec![1.0; 2],
+            encoder_phase: vec![0.25; 2],
+        };
         Reel::new(
             &hw,
+            &sensor,
+            1,
             Vector3::new(1.0, 0.0, 1.0),
             Vector3::new(-1.0, 0.0, 0.0),
-            2.0,
-            false,
-            1.0,
-            0.25,
-            0.0,
+            &truth,
             false,
         )
     }
