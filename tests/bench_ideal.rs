@@ -12,10 +12,12 @@ use wirecal::truth::{Perturbation, Truth};
 
 #[test]
 fn ideal_readings_equal_the_model_at_the_true_parameters() {
-    for rig in ["portal", "isotropic"] {
-        let model = Model::new(Robot::load("doghi").unwrap(), Rig::load(rig).unwrap());
+    for (rig, sensors) in [("portal", 6), ("isotropic", 6), ("portal", 2)] {
+        let r = Rig::load(rig).unwrap().with_sensors(sensors).unwrap();
+        let model = Model::new(Robot::load("doghi").unwrap(), r);
         let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
         let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9).unwrap();
+        let rig = format!("{rig} ({sensors} sensors)");
         let candidates = poses::uniform(&model.rig.workspace, 400, 21);
         let (mut measured, mut infeasible) = (0, 0);
         let mut worst: f64 = 0.0;
