@@ -92,9 +92,9 @@ fn ideal_bench_readings_identify_the_truth() {
             "{rig}: the perturbation must show: {}",
             before.rms
         );
-        assert!(e_cal.max <= 1e-8, "{rig}: calibration E_T {e_cal:?}");
-        assert!(e_ctl.max <= 1e-8, "{rig}: control E_T {e_ctl:?}");
-        assert!(pe.position_max <= 1e-8, "{rig}: aligned position {pe:?}");
-        assert!(pe.rotation_max <= 1e-8, "{rig}: aligned rotation {pe:?}");
+        assert!(e_cal.max <= 1e-9, "{rig}: calibration E_T {e_cal:?}");
+        assert!(e_ctl.max <= 1e-9, "{rig}: control E_T {e_ctl:?}");
+        assert!(pe.position_max <= 1e-9, "{rig}: aligned position {pe:?}");
+        assert!(pe.rotation_max <= 1e-9, "{rig}: aligned rotation {pe:?}");
     }
 }
