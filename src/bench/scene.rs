@@ -146,6 +146,15 @@ impl Scene {
         x_true: &DVector<f64>,
         cfg: &PhysicsConfig,
     ) -> Result<Scene> {
+        if robot.joints.len() != JOINTS || x_true.len() < crate::model::ROBOT_PARAMS {
+            return Err(Error::msg(format!(
+                "robot `{}`: expected {JOINTS} joints and {} robot parameters, found {} and {}",
+                robot.name,
+                crate::model::ROBOT_PARAMS,
+                robot.joints.len(),
+                x_true.len()
+            )));
+        }
         let (origins, gripper) = true_origins(robot, x_true);
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
