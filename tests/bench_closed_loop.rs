@@ -2,7 +2,7 @@
 //! Newton–Raphson identifier from the nominal model, recover the truth as the
 //! model-generated readings do in the core issue.
 
-use wirecal::bench::{Bench, Outcome, PhysicsConfig};
+use wirecal::bench::{self, Bench, PhysicsConfig};
 use wirecal::evaluate::{self, Alignment};
 use wirecal::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
@@ -14,20 +14,18 @@ use wirecal::truth::{Perturbation, Truth};
 
 /// The first `n` feasible poses of `candidates`, with their readings.
 fn measure(bench: &mut Bench, candidates: &[Pose], n: usize) -> (Vec<Pose>, Vec<f64>) {
-    let mut poses = Vec::new();
-    let mut readings = Vec::new();
+    let mut visits = Vec::new();
     for q in candidates {
         let v = bench.visit(q).unwrap();
-        if let Outcome::Measured(r) = &v.outcome {
-            poses.push(v.q);
-            readings.extend_from_slice(&r.metres);
-            if poses.len() == n {
+        if v.readings().is_some() {
+            visits.push(v);
+            if visits.len() == n {
                 break;
             }
         }
     }
-    assert_eq!(poses.len(), n, "too few feasible poses");
-    (poses, readings)
+    assert_eq!(visits.len(), n, "too few feasible poses");
+    bench::measured(&visits)
 }
 
 #[test]

@@ -152,6 +152,21 @@ impl Visit {
     }
 }
 
+/// The measured visits in the identifier's layout: their commanded poses and
+/// their readings, pose after pose (see [`crate::identify::Data`]). Infeasible
+/// visits are left out.
+pub fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
+    let mut poses = Vec::with_capacity(visits.len());
+    let mut readings = Vec::new();
+    for v in visits {
+        if let Some(r) = v.readings() {
+            poses.push(v.q);
+            readings.extend_from_slice(r);
+        }
+    }
+    (poses, readings)
+}
+
 /// The virtual bench.
 pub struct Bench {
     scene: Scene,
