@@ -7,6 +7,7 @@ the output of `rerun rrd print`. Asserts the entity paths of wirecal's layout
 """
 
 import argparse
+import collections
 import re
 import sys
 
@@ -63,20 +64,51 @@ class Checker:
         rows = self.columns(entity, column, static)
         if not rows:
             kind = {None: "", True: "static ", False: "temporal "}[static]
-            self.fail(f"missing {kind}{column} at /{entity}")
+            self.fail(f"missing {kind}{column} at {entity}")
         return rows
 
     def times(self, entity, column, timeline):
         return [t[timeline] for t, _ in self.columns(entity, column, False) if timeline in t]
 
 
+def rows(path):
+    """Every row of a recording as (entity, static, time points, values), without row ids."""
+    out = collections.Counter()
+    for c in RrdReader(path).stream():
+        rb = c.to_record_batch()
+        times = [t for t in c.timeline_names if t in rb.schema.names and t != "log_time"]
+        data = [n for n in rb.schema.names if n not in c.timeline_names and "RowId" not in n]
+        cols = {n: rb.column(n).to_pylist() for n in times + data}
+        for i in range(c.num_rows):
+            key = tuple((t, str(cols[t][i])) for t in sorted(times))
+            values = tuple((n, repr(cols[n][i])) for n in sorted(data) if cols[n][i] is not None)
+            out[(c.entity_path, c.is_static, key, values)] += 1
+    return out
+
+
+def compare(a, b):
+    ra, rb = rows(a), rows(b)
+    only_a, only_b = ra - rb, rb - ra
+    if only_a or only_b:
+        for label, extra in ((a, only_a), (b, only_b)):
+            for (entity, _, key, _), n in list(extra.items())[:5]:
+                print(f"check_rrd: only in {label}: {n}× {entity} at {dict(key)}", file=sys.stderr)
+        print(f"check_rrd: {a} and {b} differ ({sum(only_a.values())} and {sum(only_b.values())} rows unmatched)",
+              file=sys.stderr)
+        sys.exit(1)
+    print(f"check_rrd: {a} and {b} hold the same {sum(ra.values())} rows")
+
+
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--compare":
+        compare(sys.argv[2], sys.argv[3])
+        return
     a = parse_args()
     sensors = a.sensors.split(",")
     variants = a.variants.split(",")
     ck = Checker(a.file)
 
-    ck.require("world", "ViewCoordinates:xyz", static=True)
+    ck.require("/world", "ViewCoordinates:xyz", static=True)
     if not any(e.startswith("/world/base/") for e in ck.chunks):
         ck.fail("missing the robot base under /world/base")
 
@@ -127,6 +159,8 @@ def main():
         for name in CALIBRATION:
             rows = ck.require(f"/calibration/{name}", "Scalars:scalars", static=False)
             its = [t.get("iteration") for t, _ in rows]
+            if any(set(t) != {"iteration"} for t, _ in rows):
+                ck.fail(f"/calibration/{name} is on other timelines than `iteration`")
             first = 1 if name == "step_norm" else 0
             if its and its != list(range(first, first + len(its))):
                 ck.fail(f"/calibration/{name}: iterations {its[:5]}…, expected {first}, {first + 1}, …")

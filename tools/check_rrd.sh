@@ -6,7 +6,7 @@
 # $WIRECAL_CACHE (default ~/.cache/wirecal) when it is not there yet.
 #
 #   tools/check_rrd.sh FILE.rrd [check_rrd.py options]   (see check_rrd.py --help)
-#   tools/check_rrd.sh --compare A.rrd B.rrd             (same content, ids and order aside)
+#   tools/check_rrd.sh --compare A.rrd B.rrd             (same rows, whatever the chunking)
 set -euo pipefail
 
 VERSION=0.36.3
@@ -26,12 +26,12 @@ fi
 scratch="$(mktemp -d)"
 trap 'rm -rf "$scratch"' EXIT
 export XDG_CONFIG_HOME="$scratch/config" XDG_DATA_HOME="$scratch/data" XDG_CACHE_HOME="$scratch/cache"
-"$venv/bin/rerun" analytics disable >/dev/null
+"$venv/bin/rerun" analytics disable >/dev/null 2>&1
 
 if [[ "${1:-}" == "--compare" ]]; then
     [[ $# -eq 3 ]] || { echo "usage: $0 --compare A.rrd B.rrd" >&2; exit 2; }
-    "$venv/bin/rerun" rrd compare --unordered "$2" "$3"
-    echo "check_rrd: $2 and $3 hold the same data"
+    "$venv/bin/rerun" rrd verify "$2" "$3"
+    "$venv/bin/python" "$here/check_rrd.py" --compare "$2" "$3"
     exit 0
 fi
 

@@ -35,19 +35,17 @@ impl Recording {
     /// fully retracted to full scale. Call before [`Recording::log_sample`]
     /// and [`Recording::log_visit`].
     pub fn log_bench(&mut self, bench: &Bench, x_true: &DVector<f64>) -> Result<()> {
-        let guides: Vec<Guide> = bench.reels().iter().map(Guide::from_reel).collect();
+        let reels = bench.reels();
+        let guides: Vec<Guide> = reels.iter().map(Guide::from_reel).collect();
         self.log_model(Variant::Truth, x_true, &guides)?;
-        let low = bench
-            .reels()
-            .iter()
-            .map(|r| r.tension_at_zero)
-            .fold(f64::INFINITY, f64::min);
-        let high = bench
-            .reels()
+        let low = reels.iter().map(|r| r.tension_at_zero).reduce(f64::min);
+        let high = reels
             .iter()
             .map(|r| r.tension_at_zero + r.spring_rate * r.full_scale)
-            .fold(f64::NEG_INFINITY, f64::max);
-        self.tension = WireColour::Tension { low, high };
+            .reduce(f64::max);
+        if let (Some(low), Some(high)) = (low, high) {
+            self.tension = WireColour::Tension { low, high };
+        }
         self.truth = Some(x_true.clone());
         Ok(())
     }

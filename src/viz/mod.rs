@@ -25,9 +25,11 @@
 //! (duration, s) and `iteration` (sequence, identification only). Rerun's
 //! wall-clock `log_time` timeline is switched off and the recording id is
 //! fixed, so the same inputs give the same content; rerun still stamps each
-//! chunk and row with a time-based id, so the file's bytes differ from run to
-//! run (`rerun rrd compare` sees two such files as equal).
+//! chunk and row with a time-based id and cuts chunks on a wall-clock tick,
+//! so the file's bytes and its chunk boundaries differ from run to run; the
+//! rows (entity, time points, values) do not (`tools/check_rrd.sh --compare`).
 
+mod bench;
 pub mod colour;
 
 use crate::assets::Shape;
@@ -187,6 +189,10 @@ pub struct Recording {
     path: PathBuf,
     spawned: bool,
     static_logged: Vec<Variant>,
+    /// The colour map of tension-coloured wires.
+    tension: WireColour,
+    /// The bench's true parameters, once [`Recording::log_bench`] has run.
+    truth: Option<DVector<f64>>,
 }
 
 fn rerun_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
@@ -246,6 +252,8 @@ impl Recording {
             path: path.to_path_buf(),
             spawned: viewer.is_some(),
             static_logged: Vec::new(),
+            tension: tension_span(model),
+            truth: None,
         };
         r.log_static(paths::WORLD, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         r.log_shapes(
@@ -617,6 +625,8 @@ impl Recording {
             &format!("{c}/report"),
             &rerun::TextDocument::new(s.report()),
         )?;
+        // The series live on `iteration` alone, not at the last pose logged.
+        self.rec.reset_time();
         let mut points = vec![(s.initial_cost, s.initial_rms, None)];
         points.extend(
             s.iterations
@@ -740,6 +750,21 @@ impl Recording {
             )?;
         }
         Ok(())
+    }
+}
+
+/// Tension from a fully retracted wire to the longest sensor's full scale.
+fn tension_span(model: &Model) -> WireColour {
+    let hw = &model.rig.hardware;
+    let reach = model
+        .rig
+        .sensors
+        .iter()
+        .map(|s| s.range.1)
+        .fold(0.0, f64::max);
+    WireColour::Tension {
+        low: hw.tension_at_zero,
+        high: hw.tension_at_zero + hw.spring_rate * reach,
     }
 }
 
