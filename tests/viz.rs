@@ -125,3 +125,19 @@ fn bad_calls_get_errors_that_say_what_was_expected() {
     assert!(e.to_string().contains("expected 6 wires"), "{e}");
     rec.finish().unwrap();
 }
+
+#[test]
+fn bench_samples_need_the_bench_logged_first() {
+    use wirecal::bench::{Bench, PhysicsConfig};
+    use wirecal::truth::Truth;
+    let model = model();
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+    let bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
+    let home = bench.home_visit().unwrap();
+    let mut rec = Recording::create(&out("order.rrd"), &model, &Options::default()).unwrap();
+    let e = rec.log_visit(home).unwrap_err();
+    assert!(e.to_string().contains("log_bench first"), "{e}");
+    rec.log_bench(&bench, &truth.params).unwrap();
+    rec.log_visit(home).unwrap();
+    rec.finish().unwrap();
+}
