@@ -371,18 +371,7 @@ impl Recording {
     /// at the current time point: a transform for every link (from
     /// [`kinematics::link_frames`]) and for the gripper.
     pub fn log_robot(&self, variant: Variant, x: &DVector<f64>, q: &Pose) -> Result<()> {
-        self.check_params(x)?;
-        let frames = kinematics::link_frames(&self.model, x, q);
-        let root = variant.root();
-        for (j, f) in frames.iter().enumerate() {
-            let name = if j < JOINTS {
-                format!("{root}/link{}", j + 1)
-            } else {
-                format!("{root}/gripper")
-            };
-            self.log(&name, &transform(f))?;
-        }
-        Ok(())
+        self.place_robot(variant, x, q, None)
     }
 
     /// As [`Recording::log_robot`] but with the gripper frame given, as the
@@ -394,8 +383,24 @@ impl Recording {
         q: &Pose,
         tool: &Frame,
     ) -> Result<()> {
-        self.log_robot(variant, x, q)?;
-        self.log(&format!("{}/gripper", variant.root()), &transform(tool))
+        self.place_robot(variant, x, q, Some(tool))
+    }
+
+    fn place_robot(
+        &self,
+        variant: Variant,
+        x: &DVector<f64>,
+        q: &Pose,
+        tool: Option<&Frame>,
+    ) -> Result<()> {
+        self.check_params(x)?;
+        let frames = kinematics::link_frames(&self.model, x, q);
+        let root = variant.root();
+        for (j, f) in frames[..JOINTS].iter().enumerate() {
+            self.log(&format!("{root}/link{}", j + 1), &transform(f))?;
+        }
+        let gripper = tool.unwrap_or(&frames[JOINTS]);
+        self.log(&format!("{root}/gripper"), &transform(gripper))
     }
 
     /// A ghost: logs the static parts of `variant` on first use, then places
