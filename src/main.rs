@@ -1,12 +1,16 @@
 //! The `wirecal` command line.
 
+mod run;
+
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use wirecal::identifiability::{self, Analysis, Priority};
 use wirecal::model::Model;
 use wirecal::poses;
 use wirecal::rig::Rig;
 use wirecal::robot::Robot;
+use wirecal::{scenario, sweep};
 
 #[derive(Parser)]
 #[command(
@@ -21,6 +25,40 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Runs a scenario headless: simulate, record, identify, report (the embedded default when no file is given).
+    Run {
+        /// Scenario TOML file (default: the embedded default scenario).
+        scenario: Option<PathBuf>,
+        /// Overrides a field, e.g. `--set physics.dt=0.002 --set identification.splits=[50,102]`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Sets the master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder (default: out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+        /// Fewer trials in sweeps (every scenario still runs).
+        #[arg(long)]
+        quick: bool,
+        /// Run only shard K of N of a sweep's trials and write them to the output folder.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+    },
+    /// Merges the shards of a sweep (`wirecal run --shard K/N` outputs) into one report.
+    Merge {
+        /// Shard files (`shard-K-of-N.json`) or folders holding them.
+        inputs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+    },
     /// Which parameters a rig can identify over a pose set: SVD rank, named null space, subset, O1–O5.
     Identifiability {
         /// Robot asset: a built-in name (doghi) or a TOML file.
@@ -48,6 +86,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
+    Replay {
+        /// The log.
+        log: PathBuf,
+        /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
+        #[arg(long, default_value = "nr")]
+        algorithm: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
+    Import {
+        /// The CSV file.
+        csv: PathBuf,
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long)]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long)]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Wire encoder resolution, metres per count.
+        #[arg(long)]
+        resolution: f64,
+        /// The log to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -63,6 +132,21 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> wirecal::Result<()> {
     match cli.command {
+        Command::Run {
+            scenario,
+            set,
+            seed,
+            out,
+            check,
+            quick,
+            shard,
+        } => {
+            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
+            run::run(&loaded, &out, check, quick, shard)
+        }
+        Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
         Command::Identifiability {
             robot,
             rig,
@@ -90,6 +174,54 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             } else {
                 print_analysis(&model, &analysis);
             }
+            Ok(())
+        }
+        Command::Replay {
+            log,
+            algorithm,
+            out,
+        } => {
+            let (report, info) = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            for w in &info.warnings {
+                eprintln!("wirecal: warning: {w}");
+            }
+            eprintln!(
+                "wirecal: {} poses from {} samples of {}",
+                report.poses,
+                info.samples,
+                log.display()
+            );
+            for sp in &report.splits {
+                for r in &sp.runs {
+                    eprintln!(
+                        "  {}/{} {:<4} E_T {:.4} -> {:.4} mm",
+                        sp.calibration_poses,
+                        sp.control_poses,
+                        r.method.label(),
+                        sp.before_calibration.rms * 1e3,
+                        r.calibration.rms * 1e3
+                    );
+                }
+            }
+            eprintln!("wirecal: wrote {}", out.join("report.md").display());
+            Ok(())
+        }
+        Command::Import {
+            csv,
+            robot,
+            rig,
+            sensors,
+            resolution,
+            output,
+        } => {
+            let s =
+                wirecal::import::import_command(&csv, &robot, &rig, sensors, resolution, &output)?;
+            println!(
+                "wrote {}: {} samples, {} stationary windows",
+                output.display(),
+                s.rows,
+                s.windows
+            );
             Ok(())
         }
     }
@@ -130,7 +262,12 @@ fn print_analysis(model: &Model, a: &Analysis) {
         a.null_space.len()
     );
     for c in &a.null_space {
-        println!("  {c}");
+        let tag = match c.gauge {
+            identifiability::Gauge::GripperFrame => "gripper frame",
+            identifiability::Gauge::WorldFrame => "world frame  ",
+            identifiability::Gauge::Other => "other        ",
+        };
+        println!("  [{tag}] {c}");
     }
     println!(
         "\nidentifiable subset ({}): {}",

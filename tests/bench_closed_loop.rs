@@ -71,7 +71,13 @@ fn ideal_bench_readings_identify_the_truth() {
                 readings: &r_ctl,
             },
         );
-        let a = evaluate::align(&model, &est.params, &truth.params, &cal);
+        let a = evaluate::align(
+            &model,
+            &est.params,
+            &truth.params,
+            &cal,
+            evaluate::WorldFrame::RigPoints,
+        );
         let pe = evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &a);
         let raw =
             evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &Alignment::none());
