@@ -461,32 +461,7 @@ impl Bench {
         self.q_cmd = *q;
         self.scene.move_target(&q_drive);
         let dwell_start = self.time;
-        let mut prev = self.scene.q();
-        let mut settle_steps = 0;
-        let mut dq = f64::INFINITY;
-        while settle_steps < self.config.max_settle_steps {
-            self.step();
-            settle_steps += 1;
-            self.emit(&mut sink, Phase::Dwell, index, q, &noise);
-            let now = self.scene.q();
-            dq = (0..JOINTS)
-                .map(|j| (now[j] - prev[j]).abs())
-                .fold(0.0, f64::max);
-            prev = now;
-            if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
-                break;
-            }
-        }
-        if !(dq < self.config.settle_dq && dq / dt < self.config.settle_velocity) {
-            return Err(Error::msg(format!(
-                "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
-                degrees(q),
-                self.config.max_settle_steps,
-                self.config.max_settle_steps as f64 * dt,
-                self.config.settle_dq,
-                self.config.settle_velocity,
-            )));
-        }
+        let settle_steps = self.dwell(index, q, &noise, &mut sink)?;
         let wires = self.wires();
         if zeroing {
             for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
@@ -524,5 +499,39 @@ impl Bench {
                 wires,
             },
         })
+    }
+
+    /// Steps until the joints settle (Δq between steps under both thresholds),
+    /// or fails once the step budget is spent. Returns the steps taken.
+    fn dwell(
+        &mut self,
+        index: usize,
+        q: &Pose,
+        noise: &[f64],
+        sink: &mut Option<&mut dyn FnMut(&Sample)>,
+    ) -> Result<usize> {
+        let dt = self.config.dt;
+        let mut prev = self.scene.q();
+        let mut dq = f64::INFINITY;
+        for steps in 1..=self.config.max_settle_steps {
+            self.step();
+            self.emit(sink, Phase::Dwell, index, q, noise);
+            let now = self.scene.q();
+            dq = (0..JOINTS)
+                .map(|j| (now[j] - prev[j]).abs())
+                .fold(0.0, f64::max);
+            prev = now;
+            if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
+                return Ok(steps);
+            }
+        }
+        Err(Error::msg(format!(
+            "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
+            degrees(q),
+            self.config.max_settle_steps,
+            self.config.max_settle_steps as f64 * dt,
+            self.config.settle_dq,
+            self.config.settle_velocity,
+        )))
     }
 }
