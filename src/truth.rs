@@ -82,7 +82,8 @@ pub struct Truth {
 impl Truth {
     /// Draws the truth: robot and rig parameters by [`draw`], then the sensors'
     /// zero-setting errors (σ from the rig's sensor hardware), non-linearity
-    /// signs and encoder phases from a second stream of the same seed.
+    /// signs and encoder phases from a second stream of the same seed. The
+    /// spec's `dl` σ is not used: on the bench the offsets follow from zeroing.
     pub fn draw(model: &Model, spec: &Perturbation, seed: u64) -> Truth {
         let mut params = draw(model, spec, seed);
         // A distinct stream, so the parameters stay those of `draw(seed)`.
