@@ -272,6 +272,27 @@ mod tests {
     }
 
     #[test]
+    fn counts_step_at_the_encoder_edges() {
+        let mut r = reel(0.0);
+        let res = r.resolution;
+        assert_eq!(r.read(1.0), None);
+        // Zeroed just past an edge (the edges sit at (k − phase)·res).
+        let d0 = (10.0 - r.phase + 1e-3) * res;
+        r.zero(d0);
+        assert_eq!(r.read(d0), Some((0, 0.0)));
+        assert_eq!(r.read(d0 + 0.99 * res), Some((0, 0.0)));
+        assert_eq!(r.read(d0 + 1.0 * res), Some((1, res)));
+        assert_eq!(r.read(d0 - 0.002 * res), Some((-1, -res)));
+        // The zero-setting error presets the counter to the nearest count.
+        r.zero_error = 2.6 * res;
+        assert_eq!(r.read(d0), Some((3, 3.0 * res)));
+        // Unquantised (ideal mode): the exact drum length change plus the preset.
+        r.quantise = false;
+        let (_, m) = r.read(d0 + 0.5 * res).unwrap();
+        assert!((m - 3.1 * res).abs() < 1e-15);
+    }
+
+    #[test]
     fn nonlinearity_has_the_configured_magnitude() {
         let mut r = reel(0.0);
         r.compliance = 0.0;
