@@ -1,5 +1,6 @@
-//! The default scenario end to end (simulate 102 poses, N-R and EKF on three
-//! splits, report), and one Figure-10 trial.
+//! The default scenario end to end (simulate 102 poses, record the MCAP log,
+//! read it back, N-R and EKF on three splits, report and plots), and one
+//! Figure-10 trial.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use wirecal::{pipeline, scenario};
@@ -10,11 +11,9 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("default_end_to_end", |b| {
         b.iter(|| {
-            let s = &loaded.scenario;
-            let model = pipeline::model(&loaded, &s.rig).unwrap();
-            let sim = pipeline::simulate(s, model, s.seed, &mut |_| {}).unwrap();
-            let report = pipeline::calibrate_simulation(s, &sim).unwrap();
-            (report.json().unwrap(), report.markdown(), report.plots())
+            let run = pipeline::run_single(&loaded, std::path::Path::new("log.mcap")).unwrap();
+            let r = &run.report;
+            (r.json().unwrap(), r.markdown(), r.plots(), run.log.len())
         })
     });
     let f10 = scenario::load(

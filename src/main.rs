@@ -47,6 +47,12 @@ enum Command {
         /// Run only shard K of N of a sweep's trials and write them to the output folder.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
+        /// Write the Rerun recording here (default: OUT/bench.rrd).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+        /// Also open a Rerun viewer (needs `rerun` on PATH).
+        #[arg(long)]
+        spawn: bool,
     },
     /// Merges the shards of a sweep (`wirecal run --shard K/N` outputs) into one report.
     Merge {
@@ -140,11 +146,13 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             check,
             quick,
             shard,
+            rrd,
+            spawn,
         } => {
             let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
             let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
-            run::run(&loaded, &out, check, quick, shard)
+            run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }
         Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
         Command::Identifiability {

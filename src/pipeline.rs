@@ -1,12 +1,14 @@
 //! One direction of flow: scenario → truth → bench → readings → calibration →
 //! report. A sweep runs that flow per configuration and trial, in parallel.
 
-use crate::bench::{Bench, Outcome, Visit};
+use crate::bench::{Bench, Outcome, Sample, Visit};
 use crate::calibrate::{self, Plan, Split};
 use crate::error::{Error, Result};
 use crate::identify::Options;
 use crate::model::Model;
 use crate::poses::{self, Pose};
+use crate::recorder::{self, MarkerEvent, Origin, PoseMarker, RunMetadata};
+use crate::replay::{self, Log, LogSample, WindowOptions};
 use crate::report::{InfeasiblePose, Report};
 use crate::rig::{Rig, SensorHardware};
 use crate::robot::Robot;
@@ -172,25 +174,47 @@ pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
     }
 }
 
-/// Calibrates from a simulation and builds the report.
-pub fn calibrate_simulation(scenario: &Scenario, sim: &Simulation) -> Result<Report> {
-    let (poses, readings) = sim.measurements();
-    if poses.is_empty() {
+/// A single run: the simulation, its samples, its log and the report.
+pub struct SingleRun {
+    /// The bench run.
+    pub sim: Simulation,
+    /// Every sample the bench yielded.
+    pub samples: Vec<Sample>,
+    /// `log.mcap`'s bytes.
+    pub log: Vec<u8>,
+    /// The report.
+    pub report: Report,
+    /// What reading the log back warned of.
+    pub warnings: Vec<String>,
+}
+
+/// Simulates a scenario, records the run to MCAP, and identifies from that
+/// log read back exactly as `wirecal replay` reads it, so a replay of the
+/// log gives the same numbers. `log_path` only names the log in messages.
+pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleRun> {
+    let s = &loaded.scenario;
+    let model = model(loaded, &s.rig)?;
+    let mut samples = Vec::new();
+    let sim = simulate(s, model, s.seed, &mut |x| samples.push(x.clone()))?;
+    let log =
+        recorder::record_simulation(std::io::Cursor::new(Vec::new()), loaded, &sim, &samples)?
+            .into_inner();
+    let replayed = replay::windows(replay::read_log(&log, log_path)?, &WindowOptions::default());
+    if replayed.poses.is_empty() {
         return Err(Error::msg(
             "no pose could be measured: every visit was infeasible (see the reasons in the log)",
         ));
     }
-    let plan = plan(scenario, &sim.model, poses.len());
-    let splits = calibrate::calibrate(
-        &sim.model,
-        &poses,
-        &readings,
-        &plan,
-        Some(&sim.truth.params),
-    )?;
-    let mut report = Report::new(&sim.model, "simulation", poses.len(), splits);
+    let mut report = replay::calibrate_replay(&replayed, s, &s.identification.algorithms)?;
+    report.source = "simulation".into();
     report.infeasible = sim.infeasible();
-    Ok(report)
+    Ok(SingleRun {
+        sim,
+        samples,
+        log,
+        report,
+        warnings: replayed.warnings,
+    })
 }
 
 /// The figures of one trial of a sweep.
@@ -229,6 +253,54 @@ pub struct TrialFigures {
     pub e_srot: f64,
 }
 
+/// The log a bench run writes, built in memory: what replay reads back from
+/// the MCAP file (the same samples, times and markers, bit for bit), without
+/// the encoding. Sweeps use it so that every trial is identified from its
+/// stationary windows exactly as a recorded run is.
+pub fn in_memory_log(sim: &Simulation, samples: &[Sample], metadata: RunMetadata) -> Result<Log> {
+    let mut markers = Vec::with_capacity(2 * sim.visits.len());
+    for (k, v) in sim.visits.iter().enumerate() {
+        let reasons: Vec<String> = match &v.outcome {
+            Outcome::Measured(_) => Vec::new(),
+            Outcome::Infeasible(r) => r.iter().map(|x| x.to_string()).collect(),
+        };
+        markers.push(PoseMarker {
+            t_s: v.dwell_start,
+            pose: k,
+            event: MarkerEvent::DwellStart,
+            measured: None,
+            reasons: Vec::new(),
+        });
+        markers.push(PoseMarker {
+            t_s: v.dwell_end,
+            pose: k,
+            event: MarkerEvent::DwellEnd,
+            measured: Some(reasons.is_empty()),
+            reasons,
+        });
+    }
+    let samples = samples
+        .iter()
+        .map(|s| {
+            Ok(LogSample {
+                t_ns: recorder::nanos(s.t)?,
+                q: s.q_encoder,
+                readings: s.readings.clone(),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Log {
+        metadata,
+        model: sim.model.clone(),
+        samples,
+        markers,
+        truth: Some(sim.truth.params.clone()),
+        messages: Default::default(),
+        complete: true,
+        warnings: Vec::new(),
+    })
+}
+
 /// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
 pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<Trial> {
     let sweep = loaded
@@ -238,8 +310,30 @@ pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<
         .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
     let spec = &sweep.configs[config];
     let model = model(loaded, spec)?;
-    let sim = simulate(&loaded.scenario, model, seed, &mut |_| {})?;
-    let report = calibrate_simulation(&loaded.scenario, &sim)?;
+    let mut samples = Vec::new();
+    let sim = simulate(&loaded.scenario, model, seed, &mut |s| {
+        samples.push(s.clone())
+    })?;
+    let (robot, rig) = recorder::asset_sources(
+        &loaded.asset(&loaded.scenario.robot.asset),
+        &loaded.asset(&spec.asset),
+    )?;
+    let metadata = RunMetadata::new(
+        Origin::Bench,
+        &robot,
+        &rig,
+        sim.model.n_sensors(),
+        loaded.scenario.physics.sample_rate,
+    );
+    let replayed = replay::windows(
+        in_memory_log(&sim, &samples, metadata)?,
+        &WindowOptions::default(),
+    );
+    let report = replay::calibrate_replay(
+        &replayed,
+        &loaded.scenario,
+        &loaded.scenario.identification.algorithms,
+    )?;
     Ok(figures(
         &report.splits[0],
         config,

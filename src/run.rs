@@ -10,6 +10,58 @@ use wirecal::pipeline;
 use wirecal::scenario::{self, Loaded};
 use wirecal::sweep::{self, Shard};
 
+/// Where the Rerun recording goes.
+#[derive(Debug, Clone, Default)]
+pub struct Viz {
+    /// Recording file (default: `OUT/bench.rrd` when the scenario asks for one).
+    pub rrd: Option<PathBuf>,
+    /// Also open a viewer.
+    pub spawn: bool,
+}
+
+/// Writes the Rerun recording of a bench run, with the N-R estimate on all measured poses.
+#[cfg(feature = "viz")]
+fn record_rrd(
+    path: &Path,
+    sim: &pipeline::Simulation,
+    samples: &[wirecal::bench::Sample],
+    report: &wirecal::report::Report,
+    spawn: bool,
+) -> Result<()> {
+    let estimate = report
+        .splits
+        .last()
+        .and_then(|sp| {
+            sp.runs
+                .iter()
+                .find(|r| r.method == wirecal::calibrate::Method::Nr)
+        })
+        .map(|r| &r.estimate);
+    let options = wirecal::viz::Options {
+        spawn,
+        ..Default::default()
+    };
+    wirecal::viz::record_simulation(path, sim, samples, estimate, &options)?;
+    eprintln!("wirecal: wrote {}", path.display());
+    Ok(())
+}
+
+/// Without the `viz` feature there is no Rerun SDK to write with.
+#[cfg(not(feature = "viz"))]
+fn record_rrd(
+    path: &Path,
+    _: &pipeline::Simulation,
+    _: &[wirecal::bench::Sample],
+    _: &wirecal::report::Report,
+    _: bool,
+) -> Result<()> {
+    eprintln!(
+        "wirecal: warning: built without the `viz` feature: {} not written",
+        path.display()
+    );
+    Ok(())
+}
+
 /// Runs a loaded scenario into `out`.
 pub fn run(
     loaded: &Loaded,
@@ -17,6 +69,7 @@ pub fn run(
     check: bool,
     quick: bool,
     shard: Option<(usize, usize)>,
+    viz: &Viz,
 ) -> Result<()> {
     if loaded.scenario.sweep.is_some() {
         return run_sweep(loaded, out, check, quick, shard);
@@ -34,12 +87,28 @@ pub fn run(
         model.n_sensors(),
         s.seed
     );
-    let sim = pipeline::simulate(s, model, s.seed, &mut |_| {})?;
-    let report = pipeline::calibrate_simulation(s, &sim)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let log_path = out.join("log.mcap");
+    let pipeline::SingleRun {
+        sim,
+        samples,
+        log,
+        report,
+        warnings,
+    } = pipeline::run_single(loaded, &log_path)?;
+    for w in &warnings {
+        eprintln!("wirecal: warning: {w}");
+    }
+    if s.outputs.mcap {
+        std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
+    }
     report.write(out)?;
     if s.outputs.plots {
         report.write_plots(out)?;
+    }
+    if s.outputs.rrd || viz.rrd.is_some() {
+        let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
+        record_rrd(&path, &sim, &samples, &report, viz.spawn)?;
     }
     eprintln!(
         "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",

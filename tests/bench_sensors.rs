@@ -367,7 +367,9 @@ fn the_hardware_section_is_optional_and_validated() {
     ] {
         let e = parse(extra).unwrap_err();
         assert_eq!(e.file, Some(PathBuf::from("my-rig.toml")));
-        assert_eq!(e.place.as_deref(), Some(place), "{e}");
+        // The place is the key, then its line and column in the file.
+        let got = e.place.as_deref().unwrap_or_default();
+        assert!(got.starts_with(&format!("{place} (line ")), "{e}");
     }
     let e = parse("[sensor_hardware]\ndrum_radios = 0.02\n").unwrap_err();
     assert!(e.message.contains("drum_radios"), "{e}");

@@ -114,11 +114,24 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     );
 }
 
-/// In ideal mode the joints settle within a step or two, so a dwell holds no
-/// stationary window at 100 Hz: replay says so instead of guessing.
+/// In ideal mode the joints settle within a step or two; the bench still
+/// holds each pose for `hold_time`, so replay finds one window per measured
+/// dwell. Without the hold a dwell has no stationary window at 100 Hz, and
+/// replay says so instead of guessing.
 #[test]
-fn ideal_mode_dwells_are_too_short_to_replay_and_replay_says_so() {
+fn short_dwells_are_held_long_enough_to_replay_and_replay_says_when_not() {
     let (bytes, visits, _) = bench_log(&PhysicsConfig::ideal(), 4);
+    let measured_n = visits.iter().filter(|v| v.readings().is_some()).count();
+    let r = replay::windows(
+        replay::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
+        &WindowOptions::default(),
+    );
+    assert_eq!(r.poses.len(), measured_n, "{:?}", r.warnings);
+    let no_hold = PhysicsConfig {
+        hold_time: 0.0,
+        ..PhysicsConfig::ideal()
+    };
+    let (bytes, visits, _) = bench_log(&no_hold, 4);
     let measured_n = visits.iter().filter(|v| v.readings().is_some()).count();
     let r = replay::windows(
         replay::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),

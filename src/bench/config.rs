@@ -50,6 +50,9 @@ pub struct PhysicsConfig {
     pub settle_velocity: f64,
     /// Steps allowed for settling after a move before the visit fails.
     pub max_settle_steps: usize,
+    /// Time the pose is held still after settling, sampled like the rest, s
+    /// (what a data logger averages over).
+    pub hold_time: f64,
     /// Rate of the samples a visit yields through the move and the dwell, Hz.
     pub sample_rate: f64,
     /// Move along a minimum-jerk trajectory between poses; false steps the
@@ -78,6 +81,7 @@ impl Default for PhysicsConfig {
             settle_dq: 1e-9,
             settle_velocity: 1e-6,
             max_settle_steps: 3000,
+            hold_time: 0.1,
             sample_rate: 100.0,
             moves: true,
             max_joint_speed: 1.0,
@@ -156,6 +160,7 @@ impl PhysicsConfig {
         for (key, v) in [
             ("backlash_sigma", self.backlash_sigma),
             ("wire_clearance", self.wire_clearance),
+            ("hold_time", self.hold_time),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(key, "a finite non-negative number", v);

@@ -522,7 +522,13 @@ impl Bench {
                 .fold(0.0, f64::max);
             prev = now;
             if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
-                return Ok(steps);
+                // A data logger needs a still stretch to average over, as on a real rig.
+                let hold = (self.config.hold_time / dt).round() as usize;
+                for _ in 0..hold {
+                    self.step();
+                    self.emit(sink, Phase::Dwell, index, q, noise);
+                }
+                return Ok(steps + hold);
             }
         }
         Err(Error::msg(format!(
