@@ -163,3 +163,45 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(!ok && err.contains("shards [2] of 2 are missing"), "{err}");
 }
+
+#[test]
+fn a_run_replays_from_its_log_to_the_same_numbers() {
+    let dir = tmp("replay");
+    let scn = dir.join("small.toml");
+    std::fs::write(&scn, SMALL).unwrap();
+    let run = dir.join("run");
+    let (ok, err) = wirecal(&["run", scn.to_str().unwrap(), "--out", run.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    for alg in ["nr", "ekf"] {
+        let rep = dir.join(format!("replay-{alg}"));
+        let (ok, err) = wirecal(&[
+            "replay",
+            run.join("log.mcap").to_str().unwrap(),
+            "--algorithm",
+            alg,
+            "--out",
+            rep.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let (a, b) = (report(&run), report(&rep));
+        assert_eq!(a["poses"], b["poses"]);
+        for (sa, sb) in a["splits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(b["splits"].as_array().unwrap())
+        {
+            let ra = sa["runs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["method"] == alg)
+                .unwrap();
+            let rb = &sb["runs"][0];
+            // Same JSON text: the same f64 bits (serde_json round-trips floats exactly).
+            for key in ["calibration", "control", "parameters", "summary", "truth"] {
+                assert_eq!(ra[key], rb[key], "{alg}: {key} differs");
+            }
+        }
+    }
+}
