@@ -34,10 +34,22 @@ pub fn run(
         model.n_sensors(),
         s.seed
     );
-    let sim = pipeline::simulate(s, model, s.seed, &mut |_| {})?;
+    // The recorder needs every sample; keep them only when a log is wanted.
+    let mut samples = Vec::new();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| {
+        if s.outputs.mcap {
+            samples.push(x.clone());
+        }
+    })?;
     let report = pipeline::calibrate_simulation(s, &sim)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     report.write(out)?;
+    if s.outputs.mcap {
+        let path = out.join("log.mcap");
+        let file = std::fs::File::create(&path).map_err(|e| Error::io(&path, e))?;
+        wirecal::recorder::record_simulation(std::io::BufWriter::new(file), loaded, &sim, &samples)
+            .map_err(|e| e.in_file(&path))?;
+    }
     if s.outputs.plots {
         report.write_plots(out)?;
     }
