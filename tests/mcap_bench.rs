@@ -135,3 +135,53 @@ fn ideal_mode_dwells_are_too_short_to_replay_and_replay_says_so() {
         r.warnings
     );
 }
+
+/// `wirecal run` leaves a log that replays on its own: the scenario text as
+/// run, the truth, one marker pair per visit, and poses the run measured.
+#[test]
+fn wirecal_run_writes_a_log_that_replays() {
+    let dir = std::env::temp_dir().join(format!("wirecal-run-log-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args([
+            "run",
+            "--set",
+            "poses.count=12",
+            "--set",
+            "identification.splits=[8]",
+            "--set",
+            "expect=[]",
+            "--set",
+            "physics.settle_dq=1e-13",
+            "--set",
+            "physics.settle_velocity=1e-10",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = dir.join("log.mcap");
+    let r = replay::replay_file(&log, &WindowOptions::default()).unwrap();
+    assert!(
+        r.log.metadata.scenario.contains("poses"),
+        "scenario text logged"
+    );
+    assert!(r.log.truth.is_some());
+    assert_eq!(r.log.markers.len(), 24);
+    let measured_n = r
+        .log
+        .markers
+        .iter()
+        .filter(|m| m.measured == Some(true))
+        .count();
+    assert_eq!(r.poses.len(), measured_n, "{:?}", r.warnings);
+    let (report, info) = replay::replay_command(&log, "nr", &dir.join("replay")).unwrap();
+    assert_eq!(report.poses, measured_n);
+    assert_eq!(info.windows.len(), measured_n);
+    assert!(report.truth_known);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
