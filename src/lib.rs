@@ -29,5 +29,7 @@ pub mod robot;
 pub mod scenario;
 pub mod sweep;
 pub mod truth;
+#[cfg(feature = "viz")]
+pub mod viz;
 
 pub use error::{Error, Result};

@@ -2,7 +2,7 @@
 //! Newton–Raphson identifier from the nominal model, recover the truth as the
 //! model-generated readings do in the core issue.
 
-use wirecal::bench::{Bench, Outcome, PhysicsConfig};
+use wirecal::bench::{self, Bench, PhysicsConfig};
 use wirecal::evaluate::{self, Alignment};
 use wirecal::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
@@ -14,20 +14,18 @@ use wirecal::truth::{Perturbation, Truth};
 
 /// The first `n` feasible poses of `candidates`, with their readings.
 fn measure(bench: &mut Bench, candidates: &[Pose], n: usize) -> (Vec<Pose>, Vec<f64>) {
-    let mut poses = Vec::new();
-    let mut readings = Vec::new();
+    let mut visits = Vec::new();
     for q in candidates {
         let v = bench.visit(q).unwrap();
-        if let Outcome::Measured(r) = &v.outcome {
-            poses.push(v.q);
-            readings.extend_from_slice(&r.metres);
-            if poses.len() == n {
+        if v.readings().is_some() {
+            visits.push(v);
+            if visits.len() == n {
                 break;
             }
         }
     }
-    assert_eq!(poses.len(), n, "too few feasible poses");
-    (poses, readings)
+    assert_eq!(visits.len(), n, "too few feasible poses");
+    bench::measured(&visits)
 }
 
 #[test]
@@ -73,7 +71,13 @@ fn ideal_bench_readings_identify_the_truth() {
                 readings: &r_ctl,
             },
         );
-        let a = evaluate::align(&model, &est.params, &truth.params, &cal);
+        let a = evaluate::align(
+            &model,
+            &est.params,
+            &truth.params,
+            &cal,
+            evaluate::WorldFrame::RigPoints,
+        );
         let pe = evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &a);
         let raw =
             evaluate::pose_errors(&model, &est.params, &truth.params, &ctl, &Alignment::none());
@@ -92,9 +96,9 @@ fn ideal_bench_readings_identify_the_truth() {
             "{rig}: the perturbation must show: {}",
             before.rms
         );
-        assert!(e_cal.max <= 1e-8, "{rig}: calibration E_T {e_cal:?}");
-        assert!(e_ctl.max <= 1e-8, "{rig}: control E_T {e_ctl:?}");
-        assert!(pe.position_max <= 1e-8, "{rig}: aligned position {pe:?}");
-        assert!(pe.rotation_max <= 1e-8, "{rig}: aligned rotation {pe:?}");
+        assert!(e_cal.max <= 1e-9, "{rig}: calibration E_T {e_cal:?}");
+        assert!(e_ctl.max <= 1e-9, "{rig}: control E_T {e_ctl:?}");
+        assert!(pe.position_max <= 1e-9, "{rig}: aligned position {pe:?}");
+        assert!(pe.rotation_max <= 1e-9, "{rig}: aligned rotation {pe:?}");
     }
 }

@@ -9,6 +9,26 @@
 //! as measured is what a real rig gives — the commanded joint angles (the
 //! motor encoders report the command) and the wire encoders' counts; the true
 //! state sits apart in [`VisitTruth`].
+//!
+//! ```no_run
+//! use wirecal::bench::{Bench, PhysicsConfig};
+//! use wirecal::model::Model;
+//! use wirecal::rig::Rig;
+//! use wirecal::robot::Robot;
+//! use wirecal::truth::{Perturbation, Truth};
+//!
+//! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
+//! let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+//! let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 1)?;
+//! for q in wirecal::poses::uniform(&model.rig.workspace, 10, 2) {
+//!     let visit = bench.visit(&q)?;
+//!     match visit.readings() {
+//!         Some(r) => println!("{:?}: {r:?}", visit.q),
+//!         None => println!("{:?}: {:?}", visit.q, visit.outcome),
+//!     }
+//! }
+//! # Ok::<(), wirecal::Error>(())
+//! ```
 
 mod config;
 pub mod feasibility;
@@ -132,6 +152,21 @@ impl Visit {
     }
 }
 
+/// The measured visits in the identifier's layout: their commanded poses and
+/// their readings, pose after pose (see [`crate::identify::Data`]). Infeasible
+/// visits are left out.
+pub fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
+    let mut poses = Vec::with_capacity(visits.len());
+    let mut readings = Vec::new();
+    for v in visits {
+        if let Some(r) = v.readings() {
+            poses.push(v.q);
+            readings.extend_from_slice(r);
+        }
+    }
+    (poses, readings)
+}
+
 /// The virtual bench.
 pub struct Bench {
     scene: Scene,
@@ -196,13 +231,11 @@ impl Bench {
             }
             reels.push(Reel::new(
                 hw,
+                s,
+                i,
                 kinematics::ground_point(model, x, s.ground),
                 aim,
-                s.range.1,
-                i == 0,
-                truth.nonlinearity_sign[i],
-                truth.encoder_phase[i],
-                truth.zero_error[i],
+                truth,
                 config.ideal,
             ));
             ends.push(kinematics::gripper_point(model, x, s.gripper));
@@ -428,32 +461,7 @@ impl Bench {
         self.q_cmd = *q;
         self.scene.move_target(&q_drive);
         let dwell_start = self.time;
-        let mut prev = self.scene.q();
-        let mut settle_steps = 0;
-        let mut dq = f64::INFINITY;
-        while settle_steps < self.config.max_settle_steps {
-            self.step();
-            settle_steps += 1;
-            self.emit(&mut sink, Phase::Dwell, index, q, &noise);
-            let now = self.scene.q();
-            dq = (0..JOINTS)
-                .map(|j| (now[j] - prev[j]).abs())
-                .fold(0.0, f64::max);
-            prev = now;
-            if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
-                break;
-            }
-        }
-        if !(dq < self.config.settle_dq && dq / dt < self.config.settle_velocity) {
-            return Err(Error::msg(format!(
-                "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
-                degrees(q),
-                self.config.max_settle_steps,
-                self.config.max_settle_steps as f64 * dt,
-                self.config.settle_dq,
-                self.config.settle_velocity,
-            )));
-        }
+        let settle_steps = self.dwell(index, q, &noise, &mut sink)?;
         let wires = self.wires();
         if zeroing {
             for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
@@ -491,5 +499,39 @@ impl Bench {
                 wires,
             },
         })
+    }
+
+    /// Steps until the joints settle (Δq between steps under both thresholds),
+    /// or fails once the step budget is spent. Returns the steps taken.
+    fn dwell(
+        &mut self,
+        index: usize,
+        q: &Pose,
+        noise: &[f64],
+        sink: &mut Option<&mut dyn FnMut(&Sample)>,
+    ) -> Result<usize> {
+        let dt = self.config.dt;
+        let mut prev = self.scene.q();
+        let mut dq = f64::INFINITY;
+        for steps in 1..=self.config.max_settle_steps {
+            self.step();
+            self.emit(sink, Phase::Dwell, index, q, noise);
+            let now = self.scene.q();
+            dq = (0..JOINTS)
+                .map(|j| (now[j] - prev[j]).abs())
+                .fold(0.0, f64::max);
+            prev = now;
+            if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
+                return Ok(steps);
+            }
+        }
+        Err(Error::msg(format!(
+            "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
+            degrees(q),
+            self.config.max_settle_steps,
+            self.config.max_settle_steps as f64 * dt,
+            self.config.settle_dq,
+            self.config.settle_velocity,
+        )))
     }
 }
