@@ -17,7 +17,12 @@ fn bench(c: &mut Criterion) {
             (report.json().unwrap(), report.markdown(), report.plots())
         })
     });
-    let f10 = scenario::load(Some(std::path::Path::new("scenarios/figure10.toml")), &[], None).unwrap();
+    let f10 = scenario::load(
+        Some(std::path::Path::new("scenarios/figure10.toml")),
+        &[],
+        None,
+    )
+    .unwrap();
     g.bench_function("figure10_one_trial_isotropic", |b| {
         b.iter(|| pipeline::trial(&f10, 6, 0, 10).unwrap())
     });

@@ -96,6 +96,12 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+        /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+        /// Also stream the recording to a Rerun viewer started from PATH (needs --rrd).
+        #[arg(long, requires = "rrd")]
+        spawn: bool,
     },
     /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
     Import {
@@ -180,8 +186,14 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             log,
             algorithm,
             out,
+            rrd,
+            spawn,
         } => {
             let (report, info) = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            if let Some(path) = &rrd {
+                record_replay(&log, path, spawn)?;
+                eprintln!("wirecal: wrote {}", path.display());
+            }
             for w in &info.warnings {
                 eprintln!("wirecal: warning: {w}");
             }
@@ -284,4 +296,23 @@ fn print_analysis(model: &Model, a: &Analysis) {
         "\nobservability of the subset: O1 {:.4e}  O2 {:.4e}  O3 {:.4e}  O4 {:.4e}  O5 {:.4e}  condition {:.4e}",
         o.o1, o.o2, o.o3, o.o4, o.o5, o.condition
     );
+}
+
+/// Draws a replayed log in a Rerun recording (`replay --rrd`).
+#[cfg(feature = "viz")]
+fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> wirecal::Result<()> {
+    let replay = wirecal::replay::replay_file(log, &Default::default())?;
+    let options = wirecal::viz::Options {
+        recording_id: format!("wirecal-replay-{}", log.display()),
+        spawn,
+        ..Default::default()
+    };
+    wirecal::viz::record_replay(rrd, &replay, &options)
+}
+
+#[cfg(not(feature = "viz"))]
+fn record_replay(_: &std::path::Path, _: &std::path::Path, _: bool) -> wirecal::Result<()> {
+    Err(wirecal::Error::msg(
+        "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+    ))
 }

@@ -430,10 +430,10 @@ fn validate(s: &Scenario) -> Result<()> {
             format!("expected a non-negative noise σ, found {n}"),
         );
     }
-    if let Some(sw) = &s.sweep {
-        if sw.configs.is_empty() || sw.trials == 0 {
-            return err("sweep", "expected at least one config and one trial".into());
-        }
+    if let Some(sw) = &s.sweep
+        && (sw.configs.is_empty() || sw.trials == 0)
+    {
+        return err("sweep", "expected at least one config and one trial".into());
     }
     for (i, e) in s.expect.iter().enumerate() {
         let place = format!("expect[{i}]");

@@ -22,8 +22,10 @@ def parse_args():
     p.add_argument("file")
     p.add_argument("--print-output", help="`rerun rrd print` output to cross-check entities")
     p.add_argument("--sensors", required=True, help="sensor names, comma-separated (S1,S2,…)")
-    p.add_argument("--visits", type=int, required=True,
+    p.add_argument("--visits", type=int, default=0,
                    help="the true robot must be drawn at every pose index 0..VISITS-1")
+    p.add_argument("--samples", type=int, default=0,
+                   help="a replay: the nominal robot at this many sim_time points (one per log sample)")
     p.add_argument("--variants", default="truth,nominal,identified",
                    help="robots drawn (truth, nominal, identified)")
     p.add_argument("--measured", type=int, default=0,
@@ -150,6 +152,14 @@ def main():
         if a.infeasible and not marked:
             ck.fail("no wire of /world/truth/wires is marked infeasible with a reason")
 
+    if a.samples:
+        sim = [t["sim_time"] for t, _ in ck.columns("/world/nominal/link1", "Transform3D:translation", False)
+               if "pose" not in t]
+        if len(set(sim)) != a.samples:
+            ck.fail(f"/world/nominal/link1 has {len(set(sim))} sample time points, expected {a.samples}")
+        for s in sensors:
+            ck.require(f"/sensors/reading/{s}", "Scalars:scalars", static=False)
+
     warnings = [t for _, t in ck.columns("/events", "TextLog:level") if t and t[0] == "WARN"]
     if len(warnings) < a.infeasible:
         ck.fail(f"/events has {len(warnings)} warnings, expected ≥ {a.infeasible} infeasible poses")
@@ -196,7 +206,7 @@ def main():
     entities = len(ck.chunks)
     chunks = sum(len(c) for c in ck.chunks.values())
     print(f"check_rrd: {a.file}: OK ({entities} entities, {chunks} chunks, {a.visits} visits, "
-          f"{a.measured} measured poses, variants {','.join(variants)})")
+          f"{a.samples} samples, {a.measured} measured poses, variants {','.join(variants)})")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,9 @@
 
 mod bench;
 pub mod colour;
+mod runs;
+
+pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
 
 use crate::assets::Shape;
 use crate::error::{Error, Result};

@@ -1,0 +1,183 @@
+//! Whole recordings: a scenario's bench run from its samples and visits, and
+//! a replayed log from its readings and the nominal model alone.
+
+use super::{Guide, Options, Recording, Variant, paths};
+use crate::bench::Sample;
+use crate::error::Result;
+use crate::identifiability::{self, Priority};
+use crate::identify::{self, Data, Estimate};
+use crate::kinematics;
+use crate::model::Model;
+use crate::pipeline::Simulation;
+use crate::replay::Replay;
+use nalgebra::DVector;
+use std::path::Path;
+
+/// Residuals at which the wire colours saturate, m.
+pub const RESIDUAL_SCALE: f64 = 1e-3;
+
+impl Guide {
+    /// The guides of a rig as designed: each nozzle at its point in `x`, aimed
+    /// at its nominal wire end with the robot at home (as `Bench::new` aims
+    /// them), with the rig hardware's angle limit.
+    pub fn designed(model: &Model, x: &DVector<f64>) -> Vec<Guide> {
+        let nominal = model.nominal_params();
+        let home = kinematics::tool_frame(model, &nominal, &model.rig.home);
+        let limit = model.rig.hardware.guide_limit_deg.to_radians();
+        model
+            .rig
+            .sensors
+            .iter()
+            .filter_map(|s| {
+                let aim =
+                    home.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
+                let axis = aim.try_normalize(0.0)?;
+                Some(Guide {
+                    nozzle: kinematics::ground_point(model, x, s.ground),
+                    axis,
+                    limit,
+                })
+            })
+            .collect()
+    }
+}
+
+impl Recording {
+    /// As [`Recording::log_bench`] without the bench: the true robot and rig
+    /// with parameters `x_true` and the designed guides; wires are coloured
+    /// over the rig hardware's tension span.
+    pub fn log_truth(&mut self, x_true: &DVector<f64>) -> Result<()> {
+        let guides = Guide::designed(&self.model, x_true);
+        self.log_model(Variant::Truth, x_true, &guides)?;
+        self.truth = Some(x_true.clone());
+        Ok(())
+    }
+
+    /// Sets only the `sim_time` timeline for what follows (no pose index).
+    pub fn set_sim_time(&self, t: f64) {
+        self.rec.reset_time();
+        self.rec.set_duration_secs(paths::SIM_TIME, t);
+    }
+}
+
+/// Identifies every parameter the poses can tell (default priority and rank
+/// tolerance) by Newton–Raphson from nominal; `None` when the readings are too
+/// few for the subset.
+pub fn identify_all(model: &Model, data: &Data) -> Result<Option<Estimate>> {
+    if data.poses.is_empty() {
+        return Ok(None);
+    }
+    let priority = Priority::parse(model, identifiability::DEFAULT_PRIORITY)?;
+    let subset = identifiability::analyse(
+        model,
+        &model.nominal_params(),
+        data.poses,
+        &priority,
+        identifiability::RTOL,
+    )?
+    .selected;
+    if subset.is_empty() || data.readings.len() < subset.len() {
+        return Ok(None);
+    }
+    identify::newton_raphson(model, data, &subset, &Default::default()).map(Some)
+}
+
+/// Records a bench run to `path`: every sample (true robot and wires by
+/// tension), every visit's end (with the reasons of infeasible poses), then
+/// the identification from the measured poses, `estimate` or, if `None`,
+/// [`identify_all`]'s.
+pub fn record_simulation(
+    path: &Path,
+    sim: &Simulation,
+    samples: &[Sample],
+    estimate: Option<&Estimate>,
+    options: &Options,
+) -> Result<()> {
+    let mut rec = Recording::create(path, &sim.model, options)?;
+    rec.log_truth(&sim.truth.params)?;
+    let mut next = samples.iter().peekable();
+    for v in &sim.visits {
+        while let Some(s) = next.next_if(|s| s.visit <= v.index) {
+            rec.log_sample(s)?;
+        }
+        rec.log_visit(v)?;
+    }
+    for s in next {
+        rec.log_sample(s)?;
+    }
+    let measured: Vec<_> = sim
+        .visits
+        .iter()
+        .filter(|v| v.readings().is_some())
+        .collect();
+    let (poses, readings) = sim.measurements();
+    let stamps: Vec<(usize, f64)> = measured.iter().map(|v| (v.index, v.dwell_end)).collect();
+    let data = Data {
+        poses: &poses,
+        readings: &readings,
+    };
+    let own;
+    let estimate = match estimate {
+        Some(e) => Some(e),
+        None => {
+            own = identify_all(&sim.model, &data)?;
+            own.as_ref()
+        }
+    };
+    match estimate {
+        Some(e) => rec.log_identification(e, &data, &stamps, RESIDUAL_SCALE)?,
+        None => rec.log_event("too few measured poses to identify the robot", true)?,
+    }
+    rec.finish()
+}
+
+/// Records a replayed log to `path` from what a rig gives, with no truth:
+/// the nominal robot at every sample's encoder angles with its wires coloured
+/// by the residual of the readings (`sim_time` = log time), then the
+/// identification over the stationary windows (`pose` = window index, at the
+/// window's end), and the replay's warnings in `events`.
+pub fn record_replay(path: &Path, replay: &Replay, options: &Options) -> Result<()> {
+    let model = &replay.log.model;
+    let nominal = model.nominal_params();
+    let mut rec = Recording::create(path, model, options)?;
+    rec.log_model(
+        Variant::Nominal,
+        &nominal,
+        &Guide::designed(model, &nominal),
+    )?;
+    for w in &replay.warnings {
+        rec.set_sim_time(0.0);
+        rec.log_event(w, true)?;
+    }
+    for s in &replay.log.samples {
+        rec.set_sim_time(s.t_ns as f64 * 1e-9);
+        rec.log_measurement(
+            Variant::Nominal,
+            &nominal,
+            &s.q,
+            &s.readings,
+            RESIDUAL_SCALE,
+        )?;
+    }
+    let data = replay.data();
+    let stamps: Vec<(usize, f64)> = replay
+        .windows
+        .iter()
+        .enumerate()
+        .map(|(k, w)| (k, w.end_s))
+        .collect();
+    match identify_all(model, &data)? {
+        Some(e) => rec.log_identification(&e, &data, &stamps, RESIDUAL_SCALE)?,
+        None => {
+            rec.set_sim_time(0.0);
+            rec.log_event(
+                &format!(
+                    "{} stationary windows are too few to identify the robot",
+                    replay.windows.len()
+                ),
+                true,
+            )?;
+        }
+    }
+    rec.finish()
+}
