@@ -34,10 +34,27 @@ pub fn run(
         model.n_sensors(),
         s.seed
     );
-    let sim = pipeline::simulate(s, model, s.seed, &mut |_| {})?;
+    // Every sample of the run, for the Rerun recording.
+    let keep = s.outputs.rrd && cfg!(feature = "viz");
+    let mut samples = Vec::new();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| {
+        if keep {
+            samples.push(x.clone());
+        }
+    })?;
     let report = pipeline::calibrate_simulation(s, &sim)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     report.write(out)?;
+    #[cfg(feature = "viz")]
+    if s.outputs.rrd {
+        let path = out.join("bench.rrd");
+        let options = wirecal::viz::Options {
+            recording_id: format!("wirecal-{}-seed{}", s.name, s.seed),
+            ..Default::default()
+        };
+        wirecal::viz::record_simulation(&path, &sim, &samples, None, &options)?;
+        eprintln!("wirecal: wrote {}", path.display());
+    }
     if s.outputs.plots {
         report.write_plots(out)?;
     }

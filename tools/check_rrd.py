@@ -24,6 +24,8 @@ def parse_args():
     p.add_argument("--sensors", required=True, help="sensor names, comma-separated (S1,S2,…)")
     p.add_argument("--visits", type=int, default=0,
                    help="the true robot must be drawn at every pose index 0..VISITS-1")
+    p.add_argument("--first-visit", type=int, default=0,
+                   help="index of the first visit (0 when the zeroing visit is recorded, else 1)")
     p.add_argument("--samples", type=int, default=0,
                    help="a replay: the nominal robot at this many sim_time points (one per log sample)")
     p.add_argument("--variants", default="truth,nominal,identified",
@@ -135,7 +137,7 @@ def main():
     if "truth" in variants:
         ck.require("/world/truth/guides", "LineStrips3D:strips", static=True)
         poses = ck.times("/world/truth/link1", "Transform3D:translation", "pose")
-        expected = set(range(a.visits))
+        expected = set(range(a.first_visit, a.first_visit + a.visits))
         if set(poses) != expected:
             missing = sorted(expected - set(poses))[:10]
             extra = sorted(set(poses) - expected)[:10]
