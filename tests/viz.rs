@@ -141,3 +141,38 @@ fn bench_samples_need_the_bench_logged_first() {
     rec.log_visit(home).unwrap();
     rec.finish().unwrap();
 }
+
+#[test]
+fn whole_recordings_of_a_scenario_run_and_of_its_replay() {
+    use wirecal::pipeline;
+    use wirecal::recorder::record_simulation as record_mcap;
+    use wirecal::replay::replay_file;
+    use wirecal::scenario;
+    let loaded = scenario::load(
+        None,
+        &["poses.count=8".into(), "identification.splits=[8]".into()],
+        None,
+    )
+    .unwrap();
+    let s = &loaded.scenario;
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let mut samples = Vec::new();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| samples.push(x.clone())).unwrap();
+    assert!(!samples.is_empty());
+
+    let rrd = out("scenario.rrd");
+    wirecal::viz::record_simulation(&rrd, &sim, &samples, None, &Options::default()).unwrap();
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2");
+
+    let mcap = out("scenario.mcap");
+    std::fs::create_dir_all(mcap.parent().unwrap()).unwrap();
+    let file = std::io::BufWriter::new(std::fs::File::create(&mcap).unwrap());
+    record_mcap(file, &loaded, &sim, &samples).unwrap();
+    let replay = replay_file(&mcap, &Default::default()).unwrap();
+    let rrd = out("scenario-replay.rrd");
+    wirecal::viz::record_replay(&rrd, &replay, &Options::default()).unwrap();
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2");
+    assert!(bytes.len() > 20_000, "only {} bytes", bytes.len());
+}
