@@ -26,6 +26,7 @@ fn record_rrd(
     sim: &pipeline::Simulation,
     samples: &[wirecal::bench::Sample],
     report: &wirecal::report::Report,
+    id: &str,
     spawn: bool,
 ) -> Result<()> {
     let estimate = report
@@ -38,6 +39,7 @@ fn record_rrd(
         })
         .map(|r| &r.estimate);
     let options = wirecal::viz::Options {
+        recording_id: id.to_string(),
         spawn,
         ..Default::default()
     };
@@ -53,6 +55,7 @@ fn record_rrd(
     _: &pipeline::Simulation,
     _: &[wirecal::bench::Sample],
     _: &wirecal::report::Report,
+    _: &str,
     _: bool,
 ) -> Result<()> {
     eprintln!(
@@ -108,7 +111,8 @@ pub fn run(
     }
     if s.outputs.rrd || viz.rrd.is_some() {
         let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
-        record_rrd(&path, &sim, &samples, &report, viz.spawn)?;
+        let id = format!("wirecal-{}-seed{}", s.name, s.seed);
+        record_rrd(&path, &sim, &samples, &report, &id, viz.spawn)?;
     }
     eprintln!(
         "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
