@@ -122,9 +122,9 @@ enum Command {
         /// Use only the rig's first N sensors (default: all).
         #[arg(long)]
         sensors: Option<usize>,
-        /// Wire encoder resolution, metres per count.
+        /// Wire encoder resolution, metres per count (default: the rig's `[sensor_hardware]`).
         #[arg(long)]
-        resolution: f64,
+        resolution: Option<f64>,
         /// The log to write.
         #[arg(short, long)]
         output: PathBuf,
@@ -234,6 +234,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             resolution,
             output,
         } => {
+            let resolution = match resolution {
+                Some(r) => r,
+                None => Rig::load(&rig)?.hardware.resolution(),
+            };
             let s =
                 wirecal::import::import_command(&csv, &robot, &rig, sensors, resolution, &output)?;
             println!(
