@@ -211,18 +211,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 info.samples,
                 log.display()
             );
-            for sp in &report.splits {
-                for r in &sp.runs {
-                    eprintln!(
-                        "  {}/{} {:<4} E_T {:.4} -> {:.4} mm",
-                        sp.calibration_poses,
-                        sp.control_poses,
-                        r.method.label(),
-                        sp.before_calibration.rms * 1e3,
-                        r.calibration.rms * 1e3
-                    );
-                }
-            }
+            run::print_splits(&report);
             eprintln!("wirecal: wrote {}", out.join("report.md").display());
             Ok(())
         }

@@ -122,22 +122,7 @@ pub fn run(
         sim.sim_time,
         out.join("report.md").display()
     );
-    for sp in &report.splits {
-        for r in &sp.runs {
-            eprintln!(
-                "  {}/{} {:<4} E_T {:.4} -> {:.4} mm{}",
-                sp.calibration_poses,
-                sp.control_poses,
-                r.method.label(),
-                sp.before_calibration.rms * 1e3,
-                r.calibration.rms * 1e3,
-                r.control.map_or(String::new(), |c| format!(
-                    " (control {:.4} mm)",
-                    c.rms * 1e3
-                ))
-            );
-        }
-    }
+    print_splits(&report);
     let verdicts = expect::check_report(&s.expect, &report)?;
     finish(&verdicts, out, check)
 }
@@ -318,4 +303,24 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// One line per split and estimator: E_T before and after, and on the control set.
+pub fn print_splits(report: &wirecal::report::Report) {
+    for sp in &report.splits {
+        for r in &sp.runs {
+            eprintln!(
+                "  {}/{} {:<4} E_T {:.4} -> {:.4} mm{}",
+                sp.calibration_poses,
+                sp.control_poses,
+                r.method.label(),
+                sp.before_calibration.rms * 1e3,
+                r.calibration.rms * 1e3,
+                r.control.map_or(String::new(), |c| format!(
+                    " (control {:.4} mm)",
+                    c.rms * 1e3
+                ))
+            );
+        }
+    }
 }

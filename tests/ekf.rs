@@ -1,44 +1,13 @@
 //! The Kalman identifiers against the model and against Newton–Raphson.
 
-use nalgebra::DVector;
+mod common;
+
+use common::{model, simulate, subset};
 use wirecal::ekf::{self, EkfOptions};
 use wirecal::evaluate;
-use wirecal::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
-use wirecal::kinematics;
-use wirecal::model::Model;
-use wirecal::poses::{self, Pose};
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::poses::{self};
 use wirecal::truth::{self, Perturbation};
-
-fn model(rig: &str, sensors: Option<usize>) -> Model {
-    let mut r = Rig::load(rig).unwrap();
-    if let Some(n) = sensors {
-        r = r.with_sensors(n).unwrap();
-    }
-    Model::new(Robot::load("doghi").unwrap(), r)
-}
-
-fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
-    poses
-        .iter()
-        .flat_map(|q| kinematics::readings(model, x, q))
-        .collect()
-}
-
-fn subset(model: &Model, poses: &[Pose]) -> Vec<usize> {
-    let p = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
-    identifiability::analyse(
-        model,
-        &model.nominal_params(),
-        poses,
-        &p,
-        identifiability::RTOL,
-    )
-    .unwrap()
-    .selected
-}
 
 #[test]
 fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {

@@ -1,22 +1,15 @@
 //! Identifiability: the rank, the null space and the subset, checked against
 //! independent constructions.
 
+mod common;
+
+use common::model;
 use nalgebra::DVector;
 use wirecal::frame::{Frame, rot_x, rot_y, rot_z};
 use wirecal::identifiability::{self, Gauge, Observability, Priority};
 use wirecal::kinematics;
 use wirecal::model::{Model, ParamLayout};
 use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
-
-fn model(rig: &str, sensors: Option<usize>) -> Model {
-    let mut r = Rig::load(rig).unwrap();
-    if let Some(n) = sensors {
-        r = r.with_sensors(n).unwrap();
-    }
-    Model::new(Robot::load("doghi").unwrap(), r)
-}
 
 fn analyse(model: &Model, priority: &str) -> identifiability::Analysis {
     let set = poses::uniform(&model.rig.workspace, 102, 1);

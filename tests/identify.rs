@@ -1,43 +1,14 @@
 //! Closed-loop identification on model-generated readings.
 
-use nalgebra::DVector;
+mod common;
+
+use common::{model, simulate, subset};
 use wirecal::evaluate::{self, Alignment};
-use wirecal::identifiability::{self, Priority};
+use wirecal::identifiability::{self};
 use wirecal::identify::{self, Data, Options};
 use wirecal::kinematics;
-use wirecal::model::Model;
-use wirecal::poses::{self, Pose};
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::poses::{self};
 use wirecal::truth::{self, Perturbation};
-
-fn model(rig: &str, sensors: Option<usize>) -> Model {
-    let mut r = Rig::load(rig).unwrap();
-    if let Some(n) = sensors {
-        r = r.with_sensors(n).unwrap();
-    }
-    Model::new(Robot::load("doghi").unwrap(), r)
-}
-
-fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
-    poses
-        .iter()
-        .flat_map(|q| kinematics::readings(model, x, q))
-        .collect()
-}
-
-fn subset(model: &Model, poses: &[Pose]) -> Vec<usize> {
-    let p = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
-    identifiability::analyse(
-        model,
-        &model.nominal_params(),
-        poses,
-        &p,
-        identifiability::RTOL,
-    )
-    .unwrap()
-    .selected
-}
 
 #[test]
 fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
