@@ -72,6 +72,21 @@ fn unit(index: &str) -> (&'static str, f64) {
 
 /// The split an expectation names; a split larger than the measured poses
 /// was run on all of them, so it is looked up the same way.
+/// `E_T [mm] after N-R`: the figure, its unit, the stage and the estimator.
+fn figure(e: &Expectation, unit: &str) -> String {
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" [{unit}]")
+    };
+    let who = if e.stage == "before" || e.index == "rank" {
+        String::new()
+    } else {
+        format!(" {}", e.algorithm.unwrap_or(Method::Nr).label())
+    };
+    format!("{}{unit} {}{who}", e.index, e.stage)
+}
+
 fn pick_split<'a>(
     splits: &'a [Split],
     measured: usize,
@@ -148,23 +163,11 @@ pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdi
                 p.rotation_rms
             }
         } * scale;
-        let who = if before || e.index == "rank" {
-            String::new()
-        } else {
-            format!(" {}", e.algorithm.unwrap_or(Method::Nr).label())
-        };
         let what = format!(
-            "{}{} {}{who}, {} calibration poses, {} set{}",
-            e.index,
-            if u.is_empty() {
-                String::new()
-            } else {
-                format!(" [{u}]")
-            },
-            e.stage,
+            "{}, {} calibration poses, {} set",
+            figure(e, u),
             split.calibration_poses,
-            e.set,
-            ""
+            e.set
         );
         out.push(Verdict::new(what, value, e));
     }
@@ -225,20 +228,9 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
             }
         };
         let value = if over == "max" { stat.max } else { stat.mean } * scale;
-        let who = if e.stage == "before" || e.index == "rank" {
-            String::new()
-        } else {
-            format!(" {}", e.algorithm.unwrap_or(Method::Nr).label())
-        };
         let what = format!(
-            "{over} {}{} {}{who}, {} with {} sensors ({} trials)",
-            e.index,
-            if u.is_empty() {
-                String::new()
-            } else {
-                format!(" [{u}]")
-            },
-            e.stage,
+            "{over} {}, {} with {} sensors ({} trials)",
+            figure(e, u),
             cfg.rig,
             cfg.sensors,
             stat.n
