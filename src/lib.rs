@@ -1,9 +1,11 @@
 //! wirecal: a virtual test bench and identifier for the kinematic calibration
 //! of 6-DOF robot arms with draw-wire sensors (after Tiboni & Legnani).
 //!
-//! Flow: scenario → truth → bench → recorder → identifier → report. The
-//! identifier ([`identify`], [`identifiability`]) knows only nominal models
-//! ([`model::Model`]) and readings; truth reaches only [`evaluate`].
+//! Flow ([`pipeline`]): [`scenario`] → [`truth`] → [`bench`] → [`recorder`]
+//! (MCAP) → [`replay`] → identifier → [`report`], with `viz` (Rerun) beside.
+//! The identifier ([`identifiability`], [`identify`], [`ekf`], orchestrated by
+//! [`calibrate`]) knows only nominal models ([`model::Model`]) and readings;
+//! truth reaches only [`evaluate`].
 
 pub mod assets;
 pub mod bench;
