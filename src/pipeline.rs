@@ -94,15 +94,7 @@ pub struct Simulation {
 impl Simulation {
     /// The measured poses and their readings, pose-major; infeasible visits left out.
     pub fn measurements(&self) -> (Vec<Pose>, Vec<f64>) {
-        let mut poses = Vec::new();
-        let mut readings = Vec::new();
-        for v in &self.visits {
-            if let Some(r) = v.readings() {
-                poses.push(v.q);
-                readings.extend_from_slice(r);
-            }
-        }
-        (poses, readings)
+        crate::bench::measured(&self.visits)
     }
 
     /// The visits that could not be measured, with their reasons.

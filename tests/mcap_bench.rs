@@ -6,23 +6,10 @@ use std::path::Path;
 use wirecal::bench::{Bench, PhysicsConfig, Visit};
 use wirecal::calibrate::{self, Method};
 use wirecal::pipeline;
-use wirecal::poses::{self, Pose};
+use wirecal::poses;
 use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, write_bench_run};
 use wirecal::replay::{self, WindowOptions};
 use wirecal::truth::{Perturbation, Truth};
-
-/// The measured visits' poses and readings, as a run identifies from them.
-fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
-    let mut poses = Vec::new();
-    let mut readings = Vec::new();
-    for v in visits {
-        if let Some(r) = v.readings() {
-            poses.push(v.q);
-            readings.extend_from_slice(r);
-        }
-    }
-    (poses, readings)
-}
 
 fn bench_log(config: &PhysicsConfig, n: usize) -> (Vec<u8>, Vec<Visit>, Truth) {
     let (robot, rig) = asset_sources("doghi", "isotropic").unwrap();
@@ -60,7 +47,7 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         ..PhysicsConfig::default()
     };
     let (bytes, visits, truth) = bench_log(&config, 30);
-    let (poses, readings) = measured(&visits);
+    let (poses, readings) = wirecal::bench::measured(&visits);
     let r = replay::windows(
         replay::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
         &WindowOptions::default(),
