@@ -181,19 +181,18 @@ pub fn ekf(
         covariance: cov,
         std_dev,
         correlation,
-        summary: Summary {
-            algorithm: if options.iterated {
+        summary: Summary::new(
+            if options.iterated {
                 Algorithm::IteratedEkf
             } else {
                 Algorithm::Ekf
             },
             initial_cost,
-            initial_rms: (2.0 * initial_cost / m as f64).sqrt(),
             iterations,
             termination,
-            readings: m,
-            parameters: p,
-        },
+            m,
+            p,
+        ),
     })
 }
 

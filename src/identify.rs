@@ -180,6 +180,27 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// A summary of `iterations` from `initial_cost` over `readings` readings
+    /// and `parameters` estimated parameters.
+    pub fn new(
+        algorithm: Algorithm,
+        initial_cost: f64,
+        iterations: Vec<Iteration>,
+        termination: Termination,
+        readings: usize,
+        parameters: usize,
+    ) -> Summary {
+        Summary {
+            algorithm,
+            initial_cost,
+            initial_rms: (2.0 * initial_cost / readings as f64).sqrt(),
+            iterations,
+            termination,
+            readings,
+            parameters,
+        }
+    }
+
     /// Final cost.
     pub fn final_cost(&self) -> f64 {
         self.iterations.last().map_or(self.initial_cost, |i| i.cost)
@@ -384,15 +405,14 @@ pub fn newton_raphson_from(
         covariance,
         std_dev,
         correlation,
-        summary: Summary {
-            algorithm: Algorithm::NewtonRaphson,
+        summary: Summary::new(
+            Algorithm::NewtonRaphson,
             initial_cost,
-            initial_rms: (2.0 * initial_cost / m as f64).sqrt(),
             iterations,
             termination,
-            readings: m,
-            parameters: p,
-        },
+            m,
+            p,
+        ),
     })
 }
 
