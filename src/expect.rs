@@ -2,8 +2,9 @@
 
 use crate::calibrate::{Method, Run, Split};
 use crate::error::{Error, Result};
+use crate::iso9283::Iso9283;
 use crate::report::Report;
-use crate::scenario::Expectation;
+use crate::scenario::{Expectation, ISO_INDICES};
 use crate::sweep::SweepReport;
 use serde::Serialize;
 
@@ -64,7 +65,7 @@ impl Verdict {
 
 fn unit(index: &str) -> (&'static str, f64) {
     match index {
-        "E_Srot" => ("mrad", 1e3),
+        "E_Srot" | "RP_rot" | "vAP_rot" => ("mrad", 1e3),
         "rank" => ("", 1.0),
         _ => ("mm", 1e3),
     }
@@ -116,10 +117,46 @@ fn pick_run<'a>(split: &'a Split, e: &Expectation, i: usize) -> Result<&'a Run> 
         .ok_or_else(|| Error::msg(format!("expect[{i}]: algorithm {m:?} was not run")))
 }
 
+/// The ISO 9283 verdict of expectation `e` (one of [`ISO_INDICES`]).
+fn iso_verdict(e: &Expectation, iso: &Iso9283) -> Verdict {
+    let (u, scale) = unit(&e.index);
+    let w = &iso.worst;
+    let value = match e.index.as_str() {
+        "RP" => w.rp_position,
+        "RP_rot" => w.rp_orientation,
+        "vAP" => w.vap_position,
+        _ => w.vap_orientation,
+    } * scale;
+    let what = format!(
+        "{} [{u}], ISO 9283 worst of 5 poses, {} cycles",
+        e.index, iso.cycles
+    );
+    Verdict::new(what, value, e)
+}
+
+/// Checks the ISO 9283 expectations (indices [`ISO_INDICES`]) against a test; the others are skipped.
+pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
+    expect
+        .iter()
+        .filter(|e| ISO_INDICES.contains(&e.index.as_str()))
+        .map(|e| iso_verdict(e, iso))
+        .collect()
+}
+
 /// Checks a single run's expectations against its report.
 pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdict>> {
     let mut out = Vec::new();
     for (i, e) in expect.iter().enumerate() {
+        if ISO_INDICES.contains(&e.index.as_str()) {
+            let iso = report.iso9283.as_ref().ok_or_else(|| {
+                Error::msg(format!(
+                    "expect[{i}]: {} needs the ISO 9283 test: set outputs.iso9283 = true",
+                    e.index
+                ))
+            })?;
+            out.push(iso_verdict(e, iso));
+            continue;
+        }
         let split = pick_split(&report.splits, report.poses, e, i)?;
         let (u, scale) = unit(&e.index);
         let before = e.stage == "before";

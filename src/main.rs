@@ -54,6 +54,29 @@ enum Command {
         #[arg(long)]
         spawn: bool,
     },
+    /// ISO 9283 pose repeatability (RP) and multi-directional variation (vAP) of a scenario's true robot.
+    Iso9283 {
+        /// Scenario TOML file (default: the embedded default scenario): its robot, truth and physics.
+        scenario: Option<PathBuf>,
+        /// Overrides a field, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Sets the master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder for iso9283.json and iso9283.md (default: out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Exit non-zero when an RP/vAP expectation is missed.
+        #[arg(long)]
+        check: bool,
+        /// Run iso9283.quick_cycles cycles instead of iso9283.cycles.
+        #[arg(long)]
+        quick: bool,
+        /// Also print the JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Merges the shards of a sweep (`wirecal run --shard K/N` outputs) into one report.
     Merge {
         /// Shard files (`shard-K-of-N.json`) or folders holding them.
@@ -159,6 +182,19 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
             let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
+        }
+        Command::Iso9283 {
+            scenario,
+            set,
+            seed,
+            out,
+            check,
+            quick,
+            json,
+        } => {
+            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            run::iso9283(&loaded, &out, check, quick, json)
         }
         Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
         Command::Identifiability {

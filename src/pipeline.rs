@@ -5,6 +5,7 @@ use crate::bench::{Bench, Outcome, Sample, Visit};
 use crate::calibrate::{self, Plan, Split};
 use crate::error::{Error, Result};
 use crate::identify::Options;
+use crate::iso9283::Iso9283;
 use crate::model::Model;
 use crate::poses::{self, Pose};
 use crate::recorder::{self, MarkerEvent, Origin, PoseMarker, RunMetadata};
@@ -25,6 +26,8 @@ pub struct Seeds {
     pub poses: u64,
     /// The bench's per-visit noise.
     pub bench: u64,
+    /// The per-visit noise of the ISO 9283 test's bench.
+    pub iso: u64,
 }
 
 impl Seeds {
@@ -42,6 +45,7 @@ impl Seeds {
             truth: next(),
             poses: next(),
             bench: next(),
+            iso: next(),
         }
     }
 }
@@ -207,6 +211,21 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
         report,
         warnings: replayed.warnings,
     })
+}
+
+/// The ISO 9283 test of a scenario's true robot (`truth`, drawn from the
+/// scenario's seed) on its physics, with its own noise stream; `quick` runs
+/// `iso9283.quick_cycles`.
+pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Result<Iso9283> {
+    let s = &loaded.scenario;
+    crate::iso9283::measure(
+        model,
+        truth,
+        &s.physics,
+        Seeds::from_master(s.seed).iso,
+        s.iso9283.cycles(quick),
+        s.iso9283.approach_mm * 1e-3,
+    )
 }
 
 /// The figures of one trial of a sweep.

@@ -4,6 +4,7 @@
 
 use crate::calibrate::Split;
 use crate::error::{Error, Result};
+use crate::iso9283::Iso9283;
 use crate::model::Model;
 use crate::plot;
 use serde::Serialize;
@@ -36,6 +37,10 @@ pub struct Report {
     pub splits: Vec<Split>,
     /// Poses that could not be measured, with the reasons.
     pub infeasible: Vec<InfeasiblePose>,
+    /// The ISO 9283 test of the same true robot, when the scenario asks for it
+    /// (`outputs.iso9283`): the repeatability floor of the pose errors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iso9283: Option<Iso9283>,
 }
 
 /// A pose the bench refused to measure.
@@ -67,6 +72,7 @@ impl Report {
             truth_known,
             splits,
             infeasible: Vec::new(),
+            iso9283: None,
         }
     }
 
@@ -164,6 +170,10 @@ impl Report {
                 }
             }
         }
+        if let Some(iso) = &self.iso9283 {
+            s.push('\n');
+            s.push_str(&self.floor(iso));
+        }
         if !self.infeasible.is_empty() {
             let _ = writeln!(s, "\n## Poses not measured ({})\n", self.infeasible.len());
             for p in &self.infeasible {
@@ -199,6 +209,48 @@ impl Report {
                 );
             }
         }
+        s
+    }
+
+    /// The pose errors after calibration set against the robot's ISO 9283
+    /// repeatability, then the test's own tables.
+    fn floor(&self, iso: &Iso9283) -> String {
+        let mut s = String::new();
+        let w = &iso.worst;
+        let _ = writeln!(
+            s,
+            "## Calibration against the robot's repeatability (ISO 9283 floor)\n\n\
+             A calibration cannot place the gripper better than the robot repeats: E_Spos \
+             and E_Srot after calibration (best fit) beside the worst RP and vAP of the same \
+             true robot. A ratio near 1 means the model is as good as the robot allows.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| Cal. set | Alg. | E_Spos after [mm] | RP [mm] | vAP [mm] | E_Spos/RP | E_Srot after [mrad] | RP_rot [mrad] | vAP_rot [mrad] | E_Srot/RP_rot |\n|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for sp in &self.splits {
+            for r in &sp.runs {
+                if let Some(t) = &r.truth {
+                    let (p, a) = (t.after_aligned.position_rms, t.after_aligned.rotation_rms);
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {:.4} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {:.2} |",
+                        sp.calibration_poses,
+                        r.method.label(),
+                        p * 1e3,
+                        w.rp_position * 1e3,
+                        w.vap_position * 1e3,
+                        p / w.rp_position,
+                        a * 1e3,
+                        w.rp_orientation * 1e3,
+                        w.vap_orientation * 1e3,
+                        a / w.rp_orientation,
+                    );
+                }
+            }
+        }
+        s.push('\n');
+        s.push_str(&iso.markdown(3));
         s
     }
 

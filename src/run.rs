@@ -96,9 +96,14 @@ pub fn run(
         sim,
         samples,
         log,
-        report,
+        mut report,
         warnings,
     } = pipeline::run_single(loaded, &log_path)?;
+    if s.outputs.iso9283 {
+        let iso = pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?;
+        print_iso(&iso);
+        report.iso9283 = Some(iso);
+    }
     for w in &warnings {
         eprintln!("wirecal: warning: {w}");
     }
@@ -303,6 +308,48 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// Runs the ISO 9283 test of a scenario's true robot into `out` (`wirecal iso9283`).
+pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool) -> Result<()> {
+    let s = &loaded.scenario;
+    if s.sweep.is_some() {
+        return Err(Error::msg(
+            "iso9283: expected a single-run scenario; a [sweep] varies the rig, not the robot",
+        ));
+    }
+    let model = pipeline::model(loaded, &s.rig)?;
+    let truth = wirecal::truth::Truth::draw(
+        &model,
+        &s.truth.perturbation(),
+        pipeline::Seeds::from_master(s.seed).truth,
+    );
+    let cycles = s.iso9283.cycles(quick);
+    eprintln!(
+        "wirecal: ISO 9283 on the true `{}` of scenario `{}` (seed {}), {cycles} cycles",
+        model.robot.name, s.name, s.seed
+    );
+    let iso = pipeline::iso9283(loaded, &model, &truth, quick)?;
+    iso.write(out)?;
+    if json {
+        println!("{}", iso.json()?);
+    }
+    print_iso(&iso);
+    eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
+    finish(&expect::check_iso(&s.expect, &iso), out, check)
+}
+
+fn print_iso(iso: &wirecal::iso9283::Iso9283) {
+    let w = &iso.worst;
+    eprintln!(
+        "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
+        iso.cycles,
+        iso.plan.cube.edge * 1e3,
+        w.rp_position * 1e3,
+        w.rp_orientation * 1e3,
+        w.vap_position * 1e3,
+        w.vap_orientation * 1e3
+    );
 }
 
 /// One line per split and estimator: E_T before and after, and on the control set.

@@ -47,6 +47,9 @@ pub struct Scenario {
     /// What to write.
     #[serde(default)]
     pub outputs: OutputSpec,
+    /// The ISO 9283 repeatability test of the true robot.
+    #[serde(default)]
+    pub iso9283: IsoSpec,
     /// Repetitions over rigs and seeds (studies such as the paper's Figure 10).
     #[serde(default)]
     pub sweep: Option<SweepSpec>,
@@ -191,6 +194,9 @@ pub struct OutputSpec {
     pub rrd: bool,
     /// Write SVG plots.
     pub plots: bool,
+    /// Run the ISO 9283 test on the same true robot and report RP and vAP
+    /// beside the calibration's pose errors (the floor they are held against).
+    pub iso9283: bool,
 }
 
 impl Default for OutputSpec {
@@ -199,6 +205,40 @@ impl Default for OutputSpec {
             mcap: true,
             rrd: true,
             plots: true,
+            iso9283: false,
+        }
+    }
+}
+
+/// `[iso9283]`: how the ISO 9283 test runs (`wirecal iso9283`, `outputs.iso9283`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IsoSpec {
+    /// Cycles of each test (the standard's 30).
+    pub cycles: usize,
+    /// Cycles under `--quick`.
+    pub quick_cycles: usize,
+    /// Offset of the vAP pre-poses along each base axis, mm.
+    pub approach_mm: f64,
+}
+
+impl Default for IsoSpec {
+    fn default() -> Self {
+        IsoSpec {
+            cycles: crate::iso9283::CYCLES,
+            quick_cycles: 10,
+            approach_mm: crate::iso9283::APPROACH * 1e3,
+        }
+    }
+}
+
+impl IsoSpec {
+    /// Cycles to run.
+    pub fn cycles(&self, quick: bool) -> usize {
+        if quick {
+            self.quick_cycles.min(self.cycles)
+        } else {
+            self.cycles
         }
     }
 }
@@ -220,7 +260,9 @@ pub struct SweepSpec {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Expectation {
-    /// Which figure: `E_T`, `E_T_max`, `E_Spos`, `E_Srot` (mm, mm, mm, mrad) or `rank`.
+    /// Which figure: `E_T`, `E_T_max`, `E_Spos`, `E_Srot` (mm, mm, mm, mrad),
+    /// `rank`, or the ISO 9283 test's worst `RP`, `RP_rot`, `vAP`, `vAP_rot`
+    /// (mm, mrad, mm, mrad; stage, algorithm, split and set do not apply).
     pub index: String,
     /// `before` or `after` calibration.
     #[serde(default = "after")]
@@ -247,6 +289,9 @@ pub struct Expectation {
     #[serde(default)]
     pub min: Option<f64>,
 }
+
+/// The expectation indices that read the ISO 9283 test's worst figures.
+pub const ISO_INDICES: [&str; 4] = ["RP", "RP_rot", "vAP", "vAP_rot"];
 
 fn after() -> String {
     "after".into()
@@ -430,6 +475,22 @@ fn validate(s: &Scenario) -> Result<()> {
             format!("expected a non-negative noise σ, found {n}"),
         );
     }
+    let iso = &s.iso9283;
+    if iso.cycles < 2 || iso.quick_cycles < 2 {
+        return err(
+            "iso9283.cycles",
+            format!(
+                "expected at least 2 cycles (and quick_cycles), found {} and {}",
+                iso.cycles, iso.quick_cycles
+            ),
+        );
+    }
+    if !(iso.approach_mm.is_finite() && iso.approach_mm > 0.0) {
+        return err(
+            "iso9283.approach_mm",
+            format!("expected a positive distance, found {}", iso.approach_mm),
+        );
+    }
     if let Some(sw) = &s.sweep
         && (sw.configs.is_empty() || sw.trials == 0)
     {
@@ -437,11 +498,18 @@ fn validate(s: &Scenario) -> Result<()> {
     }
     for (i, e) in s.expect.iter().enumerate() {
         let place = format!("expect[{i}]");
-        if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
+        if ISO_INDICES.contains(&e.index.as_str()) {
+            if s.sweep.is_some() {
+                return err(
+                    &place,
+                    format!("index `{}`: a sweep does not run the ISO 9283 test", e.index),
+                );
+            }
+        } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
             return err(
                 &place,
                 format!(
-                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot or rank",
+                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP or vAP_rot",
                     e.index
                 ),
             );

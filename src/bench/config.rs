@@ -8,6 +8,15 @@ use serde::{Deserialize, Serialize};
 /// (a 50 N·m wire load deflects a joint by 5e-11 rad).
 pub const IDEAL_STIFFNESS: f64 = 1e12;
 
+/// Default joint repeatability σ per joint, rad (see [`PhysicsConfig::joint_repeatability`]).
+/// Tuned so that ISO 9283 on the DOGHI stand-in gives the paper's measured
+/// figures (§V.A; the measurement is in docs/iso9283.md).
+pub const DEFAULT_JOINT_REPEATABILITY: [f64; JOINTS] = [3.8e-4, 3.8e-4, 3.8e-4, 1e-3, 1e-3, 1e-3];
+
+/// Default lost motion per joint, rad (see [`PhysicsConfig::lost_motion`]),
+/// tuned with [`DEFAULT_JOINT_REPEATABILITY`].
+pub const DEFAULT_LOST_MOTION: [f64; JOINTS] = [3.7e-3, 3.7e-3, 3.7e-3, 7.2e-3, 7.2e-3, 7.2e-3];
+
 /// How the joint drives hold the commanded angle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -37,13 +46,21 @@ pub struct PhysicsConfig {
     pub solver_iterations: usize,
     /// Gravity (−z, 9.81 m/s²) on the links.
     pub gravity: bool,
-    /// Ideal mode: rigid joints, no gravity, no backlash, ideal sensors (no lip,
+    /// Ideal mode: rigid joints, no gravity, no joint repeatability noise or
+    /// lost motion, ideal sensors (no lip,
     /// stretch, non-linearity, quantisation or noise). Readings then equal the
     /// kinematic model at the true parameters.
     pub ideal: bool,
-    /// Joint repeatability (backlash), one standard deviation per joint and
-    /// visit, rad (default 2e-5 rad: some ±0.05 mm at a 1 m reach, as arms of this size quote).
-    pub backlash_sigma: f64,
+    /// Joint repeatability: one standard deviation per joint of a random
+    /// offset of the drive's target, drawn afresh for every visit, rad (the
+    /// scatter of a joint's servo and encoder from one arrival to the next).
+    pub joint_repeatability: [f64; JOINTS],
+    /// Lost motion per joint, rad: the width of the gear train's dead band.
+    /// The link follows the motor through a play operator (see
+    /// [`crate::bench::Play`]): after a motion longer than the band it trails
+    /// the command by half the band, `−s·lost_motion/2` with `s` the sign of
+    /// the joint's last motion, so a pose reached from two sides differs.
+    pub lost_motion: [f64; JOINTS],
     /// Settled when the largest joint change over one step is below this, rad.
     pub settle_dq: f64,
     /// … and the largest joint rate `|Δq|/dt` is below this, rad/s.
@@ -77,7 +94,8 @@ impl Default for PhysicsConfig {
             solver_iterations: 1,
             gravity: true,
             ideal: false,
-            backlash_sigma: 2e-5,
+            joint_repeatability: DEFAULT_JOINT_REPEATABILITY,
+            lost_motion: DEFAULT_LOST_MOTION,
             settle_dq: 1e-9,
             settle_velocity: 1e-6,
             max_settle_steps: 3000,
@@ -106,6 +124,24 @@ impl PhysicsConfig {
             [IDEAL_STIFFNESS; JOINTS]
         } else {
             self.stiffness
+        }
+    }
+
+    /// Joint repeatability σ in effect (zero in ideal mode), rad.
+    pub fn effective_joint_repeatability(&self) -> [f64; JOINTS] {
+        if self.ideal {
+            [0.0; JOINTS]
+        } else {
+            self.joint_repeatability
+        }
+    }
+
+    /// Lost motion in effect (zero in ideal mode), rad.
+    pub fn effective_lost_motion(&self) -> [f64; JOINTS] {
+        if self.ideal {
+            [0.0; JOINTS]
+        } else {
+            self.lost_motion
         }
     }
 
@@ -157,8 +193,17 @@ impl PhysicsConfig {
                 );
             }
         }
+        for (key, values) in [
+            ("joint_repeatability", &self.joint_repeatability),
+            ("lost_motion", &self.lost_motion),
+        ] {
+            for (j, v) in values.iter().enumerate() {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return bad(&format!("{key}[{j}]"), "a finite non-negative angle in rad", *v);
+                }
+            }
+        }
         for (key, v) in [
-            ("backlash_sigma", self.backlash_sigma),
             ("wire_clearance", self.wire_clearance),
             ("hold_time", self.hold_time),
         ] {

@@ -32,12 +32,15 @@
 
 mod config;
 pub mod feasibility;
+mod play;
 pub mod reel;
 pub mod scene;
 pub mod trajectory;
 
 pub use config::{Drive, IDEAL_STIFFNESS, PhysicsConfig};
+pub use config::{DEFAULT_JOINT_REPEATABILITY, DEFAULT_LOST_MOTION};
 pub use feasibility::Infeasible;
+pub use play::Play;
 pub use reel::{Reel, Wire};
 pub use scene::Scene;
 
@@ -111,7 +114,8 @@ pub enum Outcome {
 /// The true state at the end of a visit (for evaluation and recording only).
 #[derive(Debug, Clone, PartialEq)]
 pub struct VisitTruth {
-    /// The drives' targets: command plus this visit's backlash, rad.
+    /// The drives' targets: the command through the gear trains' lost motion,
+    /// plus this visit's joint repeatability offsets, rad.
     pub q_drive: Pose,
     /// The settled joint angles, rad.
     pub q: Pose,
@@ -183,6 +187,7 @@ pub struct Bench {
     rng: StdRng,
     unit: Normal<f64>,
     q_cmd: Pose,
+    play: Play,
     time: f64,
     steps: u64,
     visits: usize,
@@ -253,6 +258,7 @@ impl Bench {
             rng: StdRng::seed_from_u64(seed),
             unit: Normal::new(0.0, 1.0).map_err(|e| Error::msg(e.to_string()))?,
             q_cmd: [0.0; JOINTS],
+            play: Play::new(config.effective_lost_motion(), [0.0; JOINTS]),
             time: 0.0,
             steps: 0,
             visits: 0,
@@ -423,18 +429,17 @@ impl Bench {
                 },
             });
         }
-        let (backlash_sigma, repeatability) = if self.config.ideal {
-            (0.0, 0.0)
+        let sigma = self.config.effective_joint_repeatability();
+        let repeatability = if self.config.ideal {
+            0.0
         } else {
-            (self.config.backlash_sigma, self.repeatability)
+            self.repeatability
         };
-        let backlash: Pose =
-            std::array::from_fn(|_| backlash_sigma * self.unit.sample(&mut self.rng));
+        let offset: Pose = std::array::from_fn(|j| sigma[j] * self.unit.sample(&mut self.rng));
         let noise: Vec<f64> = (0..self.reels.len())
             .map(|_| repeatability * self.unit.sample(&mut self.rng))
             .collect();
-        let with_backlash = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + backlash[j]) };
-        let q_drive = with_backlash(q);
+        let with_offset = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + offset[j]) };
         let dt = self.config.dt;
         let path = if self.config.moves {
             MinJerk::new(
@@ -450,15 +455,18 @@ impl Bench {
                 duration: 0.0,
             }
         };
-        self.scene.set_target(&q_drive);
+        // Damping for the inertia at the target (the lost motion hardly changes it).
+        self.scene.set_target(&with_offset(q));
         let move_steps = (path.duration / dt).ceil() as usize;
         for k in 1..=move_steps {
             let c = path.at(k as f64 * dt);
-            self.scene.move_target(&with_backlash(&c));
+            let link = self.play.follow(&c);
+            self.scene.move_target(&with_offset(&link));
             self.step();
             self.emit(&mut sink, Phase::Move, index, &c, &noise);
         }
         self.q_cmd = *q;
+        let q_drive = with_offset(&self.play.follow(q));
         self.scene.move_target(&q_drive);
         let dwell_start = self.time;
         let settle_steps = self.dwell(index, q, &noise, &mut sink)?;
