@@ -102,7 +102,14 @@ fn two_runs_are_identical_to_the_bit() {
 fn repeated_visits_scatter_by_the_repeatability() {
     let model = model();
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
-    let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 5).unwrap();
+    // The sensors' own scatter: the robot's joint repeatability held off (at
+    // the default 0.4–1 mrad it would dominate; the same pose leaves the lost
+    // motion unchanged).
+    let physics = PhysicsConfig {
+        joint_repeatability: [0.0; 6],
+        ..PhysicsConfig::default()
+    };
+    let mut bench = Bench::new(&model, &truth, &physics, 5).unwrap();
     let q = model.rig.home;
     let trials = 60;
     let mut readings: Vec<Vec<f64>> = Vec::new();
@@ -117,7 +124,7 @@ fn repeated_visits_scatter_by_the_repeatability() {
         var += readings.iter().map(|r| (r[i] - mean).powi(2)).sum::<f64>() / (trials - 1) as f64;
     }
     let sigma = (var / n as f64).sqrt();
-    // 0.1 mm repeatability, plus the 2e-5 rad backlash and the 0.038 mm counts.
+    // 0.1 mm repeatability and the 0.038 mm counts.
     println!(
         "scatter at home over {trials} visits: {:.4} mm",
         sigma * 1e3

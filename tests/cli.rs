@@ -55,3 +55,33 @@ fn bad_arguments_fail_with_a_sentence() {
     assert!(!ok);
     assert!(stderr.starts_with("wirecal: missing.toml: "), "{stderr}");
 }
+
+#[test]
+fn iso9283_writes_its_files_and_checks_its_expectations() {
+    let dir = std::env::temp_dir().join(format!("wirecal-cli-iso-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/iso9283.toml");
+    // Two cycles: the statistics are loose, the files and the verdicts are the point.
+    let (ok, stdout, stderr) = wirecal(&[
+        "iso9283", scenario, "--quick", "--set", "iso9283.quick_cycles=2", "--json", "--out", out,
+    ]);
+    assert!(ok, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["schema"], "wirecal.iso9283/1");
+    assert_eq!(v["cycles"], 2);
+    assert_eq!(v["points"].as_array().unwrap().len(), 5);
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("iso9283.json")).unwrap()).unwrap();
+    assert_eq!(on_disk, v);
+    let md = std::fs::read_to_string(dir.join("iso9283.md")).unwrap();
+    assert!(md.contains("| **worst** |"), "{md}");
+    assert!(stderr.contains("RP [mm], ISO 9283 worst"), "{stderr}");
+    // An impossible bound fails --check and says which.
+    let (ok, _, stderr) = wirecal(&[
+        "iso9283", scenario, "--quick", "--set", "iso9283.quick_cycles=2", "--check", "--out", out,
+        "--set", "expect=[{ index = \"RP\", max = 1e-6 }]",
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("MISSED  RP [mm]"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
