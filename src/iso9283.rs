@@ -353,7 +353,11 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
         let pre: [Result<Pose>; 3] = std::array::from_fn(|a| {
             let mut g = f;
             g.p[a] -= approach;
-            reach(&g, &q, &format!("the pre-pose of P{} along {}", k + 1, ["x", "y", "z"][a]))
+            reach(
+                &g,
+                &q,
+                &format!("the pre-pose of P{} along {}", k + 1, ["x", "y", "z"][a]),
+            )
         });
         let [a, b, c] = pre;
         poses.push(q);
@@ -439,7 +443,7 @@ pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Resul
     let steps0 = bench.steps();
     let r = plan.cube.orientation;
     let n = plan.poses.len();
-    let mut uni: Vec<Vec<Attained>> = vec![Vec::with_capacity(cycles); n];
+    let mut uni: Vec<Vec<Attained>> = vec![Vec::new(); n];
     for c in 0..=cycles {
         for k in (0..n).rev() {
             let a = attained(bench, &plan.poses[k], &r)?;
@@ -448,14 +452,14 @@ pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Resul
             }
         }
     }
-    let mut multi: Vec<Vec<Vec<Attained>>> = vec![vec![Vec::with_capacity(cycles); 3]; n];
+    let mut multi: Vec<Vec<Vec<Attained>>> = vec![vec![Vec::new(); 3]; n];
     for c in 0..=cycles {
-        for k in 0..n {
-            for (d, pre) in plan.pre_poses[k].iter().enumerate() {
+        for ((groups, pres), q) in multi.iter_mut().zip(&plan.pre_poses).zip(&plan.poses) {
+            for (group, pre) in groups.iter_mut().zip(pres) {
                 attained(bench, pre, &r)?;
-                let a = attained(bench, &plan.poses[k], &r)?;
+                let a = attained(bench, q, &r)?;
                 if c > 0 {
-                    multi[k][d].push(a);
+                    group.push(a);
                 }
             }
         }
@@ -567,8 +571,11 @@ impl Iso9283 {
         let json = dir.join("iso9283.json");
         std::fs::write(&json, self.json()? + "\n").map_err(|e| Error::io(&json, e))?;
         let md = dir.join("iso9283.md");
-        std::fs::write(&md, format!("# wirecal ISO 9283 test\n\n{}", self.markdown(2)))
-            .map_err(|e| Error::io(&md, e))?;
+        std::fs::write(
+            &md,
+            format!("# wirecal ISO 9283 test\n\n{}", self.markdown(2)),
+        )
+        .map_err(|e| Error::io(&md, e))?;
         Ok(())
     }
 }

@@ -502,7 +502,10 @@ fn validate(s: &Scenario) -> Result<()> {
             if s.sweep.is_some() {
                 return err(
                     &place,
-                    format!("index `{}`: a sweep does not run the ISO 9283 test", e.index),
+                    format!(
+                        "index `{}`: a sweep does not run the ISO 9283 test",
+                        e.index
+                    ),
                 );
             }
         } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {

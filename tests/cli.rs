@@ -63,7 +63,14 @@ fn iso9283_writes_its_files_and_checks_its_expectations() {
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/iso9283.toml");
     // Two cycles: the statistics are loose, the files and the verdicts are the point.
     let (ok, stdout, stderr) = wirecal(&[
-        "iso9283", scenario, "--quick", "--set", "iso9283.quick_cycles=2", "--json", "--out", out,
+        "iso9283",
+        scenario,
+        "--quick",
+        "--set",
+        "iso9283.quick_cycles=2",
+        "--json",
+        "--out",
+        out,
     ]);
     assert!(ok, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
@@ -78,8 +85,16 @@ fn iso9283_writes_its_files_and_checks_its_expectations() {
     assert!(stderr.contains("RP [mm], ISO 9283 worst"), "{stderr}");
     // An impossible bound fails --check and says which.
     let (ok, _, stderr) = wirecal(&[
-        "iso9283", scenario, "--quick", "--set", "iso9283.quick_cycles=2", "--check", "--out", out,
-        "--set", "expect=[{ index = \"RP\", max = 1e-6 }]",
+        "iso9283",
+        scenario,
+        "--quick",
+        "--set",
+        "iso9283.quick_cycles=2",
+        "--check",
+        "--out",
+        out,
+        "--set",
+        "expect=[{ index = \"RP\", max = 1e-6 }]",
     ]);
     assert!(!ok);
     assert!(stderr.contains("MISSED  RP [mm]"), "{stderr}");

@@ -21,15 +21,27 @@ fn inverse_kinematics_closes_the_loop_through_forward_kinematics() {
         {
             let target = kinematics::tool_frame(&model, &x, q);
             // Start 0.1 rad off on every joint.
-            let seed: [f64; 6] = std::array::from_fn(|j| q[j] + if j % 2 == 0 { 0.1 } else { -0.1 });
+            let seed: [f64; 6] =
+                std::array::from_fn(|j| q[j] + if j % 2 == 0 { 0.1 } else { -0.1 });
             let sol = ik::solve(&model, &x, &target, &seed, &Options::default())
                 .unwrap_or_else(|e| panic!("pose {k}: {e}"));
             let e = ik::pose_error(&target, &kinematics::tool_frame(&model, &x, &sol));
-            assert!(e.fixed_rows::<3>(0).norm() < 1e-10, "pose {k}: position {e:?}");
-            assert!(e.fixed_rows::<3>(3).norm() < 1e-10, "pose {k}: rotation {e:?}");
+            assert!(
+                e.fixed_rows::<3>(0).norm() < 1e-10,
+                "pose {k}: position {e:?}"
+            );
+            assert!(
+                e.fixed_rows::<3>(3).norm() < 1e-10,
+                "pose {k}: rotation {e:?}"
+            );
             // Away from singularities the seed leads back to the same joint angles.
             for j in 0..6 {
-                assert!((sol[j] - q[j]).abs() < 1e-8, "pose {k}, joint {j}: {} vs {}", sol[j], q[j]);
+                assert!(
+                    (sol[j] - q[j]).abs() < 1e-8,
+                    "pose {k}, joint {j}: {} vs {}",
+                    sol[j],
+                    q[j]
+                );
             }
         }
     }
@@ -44,4 +56,3 @@ fn an_unreachable_target_is_an_error_not_a_panic() {
     let err = ik::solve(&model, &x, &target, &model.rig.home, &Options::default()).unwrap_err();
     assert!(err.to_string().contains("reach"), "{err}");
 }
-

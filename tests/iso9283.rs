@@ -1,6 +1,9 @@
 //! ISO 9283: the statistics against closed forms, the test's geometry against
 //! forward kinematics, and the procedure against an independent prediction.
 
+// Indices name the poses, axes and joints of the standard.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use nalgebra::Vector3;
@@ -94,7 +97,11 @@ fn the_plan_puts_the_five_poses_where_the_standard_says() {
     assert!((p[0] - cube.centre).norm() < 1e-15);
     assert!((c8 - c1).dot(&n).abs() < 1e-12, "C8 off the plane");
     for (k, corner) in [c1, c2, c7, c8].iter().enumerate() {
-        assert!((p[k + 1] - cube.centre).dot(&n).abs() < 1e-12, "P{} off the plane", k + 2);
+        assert!(
+            (p[k + 1] - cube.centre).dot(&n).abs() < 1e-12,
+            "P{} off the plane",
+            k + 2
+        );
         assert!(((p[k + 1] - corner).norm() - 0.1 * diag).abs() < 1e-12);
     }
     for k in 0..5 {

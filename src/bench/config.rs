@@ -199,7 +199,11 @@ impl PhysicsConfig {
         ] {
             for (j, v) in values.iter().enumerate() {
                 if !(v.is_finite() && *v >= 0.0) {
-                    return bad(&format!("{key}[{j}]"), "a finite non-negative angle in rad", *v);
+                    return bad(
+                        &format!("{key}[{j}]"),
+                        "a finite non-negative angle in rad",
+                        *v,
+                    );
                 }
             }
         }

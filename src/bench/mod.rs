@@ -37,8 +37,8 @@ pub mod reel;
 pub mod scene;
 pub mod trajectory;
 
-pub use config::{Drive, IDEAL_STIFFNESS, PhysicsConfig};
 pub use config::{DEFAULT_JOINT_REPEATABILITY, DEFAULT_LOST_MOTION};
+pub use config::{Drive, IDEAL_STIFFNESS, PhysicsConfig};
 pub use feasibility::Infeasible;
 pub use play::Play;
 pub use reel::{Reel, Wire};

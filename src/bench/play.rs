@@ -26,9 +26,8 @@ impl Play {
 
     /// Moves the motors to `motor` and returns where the links now sit.
     pub fn follow(&mut self, motor: &Pose) -> Pose {
-        for j in 0..JOINTS {
-            let h = 0.5 * self.width[j];
-            self.link[j] = self.link[j].clamp(motor[j] - h, motor[j] + h);
+        for ((y, w), u) in self.link.iter_mut().zip(&self.width).zip(motor) {
+            *y = y.clamp(u - 0.5 * w, u + 0.5 * w);
         }
         self.link
     }
@@ -45,7 +44,11 @@ mod tests {
         // Up by 0.1 rad: every link trails by w/2.
         let y = p.follow(&[0.1; JOINTS]);
         for j in 0..JOINTS {
-            assert!((y[j] - (0.1 - w[j] / 2.0)).abs() < 1e-15, "joint {j}: {}", y[j]);
+            assert!(
+                (y[j] - (0.1 - w[j] / 2.0)).abs() < 1e-15,
+                "joint {j}: {}",
+                y[j]
+            );
         }
         // Back by less than the band: the link stays where it was.
         let y2 = p.follow(&[0.1 - 0.004; JOINTS]);
