@@ -5,7 +5,9 @@
 //! (MCAP) → [`replay`] → identifier → [`report`], with `viz` (Rerun) beside.
 //! The identifier ([`identifiability`], [`identify`], [`ekf`], orchestrated by
 //! [`calibrate`]) knows only nominal models ([`model::Model`]) and readings;
-//! truth reaches only [`evaluate`].
+//! truth reaches only [`evaluate`] and [`iso9283`], which measures the true
+//! robot's repeatability on the bench (ISO 9283: the floor a calibration is
+//! held against), with poses from the nominal model's [`ik`].
 
 pub mod assets;
 pub mod bench;
