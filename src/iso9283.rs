@@ -330,7 +330,7 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
         .find(|c| inside(c))
         .ok_or_else(|| {
             Error::msg(format!(
-                "ISO 9283: no cube of edge ≥ 25 mm around the gripper at the middle of rig `{}`'s workspace fits inside it",
+                "ISO 9283: no cube of edge ≥ 24 mm around the gripper at the middle of rig `{}`'s workspace fits inside it",
                 model.rig.name
             ))
         })?;
