@@ -10,6 +10,7 @@
 pub mod assets;
 pub mod bench;
 pub mod calibrate;
+pub mod design;
 pub mod ekf;
 pub mod error;
 pub mod evaluate;
@@ -19,6 +20,7 @@ pub mod identifiability;
 pub mod identify;
 pub mod import;
 pub mod kinematics;
+pub mod layout;
 pub mod model;
 pub mod pipeline;
 pub mod plot;

@@ -1,5 +1,6 @@
 //! The `wirecal` command line.
 
+mod design_cli;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -91,6 +92,11 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Rig layouts: synthesise an isotropic one, generate a portal, compare layouts (default: compare).
+    DesignRig {
+        #[command(subcommand)]
+        action: Option<design_cli::Action>,
     },
     /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
     Replay {
@@ -190,6 +196,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             }
             Ok(())
         }
+        Command::DesignRig { action } => design_cli::run(action),
         Command::Replay {
             log,
             algorithm,

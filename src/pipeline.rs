@@ -295,6 +295,19 @@ pub fn in_memory_log(sim: &Simulation, samples: &[Sample], metadata: RunMetadata
 
 /// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
 pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<Trial> {
+    let report = trial_report(loaded, config, seed)?;
+    Ok(figures(
+        &report.splits[0],
+        config,
+        trial,
+        seed,
+        report.poses,
+        report.sensors,
+    ))
+}
+
+/// The full report of one trial of a sweep configuration (what [`trial`] keeps figures of).
+pub fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report> {
     let sweep = loaded
         .scenario
         .sweep
@@ -321,19 +334,11 @@ pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<
         in_memory_log(&sim, &samples, metadata)?,
         &WindowOptions::default(),
     );
-    let report = replay::calibrate_replay(
+    replay::calibrate_replay(
         &replayed,
         &loaded.scenario,
         &loaded.scenario.identification.algorithms,
-    )?;
-    Ok(figures(
-        &report.splits[0],
-        config,
-        trial,
-        seed,
-        report.poses,
-        report.sensors,
-    ))
+    )
 }
 
 fn figures(

@@ -24,7 +24,8 @@ pub struct Stat {
 }
 
 impl Stat {
-    fn of(values: impl Iterator<Item = f64>) -> Stat {
+    /// The statistics of the finite values.
+    pub fn of(values: impl Iterator<Item = f64>) -> Stat {
         let v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
         let n = v.len();
         Stat {
