@@ -23,12 +23,7 @@ pub enum Action {
         #[arg(long, default_value_t = 0.10)]
         radius: f64,
         /// The workspace point (and home): six joint angles in degrees, comma-separated.
-        #[arg(
-            long,
-            value_delimiter = ',',
-            num_args = 6,
-            allow_negative_numbers = true
-        )]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         pose: Option<Vec<f64>>,
         /// Largest outer frame width (y), m.
         #[arg(long)]
@@ -109,21 +104,6 @@ pub struct CompareArgs {
     out: PathBuf,
 }
 
-impl Default for CompareArgs {
-    fn default() -> Self {
-        let o = Options::default();
-        CompareArgs {
-            robot: o.robot,
-            poses: o.poses,
-            split: o.calibration_poses,
-            trials: o.trials,
-            seed: o.seed,
-            ideal: o.ideal,
-            out: design::default_out(),
-        }
-    }
-}
-
 fn pose(p: Option<Vec<f64>>) -> Result<[f64; JOINTS]> {
     match p {
         None => Ok([0.0; JOINTS]),
@@ -145,11 +125,11 @@ fn write(out: Option<PathBuf>, name: &str, text: &str) -> Result<PathBuf> {
     Ok(path)
 }
 
-/// Runs `design-rig`.
-pub fn run(action: Option<Action>) -> Result<()> {
+/// Runs `design-rig`: `action`, or the default comparison with `default` options.
+pub fn run(action: Option<Action>, default: CompareArgs) -> Result<()> {
     match action.unwrap_or(Action::Compare {
         layouts: Vec::new(),
-        options: CompareArgs::default(),
+        options: default,
     }) {
         Action::Isotropic {
             robot,

@@ -94,9 +94,13 @@ enum Command {
         json: bool,
     },
     /// Rig layouts: synthesise an isotropic one, generate a portal, compare layouts (default: compare).
+    #[command(args_conflicts_with_subcommands = true)]
     DesignRig {
         #[command(subcommand)]
         action: Option<design_cli::Action>,
+        /// Options of the default comparison (as `design-rig compare`).
+        #[command(flatten)]
+        compare: design_cli::CompareArgs,
     },
     /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
     Replay {
@@ -196,7 +200,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             }
             Ok(())
         }
-        Command::DesignRig { action } => design_cli::run(action),
+        Command::DesignRig { action, compare } => design_cli::run(action, compare),
         Command::Replay {
             log,
             algorithm,

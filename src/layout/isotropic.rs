@@ -246,13 +246,14 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
         let l = spec.distance - tool.p.x;
         return Err(Error::msg(if reachable == 0 {
             format!(
-                "isotropic layout: the frame plane x = {} m lies {l:.3} m in front of the gripper; \
-                 the wires (54.7° from the gripper axis) would be {:.3} m long, outside the range [{}, {}] m \
-                 (or the gripper does not face the plane at this pose)",
+                "isotropic layout: no rotation of the pattern keeps every wire within the range [{}, {}] m \
+                 and heading for the frame plane x = {} m, which lies {l:.3} m in front of the gripper \
+                 (a wire at 54.7° from the gripper axis to a plane facing the gripper is {:.3} m long); \
+                 expected a nearer plane or a pose facing it",
+                spec.range.0,
+                spec.range.1,
                 spec.distance,
                 l * 3f64.sqrt(),
-                spec.range.0,
-                spec.range.1
             )
         } else {
             format!(

@@ -1,0 +1,373 @@
+//! Rig layouts: the synthesised isotropic layout against a finite-difference
+//! Jacobian, the asset round trip, the portal generator, `design-rig compare`.
+
+use nalgebra::{DMatrix, Matrix6};
+use wirecal::design::{self, LayoutSpec, Options};
+use wirecal::kinematics;
+use wirecal::layout::isotropic::{self, IsotropicSpec};
+use wirecal::layout::portal::{self, PortalSpec};
+use wirecal::layout::{Isotropy, asset, nominal_tool};
+use wirecal::model::{Model, ParamLayout};
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+
+fn robot() -> Robot {
+    Robot::load("doghi").unwrap()
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("wirecal-layout-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `JᵀJ` of the wire lengths with respect to the gripper-frame errors
+/// `a7 b7 c7 α7 β7 γ7` at nominal (small translations and rotations of the
+/// gripper about its own origin, in its own axes), by central differences of
+/// the model's wire lengths: independent of the layout module's Jacobian.
+fn jtj_by_differences(model: &Model, q: &[f64; 6]) -> Matrix6<f64> {
+    let x0 = model.nominal_params();
+    let n = model.n_sensors();
+    let central = |c: usize, h: f64| {
+        let mut xp = x0.clone();
+        let mut xm = x0.clone();
+        xp[ParamLayout::GRIPPER_FRAME + c] += h;
+        xm[ParamLayout::GRIPPER_FRAME + c] -= h;
+        let (lp, lm) = (
+            kinematics::distances(model, &xp, q),
+            kinematics::distances(model, &xm, q),
+        );
+        (0..n)
+            .map(|i| (lp[i] - lm[i]) / (2.0 * h))
+            .collect::<Vec<f64>>()
+    };
+    // Richardson extrapolation of two central differences: O(h⁴) truncation,
+    // with a step large enough that rounding stays near 1e-13.
+    let h = 1e-3;
+    let mut jac = DMatrix::zeros(n, 6);
+    for c in 0..6 {
+        let (d1, d2) = (central(c, h), central(c, h / 2.0));
+        for i in 0..n {
+            jac[(i, c)] = (4.0 * d2[i] - d1[i]) / 3.0;
+        }
+    }
+    let m = jac.transpose() * jac;
+    Matrix6::from_fn(|a, b| m[(a, b)])
+}
+
+fn assert_isotropic(m: &Matrix6<f64>, j: f64, jp: f64, tol: f64) {
+    for a in 0..6 {
+        for b in 0..6 {
+            let want = match (a == b, a < 3) {
+                (true, true) => j,
+                (true, false) => jp,
+                _ => 0.0,
+            };
+            let scale = match (a < 3, b < 3) {
+                (true, true) => j,
+                (false, false) => jp,
+                _ => (j * jp).sqrt(),
+            };
+            let dev = (m[(a, b)] - want).abs() / scale;
+            assert!(
+                dev < tol,
+                "JᵀJ[{a}][{b}] = {:e}, expected {want:e} (relative deviation {dev:e})\n{m}",
+                m[(a, b)]
+            );
+        }
+    }
+}
+
+#[test]
+fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
+    let robot = robot();
+    for spec in [
+        IsotropicSpec::default(),
+        IsotropicSpec {
+            pose_deg: [8.0, 5.0, -5.0, 15.0, -8.0, 30.0],
+            distance: 1.35,
+            radius: 0.12,
+            ..IsotropicSpec::default()
+        },
+    ] {
+        let syn = isotropic::synthesise(&robot, &spec).unwrap();
+        // The asset as written, read back, is what the model sees.
+        let rig = asset::parse(std::path::Path::new("synth.toml"), &syn.text).unwrap();
+        let q = rig.home;
+        let model = Model::new(robot.clone(), rig);
+        let m = jtj_by_differences(&model, &q);
+        let rho2 = spec.radius * spec.radius;
+        assert_isotropic(&m, 2.0, rho2, 1e-10);
+        // The closed form's own figures agree.
+        assert!(
+            (syn.isotropy.j - 2.0).abs() < 1e-13,
+            "j = {}",
+            syn.isotropy.j
+        );
+        assert!(
+            (syn.isotropy.j_prime - rho2).abs() < 1e-13 * rho2,
+            "j′ = {}",
+            syn.isotropy.j_prime
+        );
+        assert!(
+            syn.isotropy.residual < 1e-13,
+            "residual {}",
+            syn.isotropy.residual
+        );
+        assert!((syn.isotropy.condition - 1.0).abs() < 1e-9);
+        // Every nozzle is on the frame plane, every wire in range, three gripper points in pairs.
+        assert!(
+            model
+                .rig
+                .ground
+                .iter()
+                .all(|b| (b.xyz.x - spec.distance).abs() < 1e-12)
+        );
+        assert!(
+            model
+                .l0
+                .iter()
+                .all(|&l| l > spec.range.0 && l < spec.range.1)
+        );
+        assert_eq!(model.rig.gripper.len(), 3);
+        // The module's own gripper frame is the model's.
+        let tool = kinematics::tool_frame(&model, &model.nominal_params(), &q);
+        let mine = nominal_tool(&model.robot, &q);
+        assert!((tool.p - mine.p).norm() < 1e-14 && (tool.r - mine.r).abs().max() < 1e-14);
+    }
+}
+
+#[test]
+fn the_shipped_isotropic_asset_is_close_to_isotropic_and_the_check_sees_the_difference() {
+    let rig = Rig::load("isotropic").unwrap();
+    let iso = Isotropy::of(&rig, &nominal_tool(&robot(), &rig.home));
+    // Its header: JᵀJ = diag(2.004, 1.998, 1.998, 1.002, 1.002, 1.002) with rotations per 0.10 m.
+    let d: Vec<f64> = (0..6)
+        .map(|a| iso.jtj[a][a] / if a < 3 { 1.0 } else { 0.01 })
+        .collect();
+    for (got, want) in d.iter().zip([2.004, 1.998, 1.998, 1.002, 1.002, 1.002]) {
+        assert!((got - want).abs() < 2e-3, "diagonal {d:?}");
+    }
+    assert!(
+        iso.residual > 1e-3 && iso.residual < 0.1,
+        "residual {}",
+        iso.residual
+    );
+}
+
+#[test]
+fn generated_assets_read_back_identically() {
+    let robot = robot();
+    let syn = isotropic::synthesise(&robot, &IsotropicSpec::default()).unwrap();
+    let (portal, portal_text) = portal::generate(&robot, &PortalSpec::default()).unwrap();
+    let mut rigs = vec![(syn.rig.clone(), syn.text.clone()), (portal, portal_text)];
+    for name in ["isotropic", "portal"] {
+        let rig = Rig::load(name).unwrap();
+        let text = asset::to_toml(&rig, "a header\nof two lines").unwrap();
+        rigs.push((rig, text));
+    }
+    for (rig, text) in rigs {
+        let back = asset::parse(std::path::Path::new("back.toml"), &text).unwrap();
+        assert_eq!(back.name, rig.name);
+        assert_eq!(back.description, rig.description);
+        assert_eq!(back.layout, rig.layout);
+        assert_eq!(back.home, rig.home);
+        assert_eq!(back.workspace, rig.workspace);
+        assert_eq!(back.ground, rig.ground);
+        assert_eq!(back.gripper, rig.gripper);
+        assert_eq!(back.sensors, rig.sensors);
+        assert_eq!(back.structure, rig.structure);
+        assert_eq!(back.hardware, rig.hardware);
+        assert!(text.starts_with("# "), "no comment header:\n{text}");
+        assert!(!back.structure.is_empty());
+    }
+}
+
+#[test]
+fn a_generated_asset_serves_a_scenario() {
+    let dir = temp("scenario");
+    let syn = isotropic::synthesise(&robot(), &IsotropicSpec::default()).unwrap();
+    std::fs::write(dir.join("synth.toml"), &syn.text).unwrap();
+    let path = dir.join("s.toml");
+    std::fs::write(&path, "name = \"s\"\n[rig]\nasset = \"synth.toml\"\n").unwrap();
+    let loaded = wirecal::scenario::load(Some(&path), &[], None).unwrap();
+    let model = wirecal::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
+    assert_eq!(model.rig.ground, syn.rig.ground);
+    assert_eq!(model.n_sensors(), 6);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_portal_generator_reproduces_the_shipped_portal_nozzles_and_frame() {
+    let robot = robot();
+    let shipped = Rig::load("portal").unwrap();
+    let (rig, _) = portal::generate(&robot, &PortalSpec::default()).unwrap();
+    for (a, b) in rig.ground.iter().zip(&shipped.ground) {
+        assert!((a.xyz - b.xyz).norm() < 1e-12, "{a:?} vs {b:?}");
+    }
+    assert_eq!(rig.structure.len(), shipped.structure.len());
+    for (a, b) in rig.structure.iter().zip(&shipped.structure) {
+        let (
+            wirecal::assets::Shape::Cuboid {
+                center: ca,
+                half_extents: ha,
+            },
+            wirecal::assets::Shape::Cuboid {
+                center: cb,
+                half_extents: hb,
+            },
+        ) = (a, b)
+        else {
+            panic!("expected cuboids");
+        };
+        for k in 0..3 {
+            assert!(
+                (ca[k] - cb[k]).abs() < 1e-12 && (ha[k] - hb[k]).abs() < 1e-12,
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+    // Each wire end sits at the cross radius, on the side facing its nozzle at home.
+    let tool = nominal_tool(&robot, &rig.home);
+    for s in &rig.sensors {
+        let g = &rig.gripper[s.gripper].xyz;
+        assert!((g.norm() - 0.10).abs() < 1e-12);
+        let toward = rig.ground[s.ground].xyz - tool.p;
+        assert!((tool.r * g).dot(&toward) > 0.0);
+    }
+    // Fewer sensors: the first N of the six.
+    for n in 1..=6 {
+        let (few, _) = portal::generate(
+            &robot,
+            &PortalSpec {
+                sensors: n,
+                ..PortalSpec::default()
+            },
+        )
+        .unwrap();
+        let cut = rig.with_sensors(n).unwrap();
+        assert_eq!(few.ground, cut.ground);
+        assert_eq!(few.gripper, cut.gripper);
+    }
+}
+
+#[test]
+fn impossible_constraints_are_errors_that_say_why() {
+    let robot = robot();
+    let e = isotropic::synthesise(
+        &robot,
+        &IsotropicSpec {
+            max_width: Some(1.0),
+            ..IsotropicSpec::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("smallest frame") && e.contains("max_width"),
+        "{e}"
+    );
+    let e = isotropic::synthesise(
+        &robot,
+        &IsotropicSpec {
+            distance: 3.0,
+            ..IsotropicSpec::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("within the range"), "{e}");
+    let e = isotropic::synthesise(
+        &robot,
+        &IsotropicSpec {
+            radius: -0.1,
+            ..IsotropicSpec::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("radius"), "{e}");
+    let e = portal::generate(
+        &robot,
+        &PortalSpec {
+            sensors: 7,
+            ..PortalSpec::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("1..=6"), "{e}");
+    for (token, says) in [
+        ("gen:cube", "gen:isotropic or gen:portal"),
+        ("gen:isotropic,distance=far", "expected a number"),
+        ("gen:portal,depth=2", "unknown key `depth`"),
+        ("portal@x", "NAME@N"),
+    ] {
+        let e = LayoutSpec::parse(token).unwrap_err().to_string();
+        assert!(e.contains(says), "{token}: {e}");
+    }
+}
+
+#[test]
+fn design_compare_writes_observability_and_calibration_figures() {
+    let dir = temp("compare");
+    let specs: Vec<LayoutSpec> = ["gen:isotropic", "gen:portal,sensors=4"]
+        .iter()
+        .map(|t| LayoutSpec::parse(t).unwrap())
+        .collect();
+    let options = Options {
+        poses: 16,
+        calibration_poses: 12,
+        ideal: true,
+        ..Options::default()
+    };
+    let (report, _) = design::compare(&specs, &options, &dir).unwrap();
+    assert_eq!(report.layouts.len(), 2);
+    let (iso, portal) = (&report.layouts[0], &report.layouts[1]);
+    assert!(iso.home_isotropy.residual < 1e-13);
+    assert_eq!(portal.sensors, 4);
+    // The rank is the identifiability analysis's on the same poses.
+    let model = Model::new(
+        robot(),
+        Rig::load(dir.join("rigs/portal-gen.toml").to_str().unwrap()).unwrap(),
+    );
+    let seed = wirecal::pipeline::Seeds::from_master(options.seed).poses;
+    let set = wirecal::poses::uniform(&model.rig.workspace, options.poses, seed);
+    let p = wirecal::identifiability::Priority::parse(
+        &model,
+        wirecal::identifiability::DEFAULT_PRIORITY,
+    )
+    .unwrap();
+    let a = wirecal::identifiability::analyse(
+        &model,
+        &model.nominal_params(),
+        &set,
+        &p,
+        wirecal::identifiability::RTOL,
+    )
+    .unwrap();
+    assert_eq!(portal.observability.rank, a.rank);
+    // Noise-free bench: calibration brings E_T on the calibration set to rounding.
+    for l in &report.layouts {
+        let c = &l.calibration;
+        assert_eq!(c.trials, 1);
+        assert!(
+            c.e_t_calibration_after.mean < 1e-8,
+            "{}: {:?}",
+            l.label,
+            c.e_t_calibration_after
+        );
+        assert!(c.e_t_control_before.mean > 1e-4);
+    }
+    for f in [
+        "design.json",
+        "design.md",
+        "design-scenario.toml",
+        "rigs/isotropic-synth.toml",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(dir.join("design.md")).unwrap();
+    assert!(md.contains("| rank (identifiable) |"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
