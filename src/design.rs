@@ -227,6 +227,8 @@ pub struct DesignReport {
 struct Resolved {
     label: String,
     asset: String,
+    /// The sensor count the trials take of the asset (`NAME@N`).
+    sensors: Option<usize>,
     rig: Rig,
 }
 
@@ -243,7 +245,7 @@ fn resolve(specs: &[LayoutSpec], robot: &Robot, out: &Path) -> Result<Vec<Resolv
             }
             label
         };
-        let (label, asset, rig) = match spec {
+        let (label, asset, sensors, rig) = match spec {
             LayoutSpec::Asset(name, n) => {
                 let mut rig = Rig::load(name)?;
                 if let Some(n) = n {
@@ -262,7 +264,7 @@ fn resolve(specs: &[LayoutSpec], robot: &Robot, out: &Path) -> Result<Vec<Resolv
                         .display()
                         .to_string()
                 };
-                (label, asset, rig)
+                (label, asset, *n, rig)
             }
             LayoutSpec::Isotropic(s) => {
                 let label = unique(&s.name);
@@ -276,6 +278,7 @@ fn resolve(specs: &[LayoutSpec], robot: &Robot, out: &Path) -> Result<Vec<Resolv
                 (
                     label.clone(),
                     write_generated(out, &label, &syn.text)?,
+                    None,
                     syn.rig,
                 )
             }
@@ -288,10 +291,20 @@ fn resolve(specs: &[LayoutSpec], robot: &Robot, out: &Path) -> Result<Vec<Resolv
                         ..s.clone()
                     },
                 )?;
-                (label.clone(), write_generated(out, &label, &text)?, rig)
+                (
+                    label.clone(),
+                    write_generated(out, &label, &text)?,
+                    None,
+                    rig,
+                )
             }
         };
-        done.push(Resolved { label, asset, rig });
+        done.push(Resolved {
+            label,
+            asset,
+            sensors,
+            rig,
+        });
     }
     Ok(done)
 }
@@ -310,12 +323,9 @@ fn scenario_text(options: &Options, robot: &str, layouts: &[Resolved]) -> String
     let configs: Vec<String> = layouts
         .iter()
         .map(|l| {
-            let n = match l.asset.as_str() {
-                a if crate::assets::BUILTIN_RIGS.iter().any(|(b, _)| *b == a) => {
-                    format!(", sensors = {}", l.rig.sensors.len())
-                }
-                _ => String::new(),
-            };
+            let n = l
+                .sensors
+                .map_or(String::new(), |n| format!(", sensors = {n}"));
             format!("    {{ asset = {}{n} }},", q(&l.asset))
         })
         .collect();

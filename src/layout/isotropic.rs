@@ -28,13 +28,12 @@ use crate::frame::Frame;
 use crate::rig::{Layout, Point, Rig, Sensor, SensorHardware};
 use crate::robot::{JOINTS, Robot};
 use nalgebra::Vector3;
-use serde::Serialize;
 
 /// Phase steps searched over the pattern's 120° period.
 const PHASE_STEPS: usize = 1200;
 
 /// What to synthesise: the workspace point and the frame constraints.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct IsotropicSpec {
     /// Asset name.
     pub name: String,
@@ -267,6 +266,7 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
     let rig = build(spec, &c);
     let frame_size = c.frame_size(spec);
     let header = header(spec, &c, frame_size);
+    // The figures are those of the rig as its asset reads back, and go into its header.
     let text = asset::to_toml(&rig, &header)?;
     let rig = asset::parse(&asset::generated_path(&spec.name), &text)?;
     let isotropy = Isotropy::of(&rig, &tool);

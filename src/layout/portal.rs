@@ -15,7 +15,6 @@ use crate::error::{Error, Result};
 use crate::rig::{Layout, Point, Rig, Sensor, SensorHardware};
 use crate::robot::{JOINTS, Robot};
 use nalgebra::Vector3;
-use serde::Serialize;
 
 /// Nozzle pattern: (y as a fraction of the half width, z as a fraction of the height or,
 /// when `None`, just under the crossbeam).
@@ -29,7 +28,7 @@ const PATTERN: [(f64, Option<f64>); 6] = [
 ];
 
 /// What to generate.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct PortalSpec {
     /// Asset name.
     pub name: String,
