@@ -371,3 +371,54 @@ fn design_compare_writes_observability_and_calibration_figures() {
     assert!(md.contains("| rank (identifiable) |"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_design_rig_commands_write_assets_and_refuse_impossible_frames() {
+    let dir = temp("cli");
+    let file = dir.join("iso.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args([
+            "design-rig",
+            "isotropic",
+            "--distance",
+            "1.3",
+            "--pose=0,5,-5,0,0,10",
+            "--out",
+        ])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("j = 2.000000000000"), "{stdout}");
+    let rig = Rig::load(file.to_str().unwrap()).unwrap();
+    assert_eq!(rig.home[1], 5f64.to_radians());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args(["design-rig", "isotropic", "--max-height", "0.5", "--out"])
+        .arg(dir.join("never.toml"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("max_height"),
+        "{stderr}"
+    );
+    assert!(!dir.join("never.toml").exists());
+    let file = dir.join("portal.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args(["design-rig", "portal", "--sensors", "3", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(Rig::load(file.to_str().unwrap()).unwrap().sensors.len(), 3);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
