@@ -12,6 +12,7 @@
 pub mod assets;
 pub mod bench;
 pub mod calibrate;
+pub mod design;
 pub mod ekf;
 pub mod error;
 pub mod evaluate;
@@ -23,6 +24,7 @@ pub mod ik;
 pub mod import;
 pub mod iso9283;
 pub mod kinematics;
+pub mod layout;
 pub mod model;
 pub mod pipeline;
 pub mod plot;

@@ -1,5 +1,6 @@
 //! The `wirecal` command line.
 
+mod design_cli;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -115,6 +116,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Rig layouts: synthesise an isotropic one, generate a portal, compare layouts (default: compare).
+    #[command(args_conflicts_with_subcommands = true)]
+    DesignRig {
+        #[command(subcommand)]
+        action: Option<design_cli::Action>,
+        /// Options of the default comparison (as `design-rig compare`).
+        #[command(flatten)]
+        compare: design_cli::CompareArgs,
+    },
     /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
     Replay {
         /// The log.
@@ -226,6 +236,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             }
             Ok(())
         }
+        Command::DesignRig { action, compare } => design_cli::run(action, compare),
         Command::Replay {
             log,
             algorithm,
