@@ -182,7 +182,11 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
             Some(c) => sweep
                 .configs
                 .iter()
-                .find(|s| s.rig == c.asset && c.sensors.is_none_or(|n| n == s.sensors))
+                .find(|s| {
+                    s.rig == c.asset
+                        && c.sensors.is_none_or(|n| n == s.sensors)
+                        && s.compensation == c.compensation
+                })
                 .ok_or_else(|| {
                     Error::msg(format!(
                         "expect[{i}]: no sweep configuration {} with {:?} sensors",

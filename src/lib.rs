@@ -10,6 +10,8 @@
 pub mod assets;
 pub mod bench;
 pub mod calibrate;
+pub mod characterise;
+pub mod compensation;
 pub mod ekf;
 pub mod error;
 pub mod evaluate;
@@ -22,6 +24,7 @@ pub mod kinematics;
 pub mod model;
 pub mod pipeline;
 pub mod plot;
+pub mod polyfit;
 pub mod poses;
 pub mod recorder;
 pub mod replay;

@@ -108,6 +108,26 @@ enum Command {
         /// Also stream the recording to a Rerun viewer started from PATH (needs --rrd).
         #[arg(long, requires = "rrd")]
         spawn: bool,
+        /// Correct the readings with this compensation table (`wirecal characterise` writes one).
+        #[arg(long)]
+        compensation: Option<PathBuf>,
+    },
+    /// Characterise a scenario's true sensors on the linear slide: errors, fitted degree, hysteresis, compensation.toml.
+    Characterise {
+        /// Scenario TOML file (default: the embedded default scenario).
+        scenario: Option<PathBuf>,
+        /// Only this sensor (e.g. S1).
+        #[arg(long)]
+        sensor: Option<String>,
+        /// Overrides a scenario field, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Sets the master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder (default: out/NAME/characterisation).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
     Import {
@@ -196,8 +216,14 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             out,
             rrd,
             spawn,
+            compensation,
         } => {
-            let (report, info) = wirecal::replay::replay_command(&log, &algorithm, &out)?;
+            let (report, info) = wirecal::replay::replay_command_with(
+                &log,
+                &algorithm,
+                compensation.as_deref(),
+                &out,
+            )?;
             if let Some(path) = &rrd {
                 record_replay(&log, path, spawn)?;
                 eprintln!("wirecal: wrote {}", path.display());
@@ -214,6 +240,21 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             run::print_splits(&report);
             eprintln!("wirecal: wrote {}", out.join("report.md").display());
             Ok(())
+        }
+        Command::Characterise {
+            scenario,
+            sensor,
+            set,
+            seed,
+            out,
+        } => {
+            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("out")
+                    .join(&loaded.scenario.name)
+                    .join("characterisation")
+            });
+            run::characterise(&loaded, sensor.as_deref(), &out)
         }
         Command::Import {
             csv,

@@ -3,6 +3,8 @@
 
 use crate::bench::{Bench, Outcome, Sample, Visit};
 use crate::calibrate::{self, Plan, Split};
+use crate::characterise;
+use crate::compensation::{self, Compensation};
 use crate::error::{Error, Result};
 use crate::identify::Options;
 use crate::model::Model;
@@ -191,14 +193,19 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
     let log =
         recorder::record_simulation(std::io::Cursor::new(Vec::new()), loaded, &sim, &samples)?
             .into_inner();
-    let replayed = replay::windows(replay::read_log(&log, log_path)?, &WindowOptions::default());
+    let mut replayed =
+        replay::windows(replay::read_log(&log, log_path)?, &WindowOptions::default());
+    let compensated = compensate(loaded, &s.rig, &sim, s.seed, &mut replayed)?;
     if replayed.poses.is_empty() {
         return Err(Error::msg(
             "no pose could be measured: every visit was infeasible (see the reasons in the log)",
         ));
     }
     let mut report = replay::calibrate_replay(&replayed, s, &s.identification.algorithms)?;
-    report.source = "simulation".into();
+    report.source = match &compensated {
+        Some(c) => format!("simulation, readings compensated ({c})"),
+        None => "simulation".into(),
+    };
     report.infeasible = sim.infeasible();
     Ok(SingleRun {
         sim,
@@ -208,6 +215,45 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
         warnings: replayed.warnings,
     })
 }
+
+/// Applies the compensation `rig` asks for to a replay's readings: a table
+/// file, or `bench` (the run's true sensors characterised on the slide, with
+/// a noise stream of their own from `seed`). Returns what was applied, if any.
+pub fn compensate(
+    loaded: &Loaded,
+    rig: &RigSpec,
+    sim: &Simulation,
+    seed: u64,
+    replayed: &mut replay::Replay,
+) -> Result<Option<String>> {
+    let Some(what) = &rig.compensation else {
+        return Ok(None);
+    };
+    let (table, label) = if what == "bench" {
+        let results = characterise::all(
+            &sim.model,
+            &sim.truth,
+            &characterise::Protocol::default(),
+            Seeds::from_master(seed).bench ^ CHARACTERISATION_STREAM,
+            None,
+        )?;
+        (
+            characterise::compensation(&results, "bench"),
+            "bench characterisation".to_string(),
+        )
+    } else {
+        let path = std::path::PathBuf::from(loaded.asset(what));
+        let table = Compensation::load(&path)
+            .map_err(|e| Error::at(&loaded.path, "rig.compensation", e.to_string()))?;
+        (table, path.display().to_string())
+    };
+    let applied = compensation::apply(&sim.model, &table, &mut replayed.readings)?;
+    replayed.warnings.extend(applied.warnings());
+    Ok(Some(label))
+}
+
+/// Separates the characterisation's noise from the rig bench's.
+pub const CHARACTERISATION_STREAM: u64 = 0xC4A2_AC7E_0000_0001;
 
 /// The figures of one trial of a sweep.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -317,10 +363,11 @@ pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<
         sim.model.n_sensors(),
         loaded.scenario.physics.sample_rate,
     );
-    let replayed = replay::windows(
+    let mut replayed = replay::windows(
         in_memory_log(&sim, &samples, metadata)?,
         &WindowOptions::default(),
     );
+    compensate(loaded, spec, &sim, seed, &mut replayed)?;
     let report = replay::calibrate_replay(
         &replayed,
         &loaded.scenario,

@@ -283,3 +283,81 @@ pub fn spectrum(title: &str, values: &[f64], threshold: f64) -> String {
     s.push_str("</svg>\n");
     s
 }
+
+/// Points and curves over a linear x axis (e.g. errors against position with a fit).
+/// `points` are drawn as dots, `curves` as polylines; each series gets a colour and a legend entry.
+pub fn xy(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    points: &[(&str, Vec<(f64, f64)>)],
+    curves: &[(&str, Vec<(f64, f64)>)],
+) -> String {
+    let all = || points.iter().chain(curves).flat_map(|(_, v)| v.iter());
+    let axis = Axis::fit(all().map(|p| p.1), false);
+    let (x0, x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let (x0, x1) = if x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
+    let xs = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
+    let mut s = String::new();
+    frame(&mut s, title, ylabel, &axis);
+    for i in 0..=5 {
+        let v = x0 + (x1 - x0) * f64::from(i) / 5.0;
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{v:.3}</text>"#,
+            xs(v),
+            H - BOTTOM + 18.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        W / 2.0,
+        H - BOTTOM + 36.0,
+        escape(xlabel)
+    );
+    for (k, (_, v)) in points.iter().enumerate() {
+        for (x, y) in v {
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{}"/>"#,
+                xs(*x),
+                axis.y(*y),
+                COLORS[k % COLORS.len()]
+            );
+        }
+    }
+    for (k, (_, v)) in curves.iter().enumerate() {
+        let mut path = String::new();
+        for (i, (x, y)) in v.iter().enumerate() {
+            let _ = write!(
+                path,
+                "{}{:.1},{:.1}",
+                if i == 0 { "M" } else { " L" },
+                xs(*x),
+                axis.y(*y)
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<path d="{path}" fill="none" stroke="{}" stroke-width="2"/>"#,
+            COLORS[(points.len() + k) % COLORS.len()]
+        );
+    }
+    for (k, name) in points.iter().chain(curves).map(|(n, _)| n).enumerate() {
+        let x = LEFT + 10.0 + 140.0 * k as f64;
+        let _ = writeln!(
+            s,
+            r#"<rect x="{x:.1}" y="{}" width="12" height="12" fill="{}"/><text x="{:.1}" y="{}">{}</text>"#,
+            H - 16.0,
+            COLORS[k % COLORS.len()],
+            x + 16.0,
+            H - 6.0,
+            escape(name)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}

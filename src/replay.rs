@@ -622,9 +622,26 @@ pub fn calibrate_replay(
 /// and writes the run's `report.json` and `report.md` plus `replay.json`
 /// (windows and warnings) into `DIR`.
 pub fn replay_command(log: &Path, algorithm: &str, out: &Path) -> Result<(Report, ReplayInfo)> {
+    replay_command_with(log, algorithm, None, out)
+}
+
+/// As [`replay_command`], with the readings corrected by a compensation
+/// table first (`wirecal replay --compensation FILE`).
+pub fn replay_command_with(
+    log: &Path,
+    algorithm: &str,
+    compensation: Option<&Path>,
+    out: &Path,
+) -> Result<(Report, ReplayInfo)> {
     let method = Method::parse(algorithm)?;
     let opts = WindowOptions::default();
-    let replay = replay_file(log, &opts)?;
+    let mut replay = replay_file(log, &opts)?;
+    if let Some(file) = compensation {
+        let table = crate::compensation::Compensation::load(file)?;
+        let applied = crate::compensation::apply(&replay.log.model, &table, &mut replay.readings)
+            .map_err(|e| e.in_file(file))?;
+        replay.warnings.extend(applied.warnings());
+    }
     let scenario = scenario_of(&replay.log, log)?;
     let report = calibrate_replay(&replay, &scenario, &[method])?;
     report.write(out)?;

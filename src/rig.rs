@@ -93,6 +93,10 @@ pub struct SensorHardware {
     pub guide_limit_deg: f64,
     /// Zero-setting error at the home pose, one standard deviation, m.
     pub zero_setting_sigma: f64,
+    /// Hysteresis: width of the play between the wire and the drum (friction
+    /// at the guide and the drum), m. The reading lags the payout by half of
+    /// it in the direction the wire last moved.
+    pub hysteresis: f64,
 }
 
 impl Default for SensorHardware {
@@ -108,6 +112,7 @@ impl Default for SensorHardware {
             lip_radius: 2e-3,
             guide_limit_deg: 60.0,
             zero_setting_sigma: 1e-3,
+            hysteresis: 3e-5,
         }
     }
 }
@@ -130,6 +135,7 @@ impl SensorHardware {
             ("lip_radius", self.lip_radius, false),
             ("guide_limit_deg", self.guide_limit_deg, true),
             ("zero_setting_sigma", self.zero_setting_sigma, false),
+            ("hysteresis", self.hysteresis, false),
         ];
         for (name, v, strictly) in figures {
             let place = format!("{key}.{name}");

@@ -324,3 +324,38 @@ pub fn print_splits(report: &wirecal::report::Report) {
         }
     }
 }
+
+/// `wirecal characterise`: the scenario's true sensors (its truth draw) on the slide.
+pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result<()> {
+    let s = &loaded.scenario;
+    let model = pipeline::model(loaded, &s.rig)?;
+    let seeds = pipeline::Seeds::from_master(s.seed);
+    let truth = wirecal::truth::Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
+    let results = wirecal::characterise::all(
+        &model,
+        &truth,
+        &wirecal::characterise::Protocol::default(),
+        seeds.bench ^ pipeline::CHARACTERISATION_STREAM,
+        sensor,
+    )?;
+    let title = format!(
+        "scenario `{}`, rig `{}`, seed {}",
+        s.name, model.rig.name, s.seed
+    );
+    wirecal::characterise::write(out, &results, &title)?;
+    for r in &results {
+        eprintln!(
+            "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",
+            r.sensor,
+            r.degree,
+            r.residual_rms_m * 1e3,
+            r.hysteresis_mean_m * 1e3,
+            r.hysteresis_worst_m * 1e3
+        );
+    }
+    eprintln!(
+        "wirecal: wrote {}",
+        out.join("characterisation.md").display()
+    );
+    Ok(())
+}

@@ -85,6 +85,10 @@ pub struct RigSpec {
     pub sensors: Option<usize>,
     /// Overrides of the asset's `[sensor_hardware]` fields (same names and units).
     pub hardware: Option<toml::Table>,
+    /// Sensor compensation applied to the readings before identification: a
+    /// table file (relative to the scenario), or `bench` to characterise this
+    /// run's true sensors on the slide first and apply the result.
+    pub compensation: Option<String>,
 }
 
 impl Default for RigSpec {
@@ -93,6 +97,7 @@ impl Default for RigSpec {
             asset: "isotropic".into(),
             sensors: None,
             hardware: None,
+            compensation: None,
         }
     }
 }

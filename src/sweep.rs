@@ -60,6 +60,9 @@ pub struct ConfigSummary {
     pub rig: String,
     /// Sensors used.
     pub sensors: usize,
+    /// The sensor compensation applied (`rig.compensation`), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compensation: Option<String>,
     /// E_T before calibration, m.
     pub before_e_t: Stat,
     /// E_Spos before calibration (best fit), m.
@@ -117,6 +120,7 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
         configs.push(ConfigSummary {
             rig: spec.asset.clone(),
             sensors: ts.first().map_or(spec.sensors.unwrap_or(0), |t| t.sensors),
+            compensation: spec.compensation.clone(),
             before_e_t: Stat::of(ts.iter().map(|t| t.before_e_t)),
             before_e_spos: Stat::of(ts.iter().map(|t| t.before_e_spos)),
             rank: Stat::of(ts.iter().map(|t| t.rank as f64)),
@@ -131,16 +135,22 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
     })
 }
 
+impl ConfigSummary {
+    /// `rig sensors`, and the compensation when one was applied.
+    pub fn label(&self) -> String {
+        match &self.compensation {
+            Some(c) => format!("{} {} (compensation {c})", self.rig, self.sensors),
+            None => format!("{} {}", self.rig, self.sensors),
+        }
+    }
+}
+
 impl SweepReport {
     /// The Markdown text: a Table-6-like grid and the Figure-10 ranges.
     pub fn markdown(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "# wirecal sweep `{}`\n", self.scenario);
-        let head: Vec<String> = self
-            .configs
-            .iter()
-            .map(|c| format!("{} {}", c.rig, c.sensors))
-            .collect();
+        let head: Vec<String> = self.configs.iter().map(ConfigSummary::label).collect();
         let _ = writeln!(s, "Mean over trials (cf. the paper's Table 6).\n");
         let _ = writeln!(s, "| | Alg. | {} |", head.join(" | "));
         let _ = writeln!(s, "|---|---|{}", "---|".repeat(head.len()));
@@ -178,9 +188,8 @@ impl SweepReport {
             for m in &c.methods {
                 let _ = writeln!(
                     s,
-                    "| {} {} | {} | {} | {:.4} | {:.4} | {:.4} |",
-                    c.rig,
-                    c.sensors,
+                    "| {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                    c.label(),
                     m.method.label(),
                     m.e_spos.n,
                     m.e_spos.mean * 1e3,

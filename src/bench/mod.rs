@@ -34,6 +34,7 @@ mod config;
 pub mod feasibility;
 pub mod reel;
 pub mod scene;
+pub mod slide;
 pub mod trajectory;
 
 pub use config::{Drive, IDEAL_STIFFNESS, PhysicsConfig};
@@ -332,8 +333,9 @@ impl Bench {
     fn step(&mut self) {
         let tool = self.scene.tool();
         self.forces.clear();
-        for (r, g) in self.reels.iter().zip(&self.ends) {
+        for (r, g) in self.reels.iter_mut().zip(&self.ends) {
             let w = r.wire(&tool.point(g));
+            r.track(&w);
             self.forces.push((w.force(), w.end));
         }
         self.scene.step(&self.forces);

@@ -3,9 +3,11 @@
 //!
 //! Chain from geometry to a reading: the wire wraps the lip and runs straight
 //! to its end (`length`); the spring pulls it with `T0 + k·length`; the wire
-//! stretches by `T/EA`, so the drum pays out `length / (1 + T/EA)`; the drum's
-//! winding adds a small polynomial error; the encoder counts whole increments
-//! from the count it was zeroed at. Only counts (and counts × resolution)
+//! stretches by `T/EA`, so the drum pays out `length / (1 + T/EA)`; friction
+//! at the guide and the drum leaves a play of width `h` between the wire and
+//! the drum (the drum lags by `h/2` behind the direction of motion); the
+//! drum's winding adds a small polynomial error; the encoder counts whole
+//! increments from the count it was zeroed at. Only counts (and counts × resolution)
 //! leave the sensor.
 
 use crate::rig::{Sensor, SensorHardware};
@@ -74,7 +76,11 @@ pub struct Reel {
     pub phase: f64,
     /// Zero-setting error: what the counter is preset to at zeroing, m.
     pub zero_error: f64,
+    /// Width of the play between the paid-out wire and the drum, m.
+    pub hysteresis: f64,
     zero: Option<f64>,
+    /// Where the drum sits within the play (the lagged payout), once tracked, m.
+    drum_at: Option<f64>,
 }
 
 impl Reel {
@@ -111,7 +117,9 @@ impl Reel {
             quantise: !ideal,
             phase: truth.encoder_phase[index],
             zero_error: truth.zero_error[index],
+            hysteresis: real * hw.hysteresis,
             zero: None,
+            drum_at: None,
         }
     }
 
@@ -153,10 +161,29 @@ impl Reel {
         }
     }
 
-    /// The drum's length reading for a wire: stretch, winding non-linearity and
-    /// this visit's repeatability error `noise`, m (before quantisation).
-    pub fn drum_length(&self, wire: &Wire, noise: f64) -> f64 {
+    /// The wire paid out past the drum for `wire` (stretch removed), moved
+    /// through the play: the drum stays where it was while the payout is
+    /// within `h/2` of it, and is dragged along at `h/2` behind it otherwise.
+    fn paid(&self, wire: &Wire) -> f64 {
         let paid = wire.length / (1.0 + wire.tension * self.compliance);
+        let half = 0.5 * self.hysteresis;
+        match self.drum_at {
+            Some(at) if half > 0.0 => at.clamp(paid - half, paid + half),
+            _ => paid,
+        }
+    }
+
+    /// Moves the drum through the play to `wire` (call it as the wire moves,
+    /// every physics step): the reel keeps where its drum stopped.
+    pub fn track(&mut self, wire: &Wire) {
+        self.drum_at = Some(self.paid(wire));
+    }
+
+    /// The drum's length reading for a wire: stretch, play, winding
+    /// non-linearity and this visit's repeatability error `noise`, m (before
+    /// quantisation).
+    pub fn drum_length(&self, wire: &Wire, noise: f64) -> f64 {
+        let paid = self.paid(wire);
         let s = paid / self.full_scale;
         let shape = if self.cubic {
             CUBIC_SCALE * s * (1.0 - s) * (1.0 - 2.0 * s)
@@ -290,6 +317,40 @@ mod tests {
         r.quantise = false;
         let (_, m) = r.read(d0 + 0.5 * res).unwrap();
         assert!((m - 3.1 * res).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_play_lags_by_half_its_width_against_the_motion() {
+        let mut r = reel(0.0);
+        r.compliance = 0.0;
+        r.nonlinearity = 0.0;
+        r.hysteresis = 1e-4;
+        let at = |length: f64| Wire {
+            exit: Vector3::zeros(),
+            end: Vector3::zeros(),
+            angle: 0.0,
+            length,
+            tension: 0.0,
+        };
+        // Untracked: no lag yet.
+        assert_eq!(r.drum_length(&at(1.0), 0.0), 1.0);
+        r.track(&at(1.0));
+        // Within the play the drum does not move.
+        for l in [1.00004, 0.99996, 1.0] {
+            assert_eq!(r.drum_length(&at(l), 0.0), 1.0);
+        }
+        // Pulled out: it trails by h/2 and stays there when the wire stops.
+        for k in 1..=100 {
+            r.track(&at(1.0 + 1e-4 * f64::from(k)));
+        }
+        assert!((r.drum_length(&at(1.01), 0.0) - (1.01 - 5e-5)).abs() < 1e-15);
+        // Reversed: it holds until the payout has come back by h, then trails on the other side.
+        r.track(&at(1.01 - 8e-5));
+        assert!((r.drum_length(&at(1.01 - 8e-5), 0.0) - (1.01 - 5e-5)).abs() < 1e-15);
+        for k in 1..=100 {
+            r.track(&at(1.01 - 1e-4 * f64::from(k)));
+        }
+        assert!((r.drum_length(&at(1.0), 0.0) - (1.0 + 5e-5)).abs() < 1e-15);
     }
 
     #[test]
