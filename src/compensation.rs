@@ -6,9 +6,12 @@
 //! payout `p` (nozzle to wire end). A rig reading is relative to zeroing at the
 //! home pose, `r = D(p) − D(p_home) + z` with `D(p) = p − e(p) + const` the
 //! drum's reading, so `p − p_home + z = r + e(p) − e(p_home)`: the corrected
-//! reading is `r + e(p) − e(p_home)`. Neither payout is known exactly; the
-//! nominal home length `l0` stands for `p_home` and `l0 + r` for `p` (an error
-//! δp in either moves the correction by `e′·δp`, micrometres for millimetres).
+//! reading is `r + e(p) − e(p_home)`. Neither payout is known exactly. The
+//! nominal home length `l0` stands for `p_home`, and `p` is solved for as
+//! `p = l0 + r + e(p) − e(l0)` by fixed-point iteration (the raw `l0 + r` is off
+//! by the error itself, millimetres, and `e′` reaches a few percent). A
+//! wrong home length `l0 + δ` moves every correction by about
+//! `(e′(p) − e′(l0))·δ`; its constant part goes into the identified `dl`.
 //!
 //! File format (`docs/compensation.md`):
 //!
@@ -192,6 +195,9 @@ impl Compensation {
     }
 }
 
+/// Iterations of the payout's fixed point in [`apply`].
+const FIXED_POINT_STEPS: usize = 6;
+
 /// What [`apply`] did.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Applied {
@@ -215,8 +221,8 @@ impl Applied {
 }
 
 /// Corrects pose-major `readings` (one per sensor of `model`, pose after
-/// pose) in place: `r + e(l0 + r) − e(l0)` for every sensor with a curve;
-/// sensors without one are left as they are.
+/// pose) in place: `r' = r + e(l0 + r') − e(l0)` for every sensor with a
+/// curve (see the module doc); sensors without one are left as they are.
 pub fn apply(model: &Model, comp: &Compensation, readings: &mut [f64]) -> Result<Applied> {
     comp.check(model)?;
     let n = model.n_sensors();
@@ -235,11 +241,16 @@ pub fn apply(model: &Model, comp: &Compensation, readings: &mut [f64]) -> Result
         let at_home = curve.error(l0);
         let mut outside = 0;
         for r in readings.iter_mut().skip(i).step_by(n) {
-            let p = l0 + *r;
+            let mut corrected = *r;
+            // Contraction with factor |e′| ≪ 1: a few steps reach rounding.
+            for _ in 0..FIXED_POINT_STEPS {
+                corrected = *r + curve.error(l0 + corrected) - at_home;
+            }
+            let p = l0 + corrected;
             if p < curve.range_m[0] || p > curve.range_m[1] {
                 outside += 1;
             }
-            *r += curve.error(p) - at_home;
+            *r = corrected;
         }
         applied.sensors.push(s.name.clone());
         applied.out_of_range.insert(s.name.clone(), outside);

@@ -233,10 +233,13 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
         };
         let value = if over == "max" { stat.max } else { stat.mean } * scale;
         let what = format!(
-            "{over} {}, {} with {} sensors ({} trials)",
+            "{over} {}, {} with {} sensors{} ({} trials)",
             figure(e, u),
             cfg.rig,
             cfg.sensors,
+            cfg.compensation
+                .as_ref()
+                .map_or(String::new(), |c| format!(", compensation {c}")),
             stat.n
         );
         out.push(Verdict::new(what, value, e));
