@@ -249,3 +249,44 @@ fn the_command_writes_the_reports_and_a_table_that_replay_accepts() {
     assert_eq!(json["sensors"][0]["points"].as_array().unwrap().len(), 56);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_rig_bench_reads_with_the_same_play() {
+    // No noise, no backlash: a pose read after coming from either side
+    // differs by the play, +h for a wire that arrived shortening.
+    let h = 1e-3;
+    let hw = SensorHardware {
+        repeatability: 0.0,
+        hysteresis: h,
+        ..SensorHardware::default()
+    };
+    let m = model(hw);
+    let truth = Truth::draw(&m, &Perturbation::DEFAULT, 1);
+    let physics = wirecal::bench::PhysicsConfig {
+        backlash_sigma: 0.0,
+        ..Default::default()
+    };
+    let mut bench = wirecal::bench::Bench::new(&m, &truth, &physics, 1).unwrap();
+    let q0 = [0.1, 0.05, -0.05, 0.1, 0.1, 0.1];
+    let qa: [f64; 6] = std::array::from_fn(|j| q0[j] + 0.06);
+    let qb: [f64; 6] = std::array::from_fn(|j| q0[j] - 0.06);
+    let a = bench.visit(&qa).unwrap();
+    let from_a = bench.visit(&q0).unwrap();
+    let b = bench.visit(&qb).unwrap();
+    let from_b = bench.visit(&q0).unwrap();
+    let res = hw.resolution();
+    let mut seen = 0;
+    for i in 0..m.n_sensors() {
+        let (la, lb) = (a.truth.wires[i].length, b.truth.wires[i].length);
+        let l0 = from_a.truth.wires[i].length;
+        let diff = from_a.readings().unwrap()[i] - from_b.readings().unwrap()[i];
+        if la > l0 + h && lb < l0 - h {
+            assert!((diff - h).abs() <= 2.0 * res, "S{}: {diff}", i + 1);
+            seen += 1;
+        } else if la < l0 - h && lb > l0 + h {
+            assert!((diff + h).abs() <= 2.0 * res, "S{}: {diff}", i + 1);
+            seen += 1;
+        }
+    }
+    assert!(seen >= 3, "only {seen} wires changed direction");
+}
