@@ -212,12 +212,12 @@ impl Slide {
     fn drive(&mut self, target: f64) {
         self.target = target;
         let (k, d) = (self.config.stiffness, self.damping);
-        if let Some((mb, id)) = self.multibody_joints.get_mut(self.joint) {
-            if let Some(link) = mb.link_mut(id) {
-                let dof = link.assembly_id();
-                link.joint.set_spring(LIN_X, k, target);
-                mb.damping_mut()[dof] = d;
-            }
+        if let Some((mb, id)) = self.multibody_joints.get_mut(self.joint)
+            && let Some(link) = mb.link_mut(id)
+        {
+            let dof = link.assembly_id();
+            link.joint.set_spring(LIN_X, k, target);
+            mb.damping_mut()[dof] = d;
         }
     }
 
