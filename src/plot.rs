@@ -306,7 +306,7 @@ pub fn xy(
         let v = x0 + (x1 - x0) * f64::from(i) / 5.0;
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{}" text-anchor="middle">{v:.3}</text>"#,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{v:.1}</text>"#,
             xs(v),
             H - BOTTOM + 18.0
         );
