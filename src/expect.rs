@@ -219,7 +219,11 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
             Some(c) => sweep
                 .configs
                 .iter()
-                .find(|s| s.rig == c.asset && c.sensors.is_none_or(|n| n == s.sensors))
+                .find(|s| {
+                    s.rig == c.asset
+                        && c.sensors.is_none_or(|n| n == s.sensors)
+                        && s.compensation == c.compensation
+                })
                 .ok_or_else(|| {
                     Error::msg(format!(
                         "expect[{i}]: no sweep configuration {} with {:?} sensors",
@@ -266,10 +270,13 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
         };
         let value = if over == "max" { stat.max } else { stat.mean } * scale;
         let what = format!(
-            "{over} {}, {} with {} sensors ({} trials)",
+            "{over} {}, {} with {} sensors{} ({} trials)",
             figure(e, u),
             cfg.rig,
             cfg.sensors,
+            cfg.compensation
+                .as_ref()
+                .map_or(String::new(), |c| format!(", compensation {c}")),
             stat.n
         );
         out.push(Verdict::new(what, value, e));

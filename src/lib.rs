@@ -12,6 +12,8 @@
 pub mod assets;
 pub mod bench;
 pub mod calibrate;
+pub mod characterise;
+pub mod compensation;
 pub mod design;
 pub mod ekf;
 pub mod error;
@@ -28,6 +30,7 @@ pub mod layout;
 pub mod model;
 pub mod pipeline;
 pub mod plot;
+pub mod polyfit;
 pub mod poses;
 pub mod recorder;
 pub mod replay;
