@@ -237,7 +237,8 @@ pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Re
 
 /// Applies the compensation `rig` asks for to a replay's readings: a table
 /// file, or `bench` (the run's true sensors characterised on the slide, with
-/// a noise stream of their own from `seed`). Returns what was applied, if any.
+/// a noise stream of their own from `seed`); `none` (for `--set`) or absent
+/// applies nothing. Returns what was applied, if any.
 pub fn compensate(
     loaded: &Loaded,
     rig: &RigSpec,
@@ -245,7 +246,7 @@ pub fn compensate(
     seed: u64,
     replayed: &mut replay::Replay,
 ) -> Result<Option<String>> {
-    let Some(what) = &rig.compensation else {
+    let Some(what) = rig.compensation.as_deref().filter(|w| *w != "none") else {
         return Ok(None);
     };
     let (table, label) = if what == "bench" {

@@ -84,6 +84,9 @@ pub struct SensorHardware {
     pub wire_ea: f64,
     /// Drum non-linearity: largest deviation from linear as a fraction of full scale
     /// (cubic for the first sensor, quadratic for the others, as the paper measured).
+    /// The default 0.3 % sits at the low-cost end of datasheets, where the
+    /// paper's sensors needed compensation and a 650 mm characterisation
+    /// stroke tells the cubic from a quadratic.
     pub nonlinearity: f64,
     /// Repeatability, one standard deviation, m.
     pub repeatability: f64,
@@ -107,7 +110,7 @@ impl Default for SensorHardware {
             tension_at_zero: 2.0,
             spring_rate: 3.0,
             wire_ea: 1.5e4,
-            nonlinearity: 5e-4,
+            nonlinearity: 3e-3,
             repeatability: 1e-4,
             lip_radius: 2e-3,
             guide_limit_deg: 60.0,

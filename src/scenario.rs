@@ -90,7 +90,7 @@ pub struct RigSpec {
     pub hardware: Option<toml::Table>,
     /// Sensor compensation applied to the readings before identification: a
     /// table file (relative to the scenario), or `bench` to characterise this
-    /// run's true sensors on the slide first and apply the result.
+    /// run's true sensors on the slide first and apply the result, or `none`.
     pub compensation: Option<String>,
 }
 
