@@ -184,6 +184,9 @@ pub struct SingleRun {
     pub report: Report,
     /// What reading the log back warned of.
     pub warnings: Vec<String>,
+    /// The compensation table applied to the readings, if any (the log
+    /// keeps the raw readings: replay with this table gives the same numbers).
+    pub compensation: Option<Compensation>,
 }
 
 /// Simulates a scenario, records the run to MCAP, and identifies from that
@@ -207,7 +210,7 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
     }
     let mut report = replay::calibrate_replay(&replayed, s, &s.identification.algorithms)?;
     report.source = match &compensated {
-        Some(c) => format!("simulation, readings compensated ({c})"),
+        Some((c, _)) => format!("simulation, readings compensated ({c})"),
         None => "simulation".into(),
     };
     report.infeasible = sim.infeasible();
@@ -217,6 +220,7 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
         log,
         report,
         warnings: replayed.warnings,
+        compensation: compensated.map(|(_, table)| table),
     })
 }
 
@@ -238,14 +242,14 @@ pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Re
 /// Applies the compensation `rig` asks for to a replay's readings: a table
 /// file, or `bench` (the run's true sensors characterised on the slide, with
 /// a noise stream of their own from `seed`); `none` (for `--set`) or absent
-/// applies nothing. Returns what was applied, if any.
+/// applies nothing. Returns what was applied, if any: a label and the table.
 pub fn compensate(
     loaded: &Loaded,
     rig: &RigSpec,
     sim: &Simulation,
     seed: u64,
     replayed: &mut replay::Replay,
-) -> Result<Option<String>> {
+) -> Result<Option<(String, Compensation)>> {
     let Some(what) = rig.compensation.as_deref().filter(|w| *w != "none") else {
         return Ok(None);
     };
@@ -269,7 +273,7 @@ pub fn compensate(
     };
     let applied = compensation::apply(&sim.model, &table, &mut replayed.readings)?;
     replayed.warnings.extend(applied.warnings());
-    Ok(Some(label))
+    Ok(Some((label, table)))
 }
 
 /// Separates the characterisation's noise from the rig bench's.

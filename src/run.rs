@@ -98,6 +98,7 @@ pub fn run(
         log,
         mut report,
         warnings,
+        compensation,
     } = pipeline::run_single(loaded, &log_path)?;
     if s.outputs.iso9283 {
         let iso = pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?;
@@ -109,6 +110,10 @@ pub fn run(
     }
     if s.outputs.mcap {
         std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
+    }
+    if let Some(table) = &compensation {
+        // The log keeps the raw readings; replaying it with this table reproduces the run.
+        table.write(&out.join("compensation.toml"))?;
     }
     report.write(out)?;
     if s.outputs.plots {

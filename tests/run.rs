@@ -164,24 +164,31 @@ fn shards_merge_into_the_unsharded_sweep() {
     assert!(!ok && err.contains("shards [2] of 2 are missing"), "{err}");
 }
 
-#[test]
-fn a_run_replays_from_its_log_to_the_same_numbers() {
-    let dir = tmp("replay");
+/// Runs SMALL with `set`, replays its log with `replay_args` and compares the figures.
+fn assert_replay_matches(name: &str, set: &[&str], replay_args: &dyn Fn(&Path) -> Vec<String>) {
+    let dir = tmp(name);
     let scn = dir.join("small.toml");
     std::fs::write(&scn, SMALL).unwrap();
     let run = dir.join("run");
-    let (ok, err) = wirecal(&["run", scn.to_str().unwrap(), "--out", run.to_str().unwrap()]);
+    let mut args = vec!["run", scn.to_str().unwrap(), "--out", run.to_str().unwrap()];
+    args.extend_from_slice(set);
+    let (ok, err) = wirecal(&args);
     assert!(ok, "{err}");
     for alg in ["nr", "ekf"] {
         let rep = dir.join(format!("replay-{alg}"));
-        let (ok, err) = wirecal(&[
+        let mut args: Vec<String> = [
             "replay",
             run.join("log.mcap").to_str().unwrap(),
             "--algorithm",
             alg,
             "--out",
             rep.to_str().unwrap(),
-        ]);
+        ]
+        .map(String::from)
+        .to_vec();
+        args.extend(replay_args(&run));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (ok, err) = wirecal(&args);
         assert!(ok, "{err}");
         let (a, b) = (report(&run), report(&rep));
         assert_eq!(a["poses"], b["poses"]);
@@ -200,8 +207,27 @@ fn a_run_replays_from_its_log_to_the_same_numbers() {
             let rb = &sb["runs"][0];
             // Same JSON text: the same f64 bits (serde_json round-trips floats exactly).
             for key in ["calibration", "control", "parameters", "summary", "truth"] {
-                assert_eq!(ra[key], rb[key], "{alg}: {key} differs");
+                assert_eq!(ra[key], rb[key], "{name} {alg}: {key} differs");
             }
         }
     }
+}
+
+#[test]
+fn a_run_replays_from_its_log_to_the_same_numbers() {
+    assert_replay_matches("replay", &[], &|_| Vec::new());
+}
+
+#[test]
+fn a_compensated_run_replays_with_the_table_it_wrote_to_the_same_numbers() {
+    assert_replay_matches(
+        "replay-compensated",
+        &["--set", "rig.compensation=bench"],
+        &|run| {
+            vec![
+                "--compensation".into(),
+                run.join("compensation.toml").to_str().unwrap().into(),
+            ]
+        },
+    );
 }
