@@ -372,7 +372,8 @@ mod tests {
                 };
                 worst = worst.max((r.drum_length(&w, 0.0) - length).abs());
             }
-            assert!((worst - 5e-4 * 2.0).abs() < 1e-8, "cubic {cubic}: {worst}");
+            let expected = SensorHardware::default().nonlinearity * 2.0;
+            assert!((worst - expected).abs() < 1e-8, "cubic {cubic}: {worst}");
         }
         assert!(worst > 0.0);
     }
