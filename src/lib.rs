@@ -21,6 +21,7 @@ pub mod import;
 pub mod kinematics;
 pub mod model;
 pub mod pipeline;
+pub mod plan;
 pub mod plot;
 pub mod poses;
 pub mod recorder;

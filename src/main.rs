@@ -1,5 +1,6 @@
 //! The `wirecal` command line.
 
+mod plan_poses;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -92,6 +93,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Chooses an observability-optimal pose grid among feasible candidates; writes grid.toml, plan.json, plan.md.
+    PlanPoses(plan_poses::PlanPoses),
     /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
     Replay {
         /// The log.
@@ -161,6 +164,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }
         Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
+        Command::PlanPoses(args) => plan_poses::run(&args),
         Command::Identifiability {
             robot,
             rig,

@@ -122,12 +122,38 @@ pub fn simulate(
     seed: u64,
     sink: &mut dyn FnMut(&crate::bench::Sample),
 ) -> Result<Simulation> {
+    let poses = pose_set(scenario, &model, Seeds::from_master(seed).poses)?;
+    simulate_poses(scenario, model, seed, &poses, sink)
+}
+
+/// The poses a scenario visits: its `[poses] file` grid followed by
+/// `control` poses drawn in the workspace, or `count` drawn poses.
+pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pose>> {
+    let spec = &scenario.poses;
+    match &spec.file {
+        Some(file) => {
+            let mut poses =
+                crate::plan::grid::read(std::path::Path::new(file), &model.robot.ranges())?;
+            poses.extend(poses::uniform(&model.rig.workspace, spec.control, seed));
+            Ok(poses)
+        }
+        None => Ok(poses::uniform(&model.rig.workspace, spec.count, seed)),
+    }
+}
+
+/// As [`simulate`], visiting `poses` instead of the scenario's.
+pub fn simulate_poses(
+    scenario: &Scenario,
+    model: Model,
+    seed: u64,
+    poses: &[Pose],
+    sink: &mut dyn FnMut(&crate::bench::Sample),
+) -> Result<Simulation> {
     let seeds = Seeds::from_master(seed);
     let truth = Truth::draw(&model, &scenario.truth.perturbation(), seeds.truth);
-    let poses = poses::uniform(&model.rig.workspace, scenario.poses.count, seeds.poses);
     let mut bench = Bench::new(&model, &truth, &scenario.physics, seeds.bench)?;
     let mut visits = Vec::with_capacity(poses.len());
-    for q in &poses {
+    for q in poses {
         visits.push(bench.visit_sampled(q, sink)?);
     }
     Ok(Simulation {

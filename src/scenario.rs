@@ -143,13 +143,22 @@ impl TruthSpec {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoseSpec {
-    /// Number of poses drawn uniformly in the rig's workspace.
+    /// Number of poses drawn uniformly in the rig's workspace (without `file`).
     pub count: usize,
+    /// A pose-grid file (`wirecal plan-poses`), relative to the scenario file;
+    /// its poses are visited in order instead of `count` drawn ones.
+    pub file: Option<String>,
+    /// With `file`: poses drawn in the workspace after the grid's, for a control set.
+    pub control: usize,
 }
 
 impl Default for PoseSpec {
     fn default() -> Self {
-        PoseSpec { count: 102 }
+        PoseSpec {
+            count: 102,
+            file: None,
+            control: 0,
+        }
     }
 }
 
@@ -270,19 +279,24 @@ pub struct Loaded {
 impl Loaded {
     /// Resolves an asset path relative to the scenario file.
     pub fn asset(&self, name_or_path: &str) -> String {
-        let is_builtin = assets::BUILTIN_ROBOTS
-            .iter()
-            .chain(assets::BUILTIN_RIGS)
-            .any(|(n, _)| *n == name_or_path);
-        if is_builtin || Path::new(name_or_path).is_absolute() {
-            return name_or_path.to_string();
+        resolve_asset(&self.path, name_or_path)
+    }
+}
+
+/// An asset's built-in name, or its path relative to the scenario file at `scenario_path`.
+fn resolve_asset(scenario_path: &Path, name_or_path: &str) -> String {
+    let is_builtin = assets::BUILTIN_ROBOTS
+        .iter()
+        .chain(assets::BUILTIN_RIGS)
+        .any(|(n, _)| *n == name_or_path);
+    if is_builtin || Path::new(name_or_path).is_absolute() {
+        return name_or_path.to_string();
+    }
+    match scenario_path.parent() {
+        Some(dir) if !scenario_path.starts_with("<builtin>") => {
+            dir.join(name_or_path).display().to_string()
         }
-        match self.path.parent() {
-            Some(dir) if !self.path.starts_with("<builtin>") => {
-                dir.join(name_or_path).display().to_string()
-            }
-            _ => name_or_path.to_string(),
-        }
+        _ => name_or_path.to_string(),
     }
 }
 
@@ -324,6 +338,8 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
     } else {
         toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?
     };
+    let mut scenario = scenario;
+    resolve_grid(&mut scenario, &path)?;
     validate(&scenario).map_err(|e| assets::with_location(e.in_file(&path), &final_text))?;
     Ok(Loaded {
         scenario,
@@ -334,13 +350,35 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
 
 /// Loads a scenario from text already read (a shard file's copy).
 pub fn load_text(path: &Path, text: &str) -> Result<Loaded> {
-    let scenario: Scenario = assets::parse_toml(path, text)?;
+    let mut scenario: Scenario = assets::parse_toml(path, text)?;
+    resolve_grid(&mut scenario, path)?;
     validate(&scenario).map_err(|e| e.in_file(path))?;
     Ok(Loaded {
         scenario,
         text: text.to_string(),
         path: path.to_path_buf(),
     })
+}
+
+/// Makes `[poses] file` relative to the scenario file's folder and reads it
+/// once, so a bad grid is reported (file and line) when the scenario loads.
+/// The poses count toward `identification.splits` as `count` does.
+fn resolve_grid(s: &mut Scenario, scenario_path: &Path) -> Result<()> {
+    let Some(file) = &s.poses.file else {
+        return Ok(());
+    };
+    let mut p = PathBuf::from(file);
+    if p.is_relative()
+        && !scenario_path.starts_with("<builtin>")
+        && let Some(dir) = scenario_path.parent()
+    {
+        p = dir.join(p);
+    }
+    let robot = crate::robot::Robot::load(&resolve_asset(scenario_path, &s.robot.asset))?;
+    let grid = crate::plan::grid::read(&p, &robot.ranges())?;
+    s.poses.count = grid.len() + s.poses.control;
+    s.poses.file = Some(p.display().to_string());
+    Ok(())
 }
 
 /// Sets a dotted key (`physics.dt=0.002`, `identification.splits=[50,80]`).

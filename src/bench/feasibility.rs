@@ -3,7 +3,7 @@
 //! angle, robot self-collision and robot against the structure.
 
 use super::reel::Wire;
-use super::scene::{Owner, Scene, to_vec};
+use super::scene::{Owner, to_vec};
 use crate::rig::Sensor;
 use nalgebra::Vector3;
 use parry3d_f64::math::Pose;
@@ -179,11 +179,17 @@ fn trimmed(wire: &Wire, from_exit: bool, from_end: bool) -> (Vector3<f64>, Vecto
     (a, b)
 }
 
-/// Every reason the pose described by `scene` and `wires` cannot be measured (empty if it can).
+/// A collision shape placed in the world: its owner, the shape and its world pose.
+pub type Placed<'a> = (Owner, &'a dyn Shape, Pose);
+
+/// Every reason the pose described by `shapes` and `wires` cannot be measured (empty if it can).
 ///
-/// `sensors[i]` owns `wires[i]` and `limits[i]` is its guide's exit-angle limit, rad.
+/// `shapes` are the robot's and the structure's shapes where they are (the
+/// bench's Rapier scene, [`super::Scene::shapes`], or the planner's nominal
+/// kinematics); `sensors[i]` owns `wires[i]` and `limits[i]` is its guide's
+/// exit-angle limit, rad.
 pub fn check(
-    scene: &Scene,
+    shapes: &[Placed<'_>],
     sensors: &[Sensor],
     wires: &[Wire],
     limits: &[f64],
@@ -211,10 +217,9 @@ pub fn check(
             });
         }
     }
-    let shapes: Vec<_> = scene.shapes().collect();
     let gripper_link = Owner::Link(crate::robot::JOINTS - 1);
     for (s, w) in sensors.iter().zip(wires) {
-        for (owner, shape, pose) in &shapes {
+        for (owner, shape, pose) in shapes {
             let hit = match owner {
                 // Anchored on the gripper: trim where the wire leaves its own link.
                 o if *o == gripper_link => wire_meets(&w.exit, &w.end, *shape, pose, true),

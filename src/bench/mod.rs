@@ -469,8 +469,9 @@ impl Bench {
                 r.zero(drum);
             }
         }
+        let shapes: Vec<_> = self.scene.shapes().collect();
         let reasons = feasibility::check(
-            &self.scene,
+            &shapes,
             &self.sensors,
             &wires,
             &self.limits,

@@ -31,8 +31,10 @@
 
 mod bench;
 pub mod colour;
+mod plan;
 mod runs;
 
+pub use plan::record_grid;
 pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
 
 use crate::assets::Shape;

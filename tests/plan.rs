@@ -1,0 +1,168 @@
+//! Pose-grid planning: the planner's physics-free feasibility agrees with the
+//! bench, the exchange beats random and greedy grids on the rig, and grid
+//! files reach scenarios.
+
+use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig};
+use wirecal::model::Model;
+use wirecal::plan::{self, NominalRig, Objective};
+use wirecal::poses;
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+use wirecal::truth::Truth;
+
+fn model(rig: &str) -> Model {
+    Model::new(Robot::load("doghi").unwrap(), Rig::load(rig).unwrap())
+}
+
+/// A verdict without its numbers: the settled pose of the bench is the
+/// command to ~1e-9 rad, so lengths and distances differ in the last digits.
+fn verdict(reasons: &[Infeasible]) -> Vec<String> {
+    let mut v: Vec<String> = reasons
+        .iter()
+        .map(|r| match r {
+            Infeasible::JointRange { joint, .. } => format!("range {joint}"),
+            Infeasible::WireRange { sensor, .. } => format!("wire range {sensor}"),
+            Infeasible::GuideAngle { sensor, .. } => format!("angle {sensor}"),
+            Infeasible::WireContact { sensor, what } => format!("contact {sensor} {what}"),
+            Infeasible::WiresTooClose { a, b, .. } => format!("close {a} {b}"),
+            Infeasible::Collision { a, b } => format!("collision {a} {b}"),
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
+    for rig in ["isotropic", "portal"] {
+        let model = model(rig);
+        let n = model.n_sensors();
+        let truth = Truth {
+            params: model.nominal_params(),
+            zero_error: vec![0.0; n],
+            nonlinearity_sign: vec![1.0; n],
+            encoder_phase: vec![0.0; n],
+        };
+        let physics = PhysicsConfig::ideal();
+        let mut bench = Bench::new(&model, &truth, &physics, 3).unwrap();
+        let planner = NominalRig::new(&model, &physics).unwrap();
+        // Full ranges reject for every reason; the workspace gives feasible poses.
+        let mut set = poses::uniform(&model.robot.ranges(), 60, 11);
+        set.extend(poses::uniform(&model.rig.workspace, 30, 12));
+        let (mut feasible, mut kinds) = (0, std::collections::BTreeSet::new());
+        for q in &set {
+            let v = bench.visit(q).unwrap();
+            let bench_verdict = match &v.outcome {
+                Outcome::Measured(_) => Vec::new(),
+                Outcome::Infeasible(r) => r.clone(),
+            };
+            let mine = planner.check(q);
+            assert_eq!(verdict(&mine), verdict(&bench_verdict), "{rig}, q = {q:?}");
+            feasible += usize::from(mine.is_empty());
+            kinds.extend(mine.iter().map(plan::feasible::kind));
+        }
+        println!(
+            "{rig}: {feasible} of {} feasible; reasons seen: {kinds:?}",
+            set.len()
+        );
+        assert!(feasible >= 10 && feasible < set.len(), "{rig}: {feasible}");
+        assert!(kinds.len() >= 3, "{rig}: {kinds:?}");
+    }
+}
+
+#[test]
+fn planned_grid_beats_random_and_greedy_grids() {
+    let model = model("isotropic");
+    let physics = PhysicsConfig::default();
+    let opts = plan::Options {
+        n: 24,
+        candidates: 600,
+        objective: Objective::O1,
+        full_range: false,
+        seed: 4,
+        random_grids: 10,
+        priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
+        rtol: wirecal::identifiability::RTOL,
+    };
+    let p = plan::plan(&model, &physics, &opts).unwrap();
+    let r = &p.report;
+    assert_eq!(p.grid.len(), 24);
+    assert!(r.feasible > 24 && r.feasible < 600, "{}", r.feasible);
+    assert!(r.optimised.objective >= r.greedy.objective);
+    assert!(r.optimised.objective > r.random.indices["objective"].max);
+    // The identifier's own O1 (each grid's scaling) agrees.
+    assert!(r.optimised.o1 > r.random.indices["o1"].max);
+    // Every pose of the grid passes the planner's check; same seed, same report.
+    let rig = NominalRig::new(&model, &physics).unwrap();
+    assert!(p.grid.iter().all(|q| rig.check(q).is_empty()));
+    let again = plan::plan(&model, &physics, &opts).unwrap();
+    assert_eq!(p.grid, again.grid);
+    assert_eq!(
+        serde_json::to_string(r).unwrap(),
+        serde_json::to_string(&again.report).unwrap()
+    );
+}
+
+#[test]
+fn eigenvalue_objectives_beat_random_grids_on_the_rig() {
+    let model = model("isotropic");
+    for objective in [Objective::O3, Objective::O4, Objective::O5] {
+        let opts = plan::Options {
+            n: 20,
+            candidates: 400,
+            objective,
+            full_range: false,
+            seed: 2,
+            random_grids: 8,
+            priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
+            rtol: wirecal::identifiability::RTOL,
+        };
+        let r = plan::plan(&model, &PhysicsConfig::default(), &opts)
+            .unwrap()
+            .report;
+        assert!(r.optimised.objective >= r.greedy.objective, "{objective:?}");
+        assert!(
+            r.optimised.objective > r.random.indices["objective"].max,
+            "{objective:?}"
+        );
+    }
+}
+
+#[test]
+fn scenarios_visit_a_grid_file_then_control_poses() {
+    let dir = std::env::temp_dir().join(format!("wirecal-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let grid = [
+        [0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+        [0.0, 0.1, 0.2, 0.0, 0.3, 0.0],
+    ];
+    std::fs::write(dir.join("grid.toml"), plan::grid::render(&[], &grid)).unwrap();
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"g\"\n[poses]\nfile = \"grid.toml\"\ncontrol = 3\n[identification]\nsplits = [2]\n",
+    )
+    .unwrap();
+    let loaded = wirecal::scenario::load(Some(&dir.join("s.toml")), &[], None).unwrap();
+    let model = wirecal::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
+    let poses = wirecal::pipeline::pose_set(&loaded.scenario, &model, 7).unwrap();
+    assert_eq!(poses.len(), 5);
+    for (a, b) in poses.iter().zip(&grid) {
+        for j in 0..6 {
+            assert!((a[j] - b[j]).abs() < 1e-15);
+        }
+    }
+    // A bad entry is reported with the grid file and its line.
+    std::fs::write(
+        dir.join("grid.toml"),
+        "[[pose]]\nq_deg = [0, 0, 0, 0, 0, 0]\n[[pose]]\nq_deg = [0, 0]\n",
+    )
+    .unwrap();
+    let e = wirecal::scenario::load(Some(&dir.join("s.toml")), &[], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("grid.toml") && e.contains("pose[1].q_deg") && e.contains("line 4"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
