@@ -547,7 +547,8 @@ pub fn random(count: usize, n: usize, seed: u64) -> Vec<usize> {
 }
 
 /// Chooses `n` candidates by `obj` starting from `start`: DETMAX for D and
-/// O1; for the others, DETMAX first (a good start), then the eigenvalue exchange.
+/// O1. For the others the eigenvalue exchange runs from two starts, the
+/// D-optimal design and the greedy design for `obj`, and keeps the better.
 pub fn optimise(
     cand: &Candidates,
     obj: Objective,
@@ -558,16 +559,23 @@ pub fn optimise(
     if obj.determinant() {
         return Ok((design, stats));
     }
-    let (design, _, more) = exchange_eigen(cand, obj, design, 20 * n)?;
-    Ok((
-        design,
-        Stats {
-            exchanges: stats.exchanges + more.exchanges,
-            excursions: stats.excursions + more.excursions,
-            refreshes: stats.refreshes,
-        },
-    ))
+    let mut best: Option<(Vec<usize>, f64)> = None;
+    let mut total = stats;
+    for from in [design, greedy_eigen(cand, obj, n, GREEDY_EPSILON)?] {
+        let (d, v, more) = exchange_eigen(cand, obj, from, 20 * n)?;
+        total.exchanges += more.exchanges;
+        total.excursions += more.excursions;
+        if best.as_ref().is_none_or(|b| v > b.1) {
+            best = Some((d, v));
+        }
+    }
+    let (design, _) = best.ok_or_else(|| Error::msg("no design"))?;
+    Ok((design, total))
 }
+
+/// The regularisation `ε` of greedy selection (the scaled information of a
+/// typical grid has unit diagonal).
+pub const GREEDY_EPSILON: f64 = 1e-6;
 
 /// Greedy baseline for `obj`.
 pub fn greedy(cand: &Candidates, obj: Objective, n: usize, epsilon: f64) -> Result<Vec<usize>> {

@@ -328,7 +328,7 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Pl
     let start = exchange::random(cand.len(), opts.n, derived(opts.seed, 2));
     let (design, stats) = exchange::optimise(&cand, opts.objective, start)?;
     let exchange_time = t1.elapsed();
-    let greedy = exchange::greedy(&cand, opts.objective, opts.n, 1e-6)?;
+    let greedy = exchange::greedy(&cand, opts.objective, opts.n, exchange::GREEDY_EPSILON)?;
     let pick = |d: &[usize]| -> Vec<Pose> { d.iter().map(|&i| s.feasible[i]).collect() };
     let grid = pick(&design);
     let randoms: Vec<Vec<usize>> = (0..opts.random_grids)
