@@ -1,0 +1,60 @@
+//! `plan-poses` at the size of the issue: 102 poses of 5,000 candidates on
+//! the six-sensor isotropic rig, by O1 (DETMAX). Split into the feasibility
+//! screening of the candidates, the rows (identifiable subset and scaled
+//! Jacobian rows), the exchange, and the whole choice.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::time::Duration;
+use wirecal::bench::PhysicsConfig;
+use wirecal::model::Model;
+use wirecal::plan::{self, NominalRig, Objective, exchange};
+use wirecal::rig::Rig;
+use wirecal::robot::Robot;
+
+fn bench(c: &mut Criterion) {
+    let model = Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load("isotropic").unwrap(),
+    );
+    let physics = PhysicsConfig::default();
+    let opts = plan::Options {
+        n: 102,
+        candidates: 5000,
+        objective: Objective::O1,
+        full_range: false,
+        seed: 1,
+        random_grids: 1,
+        priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
+        rtol: wirecal::identifiability::RTOL,
+    };
+    let rig = NominalRig::new(&model, &physics).unwrap();
+    let ranges = model.rig.workspace;
+    let screened = plan::screen(&rig, &ranges, opts.candidates, 1);
+    let (cand, _) = plan::prepare(&model, &screened.feasible, &opts).unwrap();
+    let start = exchange::random(cand.len(), opts.n, 2);
+    let mut g = c.benchmark_group("plan_102_of_5000");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    g.bench_function("feasibility", |b| {
+        b.iter(|| plan::screen(&rig, &ranges, black_box(opts.candidates), 1))
+    });
+    g.bench_function("rows", |b| {
+        b.iter(|| plan::prepare(&model, black_box(&screened.feasible), &opts).unwrap())
+    });
+    g.bench_function("exchange", |b| {
+        b.iter(|| exchange::optimise(&cand, Objective::O1, black_box(start.clone())).unwrap())
+    });
+    g.bench_function("total", |b| {
+        b.iter(|| {
+            let rig = NominalRig::new(&model, &physics).unwrap();
+            let s = plan::screen(&rig, &ranges, black_box(opts.candidates), 1);
+            let (cand, _) = plan::prepare(&model, &s.feasible, &opts).unwrap();
+            let start = exchange::random(cand.len(), opts.n, 2);
+            exchange::optimise(&cand, Objective::O1, start).unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
