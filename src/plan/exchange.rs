@@ -143,7 +143,7 @@ pub struct Candidates {
 impl Candidates {
     /// From `at` (`p × k·count`): candidate `c`'s rows are the columns `c·k..(c+1)·k`.
     pub fn new(at: DMatrix<f64>, k: usize) -> Result<Candidates> {
-        if k == 0 || at.ncols() % k != 0 || at.ncols() == 0 {
+        if k == 0 || !at.ncols().is_multiple_of(k) || at.ncols() == 0 {
             return Err(Error::msg(format!(
                 "candidate rows: expected a multiple of {k} columns, found {}",
                 at.ncols()

@@ -156,6 +156,21 @@ pub struct Indices {
     pub objective: f64,
 }
 
+/// Reads one index of [`Indices`].
+type Field = fn(&Indices) -> f64;
+
+/// The indices reported for every grid, by name.
+const INDEX_FIELDS: [(&str, Field); 8] = [
+    ("o1", |i| i.o1),
+    ("o2", |i| i.o2),
+    ("o3", |i| i.o3),
+    ("o4", |i| i.o4),
+    ("o5", |i| i.o5),
+    ("condition", |i| i.condition),
+    ("ln_det", |i| i.ln_det),
+    ("objective", |i| i.objective),
+];
+
 /// Mean, smallest and largest of one index over the random grids.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Spread {
@@ -338,16 +353,10 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Pl
         .par_iter()
         .map(|d| indices(model, &pick(d), &cand, d, opts))
         .collect::<Result<_>>()?;
-    let spread = |f: fn(&Indices) -> f64| Spread::of(random_idx.iter().map(f));
-    let mut by_name: BTreeMap<&'static str, Spread> = BTreeMap::new();
-    by_name.insert("o1", spread(|i| i.o1));
-    by_name.insert("o2", spread(|i| i.o2));
-    by_name.insert("o3", spread(|i| i.o3));
-    by_name.insert("o4", spread(|i| i.o4));
-    by_name.insert("o5", spread(|i| i.o5));
-    by_name.insert("condition", spread(|i| i.condition));
-    by_name.insert("ln_det", spread(|i| i.ln_det));
-    by_name.insert("objective", spread(|i| i.objective));
+    let by_name: BTreeMap<&'static str, Spread> = INDEX_FIELDS
+        .iter()
+        .map(|(name, f)| (*name, Spread::of(random_idx.iter().map(f))))
+        .collect();
     let report = PlanReport {
         robot: model.robot.name.clone(),
         rig: model.rig.name.clone(),
@@ -447,16 +456,7 @@ impl PlanReport {
             s,
             "| index | optimised | greedy | random mean | random min | random max |\n|---|---|---|---|---|---|"
         );
-        let rows: [(&str, fn(&Indices) -> f64); 8] = [
-            ("o1", |i| i.o1),
-            ("o2", |i| i.o2),
-            ("o3", |i| i.o3),
-            ("o4", |i| i.o4),
-            ("o5", |i| i.o5),
-            ("condition", |i| i.condition),
-            ("ln_det", |i| i.ln_det),
-            ("objective", |i| i.objective),
-        ];
+        let rows = INDEX_FIELDS;
         for (name, f) in rows {
             let r = &self.random.indices[name];
             let _ = writeln!(
