@@ -61,6 +61,11 @@ fn write(path: &Path, text: &str) -> Result<()> {
 
 /// Runs the command.
 pub fn run(a: &PlanPoses) -> Result<()> {
+    if a.rrd.is_some() && !cfg!(feature = "viz") {
+        return Err(Error::msg(
+            "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+        ));
+    }
     let loaded = scenario::load(a.scenario.as_deref(), &a.set, None)?;
     let s = &loaded.scenario;
     let model = wirecal::pipeline::model(&loaded, &s.rig)?;

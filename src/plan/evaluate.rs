@@ -9,6 +9,7 @@
 use super::Spread;
 use crate::bench::Outcome;
 use crate::error::{Error, Result};
+use crate::evaluate::{self, WorldFrame};
 use crate::model::Model;
 use crate::pipeline::{self, Seeds};
 use crate::poses::{self, Pose};
@@ -32,10 +33,16 @@ pub struct Figures {
     pub e_t: f64,
     /// E_T on the control set after calibration, m.
     pub e_t_control: f64,
-    /// E_Spos after calibration (best-fit frames, all measured poses), m.
+    /// E_Spos after calibration (best-fit frames, all measured poses: the
+    /// grid's and the control set's), m.
     pub e_spos: f64,
     /// E_Srot after calibration, rad.
     pub e_srot: f64,
+    /// E_Spos on the control poses only (best-fit frames fitted there), m:
+    /// the same poses for every grid of a trial.
+    pub e_spos_control: f64,
+    /// E_Srot on the control poses only, rad.
+    pub e_srot_control: f64,
 }
 
 /// The optimised grid's figures beside the random grids'.
@@ -61,6 +68,14 @@ fn summary(f: &[Figures]) -> BTreeMap<&'static str, Spread> {
     m.insert("e_t_control", Spread::of(f.iter().map(|x| x.e_t_control)));
     m.insert("e_spos", Spread::of(f.iter().map(|x| x.e_spos)));
     m.insert("e_srot", Spread::of(f.iter().map(|x| x.e_srot)));
+    m.insert(
+        "e_spos_control",
+        Spread::of(f.iter().map(|x| x.e_spos_control)),
+    );
+    m.insert(
+        "e_srot_control",
+        Spread::of(f.iter().map(|x| x.e_srot_control)),
+    );
     m
 }
 
@@ -113,6 +128,11 @@ pub fn calibrate_grid(
     let truth = run
         .truth
         .ok_or_else(|| Error::msg("the simulation's truth did not reach the report"))?;
+    let control_set = &replayed.poses[split.calibration_poses..];
+    let est = &run.estimate.params;
+    let x_true = &sim.truth.params;
+    let fit = evaluate::align(model, est, x_true, control_set, WorldFrame::BestFit);
+    let on_control = evaluate::pose_errors(model, est, x_true, control_set, &fit);
     Ok(Figures {
         trial,
         calibration_poses: split.calibration_poses,
@@ -121,6 +141,8 @@ pub fn calibrate_grid(
         e_t_control: run.control.map_or(f64::NAN, |c| c.rms),
         e_spos: truth.after_aligned.position_rms,
         e_srot: truth.after_aligned.rotation_rms,
+        e_spos_control: on_control.position_rms,
+        e_srot_control: on_control.rotation_rms,
     })
 }
 
@@ -182,6 +204,8 @@ impl Comparison {
             ("e_t_control", "E_T control, mm"),
             ("e_spos", "E_Spos, mm"),
             ("e_srot", "E_Srot, mrad"),
+            ("e_spos_control", "E_Spos on the control set, mm"),
+            ("e_srot_control", "E_Srot on the control set, mrad"),
         ] {
             let (o, r) = (&self.optimised_summary[name], &self.random_summary[name]);
             let _ = writeln!(
