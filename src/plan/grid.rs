@@ -22,8 +22,9 @@ use std::path::Path;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct File {
-    #[serde(default)]
-    plan: Option<toml::Table>,
+    /// How the grid was made: for the reader, not for wirecal.
+    #[serde(default, rename = "plan")]
+    _plan: Option<toml::Table>,
     #[serde(default)]
     pose: Vec<Entry>,
 }
@@ -37,7 +38,6 @@ struct Entry {
 /// Reads a grid from `text` (reported as `path`); every pose must be inside `ranges` (rad).
 pub fn parse(path: &Path, text: &str, ranges: &[(f64, f64); JOINTS]) -> Result<Vec<Pose>> {
     let file: File = assets::parse_toml(path, text)?;
-    let _ = file.plan;
     if file.pose.is_empty() {
         return Err(Error::at(
             path,

@@ -86,7 +86,6 @@ pub fn screen(
             feasible.push(*q);
         }
         let mut kinds: Vec<&'static str> = why.iter().map(feasible::kind).collect();
-        kinds.dedup();
         kinds.sort_unstable();
         kinds.dedup();
         for k in kinds {
