@@ -29,6 +29,7 @@ pub mod kinematics;
 pub mod layout;
 pub mod model;
 pub mod pipeline;
+pub mod plan;
 pub mod plot;
 pub mod polyfit;
 pub mod poses;

@@ -1,6 +1,7 @@
 //! The `wirecal` command line.
 
 mod design_cli;
+mod plan_poses;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -125,6 +126,8 @@ enum Command {
         #[command(flatten)]
         compare: design_cli::CompareArgs,
     },
+    /// Chooses an observability-optimal pose grid among feasible candidates; writes grid.toml, plan.json, plan.md.
+    PlanPoses(plan_poses::PlanPoses),
     /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
     Replay {
         /// The log.
@@ -227,6 +230,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             run::iso9283(&loaded, &out, check, quick, json)
         }
         Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
+        Command::PlanPoses(args) => plan_poses::run(&args),
         Command::Identifiability {
             robot,
             rig,
