@@ -320,13 +320,20 @@ fn write_generated(out: &Path, label: &str, text: &str) -> Result<String> {
 /// The trials as a scenario sweep: one configuration per layout.
 fn scenario_text(options: &Options, robot: &str, layouts: &[Resolved]) -> String {
     let q = |s: &str| toml::Value::String(s.to_string()).to_string();
+    // Real sensors are characterised and compensated first, as the paper did;
+    // ideal ones have no curve to correct.
+    let compensation = if options.ideal {
+        ""
+    } else {
+        ", compensation = \"bench\""
+    };
     let configs: Vec<String> = layouts
         .iter()
         .map(|l| {
             let n = l
                 .sensors
                 .map_or(String::new(), |n| format!(", sensors = {n}"));
-            format!("    {{ asset = {}{n} }},", q(&l.asset))
+            format!("    {{ asset = {}{n}{compensation} }},", q(&l.asset))
         })
         .collect();
     format!(

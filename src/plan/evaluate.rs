@@ -115,10 +115,11 @@ pub fn calibrate_grid(
         sim.model.n_sensors(),
         s.physics.sample_rate,
     );
-    let replayed = replay::windows(
+    let mut replayed = replay::windows(
         pipeline::in_memory_log(&sim, &samples, metadata)?,
         &WindowOptions::default(),
     );
+    pipeline::compensate(loaded, &s.rig, &sim, seed, &mut replayed)?;
     let mut scenario = s.clone();
     scenario.identification.splits = vec![n_cal];
     let methods = &s.identification.algorithms[..1];
