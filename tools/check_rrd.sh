@@ -7,6 +7,7 @@
 #
 #   tools/check_rrd.sh FILE.rrd [check_rrd.py options]   (see check_rrd.py --help)
 #   tools/check_rrd.sh --compare A.rrd B.rrd             (same rows, whatever the chunking)
+#   tools/check_rrd.sh --verify FILE.rrd [ENTITY …]      (readable, and holds these entity paths)
 set -euo pipefail
 
 VERSION=0.36.3
@@ -32,6 +33,19 @@ if [[ "${1:-}" == "--compare" ]]; then
     [[ $# -eq 3 ]] || { echo "usage: $0 --compare A.rrd B.rrd" >&2; exit 2; }
     "$venv/bin/rerun" rrd verify "$2" "$3"
     "$venv/bin/python" "$here/check_rrd.py" --compare "$2" "$3"
+    exit 0
+fi
+
+if [[ "${1:-}" == "--verify" ]]; then
+    [[ $# -ge 2 ]] || { echo "usage: $0 --verify FILE.rrd [ENTITY …]" >&2; exit 2; }
+    file="$2"
+    shift 2
+    "$venv/bin/rerun" rrd verify "$file"
+    "$venv/bin/rerun" rrd print -v "$file" > "$scratch/print.txt"
+    for entity in "$@"; do
+        grep -qF -- "$entity" "$scratch/print.txt" || { echo "check_rrd: $file: no entity $entity" >&2; exit 1; }
+    done
+    echo "check_rrd: $file: OK (verified; entities ${*:-none asked})"
     exit 0
 fi
 
