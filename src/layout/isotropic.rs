@@ -8,12 +8,16 @@
 //!
 //! `u± = (±(√(3/2)·e_r + h·√(1/2)·e_t) + n) / √3`   (`h = ±1` the handedness).
 //!
-//! The six lines form two terns with three-fold symmetry about `n`, and the
-//! three-fold average reduces the isotropy conditions to four equations on the
-//! two wires of one point: `Σ(n·u)² = 2/3`, `Σ(u·e_t)² = 1/3`, `Σ(u·e_t)/L² = 0`
-//! and `Σ(u·e_r)/L² = 0` (`L` their lengths along one plane). Mirror-paired
-//! wires satisfy the last two, the first two give the directions above, and
-//! then `JᵀJ = diag(2, 2, 2, ρ², ρ², ρ²)` exactly, about the gripper origin.
+//! A wire's row of `J` is `[uᵀ, (g×u)ᵀ]` with `g = ρ·e_r`, and
+//! `g×u = ρ·((u·e_t)·n − (n·u)·e_t)`. The six lines form two terns with
+//! three-fold symmetry about `n`, so every in-plane vector term averages out
+//! and each block of `JᵀJ` is isotropic in the plane; the mirror pair (the
+//! `±`) cancels the terms odd in the in-plane part. What is left: the
+//! translation block needs `Σ(n·u)² = 2` over the six wires (each
+//! `n·u = 1/√3`, 54.7° from `n`), the rotation block `Σ(u·e_t)² = 1` (each
+//! `(u·e_t)² = 1/6`, 30° off radial), and then
+//! `JᵀJ = diag(2, 2, 2, ρ², ρ², ρ²)` exactly, about the gripper origin
+//! (tests/layout.rs checks it against finite differences of the wire lengths).
 //!
 //! A wire's Jacobian row depends only on its line, not on where along it the
 //! nozzle sits, so each nozzle is placed where its line meets the frame plane
