@@ -25,18 +25,31 @@ struct Cli {
     command: Command,
 }
 
+/// The scenario a command works on, with its overrides.
+#[derive(clap::Args)]
+struct ScenarioArgs {
+    /// Scenario TOML file (default: the embedded default scenario).
+    scenario: Option<PathBuf>,
+    /// Overrides a field, e.g. `--set physics.dt=0.002 --set identification.splits=[50,102]`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Sets the master seed.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+impl ScenarioArgs {
+    fn load(&self) -> wirecal::Result<scenario::Loaded> {
+        scenario::load(self.scenario.as_deref(), &self.set, self.seed)
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Runs a scenario headless: simulate, record, identify, report (the embedded default when no file is given).
     Run {
-        /// Scenario TOML file (default: the embedded default scenario).
-        scenario: Option<PathBuf>,
-        /// Overrides a field, e.g. `--set physics.dt=0.002 --set identification.splits=[50,102]`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Sets the master seed.
-        #[arg(long)]
-        seed: Option<u64>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Output folder (default: out/NAME).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -58,14 +71,9 @@ enum Command {
     },
     /// ISO 9283 pose repeatability (RP) and multi-directional variation (vAP) of a scenario's true robot.
     Iso9283 {
-        /// Scenario TOML file (default: the embedded default scenario): its robot, truth and physics.
-        scenario: Option<PathBuf>,
-        /// Overrides a field, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Sets the master seed.
-        #[arg(long)]
-        seed: Option<u64>,
+        // Its robot, truth and physics.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Output folder for iso9283.json and iso9283.md (default: out/NAME).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -150,17 +158,11 @@ enum Command {
     },
     /// Characterise a scenario's true sensors on the linear slide: errors, fitted degree, hysteresis, compensation.toml.
     Characterise {
-        /// Scenario TOML file (default: the embedded default scenario).
-        scenario: Option<PathBuf>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Only this sensor (e.g. S1).
         #[arg(long)]
         sensor: Option<String>,
-        /// Overrides a scenario field, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Sets the master seed.
-        #[arg(long)]
-        seed: Option<u64>,
         /// Output folder (default: out/NAME/characterisation).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -202,8 +204,6 @@ fn run(cli: Cli) -> wirecal::Result<()> {
     match cli.command {
         Command::Run {
             scenario,
-            set,
-            seed,
             out,
             check,
             quick,
@@ -211,21 +211,19 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             rrd,
             spawn,
         } => {
-            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
             let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }
         Command::Iso9283 {
             scenario,
-            set,
-            seed,
             out,
             check,
             quick,
             json,
         } => {
-            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
             run::iso9283(&loaded, &out, check, quick, json)
         }
@@ -295,11 +293,9 @@ fn run(cli: Cli) -> wirecal::Result<()> {
         Command::Characterise {
             scenario,
             sensor,
-            set,
-            seed,
             out,
         } => {
-            let loaded = scenario::load(scenario.as_deref(), &set, seed)?;
+            let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("out")
                     .join(&loaded.scenario.name)

@@ -5,6 +5,7 @@
 use super::reel::Wire;
 use super::scene::{Owner, to_vec};
 use crate::rig::Sensor;
+use crate::robot::JOINTS;
 use nalgebra::Vector3;
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{self, Ray};
@@ -122,6 +123,18 @@ impl fmt::Display for Infeasible {
     }
 }
 
+/// The joints of `q` outside `ranges`, which a controller refuses to move to.
+pub fn joint_ranges(ranges: &[(f64, f64); JOINTS], q: &[f64; JOINTS]) -> Vec<Infeasible> {
+    (0..JOINTS)
+        .filter(|&j| !(ranges[j].0..=ranges[j].1).contains(&q[j]))
+        .map(|j| Infeasible::JointRange {
+            joint: j,
+            q: q[j],
+            range: ranges[j],
+        })
+        .collect()
+}
+
 fn segment(a: &Vector3<f64>, b: &Vector3<f64>) -> Segment {
     Segment::new(to_vec(a), to_vec(b))
 }
@@ -217,7 +230,7 @@ pub fn check(
             });
         }
     }
-    let gripper_link = Owner::Link(crate::robot::JOINTS - 1);
+    let gripper_link = Owner::Link(JOINTS - 1);
     for (s, w) in sensors.iter().zip(wires) {
         for (owner, shape, pose) in shapes {
             let hit = match owner {

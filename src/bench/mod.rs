@@ -405,14 +405,7 @@ impl Bench {
             )));
         }
         self.visits += 1;
-        let out_of_range: Vec<Infeasible> = (0..JOINTS)
-            .filter(|&j| !(self.ranges[j].0..=self.ranges[j].1).contains(&q[j]))
-            .map(|j| Infeasible::JointRange {
-                joint: j,
-                q: q[j],
-                range: self.ranges[j],
-            })
-            .collect();
+        let out_of_range = feasibility::joint_ranges(&self.ranges, q);
         if !out_of_range.is_empty() {
             // Not moved: the controller refuses the command.
             return Ok(Visit {

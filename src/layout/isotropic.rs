@@ -25,11 +25,11 @@
 //! pattern's free rotation about `n` (the phase) and the handedness are chosen
 //! to give the smallest frame that meets the constraints.
 
-use super::{DEFAULT_WORKSPACE_DEG, Isotropy, asset, nominal_tool};
+use super::{DEFAULT_WORKSPACE_DEG, Isotropy, asset, nominal_tool, numbered};
 use crate::assets::Shape;
 use crate::error::{Error, Result};
 use crate::frame::Frame;
-use crate::rig::{Layout, Point, Rig, Sensor, SensorHardware};
+use crate::rig::{Layout, Rig, Sensor, SensorHardware};
 use crate::robot::{JOINTS, Robot};
 use nalgebra::Vector3;
 
@@ -286,24 +286,8 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
 }
 
 fn build(spec: &IsotropicSpec, c: &Candidate) -> Rig {
-    let ground: Vec<Point> = c
-        .nozzles
-        .iter()
-        .enumerate()
-        .map(|(i, p)| Point {
-            name: format!("B{}", i + 1),
-            xyz: *p,
-        })
-        .collect();
-    let gripper: Vec<Point> = c
-        .gripper
-        .iter()
-        .enumerate()
-        .map(|(k, p)| Point {
-            name: format!("G{}", k + 1),
-            xyz: *p,
-        })
-        .collect();
+    let ground = numbered("B", &c.nozzles);
+    let gripper = numbered("G", &c.gripper);
     let sensors = (0..6)
         .map(|i| Sensor {
             name: format!("S{}", i + 1),

@@ -14,9 +14,9 @@ pub mod isotropic;
 pub mod portal;
 
 use crate::frame::Frame;
-use crate::rig::Rig;
+use crate::rig::{Point, Rig};
 use crate::robot::{JOINTS, Robot};
-use nalgebra::{Matrix3, Matrix6};
+use nalgebra::{Matrix3, Matrix6, Vector3};
 use serde::Serialize;
 
 /// The joint sub-ranges the shipped rigs use (degrees): the gripper faces the frame in front.
@@ -28,6 +28,18 @@ pub const DEFAULT_WORKSPACE_DEG: [(f64, f64); JOINTS] = [
     (-35.0, 35.0),
     (-60.0, 60.0),
 ];
+
+/// Points named `{prefix}1`, `{prefix}2`, … in order.
+fn numbered(prefix: &str, points: &[Vector3<f64>]) -> Vec<Point> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Point {
+            name: format!("{prefix}{}", i + 1),
+            xyz: *p,
+        })
+        .collect()
+}
 
 /// The nominal gripper frame `Π N_j·Rz(q_j) · N_7` of a robot (no errors).
 pub fn nominal_tool(robot: &Robot, q: &[f64; JOINTS]) -> Frame {

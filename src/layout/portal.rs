@@ -9,7 +9,7 @@
 //! studies. Each wire end sits on the side of the cross that faces its nozzle
 //! at home, so the wires fan out without crossing there.
 
-use super::{DEFAULT_WORKSPACE_DEG, asset, nominal_tool};
+use super::{DEFAULT_WORKSPACE_DEG, asset, nominal_tool, numbered};
 use crate::assets::Shape;
 use crate::error::{Error, Result};
 use crate::rig::{Layout, Point, Rig, Sensor, SensorHardware};
@@ -151,14 +151,7 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
             xyz: side * (spec.cross / side.norm()),
         });
     }
-    let ground: Vec<Point> = nozzles
-        .iter()
-        .enumerate()
-        .map(|(i, p)| Point {
-            name: format!("B{}", i + 1),
-            xyz: *p,
-        })
-        .collect();
+    let ground = numbered("B", &nozzles);
     let sensors = (0..ground.len())
         .map(|i| Sensor {
             name: format!("S{}", i + 1),

@@ -126,14 +126,7 @@ impl NominalRig {
 
     /// Every reason commanded pose `q` cannot be measured on the nominal rig (empty if it can).
     pub fn check(&self, q: &Pose) -> Vec<Infeasible> {
-        let out: Vec<Infeasible> = (0..JOINTS)
-            .filter(|&j| !(self.ranges[j].0..=self.ranges[j].1).contains(&q[j]))
-            .map(|j| Infeasible::JointRange {
-                joint: j,
-                q: q[j],
-                range: self.ranges[j],
-            })
-            .collect();
+        let out = feasibility::joint_ranges(&self.ranges, q);
         if !out.is_empty() {
             // As on the bench: the controller refuses the command.
             return out;
