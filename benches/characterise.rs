@@ -4,11 +4,11 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use wirecal::characterise::{self, Protocol};
+use wirecal::bench::characterise::{self, Protocol};
 use wirecal::model::Model;
-use wirecal::polyfit;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
+use wirecal::sensor::polyfit;
 use wirecal::truth::{Perturbation, Truth};
 
 fn bench(c: &mut Criterion) {

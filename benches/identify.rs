@@ -3,13 +3,13 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use wirecal::identifiability::{self, Priority};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 
 fn bench(c: &mut Criterion) {

@@ -5,12 +5,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use wirecal::identifiability::{self, Priority};
-use wirecal::layout::isotropic::{self, IsotropicSpec};
-use wirecal::layout::portal::{self, PortalSpec};
+use wirecal::design::layout::isotropic::{self, IsotropicSpec};
+use wirecal::design::layout::portal::{self, PortalSpec};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::model::Model;
-use wirecal::poses;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::robot::Robot;
 
 fn bench(c: &mut Criterion) {
     let robot = Robot::load("doghi").unwrap();

@@ -6,11 +6,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::calibrate::Method;
-use wirecal::pipeline;
-use wirecal::recorder::record_simulation;
-use wirecal::replay::{self, WindowOptions};
-use wirecal::scenario;
+use wirecal::identify::calibrate::Method;
+use wirecal::log::{self, WindowOptions};
+use wirecal::study::pipeline;
+use wirecal::study::pipeline::record_simulation;
+use wirecal::study::scenario;
 
 fn bench(c: &mut Criterion) {
     let loaded = scenario::load(None, &[], None).unwrap();
@@ -25,8 +25,8 @@ fn bench(c: &mut Criterion) {
     };
     let bytes = record();
     let opts = WindowOptions::default();
-    let r = replay::windows(
-        replay::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
+    let r = log::windows(
+        log::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
         &opts,
     );
     eprintln!(
@@ -37,21 +37,21 @@ fn bench(c: &mut Criterion) {
         bytes.len(),
         r.windows.len()
     );
-    let scenario = replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
+    let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
     let mut g = c.benchmark_group("mcap_default_102poses");
     g.sample_size(10);
     g.bench_function("record", |b| b.iter(record));
     g.bench_function("read_and_window", |b| {
         b.iter(|| {
-            let log = replay::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
-            replay::windows(log, &opts)
+            let log = log::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
+            log::windows(log, &opts)
         })
     });
     g.bench_function("replay_and_identify_nr", |b| {
         b.iter(|| {
-            let log = replay::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
-            let r = replay::windows(log, &opts);
-            replay::calibrate_replay(&r, &scenario, &[Method::Nr]).unwrap()
+            let log = log::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
+            let r = log::windows(log, &opts);
+            wirecal::study::replay::calibrate_replay(&r, &scenario, &[Method::Nr]).unwrap()
         })
     });
     g.finish();

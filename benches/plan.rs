@@ -7,10 +7,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 use wirecal::bench::PhysicsConfig;
+use wirecal::design::plan::{self, NominalRig, Objective, exchange};
 use wirecal::model::Model;
-use wirecal::plan::{self, NominalRig, Objective, exchange};
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(
@@ -25,8 +25,8 @@ fn bench(c: &mut Criterion) {
         full_range: false,
         seed: 1,
         random_grids: 1,
-        priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
-        rtol: wirecal::identifiability::RTOL,
+        priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+        rtol: wirecal::identify::identifiability::RTOL,
     };
     let rig = NominalRig::new(&model, &physics).unwrap();
     let ranges = model.rig.workspace;

@@ -3,7 +3,7 @@
 //! Figure-10 trial.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use wirecal::{pipeline, scenario};
+use wirecal::study::{pipeline, scenario};
 
 fn bench(c: &mut Criterion) {
     let loaded = scenario::load(None, &[], None).unwrap();

@@ -11,12 +11,12 @@ use std::cell::RefCell;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wirecal::bench::{self, Bench, PhysicsConfig, Visit};
-use wirecal::identifiability::{self, Priority};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
 use wirecal::model::Model;
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 use wirecal::viz::{self, Recording};
 

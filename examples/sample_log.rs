@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wirecal::poses;
-use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, record_model_run};
+use wirecal::log::{Origin, Recorder, RunMetadata, asset_sources, record_model_run};
+use wirecal::model::poses;
 use wirecal::truth::{self, Perturbation};
 
 fn write(out: &Path) -> wirecal::Result<()> {

@@ -1,45 +1,37 @@
 //! wirecal: a virtual test bench and identifier for the kinematic calibration
 //! of 6-DOF robot arms with draw-wire sensors (after Tiboni & Legnani).
 //!
-//! Flow ([`pipeline`]): [`scenario`] → [`truth`] → [`bench`] → [`recorder`]
-//! (MCAP) → [`replay`] → identifier → [`report`], with `viz` (Rerun) beside.
-//! The identifier ([`identifiability`], [`identify`], [`ekf`], orchestrated by
-//! [`calibrate`]) knows only nominal models ([`model::Model`]) and readings;
-//! truth reaches only [`evaluate`] and [`iso9283`], which measures the true
-//! robot's repeatability on the bench (ISO 9283: the floor a calibration is
-//! held against), with poses from the nominal model's [`ik`].
+//! The flow, one direction: a [`study`] (scenario file) draws the [`truth`]
+//! (the nominal [`model`] perturbed), the [`bench`] measures it (Rapier arm,
+//! wire reels, feasibility), the [`log`] records the readings to MCAP and
+//! reads them back into stationary windows, the identifier ([`identify`])
+//! estimates the parameters from the nominal model and the readings alone,
+//! and the [`report`] writes the figures; [`viz`] (Rerun) records beside.
+//! [`design`] chooses rig layouts and pose grids from the model alone;
+//! [`sensor`] holds the sensors' error curves and their compensation;
+//! [`kinematics`] the forward kinematics, readings and Jacobians.
+//!
+//! Layers, lowest first. A module may import from its own layer and the
+//! layers below it, never from one above (`tests/` checks every
+//! `crate::` path against this line):
+//!
+//! layers: error seeds | model | kinematics | sensor | identify | truth | bench | log | report | viz | design | study
+//!
+//! The identifier sits below the truth, so it cannot see it; the log below
+//! the study, so it knows models and its own messages, never scenarios or
+//! reports. The command line (`src/bin/wirecal/`) sits on top of them all.
 
-pub mod assets;
 pub mod bench;
-pub mod calibrate;
-pub mod characterise;
-pub mod compensation;
 pub mod design;
-pub mod ekf;
 pub mod error;
-pub mod evaluate;
-pub mod expect;
-pub mod frame;
-pub mod identifiability;
 pub mod identify;
-pub mod ik;
-pub mod import;
-pub mod iso9283;
 pub mod kinematics;
-pub mod layout;
+pub mod log;
 pub mod model;
-pub mod pipeline;
-pub mod plan;
-pub mod plot;
-pub mod polyfit;
-pub mod poses;
-pub mod recorder;
-pub mod replay;
 pub mod report;
-pub mod rig;
-pub mod robot;
-pub mod scenario;
-pub mod sweep;
+pub mod seeds;
+pub mod sensor;
+pub mod study;
 pub mod truth;
 #[cfg(feature = "viz")]
 pub mod viz;

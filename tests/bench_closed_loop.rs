@@ -3,13 +3,13 @@
 //! model-generated readings do in the core issue.
 
 use wirecal::bench::{self, Bench, PhysicsConfig};
-use wirecal::evaluate::{self, Alignment};
-use wirecal::identifiability::{self, Priority};
+use wirecal::identify::evaluate::{self, Alignment};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Data, Options};
 use wirecal::model::Model;
-use wirecal::poses::{self, Pose};
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses::{self, Pose};
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 
 /// The first `n` feasible poses of `candidates`, with their readings.

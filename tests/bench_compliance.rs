@@ -8,9 +8,9 @@ use nalgebra::Vector3;
 use wirecal::bench::{Bench, Drive, PhysicsConfig, Visit};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses::{self, Pose};
-use wirecal::rig::Rig;
-use wirecal::robot::{JOINTS, Robot};
+use wirecal::model::poses::{self, Pose};
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::{JOINTS, Robot};
 use wirecal::truth::{Perturbation, Truth};
 
 const G: f64 = 9.81;

@@ -5,9 +5,9 @@
 use wirecal::bench::{Bench, Outcome, PhysicsConfig};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 
 #[test]

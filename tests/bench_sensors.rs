@@ -2,13 +2,13 @@
 //! zeroing, sampling, determinism, and infeasible poses reported with a reason.
 
 use std::path::PathBuf;
-use wirecal::assets::{Shape, Source};
 use wirecal::bench::scene::Owner;
 use wirecal::bench::{Bench, Infeasible, Outcome, Phase, PhysicsConfig, Sample};
 use wirecal::model::Model;
-use wirecal::poses::{self, Pose};
-use wirecal::rig::{Rig, SensorHardware};
-use wirecal::robot::Robot;
+use wirecal::model::assets::{Shape, Source};
+use wirecal::model::poses::{self, Pose};
+use wirecal::model::rig::{Rig, SensorHardware};
+use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 
 fn model_with(hardware: SensorHardware) -> Model {
@@ -321,7 +321,7 @@ fn wires_that_cross_a_link_are_caught() {
 }
 
 fn parse(extra: &str) -> wirecal::Result<Rig> {
-    let text = wirecal::assets::BUILTIN_RIGS
+    let text = wirecal::model::assets::BUILTIN_RIGS
         .iter()
         .find(|(n, _)| *n == "portal")
         .unwrap()

@@ -6,12 +6,12 @@
 use nalgebra::Vector3;
 use std::path::Path;
 use std::process::Command;
+use wirecal::bench::characterise::{self, Protocol};
 use wirecal::bench::reel::{Reel, Wire};
-use wirecal::characterise::{self, Protocol};
-use wirecal::compensation::{self, Compensation};
 use wirecal::model::Model;
-use wirecal::rig::{Rig, SensorHardware};
-use wirecal::robot::Robot;
+use wirecal::model::rig::{Rig, SensorHardware};
+use wirecal::model::robot::Robot;
+use wirecal::sensor::compensation::{self, Compensation};
 use wirecal::truth::{Perturbation, Truth};
 
 fn model(hw: SensorHardware) -> Model {

@@ -3,10 +3,10 @@
 mod common;
 
 use common::{model, simulate, subset};
-use wirecal::ekf::{self, EkfOptions};
-use wirecal::evaluate;
+use wirecal::identify::ekf::{self, EkfOptions};
+use wirecal::identify::evaluate;
 use wirecal::identify::{self, Data, Options};
-use wirecal::poses::{self};
+use wirecal::model::poses::{self};
 use wirecal::truth::{self, Perturbation};
 
 #[test]

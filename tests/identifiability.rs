@@ -5,11 +5,11 @@ mod common;
 
 use common::model;
 use nalgebra::DVector;
-use wirecal::frame::{Frame, rot_x, rot_y, rot_z};
-use wirecal::identifiability::{self, Gauge, Observability, Priority};
+use wirecal::identify::identifiability::{self, Gauge, Observability, Priority};
 use wirecal::kinematics;
+use wirecal::model::frame::{Frame, rot_x, rot_y, rot_z};
+use wirecal::model::poses;
 use wirecal::model::{Model, ParamLayout};
-use wirecal::poses;
 
 fn analyse(model: &Model, priority: &str) -> identifiability::Analysis {
     let set = poses::uniform(&model.rig.workspace, 102, 1);

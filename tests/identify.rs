@@ -3,11 +3,11 @@
 mod common;
 
 use common::{model, simulate, subset};
-use wirecal::evaluate::{self, Alignment};
-use wirecal::identifiability::{self};
+use wirecal::identify::evaluate::{self, Alignment};
+use wirecal::identify::identifiability::{self};
 use wirecal::identify::{self, Data, Options};
 use wirecal::kinematics;
-use wirecal::poses::{self};
+use wirecal::model::poses::{self};
 use wirecal::truth::{self, Perturbation};
 
 #[test]

@@ -2,9 +2,9 @@
 
 mod common;
 
-use wirecal::ik::{self, Options};
 use wirecal::kinematics;
-use wirecal::poses;
+use wirecal::kinematics::ik::{self, Options};
+use wirecal::model::poses;
 use wirecal::truth::{self, Perturbation};
 
 #[test]

@@ -7,8 +7,8 @@
 mod common;
 
 use nalgebra::Vector3;
+use wirecal::bench::iso9283::{self, Attained};
 use wirecal::bench::{PhysicsConfig, Play};
-use wirecal::iso9283::{self, Attained};
 use wirecal::kinematics;
 use wirecal::truth::{Perturbation, Truth};
 
@@ -124,12 +124,12 @@ fn the_plan_puts_the_five_poses_where_the_standard_says() {
     };
     let seed = iso9283::reference_pose(&model, &x, 0.1);
     let fits = bigger.corners().iter().all(|c| {
-        let f = wirecal::frame::Frame {
+        let f = wirecal::model::frame::Frame {
             r: cube.orientation,
             p: *c,
         };
-        wirecal::ik::solve(&model, &x, &f, &seed, &Default::default())
-            .is_ok_and(|q| wirecal::ik::within(&q, &model.rig.workspace))
+        wirecal::kinematics::ik::solve(&model, &x, &f, &seed, &Default::default())
+            .is_ok_and(|q| wirecal::kinematics::ik::within(&q, &model.rig.workspace))
     });
     assert!(!fits, "a cube of edge {} m fits too", bigger.edge);
 }

@@ -1,12 +1,12 @@
 //! The analytic Jacobians against central finite differences.
 
 use nalgebra::{DMatrix, DVector};
-use wirecal::frame::log_rotation;
 use wirecal::kinematics::{self, pose_jacobian, pose_joint_jacobian, reading_jacobian};
+use wirecal::model::frame::log_rotation;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::model::{Model, ROBOT_PARAMS};
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 
 const H: f64 = 1e-6;

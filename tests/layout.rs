@@ -2,14 +2,14 @@
 //! Jacobian, the asset round trip, the portal generator, `design-rig compare`.
 
 use nalgebra::{DMatrix, Matrix6};
-use wirecal::design::{self, LayoutSpec, Options};
+use wirecal::design::layout::isotropic::{self, IsotropicSpec};
+use wirecal::design::layout::portal::{self, PortalSpec};
+use wirecal::design::layout::{Isotropy, asset};
 use wirecal::kinematics;
-use wirecal::layout::isotropic::{self, IsotropicSpec};
-use wirecal::layout::portal::{self, PortalSpec};
-use wirecal::layout::{Isotropy, asset, nominal_tool};
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::model::{Model, ParamLayout};
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::study::rig_comparison::{self, LayoutSpec, Options};
 
 fn robot() -> Robot {
     Robot::load("doghi").unwrap()
@@ -132,7 +132,7 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
         assert_eq!(model.rig.gripper.len(), 3);
         // The module's own gripper frame is the model's.
         let tool = kinematics::tool_frame(&model, &model.nominal_params(), &q);
-        let mine = nominal_tool(&model.robot, &q);
+        let mine = model.robot.nominal_tool(&q);
         assert!((tool.p - mine.p).norm() < 1e-14 && (tool.r - mine.r).abs().max() < 1e-14);
     }
 }
@@ -140,7 +140,7 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
 #[test]
 fn the_shipped_isotropic_asset_is_close_to_isotropic_and_the_check_sees_the_difference() {
     let rig = Rig::load("isotropic").unwrap();
-    let iso = Isotropy::of(&rig, &nominal_tool(&robot(), &rig.home));
+    let iso = Isotropy::of(&rig, &robot().nominal_tool(&rig.home));
     // Its header: JᵀJ = diag(2.004, 1.998, 1.998, 1.002, 1.002, 1.002) with rotations per 0.10 m.
     let d: Vec<f64> = (0..6)
         .map(|a| iso.jtj[a][a] / if a < 3 { 1.0 } else { 0.01 })
@@ -190,8 +190,8 @@ fn a_generated_asset_serves_a_scenario() {
     std::fs::write(dir.join("synth.toml"), &syn.text).unwrap();
     let path = dir.join("s.toml");
     std::fs::write(&path, "name = \"s\"\n[rig]\nasset = \"synth.toml\"\n").unwrap();
-    let loaded = wirecal::scenario::load(Some(&path), &[], None).unwrap();
-    let model = wirecal::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
+    let loaded = wirecal::study::scenario::load(Some(&path), &[], None).unwrap();
+    let model = wirecal::study::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
     assert_eq!(model.rig.ground, syn.rig.ground);
     assert_eq!(model.n_sensors(), 6);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -208,11 +208,11 @@ fn the_portal_generator_reproduces_the_shipped_portal_nozzles_and_frame() {
     assert_eq!(rig.structure.len(), shipped.structure.len());
     for (a, b) in rig.structure.iter().zip(&shipped.structure) {
         let (
-            wirecal::assets::Shape::Cuboid {
+            wirecal::model::assets::Shape::Cuboid {
                 center: ca,
                 half_extents: ha,
             },
-            wirecal::assets::Shape::Cuboid {
+            wirecal::model::assets::Shape::Cuboid {
                 center: cb,
                 half_extents: hb,
             },
@@ -228,7 +228,7 @@ fn the_portal_generator_reproduces_the_shipped_portal_nozzles_and_frame() {
         }
     }
     // Each wire end sits at the cross radius, on the side facing its nozzle at home.
-    let tool = nominal_tool(&robot, &rig.home);
+    let tool = robot.nominal_tool(&rig.home);
     for s in &rig.sensors {
         let g = &rig.gripper[s.gripper].xyz;
         assert!((g.norm() - 0.10).abs() < 1e-12);
@@ -321,7 +321,7 @@ fn design_compare_writes_observability_and_calibration_figures() {
         ideal: true,
         ..Options::default()
     };
-    let (report, _) = design::compare(&specs, &options, &dir).unwrap();
+    let (report, _) = rig_comparison::compare(&specs, &options, &dir).unwrap();
     assert_eq!(report.layouts.len(), 2);
     let (iso, portal) = (&report.layouts[0], &report.layouts[1]);
     assert!(iso.home_isotropy.residual < 1e-13);
@@ -331,19 +331,19 @@ fn design_compare_writes_observability_and_calibration_figures() {
         robot(),
         Rig::load(dir.join("rigs/portal-gen.toml").to_str().unwrap()).unwrap(),
     );
-    let seed = wirecal::pipeline::Seeds::from_master(options.seed).poses;
-    let set = wirecal::poses::uniform(&model.rig.workspace, options.poses, seed);
-    let p = wirecal::identifiability::Priority::parse(
+    let seed = wirecal::seeds::Seeds::from_master(options.seed).poses;
+    let set = wirecal::model::poses::uniform(&model.rig.workspace, options.poses, seed);
+    let p = wirecal::identify::identifiability::Priority::parse(
         &model,
-        wirecal::identifiability::DEFAULT_PRIORITY,
+        wirecal::identify::identifiability::DEFAULT_PRIORITY,
     )
     .unwrap();
-    let a = wirecal::identifiability::analyse(
+    let a = wirecal::identify::identifiability::analyse(
         &model,
         &model.nominal_params(),
         &set,
         &p,
-        wirecal::identifiability::RTOL,
+        wirecal::identify::identifiability::RTOL,
     )
     .unwrap();
     assert_eq!(portal.observability.rank, a.rank);

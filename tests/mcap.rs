@@ -6,16 +6,15 @@ use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::calibrate::{self, Method};
-use wirecal::import;
-use wirecal::model::Model;
-use wirecal::pipeline;
-use wirecal::poses::{self, Pose};
-use wirecal::recorder::{
-    self, Origin, Recorder, RunMetadata, SampleRecord, asset_sources, record_model_run, schema_for,
-    topic,
+use wirecal::identify::calibrate::{self, Method};
+use wirecal::log::import;
+use wirecal::log::{
+    self, Origin, Recorder, RunMetadata, SampleRecord, WindowOptions, asset_sources,
+    record_model_run, schema_for, topic,
 };
-use wirecal::replay::{self, WindowOptions};
+use wirecal::model::Model;
+use wirecal::model::poses::{self, Pose};
+use wirecal::study::pipeline;
 use wirecal::truth::{self, Perturbation};
 
 struct Run {
@@ -55,9 +54,9 @@ fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     }
 }
 
-fn read(bytes: &[u8]) -> wirecal::Result<replay::Replay> {
-    Ok(replay::windows(
-        replay::read_log(bytes, Path::new("test.mcap"))?,
+fn read(bytes: &[u8]) -> wirecal::Result<log::Replay> {
+    Ok(log::windows(
+        log::read_log(bytes, Path::new("test.mcap"))?,
         &WindowOptions::default(),
     ))
 }
@@ -91,13 +90,13 @@ fn replay_reproduces_direct_identification_to_the_bit() {
     // The run's own identification, straight from its poses and readings,
     // against the replay's, with both estimators.
     let model = &run.model;
-    let scenario = replay::scenario_of(&r.log, Path::new("test.mcap")).unwrap();
+    let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("test.mcap")).unwrap();
     let methods = [Method::Nr, Method::Ekf];
     let mut plan = pipeline::plan(&scenario, model, run.poses.len());
     plan.methods = methods.to_vec();
     let direct =
         calibrate::calibrate(model, &run.poses, &run.readings, &plan, Some(&run.x)).unwrap();
-    let replayed = replay::calibrate_replay(&r, &scenario, &methods).unwrap();
+    let replayed = wirecal::study::replay::calibrate_replay(&r, &scenario, &methods).unwrap();
     assert_eq!(replayed.splits.len(), direct.len());
     for (a, b) in direct.iter().zip(&replayed.splits) {
         assert_eq!(a.runs.len(), 2);
@@ -295,7 +294,7 @@ fn raw_log(channels: &[(&str, &str)], messages: &[(usize, u64, String)]) -> Vec<
 }
 
 fn joint(q: &Pose) -> String {
-    serde_json::to_string(&recorder::JointState {
+    serde_json::to_string(&log::JointState {
         t_s: 0.0,
         position_rad: q.to_vec(),
     })
@@ -303,7 +302,7 @@ fn joint(q: &Pose) -> String {
 }
 
 fn lengths(r: &[f64]) -> String {
-    serde_json::to_string(&recorder::WireLength {
+    serde_json::to_string(&log::WireLength {
         t_s: 0.0,
         length_m: r.iter().map(|v| v.is_finite().then_some(*v)).collect(),
     })
@@ -531,7 +530,7 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
     // One chunk for the metadata, one per stationary window.
     assert_eq!(summary.chunk_indexes.len(), 41);
     let out = dir.join("report");
-    let (report, info) = replay::replay_command(&log, "nr", &out).unwrap();
+    let (report, info) = wirecal::study::replay::replay_command(&log, "nr", &out).unwrap();
     assert_eq!(info.windows.len(), 40);
     assert_eq!(report.poses, 40);
     assert!(!report.truth_known);
@@ -551,11 +550,11 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(json["source"], "log");
     assert!(out.join("report.md").exists());
-    let e = replay::replay_command(&log, "kalman", &out)
+    let e = wirecal::study::replay::replay_command(&log, "kalman", &out)
         .unwrap_err()
         .to_string();
     assert!(e.contains("expected nr"), "{e}");
-    let (report, _) = replay::replay_command(&log, "ekf", &out).unwrap();
+    let (report, _) = wirecal::study::replay::replay_command(&log, "ekf", &out).unwrap();
     assert_eq!(report.splits[0].runs[0].method, Method::Ekf);
     std::fs::remove_dir_all(&dir).unwrap();
 }

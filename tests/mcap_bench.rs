@@ -4,11 +4,12 @@
 use std::io::Cursor;
 use std::path::Path;
 use wirecal::bench::{Bench, PhysicsConfig, Visit};
-use wirecal::calibrate::{self, Method};
-use wirecal::pipeline;
-use wirecal::poses;
-use wirecal::recorder::{Origin, Recorder, RunMetadata, asset_sources, write_bench_run};
-use wirecal::replay::{self, WindowOptions};
+use wirecal::identify::calibrate::{self, Method};
+use wirecal::log::{
+    self, Origin, Recorder, RunMetadata, WindowOptions, asset_sources, write_bench_run,
+};
+use wirecal::model::poses;
+use wirecal::study::pipeline;
 use wirecal::truth::{Perturbation, Truth};
 
 fn bench_log(config: &PhysicsConfig, n: usize) -> (Vec<u8>, Vec<Visit>, Truth) {
@@ -48,8 +49,8 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     };
     let (bytes, visits, truth) = bench_log(&config, 30);
     let (poses, readings) = wirecal::bench::measured(&visits);
-    let r = replay::windows(
-        replay::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
+    let r = log::windows(
+        log::read_log(&bytes, Path::new("bench.mcap")).unwrap(),
         &WindowOptions::default(),
     );
     let unmeasured = visits.len() - poses.len();
@@ -80,12 +81,12 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         readings.len()
     );
     // Identified from the log alone, the estimate is as good as the run's.
-    let scenario = replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
+    let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
     let mut plan = pipeline::plan(&scenario, model, poses.len());
     plan.methods = vec![Method::Nr];
     let direct =
         calibrate::calibrate(model, &poses, &readings, &plan, Some(&truth.params)).unwrap();
-    let replayed = replay::calibrate_replay(&r, &scenario, &plan.methods).unwrap();
+    let replayed = wirecal::study::replay::calibrate_replay(&r, &scenario, &plan.methods).unwrap();
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
     eprintln!(
         "{exact} of {} readings bit-equal; E_T after N-R: run {:.4e} m, replay {:.4e} m",
@@ -109,8 +110,8 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
 fn short_dwells_are_held_long_enough_to_replay_and_replay_says_when_not() {
     let (bytes, visits, _) = bench_log(&PhysicsConfig::ideal(), 4);
     let measured_n = visits.iter().filter(|v| v.readings().is_some()).count();
-    let r = replay::windows(
-        replay::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
+    let r = log::windows(
+        log::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
         &WindowOptions::default(),
     );
     assert_eq!(r.poses.len(), measured_n, "{:?}", r.warnings);
@@ -120,8 +121,8 @@ fn short_dwells_are_held_long_enough_to_replay_and_replay_says_when_not() {
     };
     let (bytes, visits, _) = bench_log(&no_hold, 4);
     let measured_n = visits.iter().filter(|v| v.readings().is_some()).count();
-    let r = replay::windows(
-        replay::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
+    let r = log::windows(
+        log::read_log(&bytes, Path::new("ideal.mcap")).unwrap(),
         &WindowOptions::default(),
     );
     assert!(visits.iter().all(|v| v.settle_steps <= 3));
@@ -165,7 +166,7 @@ fn wirecal_run_writes_a_log_that_replays() {
         String::from_utf8_lossy(&out.stderr)
     );
     let log = dir.join("log.mcap");
-    let r = replay::replay_file(&log, &WindowOptions::default()).unwrap();
+    let r = log::replay_file(&log, &WindowOptions::default()).unwrap();
     assert!(
         r.log.metadata.scenario.contains("poses"),
         "scenario text logged"
@@ -179,7 +180,8 @@ fn wirecal_run_writes_a_log_that_replays() {
         .filter(|m| m.measured == Some(true))
         .count();
     assert_eq!(r.poses.len(), measured_n, "{:?}", r.warnings);
-    let (report, info) = replay::replay_command(&log, "nr", &dir.join("replay")).unwrap();
+    let (report, info) =
+        wirecal::study::replay::replay_command(&log, "nr", &dir.join("replay")).unwrap();
     assert_eq!(report.poses, measured_n);
     assert_eq!(info.windows.len(), measured_n);
     assert!(report.truth_known);

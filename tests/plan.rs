@@ -3,11 +3,11 @@
 //! files reach scenarios.
 
 use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig};
+use wirecal::design::plan::{self, NominalRig, Objective};
 use wirecal::model::Model;
-use wirecal::plan::{self, NominalRig, Objective};
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::Truth;
 
 fn model(rig: &str) -> Model {
@@ -81,8 +81,8 @@ fn planned_grid_beats_random_and_greedy_grids() {
         full_range: false,
         seed: 4,
         random_grids: 10,
-        priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
-        rtol: wirecal::identifiability::RTOL,
+        priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+        rtol: wirecal::identify::identifiability::RTOL,
     };
     let p = plan::plan(&model, &physics, &opts).unwrap();
     let r = &p.report;
@@ -114,8 +114,8 @@ fn eigenvalue_objectives_beat_random_grids_on_the_rig() {
             full_range: false,
             seed: 2,
             random_grids: 8,
-            priority: wirecal::identifiability::DEFAULT_PRIORITY.into(),
-            rtol: wirecal::identifiability::RTOL,
+            priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+            rtol: wirecal::identify::identifiability::RTOL,
         };
         let r = plan::plan(&model, &PhysicsConfig::default(), &opts)
             .unwrap()
@@ -142,9 +142,9 @@ fn scenarios_visit_a_grid_file_then_control_poses() {
         "name = \"g\"\n[poses]\nfile = \"grid.toml\"\ncontrol = 3\n[identification]\nsplits = [2]\n",
     )
     .unwrap();
-    let loaded = wirecal::scenario::load(Some(&dir.join("s.toml")), &[], None).unwrap();
-    let model = wirecal::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
-    let poses = wirecal::pipeline::pose_set(&loaded.scenario, &model, 7).unwrap();
+    let loaded = wirecal::study::scenario::load(Some(&dir.join("s.toml")), &[], None).unwrap();
+    let model = wirecal::study::pipeline::model(&loaded, &loaded.scenario.rig).unwrap();
+    let poses = wirecal::study::pipeline::pose_set(&loaded.scenario, &model, 7).unwrap();
     assert_eq!(poses.len(), 5);
     for (a, b) in poses.iter().zip(&grid) {
         for j in 0..6 {
@@ -157,7 +157,7 @@ fn scenarios_visit_a_grid_file_then_control_poses() {
         "[[pose]]\nq_deg = [0, 0, 0, 0, 0, 0]\n[[pose]]\nq_deg = [0, 0]\n",
     )
     .unwrap();
-    let e = wirecal::scenario::load(Some(&dir.join("s.toml")), &[], None)
+    let e = wirecal::study::scenario::load(Some(&dir.join("s.toml")), &[], None)
         .unwrap_err()
         .to_string();
     assert!(

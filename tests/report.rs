@@ -1,14 +1,14 @@
 //! The calibration job and its report.
 
-use wirecal::calibrate::{self, Method, Plan};
-use wirecal::identifiability;
 use wirecal::identify::Options;
+use wirecal::identify::calibrate::{self, Method, Plan};
+use wirecal::identify::identifiability;
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::report::Report;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 
 #[test]

@@ -1,7 +1,7 @@
 //! Scenario files: loading, overrides, validation.
 
 use std::path::Path;
-use wirecal::scenario;
+use wirecal::study::scenario;
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("wirecal-scn-{}", std::process::id()));

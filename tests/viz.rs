@@ -5,13 +5,13 @@
 
 use nalgebra::DVector;
 use std::path::PathBuf;
-use wirecal::identifiability::{self, Priority};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Data};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 use wirecal::viz::{Options, Recording, Variant};
 
@@ -144,10 +144,10 @@ fn bench_samples_need_the_bench_logged_first() {
 
 #[test]
 fn whole_recordings_of_a_scenario_run_and_of_its_replay() {
-    use wirecal::pipeline;
-    use wirecal::recorder::record_simulation as record_mcap;
-    use wirecal::replay::replay_file;
-    use wirecal::scenario;
+    use wirecal::log::replay_file;
+    use wirecal::study::pipeline;
+    use wirecal::study::pipeline::record_simulation as record_mcap;
+    use wirecal::study::scenario;
     let loaded = scenario::load(
         None,
         &["poses.count=8".into(), "identification.splits=[8]".into()],

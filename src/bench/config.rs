@@ -1,7 +1,7 @@
 //! The bench's physics settings: time step, drives, settling, noise, sampling.
 
 use crate::error::{Error, Result};
-use crate::robot::JOINTS;
+use crate::model::robot::JOINTS;
 use serde::{Deserialize, Serialize};
 
 /// Joint stiffness used in ideal mode, N·m/rad: rigid for any practical purpose

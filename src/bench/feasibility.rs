@@ -4,8 +4,8 @@
 
 use super::reel::Wire;
 use super::scene::{Owner, to_vec};
-use crate::rig::Sensor;
-use crate::robot::JOINTS;
+use crate::model::rig::Sensor;
+use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{self, Ray};

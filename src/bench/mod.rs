@@ -13,14 +13,14 @@
 //! ```no_run
 //! use wirecal::bench::{Bench, PhysicsConfig};
 //! use wirecal::model::Model;
-//! use wirecal::rig::Rig;
-//! use wirecal::robot::Robot;
+//! use wirecal::model::rig::Rig;
+//! use wirecal::model::robot::Robot;
 //! use wirecal::truth::{Perturbation, Truth};
 //!
 //! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
 //! let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
 //! let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 1)?;
-//! for q in wirecal::poses::uniform(&model.rig.workspace, 10, 2) {
+//! for q in wirecal::model::poses::uniform(&model.rig.workspace, 10, 2) {
 //!     let visit = bench.visit(&q)?;
 //!     match visit.readings() {
 //!         Some(r) => println!("{:?}: {r:?}", visit.q),
@@ -30,8 +30,10 @@
 //! # Ok::<(), wirecal::Error>(())
 //! ```
 
+pub mod characterise;
 mod config;
 pub mod feasibility;
+pub mod iso9283;
 mod play;
 pub mod reel;
 pub mod scene;
@@ -46,12 +48,12 @@ pub use reel::{Reel, Wire};
 pub use scene::Scene;
 
 use crate::error::{Error, Result};
-use crate::frame::Frame;
 use crate::kinematics;
 use crate::model::Model;
-use crate::poses::Pose;
-use crate::rig::Sensor;
-use crate::robot::JOINTS;
+use crate::model::frame::Frame;
+use crate::model::poses::Pose;
+use crate::model::rig::Sensor;
+use crate::model::robot::JOINTS;
 use crate::truth::Truth;
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -543,5 +545,53 @@ impl Bench {
             self.config.settle_dq,
             self.config.settle_velocity,
         )))
+    }
+}
+
+/// A pose the bench refused to measure.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct InfeasiblePose {
+    /// Index in the pose set.
+    pub pose: usize,
+    /// Commanded joint angles, rad.
+    pub q: [f64; 6],
+    /// Every reason found.
+    pub reasons: Vec<String>,
+}
+
+/// What a bench run produced.
+pub struct Simulation {
+    /// The nominal model.
+    pub model: Model,
+    /// The truth (for evaluation only).
+    pub truth: Truth,
+    /// Every visit, the zeroing visit excluded.
+    pub visits: Vec<Visit>,
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Simulated time, s.
+    pub sim_time: f64,
+}
+
+impl Simulation {
+    /// The measured poses and their readings, pose-major; infeasible visits left out.
+    pub fn measurements(&self) -> (Vec<Pose>, Vec<f64>) {
+        measured(&self.visits)
+    }
+
+    /// The visits that could not be measured, with their reasons.
+    pub fn infeasible(&self) -> Vec<InfeasiblePose> {
+        self.visits
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| match &v.outcome {
+                Outcome::Infeasible(reasons) => Some(InfeasiblePose {
+                    pose: k,
+                    q: v.q,
+                    reasons: reasons.iter().map(|r| r.to_string()).collect(),
+                }),
+                Outcome::Measured(_) => None,
+            })
+            .collect()
     }
 }

@@ -8,8 +8,8 @@
 //! the last motion. A pose reached from two sides therefore differs by the
 //! band, which is what ISO 9283's multi-directional test (vAP) measures.
 
-use crate::poses::Pose;
-use crate::robot::JOINTS;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
 
 /// The dead bands of the six joints and where each link sits within its band.
 #[derive(Debug, Clone, PartialEq)]

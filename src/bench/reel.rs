@@ -10,7 +10,7 @@
 //! increments from the count it was zeroed at. Only counts (and counts × resolution)
 //! leave the sensor.
 
-use crate::rig::{Sensor, SensorHardware};
+use crate::model::rig::{Sensor, SensorHardware};
 use crate::truth::Truth;
 use nalgebra::Vector3;
 

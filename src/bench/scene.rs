@@ -8,13 +8,13 @@
 //! to `q_j`.
 
 use super::config::{Drive, PhysicsConfig};
-use crate::assets::Shape;
 use crate::error::{Error, Result};
-use crate::frame::Frame;
 use crate::model::ParamLayout;
-use crate::poses::Pose;
-use crate::rig::Rig;
-use crate::robot::{JOINTS, Robot};
+use crate::model::assets::Shape;
+use crate::model::frame::Frame;
+use crate::model::poses::Pose;
+use crate::model::rig::Rig;
+use crate::model::robot::{JOINTS, Robot};
 use nalgebra::{DVector, Matrix3, Vector3};
 use rapier3d_f64::glamx::{DMat3, DQuat, DVec3};
 use rapier3d_f64::math::Pose as Iso;

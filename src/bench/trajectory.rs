@@ -1,7 +1,7 @@
 //! Joint-space moves between poses: minimum-jerk profiles, all joints in step.
 
-use crate::poses::Pose;
-use crate::robot::JOINTS;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
 
 /// Peak of `ds/dτ` for the minimum-jerk profile `s = 10τ³ − 15τ⁴ + 6τ⁵`.
 const PEAK_RATE: f64 = 1.875;

@@ -37,14 +37,14 @@ mod runs;
 pub use plan::record_grid;
 pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
 
-use crate::assets::Shape;
 use crate::error::{Error, Result};
-use crate::frame::Frame;
 use crate::identify::{Data, Estimate, residuals};
 use crate::kinematics;
 use crate::model::Model;
-use crate::poses::Pose;
-use crate::robot::JOINTS;
+use crate::model::assets::Shape;
+use crate::model::frame::Frame;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
 use colour::Rgba;
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 use rerun::RecordingStream;

@@ -4,7 +4,7 @@
 use super::{Guide, Options, Recording, Variant, WireColour};
 use crate::error::Result;
 use crate::model::Model;
-use crate::poses::Pose;
+use crate::model::poses::Pose;
 use std::path::Path;
 
 /// Records `grid` on the nominal model to `path`; wires coloured by their

@@ -3,13 +3,13 @@
 
 use super::{Guide, Options, Recording, Variant, paths};
 use crate::bench::Sample;
+use crate::bench::Simulation;
 use crate::error::Result;
-use crate::identifiability::{self, Priority};
+use crate::identify::identifiability::{self, Priority};
 use crate::identify::{self, Data, Estimate};
 use crate::kinematics;
+use crate::log::Replay;
 use crate::model::Model;
-use crate::pipeline::Simulation;
-use crate::replay::Replay;
 use nalgebra::DVector;
 use std::path::Path;
 

@@ -3,12 +3,12 @@
 #![allow(dead_code)] // Each test binary uses its own share of these.
 
 use nalgebra::DVector;
-use wirecal::identifiability::{self, Priority};
+use wirecal::identify::identifiability::{self, Priority};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::poses::Pose;
-use wirecal::rig::Rig;
-use wirecal::robot::Robot;
+use wirecal::model::poses::Pose;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
 
 /// The DOGHI stand-in on a shipped rig, optionally cut to its first `sensors`.
 pub fn model(rig: &str, sensors: Option<usize>) -> Model {

@@ -1,0 +1,408 @@
+//! The `wirecal` command line.
+
+mod design_rig;
+mod plan_poses;
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use wirecal::identify::identifiability::{self, Analysis, Priority};
+use wirecal::model::Model;
+use wirecal::model::poses;
+use wirecal::model::rig::Rig;
+use wirecal::model::robot::Robot;
+use wirecal::study::{scenario, sweep};
+
+#[derive(Parser)]
+#[command(
+    name = "wirecal",
+    version,
+    about = "Virtual test bench and identifier for robot calibration with draw-wire sensors"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// The scenario a command works on, with its overrides.
+#[derive(clap::Args)]
+struct ScenarioArgs {
+    /// Scenario TOML file (default: the embedded default scenario).
+    scenario: Option<PathBuf>,
+    /// Overrides a field, e.g. `--set physics.dt=0.002 --set identification.splits=[50,102]`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Sets the master seed.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+impl ScenarioArgs {
+    fn load(&self) -> wirecal::Result<scenario::Loaded> {
+        scenario::load(self.scenario.as_deref(), &self.set, self.seed)
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs a scenario headless: simulate, record, identify, report (the embedded default when no file is given).
+    Run {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Output folder (default: out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+        /// Fewer trials in sweeps (every scenario still runs).
+        #[arg(long)]
+        quick: bool,
+        /// Run only shard K of N of a sweep's trials and write them to the output folder.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Write the Rerun recording here (default: OUT/bench.rrd).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+        /// Also open a Rerun viewer (needs `rerun` on PATH).
+        #[arg(long)]
+        spawn: bool,
+    },
+    /// ISO 9283 pose repeatability (RP) and multi-directional variation (vAP) of a scenario's true robot.
+    Iso9283 {
+        // Its robot, truth and physics.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Output folder for iso9283.json and iso9283.md (default: out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Exit non-zero when an RP/vAP expectation is missed.
+        #[arg(long)]
+        check: bool,
+        /// Run iso9283.quick_cycles cycles instead of iso9283.cycles.
+        #[arg(long)]
+        quick: bool,
+        /// Also print the JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Merges the shards of a sweep (`wirecal run --shard K/N` outputs) into one report.
+    Merge {
+        /// Shard files (`shard-K-of-N.json`) or folders holding them.
+        inputs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Exit non-zero when an expectation is missed.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Which parameters a rig can identify over a pose set: SVD rank, named null space, subset, O1–O5.
+    Identifiability {
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long, default_value = "doghi")]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long, default_value = "isotropic")]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Number of poses, drawn uniformly in the rig's workspace.
+        #[arg(long, default_value_t = 102)]
+        poses: usize,
+        /// Seed of the pose draw.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Relative rank tolerance: σ_i > RTOL·σ_1 counts as identifiable.
+        #[arg(long, default_value_t = identifiability::RTOL)]
+        rtol: f64,
+        /// Priority order for the subset: groups (robot, gripper, dl, ground, tool) and parameter names.
+        #[arg(long, default_value = identifiability::DEFAULT_PRIORITY)]
+        priority: String,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Rig layouts: synthesise an isotropic one, generate a portal, compare layouts (default: compare).
+    #[command(args_conflicts_with_subcommands = true)]
+    DesignRig {
+        #[command(subcommand)]
+        action: Option<design_rig::Action>,
+        /// Options of the default comparison (as `design-rig compare`).
+        #[command(flatten)]
+        compare: design_rig::CompareArgs,
+    },
+    /// Chooses an observability-optimal pose grid among feasible candidates; writes grid.toml, plan.json, plan.md.
+    PlanPoses(plan_poses::PlanPoses),
+    /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
+    Replay {
+        /// The log.
+        log: PathBuf,
+        /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
+        #[arg(long, default_value = "nr")]
+        algorithm: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+        /// Also stream the recording to a Rerun viewer started from PATH (needs --rrd).
+        #[arg(long, requires = "rrd")]
+        spawn: bool,
+        /// Correct the readings with this compensation table (`wirecal characterise` writes one).
+        #[arg(long)]
+        compensation: Option<PathBuf>,
+    },
+    /// Characterise a scenario's true sensors on the linear slide: errors, fitted degree, hysteresis, compensation.toml.
+    Characterise {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Only this sensor (e.g. S1).
+        #[arg(long)]
+        sensor: Option<String>,
+        /// Output folder (default: out/NAME/characterisation).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
+    Import {
+        /// The CSV file.
+        csv: PathBuf,
+        /// Robot asset: a built-in name (doghi) or a TOML file.
+        #[arg(long)]
+        robot: String,
+        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        #[arg(long)]
+        rig: String,
+        /// Use only the rig's first N sensors (default: all).
+        #[arg(long)]
+        sensors: Option<usize>,
+        /// Wire encoder resolution, metres per count (default: the rig's `[sensor_hardware]`).
+        #[arg(long)]
+        resolution: Option<f64>,
+        /// The log to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("wirecal: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> wirecal::Result<()> {
+    match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            check,
+            quick,
+            shard,
+            rrd,
+            spawn,
+        } => {
+            let loaded = scenario.load()?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
+            run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
+        }
+        Command::Iso9283 {
+            scenario,
+            out,
+            check,
+            quick,
+            json,
+        } => {
+            let loaded = scenario.load()?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            run::iso9283(&loaded, &out, check, quick, json)
+        }
+        Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
+        Command::PlanPoses(args) => plan_poses::run(&args),
+        Command::Identifiability {
+            robot,
+            rig,
+            sensors,
+            poses: n_poses,
+            seed,
+            rtol,
+            priority,
+            json,
+        } => {
+            let robot = Robot::load(&robot)?;
+            let mut rig = Rig::load(&rig)?;
+            if let Some(n) = sensors {
+                rig = rig.with_sensors(n)?;
+            }
+            let model = Model::new(robot, rig);
+            let priority = Priority::parse(&model, &priority)?;
+            let set = poses::uniform(&model.rig.workspace, n_poses, seed);
+            let analysis =
+                identifiability::analyse(&model, &model.nominal_params(), &set, &priority, rtol)?;
+            if json {
+                let text = serde_json::to_string_pretty(&analysis)
+                    .map_err(|e| wirecal::Error::msg(format!("JSON encoding failed: {e}")))?;
+                println!("{text}");
+            } else {
+                print_analysis(&model, &analysis);
+            }
+            Ok(())
+        }
+        Command::DesignRig { action, compare } => design_rig::run(action, compare),
+        Command::Replay {
+            log,
+            algorithm,
+            out,
+            rrd,
+            spawn,
+            compensation,
+        } => {
+            let (report, info) = wirecal::study::replay::replay_command_with(
+                &log,
+                &algorithm,
+                compensation.as_deref(),
+                &out,
+            )?;
+            if let Some(path) = &rrd {
+                record_replay(&log, path, spawn)?;
+                eprintln!("wirecal: wrote {}", path.display());
+            }
+            for w in &info.warnings {
+                eprintln!("wirecal: warning: {w}");
+            }
+            eprintln!(
+                "wirecal: {} poses from {} samples of {}",
+                report.poses,
+                info.samples,
+                log.display()
+            );
+            run::print_splits(&report);
+            eprintln!("wirecal: wrote {}", out.join("report.md").display());
+            Ok(())
+        }
+        Command::Characterise {
+            scenario,
+            sensor,
+            out,
+        } => {
+            let loaded = scenario.load()?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("out")
+                    .join(&loaded.scenario.name)
+                    .join("characterisation")
+            });
+            run::characterise(&loaded, sensor.as_deref(), &out)
+        }
+        Command::Import {
+            csv,
+            robot,
+            rig,
+            sensors,
+            resolution,
+            output,
+        } => {
+            let resolution = match resolution {
+                Some(r) => r,
+                None => Rig::load(&rig)?.hardware.resolution(),
+            };
+            let s = wirecal::log::import::import_command(
+                &csv, &robot, &rig, sensors, resolution, &output,
+            )?;
+            println!(
+                "wrote {}: {} samples, {} stationary windows",
+                output.display(),
+                s.rows,
+                s.windows
+            );
+            Ok(())
+        }
+    }
+}
+
+fn print_analysis(model: &Model, a: &Analysis) {
+    println!(
+        "rig `{}` ({:?}), {} sensors, {} poses, {} readings",
+        model.rig.name,
+        model.rig.layout,
+        model.n_sensors(),
+        a.poses,
+        a.readings
+    );
+    println!(
+        "parameters: {}   numerical rank: {}   (tolerance σ > {:.0e}·σ1; gap σ{}/σ{} = {:.2e})",
+        a.names.len(),
+        a.rank,
+        a.rtol,
+        a.rank,
+        a.rank + 1,
+        a.gap
+    );
+    let sv = &a.singular_values;
+    println!(
+        "singular values of the column-scaled Jacobian: σ1 = {:.4e}, σ{} = {:.4e}{}",
+        sv[0],
+        a.rank,
+        sv[a.rank - 1],
+        if a.rank < sv.len() {
+            format!(", σ{} = {:.2e}", a.rank + 1, sv[a.rank])
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "\nnull space ({} directions; moving along one leaves every reading unchanged):",
+        a.null_space.len()
+    );
+    for c in &a.null_space {
+        let tag = match c.gauge {
+            identifiability::Gauge::GripperFrame => "gripper frame",
+            identifiability::Gauge::WorldFrame => "world frame  ",
+            identifiability::Gauge::Other => "other        ",
+        };
+        println!("  [{tag}] {c}");
+    }
+    println!(
+        "\nidentifiable subset ({}): {}",
+        a.selected.len(),
+        a.selected_names().join(" ")
+    );
+    println!(
+        "held at nominal ({}): {}",
+        a.fixed.len(),
+        a.fixed_names().join(" ")
+    );
+    let o = &a.observability;
+    println!(
+        "\nobservability of the subset: O1 {:.4e}  O2 {:.4e}  O3 {:.4e}  O4 {:.4e}  O5 {:.4e}  condition {:.4e}",
+        o.o1, o.o2, o.o3, o.o4, o.o5, o.condition
+    );
+}
+
+/// Draws a replayed log in a Rerun recording (`replay --rrd`).
+#[cfg(feature = "viz")]
+fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> wirecal::Result<()> {
+    let replay = wirecal::log::replay_file(log, &Default::default())?;
+    let options = wirecal::viz::Options {
+        recording_id: format!("wirecal-replay-{}", log.display()),
+        spawn,
+        ..Default::default()
+    };
+    wirecal::viz::record_replay(rrd, &replay, &options)
+}
+
+#[cfg(not(feature = "viz"))]
+fn record_replay(_: &std::path::Path, _: &std::path::Path, _: bool) -> wirecal::Result<()> {
+    Err(wirecal::Error::msg(
+        "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+    ))
+}

@@ -1,0 +1,148 @@
+//! `wirecal plan-poses`: an observability-optimal pose grid, its report and,
+//! on request, the calibration accuracy it gives against random grids.
+
+use clap::Args;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use wirecal::design::plan::{self, Objective};
+use wirecal::error::{Error, Result};
+use wirecal::study::grid_trials;
+use wirecal::study::scenario;
+
+/// The command's arguments.
+#[derive(Args)]
+pub struct PlanPoses {
+    /// Scenario giving the robot, rig, bench physics (feasibility), priority and tolerance, and
+    /// for --trials the truth and the identifier (default: the embedded default scenario).
+    scenario: Option<PathBuf>,
+    /// Overrides a scenario field, as for `run`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Poses in the grid.
+    #[arg(short = 'n', long, default_value_t = 102)]
+    poses: usize,
+    /// Candidates drawn.
+    #[arg(long, default_value_t = 5000)]
+    candidates: usize,
+    /// The index to maximise.
+    #[arg(long, value_enum, default_value_t = Objective::O1)]
+    objective: Objective,
+    /// Draw candidates in the robot's full joint ranges instead of the rig's workspace.
+    #[arg(long)]
+    full_range: bool,
+    /// Seed of the candidates, the exchange's start and the random grids.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Random feasible grids to compare with.
+    #[arg(long, default_value_t = 20)]
+    random_grids: usize,
+    /// Also calibrate on the bench: TRIALS truths, the grid against one random grid each.
+    #[arg(long, default_value_t = 0)]
+    trials: usize,
+    /// Control poses per trial (drawn in the workspace).
+    #[arg(long, default_value_t = 50)]
+    control: usize,
+    /// Output folder: grid.toml, plan.json, plan.md.
+    #[arg(long, default_value = "out/plan")]
+    out: PathBuf,
+    /// Also write the grid as a Rerun recording here.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Output<'a> {
+    plan: &'a plan::PlanReport,
+    accuracy: Option<&'a grid_trials::Comparison>,
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+/// Runs the command.
+pub fn run(a: &PlanPoses) -> Result<()> {
+    if a.rrd.is_some() && !cfg!(feature = "viz") {
+        return Err(Error::msg(
+            "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+        ));
+    }
+    let loaded = scenario::load(a.scenario.as_deref(), &a.set, None)?;
+    let s = &loaded.scenario;
+    let model = wirecal::study::pipeline::model(&loaded, &s.rig)?;
+    let opts = plan::Options {
+        n: a.poses,
+        candidates: a.candidates,
+        objective: a.objective,
+        full_range: a.full_range,
+        seed: a.seed,
+        random_grids: a.random_grids,
+        priority: s.identification.priority.clone(),
+        rtol: s.identification.rtol,
+    };
+    let planned = plan::plan(&model, &s.physics, &opts)?;
+    let r = &planned.report;
+    eprintln!(
+        "wirecal: {} of {} candidates feasible ({:.2} s); {} of them chosen by {} ({:.2} s, {} exchanges)",
+        r.feasible,
+        r.candidates,
+        planned.screening_time.as_secs_f64(),
+        r.n,
+        r.objective.name(),
+        planned.exchange_time.as_secs_f64(),
+        r.stats.exchanges
+    );
+    let accuracy = if a.trials > 0 {
+        Some(grid_trials::compare(
+            &loaded,
+            &model,
+            &planned.grid,
+            &planned.random,
+            a.trials,
+            a.control,
+        )?)
+    } else {
+        None
+    };
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let grid_path = a.out.join("grid.toml");
+    write(&grid_path, &plan::grid::render(&r.header(), &planned.grid))?;
+    let json = serde_json::to_string_pretty(&Output {
+        plan: r,
+        accuracy: accuracy.as_ref(),
+    })
+    .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
+    write(&a.out.join("plan.json"), &(json + "\n"))?;
+    let mut md = r.markdown();
+    if let Some(c) = &accuracy {
+        md.push_str(&c.markdown());
+    }
+    write(&a.out.join("plan.md"), &md)?;
+    eprint!("{md}");
+    if let Some(rrd) = &a.rrd {
+        record(rrd, &model, &planned.grid)?;
+        eprintln!("wirecal: wrote {}", rrd.display());
+    }
+    eprintln!("wirecal: wrote {}", grid_path.display());
+    Ok(())
+}
+
+#[cfg(feature = "viz")]
+fn record(
+    rrd: &Path,
+    model: &wirecal::model::Model,
+    grid: &[wirecal::model::poses::Pose],
+) -> Result<()> {
+    let options = wirecal::viz::Options {
+        recording_id: "wirecal-plan-poses".into(),
+        ..Default::default()
+    };
+    wirecal::viz::record_grid(rrd, model, grid, &options)
+}
+
+#[cfg(not(feature = "viz"))]
+fn record(_: &Path, _: &wirecal::model::Model, _: &[wirecal::model::poses::Pose]) -> Result<()> {
+    Err(Error::msg(
+        "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+    ))
+}

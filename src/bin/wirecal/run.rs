@@ -1,0 +1,413 @@
+//! The `run` and `merge` commands: outputs, progress and the `--check` verdict.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use wirecal::error::{Error, Result};
+use wirecal::study::expect::{self, Verdict};
+use wirecal::study::pipeline;
+use wirecal::study::scenario::{self, Loaded};
+use wirecal::study::sweep::{self, Shard};
+
+/// Where the Rerun recording goes.
+#[derive(Debug, Clone, Default)]
+pub struct Viz {
+    /// Recording file (default: `OUT/bench.rrd` when the scenario asks for one).
+    pub rrd: Option<PathBuf>,
+    /// Also open a viewer.
+    pub spawn: bool,
+}
+
+/// Writes the Rerun recording of a bench run, with the N-R estimate on all measured poses.
+#[cfg(feature = "viz")]
+fn record_rrd(
+    path: &Path,
+    sim: &wirecal::bench::Simulation,
+    samples: &[wirecal::bench::Sample],
+    report: &wirecal::report::Report,
+    id: &str,
+    spawn: bool,
+) -> Result<()> {
+    let estimate = report
+        .splits
+        .last()
+        .and_then(|sp| {
+            sp.runs
+                .iter()
+                .find(|r| r.method == wirecal::identify::calibrate::Method::Nr)
+        })
+        .map(|r| &r.estimate);
+    let options = wirecal::viz::Options {
+        recording_id: id.to_string(),
+        spawn,
+        ..Default::default()
+    };
+    wirecal::viz::record_simulation(path, sim, samples, estimate, &options)?;
+    eprintln!("wirecal: wrote {}", path.display());
+    Ok(())
+}
+
+/// Without the `viz` feature there is no Rerun SDK to write with.
+#[cfg(not(feature = "viz"))]
+fn record_rrd(
+    path: &Path,
+    _: &wirecal::bench::Simulation,
+    _: &[wirecal::bench::Sample],
+    _: &wirecal::report::Report,
+    _: &str,
+    _: bool,
+) -> Result<()> {
+    eprintln!(
+        "wirecal: warning: built without the `viz` feature: {} not written",
+        path.display()
+    );
+    Ok(())
+}
+
+/// Runs a loaded scenario into `out`.
+pub fn run(
+    loaded: &Loaded,
+    out: &Path,
+    check: bool,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+    viz: &Viz,
+) -> Result<()> {
+    if loaded.scenario.sweep.is_some() {
+        return run_sweep(loaded, out, check, quick, shard);
+    }
+    if shard.is_some() {
+        return Err(Error::msg("--shard needs a scenario with a [sweep]"));
+    }
+    let s = &loaded.scenario;
+    let model = pipeline::model(loaded, &s.rig)?;
+    eprintln!(
+        "wirecal: scenario `{}`: {} poses on rig `{}` ({} sensors), seed {}",
+        s.name,
+        s.poses.count,
+        model.rig.name,
+        model.n_sensors(),
+        s.seed
+    );
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let log_path = out.join("log.mcap");
+    let pipeline::SingleRun {
+        sim,
+        samples,
+        log,
+        mut report,
+        warnings,
+        compensation,
+    } = pipeline::run_single(loaded, &log_path)?;
+    if s.outputs.iso9283 {
+        let iso = pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?;
+        print_iso(&iso);
+        report.iso9283 = Some(iso);
+    }
+    for w in &warnings {
+        eprintln!("wirecal: warning: {w}");
+    }
+    if s.outputs.mcap {
+        std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
+    }
+    if let Some(table) = &compensation {
+        // The log keeps the raw readings; replaying it with this table reproduces the run.
+        table.write(&out.join("compensation.toml"))?;
+    }
+    report.write(out)?;
+    if s.outputs.plots {
+        report.write_plots(out)?;
+    }
+    if s.outputs.rrd || viz.rrd.is_some() {
+        let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
+        let id = format!("wirecal-{}-seed{}", s.name, s.seed);
+        record_rrd(&path, &sim, &samples, &report, &id, viz.spawn)?;
+    }
+    eprintln!(
+        "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
+        report.poses,
+        s.poses.count,
+        sim.steps,
+        sim.sim_time,
+        out.join("report.md").display()
+    );
+    print_splits(&report);
+    let verdicts = expect::check_report(&s.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+fn progress(len: usize) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    // Silent in CI and when stderr is not a terminal.
+    if std::env::var_os("CI").is_some() || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials, {elapsed} elapsed, ETA {eta}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn run_sweep(
+    loaded: &Loaded,
+    out: &Path,
+    check: bool,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> Result<()> {
+    let all = pipeline::sweep_jobs(loaded, quick);
+    let jobs: Vec<_> = match shard {
+        Some((k, n)) => all
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k - 1)
+            .map(|(_, j)| *j)
+            .collect(),
+        None => all.clone(),
+    };
+    eprintln!(
+        "wirecal: sweep `{}`: {} trials{}{}",
+        loaded.scenario.name,
+        jobs.len(),
+        if quick { " (quick)" } else { "" },
+        shard.map_or(String::new(), |(k, n)| format!(
+            ", shard {k}/{n} of {}",
+            all.len()
+        ))
+    );
+    let bar = progress(jobs.len());
+    let trials: Vec<pipeline::Trial> = jobs
+        .par_iter()
+        .map(|&(c, t, seed)| {
+            let r = pipeline::trial(loaded, c, t, seed);
+            bar.inc(1);
+            r
+        })
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    if let Some((k, n)) = shard {
+        let file = Shard {
+            schema: "wirecal.shard/1".into(),
+            scenario: loaded.text.clone(),
+            shard: k,
+            shards: n,
+            quick,
+            trials,
+        };
+        let p = out.join(format!("shard-{k}-of-{n}.json"));
+        let text = serde_json::to_string_pretty(&file)
+            .map_err(|e| Error::msg(format!("shard JSON encoding failed: {e}")))?;
+        std::fs::write(&p, text + "\n").map_err(|e| Error::io(&p, e))?;
+        eprintln!(
+            "wirecal: wrote {}; merge all shards with `wirecal merge`",
+            p.display()
+        );
+        return Ok(());
+    }
+    let report = sweep::aggregate(&loaded.scenario, trials)?;
+    report.write(out)?;
+    eprintln!("wirecal: wrote {}", out.join("report.md").display());
+    let verdicts = expect::check_sweep(&loaded.scenario.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+/// Merges shard files into one sweep report.
+pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Error::io(p, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("shard-") && n.ends_with(".json"))
+                })
+                .collect();
+            found.sort();
+            files.extend(found);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    if files.is_empty() {
+        return Err(Error::msg(
+            "merge: expected shard files (shard-K-of-N.json) or folders holding them",
+        ));
+    }
+    let mut shards = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).map_err(|e| Error::io(f, e))?;
+        let s: Shard = serde_json::from_str(&text).map_err(|e| {
+            Error::at(
+                f,
+                format!("line {}, column {}", e.line(), e.column()),
+                format!("expected a wirecal shard file: {e}"),
+            )
+        })?;
+        if s.schema != "wirecal.shard/1" {
+            return Err(Error::at(
+                f,
+                "schema",
+                format!("expected wirecal.shard/1, found {}", s.schema),
+            ));
+        }
+        shards.push((f.clone(), s));
+    }
+    let (first_path, first) = shards[0].clone();
+    for (p, s) in &shards[1..] {
+        if s.scenario != first.scenario || s.shards != first.shards || s.quick != first.quick {
+            return Err(Error::at(
+                p,
+                "scenario",
+                format!(
+                    "expected the same scenario, shard count and mode as {}",
+                    first_path.display()
+                ),
+            ));
+        }
+    }
+    let loaded = scenario::load_text(&first_path, &first.scenario)?;
+    let mut have: Vec<usize> = shards.iter().map(|(_, s)| s.shard).collect();
+    have.sort_unstable();
+    have.dedup();
+    let missing: Vec<usize> = (1..=first.shards).filter(|k| !have.contains(k)).collect();
+    if !missing.is_empty() {
+        return Err(Error::msg(format!(
+            "merge: shards {missing:?} of {} are missing; expected all of them",
+            first.shards
+        )));
+    }
+    let trials = shards.into_iter().flat_map(|(_, s)| s.trials).collect();
+    let report = sweep::aggregate(&loaded.scenario, trials)?;
+    report.write(out)?;
+    eprintln!(
+        "wirecal: merged {} shards into {}",
+        first.shards,
+        out.join("report.md").display()
+    );
+    let verdicts = expect::check_sweep(&loaded.scenario.expect, &report)?;
+    finish(&verdicts, out, check)
+}
+
+fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
+    if verdicts.is_empty() {
+        return Ok(());
+    }
+    let text: Vec<String> = verdicts.iter().map(Verdict::describe).collect();
+    for t in &text {
+        eprintln!("  {t}");
+    }
+    let p = out.join("expectations.txt");
+    std::fs::write(&p, text.join("\n") + "\n").map_err(|e| Error::io(&p, e))?;
+    let missed = verdicts.iter().filter(|v| !v.ok).count();
+    if check && missed > 0 {
+        return Err(Error::msg(format!(
+            "{missed} of {} expectations missed",
+            verdicts.len()
+        )));
+    }
+    Ok(())
+}
+
+/// Runs the ISO 9283 test of a scenario's true robot into `out` (`wirecal iso9283`).
+pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool) -> Result<()> {
+    let s = &loaded.scenario;
+    if s.sweep.is_some() {
+        return Err(Error::msg(
+            "iso9283: expected a single-run scenario; a [sweep] varies the rig, not the robot",
+        ));
+    }
+    let model = pipeline::model(loaded, &s.rig)?;
+    let truth = wirecal::truth::Truth::draw(
+        &model,
+        &s.truth.perturbation(),
+        wirecal::seeds::Seeds::from_master(s.seed).truth,
+    );
+    let cycles = s.iso9283.cycles(quick);
+    eprintln!(
+        "wirecal: ISO 9283 on the true `{}` of scenario `{}` (seed {}), {cycles} cycles",
+        model.robot.name, s.name, s.seed
+    );
+    let iso = pipeline::iso9283(loaded, &model, &truth, quick)?;
+    iso.write(out)?;
+    if json {
+        println!("{}", iso.json()?);
+    }
+    print_iso(&iso);
+    eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
+    finish(&expect::check_iso(&s.expect, &iso), out, check)
+}
+
+fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
+    let w = &iso.worst;
+    eprintln!(
+        "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
+        iso.cycles,
+        iso.plan.cube.edge * 1e3,
+        w.rp_position * 1e3,
+        w.rp_orientation * 1e3,
+        w.vap_position * 1e3,
+        w.vap_orientation * 1e3
+    );
+}
+
+/// One line per split and estimator: E_T before and after, and on the control set.
+pub fn print_splits(report: &wirecal::report::Report) {
+    for sp in &report.splits {
+        for r in &sp.runs {
+            eprintln!(
+                "  {}/{} {:<4} E_T {:.4} -> {:.4} mm{}",
+                sp.calibration_poses,
+                sp.control_poses,
+                r.method.label(),
+                sp.before_calibration.rms * 1e3,
+                r.calibration.rms * 1e3,
+                r.control.map_or(String::new(), |c| format!(
+                    " (control {:.4} mm)",
+                    c.rms * 1e3
+                ))
+            );
+        }
+    }
+}
+
+/// `wirecal characterise`: the scenario's true sensors (its truth draw) on the slide.
+pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result<()> {
+    let s = &loaded.scenario;
+    let model = pipeline::model(loaded, &s.rig)?;
+    let seeds = wirecal::seeds::Seeds::from_master(s.seed);
+    let truth = wirecal::truth::Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
+    let results = wirecal::bench::characterise::all(
+        &model,
+        &truth,
+        &wirecal::bench::characterise::Protocol::default(),
+        seeds.bench ^ pipeline::CHARACTERISATION_STREAM,
+        sensor,
+    )?;
+    let title = format!(
+        "scenario `{}`, rig `{}`, seed {}",
+        s.name, model.rig.name, s.seed
+    );
+    wirecal::report::characterisation::write(out, &results, &title)?;
+    for r in &results {
+        eprintln!(
+            "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",
+            r.sensor,
+            r.degree,
+            r.residual_rms_m * 1e3,
+            r.hysteresis_mean_m * 1e3,
+            r.hysteresis_worst_m * 1e3
+        );
+    }
+    eprintln!(
+        "wirecal: wrote {}",
+        out.join("characterisation.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,148 @@
+//! Rig assets written as TOML that [`Rig::parse`] reads back to the same rig.
+//!
+//! Numbers are written in Rust's shortest round-trip form, and angles in the
+//! shortest decimal whose conversion to radians gives the rig's value, so the
+//! parsed rig equals the written one field for field.
+
+use crate::error::{Error, Result};
+use crate::model::assets::{Shape, Source};
+use crate::model::rig::{Layout, Rig};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// A number as TOML, exactly (shortest representation that parses back to the same bits).
+fn num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+fn triple(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| num(*x)).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// Degrees for an angle in radians: the shortest decimal whose `to_radians` is `rad` again.
+fn degrees(rad: f64) -> String {
+    let deg = rad.to_degrees();
+    for digits in 0..=17 {
+        let text = format!("{deg:.digits$}");
+        if text.parse::<f64>().is_ok_and(|d| d.to_radians() == rad) {
+            return num(text.parse::<f64>().unwrap_or(deg));
+        }
+    }
+    // No decimal converts back exactly: fall back to the nearest degrees value.
+    num(deg)
+}
+
+fn quoted(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+fn shape(s: &Shape) -> String {
+    match s {
+        Shape::Capsule { a, b, radius } => format!(
+            "capsule = {{ a = {}, b = {}, radius = {} }}",
+            triple(a),
+            triple(b),
+            num(*radius)
+        ),
+        Shape::Sphere { center, radius } => format!(
+            "sphere = {{ center = {}, radius = {} }}",
+            triple(center),
+            num(*radius)
+        ),
+        Shape::Cuboid {
+            center,
+            half_extents,
+        } => format!(
+            "cuboid = {{ center = {}, half_extents = {} }}",
+            triple(center),
+            triple(half_extents)
+        ),
+    }
+}
+
+/// The rig as asset TOML, after a comment header (each line gets `# `).
+pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
+    let mut s = String::new();
+    for line in header.lines() {
+        let _ = writeln!(s, "{}", format!("# {line}").trim_end());
+    }
+    if !header.is_empty() {
+        s.push('\n');
+    }
+    let layout = match rig.layout {
+        Layout::Portal => "portal",
+        Layout::Isotropic => "isotropic",
+    };
+    let list = |v: &[f64]| {
+        let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
+        format!("[{}]", parts.join(", "))
+    };
+    let _ = writeln!(s, "name = {}", quoted(&rig.name));
+    let _ = writeln!(s, "description = {}", quoted(&rig.description));
+    let _ = writeln!(s, "layout = \"{layout}\"");
+    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
+    let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
+    let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
+    let _ = writeln!(
+        s,
+        "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
+        list(&lo),
+        list(&hi)
+    );
+    for (key, points) in [("ground", &rig.ground), ("gripper", &rig.gripper)] {
+        s.push('\n');
+        for p in points {
+            let _ = writeln!(
+                s,
+                "[[{key}]]\nname = {}\nxyz = {}",
+                quoted(&p.name),
+                triple(p.xyz.as_slice())
+            );
+        }
+    }
+    s.push('\n');
+    for sensor in &rig.sensors {
+        let _ = writeln!(
+            s,
+            "[[sensor]]\nname = {}\nground = {}\ngripper = {}\nrange = {}",
+            quoted(&sensor.name),
+            quoted(&rig.ground[sensor.ground].name),
+            quoted(&rig.gripper[sensor.gripper].name),
+            triple(&[sensor.range.0, sensor.range.1])
+        );
+    }
+    if !rig.structure.is_empty() {
+        s.push('\n');
+    }
+    for st in &rig.structure {
+        let _ = writeln!(s, "[[structure]]\n{}", shape(st));
+    }
+    let hardware = toml::to_string(&rig.hardware)
+        .map_err(|e| Error::msg(format!("rig `{}`: sensor_hardware: {e}", rig.name)))?;
+    let _ = write!(s, "\n[sensor_hardware]\n{hardware}");
+    Ok(s)
+}
+
+/// Parses asset text produced here (reported under `path` in errors).
+pub fn parse(path: &Path, text: &str) -> Result<Rig> {
+    Rig::parse(&Source {
+        path: path.to_path_buf(),
+        text: text.to_string(),
+    })
+}
+
+/// Writes the rig's asset to `path` (creating its folder) and returns the text written.
+pub fn write(path: &Path, rig: &Rig, header: &str) -> Result<String> {
+    let text = to_toml(rig, header)?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    std::fs::write(path, &text).map_err(|e| Error::io(path, e))?;
+    Ok(text)
+}
+
+/// Where a generated asset is reported before it has a file.
+pub fn generated_path(name: &str) -> PathBuf {
+    PathBuf::from(format!("<generated>/{name}.toml"))
+}

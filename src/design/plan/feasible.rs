@@ -1,0 +1,172 @@
+//! The planner's feasibility check: the bench's rules ([`feasibility::check`])
+//! applied at the nominal geometry and the commanded pose, without physics.
+//!
+//! The links' shapes are placed by the nominal link frames (a Rapier link
+//! body's frame is its joint frame after the rotation, `F_j` of
+//! [`kinematics::link_frames`]), the wires run from nominal reels aimed as the
+//! bench aims them (at the nominal wire ends at home) to the nominal wire ends.
+
+use crate::bench::feasibility::{self, Infeasible, Placed};
+use crate::bench::scene::{Owner, to_pose};
+use crate::bench::{PhysicsConfig, Reel};
+use crate::error::{Error, Result};
+use crate::kinematics;
+use crate::model::Model;
+use crate::model::assets::Shape as AssetShape;
+use crate::model::poses::Pose;
+use crate::model::rig::Sensor;
+use crate::model::robot::JOINTS;
+use crate::truth::Truth;
+use nalgebra::{DVector, Vector3};
+use parry3d_f64::math::{Pose as Iso, Vector};
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, SharedShape};
+
+/// The nominal rig as the planner sees it.
+pub struct NominalRig {
+    x: DVector<f64>,
+    model: Model,
+    reels: Vec<Reel>,
+    ends: Vec<Vector3<f64>>,
+    sensors: Vec<Sensor>,
+    limits: Vec<f64>,
+    clearance: f64,
+    ranges: [(f64, f64); JOINTS],
+    /// Shapes in their owner's frame: base and structure in the world, links in `F_j`.
+    shapes: Vec<(Owner, SharedShape, Iso)>,
+}
+
+fn parry(shape: &AssetShape) -> (SharedShape, Iso) {
+    match shape {
+        AssetShape::Capsule { a, b, radius } => (
+            SharedShape::new(Capsule::new(
+                Vector::from_array(*a),
+                Vector::from_array(*b),
+                *radius,
+            )),
+            Iso::IDENTITY,
+        ),
+        AssetShape::Sphere { center, radius } => (
+            SharedShape::new(Ball::new(*radius)),
+            Iso::from_translation(Vector::from_array(*center)),
+        ),
+        AssetShape::Cuboid {
+            center,
+            half_extents,
+        } => (
+            SharedShape::new(Cuboid::new(Vector::from_array(*half_extents))),
+            Iso::from_translation(Vector::from_array(*center)),
+        ),
+    }
+}
+
+impl NominalRig {
+    /// The nominal rig of `model`; `physics` gives the wire clearance and
+    /// whether the reels are ideal (no lip: the wire leaves the nozzle hole).
+    pub fn new(model: &Model, physics: &PhysicsConfig) -> Result<NominalRig> {
+        let x = model.nominal_params();
+        let n = model.n_sensors();
+        // The nominal sensor: no zero-setting error, no phase; only the geometry matters here.
+        let truth = Truth {
+            params: x.clone(),
+            zero_error: vec![0.0; n],
+            nonlinearity_sign: vec![1.0; n],
+            encoder_phase: vec![0.0; n],
+        };
+        let home = kinematics::tool_frame(model, &x, &model.rig.home);
+        let mut reels = Vec::with_capacity(n);
+        let mut ends = Vec::with_capacity(n);
+        for (i, s) in model.rig.sensors.iter().enumerate() {
+            let nozzle = kinematics::ground_point(model, &x, s.ground);
+            let end = kinematics::gripper_point(model, &x, s.gripper);
+            let aim = home.point(&end) - nozzle;
+            if !(aim.norm() > 0.0 && aim.norm().is_finite()) {
+                return Err(Error::msg(format!(
+                    "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
+                    model.rig.name, s.name
+                )));
+            }
+            reels.push(Reel::new(
+                &model.rig.hardware,
+                s,
+                i,
+                nozzle,
+                aim,
+                &truth,
+                physics.ideal,
+            ));
+            ends.push(end);
+        }
+        let mut shapes = Vec::new();
+        for s in &model.robot.base_shapes {
+            let (sh, p) = parry(s);
+            shapes.push((Owner::Base, sh, p));
+        }
+        for (j, joint) in model.robot.joints.iter().enumerate() {
+            for s in &joint.link.shapes {
+                let (sh, p) = parry(s);
+                shapes.push((Owner::Link(j), sh, p));
+            }
+        }
+        for (k, s) in model.rig.structure.iter().enumerate() {
+            let (sh, p) = parry(s);
+            shapes.push((Owner::Structure(k), sh, p));
+        }
+        Ok(NominalRig {
+            limits: reels.iter().map(|r| r.guide_limit).collect(),
+            reels,
+            ends,
+            sensors: model.rig.sensors.clone(),
+            clearance: physics.wire_clearance,
+            ranges: model.robot.ranges(),
+            shapes,
+            x,
+            model: model.clone(),
+        })
+    }
+
+    /// Every reason commanded pose `q` cannot be measured on the nominal rig (empty if it can).
+    pub fn check(&self, q: &Pose) -> Vec<Infeasible> {
+        let out = feasibility::joint_ranges(&self.ranges, q);
+        if !out.is_empty() {
+            // As on the bench: the controller refuses the command.
+            return out;
+        }
+        let frames = kinematics::link_frames(&self.model, &self.x, q);
+        let links: [Iso; JOINTS] = std::array::from_fn(|j| to_pose(&frames[j]));
+        let placed: Vec<Placed<'_>> = self
+            .shapes
+            .iter()
+            .map(|(owner, shape, local)| {
+                let pose = match owner {
+                    Owner::Link(j) => links[*j] * *local,
+                    _ => *local,
+                };
+                (*owner, shape.as_ref(), pose)
+            })
+            .collect();
+        let tool = frames[JOINTS];
+        let wires: Vec<_> = self
+            .reels
+            .iter()
+            .zip(&self.ends)
+            .map(|(r, g)| r.wire(&tool.point(g)))
+            .collect();
+        feasibility::check(&placed, &self.sensors, &wires, &self.limits, self.clearance)
+    }
+}
+
+/// A short name for the kind of an infeasibility, for tallies.
+pub fn kind(r: &Infeasible) -> &'static str {
+    match r {
+        Infeasible::JointRange { .. } => "joint range",
+        Infeasible::WireRange { .. } => "wire range",
+        Infeasible::GuideAngle { .. } => "exit angle",
+        Infeasible::WireContact {
+            what: Owner::Structure(_),
+            ..
+        } => "wire–structure contact",
+        Infeasible::WireContact { .. } => "wire–link contact",
+        Infeasible::WiresTooClose { .. } => "wire–wire clearance",
+        Infeasible::Collision { .. } => "collision",
+    }
+}

@@ -1,0 +1,147 @@
+//! Pose-grid files: the poses a scenario visits, in order, one `[[pose]]`
+//! table each with `q_deg = [q1, …, q6]`, after an optional `[plan]` table
+//! that says how the grid was made (`wirecal plan-poses` writes it; readers
+//! ignore it).
+//!
+//! ```toml
+//! [plan]
+//! objective = "o1"
+//!
+//! [[pose]]
+//! q_deg = [10.0, -35.5, 60.25, 0.0, 45.0, -90.0]
+//! ```
+
+use crate::error::{Error, Result};
+use crate::model::assets;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
+use serde::Deserialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    /// How the grid was made: for the reader, not for wirecal.
+    #[serde(default, rename = "plan")]
+    _plan: Option<toml::Table>,
+    #[serde(default)]
+    pose: Vec<Entry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Entry {
+    q_deg: Vec<f64>,
+}
+
+/// Reads a grid from `text` (reported as `path`); every pose must be inside `ranges` (rad).
+pub fn parse(path: &Path, text: &str, ranges: &[(f64, f64); JOINTS]) -> Result<Vec<Pose>> {
+    let file: File = assets::parse_toml(path, text)?;
+    if file.pose.is_empty() {
+        return Err(Error::at(
+            path,
+            "pose",
+            "expected at least one [[pose]] table with q_deg = [6 angles]",
+        ));
+    }
+    let located =
+        |place: String, msg: String| assets::with_location(Error::at(path, place, msg), text);
+    file.pose
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            if e.q_deg.len() != JOINTS {
+                return Err(located(
+                    format!("pose[{i}].q_deg"),
+                    format!(
+                        "expected {JOINTS} joint angles in degrees, found {}",
+                        e.q_deg.len()
+                    ),
+                ));
+            }
+            let mut q = [0.0; JOINTS];
+            for (j, d) in e.q_deg.iter().enumerate() {
+                let a = d.to_radians();
+                let (lo, hi) = ranges[j];
+                if !(d.is_finite() && (lo..=hi).contains(&a)) {
+                    return Err(located(
+                        format!("pose[{i}].q_deg[{j}]"),
+                        format!(
+                            "joint {} at {d}°: expected a finite angle in the robot's range [{:.3}°, {:.3}°]",
+                            j + 1,
+                            lo.to_degrees(),
+                            hi.to_degrees()
+                        ),
+                    ));
+                }
+                q[j] = a;
+            }
+            Ok(q)
+        })
+        .collect()
+}
+
+/// Reads a grid file; every pose must be inside `ranges` (rad).
+pub fn read(path: &Path, ranges: &[(f64, f64); JOINTS]) -> Result<Vec<Pose>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse(path, &text, ranges)
+}
+
+/// The grid file's text: `header` lines as `[plan]` keys (values already TOML), then the poses.
+pub fn render(header: &[(&str, String)], poses: &[Pose]) -> String {
+    let mut s = String::from(
+        "# A pose grid written by `wirecal plan-poses` (docs/scenarios.md, [poses] file).\n\n[plan]\n",
+    );
+    for (k, v) in header {
+        let _ = writeln!(s, "{k} = {v}");
+    }
+    for q in poses {
+        let deg: Vec<String> = q.iter().map(|a| format!("{:?}", a.to_degrees())).collect();
+        let _ = write!(s, "\n[[pose]]\nq_deg = [{}]\n", deg.join(", "));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RANGES: [(f64, f64); JOINTS] = [(-3.0, 3.0); JOINTS];
+
+    #[test]
+    fn round_trip() {
+        let poses = vec![[0.1, -0.2, 0.3, 1.0, -1.5, 2.0], [0.0; JOINTS]];
+        let text = render(&[("objective", "\"o1\"".into())], &poses);
+        let back = parse(Path::new("g.toml"), &text, &RANGES).unwrap();
+        for (a, b) in poses.iter().zip(&back) {
+            for j in 0..JOINTS {
+                assert!((a[j] - b[j]).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_entries_name_the_file_and_line() {
+        let text = "[[pose]]\nq_deg = [0, 0, 0, 0, 0, 0]\n\n[[pose]]\nq_deg = [0, 0, 0]\n";
+        let e = parse(Path::new("g.toml"), text, &RANGES).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("g.toml") && msg.contains("pose[1].q_deg") && msg.contains("line 5"),
+            "{msg}"
+        );
+        let text = "[[pose]]\nq_deg = [0, 0, 0, 0, 500, 0]\n";
+        let msg = parse(Path::new("g.toml"), text, &RANGES)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("pose[0].q_deg[4]") && msg.contains("line 2") && msg.contains("joint 5"),
+            "{msg}"
+        );
+        let msg = parse(Path::new("g.toml"), "[[pose]]\nq = [1]\n", &RANGES)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("line 2"), "{msg}");
+        assert!(parse(Path::new("g.toml"), "[plan]\n", &RANGES).is_err());
+    }
+}

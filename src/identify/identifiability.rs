@@ -1,0 +1,437 @@
+//! Identifiability of the parameters from a pose set: the scaled-Jacobian SVD,
+//! the numerical rank, the null space as named parameter combinations, an
+//! identifiable subset by QR with column pivoting in a priority order, and the
+//! observability indices O1–O5.
+//!
+//! Columns are scaled to unit norm first, so metres and radians compare and
+//! the spectrum says how well each direction is seen, not which unit it has.
+
+use crate::error::{Error, Result};
+use crate::kinematics::stacked_jacobian;
+use crate::model::poses::Pose;
+use crate::model::{Model, ParamKind, ParamLayout};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Default relative rank tolerance: `σ_i > RTOL·σ_1` counts as identifiable.
+///
+/// Exact structural null directions give `σ/σ_1 ≈ 1e-16` here; the weakest
+/// identifiable directions of the shipped rigs sit above `1e-5`. `1e-9` leaves
+/// several decades on either side.
+pub const RTOL: f64 = 1e-9;
+
+/// Parameter groups a priority order is written in.
+pub const GROUPS: &[(&str, &str)] = &[
+    ("robot", "joint-axis errors a1..beta6"),
+    ("gripper", "gripper points G*.x/y/z"),
+    ("dl", "zero-setting errors dl*"),
+    ("ground", "ground points B*.x/y/z"),
+    ("tool", "gripper-frame errors a7 b7 c7 alpha7 beta7 gamma7"),
+];
+
+/// The default priority: robot axes first, then what the paper found poorly observable.
+pub const DEFAULT_PRIORITY: &str = "robot,gripper,dl,ground,tool";
+
+/// One named direction in parameter space that leaves every reading unchanged.
+#[derive(Debug, Clone, Serialize)]
+pub struct Combination {
+    /// Which gauge the direction belongs to, judged by the parameters it moves.
+    pub gauge: Gauge,
+    /// `(parameter, coefficient)` in SI units; the first term has coefficient 1
+    /// and is a parameter the subset leaves out.
+    pub terms: Vec<(String, f64)>,
+}
+
+/// The physical reading of a null direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gauge {
+    /// Only gripper-frame errors and gripper points: redefining the gripper frame.
+    GripperFrame,
+    /// Only robot axes and ground points: moving the world frame.
+    WorldFrame,
+    /// Anything else: a dependency of the rig or pose set, not a gauge.
+    Other,
+}
+
+impl std::fmt::Display for Combination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, (name, c)) in self.terms.iter().enumerate() {
+            if i == 0 {
+                write!(f, "{name}")?;
+            } else {
+                let sign = if *c < 0.0 { '-' } else { '+' };
+                write!(f, " {sign} {:.4}·{name}", c.abs())?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Observability indices of a scaled Jacobian (Sun & Hollerbach's naming).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Observability {
+    /// O1 = (σ_1⋯σ_L)^(1/L) / √poses (Borm & Menq).
+    pub o1: f64,
+    /// O2 = σ_L / σ_1, the inverse condition number (Driels & Pathre).
+    pub o2: f64,
+    /// O3 = σ_L, the smallest singular value (Nahvi).
+    pub o3: f64,
+    /// O4 = σ_L² / σ_1, the noise amplification index (Nahvi & Hollerbach).
+    pub o4: f64,
+    /// O5 = (Σ 1/σ_i)⁻¹ (Sun & Hollerbach).
+    pub o5: f64,
+    /// σ_1 / σ_L.
+    pub condition: f64,
+}
+
+impl Observability {
+    /// Indices from singular values (any order) over `poses` poses.
+    pub fn from_singular_values(sv: &[f64], poses: usize) -> Observability {
+        let l = sv.len() as f64;
+        let max = sv.iter().cloned().fold(0.0, f64::max);
+        let min = sv.iter().cloned().fold(f64::INFINITY, f64::min);
+        let log_mean = sv.iter().map(|s| s.ln()).sum::<f64>() / l;
+        Observability {
+            o1: log_mean.exp() / (poses as f64).sqrt(),
+            o2: min / max,
+            o3: min,
+            o4: min * min / max,
+            o5: 1.0 / sv.iter().map(|s| 1.0 / s).sum::<f64>(),
+            condition: max / min,
+        }
+    }
+}
+
+/// The result of an identifiability analysis.
+#[derive(Debug, Clone, Serialize)]
+pub struct Analysis {
+    /// Number of poses and of readings (rows).
+    pub poses: usize,
+    /// Rows of the Jacobian (poses × sensors).
+    pub readings: usize,
+    /// All parameter names, in vector order.
+    pub names: Vec<String>,
+    /// Singular values of the column-scaled Jacobian of all parameters, descending.
+    pub singular_values: Vec<f64>,
+    /// Relative tolerance used: σ_i > `rtol`·σ_1 counts.
+    pub rtol: f64,
+    /// Numerical rank.
+    pub rank: usize,
+    /// σ_rank / σ_(rank+1): how clear-cut the rank is (∞ at full rank).
+    pub gap: f64,
+    /// The null space, one combination per missing rank.
+    pub null_space: Vec<Combination>,
+    /// Indices of the identifiable subset chosen, in selection order.
+    pub selected: Vec<usize>,
+    /// Indices left at nominal (they fix the gauge).
+    pub fixed: Vec<usize>,
+    /// Observability of the selected subset.
+    pub observability: Observability,
+}
+
+impl Analysis {
+    /// Names of the selected parameters.
+    pub fn selected_names(&self) -> Vec<&str> {
+        self.selected
+            .iter()
+            .map(|&i| self.names[i].as_str())
+            .collect()
+    }
+
+    /// Names of the parameters held at nominal.
+    pub fn fixed_names(&self) -> Vec<&str> {
+        self.fixed.iter().map(|&i| self.names[i].as_str()).collect()
+    }
+}
+
+/// A priority order: tiers of parameter indices, most wanted first.
+#[derive(Debug, Clone)]
+pub struct Priority(pub Vec<Vec<usize>>);
+
+impl Priority {
+    /// Parses a comma-separated list of group names ([`GROUPS`]) and parameter
+    /// names. Each entry is a tier; parameters not named go last.
+    pub fn parse(model: &Model, spec: &str) -> Result<Priority> {
+        let mut tiers: Vec<Vec<usize>> = Vec::new();
+        let mut seen = vec![false; model.n_params()];
+        for entry in spec.split(',').map(str::trim).filter(|e| !e.is_empty()) {
+            let members: Vec<usize> = match group_members(model, entry) {
+                Some(m) => m,
+                None => vec![model.index_of(entry).ok_or_else(|| {
+                    let groups: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
+                    Error::msg(format!(
+                        "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3",
+                        groups.join(", ")
+                    ))
+                })?],
+            };
+            let tier: Vec<usize> = members.into_iter().filter(|&i| !seen[i]).collect();
+            for &i in &tier {
+                seen[i] = true;
+            }
+            if !tier.is_empty() {
+                tiers.push(tier);
+            }
+        }
+        let rest: Vec<usize> = (0..model.n_params()).filter(|&i| !seen[i]).collect();
+        if !rest.is_empty() {
+            tiers.push(rest);
+        }
+        Ok(Priority(tiers))
+    }
+}
+
+fn group_members(model: &Model, group: &str) -> Option<Vec<usize>> {
+    let n = model.n_params();
+    let tool = ParamLayout::GRIPPER_FRAME;
+    let pick = |f: &dyn Fn(usize) -> bool| (0..n).filter(|&i| f(i)).collect::<Vec<_>>();
+    let kind = |i: usize| model.layout.kind(i);
+    Some(match group {
+        "robot" => pick(&|i| i < tool),
+        "tool" => pick(&|i| (tool..tool + 6).contains(&i)),
+        "gripper" => pick(&|i| kind(i) == ParamKind::Gripper),
+        "ground" => pick(&|i| kind(i) == ParamKind::Ground),
+        "dl" => pick(&|i| kind(i) == ParamKind::ZeroOffset),
+        _ => return None,
+    })
+}
+
+/// Scales each column to unit norm; returns the norms (zero columns keep norm 1).
+pub fn scale_columns(jac: &mut DMatrix<f64>) -> DVector<f64> {
+    let mut norms = DVector::zeros(jac.ncols());
+    for (c, mut col) in jac.column_iter_mut().enumerate() {
+        let n = col.norm();
+        let n = if n > 0.0 { n } else { 1.0 };
+        col /= n;
+        norms[c] = n;
+    }
+    norms
+}
+
+/// Analyses identifiability at parameters `x` over `poses`.
+pub fn analyse(
+    model: &Model,
+    x: &DVector<f64>,
+    poses: &[Pose],
+    priority: &Priority,
+    rtol: f64,
+) -> Result<Analysis> {
+    if poses.is_empty() {
+        return Err(Error::msg("identifiability needs at least one pose"));
+    }
+    let (_, mut jac) = stacked_jacobian(model, x, poses);
+    let norms = scale_columns(&mut jac);
+    let n = jac.ncols();
+    let svd = jac.clone().svd(false, true);
+    let v_t = svd.v_t.ok_or_else(|| Error::msg("SVD did not converge"))?;
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let mut sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    sv.resize(n, 0.0);
+    let threshold = rtol * sv[0];
+    let rank = sv.iter().filter(|&&s| s > threshold).count();
+    let gap = if rank < n {
+        sv[rank - 1] / sv[rank].max(f64::MIN_POSITIVE)
+    } else {
+        f64::INFINITY
+    };
+
+    let selected = pivoted_selection(&jac, priority, rank, threshold);
+    let fixed: Vec<usize> = (0..n).filter(|i| !selected.contains(i)).collect();
+
+    // Null space: right singular vectors beyond the rank (plus any missing rows when m < n).
+    let null_basis = null_vectors(&jac, &v_t, &order, rank);
+    let null_space = name_null_space(model, &null_basis, &norms, &fixed);
+
+    let sub = jac.select_columns(&selected);
+    let sub_sv = sub.singular_values();
+    let observability = Observability::from_singular_values(sub_sv.as_slice(), poses.len());
+    Ok(Analysis {
+        poses: poses.len(),
+        readings: jac.nrows(),
+        names: model.names().to_vec(),
+        singular_values: sv,
+        rtol,
+        rank,
+        gap,
+        null_space,
+        selected,
+        fixed,
+        observability,
+    })
+}
+
+/// An orthonormal basis (columns, scaled coordinates) of the numerical null space.
+fn null_vectors(
+    jac: &DMatrix<f64>,
+    v_t: &DMatrix<f64>,
+    order: &[usize],
+    rank: usize,
+) -> DMatrix<f64> {
+    let n = jac.ncols();
+    // Range of the kept right singular vectors; complete it to R^n by Gram–Schmidt.
+    let kept: Vec<DVector<f64>> = order[..rank]
+        .iter()
+        .map(|&i| v_t.row(i).transpose())
+        .collect();
+    let mut basis: Vec<DVector<f64>> = Vec::new();
+    let mut candidates: Vec<DVector<f64>> = order[rank..]
+        .iter()
+        .map(|&i| v_t.row(i).transpose())
+        .collect();
+    candidates.extend((0..n).map(|i| DVector::from_fn(n, |r, _| if r == i { 1.0 } else { 0.0 })));
+    for mut c in candidates {
+        if basis.len() == n - rank {
+            break;
+        }
+        for _ in 0..2 {
+            for b in kept.iter().chain(basis.iter()) {
+                let d = b.dot(&c);
+                c -= b * d;
+            }
+        }
+        let norm = c.norm();
+        if norm > 1e-6 {
+            basis.push(c / norm);
+        }
+    }
+    DMatrix::from_columns(&basis)
+}
+
+/// Greedy QR with column pivoting inside each priority tier.
+///
+/// Within a tier the column with the largest component orthogonal to those
+/// already chosen enters next; a tier ends when that component falls to the
+/// rank threshold (a column with less would make the subset rank-deficient by
+/// the same criterion as the SVD). Selection stops at the numerical rank.
+fn pivoted_selection(
+    jac: &DMatrix<f64>,
+    priority: &Priority,
+    rank: usize,
+    threshold: f64,
+) -> Vec<usize> {
+    let mut resid = jac.clone();
+    let mut selected = Vec::with_capacity(rank);
+    for tier in &priority.0 {
+        let mut open: Vec<usize> = tier.clone();
+        while selected.len() < rank && !open.is_empty() {
+            let (pos, best, norm) = open
+                .iter()
+                .enumerate()
+                .map(|(p, &c)| (p, c, resid.column(c).norm()))
+                .fold((0, 0, -1.0), |a, b| if b.2 > a.2 { b } else { a });
+            if norm <= threshold {
+                break;
+            }
+            open.swap_remove(pos);
+            selected.push(best);
+            let q = resid.column(best) / norm;
+            // Modified Gram–Schmidt twice: the tiny residuals of dependent columns must stay tiny.
+            for _ in 0..2 {
+                let proj = q.transpose() * &resid;
+                resid -= &q * proj;
+            }
+        }
+    }
+    selected
+}
+
+/// Writes the null space as combinations led by the fixed parameters.
+///
+/// The basis is brought to reduced row-echelon form with the fixed parameters
+/// as pivots, so each combination moves exactly one of them by a unit.
+fn name_null_space(
+    model: &Model,
+    basis: &DMatrix<f64>,
+    norms: &DVector<f64>,
+    fixed: &[usize],
+) -> Vec<Combination> {
+    let k = basis.ncols();
+    if k == 0 {
+        return Vec::new();
+    }
+    // Rows: null vectors in physical units (δλ = D⁻¹ v).
+    let mut a = basis.transpose();
+    for c in 0..a.ncols() {
+        let s = 1.0 / norms[c];
+        a.column_mut(c).scale_mut(s);
+    }
+    let mut pivots = Vec::new();
+    let mut row = 0;
+    let candidates: Vec<usize> = fixed.iter().cloned().chain(0..a.ncols()).collect();
+    for &col in &candidates {
+        if row == k {
+            break;
+        }
+        if pivots.contains(&col) {
+            continue;
+        }
+        let (best, val) =
+            (row..k)
+                .map(|r| (r, a[(r, col)] * norms[col]))
+                .fold((row, 0.0f64), |acc, (r, v)| {
+                    if v.abs() > acc.1.abs() { (r, v) } else { acc }
+                });
+        if val.abs() < 1e-6 {
+            continue;
+        }
+        a.swap_rows(row, best);
+        let p = a[(row, col)];
+        a.row_mut(row).scale_mut(1.0 / p);
+        for r in 0..k {
+            if r != row {
+                let f = a[(r, col)];
+                if f != 0.0 {
+                    for c in 0..a.ncols() {
+                        let v = a[(row, c)];
+                        a[(r, c)] -= f * v;
+                    }
+                }
+            }
+        }
+        pivots.push(col);
+        row += 1;
+    }
+    let names = model.names();
+    (0..row)
+        .map(|r| {
+            let lead = pivots[r];
+            let mut terms = vec![(names[lead].clone(), 1.0)];
+            let mut rest: Vec<(usize, f64)> = (0..a.ncols())
+                .filter(|&c| c != lead)
+                .map(|c| (c, a[(r, c)]))
+                .filter(|&(c, v)| (v * norms[c] / norms[lead]).abs() > 1e-7)
+                .collect();
+            rest.sort_by(|x, y| {
+                (y.1 * norms[y.0])
+                    .abs()
+                    .total_cmp(&(x.1 * norms[x.0]).abs())
+            });
+            let all_idx: Vec<usize> = std::iter::once(lead)
+                .chain(rest.iter().map(|&(c, _)| c))
+                .collect();
+            terms.extend(rest.into_iter().map(|(c, v)| (names[c].clone(), v)));
+            let in_tool = |i: usize| {
+                (ParamLayout::GRIPPER_FRAME..ParamLayout::GRIPPER_FRAME + 6).contains(&i)
+            };
+            let gauge = if all_idx
+                .iter()
+                .all(|&i| in_tool(i) || model.layout.kind(i) == ParamKind::Gripper)
+            {
+                Gauge::GripperFrame
+            } else if all_idx.iter().all(|&i| {
+                !in_tool(i)
+                    && matches!(
+                        model.layout.kind(i),
+                        ParamKind::Ground | ParamKind::RobotRotation | ParamKind::RobotTranslation
+                    )
+            }) {
+                Gauge::WorldFrame
+            } else {
+                Gauge::Other
+            };
+            Combination { gauge, terms }
+        })
+        .collect()
+}

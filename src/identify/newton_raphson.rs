@@ -1,0 +1,513 @@
+//! The "Newton–Raphson" identifier (the paper's term): Gauss–Newton on an
+//! identifiable subset, with truncated-SVD steps and a Levenberg–Marquardt
+//! safeguard, after Ceres' split of problem, solver and summary.
+//!
+//! It takes a nominal [`Model`], the commanded poses and the readings, and
+//! nothing else: it does not know whether the readings came from the bench or
+//! from a real rig.
+
+use crate::error::{Error, Result};
+use crate::identify::identifiability::scale_columns;
+use crate::kinematics::{readings, stacked_jacobian};
+use crate::model::Model;
+use crate::model::poses::Pose;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use serde::Serialize;
+
+/// What to identify from: poses and, for each, one reading per sensor (m).
+#[derive(Debug, Clone, Copy)]
+pub struct Data<'a> {
+    /// Commanded joint angles of each pose (what the joint encoders report).
+    pub poses: &'a [Pose],
+    /// Readings, `poses.len() × n_sensors`, pose-major.
+    pub readings: &'a [f64],
+}
+
+impl Data<'_> {
+    /// Checks the shape and that every reading is finite.
+    pub fn validate(&self, model: &Model) -> Result<()> {
+        let n = model.n_sensors();
+        if self.readings.len() != self.poses.len() * n {
+            return Err(Error::msg(format!(
+                "expected {} readings ({} poses × {n} sensors), found {}",
+                self.poses.len() * n,
+                self.poses.len(),
+                self.readings.len()
+            )));
+        }
+        if let Some(i) = self.readings.iter().position(|r| !r.is_finite()) {
+            return Err(Error::msg(format!(
+                "reading {} of pose {} is {}: expected a finite length",
+                i % n + 1,
+                i / n,
+                self.readings[i]
+            )));
+        }
+        if let Some(k) = self
+            .poses
+            .iter()
+            .position(|q| q.iter().any(|v| !v.is_finite()))
+        {
+            return Err(Error::msg(format!("pose {k} has a non-finite joint angle")));
+        }
+        Ok(())
+    }
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Options {
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub function_tolerance: f64,
+    /// Stop when the scaled step is below this fraction of the scaled parameters.
+    pub parameter_tolerance: f64,
+    /// Singular values below this fraction of the largest are dropped from the step.
+    pub truncation: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            max_iterations: 50,
+            function_tolerance: 1e-10,
+            parameter_tolerance: 1e-12,
+            truncation: 1e-8,
+        }
+    }
+}
+
+/// Why the solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// The relative cost decrease fell below `function_tolerance`.
+    FunctionTolerance,
+    /// The step fell below `parameter_tolerance`.
+    ParameterTolerance,
+    /// The residuals are at rounding level: no step can lower the cost further.
+    RoundingLevel,
+    /// `max_iterations` reached before convergence.
+    MaxIterations,
+}
+
+impl Termination {
+    /// A sentence for the summary.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Termination::FunctionTolerance => {
+                "converged: the relative cost decrease fell below the function tolerance"
+            }
+            Termination::ParameterTolerance => {
+                "converged: the step fell below the parameter tolerance"
+            }
+            Termination::RoundingLevel => {
+                "converged: the residuals are at rounding level and no step lowers the cost"
+            }
+            Termination::MaxIterations => "NOT converged: the iteration cap was reached",
+        }
+    }
+
+    /// True unless the iteration cap was hit.
+    pub fn converged(self) -> bool {
+        self != Termination::MaxIterations
+    }
+}
+
+/// One accepted iteration.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Iteration {
+    /// ½‖r_measured − r_model‖² after the step, m².
+    pub cost: f64,
+    /// RMS residual after the step (E_T on the calibration set), m.
+    pub rms: f64,
+    /// Norm of the parameter step, scaled: metres of reading change for
+    /// Newton–Raphson, prior standard deviations for the EKF passes.
+    pub step_norm: f64,
+    /// Levenberg–Marquardt damping used (0: a pure Gauss–Newton step).
+    pub damping: f64,
+    /// Trial steps rejected before this one was accepted.
+    pub rejected: usize,
+    /// Singular values kept in the step.
+    pub kept: usize,
+}
+
+/// Which estimator produced an estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// Gauss–Newton with truncated-SVD steps and an LM safeguard.
+    NewtonRaphson,
+    /// Extended Kalman filter, one pass, one linearisation per update.
+    Ekf,
+    /// Iterated EKF: iterated updates, then passes relinearised at the last estimate.
+    IteratedEkf,
+}
+
+impl Algorithm {
+    /// A short description for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Algorithm::NewtonRaphson => {
+                "Newton–Raphson (Gauss–Newton, truncated SVD, LM safeguard)"
+            }
+            Algorithm::Ekf => "extended Kalman filter (one pass)",
+            Algorithm::IteratedEkf => {
+                "iterated extended Kalman filter (iterated updates, relinearised passes)"
+            }
+        }
+    }
+}
+
+/// What happened, Ceres-style.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The estimator.
+    pub algorithm: Algorithm,
+    /// Cost at the start (nominal model), m².
+    pub initial_cost: f64,
+    /// RMS residual at the start, m.
+    pub initial_rms: f64,
+    /// Accepted iterations, in order.
+    pub iterations: Vec<Iteration>,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Readings used.
+    pub readings: usize,
+    /// Parameters estimated.
+    pub parameters: usize,
+}
+
+impl Summary {
+    /// A summary of `iterations` from `initial_cost` over `readings` readings
+    /// and `parameters` estimated parameters.
+    pub fn new(
+        algorithm: Algorithm,
+        initial_cost: f64,
+        iterations: Vec<Iteration>,
+        termination: Termination,
+        readings: usize,
+        parameters: usize,
+    ) -> Summary {
+        Summary {
+            algorithm,
+            initial_cost,
+            initial_rms: (2.0 * initial_cost / readings as f64).sqrt(),
+            iterations,
+            termination,
+            readings,
+            parameters,
+        }
+    }
+
+    /// Final cost.
+    pub fn final_cost(&self) -> f64 {
+        self.iterations.last().map_or(self.initial_cost, |i| i.cost)
+    }
+
+    /// Final RMS residual.
+    pub fn final_rms(&self) -> f64 {
+        self.iterations.last().map_or(self.initial_rms, |i| i.rms)
+    }
+
+    /// The full report, one line per iteration.
+    pub fn report(&self) -> String {
+        let mut s = format!(
+            "{}: {} parameters from {} readings\n",
+            self.algorithm.describe(),
+            self.parameters,
+            self.readings
+        );
+        s += &format!(
+            "{:>4}  {:>12}  {:>12}  {:>11}  {:>9}  {:>4}\n",
+            "iter", "cost [m²]", "RMS [m]", "step", "damping", "kept"
+        );
+        s += &format!(
+            "{:>4}  {:>12.4e}  {:>12.4e}\n",
+            0, self.initial_cost, self.initial_rms
+        );
+        for (k, it) in self.iterations.iter().enumerate() {
+            s += &format!(
+                "{:>4}  {:>12.4e}  {:>12.4e}  {:>11.3e}  {:>9.1e}  {:>4}{}\n",
+                k + 1,
+                it.cost,
+                it.rms,
+                it.step_norm,
+                it.damping,
+                it.kept,
+                if it.rejected > 0 {
+                    format!("  ({} rejected)", it.rejected)
+                } else {
+                    String::new()
+                }
+            );
+        }
+        s += &format!("stopped: {}\n", self.termination.describe());
+        s
+    }
+}
+
+/// The identified model and what is known of its precision.
+#[derive(Debug, Clone, Serialize)]
+pub struct Estimate {
+    /// The full parameter vector: estimated subset, the rest at nominal.
+    pub params: DVector<f64>,
+    /// Indices of the estimated parameters.
+    pub subset: Vec<usize>,
+    /// Estimated reading noise σ̂ = √(2·cost / (m − p)), m.
+    pub noise_sigma: f64,
+    /// Covariance σ̂²(JᵀJ)⁻¹ of the estimated parameters (subset order).
+    pub covariance: DMatrix<f64>,
+    /// Standard deviations (subset order).
+    pub std_dev: DVector<f64>,
+    /// Correlation matrix (subset order).
+    pub correlation: DMatrix<f64>,
+    /// The solver's summary.
+    pub summary: Summary,
+}
+
+/// Residuals `measured − model` at `x`.
+pub fn residuals(model: &Model, x: &DVector<f64>, data: &Data) -> DVector<f64> {
+    let n = model.n_sensors();
+    let mut e = DVector::zeros(data.readings.len());
+    for (k, q) in data.poses.iter().enumerate() {
+        for (i, r) in readings(model, x, q).into_iter().enumerate() {
+            e[k * n + i] = data.readings[k * n + i] - r;
+        }
+    }
+    e
+}
+
+/// Identifies the parameters `subset` from nominal; the others stay at nominal.
+pub fn newton_raphson(
+    model: &Model,
+    data: &Data,
+    subset: &[usize],
+    options: &Options,
+) -> Result<Estimate> {
+    newton_raphson_from(model, &model.nominal_params(), data, subset, options)
+}
+
+/// Identifies the parameters `subset` starting from `start`.
+pub fn newton_raphson_from(
+    model: &Model,
+    start: &DVector<f64>,
+    data: &Data,
+    subset: &[usize],
+    options: &Options,
+) -> Result<Estimate> {
+    data.validate(model)?;
+    let m = data.readings.len();
+    let p = subset.len();
+    if p == 0 || m < p {
+        return Err(Error::msg(format!(
+            "cannot estimate {p} parameters from {m} readings: expected at least one parameter and no fewer readings than parameters"
+        )));
+    }
+    if let Some(&i) = subset.iter().find(|&&i| i >= model.n_params()) {
+        return Err(Error::msg(format!("parameter index {i} is out of range")));
+    }
+    let mut x = start.clone();
+    let measured = DVector::from_column_slice(data.readings);
+    let (r0, mut jac_full) = stacked_jacobian(model, &x, data.poses);
+    let mut e = &measured - r0;
+    let mut cost = 0.5 * e.norm_squared();
+    let initial_cost = cost;
+    let mut iterations = Vec::new();
+    let mut termination = Termination::MaxIterations;
+    let mut damping = 0.0;
+    let floor = rounding_floor(&measured);
+    let mut normal = Normal::new(p);
+
+    'outer: for _ in 0..options.max_iterations {
+        let mut jac = jac_full.select_columns(subset);
+        let scale = scale_columns(&mut jac);
+        normal.factor(&jac, &e, options.truncation);
+        let mut rejected = 0;
+        loop {
+            let z = normal.step(damping);
+            let step_norm = z.norm();
+            let mut trial = x.clone();
+            for (k, &i) in subset.iter().enumerate() {
+                trial[i] += z[k] / scale[k];
+            }
+            let e_trial = residuals(model, &trial, data);
+            let trial_cost = 0.5 * e_trial.norm_squared();
+            if trial_cost < cost {
+                let decrease = cost - trial_cost;
+                x = trial;
+                e = e_trial;
+                iterations.push(Iteration {
+                    cost: trial_cost,
+                    rms: (2.0 * trial_cost / m as f64).sqrt(),
+                    step_norm,
+                    damping,
+                    rejected,
+                    kept: normal.kept,
+                });
+                let old = cost;
+                cost = trial_cost;
+                damping = if damping > 0.0 { damping / 10.0 } else { 0.0 };
+                let x_norm: f64 = subset
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| (x[i] * scale[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                if decrease <= options.function_tolerance * old {
+                    termination = Termination::FunctionTolerance;
+                    break 'outer;
+                }
+                if step_norm <= options.parameter_tolerance * (x_norm + options.parameter_tolerance)
+                {
+                    termination = Termination::ParameterTolerance;
+                    break 'outer;
+                }
+                if cost <= floor {
+                    termination = Termination::RoundingLevel;
+                    break 'outer;
+                }
+                jac_full = stacked_jacobian(model, &x, data.poses).1;
+                break;
+            }
+            // The model's own prediction of the decrease is below rounding: we are at the floor.
+            if normal.predicted_decrease(&z) <= floor || rejected >= 12 {
+                termination = Termination::RoundingLevel;
+                break 'outer;
+            }
+            rejected += 1;
+            damping = if damping == 0.0 {
+                1e-6 * normal.largest
+            } else {
+                damping * 10.0
+            };
+        }
+    }
+
+    // Covariance at the solution, from the scaled normal matrix's eigenpairs.
+    let mut jac = stacked_jacobian(model, &x, data.poses)
+        .1
+        .select_columns(subset);
+    let scale = scale_columns(&mut jac);
+    normal.factor(&jac, &e, options.truncation);
+    let dof = (m - p).max(1) as f64;
+    let noise_sigma = (2.0 * cost / dof).sqrt();
+    let inv = normal.inverse();
+    let covariance = DMatrix::from_fn(p, p, |a, b| {
+        noise_sigma.powi(2) * inv[(a, b)] / (scale[a] * scale[b])
+    });
+    let (std_dev, correlation) = std_and_correlation(&covariance);
+    Ok(Estimate {
+        params: x,
+        subset: subset.to_vec(),
+        noise_sigma,
+        covariance,
+        std_dev,
+        correlation,
+        summary: Summary::new(
+            Algorithm::NewtonRaphson,
+            initial_cost,
+            iterations,
+            termination,
+            m,
+            p,
+        ),
+    })
+}
+
+/// Standard deviations and the correlation matrix of a covariance.
+pub(crate) fn std_and_correlation(cov: &DMatrix<f64>) -> (DVector<f64>, DMatrix<f64>) {
+    let p = cov.nrows();
+    let std_dev = DVector::from_fn(p, |a, _| cov[(a, a)].max(0.0).sqrt());
+    let correlation = DMatrix::from_fn(p, p, |a, b| {
+        let d = std_dev[a] * std_dev[b];
+        if d > 0.0 { cov[(a, b)] / d } else { 0.0 }
+    });
+    (std_dev, correlation)
+}
+
+/// Cost below which residuals are rounding noise: a few ulps of each reading.
+fn rounding_floor(measured: &DVector<f64>) -> f64 {
+    let ulp = measured.iter().fold(1e-3f64, |a, r| a.max(r.abs())) * f64::EPSILON;
+    0.5 * measured.len() as f64 * (16.0 * ulp).powi(2)
+}
+
+/// The scaled normal matrix `JᵀJ = V Λ Vᵀ` and gradient `Jᵀe`, for cheap LM retries.
+///
+/// The eigenvectors of `JᵀJ` are the right singular vectors of `J` and
+/// `λ = σ²`, so `z = V diag(1/(λ+μ)) Vᵀ Jᵀe` over the kept `σ` is the
+/// truncated-SVD step at `μ = 0`. Columns are unit-scaled first, which keeps
+/// κ(J) near 1e3 on the shipped rigs, so forming `JᵀJ` loses nothing that
+/// the 1e-8 truncation would keep.
+struct Normal {
+    eigen: SymmetricEigen<f64, nalgebra::Dyn>,
+    g: DVector<f64>,
+    vt_g: DVector<f64>,
+    largest: f64,
+    kept: usize,
+    cut: f64,
+}
+
+impl Normal {
+    fn new(p: usize) -> Normal {
+        Normal {
+            eigen: SymmetricEigen::new(DMatrix::identity(p, p)),
+            g: DVector::zeros(p),
+            vt_g: DVector::zeros(p),
+            largest: 1.0,
+            kept: p,
+            cut: 0.0,
+        }
+    }
+
+    fn factor(&mut self, jac: &DMatrix<f64>, e: &DVector<f64>, truncation: f64) {
+        // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
+        let jt = jac.transpose();
+        let a = &jt * jac;
+        self.g = &jt * e;
+        self.eigen = SymmetricEigen::new(a);
+        self.largest = self.eigen.eigenvalues.max();
+        self.cut = (truncation * truncation) * self.largest;
+        self.kept = self
+            .eigen
+            .eigenvalues
+            .iter()
+            .filter(|&&l| l > self.cut)
+            .count();
+        self.vt_g = self.eigen.eigenvectors.tr_mul(&self.g);
+    }
+
+    fn step(&self, damping: f64) -> DVector<f64> {
+        let w = DVector::from_fn(self.vt_g.len(), |i, _| {
+            let l = self.eigen.eigenvalues[i];
+            if l > self.cut {
+                self.vt_g[i] / (l + damping)
+            } else {
+                0.0
+            }
+        });
+        &self.eigen.eigenvectors * w
+    }
+
+    /// `(JᵀJ)⁻¹` over the kept eigenpairs (the truncated pseudo-inverse).
+    fn inverse(&self) -> DMatrix<f64> {
+        let v = &self.eigen.eigenvectors;
+        let w = DVector::from_fn(self.vt_g.len(), |i, _| {
+            let l = self.eigen.eigenvalues[i];
+            if l > self.cut { 1.0 / l } else { 0.0 }
+        });
+        v * DMatrix::from_diagonal(&w) * v.transpose()
+    }
+
+    /// The linear model's cost decrease for step `z`: `gᵀz − ½ zᵀJᵀJz`.
+    fn predicted_decrease(&self, z: &DVector<f64>) -> f64 {
+        let vz = self.eigen.eigenvectors.tr_mul(z);
+        let quad: f64 = vz
+            .iter()
+            .zip(self.eigen.eigenvalues.iter())
+            .map(|(v, l)| l * v * v)
+            .sum();
+        self.g.dot(z) - 0.5 * quad
+    }
+}

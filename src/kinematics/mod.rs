@@ -1,0 +1,273 @@
+//! Forward kinematics, wire readings and their analytic Jacobians.
+//!
+//! `M_0n(q) = Π_j [N_j · E_j · Rz(q_j)] · N_7 · E_7`, with
+//! `E_j = Trans(a_j, b_j, 0)·Rx(α_j)·Ry(β_j)` and
+//! `E_7 = Trans(a_7, b_7, c_7)·Rx(α_7)·Ry(β_7)·Rz(γ_7)`.
+//! Reading `r_i = |B_i − M_0n(q)·G_i| − L0_i + dl_i`.
+//!
+//! Each robot parameter and joint angle moves everything after it rigidly, so
+//! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at
+//! `ω × p + v`. One forward pass yields all twists; every Jacobian follows.
+
+pub mod ik;
+
+use crate::model::frame::Frame;
+use crate::model::robot::JOINTS;
+use crate::model::{Model, ParamLayout, ROBOT_PARAMS};
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// A spatial twist: a point `p` moves at `w × p + v`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Twist {
+    /// Angular part.
+    pub w: Vector3<f64>,
+    /// Linear part (velocity of the point at the world origin).
+    pub v: Vector3<f64>,
+}
+
+impl Twist {
+    fn translation(d: Vector3<f64>) -> Twist {
+        Twist {
+            w: Vector3::zeros(),
+            v: d,
+        }
+    }
+
+    fn rotation(axis: Vector3<f64>, origin: &Vector3<f64>) -> Twist {
+        Twist {
+            w: axis,
+            v: origin.cross(&axis),
+        }
+    }
+
+    /// Velocity of point `p` under this twist.
+    pub fn at(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.w.cross(p) + self.v
+    }
+}
+
+/// The gripper frame at one pose, with the twist of every robot parameter and joint.
+#[derive(Debug, Clone)]
+pub struct Chain {
+    /// `M_0n(q)`: the gripper frame in the world.
+    pub tool: Frame,
+    /// The twist of each of the 30 robot parameters, in vector order.
+    pub params: [Twist; ROBOT_PARAMS],
+    /// The twist of each joint angle.
+    pub joints: [Twist; JOINTS],
+}
+
+/// The gripper frame `M_0n(q)`.
+pub fn tool_frame(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Frame {
+    link_frames(model, x, q)[JOINTS]
+}
+
+fn gripper_error(p: &Frame, x: &DVector<f64>) -> Frame {
+    let i = ParamLayout::GRIPPER_FRAME;
+    p.translate(&Vector3::new(x[i], x[i + 1], x[i + 2]))
+        .rotate_x(x[i + 3])
+        .rotate_y(x[i + 4])
+        .rotate_z(x[i + 5])
+}
+
+/// The frame of every joint after its rotation (`F_j`, j = 1..6), then the gripper frame.
+pub fn link_frames(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> [Frame; JOINTS + 1] {
+    let mut out = [Frame::identity(); JOINTS + 1];
+    let mut f = Frame::identity();
+    for (j, qj) in q.iter().enumerate() {
+        let i = ParamLayout::joint(j);
+        f = f
+            .mul(model.origin(j))
+            .translate(&Vector3::new(x[i], x[i + 1], 0.0))
+            .rotate_x(x[i + 2])
+            .rotate_y(x[i + 3])
+            .rotate_z(*qj);
+        out[j] = f;
+    }
+    out[JOINTS] = gripper_error(&f.mul(model.origin(JOINTS)), x);
+    out
+}
+
+/// The gripper frame with the twists of all robot parameters and joints.
+pub fn chain(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Chain {
+    let zero = Twist::translation(Vector3::zeros());
+    let mut params = [zero; ROBOT_PARAMS];
+    let mut joints = [zero; JOINTS];
+    let mut f = Frame::identity();
+    for (j, qj) in q.iter().enumerate() {
+        let i = ParamLayout::joint(j);
+        let p = f.mul(model.origin(j));
+        params[i] = Twist::translation(p.r.column(0).into());
+        params[i + 1] = Twist::translation(p.r.column(1).into());
+        let t = p.translate(&Vector3::new(x[i], x[i + 1], 0.0));
+        params[i + 2] = Twist::rotation(t.r.column(0).into(), &t.p);
+        let rx = t.rotate_x(x[i + 2]);
+        params[i + 3] = Twist::rotation(rx.r.column(1).into(), &t.p);
+        let ry = rx.rotate_y(x[i + 3]);
+        joints[j] = Twist::rotation(ry.r.column(2).into(), &t.p);
+        f = ry.rotate_z(*qj);
+    }
+    let i = ParamLayout::GRIPPER_FRAME;
+    let p = f.mul(model.origin(JOINTS));
+    for c in 0..3 {
+        params[i + c] = Twist::translation(p.r.column(c).into());
+    }
+    let t = p.translate(&Vector3::new(x[i], x[i + 1], x[i + 2]));
+    params[i + 3] = Twist::rotation(t.r.column(0).into(), &t.p);
+    let rx = t.rotate_x(x[i + 3]);
+    params[i + 4] = Twist::rotation(rx.r.column(1).into(), &t.p);
+    let ry = rx.rotate_y(x[i + 4]);
+    params[i + 5] = Twist::rotation(ry.r.column(2).into(), &t.p);
+    Chain {
+        tool: ry.rotate_z(x[i + 5]),
+        params,
+        joints,
+    }
+}
+
+/// Ground point `i` from the parameter vector.
+pub fn ground_point(model: &Model, x: &DVector<f64>, i: usize) -> Vector3<f64> {
+    x.fixed_rows::<3>(model.layout.ground(i)).into()
+}
+
+/// Gripper point `k` (gripper frame) from the parameter vector.
+pub fn gripper_point(model: &Model, x: &DVector<f64>, k: usize) -> Vector3<f64> {
+    x.fixed_rows::<3>(model.layout.gripper(k)).into()
+}
+
+/// Nozzle-to-wire-end distances `|B_i − M_0n(q)·G_i|` of every sensor, m.
+pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+    let tool = tool_frame(model, x, q);
+    model
+        .rig
+        .sensors
+        .iter()
+        .map(|s| {
+            let p = tool.point(&gripper_point(model, x, s.gripper));
+            (ground_point(model, x, s.ground) - p).norm()
+        })
+        .collect()
+}
+
+/// Wire readings `r_i = distance_i − L0_i + dl_i`, m.
+pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+    let mut r = distances(model, x, q);
+    for (i, ri) in r.iter_mut().enumerate() {
+        *ri += x[model.layout.dl(i)] - model.l0[i];
+    }
+    r
+}
+
+/// Readings at one pose and their Jacobian with respect to every parameter.
+///
+/// Writes `n_sensors` readings into `r` and the matching rows of `jac`
+/// (columns in parameter order), starting at row `row`.
+pub fn reading_rows(
+    model: &Model,
+    x: &DVector<f64>,
+    q: &[f64; JOINTS],
+    r: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    row: usize,
+) {
+    let c = chain(model, x, q);
+    let layout = &model.layout;
+    for (i, s) in model.rig.sensors.iter().enumerate() {
+        let g = gripper_point(model, x, s.gripper);
+        let p = c.tool.point(&g);
+        let d = ground_point(model, x, s.ground) - p;
+        let len = d.norm();
+        let u = d / len;
+        r[i] = len - model.l0[i] + x[layout.dl(i)];
+        let ri = row + i;
+        // dr = u·(dB − dp); for a twist, u·(w×p + v) = w·(p×u) + u·v.
+        let pxu = p.cross(&u);
+        for (k, t) in c.params.iter().enumerate() {
+            jac[(ri, k)] = -(t.w.dot(&pxu) + t.v.dot(&u));
+        }
+        let gb = layout.ground(s.ground);
+        let gg = layout.gripper(s.gripper);
+        let ru = c.tool.r.transpose() * u;
+        for a in 0..3 {
+            jac[(ri, gb + a)] = u[a];
+            jac[(ri, gg + a)] = -ru[a];
+        }
+        jac[(ri, layout.dl(i))] = 1.0;
+    }
+}
+
+/// Readings at one pose and their Jacobian (`n_sensors × n_params`).
+pub fn reading_jacobian(
+    model: &Model,
+    x: &DVector<f64>,
+    q: &[f64; JOINTS],
+) -> (Vec<f64>, DMatrix<f64>) {
+    let n = model.n_sensors();
+    let mut r = vec![0.0; n];
+    let mut jac = DMatrix::zeros(n, model.n_params());
+    reading_rows(model, x, q, &mut r, &mut jac, 0);
+    (r, jac)
+}
+
+/// Readings over a pose set and their stacked Jacobian (`poses·sensors × params`).
+pub fn stacked_jacobian(
+    model: &Model,
+    x: &DVector<f64>,
+    poses: &[[f64; JOINTS]],
+) -> (DVector<f64>, DMatrix<f64>) {
+    let n = model.n_sensors();
+    let mut r = DVector::zeros(poses.len() * n);
+    let mut jac = DMatrix::zeros(poses.len() * n, model.n_params());
+    for (k, q) in poses.iter().enumerate() {
+        reading_rows(
+            model,
+            x,
+            q,
+            &mut r.as_mut_slice()[k * n..(k + 1) * n],
+            &mut jac,
+            k * n,
+        );
+    }
+    (r, jac)
+}
+
+/// Readings' Jacobian with respect to the joint angles (`n_sensors × 6`).
+pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+    let c = chain(model, x, q);
+    let mut jac = DMatrix::zeros(model.n_sensors(), JOINTS);
+    for (i, s) in model.rig.sensors.iter().enumerate() {
+        let p = c.tool.point(&gripper_point(model, x, s.gripper));
+        let u = (ground_point(model, x, s.ground) - p).normalize();
+        for (j, t) in c.joints.iter().enumerate() {
+            jac[(i, j)] = -t.at(&p).dot(&u);
+        }
+    }
+    jac
+}
+
+/// Jacobian of the gripper pose with respect to the robot parameters (6 × 30).
+///
+/// Rows 0..3: velocity of the gripper frame origin; rows 3..6: angular
+/// velocity, both in the world frame (a perturbation `δR = exp([ω])·R`).
+pub fn pose_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+    let c = chain(model, x, q);
+    twists_to_pose(&c.params, &c.tool.p)
+}
+
+/// Jacobian of the gripper pose with respect to the joint angles (6 × 6), as [`pose_jacobian`].
+pub fn pose_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+    let c = chain(model, x, q);
+    twists_to_pose(&c.joints, &c.tool.p)
+}
+
+fn twists_to_pose(twists: &[Twist], origin: &Vector3<f64>) -> DMatrix<f64> {
+    let mut jac = DMatrix::zeros(6, twists.len());
+    for (k, t) in twists.iter().enumerate() {
+        let v = t.at(origin);
+        for a in 0..3 {
+            jac[(a, k)] = v[a];
+            jac[(a + 3, k)] = t.w[a];
+        }
+    }
+    jac
+}

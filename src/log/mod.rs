@@ -1,0 +1,13 @@
+//! The log: MCAP messages, the writer, the reader, stationary windows and
+//! the CSV import of a real rig's data.
+
+pub mod import;
+pub mod messages;
+pub mod reader;
+pub mod windows;
+pub mod writer;
+
+pub use messages::*;
+pub use reader::*;
+pub use windows::*;
+pub use writer::*;

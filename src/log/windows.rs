@@ -1,0 +1,179 @@
+//! Stationary windows: the dwells of a log found from its joint motion, each
+//! averaged into one pose of identification data.
+
+use crate::error::{Error, Result};
+use crate::identify::Data;
+use crate::log::MarkerEvent;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
+use serde::Serialize;
+use std::ops::Range;
+use std::path::Path;
+
+use super::reader::*;
+
+/// How stationary windows are told apart from motion.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct WindowOptions {
+    /// A window's samples stay within this of its first sample on every joint, rad.
+    pub joint_tolerance: f64,
+    /// Shortest window kept, s.
+    pub min_duration: f64,
+    /// Fewest samples in a window kept.
+    pub min_samples: usize,
+}
+
+impl Default for WindowOptions {
+    fn default() -> Self {
+        // A minimum-jerk move changes some joint by far more than 1e-7 rad
+        // between two 100 Hz samples, even in its first and last; a motor
+        // encoder at rest repeats its value.
+        WindowOptions {
+            joint_tolerance: 1e-7,
+            min_duration: 0.05,
+            min_samples: 3,
+        }
+    }
+}
+
+/// The stationary windows of `samples`: maximal runs whose joint angles stay
+/// within `opts.joint_tolerance` of the run's first sample, long enough to keep.
+pub fn stationary_windows(samples: &[LogSample], opts: &WindowOptions) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    let keep = |r: Range<usize>, out: &mut Vec<Range<usize>>| {
+        if r.len() >= opts.min_samples.max(1) {
+            let dt = (samples[r.end - 1].t_ns - samples[r.start].t_ns) as f64 * 1e-9;
+            if dt >= opts.min_duration {
+                out.push(r);
+            }
+        }
+    };
+    for i in 1..=samples.len() {
+        let moved = i == samples.len()
+            || (0..JOINTS)
+                .any(|j| (samples[i].q[j] - samples[start].q[j]).abs() > opts.joint_tolerance);
+        if moved {
+            keep(start..i, &mut out);
+            start = i;
+        }
+    }
+    out
+}
+
+/// Mean about the last value: a run of equal values averages to that value, to the bit.
+fn mean(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let Some(anchor) = values.clone().last() else {
+        return f64::NAN;
+    };
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + (v - anchor), n + 1));
+    anchor + sum / n as f64
+}
+
+/// One stationary window and what it gave.
+#[derive(Debug, Clone, Serialize)]
+pub struct Window {
+    /// First sample's time, s.
+    pub start_s: f64,
+    /// Last sample's time, s.
+    pub end_s: f64,
+    /// Samples averaged (the window's inner samples, its two edge samples left out).
+    pub samples: usize,
+}
+
+/// A log turned into identification data.
+#[derive(Debug, Clone)]
+pub struct Replay {
+    /// What was read.
+    pub log: Log,
+    /// The windows used, one per pose.
+    pub windows: Vec<Window>,
+    /// Mean joint angles of each window, rad.
+    pub poses: Vec<Pose>,
+    /// Mean readings of each window, pose-major, m.
+    pub readings: Vec<f64>,
+    /// The log's warnings followed by the windowing's.
+    pub warnings: Vec<String>,
+}
+
+impl Replay {
+    /// The identification data.
+    pub fn data(&self) -> Data<'_> {
+        Data {
+            poses: &self.poses,
+            readings: &self.readings,
+        }
+    }
+}
+
+/// Finds the stationary windows of `log` and averages each into a pose: the
+/// mean joint angles and readings of the window's samples, its first and last
+/// left out.
+///
+/// Markers, where a logger wrote them, are used only to leave out the dwells
+/// it marked as not measurable (e.g. a wire touching a link).
+pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
+    let mut warnings = log.warnings.clone();
+    let mut excluded: Vec<(f64, f64, usize, String)> = Vec::new();
+    for m in &log.markers {
+        if m.event == MarkerEvent::DwellEnd && m.measured == Some(false) {
+            let start = log
+                .markers
+                .iter()
+                .find(|s| s.event == MarkerEvent::DwellStart && s.pose == m.pose)
+                .map_or(m.t_s, |s| s.t_s);
+            excluded.push((start, m.t_s, m.pose, m.reasons.join("; ")));
+        }
+    }
+    let (mut out_w, mut poses, mut readings) = (Vec::new(), Vec::new(), Vec::new());
+    for r in stationary_windows(&log.samples, opts) {
+        let w = &log.samples[r.clone()];
+        let (t0, t1) = (w[0].t_ns as f64 * 1e-9, w[w.len() - 1].t_ns as f64 * 1e-9);
+        // A marker's time and a sample's may differ by rounding to the ns.
+        if let Some((_, _, pose, why)) = excluded
+            .iter()
+            .find(|(a, b, _, _)| *a <= t1 + 1e-9 && *b >= t0 - 1e-9)
+        {
+            warnings.push(format!(
+                "skipped the window {t0:.3}–{t1:.3} s: the logger marked pose {pose} as not measured ({why})"
+            ));
+            continue;
+        }
+        // The edge samples may straddle the arrival and the departure; the
+        // inner ones are the dwell itself (a kept window has three or more).
+        let w = if w.len() >= 3 { &w[1..w.len() - 1] } else { w };
+        poses.push(std::array::from_fn(|j| mean(w.iter().map(|s| s.q[j]))));
+        for i in 0..log.model.n_sensors() {
+            readings.push(mean(w.iter().map(|s| s.readings[i])));
+        }
+        out_w.push(Window {
+            start_s: t0,
+            end_s: t1,
+            samples: w.len(),
+        });
+    }
+    let ends = log
+        .markers
+        .iter()
+        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
+        .count();
+    if !log.markers.is_empty() && ends != out_w.len() {
+        warnings.push(format!(
+            "found {} stationary windows from joint motion, but the logger marked {ends} measured dwells",
+            out_w.len()
+        ));
+    }
+    Replay {
+        log,
+        windows: out_w,
+        poses,
+        readings,
+        warnings,
+    }
+}
+
+/// Reads `path` and turns it into identification data.
+pub fn replay_file(path: &Path, opts: &WindowOptions) -> Result<Replay> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    Ok(windows(read_log(&bytes, path)?, opts))
+}

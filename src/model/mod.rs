@@ -1,0 +1,222 @@
+//! The calibration model: nominal robot + nominal rig, and the named parameter vector.
+//!
+//! Parameter order (SI units): robot `a1 b1 alpha1 beta1 … a6 b6 alpha6 beta6
+//! a7 b7 c7 alpha7 beta7 gamma7` (errors, zero at nominal), then the ground
+//! points `B1.x B1.y B1.z …` and gripper points `G1.x …` (absolute coordinates),
+//! then the zero-setting errors `dl1 …`.
+
+pub mod assets;
+pub mod frame;
+pub mod poses;
+pub mod rig;
+pub mod robot;
+
+use crate::model::frame::Frame;
+use crate::model::rig::Rig;
+use crate::model::robot::{JOINTS, Robot};
+use nalgebra::DVector;
+
+/// Number of robot parameters: `6 + 4R` for six revolute joints.
+pub const ROBOT_PARAMS: usize = 6 + 4 * JOINTS;
+
+/// What a parameter is, for units, scaling and perturbation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParamKind {
+    /// A robot translation error (`a_j`, `b_j`, `c_7`), m.
+    RobotTranslation,
+    /// A robot rotation error (`alpha_j`, `beta_j`, `gamma_7`), rad.
+    RobotRotation,
+    /// A ground-point coordinate, m.
+    Ground,
+    /// A gripper-point coordinate, m.
+    Gripper,
+    /// A sensor zero-setting error, m.
+    ZeroOffset,
+}
+
+impl ParamKind {
+    /// True for angles (radians), false for lengths (metres).
+    pub fn is_angle(self) -> bool {
+        self == ParamKind::RobotRotation
+    }
+}
+
+/// Where each parameter sits in the vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParamLayout {
+    /// Number of ground points.
+    pub n_ground: usize,
+    /// Number of gripper points.
+    pub n_gripper: usize,
+    /// Number of sensors.
+    pub n_sensors: usize,
+}
+
+impl ParamLayout {
+    /// Total number of parameters.
+    pub fn len(&self) -> usize {
+        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + self.n_sensors
+    }
+
+    /// Always false: there are at least the robot parameters.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Index of `a_j` for joint `j` (0-based); `alpha_j` is `+2`.
+    pub fn joint(j: usize) -> usize {
+        4 * j
+    }
+
+    /// Index of `a7` (the gripper block `a7 b7 c7 alpha7 beta7 gamma7`).
+    pub const GRIPPER_FRAME: usize = 4 * JOINTS;
+
+    /// Index of ground point `i`'s x coordinate.
+    pub fn ground(&self, i: usize) -> usize {
+        ROBOT_PARAMS + 3 * i
+    }
+
+    /// Index of gripper point `k`'s x coordinate.
+    pub fn gripper(&self, k: usize) -> usize {
+        ROBOT_PARAMS + 3 * self.n_ground + 3 * k
+    }
+
+    /// Index of sensor `i`'s zero-setting error.
+    pub fn dl(&self, i: usize) -> usize {
+        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + i
+    }
+
+    /// The kind of parameter `idx`.
+    pub fn kind(&self, idx: usize) -> ParamKind {
+        if idx < ROBOT_PARAMS {
+            let angle = if idx < ParamLayout::GRIPPER_FRAME {
+                idx % 4 >= 2
+            } else {
+                idx - ParamLayout::GRIPPER_FRAME >= 3
+            };
+            if angle {
+                ParamKind::RobotRotation
+            } else {
+                ParamKind::RobotTranslation
+            }
+        } else if idx < self.gripper(0) {
+            ParamKind::Ground
+        } else if idx < self.dl(0) {
+            ParamKind::Gripper
+        } else {
+            ParamKind::ZeroOffset
+        }
+    }
+}
+
+/// A nominal robot and rig, ready for kinematics (Pinocchio's `Model`: constant).
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The nominal robot.
+    pub robot: Robot,
+    /// The nominal rig.
+    pub rig: Rig,
+    /// Parameter layout for this robot and rig.
+    pub layout: ParamLayout,
+    /// Nominal nozzle-to-wire-end distance of each sensor at the home pose, m.
+    /// Readings are `distance − l0 + dl`: the encoder is zeroed at home.
+    pub l0: Vec<f64>,
+    names: Vec<String>,
+}
+
+impl Model {
+    /// Builds the model and its zeroing lengths from nominal assets.
+    pub fn new(robot: Robot, rig: Rig) -> Model {
+        let layout = ParamLayout {
+            n_ground: rig.ground.len(),
+            n_gripper: rig.gripper.len(),
+            n_sensors: rig.sensors.len(),
+        };
+        let names = param_names(&rig);
+        let mut model = Model {
+            robot,
+            rig,
+            layout,
+            l0: Vec::new(),
+            names,
+        };
+        // The nominal forward kinematics, without the error parameters (all zero
+        // at nominal), so the model needs nothing of `kinematics`.
+        let tool = model.robot.nominal_tool(&model.rig.home);
+        model.l0 = model
+            .rig
+            .sensors
+            .iter()
+            .map(|s| {
+                (model.rig.ground[s.ground].xyz - tool.point(&model.rig.gripper[s.gripper].xyz))
+                    .norm()
+            })
+            .collect();
+        model
+    }
+
+    /// The parameter names, in vector order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Index of a parameter by name.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// Number of parameters.
+    pub fn n_params(&self) -> usize {
+        self.layout.len()
+    }
+
+    /// Number of sensors.
+    pub fn n_sensors(&self) -> usize {
+        self.layout.n_sensors
+    }
+
+    /// The nominal parameter vector: zero robot errors, nominal points, zero offsets.
+    pub fn nominal_params(&self) -> DVector<f64> {
+        let mut x = DVector::zeros(self.layout.len());
+        for (i, p) in self.rig.ground.iter().enumerate() {
+            x.fixed_rows_mut::<3>(self.layout.ground(i))
+                .copy_from(&p.xyz);
+        }
+        for (k, p) in self.rig.gripper.iter().enumerate() {
+            x.fixed_rows_mut::<3>(self.layout.gripper(k))
+                .copy_from(&p.xyz);
+        }
+        x
+    }
+
+    /// The nominal transform `N_j` (0..6 are the joints, 6 is `N_7`).
+    pub fn origin(&self, j: usize) -> &Frame {
+        if j < JOINTS {
+            &self.robot.joints[j].origin
+        } else {
+            &self.robot.gripper
+        }
+    }
+}
+
+fn param_names(rig: &Rig) -> Vec<String> {
+    let mut names = Vec::new();
+    for j in 1..=JOINTS {
+        for p in ["a", "b", "alpha", "beta"] {
+            names.push(format!("{p}{j}"));
+        }
+    }
+    for p in ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"] {
+        names.push(p.to_string());
+    }
+    for p in rig.ground.iter().chain(rig.gripper.iter()) {
+        for c in ["x", "y", "z"] {
+            names.push(format!("{}.{c}", p.name));
+        }
+    }
+    for i in 1..=rig.sensors.len() {
+        names.push(format!("dl{i}"));
+    }
+    names
+}

@@ -1,0 +1,16 @@
+//! Pose sets: joint configurations at which the rig takes readings.
+
+use crate::model::robot::JOINTS;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// A joint configuration, radians.
+pub type Pose = [f64; JOINTS];
+
+/// `n` poses drawn uniformly in the joint box `ranges` (radians). Same seed, same poses.
+pub fn uniform(ranges: &[(f64, f64); JOINTS], n: usize, seed: u64) -> Vec<Pose> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| std::array::from_fn(|j| rng.random_range(ranges[j].0..=ranges[j].1)))
+        .collect()
+}

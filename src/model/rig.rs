@@ -1,0 +1,411 @@
+//! The nominal wire-sensor rig: nozzle holes on the ground, wire ends on the
+//! gripper, which sensor joins which, and each sensor's range.
+
+use crate::error::{Error, Result};
+use crate::model::assets::{self, Shape, Source};
+use crate::model::robot::JOINTS;
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+/// How the sensors are arranged (paper §III.C).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// One gripper point per sensor, ground points on a portal.
+    Portal,
+    /// Six sensors on three gripper points, in pairs (Fassi–Legnani isotropic hexapod).
+    Isotropic,
+}
+
+/// A named point, metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Name (`B1`, `G1`, …).
+    pub name: String,
+    /// Coordinates: ground points in the world (robot base) frame, gripper points in the gripper frame.
+    pub xyz: Vector3<f64>,
+}
+
+/// One draw-wire sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensor {
+    /// Name (`S1`, …).
+    pub name: String,
+    /// Index of its nozzle hole among the ground points.
+    pub ground: usize,
+    /// Index of its wire end among the gripper points.
+    pub gripper: usize,
+    /// Usable wire extension `[min, max]` from nozzle to wire end, metres.
+    pub range: (f64, f64),
+}
+
+/// A nominal rig.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    /// Name from the asset.
+    pub name: String,
+    /// Free text from the asset.
+    pub description: String,
+    /// Layout family.
+    pub layout: Layout,
+    /// The pose at which the encoders are zeroed, radians.
+    pub home: [f64; JOINTS],
+    /// Joint sub-ranges in which the rig's wires can be used, radians (pose grids are drawn here).
+    pub workspace: [(f64, f64); JOINTS],
+    /// Nozzle holes, world frame.
+    pub ground: Vec<Point>,
+    /// Wire ends, gripper frame.
+    pub gripper: Vec<Point>,
+    /// Sensors.
+    pub sensors: Vec<Sensor>,
+    /// Fixed support-structure shapes, world frame.
+    pub structure: Vec<Shape>,
+    /// The draw-wire sensors' hardware figures (shared by every sensor of the rig).
+    pub hardware: SensorHardware,
+}
+
+/// Hardware figures of the draw-wire sensors: drum, encoder, spring, wire, nozzle guide.
+///
+/// Defaults are typical of commercial draw-wire sensors with an incremental
+/// encoder (datasheet figures: 2–8 N retraction force, 0.01–0.35 % FS
+/// linearity) and the paper's measured 0.1 mm repeatability (§III.B).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorHardware {
+    /// Drum radius, m (the wire paid out per radian of drum rotation).
+    pub drum_radius: f64,
+    /// Encoder counts per drum revolution (after quadrature decoding).
+    pub counts_per_rev: u32,
+    /// Wire tension with the wire fully retracted, N.
+    pub tension_at_zero: f64,
+    /// Spring rate of the retraction spring, N per metre of wire paid out.
+    pub spring_rate: f64,
+    /// Axial stiffness EA of the wire, N.
+    pub wire_ea: f64,
+    /// Drum non-linearity: largest deviation from linear as a fraction of full scale
+    /// (cubic for the first sensor, quadratic for the others, as the paper measured).
+    /// The default 0.3 % sits at the low-cost end of datasheets, where the
+    /// paper's sensors needed compensation and a 650 mm characterisation
+    /// stroke tells the cubic from a quadratic.
+    pub nonlinearity: f64,
+    /// Repeatability, one standard deviation, m.
+    pub repeatability: f64,
+    /// Radius of the nozzle's rounded lip the wire wraps around, m.
+    pub lip_radius: f64,
+    /// Largest exit angle from the nozzle axis the guide accepts, degrees.
+    pub guide_limit_deg: f64,
+    /// Zero-setting error at the home pose, one standard deviation, m.
+    pub zero_setting_sigma: f64,
+    /// Hysteresis: width of the play between the wire and the drum (friction
+    /// at the guide and the drum), m. The reading lags the payout by half of
+    /// it in the direction the wire last moved.
+    pub hysteresis: f64,
+}
+
+impl Default for SensorHardware {
+    fn default() -> Self {
+        SensorHardware {
+            drum_radius: 0.025,
+            counts_per_rev: 4096,
+            tension_at_zero: 2.0,
+            spring_rate: 3.0,
+            wire_ea: 1.5e4,
+            nonlinearity: 3e-3,
+            repeatability: 1e-4,
+            lip_radius: 2e-3,
+            guide_limit_deg: 60.0,
+            zero_setting_sigma: 1e-3,
+            hysteresis: 3e-5,
+        }
+    }
+}
+
+impl SensorHardware {
+    /// Length of wire per encoder count, m.
+    pub fn resolution(&self) -> f64 {
+        std::f64::consts::TAU * self.drum_radius / f64::from(self.counts_per_rev)
+    }
+
+    /// Checks every figure, naming `key.field` in `path` when one is out of range.
+    pub fn validate(&self, path: &std::path::Path, key: &str) -> Result<()> {
+        let figures = [
+            ("drum_radius", self.drum_radius, true),
+            ("tension_at_zero", self.tension_at_zero, true),
+            ("spring_rate", self.spring_rate, false),
+            ("wire_ea", self.wire_ea, true),
+            ("nonlinearity", self.nonlinearity, false),
+            ("repeatability", self.repeatability, false),
+            ("lip_radius", self.lip_radius, false),
+            ("guide_limit_deg", self.guide_limit_deg, true),
+            ("zero_setting_sigma", self.zero_setting_sigma, false),
+            ("hysteresis", self.hysteresis, false),
+        ];
+        for (name, v, strictly) in figures {
+            let place = format!("{key}.{name}");
+            assets::finite(path, &place, &[v])?;
+            if v < 0.0 || (strictly && v == 0.0) {
+                let want = if strictly { "positive" } else { "non-negative" };
+                return Err(Error::at(
+                    path,
+                    place,
+                    format!("expected a {want} number, found {v}"),
+                ));
+            }
+        }
+        if self.counts_per_rev == 0 {
+            return Err(Error::at(
+                path,
+                format!("{key}.counts_per_rev"),
+                "expected a positive number of counts per revolution, found 0",
+            ));
+        }
+        if self.guide_limit_deg >= 90.0 {
+            return Err(Error::at(
+                path,
+                format!("{key}.guide_limit_deg"),
+                format!(
+                    "expected an exit-angle limit below 90 degrees, found {}",
+                    self.guide_limit_deg
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRig {
+    name: String,
+    #[serde(default)]
+    description: String,
+    layout: Layout,
+    home_deg: [f64; JOINTS],
+    workspace: RawWorkspace,
+    ground: Vec<RawPoint>,
+    gripper: Vec<RawPoint>,
+    sensor: Vec<RawSensor>,
+    #[serde(default)]
+    structure: Vec<Shape>,
+    #[serde(default)]
+    sensor_hardware: SensorHardware,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorkspace {
+    min_deg: [f64; JOINTS],
+    max_deg: [f64; JOINTS],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPoint {
+    name: String,
+    xyz: [f64; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensor {
+    name: String,
+    ground: String,
+    gripper: String,
+    range: [f64; 2],
+}
+
+fn points(src: &Source, key: &str, raw: &[RawPoint]) -> Result<Vec<Point>> {
+    let mut out: Vec<Point> = Vec::with_capacity(raw.len());
+    for (i, p) in raw.iter().enumerate() {
+        assets::finite(&src.path, &format!("{key}[{i}].xyz"), &p.xyz)?;
+        if out.iter().any(|q| q.name == p.name) {
+            return Err(Error::at(
+                &src.path,
+                format!("{key}[{i}].name"),
+                format!("expected unique point names, found `{}` twice", p.name),
+            ));
+        }
+        out.push(Point {
+            name: p.name.clone(),
+            xyz: Vector3::from(p.xyz),
+        });
+    }
+    Ok(out)
+}
+
+impl Rig {
+    /// Loads a built-in rig by name, or a rig TOML file by path.
+    pub fn load(name_or_path: &str) -> Result<Rig> {
+        let src = assets::source(name_or_path, assets::BUILTIN_RIGS, "rigs")?;
+        Rig::parse(&src)
+    }
+
+    /// Parses and validates a rig asset.
+    pub fn parse(src: &Source) -> Result<Rig> {
+        Rig::parse_raw(src).map_err(|e| assets::with_location(e, &src.text))
+    }
+
+    fn parse_raw(src: &Source) -> Result<Rig> {
+        let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
+        let path = &src.path;
+        assets::finite(path, "home_deg", &raw.home_deg)?;
+        let mut workspace = [(0.0, 0.0); JOINTS];
+        for (j, w) in workspace.iter_mut().enumerate() {
+            let (lo, hi) = (raw.workspace.min_deg[j], raw.workspace.max_deg[j]);
+            assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
+            *w = (lo.to_radians(), hi.to_radians());
+        }
+        let ground = points(src, "ground", &raw.ground)?;
+        let gripper = points(src, "gripper", &raw.gripper)?;
+        if raw.sensor.is_empty() {
+            return Err(Error::at(
+                path,
+                "sensor",
+                "expected at least one [[sensor]]",
+            ));
+        }
+        let mut sensors: Vec<Sensor> = Vec::with_capacity(raw.sensor.len());
+        for (i, s) in raw.sensor.iter().enumerate() {
+            let key = format!("sensor[{i}]");
+            let find = |pts: &[Point], name: &str, field: &str| {
+                pts.iter().position(|p| p.name == name).ok_or_else(|| {
+                    let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
+                    Error::at(
+                        path,
+                        format!("{key}.{field}"),
+                        format!(
+                            "expected the name of a [[{field}]] point ({}), found `{name}`",
+                            names.join(", ")
+                        ),
+                    )
+                })
+            };
+            let g = find(&ground, &s.ground, "ground")?;
+            let k = find(&gripper, &s.gripper, "gripper")?;
+            let [lo, hi] = s.range;
+            assets::interval(path, &format!("{key}.range"), lo, hi)?;
+            if lo < 0.0 {
+                return Err(Error::at(
+                    path,
+                    format!("{key}.range"),
+                    format!("expected a non-negative wire extension, found {lo}"),
+                ));
+            }
+            if sensors.iter().any(|t| t.name == s.name) {
+                return Err(Error::at(
+                    path,
+                    format!("{key}.name"),
+                    format!("expected unique sensor names, found `{}` twice", s.name),
+                ));
+            }
+            if let Some(t) = sensors.iter().find(|t| t.ground == g && t.gripper == k) {
+                return Err(Error::at(
+                    path,
+                    key.clone(),
+                    format!(
+                        "sensor `{}` joins the same two points as `{}`: expected distinct wires",
+                        s.name, t.name
+                    ),
+                ));
+            }
+            sensors.push(Sensor {
+                name: s.name.clone(),
+                ground: g,
+                gripper: k,
+                range: (lo, hi),
+            });
+        }
+        let rig = Rig {
+            name: raw.name,
+            description: raw.description,
+            layout: raw.layout,
+            home: raw.home_deg.map(f64::to_radians),
+            workspace,
+            ground,
+            gripper,
+            sensors,
+            structure: raw.structure,
+            hardware: raw.sensor_hardware,
+        };
+        rig.hardware.validate(path, "sensor_hardware")?;
+        for (s, shape) in rig.structure.iter().enumerate() {
+            shape.validate(path, &format!("structure[{s}]"))?;
+        }
+        rig.check_pairing().map_err(|e| e.in_file(path))?;
+        Ok(rig)
+    }
+
+    /// Checks that every point is used and that the pairing fits the layout.
+    fn check_pairing(&self) -> Result<()> {
+        for (i, p) in self.ground.iter().enumerate() {
+            if !self.sensors.iter().any(|s| s.ground == i) {
+                return Err(Error {
+                    file: None,
+                    place: Some(format!("ground[{i}]")),
+                    message: format!("point `{}` is joined by no sensor", p.name),
+                });
+            }
+        }
+        for (k, p) in self.gripper.iter().enumerate() {
+            let n = self.sensors.iter().filter(|s| s.gripper == k).count();
+            let ok = match self.layout {
+                Layout::Portal => n == 1,
+                Layout::Isotropic => n == 2,
+            };
+            if !ok {
+                let want = match self.layout {
+                    Layout::Portal => "exactly one sensor per gripper point (portal layout)",
+                    Layout::Isotropic => "exactly two sensors per gripper point (isotropic layout)",
+                };
+                return Err(Error {
+                    file: None,
+                    place: Some(format!("gripper[{k}]")),
+                    message: format!(
+                        "point `{}` is joined by {n} sensors; expected {want}",
+                        p.name
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The rig restricted to its first `n` sensors and the points they use.
+    pub fn with_sensors(&self, n: usize) -> Result<Rig> {
+        if n == 0 || n > self.sensors.len() {
+            return Err(Error::msg(format!(
+                "rig `{}` has {} sensors; expected a sensor count in 1..={}",
+                self.name,
+                self.sensors.len(),
+                self.sensors.len()
+            )));
+        }
+        let kept = &self.sensors[..n];
+        let mut ground_map = vec![None; self.ground.len()];
+        let mut gripper_map = vec![None; self.gripper.len()];
+        let mut ground = Vec::new();
+        let mut gripper = Vec::new();
+        let mut sensors = Vec::new();
+        for s in kept {
+            let g = *ground_map[s.ground].get_or_insert_with(|| {
+                ground.push(self.ground[s.ground].clone());
+                ground.len() - 1
+            });
+            let k = *gripper_map[s.gripper].get_or_insert_with(|| {
+                gripper.push(self.gripper[s.gripper].clone());
+                gripper.len() - 1
+            });
+            sensors.push(Sensor {
+                ground: g,
+                gripper: k,
+                ..s.clone()
+            });
+        }
+        Ok(Rig {
+            ground,
+            gripper,
+            sensors,
+            ..self.clone()
+        })
+    }
+}

@@ -1,0 +1,209 @@
+//! The nominal robot: joint frames `N_j`, joint ranges, link inertia and shapes.
+
+use crate::error::{Error, Result};
+use crate::model::assets::{self, Shape, Source};
+use crate::model::frame::Frame;
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+/// Number of revolute joints wirecal models.
+pub const JOINTS: usize = 6;
+
+/// A nominal 6R robot (paper §II, "second option").
+#[derive(Debug, Clone)]
+pub struct Robot {
+    /// Name from the asset.
+    pub name: String,
+    /// Free text from the asset (where the numbers come from).
+    pub description: String,
+    /// The six joints, base to wrist.
+    pub joints: Vec<Joint>,
+    /// `N_7`: nominal transform from the last joint frame to the gripper frame.
+    pub gripper: Frame,
+    /// Collision shapes of the fixed base, in the world frame.
+    pub base_shapes: Vec<Shape>,
+}
+
+/// One revolute joint and the link it moves.
+#[derive(Debug, Clone)]
+pub struct Joint {
+    /// Name (`q1` …).
+    pub name: String,
+    /// `N_j`: nominal transform from the previous link to a frame whose z is this joint's axis.
+    pub origin: Frame,
+    /// Joint range `[min, max]`, radians.
+    pub range: (f64, f64),
+    /// Mass properties and shapes of the link this joint moves.
+    pub link: Link,
+}
+
+/// Mass properties and collision shapes of a link, in its joint frame.
+#[derive(Debug, Clone)]
+pub struct Link {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass, m.
+    pub com: Vector3<f64>,
+    /// Principal moments of inertia about the centre of mass, along the frame axes, kg·m².
+    pub inertia: Vector3<f64>,
+    /// Collision shapes.
+    pub shapes: Vec<Shape>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    name: String,
+    #[serde(default)]
+    description: String,
+    joint: Vec<RawJoint>,
+    gripper: RawGripper,
+    #[serde(default)]
+    base: Option<RawBase>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOrigin {
+    xyz: [f64; 3],
+    rpy_deg: [f64; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJoint {
+    name: String,
+    origin: RawOrigin,
+    range_deg: [f64; 2],
+    link: RawLink,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    mass: f64,
+    com: [f64; 3],
+    inertia: [f64; 3],
+    #[serde(default)]
+    shapes: Vec<Shape>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGripper {
+    origin: RawOrigin,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBase {
+    #[serde(default)]
+    shapes: Vec<Shape>,
+}
+
+impl RawOrigin {
+    fn frame(&self, src: &Source, key: &str) -> Result<Frame> {
+        assets::finite(&src.path, &format!("{key}.xyz"), &self.xyz)?;
+        assets::finite(&src.path, &format!("{key}.rpy_deg"), &self.rpy_deg)?;
+        Ok(Frame::from_xyz_rpy(
+            self.xyz,
+            self.rpy_deg.map(f64::to_radians),
+        ))
+    }
+}
+
+impl Robot {
+    /// The nominal gripper frame `Π_j [N_j·Rz(q_j)]·N_7` (every error parameter zero).
+    pub fn nominal_tool(&self, q: &[f64; JOINTS]) -> Frame {
+        let mut f = Frame::identity();
+        for (joint, qj) in self.joints.iter().zip(q) {
+            f = f.mul(&joint.origin).rotate_z(*qj);
+        }
+        f.mul(&self.gripper)
+    }
+
+    /// Loads a built-in robot by name, or a robot TOML file by path.
+    pub fn load(name_or_path: &str) -> Result<Robot> {
+        let src = assets::source(name_or_path, assets::BUILTIN_ROBOTS, "robots")?;
+        Robot::parse(&src)
+    }
+
+    /// Parses and validates a robot asset.
+    pub fn parse(src: &Source) -> Result<Robot> {
+        Robot::parse_raw(src).map_err(|e| assets::with_location(e, &src.text))
+    }
+
+    fn parse_raw(src: &Source) -> Result<Robot> {
+        let raw: RawRobot = assets::parse_toml(&src.path, &src.text)?;
+        if raw.joint.len() != JOINTS {
+            return Err(Error::at(
+                &src.path,
+                "joint",
+                format!(
+                    "expected {JOINTS} [[joint]] tables (a 6R arm), found {}",
+                    raw.joint.len()
+                ),
+            ));
+        }
+        let mut joints = Vec::with_capacity(JOINTS);
+        for (j, rj) in raw.joint.iter().enumerate() {
+            let key = format!("joint[{j}]");
+            let origin = rj.origin.frame(src, &format!("{key}.origin"))?;
+            let [lo, hi] = rj.range_deg;
+            assets::interval(&src.path, &format!("{key}.range_deg"), lo, hi)?;
+            let l = &rj.link;
+            assets::finite(&src.path, &format!("{key}.link.mass"), &[l.mass])?;
+            assets::finite(&src.path, &format!("{key}.link.com"), &l.com)?;
+            assets::finite(&src.path, &format!("{key}.link.inertia"), &l.inertia)?;
+            if l.mass <= 0.0 {
+                return Err(Error::at(
+                    &src.path,
+                    format!("{key}.link.mass"),
+                    format!("expected a positive mass in kg, found {}", l.mass),
+                ));
+            }
+            let [ix, iy, iz] = l.inertia;
+            if ix <= 0.0 || iy <= 0.0 || iz <= 0.0 || ix + iy < iz || iy + iz < ix || iz + ix < iy {
+                return Err(Error::at(
+                    &src.path,
+                    format!("{key}.link.inertia"),
+                    format!(
+                        "expected positive principal moments obeying the triangle inequality, found {:?}",
+                        l.inertia
+                    ),
+                ));
+            }
+            for (s, shape) in l.shapes.iter().enumerate() {
+                shape.validate(&src.path, &format!("{key}.link.shapes[{s}]"))?;
+            }
+            joints.push(Joint {
+                name: rj.name.clone(),
+                origin,
+                range: (lo.to_radians(), hi.to_radians()),
+                link: Link {
+                    mass: l.mass,
+                    com: Vector3::from(l.com),
+                    inertia: Vector3::from(l.inertia),
+                    shapes: l.shapes.clone(),
+                },
+            });
+        }
+        let gripper = raw.gripper.origin.frame(src, "gripper.origin")?;
+        let base_shapes = raw.base.map(|b| b.shapes).unwrap_or_default();
+        for (s, shape) in base_shapes.iter().enumerate() {
+            shape.validate(&src.path, &format!("base.shapes[{s}]"))?;
+        }
+        Ok(Robot {
+            name: raw.name,
+            description: raw.description,
+            joints,
+            gripper,
+            base_shapes,
+        })
+    }
+
+    /// Joint ranges, radians.
+    pub fn ranges(&self) -> [(f64, f64); JOINTS] {
+        std::array::from_fn(|j| self.joints[j].range)
+    }
+}

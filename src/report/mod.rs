@@ -1,0 +1,336 @@
+//! The report of a calibration: `report.json` (schema `wirecal.report/1`,
+//! documented in docs/report.md) and `report.md`, laid out like the paper's
+//! Tables 7 and 8.
+
+pub mod characterisation;
+pub mod iso9283;
+pub mod plot;
+
+use crate::bench::InfeasiblePose;
+use crate::bench::iso9283::Iso9283;
+use crate::error::{Error, Result};
+use crate::identify::calibrate::Split;
+use crate::model::Model;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Identifies the JSON layout; bumped on incompatible changes.
+pub const SCHEMA: &str = "wirecal.report/1";
+
+/// Everything a run or a replay reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Always [`SCHEMA`].
+    pub schema: &'static str,
+    /// wirecal's version.
+    pub wirecal_version: &'static str,
+    /// Where the readings came from: `simulation` or `log`.
+    pub source: String,
+    /// Robot name.
+    pub robot: String,
+    /// Rig name.
+    pub rig: String,
+    /// Number of sensors.
+    pub sensors: usize,
+    /// Measured poses.
+    pub poses: usize,
+    /// Whether truth was available (simulation) for the pose errors.
+    pub truth_known: bool,
+    /// One entry per calibration/control split.
+    pub splits: Vec<Split>,
+    /// Poses that could not be measured, with the reasons.
+    pub infeasible: Vec<InfeasiblePose>,
+    /// The ISO 9283 test of the same true robot, when the scenario asks for it
+    /// (`outputs.iso9283`): the repeatability floor of the pose errors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iso9283: Option<Iso9283>,
+}
+
+impl Report {
+    /// A report over `splits` of a calibration of `model`.
+    pub fn new(model: &Model, source: &str, poses: usize, splits: Vec<Split>) -> Report {
+        let truth_known = splits
+            .iter()
+            .flat_map(|s| &s.runs)
+            .any(|r| r.truth.is_some());
+        Report {
+            schema: SCHEMA,
+            wirecal_version: env!("CARGO_PKG_VERSION"),
+            source: source.to_string(),
+            robot: model.robot.name.clone(),
+            rig: model.rig.name.clone(),
+            sensors: model.n_sensors(),
+            poses,
+            truth_known,
+            splits,
+            infeasible: Vec::new(),
+            iso9283: None,
+        }
+    }
+
+    /// The JSON text.
+    pub fn json(&self) -> Result<String> {
+        serde_json::to_string_pretty(self)
+            .map_err(|e| Error::msg(format!("report JSON encoding failed: {e}")))
+    }
+
+    /// The Markdown text.
+    pub fn markdown(&self) -> String {
+        let mm = |v: f64| format!("{:.4}", v * 1e3);
+        let mut s = String::new();
+        let _ = writeln!(s, "# wirecal calibration report\n");
+        let _ = writeln!(
+            s,
+            "Robot `{}`, rig `{}` with {} sensors, {} measured poses, readings from {}.\n",
+            self.robot, self.rig, self.sensors, self.poses, self.source
+        );
+        let _ = writeln!(
+            s,
+            "## Before calibration (nominal model; cf. the paper's Table 7)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| | N° of poses | E_T [mm] | E_T^max [mm] |\n|---|---|---|---|"
+        );
+        for (i, sp) in self.splits.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} |",
+                (b'a' + i as u8) as char,
+                sp.calibration_poses,
+                mm(sp.before_calibration.rms),
+                mm(sp.before_calibration.max)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\n## After calibration (calibration set / control set; cf. Table 8)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| Cal./control set | Alg. | E_T [mm] | E_T^max [mm] |\n|---|---|---|---|"
+        );
+        for sp in &self.splits {
+            for r in &sp.runs {
+                let ctl = |v: Option<f64>| v.map_or("-".to_string(), mm);
+                let _ = writeln!(
+                    s,
+                    "| {}/{} | {} | {}/{} | {}/{} |",
+                    sp.calibration_poses,
+                    if sp.control_poses > 0 {
+                        sp.control_poses.to_string()
+                    } else {
+                        "-".into()
+                    },
+                    r.method.label(),
+                    mm(r.calibration.rms),
+                    ctl(r.control.map(|c| c.rms)),
+                    mm(r.calibration.max),
+                    ctl(r.control.map(|c| c.max)),
+                );
+            }
+        }
+        if self.truth_known {
+            let _ = writeln!(
+                s,
+                "\n## Gripper pose against the truth (all measured poses)\n\n\
+                 *Best fit*: the estimate expressed in the true world and gripper frames, \
+                 fitted over the poses (the gauge the readings cannot see): the model's own error. \
+                 *Rig frame*: the world fitted on the estimated nozzle points instead, so their \
+                 uncertainty adds in. *Raw*: as identified.\n"
+            );
+            let _ = writeln!(
+                s,
+                "| Cal. set | Alg. | E_Spos before [mm] | E_Spos after [mm] | E_Srot before [mrad] | E_Srot after [mrad] | E_Spos after, rig frame [mm] | E_Spos after, raw [mm] |\n|---|---|---|---|---|---|---|---|"
+            );
+            for sp in &self.splits {
+                for r in &sp.runs {
+                    if let Some(t) = &r.truth {
+                        let _ = writeln!(
+                            s,
+                            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                            sp.calibration_poses,
+                            r.method.label(),
+                            mm(t.before_aligned.position_rms),
+                            mm(t.after_aligned.position_rms),
+                            mm(t.before_aligned.rotation_rms),
+                            mm(t.after_aligned.rotation_rms),
+                            mm(t.after_rig_frame.position_rms),
+                            mm(t.after_raw.position_rms),
+                        );
+                    }
+                }
+            }
+        }
+        if let Some(iso) = &self.iso9283 {
+            s.push('\n');
+            s.push_str(&self.floor(iso));
+        }
+        if !self.infeasible.is_empty() {
+            let _ = writeln!(s, "\n## Poses not measured ({})\n", self.infeasible.len());
+            for p in &self.infeasible {
+                let _ = writeln!(s, "- pose {}: {}", p.pose, p.reasons.join("; "));
+            }
+        }
+        let _ = writeln!(s, "\n## Identifiability (per calibration set)\n");
+        for sp in &self.splits {
+            let a = &sp.identifiability;
+            let o = &a.observability;
+            let _ = writeln!(
+                s,
+                "- {} poses: {} parameters, rank {} (σ > {:.0e}·σ1), {} held at nominal ({}); O1 {:.3e}, condition {:.3e}",
+                sp.calibration_poses,
+                a.names.len(),
+                a.rank,
+                a.rtol,
+                a.fixed.len(),
+                a.fixed_names().join(" "),
+                o.o1,
+                o.condition
+            );
+        }
+        let _ = writeln!(s, "\n## Solvers\n");
+        for sp in &self.splits {
+            for r in &sp.runs {
+                let _ = writeln!(
+                    s,
+                    "Split {}, {}:\n\n```\n{}```\n",
+                    sp.calibration_poses,
+                    r.method.label(),
+                    r.summary.report()
+                );
+            }
+        }
+        s
+    }
+
+    /// The pose errors after calibration set against the robot's ISO 9283
+    /// repeatability, then the test's own tables.
+    fn floor(&self, iso: &Iso9283) -> String {
+        let mut s = String::new();
+        let w = &iso.worst;
+        let _ = writeln!(
+            s,
+            "## Calibration against the robot's repeatability (ISO 9283 floor)\n\n\
+             A calibration cannot place the gripper better than the robot repeats: E_Spos \
+             and E_Srot after calibration (best fit) beside the worst RP and vAP of the same \
+             true robot. A ratio near 1 means the model is as good as the robot allows.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| Cal. set | Alg. | E_Spos after [mm] | RP [mm] | vAP [mm] | E_Spos/RP | E_Srot after [mrad] | RP_rot [mrad] | vAP_rot [mrad] | E_Srot/RP_rot |\n|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for sp in &self.splits {
+            for r in &sp.runs {
+                if let Some(t) = &r.truth {
+                    let (p, a) = (t.after_aligned.position_rms, t.after_aligned.rotation_rms);
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {:.4} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {:.2} |",
+                        sp.calibration_poses,
+                        r.method.label(),
+                        p * 1e3,
+                        w.rp_position * 1e3,
+                        w.vap_position * 1e3,
+                        p / w.rp_position,
+                        a * 1e3,
+                        w.rp_orientation * 1e3,
+                        w.vap_orientation * 1e3,
+                        a / w.rp_orientation,
+                    );
+                }
+            }
+        }
+        s.push('\n');
+        s.push_str(&iso.markdown(3));
+        s
+    }
+
+    /// Writes `report.json` and `report.md` into `dir`, creating it.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let json = dir.join("report.json");
+        std::fs::write(&json, self.json()? + "\n").map_err(|e| Error::io(&json, e))?;
+        let md = dir.join("report.md");
+        std::fs::write(&md, self.markdown()).map_err(|e| Error::io(&md, e))?;
+        Ok(())
+    }
+
+    /// The plots, by file name: the singular value spectrum, per-sensor
+    /// residuals before and after, and residual ranges per split and estimator
+    /// in the style of Figure 10.
+    pub fn plots(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        let Some(last) = self.splits.last() else {
+            return out;
+        };
+        let a = &last.identifiability;
+        let threshold = a.rtol * a.singular_values.first().copied().unwrap_or(1.0);
+        out.push((
+            "spectrum.svg",
+            plot::spectrum(
+                &format!(
+                    "Singular values, {} parameters, rank {}",
+                    a.names.len(),
+                    a.rank
+                ),
+                &a.singular_values,
+                threshold,
+            ),
+        ));
+        let labels: Vec<String> = (1..=self.sensors).map(|i| format!("S{i}")).collect();
+        let mut series: Vec<(&str, Vec<f64>)> = vec![(
+            "before",
+            last.before_per_sensor.iter().map(|v| v * 1e3).collect(),
+        )];
+        for r in &last.runs {
+            series.push((
+                r.method.label(),
+                r.per_sensor.iter().map(|v| v * 1e3).collect(),
+            ));
+        }
+        out.push((
+            "residuals.svg",
+            plot::bars(
+                &format!(
+                    "RMS residual per sensor, {} calibration poses",
+                    last.calibration_poses
+                ),
+                "RMS residual [mm]",
+                &labels,
+                &series,
+            ),
+        ));
+        let mut ranges = Vec::new();
+        for sp in &self.splits {
+            for r in &sp.runs {
+                let e = r.control.unwrap_or(r.calibration);
+                ranges.push(plot::Range {
+                    label: format!("{} {}", sp.calibration_poses, r.method.label()),
+                    mean: e.mean_abs * 1e3,
+                    min: e.min_abs * 1e3,
+                    max: e.max * 1e3,
+                });
+            }
+        }
+        out.push((
+            "ranges.svg",
+            plot::ranges(
+                "|residual| after calibration: mean and range (control set, else calibration set)",
+                "|residual| [mm]",
+                &ranges,
+            ),
+        ));
+        out
+    }
+
+    /// Writes the plots into `dir`.
+    pub fn write_plots(&self, dir: &Path) -> Result<()> {
+        for (name, svg) in self.plots() {
+            let p = dir.join(name);
+            std::fs::write(&p, svg).map_err(|e| Error::io(&p, e))?;
+        }
+        Ok(())
+    }
+}

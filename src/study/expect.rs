@@ -1,0 +1,285 @@
+//! Expectations: the bounds a scenario sets on its results, and which were missed.
+
+use crate::bench::iso9283::Iso9283;
+use crate::error::{Error, Result};
+use crate::identify::calibrate::{Method, Run, Split};
+use crate::report::Report;
+use crate::study::scenario::{Expectation, ISO_INDICES};
+use crate::study::sweep::SweepReport;
+use serde::Serialize;
+
+/// One checked expectation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verdict {
+    /// A readable name of the figure (`E_T after N-R, 102 poses, calibration set`).
+    pub what: String,
+    /// The measured value, in the index's unit (mm, mrad or a count).
+    pub value: f64,
+    /// Lower bound, if any.
+    pub min: Option<f64>,
+    /// Upper bound, if any.
+    pub max: Option<f64>,
+    /// Whether the value lies within the bounds.
+    pub ok: bool,
+}
+
+impl Verdict {
+    fn new(what: String, value: f64, e: &Expectation) -> Verdict {
+        let ok = value.is_finite()
+            && e.max.is_none_or(|m| value <= m)
+            && e.min.is_none_or(|m| value >= m);
+        Verdict {
+            what,
+            value,
+            min: e.min,
+            max: e.max,
+            ok,
+        }
+    }
+
+    /// A sentence: `E_T after N-R … = 0.21 (max 0.3): ok`, or by how much it missed.
+    pub fn describe(&self) -> String {
+        let bounds = match (self.min, self.max) {
+            (Some(a), Some(b)) => format!("expected {a} ≤ value ≤ {b}"),
+            (Some(a), None) => format!("expected ≥ {a}"),
+            (None, Some(b)) => format!("expected ≤ {b}"),
+            (None, None) => String::new(),
+        };
+        let v = if self.value != 0.0 && self.value.abs() < 1e-3 {
+            format!("{:.3e}", self.value)
+        } else {
+            format!("{:.4}", self.value)
+        };
+        if self.ok {
+            format!("ok      {} = {v} ({bounds})", self.what)
+        } else {
+            let by = match (self.min, self.max) {
+                (_, Some(b)) if self.value > b => format!("{:.4} over", self.value - b),
+                (Some(a), _) if self.value < a => format!("{:.4} under", a - self.value),
+                _ => "not a number".into(),
+            };
+            format!("MISSED  {} = {v} ({bounds}; {by})", self.what)
+        }
+    }
+}
+
+fn unit(index: &str) -> (&'static str, f64) {
+    match index {
+        "E_Srot" | "RP_rot" | "vAP_rot" => ("mrad", 1e3),
+        "rank" => ("", 1.0),
+        _ => ("mm", 1e3),
+    }
+}
+
+/// The split an expectation names; a split larger than the measured poses
+/// was run on all of them, so it is looked up the same way.
+/// `E_T [mm] after N-R`: the figure, its unit, the stage and the estimator.
+fn figure(e: &Expectation, unit: &str) -> String {
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" [{unit}]")
+    };
+    let who = if e.stage == "before" || e.index == "rank" {
+        String::new()
+    } else {
+        format!(" {}", e.algorithm.unwrap_or(Method::Nr).label())
+    };
+    format!("{}{unit} {}{who}", e.index, e.stage)
+}
+
+fn pick_split<'a>(
+    splits: &'a [Split],
+    measured: usize,
+    e: &Expectation,
+    i: usize,
+) -> Result<&'a Split> {
+    match e.split {
+        None => splits.first(),
+        Some(n) => splits
+            .iter()
+            .find(|s| s.calibration_poses == n.min(measured)),
+    }
+    .ok_or_else(|| {
+        Error::msg(format!(
+            "expect[{i}]: no split with {:?} calibration poses in the results",
+            e.split
+        ))
+    })
+}
+
+fn pick_run<'a>(split: &'a Split, e: &Expectation, i: usize) -> Result<&'a Run> {
+    let m = e.algorithm.unwrap_or(Method::Nr);
+    split
+        .runs
+        .iter()
+        .find(|r| r.method == m)
+        .ok_or_else(|| Error::msg(format!("expect[{i}]: algorithm {m:?} was not run")))
+}
+
+/// The ISO 9283 verdict of expectation `e` (one of [`ISO_INDICES`]).
+fn iso_verdict(e: &Expectation, iso: &Iso9283) -> Verdict {
+    let (u, scale) = unit(&e.index);
+    let w = &iso.worst;
+    let value = match e.index.as_str() {
+        "RP" => w.rp_position,
+        "RP_rot" => w.rp_orientation,
+        "vAP" => w.vap_position,
+        _ => w.vap_orientation,
+    } * scale;
+    let what = format!(
+        "{} [{u}], ISO 9283 worst of 5 poses, {} cycles",
+        e.index, iso.cycles
+    );
+    Verdict::new(what, value, e)
+}
+
+/// Checks the ISO 9283 expectations (indices [`ISO_INDICES`]) against a test; the others are skipped.
+pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
+    expect
+        .iter()
+        .filter(|e| ISO_INDICES.contains(&e.index.as_str()))
+        .map(|e| iso_verdict(e, iso))
+        .collect()
+}
+
+/// Checks a single run's expectations against its report.
+pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdict>> {
+    let mut out = Vec::new();
+    for (i, e) in expect.iter().enumerate() {
+        if ISO_INDICES.contains(&e.index.as_str()) {
+            let iso = report.iso9283.as_ref().ok_or_else(|| {
+                Error::msg(format!(
+                    "expect[{i}]: {} needs the ISO 9283 test: set outputs.iso9283 = true",
+                    e.index
+                ))
+            })?;
+            out.push(iso_verdict(e, iso));
+            continue;
+        }
+        let split = pick_split(&report.splits, report.poses, e, i)?;
+        let (u, scale) = unit(&e.index);
+        let before = e.stage == "before";
+        let control = e.set == "control";
+        let value = if e.index == "rank" {
+            split.identifiability.rank as f64
+        } else if e.index == "E_T" || e.index == "E_T_max" {
+            let te = if before {
+                if control {
+                    split.before_control
+                } else {
+                    Some(split.before_calibration)
+                }
+            } else {
+                let r = pick_run(split, e, i)?;
+                if control {
+                    r.control
+                } else {
+                    Some(r.calibration)
+                }
+            };
+            let te =
+                te.ok_or_else(|| Error::msg(format!("expect[{i}]: the split has no control set")))?;
+            if e.index == "E_T" { te.rms } else { te.max }
+        } else {
+            let r = pick_run(split, e, i)?;
+            let t = r.truth.ok_or_else(|| {
+                Error::msg(format!(
+                    "expect[{i}]: {} needs the truth, which a log replay may not have",
+                    e.index
+                ))
+            })?;
+            let p = if before {
+                t.before_aligned
+            } else {
+                t.after_aligned
+            };
+            if e.index == "E_Spos" {
+                p.position_rms
+            } else {
+                p.rotation_rms
+            }
+        } * scale;
+        let what = format!(
+            "{}, {} calibration poses, {} set",
+            figure(e, u),
+            split.calibration_poses,
+            e.set
+        );
+        out.push(Verdict::new(what, value, e));
+    }
+    Ok(out)
+}
+
+/// Checks a sweep's expectations against its aggregate.
+pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Verdict>> {
+    let mut out = Vec::new();
+    for (i, e) in expect.iter().enumerate() {
+        let cfg = match &e.config {
+            Some(c) => sweep
+                .configs
+                .iter()
+                .find(|s| {
+                    s.rig == c.asset
+                        && c.sensors.is_none_or(|n| n == s.sensors)
+                        && s.compensation == c.compensation
+                })
+                .ok_or_else(|| {
+                    Error::msg(format!(
+                        "expect[{i}]: no sweep configuration {} with {:?} sensors",
+                        c.asset, c.sensors
+                    ))
+                })?,
+            None => sweep
+                .configs
+                .first()
+                .ok_or_else(|| Error::msg("the sweep has no configuration"))?,
+        };
+        let (u, scale) = unit(&e.index);
+        let over = e.over_trials.as_deref().unwrap_or("mean");
+        let stat = if e.stage == "before" {
+            match e.index.as_str() {
+                "E_T" => &cfg.before_e_t,
+                "E_Spos" => &cfg.before_e_spos,
+                _ => {
+                    return Err(Error::msg(format!(
+                        "expect[{i}]: a sweep records E_T and E_Spos before calibration, not {}",
+                        e.index
+                    )));
+                }
+            }
+        } else if e.index == "rank" {
+            &cfg.rank
+        } else {
+            let m = e.algorithm.unwrap_or(Method::Nr);
+            let f =
+                cfg.methods.iter().find(|f| f.method == m).ok_or_else(|| {
+                    Error::msg(format!("expect[{i}]: algorithm {m:?} was not run"))
+                })?;
+            match e.index.as_str() {
+                "E_T" => &f.e_t,
+                "E_Spos" => &f.e_spos,
+                "E_Srot" => &f.e_srot,
+                _ => {
+                    return Err(Error::msg(format!(
+                        "expect[{i}]: a sweep does not record {}",
+                        e.index
+                    )));
+                }
+            }
+        };
+        let value = if over == "max" { stat.max } else { stat.mean } * scale;
+        let what = format!(
+            "{over} {}, {} with {} sensors{} ({} trials)",
+            figure(e, u),
+            cfg.rig,
+            cfg.sensors,
+            cfg.compensation
+                .as_ref()
+                .map_or(String::new(), |c| format!(", compensation {c}")),
+            stat.n
+        );
+        out.push(Verdict::new(what, value, e));
+    }
+    Ok(out)
+}

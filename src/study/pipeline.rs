@@ -1,0 +1,453 @@
+//! One direction of flow: scenario → truth → bench → readings → calibration →
+//! report. A sweep runs that flow per configuration and trial, in parallel.
+
+use crate::bench::characterise;
+use crate::bench::iso9283::Iso9283;
+use crate::bench::{Bench, Outcome, Sample, Simulation};
+use crate::error::{Error, Result};
+use crate::identify::Options;
+use crate::identify::calibrate::{self, Plan, Split};
+use crate::log::{
+    self, Log, LogSample, MarkerEvent, Origin, PoseMarker, Recorder, RunMetadata, WindowOptions,
+    write_bench_run,
+};
+use crate::model::Model;
+use crate::model::assets;
+use crate::model::poses::{self, Pose};
+use crate::model::rig::{Rig, SensorHardware};
+use crate::model::robot::Robot;
+use crate::report::Report;
+use crate::seeds::Seeds;
+use crate::sensor::compensation::{self, Compensation};
+use crate::study::scenario::{Loaded, RigSpec, Scenario};
+use crate::truth::Truth;
+use serde::{Deserialize, Serialize};
+use std::io::{Seek, Write};
+
+/// The nominal model a scenario (or one sweep configuration) describes.
+pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
+    let robot = Robot::load(&loaded.asset(&loaded.scenario.robot.asset))?;
+    let mut r = Rig::load(&loaded.asset(&rig.asset))?;
+    if let Some(n) = rig.sensors {
+        r = r.with_sensors(n)?;
+    }
+    if let Some(overrides) = &rig.hardware {
+        r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
+    }
+    Ok(Model::new(robot, r))
+}
+
+/// The rig's sensor hardware with a scenario's `[rig.hardware]` fields laid over it.
+fn hardware_with(
+    base: &SensorHardware,
+    overrides: &toml::Table,
+    scenario: &std::path::Path,
+) -> Result<SensorHardware> {
+    let mut table =
+        toml::Table::try_from(base).map_err(|e| Error::msg(format!("rig.hardware: {e}")))?;
+    for (k, v) in overrides {
+        table.insert(k.clone(), v.clone());
+    }
+    let hw: SensorHardware = table
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::at(scenario, "rig.hardware", e.message()))?;
+    hw.validate(scenario, "rig.hardware")?;
+    Ok(hw)
+}
+
+/// Draws the truth and the poses, and visits them on the bench.
+/// `sink` sees every sample of every visit (for the recorder and the viewer).
+pub fn simulate(
+    scenario: &Scenario,
+    model: Model,
+    seed: u64,
+    sink: &mut dyn FnMut(&crate::bench::Sample),
+) -> Result<Simulation> {
+    let poses = pose_set(scenario, &model, Seeds::from_master(seed).poses)?;
+    simulate_poses(scenario, model, seed, &poses, sink)
+}
+
+/// The poses a scenario visits: its `[poses] file` grid followed by
+/// `control` poses drawn in the workspace, or `count` drawn poses.
+pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pose>> {
+    let spec = &scenario.poses;
+    match &spec.file {
+        Some(file) => {
+            let mut poses =
+                crate::design::plan::grid::read(std::path::Path::new(file), &model.robot.ranges())?;
+            poses.extend(poses::uniform(&model.rig.workspace, spec.control, seed));
+            Ok(poses)
+        }
+        None => Ok(poses::uniform(&model.rig.workspace, spec.count, seed)),
+    }
+}
+
+/// As [`simulate`], visiting `poses` instead of the scenario's.
+pub fn simulate_poses(
+    scenario: &Scenario,
+    model: Model,
+    seed: u64,
+    poses: &[Pose],
+    sink: &mut dyn FnMut(&crate::bench::Sample),
+) -> Result<Simulation> {
+    let seeds = Seeds::from_master(seed);
+    let truth = Truth::draw(&model, &scenario.truth.perturbation(), seeds.truth);
+    let mut bench = Bench::new(&model, &truth, &scenario.physics, seeds.bench)?;
+    let mut visits = Vec::with_capacity(poses.len());
+    for q in poses {
+        visits.push(bench.visit_sampled(q, sink)?);
+    }
+    Ok(Simulation {
+        steps: bench.steps(),
+        sim_time: bench.time(),
+        model,
+        truth,
+        visits,
+    })
+}
+
+/// The identification plan of a scenario for `model`.
+pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
+    let id = &scenario.identification;
+    Plan {
+        // A split larger than what could be measured shrinks to all measured poses.
+        splits: {
+            let mut s: Vec<usize> = id.splits.iter().map(|&n| n.min(measured)).collect();
+            s.dedup();
+            s
+        },
+        methods: id.algorithms.clone(),
+        priority: id.priority.clone(),
+        rtol: id.rtol,
+        prior_sigma: scenario.truth.perturbation().sigmas(model),
+        // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
+        noise_sigma: id.noise_mm.map_or(
+            if scenario.physics.ideal {
+                0.0
+            } else {
+                model.rig.hardware.repeatability
+            },
+            |n| n * 1e-3,
+        ),
+        nr: Options::default(),
+    }
+}
+
+/// A single run: the simulation, its samples, its log and the report.
+pub struct SingleRun {
+    /// The bench run.
+    pub sim: Simulation,
+    /// Every sample the bench yielded.
+    pub samples: Vec<Sample>,
+    /// `log.mcap`'s bytes.
+    pub log: Vec<u8>,
+    /// The report.
+    pub report: Report,
+    /// What reading the log back warned of.
+    pub warnings: Vec<String>,
+    /// The compensation table applied to the readings, if any (the log
+    /// keeps the raw readings: replay with this table gives the same numbers).
+    pub compensation: Option<Compensation>,
+}
+
+/// Simulates a scenario, records the run to MCAP, and identifies from that
+/// log read back exactly as `wirecal replay` reads it, so a replay of the
+/// log gives the same numbers. `log_path` only names the log in messages.
+pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleRun> {
+    let s = &loaded.scenario;
+    let model = model(loaded, &s.rig)?;
+    let mut samples = Vec::new();
+    let sim = simulate(s, model, s.seed, &mut |x| samples.push(x.clone()))?;
+    let log =
+        record_simulation(std::io::Cursor::new(Vec::new()), loaded, &sim, &samples)?.into_inner();
+    let mut replayed = log::windows(log::read_log(&log, log_path)?, &WindowOptions::default());
+    let compensated = compensate(loaded, &s.rig, &sim, s.seed, &mut replayed)?;
+    if replayed.poses.is_empty() {
+        return Err(Error::msg(
+            "no pose could be measured: every visit was infeasible (see the reasons in the log)",
+        ));
+    }
+    let mut report =
+        crate::study::replay::calibrate_replay(&replayed, s, &s.identification.algorithms)?;
+    report.source = match &compensated {
+        Some((c, _)) => format!("simulation, readings compensated ({c})"),
+        None => "simulation".into(),
+    };
+    report.infeasible = sim.infeasible();
+    Ok(SingleRun {
+        sim,
+        samples,
+        log,
+        report,
+        warnings: replayed.warnings,
+        compensation: compensated.map(|(_, table)| table),
+    })
+}
+
+/// The ISO 9283 test of a scenario's true robot (`truth`, drawn from the
+/// scenario's seed) on its physics, with its own noise stream; `quick` runs
+/// `iso9283.quick_cycles`.
+pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Result<Iso9283> {
+    let s = &loaded.scenario;
+    crate::bench::iso9283::measure(
+        model,
+        truth,
+        &s.physics,
+        Seeds::from_master(s.seed).iso,
+        s.iso9283.cycles(quick),
+        s.iso9283.approach_mm * 1e-3,
+    )
+}
+
+/// Applies the compensation `rig` asks for to a replay's readings: a table
+/// file, or `bench` (the run's true sensors characterised on the slide, with
+/// a noise stream of their own from `seed`); `none` (for `--set`) or absent
+/// applies nothing. Returns what was applied, if any: a label and the table.
+pub fn compensate(
+    loaded: &Loaded,
+    rig: &RigSpec,
+    sim: &Simulation,
+    seed: u64,
+    replayed: &mut log::Replay,
+) -> Result<Option<(String, Compensation)>> {
+    let Some(what) = rig.compensation.as_deref().filter(|w| *w != "none") else {
+        return Ok(None);
+    };
+    let (table, label) = if what == "bench" {
+        let results = characterise::all(
+            &sim.model,
+            &sim.truth,
+            &characterise::Protocol::default(),
+            Seeds::from_master(seed).bench ^ CHARACTERISATION_STREAM,
+            None,
+        )?;
+        (
+            characterise::compensation(&results, "bench"),
+            "bench characterisation".to_string(),
+        )
+    } else {
+        let path = std::path::PathBuf::from(loaded.asset(what));
+        let table = Compensation::load(&path)
+            .map_err(|e| Error::at(&loaded.path, "rig.compensation", e.to_string()))?;
+        (table, path.display().to_string())
+    };
+    let applied = compensation::apply(&sim.model, &table, &mut replayed.readings)?;
+    replayed.warnings.extend(applied.warnings());
+    Ok(Some((label, table)))
+}
+
+/// Separates the characterisation's noise from the rig bench's.
+pub const CHARACTERISATION_STREAM: u64 = 0xC4A2_AC7E_0000_0001;
+
+/// The figures of one trial of a sweep.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Trial {
+    /// Configuration index in the sweep.
+    pub config: usize,
+    /// Trial index within the configuration.
+    pub trial: usize,
+    /// Master seed of the trial.
+    pub seed: u64,
+    /// Measured poses.
+    pub poses: usize,
+    /// Sensors of the configuration.
+    pub sensors: usize,
+    /// Per estimator (first split): method label, E_T, E_Spos, E_Srot after (m, m, rad).
+    pub after: Vec<TrialFigures>,
+    /// E_T before calibration, m.
+    pub before_e_t: f64,
+    /// E_Spos before calibration (best fit), m.
+    pub before_e_spos: f64,
+    /// Rank of the identification Jacobian.
+    pub rank: usize,
+}
+
+/// One estimator's figures in a trial.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrialFigures {
+    /// Estimator.
+    pub method: calibrate::Method,
+    /// E_T on the calibration set, m.
+    pub e_t: f64,
+    /// E_Spos (best-fit frames), m.
+    pub e_spos: f64,
+    /// E_Srot (best-fit frames), rad.
+    pub e_srot: f64,
+}
+
+/// The log a bench run writes, built in memory: what replay reads back from
+/// the MCAP file (the same samples, times and markers, bit for bit), without
+/// the encoding. Sweeps use it so that every trial is identified from its
+/// stationary windows exactly as a recorded run is.
+pub fn in_memory_log(sim: &Simulation, samples: &[Sample], metadata: RunMetadata) -> Result<Log> {
+    let mut markers = Vec::with_capacity(2 * sim.visits.len());
+    for (k, v) in sim.visits.iter().enumerate() {
+        let reasons: Vec<String> = match &v.outcome {
+            Outcome::Measured(_) => Vec::new(),
+            Outcome::Infeasible(r) => r.iter().map(|x| x.to_string()).collect(),
+        };
+        markers.push(PoseMarker {
+            t_s: v.dwell_start,
+            pose: k,
+            event: MarkerEvent::DwellStart,
+            measured: None,
+            reasons: Vec::new(),
+        });
+        markers.push(PoseMarker {
+            t_s: v.dwell_end,
+            pose: k,
+            event: MarkerEvent::DwellEnd,
+            measured: Some(reasons.is_empty()),
+            reasons,
+        });
+    }
+    let samples = samples
+        .iter()
+        .map(|s| {
+            Ok(LogSample {
+                t_ns: log::nanos(s.t)?,
+                q: s.q_encoder,
+                readings: s.readings.clone(),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Log {
+        metadata,
+        model: sim.model.clone(),
+        samples,
+        markers,
+        truth: Some(sim.truth.params.clone()),
+        messages: Default::default(),
+        complete: true,
+        warnings: Vec::new(),
+    })
+}
+
+/// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
+pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<Trial> {
+    let report = trial_report(loaded, config, seed)?;
+    Ok(figures(
+        &report.splits[0],
+        config,
+        trial,
+        seed,
+        report.poses,
+        report.sensors,
+    ))
+}
+
+/// The full report of one trial of a sweep configuration (what [`trial`] keeps figures of).
+pub fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report> {
+    let sweep = loaded
+        .scenario
+        .sweep
+        .as_ref()
+        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+    let spec = &sweep.configs[config];
+    let model = model(loaded, spec)?;
+    let mut samples = Vec::new();
+    let sim = simulate(&loaded.scenario, model, seed, &mut |s| {
+        samples.push(s.clone())
+    })?;
+    let (robot, rig) = log::asset_sources(
+        &loaded.asset(&loaded.scenario.robot.asset),
+        &loaded.asset(&spec.asset),
+    )?;
+    let metadata = RunMetadata::new(
+        Origin::Bench,
+        &robot,
+        &rig,
+        sim.model.n_sensors(),
+        loaded.scenario.physics.sample_rate,
+    );
+    let mut replayed = log::windows(
+        in_memory_log(&sim, &samples, metadata)?,
+        &WindowOptions::default(),
+    );
+    compensate(loaded, spec, &sim, seed, &mut replayed)?;
+    crate::study::replay::calibrate_replay(
+        &replayed,
+        &loaded.scenario,
+        &loaded.scenario.identification.algorithms,
+    )
+}
+
+fn figures(
+    split: &Split,
+    config: usize,
+    trial: usize,
+    seed: u64,
+    poses: usize,
+    sensors: usize,
+) -> Trial {
+    let before = split.runs.first().and_then(|r| r.truth);
+    Trial {
+        config,
+        trial,
+        seed,
+        poses,
+        sensors,
+        after: split
+            .runs
+            .iter()
+            .map(|r| TrialFigures {
+                method: r.method,
+                e_t: r.calibration.rms,
+                e_spos: r.truth.map_or(f64::NAN, |t| t.after_aligned.position_rms),
+                e_srot: r.truth.map_or(f64::NAN, |t| t.after_aligned.rotation_rms),
+            })
+            .collect(),
+        before_e_t: split.before_calibration.rms,
+        before_e_spos: before.map_or(f64::NAN, |t| t.before_aligned.position_rms),
+        rank: split.identifiability.rank,
+    }
+}
+
+/// The trial parameters (config, trial, seed) of a sweep, in a fixed order.
+pub fn sweep_jobs(loaded: &Loaded, quick: bool) -> Vec<(usize, usize, u64)> {
+    let Some(sw) = &loaded.scenario.sweep else {
+        return Vec::new();
+    };
+    let trials = if quick {
+        sw.quick_trials.unwrap_or(sw.trials).min(sw.trials)
+    } else {
+        sw.trials
+    };
+    let mut jobs = Vec::new();
+    for c in 0..sw.configs.len() {
+        for t in 0..trials {
+            jobs.push((c, t, loaded.scenario.seed.wrapping_add(t as u64)));
+        }
+    }
+    jobs
+}
+
+/// Records a scenario's bench run: the metadata (the scenario text as run,
+/// the asset texts, versions), then [`write_bench_run`]. `samples` are what
+/// [`crate::study::pipeline::simulate`]'s sink was handed. Returns the sink.
+pub fn record_simulation<W: Write + Seek>(
+    w: W,
+    loaded: &crate::study::scenario::Loaded,
+    sim: &crate::bench::Simulation,
+    samples: &[crate::bench::Sample],
+) -> Result<W> {
+    let s = &loaded.scenario;
+    let robot = assets::source(
+        &loaded.asset(&s.robot.asset),
+        assets::BUILTIN_ROBOTS,
+        "robots",
+    )?;
+    let rig = assets::source(&loaded.asset(&s.rig.asset), assets::BUILTIN_RIGS, "rigs")?;
+    let mut meta = RunMetadata::new(
+        Origin::Bench,
+        &robot,
+        &rig,
+        sim.model.n_sensors(),
+        s.physics.sample_rate,
+    );
+    meta.scenario = loaded.text.clone();
+    meta.resolution_m = Some(sim.model.rig.hardware.resolution());
+    let mut rec = Recorder::new(w, &meta, true)?;
+    write_bench_run(&mut rec, &sim.truth.params, samples, &sim.visits)?;
+    rec.finish()
+}

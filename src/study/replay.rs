@@ -1,0 +1,112 @@
+//! `wirecal replay`: a log read back, windowed and identified as a run is.
+
+use crate::error::{Error, Result};
+use crate::identify::calibrate::{self, Method};
+use crate::report::Report;
+use crate::study::pipeline;
+use crate::study::scenario::{self, Scenario};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::log::*;
+
+/// What replay adds to the run's report: how the log was turned into poses.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayInfo {
+    /// The log file.
+    pub log: String,
+    /// Bench or import.
+    pub origin: crate::log::Origin,
+    /// Joint and wire samples read.
+    pub samples: usize,
+    /// Messages read per topic.
+    pub messages: BTreeMap<String, usize>,
+    /// Window settings.
+    pub window_options: WindowOptions,
+    /// The windows used, one per pose.
+    pub windows: Vec<Window>,
+    /// What was skipped, and why.
+    pub warnings: Vec<String>,
+}
+
+/// The scenario a log was recorded from, or the defaults when it has none (an import).
+pub fn scenario_of(log: &Log, file: &Path) -> Result<Scenario> {
+    let path = PathBuf::from(format!("{}#scenario", file.display()));
+    let text = if log.metadata.scenario.trim().is_empty() {
+        "name = \"replay\"\n"
+    } else {
+        &log.metadata.scenario
+    };
+    Ok(scenario::load_text(&path, text)?.scenario)
+}
+
+/// Identifies from a replay exactly as a run does from its visits (the
+/// scenario's splits and priority, the logged truth for the pose errors),
+/// with the estimators `methods`.
+pub fn calibrate_replay(
+    replay: &Replay,
+    scenario: &Scenario,
+    methods: &[Method],
+) -> Result<Report> {
+    let model = &replay.log.model;
+    if replay.poses.is_empty() {
+        return Err(Error::msg(
+            "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
+        ));
+    }
+    let mut plan = pipeline::plan(scenario, model, replay.poses.len());
+    plan.methods = methods.to_vec();
+    let splits = calibrate::calibrate(
+        model,
+        &replay.poses,
+        &replay.readings,
+        &plan,
+        replay.log.truth.as_ref(),
+    )?;
+    Ok(Report::new(model, "log", replay.poses.len(), splits))
+}
+
+/// `wirecal replay LOG --algorithm A --out DIR`: reads the log, identifies,
+/// and writes the run's `report.json` and `report.md` plus `replay.json`
+/// (windows and warnings) into `DIR`.
+pub fn replay_command(log: &Path, algorithm: &str, out: &Path) -> Result<(Report, ReplayInfo)> {
+    replay_command_with(log, algorithm, None, out)
+}
+
+/// As [`replay_command`], with the readings corrected by a compensation
+/// table first (`wirecal replay --compensation FILE`).
+pub fn replay_command_with(
+    log: &Path,
+    algorithm: &str,
+    compensation: Option<&Path>,
+    out: &Path,
+) -> Result<(Report, ReplayInfo)> {
+    let method = Method::parse(algorithm)?;
+    let opts = WindowOptions::default();
+    let mut replay = replay_file(log, &opts)?;
+    if let Some(file) = compensation {
+        let table = crate::sensor::compensation::Compensation::load(file)?;
+        let applied =
+            crate::sensor::compensation::apply(&replay.log.model, &table, &mut replay.readings)
+                .map_err(|e| e.in_file(file))?;
+        replay.warnings.extend(applied.warnings());
+    }
+    let scenario = scenario_of(&replay.log, log)?;
+    let report = calibrate_replay(&replay, &scenario, &[method])?;
+    report.write(out)?;
+    let info = ReplayInfo {
+        log: log.display().to_string(),
+        origin: replay.log.metadata.origin,
+        samples: replay.log.samples.len(),
+        messages: replay.log.messages.clone(),
+        window_options: opts,
+        windows: replay.windows.clone(),
+        warnings: replay.warnings.clone(),
+    };
+    let json = serde_json::to_string_pretty(&info)
+        .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
+    let p = out.join("replay.json");
+    std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
+    Ok((report, info))
+}

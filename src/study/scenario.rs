@@ -1,0 +1,585 @@
+//! Scenario files: one TOML file describes a study, from the robot and rig to
+//! the expectations the results must meet. Documented field by field in
+//! docs/scenarios.md.
+
+use crate::bench::PhysicsConfig;
+use crate::error::{Error, Result};
+use crate::identify::calibrate::Method;
+use crate::identify::identifiability;
+use crate::model::assets;
+use crate::truth::Perturbation;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The scenario `wirecal run` runs when given none.
+pub const DEFAULT: &str = include_str!("../../scenarios/default.toml");
+
+/// A study.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used for output folders.
+    pub name: String,
+    /// What the study is for.
+    #[serde(default)]
+    pub description: String,
+    /// Master seed: truth, poses and bench noise derive from it.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// The robot.
+    #[serde(default)]
+    pub robot: RobotSpec,
+    /// The rig.
+    #[serde(default)]
+    pub rig: RigSpec,
+    /// How far the true robot and rig are from nominal.
+    #[serde(default)]
+    pub truth: TruthSpec,
+    /// The bench's physics.
+    #[serde(default)]
+    pub physics: PhysicsConfig,
+    /// The pose set.
+    #[serde(default)]
+    pub poses: PoseSpec,
+    /// The identification.
+    #[serde(default)]
+    pub identification: IdentificationSpec,
+    /// What to write.
+    #[serde(default)]
+    pub outputs: OutputSpec,
+    /// The ISO 9283 repeatability test of the true robot.
+    #[serde(default)]
+    pub iso9283: IsoSpec,
+    /// Repetitions over rigs and seeds (studies such as the paper's Figure 10).
+    #[serde(default)]
+    pub sweep: Option<SweepSpec>,
+    /// Conditions the results must meet for `--check`.
+    #[serde(default)]
+    pub expect: Vec<Expectation>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Built-in name or path (relative to the scenario file).
+    pub asset: String,
+}
+
+impl Default for RobotSpec {
+    fn default() -> Self {
+        RobotSpec {
+            asset: "doghi".into(),
+        }
+    }
+}
+
+/// `[rig]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RigSpec {
+    /// Built-in name or path (relative to the scenario file).
+    pub asset: String,
+    /// Use only the first N sensors (all when absent).
+    pub sensors: Option<usize>,
+    /// Overrides of the asset's `[sensor_hardware]` fields (same names and units).
+    pub hardware: Option<toml::Table>,
+    /// Sensor compensation applied to the readings before identification: a
+    /// table file (relative to the scenario), or `bench` to characterise this
+    /// run's true sensors on the slide first and apply the result, or `none`.
+    pub compensation: Option<String>,
+}
+
+impl Default for RigSpec {
+    fn default() -> Self {
+        RigSpec {
+            asset: "isotropic".into(),
+            sensors: None,
+            hardware: None,
+            compensation: None,
+        }
+    }
+}
+
+/// `[truth]`: one standard deviation per parameter group, in mm and mrad.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TruthSpec {
+    /// Robot translations `a_j b_j c_7`, mm.
+    pub translation_mm: f64,
+    /// Robot rotations `alpha_j beta_j gamma_7`, mrad.
+    pub rotation_mrad: f64,
+    /// Ground points, mm.
+    pub ground_mm: f64,
+    /// Gripper points, mm.
+    pub gripper_mm: f64,
+    /// Zero-setting errors, mm.
+    pub dl_mm: f64,
+}
+
+impl Default for TruthSpec {
+    fn default() -> Self {
+        let p = Perturbation::DEFAULT;
+        TruthSpec {
+            translation_mm: p.translation * 1e3,
+            rotation_mrad: p.rotation * 1e3,
+            ground_mm: p.ground * 1e3,
+            gripper_mm: p.gripper * 1e3,
+            dl_mm: p.dl * 1e3,
+        }
+    }
+}
+
+impl TruthSpec {
+    /// In SI units.
+    pub fn perturbation(&self) -> Perturbation {
+        Perturbation {
+            translation: self.translation_mm * 1e-3,
+            rotation: self.rotation_mrad * 1e-3,
+            ground: self.ground_mm * 1e-3,
+            gripper: self.gripper_mm * 1e-3,
+            dl: self.dl_mm * 1e-3,
+        }
+    }
+}
+
+/// `[poses]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PoseSpec {
+    /// Number of poses drawn uniformly in the rig's workspace (without `file`).
+    pub count: usize,
+    /// A pose-grid file (`wirecal plan-poses`), relative to the scenario file;
+    /// its poses are visited in order instead of `count` drawn ones.
+    pub file: Option<String>,
+    /// With `file`: poses drawn in the workspace after the grid's, for a control set.
+    pub control: usize,
+}
+
+impl Default for PoseSpec {
+    fn default() -> Self {
+        PoseSpec {
+            count: 102,
+            file: None,
+            control: 0,
+        }
+    }
+}
+
+/// `[identification]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IdentificationSpec {
+    /// Estimators: `nr`, `ekf` (iterated), `ekf1` (one pass).
+    pub algorithms: Vec<Method>,
+    /// Calibration-set sizes; the rest of the measured poses is the control set.
+    pub splits: Vec<usize>,
+    /// Priority order for the identifiable subset.
+    pub priority: String,
+    /// Relative rank tolerance.
+    pub rtol: f64,
+    /// Reading noise the EKF assumes, mm (default: the rig's sensor repeatability).
+    pub noise_mm: Option<f64>,
+}
+
+impl Default for IdentificationSpec {
+    fn default() -> Self {
+        IdentificationSpec {
+            algorithms: vec![Method::Nr, Method::Ekf],
+            splits: vec![102],
+            priority: identifiability::DEFAULT_PRIORITY.into(),
+            rtol: identifiability::RTOL,
+            noise_mm: None,
+        }
+    }
+}
+
+/// `[outputs]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write `log.mcap`.
+    pub mcap: bool,
+    /// Write `bench.rrd`.
+    pub rrd: bool,
+    /// Write SVG plots.
+    pub plots: bool,
+    /// Run the ISO 9283 test on the same true robot and report RP and vAP
+    /// beside the calibration's pose errors (the floor they are held against).
+    pub iso9283: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            mcap: true,
+            rrd: true,
+            plots: true,
+            iso9283: false,
+        }
+    }
+}
+
+/// `[iso9283]`: how the ISO 9283 test runs (`wirecal iso9283`, `outputs.iso9283`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IsoSpec {
+    /// Cycles of each test (the standard's 30).
+    pub cycles: usize,
+    /// Cycles under `--quick`.
+    pub quick_cycles: usize,
+    /// Offset of the vAP pre-poses along each base axis, mm.
+    pub approach_mm: f64,
+}
+
+impl Default for IsoSpec {
+    fn default() -> Self {
+        IsoSpec {
+            cycles: crate::bench::iso9283::CYCLES,
+            quick_cycles: 10,
+            approach_mm: crate::bench::iso9283::APPROACH * 1e3,
+        }
+    }
+}
+
+impl IsoSpec {
+    /// Cycles to run.
+    pub fn cycles(&self, quick: bool) -> usize {
+        if quick {
+            self.quick_cycles.min(self.cycles)
+        } else {
+            self.cycles
+        }
+    }
+}
+
+/// `[sweep]`: the scenario is run once per configuration and trial.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Configurations: rig asset and sensor count.
+    pub configs: Vec<RigSpec>,
+    /// Trials per configuration, each with its own seed (`seed + trial`).
+    pub trials: usize,
+    /// Trials per configuration under `--quick`.
+    #[serde(default)]
+    pub quick_trials: Option<usize>,
+}
+
+/// One `[[expect]]`: a bound on one figure of the results.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expectation {
+    /// Which figure: `E_T`, `E_T_max`, `E_Spos`, `E_Srot` (mm, mm, mm, mrad),
+    /// `rank`, or the ISO 9283 test's worst `RP`, `RP_rot`, `vAP`, `vAP_rot`
+    /// (mm, mrad, mm, mrad; stage, algorithm, split and set do not apply).
+    pub index: String,
+    /// `before` or `after` calibration.
+    #[serde(default = "after")]
+    pub stage: String,
+    /// Estimator (ignored for `before` and `rank`).
+    #[serde(default)]
+    pub algorithm: Option<Method>,
+    /// Calibration-set size (default: the first split).
+    #[serde(default)]
+    pub split: Option<usize>,
+    /// `calibration` or `control` set (for E_T and E_T_max).
+    #[serde(default = "calibration")]
+    pub set: String,
+    /// For sweeps: the sweep configuration's rig asset and sensor count.
+    #[serde(default)]
+    pub config: Option<RigSpec>,
+    /// For sweeps: `mean` (default) or `max` over trials.
+    #[serde(default)]
+    pub over_trials: Option<String>,
+    /// Upper bound, in the index's unit.
+    #[serde(default)]
+    pub max: Option<f64>,
+    /// Lower bound, in the index's unit.
+    #[serde(default)]
+    pub min: Option<f64>,
+}
+
+/// The expectation indices that read the ISO 9283 test's worst figures.
+pub const ISO_INDICES: [&str; 4] = ["RP", "RP_rot", "vAP", "vAP_rot"];
+
+fn after() -> String {
+    "after".into()
+}
+
+fn calibration() -> String {
+    "calibration".into()
+}
+
+/// A loaded scenario and where it came from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Its final text (after `--set` and `--seed`), as recorded in the log.
+    pub text: String,
+    /// Where it was read from (`<builtin>/scenarios/default.toml` for the default).
+    pub path: PathBuf,
+}
+
+impl Loaded {
+    /// Resolves an asset path relative to the scenario file.
+    pub fn asset(&self, name_or_path: &str) -> String {
+        resolve_asset(&self.path, name_or_path)
+    }
+}
+
+/// An asset's built-in name, or its path relative to the scenario file at `scenario_path`.
+fn resolve_asset(scenario_path: &Path, name_or_path: &str) -> String {
+    let is_builtin = assets::BUILTIN_ROBOTS
+        .iter()
+        .chain(assets::BUILTIN_RIGS)
+        .any(|(n, _)| *n == name_or_path);
+    if is_builtin || Path::new(name_or_path).is_absolute() {
+        return name_or_path.to_string();
+    }
+    match scenario_path.parent() {
+        Some(dir) if !scenario_path.starts_with("<builtin>") => {
+            dir.join(name_or_path).display().to_string()
+        }
+        _ => name_or_path.to_string(),
+    }
+}
+
+/// Loads a scenario file (or the embedded default), applies `key=value`
+/// overrides and an optional seed, and validates it.
+pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Result<Loaded> {
+    let (path, text) = match path {
+        Some(p) => (
+            p.to_path_buf(),
+            std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?,
+        ),
+        None => (
+            PathBuf::from("<builtin>/scenarios/default.toml"),
+            DEFAULT.to_string(),
+        ),
+    };
+    // Parse once as a table, to report syntax errors with their line and column.
+    let mut table: toml::Table = assets::parse_toml(&path, &text)?;
+    for o in overrides {
+        apply_override(&mut table, o)?;
+    }
+    if let Some(s) = seed {
+        table.insert("seed".into(), toml::Value::Integer(s as i64));
+    }
+    let scenario: Scenario = if overrides.is_empty() && seed.is_none() {
+        assets::parse_toml(&path, &text)?
+    } else {
+        let merged = toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?;
+        assets::parse_toml(&path, &merged).map_err(|e| Error {
+            place: Some(format!(
+                "after --set/--seed, {}",
+                e.place.unwrap_or_default()
+            )),
+            ..e
+        })?
+    };
+    let final_text = if overrides.is_empty() && seed.is_none() {
+        text
+    } else {
+        toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?
+    };
+    let mut scenario = scenario;
+    resolve_grid(&mut scenario, &path)?;
+    validate(&scenario).map_err(|e| assets::with_location(e.in_file(&path), &final_text))?;
+    Ok(Loaded {
+        scenario,
+        text: final_text,
+        path,
+    })
+}
+
+/// Loads a scenario from text already read (a shard file's copy).
+pub fn load_text(path: &Path, text: &str) -> Result<Loaded> {
+    let mut scenario: Scenario = assets::parse_toml(path, text)?;
+    resolve_grid(&mut scenario, path)?;
+    validate(&scenario).map_err(|e| e.in_file(path))?;
+    Ok(Loaded {
+        scenario,
+        text: text.to_string(),
+        path: path.to_path_buf(),
+    })
+}
+
+/// Makes `[poses] file` relative to the scenario file's folder and reads it
+/// once, so a bad grid is reported (file and line) when the scenario loads.
+/// The poses count toward `identification.splits` as `count` does.
+fn resolve_grid(s: &mut Scenario, scenario_path: &Path) -> Result<()> {
+    let Some(file) = &s.poses.file else {
+        return Ok(());
+    };
+    let mut p = PathBuf::from(file);
+    if p.is_relative()
+        && !scenario_path.starts_with("<builtin>")
+        && let Some(dir) = scenario_path.parent()
+    {
+        p = dir.join(p);
+    }
+    let robot = crate::model::robot::Robot::load(&resolve_asset(scenario_path, &s.robot.asset))?;
+    let grid = crate::design::plan::grid::read(&p, &robot.ranges())?;
+    s.poses.count = grid.len() + s.poses.control;
+    s.poses.file = Some(p.display().to_string());
+    Ok(())
+}
+
+/// Sets a dotted key (`physics.dt=0.002`, `identification.splits=[50,80]`).
+/// The value is read as TOML, or as a string when it is not valid TOML.
+fn apply_override(table: &mut toml::Table, item: &str) -> Result<()> {
+    let (key, raw) = item
+        .split_once('=')
+        .ok_or_else(|| Error::msg(format!("--set `{item}`: expected key=value")))?;
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let parts: Vec<&str> = key.trim().split('.').collect();
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry((*p).to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| Error::msg(format!("--set `{item}`: `{p}` is not a table")))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn validate(s: &Scenario) -> Result<()> {
+    let err = |place: &str, msg: String| {
+        Err(Error {
+            file: None,
+            place: Some(place.into()),
+            message: msg,
+        })
+    };
+    let t = &s.truth;
+    for (k, v) in [
+        ("truth.translation_mm", t.translation_mm),
+        ("truth.rotation_mrad", t.rotation_mrad),
+        ("truth.ground_mm", t.ground_mm),
+        ("truth.gripper_mm", t.gripper_mm),
+        ("truth.dl_mm", t.dl_mm),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return err(
+                k,
+                format!("expected a non-negative standard deviation, found {v}"),
+            );
+        }
+    }
+    s.physics.validate()?;
+    if s.poses.count == 0 {
+        return err("poses.count", "expected at least one pose".into());
+    }
+    let id = &s.identification;
+    if id.algorithms.is_empty() {
+        return err(
+            "identification.algorithms",
+            "expected at least one of nr, ekf, ekf1".into(),
+        );
+    }
+    if id.splits.is_empty() {
+        return err(
+            "identification.splits",
+            "expected at least one calibration-set size".into(),
+        );
+    }
+    if let Some(&n) = id.splits.iter().find(|&&n| n == 0 || n > s.poses.count) {
+        return err(
+            "identification.splits",
+            format!(
+                "expected sizes in 1..={} (poses.count), found {n}",
+                s.poses.count
+            ),
+        );
+    }
+    if !(id.rtol > 0.0 && id.rtol < 1.0) {
+        return err(
+            "identification.rtol",
+            format!("expected a tolerance in (0, 1), found {}", id.rtol),
+        );
+    }
+    if let Some(n) = id.noise_mm
+        && !(n.is_finite() && n >= 0.0)
+    {
+        return err(
+            "identification.noise_mm",
+            format!("expected a non-negative noise σ, found {n}"),
+        );
+    }
+    let iso = &s.iso9283;
+    if iso.cycles < 2 || iso.quick_cycles < 2 {
+        return err(
+            "iso9283.cycles",
+            format!(
+                "expected at least 2 cycles (and quick_cycles), found {} and {}",
+                iso.cycles, iso.quick_cycles
+            ),
+        );
+    }
+    if !(iso.approach_mm.is_finite() && iso.approach_mm > 0.0) {
+        return err(
+            "iso9283.approach_mm",
+            format!("expected a positive distance, found {}", iso.approach_mm),
+        );
+    }
+    if let Some(sw) = &s.sweep
+        && (sw.configs.is_empty() || sw.trials == 0)
+    {
+        return err("sweep", "expected at least one config and one trial".into());
+    }
+    for (i, e) in s.expect.iter().enumerate() {
+        let place = format!("expect[{i}]");
+        if ISO_INDICES.contains(&e.index.as_str()) {
+            if s.sweep.is_some() {
+                return err(
+                    &place,
+                    format!(
+                        "index `{}`: a sweep does not run the ISO 9283 test",
+                        e.index
+                    ),
+                );
+            }
+        } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
+            return err(
+                &place,
+                format!(
+                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP or vAP_rot",
+                    e.index
+                ),
+            );
+        }
+        if !["before", "after"].contains(&e.stage.as_str()) {
+            return err(
+                &place,
+                format!("stage `{}`: expected before or after", e.stage),
+            );
+        }
+        if !["calibration", "control"].contains(&e.set.as_str()) {
+            return err(
+                &place,
+                format!("set `{}`: expected calibration or control", e.set),
+            );
+        }
+        if e.max.is_none() && e.min.is_none() {
+            return err(&place, "expected a bound: max, min or both".into());
+        }
+        if let Some(o) = &e.over_trials
+            && !["mean", "max"].contains(&o.as_str())
+        {
+            return err(&place, format!("over_trials `{o}`: expected mean or max"));
+        }
+    }
+    Ok(())
+}
