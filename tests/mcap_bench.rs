@@ -187,3 +187,48 @@ fn wirecal_run_writes_a_log_that_replays() {
     assert!(report.truth_known);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The in-memory log a sweep trial identifies from is the log that the MCAP
+/// file of the same run reads back to: samples, markers, truth, metadata and
+/// warnings, and so the same windows, poses and readings, to the bit.
+#[test]
+fn the_in_memory_log_equals_the_mcap_file_read_back() {
+    use wirecal::study::scenario;
+    let loaded = scenario::load(
+        None,
+        &[
+            "poses.count=4".into(),
+            "physics.moves=false".into(),
+            "identification.splits=[4]".into(),
+        ],
+        Some(3),
+    )
+    .unwrap();
+    let s = &loaded.scenario;
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let mut samples = Vec::new();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| samples.push(x.clone())).unwrap();
+    let meta = pipeline::run_metadata(&loaded, &s.rig, &sim).unwrap();
+    let bytes = pipeline::record_simulation(Cursor::new(Vec::new()), &loaded, &sim, &samples)
+        .unwrap()
+        .into_inner();
+    let file = log::read_log(&bytes, Path::new("run.mcap")).unwrap();
+    let memory = pipeline::in_memory_log(&meta, &sim, &samples).unwrap();
+    assert!(!file.samples.is_empty() && file.markers.len() == 2 * sim.visits.len());
+    assert_eq!(file.samples, memory.samples);
+    assert_eq!(file.markers, memory.markers);
+    assert_eq!(file.truth, memory.truth);
+    assert_eq!(file.metadata, memory.metadata);
+    assert_eq!(file.warnings, memory.warnings);
+    assert_eq!((file.complete, memory.complete), (true, true));
+    for (topic, n) in &memory.messages {
+        assert_eq!(file.messages.get(topic), Some(n), "{topic}");
+    }
+    let (a, b) = (
+        log::windows(file, &WindowOptions::default()),
+        log::windows(memory, &WindowOptions::default()),
+    );
+    assert_eq!(a.poses, b.poses);
+    assert_eq!(a.readings, b.readings);
+    assert_eq!(a.warnings, b.warnings);
+}

@@ -114,6 +114,16 @@ pub enum Outcome {
     Infeasible(Vec<Infeasible>),
 }
 
+impl Outcome {
+    /// Why the pose could not be measured, one sentence per reason; `None` if it was.
+    pub fn reasons(&self) -> Option<Vec<String>> {
+        match self {
+            Outcome::Measured(_) => None,
+            Outcome::Infeasible(r) => Some(r.iter().map(ToString::to_string).collect()),
+        }
+    }
+}
+
 /// The true state at the end of a visit (for evaluation and recording only).
 #[derive(Debug, Clone, PartialEq)]
 pub struct VisitTruth {
@@ -269,8 +279,7 @@ impl Bench {
             home: None,
         };
         let home = bench.run(&model.rig.home, true, None)?;
-        if let Outcome::Infeasible(why) = &home.outcome {
-            let why: Vec<String> = why.iter().map(|r| r.to_string()).collect();
+        if let Some(why) = home.outcome.reasons() {
             return Err(Error::msg(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
                 model.rig.name,
@@ -584,13 +593,12 @@ impl Simulation {
         self.visits
             .iter()
             .enumerate()
-            .filter_map(|(k, v)| match &v.outcome {
-                Outcome::Infeasible(reasons) => Some(InfeasiblePose {
+            .filter_map(|(k, v)| {
+                Some(InfeasiblePose {
                     pose: k,
                     q: v.q,
-                    reasons: reasons.iter().map(|r| r.to_string()).collect(),
-                }),
-                Outcome::Measured(_) => None,
+                    reasons: v.outcome.reasons()?,
+                })
             })
             .collect()
     }

@@ -65,6 +65,65 @@ pub mod topic {
     pub const TRUTH_WIRE: &str = "/truth/wire";
 }
 
+/// Every channel, in the order a log creates them, with its schema's name.
+pub const CHANNELS: &[(&str, &str)] = &[
+    (topic::METADATA, "wirecal.RunMetadata"),
+    (topic::JOINT_COMMAND, "wirecal.JointState"),
+    (topic::JOINT_ENCODER, "wirecal.JointState"),
+    (topic::WIRE_COUNTS, "wirecal.WireCounts"),
+    (topic::WIRE_LENGTH, "wirecal.WireLength"),
+    (topic::POSE_MARKER, "wirecal.PoseMarker"),
+    (topic::TF, "foxglove.FrameTransforms"),
+    (topic::WIRES_SCENE, "foxglove.SceneUpdate"),
+    (topic::TRUTH_PARAMS, "wirecal.TrueParameters"),
+    (topic::TRUTH_GRIPPER, "wirecal.TrueGripper"),
+    (topic::TRUTH_WIRE, "wirecal.TrueWire"),
+];
+
+/// One message of a log, typed; its topic says which channel it goes on.
+#[derive(Debug, Clone, Copy)]
+pub enum Message<'a> {
+    /// `/run/metadata`.
+    Metadata(&'a RunMetadata),
+    /// `/joint/command`, `/joint/encoder`.
+    JointState(&'a JointState),
+    /// `/wire/counts`.
+    WireCounts(&'a WireCounts),
+    /// `/wire/length`.
+    WireLength(&'a WireLength),
+    /// `/pose/marker`.
+    PoseMarker(&'a PoseMarker),
+    /// `/tf`.
+    FrameTransforms(&'a FrameTransforms),
+    /// `/wires/scene`.
+    SceneUpdate(&'a Value),
+    /// `/truth/params`.
+    TrueParameters(&'a TrueParameters),
+    /// `/truth/gripper`.
+    TrueGripper(&'a TrueGripper),
+    /// `/truth/wire`.
+    TrueWire(&'a TrueWire),
+}
+
+impl Message<'_> {
+    /// The message as the log's JSON.
+    pub fn to_json(&self) -> crate::error::Result<Vec<u8>> {
+        let bytes = match self {
+            Message::Metadata(m) => serde_json::to_vec(m),
+            Message::JointState(m) => serde_json::to_vec(m),
+            Message::WireCounts(m) => serde_json::to_vec(m),
+            Message::WireLength(m) => serde_json::to_vec(m),
+            Message::PoseMarker(m) => serde_json::to_vec(m),
+            Message::FrameTransforms(m) => serde_json::to_vec(m),
+            Message::SceneUpdate(m) => serde_json::to_vec(m),
+            Message::TrueParameters(m) => serde_json::to_vec(m),
+            Message::TrueGripper(m) => serde_json::to_vec(m),
+            Message::TrueWire(m) => serde_json::to_vec(m),
+        };
+        bytes.map_err(|e| crate::error::Error::msg(format!("JSON encoding failed: {e}")))
+    }
+}
+
 /// Where a log's data came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -279,7 +338,7 @@ pub fn pose_parts(f: &Frame) -> ([f64; 3], [f64; 4]) {
     ([f.p.x, f.p.y, f.p.z], [q.i, q.j, q.k, q.w])
 }
 
-#[derive(Serialize)]
+#[derive(Debug, Serialize)]
 struct Time {
     sec: u64,
     nsec: u64,
@@ -292,14 +351,14 @@ fn stamp(ns: u64) -> Time {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Debug, Serialize)]
 struct Vec3 {
     x: f64,
     y: f64,
     z: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Debug, Serialize)]
 struct Quat {
     x: f64,
     y: f64,
@@ -307,7 +366,7 @@ struct Quat {
     w: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Debug, Serialize)]
 struct FrameTransform {
     timestamp: Time,
     parent_frame_id: String,
@@ -316,8 +375,9 @@ struct FrameTransform {
     rotation: Quat,
 }
 
-#[derive(Serialize)]
-pub(crate) struct FrameTransforms {
+/// `foxglove.FrameTransforms`: the link and gripper frames.
+#[derive(Debug, Serialize)]
+pub struct FrameTransforms {
     transforms: Vec<FrameTransform>,
 }
 

@@ -10,10 +10,9 @@
 //! whole before the cut, a chunk whose CRC does not match stops the reading
 //! with a warning, and nothing in the file can make it panic.
 
+use super::writer::Sink;
 use crate::error::{Error, Result};
-use crate::log::{
-    FORMAT_VERSION, JointState, PoseMarker, RunMetadata, TrueParameters, WireLength, topic,
-};
+use crate::log::{FORMAT_VERSION, Message, PoseMarker, RunMetadata, TrueParameters, topic};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
@@ -149,15 +148,38 @@ impl Reading {
             .0 += 1;
     }
 
+    /// Decodes a message of a topic replay reads, and takes it.
     fn message(&mut self, topic: &str, t: u64, data: &[u8]) {
+        fn take<'de, T: serde::Deserialize<'de>>(
+            st: &mut Reading,
+            topic: &str,
+            t: u64,
+            data: &'de [u8],
+            to: impl for<'m> FnOnce(&'m T) -> Message<'m>,
+        ) {
+            match serde_json::from_slice::<T>(data) {
+                Ok(m) => st.accept(topic, t, &to(&m)),
+                Err(e) => st.bad_message(topic, t, e.to_string()),
+            }
+        }
         match topic {
-            topic::METADATA => match serde_json::from_slice::<RunMetadata>(data) {
-                Ok(m) if self.metadata.is_none() => self.metadata = Some(m),
-                Ok(_) => self.bad_message(topic, t, "a second metadata message".into()),
-                Err(e) => self.bad_message(topic, t, e.to_string()),
-            },
-            topic::JOINT_ENCODER => match serde_json::from_slice::<JointState>(data) {
-                Ok(j) => match <Pose>::try_from(j.position_rad.as_slice()) {
+            topic::METADATA => take(self, topic, t, data, |m| Message::Metadata(m)),
+            topic::JOINT_ENCODER => take(self, topic, t, data, |m| Message::JointState(m)),
+            topic::WIRE_LENGTH => take(self, topic, t, data, |m| Message::WireLength(m)),
+            topic::POSE_MARKER => take(self, topic, t, data, |m| Message::PoseMarker(m)),
+            topic::TRUTH_PARAMS => take(self, topic, t, data, |m| Message::TrueParameters(m)),
+            _ => {}
+        }
+    }
+
+    /// Takes a typed message of a topic replay reads: read from a file, or
+    /// handed over by a [`Recorder`](super::Recorder) writing into a [`MemoryLog`].
+    fn accept(&mut self, topic: &str, t: u64, msg: &Message) {
+        match msg {
+            Message::Metadata(m) if self.metadata.is_none() => self.metadata = Some((*m).clone()),
+            Message::Metadata(_) => self.bad_message(topic, t, "a second metadata message".into()),
+            Message::JointState(j) if topic == topic::JOINT_ENCODER => {
+                match <Pose>::try_from(j.position_rad.as_slice()) {
                     Ok(q) if q.iter().all(|v| v.is_finite()) => {
                         if self.encoder.insert(t, q).is_some() {
                             *self.duplicates.entry(topic.into()).or_insert(0) += 1;
@@ -172,27 +194,82 @@ impl Reading {
                             j.position_rad.len()
                         ),
                     ),
-                },
-                Err(e) => self.bad_message(topic, t, e.to_string()),
-            },
-            topic::WIRE_LENGTH => match serde_json::from_slice::<WireLength>(data) {
-                Ok(w) => {
-                    if self.lengths.insert(t, w.length_m).is_some() {
-                        *self.duplicates.entry(topic.into()).or_insert(0) += 1;
-                    }
                 }
-                Err(e) => self.bad_message(topic, t, e.to_string()),
-            },
-            topic::POSE_MARKER => match serde_json::from_slice::<PoseMarker>(data) {
-                Ok(m) => self.markers.push(m),
-                Err(e) => self.bad_message(topic, t, e.to_string()),
-            },
-            topic::TRUTH_PARAMS => match serde_json::from_slice::<TrueParameters>(data) {
-                Ok(p) => self.truth = Some(p),
-                Err(e) => self.bad_message(topic, t, e.to_string()),
-            },
+            }
+            Message::WireLength(w) => {
+                let repeated = self.lengths.insert(t, w.length_m.clone()).is_some();
+                if repeated {
+                    *self.duplicates.entry(topic.into()).or_insert(0) += 1;
+                }
+            }
+            Message::PoseMarker(m) => self.markers.push((*m).clone()),
+            Message::TrueParameters(p) => self.truth = Some((*p).clone()),
             _ => {}
         }
+    }
+}
+
+/// The topics replay reads; a [`MemoryLog`] keeps only these.
+const READ: [&str; 5] = [
+    topic::METADATA,
+    topic::JOINT_ENCODER,
+    topic::WIRE_LENGTH,
+    topic::POSE_MARKER,
+    topic::TRUTH_PARAMS,
+];
+
+/// A log kept in memory: a [`Sink`] that takes the messages replay reads as
+/// a [`Recorder`](super::Recorder) hands them over and, when finished, gives
+/// the [`Log`] that [`read_log`] would give for the MCAP file the same
+/// recorder writes (the JSON encoding round-trips), without encoding it.
+/// Sweeps identify every trial from one, exactly as a recorded run is.
+/// Its [`Log::messages`] counts only the topics it keeps.
+pub struct MemoryLog {
+    reading: Reading,
+    last_time: BTreeMap<&'static str, u64>,
+    file: std::path::PathBuf,
+}
+
+impl MemoryLog {
+    /// An empty log; `file` names it in messages.
+    pub fn new(file: &Path) -> MemoryLog {
+        MemoryLog {
+            reading: Reading::default(),
+            last_time: BTreeMap::new(),
+            file: file.to_path_buf(),
+        }
+    }
+}
+
+impl Sink for MemoryLog {
+    type Output = Log;
+
+    fn wants(&self, topic: &str) -> bool {
+        READ.contains(&topic)
+    }
+
+    fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
+        let st = &mut self.reading;
+        st.channels
+            .insert(st.channels.len() as u16, topic.to_string());
+        *st.messages.entry(topic.to_string()).or_insert(0) += 1;
+        let last = self.last_time.entry(topic).or_insert(0);
+        if log_time < *last {
+            *st.out_of_order.entry(topic.to_string()).or_insert(0) += 1;
+        } else {
+            *last = log_time;
+        }
+        st.accept(topic, log_time, msg);
+        Ok(())
+    }
+
+    fn end_chunk(&mut self) -> Result<()> {
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<Log> {
+        self.reading.complete = true;
+        finish(self.reading, &self.file, Vec::new())
     }
 }
 

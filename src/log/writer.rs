@@ -10,7 +10,6 @@ use crate::model::frame::Frame;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
 use nalgebra::DVector;
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::Path;
@@ -45,36 +44,115 @@ pub struct SampleRecord<'a> {
     pub truth: Option<SampleTruth<'a>>,
 }
 
-struct Channels {
-    metadata: u16,
-    command: u16,
-    encoder: u16,
-    counts: u16,
-    length: u16,
-    marker: u16,
-    tf: u16,
-    scene: u16,
-    truth: Option<[u16; 3]>,
+/// Where a [`Recorder`] puts its messages: an MCAP file ([`McapSink`]) or a
+/// log in memory ([`super::MemoryLog`]). Both get the same typed messages
+/// from the same [`Recorder`], so a log read back from the file and the log
+/// kept in memory differ only by the JSON encoding, which round-trips.
+pub trait Sink {
+    /// What [`Sink::finish`] gives.
+    type Output;
+    /// Whether the sink keeps messages of `topic` (the recorder builds no others).
+    fn wants(&self, topic: &str) -> bool;
+    /// One message on `topic` at log time `log_time` (ns).
+    fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()>;
+    /// A point where the log may be cut without losing a pose (a dwell end).
+    fn end_chunk(&mut self) -> Result<()>;
+    /// Ends the log.
+    fn finish(self) -> Result<Self::Output>;
 }
 
-/// Writes a log. Create, optionally [`Recorder::truth_params`], then
-/// [`Recorder::sample`] at the sampling rate with [`Recorder::dwell_start`] /
-/// [`Recorder::dwell_end`] around each dwell, then [`Recorder::finish`].
-pub struct Recorder<W: Write + Seek> {
+/// An MCAP file: zstd chunks ended at the recorder's dwell ends, JSON messages
+/// with one jsonschema schema per message type, each channel's messages
+/// numbered 1, 2, … .
+pub struct McapSink<W: Write + Seek> {
     writer: mcap::Writer<W>,
-    ch: Channels,
-    model: Model,
-    nominal: DVector<f64>,
+    channels: BTreeMap<&'static str, u16>,
     sequence: BTreeMap<u16, u32>,
-    last_ns: u64,
 }
 
 fn mcap_err(e: mcap::McapError) -> Error {
     Error::msg(format!("writing the MCAP log failed: {e}"))
 }
 
-fn to_json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
-    serde_json::to_vec(v).map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))
+impl<W: Write + Seek> McapSink<W> {
+    /// Starts an MCAP file on `w` with every channel's schema; `with_truth`
+    /// adds the `/truth/*` channels.
+    pub fn new(w: W, with_truth: bool) -> Result<Self> {
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            // Chunks end where the recorder says (dwell ends), never in mid-dwell.
+            .chunk_size(None);
+        let mut writer = mcap::Writer::with_options(w, options).map_err(mcap_err)?;
+        let none = BTreeMap::new();
+        let mut channels = BTreeMap::new();
+        for &(topic, schema) in CHANNELS {
+            if topic.starts_with("/truth/") && !with_truth {
+                continue;
+            }
+            let text = schema_for(schema);
+            let id = writer
+                .add_schema(schema, "jsonschema", text.as_bytes())
+                .map_err(mcap_err)?;
+            let ch = writer
+                .add_channel(id, topic, "json", &none)
+                .map_err(mcap_err)?;
+            channels.insert(topic, ch);
+        }
+        Ok(McapSink {
+            writer,
+            channels,
+            sequence: BTreeMap::new(),
+        })
+    }
+}
+
+impl<W: Write + Seek> Sink for McapSink<W> {
+    type Output = W;
+
+    fn wants(&self, topic: &str) -> bool {
+        self.channels.contains_key(topic)
+    }
+
+    fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
+        let Some(&channel_id) = self.channels.get(topic) else {
+            return Err(Error::msg(format!(
+                "this log has no {topic} channel; expected a recorder created with_truth = true"
+            )));
+        };
+        let data = msg.to_json()?;
+        let seq = self.sequence.entry(channel_id).or_insert(0);
+        *seq += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: *seq,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(mcap_err)
+    }
+
+    fn end_chunk(&mut self) -> Result<()> {
+        self.writer.flush().map_err(mcap_err)
+    }
+
+    /// Writes the summary and footer and returns the writer's sink.
+    fn finish(mut self) -> Result<W> {
+        self.writer.finish().map_err(mcap_err)?;
+        Ok(self.writer.into_inner())
+    }
+}
+
+/// Writes a log into a [`Sink`]. Create, optionally [`Recorder::truth_params`],
+/// then [`Recorder::sample`] at the sampling rate with [`Recorder::dwell_start`] /
+/// [`Recorder::dwell_end`] around each dwell, then [`Recorder::finish`].
+pub struct Recorder<S: Sink> {
+    sink: S,
+    model: Model,
+    nominal: DVector<f64>,
+    last_ns: u64,
 }
 
 /// Simulation time in seconds to an MCAP timestamp in nanoseconds.
@@ -87,18 +165,25 @@ pub fn nanos(t: f64) -> Result<u64> {
     Ok((t * 1e9).round() as u64)
 }
 
-impl Recorder<std::io::BufWriter<std::fs::File>> {
-    /// Creates `path` and writes the metadata.
+impl Recorder<McapSink<std::io::BufWriter<std::fs::File>>> {
+    /// Creates the MCAP file `path` and writes the metadata.
     pub fn create(path: &Path, meta: &RunMetadata, with_truth: bool) -> Result<Self> {
         let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
         Recorder::new(std::io::BufWriter::new(file), meta, with_truth).map_err(|e| e.in_file(path))
     }
 }
 
-impl<W: Write + Seek> Recorder<W> {
-    /// Starts a log on `w`: schemas, channels and the metadata message, in a
-    /// chunk of their own. `with_truth` adds the `/truth/*` channels.
+impl<W: Write + Seek> Recorder<McapSink<W>> {
+    /// Starts an MCAP log on `w`: schemas, channels and the metadata message,
+    /// in a chunk of their own. `with_truth` adds the `/truth/*` channels.
     pub fn new(w: W, meta: &RunMetadata, with_truth: bool) -> Result<Self> {
+        Recorder::with_sink(McapSink::new(w, with_truth)?, meta)
+    }
+}
+
+impl<S: Sink> Recorder<S> {
+    /// Starts a log in `sink` with the metadata message, at a chunk boundary.
+    pub fn with_sink(sink: S, meta: &RunMetadata) -> Result<Self> {
         let model = meta.model(Path::new("<run metadata>"))?;
         if !(meta.sample_rate_hz.is_finite() && meta.sample_rate_hz > 0.0) {
             return Err(Error::msg(format!(
@@ -106,53 +191,16 @@ impl<W: Write + Seek> Recorder<W> {
                 meta.sample_rate_hz
             )));
         }
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile("")
-            // Chunks end where the recorder says (dwell ends), never in mid-dwell.
-            .chunk_size(None);
-        let mut writer = mcap::Writer::with_options(w, options).map_err(mcap_err)?;
-        let none = BTreeMap::new();
-        let channel = |writer: &mut mcap::Writer<W>, topic: &str, name: &str| {
-            let schema = schema_for(name);
-            let id = writer
-                .add_schema(name, "jsonschema", schema.as_bytes())
-                .map_err(mcap_err)?;
-            writer
-                .add_channel(id, topic, "json", &none)
-                .map_err(mcap_err)
-        };
-        let ch = Channels {
-            metadata: channel(&mut writer, topic::METADATA, "wirecal.RunMetadata")?,
-            command: channel(&mut writer, topic::JOINT_COMMAND, "wirecal.JointState")?,
-            encoder: channel(&mut writer, topic::JOINT_ENCODER, "wirecal.JointState")?,
-            counts: channel(&mut writer, topic::WIRE_COUNTS, "wirecal.WireCounts")?,
-            length: channel(&mut writer, topic::WIRE_LENGTH, "wirecal.WireLength")?,
-            marker: channel(&mut writer, topic::POSE_MARKER, "wirecal.PoseMarker")?,
-            tf: channel(&mut writer, topic::TF, "foxglove.FrameTransforms")?,
-            scene: channel(&mut writer, topic::WIRES_SCENE, "foxglove.SceneUpdate")?,
-            truth: if with_truth {
-                Some([
-                    channel(&mut writer, topic::TRUTH_PARAMS, "wirecal.TrueParameters")?,
-                    channel(&mut writer, topic::TRUTH_GRIPPER, "wirecal.TrueGripper")?,
-                    channel(&mut writer, topic::TRUTH_WIRE, "wirecal.TrueWire")?,
-                ])
-            } else {
-                None
-            },
-        };
         let nominal = model.nominal_params();
         let mut rec = Recorder {
-            writer,
-            ch,
+            sink,
             model,
             nominal,
-            sequence: BTreeMap::new(),
             last_ns: 0,
         };
-        let id = rec.ch.metadata;
-        rec.write(id, 0, &to_json(meta)?)?;
-        rec.writer.flush().map_err(mcap_err)?;
+        rec.sink
+            .write(topic::METADATA, 0, &Message::Metadata(meta))?;
+        rec.sink.end_chunk()?;
         Ok(rec)
     }
 
@@ -161,18 +209,11 @@ impl<W: Write + Seek> Recorder<W> {
         &self.model
     }
 
-    fn write(&mut self, channel_id: u16, log_time: u64, data: &[u8]) -> Result<()> {
-        let seq = self.sequence.entry(channel_id).or_insert(0);
-        *seq += 1;
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: *seq,
-            log_time,
-            publish_time: log_time,
-        };
-        self.writer
-            .write_to_known_channel(&header, data)
-            .map_err(mcap_err)
+    fn put(&mut self, topic: &'static str, ns: u64, msg: &Message) -> Result<()> {
+        if self.sink.wants(topic) {
+            self.sink.write(topic, ns, msg)?;
+        }
+        Ok(())
     }
 
     fn time(&mut self, t: f64) -> Result<u64> {
@@ -187,13 +228,13 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(ns)
     }
 
-    /// Writes the true parameter vector (needs a recorder created `with_truth`).
+    /// Writes the true parameter vector (the sink must keep the truth).
     pub fn truth_params(&mut self, values: &DVector<f64>) -> Result<()> {
-        let Some([id, _, _]) = self.ch.truth else {
+        if !self.sink.wants(topic::TRUTH_PARAMS) {
             return Err(Error::msg(
                 "this log was created without truth channels; expected with_truth = true",
             ));
-        };
+        }
         if values.len() != self.model.n_params() {
             return Err(Error::msg(format!(
                 "true parameter vector has {} entries; expected {}",
@@ -206,10 +247,10 @@ impl<W: Write + Seek> Recorder<W> {
             values: values.iter().copied().collect(),
         };
         let t = self.last_ns;
-        self.write(id, t, &to_json(&msg)?)
+        self.put(topic::TRUTH_PARAMS, t, &Message::TrueParameters(&msg))
     }
 
-    /// Writes one sample on every channel.
+    /// Writes one sample on every channel the sink keeps.
     pub fn sample(&mut self, s: &SampleRecord) -> Result<()> {
         let n = self.model.n_sensors();
         if s.counts.len() != n || s.readings.len() != n {
@@ -225,15 +266,21 @@ impl<W: Write + Seek> Recorder<W> {
             t_s: s.t,
             position_rad: q.to_vec(),
         };
-        let (cmd, enc) = (self.ch.command, self.ch.encoder);
-        self.write(cmd, ns, &to_json(&joint(s.q_command))?)?;
-        self.write(enc, ns, &to_json(&joint(s.q_encoder))?)?;
+        self.put(
+            topic::JOINT_COMMAND,
+            ns,
+            &Message::JointState(&joint(s.q_command)),
+        )?;
+        self.put(
+            topic::JOINT_ENCODER,
+            ns,
+            &Message::JointState(&joint(s.q_encoder)),
+        )?;
         let counts = WireCounts {
             t_s: s.t,
             counts: s.counts.to_vec(),
         };
-        let id = self.ch.counts;
-        self.write(id, ns, &to_json(&counts)?)?;
+        self.put(topic::WIRE_COUNTS, ns, &Message::WireCounts(&counts))?;
         let length = WireLength {
             t_s: s.t,
             length_m: s
@@ -242,16 +289,17 @@ impl<W: Write + Seek> Recorder<W> {
                 .map(|r| r.is_finite().then_some(*r))
                 .collect(),
         };
-        let id = self.ch.length;
-        self.write(id, ns, &to_json(&length)?)?;
-        let frames = kinematics::link_frames(&self.model, &self.nominal, s.q_encoder);
-        let tf = frame_transforms(ns, &frames);
-        let id = self.ch.tf;
-        self.write(id, ns, &to_json(&tf)?)?;
-        let scene = wire_scene(ns, &self.model, &self.nominal, &frames[JOINTS]);
-        let id = self.ch.scene;
-        self.write(id, ns, &to_json(&scene)?)?;
-        if let (Some([_, grip, wire]), Some(tr)) = (self.ch.truth, s.truth) {
+        self.put(topic::WIRE_LENGTH, ns, &Message::WireLength(&length))?;
+        if self.sink.wants(topic::TF) || self.sink.wants(topic::WIRES_SCENE) {
+            let frames = kinematics::link_frames(&self.model, &self.nominal, s.q_encoder);
+            let tf = frame_transforms(ns, &frames);
+            self.put(topic::TF, ns, &Message::FrameTransforms(&tf))?;
+            let scene = wire_scene(ns, &self.model, &self.nominal, &frames[JOINTS]);
+            self.put(topic::WIRES_SCENE, ns, &Message::SceneUpdate(&scene))?;
+        }
+        if let Some(tr) = s.truth
+            && self.sink.wants(topic::TRUTH_GRIPPER)
+        {
             let (position_m, orientation_xyzw) = pose_parts(tr.tool);
             let g = TrueGripper {
                 t_s: s.t,
@@ -259,21 +307,20 @@ impl<W: Write + Seek> Recorder<W> {
                 position_m,
                 orientation_xyzw,
             };
-            self.write(grip, ns, &to_json(&g)?)?;
+            self.put(topic::TRUTH_GRIPPER, ns, &Message::TrueGripper(&g))?;
             let w = TrueWire {
                 t_s: s.t,
                 length_m: tr.lengths.to_vec(),
                 tension_n: tr.tensions.to_vec(),
             };
-            self.write(wire, ns, &to_json(&w)?)?;
+            self.put(topic::TRUTH_WIRE, ns, &Message::TrueWire(&w))?;
         }
         Ok(())
     }
 
     fn marker(&mut self, m: PoseMarker) -> Result<()> {
         let ns = self.time(m.t_s)?;
-        let id = self.ch.marker;
-        self.write(id, ns, &to_json(&m)?)
+        self.put(topic::POSE_MARKER, ns, &Message::PoseMarker(&m))
     }
 
     /// Marks the start of pose `pose`'s dwell at time `t`.
@@ -302,13 +349,12 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Ends the current chunk (no-op when it is empty).
     pub fn end_chunk(&mut self) -> Result<()> {
-        self.writer.flush().map_err(mcap_err)
+        self.sink.end_chunk()
     }
 
-    /// Writes the summary and footer and returns the sink.
-    pub fn finish(mut self) -> Result<W> {
-        self.writer.finish().map_err(mcap_err)?;
-        Ok(self.writer.into_inner())
+    /// Ends the log and returns what the sink made of it.
+    pub fn finish(self) -> Result<S::Output> {
+        self.sink.finish()
     }
 }
 
@@ -318,8 +364,8 @@ impl<W: Write + Seek> Recorder<W> {
 /// Readings are the model's at parameters `x` (the truth), so every dwell
 /// sample of a pose is the same (counts at 1 µm per count). Returns the
 /// per-pose readings it recorded, pose-major.
-pub fn record_model_run<W: Write + Seek>(
-    rec: &mut Recorder<W>,
+pub fn record_model_run<S: Sink>(
+    rec: &mut Recorder<S>,
     x: &DVector<f64>,
     start: &Pose,
     poses: &[Pose],
@@ -334,7 +380,7 @@ pub fn record_model_run<W: Write + Seek>(
     let mut from = *start;
     let mut out = Vec::with_capacity(poses.len() * model.n_sensors());
     let resolution = 1e-6;
-    let emit = |rec: &mut Recorder<W>, k: &mut u64, q: &Pose| -> Result<Vec<f64>> {
+    let emit = |rec: &mut Recorder<S>, k: &mut u64, q: &Pose| -> Result<Vec<f64>> {
         let r = kinematics::readings(&model, x, q);
         let counts: Vec<i64> = r.iter().map(|v| (v / resolution).round() as i64).collect();
         let tool = kinematics::tool_frame(&model, x, q);
@@ -388,15 +434,15 @@ pub fn asset_sources(robot: &str, rig: &str) -> Result<(Source, Source)> {
 /// it returned (the zeroing visit excluded): the samples in time order, the
 /// true parameters first, and each visit's dwell markers where they fall, with
 /// why a pose could not be measured. Pose `k` is `visits[k]`.
-pub fn write_bench_run<W: Write + Seek>(
-    rec: &mut Recorder<W>,
+pub fn write_bench_run<S: Sink>(
+    rec: &mut Recorder<S>,
     truth: &DVector<f64>,
     samples: &[crate::bench::Sample],
     visits: &[crate::bench::Visit],
 ) -> Result<()> {
     rec.truth_params(truth)?;
     let mut next = 0;
-    let write_until = |rec: &mut Recorder<W>, t: f64, next: &mut usize| -> Result<()> {
+    let write_until = |rec: &mut Recorder<S>, t: f64, next: &mut usize| -> Result<()> {
         while let Some(s) = samples.get(*next).filter(|s| s.t <= t) {
             rec.sample(&SampleRecord {
                 t: s.t,
@@ -419,11 +465,7 @@ pub fn write_bench_run<W: Write + Seek>(
         write_until(rec, v.dwell_start, &mut next)?;
         rec.dwell_start(k, v.dwell_start)?;
         write_until(rec, v.dwell_end, &mut next)?;
-        let reasons: Option<Vec<String>> = match &v.outcome {
-            crate::bench::Outcome::Measured(_) => None,
-            crate::bench::Outcome::Infeasible(r) => Some(r.iter().map(|x| x.to_string()).collect()),
-        };
-        rec.dwell_end(k, v.dwell_end, reasons.as_deref())?;
+        rec.dwell_end(k, v.dwell_end, v.outcome.reasons().as_deref())?;
     }
     write_until(rec, f64::INFINITY, &mut next)
 }

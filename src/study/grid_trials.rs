@@ -10,7 +10,6 @@ use crate::bench::Outcome;
 use crate::design::plan::Spread;
 use crate::error::{Error, Result};
 use crate::identify::evaluate::{self, WorldFrame};
-use crate::log::{self, Origin, RunMetadata, WindowOptions};
 use crate::model::Model;
 use crate::model::poses::{self, Pose};
 use crate::seeds::Seeds;
@@ -106,24 +105,13 @@ pub fn calibrate_grid(
             "trial {trial}: the bench measured {n_cal} grid poses and {n_control} control poses; expected some of each"
         )));
     }
-    let (robot, rig) =
-        log::asset_sources(&loaded.asset(&s.robot.asset), &loaded.asset(&s.rig.asset))?;
-    let metadata = RunMetadata::new(
-        Origin::Bench,
-        &robot,
-        &rig,
-        sim.model.n_sensors(),
-        s.physics.sample_rate,
-    );
-    let mut replayed = log::windows(
-        pipeline::in_memory_log(&sim, &samples, metadata)?,
-        &WindowOptions::default(),
-    );
-    pipeline::compensate(loaded, &s.rig, &sim, seed, &mut replayed)?;
+    let meta = pipeline::run_metadata(loaded, &s.rig, &sim)?;
+    let log = pipeline::in_memory_log(&meta, &sim, &samples)?;
     let mut scenario = s.clone();
     scenario.identification.splits = vec![n_cal];
     let methods = &s.identification.algorithms[..1];
-    let report = crate::study::replay::calibrate_replay(&replayed, &scenario, methods)?;
+    let run = pipeline::identify_log(loaded, &s.rig, &sim, seed, log, &scenario, methods)?;
+    let (report, replayed) = (run.report, run.replay);
     let split = &report.splits[0];
     let run = &split.runs[0];
     let truth = run

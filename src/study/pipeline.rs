@@ -3,16 +3,15 @@
 
 use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
-use crate::bench::{Bench, Outcome, Sample, Simulation};
+use crate::bench::{Bench, Sample, Simulation};
 use crate::error::{Error, Result};
 use crate::identify::Options;
-use crate::identify::calibrate::{self, Plan, Split};
+use crate::identify::calibrate::{self, Method, Plan, Split};
 use crate::log::{
-    self, Log, LogSample, MarkerEvent, Origin, PoseMarker, Recorder, RunMetadata, WindowOptions,
+    self, Log, McapSink, MemoryLog, Origin, Recorder, RunMetadata, Sink, WindowOptions,
     write_bench_run,
 };
 use crate::model::Model;
-use crate::model::assets;
 use crate::model::poses::{self, Pose};
 use crate::model::rig::{Rig, SensorHardware};
 use crate::model::robot::Robot;
@@ -22,7 +21,8 @@ use crate::sensor::compensation::{self, Compensation};
 use crate::study::scenario::{Loaded, RigSpec, Scenario};
 use crate::truth::Truth;
 use serde::{Deserialize, Serialize};
-use std::io::{Seek, Write};
+use std::io::{Cursor, Seek, Write};
+use std::path::Path;
 
 /// The nominal model a scenario (or one sweep configuration) describes.
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
@@ -158,29 +158,73 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
     let model = model(loaded, &s.rig)?;
     let mut samples = Vec::new();
     let sim = simulate(s, model, s.seed, &mut |x| samples.push(x.clone()))?;
-    let log =
-        record_simulation(std::io::Cursor::new(Vec::new()), loaded, &sim, &samples)?.into_inner();
-    let mut replayed = log::windows(log::read_log(&log, log_path)?, &WindowOptions::default());
-    let compensated = compensate(loaded, &s.rig, &sim, s.seed, &mut replayed)?;
-    if replayed.poses.is_empty() {
-        return Err(Error::msg(
-            "no pose could be measured: every visit was infeasible (see the reasons in the log)",
-        ));
-    }
-    let mut report =
-        crate::study::replay::calibrate_replay(&replayed, s, &s.identification.algorithms)?;
-    report.source = match &compensated {
-        Some((c, _)) => format!("simulation, readings compensated ({c})"),
-        None => "simulation".into(),
-    };
-    report.infeasible = sim.infeasible();
+    let meta = run_metadata(loaded, &s.rig, &sim)?;
+    let log = record(
+        McapSink::new(Cursor::new(Vec::new()), true)?,
+        &meta,
+        &sim,
+        &samples,
+    )?
+    .into_inner();
+    let run = identify_log(
+        loaded,
+        &s.rig,
+        &sim,
+        s.seed,
+        log::read_log(&log, log_path)?,
+        s,
+        &s.identification.algorithms,
+    )?;
     Ok(SingleRun {
         sim,
         samples,
         log,
+        report: run.report,
+        warnings: run.replay.warnings,
+        compensation: run.compensation.map(|(_, table)| table),
+    })
+}
+
+/// A bench run identified from its log.
+pub struct Identified {
+    /// The log turned into identification data.
+    pub replay: log::Replay,
+    /// The report, with the infeasible visits and where the readings came from.
+    pub report: Report,
+    /// The compensation applied to the readings, if any: its label and table.
+    pub compensation: Option<(String, Compensation)>,
+}
+
+/// The one path from a bench run's log to its report, for runs, sweep
+/// trials and grid trials alike: the log's stationary windows, the
+/// compensation `rig` asks for (see [`compensate`]), and the identification
+/// with `scenario`'s settings and the estimators `methods`.
+pub fn identify_log(
+    loaded: &Loaded,
+    rig: &RigSpec,
+    sim: &Simulation,
+    seed: u64,
+    log: Log,
+    scenario: &Scenario,
+    methods: &[Method],
+) -> Result<Identified> {
+    let mut replay = log::windows(log, &WindowOptions::default());
+    let compensation = compensate(loaded, rig, sim, seed, &mut replay)?;
+    if replay.poses.is_empty() && sim.visits.iter().all(|v| v.readings().is_none()) {
+        return Err(Error::msg(
+            "no pose could be measured: every visit was infeasible (see the reasons in the log)",
+        ));
+    }
+    let mut report = crate::study::replay::calibrate_replay(&replay, scenario, methods)?;
+    report.source = match &compensation {
+        Some((c, _)) => format!("simulation, readings compensated ({c})"),
+        None => "simulation".into(),
+    };
+    report.infeasible = sim.infeasible();
+    Ok(Identified {
+        replay,
         report,
-        warnings: replayed.warnings,
-        compensation: compensated.map(|(_, table)| table),
+        compensation,
     })
 }
 
@@ -275,52 +319,53 @@ pub struct TrialFigures {
     pub e_srot: f64,
 }
 
-/// The log a bench run writes, built in memory: what replay reads back from
-/// the MCAP file (the same samples, times and markers, bit for bit), without
-/// the encoding. Sweeps use it so that every trial is identified from its
-/// stationary windows exactly as a recorded run is.
-pub fn in_memory_log(sim: &Simulation, samples: &[Sample], metadata: RunMetadata) -> Result<Log> {
-    let mut markers = Vec::with_capacity(2 * sim.visits.len());
-    for (k, v) in sim.visits.iter().enumerate() {
-        let reasons: Vec<String> = match &v.outcome {
-            Outcome::Measured(_) => Vec::new(),
-            Outcome::Infeasible(r) => r.iter().map(|x| x.to_string()).collect(),
-        };
-        markers.push(PoseMarker {
-            t_s: v.dwell_start,
-            pose: k,
-            event: MarkerEvent::DwellStart,
-            measured: None,
-            reasons: Vec::new(),
-        });
-        markers.push(PoseMarker {
-            t_s: v.dwell_end,
-            pose: k,
-            event: MarkerEvent::DwellEnd,
-            measured: Some(reasons.is_empty()),
-            reasons,
-        });
-    }
-    let samples = samples
-        .iter()
-        .map(|s| {
-            Ok(LogSample {
-                t_ns: log::nanos(s.t)?,
-                q: s.q_encoder,
-                readings: s.readings.clone(),
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    Ok(Log {
-        metadata,
-        model: sim.model.clone(),
-        samples,
-        markers,
-        truth: Some(sim.truth.params.clone()),
-        messages: Default::default(),
-        complete: true,
-        warnings: Vec::new(),
-    })
+/// The log a bench run writes, kept in memory: the [`Log`] that
+/// [`log::read_log`] gives for the MCAP file of the same run, from the same
+/// [`Recorder`], without the encoding (see [`MemoryLog`]).
+pub fn in_memory_log(meta: &RunMetadata, sim: &Simulation, samples: &[Sample]) -> Result<Log> {
+    record(MemoryLog::new(Path::new("<memory>")), meta, sim, samples)
+}
+
+/// Records a bench run into `sink`: the metadata, then [`write_bench_run`].
+/// `samples` are what [`simulate`]'s sink was handed.
+pub fn record<S: Sink>(
+    sink: S,
+    meta: &RunMetadata,
+    sim: &Simulation,
+    samples: &[Sample],
+) -> Result<S::Output> {
+    let mut rec = Recorder::with_sink(sink, meta)?;
+    write_bench_run(&mut rec, &sim.truth.params, samples, &sim.visits)?;
+    rec.finish()
+}
+
+/// The metadata of a scenario's bench run on `rig`: the scenario text as
+/// run, the asset texts, versions, the sampling rate and the wire resolution.
+pub fn run_metadata(loaded: &Loaded, rig: &RigSpec, sim: &Simulation) -> Result<RunMetadata> {
+    let s = &loaded.scenario;
+    let (robot, rig) =
+        log::asset_sources(&loaded.asset(&s.robot.asset), &loaded.asset(&rig.asset))?;
+    let mut meta = RunMetadata::new(
+        Origin::Bench,
+        &robot,
+        &rig,
+        sim.model.n_sensors(),
+        s.physics.sample_rate,
+    );
+    meta.scenario = loaded.text.clone();
+    meta.resolution_m = Some(sim.model.rig.hardware.resolution());
+    Ok(meta)
+}
+
+/// Records a scenario's bench run to MCAP on `w` (see [`record`]) and returns `w`.
+pub fn record_simulation<W: Write + Seek>(
+    w: W,
+    loaded: &Loaded,
+    sim: &Simulation,
+    samples: &[Sample],
+) -> Result<W> {
+    let meta = run_metadata(loaded, &loaded.scenario.rig, sim)?;
+    record(McapSink::new(w, true)?, &meta, sim, samples)
 }
 
 /// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
@@ -349,27 +394,19 @@ pub fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report>
     let sim = simulate(&loaded.scenario, model, seed, &mut |s| {
         samples.push(s.clone())
     })?;
-    let (robot, rig) = log::asset_sources(
-        &loaded.asset(&loaded.scenario.robot.asset),
-        &loaded.asset(&spec.asset),
-    )?;
-    let metadata = RunMetadata::new(
-        Origin::Bench,
-        &robot,
-        &rig,
-        sim.model.n_sensors(),
-        loaded.scenario.physics.sample_rate,
-    );
-    let mut replayed = log::windows(
-        in_memory_log(&sim, &samples, metadata)?,
-        &WindowOptions::default(),
-    );
-    compensate(loaded, spec, &sim, seed, &mut replayed)?;
-    crate::study::replay::calibrate_replay(
-        &replayed,
-        &loaded.scenario,
-        &loaded.scenario.identification.algorithms,
-    )
+    let meta = run_metadata(loaded, spec, &sim)?;
+    let log = in_memory_log(&meta, &sim, &samples)?;
+    let s = &loaded.scenario;
+    Ok(identify_log(
+        loaded,
+        spec,
+        &sim,
+        seed,
+        log,
+        s,
+        &s.identification.algorithms,
+    )?
+    .report)
 }
 
 fn figures(
@@ -420,34 +457,4 @@ pub fn sweep_jobs(loaded: &Loaded, quick: bool) -> Vec<(usize, usize, u64)> {
         }
     }
     jobs
-}
-
-/// Records a scenario's bench run: the metadata (the scenario text as run,
-/// the asset texts, versions), then [`write_bench_run`]. `samples` are what
-/// [`crate::study::pipeline::simulate`]'s sink was handed. Returns the sink.
-pub fn record_simulation<W: Write + Seek>(
-    w: W,
-    loaded: &crate::study::scenario::Loaded,
-    sim: &crate::bench::Simulation,
-    samples: &[crate::bench::Sample],
-) -> Result<W> {
-    let s = &loaded.scenario;
-    let robot = assets::source(
-        &loaded.asset(&s.robot.asset),
-        assets::BUILTIN_ROBOTS,
-        "robots",
-    )?;
-    let rig = assets::source(&loaded.asset(&s.rig.asset), assets::BUILTIN_RIGS, "rigs")?;
-    let mut meta = RunMetadata::new(
-        Origin::Bench,
-        &robot,
-        &rig,
-        sim.model.n_sensors(),
-        s.physics.sample_rate,
-    );
-    meta.scenario = loaded.text.clone();
-    meta.resolution_m = Some(sim.model.rig.hardware.resolution());
-    let mut rec = Recorder::new(w, &meta, true)?;
-    write_bench_run(&mut rec, &sim.truth.params, samples, &sim.visits)?;
-    rec.finish()
 }

@@ -130,8 +130,8 @@ impl Recording {
                 self.log_sensor_scalars("reading", &r.metres)?;
                 self.log_event(&format!("visit {}: measured", v.index), false)
             }
-            Outcome::Infeasible(why) => {
-                let why: Vec<String> = why.iter().map(|r| r.to_string()).collect();
+            Outcome::Infeasible(_) => {
+                let why = v.outcome.reasons().unwrap_or_default();
                 self.log_event(
                     &format!("visit {}: infeasible: {}", v.index, why.join("; ")),
                     true,
