@@ -9,6 +9,8 @@ const RIGHT: f64 = 20.0;
 const TOP: f64 = 40.0;
 const BOTTOM: f64 = 70.0;
 const COLORS: [&str; 4] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
+/// About this many ticks on a linear axis.
+const TICKS: usize = 6;
 
 /// A mean with its range, for Figure-10-style plots.
 #[derive(Debug, Clone)]
@@ -23,11 +25,86 @@ pub struct Range {
     pub max: f64,
 }
 
-/// A y axis, linear or (when the data spans more than two decades) logarithmic.
-struct Axis {
-    lo: f64,
-    hi: f64,
-    log: bool,
+/// Round tick positions on a linear axis: every multiple of a step of 1, 2 or
+/// 5 × 10^k from the last one at or below the data to the first one at or
+/// above it (Heckbert's "nice numbers", Graphics Gems, 1990). The step is the
+/// 1-2-5 number nearest `range / (target − 1)`; Heckbert first rounds the
+/// range itself, which can halve the tick count (0–2.07 gets 0, 1, 2, 3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ticks {
+    /// Tick `i` is at `i · step`; the first and last `i`.
+    first: i64,
+    last: i64,
+    /// The step's mantissa: 1, 2 or 5.
+    mantissa: i64,
+    /// The step's decimal exponent `k`.
+    exponent: i32,
+}
+
+impl Ticks {
+    /// About `target` ticks covering `[lo, hi]` (finite, `lo < hi`).
+    fn covering(lo: f64, hi: f64, target: usize) -> Ticks {
+        let rough = (hi - lo) / (target.max(2) - 1) as f64;
+        let mut exponent = rough.log10().floor() as i32;
+        let f = rough / 10f64.powi(exponent);
+        let mantissa = if f < 1.5 {
+            1
+        } else if f < 3.0 {
+            2
+        } else if f < 7.0 {
+            5
+        } else {
+            exponent += 1;
+            1
+        };
+        let step = mantissa as f64 * 10f64.powi(exponent);
+        // The slack keeps a bound that is a tick (0.15 / 0.05 = 2.9999…) from adding one.
+        let slack = 1e-9;
+        Ticks {
+            first: (lo / step + slack).floor() as i64,
+            last: (hi / step - slack).ceil() as i64,
+            mantissa,
+            exponent,
+        }
+    }
+
+    /// Tick `i`'s value: an integer over an exact power of ten, so 3 × 0.05
+    /// gives the double nearest 0.15 (not 0.15000000000000002).
+    fn value(&self, i: i64) -> f64 {
+        let n = (i * self.mantissa) as f64;
+        if self.exponent >= 0 {
+            n * 10f64.powi(self.exponent)
+        } else {
+            n / 10f64.powi(-self.exponent)
+        }
+    }
+
+    fn lo(&self) -> f64 {
+        self.value(self.first)
+    }
+
+    fn hi(&self) -> f64 {
+        self.value(self.last)
+    }
+
+    /// Every tick with its label, with as many decimals as the step has.
+    fn labelled(&self) -> Vec<(f64, String)> {
+        let decimals = (-self.exponent).max(0) as usize;
+        (self.first..=self.last)
+            .map(|i| {
+                let v = self.value(i);
+                (v, format!("{v:.decimals$}"))
+            })
+            .collect()
+    }
+}
+
+/// A y axis: linear with round ticks, or (when the data spans more than two
+/// decades) logarithmic with a tick at each decade between the exponents
+/// `lo` and `hi`.
+enum Axis {
+    Linear(Ticks),
+    Log { lo: f64, hi: f64 },
 }
 
 impl Axis {
@@ -39,60 +116,37 @@ impl Axis {
                 (a.min(x), b.max(x))
             });
         if !lo.is_finite() {
-            return Axis {
-                lo: 0.0,
-                hi: 1.0,
-                log: false,
-            };
+            return Axis::Linear(Ticks::covering(0.0, 1.0, TICKS));
         }
-        let log = lo > 0.0 && hi / lo > 100.0;
-        if log {
-            Axis {
+        if lo > 0.0 && hi / lo > 100.0 {
+            return Axis::Log {
                 lo: lo.log10().floor(),
                 hi: hi.log10().ceil().max(lo.log10().floor() + 1.0),
-                log,
-            }
-        } else {
-            if zero_based {
-                lo = lo.min(0.0);
-            }
-            if hi <= lo {
-                hi = lo + 1.0;
-            }
-            let pad = 0.05 * (hi - lo);
-            Axis {
-                lo: if zero_based && lo >= 0.0 {
-                    0.0
-                } else {
-                    lo - pad
-                },
-                hi: hi + pad,
-                log,
-            }
+            };
         }
+        if zero_based {
+            lo = lo.min(0.0);
+        }
+        if hi <= lo {
+            hi = lo + 1.0;
+        }
+        Axis::Linear(Ticks::covering(lo, hi, TICKS))
     }
 
     fn y(&self, v: f64) -> f64 {
-        let t = if self.log {
-            (v.max(1e-300).log10() - self.lo) / (self.hi - self.lo)
-        } else {
-            (v - self.lo) / (self.hi - self.lo)
+        let t = match self {
+            Axis::Linear(t) => (v - t.lo()) / (t.hi() - t.lo()),
+            Axis::Log { lo, hi } => (v.max(1e-300).log10() - lo) / (hi - lo),
         };
         TOP + (1.0 - t.clamp(0.0, 1.0)) * (H - TOP - BOTTOM)
     }
 
     fn ticks(&self) -> Vec<(f64, String)> {
-        if self.log {
-            (self.lo as i32..=self.hi as i32)
+        match self {
+            Axis::Linear(t) => t.labelled(),
+            Axis::Log { lo, hi } => (*lo as i32..=*hi as i32)
                 .map(|e| (10f64.powi(e), format!("1e{e}")))
-                .collect()
-        } else {
-            (0..=5)
-                .map(|i| {
-                    let v = self.lo + (self.hi - self.lo) * i as f64 / 5.0;
-                    (v, format!("{v:.3}"))
-                })
-                .collect()
+                .collect(),
         }
     }
 }
@@ -221,24 +275,15 @@ pub fn spectrum(title: &str, values: &[f64], threshold: f64) -> String {
         .cloned()
         .filter(|v| *v > 0.0)
         .fold(threshold, f64::min);
-    let axis = Axis {
-        lo: floor.max(1e-300).log10().floor(),
-        hi: values
-            .iter()
-            .cloned()
-            .fold(threshold, f64::max)
-            .log10()
-            .ceil(),
-        log: true,
-    };
-    let axis = if axis.hi <= axis.lo {
-        Axis {
-            hi: axis.lo + 1.0,
-            ..axis
-        }
-    } else {
-        axis
-    };
+    let lo = floor.max(1e-300).log10().floor();
+    let hi = values
+        .iter()
+        .cloned()
+        .fold(threshold, f64::max)
+        .log10()
+        .ceil()
+        .max(lo + 1.0);
+    let axis = Axis::Log { lo, hi };
     let mut s = String::new();
     frame(&mut s, title, "singular value (column-scaled)", &axis);
     let n = values.len();
@@ -249,7 +294,7 @@ pub fn spectrum(title: &str, values: &[f64], threshold: f64) -> String {
             "{}{:.1},{:.1}",
             if i == 0 { "M" } else { " L" },
             x_of(i, n),
-            axis.y(v.max(10f64.powf(axis.lo)))
+            axis.y(v.max(10f64.powf(lo)))
         );
     }
     let _ = writeln!(
@@ -263,7 +308,7 @@ pub fn spectrum(title: &str, values: &[f64], threshold: f64) -> String {
             s,
             r#"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="{color}"/>"#,
             x_of(i, n),
-            axis.y(v.max(10f64.powf(axis.lo)))
+            axis.y(v.max(10f64.powf(lo)))
         );
     }
     let y = axis.y(threshold);
@@ -298,15 +343,18 @@ pub fn xy(
     let (x0, x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
         (a.min(p.0), b.max(p.0))
     });
-    let (x0, x1) = if x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
-    let xs = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
+    let xt = if x1 > x0 {
+        Ticks::covering(x0, x1, TICKS)
+    } else {
+        Ticks::covering(0.0, 1.0, TICKS)
+    };
+    let xs = |x: f64| LEFT + (x - xt.lo()) / (xt.hi() - xt.lo()) * (W - LEFT - RIGHT);
     let mut s = String::new();
     frame(&mut s, title, ylabel, &axis);
-    for i in 0..=5 {
-        let v = x0 + (x1 - x0) * f64::from(i) / 5.0;
+    for (v, label) in xt.labelled() {
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{}" text-anchor="middle">{v:.1}</text>"#,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{label}</text>"#,
             xs(v),
             H - BOTTOM + 18.0
         );
@@ -360,4 +408,74 @@ pub fn xy(
     }
     s.push_str("</svg>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
+        Ticks::covering(lo, hi, TICKS)
+            .labelled()
+            .into_iter()
+            .unzip()
+    }
+
+    #[test]
+    fn linear_ticks_fall_at_one_two_five_times_a_power_of_ten() {
+        // The ranges the old ticks split into fifths (0.061, 0.123, 0.184 …; 1.034, 2.069 …).
+        let (v, l) = ticks(0.0, 0.184);
+        assert_eq!(v, [0.0, 0.05, 0.1, 0.15, 0.2]);
+        assert_eq!(l, ["0.00", "0.05", "0.10", "0.15", "0.20"]);
+        let (v, l) = ticks(0.0, 2.07);
+        assert_eq!(v, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]);
+        assert_eq!(l, ["0.0", "0.5", "1.0", "1.5", "2.0", "2.5"]);
+        assert_eq!(ticks(0.0, 4.93).0, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(ticks(0.0, 11.1).0, [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0]);
+        assert_eq!(ticks(0.0, 0.756).0, [0.0, 0.2, 0.4, 0.6, 0.8]);
+        // A bound on a tick adds none beyond it; negative data; large values.
+        assert_eq!(ticks(0.0, 0.15).0, [0.0, 0.05, 0.1, 0.15]);
+        assert_eq!(
+            ticks(-0.061, 0.184).0,
+            [-0.1, -0.05, 0.0, 0.05, 0.1, 0.15, 0.2]
+        );
+        let (v, l) = ticks(700.0, 1350.0);
+        assert_eq!(
+            v,
+            [700.0, 800.0, 900.0, 1000.0, 1100.0, 1200.0, 1300.0, 1400.0]
+        );
+        assert_eq!(l[0], "700");
+        // Tiny values keep their digits (the old labels read 0.000 throughout).
+        let (_, l) = ticks(0.0, 2.3e-5);
+        assert_eq!(
+            l,
+            [
+                "0.000000", "0.000005", "0.000010", "0.000015", "0.000020", "0.000025"
+            ]
+        );
+    }
+
+    #[test]
+    fn axes_span_their_ticks() {
+        let a = Axis::fit([0.02, 0.184, 0.1].into_iter(), true);
+        let t = a.ticks();
+        assert_eq!(t.first().unwrap().0, 0.0);
+        assert_eq!(t.last().unwrap().0, 0.2);
+        assert_eq!(a.y(0.0), H - BOTTOM);
+        assert_eq!(a.y(0.2), TOP);
+        // Not zero-based: the data's own range, rounded out.
+        let a = Axis::fit([1.2, 1.9].into_iter(), false);
+        assert_eq!(a.ticks().first().unwrap().0, 1.2);
+        assert_eq!(a.ticks().last().unwrap().0, 1.9);
+    }
+
+    #[test]
+    fn log_axes_tick_every_decade() {
+        let a = Axis::fit([1e-12, 3e-7, 1e-3].into_iter(), true);
+        let labels: Vec<String> = a.ticks().into_iter().map(|t| t.1).collect();
+        let want: Vec<String> = (-12..=-3).map(|e| format!("1e{e}")).collect();
+        assert_eq!(labels, want);
+        assert_eq!(a.y(1e-12), H - BOTTOM);
+        assert_eq!(a.y(1e-3), TOP);
+    }
 }
