@@ -2,6 +2,7 @@
 
 use crate::bench::characterise::*;
 use crate::error::{Error, Result};
+use crate::report::table::Table;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -14,11 +15,16 @@ pub fn markdown(results: &[SensorResult], title: &str) -> String {
         "Linear slide with a 1 µm optical encoder; errors e = m_ref − m_sensor relative to the first reading; \
          polynomial degree chosen by backward nested F-tests.\n"
     );
-    let _ = writeln!(
-        s,
-        "| sensor | payouts [mm] | degree | p-values (top term, highest degree first) | residual RMS [mm] | hysteresis mean [mm] | hysteresis worst [mm] | largest |e| [mm] |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let mut t = Table::new([
+        "sensor",
+        "payouts [mm]",
+        "degree",
+        "p-values (top term, highest degree first)",
+        "residual RMS [mm]",
+        "hysteresis mean [mm]",
+        "hysteresis worst [mm]",
+        "largest |e| [mm]",
+    ]);
     for r in results {
         let ps: Vec<String> = r
             .tests
@@ -29,20 +35,18 @@ pub fn markdown(results: &[SensorResult], title: &str) -> String {
             .points
             .iter()
             .fold(0.0, |a: f64, p| a.max(p.error_m.abs()));
-        let _ = writeln!(
-            s,
-            "| {} | {:.1}–{:.1} | {} | {} | {:.4} | {:+.4} | {:.4} | {:.4} |",
-            r.sensor,
-            r.range_m[0] * 1e3,
-            r.range_m[1] * 1e3,
-            r.degree,
+        t.row([
+            r.sensor.to_string(),
+            format!("{:.1}–{:.1}", r.range_m[0] * 1e3, r.range_m[1] * 1e3),
+            r.degree.to_string(),
             ps.join(", "),
-            r.residual_rms_m * 1e3,
-            r.hysteresis_mean_m * 1e3,
-            r.hysteresis_worst_m * 1e3,
-            worst * 1e3
-        );
+            format!("{:.4}", r.residual_rms_m * 1e3),
+            format!("{:+.4}", r.hysteresis_mean_m * 1e3),
+            format!("{:.4}", r.hysteresis_worst_m * 1e3),
+            format!("{:.4}", worst * 1e3),
+        ]);
     }
+    let _ = write!(s, "{t}");
     s
 }
 

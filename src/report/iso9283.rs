@@ -2,6 +2,7 @@
 
 use crate::bench::iso9283::*;
 use crate::error::{Error, Result};
+use crate::report::table::Table;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -34,32 +35,36 @@ impl Iso9283 {
             self.cycles,
             mm(self.plan.approach)
         );
-        let _ = writeln!(
-            s,
-            "| Pose | RP [mm] | RP_a / RP_b / RP_c [mrad] | vAP [mm] | vAP_a / vAP_b / vAP_c [mrad] |\n|---|---|---|---|---|"
-        );
+        let mut t = Table::new([
+            "Pose",
+            "RP [mm]",
+            "RP_a / RP_b / RP_c [mrad]",
+            "vAP [mm]",
+            "vAP_a / vAP_b / vAP_c [mrad]",
+        ]);
         let abc = |v: &[f64; 3]| format!("{} / {} / {}", mm(v[0]), mm(v[1]), mm(v[2]));
         for p in &self.points {
-            let _ = writeln!(
-                s,
-                "| {} | {} | ±{} | {} | {} |",
-                p.name,
+            t.row([
+                p.name.to_string(),
                 mm(p.rp.position),
-                abc(&p.rp.angles),
+                format!("±{}", abc(&p.rp.angles)),
                 mm(p.vap.position),
-                abc(&p.vap.angles)
-            );
+                abc(&p.vap.angles),
+            ]);
         }
         let w = &self.worst;
+        t.row([
+            "**worst**".to_string(),
+            format!("**{}**", mm(w.rp_position)),
+            format!("**±{}**", mm(w.rp_orientation)),
+            format!("**{}**", mm(w.vap_position)),
+            format!("**{}**", mm(w.vap_orientation)),
+        ]);
         let _ = writeln!(
             s,
-            "| **worst** | **{}** | **±{}** | **{}** | **{}** |\n\n\
+            "{t}\n\
              The paper measured DOGHI at RP a little under 1 mm and about 5 mrad, vAP a little \
-             under 3 mm and 7 mrad.",
-            mm(w.rp_position),
-            mm(w.rp_orientation),
-            mm(w.vap_position),
-            mm(w.vap_orientation)
+             under 3 mm and 7 mrad."
         );
         s
     }

@@ -5,6 +5,7 @@
 pub mod characterisation;
 pub mod iso9283;
 pub mod plot;
+pub mod table;
 
 use crate::bench::InfeasiblePose;
 use crate::bench::iso9283::Iso9283;
@@ -14,6 +15,7 @@ use crate::model::Model;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
+use table::Table;
 
 /// Identifies the JSON layout; bumped on incompatible changes.
 pub const SCHEMA: &str = "wirecal.report/1";
@@ -89,48 +91,46 @@ impl Report {
             s,
             "## Before calibration (nominal model; cf. the paper's Table 7)\n"
         );
-        let _ = writeln!(
-            s,
-            "| | N° of poses | E_T [mm] | E_T^max [mm] |\n|---|---|---|---|"
-        );
+        let mut t = Table::new(["", "N° of poses", "E_T [mm]", "E_T^max [mm]"]);
         for (i, sp) in self.splits.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} |",
-                (b'a' + i as u8) as char,
-                sp.calibration_poses,
+            t.row([
+                ((b'a' + i as u8) as char).to_string(),
+                sp.calibration_poses.to_string(),
                 mm(sp.before_calibration.rms),
-                mm(sp.before_calibration.max)
-            );
+                mm(sp.before_calibration.max),
+            ]);
         }
+        let _ = write!(s, "{t}");
         let _ = writeln!(
             s,
             "\n## After calibration (calibration set / control set; cf. Table 8)\n"
         );
-        let _ = writeln!(
-            s,
-            "| Cal./control set | Alg. | E_T [mm] | E_T^max [mm] |\n|---|---|---|---|"
-        );
+        let mut t = Table::new(["Cal./control set", "Alg.", "E_T [mm]", "E_T^max [mm]"]);
         for sp in &self.splits {
             for r in &sp.runs {
                 let ctl = |v: Option<f64>| v.map_or("-".to_string(), mm);
-                let _ = writeln!(
-                    s,
-                    "| {}/{} | {} | {}/{} | {}/{} |",
-                    sp.calibration_poses,
-                    if sp.control_poses > 0 {
-                        sp.control_poses.to_string()
-                    } else {
-                        "-".into()
-                    },
-                    r.method.label(),
-                    mm(r.calibration.rms),
-                    ctl(r.control.map(|c| c.rms)),
-                    mm(r.calibration.max),
-                    ctl(r.control.map(|c| c.max)),
-                );
+                let control = if sp.control_poses > 0 {
+                    sp.control_poses.to_string()
+                } else {
+                    "-".into()
+                };
+                t.row([
+                    format!("{}/{control}", sp.calibration_poses),
+                    r.method.label().to_string(),
+                    format!(
+                        "{}/{}",
+                        mm(r.calibration.rms),
+                        ctl(r.control.map(|c| c.rms))
+                    ),
+                    format!(
+                        "{}/{}",
+                        mm(r.calibration.max),
+                        ctl(r.control.map(|c| c.max))
+                    ),
+                ]);
             }
         }
+        let _ = write!(s, "{t}");
         if self.truth_known {
             let _ = writeln!(
                 s,
@@ -140,28 +140,33 @@ impl Report {
                  *Rig frame*: the world fitted on the estimated nozzle points instead, so their \
                  uncertainty adds in. *Raw*: as identified.\n"
             );
-            let _ = writeln!(
-                s,
-                "| Cal. set | Alg. | E_Spos before [mm] | E_Spos after [mm] | E_Srot before [mrad] | E_Srot after [mrad] | E_Spos after, rig frame [mm] | E_Spos after, raw [mm] |\n|---|---|---|---|---|---|---|---|"
-            );
+            let mut table = Table::new([
+                "Cal. set",
+                "Alg.",
+                "E_Spos before [mm]",
+                "E_Spos after [mm]",
+                "E_Srot before [mrad]",
+                "E_Srot after [mrad]",
+                "E_Spos after, rig frame [mm]",
+                "E_Spos after, raw [mm]",
+            ]);
             for sp in &self.splits {
                 for r in &sp.runs {
                     if let Some(t) = &r.truth {
-                        let _ = writeln!(
-                            s,
-                            "| {} | {} | {} | {} | {} | {} | {} | {} |",
-                            sp.calibration_poses,
-                            r.method.label(),
+                        table.row([
+                            sp.calibration_poses.to_string(),
+                            r.method.label().to_string(),
                             mm(t.before_aligned.position_rms),
                             mm(t.after_aligned.position_rms),
                             mm(t.before_aligned.rotation_rms),
                             mm(t.after_aligned.rotation_rms),
                             mm(t.after_rig_frame.position_rms),
                             mm(t.after_raw.position_rms),
-                        );
+                        ]);
                     }
                 }
             }
+            let _ = write!(s, "{table}");
         }
         if let Some(iso) = &self.iso9283 {
             s.push('\n');
@@ -217,31 +222,38 @@ impl Report {
              and E_Srot after calibration (best fit) beside the worst RP and vAP of the same \
              true robot. A ratio near 1 means the model is as good as the robot allows.\n"
         );
-        let _ = writeln!(
-            s,
-            "| Cal. set | Alg. | E_Spos after [mm] | RP [mm] | vAP [mm] | E_Spos/RP | E_Srot after [mrad] | RP_rot [mrad] | vAP_rot [mrad] | E_Srot/RP_rot |\n|---|---|---|---|---|---|---|---|---|---|"
-        );
+        let mut table = Table::new([
+            "Cal. set",
+            "Alg.",
+            "E_Spos after [mm]",
+            "RP [mm]",
+            "vAP [mm]",
+            "E_Spos/RP",
+            "E_Srot after [mrad]",
+            "RP_rot [mrad]",
+            "vAP_rot [mrad]",
+            "E_Srot/RP_rot",
+        ]);
         for sp in &self.splits {
             for r in &sp.runs {
                 if let Some(t) = &r.truth {
                     let (p, a) = (t.after_aligned.position_rms, t.after_aligned.rotation_rms);
-                    let _ = writeln!(
-                        s,
-                        "| {} | {} | {:.4} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {:.2} |",
-                        sp.calibration_poses,
-                        r.method.label(),
-                        p * 1e3,
-                        w.rp_position * 1e3,
-                        w.vap_position * 1e3,
-                        p / w.rp_position,
-                        a * 1e3,
-                        w.rp_orientation * 1e3,
-                        w.vap_orientation * 1e3,
-                        a / w.rp_orientation,
-                    );
+                    table.row([
+                        sp.calibration_poses.to_string(),
+                        r.method.label().to_string(),
+                        format!("{:.4}", p * 1e3),
+                        format!("{:.3}", w.rp_position * 1e3),
+                        format!("{:.3}", w.vap_position * 1e3),
+                        format!("{:.2}", p / w.rp_position),
+                        format!("{:.4}", a * 1e3),
+                        format!("{:.3}", w.rp_orientation * 1e3),
+                        format!("{:.3}", w.vap_orientation * 1e3),
+                        format!("{:.2}", a / w.rp_orientation),
+                    ]);
                 }
             }
         }
+        let _ = write!(s, "{table}");
         s.push('\n');
         s.push_str(&iso.markdown(3));
         s

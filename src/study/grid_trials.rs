@@ -13,6 +13,7 @@ use crate::identify::evaluate::{self, WorldFrame};
 use crate::log::{self, Origin, RunMetadata, WindowOptions};
 use crate::model::Model;
 use crate::model::poses::{self, Pose};
+use crate::report::table::Table;
 use crate::seeds::Seeds;
 use crate::study::pipeline;
 use crate::study::scenario::Loaded;
@@ -193,13 +194,15 @@ pub fn compare(
 impl Comparison {
     /// As Markdown, mm and mrad.
     pub fn markdown(&self) -> String {
-        use std::fmt::Write as _;
-        let mut s = format!(
-            "\n## Calibration accuracy ({}, {} trials, {} control poses each)\n\n| figure | optimised mean | min | max | random mean | min | max |\n|---|---|---|---|---|---|---|\n",
-            self.method.label(),
-            self.optimised.len(),
-            self.control
-        );
+        let mut t = Table::new([
+            "figure",
+            "optimised mean",
+            "min",
+            "max",
+            "random mean",
+            "min",
+            "max",
+        ]);
         for (name, unit) in [
             ("e_t", "E_T calibration, mm"),
             ("e_t_control", "E_T control, mm"),
@@ -209,17 +212,15 @@ impl Comparison {
             ("e_srot_control", "E_Srot on the control set, mrad"),
         ] {
             let (o, r) = (&self.optimised_summary[name], &self.random_summary[name]);
-            let _ = writeln!(
-                s,
-                "| {unit} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-                o.mean * 1e3,
-                o.min * 1e3,
-                o.max * 1e3,
-                r.mean * 1e3,
-                r.min * 1e3,
-                r.max * 1e3
-            );
+            t.row(std::iter::once(unit.to_string()).chain(
+                [o.mean, o.min, o.max, r.mean, r.min, r.max].map(|v| format!("{:.4}", v * 1e3)),
+            ));
         }
-        s
+        format!(
+            "\n## Calibration accuracy ({}, {} trials, {} control poses each)\n\n{t}",
+            self.method.label(),
+            self.optimised.len(),
+            self.control
+        )
     }
 }

@@ -16,6 +16,7 @@ use crate::model::Model;
 use crate::model::poses;
 use crate::model::rig::{Layout, Rig};
 use crate::model::robot::Robot;
+use crate::report::table::Table;
 use crate::seeds::Seeds;
 use crate::study::pipeline;
 use crate::study::scenario;
@@ -537,11 +538,9 @@ impl DesignReport {
             o.poses
         );
         let head: Vec<&str> = self.layouts.iter().map(|l| l.label.as_str()).collect();
-        let _ = writeln!(s, "| | {} |", head.join(" | "));
-        let _ = writeln!(s, "|---|{}", "---|".repeat(head.len()));
-        let row = |s: &mut String, label: &str, f: &dyn Fn(&LayoutResult) -> String| {
-            let cells: Vec<String> = self.layouts.iter().map(f).collect();
-            let _ = writeln!(s, "| {label} | {} |", cells.join(" | "));
+        let mut t = Table::new(std::iter::once("").chain(head));
+        let row = |t: &mut Table, label: &str, f: &dyn Fn(&LayoutResult) -> String| {
+            t.row(std::iter::once(label.to_string()).chain(self.layouts.iter().map(f)));
         };
         let mm = |st: &Stat| {
             if st.n == 0 {
@@ -557,63 +556,63 @@ impl DesignReport {
                 )
             }
         };
-        row(&mut s, "layout", &|l| {
+        row(&mut t, "layout", &|l| {
             format!("{:?}", l.layout).to_lowercase()
         });
-        row(&mut s, "sensors / ground / gripper points", &|l| {
+        row(&mut t, "sensors / ground / gripper points", &|l| {
             format!("{} / {} / {}", l.sensors, l.ground_points, l.gripper_points)
         });
-        row(&mut s, "home JᵀJ diagonal", &|l| {
+        row(&mut t, "home JᵀJ diagonal", &|l| {
             let d: Vec<String> = (0..6)
                 .map(|a| format!("{:.3}", l.home_isotropy.jtj[a][a]))
                 .collect();
             d.join(", ")
         });
-        row(&mut s, "home isotropy residual", &|l| {
+        row(&mut t, "home isotropy residual", &|l| {
             format!("{:.1e}", l.home_isotropy.residual)
         });
-        row(&mut s, "home condition", &|l| {
+        row(&mut t, "home condition", &|l| {
             format!("{:.3}", l.home_isotropy.condition)
         });
-        row(&mut s, "parameters", &|l| {
+        row(&mut t, "parameters", &|l| {
             l.observability.parameters.to_string()
         });
-        row(&mut s, "rank (identifiable)", &|l| {
+        row(&mut t, "rank (identifiable)", &|l| {
             l.observability.rank.to_string()
         });
         let idx = |f: fn(&Observability) -> f64| {
             move |l: &LayoutResult| format!("{:.4e}", f(&l.observability.indices))
         };
-        row(&mut s, "O1", &idx(|o| o.o1));
-        row(&mut s, "O2", &idx(|o| o.o2));
-        row(&mut s, "O3", &idx(|o| o.o3));
-        row(&mut s, "O4", &idx(|o| o.o4));
-        row(&mut s, "O5", &idx(|o| o.o5));
-        row(&mut s, "condition", &idx(|o| o.condition));
-        row(&mut s, "measured poses", &|l| {
+        row(&mut t, "O1", &idx(|o| o.o1));
+        row(&mut t, "O2", &idx(|o| o.o2));
+        row(&mut t, "O3", &idx(|o| o.o3));
+        row(&mut t, "O4", &idx(|o| o.o4));
+        row(&mut t, "O5", &idx(|o| o.o5));
+        row(&mut t, "condition", &idx(|o| o.condition));
+        row(&mut t, "measured poses", &|l| {
             format!("{:.1}", l.calibration.measured_poses.mean)
         });
-        row(&mut s, "E_T control before [mm]", &|l| {
+        row(&mut t, "E_T control before [mm]", &|l| {
             mm(&l.calibration.e_t_control_before)
         });
-        row(&mut s, "E_T control after [mm]", &|l| {
+        row(&mut t, "E_T control after [mm]", &|l| {
             mm(&l.calibration.e_t_control_after)
         });
-        row(&mut s, "E_T calibration after [mm]", &|l| {
+        row(&mut t, "E_T calibration after [mm]", &|l| {
             mm(&l.calibration.e_t_calibration_after)
         });
-        row(&mut s, "E_Spos before [mm]", &|l| {
+        row(&mut t, "E_Spos before [mm]", &|l| {
             mm(&l.calibration.e_spos_before)
         });
-        row(&mut s, "E_Spos after [mm]", &|l| {
+        row(&mut t, "E_Spos after [mm]", &|l| {
             mm(&l.calibration.e_spos_after)
         });
-        row(&mut s, "E_Srot after [mrad]", &|l| {
+        row(&mut t, "E_Srot after [mrad]", &|l| {
             mm(&l.calibration.e_srot_after)
         });
         let _ = writeln!(
             s,
-            "\nValues over trials: mean (min–max). Generated assets are in `rigs/`; `design-scenario.toml` \
+            "{t}\nValues over trials: mean (min–max). Generated assets are in `rigs/`; `design-scenario.toml` \
              repeats the trials with `wirecal run`."
         );
         s

@@ -4,6 +4,7 @@
 use crate::error::{Error, Result};
 use crate::identify::calibrate::Method;
 use crate::report::plot;
+use crate::report::table::Table;
 use crate::study::pipeline::Trial;
 use crate::study::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -153,52 +154,59 @@ impl SweepReport {
         let _ = writeln!(s, "# wirecal sweep `{}`\n", self.scenario);
         let head: Vec<String> = self.configs.iter().map(ConfigSummary::label).collect();
         let _ = writeln!(s, "Mean over trials (cf. the paper's Table 6).\n");
-        let _ = writeln!(s, "| | Alg. | {} |", head.join(" | "));
-        let _ = writeln!(s, "|---|---|{}", "---|".repeat(head.len()));
-        let row = |s: &mut String, label: &str, alg: &str, f: &dyn Fn(&ConfigSummary) -> f64| {
-            let cells: Vec<String> = self
-                .configs
-                .iter()
-                .map(|c| format!("{:.2e}", f(c)))
-                .collect();
-            let _ = writeln!(s, "| {label} | {alg} | {} |", cells.join(" | "));
+        let mut t = Table::new(
+            ["", "Alg."]
+                .into_iter()
+                .chain(head.iter().map(String::as_str)),
+        );
+        let row = |t: &mut Table, label: &str, alg: &str, f: &dyn Fn(&ConfigSummary) -> f64| {
+            let cells = self.configs.iter().map(|c| format!("{:.2e}", f(c)));
+            t.row(
+                [label.to_string(), alg.to_string()]
+                    .into_iter()
+                    .chain(cells),
+            );
         };
-        row(&mut s, "E_T before [m]", "-", &|c| c.before_e_t.mean);
+        row(&mut t, "E_T before [m]", "-", &|c| c.before_e_t.mean);
         let methods: Vec<Method> = self
             .configs
             .first()
             .map_or(Vec::new(), |c| c.methods.iter().map(|m| m.method).collect());
         for (label, pick) in [("E_T [m]", 0usize), ("E_Spos [m]", 1), ("E_Srot [rad]", 2)] {
             for (k, m) in methods.iter().enumerate() {
-                row(&mut s, label, m.label(), &|c| {
+                row(&mut t, label, m.label(), &|c| {
                     let f = &c.methods[k];
                     [f.e_t, f.e_spos, f.e_srot][pick].mean
                 });
             }
         }
-        row(&mut s, "rank", "-", &|c| c.rank.mean);
+        row(&mut t, "rank", "-", &|c| c.rank.mean);
+        let _ = write!(s, "{t}");
         let _ = writeln!(
             s,
             "\nE_Spos after calibration: mean and range over trials (cf. Figure 10).\n"
         );
-        let _ = writeln!(
-            s,
-            "| Configuration | Alg. | trials | mean [mm] | min [mm] | max [mm] |\n|---|---|---|---|---|---|"
-        );
+        let mut t = Table::new([
+            "Configuration",
+            "Alg.",
+            "trials",
+            "mean [mm]",
+            "min [mm]",
+            "max [mm]",
+        ]);
         for c in &self.configs {
             for m in &c.methods {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                t.row([
                     c.label(),
-                    m.method.label(),
-                    m.e_spos.n,
-                    m.e_spos.mean * 1e3,
-                    m.e_spos.min * 1e3,
-                    m.e_spos.max * 1e3
-                );
+                    m.method.label().to_string(),
+                    m.e_spos.n.to_string(),
+                    format!("{:.4}", m.e_spos.mean * 1e3),
+                    format!("{:.4}", m.e_spos.min * 1e3),
+                    format!("{:.4}", m.e_spos.max * 1e3),
+                ]);
             }
         }
+        let _ = write!(s, "{t}");
         s
     }
 

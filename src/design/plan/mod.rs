@@ -26,6 +26,7 @@ use crate::identify::identifiability::{self, Priority};
 use crate::kinematics;
 use crate::model::Model;
 use crate::model::poses::{self, Pose};
+use crate::report::table::Table;
 use exchange::Candidates;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -450,26 +451,26 @@ impl PlanReport {
             self.subset.len(),
             self.fixed.join(" ")
         );
-        let _ = writeln!(
-            s,
-            "| index | optimised | greedy | random mean | random min | random max |\n|---|---|---|---|---|---|"
-        );
-        let rows = INDEX_FIELDS;
-        for (name, f) in rows {
+        let mut t = Table::new([
+            "index",
+            "optimised",
+            "greedy",
+            "random mean",
+            "random min",
+            "random max",
+        ]);
+        for (name, f) in INDEX_FIELDS {
             let r = &self.random.indices[name];
-            let _ = writeln!(
-                s,
-                "| {name} | {:.4e} | {:.4e} | {:.4e} | {:.4e} | {:.4e} |",
-                f(&self.optimised),
-                f(&self.greedy),
-                r.mean,
-                r.min,
-                r.max
+            t.row(
+                std::iter::once(name.to_string()).chain(
+                    [f(&self.optimised), f(&self.greedy), r.mean, r.min, r.max]
+                        .map(|v| format!("{v:.4e}")),
+                ),
             );
         }
         let _ = writeln!(
             s,
-            "\nO1..O5, condition and ln det are the identifier's (each grid's own column scaling); `objective` is the planner's {} with one scaling for every grid. Random: {} feasible grids of {} poses. Exchange: {} exchanges in {} excursions.",
+            "{t}\nO1..O5, condition and ln det are the identifier's (each grid's own column scaling); `objective` is the planner's {} with one scaling for every grid. Random: {} feasible grids of {} poses. Exchange: {} exchanges in {} excursions.",
             self.objective.name(),
             self.random.grids,
             self.n,
