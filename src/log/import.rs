@@ -1,7 +1,9 @@
 //! The real-rig path: a CSV of timestamps, joint angles and wire counts into
 //! a log with the same structure as a simulated one, minus the truth.
 //!
-//! Format (comma-separated, one header line, `#` starts a comment line):
+//! Format (comma-separated, one header line, `#` starts a comment line; read
+//! with the `csv` crate, so quoted fields and CRLF line ends work, and a UTF-8
+//! byte-order mark, which spreadsheet exports often start with, is skipped):
 //!
 //! ```text
 //! t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2,c3,c4,c5,c6
@@ -38,21 +40,61 @@ pub struct Row {
     pub counts: Vec<i64>,
 }
 
+/// The records of `text` with their line numbers, past blank and comment
+/// lines (a comment may be indented).
+fn records<'a>(
+    file: &'a Path,
+    text: &'a str,
+) -> impl Iterator<Item = Result<(usize, csv::StringRecord)>> + 'a {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // The csv crate places a record where the previous one ended, before the
+    // blank and comment lines between them: skip those, then count lines.
+    let (mut byte, mut line) = (0, 1);
+    let mut line_at = move |p: Option<&csv::Position>| {
+        let mut at = p.map_or(0, |p| p.byte() as usize).min(text.len());
+        while let Some(rest) = text.get(at..)
+            && (rest.starts_with(['#', '\n']) || rest.starts_with("\r\n"))
+        {
+            at += rest.find('\n').map_or(rest.len(), |i| i + 1);
+        }
+        if at >= byte {
+            line += text.as_bytes()[byte..at]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
+            byte = at;
+        }
+        line
+    };
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes())
+        .into_records()
+        .filter_map(move |r| match r {
+            Err(e) => {
+                let line = line_at(e.position());
+                Some(Err(Error::at(file, format!("line {line}"), e.to_string())))
+            }
+            Ok(r) if r.len() == 1 && r[0].is_empty() => None,
+            Ok(r) if r[0].starts_with('#') => None,
+            Ok(r) => Some(Ok((line_at(r.position()), r))),
+        })
+}
+
 /// Parses the CSV `text` (from `file`) for a rig with `sensors` sensors.
 pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let Some((hline, header)) = lines.next() else {
+    let mut lines = records(file, text);
+    let Some(first) = lines.next() else {
         return Err(Error::at(
             file,
             "line 1",
             "the file is empty: expected a header line `t_s,q1_deg,…,q6_deg,c1,…`",
         ));
     };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (hline, cols) = first?;
     let unit = match cols.get(1) {
         Some(c) if c.ends_with("_rad") => "rad",
         _ => "deg",
@@ -61,7 +103,7 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
     want.extend((1..=JOINTS).map(|j| format!("q{j}_{unit}")));
     want.extend((1..=sensors).map(|i| format!("c{i}")));
     for (c, w) in want.iter().enumerate() {
-        let found = cols.get(c).copied().unwrap_or("<nothing>");
+        let found = cols.get(c).unwrap_or("<nothing>");
         if found != w {
             return Err(Error::at(
                 file,
@@ -89,8 +131,8 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
         |v| v
     };
     let mut rows: Vec<Row> = Vec::new();
-    for (line, l) in lines {
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+    for record in lines {
+        let (line, fields) = record?;
         if fields.len() != want.len() {
             return Err(Error::at(
                 file,
@@ -109,7 +151,7 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
                 _ => Err(Error::at(
                     file,
                     at(c),
-                    format!("expected {what}, found `{}`", fields[c]),
+                    format!("expected {what}, found `{}`", &fields[c]),
                 )),
             }
         };
@@ -144,7 +186,7 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
                 Error::at(
                     file,
                     at(c),
-                    format!("expected an integer count, found `{}`", fields[c]),
+                    format!("expected an integer count, found `{}`", &fields[c]),
                 )
             })?);
         }
@@ -244,4 +286,48 @@ pub fn import_command(
     let mut meta = RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, rate);
     meta.resolution_m = Some(resolution);
     write_log(out, &meta, &rows, resolution)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2";
+
+    #[test]
+    fn a_spreadsheet_export_parses_bom_crlf_quotes_and_comments() {
+        let f = Path::new("export.csv");
+        let text = "\u{feff}# exported 2026-01-01, \"rig A\"\r\n\
+             \"t_s\",\"q1_deg\",q2_deg , q3_deg,q4_deg,q5_deg,q6_deg,c1,c2\r\n\
+             \r\n   \r\n  # an indented comment\r\n\
+             0.0,90,0,0,0,0,0,\"10\",-20\r\n\
+             0.01, 90 ,0,0,0,0,0,11,-21\r\n";
+        let rows = parse_csv(f, text, 2).unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0].q[0], std::f64::consts::FRAC_PI_2);
+        assert_eq!(rows[1].t, 0.01);
+        assert_eq!(rows[1].counts, vec![11, -21]);
+    }
+
+    #[test]
+    fn errors_count_every_line_of_the_file() {
+        let f = Path::new("data.csv");
+        // Comment and blank lines count: the bad row is line 6.
+        let text = format!("# c\n\n{HEAD}\n0.0,1,2,3,4,5,6,10,20\n# c\n0.1,1,2,3,4,5,6,10,x\n");
+        let e = parse_csv(f, &text, 2).unwrap_err().to_string();
+        assert!(
+            e.starts_with("data.csv: line 6, column 9 (c2): expected an integer count, found `x`"),
+            "{e}"
+        );
+        let text = format!("{HEAD}\r\n\r\n  \r\n0.0,1,2,3,4,5,6,10,x\r\n");
+        let e = parse_csv(f, &text, 2).unwrap_err().to_string();
+        assert!(e.starts_with("data.csv: line 4, column 9 (c2)"), "{e}");
+        let e = parse_csv(f, &format!("\u{feff}{HEAD}\n"), 2)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("data.csv: line 2: expected data rows after the header"),
+            "{e}"
+        );
+    }
 }

@@ -1,6 +1,8 @@
 //! The recorder: every run leaves a `log.mcap` that any MCAP tool opens.
 //!
-//! Zstd chunks, JSON messages, one jsonschema schema per message type. Channels:
+//! Zstd chunks, JSON messages, one jsonschema schema per message type, derived
+//! from the type ([`schema_for`]: its doc comments are the schema's
+//! descriptions, units included). Channels:
 //!
 //! | topic | schema | what |
 //! |---|---|---|
@@ -31,8 +33,10 @@ use crate::model::frame::Frame;
 use crate::model::rig::Rig;
 use crate::model::robot::{JOINTS, Robot};
 use nalgebra::{DVector, Rotation3, UnitQuaternion};
+use schemars::transform::RecursiveTransform;
+use schemars::{JsonSchema, Schema, generate::SchemaSettings};
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -66,7 +70,7 @@ pub mod topic {
 }
 
 /// Where a log's data came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Origin {
     /// The virtual bench (truth channels present).
@@ -76,7 +80,7 @@ pub enum Origin {
 }
 
 /// An asset as logged: where it came from and its full text.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct AssetText {
     /// The path or built-in name it was loaded from.
     pub path: String,
@@ -84,24 +88,26 @@ pub struct AssetText {
     pub text: String,
 }
 
-/// `/run/metadata`: everything needed to rebuild the nominal models.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/run/metadata`, once at the start: the nominal asset texts replay
+/// rebuilds the models from, versions and units (m, rad, s everywhere).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RunMetadata {
-    /// [`FORMAT_VERSION`] of the writer.
+    /// Log layout version (the writer's `FORMAT_VERSION`); replay refuses other major versions.
     pub format_version: u32,
-    /// Bench or import.
+    /// The virtual bench, or a real rig's data imported from CSV.
     pub origin: Origin,
     /// The wirecal version that wrote the log.
     pub wirecal_version: String,
     /// Versions of the crates that shape the numbers, from Cargo.lock.
     pub crates: BTreeMap<String, String>,
-    /// The scenario text (empty when there is none, e.g. an import).
+    /// The scenario TOML text; empty when there is none (e.g. an import).
     pub scenario: String,
-    /// The nominal robot asset.
+    /// The nominal robot asset (TOML).
     pub robot: AssetText,
-    /// The nominal rig asset.
+    /// The nominal rig asset (TOML).
     pub rig: AssetText,
     /// How many of the rig's sensors were used (its first N).
+    #[schemars(range(min = 1))]
     pub sensors: usize,
     /// Sampling rate of the joint and wire channels, Hz.
     pub sample_rate_hz: f64,
@@ -188,35 +194,38 @@ fn crate_versions() -> BTreeMap<String, String> {
     out
 }
 
-/// `/joint/command` and `/joint/encoder`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/joint/command` and `/joint/encoder`: joint angles q1..q6, commanded
+/// (command channel) or measured by the joint encoders (encoder channel).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct JointState {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
     /// Joint angles q1..q6, rad.
     pub position_rad: Vec<f64>,
 }
 
-/// `/wire/counts`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/wire/counts`: wire encoder counts since zeroing at the home pose, one
+/// per sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct WireCounts {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
     /// Encoder counts of each sensor since zeroing.
     pub counts: Vec<i64>,
 }
 
-/// `/wire/length`. A non-finite reading is written as `null`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/wire/length`: wire readings, the wire paid out since zeroing (counts ×
+/// resolution), one per sensor. A non-finite reading is written as `null`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct WireLength {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
-    /// Reading of each sensor (wire paid out since zeroing), m.
+    /// Reading of each sensor (wire paid out since zeroing), m; null if not finite.
     pub length_m: Vec<Option<f64>>,
 }
 
 /// Which end of a dwell a marker is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum MarkerEvent {
     /// The move ended; the robot is at the pose.
@@ -225,12 +234,14 @@ pub enum MarkerEvent {
     DwellEnd,
 }
 
-/// `/pose/marker`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/pose/marker`: the start or end of the dwell at a pose. Replay finds
+/// dwells from joint motion; markers only flag poses that could not be
+/// measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PoseMarker {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
-    /// Index of the pose in the run.
+    /// Index of the pose in the run (from 0).
     pub pose: usize,
     /// Dwell start or end.
     pub event: MarkerEvent,
@@ -240,32 +251,34 @@ pub struct PoseMarker {
     pub reasons: Vec<String>,
 }
 
-/// `/truth/params`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/truth/params`, once: the true parameter vector (robot errors, ground
+/// and gripper points, zero-setting errors), SI units (m, rad).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TrueParameters {
     /// Parameter names, in the model's vector order.
     pub names: Vec<String>,
-    /// Values, SI units (m, rad).
+    /// Values in the same order, m or rad.
     pub values: Vec<f64>,
 }
 
-/// `/truth/gripper`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/truth/gripper`: the true joint angles and gripper pose in the world
+/// (robot base) frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TrueGripper {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
-    /// True joint angles, rad.
+    /// True joint angles q1..q6, rad.
     pub q_rad: Vec<f64>,
-    /// Gripper frame origin in the world, m.
+    /// Gripper frame origin x, y, z in the world, m.
     pub position_m: [f64; 3],
-    /// Gripper frame orientation, quaternion `[x, y, z, w]`.
+    /// Gripper frame orientation, unit quaternion `[x, y, z, w]`.
     pub orientation_xyzw: [f64; 4],
 }
 
-/// `/truth/wire`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `/truth/wire`: each wire's true nozzle-to-end length and its tension.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TrueWire {
-    /// Time, s.
+    /// Time since the start of the run, s.
     pub t_s: f64,
     /// True nozzle-to-wire-end length of each wire, m.
     pub length_m: Vec<f64>,
@@ -279,9 +292,12 @@ pub fn pose_parts(f: &Frame) -> ([f64; 3], [f64; 4]) {
     ([f.p.x, f.p.y, f.p.z], [q.i, q.j, q.k, q.w])
 }
 
-#[derive(Serialize)]
+/// A timestamp (Foxglove `Time`).
+#[derive(Serialize, JsonSchema)]
 struct Time {
+    /// Whole seconds since the start of the run.
     sec: u64,
+    /// Nanoseconds past `sec` (below 1e9).
     nsec: u64,
 }
 
@@ -292,32 +308,51 @@ fn stamp(ns: u64) -> Time {
     }
 }
 
-#[derive(Serialize)]
+/// A vector or a point (Foxglove `Vector3` / `Point3`), m.
+#[derive(Serialize, JsonSchema)]
 struct Vec3 {
+    /// x, m.
     x: f64,
+    /// y, m.
     y: f64,
+    /// z, m.
     z: f64,
 }
 
-#[derive(Serialize)]
+/// A rotation as a unit quaternion (Foxglove `Quaternion`).
+#[derive(Serialize, JsonSchema)]
 struct Quat {
+    /// x (vector part).
     x: f64,
+    /// y (vector part).
     y: f64,
+    /// z (vector part).
     z: f64,
+    /// w (scalar part).
     w: f64,
 }
 
-#[derive(Serialize)]
+/// One frame relative to its parent (Foxglove `FrameTransform`).
+#[derive(Serialize, JsonSchema)]
 struct FrameTransform {
+    /// Time of the transform.
     timestamp: Time,
+    /// The parent frame: `world`, `link1`..`link6`.
     parent_frame_id: String,
+    /// The child frame: `link1`..`link6`, `gripper`.
     child_frame_id: String,
+    /// The child frame's origin in the parent frame, m.
     translation: Vec3,
+    /// The child frame's orientation in the parent frame.
     rotation: Quat,
 }
 
-#[derive(Serialize)]
+/// `/tf`, the Foxglove well-known schema `foxglove.FrameTransforms`: the
+/// transforms world → link1..link6 → gripper (nominal model at the encoder
+/// angles).
+#[derive(Serialize, JsonSchema)]
 pub(crate) struct FrameTransforms {
+    /// One transform per frame, world first.
     transforms: Vec<FrameTransform>,
 }
 
@@ -362,171 +397,340 @@ pub(crate) fn frame_transforms(ns: u64, frames: &[Frame; JOINTS + 1]) -> FrameTr
     FrameTransforms { transforms }
 }
 
-pub(crate) fn wire_scene(ns: u64, model: &Model, x: &DVector<f64>, tool: &Frame) -> Value {
+/// A position and orientation (Foxglove `Pose`).
+#[derive(Serialize, JsonSchema)]
+struct Placement {
+    /// Origin, m.
+    position: Vec3,
+    /// Orientation.
+    orientation: Quat,
+}
+
+/// A colour, components in [0, 1] (Foxglove `Color`).
+#[derive(Serialize, JsonSchema)]
+struct Color {
+    /// Red.
+    r: f64,
+    /// Green.
+    g: f64,
+    /// Blue.
+    b: f64,
+    /// Alpha (1 opaque).
+    a: f64,
+}
+
+/// Lines through points (Foxglove `LinePrimitive`).
+#[derive(Serialize, JsonSchema)]
+struct LinePrimitive {
+    /// 0 line strip, 1 line loop, 2 line list (wirecal: 2, one segment per pair of points).
+    #[serde(rename = "type")]
+    #[schemars(range(max = 2))]
+    kind: u8,
+    /// The points' frame in the entity's frame.
+    pose: Placement,
+    /// Line thickness, m.
+    thickness: f64,
+    /// Whether `thickness` is in pixels instead of metres.
+    scale_invariant: bool,
+    /// The points, m: each wire's nozzle, then its wire end.
+    points: Vec<Vec3>,
+    /// The colour of every line.
+    color: Color,
+    /// Per-point colours (empty: `color` for all).
+    colors: Vec<Color>,
+    /// Indices into `points` (empty: all points in order).
+    indices: Vec<u32>,
+}
+
+/// One entity of a scene (Foxglove `SceneEntity`): the wires as lines.
+#[derive(Serialize, JsonSchema)]
+struct SceneEntity {
+    /// Time of the entity.
+    timestamp: Time,
+    /// The frame the entity is drawn in: `world`.
+    frame_id: String,
+    /// Entity id: `wires`, replaced at every message.
+    id: String,
+    /// How long the entity lasts; 0 until replaced.
+    lifetime: Time,
+    /// Whether the entity follows its frame as it moves.
+    frame_locked: bool,
+    /// Key-value metadata (unused: empty).
+    metadata: Vec<Value>,
+    /// Arrows (unused: empty).
+    arrows: Vec<Value>,
+    /// Cubes (unused: empty).
+    cubes: Vec<Value>,
+    /// Spheres (unused: empty).
+    spheres: Vec<Value>,
+    /// Cylinders (unused: empty).
+    cylinders: Vec<Value>,
+    /// The wires, one line list.
+    lines: Vec<LinePrimitive>,
+    /// Triangles (unused: empty).
+    triangles: Vec<Value>,
+    /// Texts (unused: empty).
+    texts: Vec<Value>,
+    /// Models (unused: empty).
+    models: Vec<Value>,
+}
+
+/// `/wires/scene`, the Foxglove well-known schema `foxglove.SceneUpdate`: the
+/// wires as a line list from each nozzle to its wire end, m, world frame
+/// (nominal model).
+#[derive(Serialize, JsonSchema)]
+pub(crate) struct SceneUpdate {
+    /// Entities to delete (none).
+    deletions: Vec<Value>,
+    /// The entities to add or replace: the wires.
+    entities: Vec<SceneEntity>,
+}
+
+pub(crate) fn wire_scene(ns: u64, model: &Model, x: &DVector<f64>, tool: &Frame) -> SceneUpdate {
     let mut points = Vec::with_capacity(2 * model.n_sensors());
     for s in &model.rig.sensors {
         let b = kinematics::ground_point(model, x, s.ground);
         let g = tool.point(&kinematics::gripper_point(model, x, s.gripper));
         for p in [b, g] {
-            points.push(json!({"x": p.x, "y": p.y, "z": p.z}));
+            points.push(Vec3 {
+                x: p.x,
+                y: p.y,
+                z: p.z,
+            });
         }
     }
-    json!({
-        "deletions": [],
-        "entities": [{
-            "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
-            "frame_id": "world",
-            "id": "wires",
-            "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": false,
-            "metadata": [],
-            "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
-            "lines": [{
-                "type": 2,
-                "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0},
-                         "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
-                "thickness": 0.003,
-                "scale_invariant": false,
-                "points": points,
-                "color": {"r": 1.0, "g": 0.6, "b": 0.1, "a": 1.0},
-                "colors": [],
-                "indices": []
+    let zero = Vec3 {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
+    let identity = Quat {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![SceneEntity {
+            timestamp: stamp(ns),
+            frame_id: "world".into(),
+            id: "wires".into(),
+            lifetime: stamp(0),
+            frame_locked: false,
+            metadata: Vec::new(),
+            arrows: Vec::new(),
+            cubes: Vec::new(),
+            spheres: Vec::new(),
+            cylinders: Vec::new(),
+            lines: vec![LinePrimitive {
+                kind: 2,
+                pose: Placement {
+                    position: zero,
+                    orientation: identity,
+                },
+                thickness: 0.003,
+                scale_invariant: false,
+                points,
+                color: Color {
+                    r: 1.0,
+                    g: 0.6,
+                    b: 0.1,
+                    a: 1.0,
+                },
+                colors: Vec::new(),
+                indices: Vec::new(),
             }],
-            "triangles": [], "texts": [], "models": []
-        }]
-    })
+            triangles: Vec::new(),
+            texts: Vec::new(),
+            models: Vec::new(),
+        }],
+    }
 }
 
-fn num(description: &str) -> Value {
-    json!({"type": "number", "description": description})
+/// A description from a doc comment, its lines (wrapped for the source)
+/// joined into one per paragraph.
+fn unwrap_description(schema: &mut Schema) {
+    if let Some(Value::String(d)) = schema.get_mut("description") {
+        *d = d
+            .split("\n\n")
+            .map(|p| p.split('\n').map(str::trim).collect::<Vec<_>>().join(" "))
+            .collect::<Vec<_>>()
+            .join("\n\n");
+    }
 }
 
-fn array(items: Value, description: &str) -> Value {
-    json!({"type": "array", "items": items, "description": description})
+/// The schema of `T` as the writer logs it (every field present, `null`
+/// included), self-contained (no `$ref`s, so a reader needs nothing else),
+/// titled `name`.
+fn schema<T: JsonSchema>(name: &str) -> Value {
+    let mut s = SchemaSettings::draft2020_12()
+        .for_serialize()
+        .with(|s| s.inline_subschemas = true)
+        .with_transform(RecursiveTransform(unwrap_description))
+        .into_generator()
+        .into_root_schema_for::<T>();
+    s.insert("title".into(), name.into());
+    s.to_value()
 }
 
-fn object(title: &str, description: &str, props: Value) -> Value {
-    let required: Vec<String> = props
-        .as_object()
-        .map(|m| m.keys().cloned().collect())
-        .unwrap_or_default();
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": title,
-        "description": description,
-        "type": "object",
-        "properties": props,
-        "required": required
-    })
-}
-
-/// The jsonschema text of a message type, with fields and units documented.
+/// The jsonschema text of a message type (by its schema name), derived from
+/// the type: every field described, units included.
 pub fn schema_for(name: &str) -> String {
-    let t = num("time since the start of the run, s");
-    let vec3 = json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}});
-    let quat = json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}});
-    let time = json!({"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}}});
     let v = match name {
-        "wirecal.RunMetadata" => object(
-            name,
-            "Run metadata: the nominal asset texts replay rebuilds the models from, versions and units (m, rad, s).",
-            json!({
-                "format_version": {"type": "integer", "description": "log layout version"},
-                "origin": {"type": "string", "enum": ["bench", "import"], "description": "virtual bench or imported real-rig data"},
-                "wirecal_version": {"type": "string"},
-                "crates": {"type": "object", "additionalProperties": {"type": "string"}, "description": "versions of the crates that shape the numbers"},
-                "scenario": {"type": "string", "description": "scenario TOML text; empty when there is none"},
-                "robot": {"type": "object", "properties": {"path": {"type": "string"}, "text": {"type": "string"}}, "description": "nominal robot asset (TOML)"},
-                "rig": {"type": "object", "properties": {"path": {"type": "string"}, "text": {"type": "string"}}, "description": "nominal rig asset (TOML)"},
-                "sensors": {"type": "integer", "minimum": 1, "description": "the rig's first N sensors are used"},
-                "sample_rate_hz": num("sampling rate of the joint and wire channels, Hz"),
-                "resolution_m": {"type": ["number", "null"], "description": "wire encoder resolution, m per count, when known"}
-            }),
-        ),
-        "wirecal.JointState" => object(
-            name,
-            "Joint angles q1..q6 (commanded on /joint/command, measured by the joint encoders on /joint/encoder).",
-            json!({"t_s": t, "position_rad": array(json!({"type": "number"}), "joint angles, rad")}),
-        ),
-        "wirecal.WireCounts" => object(
-            name,
-            "Wire encoder counts since zeroing at the home pose, one per sensor.",
-            json!({"t_s": t, "counts": array(json!({"type": "integer"}), "counts since zeroing")}),
-        ),
-        "wirecal.WireLength" => object(
-            name,
-            "Wire readings: wire paid out since zeroing (counts × resolution), one per sensor; null if not finite.",
-            json!({"t_s": t, "length_m": array(json!({"type": ["number", "null"]}), "readings, m")}),
-        ),
-        "wirecal.PoseMarker" => object(
-            name,
-            "Start or end of the dwell at a pose. Replay finds dwells from joint motion; markers only flag poses that could not be measured.",
-            json!({
-                "t_s": t,
-                "pose": {"type": "integer", "minimum": 0, "description": "pose index in the run"},
-                "event": {"type": "string", "enum": ["dwell_start", "dwell_end"]},
-                "measured": {"type": ["boolean", "null"], "description": "at dwell_end: whether the pose could be measured"},
-                "reasons": array(json!({"type": "string"}), "why the pose could not be measured")
-            }),
-        ),
-        "wirecal.TrueParameters" => object(
-            name,
-            "Truth: the true parameter vector (robot errors, ground and gripper points, zero-setting errors), SI units (m, rad).",
-            json!({
-                "names": array(json!({"type": "string"}), "parameter names in vector order"),
-                "values": array(json!({"type": "number"}), "values, m or rad")
-            }),
-        ),
-        "wirecal.TrueGripper" => object(
-            name,
-            "Truth: the true joint angles and gripper pose in the world (robot base) frame.",
-            json!({
-                "t_s": t,
-                "q_rad": array(json!({"type": "number"}), "true joint angles, rad"),
-                "position_m": array(json!({"type": "number"}), "gripper origin x, y, z, m"),
-                "orientation_xyzw": array(json!({"type": "number"}), "gripper orientation quaternion x, y, z, w")
-            }),
-        ),
-        "wirecal.TrueWire" => object(
-            name,
-            "Truth: each wire's true nozzle-to-end length and its tension.",
-            json!({
-                "t_s": t,
-                "length_m": array(json!({"type": "number"}), "true wire lengths, m"),
-                "tension_n": array(json!({"type": "number"}), "wire tensions, N")
-            }),
-        ),
-        "foxglove.FrameTransforms" => {
-            let ft = json!({"type": "object", "properties": {
-                "timestamp": time, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-                "translation": vec3, "rotation": quat}});
-            object(
-                name,
-                "Foxglove well-known schema: transforms world → link1..link6 → gripper (nominal model at the encoder angles).",
-                json!({"transforms": array(ft, "frame transforms")}),
-            )
-        }
-        "foxglove.SceneUpdate" => {
-            let line = json!({"type": "object", "properties": {
-                "type": {"type": "integer", "description": "0 line strip, 1 line loop, 2 line list"},
-                "pose": {"type": "object", "properties": {"position": vec3, "orientation": quat}},
-                "thickness": {"type": "number"}, "scale_invariant": {"type": "boolean"},
-                "points": {"type": "array", "items": vec3},
-                "color": {"type": "object", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}},
-                "colors": {"type": "array"}, "indices": {"type": "array"}}});
-            let entity = json!({"type": "object", "properties": {
-                "timestamp": time, "frame_id": {"type": "string"}, "id": {"type": "string"},
-                "lifetime": time, "frame_locked": {"type": "boolean"}, "metadata": {"type": "array"},
-                "arrows": {"type": "array"}, "cubes": {"type": "array"}, "spheres": {"type": "array"},
-                "cylinders": {"type": "array"}, "lines": {"type": "array", "items": line},
-                "triangles": {"type": "array"}, "texts": {"type": "array"}, "models": {"type": "array"}}});
-            object(
-                name,
-                "Foxglove well-known schema: the wires as a line list from each nozzle to its wire end, m, world frame.",
-                json!({"deletions": {"type": "array"}, "entities": array(entity, "scene entities")}),
-            )
-        }
-        _ => json!({"title": name}),
+        "wirecal.RunMetadata" => schema::<RunMetadata>(name),
+        "wirecal.JointState" => schema::<JointState>(name),
+        "wirecal.WireCounts" => schema::<WireCounts>(name),
+        "wirecal.WireLength" => schema::<WireLength>(name),
+        "wirecal.PoseMarker" => schema::<PoseMarker>(name),
+        "wirecal.TrueParameters" => schema::<TrueParameters>(name),
+        "wirecal.TrueGripper" => schema::<TrueGripper>(name),
+        "wirecal.TrueWire" => schema::<TrueWire>(name),
+        "foxglove.FrameTransforms" => schema::<FrameTransforms>(name),
+        "foxglove.SceneUpdate" => schema::<SceneUpdate>(name),
+        _ => serde_json::json!({ "title": name }),
     };
     v.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::asset_sources;
+
+    /// Walks a message and its schema together: the schema lists exactly the
+    /// message's fields, each with a description, all the way down.
+    fn same_fields(schema: &Value, msg: &Value, at: &str) {
+        match msg {
+            Value::Object(m) => {
+                let Some(props) = schema["properties"].as_object() else {
+                    // A map (name → value), not a struct.
+                    assert!(schema["additionalProperties"].is_object(), "{at}: {schema}");
+                    return;
+                };
+                // Both maps iterate in key order.
+                assert!(
+                    m.keys().eq(props.keys()),
+                    "{at}: {:?} against {:?}",
+                    m.keys(),
+                    props.keys()
+                );
+                for (k, v) in m {
+                    let p = &props[k];
+                    assert!(
+                        p["description"].as_str().is_some_and(|d| !d.is_empty()),
+                        "{at}.{k}"
+                    );
+                    same_fields(p, v, &format!("{at}.{k}"));
+                }
+            }
+            Value::Array(a) if !a.is_empty() => {
+                same_fields(&schema["items"], &a[0], &format!("{at}[]"))
+            }
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn every_message_field_is_in_its_schema_with_a_description() {
+        let (robot, rig) = asset_sources("doghi", "isotropic").unwrap();
+        let mut meta = RunMetadata::new(Origin::Bench, &robot, &rig, 6, 100.0);
+        meta.resolution_m = Some(2e-5);
+        let model = meta.model(Path::new("m")).unwrap();
+        let x = model.nominal_params();
+        let frames = kinematics::link_frames(&model, &x, &[0.1; JOINTS]);
+        fn json<T: Serialize>(v: &T) -> Value {
+            serde_json::to_value(v).unwrap()
+        }
+        let messages: Vec<(&str, Value)> = vec![
+            ("wirecal.RunMetadata", json(&meta)),
+            (
+                "wirecal.JointState",
+                json(&JointState {
+                    t_s: 0.0,
+                    position_rad: vec![0.0; 6],
+                }),
+            ),
+            (
+                "wirecal.WireCounts",
+                json(&WireCounts {
+                    t_s: 0.0,
+                    counts: vec![1; 6],
+                }),
+            ),
+            (
+                "wirecal.WireLength",
+                json(&WireLength {
+                    t_s: 0.0,
+                    length_m: vec![Some(0.1), None],
+                }),
+            ),
+            (
+                "wirecal.PoseMarker",
+                json(&PoseMarker {
+                    t_s: 0.0,
+                    pose: 3,
+                    event: MarkerEvent::DwellEnd,
+                    measured: Some(false),
+                    reasons: vec!["a wire touches link 3".into()],
+                }),
+            ),
+            (
+                "wirecal.TrueParameters",
+                json(&TrueParameters {
+                    names: model.names().to_vec(),
+                    values: x.iter().copied().collect(),
+                }),
+            ),
+            (
+                "wirecal.TrueGripper",
+                json(&TrueGripper {
+                    t_s: 0.0,
+                    q_rad: vec![0.1; 6],
+                    position_m: [0.5, 0.0, 0.7],
+                    orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+                }),
+            ),
+            (
+                "wirecal.TrueWire",
+                json(&TrueWire {
+                    t_s: 0.0,
+                    length_m: vec![0.9; 6],
+                    tension_n: vec![4.0; 6],
+                }),
+            ),
+            (
+                "foxglove.FrameTransforms",
+                json(&frame_transforms(5, &frames)),
+            ),
+            (
+                "foxglove.SceneUpdate",
+                json(&wire_scene(5, &model, &x, &frames[JOINTS])),
+            ),
+        ];
+        for (name, msg) in messages {
+            let schema: Value = serde_json::from_str(&schema_for(name)).unwrap();
+            assert_eq!(schema["title"], name);
+            assert!(
+                schema["description"].as_str().is_some_and(|d| d.len() > 20),
+                "{name}"
+            );
+            assert!(!schema.to_string().contains("$ref"), "{name}");
+            same_fields(&schema, &msg, name);
+        }
+        // Enums list their values; wrapped doc lines read as one.
+        let marker: Value = serde_json::from_str(&schema_for("wirecal.PoseMarker")).unwrap();
+        let events: Vec<&str> = marker["properties"]["event"]["oneOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v["const"].as_str().unwrap())
+            .collect();
+        assert_eq!(events, ["dwell_start", "dwell_end"]);
+        assert!(!marker["description"].as_str().unwrap().contains('\n'));
+        assert_eq!(
+            schema_for("wirecal.Unknown"),
+            r#"{"title":"wirecal.Unknown"}"#
+        );
+    }
 }

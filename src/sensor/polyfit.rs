@@ -15,6 +15,7 @@
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use statrs::function::beta;
 
 /// A polynomial in `x = (p − centre)/half_width`: `Σ_k coefficients[k]·x^k`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -107,88 +108,18 @@ pub fn fit(p: &[f64], y: &[f64], degree: usize) -> Result<Fit> {
     })
 }
 
-/// The regularised incomplete beta function `I_x(a, b)` (Lentz's continued fraction).
-pub fn incomplete_beta(x: f64, a: f64, b: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = a * x.ln() + b * (1.0 - x).ln() - ln_beta(a, b);
-    // The fraction converges fast for x < (a+1)/(a+b+2); use the symmetry otherwise.
-    if x > (a + 1.0) / (a + b + 2.0) {
-        return 1.0 - incomplete_beta(1.0 - x, b, a);
-    }
-    let tiny = 1e-300;
-    let mut c = 1.0;
-    let mut d = 1.0 - (a + b) * x / (a + 1.0);
-    if d.abs() < tiny {
-        d = tiny;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..500 {
-        let m = f64::from(m);
-        let even = m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m));
-        for num in [
-            even,
-            -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0)),
-        ] {
-            d = 1.0 + num * d;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = 1.0 + num / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            h *= d * c;
-        }
-        if (d * c - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    ln_front.exp() * h / a
-}
-
-fn ln_gamma(x: f64) -> f64 {
-    // Lanczos (g = 7, n = 9), good to ~1e-15 for x > 0.5.
-    const G: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let s = G[1..]
-        .iter()
-        .enumerate()
-        .fold(G[0], |acc, (i, g)| acc + g / (x + i as f64 + 1.0));
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + s.ln()
-}
-
-fn ln_beta(a: f64, b: f64) -> f64 {
-    ln_gamma(a) + ln_gamma(b) - ln_gamma(a + b)
-}
-
-/// Upper tail `P(F > f)` of the F distribution with `(d1, d2)` degrees of freedom.
+/// Upper tail `P(F > f)` of the F distribution with `(d1, d2)` degrees of
+/// freedom, `I_x(d2/2, d1/2)` at `x = d2 / (d2 + d1·f)` (statrs' regularised
+/// incomplete beta); NaN unless both degrees of freedom are positive.
+///
+/// Not statrs' `FisherSnedecor::sf`: it forms `x` as `1 − d1·f / (d1·f + d2)`,
+/// which cancels in the tail (relative error 1e-9 at `f` = 1e8, and 0 for
+/// `P = 6e-11` at `f` = 1e20), where the reports still print p-values.
 pub fn f_survival(f: f64, d1: f64, d2: f64) -> f64 {
     if f <= 0.0 {
         return 1.0;
     }
-    incomplete_beta(d2 / (d2 + d1 * f), 0.5 * d2, 0.5 * d1)
+    beta::checked_beta_reg(0.5 * d2, 0.5 * d1, d2 / (d2 + d1 * f)).unwrap_or(f64::NAN)
 }
 
 /// One step of the degree search: the test of degree `degree` against `degree − 1`.
@@ -334,8 +265,36 @@ mod tests {
         assert!((f_survival(3.326, 5.0, 10.0) - 0.05).abs() < 2e-4);
         // F(1, ∞) is χ²(1): P(F > 1.96²) → 0.05.
         assert!((f_survival(1.959_964_f64.powi(2), 1.0, 1e7) - 0.05).abs() < 1e-5);
-        // I_x(1, 1) = x.
-        assert!((incomplete_beta(0.3, 1.0, 1.0) - 0.3).abs() < 1e-14);
+        assert_eq!(f_survival(0.0, 1.0, 10.0), 1.0);
+        assert!(f_survival(1.0, 0.0, 10.0).is_nan());
+    }
+
+    #[test]
+    fn f_tail_matches_closed_forms_far_into_the_tail() {
+        // The degree search compares p-values with its level (1 %), and the
+        // reports print them however small, so the tail must hold its digits.
+        // Closed forms: F(1, 1) = t(1)² (Cauchy), F(1, 2) = t(2)², F(2, ν).
+        for f in [0.5_f64, 3.0, 7.171, 40.0, 1e3, 1e8, 1e20] {
+            // Written without cancellation, so they hold their digits in the tail.
+            let cauchy = 2.0 / std::f64::consts::PI * f.sqrt().recip().atan();
+            let t2 = 2.0 / (2.0 + f) / (1.0 + (f / (2.0 + f)).sqrt());
+            let rel = |a: f64, b: f64| ((a - b) / b).abs();
+            assert!(
+                rel(f_survival(f, 1.0, 1.0), cauchy) < 1e-12,
+                "F(1, 1) at {f}"
+            );
+            assert!(rel(f_survival(f, 1.0, 2.0), t2) < 1e-12, "F(1, 2) at {f}");
+            for nu in [10.0, 40.0] {
+                // P(F(2, ν) > f) = (1 + 2f/ν)^(−ν/2), while it is a normal double.
+                let want = (1.0 + 2.0 * f / nu).powf(-nu / 2.0);
+                if want > f64::MIN_POSITIVE {
+                    assert!(
+                        rel(f_survival(f, 2.0, nu), want) < 1e-12,
+                        "F(2, {nu}) at {f}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
