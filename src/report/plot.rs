@@ -87,13 +87,20 @@ impl Ticks {
         self.value(self.last)
     }
 
-    /// Every tick with its label, with as many decimals as the step has.
+    /// Every tick with its label: as many decimals as the step has, or, for
+    /// a step below 0.001 or above 1e5, the shortest `1.5e-8` form.
     fn labelled(&self) -> Vec<(f64, String)> {
         let decimals = (-self.exponent).max(0) as usize;
+        let scientific = !(-3..=5).contains(&self.exponent);
         (self.first..=self.last)
             .map(|i| {
                 let v = self.value(i);
-                (v, format!("{v:.decimals$}"))
+                let label = match (scientific, i) {
+                    (false, _) => format!("{v:.decimals$}"),
+                    (true, 0) => "0".to_string(),
+                    (true, _) => format!("{v:e}"),
+                };
+                (v, label)
             })
             .collect()
     }
@@ -446,13 +453,13 @@ mod tests {
         );
         assert_eq!(l[0], "700");
         // Tiny values keep their digits (the old labels read 0.000 throughout).
-        let (_, l) = ticks(0.0, 2.3e-5);
-        assert_eq!(
-            l,
-            [
-                "0.000000", "0.000005", "0.000010", "0.000015", "0.000020", "0.000025"
-            ]
-        );
+        let (v, l) = ticks(0.0, 2.3e-5);
+        assert_eq!(v, [0.0, 5e-6, 1e-5, 1.5e-5, 2e-5, 2.5e-5]);
+        assert_eq!(l, ["0", "5e-6", "1e-5", "1.5e-5", "2e-5", "2.5e-5"]);
+        let l = ticks(0.0, 0.0046).1;
+        assert_eq!(l, ["0.000", "0.001", "0.002", "0.003", "0.004", "0.005"]);
+        assert_eq!(ticks(2e5, 9e5).1[..2], ["200000", "300000"]);
+        assert_eq!(ticks(0.0, 6e6).1[..3], ["0", "1e6", "2e6"]);
     }
 
     #[test]
