@@ -33,12 +33,12 @@ fn main() -> ExitCode {
 fn run() -> wirecal::Result<()> {
     let mut args = std::env::args().skip(1);
     let out = PathBuf::from(args.next().ok_or_else(|| {
-        wirecal::Error::msg("usage: record_rrd OUT.rrd [POSES]: expected an output path")
+        wirecal::Error::input("usage: record_rrd OUT.rrd [POSES]: expected an output path")
     })?);
     let n: usize = match args.next() {
-        Some(s) => s
-            .parse()
-            .map_err(|_| wirecal::Error::msg(format!("expected a number of poses, found `{s}`")))?,
+        Some(s) => s.parse().map_err(|_| {
+            wirecal::Error::input(format!("expected a number of poses, found `{s}`"))
+        })?,
         None => 30,
     };
     let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);

@@ -36,4 +36,4 @@ pub mod truth;
 #[cfg(feature = "viz")]
 pub mod viz;
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};

@@ -103,9 +103,16 @@ fn a_robot_needs_six_joints_and_a_missing_file_names_itself() {
     let gripper = text.find("[gripper]").unwrap();
     let e = robot_err(format!("{}{}", &text[..cut], &text[gripper..]));
     assert!(e.contains("expected 6 [[joint]] tables"), "{e}");
-    let e = Rig::load("no/such/rig.toml").unwrap_err().to_string();
+    let err = Rig::load("no/such/rig.toml").unwrap_err();
+    let e = err.to_string();
     assert!(
         e.starts_with("no/such/rig.toml: ") && e.contains("portal, isotropic"),
         "{e}"
     );
+    // A caller can tell a missing file from bad content, and see the I/O error.
+    assert_eq!(err.kind(), wirecal::ErrorKind::Io);
+    let io = std::error::Error::source(&err)
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .expect("the I/O error is the source");
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
 }

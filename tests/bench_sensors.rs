@@ -1,7 +1,8 @@
 //! The wire sensors as a real rig has them: quantised counts, repeatability,
 //! zeroing, sampling, determinism, and infeasible poses reported with a reason.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use wirecal::ErrorKind;
 use wirecal::bench::scene::Owner;
 use wirecal::bench::{Bench, Infeasible, Outcome, Phase, PhysicsConfig, Sample};
 use wirecal::model::Model;
@@ -287,9 +288,10 @@ fn infeasible_poses_are_reported_with_their_reason() {
             .err()
             .expect("the home pose is infeasible");
         assert!(
-            err.message.contains("home pose") && err.message.contains(why),
+            err.message().contains("home pose") && err.message().contains(why),
             "{err}"
         );
+        assert_eq!(err.kind(), ErrorKind::Infeasible);
     }
 }
 
@@ -373,14 +375,18 @@ fn the_hardware_section_is_optional_and_validated() {
         ),
     ] {
         let e = parse(extra).unwrap_err();
-        assert_eq!(e.file, Some(PathBuf::from("my-rig.toml")));
+        assert_eq!(e.file(), Some(Path::new("my-rig.toml")));
+        assert_eq!(e.kind(), ErrorKind::Input);
         // The place is the key, then its line and column in the file.
-        let got = e.place.as_deref().unwrap_or_default();
+        let got = e.place().unwrap_or_default();
         assert!(got.starts_with(&format!("{place} (line ")), "{e}");
     }
     let e = parse("[sensor_hardware]\ndrum_radios = 0.02\n").unwrap_err();
-    assert!(e.message.contains("drum_radios"), "{e}");
-    assert!(e.place.unwrap().starts_with("line "));
+    assert!(e.message().contains("drum_radios"), "{e}");
+    assert!(e.place().unwrap().starts_with("line "));
+    // The TOML error underneath is the source.
+    let source = std::error::Error::source(&e).expect("a source");
+    assert!(source.is::<toml::de::Error>(), "{source:?}");
 }
 
 #[test]
@@ -411,7 +417,7 @@ fn bad_physics_settings_are_rejected_by_name() {
         ),
     ] {
         let e = Bench::new(&model, &truth, &cfg, 1).err().unwrap();
-        assert!(e.message.starts_with(key), "{e}");
+        assert!(e.message().starts_with(key), "{e}");
     }
     // A budget too small to settle in fails with a clear message.
     let cfg = PhysicsConfig {
@@ -419,7 +425,8 @@ fn bad_physics_settings_are_rejected_by_name() {
         ..PhysicsConfig::default()
     };
     let e = Bench::new(&model, &truth, &cfg, 1).err().unwrap();
-    assert!(e.message.contains("did not settle within 3 steps"), "{e}");
+    assert!(e.message().contains("did not settle within 3 steps"), "{e}");
+    assert_eq!(e.kind(), ErrorKind::Infeasible);
 }
 
 #[test]

@@ -57,6 +57,32 @@ fn bad_arguments_fail_with_a_sentence() {
 }
 
 #[test]
+fn the_command_line_names_its_flags_in_errors() {
+    // The library names the value; the command line, the flag that gave it.
+    for (args, says) in [
+        (
+            vec!["run", "--set", "nokey"],
+            "--set `nokey`: expected key=value",
+        ),
+        (
+            vec!["run", "--set", "physics.dtt=1"],
+            "after --set/--seed, line ",
+        ),
+        (
+            vec!["run", "--shard", "3/2"],
+            "--shard `3/2`: expected K/N with 1 ≤ K ≤ N",
+        ),
+        (
+            vec!["characterise", "--sensor", "S9", "--out", "/nonexistent/x"],
+            "--sensor S9: rig `isotropic` has no such sensor",
+        ),
+    ] {
+        let (ok, _, stderr) = wirecal(&args);
+        assert!(!ok && stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
 fn iso9283_writes_its_files_and_checks_its_expectations() {
     let dir = std::env::temp_dir().join(format!("wirecal-cli-iso-{}", std::process::id()));
     let out = dir.to_str().unwrap();

@@ -200,6 +200,7 @@ fn a_cut_log_yields_every_pose_recorded_whole_before_the_cut() {
             Err(e) => {
                 assert!(cut < ends[0] as usize, "cut {cut}: {e}");
                 assert!(e.to_string().contains("/run/metadata"), "{e}");
+                assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
             }
         }
     }

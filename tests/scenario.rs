@@ -77,11 +77,11 @@ fn overrides_and_seed_apply_and_are_recorded() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("after --set") && e.contains("unknown field `dtt`"),
+        e.contains("after the overrides, ") && e.contains("unknown field `dtt`"),
         "{e}"
     );
     let e = scenario::load(None, &["nokey".into()], None)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("expected key=value"), "{e}");
+    assert!(e.contains("override `nokey`: expected key=value"), "{e}");
 }

@@ -93,7 +93,7 @@ fn spawn_without_a_viewer_fails_clearly_before_writing() {
         Ok(_) => panic!("spawning a missing viewer succeeded"),
         Err(e) => e.to_string(),
     };
-    assert!(err.contains("--spawn"), "{err}");
+    assert!(err.contains("spawn: cannot start a Rerun viewer"), "{err}");
     assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
     assert!(
         !path.exists(),

@@ -103,13 +103,13 @@ pub struct SensorResult {
 fn positions(p: &Protocol) -> Result<usize> {
     let n = p.stroke / p.step;
     if !(p.step > 0.0 && n.is_finite() && (n - n.round()).abs() < 1e-9 && n >= 1.0) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "characterisation: the stroke {} m must be a whole number of steps of {} m",
             p.stroke, p.step
         )));
     }
     if p.passes < 2 {
-        return Err(Error::msg(
+        return Err(Error::input(
             "characterisation: expected at least two passes (one up, one down)",
         ));
     }
@@ -127,7 +127,7 @@ pub fn sensor(
     seed: u64,
 ) -> Result<SensorResult> {
     let s = model.rig.sensors.get(index).ok_or_else(|| {
-        Error::msg(format!(
+        Error::input(format!(
             "characterisation: rig `{}` has no sensor {}",
             model.rig.name,
             index + 1
@@ -137,7 +137,7 @@ pub fn sensor(
     let hw = &model.rig.hardware;
     let (lo, hi) = (s.range.0 + protocol.overrun, s.range.1 - protocol.overrun);
     if hi - lo < protocol.stroke {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "characterisation: sensor {}'s range {:?} m is shorter than the stroke {} m",
             s.name, s.range, protocol.stroke
         )));
@@ -177,7 +177,7 @@ pub fn sensor(
             let c0 = *first.get_or_insert(r.reference_counts);
             let m_ref = (r.reference_counts - c0) as f64 * res;
             let m_sensor = r.sensor.ok_or_else(|| {
-                Error::msg("characterisation: the sensor was read before zeroing")
+                Error::usage("characterisation: the sensor was read before zeroing")
             })?;
             points.push(Point {
                 pass,
@@ -244,11 +244,12 @@ pub fn all(
                 .ok_or_else(|| {
                     let names: Vec<&str> =
                         model.rig.sensors.iter().map(|s| s.name.as_str()).collect();
-                    Error::msg(format!(
-                        "--sensor {name}: rig `{}` has no such sensor; expected one of {}",
+                    Error::input(format!(
+                        "rig `{}` has no such sensor; expected one of {}",
                         model.rig.name,
                         names.join(", ")
                     ))
+                    .with_place(format!("sensor {name}"))
                 })?;
             vec![i]
         }

@@ -155,7 +155,7 @@ impl PhysicsConfig {
         let n = 1.0 / (self.sample_rate * self.dt);
         let k = n.round();
         if (n - k).abs() > 1e-9 * n.max(1.0) || k < 1.0 {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "physics.sample_rate: expected a rate whose period is a whole number of time steps (dt = {} s), found {} Hz",
                 self.dt, self.sample_rate
             )));
@@ -166,7 +166,7 @@ impl PhysicsConfig {
     /// Checks every setting; errors name the key under `physics.`.
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &str, want: &str, v: f64| {
-            Err(Error::msg(format!(
+            Err(Error::input(format!(
                 "physics.{key}: expected {want}, found {v}"
             )))
         };
@@ -219,12 +219,12 @@ impl PhysicsConfig {
             return bad("dt", "a time step of at most 0.01 s", self.dt);
         }
         if self.solver_iterations == 0 {
-            return Err(Error::msg(
+            return Err(Error::input(
                 "physics.solver_iterations: expected at least 1 iteration, found 0",
             ));
         }
         if self.max_settle_steps == 0 {
-            return Err(Error::msg(
+            return Err(Error::input(
                 "physics.max_settle_steps: expected at least 1 step, found 0",
             ));
         }

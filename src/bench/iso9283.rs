@@ -116,7 +116,7 @@ fn sample_std(v: &[f64]) -> f64 {
 pub fn repeatability(poses: &[Attained]) -> Result<Repeatability> {
     let n = poses.len();
     if n < 2 {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "ISO 9283 repeatability: expected at least 2 attained poses, found {n}"
         )));
     }
@@ -165,7 +165,7 @@ impl Variation {
 /// least two groups, none empty).
 pub fn variation(groups: &[Vec<Attained>]) -> Result<Variation> {
     if groups.len() < 2 || groups.iter().any(|g| g.is_empty()) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "ISO 9283 variation: expected at least 2 non-empty approach directions, found {} ({} empty)",
             groups.len(),
             groups.iter().filter(|g| g.is_empty()).count()
@@ -300,7 +300,7 @@ pub fn reference_pose(model: &Model, x: &nalgebra::DVector<f64>, scale: f64) -> 
 /// the vAP pre-poses `approach` m before them along each base axis.
 pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
     if !(approach.is_finite() && approach > 0.0) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "iso9283.approach_mm: expected a positive distance, found {} mm",
             approach * 1e3
         )));
@@ -327,7 +327,7 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
         })
         .find(|c| inside(c))
         .ok_or_else(|| {
-            Error::msg(format!(
+            Error::infeasible(format!(
                 "ISO 9283: no cube of edge ≥ 24 mm around the gripper at the middle of rig `{}`'s workspace fits inside it",
                 model.rig.name
             ))
@@ -336,7 +336,7 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
     let reach = |f: &Frame, seed: &Pose, what: &str| -> Result<Pose> {
         let q = ik::solve(model, &x, f, seed, &opts)?;
         if !ik::within(&q, &ranges) {
-            return Err(Error::msg(format!(
+            return Err(Error::infeasible(format!(
                 "ISO 9283: {what} at {:?} m needs joint angles {:?} rad outside robot `{}`'s ranges",
                 f.p, q, model.robot.name
             )));
@@ -423,7 +423,7 @@ fn attained(bench: &mut Bench, q: &Pose, reference: &Matrix3<f64>) -> Result<Att
             .iter()
             .any(|r| matches!(r, crate::bench::Infeasible::JointRange { .. }))
     {
-        return Err(Error::msg(format!(
+        return Err(Error::infeasible(format!(
             "ISO 9283: the robot refused pose {q:?} rad: outside its joint ranges"
         )));
     }
@@ -434,7 +434,7 @@ fn attained(bench: &mut Bench, q: &Pose, reference: &Matrix3<f64>) -> Result<Att
 /// Runs the test on `bench` (RP first, then vAP), `cycles` cycles each after a warm-up.
 pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Result<Iso9283> {
     if cycles < 2 {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "iso9283.cycles: expected at least 2 cycles, found {cycles}"
         )));
     }

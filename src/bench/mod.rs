@@ -216,7 +216,7 @@ impl Bench {
             || truth.nonlinearity_sign.len() != n
             || truth.encoder_phase.len() != n
         {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "the truth does not fit rig `{}`: expected {} parameters and {n} sensors",
                 model.rig.name,
                 model.n_params()
@@ -232,7 +232,7 @@ impl Bench {
             let aim =
                 home_tool.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
             if aim.norm() <= 0.0 || !aim.norm().is_finite() {
-                return Err(Error::msg(format!(
+                return Err(Error::input(format!(
                     "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
                     model.rig.name, s.name
                 )));
@@ -259,7 +259,7 @@ impl Bench {
             config: config.clone(),
             sample_every: config.sample_every()?,
             rng: StdRng::seed_from_u64(seed),
-            unit: Normal::new(0.0, 1.0).map_err(|e| Error::msg(e.to_string()))?,
+            unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
             q_cmd: [0.0; JOINTS],
             play: Play::new(config.effective_lost_motion(), [0.0; JOINTS]),
             time: 0.0,
@@ -271,7 +271,7 @@ impl Bench {
         let home = bench.run(&model.rig.home, true, None)?;
         if let Outcome::Infeasible(why) = &home.outcome {
             let why: Vec<String> = why.iter().map(|r| r.to_string()).collect();
-            return Err(Error::msg(format!(
+            return Err(Error::infeasible(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
                 model.rig.name,
                 degrees(&model.rig.home),
@@ -400,7 +400,7 @@ impl Bench {
     ) -> Result<Visit> {
         let index = self.visits;
         if let Some(j) = q.iter().position(|a| !a.is_finite()) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "visit {index}: joint {} is commanded to {}; expected a finite angle",
                 j + 1,
                 q[j]
@@ -484,7 +484,7 @@ impl Bench {
         );
         let outcome = if reasons.is_empty() {
             let reading = self.read(&wires, &noise).ok_or_else(|| {
-                Error::msg("the wire encoders were read before zeroing".to_string())
+                Error::usage("the wire encoders were read before zeroing".to_string())
             })?;
             Outcome::Measured(reading)
         } else {
@@ -537,7 +537,7 @@ impl Bench {
                 return Ok(steps + hold);
             }
         }
-        Err(Error::msg(format!(
+        Err(Error::infeasible(format!(
             "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
             degrees(q),
             self.config.max_settle_steps,

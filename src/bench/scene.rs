@@ -147,7 +147,7 @@ impl Scene {
         cfg: &PhysicsConfig,
     ) -> Result<Scene> {
         if robot.joints.len() != JOINTS || x_true.len() < crate::model::ROBOT_PARAMS {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "robot `{}`: expected {JOINTS} joints and {} robot parameters, found {} and {}",
                 robot.name,
                 crate::model::ROBOT_PARAMS,
@@ -201,7 +201,7 @@ impl Scene {
             let jh = multibody_joints
                 .insert(parent, h, data, true)
                 .ok_or_else(|| {
-                    Error::msg(format!(
+                    Error::infeasible(format!(
                         "robot `{}`: Rapier refused the multibody joint {}",
                         robot.name, joint.name
                     ))
@@ -235,10 +235,10 @@ impl Scene {
             gravity: Vector::new(0.0, 0.0, g),
             links: links
                 .try_into()
-                .map_err(|_| Error::msg("expected six links"))?,
+                .map_err(|_| Error::input("expected six links"))?,
             joints: joints
                 .try_into()
-                .map_err(|_| Error::msg("expected six joints"))?,
+                .map_err(|_| Error::input("expected six joints"))?,
             origins,
             gripper,
             robot: robot.clone(),

@@ -126,7 +126,7 @@ impl Slide {
             ("start", start),
         ];
         if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "slide: {name} must be a positive number, found {v}"
             )));
         }
@@ -152,7 +152,7 @@ impl Slide {
             .build();
         let joint = multibody_joints
             .insert(ground, carriage, data, true)
-            .ok_or_else(|| Error::msg("slide: Rapier refused the prismatic joint"))?;
+            .ok_or_else(|| Error::infeasible("slide: Rapier refused the prismatic joint"))?;
         let params = IntegrationParameters {
             dt: config.dt,
             num_solver_iterations: 1,
@@ -179,7 +179,7 @@ impl Slide {
             target: 0.0,
             repeatability,
             rng: StdRng::seed_from_u64(seed),
-            unit: Normal::new(0.0, 1.0).map_err(|e| Error::msg(e.to_string()))?,
+            unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
             steps: 0,
         };
         slide.drive(0.0);
@@ -256,7 +256,7 @@ impl Slide {
     /// `zero` zeroes the sensor there first (its counter preset to zero).
     pub fn visit(&mut self, x: f64, zero: bool) -> Result<SlideReading> {
         if !x.is_finite() || self.start + x <= 0.0 {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "slide: position {x} m would put the carriage on or behind the nozzle"
             )));
         }
@@ -287,7 +287,7 @@ impl Slide {
             }
         }
         if !settled {
-            return Err(Error::msg(format!(
+            return Err(Error::infeasible(format!(
                 "slide: the carriage did not settle at {x} m within {} steps",
                 self.config.max_settle_steps
             )));

@@ -34,7 +34,7 @@ impl Method {
             "nr" => Ok(Method::Nr),
             "ekf" => Ok(Method::Ekf),
             "ekf1" => Ok(Method::Ekf1),
-            _ => Err(Error::msg(format!(
+            _ => Err(Error::input(format!(
                 "algorithm `{s}`: expected nr (Newton–Raphson), ekf (iterated EKF) or ekf1 (one-pass EKF)"
             ))),
         }
@@ -154,7 +154,7 @@ pub fn calibrate(
     let mut out = Vec::new();
     for &n_cal in &plan.splits {
         if n_cal == 0 || n_cal > poses.len() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "split {n_cal}/{}: expected a calibration set of 1..={} poses (that many were measured)",
                 poses.len().saturating_sub(n_cal),
                 poses.len()

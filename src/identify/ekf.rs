@@ -65,12 +65,12 @@ pub fn ekf(
     let p = subset.len();
     let n = model.n_sensors();
     if p == 0 || data.poses.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "the EKF needs at least one parameter and one pose",
         ));
     }
     if prior_sigma.len() != model.n_params() {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "expected {} prior standard deviations, found {}",
             model.n_params(),
             prior_sigma.len()
@@ -80,7 +80,7 @@ pub fn ekf(
         .iter()
         .position(|&i| !(prior_sigma[i] > 0.0 && prior_sigma[i].is_finite()))
     {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "prior σ of `{}` is {}: expected a positive finite number",
             model.names()[subset[k]],
             prior_sigma[subset[k]]
@@ -214,7 +214,7 @@ fn kalman_gain(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<DMatr
     }
     let smax = s.amax();
     let inv = s.pseudo_inverse(1e-14 * smax).map_err(|e| {
-        Error::msg(format!(
+        Error::unidentifiable(format!(
             "EKF innovation covariance could not be inverted: {e}"
         ))
     })?;

@@ -160,7 +160,7 @@ impl Priority {
                 Some(m) => m,
                 None => vec![model.index_of(entry).ok_or_else(|| {
                     let groups: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
-                    Error::msg(format!(
+                    Error::input(format!(
                         "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3",
                         groups.join(", ")
                     ))
@@ -218,13 +218,17 @@ pub fn analyse(
     rtol: f64,
 ) -> Result<Analysis> {
     if poses.is_empty() {
-        return Err(Error::msg("identifiability needs at least one pose"));
+        return Err(Error::unidentifiable(
+            "identifiability needs at least one pose",
+        ));
     }
     let (_, mut jac) = stacked_jacobian(model, x, poses);
     let norms = scale_columns(&mut jac);
     let n = jac.ncols();
     let svd = jac.clone().svd(false, true);
-    let v_t = svd.v_t.ok_or_else(|| Error::msg("SVD did not converge"))?;
+    let v_t = svd
+        .v_t
+        .ok_or_else(|| Error::unidentifiable("SVD did not converge"))?;
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
     order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
     let mut sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();

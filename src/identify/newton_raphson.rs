@@ -28,7 +28,7 @@ impl Data<'_> {
     pub fn validate(&self, model: &Model) -> Result<()> {
         let n = model.n_sensors();
         if self.readings.len() != self.poses.len() * n {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "expected {} readings ({} poses × {n} sensors), found {}",
                 self.poses.len() * n,
                 self.poses.len(),
@@ -36,7 +36,7 @@ impl Data<'_> {
             )));
         }
         if let Some(i) = self.readings.iter().position(|r| !r.is_finite()) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "reading {} of pose {} is {}: expected a finite length",
                 i % n + 1,
                 i / n,
@@ -48,7 +48,9 @@ impl Data<'_> {
             .iter()
             .position(|q| q.iter().any(|v| !v.is_finite()))
         {
-            return Err(Error::msg(format!("pose {k} has a non-finite joint angle")));
+            return Err(Error::input(format!(
+                "pose {k} has a non-finite joint angle"
+            )));
         }
         Ok(())
     }
@@ -301,12 +303,12 @@ pub fn newton_raphson_from(
     let m = data.readings.len();
     let p = subset.len();
     if p == 0 || m < p {
-        return Err(Error::msg(format!(
+        return Err(Error::unidentifiable(format!(
             "cannot estimate {p} parameters from {m} readings: expected at least one parameter and no fewer readings than parameters"
         )));
     }
     if let Some(&i) = subset.iter().find(|&&i| i >= model.n_params()) {
-        return Err(Error::msg(format!("parameter index {i} is out of range")));
+        return Err(Error::input(format!("parameter index {i} is out of range")));
     }
     let mut x = start.clone();
     let measured = DVector::from_column_slice(data.readings);

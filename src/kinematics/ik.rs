@@ -112,7 +112,7 @@ pub fn solve(
     if dp < options.position_tol && dr < options.rotation_tol {
         return Ok(q);
     }
-    Err(Error::msg(format!(
+    Err(Error::infeasible(format!(
         "inverse kinematics of robot `{}`: no joint angles reach the target from {:?} rad (left {dp:.3e} m, {dr:.3e} rad off after {} iterations); is it outside the robot's reach?",
         model.robot.name, seed, options.max_iterations
     )))

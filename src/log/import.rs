@@ -226,9 +226,10 @@ pub fn import_command(
     out: &Path,
 ) -> Result<ImportSummary> {
     if !(resolution.is_finite() && resolution > 0.0) {
-        return Err(Error::msg(format!(
-            "--resolution {resolution}: expected a positive wire encoder resolution in metres per count"
-        )));
+        return Err(Error::input(
+            "expected a positive wire encoder resolution in metres per count",
+        )
+        .with_place(format!("resolution {resolution}")));
     }
     let (robot_src, rig_src) = asset_sources(robot, rig)?;
     let full = Rig::parse(&rig_src)?;

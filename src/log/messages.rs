@@ -23,7 +23,7 @@
 //! its summary by id. Each chunk ends at a dwell end ([`Recorder::dwell_end`]),
 //! so a file cut short loses at most the pose in progress.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::kinematics;
 use crate::model::Model;
 use crate::model::assets::Source;
@@ -145,15 +145,15 @@ impl RunMetadata {
             path: format!("{}#robot", file.display()).into(),
             text: self.robot.text.clone(),
         })
-        .map_err(|e| Error::at(file, place("robot"), e.to_string()))?;
+        .map_err(|e| e.context_at(file, place("robot")).with_kind(ErrorKind::Log))?;
         let rig = Rig::parse(&Source {
             path: format!("{}#rig", file.display()).into(),
             text: self.rig.text.clone(),
         })
-        .map_err(|e| Error::at(file, place("rig"), e.to_string()))?;
-        let rig = rig
-            .with_sensors(self.sensors)
-            .map_err(|e| Error::at(file, format!("{} sensors", topic::METADATA), e.message))?;
+        .map_err(|e| e.context_at(file, place("rig")).with_kind(ErrorKind::Log))?;
+        let rig = rig.with_sensors(self.sensors).map_err(|e| {
+            Error::log(file, format!("{} sensors", topic::METADATA), e.message()).with_source(e)
+        })?;
         Ok(Model::new(robot, rig))
     }
 }

@@ -97,7 +97,7 @@ impl Reading {
                 if let Some((_, want)) = EXPECTED.iter().find(|(t, _)| *t == c.topic) {
                     let found = self.schemas.get(&c.schema_id).map(String::as_str);
                     if found != Some(want) || c.message_encoding != "json" {
-                        return Err(Error::at(
+                        return Err(Error::log(
                             file,
                             format!("channel {}", c.topic),
                             format!(
@@ -276,14 +276,14 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
 
 fn finish(st: Reading, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
     let metadata = st.metadata.ok_or_else(|| {
-        Error::at(
+        Error::log(
             file,
             topic::METADATA,
             "no run metadata could be read: expected a wirecal.RunMetadata message at the start of the log",
         )
     })?;
     if metadata.format_version != FORMAT_VERSION {
-        return Err(Error::at(
+        return Err(Error::log(
             file,
             topic::METADATA,
             format!(
@@ -295,7 +295,7 @@ fn finish(st: Reading, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
     let model = metadata.model(file)?;
     for t in [topic::JOINT_ENCODER, topic::WIRE_LENGTH] {
         if !st.channels.values().any(|c| c == t) {
-            return Err(Error::at(
+            return Err(Error::log(
                 file,
                 format!("channel {t}"),
                 "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",

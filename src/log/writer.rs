@@ -70,17 +70,17 @@ pub struct Recorder<W: Write + Seek> {
 }
 
 fn mcap_err(e: mcap::McapError) -> Error {
-    Error::msg(format!("writing the MCAP log failed: {e}"))
+    Error::output("writing the MCAP log failed", e)
 }
 
 fn to_json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
-    serde_json::to_vec(v).map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))
+    serde_json::to_vec(v).map_err(|e| Error::output("JSON encoding failed", e))
 }
 
 /// Simulation time in seconds to an MCAP timestamp in nanoseconds.
 pub fn nanos(t: f64) -> Result<u64> {
     if !(0.0..1.8e10).contains(&t) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "sample time {t} s: expected a finite time between 0 and 1.8e10 s"
         )));
     }
@@ -101,7 +101,7 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn new(w: W, meta: &RunMetadata, with_truth: bool) -> Result<Self> {
         let model = meta.model(Path::new("<run metadata>"))?;
         if !(meta.sample_rate_hz.is_finite() && meta.sample_rate_hz > 0.0) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample rate {} Hz: expected a positive rate",
                 meta.sample_rate_hz
             )));
@@ -178,7 +178,7 @@ impl<W: Write + Seek> Recorder<W> {
     fn time(&mut self, t: f64) -> Result<u64> {
         let ns = nanos(t)?;
         if ns < self.last_ns {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample time {t} s is before the previous one ({} s): expected non-decreasing times",
                 self.last_ns as f64 * 1e-9
             )));
@@ -190,12 +190,12 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes the true parameter vector (needs a recorder created `with_truth`).
     pub fn truth_params(&mut self, values: &DVector<f64>) -> Result<()> {
         let Some([id, _, _]) = self.ch.truth else {
-            return Err(Error::msg(
+            return Err(Error::usage(
                 "this log was created without truth channels; expected with_truth = true",
             ));
         };
         if values.len() != self.model.n_params() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "true parameter vector has {} entries; expected {}",
                 values.len(),
                 self.model.n_params()
@@ -213,7 +213,7 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn sample(&mut self, s: &SampleRecord) -> Result<()> {
         let n = self.model.n_sensors();
         if s.counts.len() != n || s.readings.len() != n {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample at {} s has {} counts and {} readings; expected {n} of each",
                 s.t,
                 s.counts.len(),

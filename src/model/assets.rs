@@ -57,7 +57,7 @@ pub fn parse_toml<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) -> Resu
                 format!("line {line}, column {col}")
             })
             .unwrap_or_else(|| "document".to_string());
-        Error::at(path, place, e.message().to_string())
+        Error::at(path, place, e.message().to_string()).with_source(e)
     })
 }
 
@@ -94,13 +94,14 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
 }
 
 /// Adds the line and column of the error's key path, when the text has it.
-pub fn with_location(mut err: Error, text: &str) -> Error {
-    if let Some(place) = &err.place
-        && let Some((line, col)) = locate(text, place)
-    {
-        err.place = Some(format!("{place} (line {line}, column {col})"));
+pub fn with_location(err: Error, text: &str) -> Error {
+    match err.place().and_then(|p| Some((p, locate(text, p)?))) {
+        Some((place, (line, col))) => {
+            let place = format!("{place} (line {line}, column {col})");
+            err.with_place(place)
+        }
+        None => err,
     }
-    err
 }
 
 /// 1-based line and column of a byte offset.
@@ -141,14 +142,6 @@ pub fn interval(path: &Path, key: &str, lo: f64, hi: f64) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-impl Error {
-    /// Appends what was expected to the message.
-    pub fn with_hint(mut self, hint: &str) -> Self {
-        self.message = format!("{} ({hint})", self.message);
-        self
-    }
 }
 
 /// A collision shape in a link's (or the world's) frame, metres.

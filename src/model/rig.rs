@@ -339,11 +339,10 @@ impl Rig {
     fn check_pairing(&self) -> Result<()> {
         for (i, p) in self.ground.iter().enumerate() {
             if !self.sensors.iter().any(|s| s.ground == i) {
-                return Err(Error {
-                    file: None,
-                    place: Some(format!("ground[{i}]")),
-                    message: format!("point `{}` is joined by no sensor", p.name),
-                });
+                return Err(
+                    Error::input(format!("point `{}` is joined by no sensor", p.name))
+                        .with_place(format!("ground[{i}]")),
+                );
             }
         }
         for (k, p) in self.gripper.iter().enumerate() {
@@ -357,14 +356,11 @@ impl Rig {
                     Layout::Portal => "exactly one sensor per gripper point (portal layout)",
                     Layout::Isotropic => "exactly two sensors per gripper point (isotropic layout)",
                 };
-                return Err(Error {
-                    file: None,
-                    place: Some(format!("gripper[{k}]")),
-                    message: format!(
-                        "point `{}` is joined by {n} sensors; expected {want}",
-                        p.name
-                    ),
-                });
+                return Err(Error::input(format!(
+                    "point `{}` is joined by {n} sensors; expected {want}",
+                    p.name
+                ))
+                .with_place(format!("gripper[{k}]")));
             }
         }
         Ok(())
@@ -373,7 +369,7 @@ impl Rig {
     /// The rig restricted to its first `n` sensors and the points they use.
     pub fn with_sensors(&self, n: usize) -> Result<Rig> {
         if n == 0 || n > self.sensors.len() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "rig `{}` has {} sensors; expected a sensor count in 1..={}",
                 self.name,
                 self.sensors.len(),

@@ -79,7 +79,7 @@ pub fn write(dir: &Path, results: &[SensorResult], title: &str) -> Result<()> {
         "title": title,
         "sensors": results,
     }))
-    .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
+    .map_err(|e| Error::output("JSON encoding failed", e))?;
     let files = [
         ("characterisation.json", json + "\n"),
         ("characterisation.md", markdown(results, title)),

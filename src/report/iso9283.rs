@@ -9,7 +9,7 @@ impl Iso9283 {
     /// The JSON text.
     pub fn json(&self) -> Result<String> {
         serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("ISO 9283 JSON encoding failed: {e}")))
+            .map_err(|e| Error::output("ISO 9283 JSON encoding failed", e))
     }
 
     /// The Markdown tables (mm, mrad), at heading level `level`.

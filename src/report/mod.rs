@@ -72,7 +72,7 @@ impl Report {
     /// The JSON text.
     pub fn json(&self) -> Result<String> {
         serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("report JSON encoding failed: {e}")))
+            .map_err(|e| Error::output("report JSON encoding failed", e))
     }
 
     /// The Markdown text.

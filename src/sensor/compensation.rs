@@ -166,8 +166,7 @@ impl Compensation {
 
     /// The table as TOML text.
     pub fn to_toml(&self) -> Result<String> {
-        toml::to_string(self)
-            .map_err(|e| Error::msg(format!("compensation TOML encoding failed: {e}")))
+        toml::to_string(self).map_err(|e| Error::output("compensation TOML encoding failed", e))
     }
 
     /// Writes the table to a file.
@@ -184,7 +183,7 @@ impl Compensation {
         for name in self.sensor.keys() {
             if !model.rig.sensors.iter().any(|s| &s.name == name) {
                 let names: Vec<&str> = model.rig.sensors.iter().map(|s| s.name.as_str()).collect();
-                return Err(Error::msg(format!(
+                return Err(Error::input(format!(
                     "compensation for sensor `{name}`: rig `{}` has no such sensor (it has {})",
                     model.rig.name,
                     names.join(", ")
@@ -227,7 +226,7 @@ pub fn apply(model: &Model, comp: &Compensation, readings: &mut [f64]) -> Result
     comp.check(model)?;
     let n = model.n_sensors();
     if !readings.len().is_multiple_of(n) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "compensation: {} readings do not split into poses of {n} sensors",
             readings.len()
         )));

@@ -61,14 +61,14 @@ fn vandermonde(x: &[f64], degree: usize) -> DMatrix<f64> {
 /// with `x` centred and scaled to `[-1, 1]` over the span of `p`.
 pub fn fit(p: &[f64], y: &[f64], degree: usize) -> Result<Fit> {
     if p.len() != y.len() || p.len() <= degree {
-        return Err(Error::msg(format!(
+        return Err(Error::unidentifiable(format!(
             "a degree-{degree} fit needs more than {degree} points with one value each; found {} positions and {} values",
             p.len(),
             y.len()
         )));
     }
     if p.iter().chain(y).any(|v| !v.is_finite()) {
-        return Err(Error::msg("a fit's positions and values must be finite"));
+        return Err(Error::input("a fit's positions and values must be finite"));
     }
     let (lo, hi) = p
         .iter()
@@ -77,7 +77,7 @@ pub fn fit(p: &[f64], y: &[f64], degree: usize) -> Result<Fit> {
         });
     let half_width = 0.5 * (hi - lo);
     if half_width <= 0.0 {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "a fit needs at least two distinct positions; all were equal",
         ));
     }
@@ -91,7 +91,7 @@ pub fn fit(p: &[f64], y: &[f64], degree: usize) -> Result<Fit> {
     let coef = r
         .solve_upper_triangular(&qtb.rows(0, degree + 1).into_owned())
         .ok_or_else(|| {
-            Error::msg(format!(
+            Error::unidentifiable(format!(
                 "the degree-{degree} fit is rank deficient: expected at least {} distinct positions",
                 degree + 1
             ))
@@ -217,12 +217,12 @@ pub struct Selection {
 /// nested F-tests at level `alpha` (see the module doc), and fits it.
 pub fn select(p: &[f64], y: &[f64], max_degree: usize, alpha: f64) -> Result<Selection> {
     if !(alpha > 0.0 && alpha < 1.0) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "expected a test level in (0, 1), found {alpha}"
         )));
     }
     if p.len() < max_degree + 2 {
-        return Err(Error::msg(format!(
+        return Err(Error::unidentifiable(format!(
             "choosing a degree up to {max_degree} needs at least {} points, found {}",
             max_degree + 2,
             p.len()

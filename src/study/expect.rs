@@ -101,7 +101,7 @@ fn pick_split<'a>(
             .find(|s| s.calibration_poses == n.min(measured)),
     }
     .ok_or_else(|| {
-        Error::msg(format!(
+        Error::input(format!(
             "expect[{i}]: no split with {:?} calibration poses in the results",
             e.split
         ))
@@ -114,7 +114,7 @@ fn pick_run<'a>(split: &'a Split, e: &Expectation, i: usize) -> Result<&'a Run> 
         .runs
         .iter()
         .find(|r| r.method == m)
-        .ok_or_else(|| Error::msg(format!("expect[{i}]: algorithm {m:?} was not run")))
+        .ok_or_else(|| Error::input(format!("expect[{i}]: algorithm {m:?} was not run")))
 }
 
 /// The ISO 9283 verdict of expectation `e` (one of [`ISO_INDICES`]).
@@ -149,7 +149,7 @@ pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdi
     for (i, e) in expect.iter().enumerate() {
         if ISO_INDICES.contains(&e.index.as_str()) {
             let iso = report.iso9283.as_ref().ok_or_else(|| {
-                Error::msg(format!(
+                Error::input(format!(
                     "expect[{i}]: {} needs the ISO 9283 test: set outputs.iso9283 = true",
                     e.index
                 ))
@@ -178,13 +178,14 @@ pub fn check_report(expect: &[Expectation], report: &Report) -> Result<Vec<Verdi
                     Some(r.calibration)
                 }
             };
-            let te =
-                te.ok_or_else(|| Error::msg(format!("expect[{i}]: the split has no control set")))?;
+            let te = te.ok_or_else(|| {
+                Error::input(format!("expect[{i}]: the split has no control set"))
+            })?;
             if e.index == "E_T" { te.rms } else { te.max }
         } else {
             let r = pick_run(split, e, i)?;
             let t = r.truth.ok_or_else(|| {
-                Error::msg(format!(
+                Error::input(format!(
                     "expect[{i}]: {} needs the truth, which a log replay may not have",
                     e.index
                 ))
@@ -225,7 +226,7 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
                         && s.compensation == c.compensation
                 })
                 .ok_or_else(|| {
-                    Error::msg(format!(
+                    Error::input(format!(
                         "expect[{i}]: no sweep configuration {} with {:?} sensors",
                         c.asset, c.sensors
                     ))
@@ -233,7 +234,7 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
             None => sweep
                 .configs
                 .first()
-                .ok_or_else(|| Error::msg("the sweep has no configuration"))?,
+                .ok_or_else(|| Error::input("the sweep has no configuration"))?,
         };
         let (u, scale) = unit(&e.index);
         let over = e.over_trials.as_deref().unwrap_or("mean");
@@ -242,7 +243,7 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
                 "E_T" => &cfg.before_e_t,
                 "E_Spos" => &cfg.before_e_spos,
                 _ => {
-                    return Err(Error::msg(format!(
+                    return Err(Error::input(format!(
                         "expect[{i}]: a sweep records E_T and E_Spos before calibration, not {}",
                         e.index
                     )));
@@ -254,14 +255,14 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
             let m = e.algorithm.unwrap_or(Method::Nr);
             let f =
                 cfg.methods.iter().find(|f| f.method == m).ok_or_else(|| {
-                    Error::msg(format!("expect[{i}]: algorithm {m:?} was not run"))
+                    Error::input(format!("expect[{i}]: algorithm {m:?} was not run"))
                 })?;
             match e.index.as_str() {
                 "E_T" => &f.e_t,
                 "E_Spos" => &f.e_spos,
                 "E_Srot" => &f.e_srot,
                 _ => {
-                    return Err(Error::msg(format!(
+                    return Err(Error::input(format!(
                         "expect[{i}]: a sweep does not record {}",
                         e.index
                     )));

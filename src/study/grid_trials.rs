@@ -102,7 +102,7 @@ pub fn calibrate_grid(
     let n_cal = measured(&sim.visits[..grid.len()]);
     let n_control = measured(&sim.visits[grid.len()..]);
     if n_cal == 0 || n_control == 0 {
-        return Err(Error::msg(format!(
+        return Err(Error::unidentifiable(format!(
             "trial {trial}: the bench measured {n_cal} grid poses and {n_control} control poses; expected some of each"
         )));
     }
@@ -128,7 +128,7 @@ pub fn calibrate_grid(
     let run = &split.runs[0];
     let truth = run
         .truth
-        .ok_or_else(|| Error::msg("the simulation's truth did not reach the report"))?;
+        .ok_or_else(|| Error::usage("the simulation's truth did not reach the report"))?;
     let control_set = &replayed.poses[split.calibration_poses..];
     let est = &run.estimate.params;
     let x_true = &sim.truth.params;
@@ -158,10 +158,11 @@ pub fn compare(
     control: usize,
 ) -> Result<Comparison> {
     if trials == 0 || trials > random.len() || control == 0 {
-        return Err(Error::msg(format!(
-            "--trials {trials}: expected 1..={} (one random grid each) and a control set",
+        return Err(Error::input(format!(
+            "expected 1..={} (one random grid each) and a control set",
             random.len()
-        )));
+        ))
+        .with_place(format!("trials {trials}")));
     }
     let jobs: Vec<(usize, bool)> = (0..trials).flat_map(|t| [(t, true), (t, false)]).collect();
     let figures: Vec<Figures> = jobs

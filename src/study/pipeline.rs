@@ -43,14 +43,13 @@ fn hardware_with(
     overrides: &toml::Table,
     scenario: &std::path::Path,
 ) -> Result<SensorHardware> {
-    let mut table =
-        toml::Table::try_from(base).map_err(|e| Error::msg(format!("rig.hardware: {e}")))?;
+    let mut table = toml::Table::try_from(base).map_err(|e| Error::output("rig.hardware", e))?;
     for (k, v) in overrides {
         table.insert(k.clone(), v.clone());
     }
-    let hw: SensorHardware = table
-        .try_into()
-        .map_err(|e: toml::de::Error| Error::at(scenario, "rig.hardware", e.message()))?;
+    let hw: SensorHardware = table.try_into().map_err(|e: toml::de::Error| {
+        Error::at(scenario, "rig.hardware", e.message().to_string()).with_source(e)
+    })?;
     hw.validate(scenario, "rig.hardware")?;
     Ok(hw)
 }
@@ -163,7 +162,7 @@ pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleR
     let mut replayed = log::windows(log::read_log(&log, log_path)?, &WindowOptions::default());
     let compensated = compensate(loaded, &s.rig, &sim, s.seed, &mut replayed)?;
     if replayed.poses.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "no pose could be measured: every visit was infeasible (see the reasons in the log)",
         ));
     }
@@ -228,7 +227,7 @@ pub fn compensate(
     } else {
         let path = std::path::PathBuf::from(loaded.asset(what));
         let table = Compensation::load(&path)
-            .map_err(|e| Error::at(&loaded.path, "rig.compensation", e.to_string()))?;
+            .map_err(|e| e.context_at(&loaded.path, "rig.compensation"))?;
         (table, path.display().to_string())
     };
     let applied = compensation::apply(&sim.model, &table, &mut replayed.readings)?;
@@ -342,7 +341,7 @@ pub fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report>
         .scenario
         .sweep
         .as_ref()
-        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+        .ok_or_else(|| Error::input("the scenario has no [sweep]"))?;
     let spec = &sweep.configs[config];
     let model = model(loaded, spec)?;
     let mut samples = Vec::new();

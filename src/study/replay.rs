@@ -51,7 +51,7 @@ pub fn calibrate_replay(
 ) -> Result<Report> {
     let model = &replay.log.model;
     if replay.poses.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
         ));
     }
@@ -105,7 +105,7 @@ pub fn replay_command_with(
         warnings: replay.warnings.clone(),
     };
     let json = serde_json::to_string_pretty(&info)
-        .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
+        .map_err(|e| Error::output("JSON encoding failed", e))?;
     let p = out.join("replay.json");
     std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
     Ok((report, info))

@@ -43,7 +43,7 @@ pub enum LayoutSpec {
 
 fn number(token: &str, key: &str, value: &str) -> Result<f64> {
     value.parse::<f64>().map_err(|_| {
-        Error::msg(format!(
+        Error::input(format!(
             "layout `{token}`: {key}: expected a number, found `{value}`"
         ))
     })
@@ -57,7 +57,7 @@ impl LayoutSpec {
             return Ok(match token.rsplit_once('@') {
                 Some((name, n)) => {
                     let n = n.parse::<usize>().map_err(|_| {
-                        Error::msg(format!(
+                        Error::input(format!(
                             "layout `{token}`: expected NAME@N with N a sensor count"
                         ))
                     })?;
@@ -71,7 +71,7 @@ impl LayoutSpec {
         let pairs: Vec<(&str, &str)> = parts
             .map(|p| {
                 p.split_once('=').ok_or_else(|| {
-                    Error::msg(format!("layout `{token}`: expected key=value, found `{p}`"))
+                    Error::input(format!("layout `{token}`: expected key=value, found `{p}`"))
                 })
             })
             .collect::<Result<_>>()?;
@@ -87,7 +87,7 @@ impl LayoutSpec {
                         "min_z" => s.min_z = Some(number(token, k, v)?),
                         "name" => s.name = v.to_string(),
                         _ => {
-                            return Err(Error::msg(format!(
+                            return Err(Error::input(format!(
                                 "layout `{token}`: unknown key `{k}`; expected distance, radius, max_width, max_height, min_z or name"
                             )));
                         }
@@ -105,14 +105,14 @@ impl LayoutSpec {
                         "cross" => s.cross = number(token, k, v)?,
                         "sensors" => {
                             s.sensors = v.parse().map_err(|_| {
-                                Error::msg(format!(
+                                Error::input(format!(
                                     "layout `{token}`: sensors: expected a count 1..=6, found `{v}`"
                                 ))
                             })?
                         }
                         "name" => s.name = v.to_string(),
                         _ => {
-                            return Err(Error::msg(format!(
+                            return Err(Error::input(format!(
                                 "layout `{token}`: unknown key `{k}`; expected distance, width, height, sensors, cross or name"
                             )));
                         }
@@ -120,7 +120,7 @@ impl LayoutSpec {
                 }
                 Ok(LayoutSpec::Portal(s))
             }
-            _ => Err(Error::msg(format!(
+            _ => Err(Error::input(format!(
                 "layout `{token}`: expected gen:isotropic or gen:portal after `gen:`"
             ))),
         }
@@ -381,17 +381,17 @@ pub fn compare(
     out: &Path,
 ) -> Result<(DesignReport, Vec<Timing>)> {
     if specs.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::input(
             "design-rig compare: expected at least one layout",
         ));
     }
     if options.trials == 0 || options.poses == 0 {
-        return Err(Error::msg(
+        return Err(Error::input(
             "design-rig compare: expected at least one trial and one pose",
         ));
     }
     if options.calibration_poses == 0 || options.calibration_poses > options.poses {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "design-rig compare: calibration poses: expected 1..={} (the pose count), found {}",
             options.poses, options.calibration_poses
         )));
@@ -453,7 +453,7 @@ pub fn compare(
         .map(|&(c, _, seed)| {
             let t0 = Instant::now();
             let r = pipeline::trial_report(&loaded, c, seed)
-                .map_err(|e| Error::msg(format!("layout `{}`: {e}", layouts[c].label)))?;
+                .map_err(|e| e.context(format_args!("layout `{}`", layouts[c].label)))?;
             Ok((c, t0.elapsed().as_secs_f64(), r))
         })
         .collect::<Result<_>>()?;
@@ -622,7 +622,7 @@ impl DesignReport {
     /// Writes `design.json` and `design.md` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("design JSON encoding failed: {e}")))?;
+            .map_err(|e| Error::output("design JSON encoding failed", e))?;
         let p = dir.join("design.json");
         std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
         let p = dir.join("design.md");

@@ -351,7 +351,9 @@ fn resolve_asset(scenario_path: &Path, name_or_path: &str) -> String {
 }
 
 /// Loads a scenario file (or the embedded default), applies `key=value`
-/// overrides and an optional seed, and validates it.
+/// overrides and an optional seed, and validates it. An error in an override
+/// names it as ``override `KEY=VALUE` ``; one in the scenario they make, as
+/// `after the overrides, PLACE`.
 pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Result<Loaded> {
     let (path, text) = match path {
         Some(p) => (
@@ -371,24 +373,17 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
     if let Some(s) = seed {
         table.insert("seed".into(), toml::Value::Integer(s as i64));
     }
-    let scenario: Scenario = if overrides.is_empty() && seed.is_none() {
-        assets::parse_toml(&path, &text)?
+    let (mut scenario, final_text): (Scenario, String) = if overrides.is_empty() && seed.is_none() {
+        (assets::parse_toml(&path, &text)?, text)
     } else {
-        let merged = toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?;
-        assets::parse_toml(&path, &merged).map_err(|e| Error {
-            place: Some(format!(
-                "after --set/--seed, {}",
-                e.place.unwrap_or_default()
-            )),
-            ..e
-        })?
+        let merged = toml::to_string(&table)
+            .map_err(|e| Error::output("TOML encoding of the overridden scenario failed", e))?;
+        let scenario = assets::parse_toml(&path, &merged).map_err(|e| {
+            let place = format!("after the overrides, {}", e.place().unwrap_or_default());
+            e.with_place(place)
+        })?;
+        (scenario, merged)
     };
-    let final_text = if overrides.is_empty() && seed.is_none() {
-        text
-    } else {
-        toml::to_string(&table).map_err(|e| Error::msg(format!("--set: {e}")))?
-    };
-    let mut scenario = scenario;
     resolve_grid(&mut scenario, &path)?;
     validate(&scenario).map_err(|e| assets::with_location(e.in_file(&path), &final_text))?;
     Ok(Loaded {
@@ -434,9 +429,9 @@ fn resolve_grid(s: &mut Scenario, scenario_path: &Path) -> Result<()> {
 /// Sets a dotted key (`physics.dt=0.002`, `identification.splits=[50,80]`).
 /// The value is read as TOML, or as a string when it is not valid TOML.
 fn apply_override(table: &mut toml::Table, item: &str) -> Result<()> {
-    let (key, raw) = item
-        .split_once('=')
-        .ok_or_else(|| Error::msg(format!("--set `{item}`: expected key=value")))?;
+    let (key, raw) = item.split_once('=').ok_or_else(|| {
+        Error::input("expected key=value").with_place(format!("override `{item}`"))
+    })?;
     let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
         .ok()
         .and_then(|mut t| t.remove("v"))
@@ -447,22 +442,16 @@ fn apply_override(table: &mut toml::Table, item: &str) -> Result<()> {
         let entry = cur
             .entry((*p).to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry
-            .as_table_mut()
-            .ok_or_else(|| Error::msg(format!("--set `{item}`: `{p}` is not a table")))?;
+        cur = entry.as_table_mut().ok_or_else(|| {
+            Error::input(format!("`{p}` is not a table")).with_place(format!("override `{item}`"))
+        })?;
     }
     cur.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
 }
 
 fn validate(s: &Scenario) -> Result<()> {
-    let err = |place: &str, msg: String| {
-        Err(Error {
-            file: None,
-            place: Some(place.into()),
-            message: msg,
-        })
-    };
+    let err = |place: &str, msg: String| Err(Error::input(msg).with_place(place));
     let t = &s.truth;
     for (k, v) in [
         ("truth.translation_mm", t.translation_mm),

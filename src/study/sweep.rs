@@ -92,7 +92,7 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
     let sw = scenario
         .sweep
         .as_ref()
-        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+        .ok_or_else(|| Error::input("the scenario has no [sweep]"))?;
     trials.sort_by_key(|t| (t.config, t.trial));
     trials.dedup_by_key(|t| (t.config, t.trial));
     let mut configs = Vec::new();
@@ -206,7 +206,7 @@ impl SweepReport {
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("sweep JSON encoding failed: {e}")))?;
+            .map_err(|e| Error::output("sweep JSON encoding failed", e))?;
         let p = dir.join("report.json");
         std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
         let p = dir.join("report.md");
@@ -268,11 +268,8 @@ pub struct Shard {
 
 /// Parses `K/N` (1 ≤ K ≤ N).
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || {
-        Error::msg(format!(
-            "--shard `{s}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/8"
-        ))
-    };
+    let bad =
+        || Error::input("expected K/N with 1 ≤ K ≤ N, e.g. 3/8").with_place(format!("shard `{s}`"));
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n): (usize, usize) = (
         k.trim().parse().map_err(|_| bad())?,

@@ -52,7 +52,7 @@ impl Recording {
 
     fn truth(&self) -> Result<&DVector<f64>> {
         self.truth.as_ref().ok_or_else(|| {
-            Error::msg("the bench's truth was not logged: call Recording::log_bench first")
+            Error::usage("the bench's truth was not logged: call Recording::log_bench first")
         })
     }
 

@@ -37,7 +37,7 @@ mod runs;
 pub use plan::record_grid;
 pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::identify::{Data, Estimate, residuals};
 use crate::kinematics;
 use crate::model::Model;
@@ -200,12 +200,12 @@ pub struct Recording {
     truth: Option<DVector<f64>>,
 }
 
-fn rerun_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
-    Error {
-        file: Some(path.to_path_buf()),
-        place: None,
-        message: format!("{what}: {e}"),
-    }
+fn rerun_error(
+    path: &Path,
+    what: &str,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> Error {
+    Error::output(what, e).in_file(path)
 }
 
 impl Recording {
@@ -225,11 +225,16 @@ impl Recording {
                 ..Default::default()
             };
             Some(rerun::spawn(&spawn).map_err(|e| {
-                Error::msg(format!(
-                    "--spawn: cannot start a Rerun viewer ({e}). Install one with `pip install rerun-sdk==0.36.3` (it provides the `rerun` command), or leave out --spawn and open {} later with `rerun {}`",
-                    path.display(),
-                    path.display()
-                ))
+                Error::new(
+                    ErrorKind::Output,
+                    format!(
+                        "cannot start a Rerun viewer ({e}). Install one with `pip install rerun-sdk==0.36.3` (it provides the `rerun` command), or record without a viewer and open {} later with `rerun {}`",
+                        path.display(),
+                        path.display()
+                    ),
+                )
+                .with_place("spawn")
+                .with_source(e)
             })?)
         } else {
             None
@@ -291,7 +296,7 @@ impl Recording {
         &self.rec
     }
 
-    fn err(&self, e: impl std::fmt::Display) -> Error {
+    fn err(&self, e: impl std::error::Error + Send + Sync + 'static) -> Error {
         rerun_error(&self.path, "Rerun logging failed", e)
     }
 
@@ -448,7 +453,7 @@ impl Recording {
     ) -> Result<()> {
         let sensors = &self.model.rig.sensors;
         if wires.len() != sensors.len() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "expected {} wires (one per sensor of rig `{}`), found {}",
                 sensors.len(),
                 self.model.rig.name,
@@ -554,7 +559,7 @@ impl Recording {
     ) -> Result<()> {
         data.validate(&self.model)?;
         if stamps.len() != data.poses.len() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "expected one time stamp per pose ({}), found {}",
                 data.poses.len(),
                 stamps.len()
@@ -675,7 +680,7 @@ impl Recording {
 
     fn check_params(&self, x: &DVector<f64>) -> Result<()> {
         if x.len() != self.model.n_params() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "expected {} parameters for rig `{}`, found {}",
                 self.model.n_params(),
                 self.model.rig.name,
@@ -687,7 +692,7 @@ impl Recording {
 
     fn check_readings(&self, r: &[f64]) -> Result<()> {
         if r.len() != self.model.n_sensors() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "expected {} readings (one per sensor of rig `{}`), found {}",
                 self.model.n_sensors(),
                 self.model.rig.name,

@@ -108,7 +108,7 @@ fn pose(p: Option<Vec<f64>>) -> Result<[f64; JOINTS]> {
     match p {
         None => Ok([0.0; JOINTS]),
         Some(v) => v.try_into().map_err(|v: Vec<f64>| {
-            Error::msg(format!(
+            Error::input(format!(
                 "--pose: expected six joint angles in degrees, found {}",
                 v.len()
             ))

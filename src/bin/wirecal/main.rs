@@ -40,8 +40,14 @@ struct ScenarioArgs {
 
 impl ScenarioArgs {
     fn load(&self) -> wirecal::Result<scenario::Loaded> {
-        scenario::load(self.scenario.as_deref(), &self.set, self.seed)
+        scenario::load(self.scenario.as_deref(), &self.set, self.seed).map_err(overrides_as_flags)
     }
+}
+
+/// Names a scenario's overrides by the flags that gave them.
+fn overrides_as_flags(e: wirecal::Error) -> wirecal::Error {
+    e.relabel("override ", "--set ")
+        .relabel("after the overrides", "after --set/--seed")
 }
 
 #[derive(Subcommand)]
@@ -213,7 +219,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
         } => {
             let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
-            let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
+            let shard = shard
+                .as_deref()
+                .map(|s| sweep::parse_shard(s).map_err(|e| e.relabel("shard ", "--shard ")))
+                .transpose()?;
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }
         Command::Iso9283 {
@@ -251,7 +260,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 identifiability::analyse(&model, &model.nominal_params(), &set, &priority, rtol)?;
             if json {
                 let text = serde_json::to_string_pretty(&analysis)
-                    .map_err(|e| wirecal::Error::msg(format!("JSON encoding failed: {e}")))?;
+                    .map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
                 println!("{text}");
             } else {
                 print_analysis(&model, &analysis);
@@ -317,7 +326,8 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             };
             let s = wirecal::log::import::import_command(
                 &csv, &robot, &rig, sensors, resolution, &output,
-            )?;
+            )
+            .map_err(|e| e.relabel("resolution ", "--resolution "))?;
             println!(
                 "wrote {}: {} samples, {} stationary windows",
                 output.display(),
@@ -397,12 +407,12 @@ fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> w
         spawn,
         ..Default::default()
     };
-    wirecal::viz::record_replay(rrd, &replay, &options)
+    wirecal::viz::record_replay(rrd, &replay, &options).map_err(|e| e.relabel("spawn", "--spawn"))
 }
 
 #[cfg(not(feature = "viz"))]
 fn record_replay(_: &std::path::Path, _: &std::path::Path, _: bool) -> wirecal::Result<()> {
-    Err(wirecal::Error::msg(
+    Err(wirecal::Error::input(
         "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
     ))
 }

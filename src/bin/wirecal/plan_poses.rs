@@ -63,11 +63,12 @@ fn write(path: &Path, text: &str) -> Result<()> {
 /// Runs the command.
 pub fn run(a: &PlanPoses) -> Result<()> {
     if a.rrd.is_some() && !cfg!(feature = "viz") {
-        return Err(Error::msg(
+        return Err(Error::input(
             "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
         ));
     }
-    let loaded = scenario::load(a.scenario.as_deref(), &a.set, None)?;
+    let loaded =
+        scenario::load(a.scenario.as_deref(), &a.set, None).map_err(crate::overrides_as_flags)?;
     let s = &loaded.scenario;
     let model = wirecal::study::pipeline::model(&loaded, &s.rig)?;
     let opts = plan::Options {
@@ -93,14 +94,17 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         r.stats.exchanges
     );
     let accuracy = if a.trials > 0 {
-        Some(grid_trials::compare(
-            &loaded,
-            &model,
-            &planned.grid,
-            &planned.random,
-            a.trials,
-            a.control,
-        )?)
+        Some(
+            grid_trials::compare(
+                &loaded,
+                &model,
+                &planned.grid,
+                &planned.random,
+                a.trials,
+                a.control,
+            )
+            .map_err(|e| e.relabel("trials ", "--trials "))?,
+        )
     } else {
         None
     };
@@ -111,7 +115,7 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         plan: r,
         accuracy: accuracy.as_ref(),
     })
-    .map_err(|e| Error::msg(format!("JSON encoding failed: {e}")))?;
+    .map_err(|e| Error::output("JSON encoding failed", e))?;
     write(&a.out.join("plan.json"), &(json + "\n"))?;
     let mut md = r.markdown();
     if let Some(c) = &accuracy {
@@ -137,12 +141,12 @@ fn record(
         recording_id: "wirecal-plan-poses".into(),
         ..Default::default()
     };
-    wirecal::viz::record_grid(rrd, model, grid, &options)
+    wirecal::viz::record_grid(rrd, model, grid, &options).map_err(|e| e.relabel("spawn", "--spawn"))
 }
 
 #[cfg(not(feature = "viz"))]
 fn record(_: &Path, _: &wirecal::model::Model, _: &[wirecal::model::poses::Pose]) -> Result<()> {
-    Err(Error::msg(
+    Err(Error::input(
         "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
     ))
 }

@@ -4,7 +4,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use wirecal::error::{Error, Result};
+use wirecal::error::{Error, ErrorKind, Result};
 use wirecal::study::expect::{self, Verdict};
 use wirecal::study::pipeline;
 use wirecal::study::scenario::{self, Loaded};
@@ -43,7 +43,8 @@ fn record_rrd(
         spawn,
         ..Default::default()
     };
-    wirecal::viz::record_simulation(path, sim, samples, estimate, &options)?;
+    wirecal::viz::record_simulation(path, sim, samples, estimate, &options)
+        .map_err(|e| e.relabel("spawn", "--spawn"))?;
     eprintln!("wirecal: wrote {}", path.display());
     Ok(())
 }
@@ -78,7 +79,7 @@ pub fn run(
         return run_sweep(loaded, out, check, quick, shard);
     }
     if shard.is_some() {
-        return Err(Error::msg("--shard needs a scenario with a [sweep]"));
+        return Err(Error::input("--shard needs a scenario with a [sweep]"));
     }
     let s = &loaded.scenario;
     let model = pipeline::model(loaded, &s.rig)?;
@@ -200,7 +201,7 @@ fn run_sweep(
         };
         let p = out.join(format!("shard-{k}-of-{n}.json"));
         let text = serde_json::to_string_pretty(&file)
-            .map_err(|e| Error::msg(format!("shard JSON encoding failed: {e}")))?;
+            .map_err(|e| Error::output("shard JSON encoding failed", e))?;
         std::fs::write(&p, text + "\n").map_err(|e| Error::io(&p, e))?;
         eprintln!(
             "wirecal: wrote {}; merge all shards with `wirecal merge`",
@@ -236,7 +237,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
         }
     }
     if files.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::input(
             "merge: expected shard files (shard-K-of-N.json) or folders holding them",
         ));
     }
@@ -249,6 +250,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
                 format!("line {}, column {}", e.line(), e.column()),
                 format!("expected a wirecal shard file: {e}"),
             )
+            .with_source(e)
         })?;
         if s.schema != "wirecal.shard/1" {
             return Err(Error::at(
@@ -278,7 +280,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
     have.dedup();
     let missing: Vec<usize> = (1..=first.shards).filter(|k| !have.contains(k)).collect();
     if !missing.is_empty() {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "merge: shards {missing:?} of {} are missing; expected all of them",
             first.shards
         )));
@@ -307,10 +309,10 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
     std::fs::write(&p, text.join("\n") + "\n").map_err(|e| Error::io(&p, e))?;
     let missed = verdicts.iter().filter(|v| !v.ok).count();
     if check && missed > 0 {
-        return Err(Error::msg(format!(
-            "{missed} of {} expectations missed",
-            verdicts.len()
-        )));
+        return Err(Error::new(
+            ErrorKind::Check,
+            format!("{missed} of {} expectations missed", verdicts.len()),
+        ));
     }
     Ok(())
 }
@@ -319,7 +321,7 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
 pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool) -> Result<()> {
     let s = &loaded.scenario;
     if s.sweep.is_some() {
-        return Err(Error::msg(
+        return Err(Error::input(
             "iso9283: expected a single-run scenario; a [sweep] varies the rig, not the robot",
         ));
     }
@@ -389,7 +391,8 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
         &wirecal::bench::characterise::Protocol::default(),
         seeds.bench ^ pipeline::CHARACTERISATION_STREAM,
         sensor,
-    )?;
+    )
+    .map_err(|e| e.relabel("sensor ", "--sensor "))?;
     let title = format!(
         "scenario `{}`, rig `{}`, seed {}",
         s.name, model.rig.name, s.seed

@@ -119,7 +119,7 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
         let _ = writeln!(s, "[[structure]]\n{}", shape(st));
     }
     let hardware = toml::to_string(&rig.hardware)
-        .map_err(|e| Error::msg(format!("rig `{}`: sensor_hardware: {e}", rig.name)))?;
+        .map_err(|e| Error::output(&format!("rig `{}`: sensor_hardware", rig.name), e))?;
     let _ = write!(s, "\n[sensor_hardware]\n{hardware}");
     Ok(s)
 }

@@ -173,7 +173,7 @@ impl Candidate {
 
 fn check(spec: &IsotropicSpec) -> Result<()> {
     let bad = |field: &str, what: &str, v: f64| {
-        Err(Error::msg(format!(
+        Err(Error::input(format!(
             "isotropic layout: {field}: expected {what}, found {v}"
         )))
     };
@@ -208,7 +208,7 @@ fn check(spec: &IsotropicSpec) -> Result<()> {
     }
     let (lo, hi) = spec.range;
     if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "isotropic layout: range: expected 0 ≤ min < max in metres, found [{lo}, {hi}]"
         )));
     }
@@ -247,7 +247,7 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
     }
     let Some((_, c)) = best else {
         let l = spec.distance - tool.p.x;
-        return Err(Error::msg(if reachable == 0 {
+        return Err(Error::infeasible(if reachable == 0 {
             format!(
                 "isotropic layout: no rotation of the pattern keeps every wire within the range [{}, {}] m \
                  and heading for the frame plane x = {} m, which lies {l:.3} m in front of the gripper \

@@ -68,12 +68,12 @@ impl Default for PortalSpec {
 
 fn check(spec: &PortalSpec) -> Result<()> {
     let bad = |field: &str, v: f64| {
-        Err(Error::msg(format!(
+        Err(Error::input(format!(
             "portal layout: {field}: expected a positive length in metres, found {v}"
         )))
     };
     if !spec.distance.is_finite() {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "portal layout: distance: expected a finite x coordinate in metres, found {}",
             spec.distance
         )));
@@ -89,25 +89,25 @@ fn check(spec: &PortalSpec) -> Result<()> {
         }
     }
     if !(1..=6).contains(&spec.sensors) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "portal layout: sensors: expected 1..=6, found {}",
             spec.sensors
         )));
     }
     if spec.height <= 5.0 * spec.profile || spec.width <= 4.0 * spec.profile {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "portal layout: a {} × {} m portal is too small for a {} m profile",
             spec.width, spec.height, spec.profile
         )));
     }
     let (lo, hi) = spec.range;
     if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "portal layout: range: expected 0 ≤ min < max in metres, found [{lo}, {hi}]"
         )));
     }
     if let Some(v) = spec.home_deg.iter().find(|v| !v.is_finite()) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "portal layout: home: expected finite joint angles in degrees, found {v}"
         )));
     }
@@ -141,7 +141,7 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
         let local = tool.r.transpose() * (b - tool.p);
         let side = Vector3::new(local.x, local.y, 0.0);
         if side.norm() < 1e-6 * local.norm() {
-            return Err(Error::msg(format!(
+            return Err(Error::infeasible(format!(
                 "portal layout: nozzle B{} lies on the gripper's axis at home; expected it off to one side",
                 i + 1
             )));

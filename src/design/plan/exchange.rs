@@ -144,7 +144,7 @@ impl Candidates {
     /// From `at` (`p × k·count`): candidate `c`'s rows are the columns `c·k..(c+1)·k`.
     pub fn new(at: DMatrix<f64>, k: usize) -> Result<Candidates> {
         if k == 0 || !at.ncols().is_multiple_of(k) || at.ncols() == 0 {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "candidate rows: expected a multiple of {k} columns, found {}",
                 at.ncols()
             )));
@@ -235,7 +235,7 @@ impl<'a> DetState<'a> {
     /// Recomputes `M⁻¹Aᵀ` and `ln det M` from `M`.
     pub fn refresh(&mut self) -> Result<()> {
         let chol = self.m.clone().cholesky().ok_or_else(|| {
-            Error::msg(format!(
+            Error::unidentifiable(format!(
                 "the {} poses cannot identify the {} parameters of the subset (singular information); choose more poses",
                 self.design.len(),
                 self.cand.params()
@@ -284,9 +284,9 @@ impl<'a> DetState<'a> {
         for i in 0..k {
             s[(i, i)] += 1.0;
         }
-        let ch = s
-            .cholesky()
-            .ok_or_else(|| Error::msg("removing the pose would make the information singular"))?;
+        let ch = s.cholesky().ok_or_else(|| {
+            Error::unidentifiable("removing the pose would make the information singular")
+        })?;
         self.logdet += 2.0 * ch.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>();
         let pc = self.pt.columns(c * k, k).clone_owned();
         // M⁻¹U·(−s·S⁻¹), then each chunk gains (that)·(UᵀM⁻¹Aᵀ) = (that)·((M⁻¹U)ᵀAᵀ).
@@ -569,7 +569,7 @@ pub fn optimise(
             best = Some((d, v));
         }
     }
-    let (design, _) = best.ok_or_else(|| Error::msg("no design"))?;
+    let (design, _) = best.ok_or_else(|| Error::usage("no design"))?;
     Ok((design, total))
 }
 

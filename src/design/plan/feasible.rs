@@ -80,7 +80,7 @@ impl NominalRig {
             let end = kinematics::gripper_point(model, &x, s.gripper);
             let aim = home.point(&end) - nozzle;
             if !(aim.norm() > 0.0 && aim.norm().is_finite()) {
-                return Err(Error::msg(format!(
+                return Err(Error::input(format!(
                     "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
                     model.rig.name, s.name
                 )));

@@ -306,7 +306,7 @@ pub fn indices(
 /// Plans a grid for `model` with the bench settings `physics`.
 pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Planned> {
     if opts.n == 0 || opts.random_grids == 0 {
-        return Err(Error::msg(
+        return Err(Error::input(
             "plan-poses: expected at least one pose and one random grid",
         ));
     }
@@ -322,7 +322,7 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Pl
     let t1 = Instant::now();
     let k = model.n_sensors();
     if s.feasible.len() < opts.n {
-        return Err(Error::msg(format!(
+        return Err(Error::infeasible(format!(
             "plan-poses: only {} of {} candidates are feasible, fewer than the {} poses asked for; draw more candidates",
             s.feasible.len(),
             s.drawn,
@@ -331,7 +331,7 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Pl
     }
     let (cand, analysis) = prepare(model, &s.feasible, opts)?;
     if opts.n * k < cand.params() {
-        return Err(Error::msg(format!(
+        return Err(Error::unidentifiable(format!(
             "plan-poses: {} poses give {} readings, fewer than the {} identifiable parameters",
             opts.n,
             opts.n * k,
