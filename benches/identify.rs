@@ -4,7 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wirecal::identify::identifiability::{self, Priority};
-use wirecal::identify::{self, Data, Options};
+use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
 use wirecal::model::Model;
 use wirecal::model::poses;
@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
         .iter()
         .flat_map(|q| kinematics::readings(&model, &x_true, q))
         .collect();
-    let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
+    let priority = Priority::default();
     let analysis = identifiability::analyse(
         &model,
         &model.nominal_params(),
@@ -32,11 +32,11 @@ fn bench(c: &mut Criterion) {
         identifiability::RTOL,
     )
     .unwrap();
-    let data = Data {
+    let data = Measurements {
         poses: &set,
         readings: &readings,
     };
-    let opts = Options::default();
+    let opts = NewtonOptions::default();
     c.bench_function("nr_isotropic6_102poses", |b| {
         b.iter(|| {
             identify::newton_raphson(

@@ -6,7 +6,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::identify::calibrate::Method;
+use wirecal::identify::Estimator;
 use wirecal::log::{self, WindowOptions};
 use wirecal::study::pipeline;
 use wirecal::study::pipeline::record_simulation;
@@ -51,7 +51,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let log = log::read_log(black_box(&bytes), Path::new("bench.mcap")).unwrap();
             let r = log::windows(log, &opts);
-            wirecal::study::replay::calibrate_replay(&r, &scenario, &[Method::Nr]).unwrap()
+            wirecal::study::replay::calibrate_replay(&r, &scenario, &[Estimator::NewtonRaphson])
+                .unwrap()
         })
     });
     g.finish();

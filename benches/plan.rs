@@ -18,14 +18,14 @@ fn bench(c: &mut Criterion) {
         Rig::load("isotropic").unwrap(),
     );
     let physics = PhysicsConfig::default();
-    let opts = plan::Options {
+    let opts = plan::GridOptions {
         n: 102,
         candidates: 5000,
         objective: Objective::O1,
         full_range: false,
         seed: 1,
         random_grids: 1,
-        priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+        priority: Default::default(),
         rtol: wirecal::identify::identifiability::RTOL,
     };
     let rig = NominalRig::new(&model, &physics).unwrap();

@@ -11,8 +11,7 @@ use std::cell::RefCell;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wirecal::bench::{self, Bench, PhysicsConfig, Visit};
-use wirecal::identify::identifiability::{self, Priority};
-use wirecal::identify::{self, Data, Options};
+use wirecal::identify::{self, Measurements, Settings};
 use wirecal::model::Model;
 use wirecal::model::poses;
 use wirecal::model::rig::Rig;
@@ -44,9 +43,9 @@ fn run() -> wirecal::Result<()> {
     let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
     let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 1)?;
-    let options = viz::Options {
+    let options = viz::RecordingOptions {
         recording_id: "wirecal-example-isotropic-seed1".to_string(),
-        ..viz::Options::default()
+        ..viz::RecordingOptions::default()
     };
     let mut rec = Recording::create(&out, &model, &options)?;
     rec.log_bench(&bench, &truth.params)?;
@@ -85,20 +84,11 @@ fn run() -> wirecal::Result<()> {
         .collect();
     let (cal, readings) = bench::measured(&measured);
     let stamps: Vec<(usize, f64)> = measured.iter().map(|v| (v.index, v.dwell_end)).collect();
-    let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY)?;
-    let subset = identifiability::analyse(
-        &model,
-        &model.nominal_params(),
-        &cal,
-        &priority,
-        identifiability::RTOL,
-    )?
-    .selected;
-    let data = Data {
+    let est = identify::identify(&model, &cal, &readings, &Settings::default())?.estimate;
+    let data = Measurements {
         poses: &cal,
         readings: &readings,
     };
-    let est = identify::newton_raphson(&model, &data, &subset, &Options::default())?;
     rec.log_identification(&est, &data, &stamps, 1e-3)?;
     rec.finish()?;
 

@@ -4,8 +4,7 @@
 
 use wirecal::bench::{self, Bench, PhysicsConfig};
 use wirecal::identify::evaluate::{self, Alignment};
-use wirecal::identify::identifiability::{self, Priority};
-use wirecal::identify::{self, Data, Options};
+use wirecal::identify::{self, Measurements, Settings};
 use wirecal::model::Model;
 use wirecal::model::poses::{self, Pose};
 use wirecal::model::rig::Rig;
@@ -41,21 +40,13 @@ fn ideal_bench_readings_identify_the_truth() {
             &poses::uniform(&model.rig.workspace, 200, 2),
             50,
         );
-        let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
-        let subset = identifiability::analyse(
-            &model,
-            &model.nominal_params(),
-            &cal,
-            &priority,
-            identifiability::RTOL,
-        )
-        .unwrap()
-        .selected;
-        let data = Data {
+        let est = identify::identify(&model, &cal, &r_cal, &Settings::default())
+            .unwrap()
+            .estimate;
+        let data = Measurements {
             poses: &cal,
             readings: &r_cal,
         };
-        let est = identify::newton_raphson(&model, &data, &subset, &Options::default()).unwrap();
         assert!(
             est.summary.termination.converged(),
             "{rig}: {}",
@@ -66,7 +57,7 @@ fn ideal_bench_readings_identify_the_truth() {
         let e_ctl = evaluate::transducer_errors(
             &model,
             &est.params,
-            &Data {
+            &Measurements {
                 poses: &ctl,
                 readings: &r_ctl,
             },

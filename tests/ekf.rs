@@ -5,7 +5,7 @@ mod common;
 use common::{model, simulate, subset};
 use wirecal::identify::ekf::{self, EkfOptions};
 use wirecal::identify::evaluate;
-use wirecal::identify::{self, Data, Options};
+use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::model::poses::{self};
 use wirecal::truth::{self, Perturbation};
 
@@ -23,7 +23,7 @@ fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
         let r = simulate(&model, &x_true, &cal);
         let sel = subset(&model, &cal);
         let prior = Perturbation::DEFAULT.sigmas(&model);
-        let data = Data {
+        let data = Measurements {
             poses: &cal,
             readings: &r,
         };
@@ -49,7 +49,7 @@ fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
         let e_ctl = evaluate::transducer_errors(
             &model,
             &it.params,
-            &Data {
+            &Measurements {
                 poses: &ctl,
                 readings: &r_ctl,
             },
@@ -97,11 +97,11 @@ fn iterated_ekf_agrees_with_newton_raphson_on_noisy_readings() {
         .map(|v| v + noise.sample(&mut rng))
         .collect();
     let sel = subset(&model, &cal);
-    let data = Data {
+    let data = Measurements {
         poses: &cal,
         readings: &r,
     };
-    let nr = identify::newton_raphson(&model, &data, &sel, &Options::default()).unwrap();
+    let nr = identify::newton_raphson(&model, &data, &sel, &NewtonOptions::default()).unwrap();
     let prior = Perturbation::DEFAULT.sigmas(&model) * 10.0;
     let k = ekf::ekf(
         &model,
@@ -141,7 +141,7 @@ fn bad_priors_are_rejected() {
     prior[3] = 0.0;
     let err = ekf::ekf(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r,
         },

@@ -13,7 +13,7 @@ use wirecal::model::{Model, ParamLayout};
 
 fn analyse(model: &Model, priority: &str) -> identifiability::Analysis {
     let set = poses::uniform(&model.rig.workspace, 102, 1);
-    let p = Priority::parse(model, priority).unwrap();
+    let p: Priority = priority.parse().unwrap();
     identifiability::analyse(
         model,
         &model.nominal_params(),
@@ -145,11 +145,18 @@ fn priority_order_is_the_users() {
         .count();
     assert_eq!(fixed_g, 6, "{:?}", a.fixed_names());
     assert!(a.observability.o2 > identifiability::RTOL);
-    assert!(
-        Priority::parse(&model, "robot,nonsense")
-            .unwrap_err()
-            .to_string()
-            .contains("nonsense")
+    // A bad group fails when the order is read; a parameter the model lacks, when it meets the model.
+    let e = "robot,nonsense".parse::<Priority>().unwrap_err();
+    assert!(e.to_string().contains("priority entry `nonsense`"), "{e}");
+    assert_eq!(e.kind(), wirecal::ErrorKind::Input);
+    let p: Priority = "robot,B9.x".parse().unwrap();
+    let e = p.tiers(&model).unwrap_err().to_string();
+    assert!(e.contains("priority entry `B9.x`"), "{e}");
+    // It prints as it is written.
+    assert_eq!(p.to_string(), "robot,B9.x");
+    assert_eq!(
+        Priority::default().to_string(),
+        identifiability::DEFAULT_PRIORITY
     );
 }
 

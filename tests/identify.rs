@@ -5,7 +5,7 @@ mod common;
 use common::{model, simulate, subset};
 use wirecal::identify::evaluate::{self, Alignment};
 use wirecal::identify::identifiability::{self};
-use wirecal::identify::{self, Data, Options};
+use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
 use wirecal::model::poses::{self};
 use wirecal::truth::{self, Perturbation};
@@ -24,11 +24,11 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         let r_cal = simulate(&model, &x_true, &cal);
         let r_ctl = simulate(&model, &x_true, &ctl);
         let sel = subset(&model, &cal);
-        let data = Data {
+        let data = Measurements {
             poses: &cal,
             readings: &r_cal,
         };
-        let est = identify::newton_raphson(&model, &data, &sel, &Options::default()).unwrap();
+        let est = identify::newton_raphson(&model, &data, &sel, &NewtonOptions::default()).unwrap();
         let label = format!("{rig} {n:?}");
         assert!(
             est.summary.termination.converged(),
@@ -40,7 +40,7 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         let e_ctl = evaluate::transducer_errors(
             &model,
             &est.params,
-            &Data {
+            &Measurements {
                 poses: &ctl,
                 readings: &r_ctl,
             },
@@ -98,11 +98,11 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
         let cal = poses::uniform(&model.rig.workspace, 100, 3);
         let clean = simulate(&model, &x_true, &cal);
         let sel = subset(&model, &cal);
-        let opts = Options::default();
+        let opts = NewtonOptions::default();
         // The truth in the identifier's gauge: the noise-free estimate.
         let reference = identify::newton_raphson(
             &model,
-            &Data {
+            &Measurements {
                 poses: &cal,
                 readings: &clean,
             },
@@ -116,7 +116,7 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
         for seed in 0..trials {
             let mut rng = rand::rngs::StdRng::seed_from_u64(1000 + seed);
             let noisy: Vec<f64> = clean.iter().map(|r| r + noise.sample(&mut rng)).collect();
-            let data = Data {
+            let data = Measurements {
                 poses: &cal,
                 readings: &noisy,
             };
@@ -164,12 +164,12 @@ fn summary_reports_every_iteration_and_why_it_stopped() {
     let sel = subset(&model, &cal);
     let est = identify::newton_raphson(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r,
         },
         &sel,
-        &Options::default(),
+        &NewtonOptions::default(),
     )
     .unwrap();
     let s = &est.summary;
@@ -185,14 +185,14 @@ fn summary_reports_every_iteration_and_why_it_stopped() {
     // One iteration only: the cap is reported as such.
     let capped = identify::newton_raphson(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r,
         },
         &sel,
-        &Options {
+        &NewtonOptions {
             max_iterations: 1,
-            ..Options::default()
+            ..NewtonOptions::default()
         },
     )
     .unwrap();
@@ -211,24 +211,24 @@ fn bad_readings_are_rejected_with_their_place() {
     r[7] = f64::NAN;
     let err = identify::newton_raphson(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r,
         },
         &[0, 1],
-        &Options::default(),
+        &NewtonOptions::default(),
     )
     .unwrap_err()
     .to_string();
     assert!(err.contains("reading 2 of pose 3"), "{err}");
     let err = identify::newton_raphson(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r[..5],
         },
         &[0],
-        &Options::default(),
+        &NewtonOptions::default(),
     )
     .unwrap_err()
     .to_string();
@@ -253,12 +253,12 @@ fn covariance_matches_an_svd_of_the_jacobian() {
     let sel = subset(&model, &cal);
     let est = identify::newton_raphson(
         &model,
-        &Data {
+        &Measurements {
             poses: &cal,
             readings: &r,
         },
         &sel,
-        &Options::default(),
+        &NewtonOptions::default(),
     )
     .unwrap();
     let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)

@@ -85,11 +85,11 @@ fn variation_matches_the_closed_form() {
 }
 
 #[test]
-fn the_plan_puts_the_five_poses_where_the_standard_says() {
+fn the_test_poses_are_where_the_standard_says() {
     let model = common::model("isotropic", None);
     let x = model.nominal_params();
-    let plan = iso9283::plan(&model, 0.05).unwrap();
-    let cube = &plan.cube;
+    let poses = iso9283::test_poses(&model, 0.05).unwrap();
+    let cube = &poses.cube;
     let p = cube.points();
     let [c1, c2, c7, c8] = cube.plane_corners();
     let n = (c2 - c1).cross(&(c7 - c1)).normalize();
@@ -106,11 +106,11 @@ fn the_plan_puts_the_five_poses_where_the_standard_says() {
     }
     for k in 0..5 {
         // The nominal model reaches every pose and pre-pose exactly.
-        let f = kinematics::tool_frame(&model, &x, &plan.poses[k]);
+        let f = kinematics::tool_frame(&model, &x, &poses.poses[k]);
         assert!((f.p - p[k]).norm() < 1e-10);
         assert!((f.r - cube.orientation).norm() < 1e-10);
         for a in 0..3 {
-            let g = kinematics::tool_frame(&model, &x, &plan.pre_poses[k][a]);
+            let g = kinematics::tool_frame(&model, &x, &poses.pre_poses[k][a]);
             let mut want = p[k];
             want[a] -= 0.05;
             assert!((g.p - want).norm() < 1e-10, "P{} pre-pose {a}", k + 1);
@@ -150,24 +150,24 @@ fn the_procedure_measures_the_predicted_lost_motion() {
     };
     let cycles = 2;
     let iso = iso9283::measure(&model, &truth, &physics, 9, cycles, 0.05).unwrap();
-    let plan = &iso.plan;
+    let poses = &iso.test_poses;
     // The same sequence by hand: home (zeroing), RP's warm-up and cycles, then vAP's.
     let mut play = Play::new(physics.lost_motion, [0.0; 6]);
     play.follow(&model.rig.home);
     for _ in 0..=cycles {
         for k in (0..5).rev() {
-            play.follow(&plan.poses[k]);
+            play.follow(&poses.poses[k]);
         }
     }
     let mut predicted = vec![vec![Vec::new(); 3]; 5];
     for c in 0..=cycles {
         for k in 0..5 {
             for a in 0..3 {
-                play.follow(&plan.pre_poses[k][a]);
-                let q = play.follow(&plan.poses[k]);
+                play.follow(&poses.pre_poses[k][a]);
+                let q = play.follow(&poses.poses[k]);
                 let f = kinematics::tool_frame(&model, &truth.params, &q);
                 if c > 0 {
-                    predicted[k][a].push(Attained::from_frame(&f, &plan.cube.orientation));
+                    predicted[k][a].push(Attained::from_frame(&f, &poses.cube.orientation));
                 }
             }
         }

@@ -9,7 +9,7 @@ use wirecal::kinematics;
 use wirecal::model::rig::Rig;
 use wirecal::model::robot::Robot;
 use wirecal::model::{Model, ParamLayout};
-use wirecal::study::rig_comparison::{self, LayoutSpec, Options};
+use wirecal::study::rig_comparison::{self, CompareOptions, LayoutSpec};
 
 fn robot() -> Robot {
     Robot::load("doghi").unwrap()
@@ -315,11 +315,11 @@ fn design_compare_writes_observability_and_calibration_figures() {
         .iter()
         .map(|t| LayoutSpec::parse(t).unwrap())
         .collect();
-    let options = Options {
+    let options = CompareOptions {
         poses: 16,
         calibration_poses: 12,
         ideal: true,
-        ..Options::default()
+        ..CompareOptions::default()
     };
     let (report, _) = rig_comparison::compare(&specs, &options, &dir).unwrap();
     assert_eq!(report.layouts.len(), 2);
@@ -333,16 +333,11 @@ fn design_compare_writes_observability_and_calibration_figures() {
     );
     let seed = wirecal::seeds::Seeds::from_master(options.seed).poses;
     let set = wirecal::model::poses::uniform(&model.rig.workspace, options.poses, seed);
-    let p = wirecal::identify::identifiability::Priority::parse(
-        &model,
-        wirecal::identify::identifiability::DEFAULT_PRIORITY,
-    )
-    .unwrap();
     let a = wirecal::identify::identifiability::analyse(
         &model,
         &model.nominal_params(),
         &set,
-        &p,
+        &Default::default(),
         wirecal::identify::identifiability::RTOL,
     )
     .unwrap();

@@ -6,7 +6,8 @@ use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
-use wirecal::identify::calibrate::{self, Method};
+use wirecal::identify::Estimator;
+use wirecal::identify::calibrate;
 use wirecal::log::import;
 use wirecal::log::{
     self, Origin, Recorder, RunMetadata, SampleRecord, WindowOptions, asset_sources,
@@ -91,12 +92,12 @@ fn replay_reproduces_direct_identification_to_the_bit() {
     // against the replay's, with both estimators.
     let model = &run.model;
     let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("test.mcap")).unwrap();
-    let methods = [Method::Nr, Method::Ekf];
-    let mut plan = pipeline::plan(&scenario, model, run.poses.len());
-    plan.methods = methods.to_vec();
+    let estimators = [Estimator::NewtonRaphson, Estimator::IteratedEkf];
+    let mut spec = pipeline::calibration_spec(&scenario, model, run.poses.len());
+    spec.estimators = estimators.to_vec();
     let direct =
-        calibrate::calibrate(model, &run.poses, &run.readings, &plan, Some(&run.x)).unwrap();
-    let replayed = wirecal::study::replay::calibrate_replay(&r, &scenario, &methods).unwrap();
+        calibrate::calibrate(model, &run.poses, &run.readings, &spec, Some(&run.x)).unwrap();
+    let replayed = wirecal::study::replay::calibrate_replay(&r, &scenario, &estimators).unwrap();
     assert_eq!(replayed.splits.len(), direct.len());
     for (a, b) in direct.iter().zip(&replayed.splits) {
         assert_eq!(a.runs.len(), 2);
@@ -531,7 +532,8 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
     // One chunk for the metadata, one per stationary window.
     assert_eq!(summary.chunk_indexes.len(), 41);
     let out = dir.join("report");
-    let (report, info) = wirecal::study::replay::replay_command(&log, "nr", &out).unwrap();
+    let (report, info) =
+        wirecal::study::replay::replay_command(&log, Estimator::NewtonRaphson, &out).unwrap();
     assert_eq!(info.windows.len(), 40);
     assert_eq!(report.poses, 40);
     assert!(!report.truth_known);
@@ -551,12 +553,11 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(json["source"], "log");
     assert!(out.join("report.md").exists());
-    let e = wirecal::study::replay::replay_command(&log, "kalman", &out)
-        .unwrap_err()
-        .to_string();
+    let e = "kalman".parse::<Estimator>().unwrap_err().to_string();
     assert!(e.contains("expected nr"), "{e}");
-    let (report, _) = wirecal::study::replay::replay_command(&log, "ekf", &out).unwrap();
-    assert_eq!(report.splits[0].runs[0].method, Method::Ekf);
+    let ekf = "ekf".parse::<Estimator>().unwrap();
+    let (report, _) = wirecal::study::replay::replay_command(&log, ekf, &out).unwrap();
+    assert_eq!(report.splits[0].runs[0].method, Estimator::IteratedEkf);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

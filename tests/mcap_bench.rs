@@ -4,7 +4,8 @@
 use std::io::Cursor;
 use std::path::Path;
 use wirecal::bench::{Bench, PhysicsConfig, Visit};
-use wirecal::identify::calibrate::{self, Method};
+use wirecal::identify::Estimator;
+use wirecal::identify::calibrate;
 use wirecal::log::{
     self, Origin, Recorder, RunMetadata, WindowOptions, asset_sources, write_bench_run,
 };
@@ -82,11 +83,12 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     );
     // Identified from the log alone, the estimate is as good as the run's.
     let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
-    let mut plan = pipeline::plan(&scenario, model, poses.len());
-    plan.methods = vec![Method::Nr];
+    let mut spec = pipeline::calibration_spec(&scenario, model, poses.len());
+    spec.estimators = vec![Estimator::NewtonRaphson];
     let direct =
-        calibrate::calibrate(model, &poses, &readings, &plan, Some(&truth.params)).unwrap();
-    let replayed = wirecal::study::replay::calibrate_replay(&r, &scenario, &plan.methods).unwrap();
+        calibrate::calibrate(model, &poses, &readings, &spec, Some(&truth.params)).unwrap();
+    let replayed =
+        wirecal::study::replay::calibrate_replay(&r, &scenario, &spec.estimators).unwrap();
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
     eprintln!(
         "{exact} of {} readings bit-equal; E_T after N-R: run {:.4e} m, replay {:.4e} m",
@@ -181,7 +183,8 @@ fn wirecal_run_writes_a_log_that_replays() {
         .count();
     assert_eq!(r.poses.len(), measured_n, "{:?}", r.warnings);
     let (report, info) =
-        wirecal::study::replay::replay_command(&log, "nr", &dir.join("replay")).unwrap();
+        wirecal::study::replay::replay_command(&log, Estimator::NewtonRaphson, &dir.join("replay"))
+            .unwrap();
     assert_eq!(report.poses, measured_n);
     assert_eq!(info.windows.len(), measured_n);
     assert!(report.truth_known);

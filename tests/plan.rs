@@ -74,14 +74,14 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
 fn planned_grid_beats_random_and_greedy_grids() {
     let model = model("isotropic");
     let physics = PhysicsConfig::default();
-    let opts = plan::Options {
+    let opts = plan::GridOptions {
         n: 24,
         candidates: 600,
         objective: Objective::O1,
         full_range: false,
         seed: 4,
         random_grids: 10,
-        priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+        priority: Default::default(),
         rtol: wirecal::identify::identifiability::RTOL,
     };
     let p = plan::plan(&model, &physics, &opts).unwrap();
@@ -107,14 +107,14 @@ fn planned_grid_beats_random_and_greedy_grids() {
 fn eigenvalue_objectives_beat_random_grids_on_the_rig() {
     let model = model("isotropic");
     for objective in [Objective::O3, Objective::O4, Objective::O5] {
-        let opts = plan::Options {
+        let opts = plan::GridOptions {
             n: 20,
             candidates: 400,
             objective,
             full_range: false,
             seed: 2,
             random_grids: 8,
-            priority: wirecal::identify::identifiability::DEFAULT_PRIORITY.into(),
+            priority: Default::default(),
             rtol: wirecal::identify::identifiability::RTOL,
         };
         let r = plan::plan(&model, &PhysicsConfig::default(), &opts)

@@ -1,8 +1,7 @@
 //! The calibration job and its report.
 
-use wirecal::identify::Options;
-use wirecal::identify::calibrate::{self, Method, Plan};
-use wirecal::identify::identifiability;
+use wirecal::identify::Estimator;
+use wirecal::identify::calibrate::{self, CalibrationSpec};
 use wirecal::kinematics;
 use wirecal::model::Model;
 use wirecal::model::poses;
@@ -28,16 +27,14 @@ fn splits_and_methods_are_reported_like_tables_7_and_8() {
         .flat_map(|q| kinematics::readings(&model, &x_true, q))
         .map(|r| r + noise.sample(&mut rng))
         .collect();
-    let plan = Plan {
+    let spec = CalibrationSpec {
         splits: vec![50, 80, 102],
-        methods: vec![Method::Nr, Method::Ekf],
-        priority: identifiability::DEFAULT_PRIORITY.into(),
-        rtol: identifiability::RTOL,
-        prior_sigma: Perturbation::DEFAULT.sigmas(&model),
-        noise_sigma: 1e-4,
-        nr: Options::default(),
+        estimators: vec![Estimator::NewtonRaphson, Estimator::IteratedEkf],
+        prior_sigma: Some(Perturbation::DEFAULT.sigmas(&model)),
+        noise_sigma: Some(1e-4),
+        ..CalibrationSpec::default()
     };
-    let splits = calibrate::calibrate(&model, &set, &readings, &plan, Some(&x_true)).unwrap();
+    let splits = calibrate::calibrate(&model, &set, &readings, &spec, Some(&x_true)).unwrap();
     assert_eq!(splits.len(), 3);
     assert_eq!(
         (splits[0].calibration_poses, splits[0].control_poses),
@@ -77,12 +74,22 @@ fn splits_and_methods_are_reported_like_tables_7_and_8() {
     assert!(dir.join("report.json").exists() && dir.join("report.md").exists());
     std::fs::remove_dir_all(&dir).unwrap();
     // A split larger than the data is an error that says so.
-    let bad = Plan {
+    let bad = CalibrationSpec {
         splits: vec![200],
-        ..plan
+        ..spec
     };
     let e = calibrate::calibrate(&model, &set, &readings, &bad, None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("expected a calibration set of 1..=102"), "{e}");
+    // The default spec: one split of every pose, Newton–Raphson.
+    let splits =
+        calibrate::calibrate(&model, &set, &readings, &CalibrationSpec::default(), None).unwrap();
+    assert_eq!(splits.len(), 1);
+    assert_eq!(
+        (splits[0].calibration_poses, splits[0].control_poses),
+        (102, 0)
+    );
+    assert_eq!(splits[0].runs[0].method, Estimator::NewtonRaphson);
+    assert!(splits[0].runs[0].calibration.rms < 1.2e-4);
 }

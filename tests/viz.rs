@@ -5,15 +5,14 @@
 
 use nalgebra::DVector;
 use std::path::PathBuf;
-use wirecal::identify::identifiability::{self, Priority};
-use wirecal::identify::{self, Data};
+use wirecal::identify::{self, Measurements, Settings};
 use wirecal::kinematics;
 use wirecal::model::Model;
 use wirecal::model::poses;
 use wirecal::model::rig::Rig;
 use wirecal::model::robot::Robot;
 use wirecal::truth::{self, Perturbation};
-use wirecal::viz::{Options, Recording, Variant};
+use wirecal::viz::{Recording, RecordingOptions, Variant};
 
 fn model() -> Model {
     Model::new(
@@ -39,7 +38,7 @@ fn write_replay(path: &std::path::Path) -> usize {
         .flat_map(|q| kinematics::readings(&model, &x_true, q))
         .collect();
     let nominal = model.nominal_params();
-    let mut rec = Recording::create(path, &model, &Options::default()).unwrap();
+    let mut rec = Recording::create(path, &model, &RecordingOptions::default()).unwrap();
     let n = model.n_sensors();
     for (k, q) in set.iter().enumerate() {
         rec.set_time(k, k as f64 * 2.0);
@@ -52,15 +51,13 @@ fn write_replay(path: &std::path::Path) -> usize {
         )
         .unwrap();
     }
-    let p = Priority::parse(&model, identifiability::DEFAULT_PRIORITY).unwrap();
-    let subset = identifiability::analyse(&model, &nominal, &set, &p, identifiability::RTOL)
+    let est = identify::identify(&model, &set, &readings, &Settings::default())
         .unwrap()
-        .selected;
-    let data = Data {
+        .estimate;
+    let data = Measurements {
         poses: &set,
         readings: &readings,
     };
-    let est = identify::newton_raphson(&model, &data, &subset, &Default::default()).unwrap();
     let stamps: Vec<(usize, f64)> = (0..set.len()).map(|k| (k, k as f64 * 2.0)).collect();
     rec.log_identification(&est, &data, &stamps, 1e-3).unwrap();
     rec.finish().unwrap();
@@ -84,10 +81,10 @@ fn a_replay_recording_is_written_as_an_rrd_file() {
 fn spawn_without_a_viewer_fails_clearly_before_writing() {
     let path = out("spawn.rrd");
     let _ = std::fs::remove_file(&path);
-    let options = Options {
+    let options = RecordingOptions {
         spawn: true,
         viewer: Some(PathBuf::from("/nonexistent/rerun")),
-        ..Options::default()
+        ..RecordingOptions::default()
     };
     let err = match Recording::create(&path, &model(), &options) {
         Ok(_) => panic!("spawning a missing viewer succeeded"),
@@ -104,7 +101,7 @@ fn spawn_without_a_viewer_fails_clearly_before_writing() {
 #[test]
 fn bad_calls_get_errors_that_say_what_was_expected() {
     let model = model();
-    let mut rec = Recording::create(&out("bad.rrd"), &model, &Options::default()).unwrap();
+    let mut rec = Recording::create(&out("bad.rrd"), &model, &RecordingOptions::default()).unwrap();
     let short = DVector::zeros(3);
     let q = model.rig.home;
     let e = rec.log_robot(Variant::Nominal, &short, &q).unwrap_err();
@@ -134,7 +131,8 @@ fn bench_samples_need_the_bench_logged_first() {
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
     let bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
     let home = bench.home_visit().unwrap();
-    let mut rec = Recording::create(&out("order.rrd"), &model, &Options::default()).unwrap();
+    let mut rec =
+        Recording::create(&out("order.rrd"), &model, &RecordingOptions::default()).unwrap();
     let e = rec.log_visit(home).unwrap_err();
     assert!(e.to_string().contains("log_bench first"), "{e}");
     rec.log_bench(&bench, &truth.params).unwrap();
@@ -161,7 +159,8 @@ fn whole_recordings_of_a_scenario_run_and_of_its_replay() {
     assert!(!samples.is_empty());
 
     let rrd = out("scenario.rrd");
-    wirecal::viz::record_simulation(&rrd, &sim, &samples, None, &Options::default()).unwrap();
+    wirecal::viz::record_simulation(&rrd, &sim, &samples, None, &RecordingOptions::default())
+        .unwrap();
     let bytes = std::fs::read(&rrd).unwrap();
     assert_eq!(&bytes[..4], b"RRF2");
 
@@ -171,7 +170,7 @@ fn whole_recordings_of_a_scenario_run_and_of_its_replay() {
     record_mcap(file, &loaded, &sim, &samples).unwrap();
     let replay = replay_file(&mcap, &Default::default()).unwrap();
     let rrd = out("scenario-replay.rrd");
-    wirecal::viz::record_replay(&rrd, &replay, &Options::default()).unwrap();
+    wirecal::viz::record_replay(&rrd, &replay, &RecordingOptions::default()).unwrap();
     let bytes = std::fs::read(&rrd).unwrap();
     assert_eq!(&bytes[..4], b"RRF2");
     assert!(bytes.len() > 20_000, "only {} bytes", bytes.len());

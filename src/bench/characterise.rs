@@ -56,7 +56,7 @@ impl Default for Protocol {
 
 /// One reading of the test.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Point {
+pub struct SlideReading {
     /// Pass index (0-based).
     pub pass: usize,
     /// Whether the pass moves up (payout increasing).
@@ -81,7 +81,7 @@ pub struct SensorResult {
     /// Nozzle-to-carriage distance at the first position, m.
     pub start_m: f64,
     /// Every reading, pass after pass.
-    pub points: Vec<Point>,
+    pub points: Vec<SlideReading>,
     /// The chosen degree.
     pub degree: usize,
     /// The fitted error curve.
@@ -179,7 +179,7 @@ pub fn sensor(
             let m_sensor = r.sensor.ok_or_else(|| {
                 Error::usage("characterisation: the sensor was read before zeroing")
             })?;
-            points.push(Point {
+            points.push(SlideReading {
                 pass,
                 up,
                 position: k,

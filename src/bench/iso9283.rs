@@ -251,7 +251,7 @@ impl Cube {
 
 /// The test's poses in joint space, from the nominal model's inverse kinematics.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Plan {
+pub struct TestPoses {
     /// The cube.
     pub cube: Cube,
     /// Joint angles of `P1..P5`, rad.
@@ -296,9 +296,9 @@ pub fn reference_pose(model: &Model, x: &nalgebra::DVector<f64>, scale: f64) -> 
     best.0
 }
 
-/// Plans the test for `model` (nominal geometry): the cube, the five poses and
-/// the vAP pre-poses `approach` m before them along each base axis.
-pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
+/// The test's poses for `model` (nominal geometry): the cube, the five poses
+/// and the vAP pre-poses `approach` m before them along each base axis.
+pub fn test_poses(model: &Model, approach: f64) -> Result<TestPoses> {
     if !(approach.is_finite() && approach > 0.0) {
         return Err(Error::input(format!(
             "iso9283.approach_mm: expected a positive distance, found {} mm",
@@ -307,7 +307,7 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
     }
     let x = model.nominal_params();
     let ws = &model.rig.workspace;
-    let opts = ik::Options::default();
+    let opts = ik::IkOptions::default();
     let mid = reference_pose(model, &x, opts.scale);
     let at_mid = kinematics::tool_frame(model, &x, &mid);
     let inside = |cube: &Cube| {
@@ -361,7 +361,7 @@ pub fn plan(model: &Model, approach: f64) -> Result<Plan> {
         poses.push(q);
         pre_poses.push([a?, b?, c?]);
     }
-    Ok(Plan {
+    Ok(TestPoses {
         cube,
         poses,
         pre_poses,
@@ -406,8 +406,9 @@ pub struct Iso9283 {
     pub robot: String,
     /// Cycles per test (after one warm-up cycle).
     pub cycles: usize,
-    /// The poses.
-    pub plan: Plan,
+    /// The poses (`plan` in JSON).
+    #[serde(rename = "plan")]
+    pub test_poses: TestPoses,
     /// Per pose.
     pub points: Vec<PointResult>,
     /// Worst over the poses.
@@ -432,19 +433,19 @@ fn attained(bench: &mut Bench, q: &Pose, reference: &Matrix3<f64>) -> Result<Att
 }
 
 /// Runs the test on `bench` (RP first, then vAP), `cycles` cycles each after a warm-up.
-pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Result<Iso9283> {
+pub fn run(bench: &mut Bench, model: &Model, poses: TestPoses, cycles: usize) -> Result<Iso9283> {
     if cycles < 2 {
         return Err(Error::input(format!(
             "iso9283.cycles: expected at least 2 cycles, found {cycles}"
         )));
     }
     let steps0 = bench.steps();
-    let r = plan.cube.orientation;
-    let n = plan.poses.len();
+    let r = poses.cube.orientation;
+    let n = poses.poses.len();
     let mut uni: Vec<Vec<Attained>> = vec![Vec::new(); n];
     for c in 0..=cycles {
         for k in (0..n).rev() {
-            let a = attained(bench, &plan.poses[k], &r)?;
+            let a = attained(bench, &poses.poses[k], &r)?;
             if c > 0 {
                 uni[k].push(a);
             }
@@ -452,7 +453,7 @@ pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Resul
     }
     let mut multi: Vec<Vec<Vec<Attained>>> = vec![vec![Vec::new(); 3]; n];
     for c in 0..=cycles {
-        for ((groups, pres), q) in multi.iter_mut().zip(&plan.pre_poses).zip(&plan.poses) {
+        for ((groups, pres), q) in multi.iter_mut().zip(&poses.pre_poses).zip(&poses.poses) {
             for (group, pre) in groups.iter_mut().zip(pres) {
                 attained(bench, pre, &r)?;
                 let a = attained(bench, q, &r)?;
@@ -466,8 +467,8 @@ pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Resul
     for k in 0..n {
         points.push(PointResult {
             name: format!("P{}", k + 1),
-            target: plan.cube.points()[k],
-            q: plan.poses[k],
+            target: poses.cube.points()[k],
+            q: poses.poses[k],
             rp: repeatability(&uni[k])?,
             vap: variation(&multi[k])?,
         });
@@ -483,14 +484,14 @@ pub fn run(bench: &mut Bench, model: &Model, plan: Plan, cycles: usize) -> Resul
         schema: SCHEMA,
         robot: model.robot.name.clone(),
         cycles,
-        plan,
+        test_poses: poses,
         points,
         worst,
         steps: bench.steps() - steps0,
     })
 }
 
-/// Plans and runs the test on a fresh bench of `truth` (noise stream `seed`).
+/// Runs the test on a fresh bench of `truth` (noise stream `seed`).
 pub fn measure(
     model: &Model,
     truth: &Truth,
@@ -499,7 +500,7 @@ pub fn measure(
     cycles: usize,
     approach: f64,
 ) -> Result<Iso9283> {
-    let plan = plan(model, approach)?;
+    let poses = test_poses(model, approach)?;
     let mut bench = Bench::new(model, truth, physics, seed)?;
-    run(&mut bench, model, plan, cycles)
+    run(&mut bench, model, poses, cycles)
 }

@@ -160,7 +160,7 @@ impl Visit {
 }
 
 /// The measured visits in the identifier's layout: their commanded poses and
-/// their readings, pose after pose (see [`crate::identify::Data`]). Infeasible
+/// their readings, pose after pose (see [`crate::identify::Measurements`]). Infeasible
 /// visits are left out.
 pub fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
     let mut poses = Vec::with_capacity(visits.len());

@@ -1,80 +1,80 @@
 //! The calibration job: split the measured poses into calibration and control
 //! sets, choose the identifiable subset on the calibration set, identify with
-//! each requested algorithm, and evaluate before and after.
+//! each requested estimator (through [`identify::estimate`], as the front
+//! door does), and evaluate before and after.
 //!
 //! It sees only the nominal model and readings; the truth, when a simulation
 //! provides it, is passed separately and used for the pose errors alone.
 
 use crate::error::{Error, Result};
-use crate::identify::ekf::{self, EkfOptions};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
 use crate::identify::identifiability::{self, Analysis, Priority};
-use crate::identify::{self, Data, Estimate, Options, Summary};
+use crate::identify::{
+    self, Estimate, Estimator, Measurements, NewtonOptions, ParameterRow, Settings, Summary,
+};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use nalgebra::DVector;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-/// An estimator a calibration can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Newton–Raphson (Gauss–Newton).
-    Nr,
-    /// Iterated extended Kalman filter.
-    Ekf,
-    /// Plain one-pass extended Kalman filter.
-    Ekf1,
-}
-
-impl Method {
-    /// Parses `nr`, `ekf` or `ekf1`.
-    pub fn parse(s: &str) -> Result<Method> {
-        match s {
-            "nr" => Ok(Method::Nr),
-            "ekf" => Ok(Method::Ekf),
-            "ekf1" => Ok(Method::Ekf1),
-            _ => Err(Error::input(format!(
-                "algorithm `{s}`: expected nr (Newton–Raphson), ekf (iterated EKF) or ekf1 (one-pass EKF)"
-            ))),
-        }
-    }
-
-    /// The short label used in tables.
-    pub fn label(self) -> &'static str {
-        match self {
-            Method::Nr => "N-R",
-            Method::Ekf => "K",
-            Method::Ekf1 => "K (1 pass)",
-        }
-    }
-}
-
-/// What to run.
+/// What a calibration runs: the calibration/control splits, the estimators,
+/// and the settings they share (those of [`Settings`] but the estimator).
+/// The default: one split of every pose, Newton–Raphson, the defaults of [`Settings`].
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct CalibrationSpec {
     /// Calibration-set sizes; each split uses the first `n` measured poses to
-    /// calibrate and the rest as the control set.
+    /// calibrate and the rest as the control set. Empty: one split, every pose
+    /// calibrates.
     pub splits: Vec<usize>,
-    /// Estimators.
-    pub methods: Vec<Method>,
+    /// Estimators, each run on every split.
+    pub estimators: Vec<Estimator>,
     /// Priority order for the identifiable subset.
-    pub priority: String,
+    pub priority: Priority,
     /// Relative rank tolerance.
     pub rtol: f64,
-    /// Prior standard deviation of every parameter, for the EKF.
-    pub prior_sigma: DVector<f64>,
-    /// Reading noise σ the EKF assumes, m.
-    pub noise_sigma: f64,
-    /// Newton–Raphson settings.
-    pub nr: Options,
+    /// Newton–Raphson's settings.
+    pub newton: NewtonOptions,
+    /// Reading noise σ the EKFs assume, m (`None`: the rig's sensor repeatability).
+    pub noise_sigma: Option<f64>,
+    /// Prior standard deviation of every parameter for the EKFs (`None`:
+    /// [`identify::ekf::default_prior`]).
+    pub prior_sigma: Option<DVector<f64>>,
+}
+
+impl Default for CalibrationSpec {
+    fn default() -> Self {
+        let s = Settings::default();
+        CalibrationSpec {
+            splits: Vec::new(),
+            estimators: vec![s.estimator],
+            priority: s.priority,
+            rtol: s.rtol,
+            newton: s.newton,
+            noise_sigma: s.noise_sigma,
+            prior_sigma: s.prior_sigma,
+        }
+    }
+}
+
+impl CalibrationSpec {
+    /// The settings of one of its estimators.
+    pub fn settings(&self, estimator: Estimator) -> Settings {
+        Settings {
+            estimator,
+            priority: self.priority.clone(),
+            rtol: self.rtol,
+            newton: self.newton,
+            noise_sigma: self.noise_sigma,
+            prior_sigma: self.prior_sigma.clone(),
+        }
+    }
 }
 
 /// The result of one estimator on one split.
 #[derive(Debug, Clone, Serialize)]
 pub struct Run {
     /// Estimator.
-    pub method: Method,
+    pub method: Estimator,
     /// E_T and E_T^max after calibration, on the calibration set.
     pub calibration: TransducerErrors,
     /// The same on the control set, if there is one.
@@ -90,19 +90,6 @@ pub struct Run {
     /// The full estimated parameter vector.
     #[serde(skip)]
     pub estimate: Estimate,
-}
-
-/// One estimated parameter.
-#[derive(Debug, Clone, Serialize)]
-pub struct ParameterRow {
-    /// Name.
-    pub name: String,
-    /// Nominal value (SI).
-    pub nominal: f64,
-    /// Estimate (SI).
-    pub estimate: f64,
-    /// Standard deviation (SI).
-    pub sigma: f64,
 }
 
 /// Gripper pose errors against the truth over all measured poses.
@@ -141,18 +128,24 @@ pub struct Split {
     pub runs: Vec<Run>,
 }
 
-/// Runs every split and estimator of `plan` on the measured poses.
+/// Runs every split and estimator of `spec` on the measured poses.
 pub fn calibrate(
     model: &Model,
     poses: &[Pose],
     readings: &[f64],
-    plan: &Plan,
+    spec: &CalibrationSpec,
     truth: Option<&DVector<f64>>,
 ) -> Result<Vec<Split>> {
     let n = model.n_sensors();
-    Data { poses, readings }.validate(model)?;
+    Measurements { poses, readings }.validate(model)?;
+    let all = [poses.len()];
+    let splits = if spec.splits.is_empty() {
+        &all[..]
+    } else {
+        &spec.splits[..]
+    };
     let mut out = Vec::new();
-    for &n_cal in &plan.splits {
+    for &n_cal in splits {
         if n_cal == 0 || n_cal > poses.len() {
             return Err(Error::input(format!(
                 "split {n_cal}/{}: expected a calibration set of 1..={} poses (that many were measured)",
@@ -160,45 +153,22 @@ pub fn calibrate(
                 poses.len()
             )));
         }
-        let cal = Data {
+        let cal = Measurements {
             poses: &poses[..n_cal],
             readings: &readings[..n_cal * n],
         };
-        let ctl = Data {
+        let ctl = Measurements {
             poses: &poses[n_cal..],
             readings: &readings[n_cal * n..],
         };
         let has_ctl = !ctl.poses.is_empty();
         let nominal = model.nominal_params();
-        let priority = Priority::parse(model, &plan.priority)?;
-        let analysis = identifiability::analyse(model, &nominal, cal.poses, &priority, plan.rtol)?;
+        let analysis =
+            identifiability::analyse(model, &nominal, cal.poses, &spec.priority, spec.rtol)?;
         let mut runs = Vec::new();
-        for &method in &plan.methods {
-            let est = match method {
-                Method::Nr => identify::newton_raphson(model, &cal, &analysis.selected, &plan.nr)?,
-                Method::Ekf | Method::Ekf1 => ekf::ekf(
-                    model,
-                    &cal,
-                    &analysis.selected,
-                    &plan.prior_sigma,
-                    &EkfOptions {
-                        iterated: method == Method::Ekf,
-                        noise_sigma: plan.noise_sigma,
-                        ..EkfOptions::default()
-                    },
-                )?,
-            };
-            let parameters = analysis
-                .selected
-                .iter()
-                .enumerate()
-                .map(|(k, &i)| ParameterRow {
-                    name: model.names()[i].clone(),
-                    nominal: nominal[i],
-                    estimate: est.params[i],
-                    sigma: est.std_dev[k],
-                })
-                .collect();
+        for &method in &spec.estimators {
+            let est = identify::estimate(model, &cal, &analysis.selected, &spec.settings(method))?;
+            let parameters = est.parameters(model);
             let truth = truth.map(|t| {
                 let errors = |x: &DVector<f64>, frame: Option<WorldFrame>| {
                     let a = frame.map_or(evaluate::Alignment::none(), |f| {
@@ -242,7 +212,7 @@ pub fn calibrate(
 }
 
 /// RMS residual of each sensor over `data`, m.
-fn per_sensor_rms(model: &Model, x: &DVector<f64>, data: &Data) -> Vec<f64> {
+fn per_sensor_rms(model: &Model, x: &DVector<f64>, data: &Measurements) -> Vec<f64> {
     let n = model.n_sensors();
     let e = identify::residuals(model, x, data);
     (0..n)

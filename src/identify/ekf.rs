@@ -12,10 +12,11 @@
 
 use crate::error::{Error, Result};
 use crate::identify::{
-    Algorithm, Data, Estimate, Iteration, Summary, Termination, residuals, std_and_correlation,
+    Estimate, Estimator, Iteration, Measurements, Summary, Termination, residuals,
+    std_and_correlation,
 };
 use crate::kinematics::reading_jacobian;
-use crate::model::Model;
+use crate::model::{Model, ParamKind};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -49,6 +50,19 @@ impl Default for EkfOptions {
     }
 }
 
+/// The prior σ of every parameter of `model` when the caller has none: 1 mm
+/// on the robot's translation errors, 2 mrad on its rotation errors, 3 mm on
+/// the ground and gripper points, 2 mm on the zero-setting errors (a rig
+/// built and zeroed with ordinary care; the bench's default truth has the same spread).
+pub fn default_prior(model: &Model) -> DVector<f64> {
+    DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
+        ParamKind::RobotTranslation => 1e-3,
+        ParamKind::RobotRotation => 2e-3,
+        ParamKind::Ground | ParamKind::Gripper => 3e-3,
+        ParamKind::ZeroOffset => 2e-3,
+    })
+}
+
 /// Identifies `subset` with an EKF from the nominal model.
 ///
 /// `prior_sigma` holds one standard deviation per parameter of the model
@@ -56,7 +70,7 @@ impl Default for EkfOptions {
 /// only the subset's entries are used.
 pub fn ekf(
     model: &Model,
-    data: &Data,
+    data: &Measurements,
     subset: &[usize],
     prior_sigma: &DVector<f64>,
     options: &EkfOptions,
@@ -183,9 +197,9 @@ pub fn ekf(
         correlation,
         summary: Summary::new(
             if options.iterated {
-                Algorithm::IteratedEkf
+                Estimator::IteratedEkf
             } else {
-                Algorithm::Ekf
+                Estimator::OnePassEkf
             },
             initial_cost,
             iterations,

@@ -7,7 +7,7 @@
 //! fit of the ground points, the gripper frame by one of the gripper points'
 //! fits (see [`align`]). Both raw and aligned figures are reported.
 
-use crate::identify::{Data, residuals};
+use crate::identify::{Measurements, residuals};
 use crate::kinematics::{gripper_point, ground_point, tool_frame};
 use crate::model::Model;
 use crate::model::frame::{Frame, rotation_angle};
@@ -29,7 +29,7 @@ pub struct TransducerErrors {
 }
 
 /// E_T and E_T^max of model `x` on `data`.
-pub fn transducer_errors(model: &Model, x: &DVector<f64>, data: &Data) -> TransducerErrors {
+pub fn transducer_errors(model: &Model, x: &DVector<f64>, data: &Measurements) -> TransducerErrors {
     let e = residuals(model, x, data);
     let n = e.len().max(1) as f64;
     TransducerErrors {

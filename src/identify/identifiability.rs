@@ -9,9 +9,10 @@
 use crate::error::{Error, Result};
 use crate::kinematics::stacked_jacobian;
 use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
 use crate::model::{Model, ParamKind, ParamLayout};
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Default relative rank tolerance: `σ_i > RTOL·σ_1` counts as identifiable.
 ///
@@ -31,6 +32,185 @@ pub const GROUPS: &[(&str, &str)] = &[
 
 /// The default priority: robot axes first, then what the paper found poorly observable.
 pub const DEFAULT_PRIORITY: &str = "robot,gripper,dl,ground,tool";
+
+/// A parameter group of a priority order ([`GROUPS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Group {
+    /// `robot`: the joint-axis errors `a1 … beta6`.
+    Robot,
+    /// `gripper`: the gripper points' coordinates.
+    Gripper,
+    /// `dl`: the sensors' zero-setting errors.
+    Dl,
+    /// `ground`: the ground points' coordinates.
+    Ground,
+    /// `tool`: the gripper-frame errors `a7 b7 c7 alpha7 beta7 gamma7`.
+    Tool,
+}
+
+impl Group {
+    /// Every group, in [`GROUPS`]' order.
+    pub const ALL: [Group; 5] = [
+        Group::Robot,
+        Group::Gripper,
+        Group::Dl,
+        Group::Ground,
+        Group::Tool,
+    ];
+
+    /// The name it is written with.
+    pub fn name(self) -> &'static str {
+        GROUPS[self as usize].0
+    }
+
+    /// The indices of the group's parameters in `model`.
+    fn members(self, model: &Model) -> Vec<usize> {
+        let tool = ParamLayout::GRIPPER_FRAME;
+        let kind = |i: usize| model.layout.kind(i);
+        (0..model.n_params())
+            .filter(|&i| match self {
+                Group::Robot => i < tool,
+                Group::Tool => (tool..tool + 6).contains(&i),
+                Group::Gripper => kind(i) == ParamKind::Gripper,
+                Group::Ground => kind(i) == ParamKind::Ground,
+                Group::Dl => kind(i) == ParamKind::ZeroOffset,
+            })
+            .collect()
+    }
+}
+
+/// One entry of a priority order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PriorityEntry {
+    /// Every parameter of a group.
+    Group(Group),
+    /// One parameter, by name (`a2`, `B1.x`, `dl3`).
+    Parameter(String),
+}
+
+/// Which parameters the identifiable subset takes first where the readings
+/// cannot tell them all apart: groups and parameter names, most wanted first.
+/// Each entry is a tier; parameters not named go last.
+///
+/// Written as a comma-separated list (`robot,gripper,dl,ground,tool`, the
+/// [`Default`]) in scenario files, on the command line and through serde.
+/// Parsing checks the groups and the form of parameter names; whether the
+/// model has each named parameter is checked by [`Priority::tiers`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Priority(pub Vec<PriorityEntry>);
+
+impl Default for Priority {
+    fn default() -> Self {
+        Priority(Group::ALL.map(PriorityEntry::Group).to_vec())
+    }
+}
+
+/// The error of an entry that names neither a group nor a parameter.
+fn unknown_entry(entry: &str) -> Error {
+    let groups: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
+    Error::input(format!(
+        "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3",
+        groups.join(", ")
+    ))
+}
+
+/// Whether `name` has the form of a parameter name of some model: a robot
+/// parameter, `dl` and a sensor number, or a point name and `.x`, `.y`, `.z`.
+fn is_parameter_name(name: &str) -> bool {
+    let robot = (1..=JOINTS).any(|j| {
+        ["a", "b", "alpha", "beta"]
+            .iter()
+            .any(|p| name == format!("{p}{j}"))
+    });
+    let tool = ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"].contains(&name);
+    let dl = name
+        .strip_prefix("dl")
+        .and_then(|n| n.parse::<usize>().ok())
+        .is_some_and(|n| n >= 1);
+    let point = name
+        .rsplit_once('.')
+        .is_some_and(|(p, c)| !p.is_empty() && ["x", "y", "z"].contains(&c));
+    robot || tool || dl || point
+}
+
+impl std::str::FromStr for Priority {
+    type Err = Error;
+
+    fn from_str(spec: &str) -> Result<Priority> {
+        spec.split(',')
+            .map(str::trim)
+            .filter(|e| !e.is_empty())
+            .map(
+                |entry| match Group::ALL.iter().find(|g| g.name() == entry) {
+                    Some(&g) => Ok(PriorityEntry::Group(g)),
+                    None if is_parameter_name(entry) => {
+                        Ok(PriorityEntry::Parameter(entry.to_string()))
+                    }
+                    None => Err(unknown_entry(entry)),
+                },
+            )
+            .collect::<Result<_>>()
+            .map(Priority)
+    }
+}
+
+impl std::fmt::Display for Priority {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                write!(f, ",")?;
+            }
+            match e {
+                PriorityEntry::Group(g) => write!(f, "{}", g.name())?,
+                PriorityEntry::Parameter(p) => write!(f, "{p}")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Serialize for Priority {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Priority {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Priority, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+impl Priority {
+    /// The order resolved against `model`: tiers of parameter indices, most
+    /// wanted first, the parameters not named in a last tier. Fails on a
+    /// parameter name the model does not have.
+    pub fn tiers(&self, model: &Model) -> Result<Vec<Vec<usize>>> {
+        let mut tiers: Vec<Vec<usize>> = Vec::new();
+        let mut seen = vec![false; model.n_params()];
+        for entry in &self.0 {
+            let members = match entry {
+                PriorityEntry::Group(g) => g.members(model),
+                PriorityEntry::Parameter(name) => {
+                    vec![model.index_of(name).ok_or_else(|| unknown_entry(name))?]
+                }
+            };
+            let tier: Vec<usize> = members.into_iter().filter(|&i| !seen[i]).collect();
+            for &i in &tier {
+                seen[i] = true;
+            }
+            if !tier.is_empty() {
+                tiers.push(tier);
+            }
+        }
+        let rest: Vec<usize> = (0..model.n_params()).filter(|&i| !seen[i]).collect();
+        if !rest.is_empty() {
+            tiers.push(rest);
+        }
+        Ok(tiers)
+    }
+}
 
 /// One named direction in parameter space that leaves every reading unchanged.
 #[derive(Debug, Clone, Serialize)]
@@ -145,58 +325,6 @@ impl Analysis {
     }
 }
 
-/// A priority order: tiers of parameter indices, most wanted first.
-#[derive(Debug, Clone)]
-pub struct Priority(pub Vec<Vec<usize>>);
-
-impl Priority {
-    /// Parses a comma-separated list of group names ([`GROUPS`]) and parameter
-    /// names. Each entry is a tier; parameters not named go last.
-    pub fn parse(model: &Model, spec: &str) -> Result<Priority> {
-        let mut tiers: Vec<Vec<usize>> = Vec::new();
-        let mut seen = vec![false; model.n_params()];
-        for entry in spec.split(',').map(str::trim).filter(|e| !e.is_empty()) {
-            let members: Vec<usize> = match group_members(model, entry) {
-                Some(m) => m,
-                None => vec![model.index_of(entry).ok_or_else(|| {
-                    let groups: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
-                    Error::input(format!(
-                        "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3",
-                        groups.join(", ")
-                    ))
-                })?],
-            };
-            let tier: Vec<usize> = members.into_iter().filter(|&i| !seen[i]).collect();
-            for &i in &tier {
-                seen[i] = true;
-            }
-            if !tier.is_empty() {
-                tiers.push(tier);
-            }
-        }
-        let rest: Vec<usize> = (0..model.n_params()).filter(|&i| !seen[i]).collect();
-        if !rest.is_empty() {
-            tiers.push(rest);
-        }
-        Ok(Priority(tiers))
-    }
-}
-
-fn group_members(model: &Model, group: &str) -> Option<Vec<usize>> {
-    let n = model.n_params();
-    let tool = ParamLayout::GRIPPER_FRAME;
-    let pick = |f: &dyn Fn(usize) -> bool| (0..n).filter(|&i| f(i)).collect::<Vec<_>>();
-    let kind = |i: usize| model.layout.kind(i);
-    Some(match group {
-        "robot" => pick(&|i| i < tool),
-        "tool" => pick(&|i| (tool..tool + 6).contains(&i)),
-        "gripper" => pick(&|i| kind(i) == ParamKind::Gripper),
-        "ground" => pick(&|i| kind(i) == ParamKind::Ground),
-        "dl" => pick(&|i| kind(i) == ParamKind::ZeroOffset),
-        _ => return None,
-    })
-}
-
 /// Scales each column to unit norm; returns the norms (zero columns keep norm 1).
 pub fn scale_columns(jac: &mut DMatrix<f64>) -> DVector<f64> {
     let mut norms = DVector::zeros(jac.ncols());
@@ -241,7 +369,7 @@ pub fn analyse(
         f64::INFINITY
     };
 
-    let selected = pivoted_selection(&jac, priority, rank, threshold);
+    let selected = pivoted_selection(&jac, &priority.tiers(model)?, rank, threshold);
     let fixed: Vec<usize> = (0..n).filter(|i| !selected.contains(i)).collect();
 
     // Null space: right singular vectors beyond the rank (plus any missing rows when m < n).
@@ -311,13 +439,13 @@ fn null_vectors(
 /// the same criterion as the SVD). Selection stops at the numerical rank.
 fn pivoted_selection(
     jac: &DMatrix<f64>,
-    priority: &Priority,
+    tiers: &[Vec<usize>],
     rank: usize,
     threshold: f64,
 ) -> Vec<usize> {
     let mut resid = jac.clone();
     let mut selected = Vec::with_capacity(rank);
-    for tier in &priority.0 {
+    for tier in tiers {
         let mut open: Vec<usize> = tier.clone();
         while selected.len() < rank && !open.is_empty() {
             let (pos, best, norm) = open

@@ -7,6 +7,7 @@
 //! from a real rig.
 
 use crate::error::{Error, Result};
+use crate::identify::Estimator;
 use crate::identify::identifiability::scale_columns;
 use crate::kinematics::{readings, stacked_jacobian};
 use crate::model::Model;
@@ -16,14 +17,14 @@ use serde::Serialize;
 
 /// What to identify from: poses and, for each, one reading per sensor (m).
 #[derive(Debug, Clone, Copy)]
-pub struct Data<'a> {
+pub struct Measurements<'a> {
     /// Commanded joint angles of each pose (what the joint encoders report).
     pub poses: &'a [Pose],
     /// Readings, `poses.len() × n_sensors`, pose-major.
     pub readings: &'a [f64],
 }
 
-impl Data<'_> {
+impl Measurements<'_> {
     /// Checks the shape and that every reading is finite.
     pub fn validate(&self, model: &Model) -> Result<()> {
         let n = model.n_sensors();
@@ -56,9 +57,9 @@ impl Data<'_> {
     }
 }
 
-/// Solver settings.
+/// Newton–Raphson's settings.
 #[derive(Debug, Clone, Copy, Serialize)]
-pub struct Options {
+pub struct NewtonOptions {
     /// Iteration cap.
     pub max_iterations: usize,
     /// Stop when an accepted step lowers the cost by less than this fraction.
@@ -69,9 +70,9 @@ pub struct Options {
     pub truncation: f64,
 }
 
-impl Default for Options {
+impl Default for NewtonOptions {
     fn default() -> Self {
-        Options {
+        NewtonOptions {
             max_iterations: 50,
             function_tolerance: 1e-10,
             parameter_tolerance: 1e-12,
@@ -135,38 +136,15 @@ pub struct Iteration {
     pub kept: usize,
 }
 
-/// Which estimator produced an estimate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Algorithm {
-    /// Gauss–Newton with truncated-SVD steps and an LM safeguard.
-    NewtonRaphson,
-    /// Extended Kalman filter, one pass, one linearisation per update.
-    Ekf,
-    /// Iterated EKF: iterated updates, then passes relinearised at the last estimate.
-    IteratedEkf,
-}
-
-impl Algorithm {
-    /// A short description for reports.
-    pub fn describe(self) -> &'static str {
-        match self {
-            Algorithm::NewtonRaphson => {
-                "Newton–Raphson (Gauss–Newton, truncated SVD, LM safeguard)"
-            }
-            Algorithm::Ekf => "extended Kalman filter (one pass)",
-            Algorithm::IteratedEkf => {
-                "iterated extended Kalman filter (iterated updates, relinearised passes)"
-            }
-        }
-    }
-}
-
 /// What happened, Ceres-style.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
-    /// The estimator.
-    pub algorithm: Algorithm,
+    /// The estimator (`algorithm` in JSON, by its long name: `newton_raphson`, …).
+    #[serde(
+        rename = "algorithm",
+        serialize_with = "Estimator::serialize_long_name"
+    )]
+    pub estimator: Estimator,
     /// Cost at the start (nominal model), m².
     pub initial_cost: f64,
     /// RMS residual at the start, m.
@@ -185,7 +163,7 @@ impl Summary {
     /// A summary of `iterations` from `initial_cost` over `readings` readings
     /// and `parameters` estimated parameters.
     pub fn new(
-        algorithm: Algorithm,
+        estimator: Estimator,
         initial_cost: f64,
         iterations: Vec<Iteration>,
         termination: Termination,
@@ -193,7 +171,7 @@ impl Summary {
         parameters: usize,
     ) -> Summary {
         Summary {
-            algorithm,
+            estimator,
             initial_cost,
             initial_rms: (2.0 * initial_cost / readings as f64).sqrt(),
             iterations,
@@ -217,7 +195,7 @@ impl Summary {
     pub fn report(&self) -> String {
         let mut s = format!(
             "{}: {} parameters from {} readings\n",
-            self.algorithm.describe(),
+            self.estimator.describe(),
             self.parameters,
             self.readings
         );
@@ -269,8 +247,38 @@ pub struct Estimate {
     pub summary: Summary,
 }
 
+/// One estimated parameter.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParameterRow {
+    /// Name.
+    pub name: String,
+    /// Nominal value (SI).
+    pub nominal: f64,
+    /// Estimate (SI).
+    pub estimate: f64,
+    /// Standard deviation (SI).
+    pub sigma: f64,
+}
+
+impl Estimate {
+    /// The estimated parameters of `model` by name, with their nominal values and σ, in subset order.
+    pub fn parameters(&self, model: &Model) -> Vec<ParameterRow> {
+        let nominal = model.nominal_params();
+        self.subset
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| ParameterRow {
+                name: model.names()[i].clone(),
+                nominal: nominal[i],
+                estimate: self.params[i],
+                sigma: self.std_dev[k],
+            })
+            .collect()
+    }
+}
+
 /// Residuals `measured − model` at `x`.
-pub fn residuals(model: &Model, x: &DVector<f64>, data: &Data) -> DVector<f64> {
+pub fn residuals(model: &Model, x: &DVector<f64>, data: &Measurements) -> DVector<f64> {
     let n = model.n_sensors();
     let mut e = DVector::zeros(data.readings.len());
     for (k, q) in data.poses.iter().enumerate() {
@@ -284,9 +292,9 @@ pub fn residuals(model: &Model, x: &DVector<f64>, data: &Data) -> DVector<f64> {
 /// Identifies the parameters `subset` from nominal; the others stay at nominal.
 pub fn newton_raphson(
     model: &Model,
-    data: &Data,
+    data: &Measurements,
     subset: &[usize],
-    options: &Options,
+    options: &NewtonOptions,
 ) -> Result<Estimate> {
     newton_raphson_from(model, &model.nominal_params(), data, subset, options)
 }
@@ -295,9 +303,9 @@ pub fn newton_raphson(
 pub fn newton_raphson_from(
     model: &Model,
     start: &DVector<f64>,
-    data: &Data,
+    data: &Measurements,
     subset: &[usize],
-    options: &Options,
+    options: &NewtonOptions,
 ) -> Result<Estimate> {
     data.validate(model)?;
     let m = data.readings.len();
@@ -408,7 +416,7 @@ pub fn newton_raphson_from(
         std_dev,
         correlation,
         summary: Summary::new(
-            Algorithm::NewtonRaphson,
+            Estimator::NewtonRaphson,
             initial_cost,
             iterations,
             termination,

@@ -18,7 +18,7 @@ use nalgebra::{DVector, Matrix6, Vector6};
 
 /// Settings of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Options {
+pub struct IkOptions {
     /// Converged when the position error is below this, m…
     pub position_tol: f64,
     /// …and the rotation error below this, rad.
@@ -30,9 +30,9 @@ pub struct Options {
     pub max_iterations: usize,
 }
 
-impl Default for Options {
+impl Default for IkOptions {
     fn default() -> Self {
-        Options {
+        IkOptions {
             position_tol: 1e-12,
             rotation_tol: 1e-12,
             scale: 0.1,
@@ -64,7 +64,7 @@ pub fn solve(
     x: &DVector<f64>,
     target: &Frame,
     seed: &Pose,
-    options: &Options,
+    options: &IkOptions,
 ) -> Result<Pose> {
     let w = Vector6::new(1.0, 1.0, 1.0, options.scale, options.scale, options.scale);
     let mut q = *seed;

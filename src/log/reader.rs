@@ -3,7 +3,7 @@
 //! The nominal models are rebuilt from the asset texts in `/run/metadata`.
 //! Stationary windows are found from joint motion on `/joint/encoder` (a real
 //! logger may write no markers); the wire readings (`/wire/length`) in each
-//! window are averaged into one pose of [`identify::Data`]. The `/truth/*`
+//! window are averaged into one pose of [`identify::Measurements`]. The `/truth/*`
 //! channels, when present, serve only the evaluation.
 //!
 //! Reading is record by record: a file cut short yields every chunk written
@@ -56,7 +56,7 @@ pub struct Log {
 }
 
 #[derive(Default)]
-struct Reading {
+struct ReadState {
     schemas: BTreeMap<u16, String>,
     channels: BTreeMap<u16, String>,
     metadata: Option<RunMetadata>,
@@ -83,7 +83,7 @@ const EXPECTED: &[(&str, &str)] = &[
     (topic::TRUTH_PARAMS, "wirecal.TrueParameters"),
 ];
 
-impl Reading {
+impl ReadState {
     fn record(&mut self, file: &Path, rec: Record) -> Result<()> {
         // The summary repeats schemas and channels; the data section has been read.
         if self.complete {
@@ -206,7 +206,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             // while leaving room for zstd's ratio on JSON.
             .with_record_length_limit(bytes.len().saturating_mul(100).clamp(1 << 24, 1 << 32)),
     );
-    let mut st = Reading::default();
+    let mut st = ReadState::default();
     let mut warnings = Vec::new();
     let mut pos = 0usize;
     let mut record_start = 0usize;
@@ -274,7 +274,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     finish(st, file, warnings)
 }
 
-fn finish(st: Reading, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
+fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
     let metadata = st.metadata.ok_or_else(|| {
         Error::log(
             file,

@@ -2,7 +2,7 @@
 //! averaged into one pose of identification data.
 
 use crate::error::{Error, Result};
-use crate::identify::Data;
+use crate::identify::Measurements;
 use crate::log::MarkerEvent;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
@@ -98,8 +98,8 @@ pub struct Replay {
 
 impl Replay {
     /// The identification data.
-    pub fn data(&self) -> Data<'_> {
-        Data {
+    pub fn data(&self) -> Measurements<'_> {
+        Measurements {
             poses: &self.poses,
             readings: &self.readings,
         }

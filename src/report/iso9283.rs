@@ -17,7 +17,7 @@ impl Iso9283 {
         let h = "#".repeat(level);
         let mm = |v: f64| format!("{:.3}", v * 1e3);
         let mut s = String::new();
-        let c = &self.plan.cube;
+        let c = &self.test_poses.cube;
         let _ = writeln!(
             s,
             "{h} Robot repeatability, ISO 9283 (cf. the paper's §V.A)\n\n\
@@ -32,7 +32,7 @@ impl Iso9283 {
             mm(c.centre.y),
             mm(c.centre.z),
             self.cycles,
-            mm(self.plan.approach)
+            mm(self.test_poses.approach)
         );
         let _ = writeln!(
             s,

@@ -2,7 +2,8 @@
 
 use crate::bench::iso9283::Iso9283;
 use crate::error::{Error, Result};
-use crate::identify::calibrate::{Method, Run, Split};
+use crate::identify::Estimator;
+use crate::identify::calibrate::{Run, Split};
 use crate::report::Report;
 use crate::study::scenario::{Expectation, ISO_INDICES};
 use crate::study::sweep::SweepReport;
@@ -83,7 +84,10 @@ fn figure(e: &Expectation, unit: &str) -> String {
     let who = if e.stage == "before" || e.index == "rank" {
         String::new()
     } else {
-        format!(" {}", e.algorithm.unwrap_or(Method::Nr).label())
+        format!(
+            " {}",
+            e.algorithm.unwrap_or(Estimator::NewtonRaphson).label()
+        )
     };
     format!("{}{unit} {}{who}", e.index, e.stage)
 }
@@ -109,12 +113,12 @@ fn pick_split<'a>(
 }
 
 fn pick_run<'a>(split: &'a Split, e: &Expectation, i: usize) -> Result<&'a Run> {
-    let m = e.algorithm.unwrap_or(Method::Nr);
+    let m = e.algorithm.unwrap_or(Estimator::NewtonRaphson);
     split
         .runs
         .iter()
         .find(|r| r.method == m)
-        .ok_or_else(|| Error::input(format!("expect[{i}]: algorithm {m:?} was not run")))
+        .ok_or_else(|| Error::input(format!("expect[{i}]: algorithm {m} was not run")))
 }
 
 /// The ISO 9283 verdict of expectation `e` (one of [`ISO_INDICES`]).
@@ -252,10 +256,10 @@ pub fn check_sweep(expect: &[Expectation], sweep: &SweepReport) -> Result<Vec<Ve
         } else if e.index == "rank" {
             &cfg.rank
         } else {
-            let m = e.algorithm.unwrap_or(Method::Nr);
+            let m = e.algorithm.unwrap_or(Estimator::NewtonRaphson);
             let f =
                 cfg.methods.iter().find(|f| f.method == m).ok_or_else(|| {
-                    Error::input(format!("expect[{i}]: algorithm {m:?} was not run"))
+                    Error::input(format!("expect[{i}]: algorithm {m} was not run"))
                 })?;
             match e.index.as_str() {
                 "E_T" => &f.e_t,

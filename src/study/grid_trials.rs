@@ -49,7 +49,7 @@ pub struct Figures {
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {
     /// Estimator used (the scenario's first).
-    pub method: crate::identify::calibrate::Method,
+    pub method: crate::identify::Estimator,
     /// Control poses drawn per trial.
     pub control: usize,
     /// Per trial, the optimised grid.

@@ -5,8 +5,8 @@ use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
 use crate::bench::{Bench, Outcome, Sample, Simulation};
 use crate::error::{Error, Result};
-use crate::identify::Options;
-use crate::identify::calibrate::{self, Plan, Split};
+use crate::identify::calibrate::{CalibrationSpec, Split};
+use crate::identify::{Estimator, NewtonOptions};
 use crate::log::{
     self, Log, LogSample, MarkerEvent, Origin, PoseMarker, Recorder, RunMetadata, WindowOptions,
     write_bench_run,
@@ -25,6 +25,8 @@ use serde::{Deserialize, Serialize};
 use std::io::{Seek, Write};
 
 /// The nominal model a scenario (or one sweep configuration) describes.
+/// The scenario's priority is checked against it here, before anything is
+/// simulated: a parameter it names must be one of the model's.
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     let robot = Robot::load(&loaded.asset(&loaded.scenario.robot.asset))?;
     let mut r = Rig::load(&loaded.asset(&rig.asset))?;
@@ -34,7 +36,19 @@ pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
     }
-    Ok(Model::new(robot, r))
+    let model = Model::new(robot, r);
+    loaded
+        .scenario
+        .identification
+        .priority
+        .tiers(&model)
+        .map_err(|e| {
+            let e = e
+                .in_file(&loaded.path)
+                .with_place("identification.priority");
+            assets::with_location(e, &loaded.text)
+        })?;
+    Ok(model)
 }
 
 /// The rig's sensor hardware with a scenario's `[rig.hardware]` fields laid over it.
@@ -105,30 +119,30 @@ pub fn simulate_poses(
     })
 }
 
-/// The identification plan of a scenario for `model`.
-pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
+/// What a scenario's calibration runs for `model` with `measured` poses.
+pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> CalibrationSpec {
     let id = &scenario.identification;
-    Plan {
+    CalibrationSpec {
         // A split larger than what could be measured shrinks to all measured poses.
         splits: {
             let mut s: Vec<usize> = id.splits.iter().map(|&n| n.min(measured)).collect();
             s.dedup();
             s
         },
-        methods: id.algorithms.clone(),
+        estimators: id.algorithms.clone(),
         priority: id.priority.clone(),
         rtol: id.rtol,
-        prior_sigma: scenario.truth.perturbation().sigmas(model),
+        prior_sigma: Some(scenario.truth.perturbation().sigmas(model)),
         // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
-        noise_sigma: id.noise_mm.map_or(
+        noise_sigma: Some(id.noise_mm.map_or(
             if scenario.physics.ideal {
                 0.0
             } else {
                 model.rig.hardware.repeatability
             },
             |n| n * 1e-3,
-        ),
-        nr: Options::default(),
+        )),
+        newton: NewtonOptions::default(),
     }
 }
 
@@ -265,7 +279,7 @@ pub struct Trial {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialFigures {
     /// Estimator.
-    pub method: calibrate::Method,
+    pub method: Estimator,
     /// E_T on the calibration set, m.
     pub e_t: f64,
     /// E_Spos (best-fit frames), m.

@@ -1,7 +1,8 @@
 //! `wirecal replay`: a log read back, windowed and identified as a run is.
 
 use crate::error::{Error, Result};
-use crate::identify::calibrate::{self, Method};
+use crate::identify::Estimator;
+use crate::identify::calibrate;
 use crate::report::Report;
 use crate::study::pipeline;
 use crate::study::scenario::{self, Scenario};
@@ -43,11 +44,11 @@ pub fn scenario_of(log: &Log, file: &Path) -> Result<Scenario> {
 
 /// Identifies from a replay exactly as a run does from its visits (the
 /// scenario's splits and priority, the logged truth for the pose errors),
-/// with the estimators `methods`.
+/// with the estimators `estimators`.
 pub fn calibrate_replay(
     replay: &Replay,
     scenario: &Scenario,
-    methods: &[Method],
+    estimators: &[Estimator],
 ) -> Result<Report> {
     let model = &replay.log.model;
     if replay.poses.is_empty() {
@@ -55,34 +56,37 @@ pub fn calibrate_replay(
             "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
         ));
     }
-    let mut plan = pipeline::plan(scenario, model, replay.poses.len());
-    plan.methods = methods.to_vec();
+    let mut spec = pipeline::calibration_spec(scenario, model, replay.poses.len());
+    spec.estimators = estimators.to_vec();
     let splits = calibrate::calibrate(
         model,
         &replay.poses,
         &replay.readings,
-        &plan,
+        &spec,
         replay.log.truth.as_ref(),
     )?;
     Ok(Report::new(model, "log", replay.poses.len(), splits))
 }
 
-/// `wirecal replay LOG --algorithm A --out DIR`: reads the log, identifies,
-/// and writes the run's `report.json` and `report.md` plus `replay.json`
-/// (windows and warnings) into `DIR`.
-pub fn replay_command(log: &Path, algorithm: &str, out: &Path) -> Result<(Report, ReplayInfo)> {
-    replay_command_with(log, algorithm, None, out)
+/// `wirecal replay LOG --algorithm A --out DIR`: reads the log, identifies
+/// with `estimator`, and writes the run's `report.json` and `report.md` plus
+/// `replay.json` (windows and warnings) into `DIR`.
+pub fn replay_command(
+    log: &Path,
+    estimator: Estimator,
+    out: &Path,
+) -> Result<(Report, ReplayInfo)> {
+    replay_command_with(log, estimator, None, out)
 }
 
 /// As [`replay_command`], with the readings corrected by a compensation
 /// table first (`wirecal replay --compensation FILE`).
 pub fn replay_command_with(
     log: &Path,
-    algorithm: &str,
+    estimator: Estimator,
     compensation: Option<&Path>,
     out: &Path,
 ) -> Result<(Report, ReplayInfo)> {
-    let method = Method::parse(algorithm)?;
     let opts = WindowOptions::default();
     let mut replay = replay_file(log, &opts)?;
     if let Some(file) = compensation {
@@ -93,7 +97,7 @@ pub fn replay_command_with(
         replay.warnings.extend(applied.warnings());
     }
     let scenario = scenario_of(&replay.log, log)?;
-    let report = calibrate_replay(&replay, &scenario, &[method])?;
+    let report = calibrate_replay(&replay, &scenario, &[estimator])?;
     report.write(out)?;
     let info = ReplayInfo {
         log: log.display().to_string(),

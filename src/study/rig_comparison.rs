@@ -11,7 +11,8 @@ use crate::design::layout::Isotropy;
 use crate::design::layout::isotropic::{self, IsotropicSpec};
 use crate::design::layout::portal::{self, PortalSpec};
 use crate::error::{Error, Result};
-use crate::identify::identifiability::{self, Observability, Priority};
+use crate::identify::identifiability::Observability;
+use crate::identify::{self, Settings};
 use crate::model::Model;
 use crate::model::poses;
 use crate::model::rig::{Layout, Rig};
@@ -129,7 +130,7 @@ impl LayoutSpec {
 
 /// How to compare.
 #[derive(Debug, Clone, Serialize)]
-pub struct Options {
+pub struct CompareOptions {
     /// Robot asset: built-in name or file.
     pub robot: String,
     /// Poses per trial (and for the observability analysis).
@@ -144,9 +145,9 @@ pub struct Options {
     pub ideal: bool,
 }
 
-impl Default for Options {
+impl Default for CompareOptions {
     fn default() -> Self {
-        Options {
+        CompareOptions {
             robot: "doghi".into(),
             poses: 102,
             calibration_poses: 70,
@@ -220,7 +221,7 @@ pub struct DesignReport {
     /// Always `wirecal.design/1`.
     pub schema: &'static str,
     /// How the comparison ran.
-    pub options: Options,
+    pub options: CompareOptions,
     /// Per layout, in the order given.
     pub layouts: Vec<LayoutResult>,
 }
@@ -321,7 +322,7 @@ fn write_generated(out: &Path, label: &str, text: &str) -> Result<String> {
 }
 
 /// The trials as a scenario sweep: one configuration per layout.
-fn scenario_text(options: &Options, robot: &str, layouts: &[Resolved]) -> String {
+fn scenario_text(options: &CompareOptions, robot: &str, layouts: &[Resolved]) -> String {
     let q = |s: &str| toml::Value::String(s.to_string()).to_string();
     // Real sensors are characterised and compensated first, as the paper did;
     // ideal ones have no curve to correct.
@@ -377,7 +378,7 @@ pub struct Timing {
 /// and `design-scenario.toml` into `out`.
 pub fn compare(
     specs: &[LayoutSpec],
-    options: &Options,
+    options: &CompareOptions,
     out: &Path,
 ) -> Result<(DesignReport, Vec<Timing>)> {
     if specs.is_empty() {
@@ -422,14 +423,7 @@ pub fn compare(
         let t0 = Instant::now();
         let model = Model::new(robot.clone(), l.rig.clone());
         let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
-        let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY)?;
-        let a = identifiability::analyse(
-            &model,
-            &model.nominal_params(),
-            &set,
-            &priority,
-            identifiability::RTOL,
-        )?;
+        let a = identify::analyse(&model, &set, &Settings::default())?;
         let iso = Isotropy::of(&l.rig, &robot.nominal_tool(&l.rig.home));
         observed.push((
             iso,

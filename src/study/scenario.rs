@@ -4,8 +4,8 @@
 
 use crate::bench::PhysicsConfig;
 use crate::error::{Error, Result};
-use crate::identify::calibrate::Method;
-use crate::identify::identifiability;
+use crate::identify::Estimator;
+use crate::identify::identifiability::{self, Priority};
 use crate::model::assets;
 use crate::truth::Perturbation;
 use serde::{Deserialize, Serialize};
@@ -175,11 +175,12 @@ impl Default for PoseSpec {
 #[serde(default, deny_unknown_fields)]
 pub struct IdentificationSpec {
     /// Estimators: `nr`, `ekf` (iterated), `ekf1` (one pass).
-    pub algorithms: Vec<Method>,
+    pub algorithms: Vec<Estimator>,
     /// Calibration-set sizes; the rest of the measured poses is the control set.
     pub splits: Vec<usize>,
-    /// Priority order for the identifiable subset.
-    pub priority: String,
+    /// Priority order for the identifiable subset (its groups are checked
+    /// when the scenario loads, its parameter names when its model is built).
+    pub priority: Priority,
     /// Relative rank tolerance.
     pub rtol: f64,
     /// Reading noise the EKF assumes, mm (default: the rig's sensor repeatability).
@@ -189,9 +190,9 @@ pub struct IdentificationSpec {
 impl Default for IdentificationSpec {
     fn default() -> Self {
         IdentificationSpec {
-            algorithms: vec![Method::Nr, Method::Ekf],
+            algorithms: vec![Estimator::NewtonRaphson, Estimator::IteratedEkf],
             splits: vec![102],
-            priority: identifiability::DEFAULT_PRIORITY.into(),
+            priority: Priority::default(),
             rtol: identifiability::RTOL,
             noise_mm: None,
         }
@@ -283,7 +284,7 @@ pub struct Expectation {
     pub stage: String,
     /// Estimator (ignored for `before` and `rank`).
     #[serde(default)]
-    pub algorithm: Option<Method>,
+    pub algorithm: Option<Estimator>,
     /// Calibration-set size (default: the first split).
     #[serde(default)]
     pub split: Option<usize>,

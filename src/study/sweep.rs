@@ -2,7 +2,7 @@
 //! Table 6 and Figure 10), their aggregate, and shards for batch schedulers.
 
 use crate::error::{Error, Result};
-use crate::identify::calibrate::Method;
+use crate::identify::Estimator;
 use crate::report::plot;
 use crate::study::pipeline::Trial;
 use crate::study::scenario::Scenario;
@@ -43,9 +43,9 @@ impl Stat {
 
 /// One estimator's figures over the trials of a configuration.
 #[derive(Debug, Clone, Serialize)]
-pub struct MethodSummary {
+pub struct EstimatorSummary {
     /// Estimator.
-    pub method: Method,
+    pub method: Estimator,
     /// E_T on the calibration set, m.
     pub e_t: Stat,
     /// E_Spos (best-fit frames), m.
@@ -71,7 +71,7 @@ pub struct ConfigSummary {
     /// Rank of the identification Jacobian.
     pub rank: Stat,
     /// Per estimator.
-    pub methods: Vec<MethodSummary>,
+    pub methods: Vec<EstimatorSummary>,
 }
 
 /// The aggregate of a sweep (`report.json`, schema `wirecal.sweep/1`).
@@ -110,7 +110,7 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
                             .map(g),
                     )
                 };
-                MethodSummary {
+                EstimatorSummary {
                     method: m,
                     e_t: f(&|a| a.e_t),
                     e_spos: f(&|a| a.e_spos),
@@ -164,7 +164,7 @@ impl SweepReport {
             let _ = writeln!(s, "| {label} | {alg} | {} |", cells.join(" | "));
         };
         row(&mut s, "E_T before [m]", "-", &|c| c.before_e_t.mean);
-        let methods: Vec<Method> = self
+        let methods: Vec<Estimator> = self
             .configs
             .first()
             .map_or(Vec::new(), |c| c.methods.iter().map(|m| m.method).collect());

@@ -38,7 +38,7 @@ pub use plan::record_grid;
 pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::identify::{Data, Estimate, residuals};
+use crate::identify::{Estimate, Measurements, residuals};
 use crate::kinematics;
 use crate::model::Model;
 use crate::model::assets::Shape;
@@ -159,7 +159,7 @@ pub struct Guide {
 
 /// Settings of a recording.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Options {
+pub struct RecordingOptions {
     /// Rerun recording id: fixed, so that the same run gives the same recording.
     pub recording_id: String,
     /// Also stream to a Rerun viewer spawned from `PATH`.
@@ -168,9 +168,9 @@ pub struct Options {
     pub viewer: Option<PathBuf>,
 }
 
-impl Default for Options {
+impl Default for RecordingOptions {
     fn default() -> Self {
-        Options {
+        RecordingOptions {
             recording_id: "wirecal".to_string(),
             spawn: false,
             viewer: None,
@@ -215,7 +215,7 @@ impl Recording {
     ///
     /// With `options.spawn`, it also streams to a Rerun viewer started from
     /// `PATH`; that fails, before anything is written, when none is installed.
-    pub fn create(path: &Path, model: &Model, options: &Options) -> Result<Recording> {
+    pub fn create(path: &Path, model: &Model, options: &RecordingOptions) -> Result<Recording> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
@@ -553,7 +553,7 @@ impl Recording {
     pub fn log_identification(
         &mut self,
         estimate: &Estimate,
-        data: &Data,
+        data: &Measurements,
         stamps: &[(usize, f64)],
         scale: f64,
     ) -> Result<()> {

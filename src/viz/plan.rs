@@ -1,7 +1,7 @@
 //! A planned pose grid as a recording: the nominal robot and its wires at
 //! each pose of the grid, one `pose` time point each.
 
-use super::{Guide, Options, Recording, Variant, WireColour};
+use super::{Guide, Recording, RecordingOptions, Variant, WireColour};
 use crate::error::Result;
 use crate::model::Model;
 use crate::model::poses::Pose;
@@ -9,7 +9,12 @@ use std::path::Path;
 
 /// Records `grid` on the nominal model to `path`; wires coloured by their
 /// nominal tension over the hardware's span.
-pub fn record_grid(path: &Path, model: &Model, grid: &[Pose], options: &Options) -> Result<()> {
+pub fn record_grid(
+    path: &Path,
+    model: &Model,
+    grid: &[Pose],
+    options: &RecordingOptions,
+) -> Result<()> {
     let x = model.nominal_params();
     let mut rec = Recording::create(path, model, options)?;
     rec.log_model(Variant::Nominal, &x, &Guide::designed(model, &x))?;

@@ -1,12 +1,11 @@
 //! Whole recordings: a scenario's bench run from its samples and visits, and
 //! a replayed log from its readings and the nominal model alone.
 
-use super::{Guide, Options, Recording, Variant, paths};
+use super::{Guide, Recording, RecordingOptions, Variant, paths};
 use crate::bench::Sample;
 use crate::bench::Simulation;
-use crate::error::Result;
-use crate::identify::identifiability::{self, Priority};
-use crate::identify::{self, Data, Estimate};
+use crate::error::{ErrorKind, Result};
+use crate::identify::{self, Estimate, Measurements, Settings};
 use crate::kinematics;
 use crate::log::Replay;
 use crate::model::Model;
@@ -60,26 +59,15 @@ impl Recording {
     }
 }
 
-/// Identifies every parameter the poses can tell (default priority and rank
-/// tolerance) by Newton–Raphson from nominal; `None` when the readings are too
-/// few for the subset.
-pub fn identify_all(model: &Model, data: &Data) -> Result<Option<Estimate>> {
-    if data.poses.is_empty() {
-        return Ok(None);
+/// Identifies every parameter the poses can tell with the front door's
+/// defaults ([`identify::identify`]: Newton–Raphson from nominal); `None` when
+/// the data cannot identify the model (no pose, or too few readings).
+pub fn identify_all(model: &Model, data: &Measurements) -> Result<Option<Estimate>> {
+    match identify::identify(model, data.poses, data.readings, &Settings::default()) {
+        Ok(id) => Ok(Some(id.estimate)),
+        Err(e) if e.kind() == ErrorKind::Unidentifiable => Ok(None),
+        Err(e) => Err(e),
     }
-    let priority = Priority::parse(model, identifiability::DEFAULT_PRIORITY)?;
-    let subset = identifiability::analyse(
-        model,
-        &model.nominal_params(),
-        data.poses,
-        &priority,
-        identifiability::RTOL,
-    )?
-    .selected;
-    if subset.is_empty() || data.readings.len() < subset.len() {
-        return Ok(None);
-    }
-    identify::newton_raphson(model, data, &subset, &Default::default()).map(Some)
 }
 
 /// Records a bench run to `path`: every sample (true robot and wires by
@@ -91,7 +79,7 @@ pub fn record_simulation(
     sim: &Simulation,
     samples: &[Sample],
     estimate: Option<&Estimate>,
-    options: &Options,
+    options: &RecordingOptions,
 ) -> Result<()> {
     let mut rec = Recording::create(path, &sim.model, options)?;
     rec.log_truth(&sim.truth.params)?;
@@ -112,7 +100,7 @@ pub fn record_simulation(
         .collect();
     let (poses, readings) = sim.measurements();
     let stamps: Vec<(usize, f64)> = measured.iter().map(|v| (v.index, v.dwell_end)).collect();
-    let data = Data {
+    let data = Measurements {
         poses: &poses,
         readings: &readings,
     };
@@ -136,7 +124,7 @@ pub fn record_simulation(
 /// by the residual of the readings (`sim_time` = log time), then the
 /// identification over the stationary windows (`pose` = window index, at the
 /// window's end), and the replay's warnings in `events`.
-pub fn record_replay(path: &Path, replay: &Replay, options: &Options) -> Result<()> {
+pub fn record_replay(path: &Path, replay: &Replay, options: &RecordingOptions) -> Result<()> {
     let model = &replay.log.model;
     let nominal = model.nominal_params();
     let mut rec = Recording::create(path, model, options)?;

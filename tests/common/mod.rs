@@ -3,7 +3,7 @@
 #![allow(dead_code)] // Each test binary uses its own share of these.
 
 use nalgebra::DVector;
-use wirecal::identify::identifiability::{self, Priority};
+use wirecal::identify::{self, Settings};
 use wirecal::kinematics;
 use wirecal::model::Model;
 use wirecal::model::poses::Pose;
@@ -27,16 +27,9 @@ pub fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
         .collect()
 }
 
-/// The identifiable subset in the default priority order, at nominal.
+/// The identifiable subset the front door estimates by default.
 pub fn subset(model: &Model, poses: &[Pose]) -> Vec<usize> {
-    let p = Priority::parse(model, identifiability::DEFAULT_PRIORITY).unwrap();
-    identifiability::analyse(
-        model,
-        &model.nominal_params(),
-        poses,
-        &p,
-        identifiability::RTOL,
-    )
-    .unwrap()
-    .selected
+    identify::analyse(model, poses, &Settings::default())
+        .unwrap()
+        .selected
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
 use wirecal::model::robot::{JOINTS, Robot};
-use wirecal::study::rig_comparison::{self, LayoutSpec, Options};
+use wirecal::study::rig_comparison::{self, CompareOptions, LayoutSpec};
 use wirecal::{Error, Result};
 
 /// What `design-rig` does (compare the default layouts when none is given).
@@ -78,7 +78,7 @@ pub enum Action {
     },
 }
 
-/// Options of `design-rig compare`.
+/// CompareOptions of `design-rig compare`.
 #[derive(clap::Args)]
 pub struct CompareArgs {
     /// Robot asset: a built-in name (doghi) or a TOML file.
@@ -225,7 +225,7 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
         .iter()
         .map(|t| LayoutSpec::parse(t))
         .collect::<Result<Vec<_>>>()?;
-    let options = Options {
+    let options = CompareOptions {
         robot: a.robot.clone(),
         poses: a.poses,
         calibration_poses: a.split,

@@ -7,7 +7,8 @@ mod run;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use wirecal::identify::identifiability::{self, Analysis, Priority};
+use wirecal::identify::identifiability::{self, Analysis};
+use wirecal::identify::{self, Estimator, Settings};
 use wirecal::model::Model;
 use wirecal::model::poses;
 use wirecal::model::rig::Rig;
@@ -254,10 +255,13 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 rig = rig.with_sensors(n)?;
             }
             let model = Model::new(robot, rig);
-            let priority = Priority::parse(&model, &priority)?;
+            let settings = Settings {
+                priority: priority.parse()?,
+                rtol,
+                ..Settings::default()
+            };
             let set = poses::uniform(&model.rig.workspace, n_poses, seed);
-            let analysis =
-                identifiability::analyse(&model, &model.nominal_params(), &set, &priority, rtol)?;
+            let analysis = identify::analyse(&model, &set, &settings)?;
             if json {
                 let text = serde_json::to_string_pretty(&analysis)
                     .map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
@@ -276,9 +280,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             spawn,
             compensation,
         } => {
+            let estimator: Estimator = algorithm.parse()?;
             let (report, info) = wirecal::study::replay::replay_command_with(
                 &log,
-                &algorithm,
+                estimator,
                 compensation.as_deref(),
                 &out,
             )?;
@@ -402,7 +407,7 @@ fn print_analysis(model: &Model, a: &Analysis) {
 #[cfg(feature = "viz")]
 fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> wirecal::Result<()> {
     let replay = wirecal::log::replay_file(log, &Default::default())?;
-    let options = wirecal::viz::Options {
+    let options = wirecal::viz::RecordingOptions {
         recording_id: format!("wirecal-replay-{}", log.display()),
         spawn,
         ..Default::default()

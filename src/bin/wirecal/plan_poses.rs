@@ -71,7 +71,7 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         scenario::load(a.scenario.as_deref(), &a.set, None).map_err(crate::overrides_as_flags)?;
     let s = &loaded.scenario;
     let model = wirecal::study::pipeline::model(&loaded, &s.rig)?;
-    let opts = plan::Options {
+    let opts = plan::GridOptions {
         n: a.poses,
         candidates: a.candidates,
         objective: a.objective,
@@ -137,7 +137,7 @@ fn record(
     model: &wirecal::model::Model,
     grid: &[wirecal::model::poses::Pose],
 ) -> Result<()> {
-    let options = wirecal::viz::Options {
+    let options = wirecal::viz::RecordingOptions {
         recording_id: "wirecal-plan-poses".into(),
         ..Default::default()
     };

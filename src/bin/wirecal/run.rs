@@ -35,10 +35,10 @@ fn record_rrd(
         .and_then(|sp| {
             sp.runs
                 .iter()
-                .find(|r| r.method == wirecal::identify::calibrate::Method::Nr)
+                .find(|r| r.method == wirecal::identify::Estimator::NewtonRaphson)
         })
         .map(|r| &r.estimate);
-    let options = wirecal::viz::Options {
+    let options = wirecal::viz::RecordingOptions {
         recording_id: id.to_string(),
         spawn,
         ..Default::default()
@@ -351,7 +351,7 @@ fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
     eprintln!(
         "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
         iso.cycles,
-        iso.plan.cube.edge * 1e3,
+        iso.test_poses.cube.edge * 1e3,
         w.rp_position * 1e3,
         w.rp_orientation * 1e3,
         w.vap_position * 1e3,

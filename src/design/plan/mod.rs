@@ -22,7 +22,8 @@ pub use feasible::NominalRig;
 
 use crate::bench::{Infeasible, PhysicsConfig};
 use crate::error::{Error, Result};
-use crate::identify::identifiability::{self, Priority};
+use crate::identify::Priority;
+use crate::identify::identifiability;
 use crate::kinematics;
 use crate::model::Model;
 use crate::model::poses::{self, Pose};
@@ -37,9 +38,9 @@ use std::time::{Duration, Instant};
 /// feasible ones: the subset follows the rig's structure, not the sample).
 const SUBSET_SAMPLE: usize = 500;
 
-/// What to plan.
+/// What pose grid to plan.
 #[derive(Debug, Clone)]
-pub struct Options {
+pub struct GridOptions {
     /// Poses in the grid.
     pub n: usize,
     /// Candidates drawn.
@@ -53,9 +54,26 @@ pub struct Options {
     /// Random feasible grids of the same size to compare with.
     pub random_grids: usize,
     /// Priority order of the identifiable subset.
-    pub priority: String,
+    pub priority: Priority,
     /// Relative rank tolerance.
     pub rtol: f64,
+}
+
+impl Default for GridOptions {
+    /// `wirecal plan-poses`' defaults: 102 poses of 5000 candidates by O1,
+    /// seed 1, 20 random grids, the default priority and rank tolerance.
+    fn default() -> Self {
+        GridOptions {
+            n: 102,
+            candidates: 5000,
+            objective: Objective::O1,
+            full_range: false,
+            seed: 1,
+            random_grids: 20,
+            priority: Default::default(),
+            rtol: identifiability::RTOL,
+        }
+    }
 }
 
 /// Candidates drawn and screened.
@@ -259,10 +277,9 @@ fn derived(seed: u64, stream: u64) -> u64 {
 pub fn prepare(
     model: &Model,
     feasible: &[Pose],
-    opts: &Options,
+    opts: &GridOptions,
 ) -> Result<(Candidates, identifiability::Analysis)> {
     let x = model.nominal_params();
-    let priority = Priority::parse(model, &opts.priority)?;
     let sample: Vec<Pose> = exchange::random(
         feasible.len(),
         SUBSET_SAMPLE.min(feasible.len()),
@@ -271,7 +288,7 @@ pub fn prepare(
     .into_iter()
     .map(|i| feasible[i])
     .collect();
-    let analysis = identifiability::analyse(model, &x, &sample, &priority, opts.rtol)?;
+    let analysis = identifiability::analyse(model, &x, &sample, &opts.priority, opts.rtol)?;
     let cand = rows(model, &x, feasible, &analysis.selected, opts.n)?;
     Ok((cand, analysis))
 }
@@ -282,10 +299,15 @@ pub fn indices(
     grid: &[Pose],
     cand: &Candidates,
     design: &[usize],
-    opts: &Options,
+    opts: &GridOptions,
 ) -> Result<Indices> {
-    let priority = Priority::parse(model, &opts.priority)?;
-    let a = identifiability::analyse(model, &model.nominal_params(), grid, &priority, opts.rtol)?;
+    let a = identifiability::analyse(
+        model,
+        &model.nominal_params(),
+        grid,
+        &opts.priority,
+        opts.rtol,
+    )?;
     let o = a.observability;
     let l = a.selected.len() as f64;
     Ok(Indices {
@@ -304,7 +326,7 @@ pub fn indices(
 }
 
 /// Plans a grid for `model` with the bench settings `physics`.
-pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &Options) -> Result<Planned> {
+pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &GridOptions) -> Result<Planned> {
     if opts.n == 0 || opts.random_grids == 0 {
         return Err(Error::input(
             "plan-poses: expected at least one pose and one random grid",
