@@ -11,6 +11,45 @@
 //! [`sensor`] holds the sensors' error curves and their compensation;
 //! [`kinematics`] the forward kinematics, readings and Jacobians.
 //!
+//! ## Identifying from your own readings
+//!
+//! The front door, [`identify::identify`], needs no simulator and no truth:
+//! the nominal model (built-in assets or your own files), the commanded poses
+//! (joint angles, rad) and one reading per sensor at each (m, pose-major).
+//! It analyses identifiability on those poses, estimates the identifiable
+//! subset (Newton–Raphson unless [`identify::Settings`] say otherwise) and
+//! holds the rest at nominal, as a run does:
+//!
+//! ```
+//! use wirecal::identify::{self, Settings};
+//! use wirecal::model::{Model, poses, rig::Rig, robot::Robot};
+//!
+//! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
+//! // Your rig's poses and readings go here: these are the nominal model's
+//! // with the second joint axis 0.5 mm off (`a2`).
+//! let poses = poses::uniform(&model.rig.workspace, 30, 1);
+//! let a2 = model.index_of("a2").unwrap();
+//! let mut x = model.nominal_params();
+//! x[a2] += 0.5e-3;
+//! let readings: Vec<f64> = poses
+//!     .iter()
+//!     .flat_map(|q| wirecal::kinematics::readings(&model, &x, q))
+//!     .collect();
+//!
+//! let id = identify::identify(&model, &poses, &readings, &Settings::default())?;
+//! let summary = &id.estimate.summary;
+//! assert!(summary.termination.converged(), "{}", summary.report());
+//! assert!((id.estimate.params[a2] - 0.5e-3).abs() < 1e-9);
+//! for p in &id.parameters {
+//!     println!("{:<6} {:+.6} m or rad, σ {:.1e}", p.name, p.estimate - p.nominal, p.sigma);
+//! }
+//! # Ok::<(), wirecal::Error>(())
+//! ```
+//!
+//! `examples/identify_readings.rs` does the same from a CSV file. Errors read
+//! as sentences and carry an [`ErrorKind`] (a missing file, bad input at a
+//! place in a file, data that cannot identify the model, a damaged log, …).
+//!
 //! Layers, lowest first. A module may import from its own layer and the
 //! layers below it, never from one above (`tests/` checks every
 //! `crate::` path against this line):

@@ -281,3 +281,93 @@ fn covariance_matches_an_svd_of_the_jacobian() {
         assert!((est.correlation[(k, k)] - 1.0).abs() < 1e-12);
     }
 }
+
+/// The front door is the calibration's own path: the same subset and, for
+/// every estimator, the same estimate to the bit.
+#[test]
+fn the_front_door_gives_what_a_calibration_run_gives() {
+    use wirecal::identify::calibrate::{self, CalibrationSpec};
+    use wirecal::identify::{Estimator, Settings};
+    let model = model("isotropic", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
+    let set = poses::uniform(&model.rig.workspace, 40, 6);
+    let readings = simulate(&model, &x_true, &set);
+    let estimators = [
+        Estimator::NewtonRaphson,
+        Estimator::IteratedEkf,
+        Estimator::OnePassEkf,
+    ];
+    let spec = CalibrationSpec {
+        estimators: estimators.to_vec(),
+        ..CalibrationSpec::default()
+    };
+    let splits = calibrate::calibrate(&model, &set, &readings, &spec, None).unwrap();
+    for (run, estimator) in splits[0].runs.iter().zip(estimators) {
+        let settings = Settings {
+            estimator,
+            ..Settings::default()
+        };
+        let id = identify::identify(&model, &set, &readings, &settings).unwrap();
+        assert_eq!(id.analysis.selected, splits[0].identifiability.selected);
+        assert_eq!(run.method, estimator);
+        assert_eq!(id.estimate.summary.estimator, estimator);
+        assert_eq!(id.estimate.params, run.estimate.params, "{estimator}");
+        let names: Vec<&str> = id.parameters.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, id.analysis.selected_names());
+    }
+}
+
+#[test]
+fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
+    use wirecal::ErrorKind;
+    use wirecal::identify::Settings;
+    let model = model("isotropic", None);
+    let e = identify::identify(&model, &[], &[], &Settings::default()).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Unidentifiable, "{e}");
+    // Fewer readings than parameters: the subset shrinks to what they can tell.
+    let set = poses::uniform(&model.rig.workspace, 3, 1);
+    let mut readings = simulate(&model, &model.nominal_params(), &set);
+    let id = identify::identify(&model, &set, &readings, &Settings::default()).unwrap();
+    assert_eq!(id.analysis.selected.len(), 18);
+    readings[4] = f64::NAN;
+    let e = identify::identify(&model, &set, &readings, &Settings::default()).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input, "{e}");
+}
+
+/// `examples/identify_readings.csv` is the DOGHI stand-in on the isotropic rig
+/// perturbed as the bench's default truth (seed 11), read at 50 poses drawn in
+/// the rig's workspace (seed 12), with 0.05 mm of Gaussian reading noise (seed
+/// 13). Set `WIRECAL_WRITE_EXAMPLE=1` to write it anew.
+#[test]
+fn the_example_readings_are_the_perturbed_models() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let model = model("isotropic", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 11);
+    let set = poses::uniform(&model.rig.workspace, 50, 12);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(13);
+    let noise = Normal::new(0.0, 5e-5).unwrap();
+    let n = model.n_sensors();
+    let mut text = (1..=6)
+        .map(|j| format!("q{j}_rad"))
+        .chain((1..=n).map(|i| format!("r{i}_m")))
+        .collect::<Vec<_>>()
+        .join(",");
+    text.push('\n');
+    for q in &set {
+        let r = kinematics::readings(&model, &x_true, q);
+        let fields: Vec<String> = q
+            .iter()
+            .map(|v| v.to_string())
+            .chain(r.iter().map(|v| (v + noise.sample(&mut rng)).to_string()))
+            .collect();
+        text += &(fields.join(",") + "\n");
+    }
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join("identify_readings.csv");
+    if std::env::var_os("WIRECAL_WRITE_EXAMPLE").is_some() {
+        std::fs::write(&path, &text).unwrap();
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+}

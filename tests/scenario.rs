@@ -57,6 +57,38 @@ fn unknown_keys_and_bad_values_name_file_line_and_column() {
 }
 
 #[test]
+fn a_bad_priority_fails_before_anything_is_simulated() {
+    // A group that does not exist: when the scenario loads.
+    let p = write(
+        "group.toml",
+        "name = \"t\"\n[identification]\npriority = \"robot,grippr\"\n",
+    );
+    let e = scenario::load(Some(&p), &[], None).unwrap_err().to_string();
+    assert!(
+        e.contains("group.toml: line 3") && e.contains("priority entry `grippr`"),
+        "{e}"
+    );
+    // A parameter the rig does not have: when the scenario's model is built.
+    let p = write(
+        "param.toml",
+        "name = \"t\"\n[identification]\npriority = \"robot,B9.x\"\n",
+    );
+    let loaded = scenario::load(Some(&p), &[], None).unwrap();
+    assert_eq!(
+        loaded.scenario.identification.priority.to_string(),
+        "robot,B9.x"
+    );
+    let e = wirecal::study::pipeline::model(&loaded, &loaded.scenario.rig)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("param.toml: identification.priority (line 3, column 12)")
+            && e.contains("priority entry `B9.x`"),
+        "{e}"
+    );
+}
+
+#[test]
 fn overrides_and_seed_apply_and_are_recorded() {
     let d = scenario::load(
         None,

@@ -61,7 +61,7 @@ impl Recording {
 
 /// Identifies every parameter the poses can tell with the front door's
 /// defaults ([`identify::identify`]: Newton–Raphson from nominal); `None` when
-/// the data cannot identify the model (no pose, or too few readings).
+/// the data cannot identify the model (no measured pose).
 pub fn identify_all(model: &Model, data: &Measurements) -> Result<Option<Estimate>> {
     match identify::identify(model, data.poses, data.readings, &Settings::default()) {
         Ok(id) => Ok(Some(id.estimate)),
