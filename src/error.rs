@@ -21,8 +21,9 @@ pub enum ErrorKind {
     /// expected (scenario, asset, CSV, pose grid, compensation table, or a
     /// function's argument). The file and the place in it when it came from one.
     Input,
-    /// The data cannot identify the model: too few poses or readings for the
-    /// parameters, no parameter to estimate, singular information, no pose measured.
+    /// The data cannot identify the model (or fit what is asked of it): no
+    /// pose, too few readings or distinct points for the parameters, no
+    /// parameter to estimate, singular information, no pose measured.
     Unidentifiable,
     /// A log that cannot be replayed: no readable run metadata, an unsupported
     /// format version, a missing channel, a wrong schema, an asset in it that

@@ -5,8 +5,9 @@
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
 //! estimate of the subset it found identifiable, with its covariance and the
-//! solver's [`Summary`]. It is what a run does for each estimator, minus the
-//! calibration/control splits and the evaluation ([`calibrate`] adds those).
+//! solver's [`Summary`]. Its two steps are [`identifiable`] and [`estimate`].
+//! It is what a run does for each estimator, minus the calibration/control
+//! splits and the evaluation ([`calibrate`] adds those, through [`estimate`]).
 
 pub mod calibrate;
 pub mod ekf;
@@ -80,14 +81,6 @@ impl Estimator {
             Estimator::IteratedEkf => "iterated_ekf",
             Estimator::OnePassEkf => "one_pass_ekf",
         }
-    }
-
-    /// Serializes as [`Estimator::long_name`].
-    pub fn serialize_long_name<S: serde::Serializer>(
-        e: &Estimator,
-        s: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        s.serialize_str(e.long_name())
     }
 }
 
@@ -172,7 +165,7 @@ pub fn identify(
 ) -> Result<Identification> {
     let data = Measurements { poses, readings };
     data.validate(model)?;
-    let analysis = analyse(model, poses, settings)?;
+    let analysis = identifiable(model, poses, settings)?;
     let estimate = estimate(model, &data, &analysis.selected, settings)?;
     Ok(Identification {
         parameters: estimate.parameters(model),
@@ -181,9 +174,10 @@ pub fn identify(
     })
 }
 
-/// The identifiability analysis of `poses` at nominal, with the settings'
-/// priority and rank tolerance: what [`identify`] estimates.
-pub fn analyse(model: &Model, poses: &[Pose], settings: &Settings) -> Result<Analysis> {
+/// What `poses` can identify: the identifiability analysis at nominal with
+/// the settings' priority and rank tolerance (its `selected` subset is what
+/// [`identify`] estimates). Needs no readings.
+pub fn identifiable(model: &Model, poses: &[Pose], settings: &Settings) -> Result<Analysis> {
     identifiability::analyse(
         model,
         &model.nominal_params(),

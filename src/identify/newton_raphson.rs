@@ -140,10 +140,7 @@ pub struct Iteration {
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     /// The estimator (`algorithm` in JSON, by its long name: `newton_raphson`, …).
-    #[serde(
-        rename = "algorithm",
-        serialize_with = "Estimator::serialize_long_name"
-    )]
+    #[serde(rename = "algorithm", serialize_with = "long_name")]
     pub estimator: Estimator,
     /// Cost at the start (nominal model), m².
     pub initial_cost: f64,
@@ -157,6 +154,11 @@ pub struct Summary {
     pub readings: usize,
     /// Parameters estimated.
     pub parameters: usize,
+}
+
+/// Serializes an estimator as its [`Estimator::long_name`].
+fn long_name<S: serde::Serializer>(e: &Estimator, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(e.long_name())
 }
 
 impl Summary {

@@ -3,7 +3,7 @@
 //! The nominal models are rebuilt from the asset texts in `/run/metadata`.
 //! Stationary windows are found from joint motion on `/joint/encoder` (a real
 //! logger may write no markers); the wire readings (`/wire/length`) in each
-//! window are averaged into one pose of [`identify::Measurements`]. The `/truth/*`
+//! window are averaged into one pose of [`crate::identify::Measurements`]. The `/truth/*`
 //! channels, when present, serve only the evaluation.
 //!
 //! Reading is record by record: a file cut short yields every chunk written

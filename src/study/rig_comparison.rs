@@ -423,7 +423,7 @@ pub fn compare(
         let t0 = Instant::now();
         let model = Model::new(robot.clone(), l.rig.clone());
         let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
-        let a = identify::analyse(&model, &set, &Settings::default())?;
+        let a = identify::identifiable(&model, &set, &Settings::default())?;
         let iso = Isotropy::of(&l.rig, &robot.nominal_tool(&l.rig.home));
         observed.push((
             iso,

@@ -29,7 +29,7 @@ pub fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
 
 /// The identifiable subset the front door estimates by default.
 pub fn subset(model: &Model, poses: &[Pose]) -> Vec<usize> {
-    identify::analyse(model, poses, &Settings::default())
+    identify::identifiable(model, poses, &Settings::default())
         .unwrap()
         .selected
 }

@@ -261,7 +261,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 ..Settings::default()
             };
             let set = poses::uniform(&model.rig.workspace, n_poses, seed);
-            let analysis = identify::analyse(&model, &set, &settings)?;
+            let analysis = identify::identifiable(&model, &set, &settings)?;
             if json {
                 let text = serde_json::to_string_pretty(&analysis)
                     .map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
