@@ -170,7 +170,7 @@ impl Visit {
 }
 
 /// The measured visits in the identifier's layout: their commanded poses and
-/// their readings, pose after pose (see [`crate::identify::Data`]). Infeasible
+/// their readings, pose after pose (see [`crate::identify::Measurements`]). Infeasible
 /// visits are left out.
 pub fn measured(visits: &[Visit]) -> (Vec<Pose>, Vec<f64>) {
     let mut poses = Vec::with_capacity(visits.len());
@@ -226,7 +226,7 @@ impl Bench {
             || truth.nonlinearity_sign.len() != n
             || truth.encoder_phase.len() != n
         {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "the truth does not fit rig `{}`: expected {} parameters and {n} sensors",
                 model.rig.name,
                 model.n_params()
@@ -242,7 +242,7 @@ impl Bench {
             let aim =
                 home_tool.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
             if aim.norm() <= 0.0 || !aim.norm().is_finite() {
-                return Err(Error::msg(format!(
+                return Err(Error::input(format!(
                     "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
                     model.rig.name, s.name
                 )));
@@ -269,7 +269,7 @@ impl Bench {
             config: config.clone(),
             sample_every: config.sample_every()?,
             rng: StdRng::seed_from_u64(seed),
-            unit: Normal::new(0.0, 1.0).map_err(|e| Error::msg(e.to_string()))?,
+            unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
             q_cmd: [0.0; JOINTS],
             play: Play::new(config.effective_lost_motion(), [0.0; JOINTS]),
             time: 0.0,
@@ -280,7 +280,7 @@ impl Bench {
         };
         let home = bench.run(&model.rig.home, true, None)?;
         if let Some(why) = home.outcome.reasons() {
-            return Err(Error::msg(format!(
+            return Err(Error::infeasible(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
                 model.rig.name,
                 degrees(&model.rig.home),
@@ -409,7 +409,7 @@ impl Bench {
     ) -> Result<Visit> {
         let index = self.visits;
         if let Some(j) = q.iter().position(|a| !a.is_finite()) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "visit {index}: joint {} is commanded to {}; expected a finite angle",
                 j + 1,
                 q[j]
@@ -493,7 +493,7 @@ impl Bench {
         );
         let outcome = if reasons.is_empty() {
             let reading = self.read(&wires, &noise).ok_or_else(|| {
-                Error::msg("the wire encoders were read before zeroing".to_string())
+                Error::usage("the wire encoders were read before zeroing".to_string())
             })?;
             Outcome::Measured(reading)
         } else {
@@ -546,7 +546,7 @@ impl Bench {
                 return Ok(steps + hold);
             }
         }
-        Err(Error::msg(format!(
+        Err(Error::infeasible(format!(
             "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
             degrees(q),
             self.config.max_settle_steps,

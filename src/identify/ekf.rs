@@ -12,10 +12,11 @@
 
 use crate::error::{Error, Result};
 use crate::identify::{
-    Algorithm, Data, Estimate, Iteration, Summary, Termination, residuals, std_and_correlation,
+    Estimate, Estimator, Iteration, Measurements, Summary, Termination, residuals,
+    std_and_correlation,
 };
 use crate::kinematics::reading_jacobian;
-use crate::model::Model;
+use crate::model::{Model, ParamKind};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -49,6 +50,19 @@ impl Default for EkfOptions {
     }
 }
 
+/// The prior σ of every parameter of `model` when the caller has none: 1 mm
+/// on the robot's translation errors, 2 mrad on its rotation errors, 3 mm on
+/// the ground and gripper points, 2 mm on the zero-setting errors (a rig
+/// built and zeroed with ordinary care; the bench's default truth has the same spread).
+pub fn default_prior(model: &Model) -> DVector<f64> {
+    DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
+        ParamKind::RobotTranslation => 1e-3,
+        ParamKind::RobotRotation => 2e-3,
+        ParamKind::Ground | ParamKind::Gripper => 3e-3,
+        ParamKind::ZeroOffset => 2e-3,
+    })
+}
+
 /// Identifies `subset` with an EKF from the nominal model.
 ///
 /// `prior_sigma` holds one standard deviation per parameter of the model
@@ -56,7 +70,7 @@ impl Default for EkfOptions {
 /// only the subset's entries are used.
 pub fn ekf(
     model: &Model,
-    data: &Data,
+    data: &Measurements,
     subset: &[usize],
     prior_sigma: &DVector<f64>,
     options: &EkfOptions,
@@ -65,12 +79,12 @@ pub fn ekf(
     let p = subset.len();
     let n = model.n_sensors();
     if p == 0 || data.poses.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "the EKF needs at least one parameter and one pose",
         ));
     }
     if prior_sigma.len() != model.n_params() {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "expected {} prior standard deviations, found {}",
             model.n_params(),
             prior_sigma.len()
@@ -80,7 +94,7 @@ pub fn ekf(
         .iter()
         .position(|&i| !(prior_sigma[i] > 0.0 && prior_sigma[i].is_finite()))
     {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "prior σ of `{}` is {}: expected a positive finite number",
             model.names()[subset[k]],
             prior_sigma[subset[k]]
@@ -183,9 +197,9 @@ pub fn ekf(
         correlation,
         summary: Summary::new(
             if options.iterated {
-                Algorithm::IteratedEkf
+                Estimator::IteratedEkf
             } else {
-                Algorithm::Ekf
+                Estimator::OnePassEkf
             },
             initial_cost,
             iterations,
@@ -214,7 +228,7 @@ fn kalman_gain(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<DMatr
     }
     let smax = s.amax();
     let inv = s.pseudo_inverse(1e-14 * smax).map_err(|e| {
-        Error::msg(format!(
+        Error::unidentifiable(format!(
             "EKF innovation covariance could not be inverted: {e}"
         ))
     })?;

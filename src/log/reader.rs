@@ -3,7 +3,7 @@
 //! The nominal models are rebuilt from the asset texts in `/run/metadata`.
 //! Stationary windows are found from joint motion on `/joint/encoder` (a real
 //! logger may write no markers); the wire readings (`/wire/length`) in each
-//! window are averaged into one pose of [`identify::Data`]. The `/truth/*`
+//! window are averaged into one pose of [`crate::identify::Measurements`]. The `/truth/*`
 //! channels, when present, serve only the evaluation.
 //!
 //! Reading is record by record: a file cut short yields every chunk written
@@ -55,7 +55,7 @@ pub struct Log {
 }
 
 #[derive(Default)]
-struct Reading {
+struct ReadState {
     schemas: BTreeMap<u16, String>,
     channels: BTreeMap<u16, String>,
     metadata: Option<RunMetadata>,
@@ -82,7 +82,7 @@ const EXPECTED: &[(&str, &str)] = &[
     (topic::TRUTH_PARAMS, "wirecal.TrueParameters"),
 ];
 
-impl Reading {
+impl ReadState {
     fn record(&mut self, file: &Path, rec: Record) -> Result<()> {
         // The summary repeats schemas and channels; the data section has been read.
         if self.complete {
@@ -96,7 +96,7 @@ impl Reading {
                 if let Some((_, want)) = EXPECTED.iter().find(|(t, _)| *t == c.topic) {
                     let found = self.schemas.get(&c.schema_id).map(String::as_str);
                     if found != Some(want) || c.message_encoding != "json" {
-                        return Err(Error::at(
+                        return Err(Error::log(
                             file,
                             format!("channel {}", c.topic),
                             format!(
@@ -151,7 +151,7 @@ impl Reading {
     /// Decodes a message of a topic replay reads, and takes it.
     fn message(&mut self, topic: &str, t: u64, data: &[u8]) {
         fn take<'de, T: serde::Deserialize<'de>>(
-            st: &mut Reading,
+            st: &mut ReadState,
             topic: &str,
             t: u64,
             data: &'de [u8],
@@ -225,7 +225,7 @@ const READ: [&str; 5] = [
 /// Sweeps identify every trial from one, exactly as a recorded run is.
 /// Its [`Log::messages`] counts only the topics it keeps.
 pub struct MemoryLog {
-    reading: Reading,
+    reading: ReadState,
     last_time: BTreeMap<&'static str, u64>,
     file: std::path::PathBuf,
 }
@@ -234,7 +234,7 @@ impl MemoryLog {
     /// An empty log; `file` names it in messages.
     pub fn new(file: &Path) -> MemoryLog {
         MemoryLog {
-            reading: Reading::default(),
+            reading: ReadState::default(),
             last_time: BTreeMap::new(),
             file: file.to_path_buf(),
         }
@@ -283,7 +283,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             // while leaving room for zstd's ratio on JSON.
             .with_record_length_limit(bytes.len().saturating_mul(100).clamp(1 << 24, 1 << 32)),
     );
-    let mut st = Reading::default();
+    let mut st = ReadState::default();
     let mut warnings = Vec::new();
     let mut pos = 0usize;
     let mut record_start = 0usize;
@@ -351,16 +351,16 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     finish(st, file, warnings)
 }
 
-fn finish(st: Reading, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
+fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
     let metadata = st.metadata.ok_or_else(|| {
-        Error::at(
+        Error::log(
             file,
             topic::METADATA,
             "no run metadata could be read: expected a wirecal.RunMetadata message at the start of the log",
         )
     })?;
     if metadata.format_version != FORMAT_VERSION {
-        return Err(Error::at(
+        return Err(Error::log(
             file,
             topic::METADATA,
             format!(
@@ -372,7 +372,7 @@ fn finish(st: Reading, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
     let model = metadata.model(file)?;
     for t in [topic::JOINT_ENCODER, topic::WIRE_LENGTH] {
         if !st.channels.values().any(|c| c == t) {
-            return Err(Error::at(
+            return Err(Error::log(
                 file,
                 format!("channel {t}"),
                 "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",

@@ -71,7 +71,7 @@ pub struct McapSink<W: Write + Seek> {
 }
 
 fn mcap_err(e: mcap::McapError) -> Error {
-    Error::msg(format!("writing the MCAP log failed: {e}"))
+    Error::output("writing the MCAP log failed", e)
 }
 
 impl<W: Write + Seek> McapSink<W> {
@@ -116,7 +116,7 @@ impl<W: Write + Seek> Sink for McapSink<W> {
 
     fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
         let Some(&channel_id) = self.channels.get(topic) else {
-            return Err(Error::msg(format!(
+            return Err(Error::usage(format!(
                 "this log has no {topic} channel; expected a recorder created with_truth = true"
             )));
         };
@@ -158,7 +158,7 @@ pub struct Recorder<S: Sink> {
 /// Simulation time in seconds to an MCAP timestamp in nanoseconds.
 pub fn nanos(t: f64) -> Result<u64> {
     if !(0.0..1.8e10).contains(&t) {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "sample time {t} s: expected a finite time between 0 and 1.8e10 s"
         )));
     }
@@ -186,7 +186,7 @@ impl<S: Sink> Recorder<S> {
     pub fn with_sink(sink: S, meta: &RunMetadata) -> Result<Self> {
         let model = meta.model(Path::new("<run metadata>"))?;
         if !(meta.sample_rate_hz.is_finite() && meta.sample_rate_hz > 0.0) {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample rate {} Hz: expected a positive rate",
                 meta.sample_rate_hz
             )));
@@ -219,7 +219,7 @@ impl<S: Sink> Recorder<S> {
     fn time(&mut self, t: f64) -> Result<u64> {
         let ns = nanos(t)?;
         if ns < self.last_ns {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample time {t} s is before the previous one ({} s): expected non-decreasing times",
                 self.last_ns as f64 * 1e-9
             )));
@@ -231,12 +231,12 @@ impl<S: Sink> Recorder<S> {
     /// Writes the true parameter vector (the sink must keep the truth).
     pub fn truth_params(&mut self, values: &DVector<f64>) -> Result<()> {
         if !self.sink.wants(topic::TRUTH_PARAMS) {
-            return Err(Error::msg(
+            return Err(Error::usage(
                 "this log was created without truth channels; expected with_truth = true",
             ));
         }
         if values.len() != self.model.n_params() {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "true parameter vector has {} entries; expected {}",
                 values.len(),
                 self.model.n_params()
@@ -254,7 +254,7 @@ impl<S: Sink> Recorder<S> {
     pub fn sample(&mut self, s: &SampleRecord) -> Result<()> {
         let n = self.model.n_sensors();
         if s.counts.len() != n || s.readings.len() != n {
-            return Err(Error::msg(format!(
+            return Err(Error::input(format!(
                 "sample at {} s has {} counts and {} readings; expected {n} of each",
                 s.t,
                 s.counts.len(),

@@ -10,7 +10,7 @@ impl Iso9283 {
     /// The JSON text.
     pub fn json(&self) -> Result<String> {
         serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("ISO 9283 JSON encoding failed: {e}")))
+            .map_err(|e| Error::output("ISO 9283 JSON encoding failed", e))
     }
 
     /// The Markdown tables (mm, mrad), at heading level `level`.
@@ -18,7 +18,7 @@ impl Iso9283 {
         let h = "#".repeat(level);
         let mm = |v: f64| format!("{:.3}", v * 1e3);
         let mut s = String::new();
-        let c = &self.plan.cube;
+        let c = &self.test_poses.cube;
         let _ = writeln!(
             s,
             "{h} Robot repeatability, ISO 9283 (cf. the paper's §V.A)\n\n\
@@ -33,7 +33,7 @@ impl Iso9283 {
             mm(c.centre.y),
             mm(c.centre.z),
             self.cycles,
-            mm(self.plan.approach)
+            mm(self.test_poses.approach)
         );
         let mut t = Table::new([
             "Pose",

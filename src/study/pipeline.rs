@@ -5,13 +5,14 @@ use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
 use crate::bench::{Bench, Sample, Simulation};
 use crate::error::{Error, Result};
-use crate::identify::Options;
-use crate::identify::calibrate::{self, Method, Plan, Split};
+use crate::identify::calibrate::{CalibrationSpec, Split};
+use crate::identify::{Estimator, NewtonOptions};
 use crate::log::{
     self, Log, McapSink, MemoryLog, Origin, Recorder, RunMetadata, Sink, WindowOptions,
     write_bench_run,
 };
 use crate::model::Model;
+use crate::model::assets;
 use crate::model::poses::{self, Pose};
 use crate::model::rig::{Rig, SensorHardware};
 use crate::model::robot::Robot;
@@ -25,6 +26,8 @@ use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
 /// The nominal model a scenario (or one sweep configuration) describes.
+/// The scenario's priority is checked against it here, before anything is
+/// simulated: a parameter it names must be one of the model's.
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     let robot = Robot::load(&loaded.asset(&loaded.scenario.robot.asset))?;
     let mut r = Rig::load(&loaded.asset(&rig.asset))?;
@@ -34,7 +37,19 @@ pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
     }
-    Ok(Model::new(robot, r))
+    let model = Model::new(robot, r);
+    loaded
+        .scenario
+        .identification
+        .priority
+        .tiers(&model)
+        .map_err(|e| {
+            let e = e
+                .in_file(&loaded.path)
+                .with_place("identification.priority");
+            assets::with_location(e, &loaded.text)
+        })?;
+    Ok(model)
 }
 
 /// The rig's sensor hardware with a scenario's `[rig.hardware]` fields laid over it.
@@ -43,14 +58,13 @@ fn hardware_with(
     overrides: &toml::Table,
     scenario: &std::path::Path,
 ) -> Result<SensorHardware> {
-    let mut table =
-        toml::Table::try_from(base).map_err(|e| Error::msg(format!("rig.hardware: {e}")))?;
+    let mut table = toml::Table::try_from(base).map_err(|e| Error::output("rig.hardware", e))?;
     for (k, v) in overrides {
         table.insert(k.clone(), v.clone());
     }
-    let hw: SensorHardware = table
-        .try_into()
-        .map_err(|e: toml::de::Error| Error::at(scenario, "rig.hardware", e.message()))?;
+    let hw: SensorHardware = table.try_into().map_err(|e: toml::de::Error| {
+        Error::at(scenario, "rig.hardware", e.message().to_string()).with_source(e)
+    })?;
     hw.validate(scenario, "rig.hardware")?;
     Ok(hw)
 }
@@ -106,30 +120,30 @@ pub fn simulate_poses(
     })
 }
 
-/// The identification plan of a scenario for `model`.
-pub fn plan(scenario: &Scenario, model: &Model, measured: usize) -> Plan {
+/// What a scenario's calibration runs for `model` with `measured` poses.
+pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> CalibrationSpec {
     let id = &scenario.identification;
-    Plan {
+    CalibrationSpec {
         // A split larger than what could be measured shrinks to all measured poses.
         splits: {
             let mut s: Vec<usize> = id.splits.iter().map(|&n| n.min(measured)).collect();
             s.dedup();
             s
         },
-        methods: id.algorithms.clone(),
+        estimators: id.algorithms.clone(),
         priority: id.priority.clone(),
         rtol: id.rtol,
-        prior_sigma: scenario.truth.perturbation().sigmas(model),
+        prior_sigma: Some(scenario.truth.perturbation().sigmas(model)),
         // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
-        noise_sigma: id.noise_mm.map_or(
+        noise_sigma: Some(id.noise_mm.map_or(
             if scenario.physics.ideal {
                 0.0
             } else {
                 model.rig.hardware.repeatability
             },
             |n| n * 1e-3,
-        ),
-        nr: Options::default(),
+        )),
+        newton: NewtonOptions::default(),
     }
 }
 
@@ -206,12 +220,12 @@ pub fn identify_log(
     seed: u64,
     log: Log,
     scenario: &Scenario,
-    methods: &[Method],
+    methods: &[Estimator],
 ) -> Result<Identified> {
     let mut replay = log::windows(log, &WindowOptions::default());
     let compensation = compensate(loaded, rig, sim, seed, &mut replay)?;
     if replay.poses.is_empty() && sim.visits.iter().all(|v| v.readings().is_none()) {
-        return Err(Error::msg(
+        return Err(Error::unidentifiable(
             "no pose could be measured: every visit was infeasible (see the reasons in the log)",
         ));
     }
@@ -272,7 +286,7 @@ pub fn compensate(
     } else {
         let path = std::path::PathBuf::from(loaded.asset(what));
         let table = Compensation::load(&path)
-            .map_err(|e| Error::at(&loaded.path, "rig.compensation", e.to_string()))?;
+            .map_err(|e| e.context_at(&loaded.path, "rig.compensation"))?;
         (table, path.display().to_string())
     };
     let applied = compensation::apply(&sim.model, &table, &mut replayed.readings)?;
@@ -310,7 +324,7 @@ pub struct Trial {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialFigures {
     /// Estimator.
-    pub method: calibrate::Method,
+    pub method: Estimator,
     /// E_T on the calibration set, m.
     pub e_t: f64,
     /// E_Spos (best-fit frames), m.
@@ -387,7 +401,7 @@ pub fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report>
         .scenario
         .sweep
         .as_ref()
-        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+        .ok_or_else(|| Error::input("the scenario has no [sweep]"))?;
     let spec = &sweep.configs[config];
     let model = model(loaded, spec)?;
     let mut samples = Vec::new();

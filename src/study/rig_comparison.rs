@@ -11,7 +11,8 @@ use crate::design::layout::Isotropy;
 use crate::design::layout::isotropic::{self, IsotropicSpec};
 use crate::design::layout::portal::{self, PortalSpec};
 use crate::error::{Error, Result};
-use crate::identify::identifiability::{self, Observability, Priority};
+use crate::identify::identifiability::Observability;
+use crate::identify::{self, Settings};
 use crate::model::Model;
 use crate::model::poses;
 use crate::model::rig::{Layout, Rig};
@@ -44,7 +45,7 @@ pub enum LayoutSpec {
 
 fn number(token: &str, key: &str, value: &str) -> Result<f64> {
     value.parse::<f64>().map_err(|_| {
-        Error::msg(format!(
+        Error::input(format!(
             "layout `{token}`: {key}: expected a number, found `{value}`"
         ))
     })
@@ -58,7 +59,7 @@ impl LayoutSpec {
             return Ok(match token.rsplit_once('@') {
                 Some((name, n)) => {
                     let n = n.parse::<usize>().map_err(|_| {
-                        Error::msg(format!(
+                        Error::input(format!(
                             "layout `{token}`: expected NAME@N with N a sensor count"
                         ))
                     })?;
@@ -72,7 +73,7 @@ impl LayoutSpec {
         let pairs: Vec<(&str, &str)> = parts
             .map(|p| {
                 p.split_once('=').ok_or_else(|| {
-                    Error::msg(format!("layout `{token}`: expected key=value, found `{p}`"))
+                    Error::input(format!("layout `{token}`: expected key=value, found `{p}`"))
                 })
             })
             .collect::<Result<_>>()?;
@@ -88,7 +89,7 @@ impl LayoutSpec {
                         "min_z" => s.min_z = Some(number(token, k, v)?),
                         "name" => s.name = v.to_string(),
                         _ => {
-                            return Err(Error::msg(format!(
+                            return Err(Error::input(format!(
                                 "layout `{token}`: unknown key `{k}`; expected distance, radius, max_width, max_height, min_z or name"
                             )));
                         }
@@ -106,14 +107,14 @@ impl LayoutSpec {
                         "cross" => s.cross = number(token, k, v)?,
                         "sensors" => {
                             s.sensors = v.parse().map_err(|_| {
-                                Error::msg(format!(
+                                Error::input(format!(
                                     "layout `{token}`: sensors: expected a count 1..=6, found `{v}`"
                                 ))
                             })?
                         }
                         "name" => s.name = v.to_string(),
                         _ => {
-                            return Err(Error::msg(format!(
+                            return Err(Error::input(format!(
                                 "layout `{token}`: unknown key `{k}`; expected distance, width, height, sensors, cross or name"
                             )));
                         }
@@ -121,7 +122,7 @@ impl LayoutSpec {
                 }
                 Ok(LayoutSpec::Portal(s))
             }
-            _ => Err(Error::msg(format!(
+            _ => Err(Error::input(format!(
                 "layout `{token}`: expected gen:isotropic or gen:portal after `gen:`"
             ))),
         }
@@ -130,7 +131,7 @@ impl LayoutSpec {
 
 /// How to compare.
 #[derive(Debug, Clone, Serialize)]
-pub struct Options {
+pub struct CompareOptions {
     /// Robot asset: built-in name or file.
     pub robot: String,
     /// Poses per trial (and for the observability analysis).
@@ -145,9 +146,9 @@ pub struct Options {
     pub ideal: bool,
 }
 
-impl Default for Options {
+impl Default for CompareOptions {
     fn default() -> Self {
-        Options {
+        CompareOptions {
             robot: "doghi".into(),
             poses: 102,
             calibration_poses: 70,
@@ -221,7 +222,7 @@ pub struct DesignReport {
     /// Always `wirecal.design/1`.
     pub schema: &'static str,
     /// How the comparison ran.
-    pub options: Options,
+    pub options: CompareOptions,
     /// Per layout, in the order given.
     pub layouts: Vec<LayoutResult>,
 }
@@ -322,7 +323,7 @@ fn write_generated(out: &Path, label: &str, text: &str) -> Result<String> {
 }
 
 /// The trials as a scenario sweep: one configuration per layout.
-fn scenario_text(options: &Options, robot: &str, layouts: &[Resolved]) -> String {
+fn scenario_text(options: &CompareOptions, robot: &str, layouts: &[Resolved]) -> String {
     let q = |s: &str| toml::Value::String(s.to_string()).to_string();
     // Real sensors are characterised and compensated first, as the paper did;
     // ideal ones have no curve to correct.
@@ -378,21 +379,21 @@ pub struct Timing {
 /// and `design-scenario.toml` into `out`.
 pub fn compare(
     specs: &[LayoutSpec],
-    options: &Options,
+    options: &CompareOptions,
     out: &Path,
 ) -> Result<(DesignReport, Vec<Timing>)> {
     if specs.is_empty() {
-        return Err(Error::msg(
+        return Err(Error::input(
             "design-rig compare: expected at least one layout",
         ));
     }
     if options.trials == 0 || options.poses == 0 {
-        return Err(Error::msg(
+        return Err(Error::input(
             "design-rig compare: expected at least one trial and one pose",
         ));
     }
     if options.calibration_poses == 0 || options.calibration_poses > options.poses {
-        return Err(Error::msg(format!(
+        return Err(Error::input(format!(
             "design-rig compare: calibration poses: expected 1..={} (the pose count), found {}",
             options.poses, options.calibration_poses
         )));
@@ -423,14 +424,7 @@ pub fn compare(
         let t0 = Instant::now();
         let model = Model::new(robot.clone(), l.rig.clone());
         let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
-        let priority = Priority::parse(&model, identifiability::DEFAULT_PRIORITY)?;
-        let a = identifiability::analyse(
-            &model,
-            &model.nominal_params(),
-            &set,
-            &priority,
-            identifiability::RTOL,
-        )?;
+        let a = identify::identifiable(&model, &set, &Settings::default())?;
         let iso = Isotropy::of(&l.rig, &robot.nominal_tool(&l.rig.home));
         observed.push((
             iso,
@@ -454,7 +448,7 @@ pub fn compare(
         .map(|&(c, _, seed)| {
             let t0 = Instant::now();
             let r = pipeline::trial_report(&loaded, c, seed)
-                .map_err(|e| Error::msg(format!("layout `{}`: {e}", layouts[c].label)))?;
+                .map_err(|e| e.context(format_args!("layout `{}`", layouts[c].label)))?;
             Ok((c, t0.elapsed().as_secs_f64(), r))
         })
         .collect::<Result<_>>()?;
@@ -621,7 +615,7 @@ impl DesignReport {
     /// Writes `design.json` and `design.md` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("design JSON encoding failed: {e}")))?;
+            .map_err(|e| Error::output("design JSON encoding failed", e))?;
         let p = dir.join("design.json");
         std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
         let p = dir.join("design.md");

@@ -2,7 +2,7 @@
 //! Table 6 and Figure 10), their aggregate, and shards for batch schedulers.
 
 use crate::error::{Error, Result};
-use crate::identify::calibrate::Method;
+use crate::identify::Estimator;
 use crate::report::plot;
 use crate::report::table::Table;
 use crate::study::pipeline::Trial;
@@ -44,9 +44,9 @@ impl Stat {
 
 /// One estimator's figures over the trials of a configuration.
 #[derive(Debug, Clone, Serialize)]
-pub struct MethodSummary {
+pub struct EstimatorSummary {
     /// Estimator.
-    pub method: Method,
+    pub method: Estimator,
     /// E_T on the calibration set, m.
     pub e_t: Stat,
     /// E_Spos (best-fit frames), m.
@@ -72,7 +72,7 @@ pub struct ConfigSummary {
     /// Rank of the identification Jacobian.
     pub rank: Stat,
     /// Per estimator.
-    pub methods: Vec<MethodSummary>,
+    pub methods: Vec<EstimatorSummary>,
 }
 
 /// The aggregate of a sweep (`report.json`, schema `wirecal.sweep/1`).
@@ -93,7 +93,7 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
     let sw = scenario
         .sweep
         .as_ref()
-        .ok_or_else(|| Error::msg("the scenario has no [sweep]"))?;
+        .ok_or_else(|| Error::input("the scenario has no [sweep]"))?;
     trials.sort_by_key(|t| (t.config, t.trial));
     trials.dedup_by_key(|t| (t.config, t.trial));
     let mut configs = Vec::new();
@@ -111,7 +111,7 @@ pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepRep
                             .map(g),
                     )
                 };
-                MethodSummary {
+                EstimatorSummary {
                     method: m,
                     e_t: f(&|a| a.e_t),
                     e_spos: f(&|a| a.e_spos),
@@ -168,7 +168,7 @@ impl SweepReport {
             );
         };
         row(&mut t, "E_T before [m]", "-", &|c| c.before_e_t.mean);
-        let methods: Vec<Method> = self
+        let methods: Vec<Estimator> = self
             .configs
             .first()
             .map_or(Vec::new(), |c| c.methods.iter().map(|m| m.method).collect());
@@ -214,7 +214,7 @@ impl SweepReport {
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::msg(format!("sweep JSON encoding failed: {e}")))?;
+            .map_err(|e| Error::output("sweep JSON encoding failed", e))?;
         let p = dir.join("report.json");
         std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
         let p = dir.join("report.md");
@@ -276,11 +276,8 @@ pub struct Shard {
 
 /// Parses `K/N` (1 ≤ K ≤ N).
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || {
-        Error::msg(format!(
-            "--shard `{s}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/8"
-        ))
-    };
+    let bad =
+        || Error::input("expected K/N with 1 ≤ K ≤ N, e.g. 3/8").with_place(format!("shard `{s}`"));
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n): (usize, usize) = (
         k.trim().parse().map_err(|_| bad())?,

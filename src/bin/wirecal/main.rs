@@ -7,7 +7,8 @@ mod run;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use wirecal::identify::identifiability::{self, Analysis, Priority};
+use wirecal::identify::identifiability::{self, Analysis};
+use wirecal::identify::{self, Estimator, Settings};
 use wirecal::model::Model;
 use wirecal::model::poses;
 use wirecal::model::rig::Rig;
@@ -40,8 +41,14 @@ struct ScenarioArgs {
 
 impl ScenarioArgs {
     fn load(&self) -> wirecal::Result<scenario::Loaded> {
-        scenario::load(self.scenario.as_deref(), &self.set, self.seed)
+        scenario::load(self.scenario.as_deref(), &self.set, self.seed).map_err(overrides_as_flags)
     }
+}
+
+/// Names a scenario's overrides by the flags that gave them.
+fn overrides_as_flags(e: wirecal::Error) -> wirecal::Error {
+    e.relabel("override ", "--set ")
+        .relabel("after the overrides", "after --set/--seed")
 }
 
 #[derive(Subcommand)]
@@ -213,7 +220,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
         } => {
             let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
-            let shard = shard.as_deref().map(sweep::parse_shard).transpose()?;
+            let shard = shard
+                .as_deref()
+                .map(|s| sweep::parse_shard(s).map_err(|e| e.relabel("shard ", "--shard ")))
+                .transpose()?;
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }
         Command::Iso9283 {
@@ -245,13 +255,16 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 rig = rig.with_sensors(n)?;
             }
             let model = Model::new(robot, rig);
-            let priority = Priority::parse(&model, &priority)?;
+            let settings = Settings {
+                priority: priority.parse()?,
+                rtol,
+                ..Settings::default()
+            };
             let set = poses::uniform(&model.rig.workspace, n_poses, seed);
-            let analysis =
-                identifiability::analyse(&model, &model.nominal_params(), &set, &priority, rtol)?;
+            let analysis = identify::identifiable(&model, &set, &settings)?;
             if json {
                 let text = serde_json::to_string_pretty(&analysis)
-                    .map_err(|e| wirecal::Error::msg(format!("JSON encoding failed: {e}")))?;
+                    .map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
                 println!("{text}");
             } else {
                 print_analysis(&model, &analysis);
@@ -267,9 +280,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             spawn,
             compensation,
         } => {
+            let estimator: Estimator = algorithm.parse()?;
             let (report, info) = wirecal::study::replay::replay_command_with(
                 &log,
-                &algorithm,
+                estimator,
                 compensation.as_deref(),
                 &out,
             )?;
@@ -317,7 +331,8 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             };
             let s = wirecal::log::import::import_command(
                 &csv, &robot, &rig, sensors, resolution, &output,
-            )?;
+            )
+            .map_err(|e| e.relabel("resolution ", "--resolution "))?;
             println!(
                 "wrote {}: {} samples, {} stationary windows",
                 output.display(),
@@ -392,17 +407,17 @@ fn print_analysis(model: &Model, a: &Analysis) {
 #[cfg(feature = "viz")]
 fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> wirecal::Result<()> {
     let replay = wirecal::log::replay_file(log, &Default::default())?;
-    let options = wirecal::viz::Options {
+    let options = wirecal::viz::RecordingOptions {
         recording_id: format!("wirecal-replay-{}", log.display()),
         spawn,
         ..Default::default()
     };
-    wirecal::viz::record_replay(rrd, &replay, &options)
+    wirecal::viz::record_replay(rrd, &replay, &options).map_err(|e| e.relabel("spawn", "--spawn"))
 }
 
 #[cfg(not(feature = "viz"))]
 fn record_replay(_: &std::path::Path, _: &std::path::Path, _: bool) -> wirecal::Result<()> {
-    Err(wirecal::Error::msg(
+    Err(wirecal::Error::input(
         "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
     ))
 }
