@@ -394,6 +394,29 @@ impl Loaded {
     pub fn urdf_options(&self) -> crate::model::urdf::UrdfOptions {
         urdf_options(&self.path, &self.scenario.robot)
     }
+
+    /// The files a run reads: the scenario, its robot and rig assets and
+    /// compensation tables (built-in names are not files and are left out).
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let s = &self.scenario;
+        let rigs = match &s.sweep {
+            Some(sw) => sw.configs.iter().collect(),
+            None => vec![&s.rig],
+        };
+        let mut names = vec![s.robot.asset.as_str()];
+        for rig in rigs {
+            names.push(&rig.asset);
+            names.extend(rig.compensation.as_deref());
+        }
+        let mut files = vec![self.path.clone()];
+        files.extend(
+            names
+                .into_iter()
+                .map(|n| PathBuf::from(self.asset(n)))
+                .filter(|p| p.is_file()),
+        );
+        files
+    }
 }
 
 fn urdf_options(scenario_path: &Path, spec: &RobotSpec) -> crate::model::urdf::UrdfOptions {
@@ -444,9 +467,9 @@ fn resolve_asset(scenario_path: &Path, name_or_path: &str) -> String {
 }
 
 /// Loads a scenario file (or the embedded default), applies `key=value`
-/// overrides and an optional seed, and validates it. An error in an override
-/// names it as ``override `KEY=VALUE` ``; one in the scenario they make, as
-/// `after the overrides, PLACE`.
+/// overrides and an optional seed, and validates it. The overrides edit the
+/// file's own text, so every line keeps its number; an error on a line an
+/// override wrote names it as ``override `KEY=VALUE` ``.
 pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Result<Loaded> {
     let (path, text) = match path {
         Some(p) => (
@@ -459,30 +482,63 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
         ),
     };
     // Parse once as a table, to report syntax errors with their line and column.
-    let mut table: toml::Table = assets::parse_toml(&path, &text)?;
-    for o in overrides {
-        apply_override(&mut table, o)?;
-    }
-    if let Some(s) = seed {
-        table.insert("seed".into(), toml::Value::Integer(s as i64));
-    }
+    let _: toml::Table = assets::parse_toml(&path, &text)?;
     let (mut scenario, final_text): (Scenario, String) = if overrides.is_empty() && seed.is_none() {
         (assets::parse_toml(&path, &text)?, text)
     } else {
-        let merged = toml::to_string(&table)
-            .map_err(|e| Error::output("TOML encoding of the overridden scenario failed", e))?;
-        let scenario = assets::parse_toml(&path, &merged).map_err(|e| {
-            let place = format!("after the overrides, {}", e.place().unwrap_or_default());
-            e.with_place(place)
+        let mut doc: toml_edit::DocumentMut = text
+            .parse()
+            .map_err(|e| Error::at(&path, "document", format!("{e}")))?;
+        for o in overrides {
+            apply_override(&mut doc, o)?;
+        }
+        if let Some(s) = seed {
+            doc.insert("seed", toml_edit::value(s as i64));
+        }
+        let merged = doc.to_string();
+        let scenario = toml::from_str(&merged).map_err(|e| {
+            let at = e.span().map(|s| assets::line_col(&merged, s.start));
+            let place = match (
+                at,
+                at.and_then(|(line, _)| written_by(&merged, overrides, line)),
+            ) {
+                (Some((l, c)), Some(o)) => format!("override `{o}` (line {l}, column {c})"),
+                (Some((l, c)), None) => format!("line {l}, column {c}"),
+                _ => "document".to_string(),
+            };
+            Error::at(&path, place, e.message().to_string()).with_source(e)
         })?;
         (scenario, merged)
     };
     resolve_grid(&mut scenario, &path, &final_text)?;
-    validate(&scenario).map_err(|e| assets::with_location(e.in_file(&path), &final_text))?;
+    validate(&scenario).map_err(|e| {
+        let overridden = e.place().and_then(|p| {
+            overrides
+                .iter()
+                .find(|o| o.split_once('=').is_some_and(|(k, _)| k.trim() == p))
+        });
+        let e = assets::with_location(e.in_file(&path), &final_text);
+        match overridden {
+            Some(o) => {
+                let place = format!("{}, from override `{o}`", e.place().unwrap_or_default());
+                e.with_place(place)
+            }
+            None => e,
+        }
+    })?;
     Ok(Loaded {
         scenario,
         text: final_text,
         path,
+    })
+}
+
+/// The override whose value sits on `line` of the edited text.
+fn written_by<'a>(text: &str, overrides: &'a [String], line: usize) -> Option<&'a String> {
+    overrides.iter().find(|o| {
+        o.split_once('=')
+            .and_then(|(k, _)| assets::locate(text, k.trim()))
+            .is_some_and(|(l, _)| l == line)
     })
 }
 
@@ -521,28 +577,34 @@ fn resolve_grid(s: &mut Scenario, scenario_path: &Path, text: &str) -> Result<()
 
 /// Sets a dotted key (`physics.dt=0.002`, `identification.splits=[50,80]`).
 /// The value is read as TOML, or as a string when it is not valid TOML.
-fn apply_override(table: &mut toml::Table, item: &str) -> Result<()> {
+fn apply_override(doc: &mut toml_edit::DocumentMut, item: &str) -> Result<()> {
     let (key, raw) = item.split_once('=').ok_or_else(|| {
         Error::input("expected key=value").with_place(format!("override `{item}`"))
     })?;
-    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let mut value: toml_edit::Value = raw
+        .trim()
+        .parse()
+        .unwrap_or_else(|_| toml_edit::Value::from(raw));
+    // The default spacing, not the command line's.
+    value.decor_mut().clear();
     let parts: Vec<&str> = key.trim().split('.').collect();
-    let mut cur = table;
+    let mut cur: &mut dyn toml_edit::TableLike = doc.as_table_mut();
     for p in &parts[..parts.len() - 1] {
-        let entry = cur
-            .entry((*p).to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry.as_table_mut().ok_or_else(|| {
-            Error::input(format!("`{p}` is not a table")).with_place(format!("override `{item}`"))
-        })?;
+        cur = cur
+            .entry(p)
+            .or_insert(toml_edit::table())
+            .as_table_like_mut()
+            .ok_or_else(|| {
+                Error::input(format!("`{p}` is not a table"))
+                    .with_place(format!("override `{item}`"))
+            })?;
     }
-    cur.insert(parts[parts.len() - 1].to_string(), value);
+    cur.insert(parts[parts.len() - 1], toml_edit::Item::Value(value));
     Ok(())
 }
 
+/// Largest truth perturbation σ a scenario may ask for, mm or mrad.
+pub const MAX_TRUTH_SIGMA: f64 = 100.0;
 /// Most ISO 9283 cycles a scenario may ask for (the standard asks for 30).
 pub const MAX_CYCLES: usize = 1_000;
 /// Most targets a scenario's target test may visit.
@@ -564,6 +626,16 @@ fn validate(s: &Scenario) -> Result<()> {
             return err(
                 k,
                 format!("expected a non-negative standard deviation, found {v}"),
+            );
+        }
+        // A perturbation is a manufacturing tolerance; past this the arm is
+        // another robot, and the identifier's linearisation means nothing.
+        if v > MAX_TRUTH_SIGMA {
+            return err(
+                k,
+                format!(
+                    "expected a standard deviation of at most {MAX_TRUTH_SIGMA} (mm or mrad; the paper's are 1), found {v}"
+                ),
             );
         }
     }

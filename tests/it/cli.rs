@@ -54,7 +54,7 @@ fn the_command_line_names_its_flags_in_errors() {
         ),
         (
             vec!["run", "--set", "physics.dtt=1"],
-            "after --set/--seed, line ",
+            "--set `physics.dtt=1` (line ",
         ),
         (
             vec!["run", "--shard", "3/2"],

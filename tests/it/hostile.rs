@@ -294,3 +294,15 @@ fn an_expectation_the_results_cannot_answer_is_missed_and_the_run_stands() {
         "a missed check keeps the run"
     );
 }
+
+#[test]
+fn an_absurd_truth_is_refused_where_it_is_written_not_blamed_on_the_settle_budget() {
+    let e = wirecal::study::scenario::load(None, &["truth.translation_mm=1e9".into()], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("truth.translation_mm (line ") && e.contains("at most 100"),
+        "{e}"
+    );
+    assert!(!e.contains("max_settle_steps"), "{e}");
+}

@@ -32,6 +32,7 @@ mod predict_bench;
 mod report;
 mod run;
 mod scenario;
+mod staging;
 mod targets;
 mod urdf;
 mod urdf_options;

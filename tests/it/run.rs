@@ -141,6 +141,19 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(ok, "{err}");
     assert_eq!(report(&whole), report(&merged));
+    // Merging into the shards' own folder would delete them with it.
+    let (ok, _, err) = wirecal(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("shard-1-of-2.json") && err.contains("inside --out"),
+        "{err}"
+    );
+    assert!(parts.join("shard-1-of-2.json").is_file());
     let r = report(&whole);
     assert_eq!(r["trials"].as_array().unwrap().len(), 6);
     assert_eq!(r["configs"][0]["sensors"], 2);

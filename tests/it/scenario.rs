@@ -118,11 +118,55 @@ fn overrides_and_seed_apply_and_are_recorded() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("after the overrides, ") && e.contains("unknown field `dtt`"),
+        e.contains("override `physics.dtt=0.002`") && e.contains("unknown field `dtt`"),
         "{e}"
     );
     let e = scenario::load(None, &["nokey".into()], None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("override `nokey`: expected key=value"), "{e}");
+}
+
+/// The 1-based line of the first line of `text` that starts with `prefix`.
+fn line_of(text: &str, prefix: &str) -> usize {
+    text.lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+#[test]
+fn errors_after_overrides_name_the_line_of_the_users_own_file() {
+    let default = include_str!("../../scenarios/default.toml");
+    // A value an override did not touch keeps its line in the file (it used
+    // to be counted in a re-serialised text the user never saw).
+    let e = scenario::load(
+        None,
+        &[
+            "poses.count=12".into(),
+            "identification.splits=[10, 20]".into(),
+        ],
+        Some(3),
+    )
+    .unwrap_err()
+    .to_string();
+    let line = line_of(default, "splits = ");
+    assert!(
+        e.contains(&format!("identification.splits (line {line}, column 10)")),
+        "{e}"
+    );
+    assert!(
+        e.contains("from override `identification.splits=[10, 20]`"),
+        "{e}"
+    );
+    // A wrong type in an override names the override and the line it wrote.
+    let e = scenario::load(None, &["physics.dt=\"fast\"".into()], None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("override `physics.dt=\"fast\"` (line "), "{e}");
+    // The edited text keeps the user's comments and order; only the values change.
+    let d = scenario::load(None, &["poses.count=200".into()], Some(9)).unwrap();
+    assert_eq!(d.text.lines().count(), default.lines().count());
+    assert_eq!(
+        line_of(&d.text, "count = 200"),
+        line_of(default, "count = 102")
+    );
+    assert_eq!(line_of(&d.text, "seed = 9"), line_of(default, "seed = "));
 }

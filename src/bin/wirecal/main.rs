@@ -51,7 +51,6 @@ impl ScenarioArgs {
 /// Names a scenario's overrides by the flags that gave them.
 fn overrides_as_flags(e: wirecal::Error) -> wirecal::Error {
     e.relabel("override ", "--set ")
-        .relabel("after the overrides", "after --set/--seed")
 }
 
 /// How a URDF robot asset is read: its tip link and where `package://` resolves.
@@ -113,7 +112,7 @@ enum Command {
         // Its robot, truth and physics.
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Output folder for iso9283.json and iso9283.md (default: out/NAME).
+        /// Output folder for iso9283.json and iso9283.md (default: out/NAME-iso9283), replaced whole and atomically.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Exit non-zero when an RP/vAP expectation is missed.
@@ -130,7 +129,7 @@ enum Command {
     Merge {
         /// Shard files (`shard-K-of-N.json`) or folders holding them.
         inputs: Vec<PathBuf>,
-        /// Output folder.
+        /// Output folder, replaced whole and atomically.
         #[arg(long)]
         out: PathBuf,
         /// Exit non-zero when an expectation is missed.
@@ -186,7 +185,7 @@ enum Command {
         /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
         #[arg(long, default_value = "nr")]
         algorithm: String,
-        /// Output directory.
+        /// Output folder (report.json, report.md, replay.json), replaced whole and atomically.
         #[arg(long)]
         out: PathBuf,
         /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration).
@@ -206,7 +205,7 @@ enum Command {
         /// Only this sensor (e.g. S1).
         #[arg(long)]
         sensor: Option<String>,
-        /// Output folder (default: out/NAME/characterisation).
+        /// Output folder (default: out/NAME-characterisation), replaced whole and atomically.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -289,7 +288,9 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             json,
         } => {
             let loaded = scenario.load()?;
-            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("out").join(format!("{}-iso9283", loaded.scenario.name))
+            });
             run::iso9283(&loaded, &out, check, quick, json)
         }
         Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
@@ -338,16 +339,21 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             compensation,
         } => {
             let estimator: Estimator = algorithm.parse()?;
-            let (report, info) = wirecal::study::replay::replay_command_with(
-                &log,
-                estimator,
-                compensation.as_deref(),
-                &out,
-            )?;
-            if let Some(path) = &rrd {
-                record_replay(&log, path, spawn)?;
-                eprintln!("wirecal: wrote {}", path.display());
-            }
+            let mut inputs = vec![log.as_path()];
+            inputs.extend(compensation.as_deref());
+            let (report, info) = staging::atomically(&out, &inputs, |staged| {
+                let replayed = wirecal::study::replay::replay_command_with(
+                    &log,
+                    estimator,
+                    compensation.as_deref(),
+                    staged.path(),
+                )?;
+                if let Some(path) = &rrd {
+                    record_replay(&log, &staged.place(path), spawn)?;
+                    eprintln!("wirecal: wrote {}", path.display());
+                }
+                Ok(replayed)
+            })?;
             for w in report.warnings.iter().chain(&info.warnings) {
                 eprintln!("wirecal: warning: {w}");
             }
@@ -368,9 +374,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
         } => {
             let loaded = scenario.load()?;
             let out = out.unwrap_or_else(|| {
-                PathBuf::from("out")
-                    .join(&loaded.scenario.name)
-                    .join("characterisation")
+                PathBuf::from("out").join(format!("{}-characterisation", loaded.scenario.name))
             });
             run::characterise(&loaded, sensor.as_deref(), &out)
         }

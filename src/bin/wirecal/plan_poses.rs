@@ -42,7 +42,7 @@ pub struct PlanPoses {
     /// Control poses per trial (drawn in the workspace; 0 to 100000).
     #[arg(long, default_value_t = 50, value_parser = crate::bounds::poses_or_none)]
     control: usize,
-    /// Output folder: grid.toml, plan.json, plan.md.
+    /// Output folder: grid.toml, plan.json, plan.md (replaced whole and atomically).
     #[arg(long, default_value = "out/plan")]
     out: PathBuf,
     /// Also write the grid as a Rerun recording here.
@@ -116,27 +116,35 @@ pub fn run(a: &PlanPoses) -> Result<()> {
     } else {
         None
     };
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let inputs = loaded.input_files();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    crate::staging::atomically(&a.out, &inputs, |staged| {
+        let dir = staged.path();
+        write(
+            &dir.join("grid.toml"),
+            &plan::grid::render(&r.header(), &planned.grid),
+        )?;
+        let json = serde_json::to_string_pretty(&Output {
+            plan: r,
+            predicted: &predicted,
+            accuracy: accuracy.as_ref(),
+        })
+        .map_err(|e| Error::output("JSON encoding failed", e))?;
+        write(&dir.join("plan.json"), &(json + "\n"))?;
+        let mut md = r.markdown();
+        md.push_str(&predicted.markdown());
+        if let Some(c) = &accuracy {
+            md.push_str(&c.markdown());
+        }
+        write(&dir.join("plan.md"), &md)?;
+        eprint!("{md}");
+        if let Some(rrd) = &a.rrd {
+            record(&staged.place(rrd), &model, &planned.grid)?;
+            eprintln!("wirecal: wrote {}", rrd.display());
+        }
+        Ok(())
+    })?;
     let grid_path = a.out.join("grid.toml");
-    write(&grid_path, &plan::grid::render(&r.header(), &planned.grid))?;
-    let json = serde_json::to_string_pretty(&Output {
-        plan: r,
-        predicted: &predicted,
-        accuracy: accuracy.as_ref(),
-    })
-    .map_err(|e| Error::output("JSON encoding failed", e))?;
-    write(&a.out.join("plan.json"), &(json + "\n"))?;
-    let mut md = r.markdown();
-    md.push_str(&predicted.markdown());
-    if let Some(c) = &accuracy {
-        md.push_str(&c.markdown());
-    }
-    write(&a.out.join("plan.md"), &md)?;
-    eprint!("{md}");
-    if let Some(rrd) = &a.rrd {
-        record(rrd, &model, &planned.grid)?;
-        eprintln!("wirecal: wrote {}", rrd.display());
-    }
     eprintln!("wirecal: wrote {}", grid_path.display());
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `wirecal predict`: the accuracy a scenario's calibration is predicted to
 //! reach, without the bench (prediction.json, prediction.md, prediction-map*.svg).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use wirecal::design::systematic::Systematics;
 use wirecal::error::{Error, Result};
 use wirecal::report::heatmap::{self, HeatMap};
@@ -14,7 +14,7 @@ use crate::plan_poses::write;
 pub struct Predict {
     #[command(flatten)]
     scenario: crate::ScenarioArgs,
-    /// Output folder (default: out/NAME/prediction).
+    /// Output folder (default: out/NAME-prediction), replaced whole and atomically.
     #[arg(long)]
     out: Option<PathBuf>,
     /// What the sensors' curve compensation leaves per reading, mm (one standard deviation).
@@ -85,11 +85,27 @@ pub fn run(a: &Predict) -> Result<()> {
     };
     let p = prediction::predict_scenario(&loaded, &opts)?;
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out")
-            .join(&loaded.scenario.name)
-            .join("prediction")
+        PathBuf::from("out").join(format!("{}-prediction", loaded.scenario.name))
     });
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let inputs = loaded.input_files();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let json =
+        crate::staging::atomically(&out, &inputs, |staged| write_outputs(staged.path(), &p))?;
+    if let Some(rrd) = &a.rrd {
+        record(rrd, &loaded, &p)?;
+        eprintln!("wirecal: wrote {}", rrd.display());
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print!("{}", p.markdown());
+    }
+    eprintln!("wirecal: wrote {}", out.display());
+    Ok(())
+}
+
+/// prediction.json, prediction.md and the maps' SVGs into `out`; returns the JSON.
+fn write_outputs(out: &Path, p: &prediction::ScenarioPrediction) -> Result<String> {
     let json =
         serde_json::to_string_pretty(&p).map_err(|e| Error::output("JSON encoding failed", e))?;
     write(&out.join("prediction.json"), &(json.clone() + "\n"))?;
@@ -134,17 +150,7 @@ pub fn run(a: &Predict) -> Result<()> {
         ));
     }
     write(&out.join("prediction.md"), &md)?;
-    if let Some(rrd) = &a.rrd {
-        record(rrd, &loaded, &p)?;
-        eprintln!("wirecal: wrote {}", rrd.display());
-    }
-    if a.json {
-        println!("{json}");
-    } else {
-        print!("{}", p.markdown());
-    }
-    eprintln!("wirecal: wrote {}", out.display());
-    Ok(())
+    Ok(json)
 }
 
 /// The maps as point clouds: each map sample at the nominal gripper's

@@ -91,21 +91,20 @@ pub fn run(
     if check && loaded.scenario.expect.is_empty() {
         return Err(nothing_to_check(loaded));
     }
-    let staged = staging::Staged::new(out)?;
-    let result = if loaded.scenario.sweep.is_some() {
-        run_sweep(loaded, staged.path(), out, check, quick, None)
-    } else {
-        run_single(loaded, staged.path(), out, check, quick, viz)
-    };
-    match result {
-        Ok(()) => staged.commit(),
-        // Missed expectations: the output is whole and says so.
-        Err(e) if e.kind() == ErrorKind::Check => {
-            staged.commit()?;
-            Err(e)
+    let inputs = loaded.input_files();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    staging::atomically(out, &inputs, |staged| {
+        if loaded.scenario.sweep.is_some() {
+            run_sweep(loaded, staged.path(), out, check, quick, None)
+        } else {
+            // A recording named inside `--out` is written into the staged folder.
+            let viz = Viz {
+                rrd: viz.rrd.as_deref().map(|p| staged.place(p)),
+                spawn: viz.spawn,
+            };
+            run_single(loaded, staged.path(), out, check, quick, &viz)
         }
-        Err(e) => Err(e),
-    }
+    })
 }
 
 /// A single run written into `dir`, to be shown as `shown`.
@@ -341,14 +340,17 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
     }
     let trials = shards.into_iter().flat_map(|(_, s)| s.trials).collect();
     let report = sweep::aggregate(&loaded.scenario, trials)?;
-    report.write(out)?;
-    eprintln!(
-        "wirecal: merged {} shards into {}",
-        first.shards,
-        out.join("report.md").display()
-    );
-    let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
-    finish(&verdicts, out, check)
+    let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    staging::atomically(out, &inputs, |staged| {
+        report.write(staged.path())?;
+        eprintln!(
+            "wirecal: merged {} shards into {}",
+            first.shards,
+            out.join("report.md").display()
+        );
+        let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
+        finish(&verdicts, staged.path(), check)
+    })
 }
 
 /// `--check` on a scenario with no `[[expect]]` would pass whatever the figures.
@@ -411,13 +413,17 @@ pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool
         model.robot.name, s.name, s.seed
     );
     let iso = pipeline::iso9283(loaded, &model, &truth, quick)?;
-    iso.write(out)?;
-    if json {
-        println!("{}", iso.json()?);
-    }
-    print_iso(&iso);
-    eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
-    finish(&expect::check_iso(&s.expect, &iso), out, check)
+    let inputs = loaded.input_files();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    staging::atomically(out, &inputs, |staged| {
+        iso.write(staged.path())?;
+        if json {
+            println!("{}", iso.json()?);
+        }
+        print_iso(&iso);
+        eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
+        finish(&expect::check_iso(&s.expect, &iso), staged.path(), check)
+    })
 }
 
 fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
@@ -471,7 +477,11 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
         "scenario `{}`, rig `{}`, seed {}",
         s.name, model.rig.name, s.seed
     );
-    wirecal::report::characterisation::write(out, &results, &title)?;
+    let inputs = loaded.input_files();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    staging::atomically(out, &inputs, |staged| {
+        wirecal::report::characterisation::write(staged.path(), &results, &title)
+    })?;
     for r in &results {
         eprintln!(
             "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",

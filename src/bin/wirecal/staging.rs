@@ -3,10 +3,62 @@
 //! reader never finds a mix of two runs, or a half run that looks whole.
 
 use std::path::{Path, PathBuf};
-use wirecal::{Error, Result};
+use wirecal::{Error, ErrorKind, Result};
 
 /// Files that mark a folder as a wirecal output (one it may replace).
-const MARKERS: &[&str] = &["report.json", "report.md", "plan.json", "replay.json"];
+const MARKERS: &[&str] = &[
+    "report.json",
+    "report.md",
+    "plan.json",
+    "replay.json",
+    "iso9283.json",
+    "characterisation.json",
+    "prediction.json",
+];
+
+/// Runs `write` into a staged folder for `out` and puts it in place when it
+/// succeeds, or when it fails only on missed expectations (that output is
+/// whole and says so). `inputs` are files the command reads: one inside `out`
+/// would be deleted with the folder it replaces, so that is refused first.
+pub fn atomically<T>(
+    out: &Path,
+    inputs: &[&Path],
+    write: impl FnOnce(&Staged) -> Result<T>,
+) -> Result<T> {
+    refuse_inputs_inside(out, inputs)?;
+    let staged = Staged::new(out)?;
+    match write(&staged) {
+        Ok(v) => {
+            staged.commit()?;
+            Ok(v)
+        }
+        Err(e) if e.kind() == ErrorKind::Check => {
+            staged.commit()?;
+            Err(e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Refuses inputs that lie inside `--out`, which the commit replaces.
+fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
+    let Ok(out) = out_arg.canonicalize() else {
+        return Ok(()); // `--out` does not exist yet: nothing inside it.
+    };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|p| p.starts_with(&out)) {
+            return Err(Error::at(
+                input,
+                "--out",
+                format!(
+                    "this input lies inside --out ({}), which is replaced as a whole when the command succeeds; choose another --out",
+                    out_arg.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// A temporary folder beside `--out`; removed unless committed.
 pub struct Staged {
@@ -21,7 +73,7 @@ impl Staged {
     /// `out` may be missing, an empty folder or an earlier wirecal output
     /// (which a successful run replaces as a whole); anything else is refused,
     /// so a mistyped `--out` never deletes a user's files.
-    pub fn new(out: &Path) -> Result<Staged> {
+    fn new(out: &Path) -> Result<Staged> {
         if out.exists() {
             if !out.is_dir() {
                 return Err(Error::at(
@@ -71,6 +123,15 @@ impl Staged {
     /// Where to write.
     pub fn path(&self) -> &Path {
         &self.tmp
+    }
+
+    /// Where to write a file the user named: inside `--out` it goes into the
+    /// staged folder (or the replacement would delete it), elsewhere it stays.
+    pub fn place(&self, file: &Path) -> PathBuf {
+        match file.strip_prefix(&self.out) {
+            Ok(rest) => self.tmp.join(rest),
+            Err(_) => file.to_path_buf(),
+        }
     }
 
     /// Moves the written folder to `--out`, replacing an earlier output.
