@@ -11,7 +11,8 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("default_end_to_end", |b| {
         b.iter(|| {
-            let run = pipeline::run_single(&loaded, std::path::Path::new("log.mcap")).unwrap();
+            let run = pipeline::run_single(&loaded, std::path::Path::new("log.mcap"), &mut |_| {})
+                .unwrap();
             let r = &run.report;
             (r.json().unwrap(), r.markdown(), r.plots(), run.log.len())
         })

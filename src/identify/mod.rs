@@ -46,8 +46,8 @@ impl Estimator {
     pub fn label(self) -> &'static str {
         match self {
             Estimator::NewtonRaphson => "N-R",
-            Estimator::IteratedEkf => "K",
-            Estimator::OnePassEkf => "K (1 pass)",
+            Estimator::IteratedEkf => "EKF",
+            Estimator::OnePassEkf => "EKF (1 pass)",
         }
     }
 

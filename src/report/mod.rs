@@ -9,6 +9,7 @@ pub mod iso9283;
 pub(crate) mod plot;
 pub mod table;
 mod targets;
+pub mod terminal;
 
 use crate::bench::InfeasiblePose;
 use crate::bench::iso9283::Iso9283;
@@ -31,7 +32,7 @@ pub struct Report {
     pub schema: &'static str,
     /// wirecal's version.
     pub wirecal_version: &'static str,
-    /// Where the readings came from: `simulation` or `log`.
+    /// Where the readings came from: `simulation` or `log`, with `, readings compensated (WHAT)` when a compensation table was applied.
     pub source: String,
     /// Robot name.
     pub robot: String,

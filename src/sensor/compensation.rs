@@ -207,15 +207,22 @@ pub struct Applied {
 }
 
 impl Applied {
-    /// One warning per sensor with extrapolated readings.
+    /// One warning naming every sensor with extrapolated readings and how many.
     pub fn warnings(&self) -> Vec<String> {
-        self.out_of_range
+        // One line for all sensors: the same advice five times hides the count.
+        let counts: Vec<String> = self
+            .out_of_range
             .iter()
             .filter(|(_, n)| **n > 0)
-            .map(|(s, n)| {
-                format!("compensation: {n} readings of sensor {s} lie outside the characterised range; the curve was extrapolated")
-            })
-            .collect()
+            .map(|(s, n)| format!("{s} {n}"))
+            .collect();
+        if counts.is_empty() {
+            return Vec::new();
+        }
+        vec![format!(
+            "compensation: readings outside the characterised range, where the curve was extrapolated: {}",
+            counts.join(", ")
+        )]
     }
 }
 

@@ -165,12 +165,22 @@ pub struct SingleRun {
 
 /// Simulates a scenario, records the run to MCAP, and identifies from that
 /// log read back exactly as `wirecal replay` reads it, so a replay of the
-/// log gives the same numbers. `log_path` only names the log in messages.
-pub fn run_single(loaded: &Loaded, log_path: &std::path::Path) -> Result<SingleRun> {
+/// log gives the same numbers. `log_path` only names the log in messages;
+/// `on_visit` hears of each visit as it starts (the zeroing visit is 0).
+pub fn run_single(
+    loaded: &Loaded,
+    log_path: &std::path::Path,
+    on_visit: &mut dyn FnMut(usize),
+) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
-    let mut samples = Vec::new();
-    let sim = simulate(s, model, s.seed, &mut |x| samples.push(x.clone()))?;
+    let mut samples: Vec<Sample> = Vec::new();
+    let sim = simulate(s, model, s.seed, &mut |x| {
+        if samples.last().is_none_or(|l| l.visit != x.visit) {
+            on_visit(x.visit);
+        }
+        samples.push(x.clone())
+    })?;
     let meta = run_metadata(loaded, &s.rig, &sim)?;
     let log = record(
         McapSink::new(Cursor::new(Vec::new()), true)?,

@@ -97,7 +97,22 @@ pub fn replay_command_with(
         replay.warnings.extend(applied.warnings());
     }
     let scenario = scenario_of(&replay.log, log)?;
-    let report = calibrate_replay(&replay, &scenario, &[estimator])?;
+    let recorded = scenario
+        .rig
+        .compensation
+        .as_deref()
+        .filter(|c| *c != "none");
+    if let (Some(c), None) = (recorded, compensation) {
+        replay.warnings.push(format!(
+            "the run that recorded this log compensated its readings (rig.compensation = \"{c}\"); \
+             this replay identifies from the raw readings, so its figures differ from the run's \
+             (pass --compensation with the run's compensation.toml to reproduce them)"
+        ));
+    }
+    let mut report = calibrate_replay(&replay, &scenario, &[estimator])?;
+    if let Some(file) = compensation {
+        report.source = format!("log, readings compensated ({})", file.display());
+    }
     report.write(out)?;
     let info = ReplayInfo {
         log: log.display().to_string(),

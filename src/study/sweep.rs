@@ -229,6 +229,51 @@ impl SweepReport {
         s
     }
 
+    /// The per-configuration table a sweep prints on the terminal when it ends.
+    pub fn answer(&self) -> String {
+        use comfy_table::{CellAlignment, Table, presets};
+        let mut t = Table::new();
+        t.load_preset(presets::UTF8_FULL_CONDENSED);
+        t.set_header([
+            "configuration",
+            "method",
+            "trials",
+            "E_T [mm]\nafter",
+            "E_Spos [mm] after\nmean (min–max)",
+            "E_Srot [mrad]\nafter",
+            "rank",
+        ]);
+        for c in &self.configs {
+            for m in &c.methods {
+                t.add_row([
+                    c.label(),
+                    m.method.label().to_string(),
+                    m.e_spos.n.to_string(),
+                    format!("{:.4}", m.e_t.mean * 1e3),
+                    format!(
+                        "{:.4} ({:.4}–{:.4})",
+                        m.e_spos.mean * 1e3,
+                        m.e_spos.min * 1e3,
+                        m.e_spos.max * 1e3
+                    ),
+                    format!("{:.3}", m.e_srot.mean * 1e3),
+                    format!("{:.1}", c.rank.mean),
+                ]);
+            }
+        }
+        for k in 2..7 {
+            if let Some(col) = t.column_mut(k) {
+                col.set_cell_alignment(CellAlignment::Right);
+            }
+        }
+        format!(
+            "Sweep `{}`: means over trials, after calibration.\n{t}\n\
+             E_T: RMS wire-reading residual; E_Spos, E_Srot: RMS gripper position and \
+             orientation error against the true robot, after a best-fit alignment.\n",
+            self.scenario
+        )
+    }
+
     /// Writes `report.json`, `report.md` and `e_spos.svg` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;

@@ -113,9 +113,11 @@ fn iso9283_writes_its_files_and_checks_its_expectations() {
         ])
     };
     // An impossible bound fails --check and says which.
-    let (ok, _, stderr) = check("expect=[{ index = \"RP\", max = 1e-6 }]");
+    // Verdicts are results: on stdout, the failure on stderr.
+    let (ok, stdout, stderr) = check("expect=[{ index = \"RP\", max = 1e-6 }]");
     assert!(!ok);
-    assert!(stderr.contains("MISSED  RP [mm]"), "{stderr}");
+    assert!(stdout.contains("MISSED  RP [mm]"), "{stdout}");
+    assert!(stderr.contains("1 of 1 expectations missed"), "{stderr}");
     // Expectations, but none that the ISO test answers: --check cannot pass on them.
     let (ok, _, stderr) = check("expect=[{ index = \"E_T\", max = 1.0 }]");
     assert!(!ok);

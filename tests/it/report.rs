@@ -52,7 +52,7 @@ fn splits_and_methods_are_reported_like_tables_7_and_8() {
     assert_eq!(json["splits"][1]["runs"][1]["method"], "ekf");
     let md = report.markdown();
     assert!(
-        md.contains("| 50/52 | N-R |") && md.contains("| 102/- | K |"),
+        md.contains("| 50/52 | N-R |") && md.contains("| 102/- | EKF |"),
         "{md}"
     );
     let dir = scratch("report");

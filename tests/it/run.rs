@@ -62,20 +62,46 @@ fn a_run_is_deterministic_and_check_reports_what_was_missed() {
         assert!(x == y, "{f} differs between two runs");
     }
     // The second expectation cannot hold; --check must fail and say which and by how much.
-    let (ok, _, err) = wirecal(&["run", s, "--out", a.to_str().unwrap(), "--check"]);
+    let (ok, stdout, err) = wirecal(&["run", s, "--out", a.to_str().unwrap(), "--check"]);
     assert!(!ok);
     assert!(
-        err.contains("MISSED  E_T [mm] before") && err.contains("under"),
-        "{err}"
+        stdout.contains("MISSED  E_T [mm] before") && stdout.contains("under"),
+        "{stdout}"
     );
-    assert!(err.contains("ok      E_T [mm] after N-R"), "{err}");
-    assert!(err.contains("ok      target_gain"), "{err}");
+    assert!(stdout.contains("ok      E_T [mm] after N-R"), "{stdout}");
+    assert!(stdout.contains("ok      target_gain"), "{stdout}");
+    assert!(stdout.contains("2 of 3 met"), "{stdout}");
     assert!(err.contains("1 of 3 expectations missed"), "{err}");
+    // The answer table is on stdout too, the diagnostics are not.
+    assert!(stdout.contains("poses: calibration"), "{stdout}");
+    assert!(!stdout.contains("wirecal: "), "{stdout}");
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
     assert_eq!(json["splits"].as_array().unwrap().len(), 2);
     assert_eq!(json["targets"]["count"], 3);
     assert_eq!(json["targets"]["targets"].as_array().unwrap().len(), 3);
+    // The answer's rows carry report.json's figures (m, rad there; mm, mrad here).
+    let mm = |v: &serde_json::Value| v.as_f64().unwrap() * 1e3;
+    for sp in json["splits"].as_array().unwrap() {
+        for r in sp["runs"].as_array().unwrap() {
+            let before_after = format!(
+                "{:.4} → {:.4}",
+                mm(&sp["before_calibration"]["rms"]),
+                mm(&r["calibration"]["rms"])
+            );
+            let aligned = &r["truth"]["after_aligned"];
+            let pose = format!(
+                "{:.4} ┆ {:>13.3}",
+                mm(&aligned["position_rms"]),
+                mm(&aligned["rotation_rms"])
+            );
+            let row = stdout
+                .lines()
+                .find(|l| l.contains(&before_after))
+                .unwrap_or_else(|| panic!("no row with {before_after}: {stdout}"));
+            assert!(row.contains(&pose), "{row} lacks {pose}");
+        }
+    }
     let md = std::fs::read_to_string(a.join("report.md")).unwrap();
     assert!(md.contains("## Target poses on the bench"), "{md}");
     // The calibrated rig loads as a user's rig asset would.
@@ -124,8 +150,11 @@ fn shards_merge_into_the_unsharded_sweep() {
     std::fs::write(&scn, SWEEP).unwrap();
     let s = scn.to_str().unwrap();
     let whole = dir.join("whole");
-    let (ok, _, err) = wirecal(&["run", s, "--out", whole.to_str().unwrap(), "--check"]);
+    let (ok, stdout, err) = wirecal(&["run", s, "--out", whole.to_str().unwrap(), "--check"]);
     assert!(ok, "{err}");
+    // The sweep's answer: one row per configuration and method.
+    assert!(stdout.contains("Sweep `tiny-sweep`"), "{stdout}");
+    assert_eq!(stdout.matches(" N-R ").count(), 2, "{stdout}");
     let parts = dir.join("parts");
     for k in ["1/2", "2/2"] {
         let (ok, _, err) = wirecal(&["run", s, "--shard", k, "--out", parts.to_str().unwrap()]);

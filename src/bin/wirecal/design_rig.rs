@@ -187,7 +187,7 @@ pub fn run(action: Option<Action>, default: CompareArgs) -> Result<()> {
                 syn.lengths.iter().cloned().fold(0.0, f64::max)
             );
             let path = write(out, &name, &syn.text)?;
-            println!("wrote {}", path.display());
+            eprintln!("wirecal: wrote {}", path.display());
             Ok(())
         }
         Action::Portal {
@@ -216,7 +216,7 @@ pub fn run(action: Option<Action>, default: CompareArgs) -> Result<()> {
                 rig.sensors.len()
             );
             let path = write(out, &name, &text)?;
-            println!("wrote {}", path.display());
+            eprintln!("wirecal: wrote {}", path.display());
             Ok(())
         }
         Action::Compare { layouts, options } => compare(&layouts, &options),
@@ -260,10 +260,17 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
         options.trials,
         options.poses
     );
-    let (report, timings) = rig_comparison::compare(&specs, &options, &a.out)?;
+    let bar = crate::run::spinner(format!(
+        "comparing {} layouts, {} trial(s) each",
+        specs.len(),
+        options.trials
+    ));
+    let compared = rig_comparison::compare(&specs, &options, &a.out);
+    bar.finish_and_clear();
+    let (report, timings) = compared?;
     for (l, t) in report.layouts.iter().zip(&timings) {
         let c = &l.calibration;
-        eprintln!(
+        println!(
             "  {:<18} rank {:>2}/{:<2} O1 {:.3e}  E_T control {:.4} -> {:.4} mm  E_Spos {:.4} -> {:.4} mm (predicted {:.4} mm)  ({:.2} s analysis, {:.2} s prediction, {:.1} s trials)",
             l.label,
             l.observability.rank,

@@ -100,10 +100,10 @@ enum Command {
         /// Run only shard K of N of a sweep's trials and write them to the output folder.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
-        /// Write the Rerun recording here (default: OUT/bench.rrd).
+        /// Write the Rerun recording here (default: OUT/bench.rrd; a build without the default `viz` feature warns and writes none).
         #[arg(long)]
         rrd: Option<PathBuf>,
-        /// Also open a Rerun viewer (needs `rerun` on PATH).
+        /// Also open a Rerun viewer (needs `rerun` on PATH and the `viz` feature).
         #[arg(long)]
         spawn: bool,
     },
@@ -188,7 +188,7 @@ enum Command {
         /// Output folder (report.json, report.md, replay.json), replaced whole and atomically.
         #[arg(long)]
         out: PathBuf,
-        /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration).
+        /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration; a build without the default `viz` feature warns and writes none).
         #[arg(long)]
         rrd: Option<PathBuf>,
         /// Also stream the recording to a Rerun viewer started from PATH (needs --rrd).
@@ -350,21 +350,26 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 )?;
                 if let Some(path) = &rrd {
                     record_replay(&log, &staged.place(path), spawn)?;
-                    eprintln!("wirecal: wrote {}", path.display());
+                    if cfg!(feature = "viz") {
+                        eprintln!("wirecal: wrote {}", path.display());
+                    }
                 }
                 Ok(replayed)
             })?;
-            for w in report.warnings.iter().chain(&info.warnings) {
-                eprintln!("wirecal: warning: {w}");
-            }
+            let warnings: Vec<&String> = report.warnings.iter().chain(&info.warnings).collect();
+            run::warn_all(&warnings);
             eprintln!(
                 "wirecal: {} poses from {} samples of {}",
                 report.poses,
                 info.samples,
                 log.display()
             );
-            run::print_splits(&report);
             eprintln!("wirecal: wrote {}", out.join("report.md").display());
+            run::print_answer(
+                &report,
+                &out,
+                rrd.as_deref().filter(|_| cfg!(feature = "viz")),
+            );
             Ok(())
         }
         Command::Characterise {
@@ -538,8 +543,11 @@ fn record_replay(log: &std::path::Path, rrd: &std::path::Path, spawn: bool) -> w
 }
 
 #[cfg(not(feature = "viz"))]
-fn record_replay(_: &std::path::Path, _: &std::path::Path, _: bool) -> wirecal::Result<()> {
-    Err(wirecal::Error::input(
-        "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
-    ))
+fn record_replay(_: &std::path::Path, rrd: &std::path::Path, _: bool) -> wirecal::Result<()> {
+    // As `run` does: the report stands, the recording is skipped with a word.
+    eprintln!(
+        "wirecal: warning: built without the `viz` feature: {} not written",
+        rrd.display()
+    );
+    Ok(())
 }

@@ -101,6 +101,8 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         &planned.random,
         a.control,
     )?;
+    let bar = (a.trials > 0)
+        .then(|| crate::run::spinner(format!("{} trials on the bench, two grids each", a.trials)));
     let accuracy = if a.trials > 0 {
         Some(
             grid_trials::compare(
@@ -116,6 +118,9 @@ pub fn run(a: &PlanPoses) -> Result<()> {
     } else {
         None
     };
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     let inputs = loaded.input_files();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     crate::staging::atomically(&a.out, &inputs, |staged| {
@@ -137,7 +142,7 @@ pub fn run(a: &PlanPoses) -> Result<()> {
             md.push_str(&c.markdown());
         }
         write(&dir.join("plan.md"), &md)?;
-        eprint!("{md}");
+        print!("{md}");
         if let Some(rrd) = &a.rrd {
             record(&staged.place(rrd), &model, &planned.grid)?;
             eprintln!("wirecal: wrote {}", rrd.display());

@@ -118,9 +118,7 @@ fn run_single(
 ) -> Result<()> {
     let s = &loaded.scenario;
     let model = pipeline::model(loaded, &s.rig)?;
-    for w in &model.robot.warnings {
-        eprintln!("wirecal: warning: {w}");
-    }
+    warn_all(&model.robot.warnings);
     eprintln!(
         "wirecal: scenario `{}`: {} poses on rig `{}` ({} sensors), seed {}",
         s.name,
@@ -138,25 +136,19 @@ fn run_single(
         mut report,
         warnings,
         compensation,
-    } = pipeline::run_single(loaded, &log_path)?;
+    } = {
+        // The zeroing visit, then the poses.
+        let bar = progress(s.poses.count + 1, "visits");
+        let run = pipeline::run_single(loaded, &log_path, &mut |v| bar.set_position(v as u64));
+        bar.finish_and_clear();
+        run?
+    };
     if s.outputs.iso9283 {
-        let iso = pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?;
-        print_iso(&iso);
-        report.iso9283 = Some(iso);
+        // Its figures are in the answer at the end.
+        report.iso9283 = Some(pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?);
     }
     report.targets = pipeline::targets(loaded, &sim, &report, quick)?;
-    if let Some(t) = &report.targets {
-        eprintln!(
-            "wirecal: {} of {} targets: true tool error {:.3} mm RMS at the nominal angles, {:.3} mm corrected",
-            t.corrected,
-            t.count,
-            t.before.position.rms * 1e3,
-            t.after.position.rms * 1e3
-        );
-    }
-    for w in &warnings {
-        eprintln!("wirecal: warning: {w}");
-    }
+    warn_all(&warnings);
     if s.outputs.mcap {
         std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
     }
@@ -185,22 +177,45 @@ fn run_single(
         sim.sim_time,
         shown.join("report.md").display()
     );
-    print_splits(&report);
+    let rrd = (s.outputs.rrd || viz.rrd.is_some()) && cfg!(feature = "viz");
+    let rrd = rrd.then(|| {
+        viz.rrd.as_deref().map_or_else(
+            || shown.join("bench.rrd"),
+            |p| {
+                p.strip_prefix(out)
+                    .map_or_else(|_| p.to_path_buf(), |rel| shown.join(rel))
+            },
+        )
+    });
+    print_answer(&report, shown, rrd.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
-    finish(&verdicts, out, check)
+    finish(&verdicts, out, check, false)
 }
 
-fn progress(len: usize) -> ProgressBar {
+/// A progress bar of `len` `what` on stderr.
+pub fn progress(len: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len as u64);
     // Silent in CI and when stderr is not a terminal.
     if std::env::var_os("CI").is_some() || !std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
-    if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} trials, {elapsed} elapsed, ETA {eta}")
-    {
+    if let Ok(style) = ProgressStyle::with_template(&format!(
+        "{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}"
+    )) {
         bar.set_style(style);
     }
+    bar
+}
+
+/// A spinner on stderr saying what runs, for work with no count to show;
+/// hidden as the bar is.
+pub fn spinner(what: String) -> ProgressBar {
+    let bar = progress(0, "");
+    if let Ok(style) = ProgressStyle::with_template("{spinner} {msg}, {elapsed} elapsed") {
+        bar.set_style(style);
+    }
+    bar.set_message(what);
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
     bar
 }
 
@@ -232,7 +247,7 @@ fn run_sweep(
             all.len()
         ))
     );
-    let bar = progress(jobs.len());
+    let bar = progress(jobs.len(), "trials");
     let trials: Vec<pipeline::Trial> = jobs
         .par_iter()
         .map(|&(c, t, seed)| {
@@ -265,8 +280,13 @@ fn run_sweep(
     let report = sweep::aggregate(&loaded.scenario, trials)?;
     report.write(out)?;
     eprintln!("wirecal: wrote {}", shown.join("report.md").display());
+    print!("{}", report.answer());
+    println!(
+        "Open next: {} (the tables and plots).",
+        shown.join("report.md").display()
+    );
     let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
-    finish(&verdicts, out, check)
+    finish(&verdicts, out, check, false)
 }
 
 /// Merges shard files into one sweep report.
@@ -348,8 +368,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
             first.shards,
             out.join("report.md").display()
         );
+        print!("{}", report.answer());
         let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
-        finish(&verdicts, staged.path(), check)
+        finish(&verdicts, staged.path(), check, false)
     })
 }
 
@@ -362,7 +383,9 @@ fn nothing_to_check(loaded: &Loaded) -> Error {
     ))
 }
 
-fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
+/// Checks the expectations; their verdicts are results, printed on stdout
+/// (on stderr when stdout carries JSON).
+fn finish(verdicts: &[Verdict], out: &Path, check: bool, json_on_stdout: bool) -> Result<()> {
     if verdicts.is_empty() {
         if check {
             // Expectations exist, but none that this command evaluates (e.g. `iso9283`
@@ -375,8 +398,18 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool) -> Result<()> {
         return Ok(());
     }
     let text: Vec<String> = verdicts.iter().map(Verdict::describe).collect();
-    for t in &text {
-        eprintln!("  {t}");
+    let met = verdicts.iter().filter(|v| v.ok).count();
+    let lines = std::iter::once(format!(
+        "Expectations (the scenario's [[expect]]): {met} of {} met",
+        verdicts.len()
+    ))
+    .chain(text.iter().map(|t| format!("  {t}")));
+    for l in lines {
+        if json_on_stdout {
+            eprintln!("{l}");
+        } else {
+            println!("{l}");
+        }
     }
     let p = out.join("expectations.txt");
     std::fs::write(&p, text.join("\n") + "\n").map_err(|e| Error::io(&p, e))?;
@@ -412,23 +445,32 @@ pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool
         "wirecal: ISO 9283 on the true `{}` of scenario `{}` (seed {}), {cycles} cycles",
         model.robot.name, s.name, s.seed
     );
-    let iso = pipeline::iso9283(loaded, &model, &truth, quick)?;
+    let bar = spinner(format!("ISO 9283: {cycles} cycles of 5 poses"));
+    let iso = pipeline::iso9283(loaded, &model, &truth, quick);
+    bar.finish_and_clear();
+    let iso = iso?;
     let inputs = loaded.input_files();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         iso.write(staged.path())?;
         if json {
             println!("{}", iso.json()?);
+        } else {
+            print_iso(&iso);
         }
-        print_iso(&iso);
         eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
-        finish(&expect::check_iso(&s.expect, &iso), staged.path(), check)
+        finish(
+            &expect::check_iso(&s.expect, &iso),
+            staged.path(),
+            check,
+            json,
+        )
     })
 }
 
 fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
     let w = &iso.worst;
-    eprintln!(
+    println!(
         "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
         iso.cycles,
         iso.test_poses.cube.edge * 1e3,
@@ -439,23 +481,36 @@ fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
     );
 }
 
-/// One line per split and estimator: E_T before and after, and on the control set.
-pub fn print_splits(report: &wirecal::report::Report) {
-    for sp in &report.splits {
-        for r in &sp.runs {
-            eprintln!(
-                "  {}/{} {:<4} E_T {:.4} -> {:.4} mm{}",
-                sp.calibration_poses,
-                sp.control_poses,
-                r.method.label(),
-                sp.before_calibration.rms * 1e3,
-                r.calibration.rms * 1e3,
-                r.control.map_or(String::new(), |c| format!(
-                    " (control {:.4} mm)",
-                    c.rms * 1e3
-                ))
-            );
+/// Warnings on stderr, each once: a repeated one says how many times it came.
+pub fn warn_all<S: AsRef<str>>(warnings: &[S]) {
+    let mut seen: Vec<(&str, usize)> = Vec::new();
+    for w in warnings {
+        match seen.iter_mut().find(|(s, _)| *s == w.as_ref()) {
+            Some((_, n)) => *n += 1,
+            None => seen.push((w.as_ref(), 1)),
         }
+    }
+    for (w, n) in seen {
+        match n {
+            1 => eprintln!("wirecal: warning: {w}"),
+            _ => eprintln!("wirecal: warning ({n} times): {w}"),
+        }
+    }
+}
+
+/// The answer on stdout: the results table, then what to open next.
+pub fn print_answer(report: &wirecal::report::Report, out: &Path, rrd: Option<&Path>) {
+    print!("{}", wirecal::report::terminal::answer(report));
+    match rrd {
+        Some(r) => println!(
+            "Open next: {} (tables, plots, the calibrated robot); `rerun {}` (the bench in 3D).",
+            out.join("report.md").display(),
+            r.display()
+        ),
+        None => println!(
+            "Open next: {} (tables, plots, the calibrated robot).",
+            out.join("report.md").display()
+        ),
     }
 }
 
@@ -465,14 +520,16 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
     let model = pipeline::model(loaded, &s.rig)?;
     let seeds = wirecal::seeds::Seeds::from_master(s.seed);
     let truth = wirecal::truth::Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
+    let bar = spinner("characterising the sensors on the slide".into());
     let results = wirecal::bench::characterise::all(
         &model,
         &truth,
         &wirecal::bench::characterise::Protocol::default(),
         seeds.bench ^ pipeline::CHARACTERISATION_STREAM,
         sensor,
-    )
-    .map_err(|e| e.relabel("sensor ", "--sensor "))?;
+    );
+    bar.finish_and_clear();
+    let results = results.map_err(|e| e.relabel("sensor ", "--sensor "))?;
     let title = format!(
         "scenario `{}`, rig `{}`, seed {}",
         s.name, model.rig.name, s.seed
@@ -483,7 +540,7 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
         wirecal::report::characterisation::write(staged.path(), &results, &title)
     })?;
     for r in &results {
-        eprintln!(
+        println!(
             "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",
             r.sensor,
             r.degree,

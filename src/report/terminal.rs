@@ -1,0 +1,108 @@
+//! The answer a command prints on stdout when it ends: one table a newcomer
+//! reads without the paper (diagnostics and progress go to stderr).
+
+use super::Report;
+use comfy_table::{CellAlignment, Table, presets};
+use std::fmt::Write;
+
+/// What the figures mean, printed under the table.
+const LEGEND: &str = "E_T: RMS wire-reading residual (what the identifier fits).\n\
+E_Spos, E_Srot: RMS gripper position and orientation error against the true robot, \
+after a best-fit alignment of the world and gripper frames, over all measured poses.";
+
+/// The table of a calibration's results: per split (calibration/control
+/// poses) and method, E_T before and after, on the control set, and E_Spos
+/// and E_Srot after (when the truth is known), then the target and
+/// repeatability figures the report holds.
+pub fn answer(report: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Calibration of `{}` on rig `{}` ({} sensors): {} poses measured, {} infeasible.\nReadings: {}.",
+        report.robot,
+        report.rig,
+        report.sensors,
+        report.poses,
+        report.infeasible.len(),
+        report.source
+    );
+    let mut t = Table::new();
+    t.load_preset(presets::UTF8_FULL_CONDENSED);
+    t.set_header([
+        "poses: calibration\n/ control",
+        "method",
+        "E_T [mm]\nbefore → after",
+        "E_T [mm] after,\ncontrol poses",
+        "E_Spos [mm]\nafter",
+        "E_Srot [mrad]\nafter",
+    ]);
+    let dash = || "—".to_string();
+    for sp in &report.splits {
+        for r in &sp.runs {
+            t.add_row([
+                format!("{} / {}", sp.calibration_poses, sp.control_poses),
+                method(r.method),
+                format!(
+                    "{:.4} → {:.4}",
+                    sp.before_calibration.rms * 1e3,
+                    r.calibration.rms * 1e3
+                ),
+                r.control
+                    .map_or_else(dash, |c| format!("{:.4}", c.rms * 1e3)),
+                r.truth.map_or_else(dash, |e| {
+                    format!("{:.4}", e.after_aligned.position_rms * 1e3)
+                }),
+                r.truth.map_or_else(dash, |e| {
+                    format!("{:.3}", e.after_aligned.rotation_rms * 1e3)
+                }),
+            ]);
+        }
+    }
+    for c in 2..6 {
+        if let Some(col) = t.column_mut(c) {
+            col.set_cell_alignment(CellAlignment::Right);
+        }
+    }
+    let _ = writeln!(s, "{t}");
+    let _ = writeln!(s, "{LEGEND}");
+    if !report.truth_known {
+        let _ = writeln!(s, "A log holds no truth: E_Spos and E_Srot need the bench.");
+    }
+    if let Some(tt) = &report.targets {
+        let _ = writeln!(
+            s,
+            "Target poses (the correction tried on the bench): position error {:.3} → {:.3} mm RMS, \
+             {} of {} targets corrected ({} model of the {}-pose split).",
+            tt.before.position.rms * 1e3,
+            tt.after.position.rms * 1e3,
+            tt.corrected,
+            tt.count,
+            method(tt.method),
+            tt.calibration_poses
+        );
+    }
+    if let Some(iso) = &report.iso9283 {
+        let w = &iso.worst;
+        let _ = writeln!(
+            s,
+            "ISO 9283 on the true robot ({} cycles): repeatability RP {:.3} mm, ±{:.3} mrad \
+             (the floor under E_Spos); multi-directional variation vAP {:.3} mm, {:.3} mrad.",
+            iso.cycles,
+            w.rp_position * 1e3,
+            w.rp_orientation * 1e3,
+            w.vap_position * 1e3,
+            w.vap_orientation * 1e3
+        );
+    }
+    s
+}
+
+/// A method's name in full, for readers without the paper.
+fn method(m: crate::identify::Estimator) -> String {
+    use crate::identify::Estimator;
+    match m {
+        Estimator::NewtonRaphson => "Newton–Raphson".into(),
+        Estimator::IteratedEkf => "EKF (iterated)".into(),
+        Estimator::OnePassEkf => "EKF (one pass)".into(),
+    }
+}
