@@ -40,6 +40,8 @@ fn a_replay_replaces_its_out_whole_and_refuses_a_log_inside_it() {
     let out = dir.join("replay");
     let (ok, _, err) = wirecal(&["replay", s(&log), "--out", s(&out)]);
     assert!(ok, "{err}");
+    // The run compensated its readings (rig.compensation = "bench"); a raw replay says its figures differ.
+    assert!(err.contains("compensated its readings"), "{err}");
     let first = names(&out);
     for f in ["replay.json", "report.json", "report.md"] {
         assert!(first.contains(&f.to_string()), "{first:?}");
@@ -62,6 +64,24 @@ fn a_replay_replaces_its_out_whole_and_refuses_a_log_inside_it() {
     assert_eq!(
         names(&dir),
         ["junk.mcap", "replay", "run"].map(String::from)
+    );
+    // With the run's table the replay says which table it applied, and does not warn.
+    let table = run.join("compensation.toml");
+    let (ok, _, err) = wirecal(&[
+        "replay",
+        s(&log),
+        "--compensation",
+        s(&table),
+        "--out",
+        s(&out),
+    ]);
+    assert!(ok, "{err}");
+    assert!(!err.contains("compensated its readings"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["source"],
+        format!("log, readings compensated ({})", table.display())
     );
 }
 
