@@ -1,7 +1,9 @@
 //! `plan-poses` at the size of the issue: 102 poses of 5,000 candidates on
 //! the six-sensor isotropic rig, by O1 (DETMAX). Split into the feasibility
 //! screening of the candidates, the rows (identifiable subset and scaled
-//! Jacobian rows), the exchange, and the whole choice.
+//! Jacobian rows), the exchange, and the whole choice; then the same with
+//! `--objective predicted` (its context, its exchange, and a whole
+//! `plan_with_control` run with one random grid).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -51,6 +53,38 @@ fn bench(c: &mut Criterion) {
             let (cand, _) = plan::prepare(&model, &s.feasible, &opts).unwrap();
             let start = exchange::random(cand.len(), opts.n, 2);
             exchange::optimise(&cand, Objective::O1, start).unwrap()
+        })
+    });
+    g.finish();
+    // `--objective predicted` (same grid size, 50 control poses in the
+    // workspace): the objective's context, then DETMAX and the exchange.
+    let control = wirecal::model::poses::uniform(&ranges, 50, 3);
+    let physics_budget =
+        wirecal::design::predict::NoiseBudget::from_bench(&model.rig.hardware, &physics, 0.0);
+    let (_, analysis) = plan::prepare(&model, &screened.feasible, &opts).unwrap();
+    let context = || {
+        plan::predicted::Context::new(
+            &model,
+            &screened.feasible,
+            &cand,
+            &analysis.selected,
+            &physics_budget,
+            &control,
+        )
+        .unwrap()
+    };
+    let ctx = context();
+    let mut g = c.benchmark_group("plan_predicted_102_of_5000");
+    g.sample_size(10).measurement_time(Duration::from_secs(60));
+    g.bench_function("context", |b| b.iter(context));
+    g.bench_function("exchange", |b| {
+        b.iter(|| plan::predicted::optimise(&cand, &ctx, black_box(start.clone())).unwrap())
+    });
+    g.bench_function("total", |b| {
+        b.iter(|| {
+            let mut o = opts.clone();
+            o.objective = Objective::Predicted;
+            plan::plan_with_control(&model, &physics, &o, black_box(&control)).unwrap()
         })
     });
     g.finish();

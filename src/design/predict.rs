@@ -83,14 +83,14 @@ impl NoiseBudget {
     }
 
     /// Variance of one reading's own noise, m².
-    fn reading_variance(&self) -> f64 {
+    pub(crate) fn reading_variance(&self) -> f64 {
         self.reading_sigma.powi(2)
             + self.resolution.powi(2) / 12.0
             + self.compensation_residual.powi(2)
     }
 
     /// Variance of each joint's offset at a visit, rad².
-    fn joint_variance(&self) -> [f64; JOINTS] {
+    pub(crate) fn joint_variance(&self) -> [f64; JOINTS] {
         std::array::from_fn(|j| self.joint_sigma[j].powi(2) + (self.lost_motion[j] / 2.0).powi(2))
     }
 }
@@ -236,7 +236,6 @@ pub fn predict_biased(
     } else {
         jv
     };
-    let d = DMatrix::from_diagonal(&DVector::from_row_slice(&noise_jv));
     let m = model.n_sensors();
     // Per pose: the subset's reading Jacobian and the readings' covariance.
     let blocks = |poses: &[Pose]| -> Vec<(DMatrix<f64>, DMatrix<f64>)> {
@@ -245,9 +244,7 @@ pub fn predict_biased(
             .map(|q| {
                 let (_, jac) = reading_jacobian(model, &x, q);
                 let js = jac.select_columns(&subset);
-                let jq = reading_joint_jacobian(model, &x, q);
-                let sigma = &jq * &d * jq.transpose() + DMatrix::identity(m, m) * rv;
-                (js, sigma)
+                (js, reading_covariance(model, &x, q, rv, &noise_jv))
             })
             .collect()
     };
@@ -325,6 +322,22 @@ pub fn predict_biased(
     Ok(p)
 }
 
+/// The readings' covariance at a visit of `q`: `rv·I` of their own noise
+/// plus the joints' offsets (variances `jv`) through the readings' joint
+/// Jacobian, `J_q D J_qᵀ`.
+pub(crate) fn reading_covariance(
+    model: &Model,
+    x: &DVector<f64>,
+    q: &Pose,
+    rv: f64,
+    jv: &[f64; JOINTS],
+) -> DMatrix<f64> {
+    let m = model.n_sensors();
+    let d = DMatrix::from_diagonal(&DVector::from_row_slice(jv));
+    let jq = reading_joint_jacobian(model, x, q);
+    &jq * d * jq.transpose() + DMatrix::identity(m, m) * rv
+}
+
 /// A factor `F` with `F·Fᵀ = c` for a symmetric positive semi-definite `c`.
 fn psd_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
     let e = c.clone().symmetric_eigen();
@@ -374,9 +387,7 @@ fn alignment_maps(
     poses: &[Pose],
 ) -> (DMatrix<f64>, DMatrix<f64>) {
     let s = subset.len();
-    let ng = model.rig.gripper.len();
-    let g: Vec<Vector3<f64>> = (0..ng).map(|k| gripper_point(model, x, k)).collect();
-    // World: minimise Σ‖Δp + ω×p + v‖², rows [−[p]×, I].
+    let g = gripper_points(model, x);
     let mut ptp = Matrix6::zeros();
     let mut pta = DMatrix::zeros(6, s);
     let frames: Vec<_> = poses
@@ -384,19 +395,91 @@ fn alignment_maps(
         .map(|q| (tool_frame(model, x, q), pose_jacobian(model, x, q)))
         .collect();
     for (f, pj) in &frames {
-        for (k, gk) in g.iter().enumerate() {
-            let p = f.point(gk);
-            let mut row = nalgebra::Matrix3x6::zeros();
-            row.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&p)));
-            row.fixed_view_mut::<3, 3>(0, 3)
-                .copy_from(&Matrix3::identity());
-            ptp += row.transpose() * row;
-            let a = point_rows(model, subset, pj, &f.r, gk, k);
-            pta -= DMatrix::from_column_slice(6, 3, (row.transpose()).as_slice()) * a;
-        }
+        let (a, b) = world_terms_at(model, subset, &g, f, pj);
+        ptp += a;
+        pta += b;
     }
     let world = solve6(&ptp, &pta);
-    // Gripper: ω×g_k + v = δg_k when the points fix a frame.
+    let gripper = match gripper_from_points(model, subset, &g) {
+        Some(m) => m,
+        None => {
+            // The pose fit: X = mean of −Rᵀ(Δω) and −Rᵀ(Δp) of W·M_est.
+            let mut acc = DMatrix::zeros(6, s);
+            for (f, pj) in &frames {
+                let e = tool_rows(subset, pj, &f.p, &world);
+                let rt = f.r.transpose();
+                let rows_w = rt * e.rows(3, 3);
+                let rows_p = rt * e.rows(0, 3);
+                let mut r6 = DMatrix::zeros(6, s);
+                r6.rows_mut(0, 3).copy_from(&rows_w);
+                r6.rows_mut(3, 3).copy_from(&rows_p);
+                acc -= r6;
+            }
+            acc / poses.len().max(1) as f64
+        }
+    };
+    (world, gripper)
+}
+
+/// The gripper points in the gripper frame at `x`.
+pub(crate) fn gripper_points(model: &Model, x: &DVector<f64>) -> Vec<Vector3<f64>> {
+    (0..model.rig.gripper.len())
+        .map(|k| gripper_point(model, x, k))
+        .collect()
+}
+
+/// One pose's share of the world alignment's normal equations, which
+/// minimise Σ‖Δp + ω×p + v‖² over the gripper points' world positions `p`
+/// (rows `[−[p]×, I]`): `(Σ rowᵀrow, −Σ rowᵀ·Δp)`, the second a linear map
+/// of the subset's error (6 × 6, 6 × s). Sum them over the poses and
+/// [`solve6`] gives the world twist.
+pub(crate) fn world_terms(
+    model: &Model,
+    x: &DVector<f64>,
+    subset: &[usize],
+    g: &[Vector3<f64>],
+    q: &Pose,
+) -> (Matrix6<f64>, DMatrix<f64>) {
+    let f = tool_frame(model, x, q);
+    let pj = pose_jacobian(model, x, q);
+    world_terms_at(model, subset, g, &f, &pj)
+}
+
+fn world_terms_at(
+    model: &Model,
+    subset: &[usize],
+    g: &[Vector3<f64>],
+    f: &crate::model::frame::Frame,
+    pj: &DMatrix<f64>,
+) -> (Matrix6<f64>, DMatrix<f64>) {
+    let mut ptp = Matrix6::zeros();
+    let mut pta = DMatrix::zeros(6, subset.len());
+    for (k, gk) in g.iter().enumerate() {
+        let p = f.point(gk);
+        let mut row = nalgebra::Matrix3x6::zeros();
+        row.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&p)));
+        row.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&Matrix3::identity());
+        ptp += row.transpose() * row;
+        let a = point_rows(model, subset, pj, &f.r, gk, k);
+        pta -= DMatrix::from_column_slice(6, 3, (row.transpose()).as_slice()) * a;
+    }
+    (ptp, pta)
+}
+
+/// The gripper alignment when the gripper points fix a frame (three or
+/// more, not collinear): `ω×g_k + v = δg_k` in the least-squares sense, a
+/// linear map of the subset's error independent of the poses (6 × s).
+/// `None` when the evaluation fits the gripper frame over the poses instead.
+pub(crate) fn gripper_from_points(
+    model: &Model,
+    subset: &[usize],
+    g: &[Vector3<f64>],
+) -> Option<DMatrix<f64>> {
+    if g.len() < 3 || !non_collinear(g) {
+        return None;
+    }
+    let s = subset.len();
     let mut qtq = Matrix6::zeros();
     let mut qtd = DMatrix::zeros(6, s);
     for (k, gk) in g.iter().enumerate() {
@@ -414,24 +497,7 @@ fn alignment_maps(
         }
         qtd += DMatrix::from_column_slice(6, 3, row.transpose().as_slice()) * dg;
     }
-    let gripper = if ng >= 3 && non_collinear(&g) {
-        solve6(&qtq, &qtd)
-    } else {
-        // The pose fit: X = mean of −Rᵀ(Δω) and −Rᵀ(Δp) of W·M_est.
-        let mut acc = DMatrix::zeros(6, s);
-        for (f, pj) in &frames {
-            let e = tool_rows(subset, pj, &f.p, &world);
-            let rt = f.r.transpose();
-            let rows_w = rt * e.rows(3, 3);
-            let rows_p = rt * e.rows(0, 3);
-            let mut r6 = DMatrix::zeros(6, s);
-            r6.rows_mut(0, 3).copy_from(&rows_w);
-            r6.rows_mut(3, 3).copy_from(&rows_p);
-            acc -= r6;
-        }
-        acc / poses.len().max(1) as f64
-    };
-    (world, gripper)
+    Some(solve6(&qtq, &qtd))
 }
 
 /// Whether the points span a plane (the evaluation's Kabsch test: the
@@ -446,7 +512,7 @@ fn non_collinear(g: &[Vector3<f64>]) -> bool {
 }
 
 /// `a⁻¹·b` for a 6 × 6 normal matrix (zero where it is singular).
-fn solve6(a: &Matrix6<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn solve6(a: &Matrix6<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     let inv = a.pseudo_inverse(1e-12).unwrap_or(Matrix6::zeros());
     let inv = DMatrix::from_column_slice(6, 6, inv.as_slice());
     inv * b
@@ -460,20 +526,51 @@ fn tool_rows(
     p: &Vector3<f64>,
     world: &DMatrix<f64>,
 ) -> DMatrix<f64> {
-    let s = subset.len();
-    let mut e = DMatrix::zeros(6, s);
+    chain_rows(subset, pose_jac) + world_rows(p) * world
+}
+
+/// The chain's share of the tool error (6 × s: the robot parameters' columns).
+fn chain_rows(subset: &[usize], pose_jac: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut e = DMatrix::zeros(6, subset.len());
     for (c, &i) in subset.iter().enumerate() {
         if i < ROBOT_PARAMS {
             e.column_mut(c).copy_from(&pose_jac.column(i));
         }
     }
-    // World twist: a point moves by ω×p + v, a frame turns by ω.
-    let wp = -skew(p) * world.rows(0, 3) + world.rows(3, 3);
-    let mut rows_p = e.rows_mut(0, 3);
-    rows_p += wp;
-    let mut rows_w = e.rows_mut(3, 3);
-    rows_w += world.rows(0, 3);
     e
+}
+
+/// How the world twist (ω; v) moves a tool at `p`: the point by ω×p + v,
+/// the frame's orientation by ω (rows: position, rotation).
+fn world_rows(p: &Vector3<f64>) -> DMatrix<f64> {
+    let mut b = DMatrix::zeros(6, 6);
+    b.view_mut((0, 0), (3, 3)).copy_from(&(-skew(p)));
+    b.view_mut((0, 3), (3, 3)).copy_from(&Matrix3::identity());
+    b.view_mut((3, 0), (3, 3)).copy_from(&Matrix3::identity());
+    b
+}
+
+/// The aligned tool error at `q` as `A + B·world` for the gripper
+/// alignment `gripper` (6 × s) and any world twist map `world` (6 × s):
+/// returns `(A, B)`, 6 × s and 6 × 6, rows position then rotation.
+pub(crate) fn aligned_rows(
+    model: &Model,
+    x: &DVector<f64>,
+    subset: &[usize],
+    gripper: &DMatrix<f64>,
+    q: &Pose,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let f = tool_frame(model, x, q);
+    let pj = pose_jacobian(model, x, q);
+    let mut a = chain_rows(subset, &pj);
+    // The gripper twist X: position R·v, rotation R·ω.
+    let rv = f.r * gripper.rows(3, 3);
+    let rw = f.r * gripper.rows(0, 3);
+    let mut rows_p = a.rows_mut(0, 3);
+    rows_p += rv;
+    let mut rows_w = a.rows_mut(3, 3);
+    rows_w += rw;
+    (a, world_rows(&f.p))
 }
 
 impl Prediction {
@@ -481,17 +578,8 @@ impl Prediction {
     /// (6 × s): rows 0..3 position, 3..6 rotation, world frame.
     pub fn error_map(&self, model: &Model, q: &Pose) -> DMatrix<f64> {
         let x = model.nominal_params();
-        let f = tool_frame(model, &x, q);
-        let pj = pose_jacobian(model, &x, q);
-        let mut e = tool_rows(&self.subset, &pj, &f.p, &self.world);
-        // The gripper twist X: position R·v, rotation R·ω.
-        let rv = f.r * self.gripper.rows(3, 3);
-        let rw = f.r * self.gripper.rows(0, 3);
-        let mut rows_p = e.rows_mut(0, 3);
-        rows_p += rv;
-        let mut rows_w = e.rows_mut(3, 3);
-        rows_w += rw;
-        e
+        let (a, b) = aligned_rows(model, &x, &self.subset, &self.gripper, q);
+        a + b * &self.world
     }
 
     /// Predicted errors at joint vector `q`.

@@ -276,8 +276,18 @@ pub struct GridPrediction {
     pub random_e_spos: Vec<f64>,
 }
 
+/// `plan-poses`' `count` control poses: drawn uniformly in the rig's
+/// workspace with the scenario's seed.
+pub fn control_poses(loaded: &Loaded, model: &crate::model::Model, count: usize) -> Vec<Pose> {
+    crate::model::poses::uniform(
+        &model.rig.workspace,
+        count,
+        Seeds::from_master(loaded.scenario.seed).poses,
+    )
+}
+
 /// Predicts `grid` and each of `random` with `control` control poses drawn
-/// in the rig's workspace (the scenario's seed), on the scenario's noise.
+/// in the rig's workspace ([`control_poses`]), on the scenario's noise.
 pub fn predict_grids(
     loaded: &Loaded,
     model: &crate::model::Model,
@@ -292,11 +302,7 @@ pub fn predict_grids(
         rtol: s.identification.rtol,
         ..Settings::default()
     };
-    let ctl = crate::model::poses::uniform(
-        &model.rig.workspace,
-        control,
-        Seeds::from_master(s.seed).poses,
-    );
+    let ctl = control_poses(loaded, model, control);
     let one = |cal: &[Pose]| -> Result<SplitPrediction> {
         // The bench visits the grid, then the control poses: the lost
         // motion's sign follows that order, as in `wirecal predict`.

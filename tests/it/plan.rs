@@ -159,3 +159,73 @@ fn scenarios_visit_a_grid_file_then_control_poses() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
+    use wirecal::design::predict::{self, NoiseBudget};
+    let model = model("isotropic", None);
+    let physics = PhysicsConfig::default();
+    let control = poses::uniform(&model.rig.workspace, 12, 5);
+    let mut opts = plan::GridOptions {
+        n: 20,
+        candidates: 400,
+        objective: Objective::Predicted,
+        full_range: false,
+        seed: 3,
+        random_grids: 6,
+        priority: Default::default(),
+        rtol: wirecal::identify::identifiability::RTOL,
+    };
+    let p = plan::plan_with_control(&model, &physics, &opts, &control).unwrap();
+    let r = &p.report;
+    assert_eq!(p.grid.len(), 20);
+    // The independent computation: `predict` on the final grid, with the
+    // subset it chooses itself on the grid's poses (the same count; which
+    // ground coordinates hold the gauge may differ, and the aligned error
+    // does not depend on it).
+    let budget = NoiseBudget::from_bench(&model.rig.hardware, &physics, 0.0);
+    let settings = wirecal::identify::Settings {
+        priority: opts.priority.clone(),
+        rtol: opts.rtol,
+        ..Default::default()
+    };
+    let e_spos = |grid: &[wirecal::model::poses::Pose]| {
+        let pred = predict::predict(&model, grid, &control, &budget, &settings).unwrap();
+        assert_eq!(pred.subset.len(), r.subset.len());
+        pred.control.unwrap().e_spos
+    };
+    let e = e_spos(&p.grid);
+    let rel = (r.optimised.objective.powi(2) - e * e).abs() / (e * e);
+    println!("objective² against predict's E_Spos²: relative {rel:e}");
+    assert!(rel < 1e-9, "{} vs {e}: {rel:e}", r.optimised.objective);
+    // Lower than every random grid's and than the D-optimal grid's prediction.
+    assert!(
+        r.optimised.objective < r.random.indices["objective"].min,
+        "{} vs {:?}",
+        r.optimised.objective,
+        r.random.indices["objective"]
+    );
+    opts.objective = Objective::D;
+    let d = plan::plan(&model, &physics, &opts).unwrap();
+    let e_d = e_spos(&d.grid);
+    println!("predicted E_Spos: objective predicted {e:e} m, D-optimal {e_d:e} m");
+    assert!(e < e_d, "{e} vs D-optimal {e_d}");
+    // Refused where it cannot predict: no noise, no control poses, a
+    // gripper frame fitted over the poses; and `plan` has no control poses.
+    opts.objective = Objective::Predicted;
+    let err = |m: &wirecal::model::Model, ph: &PhysicsConfig, c: &[wirecal::model::poses::Pose]| {
+        plan::plan_with_control(m, ph, &opts, c)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    assert!(err(&model, &PhysicsConfig::ideal(), &control).contains("no noise"));
+    assert!(err(&model, &physics, &[]).contains("--control"));
+    let two = crate::fixtures::model("portal", Some(2));
+    assert!(err(&two, &physics, &control).contains("gripper point"));
+    let (ok, out, _) = crate::fixtures::wirecal(&["plan-poses", "--help"]);
+    assert!(
+        ok && out.contains("predicted: The predicted E_Spos"),
+        "{out}"
+    );
+}

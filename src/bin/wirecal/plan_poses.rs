@@ -24,7 +24,7 @@ pub struct PlanPoses {
     /// Candidates drawn (1 to 200000; more than the grid's poses).
     #[arg(long, default_value_t = 5000, value_parser = crate::bounds::candidates)]
     candidates: usize,
-    /// The index to maximise.
+    /// The index to optimise.
     #[arg(long, value_enum, default_value_t = Objective::O1)]
     objective: Objective,
     /// Draw candidates in the robot's full joint ranges instead of the rig's workspace.
@@ -82,7 +82,8 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         priority: s.identification.priority.clone(),
         rtol: s.identification.rtol,
     };
-    let planned = plan::plan(&model, &s.physics, &opts)?;
+    let control = wirecal::study::prediction::control_poses(&loaded, &model, a.control);
+    let planned = plan::plan_with_control(&model, &s.physics, &opts, &control)?;
     let r = &planned.report;
     eprintln!(
         "wirecal: {} of {} candidates feasible ({:.2} s); {} of them chosen by {} ({:.2} s, {} exchanges)",

@@ -16,7 +16,7 @@
 //!   list and takes the best of it.
 
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DMatrixViewMut};
+use nalgebra::{DMatrix, DMatrixViewMut, DVector};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -37,6 +37,8 @@ pub enum Objective {
     O5,
     /// D-optimality: ln det(JᵀJ).
     D,
+    /// The predicted E_Spos on the control poses after calibration, minimised (first order, noise only, before the robot's floor).
+    Predicted,
 }
 
 impl Objective {
@@ -48,6 +50,7 @@ impl Objective {
             Objective::O4 => "o4",
             Objective::O5 => "o5",
             Objective::D => "d",
+            Objective::Predicted => "predicted",
         }
     }
 
@@ -56,7 +59,9 @@ impl Objective {
     }
 
     /// The index of a design with information `m` over `poses` poses
-    /// (−∞ for ln det, 0 for the others, when `m` is singular).
+    /// (−∞ for ln det, 0 for the others, when `m` is singular). Not for
+    /// [`Objective::Predicted`], which needs the noise and the control poses
+    /// ([`super::predicted::Context::value`]).
     pub(crate) fn value(self, m: &DMatrix<f64>, poses: usize) -> f64 {
         let lambda = m.clone().symmetric_eigenvalues();
         self.of_eigenvalues(lambda.as_slice(), poses)
@@ -83,6 +88,9 @@ impl Objective {
             Objective::O3 => min.sqrt(),
             Objective::O4 => min / max.sqrt(),
             Objective::O5 => 1.0 / lambda.iter().map(|x| 1.0 / x.sqrt()).sum::<f64>(),
+            Objective::Predicted => {
+                unreachable!("the predicted objective is not an eigenvalue index")
+            }
         }
     }
 
@@ -112,6 +120,9 @@ impl Objective {
                     *gi = 1.0 / x.max(f64::MIN_POSITIVE);
                 }
             }
+            Objective::Predicted => {
+                unreachable!("the predicted objective is not an eigenvalue index")
+            }
         }
         g
     }
@@ -123,7 +134,7 @@ fn add_outer(m: &mut DMatrix<f64>, b: &nalgebra::DMatrixView<'_, f64>, sign: f64
 }
 
 /// Index of the largest value; the first of equals (NaN never wins).
-fn argmax(values: impl Iterator<Item = f64>) -> usize {
+pub(crate) fn argmax(values: impl Iterator<Item = f64>) -> usize {
     let mut best = (0, f64::NEG_INFINITY);
     for (i, v) in values.enumerate() {
         if v > best.1 {
@@ -138,6 +149,8 @@ fn argmax(values: impl Iterator<Item = f64>) -> usize {
 pub struct Candidates {
     at: DMatrix<f64>,
     k: usize,
+    /// Each row's scaling: row `i` of `at` is parameter `i`'s Jacobian column times `scale[i]`.
+    pub(crate) scale: DVector<f64>,
 }
 
 impl Candidates {
@@ -149,7 +162,13 @@ impl Candidates {
                 at.ncols()
             )));
         }
-        Ok(Candidates { at, k })
+        let scale = DVector::from_element(at.nrows(), 1.0);
+        Ok(Candidates { at, k, scale })
+    }
+
+    /// Sensors (rows) per candidate.
+    pub(crate) fn k(&self) -> usize {
+        self.k
     }
 
     /// Number of candidates.
@@ -168,7 +187,7 @@ impl Candidates {
     }
 
     /// `A_cᵀ`, `p × k`.
-    fn block(&self, c: usize) -> nalgebra::DMatrixView<'_, f64> {
+    pub(crate) fn block(&self, c: usize) -> nalgebra::DMatrixView<'_, f64> {
         self.at.columns(c * self.k, self.k)
     }
 
@@ -426,7 +445,7 @@ pub(crate) fn greedy_det(cand: &Candidates, n: usize, epsilon: f64) -> Result<Ve
     Ok(design)
 }
 
-/// Candidates evaluated exactly per step on the eigenvalue path.
+/// Candidates evaluated exactly per step on the eigenvalue and the predicted paths.
 pub(crate) const SHORT_LIST: usize = 8;
 
 /// `trace(A_c W A_cᵀ)` of every candidate: the first-order change of the
@@ -472,7 +491,12 @@ fn best_exact(
 }
 
 /// The `len` entries of `from` with the largest `score` (ties: the earlier).
-fn top(from: impl Iterator<Item = usize>, score: &[f64], len: usize, largest: bool) -> Vec<usize> {
+pub(crate) fn top(
+    from: impl Iterator<Item = usize>,
+    score: &[f64],
+    len: usize,
+    largest: bool,
+) -> Vec<usize> {
     let mut v: Vec<usize> = from.collect();
     v.sort_by(|&a, &b| {
         let o = score[b].total_cmp(&score[a]);

@@ -16,11 +16,13 @@
 pub mod exchange;
 pub mod feasible;
 pub mod grid;
+pub mod predicted;
 
 pub use exchange::Objective;
 pub use feasible::NominalRig;
 
 use crate::bench::{Infeasible, PhysicsConfig};
+use crate::design::predict::NoiseBudget;
 use crate::error::{Error, Result};
 use crate::identify::Priority;
 use crate::identify::identifiability;
@@ -140,13 +142,17 @@ pub(crate) fn rows(
         at.columns_mut(c * k, k).copy_from(b);
     }
     let factor = (n as f64 / poses.len() as f64).sqrt();
-    for mut row in at.row_iter_mut() {
+    let mut scale = DVector::from_element(p, 1.0);
+    for (i, mut row) in at.row_iter_mut().enumerate() {
         let norm = row.norm() * factor;
         if norm > 0.0 {
             row /= norm;
+            scale[i] = 1.0 / norm;
         }
     }
-    Candidates::new(at, k)
+    let mut cand = Candidates::new(at, k)?;
+    cand.scale = scale;
+    Ok(cand)
 }
 
 /// A grid's indices, computed as the identifier computes them.
@@ -169,7 +175,8 @@ pub struct Indices {
     pub ln_det: f64,
     /// Numerical rank of the grid's full Jacobian.
     pub rank: usize,
-    /// The planner's objective for the grid (planner scaling).
+    /// The planner's objective for the grid (planner scaling; for
+    /// `predicted`, the predicted control-set E_Spos in m, noise only).
     pub objective: f64,
 }
 
@@ -294,12 +301,33 @@ pub fn prepare(
     Ok((cand, analysis))
 }
 
-/// The indices of `grid`, the identifier's way, and the planner's objective for `design`.
+/// The planner's objective for `design`: the index, or for
+/// [`Objective::Predicted`] the predicted control-set E_Spos (m).
+fn objective_value(
+    cand: &Candidates,
+    ctx: Option<&predicted::Context>,
+    design: &[usize],
+    objective: Objective,
+) -> Result<f64> {
+    match (objective, ctx) {
+        (Objective::Predicted, Some(ctx)) => ctx.value(cand, design).map(f64::sqrt).ok_or_else(|| {
+            Error::unidentifiable(format!(
+                "plan-poses: a grid of {} poses cannot identify the subset (singular information)",
+                design.len()
+            ))
+        }),
+        (Objective::Predicted, None) => Err(Error::input(
+            "plan-poses: the predicted objective needs its control poses",
+        )),
+        (o, _) => Ok(o.value(&cand.information(design), design.len())),
+    }
+}
+
+/// The indices of `grid`, the identifier's way, with the planner's `objective` value.
 pub(crate) fn indices(
     model: &Model,
     grid: &[Pose],
-    cand: &Candidates,
-    design: &[usize],
+    objective: f64,
     opts: &GridOptions,
 ) -> Result<Indices> {
     let a = identifiability::analyse(
@@ -320,14 +348,25 @@ pub(crate) fn indices(
         condition: o.condition,
         ln_det: 2.0 * l * (o.o1 * (grid.len() as f64).sqrt()).ln(),
         rank: a.rank,
-        objective: opts
-            .objective
-            .value(&cand.information(design), design.len()),
+        objective,
     })
 }
 
-/// Plans a grid for `model` with the bench settings `physics`.
+/// Plans a grid for `model` with the bench settings `physics`, for every
+/// objective but [`Objective::Predicted`] (see [`plan_with_control`]).
 pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &GridOptions) -> Result<Planned> {
+    plan_with_control(model, physics, opts, &[])
+}
+
+/// As [`plan`]; [`Objective::Predicted`] predicts the error on `control`
+/// with the bench's noise (`physics`, no compensation residual), as
+/// `plan-poses` reports its prediction.
+pub fn plan_with_control(
+    model: &Model,
+    physics: &PhysicsConfig,
+    opts: &GridOptions,
+    control: &[Pose],
+) -> Result<Planned> {
     if opts.n == 0 || opts.random_grids == 0 {
         return Err(Error::input(
             "plan-poses: expected at least one pose and one random grid",
@@ -362,9 +401,32 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &GridOptions) -> Resul
         )));
     }
     let start = exchange::random(cand.len(), opts.n, derived(opts.seed, 2));
-    let (design, stats) = exchange::optimise(&cand, opts.objective, start)?;
+    let ctx = match opts.objective {
+        Objective::Predicted => {
+            let budget = NoiseBudget::from_bench(&model.rig.hardware, physics, 0.0);
+            Some(predicted::Context::new(
+                model,
+                &s.feasible,
+                &cand,
+                &analysis.selected,
+                &budget,
+                control,
+            )?)
+        }
+        _ => None,
+    };
+    let (design, stats) = match &ctx {
+        Some(ctx) => predicted::optimise(&cand, ctx, start)?,
+        None => exchange::optimise(&cand, opts.objective, start)?,
+    };
     let exchange_time = t1.elapsed();
-    let greedy = exchange::greedy(&cand, opts.objective, opts.n, exchange::GREEDY_EPSILON)?;
+    // The predicted objective's greedy baseline is D's (see docs/planning.md).
+    let greedy_by = match opts.objective {
+        Objective::Predicted => Objective::D,
+        o => o,
+    };
+    let greedy = exchange::greedy(&cand, greedy_by, opts.n, exchange::GREEDY_EPSILON)?;
+    let score = |d: &[usize]| objective_value(&cand, ctx.as_ref(), d, opts.objective);
     let pick = |d: &[usize]| -> Vec<Pose> { d.iter().map(|&i| s.feasible[i]).collect() };
     let grid = pick(&design);
     let randoms: Vec<Vec<usize>> = (0..opts.random_grids)
@@ -372,7 +434,7 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &GridOptions) -> Resul
         .collect();
     let random_idx: Vec<Indices> = randoms
         .par_iter()
-        .map(|d| indices(model, &pick(d), &cand, d, opts))
+        .map(|d| indices(model, &pick(d), score(d)?, opts))
         .collect::<Result<_>>()?;
     let by_name: BTreeMap<&'static str, Spread> = INDEX_FIELDS
         .iter()
@@ -403,8 +465,8 @@ pub fn plan(model: &Model, physics: &PhysicsConfig, opts: &GridOptions) -> Resul
             .iter()
             .map(|s| s.to_string())
             .collect(),
-        optimised: indices(model, &grid, &cand, &design, opts)?,
-        greedy: indices(model, &pick(&greedy), &cand, &greedy, opts)?,
+        optimised: indices(model, &grid, score(&design)?, opts)?,
+        greedy: indices(model, &pick(&greedy), score(&greedy)?, opts)?,
         random: RandomGrids {
             grids: opts.random_grids,
             indices: by_name,
@@ -490,14 +552,14 @@ impl PlanReport {
                 ),
             );
         }
+        let what = match self.objective {
+            Objective::Predicted => "predicted control-set E_Spos in m (first order, noise only, before the floor; lower is better; the greedy baseline is D's)".to_string(),
+            o => format!("{} with one scaling for every grid", o.name()),
+        };
         let _ = writeln!(
             s,
-            "{t}\nO1..O5, condition and ln det are the identifier's (each grid's own column scaling); `objective` is the planner's {} with one scaling for every grid. Random: {} feasible grids of {} poses. Exchange: {} exchanges in {} excursions.",
-            self.objective.name(),
-            self.random.grids,
-            self.n,
-            self.stats.exchanges,
-            self.stats.excursions
+            "{t}\nO1..O5, condition and ln det are the identifier's (each grid's own column scaling); `objective` is the planner's {}. Random: {} feasible grids of {} poses. Exchange: {} exchanges in {} excursions.",
+            what, self.random.grids, self.n, self.stats.exchanges, self.stats.excursions
         );
         s
     }
