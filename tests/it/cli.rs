@@ -18,7 +18,15 @@ fn identifiability_json_is_machine_readable() {
         assert_eq!(v["names"].as_array().unwrap().len(), params);
         assert_eq!(v["selected"].as_array().unwrap().len(), rank);
         assert_eq!(v["null_space"].as_array().unwrap().len(), params - rank);
-        assert!(v["observability"]["o1"].as_f64().unwrap() > 0.0);
+        // O1 on the default poses, measured: rank 25 (1 sensor) 0.013705,
+        // 51 (isotropic) 0.017944, 60 (portal 6) 0.021819; within 5 %.
+        let o1 = v["observability"]["o1"].as_f64().unwrap();
+        let measured = match rank {
+            25 => 0.013705,
+            51 => 0.017944,
+            _ => 0.021819,
+        };
+        assert!((o1 / measured - 1.0).abs() < 0.05, "rank {rank}: O1 {o1}");
     }
 }
 

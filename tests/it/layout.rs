@@ -156,12 +156,15 @@ fn generated_assets_read_back_identically() {
         let text = asset::to_toml(&rig, "a header\nof two lines").unwrap();
         rigs.push((rig, text));
     }
+    let mut shapes = Vec::new();
     for (rig, text) in rigs {
         let back = asset::parse(std::path::Path::new("back.toml"), &text).unwrap();
         fixtures::assert_same_rig(&back, &rig);
         assert!(text.starts_with("# "), "no comment header:\n{text}");
-        assert!(!back.structure.is_empty());
+        shapes.push(back.structure.len());
     }
+    // The support structures' shapes: synthesised and shipped isotropic 4, portals 3.
+    assert_eq!(shapes, [4, 3, 4, 3]);
 }
 
 #[test]
@@ -307,16 +310,45 @@ fn design_compare_writes_observability_and_calibration_figures() {
     let (iso, portal) = (&report.layouts[0], &report.layouts[1]);
     assert!(iso.home_isotropy.residual < 1e-13);
     assert_eq!(portal.sensors, 4);
-    // The rank is the identifiability analysis's on the same poses.
+    // The rank against an independent computation on the same poses: the
+    // SVD of a central-difference Jacobian of the readings (unit columns),
+    // and the documented count, parameters − 12 (docs/identifiability.md).
     let model = model(dir.join("rigs/portal-gen.toml").to_str().unwrap(), None);
     let seed = wirecal::seeds::Seeds::from_master(options.seed).poses;
     let set = wirecal::model::poses::uniform(&model.rig.workspace, options.poses, seed);
-    let a = fixtures::analyse(
-        &model,
-        &set,
-        wirecal::identify::identifiability::DEFAULT_PRIORITY,
+    let x = model.nominal_params();
+    let readings = |x: &nalgebra::DVector<f64>| -> Vec<f64> {
+        set.iter()
+            .flat_map(|q| kinematics::readings(&model, x, q))
+            .collect()
+    };
+    let h = 1e-6;
+    let mut jac = DMatrix::zeros(set.len() * model.n_sensors(), x.len());
+    for c in 0..x.len() {
+        let (mut up, mut down) = (x.clone(), x.clone());
+        up[c] += h;
+        down[c] -= h;
+        let (ru, rd) = (readings(&up), readings(&down));
+        let mut col = jac.column_mut(c);
+        for (i, (u, d)) in ru.iter().zip(&rd).enumerate() {
+            col[i] = (u - d) / (2.0 * h);
+        }
+        let n = col.norm();
+        col /= n;
+    }
+    let mut sv: Vec<f64> = jac.singular_values().iter().copied().collect();
+    sv.sort_by(|a, b| b.total_cmp(a));
+    let rank = sv.iter().filter(|s| **s > 1e-6 * sv[0]).count();
+    // Measured: the last identifiable σ/σ1 5.5e-4, the first null one 2.0e-10.
+    println!(
+        "rank {rank} of {}: σ_r/σ1 {:e}, σ_r+1/σ1 {:e}",
+        x.len(),
+        sv[rank - 1] / sv[0],
+        sv[rank] / sv[0]
     );
-    assert_eq!(portal.observability.rank, a.rank);
+    assert!(sv[rank - 1] > 1e5 * sv[rank], "no clear gap: {sv:?}");
+    assert_eq!(rank, x.len() - 12);
+    assert_eq!(portal.observability.rank, rank);
     // Noise-free bench: calibration brings E_T on the calibration set to rounding.
     for l in &report.layouts {
         let c = &l.calibration;

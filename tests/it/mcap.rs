@@ -571,7 +571,13 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
         "E_T {}",
         sp.runs[0].calibration.rms
     );
-    assert!(sp.before_calibration.rms > 10.0 * sp.runs[0].calibration.rms);
+    // Measured 1239×: at least half of it.
+    assert!(
+        sp.before_calibration.rms > 600.0 * sp.runs[0].calibration.rms,
+        "{} vs {}",
+        sp.before_calibration.rms,
+        sp.runs[0].calibration.rms
+    );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap();
     assert_eq!(json["windows"].as_array().unwrap().len(), 40);

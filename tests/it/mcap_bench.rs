@@ -189,7 +189,10 @@ fn the_in_memory_log_equals_the_mcap_file_read_back() {
         .into_inner();
     let file = log::read_log(&bytes, Path::new("run.mcap")).unwrap();
     let memory = pipeline::in_memory_log(&meta, &sim, &samples).unwrap();
-    assert!(!file.samples.is_empty() && file.markers.len() == 2 * sim.visits.len());
+    // Every sample the bench sent reaches the file (114 for this scenario).
+    assert_eq!(file.samples.len(), samples.len());
+    assert_eq!(samples.len(), 114);
+    assert_eq!(file.markers.len(), 2 * sim.visits.len());
     assert_eq!(file.samples, memory.samples);
     assert_eq!(file.markers, memory.markers);
     assert_eq!(file.truth, memory.truth);

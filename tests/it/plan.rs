@@ -26,6 +26,248 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
     v
 }
 
+/// An independent judge of a settled bench pose, written here from the
+/// documented rules (docs/planning.md, the bench's feasibility) with its own
+/// geometry: closed-form point-in-shape and segment–segment distances, wires
+/// sampled every 0.25 mm against the shapes. It shares no code with
+/// `bench::feasibility::check`.
+mod judge {
+    use nalgebra::Vector3;
+    use wirecal::bench::Wire;
+    use wirecal::bench::scene::Owner;
+    use wirecal::model::Model;
+    use wirecal::model::assets::Shape;
+    use wirecal::model::frame::Frame;
+
+    /// Sample spacing along a wire or a capsule's axis, m.
+    const STEP: f64 = 2.5e-4;
+    /// How far past its attachment's surface a wire may start touching it, m.
+    const ATTACH: f64 = 1e-4;
+    /// Two wires sharing an end are compared this far from it, m.
+    const SHARED: f64 = 0.02;
+
+    /// A shape in the world: a swept sphere (segment and radius) or an axis-aligned box.
+    #[derive(Clone, Copy)]
+    enum Solid {
+        Swept(Vector3<f64>, Vector3<f64>, f64),
+        Boxed(Frame, Vector3<f64>, Vector3<f64>),
+    }
+
+    fn v(a: &[f64; 3]) -> Vector3<f64> {
+        Vector3::new(a[0], a[1], a[2])
+    }
+
+    fn place(f: &Frame, s: &Shape) -> Solid {
+        match s {
+            Shape::Capsule { a, b, radius } => {
+                Solid::Swept(f.point(&v(a)), f.point(&v(b)), *radius)
+            }
+            Shape::Sphere { center, radius } => {
+                let c = f.point(&v(center));
+                Solid::Swept(c, c, *radius)
+            }
+            Shape::Cuboid {
+                center,
+                half_extents,
+            } => Solid::Boxed(*f, v(center), v(half_extents)),
+            other => panic!("the judge knows capsules, spheres and boxes, not {other:?}"),
+        }
+    }
+
+    /// Closest distance between segments `p0p1` and `q0q1` (Ericson, 5.1.9).
+    pub fn segments(
+        p0: &Vector3<f64>,
+        p1: &Vector3<f64>,
+        q0: &Vector3<f64>,
+        q1: &Vector3<f64>,
+    ) -> f64 {
+        let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+        let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
+        let (s, t) = if a <= 1e-300 && e <= 1e-300 {
+            (0.0, 0.0)
+        } else if a <= 1e-300 {
+            (0.0, (f / e).clamp(0.0, 1.0))
+        } else {
+            let c = d1.dot(&r);
+            if e <= 1e-300 {
+                ((-c / a).clamp(0.0, 1.0), 0.0)
+            } else {
+                let b = d1.dot(&d2);
+                let den = a * e - b * b;
+                let mut s = if den > 0.0 {
+                    ((b * f - c * e) / den).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let mut t = (b * s + f) / e;
+                if t < 0.0 {
+                    t = 0.0;
+                    s = (-c / a).clamp(0.0, 1.0);
+                } else if t > 1.0 {
+                    t = 1.0;
+                    s = ((b - c) / a).clamp(0.0, 1.0);
+                }
+                (s, t)
+            }
+        };
+        ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+    }
+
+    /// Distance from `p` to the segment `a b`.
+    fn to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+        segments(p, p, a, b)
+    }
+
+    /// Distance from `p` to a box (0 inside).
+    fn to_box(f: &Frame, c: &Vector3<f64>, h: &Vector3<f64>, p: &Vector3<f64>) -> f64 {
+        let local = f.r.transpose() * (p - f.p) - c;
+        Vector3::from_fn(|i, _| (local[i].abs() - h[i]).max(0.0)).norm()
+    }
+
+    fn inside(s: &Solid, p: &Vector3<f64>) -> bool {
+        match s {
+            Solid::Swept(a, b, r) => to_segment(p, a, b) < *r,
+            Solid::Boxed(f, c, h) => to_box(f, c, h, p) == 0.0,
+        }
+    }
+
+    /// Points every `STEP` from `from` to `to`, both ends included.
+    fn samples(from: &Vector3<f64>, to: &Vector3<f64>) -> Vec<Vector3<f64>> {
+        let n = ((to - from).norm() / STEP).ceil().max(1.0) as usize;
+        (0..=n)
+            .map(|i| from + (to - from) * (i as f64 / n as f64))
+            .collect()
+    }
+
+    /// Whether the wire from `attached` to `free` enters `s`; with `trim`,
+    /// the run inside `s` from the attachment (plus `ATTACH`) is its own.
+    fn wire_enters(s: &Solid, attached: &Vector3<f64>, free: &Vector3<f64>, trim: bool) -> bool {
+        let pts = samples(attached, free);
+        let mut skip = 0;
+        if trim {
+            while skip < pts.len() && inside(s, &pts[skip]) {
+                skip += 1;
+            }
+            skip += (ATTACH / STEP).ceil() as usize;
+        }
+        pts.iter().skip(skip).any(|p| inside(s, p))
+    }
+
+    /// Whether two solids intersect.
+    fn meet(a: &Solid, b: &Solid) -> bool {
+        match (a, b) {
+            (Solid::Swept(a0, a1, ra), Solid::Swept(b0, b1, rb)) => {
+                segments(a0, a1, b0, b1) < ra + rb
+            }
+            (Solid::Swept(a0, a1, r), Solid::Boxed(f, c, h))
+            | (Solid::Boxed(f, c, h), Solid::Swept(a0, a1, r)) => {
+                samples(a0, a1).iter().any(|p| to_box(f, c, h, p) < *r)
+            }
+            (Solid::Boxed(fa, ca, ha), Solid::Boxed(fb, cb, hb)) => {
+                // Both are world-aligned here (base and structure): interval overlap.
+                assert!(
+                    fa.r == nalgebra::Matrix3::identity() && fb.r == nalgebra::Matrix3::identity()
+                );
+                let (pa, pb) = (fa.p + ca, fb.p + cb);
+                (0..3).all(|i| (pa[i] - pb[i]).abs() < ha[i] + hb[i])
+            }
+        }
+    }
+
+    /// The reasons, as the planner test's `verdict` spells them, why the
+    /// bench's settled state (links at `q`, `wires`) cannot be measured.
+    pub fn verdict(
+        model: &Model,
+        q: &[f64; 6],
+        wires: &[Wire],
+        limits: &[f64],
+        clearance: f64,
+    ) -> Vec<String> {
+        let x = model.nominal_params();
+        let frames = wirecal::kinematics::link_frames(model, &x, q);
+        let world = Frame {
+            r: nalgebra::Matrix3::identity(),
+            p: Vector3::zeros(),
+        };
+        let mut solids: Vec<(Owner, Solid)> = Vec::new();
+        for s in &model.robot.base_shapes {
+            solids.push((Owner::Base, place(&world, s)));
+        }
+        for (j, joint) in model.robot.joints.iter().enumerate() {
+            for s in &joint.link.shapes {
+                solids.push((Owner::Link(j), place(&frames[j], s)));
+            }
+        }
+        for (k, s) in model.rig.structure.iter().enumerate() {
+            solids.push((Owner::Structure(k), place(&world, s)));
+        }
+        let sensors = &model.rig.sensors;
+        let mut out = Vec::new();
+        for ((s, w), limit) in sensors.iter().zip(wires).zip(limits) {
+            if w.length < s.range.0 || w.length > s.range.1 {
+                out.push(format!("wire range {}", s.name));
+            }
+            if w.angle > *limit {
+                out.push(format!("angle {}", s.name));
+            }
+        }
+        for (s, w) in sensors.iter().zip(wires) {
+            for (owner, solid) in &solids {
+                let hit = match owner {
+                    Owner::Link(5) => wire_enters(solid, &w.end, &w.exit, true),
+                    Owner::Structure(_) => wire_enters(solid, &w.exit, &w.end, true),
+                    _ => wire_enters(solid, &w.exit, &w.end, false),
+                };
+                if hit {
+                    out.push(format!("contact {} {owner}", s.name));
+                }
+            }
+        }
+        for i in 0..wires.len() {
+            for k in i + 1..wires.len() {
+                let (a, b) = (&sensors[i], &sensors[k]);
+                let (ground, grip) = (a.ground == b.ground, a.gripper == b.gripper);
+                let cut = |w: &Wire| {
+                    let d = w.end - w.exit;
+                    let u = d / d.norm();
+                    let t = SHARED.min(0.5 * d.norm());
+                    (
+                        if ground { w.exit + u * t } else { w.exit },
+                        if grip { w.end - u * t } else { w.end },
+                    )
+                };
+                let ((a0, a1), (b0, b1)) = (cut(&wires[i]), cut(&wires[k]));
+                let limit = if ground || grip {
+                    clearance.min(SHARED)
+                } else {
+                    clearance
+                };
+                if segments(&a0, &a1, &b0, &b1) < limit {
+                    out.push(format!("close {} {}", a.name, b.name));
+                }
+            }
+        }
+        for (n, (oa, sa)) in solids.iter().enumerate() {
+            for (ob, sb) in &solids[n + 1..] {
+                let checked = match (oa, ob) {
+                    (Owner::Link(x), Owner::Link(y)) => x.abs_diff(*y) >= 2,
+                    (Owner::Base, Owner::Link(y)) | (Owner::Link(y), Owner::Base) => *y >= 1,
+                    (Owner::Structure(_), Owner::Structure(_)) | (Owner::Base, Owner::Base) => {
+                        false
+                    }
+                    _ => true,
+                };
+                if checked && meet(sa, sb) {
+                    out.push(format!("collision {oa} {ob}"));
+                }
+            }
+        }
+        out.sort();
+        out.dedup();
+        out
+    }
+}
+
 #[test]
 fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
     for rig in ["isotropic", "portal"] {
@@ -44,23 +286,65 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
         let mut set = poses::uniform(&model.robot.ranges(), 60, 11);
         set.extend(poses::uniform(&model.rig.workspace, 30, 12));
         let (mut feasible, mut kinds) = (0, std::collections::BTreeSet::new());
+        let mut judging = std::time::Duration::ZERO;
+        let limits: Vec<f64> = bench.reels().iter().map(|r| r.guide_limit).collect();
+        let ranges = model.robot.ranges();
         for q in &set {
             let v = bench.visit(q).unwrap();
-            let bench_verdict = match &v.outcome {
-                Outcome::Measured(_) => Vec::new(),
-                Outcome::Infeasible(r) => r.clone(),
+            // The bench's settled state, judged independently; a command
+            // outside the ranges is refused before any motion.
+            let out_of_range: Vec<String> = (0..6)
+                .filter(|&j| q[j] < ranges[j].0 || q[j] > ranges[j].1)
+                .map(|j| format!("range {j}"))
+                .collect();
+            let judged = if out_of_range.is_empty() {
+                let t = std::time::Instant::now();
+                let j = judge::verdict(
+                    &model,
+                    &v.truth.q,
+                    &v.truth.wires,
+                    &limits,
+                    physics.wire_clearance,
+                );
+                judging += t.elapsed();
+                j
+            } else {
+                out_of_range
             };
+            assert_eq!(
+                matches!(v.outcome, Outcome::Measured(_)),
+                judged.is_empty(),
+                "{rig}, q = {q:?}: {judged:?}"
+            );
             let mine = planner.check(q);
-            assert_eq!(verdict(&mine), verdict(&bench_verdict), "{rig}, q = {q:?}");
+            assert_eq!(verdict(&mine), judged, "{rig}, q = {q:?}");
             feasible += usize::from(mine.is_empty());
             kinds.extend(mine.iter().map(plan::feasible::kind));
         }
         println!(
-            "{rig}: {feasible} of {} feasible; reasons seen: {kinds:?}",
-            set.len()
+            "{rig}: {feasible} of {} feasible; reasons seen: {kinds:?}; judged in {:.2} s",
+            set.len(),
+            judging.as_secs_f64()
         );
-        assert!(feasible >= 10 && feasible < set.len(), "{rig}: {feasible}");
-        assert!(kinds.len() >= 3, "{rig}: {kinds:?}");
+        // Measured: isotropic 42 of 90 feasible, portal 50; every kind of
+        // reason but the exit angle seen on the isotropic rig, all on the portal.
+        let (expected, angle) = if rig == "isotropic" {
+            (42, false)
+        } else {
+            (50, true)
+        };
+        assert!(feasible.abs_diff(expected) <= 5, "{rig}: {feasible}");
+        let mut want = vec![
+            "collision",
+            "wire range",
+            "wire–link contact",
+            "wire–wire clearance",
+        ];
+        if angle {
+            want.push("exit angle");
+        }
+        want.sort_unstable();
+        assert_eq!(kinds.into_iter().collect::<Vec<_>>(), want, "{rig}");
     }
 }
 
@@ -81,7 +365,8 @@ fn planned_grid_beats_random_and_greedy_grids() {
     let p = plan::plan(&model, &physics, &opts).unwrap();
     let r = &p.report;
     assert_eq!(p.grid.len(), 24);
-    assert!(r.feasible > 24 && r.feasible < 600, "{}", r.feasible);
+    // Measured 571 of 600.
+    assert!((550..=590).contains(&r.feasible), "{}", r.feasible);
     assert!(r.optimised.objective >= r.greedy.objective);
     assert!(r.optimised.objective > r.random.indices["objective"].max);
     // The identifier's own O1 (each grid's scaling) agrees.

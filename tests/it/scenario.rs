@@ -24,7 +24,8 @@ fn the_default_and_every_shipped_scenario_load() {
             n += 1;
         }
     }
-    assert!(n >= 1);
+    // Nine ship today (other branches may add more, none may vanish).
+    assert!(n >= 9, "{n} scenarios");
 }
 
 #[test]

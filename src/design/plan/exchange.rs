@@ -702,7 +702,8 @@ mod tests {
                 let r = obj.value(&cand.information(&random(200, n, 300 + seed)), n);
                 assert!(v > r, "{obj:?}: {v} vs random {r}");
             }
-            assert!(stats.excursions > 0);
+            // Measured: 20 excursions for each index.
+            assert!(stats.excursions >= 10, "{obj:?}: {}", stats.excursions);
         }
     }
 
