@@ -71,8 +71,9 @@ fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
         );
         // The plain filter improves on nominal but keeps its linearisation error.
         let before = evaluate::transducer_errors(&model, &model.nominal_params(), &data);
+        // Measured after/before: 0.0012 (isotropic), 0.0164 and 0.0022 (portals).
         assert!(
-            e_plain.rms < 0.1 * before.rms && e_plain.rms > e_it.rms,
+            e_plain.rms < 0.05 * before.rms && e_plain.rms > e_it.rms,
             "{e_plain:?}"
         );
     }

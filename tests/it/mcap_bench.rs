@@ -66,8 +66,9 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         assert!((a - b).abs() <= resolution, "reading {k}: {a} vs {b}");
         exact += usize::from(a.to_bits() == b.to_bits());
     }
+    // Measured: 160 of 162 bit-equal.
     assert!(
-        exact * 10 >= readings.len() * 8,
+        exact * 100 >= readings.len() * 95,
         "{exact} of {} exact",
         readings.len()
     );
@@ -86,8 +87,9 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         d.calibration.rms,
         e.calibration.rms
     );
+    // Measured: 8.2149e-4 against 8.2148e-4 m (1.2e-5 relative).
     assert!(
-        (d.calibration.rms - e.calibration.rms).abs() < 0.1 * d.calibration.rms,
+        (d.calibration.rms - e.calibration.rms).abs() < 1e-3 * d.calibration.rms,
         "E_T {} vs {}",
         d.calibration.rms,
         e.calibration.rms

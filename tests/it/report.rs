@@ -40,8 +40,9 @@ fn splits_and_methods_are_reported_like_tables_7_and_8() {
                 t.after_rig_frame.position_rms,
                 t.after_aligned.rotation_rms
             );
+            // Measured after/before: 0.0071 to 0.0111 over the splits and methods.
             assert!(
-                t.after_aligned.position_rms < 0.1 * t.before_aligned.position_rms,
+                t.after_aligned.position_rms < 0.03 * t.before_aligned.position_rms,
                 "{t:?}"
             );
         }

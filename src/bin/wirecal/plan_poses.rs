@@ -39,7 +39,7 @@ pub struct PlanPoses {
     /// Also calibrate on the bench: TRIALS truths, the grid against one random grid each (0 to 10000).
     #[arg(long, default_value_t = 0, value_parser = crate::bounds::trials_or_none)]
     trials: usize,
-    /// Control poses per trial (drawn in the workspace; 0 to 100000).
+    /// Control poses per trial, and those `--objective predicted` predicts on (drawn in the workspace; 0 to 100000).
     #[arg(long, default_value_t = 50, value_parser = crate::bounds::poses_or_none)]
     control: usize,
     /// Output folder: grid.toml, plan.json, plan.md.
