@@ -160,3 +160,19 @@ fn check_with_nothing_to_check_is_an_error() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_closed_stdout_does_not_panic_the_command() {
+    // `wirecal identifiability | head -1`: the reader goes away first.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .args(["identifiability", "--poses", "30"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -161,24 +161,24 @@ pub fn run(action: Option<Action>, default: CompareArgs) -> Result<()> {
             };
             let syn = isotropic::synthesise(&urdf.load(&robot)?, &spec)?;
             let iso = &syn.isotropy;
-            println!(
+            outln!(
                 "isotropic layout `{name}`: nozzles on x = {distance} m, gripper circle {radius} m"
             );
-            println!(
+            outln!(
                 "JᵀJ at the workspace point (translations, rotations about the gripper origin):"
             );
             for r in &iso.jtj {
                 let cells: Vec<String> = r.iter().map(|v| format!("{v:>10.6}")).collect();
-                println!("  {}", cells.join(" "));
+                outln!("  {}", cells.join(" "));
             }
-            println!(
+            outln!(
                 "j = {:.12}, j′ = {:.12} m² (j′/radius² = {:.12}); largest relative deviation {:.1e}",
                 iso.j,
                 iso.j_prime,
                 iso.j_prime / (radius * radius),
                 iso.residual
             );
-            println!(
+            outln!(
                 "pattern phase {:.2}°, handedness {:+}; frame {:.3} m wide, {:.3} m high; wires {:.4} m at the pose",
                 syn.phase.to_degrees(),
                 syn.handedness,
@@ -211,7 +211,7 @@ pub fn run(action: Option<Action>, default: CompareArgs) -> Result<()> {
                 ..PortalSpec::default()
             };
             let (rig, text) = portal::generate(&urdf.load(&robot)?, &spec)?;
-            println!(
+            outln!(
                 "portal layout `{name}`: {} sensors on a {width} × {height} m portal at x = {distance} m",
                 rig.sensors.len()
             );
@@ -270,7 +270,7 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
     let (report, timings) = compared?;
     for (l, t) in report.layouts.iter().zip(&timings) {
         let c = &l.calibration;
-        println!(
+        outln!(
             "  {:<18} rank {:>2}/{:<2} O1 {:.3e}  E_T control {:.4} -> {:.4} mm  E_Spos {:.4} -> {:.4} mm (predicted {:.4} mm)  ({:.2} s analysis, {:.2} s prediction, {:.1} s trials)",
             l.label,
             l.observability.rank,

@@ -1,5 +1,23 @@
 //! The `wirecal` command line.
 
+/// `print!` to stdout that ignores a closed pipe (`wirecal run | head`):
+/// `print!` would panic, and a run must still finish and put its folder in
+/// place; the results are in its files.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `println!` to stdout that ignores a closed pipe, as [`out!`].
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod bounds;
 mod design_rig;
 mod plan_poses;
@@ -323,7 +341,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             if json {
                 let text = serde_json::to_string_pretty(&analysis)
                     .map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
-                println!("{text}");
+                outln!("{text}");
             } else {
                 print_analysis(&model, &analysis);
             }
@@ -460,7 +478,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                     .relabel("tip", "--tip")
                     .relabel("package_path", "--package-path")
             })?;
-            println!(
+            outln!(
                 "wrote {}: {} samples, {} stationary windows",
                 output.display(),
                 s.rows,
@@ -472,7 +490,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
 }
 
 fn print_analysis(model: &Model, a: &Analysis) {
-    println!(
+    outln!(
         "rig `{}` ({:?}), {} sensors, {} poses, {} readings",
         model.rig.name,
         model.rig.layout,
@@ -480,7 +498,7 @@ fn print_analysis(model: &Model, a: &Analysis) {
         a.poses,
         a.readings
     );
-    println!(
+    outln!(
         "parameters: {}   numerical rank: {}   (tolerance σ > {:.0e}·σ1; gap σ{}/σ{} = {:.2e})",
         a.names.len(),
         a.rank,
@@ -490,7 +508,7 @@ fn print_analysis(model: &Model, a: &Analysis) {
         a.gap
     );
     let sv = &a.singular_values;
-    println!(
+    outln!(
         "singular values of the column-scaled Jacobian: σ1 = {:.4e}, σ{} = {:.4e}{}",
         sv[0],
         a.rank,
@@ -501,7 +519,7 @@ fn print_analysis(model: &Model, a: &Analysis) {
             String::new()
         }
     );
-    println!(
+    outln!(
         "\nnull space ({} directions; moving along one leaves every reading unchanged):",
         a.null_space.len()
     );
@@ -511,22 +529,27 @@ fn print_analysis(model: &Model, a: &Analysis) {
             identifiability::Gauge::WorldFrame => "world frame  ",
             identifiability::Gauge::Other => "other        ",
         };
-        println!("  [{tag}] {c}");
+        outln!("  [{tag}] {c}");
     }
-    println!(
+    outln!(
         "\nidentifiable subset ({}): {}",
         a.selected.len(),
         a.selected_names().join(" ")
     );
-    println!(
+    outln!(
         "held at nominal ({}): {}",
         a.fixed.len(),
         a.fixed_names().join(" ")
     );
     let o = &a.observability;
-    println!(
+    outln!(
         "\nobservability of the subset: O1 {:.4e}  O2 {:.4e}  O3 {:.4e}  O4 {:.4e}  O5 {:.4e}  condition {:.4e}",
-        o.o1, o.o2, o.o3, o.o4, o.o5, o.condition
+        o.o1,
+        o.o2,
+        o.o3,
+        o.o4,
+        o.o5,
+        o.condition
     );
 }
 

@@ -143,7 +143,7 @@ pub fn run(a: &PlanPoses) -> Result<()> {
             md.push_str(&c.markdown());
         }
         write(&dir.join("plan.md"), &md)?;
-        print!("{md}");
+        out!("{md}");
         if let Some(rrd) = &a.rrd {
             record(&staged.place(rrd), &model, &planned.grid)?;
             eprintln!("wirecal: wrote {}", rrd.display());

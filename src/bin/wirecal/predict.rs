@@ -96,9 +96,9 @@ pub fn run(a: &Predict) -> Result<()> {
         eprintln!("wirecal: wrote {}", rrd.display());
     }
     if a.json {
-        println!("{json}");
+        outln!("{json}");
     } else {
-        print!("{}", p.markdown());
+        out!("{}", p.markdown());
     }
     eprintln!("wirecal: wrote {}", out.display());
     Ok(())

@@ -280,8 +280,8 @@ fn run_sweep(
     let report = sweep::aggregate(&loaded.scenario, trials)?;
     report.write(out)?;
     eprintln!("wirecal: wrote {}", shown.join("report.md").display());
-    print!("{}", report.answer());
-    println!(
+    out!("{}", report.answer());
+    outln!(
         "Open next: {} (the tables and plots).",
         shown.join("report.md").display()
     );
@@ -368,7 +368,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
             first.shards,
             out.join("report.md").display()
         );
-        print!("{}", report.answer());
+        out!("{}", report.answer());
         let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
         finish(&verdicts, staged.path(), check, false)
     })
@@ -408,7 +408,7 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool, json_on_stdout: bool) -
         if json_on_stdout {
             eprintln!("{l}");
         } else {
-            println!("{l}");
+            outln!("{l}");
         }
     }
     let p = out.join("expectations.txt");
@@ -454,7 +454,7 @@ pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool
     staging::atomically(out, &inputs, |staged| {
         iso.write(staged.path())?;
         if json {
-            println!("{}", iso.json()?);
+            outln!("{}", iso.json()?);
         } else {
             print_iso(&iso);
         }
@@ -470,7 +470,7 @@ pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool
 
 fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
     let w = &iso.worst;
-    println!(
+    outln!(
         "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
         iso.cycles,
         iso.test_poses.cube.edge * 1e3,
@@ -500,14 +500,14 @@ pub fn warn_all<S: AsRef<str>>(warnings: &[S]) {
 
 /// The answer on stdout: the results table, then what to open next.
 pub fn print_answer(report: &wirecal::report::Report, out: &Path, rrd: Option<&Path>) {
-    print!("{}", wirecal::report::terminal::answer(report));
+    out!("{}", wirecal::report::terminal::answer(report));
     match rrd {
-        Some(r) => println!(
+        Some(r) => outln!(
             "Open next: {} (tables, plots, the calibrated robot); `rerun {}` (the bench in 3D).",
             out.join("report.md").display(),
             r.display()
         ),
-        None => println!(
+        None => outln!(
             "Open next: {} (tables, plots, the calibrated robot).",
             out.join("report.md").display()
         ),
@@ -540,7 +540,7 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
         wirecal::report::characterisation::write(staged.path(), &results, &title)
     })?;
     for r in &results {
-        println!(
+        outln!(
             "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",
             r.sensor,
             r.degree,
