@@ -117,8 +117,14 @@ pub fn scratch(name: &str) -> PathBuf {
 
 /// The `wirecal` command, run as a user would: whether it succeeded, its stdout, its stderr.
 pub fn wirecal(args: &[&str]) -> (bool, String, String) {
+    wirecal_env(&[], args)
+}
+
+/// As [`wirecal`], with the environment variables `env` set.
+pub fn wirecal_env(env: &[(&str, &str)], args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_wirecal"))
         .args(args)
+        .envs(env.iter().copied())
         .output()
         .unwrap();
     (
@@ -208,3 +214,27 @@ pub fn cube_stl() -> String {
     }
     out + "endsolid cube\n"
 }
+
+/// A sweep small enough for the tests: the portal on two sensors and the
+/// isotropic rig, noise-free, 20 poses, 3 trials (2 with `--quick`).
+pub const SWEEP: &str = r#"
+name = "tiny-sweep"
+seed = 11
+[poses]
+count = 20
+[physics]
+ideal = true
+[identification]
+algorithms = ["nr"]
+# 2 portal sensors × 20 poses: 40 readings for the 32 identifiable parameters.
+splits = [20]
+[sweep]
+configs = [{ asset = "portal", sensors = 2 }, { asset = "isotropic" }]
+trials = 3
+quick_trials = 2
+[[expect]]
+index = "E_Spos"
+config = { asset = "isotropic" }
+over_trials = "max"
+max = 1e-3
+"#;

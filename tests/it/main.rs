@@ -14,6 +14,7 @@ mod calibrated_rig;
 mod characterise;
 mod cli;
 mod correct;
+mod documented;
 mod ekf;
 mod export;
 mod hostile;

@@ -1,6 +1,6 @@
 //! `wirecal run` and `wirecal merge` end to end, as a user runs them.
 
-use crate::fixtures::{scratch, wirecal};
+use crate::fixtures::{SWEEP, scratch, wirecal};
 use std::path::Path;
 
 const SMALL: &str = r#"
@@ -44,7 +44,10 @@ fn a_run_is_deterministic_and_check_reports_what_was_missed() {
     assert!(ok, "{err}");
     let (ok, _, _) = wirecal(&["run", s, "--out", b.to_str().unwrap()]);
     assert!(ok);
+    // docs/mcap.md: "`log_time` = simulation time in ns, never the wall
+    // clock: the same scenario and seed give the same bytes."
     for f in [
+        "log.mcap",
         "report.json",
         "report.md",
         "spectrum.svg",
@@ -85,33 +88,13 @@ fn a_run_is_deterministic_and_check_reports_what_was_missed() {
     // Another seed gives another truth.
     let (ok, _, _) = wirecal(&["run", s, "--seed", "4", "--out", b.to_str().unwrap()]);
     assert!(ok);
-    assert_ne!(
-        std::fs::read(a.join("report.json")).unwrap(),
-        std::fs::read(b.join("report.json")).unwrap()
-    );
+    for f in ["report.json", "log.mcap"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() != std::fs::read(b.join(f)).unwrap(),
+            "{f} is the same for seeds 3 and 4"
+        );
+    }
 }
-
-const SWEEP: &str = r#"
-name = "tiny-sweep"
-seed = 11
-[poses]
-count = 20
-[physics]
-ideal = true
-[identification]
-algorithms = ["nr"]
-# 2 portal sensors × 20 poses: 40 readings for the 32 identifiable parameters.
-splits = [20]
-[sweep]
-configs = [{ asset = "portal", sensors = 2 }, { asset = "isotropic" }]
-trials = 3
-quick_trials = 2
-[[expect]]
-index = "E_Spos"
-config = { asset = "isotropic" }
-over_trials = "max"
-max = 1e-3
-"#;
 
 fn report(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
