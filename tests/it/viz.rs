@@ -10,6 +10,25 @@ use wirecal::model::poses;
 use wirecal::truth::{self, Perturbation};
 use wirecal::viz::{Recording, RecordingOptions, Variant};
 
+/// Reads `path` back with Rerun's own decoder (`tools/check_rrd.sh`: PyPI
+/// rerun-sdk 0.36.3's `rerun rrd verify`, `rrd print` and its Python
+/// `RrdReader`) and checks the entity paths and counts `args` give
+/// (docs/viz.md, "Checking a recording with Rerun's own tools").
+fn check_rrd(path: &std::path::Path, args: &[&str]) {
+    let tool = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_rrd.sh");
+    let out = std::process::Command::new(tool)
+        .arg(path)
+        .args(args)
+        .output()
+        .unwrap();
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{}: {said}", path.display());
+}
+
 fn out(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join("viz")
@@ -61,6 +80,20 @@ fn a_replay_recording_is_written_as_an_rrd_file() {
     assert_eq!(&bytes[..4], b"RRF2", "not an RRD file: {:?}", &bytes[..4]);
     // 20 poses × two ghosts of 7 transforms and 6 wires at least: well over a few kB.
     assert!(bytes.len() > 20_000, "only {} bytes", bytes.len());
+    // Decoded: the model, both ghosts with six wire strips a row, the 20
+    // poses' residuals before and after, the iterations and the report (a
+    // whole run's recordings are read back so by .ci/run, at ~6 s each).
+    check_rrd(
+        &path,
+        &[
+            "--sensors",
+            "S1,S2,S3,S4,S5,S6",
+            "--variants",
+            "nominal,identified",
+            "--measured",
+            "20",
+        ],
+    );
 }
 
 #[test]
