@@ -177,14 +177,15 @@ fn e_t(m: &wirecal::model::Model, x: &DVector<f64>, set: &[[f64; 6]], r: &[f64])
 }
 
 /// scenarios/table6.toml: "its EKF stopped near 1e-6 m. Our one-pass EKF
-/// also stops short, at its linearisation error: E_T 1.5e-6 to 2.3e-5 m over
-/// 1..6 sensors …, where the iterated one reaches rounding" (the iterated
-/// filter's rounding: tests/it/ekf.rs). On Table 6's noise-free portal
-/// readings (102 poses; 6 sensors and 1), with what the pipeline gives the
-/// filter in ideal mode (σ = 0, so the σ floor binds; the truth's
-/// perturbation as the prior), the one-pass filter's E_T lies in 1e-7..1e-4 m
-/// as Table 6's `[[expect]]` bounds it: a thousandth of the error before, and
-/// a million times the readings' rounding.
+/// also stops short, at its linearisation error, which varies with the
+/// truth: E_T 1.5e-6 to 8.7e-4 m over 1..6 sensors and 3 trials …, where the
+/// iterated one reaches rounding" (the iterated filter's rounding:
+/// tests/it/ekf.rs). On Table 6's noise-free portal readings (102 poses; 6
+/// sensors and 1), with what the pipeline gives the filter in ideal mode
+/// (σ = 0, so the σ floor binds; the truth's perturbation as the prior), the
+/// one-pass filter's E_T lies in 1e-7..1e-4 m (measured 2.2e-5 and 2.1e-6 m):
+/// below a hundredth of the error before, and a million times the readings'
+/// rounding.
 #[test]
 fn the_one_pass_ekf_stops_at_its_linearisation_error_on_noise_free_readings() {
     for sensors in [6, 1] {
