@@ -693,7 +693,7 @@ fn a_compensation_file_in_the_scenario_corrects_the_readings_it_names() {
 
 /// SWEEP cut to the isotropic rig, 12 poses and `--quick`'s 2 trials, with
 /// an expectation no noise-free trial can meet (E_Spos at least 1 mm).
-fn missed_sweep(out: &Path, env: &[(&str, &str)], more: &[&str]) -> (bool, String) {
+fn missed_sweep(out: &Path, env: &[(&str, &str)], more: &[&str]) -> (bool, String, String) {
     let scn = out.with_extension("toml");
     std::fs::write(&scn, crate::fixtures::SWEEP).unwrap();
     let mut args = vec![
@@ -713,8 +713,7 @@ fn missed_sweep(out: &Path, env: &[(&str, &str)], more: &[&str]) -> (bool, Strin
         "identification.splits=[12]",
     ];
     args.extend_from_slice(more);
-    let (ok, _, err) = crate::fixtures::wirecal_env(env, &args);
-    (ok, err)
+    crate::fixtures::wirecal_env(env, &args)
 }
 
 /// README: "`--check` exits non-zero when an expectation is missed (and says
@@ -728,7 +727,7 @@ fn missed_sweep(out: &Path, env: &[(&str, &str)], more: &[&str]) -> (bool, Strin
 fn a_missed_expectation_fails_sweep_check_and_merge_check() {
     let dir = scratch("doc-sweep-check");
     let whole = dir.join("whole");
-    let (ok, err) = missed_sweep(&whole, &[], &["--check"]);
+    let (ok, stdout, err) = missed_sweep(&whole, &[], &["--check"]);
     assert!(!ok, "{err}");
     let said = std::fs::read_to_string(whole.join("expectations.txt")).unwrap();
     assert!(
@@ -737,11 +736,12 @@ fn a_missed_expectation_fails_sweep_check_and_merge_check() {
         ) && said.trim_end().ends_with("(expected ≥ 1; 1.0000 under)"),
         "{said}"
     );
-    assert!(err.contains(said.trim_end()), "{err}");
+    // The verdicts are results (stdout), the failure a diagnostic (stderr).
+    assert!(stdout.contains(said.trim_end()), "{stdout}");
     assert!(err.contains("1 of 1 expectations missed"), "{err}");
     let parts = dir.join("parts");
     for k in ["1/2", "2/2"] {
-        let (ok, err) = missed_sweep(&parts, &[], &["--shard", k]);
+        let (ok, _, err) = missed_sweep(&parts, &[], &["--shard", k]);
         assert!(ok, "{err}");
     }
     let merged = dir.join("merged");
@@ -781,7 +781,7 @@ fn sweep_results_are_the_same_bytes_on_one_thread_and_on_two() {
     let dir = scratch("doc-sweep-threads");
     let (one, two) = (dir.join("one"), dir.join("two"));
     for (out, threads) in [(&one, "1"), (&two, "2")] {
-        let (ok, err) = missed_sweep(out, &[("RAYON_NUM_THREADS", threads)], &[]);
+        let (ok, _, err) = missed_sweep(out, &[("RAYON_NUM_THREADS", threads)], &[]);
         assert!(ok, "{err}");
     }
     for f in ["report.json", "report.md", "e_spos.svg"] {

@@ -270,8 +270,9 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
     let (report, timings) = compared?;
     for (l, t) in report.layouts.iter().zip(&timings) {
         let c = &l.calibration;
+        // The figures are results; the timings, which vary run to run, a diagnostic.
         outln!(
-            "  {:<18} rank {:>2}/{:<2} O1 {:.3e}  E_T control {:.4} -> {:.4} mm  E_Spos {:.4} -> {:.4} mm (predicted {:.4} mm)  ({:.2} s analysis, {:.2} s prediction, {:.1} s trials)",
+            "  {:<18} rank {:>2}/{:<2} O1 {:.3e}  E_T control {:.4} -> {:.4} mm  E_Spos {:.4} -> {:.4} mm (predicted {:.4} mm)",
             l.label,
             l.observability.rank,
             l.observability.parameters,
@@ -281,9 +282,10 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
             c.e_spos_before.mean * 1e3,
             c.e_spos_after.mean * 1e3,
             l.predicted.e_spos_all * 1e3,
-            t.observability,
-            t.prediction,
-            t.trials
+        );
+        eprintln!(
+            "wirecal: {}: {:.2} s analysis, {:.2} s prediction, {:.1} s trials",
+            l.label, t.observability, t.prediction, t.trials
         );
     }
     eprintln!(
