@@ -263,14 +263,12 @@ fn an_expectation_the_results_cannot_answer_is_missed_and_the_run_stands() {
     let expect = "expect=[{index=\"E_T\", stage=\"after\", set=\"control\", max=1.0}]";
     let (ok, err) = small_run(&out, &["identification.splits=[12]", expect]);
     assert!(ok, "without --check the run succeeds: {err}");
-    assert!(
-        err.contains("cannot be evaluated") && err.contains("no control set"),
-        "{err}"
-    );
     assert!(out.join("report.json").exists());
+    // The verdict (printed on stdout) is kept with the run.
     let said = std::fs::read_to_string(out.join("expectations.txt")).unwrap();
     assert!(
-        said.starts_with("MISSED  E_T after (control set) cannot be evaluated"),
+        said.starts_with("MISSED  E_T after (control set) cannot be evaluated")
+            && said.contains("no control set"),
         "{said}"
     );
     let (ok, out_text, err) = wirecal(&[
@@ -289,6 +287,7 @@ fn an_expectation_the_results_cannot_answer_is_missed_and_the_run_stands() {
         !ok && err.contains("1 of 1 expectations missed"),
         "{out_text}{err}"
     );
+    assert!(out_text.contains("no control set"), "{out_text}");
     assert!(
         out.join("report.json").exists(),
         "a missed check keeps the run"
