@@ -7,8 +7,9 @@
 //! channels, when present, serve only the evaluation.
 //!
 //! Reading is record by record: a file cut short yields every chunk written
-//! whole before the cut, a chunk whose CRC does not match stops the reading
-//! with a warning, and nothing in the file can make it panic.
+//! whole before the cut; a damaged chunk (its CRC does not match, or a record
+//! in it is bad) is skipped with a warning, and reading resumes at the next
+//! chunk the summary's chunk index names; nothing in the file can make it panic.
 
 use super::writer::Sink;
 use crate::error::{Error, Result};
@@ -19,8 +20,10 @@ use crate::model::robot::JOINTS;
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use nalgebra::DVector;
+use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
 
 /// One joint-encoder sample with the wire readings at the same time.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,6 +55,10 @@ pub struct Log {
     pub complete: bool,
     /// What was skipped, and why.
     pub warnings: Vec<String>,
+    /// The stretches of the file that could not be read.
+    pub lost: Vec<Lost>,
+    /// The file it was read from, for messages.
+    pub file: PathBuf,
 }
 
 #[derive(Default)]
@@ -71,6 +78,10 @@ struct ReadState {
     duplicates: BTreeMap<String, usize>,
     bad: BTreeMap<String, (usize, String)>,
     complete: bool,
+    /// Latest log time of a message read, ns.
+    latest: u64,
+    /// Records of opcodes MCAP does not define, by opcode.
+    unknown: BTreeMap<u8, usize>,
 }
 
 /// The schema each topic replay reads must have.
@@ -93,21 +104,8 @@ impl ReadState {
                 self.schemas.insert(header.id, header.name.clone());
             }
             Record::Channel(c) => {
-                if let Some((_, want)) = EXPECTED.iter().find(|(t, _)| *t == c.topic) {
-                    let found = self.schemas.get(&c.schema_id).map(String::as_str);
-                    if found != Some(want) || c.message_encoding != "json" {
-                        return Err(Error::log(
-                            file,
-                            format!("channel {}", c.topic),
-                            format!(
-                                "expected schema `{want}` with json messages, found schema `{}` with `{}` messages",
-                                found.unwrap_or("<none>"),
-                                c.message_encoding
-                            ),
-                        ));
-                    }
-                }
-                self.channels.insert(c.id, c.topic.clone());
+                let schema = self.schemas.get(&c.schema_id).cloned();
+                self.channel(file, c.id, &c.topic, schema.as_deref(), &c.message_encoding)?;
             }
             Record::Message { header, data } => {
                 let Some(topic) = self.channels.get(&header.channel_id).cloned() else {
@@ -127,6 +125,7 @@ impl ReadState {
                 }
                 *seq = header.sequence;
                 let t = header.log_time;
+                self.latest = self.latest.max(t);
                 let last = self.last_time.entry(header.channel_id).or_insert(0);
                 if t < *last {
                     *self.out_of_order.entry(topic.clone()).or_insert(0) += 1;
@@ -136,7 +135,48 @@ impl ReadState {
                 self.message(&topic, t, &data);
             }
             Record::DataEnd(_) => self.complete = true,
+            Record::Unknown { opcode, .. } => *self.unknown.entry(opcode).or_insert(0) += 1,
             _ => {}
+        }
+        Ok(())
+    }
+
+    /// Takes a channel, checking the schema of the topics replay reads.
+    fn channel(
+        &mut self,
+        file: &Path,
+        id: u16,
+        topic: &str,
+        schema: Option<&str>,
+        encoding: &str,
+    ) -> Result<()> {
+        if let Some((_, want)) = EXPECTED.iter().find(|(t, _)| *t == topic)
+            && (schema != Some(want) || encoding != "json")
+        {
+            return Err(Error::log(
+                file,
+                format!("channel {topic}"),
+                format!(
+                    "expected schema `{want}` with json messages, found schema `{}` with `{encoding}` messages",
+                    schema.unwrap_or("<none>"),
+                ),
+            ));
+        }
+        self.channels.insert(id, topic.to_string());
+        Ok(())
+    }
+
+    /// Takes the summary's channels this reading has not met: their records
+    /// may have been in a chunk that was skipped.
+    fn adopt_channels(&mut self, summary: &mcap::Summary, file: &Path) -> Result<()> {
+        let mut ids: Vec<&u16> = summary.channels.keys().collect();
+        ids.sort();
+        for id in ids {
+            let c = &summary.channels[id];
+            if !self.channels.contains_key(id) {
+                let schema = c.schema.as_ref().map(|s| s.name.as_str());
+                self.channel(file, *id, &c.topic, schema, &c.message_encoding)?;
+            }
         }
         Ok(())
     }
@@ -269,11 +309,190 @@ impl Sink for MemoryLog {
 
     fn finish(mut self) -> Result<Log> {
         self.reading.complete = true;
-        finish(self.reading, &self.file, Vec::new())
+        finish(self.reading, &self.file, Vec::new(), Vec::new(), false)
+    }
+}
+
+/// A stretch of a log that could not be read: a damaged chunk skipped, or
+/// everything after a cut or after damage the reader could not get past.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Lost {
+    /// First byte not read.
+    pub from_byte: u64,
+    /// Byte where reading resumed, or the file's length when it did not.
+    pub to_byte: u64,
+    /// Log time the lost messages start at, s: the damaged chunk's first
+    /// message by the summary's chunk index, or the last message read
+    /// before a cut.
+    pub start_s: f64,
+    /// Log time of the last lost message, s, when the chunk index says
+    /// (`None`: the lost part runs to the end of the recording).
+    pub end_s: Option<f64>,
+    /// What happened there, as in the warning.
+    pub why: String,
+}
+
+/// The summary's chunk index, when it can be trusted to resume after damage:
+/// the footer's CRC vouches for the summary section, and its entries lie in
+/// order, without overlap, inside the data section.
+struct ChunkMap {
+    summary: mcap::Summary,
+    /// The chunk index, by start offset.
+    chunks: Vec<mcap::records::ChunkIndex>,
+}
+
+fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
+    Some(u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?))
+}
+
+impl ChunkMap {
+    fn of(bytes: &[u8]) -> Option<ChunkMap> {
+        // Footer: opcode, length (20), summary start, summary offset start, CRC; then the magic.
+        const FOOTER: usize = 1 + 8 + 20;
+        let n = bytes.len();
+        let magic = mcap::MAGIC.len();
+        if n < 2 * magic + FOOTER || bytes[n - magic..] != mcap::MAGIC[..] {
+            return None;
+        }
+        let f = n - magic - FOOTER;
+        if bytes[f] != mcap::records::op::FOOTER || u64_at(bytes, f + 1)? != 20 {
+            return None;
+        }
+        let summary_start = usize::try_from(u64_at(bytes, f + 9)?).ok()?;
+        let crc = u32::from_le_bytes(bytes[f + 25..f + 29].try_into().ok()?);
+        if summary_start < magic || summary_start > f {
+            return None;
+        }
+        // The CRC covers the summary section and the footer up to the CRC itself.
+        if crc != 0 && crc32fast::hash(&bytes[summary_start..f + 25]) != crc {
+            return None;
+        }
+        let summary = mcap::Summary::read(bytes).ok()??;
+        let mut chunks = summary.chunk_indexes.clone();
+        chunks.sort_by_key(|c| c.chunk_start_offset);
+        let mut end = magic;
+        for c in &chunks {
+            let start = usize::try_from(c.chunk_start_offset).ok()?;
+            let len = usize::try_from(c.chunk_length).ok()?;
+            let stop = start.checked_add(len)?;
+            if start < end || stop > summary_start || len < 9 {
+                return None;
+            }
+            end = stop;
+        }
+        (!chunks.is_empty()).then_some(ChunkMap { summary, chunks })
+    }
+}
+
+/// How one reading pass over a part of the file ended.
+enum Stop {
+    /// It reached the part's end, or the log's end magic at byte `at`.
+    End { at: usize },
+    /// The bytes ran out inside the record that starts at `record`.
+    Short { record: usize },
+    /// A record could not be read; the reader had got to byte `at`.
+    Bad { at: usize, why: String },
+}
+
+/// The record at `at`, named for a message: "a chunk record (opcode 0x06)".
+fn record_name(bytes: &[u8], at: usize) -> String {
+    use mcap::records::op;
+    let Some(&opcode) = bytes.get(at) else {
+        return "a record".into();
+    };
+    let name = match opcode {
+        op::HEADER => "the header record",
+        op::FOOTER => "the footer record",
+        op::SCHEMA => "a schema record",
+        op::CHANNEL => "a channel record",
+        op::MESSAGE => "a message record",
+        op::CHUNK => "a chunk record",
+        op::MESSAGE_INDEX => "a message index record",
+        op::CHUNK_INDEX => "a chunk index record",
+        op::DATA_END => "the data end record",
+        op::STATISTICS => "the statistics record",
+        op::SUMMARY_OFFSET => "a summary offset record",
+        _ => "a record",
+    };
+    format!("{name} (opcode {opcode:#04x})")
+}
+
+/// Reads `bytes[part]` record by record into `st`.
+fn pass(bytes: &[u8], part: Range<usize>, st: &mut ReadState, file: &Path) -> Result<Stop> {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(part.start > 0)
+            .with_skip_end_magic(part.end < bytes.len())
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_summary_section_crc(true)
+            // Bounds what a damaged length field can make the reader allocate,
+            // while leaving room for zstd's ratio on JSON.
+            .with_record_length_limit(bytes.len().saturating_mul(100).clamp(1 << 24, 1 << 32)),
+    );
+    let mut pos = part.start;
+    // Every record the reader yields outside a chunk ends where the next
+    // starts; a chunk is read whole before its records are yielded.
+    let mut record = part.start;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let k = need.min(part.end - pos);
+                reader.insert(k).copy_from_slice(&bytes[pos..pos + k]);
+                reader.notify_read(k);
+                // Zero bytes tell the reader the part has ended: cleanly at a
+                // record's end, or inside one (`UnexpectedEof`).
+                pos += k;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                record = pos;
+                match mcap::parse_record(opcode, data) {
+                    Ok(rec) => st.record(file, rec)?,
+                    Err(e) => {
+                        return Ok(Stop::Bad {
+                            at: pos,
+                            why: format!(
+                                "bad record (opcode {opcode:#04x}) ending at byte {pos}: {e}"
+                            ),
+                        });
+                    }
+                }
+            }
+            Err(mcap::McapError::BadChunkCrc { saved, calculated }) => {
+                return Ok(Stop::Bad {
+                    at: pos,
+                    why: format!(
+                        "CRC mismatch: the chunk's CRC is {saved:#010x}, its contents give {calculated:#010x}"
+                    ),
+                });
+            }
+            Err(mcap::McapError::UnexpectedEof) => return Ok(Stop::Short { record }),
+            Err(e) => {
+                return Ok(Stop::Bad {
+                    at: pos,
+                    why: format!("bad record at byte {record}: {e}"),
+                });
+            }
+        }
+    }
+    Ok(Stop::End { at: pos })
+}
+
+/// `e` with the warnings gathered before it: why reading failed is often
+/// what was skipped on the way.
+fn with_warnings(e: Error, warnings: &[String]) -> Error {
+    if warnings.is_empty() {
+        e
+    } else {
+        e.with_hint(&format!("while reading: {}", warnings.join("; ")))
     }
 }
 
 /// Reads a log from its bytes; `file` names it in errors and warnings.
+///
+/// A damaged chunk (its CRC, or a record in it, says so) is skipped and
+/// reading resumes at the next chunk the summary's chunk index names, when
+/// the summary is intact; without one (a file cut short has none) reading
+/// stops at the damage. Each skipped stretch is a warning and a [`Lost`].
 pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     // An MCAP file opens with its magic; anything else is not a log at all,
     // and a file shorter than the magic is a log cut before its first record.
@@ -292,78 +511,162 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             "not an MCAP file: expected the MCAP magic (0x89 \"MCAP0\" CR LF) at the start",
         ));
     }
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_prevalidate_chunk_crcs(true)
-            .with_validate_summary_section_crc(true)
-            // Bounds what a damaged length field can make the reader allocate,
-            // while leaving room for zstd's ratio on JSON.
-            .with_record_length_limit(bytes.len().saturating_mul(100).clamp(1 << 24, 1 << 32)),
-    );
+    let map = ChunkMap::of(bytes);
+    // The parts read one after another: with a chunk index, the records
+    // before the first chunk, then each chunk with the records after it
+    // (its message indexes; after the last, the data end and the summary).
+    let mut bounds = vec![0];
+    if let Some(m) = &map {
+        bounds.extend(m.chunks.iter().map(|c| c.chunk_start_offset as usize));
+    }
+    bounds.push(bytes.len());
+    bounds.dedup();
     let mut st = ReadState::default();
     let mut warnings = Vec::new();
-    let mut pos = 0usize;
-    let mut record_start = 0usize;
-    let mut ended = true;
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let k = need.min(bytes.len() - pos);
-                reader.insert(k).copy_from_slice(&bytes[pos..pos + k]);
-                reader.notify_read(k);
-                pos += k;
-                if k == 0 && need > 0 {
-                    // The reader asks for bytes the file does not have.
-                    let what = if st.complete {
-                        "the summary section is cut short (the data was read whole)".to_string()
-                    } else {
-                        format!(
-                            "the file ends at byte {} inside a record that starts near byte {record_start}: the rest of the recording is missing",
-                            bytes.len()
-                        )
-                    };
-                    warnings.push(what);
-                    ended = false;
-                    break;
-                }
+    let mut lost = Vec::new();
+    let mut damaged = false;
+    for part in bounds.windows(2) {
+        let (from, to) = (part[0], part[1]);
+        let last = to == bytes.len();
+        // A part that should open with an indexed chunk and does not is damaged
+        // (a flipped opcode would otherwise read as a record to ignore).
+        let opens = map.as_ref().and_then(|m| {
+            let c = m.chunks.iter().find(|c| c.chunk_start_offset == from as u64)?;
+            let len = u64_at(bytes, from + 1);
+            (bytes[from] != mcap::records::op::CHUNK || len != Some(c.chunk_length - 9)).then(|| {
+                format!(
+                    "{} of length {} is where the summary's chunk index puts a chunk record of length {}",
+                    record_name(bytes, from),
+                    len.map_or("<cut>".into(), |l| l.to_string()),
+                    c.chunk_length - 9
+                )
+            })
+        });
+        let stop = match opens {
+            Some(why) => Stop::Bad { at: from, why },
+            None => {
+                pass(bytes, from..to, &mut st, file).map_err(|e| with_warnings(e, &warnings))?
             }
-            Ok(LinearReadEvent::Record { opcode, data }) => {
-                record_start = pos;
-                match mcap::parse_record(opcode, data) {
-                    Ok(rec) => st.record(file, rec)?,
-                    Err(e) => {
-                        warnings.push(format!(
-                            "stopped at a bad record (opcode {opcode:#04x}) near byte {pos}: {e}; everything after it was skipped"
-                        ));
-                        ended = false;
-                        break;
-                    }
+        };
+        let (at, why) = match stop {
+            Stop::End { at } => {
+                // The log ended at its closing magic: anything after it (a
+                // second log appended, say) was not read, and the reader says so.
+                if last && at < bytes.len() {
+                    warnings.push(format!(
+                        "the log ends at byte {at}, but the file goes on for {} more bytes, which were not read (a second log appended?)",
+                        bytes.len() - at
+                    ));
                 }
+                continue;
             }
-            Err(e) => {
-                let where_ = if st.complete {
-                    "in the summary section (the data was read whole)".to_string()
+            Stop::Short { record } if map.is_none() => {
+                // No intact summary: the file was cut (or is still being written).
+                let what = if st.complete {
+                    "the summary section is cut short (the data was read whole)".to_string()
+                } else if record < mcap::MAGIC.len() {
+                    format!("the file ends at byte {} inside the magic", bytes.len())
                 } else {
-                    format!("near byte {pos}; the records after it were skipped")
+                    lost.push(Lost {
+                        from_byte: record as u64,
+                        to_byte: bytes.len() as u64,
+                        start_s: st.latest as f64 * 1e-9,
+                        end_s: None,
+                        why: "the file was cut short".into(),
+                    });
+                    format!(
+                        "the file ends at byte {} inside {} that starts at byte {record}: it was cut short, and the rest of the recording is missing",
+                        bytes.len(),
+                        record_name(bytes, record)
+                    )
                 };
-                warnings.push(format!("stopped reading: {e} {where_}"));
-                ended = false;
+                warnings.push(what);
                 break;
             }
+            Stop::Short { record } => (
+                record,
+                format!(
+                    "{} at byte {record} runs past byte {to}, where {}",
+                    record_name(bytes, record),
+                    if last {
+                        "the file ends"
+                    } else {
+                        "the summary's chunk index puts the next chunk"
+                    }
+                ),
+            ),
+            Stop::Bad { at, why } => (at, why),
+        };
+        damaged = true;
+        if st.complete {
+            warnings.push(format!(
+                "the summary section is damaged: {why} (the data was read whole)"
+            ));
+            break;
         }
+        let Some(m) = &map else {
+            warnings.push(format!(
+                "stopped reading: the file is damaged: {why}; with no intact summary to say where the next chunk starts, the records after byte {at} were skipped"
+            ));
+            lost.push(Lost {
+                from_byte: at as u64,
+                to_byte: bytes.len() as u64,
+                start_s: st.latest as f64 * 1e-9,
+                end_s: None,
+                why: format!("damage: {why}"),
+            });
+            break;
+        };
+        let n = m.chunks.len();
+        let found = m
+            .chunks
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.chunk_start_offset == from as u64);
+        let resumed = if last {
+            "the records after it (the data end and the summary) were not read".to_string()
+        } else {
+            format!("reading resumed at the next indexed chunk, byte {to}")
+        };
+        match found {
+            Some((k, c)) if at as u64 <= c.chunk_start_offset + c.chunk_length => {
+                let (t0, t1) = (
+                    c.message_start_time as f64 * 1e-9,
+                    c.message_end_time as f64 * 1e-9,
+                );
+                warnings.push(format!(
+                    "chunk {} of {n} (bytes {from}–{}, log time {t0:.3}–{t1:.3} s) is damaged: {why}; its messages were skipped and {resumed}",
+                    k + 1,
+                    c.chunk_start_offset + c.chunk_length
+                ));
+                lost.push(Lost {
+                    from_byte: from as u64,
+                    to_byte: to as u64,
+                    start_s: t0,
+                    end_s: Some(t1),
+                    why: format!("chunk {} of {n} is damaged: {why}", k + 1),
+                });
+            }
+            // The chunk was read; what follows it (message indexes, which
+            // replay does not need) is damaged.
+            Some((k, c)) => warnings.push(format!(
+                "the records after chunk {} of {n} (bytes {}–{to}) are damaged: {why}; the chunk's messages were read and {resumed}",
+                k + 1,
+                c.chunk_start_offset + c.chunk_length
+            )),
+            None => warnings.push(format!(
+                "the records before the first chunk (bytes {from}–{to}) are damaged: {why}; {resumed}"
+            )),
+        }
+        // The channels defined in the skipped part are in the summary.
+        st.adopt_channels(&m.summary, file)
+            .map_err(|e| with_warnings(e, &warnings))?;
     }
-    // The log ended at its closing magic: anything after it (a second log
-    // appended, say) was not read, and the reader says so.
-    if ended && pos < bytes.len() {
-        warnings.push(format!(
-            "the log ends at byte {pos}, but the file goes on for {} more bytes, which were not read (a second log appended?)",
-            bytes.len() - pos
-        ));
-    }
-    // The summary, when it can be read, says how many messages were written.
-    if let Ok(Some(summary)) = mcap::Summary::read(bytes)
-        && let Some(stats) = &summary.stats
+    // The summary, when it can be trusted, says how many messages were written.
+    if let Some(m) = &map
+        && let Some(stats) = &m.summary.stats
     {
+        let summary = &m.summary;
         for (id, n) in &stats.channel_message_counts {
             let Some(c) = summary.channels.get(id) else {
                 continue;
@@ -377,10 +680,16 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             }
         }
     }
-    finish(st, file, warnings)
+    finish(st, file, warnings, lost, damaged)
 }
 
-fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> {
+fn finish(
+    st: ReadState,
+    file: &Path,
+    mut warnings: Vec<String>,
+    lost: Vec<Lost>,
+    damaged: bool,
+) -> Result<Log> {
     let Some(metadata) = st.metadata else {
         // What stopped the reading is why there is no metadata: say it.
         let why = if warnings.is_empty() {
@@ -396,25 +705,34 @@ fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> 
             ),
         ));
     };
-    if metadata.format_version != FORMAT_VERSION {
-        return Err(Error::log(
-            file,
-            topic::METADATA,
-            format!(
-                "log format version {} is not supported: expected {FORMAT_VERSION}",
-                metadata.format_version
-            ),
-        ));
-    }
-    let model = metadata.model(file)?;
-    for t in [topic::JOINT_ENCODER, topic::WIRE_LENGTH] {
-        if !st.channels.values().any(|c| c == t) {
+    let checked = (|| {
+        if metadata.format_version != FORMAT_VERSION {
             return Err(Error::log(
                 file,
-                format!("channel {t}"),
-                "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
+                topic::METADATA,
+                format!(
+                    "log format version {} is not supported: expected {FORMAT_VERSION}",
+                    metadata.format_version
+                ),
             ));
         }
+        let model = metadata.model(file)?;
+        for t in [topic::JOINT_ENCODER, topic::WIRE_LENGTH] {
+            if !st.channels.values().any(|c| c == t) {
+                return Err(Error::log(
+                    file,
+                    format!("channel {t}"),
+                    "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
+                ));
+            }
+        }
+        Ok(model)
+    })();
+    let model = checked.map_err(|e| with_warnings(e, &warnings))?;
+    for (opcode, n) in &st.unknown {
+        warnings.push(format!(
+            "skipped {n} records of opcode {opcode:#04x}, which MCAP does not define: damage, or a newer writer's records"
+        ));
     }
     for (topic, n) in &st.out_of_order {
         warnings.push(format!(
@@ -487,7 +805,8 @@ fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> 
         }
         None => None,
     };
-    if !st.complete {
+    // Damage is named where it was found; a missing end without damage is a cut.
+    if !st.complete && !damaged {
         warnings.push("the log has no data end record: it was cut short or is still being written; replay uses what was read whole".into());
     }
     Ok(Log {
@@ -499,5 +818,7 @@ fn finish(st: ReadState, file: &Path, mut warnings: Vec<String>) -> Result<Log> 
         messages: st.messages,
         complete: st.complete,
         warnings,
+        lost,
+        file: file.to_path_buf(),
     })
 }

@@ -152,6 +152,7 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
             samples: w.len(),
         });
     }
+    warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
     let ends = log
         .markers
         .iter()
@@ -170,6 +171,45 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
         readings,
         warnings,
     }
+}
+
+/// Which poses a lost stretch of the log held: its time range and, when the
+/// logger wrote markers, the poses between the marked ones either side.
+fn lost_poses(log: &Log, lost: &Lost) -> String {
+    let before = log
+        .markers
+        .iter()
+        .filter(|m| m.t_s < lost.start_s)
+        .map(|m| m.pose)
+        .max();
+    let range = match lost.end_s {
+        Some(end) => format!("{:.3}–{end:.3} s", lost.start_s),
+        None => format!("after {:.3} s", lost.start_s),
+    };
+    let after = lost.end_s.and_then(|end| {
+        log.markers
+            .iter()
+            .filter(|m| m.t_s > end)
+            .map(|m| m.pose)
+            .min()
+    });
+    let first = before.map_or(0, |b| b + 1);
+    let poses = match after {
+        Some(a) if a == first + 1 => {
+            format!(": pose {first} of the run (from 0), by the logger's markers either side")
+        }
+        Some(a) if a > first + 1 => format!(
+            ": poses {first}–{} of the run (from 0), by the logger's markers either side",
+            a - 1
+        ),
+        Some(_) => String::new(),
+        None if before.is_some() => format!(
+            ": every pose after pose {} of the run (from 0), by the logger's markers",
+            first - 1
+        ),
+        None => String::new(),
+    };
+    format!("lost what was recorded {range} ({}){poses}", lost.why)
 }
 
 /// Reads `path` and turns it into identification data.

@@ -52,8 +52,12 @@ pub fn calibrate_replay(
 ) -> Result<Report> {
     let model = &replay.log.model;
     if replay.poses.is_empty() {
-        return Err(Error::unidentifiable(
-            "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
+        return Err(with_log_warnings(
+            Error::unidentifiable(
+                "no stationary window was found in the joint motion: expected dwells where the joint encoders hold still",
+            )
+            .in_file(&replay.log.file),
+            replay,
         ));
     }
     let mut spec = pipeline::calibration_spec(scenario, model, replay.poses.len());
@@ -64,8 +68,23 @@ pub fn calibrate_replay(
         &replay.readings,
         &spec,
         replay.log.truth.as_ref(),
-    )?;
+    )
+    .map_err(|e| with_log_warnings(e, replay))?;
     Report::new(model, "log", replay.poses.len(), splits)
+}
+
+/// `e` with what reading the log skipped, which is often why it failed (a
+/// cut or damaged log holds fewer poses than were recorded).
+fn with_log_warnings(e: Error, replay: &Replay) -> Error {
+    if replay.warnings.is_empty() {
+        e
+    } else {
+        e.with_hint(&format!(
+            "reading {}: {}",
+            replay.log.file.display(),
+            replay.warnings.join("; ")
+        ))
+    }
 }
 
 /// `wirecal replay LOG --algorithm A --out DIR`: reads the log, identifies

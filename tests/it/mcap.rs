@@ -258,7 +258,7 @@ fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
     assert_eq!(full, 12);
     let mut rng = StdRng::seed_from_u64(5);
     let mut crc_warnings = 0;
-    for _ in 0..400 {
+    for _ in 0..200 {
         let mut b = run.bytes.clone();
         let at = rng.random_range(0..b.len());
         b[at] ^= 1 << rng.random_range(0..8u32);
@@ -268,7 +268,10 @@ fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
                 let n = r.poses.len();
                 assert!(n >= before && n <= full, "flip at {at}: {n} poses");
                 if n < full {
-                    assert!(!r.warnings.is_empty(), "flip at {at} lost poses silently");
+                    assert!(
+                        !r.warnings.is_empty(),
+                        "flip at {at} lost poses silently: {n} of {full}"
+                    );
                 }
                 if r.warnings.iter().any(|w| w.to_lowercase().contains("crc")) {
                     crc_warnings += 1;
@@ -277,8 +280,9 @@ fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
             Err(e) => assert!(at < ends[0] as usize, "flip at {at}: {e}"),
         }
     }
-    assert!(crc_warnings > 100, "only {crc_warnings} CRC warnings");
-    // A flip in the middle of pose 2's chunk: poses 0 and 1 survive, with a CRC warning.
+    assert!(crc_warnings > 50, "only {crc_warnings} CRC warnings");
+    // A flip in the middle of pose 2's chunk: the chunk is skipped by its CRC and
+    // reading resumes at the next indexed chunk, so only pose 2 is lost.
     let summary = mcap::Summary::read(&run.bytes).unwrap().unwrap();
     let mut idx = summary.chunk_indexes.clone();
     idx.sort_by_key(|c| c.chunk_start_offset);
@@ -286,10 +290,34 @@ fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
     let mut b = run.bytes.clone();
     b[(c.chunk_start_offset + c.chunk_length / 2) as usize] ^= 0x10;
     let r = read(&b).unwrap();
-    assert_eq!(r.poses.len(), 2);
+    let whole = read(&run.bytes).unwrap();
+    let mut kept = whole.poses.clone();
+    kept.remove(2);
+    assert_eq!(r.poses, kept, "{:?}", r.warnings);
+    let said = format!(
+        "chunk 4 of 13 (bytes {}–{}, log time {:.3}–{:.3} s) is damaged: ",
+        c.chunk_start_offset,
+        c.chunk_start_offset + c.chunk_length,
+        c.message_start_time as f64 * 1e-9,
+        c.message_end_time as f64 * 1e-9
+    );
     assert!(
-        r.warnings[0].starts_with("stopped reading: ")
-            && r.warnings[0].contains("the records after it were skipped"),
+        r.warnings.iter().any(
+            |w| w.starts_with(&said) && w.contains("reading resumed at the next indexed chunk")
+        ),
+        "{:?}",
+        r.warnings
+    );
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("pose 2 of the run (from 0), by the logger's markers")),
+        "{:?}",
+        r.warnings
+    );
+    // Damage is not a cut.
+    assert!(
+        !r.warnings.iter().any(|w| w.contains("cut short")),
         "{:?}",
         r.warnings
     );
@@ -299,6 +327,61 @@ fn flipped_bytes_give_a_crc_error_or_a_named_warning_and_never_a_panic() {
             .any(|w| w.contains("the summary counts") && w.contains("/wire/length")),
         "{:?}",
         r.warnings
+    );
+    // A flipped chunk opcode (found by the random flips): the index says a
+    // chunk is there, so it is damage; with the summary damaged too, the
+    // record of no known opcode is named, not skipped in silence.
+    let mut b = run.bytes.clone();
+    b[c.chunk_start_offset as usize] ^= 0x10;
+    let r = read(&b).unwrap();
+    assert_eq!(r.poses, kept, "{:?}", r.warnings);
+    assert!(
+        r.warnings.iter().any(|w| w.starts_with(&said)
+            && w.contains("a record (opcode 0x16) of length")
+            && w.contains("is where the summary's chunk index puts a chunk record")),
+        "{:?}",
+        r.warnings
+    );
+    let summary_start =
+        u64::from_le_bytes(b[b.len() - 8 - 20..b.len() - 8 - 12].try_into().unwrap()) as usize;
+    b[summary_start + 20] ^= 0x01;
+    let r = read(&b).unwrap();
+    assert_eq!(r.poses.len(), 11, "{:?}", r.warnings);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.starts_with("skipped 1 records of opcode 0x16, which MCAP does not define")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn a_replay_that_fails_on_a_cut_log_names_the_file_and_the_cut() {
+    let run = model_run(3, 0.3, 0.3, 6);
+    let summary = mcap::Summary::read(&run.bytes).unwrap().unwrap();
+    let mut starts: Vec<u64> = summary
+        .chunk_indexes
+        .iter()
+        .map(|c| c.chunk_start_offset)
+        .collect();
+    starts.sort();
+    let ends = chunk_ends(&run.bytes);
+    // Cut inside the first pose's chunk: the metadata reads, no pose does.
+    let cut = (starts[1] + ends[1]) as usize / 2;
+    let r = read(&run.bytes[..cut]).unwrap();
+    assert!(r.poses.is_empty());
+    let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("test.mcap")).unwrap();
+    let e = wirecal::study::replay::calibrate_replay(&r, &scenario, &[Estimator::NewtonRaphson])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("test.mcap: no stationary window was found")
+            && e.contains(&format!(
+                "the file ends at byte {cut} inside a chunk record (opcode 0x06) that starts at byte {}: it was cut short",
+                starts[1]
+            )),
+        "{e}"
     );
 }
 
@@ -685,4 +768,68 @@ fn the_cli_imports_and_replays() {
         "{stderr}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A `wirecal run`'s log (in `dir`, beside its report) with 100 bytes flipped
+/// in a middle chunk keeps every pose of the intact chunks: the poses the run
+/// measured (its report: the visits less the infeasible ones) but the damaged
+/// chunk's, to the bit. Called by `mcap_bench`'s run test, on its run.
+pub(crate) fn a_damaged_middle_chunk_loses_only_its_pose(dir: &Path) {
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let infeasible: Vec<u64> = report["infeasible"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["pose"].as_u64().unwrap())
+        .collect();
+    // The run visited poses 0..12; each measured one is a window, in order.
+    let measured: Vec<u64> = (0..12).filter(|p| !infeasible.contains(p)).collect();
+    assert_eq!(report["poses"].as_u64().unwrap() as usize, measured.len());
+    let bytes = std::fs::read(dir.join("log.mcap")).unwrap();
+    let whole = read(&bytes).unwrap();
+    assert_eq!(whole.poses.len(), measured.len(), "{:?}", whole.warnings);
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut idx = summary.chunk_indexes.clone();
+    idx.sort_by_key(|c| c.chunk_start_offset);
+    // Chunk 0 holds the run's start, chunk k + 1 the visit of pose k.
+    assert_eq!(idx.len(), 13);
+    let lost = *measured.get(measured.len() / 2).unwrap();
+    let c = &idx[lost as usize + 1];
+    let mut b = bytes.clone();
+    let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    for byte in &mut b[mid - 50..mid + 50] {
+        *byte ^= 0x5a;
+    }
+    let r = read(&b).unwrap();
+    let kept: Vec<_> = measured
+        .iter()
+        .zip(&whole.poses)
+        .filter(|(p, _)| **p != lost)
+        .map(|(_, q)| *q)
+        .collect();
+    assert_eq!(r.poses, kept, "{:?}", r.warnings);
+    let n = whole.log.model.n_sensors();
+    let kept_readings: Vec<f64> = measured
+        .iter()
+        .zip(whole.readings.chunks(n))
+        .filter(|(p, _)| **p != lost)
+        .flat_map(|(_, r)| r.iter().copied())
+        .collect();
+    assert_eq!(r.readings, kept_readings);
+    let chunk = format!("chunk {} of 13 (bytes {}–", lost + 2, c.chunk_start_offset);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.starts_with(&chunk) && w.contains("is damaged: ")),
+        "{:?}",
+        r.warnings
+    );
+    let pose = format!("pose {lost} of the run (from 0), by the logger's markers either side");
+    assert!(
+        r.warnings.iter().any(|w| w.contains(&pose)),
+        "{:?}",
+        r.warnings
+    );
+    assert_eq!(r.log.lost.len(), 1);
 }

@@ -160,6 +160,7 @@ fn wirecal_run_writes_a_log_that_replays() {
     assert_eq!(report.poses, measured_n);
     assert_eq!(info.windows.len(), measured_n);
     assert!(report.truth_known);
+    crate::mcap::a_damaged_middle_chunk_loses_only_its_pose(&dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
