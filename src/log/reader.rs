@@ -566,6 +566,10 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
                     "the summary section is cut short (the data was read whole)".to_string()
                 } else if record < mcap::MAGIC.len() {
                     format!("the file ends at byte {} inside the magic", bytes.len())
+                } else if record >= bytes.len() {
+                    format!(
+                        "the file ends at byte {record}, between records, before the data end record: it was cut short, and the rest of the recording may be missing"
+                    )
                 } else {
                     lost.push(Lost {
                         from_byte: record as u64,

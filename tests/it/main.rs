@@ -29,6 +29,7 @@ mod mcap_bench;
 mod plan;
 mod predict;
 mod predict_bench;
+mod properties;
 mod report;
 mod run;
 mod scenario;

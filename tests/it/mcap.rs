@@ -18,8 +18,8 @@ use wirecal::model::poses::{self, Pose};
 use wirecal::study::pipeline;
 use wirecal::truth::{self, Perturbation};
 
-struct Run {
-    bytes: Vec<u8>,
+pub(crate) struct Run {
+    pub(crate) bytes: Vec<u8>,
     model: Model,
     x: DVector<f64>,
     poses: Vec<Pose>,
@@ -27,7 +27,7 @@ struct Run {
 }
 
 /// A model-generated run: `n` poses, moves and dwells of `move_s` and `dwell_s`.
-fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
+pub(crate) fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     let mut rec = Recorder::new(
         Cursor::new(Vec::new()),
         &metadata(Origin::Bench, 100.0),
@@ -55,7 +55,7 @@ fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     }
 }
 
-fn read(bytes: &[u8]) -> wirecal::Result<log::Replay> {
+pub(crate) fn read(bytes: &[u8]) -> wirecal::Result<log::Replay> {
     Ok(log::windows(
         log::read_log(bytes, Path::new("test.mcap"))?,
         &WindowOptions::default(),
@@ -63,7 +63,7 @@ fn read(bytes: &[u8]) -> wirecal::Result<log::Replay> {
 }
 
 /// End offsets of the chunks; chunk 0 holds the metadata, chunk k ≥ 1 pose k − 1.
-fn chunk_ends(bytes: &[u8]) -> Vec<u64> {
+pub(crate) fn chunk_ends(bytes: &[u8]) -> Vec<u64> {
     let summary = mcap::Summary::read(bytes).unwrap().unwrap();
     let mut ends: Vec<u64> = summary
         .chunk_indexes

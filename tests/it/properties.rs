@@ -1,0 +1,162 @@
+//! Properties over random inputs (proptest): the null space, the analytic
+//! Jacobian and the cut log, each against an independent computation.
+//!
+//! `PROPTEST_CASES=N` sets the cases of each (default 32, 24 and 256: about
+//! 10 s together in a debug run).
+
+use crate::fixtures::{model, simulate};
+use crate::mcap::{chunk_ends, model_run, read};
+use nalgebra::DVector;
+use proptest::prelude::*;
+use std::sync::OnceLock;
+use wirecal::identify::identifiability::scale_columns;
+use wirecal::identify::identifiability::{self, Priority};
+use wirecal::kinematics::{reading_jacobian, readings, stacked_jacobian};
+use wirecal::model::Model;
+use wirecal::model::poses::{self, Pose};
+use wirecal::truth::{self, Perturbation};
+
+fn config(default: u32) -> ProptestConfig {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default);
+    ProptestConfig {
+        cases,
+        ..ProptestConfig::default()
+    }
+}
+
+/// The rigs of the properties: the portal with 1 to 6 sensors and the isotropic rig.
+fn models() -> &'static [Model] {
+    static MODELS: OnceLock<Vec<Model>> = OnceLock::new();
+    MODELS.get_or_init(|| {
+        (1..=6)
+            .map(|n| model("portal", Some(n)))
+            .chain([model("isotropic", None)])
+            .collect()
+    })
+}
+
+proptest! {
+    #![proptest_config(config(32))]
+
+    /// Along every null-space direction `analyse` reports at random true
+    /// parameters and a random pose set, central differences of every
+    /// reading vanish; along a random direction they do not (the check can fail).
+    #[test]
+    fn moving_along_a_reported_null_direction_leaves_every_reading_unchanged(
+        rig in 0..7usize,
+        seed in any::<u64>(),
+        n in 12..40usize,
+    ) {
+        let model = &models()[rig];
+        let x = truth::draw(model, &Perturbation::DEFAULT, seed);
+        let set = poses::uniform(&model.rig.workspace, n, seed);
+        let priority: Priority = identifiability::DEFAULT_PRIORITY.parse().unwrap();
+        let a = identifiability::analyse(model, &x, &set, &priority, identifiability::RTOL).unwrap();
+        prop_assert_eq!(a.null_space.len(), model.n_params() - a.rank);
+        // The analysis's claim: in column-scaled coordinates (`d_s = d ∘ norms`) a
+        // null direction meets the Jacobian below its rank threshold, so the
+        // readings move at most `threshold·‖d_s‖` per unit along `d` (‖·‖₂ over
+        // all readings); central differences (error ~h²·‖d‖³ and 1e-16/h)
+        // measure how much they do.
+        let (_, mut jac) = stacked_jacobian(model, &x, &set);
+        let norms = scale_columns(&mut jac);
+        let floor = f64::EPSILON * jac.nrows().max(jac.ncols()) as f64;
+        let threshold = a.rtol.max(floor) * a.singular_values[0];
+        let h = 1e-5;
+        let rate = |d: &DVector<f64>| {
+            let (p, m) = (simulate(model, &(&x + d * h), &set), simulate(model, &(&x - d * h), &set));
+            p.iter().zip(&m).map(|(p, m)| ((p - m) / (2.0 * h)).powi(2)).sum::<f64>().sqrt()
+        };
+        for c in &a.null_space {
+            let mut d = DVector::zeros(model.n_params());
+            for (name, v) in &c.terms {
+                d[model.index_of(name).unwrap()] = *v;
+            }
+            // The named combination leaves out terms under 1e-7 of the lead's
+            // scaled size (`name_null_space`), each moving readings by at most that.
+            let lead = model.index_of(&c.terms[0].0).unwrap();
+            let dropped = (model.n_params() - c.terms.len()) as f64;
+            let bound = threshold * d.component_mul(&norms).norm()
+                + dropped * 1e-7 * norms[lead]
+                + 1e-9 * d.norm();
+            let moved = rate(&d);
+            prop_assert!(
+                moved <= bound,
+                "`{}` changes readings at rate {:e} > {:e}", c, moved, bound
+            );
+        }
+        // A direction drawn at random has a part outside the null space.
+        let d = (truth::draw(model, &Perturbation::DEFAULT, seed ^ 1) - model.nominal_params()).normalize();
+        prop_assert!(rate(&d) > 1e-4, "a random direction: rate {:e}", rate(&d));
+    }
+}
+
+proptest! {
+    #![proptest_config(config(24))]
+
+    /// The analytic reading Jacobian against central differences, column by
+    /// column, at random true parameters and a random pose in the joint ranges.
+    #[test]
+    fn the_analytic_jacobian_matches_central_differences(
+        rig in 0..7usize,
+        seed in any::<u64>(),
+        u in proptest::array::uniform6(0.0..1.0f64),
+    ) {
+        let model = &models()[rig];
+        let x = truth::draw(model, &Perturbation::DEFAULT, seed);
+        let ranges = model.robot.ranges();
+        let q: [f64; 6] = std::array::from_fn(|j| ranges[j].0 + u[j] * (ranges[j].1 - ranges[j].0));
+        let (_, jac) = reading_jacobian(model, &x, &q);
+        let h = 1e-6;
+        for k in 0..model.n_params() {
+            let mut e = DVector::zeros(model.n_params());
+            e[k] = h;
+            let (p, m) = (readings(model, &(&x + &e), &q), readings(model, &(&x - &e), &q));
+            for i in 0..model.n_sensors() {
+                let fd = (p[i] - m[i]) / (2.0 * h);
+                // Truncation h²·r''' and rounding 1e-16/h, both far below 1e-8.
+                prop_assert!(
+                    (jac[(i, k)] - fd).abs() <= 1e-8 * (1.0 + fd.abs()),
+                    "{} sensor {}: analytic {:e}, central {:e}", model.names()[k], i, jac[(i, k)], fd
+                );
+            }
+        }
+    }
+}
+
+/// A 4-pose log, its chunk ends and its poses read whole, once per test process.
+fn small_log() -> &'static (Vec<u8>, Vec<u64>, Vec<Pose>) {
+    static LOG: OnceLock<(Vec<u8>, Vec<u64>, Vec<Pose>)> = OnceLock::new();
+    LOG.get_or_init(|| {
+        let run = model_run(4, 0.2, 0.2, 3);
+        let ends = chunk_ends(&run.bytes);
+        let poses = read(&run.bytes).unwrap().poses;
+        assert_eq!(poses.len(), 4);
+        (run.bytes, ends, poses)
+    })
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// A log cut at any byte reads to exactly the poses whose chunks end at
+    /// or before the cut (chunk 0 holds the metadata, chunk k pose k − 1),
+    /// with a warning; cut inside the metadata chunk it is an error.
+    #[test]
+    fn a_log_cut_at_any_byte_yields_exactly_the_whole_poses_before_it(at in 0.0..1.0f64) {
+        let (bytes, ends, poses) = small_log();
+        let cut = (at * bytes.len() as f64) as usize;
+        let whole = ends[1..].iter().filter(|&&e| e as usize <= cut).count();
+        match read(&bytes[..cut]) {
+            Ok(r) => {
+                prop_assert!(cut >= ends[0] as usize);
+                prop_assert_eq!(&r.poses[..], &poses[..whole], "{:?}", r.warnings);
+                prop_assert!(r.warnings.iter().any(|w| w.contains("cut short")), "{:?}", r.warnings);
+            }
+            Err(e) => prop_assert!(cut < ends[0] as usize, "cut {}: {}", cut, e),
+        }
+    }
+}
