@@ -544,9 +544,19 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
         });
         let stop = match opens {
             Some(why) => Stop::Bad { at: from, why },
-            None => {
-                pass(bytes, from..to, &mut st, file).map_err(|e| with_warnings(e, &warnings))?
-            }
+            // mcap 0.26's reader overflows a subtraction (a panic with overflow
+            // checks) on a record longer than the uncompressed chunk holding it:
+            // damage too.
+            None => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pass(bytes, from..to, &mut st, file)
+            }))
+            .unwrap_or_else(|_| {
+                Ok(Stop::Bad {
+                    at: from,
+                    why: "the MCAP reader failed on a malformed record (a record longer than the chunk holding it)".into(),
+                })
+            })
+            .map_err(|e| with_warnings(e, &warnings))?,
         };
         let (at, why) = match stop {
             Stop::End { at } => {

@@ -833,3 +833,20 @@ pub(crate) fn a_damaged_middle_chunk_loses_only_its_pose(dir: &Path) {
     );
     assert_eq!(r.log.lost.len(), 1);
 }
+
+/// Found by the `mcap_log` fuzz target: an uncompressed chunk holding a
+/// record longer than itself made mcap 0.26's reader overflow a subtraction
+/// (a panic in a debug build). The read ends in a named error, not a panic.
+#[test]
+fn a_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_panic() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/it/inputs/mcap-record-longer-than-its-chunk.mcap");
+    let bytes = std::fs::read(&file).unwrap();
+    let e = read(&bytes).map(|_| ()).expect_err("no pose can be read");
+    assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
+    assert!(
+        e.to_string()
+            .contains("the MCAP reader failed on a malformed record"),
+        "{e}"
+    );
+}
