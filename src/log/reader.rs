@@ -477,6 +477,50 @@ fn pass(bytes: &[u8], part: Range<usize>, st: &mut ReadState, file: &Path) -> Re
     Ok(Stop::End { at: pos })
 }
 
+/// The first record of an uncompressed chunk in `bytes[part]` longer than
+/// the rest of the chunk, and its damage said: mcap 0.26's reader overflows a
+/// subtraction on one (a panic with overflow checks, garbage without).
+/// File-level records are walked by their lengths; where a length does not
+/// fit, the walk stops and the reader names the damage itself.
+fn overlong_in_chunk(bytes: &[u8], part: Range<usize>) -> Option<(usize, String)> {
+    let mut at = if part.start == 0 {
+        mcap::MAGIC.len()
+    } else {
+        part.start
+    };
+    while at + 9 <= part.end {
+        let len = usize::try_from(u64_at(bytes, at + 1)?).ok()?;
+        if bytes[at] == mcap::records::op::CHUNK {
+            // Times and size (24), CRC (4), compression (4 + its length), records' size (8).
+            let c = at + 9 + 28;
+            let name_len = u32::from_le_bytes(bytes.get(c..c + 4)?.try_into().ok()?) as usize;
+            let size_at = c.checked_add(4)?.checked_add(name_len)?;
+            let size = usize::try_from(u64_at(bytes, size_at)?).ok()?;
+            let records = size_at + 8;
+            let stop = records.checked_add(size)?;
+            let mut r = records;
+            // The reader streams an uncompressed chunk's records by their own lengths.
+            while name_len == 0 && r < stop {
+                // Where the file ends first, the reader names the cut.
+                let Some(inner) = u64_at(bytes, r + 1) else {
+                    break;
+                };
+                if stop - r < 9 || inner > (stop - r - 9) as u64 {
+                    return Some((
+                        r,
+                        format!(
+                            "bad record at byte {r}: it runs past the end of the uncompressed chunk holding it (byte {stop})"
+                        ),
+                    ));
+                }
+                r += 9 + inner as usize;
+            }
+        }
+        at = at.checked_add(9)?.checked_add(len)?;
+    }
+    None
+}
+
 /// `e` with the warnings gathered before it: why reading failed is often
 /// what was skipped on the way.
 fn with_warnings(e: Error, warnings: &[String]) -> Error {
@@ -544,19 +588,12 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
         });
         let stop = match opens {
             Some(why) => Stop::Bad { at: from, why },
-            // mcap 0.26's reader overflows a subtraction (a panic with overflow
-            // checks) on a record longer than the uncompressed chunk holding it:
-            // damage too.
-            None => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                pass(bytes, from..to, &mut st, file)
-            }))
-            .unwrap_or_else(|_| {
-                Ok(Stop::Bad {
-                    at: from,
-                    why: "the MCAP reader failed on a malformed record (a record longer than the chunk holding it)".into(),
-                })
-            })
-            .map_err(|e| with_warnings(e, &warnings))?,
+            None => match overlong_in_chunk(bytes, from..to) {
+                Some((at, why)) => Stop::Bad { at, why },
+                None => {
+                    pass(bytes, from..to, &mut st, file).map_err(|e| with_warnings(e, &warnings))?
+                }
+            },
         };
         let (at, why) = match stop {
             Stop::End { at } => {

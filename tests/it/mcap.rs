@@ -846,7 +846,7 @@ fn a_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_panic() {
     assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
     assert!(
         e.to_string()
-            .contains("the MCAP reader failed on a malformed record"),
+            .contains("bad record at byte 90: it runs past the end of the uncompressed chunk holding it (byte 94); with no intact summary to say where the next chunk starts, the records after byte 90 were skipped"),
         "{e}"
     );
 }
