@@ -59,14 +59,16 @@ proptest! {
         // The analysis's claim: in column-scaled coordinates (`d_s = d ∘ norms`) a
         // null direction meets the Jacobian below its rank threshold, so the
         // readings move at most `threshold·‖d_s‖` per unit along `d` (‖·‖₂ over
-        // all readings); central differences (error ~h²·‖d‖³ and 1e-16/h)
+        // all readings); central differences (a step of 1e-5 along d/‖d‖: error ~1e-10·‖d‖)
         // measure how much they do.
         let (_, mut jac) = stacked_jacobian(model, &x, &set);
         let norms = scale_columns(&mut jac);
         let floor = f64::EPSILON * jac.nrows().max(jac.ncols()) as f64;
         let threshold = a.rtol.max(floor) * a.singular_values[0];
-        let h = 1e-5;
+        // A step of 1e-5 in parameter space whatever the direction's norm (its
+        // coefficients reach tens), so the truncation stays ~1e-10·‖d‖.
         let rate = |d: &DVector<f64>| {
+            let h = 1e-5 / d.norm();
             let (p, m) = (simulate(model, &(&x + d * h), &set), simulate(model, &(&x - d * h), &set));
             p.iter().zip(&m).map(|(p, m)| ((p - m) / (2.0 * h)).powi(2)).sum::<f64>().sqrt()
         };
