@@ -342,7 +342,9 @@ struct ChunkMap {
 }
 
 fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
-    Some(u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?))
+    Some(u64::from_le_bytes(
+        bytes.get(at..at.checked_add(8)?)?.try_into().ok()?,
+    ))
 }
 
 impl ChunkMap {
@@ -488,7 +490,7 @@ fn overlong_in_chunk(bytes: &[u8], part: Range<usize>) -> Option<(usize, String)
     } else {
         part.start
     };
-    while at + 9 <= part.end {
+    while at < part.end && part.end - at >= 9 {
         let len = usize::try_from(u64_at(bytes, at + 1)?).ok()?;
         if bytes[at] == mcap::records::op::CHUNK {
             // Times and size (24), CRC (4), compression (4 + its length), records' size (8).
