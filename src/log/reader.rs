@@ -369,6 +369,16 @@ impl ChunkMap {
         if crc != 0 && crc32fast::hash(&bytes[summary_start..f + 25]) != crc {
             return None;
         }
+        // The summary holds no chunk, and its records end where the footer
+        // starts (mcap 0.26's summary reader overflows on a chunk in it).
+        let mut at = summary_start;
+        while at < f {
+            let len = usize::try_from(u64_at(bytes, at + 1)?).ok()?;
+            if bytes[at] == mcap::records::op::CHUNK || f - at < 9 || len > f - at - 9 {
+                return None;
+            }
+            at += 9 + len;
+        }
         let summary = mcap::Summary::read(bytes).ok()??;
         let mut chunks = summary.chunk_indexes.clone();
         chunks.sort_by_key(|c| c.chunk_start_offset);

@@ -848,11 +848,16 @@ fn a_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_panic() {
         e.to_string()
             .contains("bad record at byte 90: it runs past the end of the uncompressed chunk holding it (byte 94); with no intact summary to say where the next chunk starts, the records after byte 90 were skipped"),
         "{e}"
-    ); // And a chunk length near 2^64 (found next) overflowed that check's own walk.
+    );
+    // And a chunk length near 2^64 (found second) overflowed that check's own walk.
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/it/inputs/mcap-chunk-length-near-the-address-limit.mcap");
     let e = read(&std::fs::read(&file).unwrap())
         .map(|_| ())
         .expect_err("no pose can be read");
     assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
+    // A chunk in the summary section (found third) overflowed mcap's summary reader.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/it/inputs/mcap-chunk-in-the-summary-section.mcap");
+    assert!(read(&std::fs::read(&file).unwrap()).is_err());
 }
