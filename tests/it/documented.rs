@@ -2,7 +2,7 @@
 //! each quoting the sentence it holds the code to.
 
 use crate::fixtures::{csv_of, metadata, model, scratch, simulate, wirecal};
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 use std::io::Cursor;
 use std::path::Path;
 use wirecal::identify::ekf::{self, EkfOptions};
@@ -257,34 +257,6 @@ fn the_ekf_noise_floor_binds_below_1e_9_m_and_not_above() {
     assert_ne!(above.params, at.params, "σ = 1e-8 m was floored");
 }
 
-/// The closest distance between segments `p0–p1` and `q0–q1` (Ericson,
-/// *Real-Time Collision Detection* §5.1.9: the lines' closest parameters, clamped).
-fn segment_distance(
-    p0: &Vector3<f64>,
-    p1: &Vector3<f64>,
-    q0: &Vector3<f64>,
-    q1: &Vector3<f64>,
-) -> f64 {
-    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
-    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
-    let (c, b) = (d1.dot(&r), d1.dot(&d2));
-    let denom = a * e - b * b;
-    let mut s = if denom > 0.0 {
-        ((b * f - c * e) / denom).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let mut t = (b * s + f) / e;
-    if t < 0.0 {
-        t = 0.0;
-        s = (-c / a).clamp(0.0, 1.0);
-    } else if t > 1.0 {
-        t = 1.0;
-        s = ((b - c) / a).clamp(0.0, 1.0);
-    }
-    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
-}
-
 /// README: "an infeasible pose is reported with its reason, never
 /// measured"; docs/scenarios.md: `wire_clearance` 0.001 m, "least distance
 /// between two wires"; docs/planning.md names the reason as "wires S1 and S4
@@ -343,7 +315,7 @@ fn wires_closer_than_the_clearance_are_infeasible_at_their_segment_distance() {
         moved.sensors[b].ground = moved.ground.len() - 1;
         let v = bench_on(&moved).visit(&q).unwrap();
         let (wa, wb) = (&v.truth.wires[a], &v.truth.wires[b]);
-        let here = segment_distance(&wa.exit, &wa.end, &wb.exit, &wb.end);
+        let here = crate::fixtures::segment_distance(&wa.exit, &wa.end, &wb.exit, &wb.end);
         assert!(
             (here - delta).abs() < 1e-6,
             "δ {delta:e}: wires {here:e} m apart"

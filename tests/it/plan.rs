@@ -32,6 +32,7 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
 /// sampled every 0.25 mm against the shapes. It shares no code with
 /// `bench::feasibility::check`.
 mod judge {
+    use crate::fixtures::segment_distance as segments;
     use nalgebra::Vector3;
     use wirecal::bench::Wire;
     use wirecal::bench::scene::Owner;
@@ -72,45 +73,6 @@ mod judge {
             } => Solid::Boxed(*f, v(center), v(half_extents)),
             other => panic!("the judge knows capsules, spheres and boxes, not {other:?}"),
         }
-    }
-
-    /// Closest distance between segments `p0p1` and `q0q1` (Ericson, 5.1.9).
-    pub fn segments(
-        p0: &Vector3<f64>,
-        p1: &Vector3<f64>,
-        q0: &Vector3<f64>,
-        q1: &Vector3<f64>,
-    ) -> f64 {
-        let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
-        let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-        let (s, t) = if a <= 1e-300 && e <= 1e-300 {
-            (0.0, 0.0)
-        } else if a <= 1e-300 {
-            (0.0, (f / e).clamp(0.0, 1.0))
-        } else {
-            let c = d1.dot(&r);
-            if e <= 1e-300 {
-                ((-c / a).clamp(0.0, 1.0), 0.0)
-            } else {
-                let b = d1.dot(&d2);
-                let den = a * e - b * b;
-                let mut s = if den > 0.0 {
-                    ((b * f - c * e) / den).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let mut t = (b * s + f) / e;
-                if t < 0.0 {
-                    t = 0.0;
-                    s = (-c / a).clamp(0.0, 1.0);
-                } else if t > 1.0 {
-                    t = 1.0;
-                    s = ((b - c) / a).clamp(0.0, 1.0);
-                }
-                (s, t)
-            }
-        };
-        ((p0 + d1 * s) - (q0 + d2 * t)).norm()
     }
 
     /// Distance from `p` to the segment `a b`.
