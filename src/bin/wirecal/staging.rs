@@ -128,7 +128,9 @@ impl Staged {
     /// Where to write a file the user named: inside `--out` it goes into the
     /// staged folder (or the replacement would delete it), elsewhere it stays.
     pub fn place(&self, file: &Path) -> PathBuf {
-        match file.strip_prefix(&self.out) {
+        // Compared as absolute paths, so `./out/x.rrd` is inside `out`.
+        let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        match absolute(file).strip_prefix(absolute(&self.out)) {
             Ok(rest) => self.tmp.join(rest),
             Err(_) => file.to_path_buf(),
         }
