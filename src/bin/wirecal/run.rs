@@ -160,6 +160,7 @@ fn run_single(
     if s.outputs.plots {
         report.write_plots(out)?;
     }
+    let mut recorded = None;
     if s.outputs.rrd || viz.rrd.is_some() {
         let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
         let id = format!("wirecal-{}-seed{}", s.name, s.seed);
@@ -168,6 +169,8 @@ fn run_single(
             .strip_prefix(out)
             .map_or_else(|_| path.clone(), |rel| shown.join(rel));
         record_rrd(&path, &named, &sim, &samples, &report, &id, viz.spawn)?;
+        // Without `viz` nothing was written, so nothing to open.
+        recorded = cfg!(feature = "viz").then_some(named);
     }
     eprintln!(
         "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
@@ -177,17 +180,7 @@ fn run_single(
         sim.sim_time,
         shown.join("report.md").display()
     );
-    let rrd = (s.outputs.rrd || viz.rrd.is_some()) && cfg!(feature = "viz");
-    let rrd = rrd.then(|| {
-        viz.rrd.as_deref().map_or_else(
-            || shown.join("bench.rrd"),
-            |p| {
-                p.strip_prefix(out)
-                    .map_or_else(|_| p.to_path_buf(), |rel| shown.join(rel))
-            },
-        )
-    });
-    print_answer(&report, shown, rrd.as_deref());
+    print_answer(&report, shown, recorded.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
     finish(&verdicts, out, check, false)
 }
