@@ -17,6 +17,8 @@
       in the documented 0.09-0.12 mm (docs/compensation.md).
 """
 import json
+import os
+import xml.etree.ElementTree as ET
 import sys
 
 GAUGE = 12
@@ -68,7 +70,17 @@ def design(path):
     for l in synth:
         if l["home_isotropy"]["residual"] >= 1e-12:
             fail(f"{l['label']}: isotropy residual {l['home_isotropy']['residual']:.3e} at home, expected < 1e-12")
-    print(f"check_outputs: {len(d['layouts'])} layouts, ranks = parameters - {GAUGE}")
+    # Each layout's rig picture (issue 19) is beside design.json, well-formed, and has its wires.
+    folder = os.path.dirname(path)
+    for l in d["layouts"]:
+        if not l.get("picture"):
+            fail(f"{l['label']}: no rig picture")
+        svg = ET.parse(os.path.join(folder, l["picture"])).getroot()
+        wires = [e for e in svg.iter("{http://www.w3.org/2000/svg}polyline")]
+        # Two views, the home pose and the shown one: four lines per sensor.
+        if len(wires) != 4 * l["sensors"]:
+            fail(f"{l['label']}: {len(wires)} wires drawn in {l['picture']}, expected 4 × {l['sensors']}")
+    print(f"check_outputs: {len(d['layouts'])} layouts, ranks = parameters - {GAUGE}, each drawn")
 
 
 def plan(path, candidates):

@@ -76,6 +76,19 @@ pub enum Infeasible {
     },
 }
 
+impl Infeasible {
+    /// The wires a reason concerns, by sensor name (none for joint ranges and collisions).
+    pub fn sensors(&self) -> Vec<&str> {
+        match self {
+            Infeasible::WireRange { sensor, .. }
+            | Infeasible::GuideAngle { sensor, .. }
+            | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
+            Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
+            Infeasible::JointRange { .. } | Infeasible::Collision { .. } => Vec::new(),
+        }
+    }
+}
+
 impl fmt::Display for Infeasible {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

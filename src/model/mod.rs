@@ -90,7 +90,7 @@ impl ParamLayout {
     pub const GRIPPER_FRAME: usize = 4 * JOINTS;
 
     /// Index of ground point `i`'s x coordinate.
-    pub(crate) fn ground(&self, i: usize) -> usize {
+    pub fn ground(&self, i: usize) -> usize {
         ROBOT_PARAMS + 3 * i
     }
 

@@ -1,11 +1,14 @@
 //! The report of a calibration: `report.json` (schema `wirecal.report/1`,
-//! documented in docs/report.md) and `report.md`, laid out like the paper's
-//! Tables 7 and 8.
+//! documented in docs/report.md), `report.md`, laid out like the paper's
+//! Tables 7 and 8, its figures as SVG files, and `report.html`, the same page
+//! with the figures inline.
 
 pub mod characterisation;
 pub mod export;
 pub mod heatmap;
+mod html;
 pub mod iso9283;
+pub mod picture;
 pub(crate) mod plot;
 pub mod table;
 mod targets;
@@ -63,6 +66,20 @@ pub struct Report {
     /// The calibrated robot and the parameters, by file name ([`export::files`]), written beside the report.
     #[serde(skip)]
     pub exports: Vec<(&'static str, String)>,
+    /// The figures, written beside the report and shown in report.md and report.html.
+    #[serde(skip)]
+    pub figures: Vec<Figure>,
+}
+
+/// A figure of a report: an SVG file and its caption.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// File name, beside the report.
+    pub file: &'static str,
+    /// What it shows.
+    pub caption: String,
+    /// The SVG text.
+    pub svg: String,
 }
 
 /// The export files of the first split's first estimator, if there is one.
@@ -94,6 +111,7 @@ impl Report {
             targets: None,
             warnings: model.robot.warnings.clone(),
             exports: splits_first_run(model, &splits)?,
+            figures: Vec::new(),
             splits,
         })
     }
@@ -114,6 +132,10 @@ impl Report {
             "Robot `{}`, rig `{}` with {} sensors, {} measured poses, readings from {}.\n",
             self.robot, self.rig, self.sensors, self.poses, self.source
         );
+        // The rig first: what was measured, before the figures of how well.
+        if let Some(f) = self.figures.iter().find(|f| f.file == picture::FILE) {
+            let _ = writeln!(s, "![{}]({})\n", f.caption, f.file);
+        }
         let _ = writeln!(
             s,
             "## Before calibration (nominal model; cf. the paper's Table 7)\n"
@@ -209,6 +231,17 @@ impl Report {
                 let _ = writeln!(s, "- pose {}: {}", p.pose, p.reasons.join("; "));
             }
         }
+        let plots: Vec<&Figure> = self
+            .figures
+            .iter()
+            .filter(|f| f.file != picture::FILE)
+            .collect();
+        if !plots.is_empty() {
+            let _ = writeln!(s, "\n## Figures\n");
+            for f in plots {
+                let _ = writeln!(s, "![{}]({})\n", f.caption, f.file);
+            }
+        }
         if !self.warnings.is_empty() {
             let _ = writeln!(s, "\n## Warnings\n");
             for w in &self.warnings {
@@ -296,33 +329,42 @@ impl Report {
         s
     }
 
-    /// Writes `report.json`, `report.md` and the [`exports`](Report::exports) into `dir`, creating it.
+    /// Writes `report.json`, `report.md`, `report.html`, the
+    /// [`figures`](Report::figures) and the [`exports`](Report::exports) into
+    /// `dir`, creating it.
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let json = dir.join("report.json");
         std::fs::write(&json, self.json()? + "\n").map_err(|e| Error::io(&json, e))?;
-        let md = dir.join("report.md");
-        std::fs::write(&md, self.markdown()).map_err(|e| Error::io(&md, e))?;
-        for (name, text) in &self.exports {
+        let markdown = self.markdown();
+        let page = html::page(
+            &format!("wirecal: {} on {}", self.robot, self.rig),
+            &markdown,
+            &self.figures,
+        );
+        let files = [("report.md", markdown), ("report.html", page)];
+        let figures = self.figures.iter().map(|f| (f.file, f.svg.clone()));
+        for (name, text) in files.into_iter().chain(figures).chain(self.exports.clone()) {
             let p = dir.join(name);
             std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
         }
         Ok(())
     }
 
-    /// The plots, by file name: the singular value spectrum, per-sensor
-    /// residuals before and after, and residual ranges per split and estimator
-    /// in the style of Figure 10.
-    pub fn plots(&self) -> Vec<(&'static str, String)> {
+    /// The plots: the singular value spectrum, per-sensor residuals before
+    /// and after, and residual ranges per split and estimator in the style of
+    /// Figure 10.
+    pub fn plots(&self) -> Vec<Figure> {
         let mut out = Vec::new();
         let Some(last) = self.splits.last() else {
             return out;
         };
         let a = &last.identifiability;
         let threshold = a.rtol * a.singular_values.first().copied().unwrap_or(1.0);
-        out.push((
-            "spectrum.svg",
-            plot::spectrum(
+        out.push(Figure {
+            file: "spectrum.svg",
+            caption: "The identification Jacobian's singular values, largest calibration set, with the rank threshold".into(),
+            svg: plot::spectrum(
                 &format!(
                     "Singular values, {} parameters, rank {}",
                     a.names.len(),
@@ -331,7 +373,7 @@ impl Report {
                 &a.singular_values,
                 threshold,
             ),
-        ));
+        });
         let labels: Vec<String> = (1..=self.sensors).map(|i| format!("S{i}")).collect();
         let mut series: Vec<(&str, Vec<f64>)> = vec![(
             "before",
@@ -343,9 +385,12 @@ impl Report {
                 r.per_sensor.iter().map(|v| v * 1e3).collect(),
             ));
         }
-        out.push((
-            "residuals.svg",
-            plot::bars(
+        out.push(Figure {
+            file: "residuals.svg",
+            caption:
+                "RMS wire residual per sensor before and after calibration, largest calibration set"
+                    .into(),
+            svg: plot::bars(
                 &format!(
                     "RMS residual per sensor, {} calibration poses",
                     last.calibration_poses
@@ -354,7 +399,7 @@ impl Report {
                 &labels,
                 &series,
             ),
-        ));
+        });
         let mut ranges = Vec::new();
         for sp in &self.splits {
             for r in &sp.runs {
@@ -367,23 +412,15 @@ impl Report {
                 });
             }
         }
-        out.push((
-            "ranges.svg",
-            plot::ranges(
+        out.push(Figure {
+            file: "ranges.svg",
+            caption: "|residual| after calibration per split and estimator: mean and range (cf. the paper's Figure 10)".into(),
+            svg: plot::ranges(
                 "|residual| after calibration: mean and range (control set, else calibration set)",
                 "|residual| [mm]",
                 &ranges,
             ),
-        ));
+        });
         out
-    }
-
-    /// Writes the plots into `dir`.
-    pub fn write_plots(&self, dir: &Path) -> Result<()> {
-        for (name, svg) in self.plots() {
-            let p = dir.join(name);
-            std::fs::write(&p, svg).map_err(|e| Error::io(&p, e))?;
-        }
-        Ok(())
     }
 }

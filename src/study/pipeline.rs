@@ -163,24 +163,35 @@ pub struct SingleRun {
     pub compensation: Option<Compensation>,
 }
 
+/// What [`run_single`] is doing, for a progress display.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// The bench starts visit `n` (the zeroing visit is 0).
+    Visit(usize),
+    /// The bench is done: the log is read back, the sensors characterised
+    /// (when the rig compensates them) and the model identified.
+    Identifying,
+}
+
 /// Simulates a scenario, records the run to MCAP, and identifies from that
 /// log read back exactly as `wirecal replay` reads it, so a replay of the
 /// log gives the same numbers. `log_path` only names the log in messages;
-/// `on_visit` hears of each visit as it starts (the zeroing visit is 0).
+/// `on_stage` hears of each [`Stage`] as it starts.
 pub fn run_single(
     loaded: &Loaded,
     log_path: &std::path::Path,
-    on_visit: &mut dyn FnMut(usize),
+    on_stage: &mut dyn FnMut(Stage),
 ) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
     let mut samples: Vec<Sample> = Vec::new();
     let sim = simulate(s, model, s.seed, &mut |x| {
         if samples.last().is_none_or(|l| l.visit != x.visit) {
-            on_visit(x.visit);
+            on_stage(Stage::Visit(x.visit));
         }
         samples.push(x.clone())
     })?;
+    on_stage(Stage::Identifying);
     let meta = run_metadata(loaded, &s.rig, &sim)?;
     let log = record(
         McapSink::new(Cursor::new(Vec::new()), true)?,
@@ -527,7 +538,7 @@ pub(crate) fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<
     let meta = run_metadata(loaded, spec, &sim)?;
     let log = in_memory_log(&meta, &sim, &samples)?;
     let s = &loaded.scenario;
-    Ok(identify_log(
+    let mut report = identify_log(
         loaded,
         spec,
         &sim,
@@ -536,7 +547,10 @@ pub(crate) fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<
         s,
         &s.identification.algorithms,
     )?
-    .report)
+    .report;
+    // The rig as this trial had it (design-rig shows it per layout).
+    report.figures.push(crate::report::picture::figure(&sim));
+    Ok(report)
 }
 
 fn figures(

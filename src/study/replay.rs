@@ -132,6 +132,9 @@ pub fn replay_command_with(
     if let Some(file) = compensation {
         report.source = format!("log, readings compensated ({})", file.display());
     }
+    report.figures.push(rig_figure(&replay));
+    let plots = report.plots();
+    report.figures.extend(plots);
     report.write(out)?;
     let info = ReplayInfo {
         log: log.display().to_string(),
@@ -147,4 +150,36 @@ pub fn replay_command_with(
     let p = out.join("replay.json");
     std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
     Ok((report, info))
+}
+
+/// The log's nominal rig at home and at its first pose, wires straight: a
+/// log holds no truth and no bench, so no wire is judged.
+fn rig_figure(replay: &Replay) -> crate::report::Figure {
+    use crate::report::picture::{self, Posed};
+    let model = &replay.log.model;
+    let x = model.nominal_params();
+    let posed = |label: String, q: crate::model::poses::Pose, faint: bool| Posed {
+        label,
+        q,
+        wires: picture::straight_wires(model, &x, &q),
+        faint,
+        reasons: Vec::new(),
+    };
+    let mut poses = vec![posed("home (nominal)".into(), model.rig.home, true)];
+    poses.extend(
+        replay
+            .poses
+            .first()
+            .map(|q| posed("the log's first pose (nominal)".into(), *q, false)),
+    );
+    crate::report::Figure {
+        file: picture::FILE,
+        caption: "The log's rig and robot, nominal geometry, front and top views: at home (outline) and at the first logged pose".into(),
+        svg: picture::svg(
+            &format!("Rig `{}` with robot `{}` (nominal geometry)", model.rig.name, model.robot.name),
+            model,
+            &x,
+            &poses,
+        ),
+    }
 }

@@ -226,6 +226,11 @@ pub struct LayoutResult {
     /// The accuracy predicted without the bench ([`crate::design::predict`])
     /// on the trials' pose sets, for the Monte Carlo figures to check.
     pub predicted: SplitPrediction,
+    /// The picture of the rig and robot as the first trial had it (SVG, beside
+    /// `design.json`), as a run's `rig.svg`.
+    pub picture: Option<String>,
+    #[serde(skip)]
+    picture_svg: Option<String>,
 }
 
 /// `design.json` (schema `wirecal.design/1`).
@@ -518,6 +523,21 @@ pub fn compare(
         let mine: Vec<&crate::report::Report> =
             reports.iter().filter(|r| r.0 == c).map(|r| &r.2).collect();
         timings[c].trials = reports.iter().filter(|r| r.0 == c).map(|r| r.1).sum();
+        let picture_svg = mine.first().and_then(|r| {
+            let rig = r
+                .figures
+                .iter()
+                .find(|f| f.file == crate::report::picture::FILE);
+            rig.map(|f| f.svg.clone())
+        });
+        let name: String = l
+            .label
+            .chars()
+            .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '-' })
+            .collect();
+        let picture = picture_svg
+            .as_ref()
+            .map(|_| format!("rig-{}-{name}.svg", c + 1));
         let split = |r: &&crate::report::Report| r.splits.first().cloned();
         let splits: Vec<_> = mine.iter().filter_map(split).collect();
         let run = |s: &crate::identify::calibrate::Split| s.runs.first().cloned();
@@ -556,6 +576,8 @@ pub fn compare(
                 }),
             },
             predicted,
+            picture,
+            picture_svg,
         });
     }
     let report = DesignReport {
@@ -690,10 +712,21 @@ impl DesignReport {
              over the same trials' nominally measurable poses; the bench adds what it leaves out. Generated assets are in `rigs/`; `design-scenario.toml` \
              repeats the trials with `wirecal run`."
         );
+        let pictures: Vec<_> = self
+            .layouts
+            .iter()
+            .filter_map(|l| Some((l, l.picture.as_ref()?)))
+            .collect();
+        if !pictures.is_empty() {
+            let _ = writeln!(s, "\n## The rigs (first trial, true geometry)\n");
+            for (l, file) in pictures {
+                let _ = writeln!(s, "![{}]({file})\n", l.label);
+            }
+        }
         s
     }
 
-    /// Writes `design.json` and `design.md` into `dir`.
+    /// Writes `design.json`, `design.md` and the rigs' pictures into `dir`.
     pub(crate) fn write(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self)
             .map_err(|e| Error::output("design JSON encoding failed", e))?;
@@ -701,6 +734,12 @@ impl DesignReport {
         std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
         let p = dir.join("design.md");
         std::fs::write(&p, self.markdown()).map_err(|e| Error::io(&p, e))?;
+        for l in &self.layouts {
+            if let (Some(file), Some(svg)) = (&l.picture, &l.picture_svg) {
+                let p = dir.join(file);
+                std::fs::write(&p, svg).map_err(|e| Error::io(&p, e))?;
+            }
+        }
         Ok(())
     }
 }

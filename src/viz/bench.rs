@@ -18,17 +18,6 @@ impl Guide {
     }
 }
 
-/// The wires a reason concerns, by sensor name (none for joint ranges and collisions).
-fn sensors_of(why: &Infeasible) -> Vec<&str> {
-    match why {
-        Infeasible::WireRange { sensor, .. }
-        | Infeasible::GuideAngle { sensor, .. }
-        | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
-        Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
-        Infeasible::JointRange { .. } | Infeasible::Collision { .. } => Vec::new(),
-    }
-}
-
 impl Recording {
     /// Logs the true robot and rig of a bench (parameters `x_true`) with its
     /// reels' guides, and colours wires by tension over the reels' span, from
@@ -106,7 +95,7 @@ impl Recording {
             .map(|(sensor, w)| {
                 let why: Vec<String> = reasons
                     .iter()
-                    .filter(|r| sensors_of(r).contains(&sensor.name.as_str()))
+                    .filter(|r| r.sensors().contains(&sensor.name.as_str()))
                     .map(|r| r.to_string())
                     .collect();
                 WireLine {

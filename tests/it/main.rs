@@ -27,6 +27,7 @@ mod layers;
 mod layout;
 mod mcap;
 mod mcap_bench;
+mod picture;
 mod plan;
 mod predict;
 mod predict_bench;

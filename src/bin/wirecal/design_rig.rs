@@ -292,5 +292,16 @@ fn compare(layouts: &[String], a: &CompareArgs) -> Result<()> {
         "wirecal: wrote {}",
         Path::new(&a.out).join("design.md").display()
     );
+    let pictures: Vec<String> = report
+        .layouts
+        .iter()
+        .filter_map(|l| l.picture.as_ref())
+        .map(|p| Path::new(&a.out).join(p).display().to_string())
+        .collect();
+    outln!(
+        "Open next: {} (the comparison); each rig as its first trial had it: {}.",
+        Path::new(&a.out).join("design.md").display(),
+        pictures.join(", ")
+    );
     Ok(())
 }

@@ -196,14 +196,14 @@ enum Command {
     PlanPoses(plan_poses::PlanPoses),
     /// Predicts the accuracy after calibration without the bench: E_T, E_Spos, E_Srot and an error map.
     Predict(predict::Predict),
-    /// Identify from an MCAP log (simulated or imported): writes report.json and report.md.
+    /// Identify from an MCAP log (simulated or imported): writes report.json, report.md and report.html.
     Replay {
         /// The log.
         log: PathBuf,
         /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
         #[arg(long, default_value = "nr")]
         algorithm: String,
-        /// Output folder (report.json, report.md, replay.json), replaced whole and atomically.
+        /// Output folder (report.json, report.md, report.html, replay.json), replaced whole and atomically.
         #[arg(long)]
         out: PathBuf,
         /// Also save a Rerun recording of the log (nominal robot, wires by residual, calibration; a build without the default `viz` feature warns and writes none).

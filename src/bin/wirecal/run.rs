@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use wirecal::error::{Error, ErrorKind, Result};
 use wirecal::study::expect::{self, Verdict};
 use wirecal::study::pipeline;
+use wirecal::study::pipeline::Stage;
 use wirecal::study::scenario::{self, Loaded};
 use wirecal::study::sweep::{self, Shard};
 
@@ -139,15 +140,35 @@ fn run_single(
     } = {
         // The zeroing visit, then the poses.
         let bar = progress(s.poses.count + 1, "visits");
-        let run = pipeline::run_single(loaded, &log_path, &mut |v| bar.set_position(v as u64));
+        let mut after = None;
+        let compensated = s.rig.compensation.as_deref().is_some_and(|c| c != "none");
+        let run = pipeline::run_single(loaded, &log_path, &mut |stage| match stage {
+            Stage::Visit(v) => bar.set_position(v as u64),
+            Stage::Identifying => {
+                bar.finish_and_clear();
+                after = Some(spinner(if compensated {
+                    "characterising the sensors on the slide, then identifying".into()
+                } else {
+                    "identifying from the log".into()
+                }));
+            }
+        });
         bar.finish_and_clear();
+        after.inspect(ProgressBar::finish_and_clear);
         run?
     };
     if s.outputs.iso9283 {
         // Its figures are in the answer at the end.
+        let wait = spinner("ISO 9283 cycles on the true robot".into());
         report.iso9283 = Some(pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?);
+        wait.finish_and_clear();
     }
+    let wait = spinner(format!(
+        "{} target poses, at their nominal and corrected angles",
+        s.targets.count(quick)
+    ));
     report.targets = pipeline::targets(loaded, &sim, &report, quick)?;
+    wait.finish_and_clear();
     warn_all(&warnings);
     if s.outputs.mcap {
         std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
@@ -156,10 +177,12 @@ fn run_single(
         // The log keeps the raw readings; replaying it with this table reproduces the run.
         table.write(&out.join("compensation.toml"))?;
     }
-    report.write(out)?;
+    report.figures.push(wirecal::report::picture::figure(&sim));
     if s.outputs.plots {
-        report.write_plots(out)?;
+        let plots = report.plots();
+        report.figures.extend(plots);
     }
+    report.write(out)?;
     let mut recorded = None;
     if s.outputs.rrd || viz.rrd.is_some() {
         let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
@@ -496,13 +519,13 @@ pub fn print_answer(report: &wirecal::report::Report, out: &Path, rrd: Option<&P
     out!("{}", wirecal::report::terminal::answer(report));
     match rrd {
         Some(r) => outln!(
-            "Open next: {} (tables, plots, the calibrated robot); `rerun {}` (the bench in 3D).",
-            out.join("report.md").display(),
+            "Open next: {} (tables, plots, a picture of the rig); `rerun {}` (the bench in 3D).",
+            out.join("report.html").display(),
             r.display()
         ),
         None => outln!(
-            "Open next: {} (tables, plots, the calibrated robot).",
-            out.join("report.md").display()
+            "Open next: {} (tables, plots, a picture of the rig).",
+            out.join("report.html").display()
         ),
     }
 }

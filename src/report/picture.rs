@@ -1,0 +1,650 @@
+//! A picture of the rig that needs no viewer: the robot, its wires and the
+//! support structure in two orthographic views (front: x right, z up; top:
+//! x right, y up), as SVG, from the shapes the bench collides (the robot
+//! asset's link and base shapes, the rig's structure) placed by the given
+//! parameters' link frames.
+
+use super::Figure;
+use super::plot::escape;
+use crate::bench::{Outcome, Simulation, Visit};
+use crate::kinematics;
+use crate::model::Model;
+use crate::model::assets::Shape;
+use crate::model::frame::Frame;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
+use nalgebra::{DVector, Vector3};
+use std::fmt::Write as _;
+
+/// One wire to draw: a polyline from its nozzle to its end on the gripper.
+#[derive(Debug, Clone)]
+pub struct DrawnWire {
+    /// The sensor's name.
+    pub sensor: String,
+    /// World points, m: the nozzle hole first, the wire end last.
+    pub points: Vec<Vector3<f64>>,
+    /// Why the wire cannot measure at this pose, if it cannot.
+    pub infeasible: Option<String>,
+}
+
+/// The robot at one pose, with its wires.
+#[derive(Debug, Clone)]
+pub struct Posed {
+    /// What the pose is, for the legend.
+    pub label: String,
+    /// Joint angles, rad.
+    pub q: Pose,
+    /// The wires at this pose (none to draw the robot alone).
+    pub wires: Vec<DrawnWire>,
+    /// Drawn in outline only, behind the others (the home pose).
+    pub faint: bool,
+    /// Why the pose could not be measured, one reason each (empty if it could).
+    pub reasons: Vec<String>,
+}
+
+/// The wires as straight lines from the nozzle holes to the wire ends at `q`,
+/// with no verdict (what a model alone says, without a bench).
+pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWire> {
+    let tool = kinematics::tool_frame(model, x, q);
+    model
+        .rig
+        .sensors
+        .iter()
+        .map(|s| DrawnWire {
+            sensor: s.name.clone(),
+            points: vec![
+                kinematics::ground_point(model, x, s.ground),
+                tool.point(&kinematics::gripper_point(model, x, s.gripper)),
+            ],
+            infeasible: None,
+        })
+        .collect()
+}
+
+/// The settled robot of a bench visit with its wires as the bench had them
+/// (around the nozzle lips), each wire a reason concerns marked with it.
+fn visit_posed(model: &Model, x: &DVector<f64>, v: &Visit) -> Posed {
+    let reasons = match &v.outcome {
+        Outcome::Infeasible(why) => why.as_slice(),
+        Outcome::Measured(_) => &[],
+    };
+    let wires = model
+        .rig
+        .sensors
+        .iter()
+        .zip(&v.truth.wires)
+        .map(|(s, w)| {
+            let why: Vec<String> = reasons
+                .iter()
+                .filter(|r| r.sensors().contains(&s.name.as_str()))
+                .map(ToString::to_string)
+                .collect();
+            DrawnWire {
+                sensor: s.name.clone(),
+                points: vec![kinematics::ground_point(model, x, s.ground), w.exit, w.end],
+                infeasible: (!why.is_empty()).then(|| why.join("; ")),
+            }
+        })
+        .collect();
+    let measured = if reasons.is_empty() {
+        "measured"
+    } else {
+        "not measured"
+    };
+    Posed {
+        label: format!("pose {} ({measured})", v.index),
+        q: v.truth.q,
+        wires,
+        faint: false,
+        reasons: reasons.iter().map(ToString::to_string).collect(),
+    }
+}
+
+/// The picture's file name beside a report, which shows it first.
+pub const FILE: &str = "rig.svg";
+
+/// [`of_simulation`] as a report's figure, [`FILE`].
+pub fn figure(sim: &Simulation) -> Figure {
+    Figure {
+        file: FILE,
+        caption: "The rig and the true robot, front and top views: at home (outline) and at \
+                  one visited pose, wires that could not measure in red"
+            .into(),
+        svg: of_simulation(sim),
+    }
+}
+
+/// The true robot of a bench run at home (outline) and at one visited pose:
+/// the first whose wires could not measure, else the first not measured, else
+/// the first visit.
+pub fn of_simulation(sim: &Simulation) -> String {
+    let (model, x) = (&sim.model, &sim.truth.params);
+    let wire_trouble = |v: &&Visit| match &v.outcome {
+        Outcome::Infeasible(why) => why.iter().any(|r| !r.sensors().is_empty()),
+        Outcome::Measured(_) => false,
+    };
+    let shown = sim
+        .visits
+        .iter()
+        .find(wire_trouble)
+        .or_else(|| sim.visits.iter().find(|v| v.readings().is_none()))
+        .or(sim.visits.first());
+    let home = model.rig.home;
+    let mut poses = vec![Posed {
+        label: "home (the encoders' zero)".into(),
+        q: home,
+        wires: straight_wires(model, x, &home),
+        faint: true,
+        reasons: Vec::new(),
+    }];
+    poses.extend(shown.map(|v| visit_posed(model, x, v)));
+    svg(
+        &format!(
+            "Rig `{}` with robot `{}` (true geometry, as the bench simulated it)",
+            model.rig.name, model.robot.name
+        ),
+        model,
+        x,
+        &poses,
+    )
+}
+
+/// A 2D shape in a view, px before scaling: a thick segment with round ends
+/// (a capsule seen from anywhere), a disc, or a convex polygon.
+#[derive(Debug, Clone)]
+enum Flat {
+    Stadium([f64; 2], [f64; 2], f64),
+    Disc([f64; 2], f64),
+    Polygon(Vec<[f64; 2]>),
+}
+
+impl Flat {
+    fn extent(&self) -> [f64; 4] {
+        let grow = |p: &[f64; 2], r: f64, e: &mut [f64; 4]| {
+            e[0] = e[0].min(p[0] - r);
+            e[1] = e[1].min(p[1] - r);
+            e[2] = e[2].max(p[0] + r);
+            e[3] = e[3].max(p[1] + r);
+        };
+        let mut e = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
+        match self {
+            Flat::Stadium(a, b, r) => {
+                grow(a, *r, &mut e);
+                grow(b, *r, &mut e);
+            }
+            Flat::Disc(c, r) => grow(c, *r, &mut e),
+            Flat::Polygon(ps) => ps.iter().for_each(|p| grow(p, 0.0, &mut e)),
+        }
+        e
+    }
+}
+
+/// A view: which world axes are right and up, and which points away from the viewer.
+#[derive(Debug, Clone, Copy)]
+struct View {
+    name: &'static str,
+    right: usize,
+    up: usize,
+    /// The world axis and its sign along which points are farther from the viewer.
+    away: (usize, f64),
+}
+
+const VIEWS: [View; 2] = [
+    View {
+        name: "front (x right, z up)",
+        right: 0,
+        up: 2,
+        away: (1, 1.0),
+    },
+    View {
+        name: "top (x right, y up)",
+        right: 0,
+        up: 1,
+        away: (2, -1.0),
+    },
+];
+
+impl View {
+    fn flat(&self, p: &Vector3<f64>) -> [f64; 2] {
+        [p[self.right], p[self.up]]
+    }
+
+    fn depth(&self, p: &Vector3<f64>) -> f64 {
+        p[self.away.0] * self.away.1
+    }
+}
+
+/// How a shape is painted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Paint {
+    Structure,
+    Robot,
+    Faint,
+}
+
+impl Paint {
+    /// Outline and fill colours.
+    fn colours(self) -> (&'static str, &'static str) {
+        match self {
+            Paint::Structure => ("#8c8c8c", "#d9d9d9"),
+            Paint::Robot => ("#8a4b0f", "#f4b46b"),
+            Paint::Faint => ("#777", "none"),
+        }
+    }
+
+    fn attributes(self) -> String {
+        let (stroke, fill) = self.colours();
+        let dash = if self == Paint::Faint {
+            r#" stroke-dasharray="4 3""#
+        } else {
+            ""
+        };
+        format!(r#"fill="{fill}" stroke="{stroke}"{dash}"#)
+    }
+}
+
+/// A shape's world points to project: its convex hull's corners (a cylinder
+/// by its end circles), or its axis with a radius.
+enum Solid {
+    Round(Vec<Vector3<f64>>, f64),
+    Hull(Vec<Vector3<f64>>),
+}
+
+/// `shape` (in the frame `f`) as world geometry.
+fn solid(shape: &Shape, f: &Frame) -> Solid {
+    let v = |p: &[f64; 3]| f.point(&Vector3::from(*p));
+    match shape {
+        Shape::Capsule { a, b, radius } => Solid::Round(vec![v(a), v(b)], *radius),
+        Shape::Sphere { center, radius } => Solid::Round(vec![v(center)], *radius),
+        Shape::Cuboid {
+            center,
+            half_extents: h,
+        } => Solid::Hull(
+            (0..8)
+                .map(|k| {
+                    let s = |bit: usize, i: usize| if k >> bit & 1 == 1 { h[i] } else { -h[i] };
+                    v(&[
+                        center[0] + s(0, 0),
+                        center[1] + s(1, 1),
+                        center[2] + s(2, 2),
+                    ])
+                })
+                .collect(),
+        ),
+        Shape::Cylinder { a, b, radius } => {
+            let (a, b) = (Vector3::from(*a), Vector3::from(*b));
+            let axis = (b - a).normalize();
+            // Two directions across the axis span the end circles.
+            let u = axis.cross(&Vector3::x()).try_normalize(1e-9);
+            let u = u.unwrap_or_else(|| axis.cross(&Vector3::y()).normalize());
+            let w = axis.cross(&u);
+            let mut pts = Vec::with_capacity(48);
+            for end in [a, b] {
+                for k in 0..24 {
+                    let t = k as f64 * std::f64::consts::TAU / 24.0;
+                    pts.push(f.point(&(end + (u * t.cos() + w * t.sin()) * *radius)));
+                }
+            }
+            Solid::Hull(pts)
+        }
+        Shape::Convex { points } => Solid::Hull(points.iter().map(v).collect()),
+    }
+}
+
+/// The convex hull of 2D points, counter-clockwise (Andrew's monotone chain).
+fn hull(mut ps: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    ps.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    ps.dedup();
+    if ps.len() < 3 {
+        return ps;
+    }
+    let cross = |o: &[f64; 2], a: &[f64; 2], b: &[f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(ps.len() + 1);
+    for pass in [ps.clone(), ps.into_iter().rev().collect()] {
+        let start = out.len();
+        for p in pass {
+            while out.len() >= start + 2
+                && cross(&out[out.len() - 2], &out[out.len() - 1], &p) <= 0.0
+            {
+                out.pop();
+            }
+            out.push(p);
+        }
+        out.pop();
+    }
+    out
+}
+
+/// One item of a view, with its distance from the viewer.
+struct Item {
+    depth: f64,
+    flat: Flat,
+    paint: Paint,
+}
+
+fn items(view: &View, shapes: &[(Paint, &Shape, Frame)]) -> Vec<Item> {
+    shapes
+        .iter()
+        .map(|(paint, shape, f)| {
+            let (pts, flat) = match solid(shape, f) {
+                Solid::Round(pts, r) => {
+                    let flat = match pts.as_slice() {
+                        [c] => Flat::Disc(view.flat(c), r),
+                        _ => Flat::Stadium(view.flat(&pts[0]), view.flat(&pts[1]), r),
+                    };
+                    (pts, flat)
+                }
+                Solid::Hull(pts) => {
+                    let flat = Flat::Polygon(hull(pts.iter().map(|p| view.flat(p)).collect()));
+                    (pts, flat)
+                }
+            };
+            let depth = pts.iter().map(|p| view.depth(p)).sum::<f64>() / pts.len() as f64;
+            Item {
+                depth,
+                flat,
+                paint: *paint,
+            }
+        })
+        .collect()
+}
+
+const PANEL: f64 = 460.0;
+const MARGIN: f64 = 30.0;
+const TITLE: f64 = 56.0;
+const LINE: f64 = 16.0;
+const WIRE: &str = "#1f77b4";
+const BAD_WIRE: &str = "#d62728";
+
+/// The picture: `poses` of the robot (parameters `x`) with their wires, the
+/// structure and the nozzles, front and top views at one scale, and a legend
+/// naming each pose and every wire that cannot measure, with why.
+pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> String {
+    let identity = Frame {
+        r: nalgebra::Matrix3::identity(),
+        p: Vector3::zeros(),
+    };
+    let mut shapes: Vec<(Paint, &Shape, Frame)> = Vec::new();
+    shapes.extend(
+        model
+            .rig
+            .structure
+            .iter()
+            .map(|s| (Paint::Structure, s, identity)),
+    );
+    shapes.extend(
+        model
+            .robot
+            .base_shapes
+            .iter()
+            .map(|s| (Paint::Structure, s, identity)),
+    );
+    // Faint poses first, so the others are painted over them.
+    let mut order: Vec<&Posed> = poses.iter().collect();
+    order.sort_by_key(|p| !p.faint);
+    for p in &order {
+        let frames = kinematics::link_frames(model, x, &p.q);
+        let paint = if p.faint { Paint::Faint } else { Paint::Robot };
+        for (j, joint) in model.robot.joints.iter().enumerate().take(JOINTS) {
+            shapes.extend(joint.link.shapes.iter().map(|s| (paint, s, frames[j])));
+        }
+    }
+    let nozzles: Vec<Vector3<f64>> = model
+        .rig
+        .sensors
+        .iter()
+        .map(|s| kinematics::ground_point(model, x, s.ground))
+        .collect();
+    let views: Vec<(View, Vec<Item>)> = VIEWS
+        .iter()
+        .map(|v| {
+            let mut it = items(v, &shapes);
+            // Far first; a faint outline stays behind what it outlines.
+            it.sort_by(|a, b| {
+                (a.paint != Paint::Faint)
+                    .cmp(&(b.paint != Paint::Faint))
+                    .then(b.depth.total_cmp(&a.depth))
+            });
+            (*v, it)
+        })
+        .collect();
+    // One scale for both views, from everything drawn.
+    let mut scale = f64::INFINITY;
+    let mut boxes = Vec::new();
+    for (v, it) in &views {
+        let mut e = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
+        let wire_points = poses
+            .iter()
+            .flat_map(|p| p.wires.iter().flat_map(|w| w.points.iter()))
+            .chain(&nozzles);
+        let extents = it
+            .iter()
+            .map(|i| i.flat.extent())
+            .chain(wire_points.map(|p| Flat::Disc(v.flat(p), 0.0).extent()));
+        for x in extents {
+            e = [
+                e[0].min(x[0]),
+                e[1].min(x[1]),
+                e[2].max(x[2]),
+                e[3].max(x[3]),
+            ];
+        }
+        if !e.iter().all(|c| c.is_finite()) {
+            e = [-1.0, -1.0, 1.0, 1.0];
+        }
+        let span = (e[2] - e[0]).max(e[3] - e[1]).max(1e-3);
+        scale = scale.min((PANEL - 2.0 * MARGIN) / span);
+        boxes.push(e);
+    }
+    let legend_lines = poses.len() + poses.iter().map(|p| p.reasons.len()).sum::<usize>() + 1;
+    let width = PANEL * views.len() as f64;
+    let height = TITLE + PANEL + LINE * legend_lines as f64 + 12.0;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">
+<rect width="{width}" height="{height}" fill="white"/>
+<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        width / 2.0,
+        escape(title)
+    );
+    for (k, ((v, it), e)) in views.iter().zip(&boxes).enumerate() {
+        let x0 = PANEL * k as f64;
+        // Centre the drawing in its panel.
+        let cx = x0 + PANEL / 2.0 - scale * (e[0] + e[2]) / 2.0;
+        let cy = TITLE + PANEL / 2.0 + scale * (e[1] + e[3]) / 2.0;
+        let at = |p: &[f64; 2]| (cx + scale * p[0], cy - scale * p[1]);
+        let _ = writeln!(
+            s,
+            r##"<g><rect x="{:.1}" y="{TITLE}" width="{:.1}" height="{PANEL}" fill="none" stroke="#ccc"/><text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#555">{}</text>"##,
+            x0 + 4.0,
+            PANEL - 8.0,
+            x0 + PANEL / 2.0,
+            TITLE - 6.0,
+            v.name
+        );
+        for i in it {
+            let paint = i.paint.attributes();
+            match &i.flat {
+                Flat::Stadium(a, b, r) => {
+                    let ((x1, y1), (x2, y2)) = (at(a), at(b));
+                    let w = 2.0 * r * scale;
+                    // Outline then body: a thick line with round caps is the capsule's outline.
+                    let (stroke, fill) = i.paint.colours();
+                    if i.paint == Paint::Faint {
+                        let _ = writeln!(
+                            s,
+                            r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{stroke}" stroke-width="{:.1}" stroke-linecap="round" stroke-opacity="0.35"/>"#,
+                            w.max(1.0)
+                        );
+                    } else {
+                        let _ = writeln!(
+                            s,
+                            r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{stroke}" stroke-width="{:.1}" stroke-linecap="round"/><line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{fill}" stroke-width="{:.1}" stroke-linecap="round"/>"#,
+                            w.max(1.0) + 2.0,
+                            w.max(1.0)
+                        );
+                    }
+                }
+                Flat::Disc(c, r) => {
+                    let (x, y) = at(c);
+                    let _ = writeln!(
+                        s,
+                        r#"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" {paint}/>"#,
+                        (r * scale).max(0.5)
+                    );
+                }
+                Flat::Polygon(ps) => {
+                    let pts: Vec<String> = ps
+                        .iter()
+                        .map(|p| {
+                            let (x, y) = at(p);
+                            format!("{x:.1},{y:.1}")
+                        })
+                        .collect();
+                    let _ = writeln!(s, r#"<polygon points="{}" {paint}/>"#, pts.join(" "));
+                }
+            }
+        }
+        // Wires over everything: they are what the picture is about.
+        for p in &order {
+            for w in &p.wires {
+                let pts: Vec<String> = w
+                    .points
+                    .iter()
+                    .map(|q| {
+                        let (x, y) = at(&v.flat(q));
+                        format!("{x:.1},{y:.1}")
+                    })
+                    .collect();
+                let style = match (&w.infeasible, p.faint) {
+                    (Some(_), _) => {
+                        format!(r#"stroke="{BAD_WIRE}" stroke-width="2" stroke-dasharray="6 3""#)
+                    }
+                    (None, true) => {
+                        format!(r#"stroke="{WIRE}" stroke-width="1" stroke-opacity="0.35""#)
+                    }
+                    (None, false) => format!(r#"stroke="{WIRE}" stroke-width="1.3""#),
+                };
+                let tip = match &w.infeasible {
+                    Some(why) => format!("{}: {why}", w.sensor),
+                    None => w.sensor.clone(),
+                };
+                let _ = writeln!(
+                    s,
+                    r#"<polyline points="{}" fill="none" {style}><title>{}</title></polyline>"#,
+                    pts.join(" "),
+                    escape(&tip)
+                );
+            }
+        }
+        for (n, sensor) in nozzles.iter().zip(&model.rig.sensors) {
+            let (x, y) = at(&v.flat(n));
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="black"><title>{} nozzle</title></circle>"#,
+                escape(&sensor.name)
+            );
+        }
+        s.push_str("</g>\n");
+    }
+    // The legend: a swatch (drawn at the line's baseline `y`) and its text per line.
+    let faint_line = |y: f64| {
+        format!(
+            r##"<line x1="10" y1="{0:.1}" x2="36" y2="{0:.1}" stroke="#777" stroke-dasharray="4 3"/>"##,
+            y - 4.0
+        )
+    };
+    let robot_box = |y: f64| {
+        format!(
+            r##"<rect x="10" y="{:.1}" width="26" height="9" fill="#f4b46b" stroke="#8a4b0f"/>"##,
+            y - 9.0
+        )
+    };
+    let wire_line = |y: f64| {
+        format!(
+            r#"<line x1="10" y1="{0:.1}" x2="36" y2="{0:.1}" stroke="{WIRE}" stroke-width="1.3"/>"#,
+            y - 4.0
+        )
+    };
+    let bad_line = |y: f64| {
+        format!(
+            r#"<line x1="10" y1="{0:.1}" x2="36" y2="{0:.1}" stroke="{BAD_WIRE}" stroke-width="2" stroke-dasharray="6 3"/>"#,
+            y - 4.0
+        )
+    };
+    type Swatch<'a> = &'a dyn Fn(f64) -> String;
+    let cross = |y: f64| {
+        format!(
+            r#"<text x="23" y="{y:.1}" text-anchor="middle" fill="{BAD_WIRE}" font-weight="bold">×</text>"#
+        )
+    };
+    let bad = poses
+        .iter()
+        .flat_map(|p| &p.wires)
+        .filter(|w| w.infeasible.is_some())
+        .count();
+    let mut legend: Vec<(Swatch<'_>, String)> = Vec::new();
+    for p in poses {
+        let swatch: Swatch<'_> = if p.faint { &faint_line } else { &robot_box };
+        legend.push((swatch, format!("robot at {}", p.label)));
+        for why in &p.reasons {
+            // A reason about wires is drawn on them; any other only said.
+            let on_wire = p.wires.iter().any(|w| {
+                w.infeasible
+                    .as_deref()
+                    .is_some_and(|t| t.contains(why.as_str()))
+            });
+            let swatch: Swatch<'_> = if on_wire { &bad_line } else { &cross };
+            legend.push((swatch, why.clone()));
+        }
+    }
+    legend.push((
+        &wire_line,
+        format!("wires, nozzle (black dot) to gripper; {bad} cannot measure (red, dashed)"),
+    ));
+    for (i, (swatch, text)) in legend.iter().enumerate() {
+        let y = TITLE + PANEL + LINE * (i + 1) as f64;
+        let _ = writeln!(
+            s,
+            r#"<g>{}<text x="44" y="{y:.1}">{}</text></g>"#,
+            swatch(y),
+            escape(text)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hull;
+
+    #[test]
+    fn the_hull_holds_every_point_on_its_inner_side_and_only_input_corners() {
+        // A fixed scatter (a linear congruential sequence) with repeats and collinear points.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % 1000) as f64 / 10.0
+        };
+        let mut ps: Vec<[f64; 2]> = (0..200).map(|_| [next(), next()]).collect();
+        ps.extend([[0.0, 0.0], [50.0, 0.0], [100.0, 0.0], [0.0, 0.0]]);
+        let h = hull(ps.clone());
+        assert!(h.len() >= 3);
+        for (i, a) in h.iter().enumerate() {
+            let b = h[(i + 1) % h.len()];
+            assert!(ps.contains(a));
+            for p in &ps {
+                let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+                assert!(cross >= 0.0, "{p:?} lies outside the edge {a:?}–{b:?}");
+            }
+        }
+        // Collinear points on an edge are not corners.
+        assert!(!h.contains(&[50.0, 0.0]));
+    }
+}
