@@ -424,6 +424,11 @@ fn design_rig_writes_the_same_bytes_for_the_same_inputs() {
     for (f, bytes) in &a {
         assert!(bytes == &b[f], "{} differs between two runs", f.display());
     }
+    // Each names its own folder (what to open next); nothing else may differ.
+    let (a_dir, b_dir) = (dir.join("a"), dir.join("b"));
+    let out_a = out_a.replace(a_dir.to_str().unwrap(), "OUT");
+    let out_b = out_b.replace(b_dir.to_str().unwrap(), "OUT");
+    assert!(out_a.contains("OUT/rig-1-isotropic-synth.svg"), "{out_a}");
     assert_eq!(out_a, out_b, "stdout differs (timings belong on stderr)");
     std::fs::remove_dir_all(&dir).unwrap();
 }

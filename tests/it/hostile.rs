@@ -167,7 +167,9 @@ fn a_second_run_into_the_same_out_replaces_the_first_whole() {
     assert!(ok, "{err}");
     let left = names(&out);
     assert!(!left.contains(&"log.mcap".to_string()), "{left:?}");
-    assert!(!left.iter().any(|n| n.ends_with(".svg")), "{left:?}");
+    // No plot of the first run survives; the rig picture is always written.
+    let svgs: Vec<&String> = left.iter().filter(|n| n.ends_with(".svg")).collect();
+    assert_eq!(svgs, vec!["rig.svg"], "{left:?}");
     // Nothing but the output is left beside it.
     assert_eq!(names(&dir), vec!["o".to_string()]);
 }
