@@ -123,6 +123,20 @@ impl Outcome {
             Outcome::Infeasible(r) => Some(r.iter().map(ToString::to_string).collect()),
         }
     }
+
+    /// Why `sensor`'s wire could not measure, its reasons joined by "; ";
+    /// `None` if no reason concerns it.
+    pub fn wire_trouble(&self, sensor: &str) -> Option<String> {
+        let Outcome::Infeasible(r) = self else {
+            return None;
+        };
+        let why: Vec<String> = r
+            .iter()
+            .filter(|r| r.sensors().contains(&sensor))
+            .map(ToString::to_string)
+            .collect();
+        (!why.is_empty()).then(|| why.join("; "))
+    }
 }
 
 /// The true state at the end of a visit (for evaluation and recording only).

@@ -76,14 +76,7 @@ pub fn heat_map(map: &HeatMap) -> String {
     let hi = finite.fold(f64::NEG_INFINITY, f64::max);
     let span = if hi > lo { hi - lo } else { 1.0 };
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">
-<rect width="{W}" height="{H}" fill="white"/>
-<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
-        W / 2.0,
-        escape(title)
-    );
+    super::plot::header(&mut s, W, H, title);
     let cell = SIDE / n.max(1) as f64;
     for (k, v) in values.iter().enumerate().take(n * n) {
         let (i, j) = (k % n, k / n);

@@ -64,26 +64,16 @@ pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWir
 /// The settled robot of a bench visit with its wires as the bench had them
 /// (around the nozzle lips), each wire a reason concerns marked with it.
 fn visit_posed(model: &Model, x: &DVector<f64>, v: &Visit) -> Posed {
-    let reasons = match &v.outcome {
-        Outcome::Infeasible(why) => why.as_slice(),
-        Outcome::Measured(_) => &[],
-    };
+    let reasons = v.outcome.reasons().unwrap_or_default();
     let wires = model
         .rig
         .sensors
         .iter()
         .zip(&v.truth.wires)
-        .map(|(s, w)| {
-            let why: Vec<String> = reasons
-                .iter()
-                .filter(|r| r.sensors().contains(&s.name.as_str()))
-                .map(ToString::to_string)
-                .collect();
-            DrawnWire {
-                sensor: s.name.clone(),
-                points: vec![kinematics::ground_point(model, x, s.ground), w.exit, w.end],
-                infeasible: (!why.is_empty()).then(|| why.join("; ")),
-            }
+        .map(|(s, w)| DrawnWire {
+            sensor: s.name.clone(),
+            points: vec![kinematics::ground_point(model, x, s.ground), w.exit, w.end],
+            infeasible: v.outcome.wire_trouble(&s.name),
         })
         .collect();
     let measured = if reasons.is_empty() {
@@ -96,7 +86,7 @@ fn visit_posed(model: &Model, x: &DVector<f64>, v: &Visit) -> Posed {
         q: v.truth.q,
         wires,
         faint: false,
-        reasons: reasons.iter().map(ToString::to_string).collect(),
+        reasons,
     }
 }
 
@@ -442,14 +432,7 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
     let width = PANEL * views.len() as f64;
     let height = TITLE + PANEL + LINE * legend_lines as f64 + 12.0;
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">
-<rect width="{width}" height="{height}" fill="white"/>
-<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
-        width / 2.0,
-        escape(title)
-    );
+    super::plot::header(&mut s, width, height, title);
     for (k, ((v, it), e)) in views.iter().zip(&boxes).enumerate() {
         let x0 = PANEL * k as f64;
         // Centre the drawing in its panel.

@@ -158,18 +158,26 @@ impl Axis {
     }
 }
 
+/// Opens an SVG of `width` × `height` px on a white ground, with `title` centred on top.
+pub(crate) fn header(s: &mut String, width: f64, height: f64, title: &str) {
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">
+<rect width="{width}" height="{height}" fill="white"/>
+<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        width / 2.0,
+        escape(title)
+    );
+}
+
 fn frame(s: &mut String, title: &str, ylabel: &str, axis: &Axis) {
+    header(s, W, H, title);
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">
-<rect width="{W}" height="{H}" fill="white"/>
-<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>
-<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>
+        r#"<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>
 <line x1="{LEFT}" y1="{TOP}" x2="{LEFT}" y2="{}" stroke="black"/>
 <line x1="{LEFT}" y1="{}" x2="{}" y2="{}" stroke="black"/>
 "#,
-        W / 2.0,
-        escape(title),
         (TOP + H - BOTTOM) / 2.0,
         (TOP + H - BOTTOM) / 2.0,
         escape(ylabel),

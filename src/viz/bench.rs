@@ -2,7 +2,7 @@
 //! the reels' nozzle guides, and why a pose is infeasible.
 
 use super::{Guide, Recording, Variant, WireColour, WireLine};
-use crate::bench::{Bench, Infeasible, Outcome, Reel, Sample, Visit};
+use crate::bench::{Bench, Outcome, Reel, Sample, Visit};
 use crate::error::{Error, Result};
 use crate::kinematics;
 use nalgebra::DVector;
@@ -82,31 +82,20 @@ impl Recording {
         let x = self.truth()?.clone();
         self.set_time(v.index, v.dwell_end);
         self.log_robot_with_tool(Variant::Truth, &x, &v.truth.q, &v.truth.tool)?;
-        let reasons: &[Infeasible] = match &v.outcome {
-            Outcome::Infeasible(why) => why,
-            Outcome::Measured(_) => &[],
-        };
         let m = &self.model;
         let wires: Vec<WireLine> = m
             .rig
             .sensors
             .iter()
             .zip(&v.truth.wires)
-            .map(|(sensor, w)| {
-                let why: Vec<String> = reasons
-                    .iter()
-                    .filter(|r| r.sensors().contains(&sensor.name.as_str()))
-                    .map(|r| r.to_string())
-                    .collect();
-                WireLine {
-                    points: vec![
-                        kinematics::ground_point(m, &x, sensor.ground),
-                        w.exit,
-                        w.end,
-                    ],
-                    value: w.tension,
-                    infeasible: (!why.is_empty()).then(|| why.join("; ")),
-                }
+            .map(|(sensor, w)| WireLine {
+                points: vec![
+                    kinematics::ground_point(m, &x, sensor.ground),
+                    w.exit,
+                    w.end,
+                ],
+                value: w.tension,
+                infeasible: v.outcome.wire_trouble(&sensor.name),
             })
             .collect();
         self.log_wires(Variant::Truth, &wires, self.tension)?;
