@@ -1,6 +1,8 @@
 //! Settling 102 poses of the six-wire isotropic scene: with the minimum-jerk
-//! moves between poses (the bench's default), and with the drive targets
-//! stepped to each pose (settling alone). Steps per pose are printed first.
+//! moves between poses (the bench's default, stepped at `physics.move_dt`),
+//! the same moves stepped at `dt` (1 kHz, the reference the coarse moves are
+//! tested against), and with the drive targets stepped to each pose
+//! (settling alone). Steps per pose are printed first.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -21,9 +23,15 @@ fn bench(c: &mut Criterion) {
     let set = poses::uniform(&model.rig.workspace, 102, 1);
     let mut group = c.benchmark_group("settle_102_poses");
     group.sample_size(10);
-    for (name, moves) in [("with_moves", true), ("stepped_targets", false)] {
+    let default = PhysicsConfig::default();
+    for (name, moves, move_dt) in [
+        ("with_moves", true, default.move_dt),
+        ("with_moves_1khz", true, default.dt),
+        ("stepped_targets", false, default.move_dt),
+    ] {
         let config = PhysicsConfig {
             moves,
+            move_dt,
             ..PhysicsConfig::default()
         };
         let mut bench = Bench::new(&model, &truth, &config, 1).unwrap();
@@ -35,10 +43,10 @@ fn bench(c: &mut Criterion) {
             .fold((0, 0), |(m, s), v| (m + v.move_steps, s + v.settle_steps));
         let n = visits.len() as f64;
         println!(
-            "{name}: {:.0} move + {:.0} settle steps per pose, {:.2} µs per step, {:.3} s for 102 poses (one run)",
-            mv as f64 / n,
-            st as f64 / n,
-            wall.as_secs_f64() * 1e6 / (mv + st) as f64,
+            "{name}: {:.0} ms of move + {:.0} ms of dwell per pose, {:.2} ms of wall time per pose, {:.3} s for 102 poses (one run)",
+            mv as f64 / n * config.dt * 1e3,
+            st as f64 / n * config.dt * 1e3,
+            wall.as_secs_f64() * 1e3 / n,
             wall.as_secs_f64()
         );
         group.bench_function(name, |b| {

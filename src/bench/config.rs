@@ -80,6 +80,13 @@ pub struct PhysicsConfig {
     pub max_joint_speed: f64,
     /// Peak joint acceleration of the moves between poses, rad/s².
     pub max_joint_accel: f64,
+    /// Time step while moving between poses, s, taken down to a whole number
+    /// of `dt` that divides the sample period (so every sample instant ends a
+    /// step); the dwell always steps at `dt`. The settled readings do not
+    /// depend on it (the dwell settles to the same equilibrium, to far below
+    /// the encoder's count), only the move's own samples do; `move_dt = dt`
+    /// steps the moves at `dt` too.
+    pub move_dt: f64,
     /// Least distance between two wires' centre lines, m (a 0.45 mm wire
     /// diameter plus a margin for sag and vibration).
     pub wire_clearance: f64,
@@ -105,6 +112,7 @@ impl Default for PhysicsConfig {
             moves: true,
             max_joint_speed: 1.0,
             max_joint_accel: 4.0,
+            move_dt: 0.01,
             wire_clearance: 1e-3,
         }
     }
@@ -164,6 +172,17 @@ impl PhysicsConfig {
         Ok(k as usize)
     }
 
+    /// Steps of `dt` in one step of a move: `move_dt` in whole `dt`s, at
+    /// least one, cut to a divisor of the sample period.
+    pub(crate) fn move_stride(&self) -> Result<usize> {
+        let whole = ((self.move_dt / self.dt) * (1.0 + 1e-9)).floor().max(1.0) as usize;
+        let every = self.sample_every()?;
+        Ok((1..=whole.min(every))
+            .rev()
+            .find(|k| every.is_multiple_of(*k))
+            .unwrap_or(1))
+    }
+
     /// Checks every setting; errors name the key under `physics.`.
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &str, want: &str, v: f64| {
@@ -179,6 +198,7 @@ impl PhysicsConfig {
             ("sample_rate", self.sample_rate),
             ("max_joint_speed", self.max_joint_speed),
             ("max_joint_accel", self.max_joint_accel),
+            ("move_dt", self.move_dt),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -218,6 +238,9 @@ impl PhysicsConfig {
         }
         if self.dt > 0.01 {
             return bad("dt", "a time step of at most 0.01 s", self.dt);
+        }
+        if self.move_dt > 0.01 {
+            return bad("move_dt", "a time step of at most 0.01 s", self.move_dt);
         }
         if self.solver_iterations == 0 {
             return Err(Error::input(

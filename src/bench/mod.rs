@@ -198,6 +198,8 @@ pub struct Bench {
     ranges: [(f64, f64); JOINTS],
     config: PhysicsConfig,
     sample_every: usize,
+    /// Steps of `dt` in one step of a move (see [`PhysicsConfig::move_dt`]).
+    move_stride: usize,
     rng: StdRng,
     unit: Normal<f64>,
     q_cmd: Pose,
@@ -269,6 +271,7 @@ impl Bench {
             ranges: model.robot.ranges(),
             config: config.clone(),
             sample_every: config.sample_every()?,
+            move_stride: config.move_stride()?,
             rng: StdRng::seed_from_u64(seed),
             unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
             q_cmd: [0.0; JOINTS],
@@ -339,6 +342,11 @@ impl Bench {
 
     /// One physics step with the wires pulling on the gripper.
     fn step(&mut self) {
+        self.advance(1);
+    }
+
+    /// One physics step `n` times `dt` long, the wires pulling on the gripper.
+    fn advance(&mut self, n: usize) {
         let tool = self.scene.tool();
         self.forces.clear();
         for (r, g) in self.reels.iter_mut().zip(&self.ends) {
@@ -346,8 +354,8 @@ impl Bench {
             r.track(&w);
             self.forces.push((w.force(), w.end));
         }
-        self.scene.step(&self.forces);
-        self.steps += 1;
+        self.scene.step(&self.forces, n as f64 * self.config.dt);
+        self.steps += n as u64;
         self.time = self.steps as f64 * self.config.dt;
     }
 
@@ -455,11 +463,23 @@ impl Bench {
         // Damping for the inertia at the target (the lost motion hardly changes it).
         self.scene.set_target(&with_offset(q));
         let move_steps = (path.duration / dt).ceil() as usize;
-        for k in 1..=move_steps {
+        let stride = self.move_stride;
+        let mut k = 0;
+        while k < move_steps {
+            // Long steps on the stride grid, whose points include every sample
+            // instant; short ones to reach it and to end on the move's last step.
+            let n = if self.steps.is_multiple_of(stride as u64) && k + stride <= move_steps {
+                stride
+            } else {
+                1
+            };
+            k += n;
             let c = path.at(k as f64 * dt);
+            // Each joint moves one way along the path, so the play operator
+            // ends where it would have followed it step by step.
             let link = self.play.follow(&c);
             self.scene.move_target(&with_offset(&link));
-            self.step();
+            self.advance(n);
             self.emit(&mut sink, Phase::Move, index, &c, &noise);
         }
         self.q_cmd = *q;

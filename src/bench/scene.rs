@@ -320,9 +320,11 @@ impl Scene {
         self.link_pose(JOINTS - 1).mul(&self.gripper)
     }
 
-    /// Advances one step with `forces` (force, point of application, world frame)
-    /// acting on the last link, replacing those of the previous step.
-    pub(crate) fn step(&mut self, forces: &[(Vector3<f64>, Vector3<f64>)]) {
+    /// Advances one step of `dt` seconds with `forces` (force, point of
+    /// application, world frame) acting on the last link, replacing those of
+    /// the previous step.
+    pub(crate) fn step(&mut self, forces: &[(Vector3<f64>, Vector3<f64>)], dt: f64) {
+        self.params.dt = dt;
         let rb = &mut self.bodies[self.links[JOINTS - 1]];
         // Both resets: the torque of point forces would otherwise accumulate.
         rb.reset_forces(false);

@@ -28,6 +28,9 @@ const LIN_X: usize = 0;
 pub struct SlideConfig {
     /// Time step, s.
     pub dt: f64,
+    /// Time step while moving, s, taken down to a whole number of `dt`; the
+    /// settling and the hold step at `dt`, so the readings do not depend on it.
+    pub move_dt: f64,
     /// Carriage mass, kg.
     pub carriage_mass: f64,
     /// Position-loop stiffness of the linear motor, N/m.
@@ -52,6 +55,7 @@ impl Default for SlideConfig {
     fn default() -> Self {
         SlideConfig {
             dt: 1e-3,
+            move_dt: 0.01,
             carriage_mass: 2.0,
             stiffness: 1e6,
             damping_ratio: 1.0,
@@ -117,6 +121,7 @@ impl Slide {
     ) -> Result<Slide> {
         let positive = [
             ("dt", config.dt),
+            ("move_dt", config.move_dt),
             ("carriage_mass", config.carriage_mass),
             ("stiffness", config.stiffness),
             ("encoder_resolution", config.encoder_resolution),
@@ -213,6 +218,12 @@ impl Slide {
 
     /// One step with the wire pulling on the carriage; the drum follows the wire.
     fn step(&mut self) {
+        self.advance(1);
+    }
+
+    /// One step `n` times `dt` long.
+    fn advance(&mut self, n: usize) {
+        self.params.dt = n as f64 * self.config.dt;
         let w = self.wire();
         self.reel.track(&w);
         let rb = &mut self.bodies[self.carriage];
@@ -234,7 +245,7 @@ impl Slide {
             &(),
             &(),
         );
-        self.steps += 1;
+        self.steps += n as u64;
     }
 
     /// Moves to `x` along a minimum-jerk profile, settles, holds, and reads.
@@ -252,11 +263,15 @@ impl Slide {
             .max((5.773_502_691_896_258 * span / self.config.max_accel).sqrt());
         let dt = self.config.dt;
         let n = (duration / dt).ceil() as usize;
-        for k in 1..=n {
+        let stride = ((self.config.move_dt / dt) * (1.0 + 1e-9)).floor().max(1.0) as usize;
+        let mut k = 0;
+        while k < n {
+            let m = stride.min(n - k);
+            k += m;
             let tau = (k as f64 * dt / duration).min(1.0);
             let s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
             self.drive(from + (x - from) * s);
-            self.step();
+            self.advance(m);
         }
         self.drive(x);
         let mut prev = self.x();

@@ -8,4 +8,5 @@ pub mod prediction;
 pub mod replay;
 pub mod rig_comparison;
 pub mod scenario;
+pub mod shards;
 pub mod sweep;

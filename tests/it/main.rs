@@ -9,6 +9,7 @@ mod assets;
 mod bench_closed_loop;
 mod bench_compliance;
 mod bench_ideal;
+mod bench_moves;
 mod bench_sensors;
 mod calibrated_rig;
 mod characterise;

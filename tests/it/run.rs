@@ -1,7 +1,8 @@
 //! `wirecal run` and `wirecal merge` end to end, as a user runs them.
 
-use crate::fixtures::{SWEEP, scratch, wirecal};
+use crate::fixtures::{SWEEP, scratch, wirecal, wirecal_env};
 use std::path::Path;
+use std::process::Command;
 
 const SMALL: &str = r#"
 name = "small"
@@ -153,6 +154,54 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(ok, "{err}");
     assert_eq!(report(&whole), report(&merged));
+    // As a scheduler runs them: each shard its own process, told which by
+    // the variables Slurm (through tools/slurm-sweep.sh) or a Kubernetes
+    // Indexed Job sets.
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/slurm-sweep.sh");
+    let slurm = dir.join("slurm");
+    let slurm_out = slurm.to_str().unwrap();
+    for (step, id) in [("shard", "0"), ("shard", "1"), ("merge", "")] {
+        let out = Command::new(script)
+            .args([s, slurm_out, "2"])
+            .env("WIRECAL", env!("CARGO_BIN_EXE_wirecal"))
+            .env("WIRECAL_SWEEP_STEP", step)
+            .envs([
+                ("SLURM_ARRAY_TASK_ID", id),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert_eq!(report(&whole), report(&slurm.join("merged")));
+    let k8s = dir.join("k8s");
+    for index in ["0", "1"] {
+        let (ok, _, err) = wirecal_env(
+            &[("JOB_COMPLETION_INDEX", index)],
+            &[
+                "run",
+                s,
+                "--shard",
+                "env/2",
+                "--out",
+                k8s.join("parts").to_str().unwrap(),
+            ],
+        );
+        assert!(ok, "{err}");
+    }
+    let (ok, _, err) = wirecal(&[
+        "merge",
+        k8s.join("parts").to_str().unwrap(),
+        "--out",
+        k8s.join("merged").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(report(&whole), report(&k8s.join("merged")));
     // Merging into the shards' own folder would delete them with it.
     let (ok, _, err) = wirecal(&[
         "merge",

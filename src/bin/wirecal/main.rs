@@ -34,7 +34,7 @@ use wirecal::model::Model;
 use wirecal::model::poses;
 use wirecal::model::rig::Rig;
 use wirecal::model::robot::Robot;
-use wirecal::study::{scenario, sweep};
+use wirecal::study::{scenario, shards};
 
 #[derive(Parser)]
 #[command(
@@ -115,8 +115,10 @@ enum Command {
         /// Fewer trials in sweeps (every scenario still runs).
         #[arg(long)]
         quick: bool,
-        /// Run only shard K of N of a sweep's trials and write them to the output folder.
-        #[arg(long, value_name = "K/N")]
+        /// Run only shard K of N of a sweep's trials and write them to the output folder;
+        /// `env` takes K and N from a Slurm job array's variables, `env/N` K from
+        /// a Kubernetes Indexed Job's JOB_COMPLETION_INDEX.
+        #[arg(long, value_name = "K/N|env|env/N")]
         shard: Option<String>,
         /// Write the Rerun recording here (default: OUT/bench.rrd; a build without the default `viz` feature warns and writes none).
         #[arg(long)]
@@ -294,7 +296,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scenario.name));
             let shard = shard
                 .as_deref()
-                .map(|s| sweep::parse_shard(s).map_err(|e| e.relabel("shard ", "--shard ")))
+                .map(|s| {
+                    shards::parse(s, &|v| std::env::var(v).ok())
+                        .map_err(|e| e.relabel("shard ", "--shard "))
+                })
                 .transpose()?;
             run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
         }

@@ -263,7 +263,11 @@ fn run_sweep(
         let p = out.join(format!("shard-{k}-of-{n}.json"));
         let text = serde_json::to_string_pretty(&file)
             .map_err(|e| Error::output("shard JSON encoding failed", e))?;
-        std::fs::write(&p, text + "\n").map_err(|e| Error::io(&p, e))?;
+        // Written beside and renamed: a merge watching the folder (tools/k8s-sweep.yaml)
+        // sees a shard whole or not at all.
+        let part = out.join(format!(".shard-{k}-of-{n}.json.part"));
+        std::fs::write(&part, text + "\n").map_err(|e| Error::io(&part, e))?;
+        std::fs::rename(&part, &p).map_err(|e| Error::io(&p, e))?;
         eprintln!(
             "wirecal: wrote {}; merge all shards with `wirecal merge`",
             p.display()

@@ -1,0 +1,112 @@
+//! Moves stepped coarsely (`physics.move_dt`) against the 1 kHz reference:
+//! the same bench, truth, seed and poses run both ways, every dwell compared.
+
+use crate::fixtures::{model, visit_all};
+use wirecal::bench::{Bench, Outcome, Phase, PhysicsConfig, Sample};
+use wirecal::model::poses;
+use wirecal::truth::{Perturbation, Truth};
+
+#[test]
+fn coarse_moves_give_the_reference_dwells() {
+    let model = model("isotropic", None);
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 7);
+    let poses = poses::uniform(&model.rig.workspace, 12, 3);
+    let run = |move_dt: f64| {
+        let cfg = PhysicsConfig {
+            move_dt,
+            ..PhysicsConfig::default()
+        };
+        let mut bench = Bench::new(&model, &truth, &cfg, 5).unwrap();
+        visit_all(&mut bench, &poses)
+    };
+    let (reference, ref_samples) = run(1e-3);
+    let (coarse, samples) = run(PhysicsConfig::default().move_dt);
+    assert_eq!(reference.len(), coarse.len());
+    let mut measured = 0;
+    for (r, c) in reference.iter().zip(&coarse) {
+        let k = r.index;
+        // The same moves; the dwell may settle a step or two sooner or later.
+        assert_eq!(r.move_steps, c.move_steps, "visit {k}");
+        match (&r.outcome, &c.outcome) {
+            (Outcome::Measured(a), Outcome::Measured(b)) => {
+                measured += 1;
+                assert_eq!(a.counts, b.counts, "visit {k}: encoder counts");
+                for (x, y) in a.metres.iter().zip(&b.metres) {
+                    assert!((x - y).abs() <= 1e-9, "visit {k}: reading {x} against {y}");
+                }
+            }
+            // The same reasons, as a user reads them (their distances agree to 1e-15 m).
+            (Outcome::Infeasible(a), Outcome::Infeasible(b)) => {
+                let said = |r: &[wirecal::bench::Infeasible]| -> Vec<String> {
+                    r.iter().map(ToString::to_string).collect()
+                };
+                assert_eq!(said(a), said(b), "visit {k}");
+            }
+            (a, b) => panic!("visit {k}: {a:?} against {b:?}"),
+        }
+        // Below the counts: the settled state itself.
+        for (a, b) in r.truth.wires.iter().zip(&c.truth.wires) {
+            assert!(
+                (a.length - b.length).abs() <= 1e-9,
+                "visit {k}: wire length {} against {} m",
+                a.length,
+                b.length
+            );
+        }
+        for j in 0..6 {
+            assert!(
+                (r.truth.q[j] - c.truth.q[j]).abs() <= 1e-9,
+                "visit {k} joint {j}"
+            );
+        }
+    }
+    assert!(measured >= 8, "only {measured} poses measured");
+    // The still stretch a replay averages (the hold after settling, which
+    // ends each dwell): the same counts, sample for sample.
+    let hold = (PhysicsConfig::default().hold_time * PhysicsConfig::default().sample_rate) as usize;
+    let holds = |s: &[Sample], visit: usize| -> Vec<Vec<i64>> {
+        let dwell: Vec<_> = s
+            .iter()
+            .filter(|s| s.visit == visit && s.phase == Phase::Dwell)
+            .collect();
+        dwell[dwell.len() - hold..]
+            .iter()
+            .map(|s| s.counts.clone())
+            .collect()
+    };
+    let mut differ = 0;
+    for v in &reference {
+        let (a, b) = (holds(&ref_samples, v.index), holds(&samples, v.index));
+        differ += a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    }
+    assert_eq!(differ, 0, "hold samples whose counts differ");
+}
+
+#[test]
+fn coarse_slide_moves_give_the_reference_characterisation() {
+    use wirecal::bench::characterise::{self, Protocol};
+    let model = model("isotropic", None);
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 7);
+    // A short stroke keeps the 1 kHz reference cheap; the moves are as long as the full test's.
+    let run = |move_dt: f64| {
+        let mut p = Protocol {
+            stroke: 0.2,
+            passes: 2,
+            ..Protocol::default()
+        };
+        p.slide.move_dt = move_dt;
+        characterise::sensor(&model, &truth, 0, &p, 9).unwrap()
+    };
+    let (reference, coarse) = (run(1e-3), run(Protocol::default().slide.move_dt));
+    assert_eq!(reference.points.len(), coarse.points.len());
+    for (r, c) in reference.points.iter().zip(&coarse.points) {
+        assert_eq!(r.m_ref_m, c.m_ref_m, "reference encoder at {r:?}");
+        assert!(
+            (r.m_sensor_m - c.m_sensor_m).abs() <= 1e-9,
+            "sensor {} against {} m",
+            r.m_sensor_m,
+            c.m_sensor_m
+        );
+    }
+    assert_eq!(reference.degree, coarse.degree);
+}
