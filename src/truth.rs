@@ -43,6 +43,8 @@ impl Perturbation {
             ParamKind::Ground => self.ground,
             ParamKind::Gripper => self.gripper,
             ParamKind::ZeroOffset => self.dl,
+            // Drawn by [`Truth::draw`] from the rig's sensor hardware instead.
+            ParamKind::Gain => 0.0,
         }
     }
 
@@ -77,6 +79,9 @@ pub struct Truth {
     pub nonlinearity_sign: Vec<f64>,
     /// Each encoder's edge phase at zero payout, in counts, `[0, 1)`.
     pub encoder_phase: Vec<f64>,
+    /// Each sensor's scale (gain) error: its reading is `(1 + g)` times the
+    /// payout, relative (all zero when the rig's `gain_sigma` is 0).
+    pub gain: Vec<f64>,
 }
 
 impl Truth {
@@ -96,7 +101,20 @@ impl Truth {
             .map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 })
             .collect();
         let encoder_phase = (0..n).map(|_| rng.random::<f64>()).collect();
-        let dl = zeroing_dl(model, &params, &zero_error);
+        // A third stream, so turning the gain error on changes no other draw.
+        let gain_sigma = model.rig.hardware.gain_sigma;
+        let gain: Vec<f64> = if gain_sigma > 0.0 {
+            let mut rng = StdRng::seed_from_u64(seed ^ 0x6A1E_5CA1_E000_0001);
+            (0..n).map(|_| gain_sigma * unit.sample(&mut rng)).collect()
+        } else {
+            vec![0.0; n]
+        };
+        for (i, g) in gain.iter().enumerate() {
+            if let Some(k) = model.layout.gain(i) {
+                params[k] = *g;
+            }
+        }
+        let dl = zeroing_dl(model, &params, &zero_error, &gain);
         for (i, v) in dl.iter().enumerate() {
             params[model.layout.dl(i)] = *v;
         }
@@ -105,17 +123,24 @@ impl Truth {
             zero_error,
             nonlinearity_sign,
             encoder_phase,
+            gain,
         }
     }
 }
 
 /// The `dl` that zeroing at the home pose implies in model terms:
-/// `dl_i = L0_i − d_i(home) + e_i`, with `d_i` the true nozzle-to-wire-end
-/// distance at home and `e_i` the zero-setting error. The model's reading
-/// `d − L0 + dl` then equals the bench's `d − d(home) + e`.
-pub(crate) fn zeroing_dl(model: &Model, x: &DVector<f64>, zero_error: &[f64]) -> Vec<f64> {
+/// `dl_i = (1 + g_i)(L0_i − d_i(home)) + e_i`, with `d_i` the true
+/// nozzle-to-wire-end distance at home, `g_i` the gain error and `e_i` the
+/// zero-setting error. The model's reading `(1 + g)(d − L0) + dl` then equals
+/// the bench's `(1 + g)(d − d(home)) + e`.
+pub(crate) fn zeroing_dl(
+    model: &Model,
+    x: &DVector<f64>,
+    zero_error: &[f64],
+    gain: &[f64],
+) -> Vec<f64> {
     let d = crate::kinematics::distances(model, x, &model.rig.home);
     (0..model.n_sensors())
-        .map(|i| model.l0[i] - d[i] + zero_error[i])
+        .map(|i| (1.0 + gain[i]) * (model.l0[i] - d[i]) + zero_error[i])
         .collect()
 }

@@ -195,6 +195,10 @@ pub struct Bench {
     limits: Vec<f64>,
     /// Wire repeatability, one standard deviation, m.
     repeatability: f64,
+    /// White noise of each sample of the readings, one standard deviation, m.
+    sample_noise: f64,
+    /// Its own stream, so turning it on changes no other draw.
+    sample_rng: StdRng,
     ranges: [(f64, f64); JOINTS],
     config: PhysicsConfig,
     sample_every: usize,
@@ -226,6 +230,7 @@ impl Bench {
             || truth.zero_error.len() != n
             || truth.nonlinearity_sign.len() != n
             || truth.encoder_phase.len() != n
+            || truth.gain.len() != n
         {
             return Err(Error::input(format!(
                 "the truth does not fit rig `{}`: expected {} parameters and {n} sensors",
@@ -263,6 +268,8 @@ impl Bench {
             scene: Scene::new(&model.robot, &model.rig, x, config)?,
             limits: reels.iter().map(|r| r.guide_limit).collect(),
             repeatability: hw.repeatability,
+            sample_noise: if config.ideal { 0.0 } else { hw.sample_noise },
+            sample_rng: StdRng::seed_from_u64(seed ^ 0x5A3F_1E00_0715_E000),
             reels,
             sensors: model.rig.sensors.clone(),
             ends,
@@ -351,6 +358,18 @@ impl Bench {
         self.time = self.steps as f64 * self.config.dt;
     }
 
+    /// This sample's noise: the visit's repeatability errors `noise` plus a
+    /// fresh white-noise draw per sensor (none drawn when it is off).
+    fn sample(&mut self, noise: &[f64]) -> Vec<f64> {
+        if self.sample_noise == 0.0 {
+            return noise.to_vec();
+        }
+        noise
+            .iter()
+            .map(|e| e + self.sample_noise * self.unit.sample(&mut self.sample_rng))
+            .collect()
+    }
+
     fn read(&self, wires: &[Wire], noise: &[f64]) -> Option<Reading> {
         let mut counts = Vec::with_capacity(wires.len());
         let mut metres = Vec::with_capacity(wires.len());
@@ -363,7 +382,7 @@ impl Bench {
     }
 
     fn emit(
-        &self,
+        &mut self,
         sink: &mut Option<&mut dyn FnMut(&Sample)>,
         phase: Phase,
         visit: usize,
@@ -375,7 +394,8 @@ impl Bench {
             return;
         }
         let wires = self.wires();
-        let Some(reading) = self.read(&wires, noise) else {
+        let noise = self.sample(noise);
+        let Some(reading) = self.read(&wires, &noise) else {
             return;
         };
         sink(&Sample {
@@ -468,6 +488,8 @@ impl Bench {
         let dwell_start = self.time;
         let settle_steps = self.dwell(index, q, &noise, &mut sink)?;
         let wires = self.wires();
+        // The reading (and the zeroing) is one more sample of its own.
+        let noise = self.sample(&noise);
         if zeroing {
             for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
                 let drum = r.drum_length(w, *e);

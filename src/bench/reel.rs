@@ -78,6 +78,8 @@ pub struct Reel {
     pub zero_error: f64,
     /// Width of the play between the paid-out wire and the drum, m.
     pub hysteresis: f64,
+    /// Scale (gain) error of the drum: the reading is `(1 + gain)` times the payout, relative.
+    pub gain: f64,
     zero: Option<f64>,
     /// Where the drum sits within the play (the lagged payout), once tracked, m.
     drum_at: Option<f64>,
@@ -118,6 +120,7 @@ impl Reel {
             phase: truth.encoder_phase[index],
             zero_error: truth.zero_error[index],
             hysteresis: real * hw.hysteresis,
+            gain: real * truth.gain[index],
             zero: None,
             drum_at: None,
         }
@@ -179,8 +182,9 @@ impl Reel {
         self.drum_at = Some(self.paid(wire));
     }
 
-    /// The drum's length reading for a wire: stretch, play, winding
-    /// non-linearity and this visit's repeatability error `noise`, m (before
+    /// The drum's length reading for a wire: stretch, play, the drum's scale
+    /// error, winding non-linearity and the noise `noise` (this visit's
+    /// repeatability error plus this sample's white noise), m (before
     /// quantisation).
     pub fn drum_length(&self, wire: &Wire, noise: f64) -> f64 {
         let paid = self.paid(wire);
@@ -190,7 +194,7 @@ impl Reel {
         } else {
             4.0 * s * (1.0 - s)
         };
-        paid + self.nonlinearity * shape + noise
+        (1.0 + self.gain) * paid + self.nonlinearity * shape + noise
     }
 
     /// Absolute encoder count at a drum length (edges at whole counts plus the phase).
@@ -241,6 +245,7 @@ mod tests {
             zero_error: vec![0.0; 2],
             nonlinearity_sign: vec![1.0; 2],
             encoder_phase: vec![0.25; 2],
+            gain: vec![0.0; 2],
         };
         Reel::new(
             &hw,

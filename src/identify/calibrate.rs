@@ -39,6 +39,10 @@ pub struct CalibrationSpec {
     /// Prior standard deviation of every parameter for the EKFs (`None`:
     /// [`identify::ekf::default_prior`]).
     pub prior_sigma: Option<DVector<f64>>,
+    /// Estimate a scale (gain) per sensor as well ([`Model::with_sensor_gain`]):
+    /// the model is extended, and the prior (if given for the model without
+    /// gains) with the default gain prior.
+    pub sensor_gain: bool,
 }
 
 impl Default for CalibrationSpec {
@@ -52,6 +56,7 @@ impl Default for CalibrationSpec {
             newton: s.newton,
             noise_sigma: s.noise_sigma,
             prior_sigma: s.prior_sigma,
+            sensor_gain: false,
         }
     }
 }
@@ -136,6 +141,21 @@ pub fn calibrate(
     spec: &CalibrationSpec,
     truth: Option<&DVector<f64>>,
 ) -> Result<Vec<Split>> {
+    if spec.sensor_gain && !model.layout.sensor_gain {
+        let gained = model.clone().with_sensor_gain();
+        let n = gained.n_params();
+        let prior = identify::ekf::default_prior(&gained);
+        let pad = |v: &DVector<f64>, fill: &dyn Fn(usize) -> f64| {
+            DVector::from_fn(n, |i, _| if i < v.len() { v[i] } else { fill(i) })
+        };
+        let spec = CalibrationSpec {
+            prior_sigma: spec.prior_sigma.as_ref().map(|p| pad(p, &|i| prior[i])),
+            ..spec.clone()
+        };
+        // The pose errors read only the robot and the ground points, never a gain.
+        let truth = truth.map(|t| pad(t, &|_| 0.0));
+        return calibrate(&gained, poses, readings, &spec, truth.as_ref());
+    }
     let n = model.n_sensors();
     Measurements { poses, readings }.validate(model)?;
     let all = [poses.len()];

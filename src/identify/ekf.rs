@@ -52,7 +52,8 @@ impl Default for EkfOptions {
 
 /// The prior σ of every parameter of `model` when the caller has none: 1 mm
 /// on the robot's translation errors, 2 mrad on its rotation errors, 3 mm on
-/// the ground and gripper points, 2 mm on the zero-setting errors (a rig
+/// the ground and gripper points, 2 mm on the zero-setting errors, 0.05 % on
+/// the sensor gains (a rig
 /// built and zeroed with ordinary care; the bench's default truth has the same spread).
 pub(crate) fn default_prior(model: &Model) -> DVector<f64> {
     DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
@@ -60,6 +61,8 @@ pub(crate) fn default_prior(model: &Model) -> DVector<f64> {
         ParamKind::RobotRotation => 2e-3,
         ParamKind::Ground | ParamKind::Gripper => 3e-3,
         ParamKind::ZeroOffset => 2e-3,
+        // A drum radius within 0.05 % (docs/sensors.md).
+        ParamKind::Gain => 5e-4,
     })
 }
 

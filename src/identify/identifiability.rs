@@ -115,7 +115,7 @@ fn unknown_entry(entry: &str) -> Error {
 }
 
 /// Whether `name` has the form of a parameter name of some model: a robot
-/// parameter, `dl` and a sensor number, or a point name and `.x`, `.y`, `.z`.
+/// parameter, `dl` or `gain` and a sensor number, or a point name and `.x`, `.y`, `.z`.
 fn is_parameter_name(name: &str) -> bool {
     let robot = (1..=JOINTS).any(|j| {
         ["a", "b", "alpha", "beta"]
@@ -123,10 +123,12 @@ fn is_parameter_name(name: &str) -> bool {
             .any(|p| name == format!("{p}{j}"))
     });
     let tool = ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"].contains(&name);
-    let dl = name
-        .strip_prefix("dl")
-        .and_then(|n| n.parse::<usize>().ok())
-        .is_some_and(|n| n >= 1);
+    let numbered = |prefix: &str| {
+        name.strip_prefix(prefix)
+            .and_then(|n| n.parse::<usize>().ok())
+            .is_some_and(|n| n >= 1)
+    };
+    let dl = numbered("dl") || numbered("gain");
     let point = name
         .rsplit_once('.')
         .is_some_and(|(p, c)| !p.is_empty() && ["x", "y", "z"].contains(&c));

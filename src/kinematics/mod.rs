@@ -3,7 +3,9 @@
 //! `M_0n(q) = Π_j [N_j · E_j · Rz(q_j)] · N_7 · E_7`, with
 //! `E_j = Trans(a_j, b_j, 0)·Rx(α_j)·Ry(β_j)` and
 //! `E_7 = Trans(a_7, b_7, c_7)·Rx(α_7)·Ry(β_7)·Rz(γ_7)`.
-//! Reading `r_i = |B_i − M_0n(q)·G_i| − L0_i + dl_i`.
+//! Reading `r_i = |B_i − M_0n(q)·G_i| − L0_i + dl_i`, or
+//! `(1 + k_i)(|B_i − M_0n(q)·G_i| − L0_i) + dl_i` in a model with sensor
+//! gains `k_i` ([`Model::with_sensor_gain`]).
 //!
 //! Each robot parameter and joint angle moves everything after it rigidly, so
 //! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at
@@ -136,11 +138,22 @@ pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64>
         .collect()
 }
 
-/// Wire readings `r_i = distance_i − L0_i + dl_i`, m.
+/// Sensor `i`'s scale `1 + k_i`, if the model has sensor gains.
+fn scale(model: &Model, x: &DVector<f64>, i: usize) -> Option<f64> {
+    model.layout.gain(i).map(|k| 1.0 + x[k])
+}
+
+/// Wire readings `r_i = (1 + k_i)(distance_i − L0_i) + dl_i`, m (`k_i = 0`
+/// without sensor gains).
 pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
     let mut r = distances(model, x, q);
     for (i, ri) in r.iter_mut().enumerate() {
-        *ri += x[model.layout.dl(i)] - model.l0[i];
+        let dl = x[model.layout.dl(i)];
+        // Without a gain, the operations as ever, so the bits stay.
+        *ri = match scale(model, x, i) {
+            Some(k) => k * (*ri - model.l0[i]) + dl,
+            None => *ri + (dl - model.l0[i]),
+        };
     }
     r
 }
@@ -164,8 +177,15 @@ pub(crate) fn reading_rows(
         let p = c.tool.point(&g);
         let d = ground_point(model, x, s.ground) - p;
         let len = d.norm();
-        let u = d / len;
-        r[i] = len - model.l0[i] + x[layout.dl(i)];
+        // The geometric derivatives carry the sensor's scale.
+        let u = match scale(model, x, i) {
+            Some(k) => d * (k / len),
+            None => d / len,
+        };
+        r[i] = match scale(model, x, i) {
+            Some(k) => k * (len - model.l0[i]) + x[layout.dl(i)],
+            None => len - model.l0[i] + x[layout.dl(i)],
+        };
         let ri = row + i;
         // dr = u·(dB − dp); for a twist, u·(w×p + v) = w·(p×u) + u·v.
         let pxu = p.cross(&u);
@@ -180,6 +200,9 @@ pub(crate) fn reading_rows(
             jac[(ri, gg + a)] = -ru[a];
         }
         jac[(ri, layout.dl(i))] = 1.0;
+        if let Some(g) = layout.gain(i) {
+            jac[(ri, g)] = len - model.l0[i];
+        }
     }
 }
 
@@ -225,6 +248,7 @@ pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]
     for (i, s) in model.rig.sensors.iter().enumerate() {
         let p = c.tool.point(&gripper_point(model, x, s.gripper));
         let u = (ground_point(model, x, s.ground) - p).normalize();
+        let u = scale(model, x, i).map_or(u, |k| u * k);
         for (j, t) in c.joints.iter().enumerate() {
             jac[(i, j)] = -t.at(&p).dot(&u);
         }

@@ -3,7 +3,8 @@
 //! Parameter order (SI units): robot `a1 b1 alpha1 beta1 … a6 b6 alpha6 beta6
 //! a7 b7 c7 alpha7 beta7 gamma7` (errors, zero at nominal), then the ground
 //! points `B1.x B1.y B1.z …` and gripper points `G1.x …` (absolute coordinates),
-//! then the zero-setting errors `dl1 …`.
+//! then the zero-setting errors `dl1 …`, and, in a model made with
+//! [`Model::with_sensor_gain`], the sensors' scale errors `gain1 …` last.
 
 pub mod assets;
 pub mod calibrated;
@@ -36,6 +37,8 @@ pub enum ParamKind {
     Gripper,
     /// A sensor zero-setting error, m.
     ZeroOffset,
+    /// A sensor scale (gain) error, relative (dimensionless).
+    Gain,
 }
 
 impl ParamKind {
@@ -54,6 +57,8 @@ pub struct ParamLayout {
     pub n_gripper: usize,
     /// Number of sensors.
     pub n_sensors: usize,
+    /// Whether each sensor has a scale (gain) parameter after the `dl`s.
+    pub sensor_gain: bool,
 }
 
 impl ParamLayout {
@@ -78,7 +83,8 @@ impl ParamLayout {
 
     /// Total number of parameters.
     pub(crate) fn len(&self) -> usize {
-        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + self.n_sensors
+        let gains = if self.sensor_gain { self.n_sensors } else { 0 };
+        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + self.n_sensors + gains
     }
 
     /// Index of `a_j` for joint `j` (0-based); `alpha_j` is `+2`.
@@ -104,6 +110,11 @@ impl ParamLayout {
         ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + i
     }
 
+    /// Index of sensor `i`'s scale error, if the layout has them.
+    pub(crate) fn gain(&self, i: usize) -> Option<usize> {
+        self.sensor_gain.then(|| self.dl(self.n_sensors) + i)
+    }
+
     /// The kind of parameter `idx`.
     pub fn kind(&self, idx: usize) -> ParamKind {
         if idx < ROBOT_PARAMS {
@@ -121,8 +132,10 @@ impl ParamLayout {
             ParamKind::Ground
         } else if idx < self.dl(0) {
             ParamKind::Gripper
-        } else {
+        } else if idx < self.dl(self.n_sensors) {
             ParamKind::ZeroOffset
+        } else {
+            ParamKind::Gain
         }
     }
 }
@@ -149,6 +162,7 @@ impl Model {
             n_ground: rig.ground.len(),
             n_gripper: rig.gripper.len(),
             n_sensors: rig.sensors.len(),
+            sensor_gain: false,
         };
         let names = param_names(&rig);
         let mut model = Model {
@@ -171,6 +185,18 @@ impl Model {
             })
             .collect();
         model
+    }
+
+    /// The same model with a scale (gain) parameter per sensor, `gain1 …`,
+    /// after the zero-setting errors: readings become `(1 + gain)(d − L0) + dl`.
+    /// Nominal gains are zero. A model that has them is returned unchanged.
+    pub fn with_sensor_gain(mut self) -> Model {
+        if !self.layout.sensor_gain {
+            self.layout.sensor_gain = true;
+            self.names
+                .extend((1..=self.layout.n_sensors).map(|i| format!("gain{i}")));
+        }
+        self
     }
 
     /// The parameter names, in vector order.

@@ -103,6 +103,17 @@ pub struct SensorHardware {
     /// at the guide and the drum), m. The reading lags the payout by half of
     /// it in the direction the wire last moved.
     pub hysteresis: f64,
+    /// White noise of every sample of the reading, one standard deviation, m:
+    /// the encoder's edge jitter and the wire's vibration, drawn afresh for
+    /// each sample on top of the per-visit [`SensorHardware::repeatability`],
+    /// so a dwell's average reduces it and not the repeatability. 0 (the
+    /// default) turns it off; docs/sensors.md gives the datasheet class.
+    pub sample_noise: f64,
+    /// Drum-radius (gain) tolerance, one standard deviation, relative: each
+    /// sensor's true reading is `(1 + g)` times the payout, `g` drawn per
+    /// sensor. 0 (the default) turns it off; docs/sensors.md gives the
+    /// datasheet class (0.02–0.05 %).
+    pub gain_sigma: f64,
 }
 
 impl Default for SensorHardware {
@@ -119,6 +130,8 @@ impl Default for SensorHardware {
             guide_limit_deg: 60.0,
             zero_setting_sigma: 1e-3,
             hysteresis: 3e-5,
+            sample_noise: 0.0,
+            gain_sigma: 0.0,
         }
     }
 }
@@ -142,6 +155,8 @@ impl SensorHardware {
             ("guide_limit_deg", self.guide_limit_deg, true),
             ("zero_setting_sigma", self.zero_setting_sigma, false),
             ("hysteresis", self.hysteresis, false),
+            ("sample_noise", self.sample_noise, false),
+            ("gain_sigma", self.gain_sigma, false),
         ];
         for (name, v, strictly) in figures {
             let place = format!("{key}.{name}");

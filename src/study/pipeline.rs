@@ -143,6 +143,7 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
             |n| n * 1e-3,
         )),
         newton: NewtonOptions::default(),
+        sensor_gain: id.sensor_gain,
     }
 }
 

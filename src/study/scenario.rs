@@ -198,6 +198,8 @@ pub struct IdentificationSpec {
     pub rtol: f64,
     /// Reading noise the EKF assumes, mm (default: the rig's sensor repeatability).
     pub noise_mm: Option<f64>,
+    /// Estimate a scale (gain) per sensor, `gain1 …`, beside the geometry.
+    pub sensor_gain: bool,
 }
 
 impl Default for IdentificationSpec {
@@ -208,6 +210,7 @@ impl Default for IdentificationSpec {
             priority: Priority::default(),
             rtol: identifiability::RTOL,
             noise_mm: None,
+            sensor_gain: false,
         }
     }
 }

@@ -291,6 +291,7 @@ fn wires_closer_than_the_clearance_are_infeasible_at_their_segment_distance() {
             zero_error: vec![0.0; n],
             nonlinearity_sign: vec![1.0; n],
             encoder_phase: vec![0.0; n],
+            gain: vec![0.0; n],
         };
         Bench::new(&m, &truth, &PhysicsConfig::ideal(), 1).unwrap()
     };

@@ -31,6 +31,7 @@ mod plan;
 mod predict;
 mod predict_bench;
 mod properties;
+mod realism;
 mod report;
 mod run;
 mod scenario;

@@ -240,6 +240,7 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
             zero_error: vec![0.0; n],
             nonlinearity_sign: vec![1.0; n],
             encoder_phase: vec![0.0; n],
+            gain: vec![0.0; n],
         };
         let physics = PhysicsConfig::ideal();
         let mut bench = Bench::new(&model, &truth, &physics, 3).unwrap();

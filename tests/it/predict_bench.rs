@@ -36,6 +36,7 @@ fn systematic_joint_offsets_are_where_the_bench_settles() {
         zero_error: vec![0.0; n],
         nonlinearity_sign: vec![1.0; n],
         encoder_phase: vec![0.0; n],
+        gain: vec![0.0; n],
     };
     let physics = quiet();
     let visits = poses::uniform(&model.rig.workspace, 8, 21);

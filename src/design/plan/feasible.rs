@@ -55,6 +55,7 @@ impl NominalRig {
             zero_error: vec![0.0; n],
             nonlinearity_sign: vec![1.0; n],
             encoder_phase: vec![0.0; n],
+            gain: vec![0.0; n],
         };
         let home = kinematics::tool_frame(model, &x, &model.rig.home);
         let mut reels = Vec::with_capacity(n);
