@@ -356,6 +356,14 @@ pub fn parameters_csv(model: &Model, run: &Run) -> String {
 /// first estimator): `calibrated-robot.toml`, `calibrated-robot.urdf`,
 /// `calibrated-rig.toml`, `parameters.csv`.
 pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
+    // A run that estimated sensor gains has them after the model's parameters.
+    let gained;
+    let model = if run.estimate.params.len() > model.n_params() {
+        gained = model.clone().with_sensor_gain();
+        &gained
+    } else {
+        model
+    };
     let robot = calibrated_robot(model, &run.estimate.params);
     let rig = calibrated::rig(model, &run.estimate.params);
     let by = format!(
@@ -369,8 +377,13 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     );
     let rig_header = format!(
         "Rig {} {by}: nozzle holes, wire ends and zero offsets (the readings at home).\n\
-         Its frames are the calibrated robot's (the gauge): see docs/robots.md.",
-        model.rig.name
+         Its frames are the calibrated robot's (the gauge): see docs/robots.md.{}",
+        model.rig.name,
+        if model.layout.sensor_gain {
+            "\nThe identified sensor gains (gain1 …) are in parameters.csv: this format has no scale."
+        } else {
+            ""
+        }
     );
     Ok(vec![
         ("calibrated-robot.toml", robot_toml(&robot, &header)),

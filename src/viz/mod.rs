@@ -552,11 +552,25 @@ impl Recording {
                 stamps.len()
             )));
         }
-        self.check_params(&estimate.params)?;
+        // A run that estimated sensor gains has them after the model's
+        // parameters: its residuals need them, its ghosts and wires do not.
+        let gained = (!self.model.layout.sensor_gain
+            && estimate.params.len() > self.model.n_params())
+        .then(|| self.model.clone().with_sensor_gain());
+        if gained
+            .as_ref()
+            .is_none_or(|m| m.n_params() != estimate.params.len())
+        {
+            self.check_params(&estimate.params)?;
+        }
         self.log_iterations(estimate)?;
         let nominal = self.model.nominal_params();
         let before = residuals(&self.model, &nominal, data);
-        let after = residuals(&self.model, &estimate.params, data);
+        let after = residuals(
+            gained.as_ref().unwrap_or(&self.model),
+            &estimate.params,
+            data,
+        );
         let n = self.model.n_sensors();
         let names: Vec<String> = self
             .model

@@ -124,7 +124,9 @@ fn the_slide_sees_the_gain_error_as_a_linear_term() {
         }
     }
     let p = Protocol::default();
-    for i in 0..with.n_sensors() {
+    // The cubic sensor and a quadratic one (the curve is off here, the drum's
+    // own kind decides nothing else).
+    for i in [0, 3] {
         let g = t.gain[i];
         assert!(g != 0.0 && g.abs() < 5e-3, "gain {g}");
         let r = characterise::sensor(&with, &t, i, &p, 9).unwrap();
@@ -283,4 +285,32 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
         m.names()[held[0]]
     );
     assert!(worst_corr < 0.99, "{worst_corr}");
+}
+
+/// A run that estimates the sensor gains writes them out: `parameters.csv`
+/// has a row per gain (all but the scale's gauge identified), and the
+/// calibrated rig says where they went, since its format has no scale.
+#[test]
+fn a_run_with_sensor_gains_exports_them() {
+    let out = crate::fixtures::scratch("sensor-gain-run");
+    let (ok, err) = crate::fixtures::small_run(
+        &out,
+        &[
+            "rig.hardware.gain_sigma=3e-4",
+            "identification.sensor_gain=true",
+            "identification.algorithms=[\"nr\"]",
+        ],
+    );
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(out.join("parameters.csv")).unwrap();
+    let gains: Vec<&str> = csv.lines().filter(|l| l.starts_with("gain")).collect();
+    assert_eq!(gains.len(), 6, "{csv}");
+    let identified = gains.iter().filter(|l| l.ends_with(",identified")).count();
+    assert_eq!(identified, 5, "{gains:?}");
+    let rig = std::fs::read_to_string(out.join("calibrated-rig.toml")).unwrap();
+    assert!(
+        rig.contains("sensor gains (gain1 …) are in parameters.csv"),
+        "{rig}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }
