@@ -39,7 +39,8 @@ impl Perturbation {
     pub(crate) fn sigma(&self, kind: ParamKind) -> f64 {
         match kind {
             ParamKind::RobotTranslation => self.translation,
-            ParamKind::RobotRotation => self.rotation,
+            // The tracker's frame rotations: as uncertain as the robot's.
+            ParamKind::RobotRotation | ParamKind::GroundRotation => self.rotation,
             ParamKind::Ground => self.ground,
             ParamKind::Gripper => self.gripper,
             ParamKind::ZeroOffset => self.dl,

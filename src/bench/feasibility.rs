@@ -74,6 +74,31 @@ pub enum Infeasible {
         /// The other.
         b: Owner,
     },
+    /// A tracker's reflector faces too far from the tracker.
+    OutsideAcceptance {
+        /// Reflector name.
+        reflector: String,
+        /// Angle between its facing direction and the beam, rad.
+        angle: f64,
+        /// Its acceptance half-angle, rad.
+        limit: f64,
+    },
+    /// A link, the base or the structure lies on the beam to a reflector.
+    BeamBlocked {
+        /// Reflector name.
+        reflector: String,
+        /// What is in the way.
+        what: Owner,
+    },
+    /// A reflector is outside the tracker's range.
+    TrackerRange {
+        /// Reflector name.
+        reflector: String,
+        /// Its distance from the tracker, m.
+        distance: f64,
+        /// The range, m.
+        range: (f64, f64),
+    },
 }
 
 impl fmt::Display for Infeasible {
@@ -119,6 +144,28 @@ impl fmt::Display for Infeasible {
                 clearance * 1e3
             ),
             Infeasible::Collision { a, b } => write!(f, "{a} intersects {b}"),
+            Infeasible::OutsideAcceptance {
+                reflector,
+                angle,
+                limit,
+            } => write!(
+                f,
+                "reflector {reflector} faces {:.1}° away from the tracker, past its {:.1}° acceptance",
+                angle.to_degrees(),
+                limit.to_degrees()
+            ),
+            Infeasible::BeamBlocked { reflector, what } => {
+                write!(f, "the beam to reflector {reflector} is blocked by {what}")
+            }
+            Infeasible::TrackerRange {
+                reflector,
+                distance,
+                range,
+            } => write!(
+                f,
+                "reflector {reflector} is {distance:.3} m from the tracker, outside its range [{}, {}] m",
+                range.0, range.1
+            ),
         }
     }
 }
@@ -141,7 +188,7 @@ fn segment(a: &Vector3<f64>, b: &Vector3<f64>) -> Segment {
 
 /// Whether the segment from `free` to `attached` meets `shape`, ignoring where
 /// it leaves `shape` at the `attached` end when `trim` is set.
-fn wire_meets(
+pub(crate) fn wire_meets(
     free: &Vector3<f64>,
     attached: &Vector3<f64>,
     shape: &dyn Shape,

@@ -39,6 +39,7 @@ pub mod reel;
 pub mod scene;
 pub mod slide;
 pub mod targets;
+mod tracker;
 pub mod trajectory;
 
 pub use config::DEFAULT_JOINT_REPEATABILITY;
@@ -207,6 +208,8 @@ pub struct Bench {
     visits: usize,
     forces: Vec<(Vector3<f64>, Vector3<f64>)>,
     home: Option<Visit>,
+    /// A tracker rig's tracker, which reads instead of the (absent) wires.
+    tracker: Option<tracker::Sight>,
 }
 
 fn degrees(q: &Pose) -> String {
@@ -278,6 +281,7 @@ impl Bench {
             visits: 0,
             forces: Vec::with_capacity(n),
             home: None,
+            tracker: tracker::Sight::new(model, x),
         };
         let home = bench.run(&model.rig.home, true, None)?;
         if let Some(why) = home.outcome.reasons() {
@@ -475,17 +479,34 @@ impl Bench {
             }
         }
         let shapes: Vec<_> = self.scene.shapes().collect();
-        let reasons = feasibility::check(
+        let mut reasons = feasibility::check(
             &shapes,
             &self.sensors,
             &wires,
             &self.limits,
             self.config.wire_clearance,
         );
+        let tool = self.scene.tool();
+        if let Some(t) = &self.tracker {
+            reasons.extend(t.check(&tool, &shapes));
+        }
+        drop(shapes);
         let outcome = if reasons.is_empty() {
-            let reading = self.read(&wires, &noise).ok_or_else(|| {
-                Error::usage("the wire encoders were read before zeroing".to_string())
-            })?;
+            let reading = match &self.tracker {
+                Some(t) => {
+                    let scale = if self.config.ideal { 0.0 } else { 1.0 };
+                    let z: Vec<f64> = (0..t.len())
+                        .map(|_| scale * self.unit.sample(&mut self.rng))
+                        .collect();
+                    Reading {
+                        counts: Vec::new(),
+                        metres: t.read(&tool, &z),
+                    }
+                }
+                None => self.read(&wires, &noise).ok_or_else(|| {
+                    Error::usage("the wire encoders were read before zeroing".to_string())
+                })?,
+            };
             Outcome::Measured(reading)
         } else {
             Outcome::Infeasible(reasons)

@@ -136,7 +136,7 @@ pub fn calibrate(
     spec: &CalibrationSpec,
     truth: Option<&DVector<f64>>,
 ) -> Result<Vec<Split>> {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     Measurements { poses, readings }.validate(model)?;
     let all = [poses.len()];
     let splits = if spec.splits.is_empty() {
@@ -222,7 +222,7 @@ pub fn calibrate(
 
 /// RMS residual of each sensor over `data`, m.
 fn per_sensor_rms(model: &Model, x: &DVector<f64>, data: &Measurements) -> Vec<f64> {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let e = identify::residuals(model, x, data);
     (0..n)
         .map(|i| {

@@ -57,7 +57,7 @@ impl Default for EkfOptions {
 pub(crate) fn default_prior(model: &Model) -> DVector<f64> {
     DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
         ParamKind::RobotTranslation => 1e-3,
-        ParamKind::RobotRotation => 2e-3,
+        ParamKind::RobotRotation | ParamKind::GroundRotation => 2e-3,
         ParamKind::Ground | ParamKind::Gripper => 3e-3,
         ParamKind::ZeroOffset => 2e-3,
     })
@@ -77,7 +77,7 @@ pub fn ekf(
 ) -> Result<Estimate> {
     data.validate(model)?;
     let p = subset.len();
-    let n = model.n_sensors();
+    let n = model.n_readings();
     if p == 0 || data.poses.is_empty() {
         return Err(Error::unidentifiable(
             "the EKF needs at least one parameter and one pose",

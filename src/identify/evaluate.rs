@@ -8,6 +8,7 @@
 //! fits (see [`align`]). Both raw and aligned figures are reported.
 
 use crate::identify::{Measurements, residuals};
+use crate::kinematics::points::tracker_frame;
 use crate::kinematics::{gripper_point, ground_point, tool_frame};
 use crate::model::Model;
 use crate::model::frame::{Frame, rotation_angle};
@@ -123,16 +124,25 @@ pub enum WorldFrame {
     /// The rig's frame: a Kabsch fit of the estimated ground points onto the
     /// true ones (three or more, not collinear). The estimate's uncertainty in
     /// the nozzle positions enters the figures, as it would for a user who
-    /// works in the rig's frame.
+    /// works in the rig's frame. For a tracker rig, the tracker's frame:
+    /// `W = T_true·T_est⁻¹`.
     RigPoints,
     /// The best fit: a Kabsch fit of the gripper points' world positions over
     /// all poses. What remains is the model's own error, whatever frame is chosen.
     BestFit,
 }
 
+/// A tracker rig's world correction `W = T_true·T_est⁻¹`: the frame the
+/// readings are taken in (the tracker's) plays the ground points' part.
+fn tracker_world(model: &Model, est: &DVector<f64>, truth: &DVector<f64>) -> Option<Frame> {
+    let (te, tt) = (tracker_frame(model, est)?, tracker_frame(model, truth)?);
+    Some(tt.mul(&te.inverse()))
+}
+
 /// Expresses the estimated model in the true model's world and gripper frames.
 ///
-/// World: as `world` says; with fewer than three usable ground points the
+/// World: as `world` says (a tracker rig's frame is the tracker's, see
+/// [`WorldFrame::RigPoints`]); with fewer than three usable ground points the
 /// rig frame is undefined and the best fit is used. Gripper: Kabsch fit of the
 /// gripper points when there are three non-collinear ones, else the
 /// least-squares `X` over the poses.
@@ -148,7 +158,9 @@ pub fn align(
     let b_est: Vec<_> = (0..nb).map(|i| ground_point(model, est, i)).collect();
     let b_true: Vec<_> = (0..nb).map(|i| ground_point(model, truth, i)).collect();
     let rig_fit = match world {
-        WorldFrame::RigPoints => kabsch(&b_est, &b_true),
+        WorldFrame::RigPoints => {
+            tracker_world(model, est, truth).or_else(|| kabsch(&b_est, &b_true))
+        }
         WorldFrame::BestFit => None,
     };
     let (world, world_fit) = match rig_fit {

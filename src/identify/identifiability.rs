@@ -72,7 +72,7 @@ impl Group {
                 Group::Robot => i < tool,
                 Group::Tool => (tool..tool + 6).contains(&i),
                 Group::Gripper => kind(i) == ParamKind::Gripper,
-                Group::Ground => kind(i) == ParamKind::Ground,
+                Group::Ground => matches!(kind(i), ParamKind::Ground | ParamKind::GroundRotation),
                 Group::Dl => kind(i) == ParamKind::ZeroOffset,
             })
             .collect()
@@ -569,7 +569,10 @@ fn name_null_space(
                 !in_tool(i)
                     && matches!(
                         model.layout.kind(i),
-                        ParamKind::Ground | ParamKind::RobotRotation | ParamKind::RobotTranslation
+                        ParamKind::Ground
+                            | ParamKind::GroundRotation
+                            | ParamKind::RobotRotation
+                            | ParamKind::RobotTranslation
                     )
             }) {
                 Gauge::WorldFrame

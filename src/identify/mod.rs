@@ -117,7 +117,7 @@ pub struct Settings {
     pub rtol: f64,
     /// Newton–Raphson's settings.
     pub newton: NewtonOptions,
-    /// Reading noise σ the EKFs assume, m (`None`: the rig's sensor repeatability).
+    /// Reading noise σ the EKFs assume, m (`None`: [`Model::reading_sigma`]).
     pub noise_sigma: Option<f64>,
     /// Prior σ of every parameter of the model for the EKFs, in vector order
     /// (`None`: [`ekf::default_prior`]).
@@ -204,9 +204,7 @@ pub(crate) fn estimate(
             };
             let options = ekf::EkfOptions {
                 iterated: settings.estimator == Estimator::IteratedEkf,
-                noise_sigma: settings
-                    .noise_sigma
-                    .unwrap_or(model.rig.hardware.repeatability),
+                noise_sigma: settings.noise_sigma.unwrap_or(model.reading_sigma()),
                 ..ekf::EkfOptions::default()
             };
             ekf::ekf(model, data, subset, &prior, &options)

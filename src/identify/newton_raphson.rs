@@ -27,7 +27,7 @@ pub struct Measurements<'a> {
 impl Measurements<'_> {
     /// Checks the shape and that every reading is finite.
     pub(crate) fn validate(&self, model: &Model) -> Result<()> {
-        let n = model.n_sensors();
+        let n = model.n_readings();
         if self.readings.len() != self.poses.len() * n {
             return Err(Error::input(format!(
                 "expected {} readings ({} poses × {n} sensors), found {}",
@@ -276,7 +276,7 @@ impl Estimate {
 
 /// Residuals `measured − model` at `x`.
 pub(crate) fn residuals(model: &Model, x: &DVector<f64>, data: &Measurements) -> DVector<f64> {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let mut e = DVector::zeros(data.readings.len());
     for (k, q) in data.poses.iter().enumerate() {
         for (i, r) in readings(model, x, q).into_iter().enumerate() {

@@ -11,6 +11,7 @@
 
 pub mod correct;
 pub mod ik;
+pub mod points;
 
 use crate::model::frame::Frame;
 use crate::model::robot::JOINTS;
@@ -136,8 +137,12 @@ pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64>
         .collect()
 }
 
-/// Wire readings `r_i = distance_i − L0_i + dl_i`, m.
+/// Readings at pose `q`, m: wire readings `r_i = distance_i − L0_i + dl_i`,
+/// or a tracker rig's reflector positions in the tracker frame (see [`points`]).
 pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_readings(model, &t.pose, x, q);
+    }
     let mut r = distances(model, x, q);
     for (i, ri) in r.iter_mut().enumerate() {
         *ri += x[model.layout.dl(i)] - model.l0[i];
@@ -157,6 +162,9 @@ pub(crate) fn reading_rows(
     jac: &mut DMatrix<f64>,
     row: usize,
 ) {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_rows(model, &t.pose, x, q, r, jac, row);
+    }
     let c = chain(model, x, q);
     let layout = &model.layout;
     for (i, s) in model.rig.sensors.iter().enumerate() {
@@ -183,26 +191,26 @@ pub(crate) fn reading_rows(
     }
 }
 
-/// Readings at one pose and their Jacobian (`n_sensors × n_params`).
+/// Readings at one pose and their Jacobian (`n_readings × n_params`).
 pub fn reading_jacobian(
     model: &Model,
     x: &DVector<f64>,
     q: &[f64; JOINTS],
 ) -> (Vec<f64>, DMatrix<f64>) {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let mut r = vec![0.0; n];
     let mut jac = DMatrix::zeros(n, model.n_params());
     reading_rows(model, x, q, &mut r, &mut jac, 0);
     (r, jac)
 }
 
-/// Readings over a pose set and their stacked Jacobian (`poses·sensors × params`).
+/// Readings over a pose set and their stacked Jacobian (`poses·readings × params`).
 pub fn stacked_jacobian(
     model: &Model,
     x: &DVector<f64>,
     poses: &[[f64; JOINTS]],
 ) -> (DVector<f64>, DMatrix<f64>) {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let mut r = DVector::zeros(poses.len() * n);
     let mut jac = DMatrix::zeros(poses.len() * n, model.n_params());
     for (k, q) in poses.iter().enumerate() {
@@ -218,8 +226,11 @@ pub fn stacked_jacobian(
     (r, jac)
 }
 
-/// Readings' Jacobian with respect to the joint angles (`n_sensors × 6`).
+/// Readings' Jacobian with respect to the joint angles (`n_readings × 6`).
 pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_joint_jacobian(model, &t.pose, x, q);
+    }
     let c = chain(model, x, q);
     let mut jac = DMatrix::zeros(model.n_sensors(), JOINTS);
     for (i, s) in model.rig.sensors.iter().enumerate() {

@@ -18,6 +18,7 @@ pub const BUILTIN_RIGS: &[(&str, &str)] = &[
         "isotropic",
         include_str!("../../assets/rigs/isotropic.toml"),
     ),
+    ("tracker", include_str!("../../assets/rigs/tracker.toml")),
 ];
 
 /// The text of an asset and the path it is reported under.

@@ -3,7 +3,11 @@
 //! Parameter order (SI units): robot `a1 b1 alpha1 beta1 … a6 b6 alpha6 beta6
 //! a7 b7 c7 alpha7 beta7 gamma7` (errors, zero at nominal), then the ground
 //! points `B1.x B1.y B1.z …` and gripper points `G1.x …` (absolute coordinates),
-//! then the zero-setting errors `dl1 …`.
+//! then the zero-setting errors `dl1 …`. A tracker rig has no ground points
+//! and no sensors: after the robot come the tracker's pose errors
+//! `T.x T.y T.z T.alpha T.beta T.gamma` (zero at nominal: the true tracker
+//! frame is `T_nom·Trans(x, y, z)·Rx(α)·Ry(β)·Rz(γ)`), then its reflectors
+//! `R1.x …` as gripper points.
 
 pub mod assets;
 pub mod calibrated;
@@ -12,6 +16,7 @@ pub mod poses;
 pub mod rig;
 pub mod rig_toml;
 pub mod robot;
+pub mod tracker;
 pub mod urdf;
 
 use crate::model::frame::Frame;
@@ -36,12 +41,16 @@ pub enum ParamKind {
     Gripper,
     /// A sensor zero-setting error, m.
     ZeroOffset,
+    /// A rotation error of the tracker's frame (`T.alpha T.beta T.gamma`), rad.
+    /// The tracker's translation errors are [`ParamKind::Ground`], its
+    /// reflectors [`ParamKind::Gripper`].
+    GroundRotation,
 }
 
 impl ParamKind {
     /// True for angles (radians), false for lengths (metres).
     pub fn is_angle(self) -> bool {
-        self == ParamKind::RobotRotation
+        matches!(self, ParamKind::RobotRotation | ParamKind::GroundRotation)
     }
 }
 
@@ -54,6 +63,8 @@ pub struct ParamLayout {
     pub n_gripper: usize,
     /// Number of sensors.
     pub n_sensors: usize,
+    /// Whether the rig is a tracker's (six pose errors after the ground points).
+    pub tracker: bool,
 }
 
 impl ParamLayout {
@@ -78,7 +89,26 @@ impl ParamLayout {
 
     /// Total number of parameters.
     pub(crate) fn len(&self) -> usize {
-        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + self.n_sensors
+        self.dl(0) + self.n_sensors
+    }
+
+    /// Number of tracker pose errors: 6 for a tracker rig, else 0.
+    fn tracker_len(&self) -> usize {
+        if self.tracker { 6 } else { 0 }
+    }
+
+    /// Index of the tracker's `T.x` (then `T.y T.z T.alpha T.beta T.gamma`).
+    pub(crate) fn tracker(&self) -> usize {
+        ROBOT_PARAMS + 3 * self.n_ground
+    }
+
+    /// Readings per pose: one per wire sensor, three (x y z) per reflector.
+    pub(crate) fn readings(&self) -> usize {
+        if self.tracker {
+            3 * self.n_gripper
+        } else {
+            self.n_sensors
+        }
     }
 
     /// Index of `a_j` for joint `j` (0-based); `alpha_j` is `+2`.
@@ -96,12 +126,12 @@ impl ParamLayout {
 
     /// Index of gripper point `k`'s x coordinate.
     pub fn gripper(&self, k: usize) -> usize {
-        ROBOT_PARAMS + 3 * self.n_ground + 3 * k
+        self.tracker() + self.tracker_len() + 3 * k
     }
 
     /// Index of sensor `i`'s zero-setting error.
     pub(crate) fn dl(&self, i: usize) -> usize {
-        ROBOT_PARAMS + 3 * self.n_ground + 3 * self.n_gripper + i
+        self.gripper(self.n_gripper) + i
     }
 
     /// The kind of parameter `idx`.
@@ -117,8 +147,14 @@ impl ParamLayout {
             } else {
                 ParamKind::RobotTranslation
             }
-        } else if idx < self.gripper(0) {
+        } else if idx < self.tracker() {
             ParamKind::Ground
+        } else if idx < self.gripper(0) {
+            if idx - self.tracker() < 3 {
+                ParamKind::Ground
+            } else {
+                ParamKind::GroundRotation
+            }
         } else if idx < self.dl(0) {
             ParamKind::Gripper
         } else {
@@ -149,6 +185,7 @@ impl Model {
             n_ground: rig.ground.len(),
             n_gripper: rig.gripper.len(),
             n_sensors: rig.sensors.len(),
+            tracker: rig.tracker.is_some(),
         };
         let names = param_names(&rig);
         let mut model = Model {
@@ -193,6 +230,25 @@ impl Model {
         self.layout.n_sensors
     }
 
+    /// Readings per pose: one per wire sensor, or x y z per tracker reflector.
+    pub fn n_readings(&self) -> usize {
+        self.layout.readings()
+    }
+
+    /// The σ of one reading the estimators assume unless told, m: the wire
+    /// sensors' repeatability; for a tracker, the RMS over x y z of its
+    /// along- and across-beam σ at its range to the first reflector at home.
+    pub fn reading_sigma(&self) -> f64 {
+        match (&self.rig.tracker, self.rig.gripper.first()) {
+            (Some(t), Some(g)) => {
+                let d = (self.robot.nominal_tool(&self.rig.home).point(&g.xyz) - t.pose.p).norm();
+                let (a, c) = (t.hardware.sigma_along(d), t.hardware.sigma_across(d));
+                ((a * a + 2.0 * c * c) / 3.0).sqrt()
+            }
+            _ => self.rig.hardware.repeatability,
+        }
+    }
+
     /// The nominal parameter vector: zero robot errors, the nominal points and
     /// the sensors' zero offsets.
     pub fn nominal_params(&self) -> DVector<f64> {
@@ -231,7 +287,17 @@ fn param_names(rig: &Rig) -> Vec<String> {
     for p in ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"] {
         names.push(p.to_string());
     }
-    for p in rig.ground.iter().chain(rig.gripper.iter()) {
+    for p in &rig.ground {
+        for c in ["x", "y", "z"] {
+            names.push(format!("{}.{c}", p.name));
+        }
+    }
+    if rig.tracker.is_some() {
+        for c in ["x", "y", "z", "alpha", "beta", "gamma"] {
+            names.push(format!("T.{c}"));
+        }
+    }
+    for p in &rig.gripper {
         for c in ["x", "y", "z"] {
             names.push(format!("{}.{c}", p.name));
         }

@@ -15,6 +15,8 @@ pub enum Layout {
     Portal,
     /// Six sensors on three gripper points, in pairs (Fassi–Legnani isotropic hexapod).
     Isotropic,
+    /// No wires: a laser tracker sighting reflectors on the gripper ([`Rig::tracker`]).
+    Tracker,
 }
 
 /// A named point, metres.
@@ -65,6 +67,9 @@ pub struct Rig {
     pub structure: Vec<Shape>,
     /// The draw-wire sensors' hardware figures (shared by every sensor of the rig).
     pub hardware: SensorHardware,
+    /// The laser tracker of a tracker rig (whose gripper points are its
+    /// reflectors and which has no wires); `None` for a wire rig.
+    pub tracker: Option<crate::model::tracker::Tracker>,
 }
 
 /// Hardware figures of the draw-wire sensors: drum, encoder, spring, wire, nozzle guide.
@@ -251,6 +256,9 @@ impl Rig {
     }
 
     fn parse_raw(src: &Source) -> Result<Rig> {
+        if crate::model::tracker::is_tracker_asset(&src.text) {
+            return crate::model::tracker::parse(src);
+        }
         let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
         let path = &src.path;
         assets::finite(path, "home_deg", &raw.home_deg)?;
@@ -333,6 +341,7 @@ impl Rig {
             sensors,
             structure: raw.structure,
             hardware: raw.sensor_hardware,
+            tracker: None,
         };
         rig.hardware.validate(path, "sensor_hardware")?;
         for (s, shape) in rig.structure.iter().enumerate() {
@@ -357,11 +366,13 @@ impl Rig {
             let ok = match self.layout {
                 Layout::Portal => n == 1,
                 Layout::Isotropic => n == 2,
+                Layout::Tracker => n == 0,
             };
             if !ok {
                 let want = match self.layout {
                     Layout::Portal => "exactly one sensor per gripper point (portal layout)",
                     Layout::Isotropic => "exactly two sensors per gripper point (isotropic layout)",
+                    Layout::Tracker => "no wires on a reflector (tracker layout)",
                 };
                 return Err(Error::input(format!(
                     "point `{}` is joined by {n} sensors; expected {want}",

@@ -26,6 +26,12 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
     let layout = match rig.layout {
         Layout::Portal => "portal",
         Layout::Isotropic => "isotropic",
+        Layout::Tracker => {
+            return Err(Error::input(format!(
+                "rig `{}` is a tracker rig: expected a wire rig to write as a wire-rig asset",
+                rig.name
+            )));
+        }
     };
     let list = |v: &[f64]| {
         let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();

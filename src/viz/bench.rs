@@ -25,7 +25,11 @@ fn sensors_of(why: &Infeasible) -> Vec<&str> {
         | Infeasible::GuideAngle { sensor, .. }
         | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
         Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
-        Infeasible::JointRange { .. } | Infeasible::Collision { .. } => Vec::new(),
+        Infeasible::JointRange { .. }
+        | Infeasible::Collision { .. }
+        | Infeasible::OutsideAcceptance { .. }
+        | Infeasible::BeamBlocked { .. }
+        | Infeasible::TrackerRange { .. } => Vec::new(),
     }
 }
 

@@ -11,7 +11,7 @@ use wirecal::truth::{self, Perturbation};
 const H: f64 = 1e-6;
 
 fn models() -> Vec<Model> {
-    ["portal", "isotropic"]
+    ["portal", "isotropic", "tracker"]
         .iter()
         .map(|r| model(r, None))
         .collect()

@@ -36,6 +36,7 @@ mod run;
 mod scenario;
 mod staging;
 mod targets;
+mod tracker;
 mod urdf;
 mod urdf_options;
 #[cfg(feature = "viz")]

@@ -20,6 +20,9 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
             Infeasible::WireContact { sensor, what } => format!("contact {sensor} {what}"),
             Infeasible::WiresTooClose { a, b, .. } => format!("close {a} {b}"),
             Infeasible::Collision { a, b } => format!("collision {a} {b}"),
+            Infeasible::OutsideAcceptance { reflector, .. } => format!("cone {reflector}"),
+            Infeasible::BeamBlocked { reflector, what } => format!("beam {reflector} {what}"),
+            Infeasible::TrackerRange { reflector, .. } => format!("tracker range {reflector}"),
         })
         .collect();
     v.sort();

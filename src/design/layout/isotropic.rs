@@ -320,6 +320,7 @@ fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64); JOINTS]) -> 
         sensors,
         structure: rectangle(spec.distance, spec.tube, spec.margin, (y0, y1), (z0, z1)),
         hardware: SensorHardware::default(),
+        tracker: None,
     }
 }
 

@@ -157,5 +157,8 @@ pub fn kind(r: &Infeasible) -> &'static str {
         Infeasible::WireContact { .. } => "wire–link contact",
         Infeasible::WiresTooClose { .. } => "wire–wire clearance",
         Infeasible::Collision { .. } => "collision",
+        Infeasible::OutsideAcceptance { .. } => "reflector acceptance",
+        Infeasible::BeamBlocked { .. } => "beam blocked",
+        Infeasible::TrackerRange { .. } => "tracker range",
     }
 }

@@ -1,0 +1,195 @@
+//! The laser-tracker rig: its asset, the identifier on point readings
+//! (closed loop, noise-free and noisy, N–R and the EKF), identifiability.
+
+use crate::fixtures::{model, simulate, subset};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use wirecal::identify::evaluate::{self, Alignment, WorldFrame};
+use wirecal::identify::{self, Estimator, Measurements, NewtonOptions, Settings};
+use wirecal::model::poses::{self, Pose};
+use wirecal::model::{Model, ParamKind};
+use wirecal::truth::{self, Perturbation};
+
+/// `clean` tracker readings with the instrument's noise model, from `seed`.
+fn tracker_noise(model: &Model, clean: &[f64], seed: u64) -> Vec<f64> {
+    let hw = model.rig.tracker.as_ref().unwrap().hardware;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let unit = Normal::new(0.0, 1.0).unwrap();
+    clean
+        .chunks(3)
+        .flat_map(|c| {
+            let y = nalgebra::Vector3::new(c[0], c[1], c[2]);
+            let z = [0; 3].map(|_| unit.sample(&mut rng));
+            let n = hw.perturb(&y, z);
+            [n.x, n.y, n.z]
+        })
+        .collect()
+}
+
+#[test]
+fn tracker_asset_has_the_pose_and_reflector_parameters() {
+    let m = model("tracker", None);
+    let t = m.rig.tracker.as_ref().unwrap();
+    assert_eq!(m.n_sensors(), 0);
+    assert_eq!(m.n_readings(), 9);
+    assert_eq!(m.n_params(), 30 + 6 + 9);
+    let names: Vec<&str> = m.names()[30..].iter().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "T.x", "T.y", "T.z", "T.alpha", "T.beta", "T.gamma", "R1.x", "R1.y", "R1.z", "R2.x",
+            "R2.y", "R2.z", "R3.x", "R3.y", "R3.z"
+        ]
+    );
+    assert_eq!(m.layout.kind(33), ParamKind::GroundRotation);
+    assert_eq!(m.layout.kind(30), ParamKind::Ground);
+    assert_eq!(m.layout.kind(36), ParamKind::Gripper);
+    // The datasheet's figures (Leica AT500, half the MPE).
+    assert_eq!(t.hardware.distance_sigma, 5e-6);
+    assert_eq!(t.hardware.acceptance_deg, 30.0);
+    // At nominal, a reading is the reflector seen from the tracker: its
+    // world position, by the chain, mapped into the tracker frame by hand.
+    let x = m.nominal_params();
+    let q = m.rig.home;
+    let r = wirecal::kinematics::readings(&m, &x, &q);
+    let p = wirecal::kinematics::tool_frame(&m, &x, &q).point(&m.rig.gripper[0].xyz);
+    let d = p - t.pose.p;
+    // Yaw 180°: tracker x = −world x, y = −world y, z = world z.
+    assert!((r[0] + d.x).abs() < 1e-15 && (r[1] + d.y).abs() < 1e-15);
+    assert!((r[2] - d.z).abs() < 1e-15);
+}
+
+/// Calibration and control poses in the shared workspace.
+fn pose_sets(model: &Model) -> (Vec<Pose>, Vec<Pose>) {
+    (
+        poses::uniform(&model.rig.workspace, 60, 1),
+        poses::uniform(&model.rig.workspace, 30, 2),
+    )
+}
+
+fn settings(estimator: Estimator) -> Settings {
+    Settings {
+        estimator,
+        ..Settings::default()
+    }
+}
+
+#[test]
+fn noise_free_tracker_readings_identify_the_truth_by_nr_and_ekf() {
+    let model = model("tracker", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 42);
+    let (cal, ctl) = pose_sets(&model);
+    let r = simulate(&model, &x_true, &cal);
+    // N–R reaches the rounding floor (measured 2.2e-15 m). The iterated EKF,
+    // told the tracker's σ (told 0, it diverges), stops where its prior and
+    // its pass tolerance leave it: measured 2.6e-7 m, 2.9e-6 rad aligned.
+    for (estimator, tol) in [
+        (Estimator::NewtonRaphson, 1e-12),
+        (Estimator::IteratedEkf, 1e-5),
+    ] {
+        let s = settings(estimator);
+        let id = identify::identify(&model, &cal, &r, &s).unwrap();
+        let est = &id.estimate.params;
+        let data = Measurements {
+            poses: &cal,
+            readings: &r,
+        };
+        let et = evaluate::transducer_errors(&model, est, &data);
+        let a = evaluate::align(&model, est, &x_true, &cal, WorldFrame::RigPoints);
+        let pe = evaluate::pose_errors(&model, est, &x_true, &ctl, &a);
+        println!(
+            "{estimator}: E_T {:.2e} m, aligned pose max {:.2e} m {:.2e} rad",
+            et.max, pe.position_max, pe.rotation_max
+        );
+        assert!(et.max <= tol, "{estimator}: E_T {et:?}");
+        assert!(pe.position_max <= tol, "{estimator}: {pe:?}");
+        assert!(pe.rotation_max <= tol, "{estimator}: {pe:?}");
+        let raw = evaluate::pose_errors(&model, est, &x_true, &ctl, &Alignment::none());
+        assert!(
+            raw.position_rms > 1e-5,
+            "{estimator}: the gauge shows raw: {raw:?}"
+        );
+    }
+}
+
+/// The identifiable count on a tracker rig, and the null space by name: see
+/// `docs/identifiability.md` for the count (30 + 6 + 3n − 6 − 6 = 33 for n = 3).
+#[test]
+fn tracker_identifiability_counts_and_names_the_gauge() {
+    let model = model("tracker", None);
+    let (cal, _) = pose_sets(&model);
+    let a = crate::fixtures::analyse(&model, &cal, "robot,gripper,dl,ground,tool");
+    let n = model.n_params();
+    println!("rank {} of {n}; fixed {:?}", a.rank, a.fixed_names());
+    for c in &a.null_space {
+        println!("  {:?}: {:?}", c.gauge, c.terms);
+    }
+    assert_eq!(n, 45);
+    assert_eq!(a.rank, 33, "rank {} of {n}", a.rank);
+    assert_eq!(a.selected.len(), 33);
+    assert_eq!(
+        a.fixed_names(),
+        [
+            "a7", "b7", "c7", "alpha7", "beta7", "gamma7", "T.x", "T.y", "T.z", "T.alpha",
+            "T.beta", "T.gamma"
+        ]
+    );
+    // The tracker's pose trades against the robot's base axes (the world
+    // gauge: where the robot stands in the tracker's frame), the gripper
+    // frame's six against the reflectors (the gripper gauge).
+    use wirecal::identify::identifiability::Gauge;
+    let world = a
+        .null_space
+        .iter()
+        .filter(|c| c.gauge == Gauge::WorldFrame)
+        .count();
+    let grip = a
+        .null_space
+        .iter()
+        .filter(|c| c.gauge == Gauge::GripperFrame)
+        .count();
+    assert_eq!((world, grip), (6, 6), "{:?}", a.null_space);
+}
+
+/// With the instrument's noise, the estimates scatter about the truth (in the
+/// identifier's gauge: the noise-free estimate) as their reported σ says:
+/// RMS(error/σ) over 20 seeds in [0.8, 1.25], for N–R and for the EKF.
+/// 30 poses (270 readings for 33 unknowns) keep it cheap for CI.
+#[test]
+fn noisy_tracker_estimates_scatter_as_their_reported_sigma() {
+    let model = model("tracker", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
+    let cal = poses::uniform(&model.rig.workspace, 30, 3);
+    let clean = simulate(&model, &x_true, &cal);
+    let sel = subset(&model, &cal);
+    let reference = identify::newton_raphson(
+        &model,
+        &Measurements {
+            poses: &cal,
+            readings: &clean,
+        },
+        &sel,
+        &NewtonOptions::default(),
+    )
+    .unwrap();
+    for estimator in [Estimator::NewtonRaphson, Estimator::IteratedEkf] {
+        let (mut z2, mut count) = (0.0, 0usize);
+        for seed in 0..20 {
+            let r = tracker_noise(&model, &clean, 100 + seed);
+            let id = identify::identify(&model, &cal, &r, &settings(estimator)).unwrap();
+            assert_eq!(id.analysis.selected, sel);
+            let est = id.estimate;
+            for (k, &i) in sel.iter().enumerate() {
+                let z = (est.params[i] - reference.params[i]) / est.std_dev[k];
+                z2 += z * z;
+                count += 1;
+            }
+        }
+        let rms = (z2 / count as f64).sqrt();
+        println!("{estimator}: RMS(error/σ) = {rms:.4} over 20 seeds");
+        assert!(
+            (0.8..=1.25).contains(&rms),
+            "{estimator}: RMS(error/σ) = {rms}"
+        );
+    }
+}
