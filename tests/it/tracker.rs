@@ -193,3 +193,79 @@ fn noisy_tracker_estimates_scatter_as_their_reported_sigma() {
         );
     }
 }
+
+/// The ideal bench (rigid joints, no gravity, no noise) reads the tracker at
+/// the model's readings at the true parameters; a wrist turned 50° away
+/// faces the reflectors outside their ±30° cone, reported with the reason.
+#[test]
+fn ideal_bench_sights_the_reflectors_as_the_model_and_reports_the_cone() {
+    use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig};
+    use wirecal::truth::Truth;
+    let model = model("tracker", None);
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
+    let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut measured = 0;
+    for q in poses::uniform(&model.rig.workspace, 12, 21) {
+        let v = bench.visit(&q).unwrap();
+        if let Outcome::Measured(r) = &v.outcome {
+            let m = wirecal::kinematics::readings(&model, &truth.params, &q);
+            assert_eq!(r.metres.len(), 9);
+            for (a, b) in r.metres.iter().zip(&m) {
+                worst = worst.max((a - b).abs());
+            }
+            measured += 1;
+        }
+    }
+    println!("worst |bench − model| = {worst:.3e} m over {measured} poses");
+    // The wire rigs' workspace tilts the gripper up to ~50° off the beam:
+    // measured 4 of these 12 poses inside every reflector's ±30° cone.
+    assert!(measured >= 3, "{measured} of 12 poses seen");
+    // As for wires, the joints' constraint solver settles to ~1e-11 m.
+    assert!(worst <= 1e-10, "{worst:e} m");
+    let mut q = model.rig.home;
+    q[4] = 50f64.to_radians();
+    let v = bench.visit(&q).unwrap();
+    let Outcome::Infeasible(why) = &v.outcome else {
+        panic!("a reflector 50° off the beam was read: {:?}", v.outcome);
+    };
+    assert!(
+        why.iter()
+            .all(|r| matches!(r, Infeasible::OutsideAcceptance { .. }))
+            && why.len() == 3,
+        "{why:?}"
+    );
+    let text = why[0].to_string();
+    assert!(text.contains("past its 30.0° acceptance"), "{text}");
+}
+
+/// A wall between the tracker and the robot blocks the beam at home (parry),
+/// and the bench refuses to start, naming the reflector and the shape.
+#[test]
+fn a_shape_on_the_beam_blocks_the_tracker() {
+    use wirecal::bench::{Bench, PhysicsConfig};
+    use wirecal::model::rig::Rig;
+    use wirecal::model::robot::Robot;
+    use wirecal::truth::Truth;
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rigs/tracker.toml"),
+    )
+    .unwrap();
+    let wall =
+        "\n[[structure]]\ncuboid = { center = [2.0, 0.0, 0.9], half_extents = [0.02, 0.5, 0.5] }\n";
+    let path = crate::fixtures::scratch("tracker-wall").join("wall.toml");
+    std::fs::write(&path, format!("{text}{wall}")).unwrap();
+    let model = Model::new(
+        Robot::load("doghi").unwrap(),
+        Rig::load(path.to_str().unwrap()).unwrap(),
+    );
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
+    let err = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9)
+        .err()
+        .expect("a blocked beam at home must stop the bench")
+        .to_string();
+    assert!(
+        err.contains("the beam to reflector R1 is blocked by support structure shape 2"),
+        "{err}"
+    );
+}
