@@ -49,7 +49,7 @@ pub struct Row {
 
 /// The records of `text` with their line numbers, past blank and comment
 /// lines (a comment may be indented).
-fn records<'a>(
+pub(crate) fn records<'a>(
     file: &'a Path,
     text: &'a str,
 ) -> impl Iterator<Item = Result<(usize, csv::StringRecord)>> + 'a {

@@ -3,6 +3,7 @@
 
 pub mod import;
 pub mod messages;
+pub mod points_csv;
 pub mod reader;
 pub mod windows;
 pub mod writer;

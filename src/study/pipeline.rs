@@ -30,6 +30,15 @@ use std::path::Path;
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     let robot = loaded.robot()?;
     let mut r = Rig::load(&loaded.asset(&rig.asset))?;
+    if r.tracker.is_some() {
+        // Its readings have no log channel yet: refuse rather than run a wire pipeline on none.
+        return Err(Error::input(format!(
+            "rig `{}` is a laser-tracker rig: scenario runs take wire rigs only so far; identify tracker points through the library (docs/tracker.md)",
+            r.name
+        ))
+        .in_file(&loaded.path)
+        .with_place("rig"));
+    }
     if let Some(n) = rig.sensors {
         r = r.with_sensors(n)?;
     }

@@ -269,3 +269,57 @@ fn a_shape_on_the_beam_blocks_the_tracker() {
         "{err}"
     );
 }
+
+/// The points CSV reads back to the same bits, and its errors name the
+/// file, the line (and column) and what was expected.
+#[test]
+fn points_csv_round_trips_and_names_bad_places() {
+    use wirecal::log::points_csv::{HEADER, parse_csv, to_csv};
+    let model = model("tracker", None);
+    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 3);
+    let set = poses::uniform(&model.rig.workspace, 5, 4);
+    let r = simulate(&model, &x_true, &set);
+    let index = [0, 2, 3, 7, 9];
+    let text = to_csv(&model, &index, &set, &r).unwrap();
+    assert!(text.starts_with(HEADER));
+    assert_eq!(text.lines().count(), 1 + 5 * 3);
+    let file = std::path::Path::new("points.csv");
+    let back = parse_csv(file, &text, &model).unwrap();
+    assert_eq!(back.index, index);
+    assert_eq!(back.poses, set);
+    assert_eq!(back.readings, r);
+    // Rows of a pose in another reflector order read the same.
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.swap(1, 3);
+    let swapped = parse_csv(file, &lines.join("\n"), &model).unwrap();
+    assert_eq!(swapped.readings, r);
+    let bad = |t: &str| parse_csv(file, t, &model).unwrap_err().to_string();
+    let dropped: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with("2,") || !l.contains(",R2,"))
+        .collect();
+    let e = bad(&dropped.join("\n"));
+    assert!(
+        e.contains("points.csv")
+            && e.contains("line 5")
+            && e.contains("pose 2 has no row for reflector R2"),
+        "{e}"
+    );
+    let e = bad(&text.replacen(",R1,", ",R9,", 1));
+    assert!(
+        e.contains("line 2, column 8") && e.contains("R1, R2, R3"),
+        "{e}"
+    );
+    let e = bad(&format!("{HEADER}\n0,0,0,0,0,0,x,R1,1,2,3\n"));
+    assert!(
+        e.contains("line 2, column 7") && e.contains("finite number"),
+        "{e}"
+    );
+    let e = bad(&format!("{text}0,0,0,0,0,0,0,R1,1,2,3\n"));
+    assert!(e.contains("increasing order"), "{e}");
+    let e = bad("pose,q1\n");
+    assert!(
+        e.contains("line 1") && e.contains("expected the header"),
+        "{e}"
+    );
+}

@@ -1,0 +1,221 @@
+//! Tracker points as CSV: the plain layout other calibration tools read, one
+//! row per reflector per pose. Written by [`to_csv`], read by [`parse_csv`].
+//!
+//! ```text
+//! pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m
+//! 0,0.1,-0.2,0.05,0,0.3,0,R1,-2.041,0.113,0.262
+//! 0,0.1,-0.2,0.05,0,0.3,0,R2,-2.043,0.021,0.205
+//! ```
+//!
+//! - `pose`: the pose index, non-negative, one block of rows per pose, blocks
+//!   in increasing order (poses the tracker did not see are simply absent).
+//! - `q1_rad`..`q6_rad`: the joint encoder angles, radians, the same on every
+//!   row of a pose.
+//! - `reflector`: the rig's reflector name (`R1`, …); each exactly once per pose.
+//! - `x_m y_m z_m`: the reflector's centre in the tracker's frame, metres.
+//!
+//! `#` starts a comment line; a UTF-8 byte-order mark is skipped. Numbers are
+//! written in Rust's shortest round-trip form, so a file read back gives the
+//! same bits.
+
+use crate::error::{Error, Result};
+use crate::log::import::records;
+use crate::model::Model;
+use crate::model::poses::Pose;
+use crate::model::robot::JOINTS;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The header line.
+pub const HEADER: &str = "pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m";
+
+/// The points of a tracker rig as CSV: `poses[k]` with `readings` pose-major
+/// (x y z per reflector, the rig's order), pose indices `index[k]`.
+pub fn to_csv(model: &Model, index: &[usize], poses: &[Pose], readings: &[f64]) -> Result<String> {
+    let names: Vec<&str> = model.rig.gripper.iter().map(|p| p.name.as_str()).collect();
+    let n = 3 * names.len();
+    if model.rig.tracker.is_none() {
+        return Err(Error::input(format!(
+            "rig `{}` has no tracker: expected a tracker rig to write points",
+            model.rig.name
+        )));
+    }
+    if index.len() != poses.len() || readings.len() != poses.len() * n {
+        return Err(Error::input(format!(
+            "expected {} indices and {} readings for {} poses, found {} and {}",
+            poses.len(),
+            poses.len() * n,
+            poses.len(),
+            index.len(),
+            readings.len()
+        )));
+    }
+    let mut s = format!("{HEADER}\n");
+    for ((k, q), r) in index.iter().zip(poses).zip(readings.chunks(n)) {
+        let qs: Vec<String> = q.iter().map(|a| a.to_string()).collect();
+        for (name, y) in names.iter().zip(r.chunks(3)) {
+            let _ = writeln!(s, "{k},{},{name},{},{},{}", qs.join(","), y[0], y[1], y[2]);
+        }
+    }
+    Ok(s)
+}
+
+/// Points read from a CSV: the pose indices, poses and readings in the
+/// identifier's layout (pose-major, the rig's reflector order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Points {
+    /// The file's pose index of each pose.
+    pub index: Vec<usize>,
+    /// Joint angles, rad.
+    pub poses: Vec<Pose>,
+    /// x y z per reflector per pose, m.
+    pub readings: Vec<f64>,
+}
+
+/// Parses tracker points `text` (from `file`) for `model`'s reflectors.
+pub fn parse_csv(file: &Path, text: &str, model: &Model) -> Result<Points> {
+    let names: Vec<&str> = model.rig.gripper.iter().map(|p| p.name.as_str()).collect();
+    if model.rig.tracker.is_none() {
+        return Err(Error::input(format!(
+            "rig `{}` has no tracker: expected a tracker rig to read points",
+            model.rig.name
+        ))
+        .in_file(file));
+    }
+    let mut rows = records(file, text);
+    let (line, header) = rows.next().ok_or_else(|| {
+        Error::at(
+            file,
+            "line 1",
+            format!("expected the header `{HEADER}`, found an empty file"),
+        )
+    })??;
+    let got: Vec<&str> = header.iter().collect();
+    if got.join(",") != HEADER {
+        return Err(Error::at(
+            file,
+            format!("line {line}"),
+            format!("expected the header `{HEADER}`, found `{}`", got.join(",")),
+        ));
+    }
+    let mut out = Points {
+        index: Vec::new(),
+        poses: Vec::new(),
+        readings: Vec::new(),
+    };
+    // The pose being read: its index, angles, first line and points by reflector.
+    let mut block: Option<(usize, Pose, usize, Vec<Option<[f64; 3]>>)> = None;
+    let finish = |b: (usize, Pose, usize, Vec<Option<[f64; 3]>>), out: &mut Points| -> Result<()> {
+        let (k, q, line, pts) = b;
+        if let Some(i) = pts.iter().position(Option::is_none) {
+            return Err(Error::at(
+                file,
+                format!("line {line}"),
+                format!(
+                    "pose {k} has no row for reflector {}: expected one per reflector ({})",
+                    names[i],
+                    names.join(", ")
+                ),
+            ));
+        }
+        out.index.push(k);
+        out.poses.push(q);
+        out.readings.extend(pts.into_iter().flatten().flatten());
+        Ok(())
+    };
+    for row in rows {
+        let (line, r) = row?;
+        let place = |col: usize| format!("line {line}, column {}", col + 1);
+        if r.len() != 11 {
+            return Err(Error::at(
+                file,
+                format!("line {line}"),
+                format!("expected 11 fields ({HEADER}), found {}", r.len()),
+            ));
+        }
+        let num = |col: usize| -> Result<f64> {
+            r[col]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    Error::at(
+                        file,
+                        place(col),
+                        format!("expected a finite number, found `{}`", &r[col]),
+                    )
+                })
+        };
+        let k: usize = r[0].parse().map_err(|_| {
+            Error::at(
+                file,
+                place(0),
+                format!("expected a non-negative pose index, found `{}`", &r[0]),
+            )
+        })?;
+        let mut q: Pose = [0.0; JOINTS];
+        for (j, a) in q.iter_mut().enumerate() {
+            *a = num(1 + j)?;
+        }
+        let name = &r[7];
+        let slot = names.iter().position(|n| *n == name).ok_or_else(|| {
+            Error::at(
+                file,
+                place(7),
+                format!(
+                    "expected a reflector of rig `{}` ({}), found `{name}`",
+                    model.rig.name,
+                    names.join(", ")
+                ),
+            )
+        })?;
+        let y = [num(8)?, num(9)?, num(10)?];
+        let same = matches!(&block, Some((bk, _, _, _)) if *bk == k);
+        if !same {
+            if let Some(b) = block.take() {
+                if k <= b.0 {
+                    return Err(Error::at(
+                        file,
+                        place(0),
+                        format!(
+                            "pose {k} after pose {}: expected each pose's rows together, in increasing order",
+                            b.0
+                        ),
+                    ));
+                }
+                finish(b, &mut out)?;
+            }
+            block = Some((k, q, line, vec![None; names.len()]));
+        }
+        let Some((_, bq, _, pts)) = block.as_mut() else {
+            continue;
+        };
+        if *bq != q {
+            return Err(Error::at(
+                file,
+                place(1),
+                format!(
+                    "pose {k}'s joint angles differ from its first row's: expected one pose per index"
+                ),
+            ));
+        }
+        if pts[slot].replace(y).is_some() {
+            return Err(Error::at(
+                file,
+                place(7),
+                format!("reflector {name} appears twice in pose {k}: expected it once"),
+            ));
+        }
+    }
+    if let Some(b) = block.take() {
+        finish(b, &mut out)?;
+    }
+    if out.poses.is_empty() {
+        return Err(Error::at(
+            file,
+            "document",
+            "expected at least one pose, found only the header",
+        ));
+    }
+    Ok(out)
+}
