@@ -72,6 +72,9 @@ pub struct Points {
     pub readings: Vec<f64>,
 }
 
+/// The pose being read: its index, angles, first line and points by reflector.
+type Block = (usize, Pose, usize, Vec<Option<[f64; 3]>>);
+
 /// Parses tracker points `text` (from `file`) for `model`'s reflectors.
 pub fn parse_csv(file: &Path, text: &str, model: &Model) -> Result<Points> {
     let names: Vec<&str> = model.rig.gripper.iter().map(|p| p.name.as_str()).collect();
@@ -103,9 +106,8 @@ pub fn parse_csv(file: &Path, text: &str, model: &Model) -> Result<Points> {
         poses: Vec::new(),
         readings: Vec::new(),
     };
-    // The pose being read: its index, angles, first line and points by reflector.
-    let mut block: Option<(usize, Pose, usize, Vec<Option<[f64; 3]>>)> = None;
-    let finish = |b: (usize, Pose, usize, Vec<Option<[f64; 3]>>), out: &mut Points| -> Result<()> {
+    let mut block: Option<Block> = None;
+    let finish = |b: Block, out: &mut Points| -> Result<()> {
         let (k, q, line, pts) = b;
         if let Some(i) = pts.iter().position(Option::is_none) {
             return Err(Error::at(
