@@ -123,7 +123,8 @@ fn pose_jacobian_matches_finite_differences() {
 
 #[test]
 fn nominal_readings_are_zero_at_home() {
-    for model in models() {
+    // Wires are zeroed at home; a tracker reads points (tests/it/tracker.rs).
+    for model in models().into_iter().filter(|m| m.rig.tracker.is_none()) {
         let x = model.nominal_params();
         let r = kinematics::readings(&model, &x, &model.rig.home);
         assert!(r.iter().all(|v| v.abs() < 1e-15), "{r:?}");
