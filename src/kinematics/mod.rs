@@ -13,6 +13,7 @@
 
 pub mod correct;
 pub mod ik;
+pub mod points;
 
 use crate::model::frame::Frame;
 use crate::model::robot::JOINTS;
@@ -143,9 +144,13 @@ fn scale(model: &Model, x: &DVector<f64>, i: usize) -> Option<f64> {
     model.layout.gain(i).map(|k| 1.0 + x[k])
 }
 
-/// Wire readings `r_i = (1 + k_i)(distance_i − L0_i) + dl_i`, m (`k_i = 0`
-/// without sensor gains).
+/// Readings at pose `q`, m: wire readings `r_i = (1 + k_i)(distance_i − L0_i)
+/// + dl_i` (`k_i = 0` without sensor gains), or a tracker rig's reflector
+/// positions in the tracker frame (see [`points`]).
 pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_readings(model, &t.pose, x, q);
+    }
     let mut r = distances(model, x, q);
     for (i, ri) in r.iter_mut().enumerate() {
         let dl = x[model.layout.dl(i)];
@@ -170,6 +175,9 @@ pub(crate) fn reading_rows(
     jac: &mut DMatrix<f64>,
     row: usize,
 ) {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_rows(model, &t.pose, x, q, r, jac, row);
+    }
     let c = chain(model, x, q);
     let layout = &model.layout;
     for (i, s) in model.rig.sensors.iter().enumerate() {
@@ -206,26 +214,26 @@ pub(crate) fn reading_rows(
     }
 }
 
-/// Readings at one pose and their Jacobian (`n_sensors × n_params`).
+/// Readings at one pose and their Jacobian (`n_readings × n_params`).
 pub fn reading_jacobian(
     model: &Model,
     x: &DVector<f64>,
     q: &[f64; JOINTS],
 ) -> (Vec<f64>, DMatrix<f64>) {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let mut r = vec![0.0; n];
     let mut jac = DMatrix::zeros(n, model.n_params());
     reading_rows(model, x, q, &mut r, &mut jac, 0);
     (r, jac)
 }
 
-/// Readings over a pose set and their stacked Jacobian (`poses·sensors × params`).
+/// Readings over a pose set and their stacked Jacobian (`poses·readings × params`).
 pub fn stacked_jacobian(
     model: &Model,
     x: &DVector<f64>,
     poses: &[[f64; JOINTS]],
 ) -> (DVector<f64>, DMatrix<f64>) {
-    let n = model.n_sensors();
+    let n = model.n_readings();
     let mut r = DVector::zeros(poses.len() * n);
     let mut jac = DMatrix::zeros(poses.len() * n, model.n_params());
     for (k, q) in poses.iter().enumerate() {
@@ -241,8 +249,11 @@ pub fn stacked_jacobian(
     (r, jac)
 }
 
-/// Readings' Jacobian with respect to the joint angles (`n_sensors × 6`).
+/// Readings' Jacobian with respect to the joint angles (`n_readings × 6`).
 pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+    if let Some(t) = &model.rig.tracker {
+        return points::point_joint_jacobian(model, &t.pose, x, q);
+    }
     let c = chain(model, x, q);
     let mut jac = DMatrix::zeros(model.n_sensors(), JOINTS);
     for (i, s) in model.rig.sensors.iter().enumerate() {

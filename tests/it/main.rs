@@ -39,6 +39,7 @@ mod run;
 mod scenario;
 mod staging;
 mod targets;
+mod tracker;
 mod urdf;
 mod urdf_options;
 #[cfg(feature = "viz")]
