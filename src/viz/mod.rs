@@ -587,12 +587,14 @@ impl Recording {
                 )?;
             }
         }
+        // The gains come last: the robot and the wires are drawn from the rest.
+        let geometry = estimate.params.rows(0, self.model.n_params()).into_owned();
         for (k, q) in data.poses.iter().enumerate() {
             let (pose, t) = stamps[k];
             self.set_time(pose, t);
             for (variant, x, e, when) in [
                 (Variant::Nominal, &nominal, &before, "before"),
-                (Variant::Identified, &estimate.params, &after, "after"),
+                (Variant::Identified, &geometry, &after, "after"),
             ] {
                 let e = &e.as_slice()[k * n..(k + 1) * n];
                 self.log_ghost(variant, x, q)?;
