@@ -214,11 +214,25 @@ struct RawRig {
     sensor_hardware: SensorHardware,
 }
 
+/// A rig asset's `[workspace]`, degrees (wire and tracker rigs alike).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawWorkspace {
+pub(super) struct RawWorkspace {
     min_deg: [f64; JOINTS],
     max_deg: [f64; JOINTS],
+}
+
+impl RawWorkspace {
+    /// The joint sub-ranges in radians, each checked to be an interval.
+    pub(super) fn radians(&self, path: &std::path::Path) -> Result<[(f64, f64); JOINTS]> {
+        let mut workspace = [(0.0, 0.0); JOINTS];
+        for (j, w) in workspace.iter_mut().enumerate() {
+            let (lo, hi) = (self.min_deg[j], self.max_deg[j]);
+            assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
+            *w = (lo.to_radians(), hi.to_radians());
+        }
+        Ok(workspace)
+    }
 }
 
 #[derive(Deserialize)]
@@ -277,12 +291,7 @@ impl Rig {
         let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
         let path = &src.path;
         assets::finite(path, "home_deg", &raw.home_deg)?;
-        let mut workspace = [(0.0, 0.0); JOINTS];
-        for (j, w) in workspace.iter_mut().enumerate() {
-            let (lo, hi) = (raw.workspace.min_deg[j], raw.workspace.max_deg[j]);
-            assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-            *w = (lo.to_radians(), hi.to_radians());
-        }
+        let workspace = raw.workspace.radians(path)?;
         let ground = points(src, "ground", &raw.ground)?;
         let gripper = points(src, "gripper", &raw.gripper)?;
         if raw.sensor.is_empty() {

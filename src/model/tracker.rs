@@ -9,7 +9,7 @@
 use crate::error::{Error, Result};
 use crate::model::assets::{self, Shape, Source};
 use crate::model::frame::Frame;
-use crate::model::rig::{Layout, Point, Rig, SensorHardware};
+use crate::model::rig::{Layout, Point, RawWorkspace, Rig, SensorHardware};
 use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -151,13 +151,6 @@ struct RawTrackerRig {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawWorkspace {
-    min_deg: [f64; JOINTS],
-    max_deg: [f64; JOINTS],
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct RawTracker {
     xyz: [f64; 3],
     rpy_deg: [f64; 3],
@@ -188,12 +181,7 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
     let raw: RawTrackerRig = assets::parse_toml(&src.path, &src.text)?;
     let path = &src.path;
     assets::finite(path, "home_deg", &raw.home_deg)?;
-    let mut workspace = [(0.0, 0.0); JOINTS];
-    for (j, w) in workspace.iter_mut().enumerate() {
-        let (lo, hi) = (raw.workspace.min_deg[j], raw.workspace.max_deg[j]);
-        assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-        *w = (lo.to_radians(), hi.to_radians());
-    }
+    let workspace = raw.workspace.radians(path)?;
     assets::finite(path, "tracker.xyz", &raw.tracker.xyz)?;
     assets::finite(path, "tracker.rpy_deg", &raw.tracker.rpy_deg)?;
     raw.tracker.hardware.validate(path)?;
