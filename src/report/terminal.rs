@@ -26,9 +26,7 @@ pub fn answer(report: &Report) -> String {
         report.infeasible.len(),
         report.source
     );
-    let mut t = Table::new();
-    t.load_preset(presets::UTF8_FULL_CONDENSED);
-    t.set_header([
+    let mut t = table([
         "poses: calibration\n/ control",
         "method",
         "E_T [mm]\nbefore → after",
@@ -58,11 +56,7 @@ pub fn answer(report: &Report) -> String {
             ]);
         }
     }
-    for c in 2..6 {
-        if let Some(col) = t.column_mut(c) {
-            col.set_cell_alignment(CellAlignment::Right);
-        }
-    }
+    align_figures(&mut t, 2);
     let _ = writeln!(s, "{t}");
     let _ = writeln!(s, "{LEGEND}");
     if !report.truth_known {
@@ -97,8 +91,23 @@ pub fn answer(report: &Report) -> String {
     s
 }
 
+/// A terminal table with `header`; call [`align_figures`] once its rows are in.
+pub(crate) fn table<const N: usize>(header: [&str; N]) -> Table {
+    let mut t = Table::new();
+    t.load_preset(presets::UTF8_FULL_CONDENSED);
+    t.set_header(header);
+    t
+}
+
+/// Right-aligns every column from `first` on: they hold figures.
+pub(crate) fn align_figures(t: &mut Table, first: usize) {
+    for col in t.column_iter_mut().skip(first) {
+        col.set_cell_alignment(CellAlignment::Right);
+    }
+}
+
 /// A method's name in full, for readers without the paper.
-fn method(m: crate::identify::Estimator) -> String {
+pub(crate) fn method(m: crate::identify::Estimator) -> String {
     use crate::identify::Estimator;
     match m {
         Estimator::NewtonRaphson => "Newton–Raphson".into(),

@@ -521,7 +521,7 @@ pub fn record_simulation<W: Write + Seek>(
 
 /// Runs one trial of a sweep configuration: simulate, calibrate, keep the figures.
 pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<Trial> {
-    let report = trial_report(loaded, config, seed)?;
+    let report = trial_report(loaded, config, seed, false)?;
     Ok(figures(
         &report.splits[0],
         config,
@@ -532,8 +532,14 @@ pub fn trial(loaded: &Loaded, config: usize, trial: usize, seed: u64) -> Result<
     ))
 }
 
-/// The full report of one trial of a sweep configuration (what [`trial`] keeps figures of).
-pub(crate) fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<Report> {
+/// The full report of one trial of a sweep configuration (what [`trial`] keeps
+/// figures of), with the rig's picture if `picture` (design-rig shows it).
+pub(crate) fn trial_report(
+    loaded: &Loaded,
+    config: usize,
+    seed: u64,
+    picture: bool,
+) -> Result<Report> {
     let sweep = loaded
         .scenario
         .sweep
@@ -558,8 +564,9 @@ pub(crate) fn trial_report(loaded: &Loaded, config: usize, seed: u64) -> Result<
         &s.identification.algorithms,
     )?
     .report;
-    // The rig as this trial had it (design-rig shows it per layout).
-    report.figures.push(crate::report::picture::figure(&sim));
+    if picture {
+        report.figures.push(crate::report::picture::figure(&sim));
+    }
     Ok(report)
 }
 

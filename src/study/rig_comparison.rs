@@ -509,9 +509,10 @@ pub fn compare(
     let jobs = pipeline::sweep_jobs(&loaded, false);
     let reports: Vec<(usize, f64, crate::report::Report)> = jobs
         .par_iter()
-        .map(|&(c, _, seed)| {
+        .map(|&(c, trial, seed)| {
             let t0 = Instant::now();
-            let r = pipeline::trial_report(&loaded, c, seed)
+            // Each layout's first trial is drawn.
+            let r = pipeline::trial_report(&loaded, c, seed, trial == 0)
                 .map_err(|e| e.context(format_args!("layout `{}`", layouts[c].label)))?;
             Ok((c, t0.elapsed().as_secs_f64(), r))
         })

@@ -231,10 +231,8 @@ impl SweepReport {
 
     /// The per-configuration table a sweep prints on the terminal when it ends.
     pub fn answer(&self) -> String {
-        use comfy_table::{CellAlignment, Table, presets};
-        let mut t = Table::new();
-        t.load_preset(presets::UTF8_FULL_CONDENSED);
-        t.set_header([
+        use crate::report::terminal;
+        let mut t = terminal::table([
             "configuration",
             "method",
             "trials",
@@ -247,7 +245,7 @@ impl SweepReport {
             for m in &c.methods {
                 t.add_row([
                     c.label(),
-                    m.method.label().to_string(),
+                    terminal::method(m.method),
                     m.e_spos.n.to_string(),
                     format!("{:.4}", m.e_t.mean * 1e3),
                     format!(
@@ -261,11 +259,7 @@ impl SweepReport {
                 ]);
             }
         }
-        for k in 2..7 {
-            if let Some(col) = t.column_mut(k) {
-                col.set_cell_alignment(CellAlignment::Right);
-            }
-        }
+        terminal::align_figures(&mut t, 2);
         format!(
             "Sweep `{}`: means over trials, after calibration.\n{t}\n\
              E_T: RMS wire-reading residual; E_Spos, E_Srot: RMS gripper position and \

@@ -138,7 +138,7 @@ fn shards_merge_into_the_unsharded_sweep() {
     assert!(ok, "{err}");
     // The sweep's answer: one row per configuration and method.
     assert!(stdout.contains("Sweep `tiny-sweep`"), "{stdout}");
-    assert_eq!(stdout.matches(" N-R ").count(), 2, "{stdout}");
+    assert_eq!(stdout.matches(" Newton–Raphson ").count(), 2, "{stdout}");
     let parts = dir.join("parts");
     for k in ["1/2", "2/2"] {
         let (ok, _, err) = wirecal(&["run", s, "--shard", k, "--out", parts.to_str().unwrap()]);
