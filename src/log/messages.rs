@@ -17,7 +17,11 @@
 //! | `/truth/params` | `wirecal.TrueParameters` | once: the true parameter vector, named |
 //! | `/truth/gripper` | `wirecal.TrueGripper` | true joint angles and gripper pose |
 //! | `/truth/wire` | `wirecal.TrueWire` | true wire lengths, m, and tensions, N |
+//! | `/tracker/points` | `wirecal.TrackerPoints` | a tracker rig's reflector centres at each measured pose, tracker frame, m |
+//! | `/tracker/scene` | `foxglove.SceneUpdate` | the same points as spheres, world frame (nominal tracker pose) |
 //!
+//! The two `/tracker/*` channels exist only in a tracker rig's log (created
+//! with their first message); its wire channels carry empty readings.
 //! A real rig's log ([`crate::log::import`]) is the same minus the `/truth/*`
 //! channels; wire tensions live there because a draw-wire sensor does not
 //! report them. The output is deterministic: `log_time` is simulation time,
@@ -68,6 +72,10 @@ pub mod topic {
     pub(crate) const TRUTH_GRIPPER: &str = "/truth/gripper";
     /// True wire lengths and tensions.
     pub(crate) const TRUTH_WIRE: &str = "/truth/wire";
+    /// A tracker rig's point readings.
+    pub const TRACKER_POINTS: &str = "/tracker/points";
+    /// Foxglove scene with the tracker's points as spheres.
+    pub(crate) const TRACKER_SCENE: &str = "/tracker/scene";
 }
 
 /// Every channel, in the order a log creates them, with its schema's name.
@@ -83,6 +91,12 @@ pub(crate) const CHANNELS: &[(&str, &str)] = &[
     (topic::TRUTH_PARAMS, "wirecal.TrueParameters"),
     (topic::TRUTH_GRIPPER, "wirecal.TrueGripper"),
     (topic::TRUTH_WIRE, "wirecal.TrueWire"),
+];
+
+/// The channels a tracker rig's log adds, created with their first message.
+pub(crate) const TRACKER_CHANNELS: &[(&str, &str)] = &[
+    (topic::TRACKER_POINTS, "wirecal.TrackerPoints"),
+    (topic::TRACKER_SCENE, "foxglove.SceneUpdate"),
 ];
 
 /// One message of a log, typed; its topic says which channel it goes on.
@@ -108,6 +122,8 @@ pub enum Message<'a> {
     TrueGripper(&'a TrueGripper),
     /// `/truth/wire`.
     TrueWire(&'a TrueWire),
+    /// `/tracker/points`.
+    TrackerPoints(&'a TrackerPoints),
 }
 
 impl Message<'_> {
@@ -124,6 +140,7 @@ impl Message<'_> {
             Message::TrueParameters(m) => serde_json::to_vec(m),
             Message::TrueGripper(m) => serde_json::to_vec(m),
             Message::TrueWire(m) => serde_json::to_vec(m),
+            Message::TrackerPoints(m) => serde_json::to_vec(m),
         };
         bytes.map_err(|e| crate::error::Error::output("JSON encoding failed", e))
     }
@@ -254,9 +271,13 @@ impl RunMetadata {
             text: self.rig.text.clone(),
         })
         .map_err(|e| e.context_at(file, place("rig")).with_kind(ErrorKind::Log))?;
-        let rig = rig.with_sensors(self.sensors).map_err(|e| {
-            Error::log(file, format!("{} sensors", topic::METADATA), e.message()).with_source(e)
-        })?;
+        // A tracker rig has no wire sensors: its log says 0.
+        let rig = match (&rig.tracker, self.sensors) {
+            (Some(_), 0) => rig,
+            _ => rig.with_sensors(self.sensors).map_err(|e| {
+                Error::log(file, format!("{} sensors", topic::METADATA), e.message()).with_source(e)
+            })?,
+        };
         Ok(Model::new(robot, rig))
     }
 }
@@ -381,6 +402,23 @@ pub struct TrueWire {
     pub length_m: Vec<f64>,
     /// Tension of each wire, N.
     pub tension_n: Vec<f64>,
+}
+
+/// `/tracker/points`: a laser tracker's reading at one measured pose: each
+/// reflector's centre in the tracker's own frame, with the joint encoder
+/// angles the robot reported there (a tracker rig's log only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TrackerPoints {
+    /// Time of the reading since the start of the run, s.
+    pub t_s: f64,
+    /// Index of the pose in the run (from 0).
+    pub pose: usize,
+    /// Joint encoder angles q1..q6 at the reading, rad.
+    pub q_rad: Vec<f64>,
+    /// The reflectors' names, in the rig asset's order.
+    pub reflectors: Vec<String>,
+    /// Each reflector's centre x, y, z in the tracker frame, m (same order).
+    pub points_m: Vec<[f64; 3]>,
 }
 
 /// A frame's translation and `[x, y, z, w]` quaternion.
@@ -516,6 +554,17 @@ struct Color {
     a: f64,
 }
 
+/// A sphere (Foxglove `SpherePrimitive`).
+#[derive(Debug, Serialize, JsonSchema)]
+struct SpherePrimitive {
+    /// The sphere's centre and orientation in the entity's frame.
+    pose: Placement,
+    /// Diameters along x, y and z, m.
+    size: Vec3,
+    /// The sphere's colour.
+    color: Color,
+}
+
 /// Lines through points (Foxglove `LinePrimitive`).
 #[derive(Debug, Serialize, JsonSchema)]
 struct LinePrimitive {
@@ -539,14 +588,15 @@ struct LinePrimitive {
     indices: Vec<u32>,
 }
 
-/// One entity of a scene (Foxglove `SceneEntity`): the wires as lines.
+/// One entity of a scene (Foxglove `SceneEntity`): the wires as lines, or a
+/// tracker's points as spheres.
 #[derive(Debug, Serialize, JsonSchema)]
 struct SceneEntity {
     /// Time of the entity.
     timestamp: Time,
     /// The frame the entity is drawn in: `world`.
     frame_id: String,
-    /// Entity id: `wires`, replaced at every message.
+    /// Entity id: `wires` or `tracker_points`, replaced at every message.
     id: String,
     /// How long the entity lasts; 0 until replaced.
     lifetime: Time,
@@ -558,11 +608,11 @@ struct SceneEntity {
     arrows: Vec<Value>,
     /// Cubes (unused: empty).
     cubes: Vec<Value>,
-    /// Spheres (unused: empty).
-    spheres: Vec<Value>,
+    /// Spheres: a tracker's reflector readings (empty for the wires).
+    spheres: Vec<SpherePrimitive>,
     /// Cylinders (unused: empty).
     cylinders: Vec<Value>,
-    /// The wires, one line list.
+    /// The wires, one line list (empty for a tracker's points).
     lines: Vec<LinePrimitive>,
     /// Triangles (unused: empty).
     triangles: Vec<Value>,
@@ -572,14 +622,15 @@ struct SceneEntity {
     models: Vec<Value>,
 }
 
-/// `/wires/scene`, the Foxglove well-known schema `foxglove.SceneUpdate`: the
-/// wires as a line list from each nozzle to its wire end, m, world frame
+/// `/wires/scene` and `/tracker/scene`, the Foxglove well-known schema
+/// `foxglove.SceneUpdate`: the wires as a line list from each nozzle to its
+/// wire end, or a tracker's reflector readings as spheres, m, world frame
 /// (nominal model).
 #[derive(Debug, Serialize, JsonSchema)]
 pub struct SceneUpdate {
     /// Entities to delete (none).
     deletions: Vec<Value>,
-    /// The entities to add or replace: the wires.
+    /// The entities to add or replace: the wires, or the tracker's points.
     entities: Vec<SceneEntity>,
 }
 
@@ -589,55 +640,93 @@ pub(crate) fn wire_scene(ns: u64, model: &Model, x: &DVector<f64>, tool: &Frame)
         let b = kinematics::ground_point(model, x, s.ground);
         let g = tool.point(&kinematics::gripper_point(model, x, s.gripper));
         for p in [b, g] {
-            points.push(Vec3 {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-            });
+            points.push(vec3(&p));
         }
     }
-    let zero = Vec3 {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
-    let identity = Quat {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        w: 1.0,
-    };
+    let lines = vec![LinePrimitive {
+        kind: 2,
+        pose: placement(&nalgebra::Vector3::zeros()),
+        thickness: 0.003,
+        scale_invariant: false,
+        points,
+        color: Color {
+            r: 1.0,
+            g: 0.6,
+            b: 0.1,
+            a: 1.0,
+        },
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }];
+    scene(ns, "wires", lines, Vec::new())
+}
+
+/// `/tracker/scene`: a tracker reading's points (`points`, tracker frame) as
+/// 12.7 mm spheres (a 0.5" reflector) in the world frame, placed by the
+/// nominal tracker pose `tracker`.
+pub(crate) fn tracker_scene(ns: u64, tracker: &Frame, points: &[[f64; 3]]) -> SceneUpdate {
+    let spheres = points
+        .iter()
+        .map(|p| SpherePrimitive {
+            pose: placement(&tracker.point(&nalgebra::Vector3::from(*p))),
+            size: Vec3 {
+                x: 0.0127,
+                y: 0.0127,
+                z: 0.0127,
+            },
+            color: Color {
+                r: 0.9,
+                g: 0.1,
+                b: 0.1,
+                a: 1.0,
+            },
+        })
+        .collect();
+    scene(ns, "tracker_points", Vec::new(), spheres)
+}
+
+fn vec3(p: &nalgebra::Vector3<f64>) -> Vec3 {
+    Vec3 {
+        x: p.x,
+        y: p.y,
+        z: p.z,
+    }
+}
+
+/// At `p`, unrotated.
+fn placement(p: &nalgebra::Vector3<f64>) -> Placement {
+    Placement {
+        position: vec3(p),
+        orientation: Quat {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        },
+    }
+}
+
+/// A scene of one entity `id` in the world frame, replaced at every message.
+fn scene(
+    ns: u64,
+    id: &str,
+    lines: Vec<LinePrimitive>,
+    spheres: Vec<SpherePrimitive>,
+) -> SceneUpdate {
     SceneUpdate {
         deletions: Vec::new(),
         entities: vec![SceneEntity {
             timestamp: stamp(ns),
             frame_id: "world".into(),
-            id: "wires".into(),
+            id: id.into(),
             lifetime: stamp(0),
             frame_locked: false,
             metadata: Vec::new(),
             arrows: Vec::new(),
             cubes: Vec::new(),
-            spheres: Vec::new(),
+            spheres,
             cylinders: Vec::new(),
-            lines: vec![LinePrimitive {
-                kind: 2,
-                pose: Placement {
-                    position: zero,
-                    orientation: identity,
-                },
-                thickness: 0.003,
-                scale_invariant: false,
-                points,
-                color: Color {
-                    r: 1.0,
-                    g: 0.6,
-                    b: 0.1,
-                    a: 1.0,
-                },
-                colors: Vec::new(),
-                indices: Vec::new(),
-            }],
+            lines,
             triangles: Vec::new(),
             texts: Vec::new(),
             models: Vec::new(),
@@ -683,6 +772,7 @@ pub fn schema_for(name: &str) -> String {
         "wirecal.TrueParameters" => schema::<TrueParameters>(name),
         "wirecal.TrueGripper" => schema::<TrueGripper>(name),
         "wirecal.TrueWire" => schema::<TrueWire>(name),
+        "wirecal.TrackerPoints" => schema::<TrackerPoints>(name),
         "foxglove.FrameTransforms" => schema::<FrameTransforms>(name),
         "foxglove.SceneUpdate" => schema::<SceneUpdate>(name),
         _ => serde_json::json!({ "title": name }),

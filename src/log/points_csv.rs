@@ -20,9 +20,12 @@
 
 use crate::error::{Error, Result};
 use crate::log::import::records;
+use crate::log::{Origin, Recorder, RunMetadata, SampleRecord, asset_sources};
 use crate::model::Model;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
+use crate::model::rig::Rig;
+use crate::model::robot::{JOINTS, Robot};
+use crate::model::urdf::UrdfOptions;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -58,6 +61,88 @@ pub fn to_csv(model: &Model, index: &[usize], poses: &[Pose], readings: &[f64]) 
         }
     }
     Ok(s)
+}
+
+/// The measured visits of a tracker rig's bench run as CSV (pose `k` is
+/// `visits[k]`; unseen poses are left out), as `wirecal run` writes `points.csv`.
+pub fn of_visits(model: &Model, visits: &[crate::bench::Visit]) -> Result<String> {
+    let (mut index, mut poses, mut readings) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, v) in visits.iter().enumerate() {
+        if let Some(r) = v.readings() {
+            index.push(k);
+            poses.push(v.q);
+            readings.extend_from_slice(r);
+        }
+    }
+    to_csv(model, &index, &poses, &readings)
+}
+
+/// `wirecal import POINTS.csv --robot R --rig TRACKER -o LOG.mcap`: a real
+/// tracker's points as a log that `wirecal replay` identifies from. The file
+/// holds no times: pose `k` of the file (in its order) is logged at `k` s,
+/// its joint angles on `/joint/encoder`, its points on `/tracker/points`, its
+/// dwell markers around them with the file's pose index, a chunk per pose.
+/// Returns the number of poses written.
+pub fn import_command(
+    csv: &Path,
+    robot: &str,
+    urdf: &UrdfOptions,
+    rig: &str,
+    out: &Path,
+) -> Result<usize> {
+    let (robot_src, rig_src) = asset_sources(robot, rig)?;
+    let model = Model::new(Robot::from_source(&robot_src, urdf)?, Rig::parse(&rig_src)?);
+    let text = std::fs::read_to_string(csv).map_err(|e| Error::io(csv, e))?;
+    let points = parse_csv(csv, &text, &model)?;
+    let ranges = model.robot.ranges();
+    for (i, q) in points.index.iter().zip(&points.poses) {
+        // As the wire import: a degree figure's rounding, not an excursion.
+        if let Some(j) =
+            (0..JOINTS).find(|&j| !(ranges[j].0 - 1e-6..=ranges[j].1 + 1e-6).contains(&q[j]))
+        {
+            return Err(Error::at(
+                csv,
+                format!("pose {i}, q{}_rad", j + 1),
+                format!(
+                    "joint {} at {:.3}° is outside robot `{}`'s range [{:.3}°, {:.3}°]",
+                    j + 1,
+                    q[j].to_degrees(),
+                    model.robot.name,
+                    ranges[j].0.to_degrees(),
+                    ranges[j].1.to_degrees()
+                ),
+            ));
+        }
+    }
+    let meta =
+        RunMetadata::new(Origin::Import, &robot_src, &rig_src, 0, 1.0).with_urdf_options(urdf);
+    let mut rec = Recorder::create(out, &meta, false)?;
+    let n = model.n_readings();
+    for (k, ((i, q), r)) in points
+        .index
+        .iter()
+        .zip(&points.poses)
+        .zip(points.readings.chunks(n))
+        .enumerate()
+    {
+        let t = k as f64;
+        let write = |rec: &mut Recorder<_>| -> Result<()> {
+            rec.sample(&SampleRecord {
+                t,
+                q_command: q,
+                q_encoder: q,
+                counts: &[],
+                readings: &[],
+                truth: None,
+            })?;
+            rec.dwell_start(*i, t)?;
+            rec.tracker_points(*i, t, q, r)?;
+            rec.dwell_end(*i, t, None)
+        };
+        write(&mut rec).map_err(|e| e.in_file(out))?;
+    }
+    rec.finish().map_err(|e| e.in_file(out))?;
+    Ok(points.poses.len())
 }
 
 /// Points read from a CSV: the pose indices, poses and readings in the

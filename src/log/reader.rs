@@ -13,7 +13,9 @@
 
 use super::writer::Sink;
 use crate::error::{Error, Result};
-use crate::log::{FORMAT_VERSION, Message, PoseMarker, RunMetadata, TrueParameters, topic};
+use crate::log::{
+    FORMAT_VERSION, Message, PoseMarker, RunMetadata, TrackerPoints, TrueParameters, topic,
+};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
@@ -36,6 +38,19 @@ pub struct LogSample {
     pub readings: Vec<f64>,
 }
 
+/// A tracker rig's reading at one pose, as its log holds it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointReading {
+    /// Log time, ns.
+    pub t_ns: u64,
+    /// Index of the pose in the run (from 0).
+    pub pose: usize,
+    /// Joint encoder angles at the reading, rad.
+    pub q: Pose,
+    /// x y z per reflector in the tracker frame, m, reflector after reflector.
+    pub readings: Vec<f64>,
+}
+
 /// What was read from a log.
 #[derive(Debug, Clone)]
 pub struct Log {
@@ -47,6 +62,8 @@ pub struct Log {
     pub samples: Vec<LogSample>,
     /// Pose markers, if the logger wrote any.
     pub markers: Vec<PoseMarker>,
+    /// A tracker rig's readings (`/tracker/points`), in time order; empty for wires.
+    pub points: Vec<PointReading>,
     /// The true parameter vector, if the log has truth.
     pub truth: Option<DVector<f64>>,
     /// Messages read per topic.
@@ -69,6 +86,7 @@ struct ReadState {
     encoder: BTreeMap<u64, Pose>,
     lengths: BTreeMap<u64, Vec<Option<f64>>>,
     markers: Vec<PoseMarker>,
+    points: BTreeMap<u64, TrackerPoints>,
     truth: Option<TrueParameters>,
     messages: BTreeMap<String, usize>,
     last_time: BTreeMap<u16, u64>,
@@ -91,6 +109,7 @@ const EXPECTED: &[(&str, &str)] = &[
     (topic::WIRE_LENGTH, "wirecal.WireLength"),
     (topic::POSE_MARKER, "wirecal.PoseMarker"),
     (topic::TRUTH_PARAMS, "wirecal.TrueParameters"),
+    (topic::TRACKER_POINTS, "wirecal.TrackerPoints"),
 ];
 
 impl ReadState {
@@ -208,6 +227,7 @@ impl ReadState {
             topic::WIRE_LENGTH => take(self, topic, t, data, |m| Message::WireLength(m)),
             topic::POSE_MARKER => take(self, topic, t, data, |m| Message::PoseMarker(m)),
             topic::TRUTH_PARAMS => take(self, topic, t, data, |m| Message::TrueParameters(m)),
+            topic::TRACKER_POINTS => take(self, topic, t, data, |m| Message::TrackerPoints(m)),
             _ => {}
         }
     }
@@ -243,6 +263,12 @@ impl ReadState {
                 }
             }
             Message::PoseMarker(m) => self.markers.push((*m).clone()),
+            Message::TrackerPoints(p) => {
+                let repeated = self.points.insert(t, (*p).clone()).is_some();
+                if repeated {
+                    *self.duplicates.entry(topic.into()).or_insert(0) += 1;
+                }
+            }
             Message::TrueParameters(p) => self.truth = Some((*p).clone()),
             _ => {}
         }
@@ -250,12 +276,13 @@ impl ReadState {
 }
 
 /// The topics replay reads; a [`MemoryLog`] keeps only these.
-const READ: [&str; 5] = [
+const READ: [&str; 6] = [
     topic::METADATA,
     topic::JOINT_ENCODER,
     topic::WIRE_LENGTH,
     topic::POSE_MARKER,
     topic::TRUTH_PARAMS,
+    topic::TRACKER_POINTS,
 ];
 
 /// A log kept in memory: a [`Sink`] that takes the messages replay reads as
@@ -780,7 +807,13 @@ fn finish(
             ));
         }
         let model = metadata.model(file)?;
-        for t in [topic::JOINT_ENCODER, topic::WIRE_LENGTH] {
+        // A tracker rig reads points, whose channel starts with its first reading.
+        let needed: &[&str] = if model.rig.tracker.is_some() {
+            &[]
+        } else {
+            &[topic::JOINT_ENCODER, topic::WIRE_LENGTH]
+        };
+        for &t in needed {
             if !st.channels.values().any(|c| c == t) {
                 return Err(Error::log(
                     file,
@@ -854,6 +887,7 @@ fn finish(
             "skipped {not_finite} samples with a NaN or missing wire reading on /wire/length"
         ));
     }
+    let points = tracker_points(&model, st.points, &mut warnings);
     let truth = match st.truth {
         Some(p) if p.names == model.names() && p.values.iter().all(|v| v.is_finite()) => {
             Some(DVector::from_vec(p.values))
@@ -877,6 +911,7 @@ fn finish(
         model,
         samples,
         markers: st.markers,
+        points,
         truth,
         messages: st.messages,
         complete: st.complete,
@@ -884,4 +919,64 @@ fn finish(
         lost,
         file: file.to_path_buf(),
     })
+}
+
+/// The `/tracker/points` messages that fit `model`'s tracker rig (its
+/// reflectors in order, six finite joint angles), in time order; the others
+/// are skipped with a warning naming the first at fault.
+fn tracker_points(
+    model: &Model,
+    messages: BTreeMap<u64, TrackerPoints>,
+    warnings: &mut Vec<String>,
+) -> Vec<PointReading> {
+    let names: Vec<&str> = model.rig.gripper.iter().map(|g| g.name.as_str()).collect();
+    let (mut out, mut bad) = (Vec::with_capacity(messages.len()), Vec::new());
+    for (t_ns, m) in messages {
+        let q = <Pose>::try_from(m.q_rad.as_slice())
+            .ok()
+            .filter(|q| q.iter().all(|v| v.is_finite()));
+        let why = if model.rig.tracker.is_none() {
+            Some(format!("rig `{}` has no tracker", model.rig.name))
+        } else if !m
+            .reflectors
+            .iter()
+            .map(String::as_str)
+            .eq(names.iter().copied())
+            || m.points_m.len() != names.len()
+        {
+            Some(format!(
+                "reflectors {:?} with {} points: expected {names:?}, one point each",
+                m.reflectors,
+                m.points_m.len()
+            ))
+        } else if q.is_none() {
+            Some(format!("expected {JOINTS} finite joint angles"))
+        } else if m.points_m.iter().flatten().any(|v| !v.is_finite()) {
+            Some("a coordinate is not finite".into())
+        } else {
+            None
+        };
+        match (why, q) {
+            (None, Some(q)) => out.push(PointReading {
+                t_ns,
+                pose: m.pose,
+                q,
+                readings: m.points_m.iter().flatten().copied().collect(),
+            }),
+            (why, _) => bad.push(format!(
+                "pose {} at {:.3} s: {}",
+                m.pose,
+                t_ns as f64 * 1e-9,
+                why.unwrap_or_default()
+            )),
+        }
+    }
+    if let Some(first) = bad.first() {
+        warnings.push(format!(
+            "skipped {} readings on {} that do not fit the rig (first: {first})",
+            bad.len(),
+            topic::TRACKER_POINTS
+        ));
+    }
+    out
 }

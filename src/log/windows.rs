@@ -113,6 +113,9 @@ impl Replay {
 /// Markers, where a logger wrote them, are used only to leave out the dwells
 /// it marked as not measurable (e.g. a wire touching a link).
 pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
+    if log.model.rig.tracker.is_some() {
+        return tracker_poses(log);
+    }
     let mut warnings = log.warnings.clone();
     let mut excluded: Vec<(f64, f64, usize, String)> = Vec::new();
     for m in &log.markers {
@@ -162,6 +165,56 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
         warnings.push(format!(
             "found {} stationary windows from joint motion, but the logger marked {ends} measured dwells",
             out_w.len()
+        ));
+    }
+    Replay {
+        log,
+        windows: out_w,
+        poses,
+        readings,
+        warnings,
+    }
+}
+
+/// A tracker rig's log as identification data: one pose per reading on
+/// `/tracker/points` (the tracker reads once, at the settled pose, with the
+/// joint angles beside it), each its own window of one sample; readings at a
+/// pose the logger marked not measured are left out with a warning.
+fn tracker_poses(log: Log) -> Replay {
+    let mut warnings = log.warnings.clone();
+    let (mut out_w, mut poses, mut readings) = (Vec::new(), Vec::new(), Vec::new());
+    for p in &log.points {
+        let unmeasured = log.markers.iter().find(|m| {
+            m.event == MarkerEvent::DwellEnd && m.pose == p.pose && m.measured == Some(false)
+        });
+        let t = p.t_ns as f64 * 1e-9;
+        if let Some(m) = unmeasured {
+            warnings.push(format!(
+                "skipped the tracker reading at {t:.3} s: the logger marked pose {} as not measured ({})",
+                p.pose,
+                m.reasons.join("; ")
+            ));
+            continue;
+        }
+        poses.push(p.q);
+        readings.extend_from_slice(&p.readings);
+        out_w.push(Window {
+            start_s: t,
+            end_s: t,
+            samples: 1,
+        });
+    }
+    warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
+    let ends = log
+        .markers
+        .iter()
+        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
+        .count();
+    if !log.markers.is_empty() && ends != out_w.len() {
+        warnings.push(format!(
+            "found {} tracker readings on {}, but the logger marked {ends} measured dwells",
+            out_w.len(),
+            crate::log::topic::TRACKER_POINTS
         ));
     }
     Replay {

@@ -111,10 +111,26 @@ impl<W: Write + Seek> Sink for McapSink<W> {
     type Output = W;
 
     fn wants(&self, topic: &str) -> bool {
-        self.channels.contains_key(topic)
+        self.channels.contains_key(topic) || TRACKER_CHANNELS.iter().any(|(t, _)| *t == topic)
     }
 
     fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
+        // A tracker rig's channels start with their first message, so a wire
+        // rig's log holds none of them.
+        if let Some(&(_, schema)) = TRACKER_CHANNELS.iter().find(|(t, _)| *t == topic)
+            && !self.channels.contains_key(topic)
+        {
+            let text = schema_for(schema);
+            let id = self
+                .writer
+                .add_schema(schema, "jsonschema", text.as_bytes())
+                .map_err(mcap_err)?;
+            let ch = self
+                .writer
+                .add_channel(id, topic, "json", &BTreeMap::new())
+                .map_err(mcap_err)?;
+            self.channels.insert(topic, ch);
+        }
         let Some(&channel_id) = self.channels.get(topic) else {
             return Err(Error::usage(format!(
                 "this log has no {topic} channel; expected a recorder created with_truth = true"
@@ -318,6 +334,48 @@ impl<S: Sink> Recorder<S> {
         Ok(())
     }
 
+    /// Writes a tracker rig's reading at pose `pose`, time `t`: `points` holds
+    /// x y z per reflector in the tracker frame (m), `q` the joint encoder
+    /// angles there. Written before the pose's dwell end, so a cut after it
+    /// keeps the reading.
+    pub fn tracker_points(&mut self, pose: usize, t: f64, q: &Pose, points: &[f64]) -> Result<()> {
+        let Some(tracker) = &self.model.rig.tracker else {
+            return Err(Error::usage(format!(
+                "rig `{}` is a wire rig: expected a tracker rig for {}",
+                self.model.rig.name,
+                topic::TRACKER_POINTS
+            )));
+        };
+        let n = self.model.n_readings();
+        if points.len() != n || points.iter().any(|v| !v.is_finite()) {
+            return Err(Error::input(format!(
+                "tracker reading at pose {pose} has {} values: expected {n} finite ones (x y z per reflector)",
+                points.len()
+            )));
+        }
+        let pose_frame = tracker.pose;
+        let ns = self.time(t)?;
+        let msg = TrackerPoints {
+            t_s: t,
+            pose,
+            q_rad: q.to_vec(),
+            reflectors: self
+                .model
+                .rig
+                .gripper
+                .iter()
+                .map(|g| g.name.clone())
+                .collect(),
+            points_m: points.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        };
+        self.put(topic::TRACKER_POINTS, ns, &Message::TrackerPoints(&msg))?;
+        if self.sink.wants(topic::TRACKER_SCENE) {
+            let scene = tracker_scene(ns, &pose_frame, &msg.points_m);
+            self.put(topic::TRACKER_SCENE, ns, &Message::SceneUpdate(&scene))?;
+        }
+        Ok(())
+    }
+
     fn marker(&mut self, m: PoseMarker) -> Result<()> {
         let ns = self.time(m.t_s)?;
         self.put(topic::POSE_MARKER, ns, &Message::PoseMarker(&m))
@@ -433,7 +491,8 @@ pub fn asset_sources(robot: &str, rig: &str) -> Result<(Source, Source)> {
 /// Records a bench run from the samples its sink was handed and the visits
 /// it returned (the zeroing visit excluded): the samples in time order, the
 /// true parameters first, and each visit's dwell markers where they fall, with
-/// why a pose could not be measured. Pose `k` is `visits[k]`.
+/// why a pose could not be measured, and a tracker rig's reading of each
+/// measured visit at its dwell end. Pose `k` is `visits[k]`.
 pub fn write_bench_run<S: Sink>(
     rec: &mut Recorder<S>,
     truth: &DVector<f64>,
@@ -465,6 +524,9 @@ pub fn write_bench_run<S: Sink>(
         write_until(rec, v.dwell_start, &mut next)?;
         rec.dwell_start(k, v.dwell_start)?;
         write_until(rec, v.dwell_end, &mut next)?;
+        if let Some(points) = v.readings().filter(|_| rec.model.rig.tracker.is_some()) {
+            rec.tracker_points(k, v.dwell_end, &v.q, points)?;
+        }
         rec.dwell_end(k, v.dwell_end, v.outcome.reasons().as_deref())?;
     }
     write_until(rec, f64::INFINITY, &mut next)

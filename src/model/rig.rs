@@ -410,6 +410,12 @@ impl Rig {
 
     /// The rig restricted to its first `n` sensors and the points they use.
     pub fn with_sensors(&self, n: usize) -> Result<Rig> {
+        if self.tracker.is_some() {
+            return Err(Error::input(format!(
+                "rig `{}` is a laser-tracker rig: it sights reflectors and has no wire sensors to keep; expected no sensor count for it",
+                self.name
+            )));
+        }
         if n == 0 || n > self.sensors.len() {
             return Err(Error::input(format!(
                 "rig `{}` has {} sensors; expected a sensor count in 1..={}",

@@ -354,7 +354,7 @@ pub fn parameters_csv(model: &Model, run: &Run) -> String {
 
 /// The files for `run` (the caller picks it: a report uses its first split's
 /// first estimator): `calibrated-robot.toml`, `calibrated-robot.urdf`,
-/// `calibrated-rig.toml`, `parameters.csv`.
+/// `calibrated-rig.toml` (wire rigs), `parameters.csv`.
 pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     // A run that estimated sensor gains has them after the model's parameters.
     let gained;
@@ -385,13 +385,18 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
             ""
         }
     );
-    Ok(vec![
+    let mut files = vec![
         ("calibrated-robot.toml", robot_toml(&robot, &header)),
         (
             "calibrated-robot.urdf",
             calibrated_urdf(model, &run.estimate.params, &header),
         ),
-        ("calibrated-rig.toml", rig_toml::to_toml(&rig, &rig_header)?),
-        ("parameters.csv", parameters_csv(model, run)),
-    ])
+    ];
+    // A tracker rig has no wire-rig asset to write: its identified pose and
+    // reflectors (T.x …, R1.x …) are in parameters.csv.
+    if model.rig.tracker.is_none() {
+        files.push(("calibrated-rig.toml", rig_toml::to_toml(&rig, &rig_header)?));
+    }
+    files.push(("parameters.csv", parameters_csv(model, run)));
+    Ok(files)
 }

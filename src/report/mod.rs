@@ -4,6 +4,7 @@
 //! with the figures inline.
 
 pub mod characterisation;
+pub mod comparison;
 pub mod export;
 pub mod heatmap;
 mod html;

@@ -1,6 +1,7 @@
 //! Studies: scenario files, the pipeline that runs them, sweeps, expectations,
 //! replays, and the bench trials of the design tools.
 
+pub mod compare;
 pub mod expect;
 pub mod grid_trials;
 pub mod pipeline;

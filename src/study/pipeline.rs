@@ -30,17 +30,16 @@ use std::path::Path;
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     let robot = loaded.robot()?;
     let mut r = Rig::load(&loaded.asset(&rig.asset))?;
-    if r.tracker.is_some() {
-        // Its readings have no log channel yet: refuse rather than run a wire pipeline on none.
+    if let Some(n) = rig.sensors {
+        r = r.with_sensors(n).map_err(|e| e.in_file(&loaded.path))?;
+    }
+    if let (Some(_), Some(_)) = (&r.tracker, &rig.hardware) {
+        // Its instrument's figures are the asset's [tracker.hardware].
         return Err(Error::input(format!(
-            "rig `{}` is a laser-tracker rig: scenario runs take wire rigs only so far; identify tracker points through the library (docs/tracker.md)",
+            "rig `{}` is a laser-tracker rig: [rig.hardware] sets wire-sensor figures; expected none (set the tracker's in the asset's [tracker.hardware])",
             r.name
         ))
-        .in_file(&loaded.path)
-        .with_place("rig"));
-    }
-    if let Some(n) = rig.sensors {
-        r = r.with_sensors(n)?;
+        .in_file(&loaded.path));
     }
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
@@ -142,12 +141,13 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
         priority: id.priority.clone(),
         rtol: id.rtol,
         prior_sigma: Some(scenario.truth.perturbation().sigmas(model)),
-        // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
+        // What the readings' noise is: none in ideal mode, else the sensors'
+        // repeatability (a tracker's mean σ at home).
         noise_sigma: Some(id.noise_mm.map_or(
             if scenario.physics.ideal {
                 0.0
             } else {
-                model.rig.hardware.repeatability
+                model.reading_sigma()
             },
             |n| n * 1e-3,
         )),
@@ -409,9 +409,10 @@ pub(crate) fn compensate(
 /// table file loads.
 pub fn preflight(loaded: &Loaded) -> Result<()> {
     let s = &loaded.scenario;
-    let rigs: Vec<&RigSpec> = match &s.sweep {
-        Some(sw) => sw.configs.iter().collect(),
-        None => vec![&s.rig],
+    let rigs: Vec<&RigSpec> = match (&s.sweep, &s.compare) {
+        (Some(sw), _) => sw.configs.iter().collect(),
+        (None, Some(c)) => c.rigs.iter().collect(),
+        (None, None) => vec![&s.rig],
     };
     for rig in rigs {
         let model = model(loaded, rig)?;

@@ -57,6 +57,9 @@ pub struct Scenario {
     /// Repetitions over rigs and seeds (studies such as the paper's Figure 10).
     #[serde(default)]
     pub sweep: Option<SweepSpec>,
+    /// Instruments side by side: several rigs on one truth and one pose set.
+    #[serde(default)]
+    pub compare: Option<CompareSpec>,
     /// Conditions the results must meet for `--check`.
     #[serde(default)]
     pub expect: Vec<Expectation>,
@@ -318,6 +321,16 @@ pub struct SweepSpec {
     pub quick_trials: Option<usize>,
 }
 
+/// `[compare]`: rigs measured and identified on one truth and one pose set
+/// (the first rig's workspace), reported side by side. `[[expect]]`s name
+/// their rig by `config`; the ISO 9283 indices need none.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareSpec {
+    /// The rigs, each with the keys of `[rig]`.
+    pub rigs: Vec<RigSpec>,
+}
+
 /// One `[[expect]]`: a bound on one figure of the results.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -402,9 +415,10 @@ impl Loaded {
     /// compensation tables (built-in names are not files and are left out).
     pub fn input_files(&self) -> Vec<PathBuf> {
         let s = &self.scenario;
-        let rigs = match &s.sweep {
-            Some(sw) => sw.configs.iter().collect(),
-            None => vec![&s.rig],
+        let rigs = match (&s.sweep, &s.compare) {
+            (Some(sw), _) => sw.configs.iter().collect(),
+            (None, Some(c)) => c.rigs.iter().collect(),
+            (None, None) => vec![&s.rig],
         };
         let mut names = vec![s.robot.asset.as_str()];
         for rig in rigs {
@@ -730,6 +744,20 @@ fn validate(s: &Scenario) -> Result<()> {
             "sweep",
             format!("expected at least one config and 1..={MAX_TRIALS} trials"),
         );
+    }
+    if let Some(c) = &s.compare {
+        if s.sweep.is_some() {
+            return err(
+                "compare",
+                "a comparison runs each rig once: expected [compare] or [sweep], not both".into(),
+            );
+        }
+        if c.rigs.len() < 2 {
+            return err(
+                "compare.rigs",
+                format!("expected two rigs or more, found {}", c.rigs.len()),
+            );
+        }
     }
     for (i, e) in s.expect.iter().enumerate() {
         let place = format!("expect[{i}]");

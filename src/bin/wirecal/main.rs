@@ -229,7 +229,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN) into an MCAP log.
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN), or a tracker's points CSV (docs/tracker.md) with a tracker rig, into an MCAP log.
     Import {
         /// The CSV file.
         csv: PathBuf,
@@ -465,9 +465,31 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             resolution,
             output,
         } => {
+            let loaded_rig = Rig::load(&rig)?;
+            if loaded_rig.tracker.is_some() {
+                if sensors.is_some() || resolution.is_some() {
+                    return Err(wirecal::Error::input(format!(
+                        "rig `{}` is a laser-tracker rig: --sensors and --resolution are for wire rigs",
+                        loaded_rig.name
+                    )));
+                }
+                let n = wirecal::log::points_csv::import_command(
+                    &csv,
+                    &robot,
+                    &urdf.options(),
+                    &rig,
+                    &output,
+                )
+                .map_err(|e| {
+                    e.relabel("tip", "--tip")
+                        .relabel("package_path", "--package-path")
+                })?;
+                outln!("wrote {}: {n} poses of tracker points", output.display());
+                return Ok(());
+            }
             let resolution = match resolution {
                 Some(r) => r,
-                None => Rig::load(&rig)?.hardware.resolution(),
+                None => loaded_rig.hardware.resolution(),
             };
             let s = wirecal::log::import::import_command_with(
                 &csv,

@@ -97,6 +97,8 @@ pub fn run(
     staging::atomically(out, &inputs, |staged| {
         if loaded.scenario.sweep.is_some() {
             run_sweep(loaded, staged.path(), out, check, quick, None)
+        } else if loaded.scenario.compare.is_some() {
+            run_compare(loaded, staged.path(), out, check, quick)
         } else {
             // A recording named inside `--out` is written into the staged folder.
             let viz = Viz {
@@ -177,6 +179,12 @@ fn run_single(
         // The log keeps the raw readings; replaying it with this table reproduces the run.
         table.write(&out.join("compensation.toml"))?;
     }
+    if sim.model.rig.tracker.is_some() {
+        // The tracker's points in the plain layout other calibration tools read.
+        let p = out.join("points.csv");
+        let csv = wirecal::log::points_csv::of_visits(&sim.model, &sim.visits)?;
+        std::fs::write(&p, csv).map_err(|e| Error::io(&p, e))?;
+    }
     report.figures.push(wirecal::report::picture::figure(&sim));
     if s.outputs.plots {
         let plots = report.plots();
@@ -205,6 +213,29 @@ fn run_single(
     );
     print_answer(&report, shown, recorded.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
+    finish(&verdicts, out, check, false)
+}
+
+/// A `[compare]` scenario written into `out`, to be shown as `shown`.
+fn run_compare(loaded: &Loaded, out: &Path, shown: &Path, check: bool, quick: bool) -> Result<()> {
+    let s = &loaded.scenario;
+    eprintln!(
+        "wirecal: comparison `{}`: {} rigs, {} poses, seed {}",
+        s.name,
+        s.compare.as_ref().map_or(0, |c| c.rigs.len()),
+        s.poses.count,
+        s.seed
+    );
+    let compared = wirecal::study::compare::run(loaded, out, quick, &mut |rig| {
+        eprintln!("wirecal: rig `{rig}`: bench run, identification and targets")
+    })?;
+    eprintln!("wirecal: wrote {}", shown.join("compare.md").display());
+    out!("{}", compared.comparison.answer());
+    outln!(
+        "Open next: {} (the table and each parameter's σ per rig).",
+        shown.join("compare.md").display()
+    );
+    let verdicts = wirecal::study::compare::check(loaded, &compared);
     finish(&verdicts, out, check, false)
 }
 
