@@ -174,7 +174,7 @@ impl Comparison {
     fn floor(&self) -> Option<String> {
         self.iso9283.as_ref().map(|iso| {
             format!(
-                "The floor: the true robot's ISO 9283 repeatability RP = {:.4} mm, RP_rot = {:.4} mrad (worst of its test poses, {} cycles): no instrument's calibration brings the pose error below it.",
+                "The floor: the true robot's ISO 9283 repeatability RP = {:.4} mm, RP_rot = {:.4} mrad (l̄ + 3·S_l, worst of its test poses, {} cycles), its own scatter about a pose, which no calibration removes from a pose it is sent to (the target errors).",
                 iso.worst.rp_position * 1e3,
                 iso.worst.rp_orientation * 1e3,
                 iso.cycles

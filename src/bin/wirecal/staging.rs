@@ -14,6 +14,7 @@ const MARKERS: &[&str] = &[
     "iso9283.json",
     "characterisation.json",
     "prediction.json",
+    "compare.json",
 ];
 
 /// Runs `write` into a staged folder for `out` and puts it in place when it
