@@ -900,6 +900,20 @@ mod tests {
                 "foxglove.SceneUpdate",
                 json(&wire_scene(5, &model, &x, &frames[JOINTS])),
             ),
+            (
+                "foxglove.SceneUpdate",
+                json(&tracker_scene(5, &frames[0], &[[2.0, 0.1, 0.3]])),
+            ),
+            (
+                "wirecal.TrackerPoints",
+                json(&TrackerPoints {
+                    t_s: 1.0,
+                    pose: 2,
+                    q_rad: vec![0.1; 6],
+                    reflectors: vec!["R1".into()],
+                    points_m: vec![[2.0, 0.1, 0.3]],
+                }),
+            ),
         ];
         for (name, msg) in messages {
             let schema: Value = serde_json::from_str(&schema_for(name)).unwrap();

@@ -33,13 +33,23 @@ pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     if let Some(n) = rig.sensors {
         r = r.with_sensors(n).map_err(|e| e.in_file(&loaded.path))?;
     }
-    if let (Some(_), Some(_)) = (&r.tracker, &rig.hardware) {
-        // Its instrument's figures are the asset's [tracker.hardware].
-        return Err(Error::input(format!(
-            "rig `{}` is a laser-tracker rig: [rig.hardware] sets wire-sensor figures; expected none (set the tracker's in the asset's [tracker.hardware])",
-            r.name
-        ))
-        .in_file(&loaded.path));
+    if r.tracker.is_some() {
+        // Its instrument's figures are the asset's [tracker.hardware]; it has
+        // no drums to characterise.
+        let wired = [
+            rig.hardware.as_ref().map(|_| "hardware"),
+            rig.compensation
+                .as_deref()
+                .filter(|c| *c != "none")
+                .map(|_| "compensation"),
+        ];
+        if let Some(key) = wired.into_iter().flatten().next() {
+            return Err(Error::input(format!(
+                "rig `{}` is a laser-tracker rig: `{key}` is for wire sensors; expected none (the tracker's figures are its asset's [tracker.hardware])",
+                r.name
+            ))
+            .in_file(&loaded.path));
+        }
     }
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;

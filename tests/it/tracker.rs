@@ -323,3 +323,157 @@ fn points_csv_round_trips_and_names_bad_places() {
         "{e}"
     );
 }
+
+/// A scenario run on the tracker rig, as a user makes it: the log's
+/// `/tracker/points` hold exactly the bench's readings (against `points.csv`,
+/// written from the visits by another path), replay identifies from them to
+/// the run's figures, `wirecal import` of the CSV replays to the same data,
+/// and a cut or damaged log yields the poses it holds whole, no more.
+#[test]
+fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
+    use crate::fixtures::{scratch, small_run, wirecal};
+    use std::path::Path;
+    use wirecal::log::{WindowOptions, points_csv, read_log, replay_file};
+    let dir = scratch("tracker-run");
+    let out = dir.join("run");
+    let (ok, err) = small_run(
+        &out,
+        &[
+            "rig.asset=\"tracker\"",
+            "rig.compensation=\"none\"",
+            "poses.count=16",
+            "targets.count=0",
+            "identification.algorithms=[\"nr\"]",
+            "outputs.rrd=false",
+            "outputs.plots=false",
+            "outputs.iso9283=false",
+        ],
+    );
+    assert!(ok, "{err}");
+    let model = model("tracker", None);
+    let text = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    let csv = points_csv::parse_csv(&out.join("points.csv"), &text, &model).unwrap();
+    let log = out.join("log.mcap");
+    let replay = replay_file(&log, &WindowOptions::default()).unwrap();
+    assert!(replay.warnings.is_empty(), "{:?}", replay.warnings);
+    assert!(csv.poses.len() >= 5, "{} of 16 poses seen", csv.poses.len());
+    assert_eq!(replay.poses, csv.poses);
+    assert_eq!(replay.readings, csv.readings);
+    let (measured, infeasible) = {
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
+        (
+            r["poses"].as_u64().unwrap() as usize,
+            r["infeasible"].as_array().unwrap().len(),
+        )
+    };
+    assert_eq!((measured, measured + infeasible), (csv.poses.len(), 16));
+    // Replay identifies from the log to the run's figures, to the bit.
+    let rep = dir.join("replay");
+    let (ok, _, err) = wirecal(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        rep.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let e_t = |d: &Path| -> f64 {
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+        r["splits"][0]["runs"][0]["calibration"]["rms"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(e_t(&rep), e_t(&out));
+    // The CSV imported as a real tracker's gives the same poses and points.
+    let imported = dir.join("imported.mcap");
+    let (ok, stdout, err) = wirecal(&[
+        "import",
+        out.join("points.csv").to_str().unwrap(),
+        "--robot",
+        "doghi",
+        "--rig",
+        "tracker",
+        "-o",
+        imported.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains(&format!("{} poses of tracker points", csv.poses.len())));
+    let back = replay_file(&imported, &WindowOptions::default()).unwrap();
+    assert_eq!(back.poses, csv.poses);
+    assert_eq!(back.readings, csv.readings);
+    assert!(back.log.truth.is_none());
+    // Cut anywhere: whole poses only, the first ones, and the cut is named.
+    let bytes = std::fs::read(&log).unwrap();
+    let full = read_log(&bytes, &log).unwrap().points;
+    for k in 1..8 {
+        let cut = bytes.len() * k / 8;
+        let l = read_log(&bytes[..cut], &log).unwrap();
+        assert!(l.points.len() <= full.len());
+        assert_eq!(l.points[..], full[..l.points.len()], "cut at {cut}");
+        assert!(
+            l.warnings.iter().any(|w| w.contains("cut")),
+            "{:?}",
+            l.warnings
+        );
+    }
+    // A damaged byte in mid-file costs at most the chunk (pose) holding it.
+    let mut damaged = bytes.clone();
+    damaged[bytes.len() / 2] ^= 0x5a;
+    let l = read_log(&damaged, &log).unwrap();
+    assert!(
+        l.points.len() + 1 >= full.len(),
+        "{} of {}",
+        l.points.len(),
+        full.len()
+    );
+    assert!(l.points.iter().all(|p| full.contains(p)));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// What a tracker rig does not take says so, naming the file: wire-sensor
+/// keys in a scenario, and the wire import's flags.
+#[test]
+fn a_tracker_rig_refuses_wire_keys_with_the_place() {
+    use crate::fixtures::{scratch, small_run, wirecal};
+    let dir = scratch("tracker-refuse");
+    for (set, key) in [
+        ("rig.sensors=3", "no wire sensors to keep"),
+        (
+            "rig.compensation=\"bench\"",
+            "`compensation` is for wire sensors",
+        ),
+        (
+            "rig.hardware={ repeatability = 1e-5 }",
+            "`hardware` is for wire sensors",
+        ),
+    ] {
+        let mut more = vec!["rig.asset=\"tracker\"", set];
+        if !set.starts_with("rig.compensation") {
+            more.push("rig.compensation=\"none\"");
+        }
+        let (ok, err) = small_run(&dir.join("out"), &more);
+        assert!(
+            !ok && err.contains("default.toml") && err.contains(key),
+            "{set}: {err}"
+        );
+    }
+    let (ok, _, err) = wirecal(&[
+        "import",
+        "points.csv",
+        "--robot",
+        "doghi",
+        "--rig",
+        "tracker",
+        "--sensors",
+        "2",
+        "-o",
+        dir.join("x.mcap").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("--sensors and --resolution are for wire rigs"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -192,7 +192,12 @@ fn run_single(
     }
     report.write(out)?;
     let mut recorded = None;
-    if s.outputs.rrd || viz.rrd.is_some() {
+    if sim.model.rig.tracker.is_some() && (s.outputs.rrd || viz.rrd.is_some()) {
+        // The recording draws wires and per-sensor scalars; a tracker's points are not drawn yet.
+        eprintln!(
+            "wirecal: warning: the Rerun recording does not draw a laser-tracker rig yet: none written"
+        );
+    } else if s.outputs.rrd || viz.rrd.is_some() {
         let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
         let id = format!("wirecal-{}-seed{}", s.name, s.seed);
         // Named where it will be once the staged folder is in place.
