@@ -58,7 +58,17 @@ pub fn answer(report: &Report) -> String {
     }
     align_figures(&mut t, 2);
     let _ = writeln!(s, "{t}");
-    let _ = writeln!(s, "{LEGEND}");
+    // A tracker rig, the only one without sensors, fits point coordinates.
+    let legend = if report.sensors == 0 {
+        LEGEND.replacen(
+            "wire-reading residual",
+            "residual of the tracker's x y z readings",
+            1,
+        )
+    } else {
+        LEGEND.to_string()
+    };
+    let _ = writeln!(s, "{legend}");
     if !report.truth_known {
         let _ = writeln!(s, "A log holds no truth: E_Spos and E_Srot need the bench.");
     }
