@@ -30,17 +30,26 @@ use std::path::Path;
 pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     let robot = loaded.robot()?;
     let mut r = Rig::load(&loaded.asset(&rig.asset))?;
-    if r.tracker.is_some() {
-        // Its readings have no log channel yet: refuse rather than run a wire pipeline on none.
-        return Err(Error::input(format!(
-            "rig `{}` is a laser-tracker rig: scenario runs take wire rigs only so far; identify tracker points through the library (docs/tracker.md)",
-            r.name
-        ))
-        .in_file(&loaded.path)
-        .with_place("rig"));
-    }
     if let Some(n) = rig.sensors {
-        r = r.with_sensors(n)?;
+        r = r.with_sensors(n).map_err(|e| e.in_file(&loaded.path))?;
+    }
+    if r.tracker.is_some() {
+        // Its instrument's figures are the asset's [tracker.hardware]; it has
+        // no drums to characterise.
+        let wired = [
+            rig.hardware.as_ref().map(|_| "hardware"),
+            rig.compensation
+                .as_deref()
+                .filter(|c| *c != "none")
+                .map(|_| "compensation"),
+        ];
+        if let Some(key) = wired.into_iter().flatten().next() {
+            return Err(Error::input(format!(
+                "rig `{}` is a laser-tracker rig: `{key}` is for wire sensors; expected none (the tracker's figures are its asset's [tracker.hardware])",
+                r.name
+            ))
+            .in_file(&loaded.path));
+        }
     }
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
@@ -142,12 +151,13 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
         priority: id.priority.clone(),
         rtol: id.rtol,
         prior_sigma: Some(scenario.truth.perturbation().sigmas(model)),
-        // What the readings' noise is: none in ideal mode, else the sensors' repeatability.
+        // What the readings' noise is: none in ideal mode, else the sensors'
+        // repeatability (a tracker's mean σ at home).
         noise_sigma: Some(id.noise_mm.map_or(
             if scenario.physics.ideal {
                 0.0
             } else {
-                model.rig.hardware.repeatability
+                model.reading_sigma()
             },
             |n| n * 1e-3,
         )),
@@ -409,9 +419,10 @@ pub(crate) fn compensate(
 /// table file loads.
 pub fn preflight(loaded: &Loaded) -> Result<()> {
     let s = &loaded.scenario;
-    let rigs: Vec<&RigSpec> = match &s.sweep {
-        Some(sw) => sw.configs.iter().collect(),
-        None => vec![&s.rig],
+    let rigs: Vec<&RigSpec> = match (&s.sweep, &s.compare) {
+        (Some(sw), _) => sw.configs.iter().collect(),
+        (None, Some(c)) => c.rigs.iter().collect(),
+        (None, None) => vec![&s.rig],
     };
     for rig in rigs {
         let model = model(loaded, rig)?;
