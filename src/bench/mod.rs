@@ -264,8 +264,7 @@ impl Bench {
         let mut reels = Vec::with_capacity(n);
         let mut ends = Vec::with_capacity(n);
         for (i, s) in model.rig.sensors.iter().enumerate() {
-            let aim =
-                home_tool.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
+            let aim = home_tool.point(&model.rig.wire_end(i)) - model.rig.ground[s.ground].xyz;
             if aim.norm() <= 0.0 || !aim.norm().is_finite() {
                 return Err(Error::input(format!(
                     "rig `{}`: sensor {} has its wire end on its nozzle at home; expected them apart",
@@ -281,7 +280,7 @@ impl Bench {
                 truth,
                 config.ideal,
             ));
-            ends.push(kinematics::gripper_point(model, x, s.gripper));
+            ends.push(kinematics::wire_end(model, x, i));
         }
         let mut bench = Bench {
             scene: Scene::new(&model.robot, &model.rig, x, config)?,

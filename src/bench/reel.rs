@@ -239,6 +239,7 @@ mod tests {
             gripper: 0,
             range: (0.05, 2.0),
             zero_offset: 0.0,
+            eyelet: nalgebra::Vector3::zeros(),
         };
         let truth = Truth {
             params: nalgebra::DVector::zeros(0),

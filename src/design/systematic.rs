@@ -14,7 +14,7 @@
 
 use crate::bench::{PhysicsConfig, Play, Reel};
 use crate::error::{Error, Result};
-use crate::kinematics::{self, gripper_point, link_frames};
+use crate::kinematics::{self, link_frames, wire_end};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
@@ -111,8 +111,8 @@ pub fn static_torques(
             forces.push((k, frame.point(&joint.link.com), g * joint.link.mass));
         }
     }
-    for (s, reel) in model.rig.sensors.iter().zip(reels) {
-        let end = tool.point(&gripper_point(model, x, s.gripper));
+    for (i, reel) in reels.iter().enumerate() {
+        let end = tool.point(&wire_end(model, x, i));
         forces.push((JOINTS - 1, end, reel.wire(&end).force()));
     }
     std::array::from_fn(|j| {
@@ -165,14 +165,12 @@ pub fn visit_bias(
         let straight = kinematics::distances(model, &x, q);
         DVector::from_iterator(
             reels.len(),
-            model
-                .rig
-                .sensors
+            reels
                 .iter()
-                .zip(reels)
+                .enumerate()
                 .zip(&straight)
-                .map(|((s, reel), l)| {
-                    let end = tool.point(&gripper_point(model, &x, s.gripper));
+                .map(|((i, reel), l)| {
+                    let end = tool.point(&wire_end(model, &x, i));
                     let wire = if which.lip {
                         reel.wire(&end).length
                     } else {

@@ -125,6 +125,13 @@ pub fn gripper_point(model: &Model, x: &DVector<f64>, k: usize) -> Vector3<f64> 
     x.fixed_rows::<3>(model.layout.gripper(k)).into()
 }
 
+/// Sensor `i`'s wire end (gripper frame) from the parameter vector: its
+/// gripper point plus its eyelet, a constant of the rig.
+pub fn wire_end(model: &Model, x: &DVector<f64>, i: usize) -> Vector3<f64> {
+    let s = &model.rig.sensors[i];
+    gripper_point(model, x, s.gripper) + s.eyelet
+}
+
 /// Nozzle-to-wire-end distances `|B_i − M_0n(q)·G_i|` of every sensor, m.
 pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
     let tool = tool_frame(model, x, q);
@@ -132,8 +139,9 @@ pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64>
         .rig
         .sensors
         .iter()
-        .map(|s| {
-            let p = tool.point(&gripper_point(model, x, s.gripper));
+        .enumerate()
+        .map(|(i, s)| {
+            let p = tool.point(&wire_end(model, x, i));
             (ground_point(model, x, s.ground) - p).norm()
         })
         .collect()
@@ -181,8 +189,7 @@ pub(crate) fn reading_rows(
     let c = chain(model, x, q);
     let layout = &model.layout;
     for (i, s) in model.rig.sensors.iter().enumerate() {
-        let g = gripper_point(model, x, s.gripper);
-        let p = c.tool.point(&g);
+        let p = c.tool.point(&wire_end(model, x, i));
         let d = ground_point(model, x, s.ground) - p;
         let len = d.norm();
         // The geometric derivatives carry the sensor's scale.
@@ -257,7 +264,7 @@ pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]
     let c = chain(model, x, q);
     let mut jac = DMatrix::zeros(model.n_sensors(), JOINTS);
     for (i, s) in model.rig.sensors.iter().enumerate() {
-        let p = c.tool.point(&gripper_point(model, x, s.gripper));
+        let p = c.tool.point(&wire_end(model, x, i));
         let u = (ground_point(model, x, s.ground) - p).normalize();
         let u = scale(model, x, i).map_or(u, |k| u * k);
         for (j, t) in c.joints.iter().enumerate() {

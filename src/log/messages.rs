@@ -585,9 +585,9 @@ pub struct SceneUpdate {
 
 pub(crate) fn wire_scene(ns: u64, model: &Model, x: &DVector<f64>, tool: &Frame) -> SceneUpdate {
     let mut points = Vec::with_capacity(2 * model.n_sensors());
-    for s in &model.rig.sensors {
+    for (i, s) in model.rig.sensors.iter().enumerate() {
         let b = kinematics::ground_point(model, x, s.ground);
-        let g = tool.point(&kinematics::gripper_point(model, x, s.gripper));
+        let g = tool.point(&kinematics::wire_end(model, x, i));
         for p in [b, g] {
             points.push(Vec3 {
                 x: p.x,

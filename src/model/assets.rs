@@ -18,6 +18,10 @@ pub const BUILTIN_RIGS: &[(&str, &str)] = &[
         "isotropic",
         include_str!("../../assets/rigs/isotropic.toml"),
     ),
+    (
+        "isotropic-eyelets",
+        include_str!("../../assets/rigs/isotropic-eyelets.toml"),
+    ),
     ("tracker", include_str!("../../assets/rigs/tracker.toml")),
 ];
 

@@ -42,7 +42,8 @@ pub fn rig(model: &Model, x: &DVector<f64>) -> Rig {
     }
     let home = robot(model, x).nominal_tool(&rig.home);
     for (i, s) in rig.sensors.iter_mut().enumerate() {
-        let d = (rig.ground[s.ground].xyz - home.point(&rig.gripper[s.gripper].xyz)).norm();
+        let d = (rig.ground[s.ground].xyz - home.point(&(rig.gripper[s.gripper].xyz + s.eyelet)))
+            .norm();
         s.zero_offset = match layout.gain(i) {
             // The reading at home with the gain; the rig format has no scale.
             Some(g) => (1.0 + x[g]) * (d - model.l0[i]) + x[layout.dl(i)],

@@ -216,12 +216,28 @@ impl Model {
             .rig
             .sensors
             .iter()
-            .map(|s| {
-                (model.rig.ground[s.ground].xyz - tool.point(&model.rig.gripper[s.gripper].xyz))
-                    .norm()
+            .enumerate()
+            .map(|(i, s)| {
+                (model.rig.ground[s.ground].xyz - tool.point(&model.rig.wire_end(i))).norm()
             })
             .collect();
         model
+    }
+
+    /// The same model with every wire ending at its gripper point, the rig's
+    /// eyelets dropped ([`Rig::with_shared_points`]): what an identifier that
+    /// assumes shared points fits. Same parameters, zeroing lengths anew.
+    pub fn with_shared_points(self) -> Model {
+        if !self.rig.has_eyelets() {
+            return self;
+        }
+        let gain = self.layout.sensor_gain;
+        let shared = Model::new(self.robot, self.rig.with_shared_points());
+        if gain {
+            shared.with_sensor_gain()
+        } else {
+            shared
+        }
     }
 
     /// The same model with a scale (gain) parameter per sensor, `gain1 …`,

@@ -42,7 +42,16 @@ pub struct Sensor {
     /// The reading at the home pose, metres: 0 for an encoder zeroed there,
     /// the identified zero-setting error `dl` in a calibrated rig.
     pub zero_offset: f64,
+    /// Where this wire ends relative to its gripper point, gripper frame, m:
+    /// the eyelet or clip of a wire that shares the point with a partner
+    /// cannot sit at the point itself. A known offset of the hardware (zero
+    /// for a wire that ends at its point); the point's three parameters move
+    /// the eyelet with it.
+    pub eyelet: Vector3<f64>,
 }
+
+/// The largest eyelet offset a rig asset may give, m.
+const MAX_EYELET: f64 = 0.05;
 
 /// A nominal rig.
 #[derive(Debug, Clone)]
@@ -251,6 +260,8 @@ struct RawSensor {
     range: [f64; 2],
     #[serde(default)]
     zero_offset: f64,
+    #[serde(default)]
+    eyelet: [f64; 3],
 }
 
 fn points(src: &Source, key: &str, raw: &[RawPoint]) -> Result<Vec<Point>> {
@@ -346,12 +357,27 @@ impl Rig {
                 ));
             }
             assets::finite(path, &format!("{key}.zero_offset"), &[s.zero_offset])?;
+            assets::finite(path, &format!("{key}.eyelet"), &s.eyelet)?;
+            let eyelet = Vector3::from(s.eyelet);
+            // An eyelet is hardware beside its point, not a second layout.
+            if eyelet.norm() > MAX_EYELET {
+                return Err(Error::at(
+                    path,
+                    format!("{key}.eyelet"),
+                    format!(
+                        "expected an eyelet offset within {} mm of its gripper point, found {:.1} mm (a wire that ends that far away needs a gripper point of its own)",
+                        MAX_EYELET * 1e3,
+                        eyelet.norm() * 1e3
+                    ),
+                ));
+            }
             sensors.push(Sensor {
                 name: s.name.clone(),
                 ground: g,
                 gripper: k,
                 range: (lo, hi),
                 zero_offset: s.zero_offset,
+                eyelet,
             });
         }
         let rig = Rig {
@@ -406,6 +432,27 @@ impl Rig {
             }
         }
         Ok(())
+    }
+
+    /// Sensor `i`'s wire end at nominal, gripper frame: its gripper point plus its eyelet.
+    pub fn wire_end(&self, i: usize) -> Vector3<f64> {
+        let s = &self.sensors[i];
+        self.gripper[s.gripper].xyz + s.eyelet
+    }
+
+    /// Whether any wire ends beside its gripper point rather than at it.
+    pub fn has_eyelets(&self) -> bool {
+        self.sensors.iter().any(|s| s.eyelet != Vector3::zeros())
+    }
+
+    /// The same rig with every wire ending at its gripper point (the eyelets
+    /// dropped): what an identifier that assumes shared points models.
+    pub fn with_shared_points(&self) -> Rig {
+        let mut rig = self.clone();
+        for s in &mut rig.sensors {
+            s.eyelet = Vector3::zeros();
+        }
+        rig
     }
 
     /// The rig restricted to its first `n` sensors and the points they use.

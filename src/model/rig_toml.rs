@@ -73,6 +73,9 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
         if sensor.zero_offset != 0.0 {
             let _ = writeln!(s, "zero_offset = {}", toml_num(sensor.zero_offset));
         }
+        if sensor.eyelet != nalgebra::Vector3::zeros() {
+            let _ = writeln!(s, "eyelet = {}", triple(sensor.eyelet.as_slice()));
+        }
     }
     if !rig.structure.is_empty() {
         s.push('\n');

@@ -50,11 +50,12 @@ pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWir
         .rig
         .sensors
         .iter()
-        .map(|s| DrawnWire {
+        .enumerate()
+        .map(|(i, s)| DrawnWire {
             sensor: s.name.clone(),
             points: vec![
                 kinematics::ground_point(model, x, s.ground),
-                tool.point(&kinematics::gripper_point(model, x, s.gripper)),
+                tool.point(&kinematics::wire_end(model, x, i)),
             ],
             infeasible: None,
         })

@@ -50,7 +50,15 @@ pub fn calibrate_replay(
     scenario: &Scenario,
     estimators: &[Estimator],
 ) -> Result<Report> {
-    let model = &replay.log.model;
+    // Assuming shared points fits the rig without its eyelets; the truth's
+    // parameters have the same layout, so the evaluation is unchanged.
+    let shared;
+    let model = if scenario.identification.shared_points {
+        shared = replay.log.model.clone().with_shared_points();
+        &shared
+    } else {
+        &replay.log.model
+    };
     if replay.poses.is_empty() {
         return Err(with_log_warnings(
             Error::unidentifiable(

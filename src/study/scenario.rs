@@ -200,6 +200,10 @@ pub struct IdentificationSpec {
     pub noise_mm: Option<f64>,
     /// Estimate a scale (gain) per sensor, `gain1 …`, beside the geometry.
     pub sensor_gain: bool,
+    /// Identify as if each pair's wires met at their gripper point: the rig
+    /// asset's eyelet offsets are left out of the identifier's model (the
+    /// bench keeps them), to measure what assuming shared points costs.
+    pub shared_points: bool,
 }
 
 impl Default for IdentificationSpec {
@@ -211,6 +215,7 @@ impl Default for IdentificationSpec {
             rtol: identifiability::RTOL,
             noise_mm: None,
             sensor_gain: false,
+            shared_points: false,
         }
     }
 }

@@ -57,12 +57,12 @@ impl Recording {
             .rig
             .sensors
             .iter()
+            .enumerate()
             .zip(&s.tensions)
-            .map(|(sensor, t)| WireLine {
+            .map(|((i, sensor), t)| WireLine {
                 points: vec![
                     kinematics::ground_point(m, &x, sensor.ground),
-                    s.tool
-                        .point(&kinematics::gripper_point(m, &x, sensor.gripper)),
+                    s.tool.point(&kinematics::wire_end(m, &x, i)),
                 ],
                 value: *t,
                 infeasible: None,

@@ -421,7 +421,7 @@ impl Recording {
             .map(|(i, s)| WireLine {
                 points: vec![
                     kinematics::ground_point(m, x, s.ground),
-                    tool.point(&kinematics::gripper_point(m, x, s.gripper)),
+                    tool.point(&kinematics::wire_end(m, x, i)),
                 ],
                 value: values.get(i).copied().unwrap_or(f64::NAN),
                 infeasible: None,

@@ -27,9 +27,9 @@ impl Guide {
             .rig
             .sensors
             .iter()
-            .filter_map(|s| {
-                let aim =
-                    home.point(&model.rig.gripper[s.gripper].xyz) - model.rig.ground[s.ground].xyz;
+            .enumerate()
+            .filter_map(|(i, s)| {
+                let aim = home.point(&model.rig.wire_end(i)) - model.rig.ground[s.ground].xyz;
                 let axis = aim.try_normalize(0.0)?;
                 Some(Guide {
                     nozzle: kinematics::ground_point(model, x, s.ground),

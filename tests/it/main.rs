@@ -6,6 +6,7 @@ mod fixtures;
 
 mod alignment;
 mod assets;
+mod attachments;
 mod bench_closed_loop;
 mod bench_compliance;
 mod bench_ideal;

@@ -295,6 +295,7 @@ fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64); JOINTS]) -> 
             gripper: i / 2,
             range: spec.range,
             zero_offset: 0.0,
+            eyelet: nalgebra::Vector3::zeros(),
         })
         .collect();
     let (y0, y1, z0, z1) = c.extent();

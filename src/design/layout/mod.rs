@@ -46,8 +46,9 @@ fn numbered(prefix: &str, points: &[Vector3<f64>]) -> Vec<Point> {
 pub(crate) fn twist_jacobian(rig: &Rig, tool: &Frame) -> Vec<[f64; 6]> {
     rig.sensors
         .iter()
-        .map(|s| {
-            let p = tool.point(&rig.gripper[s.gripper].xyz);
+        .enumerate()
+        .map(|(i, s)| {
+            let p = tool.point(&rig.wire_end(i));
             let u = (rig.ground[s.ground].xyz - p).normalize();
             let m = (p - tool.p).cross(&u);
             [-u.x, -u.y, -u.z, -m.x, -m.y, -m.z]

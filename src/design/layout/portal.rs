@@ -159,6 +159,7 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
             gripper: i,
             range: spec.range,
             zero_offset: 0.0,
+            eyelet: nalgebra::Vector3::zeros(),
         })
         .collect();
     let (p, half) = (spec.profile, spec.width / 2.0);

@@ -62,7 +62,7 @@ impl NominalRig {
         let mut ends = Vec::with_capacity(n);
         for (i, s) in model.rig.sensors.iter().enumerate() {
             let nozzle = kinematics::ground_point(model, &x, s.ground);
-            let end = kinematics::gripper_point(model, &x, s.gripper);
+            let end = kinematics::wire_end(model, &x, i);
             let aim = home.point(&end) - nozzle;
             if !(aim.norm() > 0.0 && aim.norm().is_finite()) {
                 return Err(Error::input(format!(
