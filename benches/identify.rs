@@ -1,8 +1,10 @@
-//! One Newton–Raphson identification of the six-sensor isotropic rig on 102
-//! poses from nominal (noise-free readings of a perturbed truth).
+//! One Newton–Raphson identification, and one iterated EKF, of the
+//! six-sensor isotropic rig on 102 poses from nominal (noise-free readings of
+//! a perturbed truth); and the identifiability analysis of those poses.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use wirecal::identify::ekf::{self, EkfOptions};
 use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
@@ -44,6 +46,23 @@ fn bench(c: &mut Criterion) {
                 black_box(&data),
                 &analysis.selected,
                 &opts,
+            )
+            .unwrap()
+        })
+    });
+    let prior = ekf::default_prior(&model);
+    let ekf_opts = EkfOptions {
+        noise_sigma: model.reading_sigma(),
+        ..EkfOptions::default()
+    };
+    c.bench_function("iterated_ekf_isotropic6_102poses", |b| {
+        b.iter(|| {
+            ekf::ekf(
+                black_box(&model),
+                black_box(&data),
+                &analysis.selected,
+                &prior,
+                &ekf_opts,
             )
             .unwrap()
         })

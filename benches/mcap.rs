@@ -2,7 +2,7 @@
 //! the physics bench, six sensors on the isotropic rig, 100 Hz samples through
 //! the moves and dwells). The physics is simulated once, outside the timings.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::io::Cursor;
 use std::path::Path;
@@ -40,6 +40,8 @@ fn bench(c: &mut Criterion) {
     let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
     let mut g = c.benchmark_group("mcap_default_102poses");
     g.sample_size(10);
+    // Reported per byte of log (criterion's MiB/s).
+    g.throughput(Throughput::Bytes(bytes.len() as u64));
     g.bench_function("record", |b| b.iter(record));
     g.bench_function("read_and_window", |b| {
         b.iter(|| {

@@ -4,7 +4,7 @@
 //! tested against), and with the drive targets stepped to each pose
 //! (settling alone). Steps per pose are printed first.
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Instant;
 use wirecal::bench::{Bench, PhysicsConfig};
@@ -23,6 +23,8 @@ fn bench(c: &mut Criterion) {
     let set = poses::uniform(&model.rig.workspace, 102, 1);
     let mut group = c.benchmark_group("settle_102_poses");
     group.sample_size(10);
+    // Reported per pose (criterion's elem/s).
+    group.throughput(Throughput::Elements(set.len() as u64));
     let default = PhysicsConfig::default();
     for (name, moves, move_dt) in [
         ("with_moves", true, default.move_dt),

@@ -55,7 +55,7 @@ impl Default for EkfOptions {
 /// the ground and gripper points, 2 mm on the zero-setting errors, 0.05 % on
 /// the sensor gains (a rig
 /// built and zeroed with ordinary care; the bench's default truth has the same spread).
-pub(crate) fn default_prior(model: &Model) -> DVector<f64> {
+pub fn default_prior(model: &Model) -> DVector<f64> {
     DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
         ParamKind::RobotTranslation => 1e-3,
         ParamKind::RobotRotation | ParamKind::GroundRotation => 2e-3,
