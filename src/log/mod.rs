@@ -1,6 +1,7 @@
 //! The log: MCAP messages, the writer, the reader, stationary windows and
 //! the CSV import of a real rig's data.
 
+pub(crate) mod background;
 pub mod import;
 pub mod messages;
 pub mod points_csv;

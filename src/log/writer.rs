@@ -441,9 +441,57 @@ pub fn write_bench_run<S: Sink>(
     visits: &[crate::bench::Visit],
 ) -> Result<()> {
     rec.truth_params(truth)?;
-    let mut next = 0;
-    let write_until = |rec: &mut Recorder<S>, t: f64, next: &mut usize| -> Result<()> {
-        while let Some(s) = samples.get(*next).filter(|s| s.t <= t) {
+    let mut run = RunWriter::default();
+    for v in visits {
+        run.visit(rec, samples, v)?;
+    }
+    run.rest(rec, samples)
+}
+
+/// [`write_bench_run`] a visit at a time, for a recorder that writes while
+/// the bench runs: `samples` holds at least every sample up to the visit's
+/// dwell end (later ones wait for the next visit), in the order the bench
+/// gave them.
+#[derive(Default)]
+pub(crate) struct RunWriter {
+    /// Samples written so far.
+    next: usize,
+    /// Visits written so far (the next visit is pose `pose`).
+    pose: usize,
+}
+
+impl RunWriter {
+    /// Writes the samples up to visit `v`'s dwell end with its dwell markers.
+    pub(crate) fn visit<S: Sink>(
+        &mut self,
+        rec: &mut Recorder<S>,
+        samples: &[crate::bench::Sample],
+        v: &crate::bench::Visit,
+    ) -> Result<()> {
+        self.until(rec, samples, v.dwell_start)?;
+        rec.dwell_start(self.pose, v.dwell_start)?;
+        self.until(rec, samples, v.dwell_end)?;
+        rec.dwell_end(self.pose, v.dwell_end, v.outcome.reasons().as_deref())?;
+        self.pose += 1;
+        Ok(())
+    }
+
+    /// Writes the samples after the last visit.
+    pub(crate) fn rest<S: Sink>(
+        mut self,
+        rec: &mut Recorder<S>,
+        samples: &[crate::bench::Sample],
+    ) -> Result<()> {
+        self.until(rec, samples, f64::INFINITY)
+    }
+
+    fn until<S: Sink>(
+        &mut self,
+        rec: &mut Recorder<S>,
+        samples: &[crate::bench::Sample],
+        t: f64,
+    ) -> Result<()> {
+        while let Some(s) = samples.get(self.next).filter(|s| s.t <= t) {
             rec.sample(&SampleRecord {
                 t: s.t,
                 q_command: &s.q_encoder,
@@ -457,15 +505,8 @@ pub fn write_bench_run<S: Sink>(
                     tensions: &s.tensions,
                 }),
             })?;
-            *next += 1;
+            self.next += 1;
         }
         Ok(())
-    };
-    for (k, v) in visits.iter().enumerate() {
-        write_until(rec, v.dwell_start, &mut next)?;
-        rec.dwell_start(k, v.dwell_start)?;
-        write_until(rec, v.dwell_end, &mut next)?;
-        rec.dwell_end(k, v.dwell_end, v.outcome.reasons().as_deref())?;
     }
-    write_until(rec, f64::INFINITY, &mut next)
 }

@@ -3,10 +3,11 @@
 
 use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
-use crate::bench::{Bench, Sample, Simulation};
+use crate::bench::{Bench, Sample, Simulation, Visit};
 use crate::error::{Error, Result};
 use crate::identify::calibrate::{CalibrationSpec, Split};
 use crate::identify::{Estimator, NewtonOptions};
+use crate::log::background::Background;
 use crate::log::{
     self, Log, McapSink, MemoryLog, Origin, Recorder, RunMetadata, Sink, WindowOptions,
     write_bench_run,
@@ -112,12 +113,41 @@ pub(crate) fn simulate_poses(
     poses: &[Pose],
     sink: &mut dyn FnMut(&crate::bench::Sample),
 ) -> Result<Simulation> {
-    let seeds = Seeds::from_master(seed);
-    let truth = Truth::draw(&model, &scenario.truth.perturbation(), seeds.truth);
-    let mut bench = Bench::new(&model, &truth, &scenario.physics, seeds.bench)?;
+    let truth = draw_truth(scenario, &model, seed);
+    visit_poses(scenario, model, truth, seed, poses, sink, &mut |_| {})
+}
+
+/// The truth of a scenario's bench run with master seed `seed`.
+fn draw_truth(scenario: &Scenario, model: &Model, seed: u64) -> Truth {
+    Truth::draw(
+        model,
+        &scenario.truth.perturbation(),
+        Seeds::from_master(seed).truth,
+    )
+}
+
+/// As [`simulate_poses`] with the truth drawn; `on_visit` hears of each
+/// visit as it ends.
+fn visit_poses(
+    scenario: &Scenario,
+    model: Model,
+    truth: Truth,
+    seed: u64,
+    poses: &[Pose],
+    sink: &mut dyn FnMut(&crate::bench::Sample),
+    on_visit: &mut dyn FnMut(&Visit),
+) -> Result<Simulation> {
+    let mut bench = Bench::new(
+        &model,
+        &truth,
+        &scenario.physics,
+        Seeds::from_master(seed).bench,
+    )?;
     let mut visits = Vec::with_capacity(poses.len());
     for q in poses {
-        visits.push(bench.visit_sampled(q, sink)?);
+        let v = bench.visit_sampled(q, sink)?;
+        on_visit(&v);
+        visits.push(v);
     }
     Ok(Simulation {
         steps: bench.steps(),
@@ -194,22 +224,36 @@ pub fn run_single(
 ) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
-    let mut samples: Vec<Sample> = Vec::new();
-    let sim = simulate(s, model, s.seed, &mut |x| {
-        if samples.last().is_none_or(|l| l.visit != x.visit) {
-            on_stage(Stage::Visit(x.visit));
-        }
-        samples.push(x.clone())
-    })?;
-    on_stage(Stage::Identifying);
-    let meta = run_metadata(loaded, &s.rig, &sim)?;
-    let log = record(
+    let poses = pose_set(s, &model, Seeds::from_master(s.seed).poses)?;
+    let truth = draw_truth(s, &model, s.seed);
+    // The log is encoded on its own thread while the bench runs.
+    let rec = Recorder::with_sink(
         McapSink::new(Cursor::new(Vec::new()), true)?,
-        &meta,
-        &sim,
-        &samples,
-    )?
-    .into_inner();
+        &metadata_for(loaded, &s.rig, &model)?,
+    )?;
+    let recorder = Background::start(rec, truth.params.clone());
+    let mut visit = None;
+    let sim = visit_poses(
+        s,
+        model,
+        truth,
+        s.seed,
+        &poses,
+        &mut |x| {
+            if visit != Some(x.visit) {
+                visit = Some(x.visit);
+                on_stage(Stage::Visit(x.visit));
+            }
+            recorder.sample(x)
+        },
+        &mut |v| recorder.visit(v),
+    );
+    // The recorder's thread ends either way; the bench's error comes first.
+    let recorded = recorder.finish();
+    let sim = sim?;
+    let (log, samples) = recorded?;
+    let log = log.into_inner();
+    on_stage(Stage::Identifying);
     let run = identify_log(
         loaded,
         &s.rig,
@@ -492,6 +536,11 @@ pub(crate) fn record<S: Sink>(
 /// The metadata of a scenario's bench run on `rig`: the scenario text as
 /// run, the asset texts, versions, the sampling rate and the wire resolution.
 pub fn run_metadata(loaded: &Loaded, rig: &RigSpec, sim: &Simulation) -> Result<RunMetadata> {
+    metadata_for(loaded, rig, &sim.model)
+}
+
+/// [`run_metadata`] from the bench's model, before the run.
+fn metadata_for(loaded: &Loaded, rig: &RigSpec, model: &Model) -> Result<RunMetadata> {
     let s = &loaded.scenario;
     let (robot, rig) =
         log::asset_sources(&loaded.asset(&s.robot.asset), &loaded.asset(&rig.asset))?;
@@ -499,12 +548,12 @@ pub fn run_metadata(loaded: &Loaded, rig: &RigSpec, sim: &Simulation) -> Result<
         Origin::Bench,
         &robot,
         &rig,
-        sim.model.n_sensors(),
+        model.n_sensors(),
         s.physics.sample_rate,
     );
     meta = meta.with_urdf_options(&loaded.urdf_options());
     meta.scenario = loaded.text.clone();
-    meta.resolution_m = Some(sim.model.rig.hardware.resolution());
+    meta.resolution_m = Some(model.rig.hardware.resolution());
     Ok(meta)
 }
 

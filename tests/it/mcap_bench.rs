@@ -213,3 +213,35 @@ fn the_in_memory_log_equals_the_mcap_file_read_back() {
     assert_eq!(a.readings, b.readings);
     assert_eq!(a.warnings, b.warnings);
 }
+
+/// A run's log is encoded on its own thread while the bench runs; its bytes
+/// (and the samples it keeps) are those of recording the finished run, moves
+/// and dwells alike, so the background writer changes nothing in the file.
+#[test]
+fn the_log_written_beside_the_bench_equals_the_finished_runs_log() {
+    use wirecal::study::scenario;
+    let loaded = scenario::load(
+        None,
+        &["poses.count=12".into(), "identification.splits=[12]".into()],
+        Some(3),
+    )
+    .unwrap();
+    let s = &loaded.scenario;
+    let run = pipeline::run_single(&loaded, Path::new("run.mcap"), &mut |_| {}).unwrap();
+    let mut samples = Vec::new();
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let sim = pipeline::simulate(s, model, s.seed, &mut |x| samples.push(x.clone())).unwrap();
+    let bytes = pipeline::record_simulation(Cursor::new(Vec::new()), &loaded, &sim, &samples)
+        .unwrap()
+        .into_inner();
+    assert!(samples.len() > 100 && sim.visits.len() == 12);
+    assert_eq!(run.samples.len(), samples.len());
+    assert!(
+        run.samples
+            .iter()
+            .zip(&samples)
+            .all(|(a, b)| a.t == b.t && a.readings == b.readings)
+    );
+    assert_eq!(run.log.len(), bytes.len());
+    assert!(run.log == bytes, "the logs differ");
+}
