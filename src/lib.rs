@@ -54,13 +54,14 @@
 //! layers below it, never from one above (`tests/` checks every
 //! `crate::` path against this line):
 //!
-//! layers: error seeds | model | kinematics | sensor | identify | truth | bench | log | report | viz | design | study
+//! layers: error seeds csv_file | model | kinematics | sensor | identify | truth | bench | log | report | viz | design | study
 //!
 //! The identifier sits below the truth, so it cannot see it; the log below
 //! the study, so it knows models and its own messages, never scenarios or
 //! reports. The command line (`src/bin/wirecal/`) sits on top of them all.
 
 pub mod bench;
+pub(crate) mod csv_file;
 pub mod design;
 pub mod error;
 pub mod identify;

@@ -2,13 +2,15 @@
 //! tool where the nominal robot would (damped least squares through
 //! [`ik::solve`], joint ranges enforced), and the targets' CSV format.
 //!
-//! Targets CSV: a header, then one target a row, either `q1..q6` (joint
+//! Targets CSV: a header, then one target a row (blank lines and `#`
+//! comment lines are skipped), either `q1..q6` (joint
 //! angles the nominal robot is given, rad) or `x,y,z,roll,pitch,yaw` (a tool
 //! pose in the base frame: m and rad, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`).
 //! Corrected CSV: `row,status,q1..q6,reason`, one line per target, in order;
 //! `status` is `ok` or `unreachable` (then the angles are empty and `reason`
 //! says why: outside a joint range, or no solution / a singularity).
 
+use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
 use crate::kinematics::{self, ik};
 use crate::model::Model;
@@ -28,24 +30,24 @@ pub enum Target {
     Tool(Frame),
 }
 
-/// Reads a targets CSV (see the module doc); errors name the file, the line and the column.
-pub fn read_targets(path: &Path, text: &str) -> Result<Vec<Target>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|e| Error::at(path, "line 1", format!("expected a CSV header: {e}")))?
-        .iter()
-        .map(str::to_string)
-        .collect();
+/// Reads a targets CSV (see the module doc), each target with the line it is
+/// on; errors name the file, the line and the column.
+pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
+    let mut rows = records(path, text);
+    let (hline, header): (usize, Vec<String>) = match rows.next() {
+        Some(first) => {
+            let (line, r) = first?;
+            (line, r.iter().map(str::to_string).collect())
+        }
+        None => (1, Vec::new()),
+    };
     let joints = ["q1", "q2", "q3", "q4", "q5", "q6"];
     let pose = ["x", "y", "z", "roll", "pitch", "yaw"];
     let is_joints = header == joints;
     if !is_joints && header != pose {
         return Err(Error::at(
             path,
-            "line 1",
+            format!("line {hline}"),
             format!(
                 "expected the header `{}` (rad) or `{}` (m, rad), found `{}`",
                 joints.join(","),
@@ -55,9 +57,8 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<Target>> {
         ));
     }
     let mut out = Vec::new();
-    for (n, rec) in reader.records().enumerate() {
-        let line = n + 2;
-        let rec = rec.map_err(|e| Error::at(path, format!("line {line}"), e.to_string()))?;
+    for row in rows {
+        let (line, rec) = row?;
         if rec.len() != 6 {
             return Err(Error::at(
                 path,
@@ -67,23 +68,17 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<Target>> {
         }
         let mut v = [0.0; 6];
         for (k, field) in rec.iter().enumerate() {
-            v[k] = field
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    Error::at(
-                        path,
-                        format!("line {line}, column {}", header[k]),
-                        format!("expected a finite number, found `{field}`"),
-                    )
-                })?;
+            let place = format!("line {line}, column {}", header[k]);
+            v[k] = csv_file::number(path, place, field, "a finite number")?;
         }
-        out.push(if is_joints {
-            Target::Joints(v)
-        } else {
-            Target::Tool(Frame::from_xyz_rpy([v[0], v[1], v[2]], [v[3], v[4], v[5]]))
-        });
+        out.push((
+            line,
+            if is_joints {
+                Target::Joints(v)
+            } else {
+                Target::Tool(Frame::from_xyz_rpy([v[0], v[1], v[2]], [v[3], v[4], v[5]]))
+            },
+        ));
     }
     Ok(out)
 }

@@ -20,6 +20,7 @@
 //! Readings are `counts × resolution` (metres per count). The joint command
 //! channel repeats the encoder angles: a motor encoder reports the command.
 
+use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
 use crate::log::{LogSample, WindowOptions, stationary_windows};
 use crate::log::{Origin, Recorder, RunMetadata, SampleRecord, asset_sources};
@@ -45,50 +46,6 @@ pub struct Row {
     pub counts: Vec<i64>,
     /// Line of the file it was read from (for messages).
     pub line: usize,
-}
-
-/// The records of `text` with their line numbers, past blank and comment
-/// lines (a comment may be indented).
-pub(crate) fn records<'a>(
-    file: &'a Path,
-    text: &'a str,
-) -> impl Iterator<Item = Result<(usize, csv::StringRecord)>> + 'a {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    // The csv crate places a record where the previous one ended, before the
-    // blank and comment lines between them: skip those, then count lines.
-    let (mut byte, mut line) = (0, 1);
-    let mut line_at = move |p: Option<&csv::Position>| {
-        let mut at = p.map_or(0, |p| p.byte() as usize).min(text.len());
-        while let Some(rest) = text.get(at..)
-            && (rest.starts_with(['#', '\n']) || rest.starts_with("\r\n"))
-        {
-            at += rest.find('\n').map_or(rest.len(), |i| i + 1);
-        }
-        if at >= byte {
-            line += text.as_bytes()[byte..at]
-                .iter()
-                .filter(|&&b| b == b'\n')
-                .count();
-            byte = at;
-        }
-        line
-    };
-    csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes())
-        .into_records()
-        .filter_map(move |r| match r {
-            Err(e) => {
-                let line = line_at(e.position());
-                Some(Err(Error::at(file, format!("line {line}"), e.to_string())))
-            }
-            Ok(r) if r.len() == 1 && r[0].is_empty() => None,
-            Ok(r) if r[0].starts_with('#') => None,
-            Ok(r) => Some(Ok((line_at(r.position()), r))),
-        })
 }
 
 /// Parses the CSV `text` (from `file`) for a rig with `sensors` sensors.
@@ -152,16 +109,7 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
             ));
         }
         let at = |c: usize| format!("line {line}, column {} ({})", c + 1, want[c]);
-        let number = |c: usize, what: &str| -> Result<f64> {
-            match fields[c].parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(Error::at(
-                    file,
-                    at(c),
-                    format!("expected {what}, found `{}`", &fields[c]),
-                )),
-            }
-        };
+        let number = |c: usize, what: &str| csv_file::number(file, at(c), &fields[c], what);
         let t = number(0, "a finite time in seconds")?;
         if !(0.0..MAX_T_S).contains(&t) {
             return Err(Error::at(

@@ -18,8 +18,8 @@
 //! written in Rust's shortest round-trip form, so a file read back gives the
 //! same bits.
 
+use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
-use crate::log::import::records;
 use crate::log::{Origin, Recorder, RunMetadata, SampleRecord, asset_sources};
 use crate::model::Model;
 use crate::model::poses::Pose;
@@ -220,19 +220,7 @@ pub fn parse_csv(file: &Path, text: &str, model: &Model) -> Result<Points> {
                 format!("expected 11 fields ({HEADER}), found {}", r.len()),
             ));
         }
-        let num = |col: usize| -> Result<f64> {
-            r[col]
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    Error::at(
-                        file,
-                        place(col),
-                        format!("expected a finite number, found `{}`", &r[col]),
-                    )
-                })
-        };
+        let num = |col: usize| csv_file::number(file, place(col), &r[col], "a finite number");
         let k: usize = r[0].parse().map_err(|_| {
             Error::at(
                 file,

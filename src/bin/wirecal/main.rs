@@ -431,14 +431,13 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             }
             let results: Vec<Corrected> = list
                 .iter()
-                .map(|t| correct::correct(&calibrated, &nominal, t))
+                .map(|(_, t)| correct::correct(&calibrated, &nominal, t))
                 .collect();
-            for (i, r) in results.iter().enumerate() {
+            for (i, (r, (line, _))) in results.iter().zip(&list).enumerate() {
                 if let Corrected::Unreachable(why) = r {
                     eprintln!(
-                        "wirecal: target {} (line {}): unreachable: {why}",
-                        i + 1,
-                        i + 2
+                        "wirecal: target {} (line {line}): unreachable: {why}",
+                        i + 1
                     );
                 }
             }
