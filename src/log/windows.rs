@@ -156,17 +156,11 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
         });
     }
     warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
-    let ends = log
-        .markers
-        .iter()
-        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
-        .count();
-    if !log.markers.is_empty() && ends != out_w.len() {
-        warnings.push(format!(
-            "found {} stationary windows from joint motion, but the logger marked {ends} measured dwells",
-            out_w.len()
-        ));
-    }
+    warnings.extend(dwells_unlike(
+        &log,
+        out_w.len(),
+        "stationary windows from joint motion",
+    ));
     Replay {
         log,
         windows: out_w,
@@ -174,6 +168,18 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
         readings,
         warnings,
     }
+}
+
+/// A warning when a log with markers holds `found` `what` but the logger
+/// marked another number of measured dwells.
+fn dwells_unlike(log: &Log, found: usize, what: &str) -> Option<String> {
+    let ends = log
+        .markers
+        .iter()
+        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
+        .count();
+    (!log.markers.is_empty() && ends != found)
+        .then(|| format!("found {found} {what}, but the logger marked {ends} measured dwells"))
 }
 
 /// A tracker rig's log as identification data: one pose per reading on
@@ -205,18 +211,11 @@ fn tracker_poses(log: Log) -> Replay {
         });
     }
     warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
-    let ends = log
-        .markers
-        .iter()
-        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
-        .count();
-    if !log.markers.is_empty() && ends != out_w.len() {
-        warnings.push(format!(
-            "found {} tracker readings on {}, but the logger marked {ends} measured dwells",
-            out_w.len(),
-            crate::log::topic::TRACKER_POINTS
-        ));
-    }
+    warnings.extend(dwells_unlike(
+        &log,
+        out_w.len(),
+        &format!("tracker readings on {}", crate::log::topic::TRACKER_POINTS),
+    ));
     Replay {
         log,
         windows: out_w,

@@ -86,40 +86,29 @@ fn the_correct_command_writes_one_row_per_target_and_names_the_unreachable() {
     assert_eq!(lines.len(), 3, "{text}");
     assert!(lines[1].starts_with("1,ok,"), "{text}");
     assert!(lines[2].starts_with("2,unreachable,"), "{text}");
-    std::fs::write(&targets, "q1,q2,q3,q4,q5,q6\n0,0,x,0,0,0\n").unwrap();
-    let (ok, _, err) = wirecal(&[
-        "correct",
-        targets.to_str().unwrap(),
-        "--robot",
-        "doghi",
-        "--nominal",
-        "doghi",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!ok);
+    let refused = |csv: &str| {
+        std::fs::write(&targets, csv).unwrap();
+        let (ok, _, err) = wirecal(&[
+            "correct",
+            targets.to_str().unwrap(),
+            "--robot",
+            "doghi",
+            "--nominal",
+            "doghi",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!ok);
+        err
+    };
+    let err = refused("q1,q2,q3,q4,q5,q6\n0,0,x,0,0,0\n");
     assert!(
         err.contains("targets.csv") && err.contains("line 2, column q3"),
         "{err}"
     );
     // Comment and blank lines are skipped and counted: the place is the
     // file's own line.
-    std::fs::write(
-        &targets,
-        "# targets\nq1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n\n# the second\n0,0,x,0,0,0\n",
-    )
-    .unwrap();
-    let (ok, _, err) = wirecal(&[
-        "correct",
-        targets.to_str().unwrap(),
-        "--robot",
-        "doghi",
-        "--nominal",
-        "doghi",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!ok);
+    let err = refused("# targets\nq1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n\n# the second\n0,0,x,0,0,0\n");
     assert!(err.contains("line 6, column q3"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
