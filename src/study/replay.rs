@@ -78,7 +78,30 @@ pub fn calibrate_replay(
         replay.log.truth.as_ref(),
     )
     .map_err(|e| with_log_warnings(e, replay))?;
-    Report::new(model, "log", replay.poses.len(), splits)
+    let mut report = Report::new(model, "log", replay.poses.len(), splits)?;
+    report.infeasible = unmeasured(&replay.log);
+    Ok(report)
+}
+
+/// The poses the logger marked not measured, with its reasons and the joint
+/// encoder angles of the last sample at or before the mark (NaN, `null` in
+/// `report.json`, when the log holds none).
+fn unmeasured(log: &Log) -> Vec<crate::bench::InfeasiblePose> {
+    log.markers
+        .iter()
+        .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(false))
+        .map(|m| {
+            let t_ns = (m.t_s * 1e9).round() as u64;
+            let before = log.samples.partition_point(|s| s.t_ns <= t_ns);
+            crate::bench::InfeasiblePose {
+                pose: m.pose,
+                q: before
+                    .checked_sub(1)
+                    .map_or([f64::NAN; 6], |i| log.samples[i].q),
+                reasons: m.reasons.clone(),
+            }
+        })
+        .collect()
 }
 
 /// `e` with what reading the log skipped, which is often why it failed (a
