@@ -1,12 +1,13 @@
 //! `[compare]`: instruments side by side. Every rig measures the same true
 //! robot (its 30 errors are the first draws of the scenario's truth seed,
 //! whatever the rig) at the same commanded poses (drawn once, in the first
-//! rig's workspace), on a bench run of its own; each run is recorded,
-//! read back and identified as a single run is, and its target test made.
+//! rig's workspace), on a bench run of its own, recorded, read back and
+//! identified by the single run's own path ([`pipeline::run_on`]), and its
+//! target test made.
 //! One ISO 9283 test of the true robot gives the floor.
 
 use crate::error::{Error, Result};
-use crate::log::{self, McapSink};
+use crate::log;
 use crate::model::Model;
 use crate::report::Report;
 use crate::report::comparison::{Comparison, RigFigures, SCHEMA};
@@ -15,7 +16,6 @@ use crate::study::expect::{self, Verdict};
 use crate::study::pipeline;
 use crate::study::scenario::{ISO_INDICES, Loaded, RigSpec};
 use crate::truth::Truth;
-use std::io::Cursor;
 use std::path::Path;
 
 /// What a comparison produced: the table and each rig's full report (in
@@ -82,40 +82,22 @@ pub fn run(
         let dir = out.join(&folder);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let readings = model.n_readings();
-        let mut samples = Vec::new();
-        let sim =
-            pipeline::simulate_poses(s, model, s.seed, &poses, &mut |x| samples.push(x.clone()))?;
-        let meta = pipeline::run_metadata(loaded, rig, &sim)?;
-        let bytes = pipeline::record(
-            McapSink::new(Cursor::new(Vec::new()), true)?,
-            &meta,
-            &sim,
-            &samples,
-        )?
-        .into_inner();
         let log_path = dir.join("log.mcap");
-        let id = pipeline::identify_log(
-            loaded,
-            rig,
-            &sim,
-            s.seed,
-            log::read_log(&bytes, &log_path)?,
-            s,
-            &s.identification.algorithms,
-        )
-        .map_err(|e| e.context(format!("rig `{name}`")))?;
-        let mut report = id.report;
+        let run = pipeline::run_on(loaded, rig, model, &poses, &log_path, &mut |_| {})
+            .map_err(|e| e.context(format!("rig `{name}`")))?;
+        let (sim, bytes) = (&run.sim, &run.log);
+        let mut report = run.report;
         report.iso9283 = iso.clone();
-        report.targets = pipeline::targets(loaded, &sim, &report, quick)?;
+        report.targets = pipeline::targets(loaded, sim, &report, quick)?;
         if s.outputs.mcap {
-            std::fs::write(&log_path, &bytes).map_err(|e| Error::io(&log_path, e))?;
+            std::fs::write(&log_path, bytes).map_err(|e| Error::io(&log_path, e))?;
         }
         if sim.model.rig.tracker.is_some() {
             let p = dir.join("points.csv");
             let csv = log::points_csv::of_visits(&sim.model, &sim.visits)?;
             std::fs::write(&p, csv).map_err(|e| Error::io(&p, e))?;
         }
-        report.figures.push(crate::report::picture::figure(&sim));
+        report.figures.push(crate::report::picture::figure(sim));
         if s.outputs.plots {
             let plots = report.plots();
             report.figures.extend(plots);

@@ -235,11 +235,26 @@ pub fn run_single(
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
     let poses = pose_set(s, &model, Seeds::from_master(s.seed).poses)?;
+    run_on(loaded, &s.rig, model, &poses, log_path, on_stage)
+}
+
+/// [`run_single`] on `rig` (whose model is `model`) at the commanded
+/// `poses`: the truth drawn from the scenario's seed, the bench run with its
+/// log encoded beside it, and the identification from that log.
+pub(crate) fn run_on(
+    loaded: &Loaded,
+    rig: &RigSpec,
+    model: Model,
+    poses: &[Pose],
+    log_path: &std::path::Path,
+    on_stage: &mut dyn FnMut(Stage),
+) -> Result<SingleRun> {
+    let s = &loaded.scenario;
     let truth = draw_truth(s, &model, s.seed);
     // The log is encoded on its own thread while the bench runs.
     let rec = Recorder::with_sink(
         McapSink::new(Cursor::new(Vec::new()), true)?,
-        &metadata_for(loaded, &s.rig, &model)?,
+        &metadata_for(loaded, rig, &model)?,
     )?;
     let recorder = Background::start(rec, truth.params.clone());
     let mut visit = None;
@@ -248,7 +263,7 @@ pub fn run_single(
         model,
         truth,
         s.seed,
-        &poses,
+        poses,
         &mut |x| {
             if visit != Some(x.visit) {
                 visit = Some(x.visit);
@@ -266,7 +281,7 @@ pub fn run_single(
     on_stage(Stage::Identifying);
     let run = identify_log(
         loaded,
-        &s.rig,
+        rig,
         &sim,
         s.seed,
         log::read_log(&log, log_path)?,
