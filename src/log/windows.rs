@@ -155,8 +155,7 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
             samples: w.len(),
         });
     }
-    warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
-    warnings.extend(dwells_unlike(
+    warnings.extend(closing_warnings(
         &log,
         out_w.len(),
         "stationary windows from joint motion",
@@ -170,16 +169,22 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
     }
 }
 
-/// A warning when a log with markers holds `found` `what` but the logger
-/// marked another number of measured dwells.
-fn dwells_unlike(log: &Log, found: usize, what: &str) -> Option<String> {
+/// What every replay ends its warnings with: the poses lost in damaged
+/// stretches, and whether the `found` `what` disagree with the number of
+/// measured dwells the logger marked (in a log with markers).
+fn closing_warnings(log: &Log, found: usize, what: &str) -> Vec<String> {
     let ends = log
         .markers
         .iter()
         .filter(|m| m.event == MarkerEvent::DwellEnd && m.measured == Some(true))
         .count();
-    (!log.markers.is_empty() && ends != found)
-        .then(|| format!("found {found} {what}, but the logger marked {ends} measured dwells"))
+    let unlike = (!log.markers.is_empty() && ends != found)
+        .then(|| format!("found {found} {what}, but the logger marked {ends} measured dwells"));
+    log.lost
+        .iter()
+        .map(|l| lost_poses(log, l))
+        .chain(unlike)
+        .collect()
 }
 
 /// A tracker rig's log as identification data: one pose per reading on
@@ -210,8 +215,7 @@ fn tracker_poses(log: Log) -> Replay {
             samples: 1,
         });
     }
-    warnings.extend(log.lost.iter().map(|l| lost_poses(&log, l)));
-    warnings.extend(dwells_unlike(
+    warnings.extend(closing_warnings(
         &log,
         out_w.len(),
         &format!("tracker readings on {}", crate::log::topic::TRACKER_POINTS),
