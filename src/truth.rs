@@ -115,7 +115,13 @@ impl Truth {
                 params[k] = *g;
             }
         }
-        let dl = zeroing_dl(model, &params, &zero_error, &gain);
+        // Zeroing sets each reading to its offset at home; a gain the model
+        // has no parameter for stays out of `dl`, so it is an error of the
+        // readings alone, `g·(d − d_home)`, that an ideal bench leaves out.
+        let modelled: Vec<f64> = (0..n)
+            .map(|i| model.layout.gain(i).map_or(0.0, |_| gain[i]))
+            .collect();
+        let dl = zeroing_dl(model, &params, &zero_error, &modelled);
         for (i, v) in dl.iter().enumerate() {
             params[model.layout.dl(i)] = *v;
         }

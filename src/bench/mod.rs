@@ -98,12 +98,14 @@ pub struct Sample {
     pub tensions: Vec<f64>,
 }
 
-/// What the rig gives at a settled pose.
+/// What the rig gives at a settled pose: for wires, the mean of the hold's
+/// samples, as a data logger (and replay's windows) averages them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reading {
-    /// Wire encoder counts since zeroing.
+    /// Wire encoder counts since zeroing (the hold's mean count, rounded).
     pub counts: Vec<i64>,
-    /// Wire readings, m (counts × resolution; exact lengths in ideal mode).
+    /// Wire readings, m (the mean of counts × resolution, whole counts when
+    /// the samples agree; exact lengths in ideal mode).
     pub metres: Vec<f64>,
 }
 
@@ -212,8 +214,12 @@ pub struct Bench {
     repeatability: f64,
     /// White noise of each sample of the readings, one standard deviation, m.
     sample_noise: f64,
-    /// Its own stream, so turning it on changes no other draw.
+    /// Its own stream for the samples only the log sees (moves, settling),
+    /// so turning it on, or listening, changes no other draw.
     sample_rng: StdRng,
+    /// Seed of each visit's own stream for its hold samples and its reading,
+    /// so a reading does not depend on how many samples came before it.
+    hold_seed: u64,
     ranges: [(f64, f64); JOINTS],
     config: PhysicsConfig,
     sample_every: usize,
@@ -230,6 +236,34 @@ pub struct Bench {
     home: Option<Visit>,
     /// A tracker rig's tracker, which reads instead of the (absent) wires.
     tracker: Option<tracker::Sight>,
+}
+
+/// One sample's noise: the visit's repeatability errors `noise` plus a fresh
+/// white-noise draw of σ `sigma` per sensor from `rng` (none drawn at 0).
+fn sample(sigma: f64, unit: &Normal<f64>, rng: &mut StdRng, noise: &[f64]) -> Vec<f64> {
+    if sigma == 0.0 {
+        return noise.to_vec();
+    }
+    noise.iter().map(|e| e + sigma * unit.sample(rng)).collect()
+}
+
+/// The mean of the hold's readings, sensor by sensor, taken about the first so
+/// that equal samples average to their value to the bit; the counts are the
+/// mean count, rounded.
+fn hold_mean(taken: &[Reading]) -> Reading {
+    let n = taken.len() as f64;
+    let about = |value: &dyn Fn(&Reading) -> f64| {
+        let first = value(&taken[0]);
+        first + taken.iter().map(|r| value(r) - first).sum::<f64>() / n
+    };
+    Reading {
+        counts: (0..taken[0].counts.len())
+            .map(|i| about(&|r| r.counts[i] as f64).round() as i64)
+            .collect(),
+        metres: (0..taken[0].metres.len())
+            .map(|i| about(&|r| r.metres[i]))
+            .collect(),
+    }
 }
 
 fn degrees(q: &Pose) -> String {
@@ -271,7 +305,7 @@ impl Bench {
                     model.rig.name, s.name
                 )));
             }
-            reels.push(Reel::new(
+            let mut reel = Reel::new(
                 hw,
                 s,
                 i,
@@ -279,7 +313,12 @@ impl Bench {
                 aim,
                 truth,
                 config.ideal,
-            ));
+            );
+            // Ideal sensors read the model exactly: a gain only where it has one.
+            if config.ideal && model.layout.gain(i).is_some() {
+                reel.gain = truth.gain[i];
+            }
+            reels.push(reel);
             ends.push(kinematics::wire_end(model, x, i));
         }
         let mut bench = Bench {
@@ -288,6 +327,7 @@ impl Bench {
             repeatability: hw.repeatability,
             sample_noise: if config.ideal { 0.0 } else { hw.sample_noise },
             sample_rng: StdRng::seed_from_u64(seed ^ 0x5A3F_1E00_0715_E000),
+            hold_seed: seed ^ 0x401D_5A3F_1E00_0001,
             reels,
             sensors: model.rig.sensors.clone(),
             ends,
@@ -383,16 +423,12 @@ impl Bench {
         self.time = self.steps as f64 * self.config.dt;
     }
 
-    /// This sample's noise: the visit's repeatability errors `noise` plus a
-    /// fresh white-noise draw per sensor (none drawn when it is off).
-    fn sample(&mut self, noise: &[f64]) -> Vec<f64> {
-        if self.sample_noise == 0.0 {
-            return noise.to_vec();
-        }
-        noise
-            .iter()
-            .map(|e| e + self.sample_noise * self.unit.sample(&mut self.sample_rng))
-            .collect()
+
+    /// Visit `index`'s own stream for its hold samples and its reading.
+    fn hold_stream(&self, index: usize) -> StdRng {
+        StdRng::seed_from_u64(
+            self.hold_seed ^ (index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        )
     }
 
     fn read(&self, wires: &[Wire], noise: &[f64]) -> Option<Reading> {
@@ -418,11 +454,23 @@ impl Bench {
         if !self.steps.is_multiple_of(self.sample_every as u64) {
             return;
         }
+        let noise = sample(self.sample_noise, &self.unit, &mut self.sample_rng, noise);
         let wires = self.wires();
-        let noise = self.sample(noise);
-        let Some(reading) = self.read(&wires, &noise) else {
-            return;
-        };
+        if let Some(reading) = self.read(&wires, &noise) {
+            self.send(sink, phase, visit, q, &wires, reading);
+        }
+    }
+
+    /// Hands one sample to the logger.
+    fn send(
+        &self,
+        sink: &mut dyn FnMut(&Sample),
+        phase: Phase,
+        visit: usize,
+        q: &Pose,
+        wires: &[Wire],
+        reading: Reading,
+    ) {
         sink(&Sample {
             t: self.time,
             phase,
@@ -523,10 +571,13 @@ impl Bench {
         let q_drive = with_offset(&self.play.follow(q));
         self.scene.move_target(&q_drive);
         let dwell_start = self.time;
-        let settle_steps = self.dwell(index, q, &noise, &mut sink)?;
+        let mut hold_rng = self.hold_stream(index);
+        let mut taken = Vec::new();
+        let settle_steps = self.dwell(index, q, &noise, &mut sink, &mut hold_rng, &mut taken)?;
         let wires = self.wires();
-        // The reading (and the zeroing) is one more sample of its own.
-        let noise = self.sample(&noise);
+        // The zeroing is one more sample of its own, as a counter reset is (and
+        // so is the reading of a hold too short to hold a sample).
+        let noise = sample(self.sample_noise, &self.unit, &mut hold_rng, &noise);
         if zeroing {
             for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
                 let drum = r.drum_length(w, *e);
@@ -558,6 +609,7 @@ impl Bench {
                         metres: t.read(&tool, &z),
                     }
                 }
+                None if !taken.is_empty() => hold_mean(&taken),
                 None => self.read(&wires, &noise).ok_or_else(|| {
                     Error::usage("the wire encoders were read before zeroing".to_string())
                 })?,
@@ -591,6 +643,8 @@ impl Bench {
         q: &Pose,
         noise: &[f64],
         sink: &mut Option<&mut dyn FnMut(&Sample)>,
+        hold_rng: &mut StdRng,
+        taken: &mut Vec<Reading>,
     ) -> Result<usize> {
         let dt = self.config.dt;
         let mut prev = self.scene.q();
@@ -604,11 +658,22 @@ impl Bench {
                 .fold(0.0, f64::max);
             prev = now;
             if dq < self.config.settle_dq && dq / dt < self.config.settle_velocity {
-                // A data logger needs a still stretch to average over, as on a real rig.
+                // A data logger needs a still stretch to average over, as on a
+                // real rig; the visit's reading is the hold's mean, as replay's.
                 let hold = (self.config.hold_time / dt).round() as usize;
                 for _ in 0..hold {
                     self.step();
-                    self.emit(sink, Phase::Dwell, index, q, noise);
+                    if !self.steps.is_multiple_of(self.sample_every as u64) {
+                        continue;
+                    }
+                    let e = sample(self.sample_noise, &self.unit, hold_rng, noise);
+                    let wires = self.wires();
+                    if let Some(reading) = self.read(&wires, &e) {
+                        taken.push(reading.clone());
+                        if let Some(sink) = sink {
+                            self.send(&mut **sink, Phase::Dwell, index, q, &wires, reading);
+                        }
+                    }
                 }
                 return Ok(steps + hold);
             }

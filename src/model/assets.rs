@@ -19,8 +19,8 @@ pub const BUILTIN_RIGS: &[(&str, &str)] = &[
         include_str!("../../assets/rigs/isotropic.toml"),
     ),
     (
-        "isotropic-eyelets",
-        include_str!("../../assets/rigs/isotropic-eyelets.toml"),
+        "isotropic-shared",
+        include_str!("../../assets/rigs/isotropic-shared.toml"),
     ),
     ("tracker", include_str!("../../assets/rigs/tracker.toml")),
 ];

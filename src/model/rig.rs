@@ -120,13 +120,14 @@ pub struct SensorHardware {
     /// White noise of every sample of the reading, one standard deviation, m:
     /// the encoder's edge jitter and the wire's vibration, drawn afresh for
     /// each sample on top of the per-visit [`SensorHardware::repeatability`],
-    /// so a dwell's average reduces it and not the repeatability. 0 (the
-    /// default) turns it off; docs/sensors.md gives the datasheet class.
+    /// so a dwell's average reduces it and not the repeatability. The default
+    /// 5e-5 m is about one encoder count (docs/sensors.md gives the class); 0
+    /// turns it off.
     pub sample_noise: f64,
     /// Drum-radius (gain) tolerance, one standard deviation, relative: each
     /// sensor's true reading is `(1 + g)` times the payout, `g` drawn per
-    /// sensor. 0 (the default) turns it off; docs/sensors.md gives the
-    /// datasheet class (0.02–0.05 %).
+    /// sensor. The default 3e-4 is the class of precision drums (0.02–0.05 %,
+    /// docs/sensors.md); 0 turns it off.
     pub gain_sigma: f64,
 }
 
@@ -144,8 +145,8 @@ impl Default for SensorHardware {
             guide_limit_deg: 60.0,
             zero_setting_sigma: 1e-3,
             hysteresis: 3e-5,
-            sample_noise: 0.0,
-            gain_sigma: 0.0,
+            sample_noise: 5e-5,
+            gain_sigma: 3e-4,
         }
     }
 }

@@ -80,7 +80,9 @@ fn regauged(model: &Model, truth: &DVector<f64>) -> (DVector<f64>, Frame, Frame)
 }
 
 fn setup() -> (Model, DVector<f64>, Vec<Pose>) {
-    let model = model("isotropic", None);
+    // Shared points: the gripper frame's whole rigid motion is a gauge there
+    // (eyelets would make its rotation observable).
+    let model = model("isotropic-shared", None);
     let truth = truth::draw(&model, &Perturbation::DEFAULT, 21);
     let set = poses::uniform(&model.rig.workspace, 40, 22);
     (model, truth, set)

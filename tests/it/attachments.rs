@@ -12,12 +12,12 @@ use wirecal::model::poses;
 use wirecal::model::rig::Rig;
 use wirecal::truth::{Perturbation, Truth};
 
-/// The shipped eyelet rig: the isotropic rig but for its eyelets, every
-/// wire 3 mm from its point, partners 6 mm apart.
+/// The shipped isotropic rig is the paper's shared-point rig but for its
+/// eyelets, every wire 3 mm from its point, partners 6 mm apart.
 #[test]
-fn the_eyelet_rig_is_the_isotropic_rig_with_each_wire_at_its_own_eyelet() {
-    let rig = Rig::load("isotropic-eyelets").unwrap();
-    let iso = Rig::load("isotropic").unwrap();
+fn the_isotropic_rig_is_the_shared_point_rig_with_each_wire_at_its_own_eyelet() {
+    let rig = Rig::load("isotropic").unwrap();
+    let iso = Rig::load("isotropic-shared").unwrap();
     assert_eq!(rig.layout, iso.layout);
     assert_eq!(rig.home, iso.home);
     assert_eq!(rig.workspace, iso.workspace);
@@ -50,7 +50,7 @@ fn the_eyelet_rig_is_the_isotropic_rig_with_each_wire_at_its_own_eyelet() {
 /// readings, at a perturbed parameter vector and a pose off home.
 #[test]
 fn the_eyelet_jacobian_matches_central_differences() {
-    let model = model("isotropic-eyelets", None);
+    let model = model("isotropic", None);
     let x = wirecal::truth::draw(&model, &Perturbation::DEFAULT, 4);
     let q = [0.2, -0.1, 0.15, 0.3, -0.25, 0.4];
     let (_, jac) = kinematics::reading_jacobian(&model, &x, &q);
@@ -77,7 +77,7 @@ fn the_eyelet_jacobian_matches_central_differences() {
 /// model's are off by what the eyelets change.
 #[test]
 fn the_ideal_bench_pulls_each_wire_at_its_eyelet() {
-    let model = model("isotropic-eyelets", None);
+    let model = model("isotropic", None);
     let shared = model.clone().with_shared_points();
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
     let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9).unwrap();
@@ -121,7 +121,7 @@ fn shared_truth(shared: &Model, truth: &Truth) -> nalgebra::DVector<f64> {
 /// cannot be fitted and leave a residual.
 #[test]
 fn assuming_shared_points_leaves_a_residual_the_asset_model_does_not() {
-    let model = model("isotropic-eyelets", None);
+    let model = model("isotropic", None);
     let x = wirecal::truth::draw(&model, &Perturbation::DEFAULT, 2);
     let set = poses::uniform(&model.rig.workspace, 60, 8);
     let readings = simulate(&model, &x, &set);
@@ -138,7 +138,7 @@ fn assuming_shared_points_leaves_a_residual_the_asset_model_does_not() {
 /// is refused with the file, the place and what was expected.
 #[test]
 fn an_eyelet_far_from_its_point_is_refused_with_its_place() {
-    let shipped = include_str!("../../assets/rigs/isotropic-eyelets.toml");
+    let shipped = include_str!("../../assets/rigs/isotropic.toml");
     let bad = shipped.replacen(
         "eyelet = [0.0015, -0.0026, 0.0]",
         "eyelet = [0.2, 0.0, 0.0]",

@@ -1,14 +1,23 @@
 //! Moves stepped coarsely (`physics.move_dt`) against the 1 kHz reference:
 //! the same bench, truth, seed and poses run both ways, every dwell compared.
 
-use crate::fixtures::{model, visit_all};
+use crate::fixtures::{model, model_with, visit_all};
 use wirecal::bench::{Bench, Outcome, Phase, PhysicsConfig, Sample};
 use wirecal::model::poses;
 use wirecal::truth::{Perturbation, Truth};
 
 #[test]
 fn coarse_moves_give_the_reference_dwells() {
-    let model = model("isotropic", None);
+    // Without the samples' white noise: it dithers each sample across the
+    // encoder's edges, so a settled state 1e-9 m apart could flip a count;
+    // the noise draws themselves are the same both ways (each visit's own stream).
+    let model = model_with(
+        "isotropic",
+        wirecal::model::rig::SensorHardware {
+            sample_noise: 0.0,
+            ..wirecal::model::rig::Rig::load("isotropic").unwrap().hardware
+        },
+    );
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 7);
     let poses = poses::uniform(&model.rig.workspace, 12, 3);
     let run = |move_dt: f64| {

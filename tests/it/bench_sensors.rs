@@ -18,9 +18,11 @@ fn poses(model: &Model, n: usize, seed: u64) -> Vec<Pose> {
 
 #[test]
 fn readings_are_whole_counts_of_the_resolution() {
-    // A coarse encoder (1.57 mm a count) makes the steps plain.
+    // A coarse encoder (1.57 mm a count) makes the steps plain; without the
+    // samples' white noise the hold's samples agree, so their mean is a count.
     let hw = SensorHardware {
         counts_per_rev: 100,
+        sample_noise: 0.0,
         ..SensorHardware::default()
     };
     let model = model_with("portal", hw);

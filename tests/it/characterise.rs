@@ -248,6 +248,7 @@ fn the_rig_bench_reads_with_the_same_play() {
     let h = 1e-3;
     let hw = SensorHardware {
         repeatability: 0.0,
+        sample_noise: 0.0,
         hysteresis: h,
         ..SensorHardware::default()
     };

@@ -7,7 +7,8 @@ fn identifiability_json_is_machine_readable() {
     for (args, rank, params) in [
         (vec!["--rig", "portal", "--sensors", "1"], 25, 37),
         (vec!["--rig", "portal", "--sensors", "6"], 60, 72),
-        (vec!["--rig", "isotropic"], 51, 63),
+        (vec!["--rig", "isotropic"], 54, 63),
+        (vec!["--rig", "isotropic-shared"], 51, 63),
     ] {
         let mut all = vec!["identifiability", "--json"];
         all.extend(args);
@@ -19,11 +20,13 @@ fn identifiability_json_is_machine_readable() {
         assert_eq!(v["selected"].as_array().unwrap().len(), rank);
         assert_eq!(v["null_space"].as_array().unwrap().len(), params - rank);
         // O1 on the default poses, measured: rank 25 (1 sensor) 0.013705,
-        // 51 (isotropic) 0.017944, 60 (portal 6) 0.021819; within 5 %.
+        // 51 (isotropic-shared) 0.017944, 54 (isotropic, eyelets) 0.015443,
+        // 60 (portal 6) 0.021819; within 5 %.
         let o1 = v["observability"]["o1"].as_f64().unwrap();
         let measured = match rank {
             25 => 0.013705,
             51 => 0.017944,
+            54 => 0.015443,
             _ => 0.021819,
         };
         assert!((o1 / measured - 1.0).abs() < 0.05, "rank {rank}: O1 {o1}");

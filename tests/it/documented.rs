@@ -455,7 +455,7 @@ fn plan_poses_trials_write_their_figures_to_plan_json_and_plan_md() {
     let mut args = vec![
         "plan-poses",
         "-n",
-        "10",
+        "12",
         "--candidates",
         "300",
         "--random-grids",
@@ -494,7 +494,7 @@ fn plan_poses_trials_write_their_figures_to_plan_json_and_plan_md() {
                 f["calibration_poses"].as_u64().unwrap(),
                 f["control_poses"].as_u64().unwrap(),
             );
-            assert!((1..=10).contains(&cal) && (1..=4).contains(&ctl), "{f}");
+            assert!((1..=12).contains(&cal) && (1..=4).contains(&ctl), "{f}");
             // The same control poses on the same bench after either grid.
             assert_eq!(ctl, acc["optimised"][t]["control_poses"].as_u64().unwrap());
             for k in keys {

@@ -10,7 +10,7 @@ use wirecal::truth::{self, Perturbation};
 #[test]
 fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
     for (rig, n) in [
-        ("isotropic", None),
+        ("isotropic-shared", None),
         ("portal", Some(6)),
         ("portal", Some(1)),
     ] {
@@ -84,7 +84,10 @@ fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
 /// and so do their covariances.
 #[test]
 fn iterated_ekf_agrees_with_newton_raphson_on_noisy_readings() {
-    let model = model("isotropic", None);
+    // Shared points: every subset direction well determined, so a prior 10×
+    // the perturbation holds none of them (the eyelets' 3 mm levers leave the
+    // gripper frame's rotation weak enough for the prior to matter).
+    let model = model("isotropic-shared", None);
     let x_true = truth::draw(&model, &Perturbation::DEFAULT, 22);
     let cal = poses::uniform(&model.rig.workspace, 102, 7);
     let r = noisy(&simulate(&model, &x_true, &cal), 1e-4, 9);

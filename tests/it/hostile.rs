@@ -40,7 +40,7 @@ fn the_library_refuses_a_tolerance_outside_the_unit_interval() {
 #[test]
 fn a_tiny_tolerance_does_not_count_rounding_noise_in_the_rank() {
     // rtol = 1e-30 once counted σ ≈ 1e-16·σ1 (rank 56 of the 51 the default finds).
-    let m = model("isotropic", None);
+    let m = model("isotropic-shared", None);
     let set = poses::uniform(&m.rig.workspace, 102, 1);
     let x = m.nominal_params();
     let p = Default::default();

@@ -30,7 +30,7 @@ fn named_null_space_leaves_readings_unchanged() {
     let mut counts = Vec::new();
     for (rig, n) in (1..=6)
         .map(|n| ("portal", Some(n)))
-        .chain([("isotropic", None)])
+        .chain([("isotropic-shared", None), ("isotropic", None)])
     {
         let model = model(rig, n);
         let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
@@ -39,9 +39,11 @@ fn named_null_space_leaves_readings_unchanged() {
         assert_eq!(a.null_space.len(), model.n_params() - a.rank);
         assert!(a.gap > 1e6, "{rig} {n:?}: rank gap {}", a.gap);
         let count = |g| a.null_space.iter().filter(|c| c.gauge == g).count();
+        // Eyelets fixed in the gripper frame take its rotation out of the gauge.
+        let gripper_gauge = if model.rig.has_eyelets() { 3 } else { 6 };
         assert_eq!(
             (count(Gauge::WorldFrame), count(Gauge::GripperFrame)),
-            (6, 6),
+            (6, gripper_gauge),
             "{rig} {n:?}: {:?}",
             a.null_space
         );
@@ -65,53 +67,73 @@ fn named_null_space_leaves_readings_unchanged() {
             );
         }
     }
-    // Twelve gauge directions in every case: 6 of the world frame, 6 of the gripper frame.
-    assert_eq!(counts, vec![25, 32, 39, 46, 53, 60, 51]);
+    // Twelve gauge directions where the wires end at their points (6 of the
+    // world frame, 6 of the gripper frame), nine with eyelets.
+    assert_eq!(counts, vec![25, 32, 39, 46, 53, 60, 51, 54]);
 }
 
-/// Redefining the gripper frame by a finite rigid motion while the gripper
-/// points follow changes no reading: an exact construction of six null
-/// directions, independent of the SVD.
-#[test]
-fn gripper_frame_gauge_is_exact_and_in_the_null_space() {
-    let model = model("isotropic", None);
+/// How much redefining the gripper frame by the finite rigid motion
+/// `motion`, with the gripper points following, changes the readings.
+fn gripper_frame_change(model: &Model, motion: &Frame) -> f64 {
     let x0 = model.nominal_params();
     let g = ParamLayout::GRIPPER_FRAME;
-    let x_motion = Frame {
-        r: rot_z(0.02) * rot_y(-0.01) * rot_x(0.015),
-        p: nalgebra::Vector3::new(0.003, -0.002, 0.004),
-    };
     let mut x1 = x0.clone();
     // E7 is identity at nominal, so E7·X = X: decompose X as Trans·Rx·Ry·Rz.
-    let r = x_motion.r;
+    let r = motion.r;
     let beta = r[(0, 2)].asin();
     let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
     let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
-    let vals = [x_motion.p.x, x_motion.p.y, x_motion.p.z, alpha, beta, gamma];
+    let vals = [motion.p.x, motion.p.y, motion.p.z, alpha, beta, gamma];
     for (k, v) in vals.iter().enumerate() {
         x1[g + k] = *v;
     }
-    let inv = x_motion.inverse();
+    let inv = motion.inverse();
     for k in 0..model.rig.gripper.len() {
         let i = model.layout.gripper(k);
-        let p = inv.point(&kinematics::gripper_point(&model, &x0, k));
+        let p = inv.point(&kinematics::gripper_point(model, &x0, k));
         x1.fixed_rows_mut::<3>(i).copy_from(&p);
     }
-    let (r0, r1) = (readings_over(&model, &x0), readings_over(&model, &x1));
-    let worst = r0
-        .iter()
+    let (r0, r1) = (readings_over(model, &x0), readings_over(model, &x1));
+    r0.iter()
         .zip(&r1)
         .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    assert!(worst < 1e-14, "readings changed by {worst}");
-    // And the nominal tool-frame parameters are what the default subset fixes.
-    let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
-    for k in 0..6 {
-        assert!(
-            a.fixed.contains(&(g + k)),
-            "{} should be fixed",
-            model.names()[g + k]
-        );
+        .fold(0.0, f64::max)
+}
+
+/// Redefining the gripper frame by a finite rigid motion while the gripper
+/// points follow changes no reading when the wires end at the points: an
+/// exact construction of six null directions, independent of the SVD. With
+/// each wire at its own eyelet (fixed in the gripper frame, the shipped
+/// isotropic rig) only the translations stay a gauge: the rotation turns the
+/// eyelets' 3 mm levers.
+#[test]
+fn gripper_frame_gauge_is_exact_and_in_the_null_space() {
+    let motion = Frame {
+        r: rot_z(0.02) * rot_y(-0.01) * rot_x(0.015),
+        p: nalgebra::Vector3::new(0.003, -0.002, 0.004),
+    };
+    let shift = Frame {
+        r: nalgebra::Matrix3::identity(),
+        p: motion.p,
+    };
+    let g = ParamLayout::GRIPPER_FRAME;
+    for (rig, gauges) in [("isotropic-shared", 6), ("isotropic", 3)] {
+        let model = model(rig, None);
+        let worst = gripper_frame_change(&model, if gauges == 6 { &motion } else { &shift });
+        assert!(worst < 1e-14, "{rig}: readings changed by {worst}");
+        if gauges == 3 {
+            let turned = gripper_frame_change(&model, &motion);
+            assert!(turned > 1e-5, "{rig}: the rotation moved readings by {turned}");
+        }
+        // And the gauge's nominal tool-frame parameters are what the default subset fixes.
+        let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
+        for k in 0..gauges {
+            assert!(
+                a.fixed.contains(&(g + k)),
+                "{rig}: {} should be fixed",
+                model.names()[g + k]
+            );
+        }
     }
 }
 

@@ -129,20 +129,27 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
 
 #[test]
 fn the_shipped_isotropic_asset_is_close_to_isotropic_and_the_check_sees_the_difference() {
-    let rig = Rig::load("isotropic").unwrap();
-    let iso = Isotropy::of(&rig, &robot().nominal_tool(&rig.home));
-    // Its header: JᵀJ = diag(2.004, 1.998, 1.998, 1.002, 1.002, 1.002) with rotations per 0.10 m.
-    let d: Vec<f64> = (0..6)
-        .map(|a| iso.jtj[a][a] / if a < 3 { 1.0 } else { 0.01 })
-        .collect();
-    for (got, want) in d.iter().zip([2.004, 1.998, 1.998, 1.002, 1.002, 1.002]) {
-        assert!((got - want).abs() < 2e-3, "diagonal {d:?}");
+    // Its header: JᵀJ = diag(2.004, 1.998, 1.998, 1.002, 1.002, 1.002) with
+    // rotations per 0.10 m at the shared points, and diag(2.011, 1.994, 1.994,
+    // 0.999, 1.012, 1.012) with each wire at its eyelet.
+    for (name, header) in [
+        ("isotropic-shared", [2.004, 1.998, 1.998, 1.002, 1.002, 1.002]),
+        ("isotropic", [2.011, 1.994, 1.994, 0.999, 1.012, 1.012]),
+    ] {
+        let rig = Rig::load(name).unwrap();
+        let iso = Isotropy::of(&rig, &robot().nominal_tool(&rig.home));
+        let d: Vec<f64> = (0..6)
+            .map(|a| iso.jtj[a][a] / if a < 3 { 1.0 } else { 0.01 })
+            .collect();
+        for (got, want) in d.iter().zip(header) {
+            assert!((got - want).abs() < 2e-3, "{name}: diagonal {d:?}");
+        }
+        assert!(
+            iso.residual > 1e-3 && iso.residual < 0.1,
+            "{name}: residual {}",
+            iso.residual
+        );
     }
-    assert!(
-        iso.residual > 1e-3 && iso.residual < 0.1,
-        "residual {}",
-        iso.residual
-    );
 }
 
 #[test]

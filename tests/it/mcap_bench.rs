@@ -24,13 +24,13 @@ fn bench_log(config: &PhysicsConfig, n: usize) -> (Vec<u8>, Vec<Visit>, Truth) {
     (rec.finish().unwrap().into_inner(), visits, truth)
 }
 
-/// With compliant drives, gravity and quantised encoders, settled strictly
-/// enough that each dwell spans several 100 Hz samples, the log alone gives
-/// the visits' poses to the bit and their readings to within one encoder
-/// count. Not to the bit: the bench reads once, at the settled instant, and
-/// ends the dwell there, so a window's samples include the settling, during
-/// which a wire may still cross a count edge. Bit-equality needs the bench to
-/// hold the settled pose for a while (a real logger's dwell).
+/// With compliant drives, gravity, quantised encoders and the samples' white
+/// noise, settled strictly enough that each dwell spans several 100 Hz
+/// samples, the log alone gives the visits' poses to the bit and their
+/// readings to within one encoder count. Not to the bit: the bench's reading
+/// is the mean of its hold's samples, a window's the mean of the whole still
+/// dwell (the settling too), so the two means of the same noisy samples
+/// differ by the closed form below.
 #[test]
 fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     let config = PhysicsConfig {
@@ -61,16 +61,22 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     }
     let model = &r.log.model;
     let resolution = model.rig.hardware.resolution();
-    let mut exact = 0;
+    let mut square = 0.0;
     for (k, (a, b)) in r.readings.iter().zip(&readings).enumerate() {
         assert!((a - b).abs() <= resolution, "reading {k}: {a} vs {b}");
-        exact += usize::from(a.to_bits() == b.to_bits());
+        square += (a - b).powi(2);
     }
-    // Measured: 160 of 162 bit-equal.
+    // Means of n_hold and n_window ≥ n_hold samples of one stretch, the first
+    // within the second, differ by σ·√(1/n_hold − 1/n_window) < σ/√n_hold in
+    // RMS, σ the white noise with the quantisation's res/√12 (dithered by it).
+    let hw = &model.rig.hardware;
+    let sigma = (hw.sample_noise.powi(2) + resolution.powi(2) / 12.0).sqrt();
+    let n_hold = (config.hold_time * config.sample_rate).round();
+    let rms = (square / readings.len() as f64).sqrt();
     assert!(
-        exact * 100 >= readings.len() * 95,
-        "{exact} of {} exact",
-        readings.len()
+        hw.sample_noise > 0.0 && rms > 0.0 && rms < sigma / n_hold.sqrt(),
+        "RMS {rms:e} m against the bound {:e} m",
+        sigma / n_hold.sqrt()
     );
     // Identified from the log alone, the estimate is as good as the run's.
     let scenario = wirecal::study::replay::scenario_of(&r.log, Path::new("bench.mcap")).unwrap();
@@ -82,8 +88,7 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         wirecal::study::replay::calibrate_replay(&r, &scenario, &spec.estimators).unwrap();
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
     eprintln!(
-        "{exact} of {} readings bit-equal; E_T after N-R: run {:.4e} m, replay {:.4e} m",
-        readings.len(),
+        "readings {rms:.2e} m RMS apart; E_T after N-R: run {:.4e} m, replay {:.4e} m",
         d.calibration.rms,
         e.calibration.rms
     );

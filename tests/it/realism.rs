@@ -198,11 +198,21 @@ fn the_gain_jacobian_matches_central_differences() {
 /// cannot tell the absolute scale. The subset holds one gain at nominal (the
 /// scale's gauge), and Newton–Raphson recovers the others relative to it,
 /// `(1 + g_i)/(1 + g_held) − 1`, within three of their σ. Readings: the
-/// model's own at the truth plus 0.1 mm of Gaussian noise.
+/// model's own at the truth plus 0.1 mm of Gaussian noise. That holds where
+/// the wires end at their gripper points; eyelets at known offsets are a
+/// known length, which fixes the scale (through their 3 mm levers): on the
+/// shipped isotropic rig all six gains join the subset.
 #[test]
 fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigma() {
     use wirecal::identify::{self, Settings};
-    let plain = model("isotropic", None);
+    let eyelets = model("isotropic", None);
+    let set = poses::uniform(&eyelets.rig.workspace, 102, 1);
+    let with_gains = eyelets.clone().with_sensor_gain();
+    let rank = |m: &wirecal::model::Model| {
+        crate::fixtures::analyse(m, &set, identify::identifiability::DEFAULT_PRIORITY).rank
+    };
+    assert_eq!(rank(&with_gains), rank(&eyelets) + eyelets.n_sensors());
+    let plain = model("isotropic-shared", None);
     let m = plain.clone().with_sensor_gain();
     let n = m.n_params();
     let ns = m.n_sensors();
@@ -296,6 +306,8 @@ fn a_run_with_sensor_gains_exports_them() {
     let (ok, err) = crate::fixtures::small_run(
         &out,
         &[
+            // Shared points: one gain is the scale's gauge (eyelets fix it).
+            "rig.asset=isotropic-shared",
             "rig.hardware.gain_sigma=3e-4",
             "identification.sensor_gain=true",
             "identification.algorithms=[\"nr\"]",
