@@ -423,7 +423,6 @@ impl Bench {
         self.time = self.steps as f64 * self.config.dt;
     }
 
-
     /// Visit `index`'s own stream for its hold samples and its reading.
     fn hold_stream(&self, index: usize) -> StdRng {
         StdRng::seed_from_u64(

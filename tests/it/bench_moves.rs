@@ -15,7 +15,9 @@ fn coarse_moves_give_the_reference_dwells() {
         "isotropic",
         wirecal::model::rig::SensorHardware {
             sample_noise: 0.0,
-            ..wirecal::model::rig::Rig::load("isotropic").unwrap().hardware
+            ..wirecal::model::rig::Rig::load("isotropic")
+                .unwrap()
+                .hardware
         },
     );
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 7);

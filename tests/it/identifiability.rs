@@ -123,7 +123,10 @@ fn gripper_frame_gauge_is_exact_and_in_the_null_space() {
         assert!(worst < 1e-14, "{rig}: readings changed by {worst}");
         if gauges == 3 {
             let turned = gripper_frame_change(&model, &motion);
-            assert!(turned > 1e-5, "{rig}: the rotation moved readings by {turned}");
+            assert!(
+                turned > 1e-5,
+                "{rig}: the rotation moved readings by {turned}"
+            );
         }
         // And the gauge's nominal tool-frame parameters are what the default subset fixes.
         let a = analyse(&model, identifiability::DEFAULT_PRIORITY);

@@ -133,7 +133,10 @@ fn the_shipped_isotropic_asset_is_close_to_isotropic_and_the_check_sees_the_diff
     // rotations per 0.10 m at the shared points, and diag(2.011, 1.994, 1.994,
     // 0.999, 1.012, 1.012) with each wire at its eyelet.
     for (name, header) in [
-        ("isotropic-shared", [2.004, 1.998, 1.998, 1.002, 1.002, 1.002]),
+        (
+            "isotropic-shared",
+            [2.004, 1.998, 1.998, 1.002, 1.002, 1.002],
+        ),
         ("isotropic", [2.011, 1.994, 1.994, 0.999, 1.012, 1.012]),
     ] {
         let rig = Rig::load(name).unwrap();

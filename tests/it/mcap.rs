@@ -822,7 +822,20 @@ pub(crate) fn a_damaged_middle_chunk_loses_only_its_pose(dir: &Path) {
         .filter(|(p, _)| **p != lost)
         .flat_map(|(_, r)| r.iter().copied())
         .collect();
-    assert_eq!(r.readings, kept_readings);
+    // A window that ran up to the lost chunk ends at the gap, where its last
+    // sample counts as an edge and is left out: with the samples' white
+    // noise its mean moves by a fraction of a count; every other window is
+    // the whole log's to the bit.
+    assert_eq!(r.readings.len(), kept_readings.len());
+    let resolution = whole.log.model.rig.hardware.resolution();
+    let mut moved = std::collections::BTreeSet::new();
+    for (k, (a, b)) in r.readings.iter().zip(&kept_readings).enumerate() {
+        assert!((a - b).abs() < 0.25 * resolution, "reading {k}: {a} vs {b}");
+        if a != b {
+            moved.insert(k / n);
+        }
+    }
+    assert!(moved.len() <= 1, "windows moved: {moved:?}");
     let chunk = format!("chunk {} of 13 (bytes {}–", lost + 2, c.chunk_start_offset);
     assert!(
         r.warnings

@@ -89,8 +89,7 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
     eprintln!(
         "readings {rms:.2e} m RMS apart; E_T after N-R: run {:.4e} m, replay {:.4e} m",
-        d.calibration.rms,
-        e.calibration.rms
+        d.calibration.rms, e.calibration.rms
     );
     // Measured: 8.2149e-4 against 8.2148e-4 m (1.2e-5 relative).
     assert!(
