@@ -46,6 +46,8 @@ impl Perturbation {
             ParamKind::ZeroOffset => self.dl,
             // Drawn by [`Truth::draw`] from the rig's sensor hardware instead.
             ParamKind::Gain => 0.0,
+            // The bench's drives are the physics settings' stiffness.
+            ParamKind::Compliance => 0.0,
         }
     }
 

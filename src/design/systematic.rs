@@ -14,16 +14,15 @@
 
 use crate::bench::{PhysicsConfig, Play, Reel};
 use crate::error::{Error, Result};
+use crate::kinematics::compliance::{axis_torques, link_weights};
 use crate::kinematics::{self, link_frames, wire_end};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 use serde::Serialize;
 
 use super::plan::NominalRig;
-
-const G: f64 = 9.81;
 
 /// Which of the bench's systematic effects a prediction models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -104,26 +103,16 @@ pub fn static_torques(
 ) -> [f64; JOINTS] {
     let frames = link_frames(model, x, q);
     let tool = frames[JOINTS];
-    let g = Vector3::new(0.0, 0.0, -G);
-    let mut forces: Vec<(usize, Vector3<f64>, Vector3<f64>)> = Vec::new();
-    if gravity {
-        for (k, (joint, frame)) in model.robot.joints.iter().zip(&frames).enumerate() {
-            forces.push((k, frame.point(&joint.link.com), g * joint.link.mass));
-        }
-    }
+    let mut forces = if gravity {
+        link_weights(model, &frames[..JOINTS])
+    } else {
+        Vec::new()
+    };
     for (i, reel) in reels.iter().enumerate() {
         let end = tool.point(&wire_end(model, x, i));
         forces.push((JOINTS - 1, end, reel.wire(&end).force()));
     }
-    std::array::from_fn(|j| {
-        let axis: Vector3<f64> = frames[j].r.column(2).into();
-        let origin = frames[j].p;
-        forces
-            .iter()
-            .filter(|(k, _, _)| *k >= j)
-            .map(|(_, p, f)| axis.dot(&(p - origin).cross(f)))
-            .sum()
-    })
+    axis_torques(&frames[..JOINTS], &forces)
 }
 
 /// The systematic errors of visiting `visits` in order after the bench's

@@ -7,13 +7,14 @@
 //! provides it, is passed separately and used for the pose errors alone.
 
 use crate::error::{Error, Result};
+use crate::identify::compliance::{self, JointCompliance};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
 use crate::identify::identifiability::{self, Analysis, Priority};
 use crate::identify::{
     self, Estimate, Estimator, Measurements, NewtonOptions, ParameterRow, Settings, Summary,
 };
-use crate::model::Model;
 use crate::model::poses::Pose;
+use crate::model::{Model, ParamLayout};
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -43,6 +44,9 @@ pub struct CalibrationSpec {
     /// the model is extended, and the prior (if given for the model without
     /// gains) with the default gain prior.
     pub sensor_gain: bool,
+    /// Estimate a compliance per joint as well ([`Model::with_joint_compliance`]),
+    /// the prior extended likewise.
+    pub joint_compliance: bool,
 }
 
 impl Default for CalibrationSpec {
@@ -57,6 +61,7 @@ impl Default for CalibrationSpec {
             noise_sigma: s.noise_sigma,
             prior_sigma: s.prior_sigma,
             sensor_gain: false,
+            joint_compliance: false,
         }
     }
 }
@@ -90,6 +95,9 @@ pub struct Run {
     pub summary: Summary,
     /// Estimated parameters (subset) with their standard deviations.
     pub parameters: Vec<ParameterRow>,
+    /// The identified joint compliances and stiffnesses, when the model has them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_compliance: Vec<JointCompliance>,
     /// Pose errors against the truth, when known.
     pub truth: Option<TruthErrors>,
     /// The full estimated parameter vector.
@@ -141,20 +149,33 @@ pub fn calibrate(
     spec: &CalibrationSpec,
     truth: Option<&DVector<f64>>,
 ) -> Result<Vec<Split>> {
-    if spec.sensor_gain && !model.layout.sensor_gain {
-        let gained = model.clone().with_sensor_gain();
-        let n = gained.n_params();
-        let prior = identify::ekf::default_prior(&gained);
-        let pad = |v: &DVector<f64>, fill: &dyn Fn(usize) -> f64| {
-            DVector::from_fn(n, |i, _| if i < v.len() { v[i] } else { fill(i) })
+    let wanted = ParamLayout {
+        sensor_gain: model.layout.sensor_gain || spec.sensor_gain,
+        joint_compliance: model.layout.joint_compliance || spec.joint_compliance,
+        ..model.layout
+    };
+    if wanted != model.layout {
+        let extended = model.clone().with_extensions(&wanted);
+        let prior = identify::ekf::default_prior(&extended);
+        // The extensions come after the model's parameters and after each
+        // other (gains, then compliances): a vector of the model's own
+        // layout takes its entries to their new places.
+        let place = |v: &DVector<f64>, fill: &dyn Fn(usize) -> f64| {
+            DVector::from_fn(extended.n_params(), |i, _| {
+                match model.index_of(&extended.names()[i]) {
+                    Some(k) if k < v.len() => v[k],
+                    _ => fill(i),
+                }
+            })
         };
         let spec = CalibrationSpec {
-            prior_sigma: spec.prior_sigma.as_ref().map(|p| pad(p, &|i| prior[i])),
+            prior_sigma: spec.prior_sigma.as_ref().map(|p| place(p, &|i| prior[i])),
             ..spec.clone()
         };
-        // The pose errors read only the robot and the ground points, never a gain.
-        let truth = truth.map(|t| pad(t, &|_| 0.0));
-        return calibrate(&gained, poses, readings, &spec, truth.as_ref());
+        // The pose errors read only the robot and the ground points, never
+        // a gain or a compliance.
+        let truth = truth.map(|t| place(t, &|_| 0.0));
+        return calibrate(&extended, poses, readings, &spec, truth.as_ref());
     }
     let n = model.n_readings();
     Measurements { poses, readings }.validate(model)?;
@@ -223,6 +244,7 @@ pub fn calibrate(
                 control: has_ctl.then(|| evaluate::transducer_errors(model, &est.params, &ctl)),
                 summary: est.summary.clone(),
                 parameters,
+                joint_compliance: compliance::identified(model, &est),
                 truth,
                 estimate: est,
             });

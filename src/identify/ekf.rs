@@ -53,7 +53,7 @@ impl Default for EkfOptions {
 /// The prior σ of every parameter of `model` when the caller has none: 1 mm
 /// on the robot's translation errors, 2 mrad on its rotation errors, 3 mm on
 /// the ground and gripper points, 2 mm on the zero-setting errors, 0.05 % on
-/// the sensor gains (a rig
+/// the sensor gains, 1e-4 rad/(N·m) on the joint compliances (a rig
 /// built and zeroed with ordinary care; the bench's default truth has the same spread).
 pub fn default_prior(model: &Model) -> DVector<f64> {
     DVector::from_fn(model.n_params(), |i, _| match model.layout.kind(i) {
@@ -63,6 +63,8 @@ pub fn default_prior(model: &Model) -> DVector<f64> {
         ParamKind::ZeroOffset => 2e-3,
         // A drum radius within 0.05 % (docs/sensors.md).
         ParamKind::Gain => 5e-4,
+        // A drive at least as stiff as 1e4 N·m/rad (Harmonic Drive order: 1e4–1e5).
+        ParamKind::Compliance => 1e-4,
     })
 }
 
@@ -193,6 +195,7 @@ pub fn ekf(
     let (std_dev, correlation) = std_and_correlation(&cov);
     Ok(Estimate {
         params: x,
+        layout: model.layout,
         subset: subset.to_vec(),
         noise_sigma: (2.0 * c / dof).sqrt(),
         covariance: cov,

@@ -10,6 +10,7 @@
 //! splits and the evaluation ([`calibrate`] adds those, through [`estimate`]).
 
 pub mod calibrate;
+pub mod compliance;
 pub mod ekf;
 pub mod evaluate;
 pub mod identifiability;

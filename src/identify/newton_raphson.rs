@@ -10,8 +10,8 @@ use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::identifiability::scale_columns;
 use crate::kinematics::{readings, stacked_jacobian};
-use crate::model::Model;
 use crate::model::poses::Pose;
+use crate::model::{Model, ParamLayout};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::Serialize;
 
@@ -230,6 +230,10 @@ impl Summary {
 pub struct Estimate {
     /// The full parameter vector: estimated subset, the rest at nominal.
     pub params: DVector<f64>,
+    /// The layout of `params`: the model's it was estimated with (with any
+    /// sensor gains or joint compliances; see [`Model::with_extensions`]).
+    #[serde(skip)]
+    pub layout: ParamLayout,
     /// Indices of the estimated parameters.
     pub subset: Vec<usize>,
     /// Estimated reading noise σ̂ = √(2·cost / (m − p)), m.
@@ -407,6 +411,7 @@ pub fn newton_raphson_from(
     let (std_dev, correlation) = std_and_correlation(&covariance);
     Ok(Estimate {
         params: x,
+        layout: model.layout,
         subset: subset.to_vec(),
         noise_sigma,
         covariance,

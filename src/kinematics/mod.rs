@@ -5,12 +5,15 @@
 //! `E_7 = Trans(a_7, b_7, c_7)·Rx(α_7)·Ry(β_7)·Rz(γ_7)`.
 //! Reading `r_i = |B_i − M_0n(q)·G_i| − L0_i + dl_i`, or
 //! `(1 + k_i)(|B_i − M_0n(q)·G_i| − L0_i) + dl_i` in a model with sensor
-//! gains `k_i` ([`Model::with_sensor_gain`]).
+//! gains `k_i` ([`Model::with_sensor_gain`]). In a model with joint
+//! compliances ([`Model::with_joint_compliance`]) the readings are those of
+//! the links' settled pose `q + δq` under the known loads ([`compliance`]).
 //!
 //! Each robot parameter and joint angle moves everything after it rigidly, so
 //! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at
 //! `ω × p + v`. One forward pass yields all twists; every Jacobian follows.
 
+pub mod compliance;
 pub mod correct;
 pub mod ik;
 pub mod points;
@@ -156,6 +159,7 @@ fn scale(model: &Model, x: &DVector<f64>, i: usize) -> Option<f64> {
 /// + dl_i` (`k_i = 0` without sensor gains), or a tracker rig's reflector
 /// positions in the tracker frame (see [`points`]).
 pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+    let q = &compliance::deflected(model, x, q);
     if let Some(t) = &model.rig.tracker {
         return points::point_readings(model, &t.pose, x, q);
     }
@@ -176,6 +180,34 @@ pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> 
 /// Writes `n_sensors` readings into `r` and the matching rows of `jac`
 /// (columns in parameter order), starting at row `row`.
 pub(crate) fn reading_rows(
+    model: &Model,
+    x: &DVector<f64>,
+    q: &[f64; JOINTS],
+    r: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    row: usize,
+) {
+    if !model.layout.joint_compliance {
+        return geometric_rows(model, x, q, r, jac, row);
+    }
+    // The loads depend on neither the geometry nor the compliances, so the
+    // geometric columns are those at the settled pose and each compliance's
+    // is the joint's column there times its load.
+    let tau = compliance::load_torques(model, q);
+    let settled = compliance::deflect(&model.layout, x, q, &tau);
+    geometric_rows(model, x, &settled, r, jac, row);
+    let jq = reading_joint_jacobian(model, x, &settled);
+    for (j, t) in tau.iter().enumerate() {
+        if let Some(c) = model.layout.compliance(j) {
+            for i in 0..jq.nrows() {
+                jac[(row + i, c)] = jq[(i, j)] * t;
+            }
+        }
+    }
+}
+
+/// [`reading_rows`] of the geometric model: the links at `q`.
+fn geometric_rows(
     model: &Model,
     x: &DVector<f64>,
     q: &[f64; JOINTS],
@@ -256,7 +288,9 @@ pub fn stacked_jacobian(
     (r, jac)
 }
 
-/// Readings' Jacobian with respect to the joint angles (`n_readings × 6`).
+/// Readings' Jacobian with respect to the joint angles of the links
+/// (`n_readings × 6`); in a model with compliances, the links' angles, not
+/// the commanded ones (the loads' change with the pose is not differentiated).
 pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
     if let Some(t) = &model.rig.tracker {
         return points::point_joint_jacobian(model, &t.pose, x, q);

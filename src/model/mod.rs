@@ -4,7 +4,9 @@
 //! a7 b7 c7 alpha7 beta7 gamma7` (errors, zero at nominal), then the ground
 //! points `B1.x B1.y B1.z …` and gripper points `G1.x …` (absolute coordinates),
 //! then the zero-setting errors `dl1 …`, and, in a model made with
-//! [`Model::with_sensor_gain`], the sensors' scale errors `gain1 …` last. A
+//! [`Model::with_sensor_gain`], the sensors' scale errors `gain1 …`, and,
+//! in a model made with [`Model::with_joint_compliance`], the joints'
+//! compliances `c1 … c6` (rad/(N·m)) last. A
 //! tracker rig has no ground points and no sensors: after the robot come the
 //! tracker's pose errors `T.x T.y T.z T.alpha T.beta T.gamma` (zero at
 //! nominal: the true tracker frame is `T_nom·Trans(x, y, z)·Rx(α)·Ry(β)·Rz(γ)`),
@@ -44,6 +46,8 @@ pub enum ParamKind {
     ZeroOffset,
     /// A sensor scale (gain) error, relative (dimensionless).
     Gain,
+    /// A joint's compliance `c_j` (`δq_j = c_j·τ_j`), rad/(N·m).
+    Compliance,
     /// A rotation error of the tracker's frame (`T.alpha T.beta T.gamma`), rad.
     /// The tracker's translation errors are [`ParamKind::Ground`], its
     /// reflectors [`ParamKind::Gripper`].
@@ -54,6 +58,16 @@ impl ParamKind {
     /// True for angles (radians), false for lengths (metres).
     pub fn is_angle(self) -> bool {
         matches!(self, ParamKind::RobotRotation | ParamKind::GroundRotation)
+    }
+
+    /// The unit of the kind's values (SI), as `parameters.csv` writes it.
+    pub fn unit(self) -> &'static str {
+        match self {
+            ParamKind::Gain => "1",
+            ParamKind::Compliance => "rad/(N·m)",
+            k if k.is_angle() => "rad",
+            _ => "m",
+        }
     }
 }
 
@@ -68,6 +82,8 @@ pub struct ParamLayout {
     pub n_sensors: usize,
     /// Whether each sensor has a scale (gain) parameter after the `dl`s.
     pub sensor_gain: bool,
+    /// Whether each joint has a compliance parameter, last.
+    pub joint_compliance: bool,
     /// Whether the rig is a tracker's (six pose errors after the ground points).
     pub tracker: bool,
 }
@@ -94,8 +110,19 @@ impl ParamLayout {
 
     /// Total number of parameters.
     pub(crate) fn len(&self) -> usize {
+        let compliances = if self.joint_compliance { JOINTS } else { 0 };
+        self.gains_end() + compliances
+    }
+
+    /// One past the last gain (past the last `dl` without gains).
+    fn gains_end(&self) -> usize {
         let gains = if self.sensor_gain { self.n_sensors } else { 0 };
-        self.dl(0) + self.n_sensors + gains
+        self.dl(self.n_sensors) + gains
+    }
+
+    /// Index of joint `j`'s compliance (0-based), if the layout has them.
+    pub(crate) fn compliance(&self, j: usize) -> Option<usize> {
+        self.joint_compliance.then(|| self.gains_end() + j)
     }
 
     /// Number of tracker pose errors: 6 for a tracker rig, else 0.
@@ -170,8 +197,10 @@ impl ParamLayout {
             ParamKind::Gripper
         } else if idx < self.dl(self.n_sensors) {
             ParamKind::ZeroOffset
-        } else {
+        } else if idx < self.gains_end() {
             ParamKind::Gain
+        } else {
+            ParamKind::Compliance
         }
     }
 }
@@ -199,6 +228,7 @@ impl Model {
             n_gripper: rig.gripper.len(),
             n_sensors: rig.sensors.len(),
             sensor_gain: false,
+            joint_compliance: false,
             tracker: rig.tracker.is_some(),
         };
         let names = param_names(&rig);
@@ -231,13 +261,22 @@ impl Model {
         if !self.rig.has_eyelets() {
             return self;
         }
-        let gain = self.layout.sensor_gain;
-        let shared = Model::new(self.robot, self.rig.with_shared_points());
-        if gain {
-            shared.with_sensor_gain()
-        } else {
-            shared
+        let layout = self.layout;
+        Model::new(self.robot, self.rig.with_shared_points()).with_extensions(&layout)
+    }
+
+    /// The same model with the sensor gains and joint compliances `layout`
+    /// has (a layout of this model's rig: what an estimate's parameter vector
+    /// is laid out in); the ones it has already are kept.
+    pub fn with_extensions(self, layout: &ParamLayout) -> Model {
+        let mut m = self;
+        if layout.sensor_gain {
+            m = m.with_sensor_gain();
         }
+        if layout.joint_compliance {
+            m = m.with_joint_compliance();
+        }
+        m
     }
 
     /// The same model with a scale (gain) parameter per sensor, `gain1 …`,
@@ -246,8 +285,25 @@ impl Model {
     pub fn with_sensor_gain(mut self) -> Model {
         if !self.layout.sensor_gain {
             self.layout.sensor_gain = true;
-            self.names
-                .extend((1..=self.layout.n_sensors).map(|i| format!("gain{i}")));
+            // The gains sit before any compliances.
+            let at = self.layout.dl(self.layout.n_sensors);
+            self.names.splice(
+                at..at,
+                (1..=self.layout.n_sensors).map(|i| format!("gain{i}")),
+            );
+        }
+        self
+    }
+
+    /// The same model with a compliance per joint, `c1 … c6` (rad/(N·m)),
+    /// last: the joints deflect by `δq_j = c_j·τ_j(q)` under the known loads
+    /// (see [`crate::kinematics::compliance`]) and the readings are those of
+    /// `q + δq`. Nominal compliances are zero (rigid joints). A model that has
+    /// them is returned unchanged.
+    pub fn with_joint_compliance(mut self) -> Model {
+        if !self.layout.joint_compliance {
+            self.layout.joint_compliance = true;
+            self.names.extend((1..=JOINTS).map(|j| format!("c{j}")));
         }
         self
     }

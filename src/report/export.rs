@@ -330,11 +330,7 @@ pub fn parameters_csv(model: &Model, run: &Run) -> String {
     let nominal = model.nominal_params();
     let mut s = String::from("name,nominal,estimate,sigma,unit,status\n");
     for (i, name) in model.names().iter().enumerate() {
-        let unit = if model.layout.kind(i).is_angle() {
-            "rad"
-        } else {
-            "m"
-        };
+        let unit = model.layout.kind(i).unit();
         let row = run.parameters.iter().find(|p| p.name == *name);
         let sigma = row.map_or(String::new(), |r| num(r.sigma));
         let status = if est.subset.contains(&i) {
@@ -356,14 +352,10 @@ pub fn parameters_csv(model: &Model, run: &Run) -> String {
 /// first estimator): `calibrated-robot.toml`, `calibrated-robot.urdf`,
 /// `calibrated-rig.toml` (wire rigs), `parameters.csv`.
 pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
-    // A run that estimated sensor gains has them after the model's parameters.
-    let gained;
-    let model = if run.estimate.params.len() > model.n_params() {
-        gained = model.clone().with_sensor_gain();
-        &gained
-    } else {
-        model
-    };
+    // A run that estimated sensor gains or joint compliances has them after
+    // the model's parameters.
+    let extended = model.clone().with_extensions(&run.estimate.layout);
+    let model = &extended;
     let robot = calibrated_robot(model, &run.estimate.params);
     let rig = calibrated::rig(model, &run.estimate.params);
     let by = format!(
@@ -372,8 +364,13 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
         run.method
     );
     let header = format!(
-        "{} {by}.\nThe base frame is the frame the identifier held fixed: see docs/robots.md.",
-        model.robot.name
+        "{} {by}.\nThe base frame is the frame the identifier held fixed: see docs/robots.md.{}",
+        model.robot.name,
+        if model.layout.joint_compliance {
+            "\nThe identified joint compliances (c1 …) are in parameters.csv: this format has no stiffness."
+        } else {
+            ""
+        }
     );
     let rig_header = format!(
         "Rig {} {by}: nozzle holes, wire ends and zero offsets (the readings at home).\n\

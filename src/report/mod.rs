@@ -5,6 +5,7 @@
 
 pub mod characterisation;
 pub mod comparison;
+mod compliance;
 pub mod export;
 pub mod heatmap;
 mod html;
@@ -218,6 +219,7 @@ impl Report {
             }
             let _ = write!(s, "{table}");
         }
+        s.push_str(&compliance::markdown(&self.splits));
         if let Some(t) = &self.targets {
             s.push('\n');
             s.push_str(&targets::markdown(t, self.iso9283.as_ref()));

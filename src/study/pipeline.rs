@@ -193,6 +193,7 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
         )),
         newton: NewtonOptions::default(),
         sensor_gain: id.sensor_gain,
+        joint_compliance: id.joint_compliance,
     }
 }
 

@@ -203,6 +203,10 @@ pub struct IdentificationSpec {
     pub noise_mm: Option<f64>,
     /// Estimate a scale (gain) per sensor, `gain1 …`, beside the geometry.
     pub sensor_gain: bool,
+    /// Estimate a compliance per joint, `c1 … c6` (rad/(N·m)), beside the
+    /// geometry, under the loads known from the robot and rig assets
+    /// (docs/identifiability.md, "Joint compliance").
+    pub joint_compliance: bool,
     /// Identify as if each pair's wires met at their gripper point: the rig
     /// asset's eyelet offsets are left out of the identifier's model (the
     /// bench keeps them), to measure what assuming shared points costs.
@@ -218,6 +222,7 @@ impl Default for IdentificationSpec {
             rtol: identifiability::RTOL,
             noise_mm: None,
             sensor_gain: false,
+            joint_compliance: false,
             shared_points: false,
         }
     }

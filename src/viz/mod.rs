@@ -552,25 +552,22 @@ impl Recording {
                 stamps.len()
             )));
         }
-        // A run that estimated sensor gains has them after the model's
-        // parameters: its residuals need them, its ghosts and wires do not.
-        let gained = (!self.model.layout.sensor_gain
-            && estimate.params.len() > self.model.n_params())
-        .then(|| self.model.clone().with_sensor_gain());
-        if gained
-            .as_ref()
-            .is_none_or(|m| m.n_params() != estimate.params.len())
-        {
-            self.check_params(&estimate.params)?;
+        // A run that estimated sensor gains or joint compliances has them
+        // after the model's parameters: its residuals need them, its ghosts
+        // and wires do not.
+        let fitted = self.model.clone().with_extensions(&estimate.layout);
+        if estimate.params.len() != fitted.n_params() {
+            return Err(Error::input(format!(
+                "expected {} parameters for rig `{}`, found {}",
+                fitted.n_params(),
+                self.model.rig.name,
+                estimate.params.len()
+            )));
         }
         self.log_iterations(estimate)?;
         let nominal = self.model.nominal_params();
         let before = residuals(&self.model, &nominal, data);
-        let after = residuals(
-            gained.as_ref().unwrap_or(&self.model),
-            &estimate.params,
-            data,
-        );
+        let after = residuals(&fitted, &estimate.params, data);
         let n = self.model.n_sensors();
         let names: Vec<String> = self
             .model
@@ -587,7 +584,8 @@ impl Recording {
                 )?;
             }
         }
-        // The gains come last: the robot and the wires are drawn from the rest.
+        // The gains and compliances come last: the robot and the wires are
+        // drawn from the rest.
         let geometry = estimate.params.rows(0, self.model.n_params()).into_owned();
         for (k, q) in data.poses.iter().enumerate() {
             let (pose, t) = stamps[k];

@@ -18,6 +18,7 @@ mod cli;
 mod correct;
 mod documented;
 mod ekf;
+mod elastic;
 mod export;
 mod hostile;
 mod identifiability;

@@ -1,0 +1,45 @@
+//! The identified joint compliances of an estimate, as compliance and
+//! stiffness with their σ (the elasto-geometric model is in
+//! [`crate::kinematics::compliance`]).
+
+use crate::identify::Estimate;
+use crate::model::Model;
+use crate::model::robot::JOINTS;
+use serde::Serialize;
+
+/// One joint's identified compliance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct JointCompliance {
+    /// Joint number, 1-based (`c1` is joint 1's).
+    pub joint: usize,
+    /// Compliance `c_j`, rad/(N·m).
+    pub compliance: f64,
+    /// Its standard deviation, rad/(N·m).
+    pub compliance_sigma: f64,
+    /// Stiffness `1/c_j`, N·m/rad; `None` unless the compliance is positive
+    /// and larger than twice its σ (else its inverse says nothing).
+    pub stiffness: Option<f64>,
+    /// Its standard deviation to first order, `σ_c/c²`, N·m/rad.
+    pub stiffness_sigma: Option<f64>,
+}
+
+/// The compliances `est` identified, joint order; joints held at nominal
+/// (not identifiable on the poses) are left out, as is every joint of an
+/// estimate without compliances.
+pub fn identified(model: &Model, est: &Estimate) -> Vec<JointCompliance> {
+    (0..JOINTS)
+        .filter_map(|j| {
+            let i = model.layout.compliance(j)?;
+            let at = est.subset.iter().position(|&s| s == i)?;
+            let (c, sigma) = (est.params[i], est.std_dev[at]);
+            let resolved = c > 2.0 * sigma;
+            Some(JointCompliance {
+                joint: j + 1,
+                compliance: c,
+                compliance_sigma: sigma,
+                stiffness: resolved.then(|| 1.0 / c),
+                stiffness_sigma: resolved.then(|| sigma / (c * c)),
+            })
+        })
+        .collect()
+}
