@@ -153,8 +153,10 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
     assert!(second < 0.01 * largest, "second order {second:e} rad");
 }
 
-/// The rank the compliances add on the default scenario's pose count, and
-/// which of them the subset takes.
+/// The rank the compliances add on the default scenario's pose count, which
+/// of them the subset takes, and how well each is told from the geometry:
+/// its σ at the shipped stiffness with 0.1 mm of reading noise and its
+/// largest correlation with a geometric parameter (docs/identifiability.md).
 #[test]
 fn the_compliances_add_their_rank() {
     let plain = model("isotropic", None);

@@ -289,7 +289,10 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
 
 /// A run that estimates the sensor gains writes them out: `parameters.csv`
 /// has a row per gain (all but the scale's gauge identified), and the
-/// calibrated rig says where they went, since its format has no scale.
+/// calibrated rig says where they went, since its format has no scale. With
+/// the joint compliances too (after the gains), a row per joint in its unit,
+/// the same figures in `report.json` with their stiffness, and a section in
+/// `report.md`.
 #[test]
 fn a_run_with_sensor_gains_exports_them() {
     let out = crate::fixtures::scratch("sensor-gain-run");
@@ -298,11 +301,51 @@ fn a_run_with_sensor_gains_exports_them() {
         &[
             "rig.hardware.gain_sigma=3e-4",
             "identification.sensor_gain=true",
+            "identification.joint_compliance=true",
             "identification.algorithms=[\"nr\"]",
+            // 62 parameters: 10 poses' 60 readings would fit them exactly.
+            "poses.count=20",
+            "identification.splits=[18]",
         ],
     );
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(out.join("parameters.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let tail: Vec<&str> = lines[lines.len() - 6..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(tail, ["c1", "c2", "c3", "c4", "c5", "c6"], "{csv}");
+    for l in &lines[lines.len() - 6..] {
+        assert!(l.ends_with(",rad/(N·m),identified"), "{l}");
+    }
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("gain2,") && l.contains(",1,")),
+        "{csv}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let run = &json["splits"][0]["runs"][0];
+    let joints = run["joint_compliance"].as_array().unwrap();
+    assert_eq!(joints.len(), 6, "{run}");
+    for (j, c) in joints.iter().enumerate() {
+        assert_eq!(c["joint"], j + 1);
+        let row = run["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == format!("c{}", j + 1))
+            .unwrap();
+        assert_eq!(c["compliance"], row["estimate"]);
+        assert_eq!(c["compliance_sigma"], row["sigma"]);
+        if let Some(k) = c["stiffness"].as_f64() {
+            assert!((k * c["compliance"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+        }
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Joint compliance (identified, ±1σ)"), "{md}");
     let gains: Vec<&str> = csv.lines().filter(|l| l.starts_with("gain")).collect();
     assert_eq!(gains.len(), 6, "{csv}");
     let identified = gains.iter().filter(|l| l.ends_with(",identified")).count();
