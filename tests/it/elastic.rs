@@ -184,7 +184,7 @@ fn the_compliances_add_their_rank() {
 }
 
 /// A rig whose sensors err in nothing but a 10 µm per-visit repeatability
-/// (no lip, stretch, non-linearity, hysteresis; a fine encoder).
+/// (no lip, stretch, non-linearity, hysteresis, sample noise or gain; a fine encoder).
 fn clean_rig() -> Model {
     let mut rig = Rig::load("isotropic").unwrap();
     let hw = &mut rig.hardware;
@@ -193,6 +193,8 @@ fn clean_rig() -> Model {
     hw.wire_ea = 1e12;
     hw.hysteresis = 0.0;
     hw.repeatability = 1e-5;
+    hw.sample_noise = 0.0;
+    hw.gain_sigma = 0.0;
     hw.counts_per_rev = 1 << 24;
     Model::new(robot(), rig)
 }
