@@ -2,7 +2,9 @@
 //! moves between poses (the bench's default, stepped at `physics.move_dt`),
 //! the same moves stepped at `dt` (1 kHz, the reference the coarse moves are
 //! tested against), and with the drive targets stepped to each pose
-//! (settling alone). Steps per pose are printed first.
+//! (settling alone), and the first with the wires checked at every sample
+//! of the moves (`physics.check_moves`, the cost of the check). Steps per
+//! pose are printed first.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -26,14 +28,16 @@ fn bench(c: &mut Criterion) {
     // Reported per pose (criterion's elem/s).
     group.throughput(Throughput::Elements(set.len() as u64));
     let default = PhysicsConfig::default();
-    for (name, moves, move_dt) in [
-        ("with_moves", true, default.move_dt),
-        ("with_moves_1khz", true, default.dt),
-        ("stepped_targets", false, default.move_dt),
+    for (name, moves, move_dt, check_moves) in [
+        ("with_moves", true, default.move_dt, false),
+        ("with_moves_checked", true, default.move_dt, true),
+        ("with_moves_1khz", true, default.dt, false),
+        ("stepped_targets", false, default.move_dt, false),
     ] {
         let config = PhysicsConfig {
             moves,
             move_dt,
+            check_moves,
             ..PhysicsConfig::default()
         };
         let mut bench = Bench::new(&model, &truth, &config, 1).unwrap();

@@ -90,6 +90,15 @@ pub struct PhysicsConfig {
     /// Least distance between two wires' centre lines, m (a 0.45 mm wire
     /// diameter plus a margin for sag and vibration).
     pub wire_clearance: f64,
+    /// Check the wires against the links, the structure and each other at
+    /// every recorded sample of each move (at `sample_rate`), by the settled
+    /// pose's rules and clearance: a wire that touched something on the way
+    /// may have been deflected or rubbed, so the pose the move reaches is
+    /// marked infeasible with what clashed, how deep and when, and the robot
+    /// goes on to the next pose. False (the default until the scenarios' visit
+    /// orders avoid the clashes: on the default scenario it refuses 89 of 102
+    /// poses, see docs/moves.md) judges the settled pose alone.
+    pub check_moves: bool,
 }
 
 impl Default for PhysicsConfig {
@@ -114,6 +123,7 @@ impl Default for PhysicsConfig {
             max_joint_accel: 4.0,
             move_dt: 0.01,
             wire_clearance: 1e-3,
+            check_moves: false,
         }
     }
 }

@@ -90,6 +90,19 @@ pub enum Infeasible {
         /// What is in the way.
         what: Owner,
     },
+    /// A wire clashed at a sample of the move to the pose (see
+    /// [`super::PhysicsConfig::check_moves`]): it touched a body or another
+    /// wire on the way, so the reading that follows is not trusted.
+    OnTheWay {
+        /// The clash at its deepest sample: a [`Infeasible::WireContact`] or
+        /// an [`Infeasible::WiresTooClose`].
+        clash: Box<Infeasible>,
+        /// How far past the rule it went there, m: the wire's penetration
+        /// into the body, or the least distance allowed less the wires'.
+        depth: f64,
+        /// Time into the move of the first sample that clashed, s.
+        time: f64,
+    },
     /// A reflector is outside the tracker's range.
     TrackerRange {
         /// Reflector name.
@@ -110,6 +123,7 @@ impl Infeasible {
             | Infeasible::GuideAngle { sensor, .. }
             | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
             Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
+            Infeasible::OnTheWay { clash, .. } => clash.sensors(),
             Infeasible::JointRange { .. }
             | Infeasible::Collision { .. }
             | Infeasible::OutsideAcceptance { .. }
@@ -175,6 +189,18 @@ impl fmt::Display for Infeasible {
             Infeasible::BeamBlocked { reflector, what } => {
                 write!(f, "the beam to reflector {reflector} is blocked by {what}")
             }
+            Infeasible::OnTheWay { clash, depth, time } => {
+                write!(
+                    f,
+                    "on the way here, from {time:.2} s into the move: {clash}"
+                )?;
+                match **clash {
+                    Infeasible::WireContact { .. } => {
+                        write!(f, ", {:.2} mm deep at worst", depth * 1e3)
+                    }
+                    _ => write!(f, " at worst"),
+                }
+            }
             Infeasible::TrackerRange {
                 reflector,
                 distance,
@@ -204,19 +230,29 @@ fn segment(a: &Vector3<f64>, b: &Vector3<f64>) -> Segment {
     Segment::new(to_vec(a), to_vec(b))
 }
 
-/// Whether the segment from `free` to `attached` meets `shape`, ignoring where
-/// it leaves `shape` at the `attached` end when `trim` is set.
-pub(crate) fn wire_meets(
+/// What of a wire's segment is to be checked against a shape.
+enum Part {
+    /// The wire lies inside the shape from its attached end to its free end.
+    Inside,
+    /// Nothing of it can meet the shape.
+    Clear,
+    /// This segment of it.
+    Check(Segment),
+}
+
+/// The segment from `free` to `attached` as it is checked against `shape`,
+/// without where it leaves `shape` at the `attached` end when `trim` is set.
+fn wire_part(
     free: &Vector3<f64>,
     attached: &Vector3<f64>,
     shape: &dyn Shape,
     pose: &Pose,
     trim: bool,
-) -> bool {
+) -> Part {
     let d = free - attached;
     let len = d.norm();
     if len == 0.0 {
-        return false;
+        return Part::Clear;
     }
     let dir = d / len;
     let mut start = 0.0;
@@ -227,15 +263,74 @@ pub(crate) fn wire_meets(
         if shape.contains_point(pose, to_vec(attached)) {
             match shape.cast_ray(pose, &ray, len, false) {
                 Some(toi) => start += toi,
-                None => return true,
+                None => return Part::Inside,
             }
         }
     }
     if start >= len {
-        return false;
+        return Part::Clear;
     }
-    let seg = segment(&(attached + dir * start), free);
-    query::intersection_test(&Pose::IDENTITY, &seg, pose, shape).is_ok_and(|r| r.intersecting)
+    Part::Check(segment(&(attached + dir * start), free))
+}
+
+/// Whether the segment from `free` to `attached` meets `shape`, ignoring where
+/// it leaves `shape` at the `attached` end when `trim` is set.
+pub(crate) fn wire_meets(
+    free: &Vector3<f64>,
+    attached: &Vector3<f64>,
+    shape: &dyn Shape,
+    pose: &Pose,
+    trim: bool,
+) -> bool {
+    match wire_part(free, attached, shape, pose, trim) {
+        Part::Inside => true,
+        Part::Clear => false,
+        Part::Check(seg) => meets(&seg, shape, pose),
+    }
+}
+
+fn meets(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
+    query::intersection_test(&Pose::IDENTITY, seg, pose, shape).is_ok_and(|r| r.intersecting)
+}
+
+/// Distance from `p` to the segment from `a` to `b`.
+fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = b - a;
+    let l2 = d.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + d * t - p).norm()
+}
+
+/// The part of `wire` that is checked against `owner`'s shape, trimmed where
+/// the wire is attached to it. A wire whose whole segment stays outside the
+/// shape's bounding sphere is clear without a parry query (the sphere holds
+/// the shape, so this changes no verdict; it only saves the query).
+fn contact_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
+    let sphere = shape.compute_bounding_sphere(pose);
+    let centre = Vector3::new(sphere.center.x, sphere.center.y, sphere.center.z);
+    if point_segment_distance(&centre, &w.exit, &w.end) > sphere.radius * (1.0 + 1e-9) + 1e-12 {
+        return Part::Clear;
+    }
+    match owner {
+        // Anchored on the gripper: trim where the wire leaves its own link.
+        o if *o == Owner::Link(JOINTS - 1) => wire_part(&w.exit, &w.end, shape, pose, true),
+        // Anchored at the nozzle on the structure: trim there.
+        Owner::Structure(_) => wire_part(&w.end, &w.exit, shape, pose, true),
+        _ => wire_part(&w.end, &w.exit, shape, pose, false),
+    }
+}
+
+/// How far `seg`, which meets `shape`, goes into it, m (parry's penetration
+/// depth: the least translation that separates them).
+fn depth(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> f64 {
+    match query::contact(&Pose::IDENTITY, seg, pose, shape, 0.0) {
+        Ok(Some(c)) => (-c.dist).max(0.0),
+        _ => 0.0,
+    }
 }
 
 fn shares_end(a: &Sensor, b: &Sensor) -> bool {
@@ -255,6 +350,133 @@ fn trimmed(wire: &Wire, from_exit: bool, from_end: bool) -> (Vector3<f64>, Vecto
     };
     let b = if from_end { wire.end - u * s } else { wire.end };
     (a, b)
+}
+
+/// The distance of wires `i` and `k` (trimmed where they share an end) and
+/// the least they may have, m: the clearance, or for a shared end the smaller
+/// of the clearance and the trim.
+fn pair(sensors: &[Sensor], wires: &[Wire], i: usize, k: usize, clearance: f64) -> (f64, f64) {
+    let (a, b) = (&sensors[i], &sensors[k]);
+    let shared_ground = a.ground == b.ground;
+    let shared_gripper = a.gripper == b.gripper;
+    let (a0, a1) = trimmed(&wires[i], shared_ground, shared_gripper);
+    let (b0, b1) = trimmed(&wires[k], shared_ground, shared_gripper);
+    let distance = query::distance(
+        &Pose::IDENTITY,
+        &segment(&a0, &a1),
+        &Pose::IDENTITY,
+        &segment(&b0, &b1),
+    )
+    .map_or(0.0, |d| d.distance);
+    let threshold = if shares_end(a, b) {
+        clearance.min(SHARED_END_TRIM)
+    } else {
+        clearance
+    };
+    (distance, threshold)
+}
+
+/// Wires `i` and `k` if they come closer than they may, and by how much, m.
+fn too_close(
+    sensors: &[Sensor],
+    wires: &[Wire],
+    i: usize,
+    k: usize,
+    clearance: f64,
+) -> Option<(Infeasible, f64)> {
+    let (distance, threshold) = pair(sensors, wires, i, k, clearance);
+    (distance < threshold).then(|| {
+        let r = Infeasible::WiresTooClose {
+            a: sensors[i].name.clone(),
+            b: sensors[k].name.clone(),
+            distance,
+            clearance,
+        };
+        (r, threshold - distance)
+    })
+}
+
+/// The wires' clashes at one instant of a move, by the rules of [`check`]:
+/// each wire touching a link, the base or the structure, and each pair of
+/// wires closer than the clearance, with how far past the rule it is, m (the
+/// wire's penetration into the body, or the clearance less the wires'
+/// distance). Ranges, exit angles and the robot's own collisions are the
+/// settled pose's to judge.
+pub(crate) fn clashes(
+    shapes: &[Placed<'_>],
+    sensors: &[Sensor],
+    wires: &[Wire],
+    clearance: f64,
+) -> Vec<(Infeasible, f64)> {
+    let mut out = Vec::new();
+    for (s, w) in sensors.iter().zip(wires) {
+        for (owner, shape, pose) in shapes {
+            let deep = match contact_part(owner, w, *shape, pose) {
+                Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
+                Part::Clear => None,
+                Part::Check(seg) => meets(&seg, *shape, pose).then(|| depth(&seg, *shape, pose)),
+            };
+            if let Some(d) = deep {
+                let r = Infeasible::WireContact {
+                    sensor: s.name.clone(),
+                    what: *owner,
+                };
+                if !out.iter().any(|(o, _)| *o == r) {
+                    out.push((r, d));
+                }
+            }
+        }
+    }
+    for i in 0..wires.len() {
+        for k in i + 1..wires.len() {
+            out.extend(too_close(sensors, wires, i, k, clearance));
+        }
+    }
+    out
+}
+
+/// Where the lines of segments `a` and `b` come closest, as fractions along
+/// each, and the side of `a` that `b` passes on (the sign of
+/// `(da × db)·(b0 − a0)`); `None` for parallel lines.
+fn line_crossing(
+    a: (&Vector3<f64>, &Vector3<f64>),
+    b: (&Vector3<f64>, &Vector3<f64>),
+) -> Option<(f64, f64, f64)> {
+    let (da, db, r) = (a.1 - a.0, b.1 - b.0, a.0 - b.0);
+    let (aa, bb, ab) = (da.dot(&da), db.dot(&db), da.dot(&db));
+    let den = aa * bb - ab * ab;
+    if den <= 1e-12 * aa * bb {
+        return None;
+    }
+    let (c, f) = (da.dot(&r), db.dot(&r));
+    let s = (ab * f - c * bb) / den;
+    let t = (aa * f - ab * c) / den;
+    Some((s, t, da.cross(&db).dot(&(-r))))
+}
+
+/// The pairs of wires, sharing no end, that passed through each other
+/// between two instants: their lines' closest points inside both wires at
+/// both instants, and the one on the other side of the other after. Such a
+/// crossing can be quicker than the clearance band takes between samples.
+pub(crate) fn crossed(sensors: &[Sensor], before: &[Wire], after: &[Wire]) -> Vec<(usize, usize)> {
+    let inside = |(s, t, _): (f64, f64, f64)| (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t);
+    let mut out = Vec::new();
+    for i in 0..after.len() {
+        for k in i + 1..after.len() {
+            if shares_end(&sensors[i], &sensors[k]) {
+                continue;
+            }
+            let at = |w: &[Wire]| line_crossing((&w[i].exit, &w[i].end), (&w[k].exit, &w[k].end));
+            if let (Some(p), Some(q)) = (at(before), at(after))
+                && inside(p)
+                && inside(q)
+                && p.2 * q.2 < 0.0
+            {
+                out.push((i, k));
+            }
+        }
+    }
+    out
 }
 
 /// A collision shape placed in the world: its owner, the shape and its world pose.
@@ -295,15 +517,12 @@ pub(crate) fn check(
             });
         }
     }
-    let gripper_link = Owner::Link(JOINTS - 1);
     for (s, w) in sensors.iter().zip(wires) {
         for (owner, shape, pose) in shapes {
-            let hit = match owner {
-                // Anchored on the gripper: trim where the wire leaves its own link.
-                o if *o == gripper_link => wire_meets(&w.exit, &w.end, *shape, pose, true),
-                // Anchored at the nozzle on the structure: trim there.
-                Owner::Structure(_) => wire_meets(&w.end, &w.exit, *shape, pose, true),
-                _ => wire_meets(&w.end, &w.exit, *shape, pose, false),
+            let hit = match contact_part(owner, w, *shape, pose) {
+                Part::Inside => true,
+                Part::Clear => false,
+                Part::Check(seg) => meets(&seg, *shape, pose),
             };
             if hit {
                 push(Infeasible::WireContact {
@@ -315,30 +534,8 @@ pub(crate) fn check(
     }
     for i in 0..wires.len() {
         for k in i + 1..wires.len() {
-            let (a, b) = (&sensors[i], &sensors[k]);
-            let shared_ground = a.ground == b.ground;
-            let shared_gripper = a.gripper == b.gripper;
-            let (a0, a1) = trimmed(&wires[i], shared_ground, shared_gripper);
-            let (b0, b1) = trimmed(&wires[k], shared_ground, shared_gripper);
-            let distance = query::distance(
-                &Pose::IDENTITY,
-                &segment(&a0, &a1),
-                &Pose::IDENTITY,
-                &segment(&b0, &b1),
-            )
-            .map_or(0.0, |d| d.distance);
-            let too_close = if shares_end(a, b) {
-                distance < clearance.min(SHARED_END_TRIM)
-            } else {
-                distance < clearance
-            };
-            if too_close {
-                push(Infeasible::WiresTooClose {
-                    a: a.name.clone(),
-                    b: b.name.clone(),
-                    distance,
-                    clearance,
-                });
+            if let Some((r, _)) = too_close(sensors, wires, i, k, clearance) {
+                push(r);
             }
         }
     }

@@ -38,6 +38,7 @@ mod play;
 pub mod reel;
 pub mod scene;
 pub mod slide;
+pub(crate) mod sweep;
 pub mod targets;
 mod tracker;
 pub mod trajectory;
@@ -501,6 +502,10 @@ impl Bench {
         self.scene.set_target(&with_offset(q));
         let move_steps = (path.duration / dt).ceil() as usize;
         let stride = self.move_stride;
+        let move_start = self.time;
+        // The zeroing move is not judged: the wires are hooked on at home.
+        let mut sweep =
+            (self.config.check_moves && !zeroing).then(|| sweep::Sweep::new(self.wires()));
         let mut k = 0;
         while k < move_steps {
             // Long steps on the stride grid, whose points include every sample
@@ -518,6 +523,19 @@ impl Bench {
             self.scene.move_target(&with_offset(&link));
             self.advance(n);
             self.emit(&mut sink, Phase::Move, index, &c, &noise);
+            if let Some(sweep) = &mut sweep
+                && self.steps.is_multiple_of(self.sample_every as u64)
+            {
+                let wires = self.wires();
+                let shapes: Vec<_> = self.scene.shapes().collect();
+                sweep.sample(
+                    self.time - move_start,
+                    &shapes,
+                    &self.sensors,
+                    &wires,
+                    self.config.wire_clearance,
+                );
+            }
         }
         self.q_cmd = *q;
         let q_drive = with_offset(&self.play.follow(q));
@@ -546,6 +564,7 @@ impl Bench {
             reasons.extend(t.check(&tool, &shapes));
         }
         drop(shapes);
+        reasons.extend(sweep.map(sweep::Sweep::reasons).unwrap_or_default());
         let outcome = if reasons.is_empty() {
             let reading = match &self.tracker {
                 Some(t) => {

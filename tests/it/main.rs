@@ -29,6 +29,7 @@ mod layers;
 mod layout;
 mod mcap;
 mod mcap_bench;
+mod on_the_way;
 mod picture;
 mod plan;
 mod predict;

@@ -10,9 +10,11 @@ use wirecal::truth::Truth;
 
 /// A verdict without its numbers: the settled pose of the bench is the
 /// command to ~1e-9 rad, so lengths and distances differ in the last digits.
+/// The settled pose's alone: the moves are judged apart (`on_the_way.rs`).
 fn verdict(reasons: &[Infeasible]) -> Vec<String> {
     let mut v: Vec<String> = reasons
         .iter()
+        .filter(|r| !matches!(r, Infeasible::OnTheWay { .. }))
         .map(|r| match r {
             Infeasible::JointRange { joint, .. } => format!("range {joint}"),
             Infeasible::WireRange { sensor, .. } => format!("wire range {sensor}"),
@@ -23,6 +25,7 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
             Infeasible::OutsideAcceptance { reflector, .. } => format!("cone {reflector}"),
             Infeasible::BeamBlocked { reflector, what } => format!("beam {reflector} {what}"),
             Infeasible::TrackerRange { reflector, .. } => format!("tracker range {reflector}"),
+            Infeasible::OnTheWay { .. } => unreachable!("filtered out above"),
         })
         .collect();
     v.sort();

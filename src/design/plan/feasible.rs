@@ -5,10 +5,16 @@
 //! body's frame is its joint frame after the rotation, `F_j` of
 //! [`kinematics::link_frames`]), the wires run from nominal reels aimed as the
 //! bench aims them (at the nominal wire ends at home) to the nominal wire ends.
+//!
+//! A move is checked as the bench checks it ([`NominalRig::check_move`]):
+//! the wires against the bodies and each other along the bench's
+//! minimum-jerk path, at a few instants rather than at every sample.
 
 use crate::bench::feasibility::{self, Infeasible, Placed};
 use crate::bench::scene::{Owner, to_pose};
-use crate::bench::{PhysicsConfig, Reel};
+use crate::bench::sweep::Sweep;
+use crate::bench::trajectory::MinJerk;
+use crate::bench::{PhysicsConfig, Reel, Wire};
 use crate::error::{Error, Result};
 use crate::kinematics;
 use crate::model::Model;
@@ -31,6 +37,8 @@ pub struct NominalRig {
     limits: Vec<f64>,
     clearance: f64,
     ranges: [(f64, f64); JOINTS],
+    /// The bench's moves: speed and acceleration limits, and whether they are checked.
+    moves: (f64, f64, bool),
     /// Shapes in their owner's frame: base and structure in the world, links in `F_j`.
     shapes: Vec<(Owner, SharedShape, Iso)>,
 }
@@ -103,6 +111,11 @@ impl NominalRig {
             sensors: model.rig.sensors.clone(),
             clearance: physics.wire_clearance,
             ranges: model.robot.ranges(),
+            moves: (
+                physics.max_joint_speed,
+                physics.max_joint_accel,
+                physics.moves && physics.check_moves,
+            ),
             shapes,
             x,
             model: model.clone(),
@@ -121,6 +134,12 @@ impl NominalRig {
             // As on the bench: the controller refuses the command.
             return out;
         }
+        let (placed, wires) = self.place(q);
+        feasibility::check(&placed, &self.sensors, &wires, &self.limits, self.clearance)
+    }
+
+    /// The shapes and wires at commanded pose `q`, nominal geometry.
+    fn place(&self, q: &Pose) -> (Vec<Placed<'_>>, Vec<Wire>) {
         let frames = kinematics::link_frames(&self.model, &self.x, q);
         let links: [Iso; JOINTS] = std::array::from_fn(|j| to_pose(&frames[j]));
         let placed: Vec<Placed<'_>> = self
@@ -141,8 +160,51 @@ impl NominalRig {
             .zip(&self.ends)
             .map(|(r, g)| r.wire(&tool.point(g)))
             .collect();
-        feasibility::check(&placed, &self.sensors, &wires, &self.limits, self.clearance)
+        (placed, wires)
     }
+
+    /// The clashes of the bench's move from `from` to `to` (the minimum-jerk
+    /// path at the physics' speed and acceleration limits, a straight line
+    /// in joint space), as [`Infeasible::OnTheWay`] reasons with their time
+    /// into the move; empty if it is clear, or if the scenario does not check
+    /// moves. The wires are checked at [`move_points`] instants, equally
+    /// spaced in time, and at the end, not at every sample as the bench does;
+    /// wires that pass through each other between two are found all the same.
+    pub fn check_move(&self, from: &Pose, to: &Pose) -> Vec<Infeasible> {
+        let (speed, accel, checked) = self.moves;
+        if !checked {
+            return Vec::new();
+        }
+        let path = MinJerk::new(*from, *to, speed, accel);
+        let n = move_points(from, to);
+        let mut sweep = Sweep::new(self.place(from).1);
+        // The ends too: clear at a feasible pose, they close the crossing check.
+        for k in 1..=n + 1 {
+            let t = path.duration * k as f64 / (n + 1) as f64;
+            let (placed, wires) = self.place(&path.at(t));
+            sweep.sample(t, &placed, &self.sensors, &wires, self.clearance);
+        }
+        sweep.reasons()
+    }
+}
+
+/// The largest step of the planner's move checks, rad: between two checked
+/// instants no joint turns more than this. At the DOGHI stand-in's reach
+/// (about 0.8 m from the first joint to the gripper) the gripper then moves at
+/// most ~40 mm between checks, less than the diameter of the thinnest link a
+/// wire can cross (the 45 mm forearm, 30 mm gripper capsules), so a wire that
+/// sweeps through a link is seen at a checked instant (one that sweeps
+/// through another wire is found by the crossing test between instants).
+pub const MOVE_STEP: f64 = 0.05;
+
+/// Instants at which the planner checks a move from `from` to `to`: enough
+/// that the minimum-jerk path, whose fastest stretch covers 1.875 times its
+/// mean, turns no joint more than [`MOVE_STEP`] between two, at least three.
+pub fn move_points(from: &Pose, to: &Pose) -> usize {
+    let span = (0..JOINTS)
+        .map(|j| (to[j] - from[j]).abs())
+        .fold(0.0, f64::max);
+    ((1.875 * span / MOVE_STEP).ceil() as usize).max(4) - 1
 }
 
 /// A short name for the kind of an infeasibility, for tallies.
@@ -161,5 +223,6 @@ pub fn kind(r: &Infeasible) -> &'static str {
         Infeasible::OutsideAcceptance { .. } => "reflector acceptance",
         Infeasible::BeamBlocked { .. } => "beam blocked",
         Infeasible::TrackerRange { .. } => "tracker range",
+        Infeasible::OnTheWay { .. } => "clash on the way",
     }
 }

@@ -16,6 +16,7 @@
 pub mod exchange;
 pub mod feasible;
 pub mod grid;
+pub mod order;
 pub mod predicted;
 
 pub use exchange::Objective;
@@ -261,11 +262,14 @@ pub struct PlanReport {
     pub random: RandomGrids,
     /// What the exchange did.
     pub stats: exchange::Stats,
+    /// How the grid's moves were checked and ordered.
+    pub moves: order::MoveOrder,
 }
 
 /// A planned grid with its report and the time each stage took.
 pub struct Planned {
-    /// The grid, in candidate draw order.
+    /// The grid in visit order: candidate draw order, but for poses put later
+    /// to avoid a clash on the way ([`order::visit_order`]).
     pub grid: Vec<Pose>,
     /// The random feasible grids it was compared with.
     pub random: Vec<Vec<Pose>>,
@@ -428,7 +432,9 @@ pub fn plan_with_control(
     let greedy = exchange::greedy(&cand, greedy_by, opts.n, exchange::GREEDY_EPSILON)?;
     let score = |d: &[usize]| objective_value(&cand, ctx.as_ref(), d, opts.objective);
     let pick = |d: &[usize]| -> Vec<Pose> { d.iter().map(|&i| s.feasible[i]).collect() };
-    let grid = pick(&design);
+    let drawn = pick(&design);
+    let (visits, moves) = order::visit_order(&rig, &model.rig.home, &drawn);
+    let grid: Vec<Pose> = visits.iter().map(|&i| drawn[i]).collect();
     let randoms: Vec<Vec<usize>> = (0..opts.random_grids)
         .map(|r| exchange::random(cand.len(), opts.n, derived(opts.seed, 100 + r as u64)))
         .collect();
@@ -472,6 +478,7 @@ pub fn plan_with_control(
             indices: by_name,
         },
         stats,
+        moves,
     };
     Ok(Planned {
         grid,
@@ -529,6 +536,12 @@ impl PlanReport {
         for (k, v) in &self.rejected {
             let _ = writeln!(s, "- {k}: {v}");
         }
+        let m = &self.moves;
+        let _ = writeln!(
+            s,
+            "\nMoves: {} from the rig's home pose through the grid, checked on the way (see docs/planning.md); {} poses visited out of draw order to avoid a clash, {} moves clash all the same.",
+            m.moves, m.deferred, m.clashing
+        );
         let _ = writeln!(
             s,
             "\nIdentifiable subset: {} parameters; held at nominal: {}.\n",
