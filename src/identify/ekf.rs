@@ -15,9 +15,9 @@ use crate::identify::{
     Estimate, Estimator, Iteration, Measurements, Summary, Termination, residuals,
     std_and_correlation,
 };
-use crate::kinematics::reading_jacobian;
+use crate::kinematics::{reading_jacobian, stacked_jacobian};
 use crate::model::{Model, ParamKind};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use serde::Serialize;
 
 /// Filter settings.
@@ -123,16 +123,16 @@ pub fn ekf(
         } else {
             1
         };
-        let mut gain = DMatrix::zeros(p, n);
-        let mut h = DMatrix::zeros(n, p);
+        let mut update = None;
         for _ in 0..rounds {
             let (r, jac) = reading_jacobian(model, &x, q);
-            h = jac.select_columns(subset);
+            let h = jac.select_columns(subset);
             // Innovation about the prior, linearised at the current iterate.
             let dx = DVector::from_fn(p, |a, _| prior_x[subset[a]] - x[subset[a]]);
             let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - &h * dx;
-            gain = kalman_gain(&cov, &h, r_var)?;
-            let step = &gain * innov;
+            let u = Update::new(&cov, &h, r_var)?;
+            let step = &u.gain * innov;
+            update = Some(u);
             let mut moved = 0.0f64;
             let mut next = prior_x.clone();
             for (a, &i) in subset.iter().enumerate() {
@@ -144,38 +144,38 @@ pub fn ekf(
                 break;
             }
         }
-        cov = joseph(&cov, &gain, &h, r_var);
+        if let Some(u) = update {
+            cov = u.joseph(&cov);
+        }
     }
-    let mut c = cost(&x);
+    // Readings and Jacobian at the estimate: its cost, and the next pass's linearisation.
+    let measured = DVector::from_column_slice(data.readings);
+    let (mut r_lin, mut jac_lin) = stacked_jacobian(model, &x, data.poses);
+    let mut c = 0.5 * (&measured - &r_lin).norm_squared();
     iterations.push(pass_record(c, m, &x, &x0, subset, &prior_scale));
     let mut termination = Termination::FunctionTolerance;
 
+    // The last pass's information matrix, whose inverse is the covariance.
+    let mut information = None;
     if options.iterated {
         termination = Termination::MaxIterations;
         for _ in 1..options.max_passes {
             let lin = x.clone();
-            let (mut xp, mut cp) = (x0.clone(), p0.clone());
-            for (k, q) in data.poses.iter().enumerate() {
-                let z = &data.readings[k * n..(k + 1) * n];
-                let (r, jac) = reading_jacobian(model, &lin, q);
-                let h = jac.select_columns(subset);
-                // Linearised reading h(lin) + H·(x − lin), evaluated at the pass's estimate xp.
-                let dx = DVector::from_fn(p, |a, _| xp[subset[a]] - lin[subset[a]]);
-                let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - &h * dx;
-                let gain = kalman_gain(&cp, &h, r_var)?;
-                let step = &gain * innov;
-                for (a, &i) in subset.iter().enumerate() {
-                    xp[i] += step[a];
-                }
-                cp = joseph(&cp, &gain, &h, r_var);
-            }
+            let linear = Linearised {
+                measured: &measured,
+                r: &r_lin,
+                jac: &jac_lin,
+                at: &lin,
+            };
+            let (xp, factor) = information_pass(&linear, &x0, subset, &prior_scale, r_var)?;
             let moved = (0..p)
                 .map(|a| ((xp[subset[a]] - lin[subset[a]]) / prior_scale[a]).powi(2))
                 .sum::<f64>()
                 .sqrt();
-            let new_cost = cost(&xp);
+            (r_lin, jac_lin) = stacked_jacobian(model, &xp, data.poses);
+            let new_cost = 0.5 * (&measured - &r_lin).norm_squared();
             x = xp;
-            cov = cp;
+            information = Some(factor);
             let previous_cost = std::mem::replace(&mut c, new_cost);
             iterations.push(pass_record(c, m, &x, &lin, subset, &prior_scale));
             if moved <= options.pass_tolerance * (p as f64).sqrt() {
@@ -189,6 +189,12 @@ pub fn ekf(
         }
     }
 
+    if let Some(info) = information {
+        let inv = info.inverse();
+        cov = DMatrix::from_fn(p, p, |a, b| {
+            r_var * inv[(a, b)] * prior_scale[a] * prior_scale[b]
+        });
+    }
     let dof = (m.saturating_sub(p)).max(1) as f64;
     let (std_dev, correlation) = std_and_correlation(&cov);
     Ok(Estimate {
@@ -213,39 +219,138 @@ pub fn ekf(
     })
 }
 
-/// `K = P·Hᵀ·(H·P·Hᵀ + R)⁻¹`.
-///
-/// With noise-free readings `R` is tiny and `H·P·Hᵀ` can lose definiteness to
-/// rounding late in a pass; the pseudo-inverse then drops the directions
-/// already known to rounding instead of failing.
-fn kalman_gain(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<DMatrix<f64>> {
-    let pht = cov * h.transpose();
-    let mut s = h * &pht;
-    s = (&s + s.transpose()) * 0.5;
-    for i in 0..s.nrows() {
-        s[(i, i)] += r_var;
-    }
-    if let Some(chol) = s.clone().cholesky() {
-        // K = P Hᵀ S⁻¹, solved as S Kᵀ = H P.
-        return Ok(chol.solve(&pht.transpose()).transpose());
-    }
-    let smax = s.amax();
-    let inv = s.pseudo_inverse(1e-14 * smax).map_err(|e| {
-        Error::unidentifiable(format!(
-            "EKF innovation covariance could not be inverted: {e}"
-        ))
-    })?;
-    Ok(pht * inv)
+/// One measurement update's gain `K = P·Hᵀ·S⁻¹` and what the covariance
+/// update reuses of it: `P·Hᵀ` and the innovation covariance `S = H·P·Hᵀ + R`.
+struct Update {
+    gain: DMatrix<f64>,
+    pht: DMatrix<f64>,
+    s: DMatrix<f64>,
 }
 
-/// Joseph-form covariance update, which stays symmetric positive semi-definite.
-fn joseph(cov: &DMatrix<f64>, gain: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> DMatrix<f64> {
-    let p = cov.nrows();
-    let a = DMatrix::identity(p, p) - gain * h;
-    let mut out = &a * cov * a.transpose() + gain * gain.transpose() * r_var;
-    // Symmetrise: rounding would otherwise accumulate asymmetry over hundreds of updates.
-    out = (&out + out.transpose()) * 0.5;
-    out
+impl Update {
+    /// The update of covariance `cov` by readings with Jacobian `h` and noise variance `r_var`.
+    ///
+    /// With noise-free readings `R` is tiny and `H·P·Hᵀ` can lose definiteness to
+    /// rounding late in a pass; the pseudo-inverse then drops the directions
+    /// already known to rounding instead of failing.
+    fn new(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<Update> {
+        let pht = cov * h.transpose();
+        let mut s = h * &pht;
+        s = (&s + s.transpose()) * 0.5;
+        for i in 0..s.nrows() {
+            s[(i, i)] += r_var;
+        }
+        // S is n × n (one pose's readings): its inverse costs n small solves,
+        // where solving S Kᵀ = H P would cost p of them.
+        let s_inv = match s.clone().cholesky() {
+            Some(chol) => chol.inverse(),
+            None => {
+                let smax = s.amax();
+                s.clone().pseudo_inverse(1e-14 * smax).map_err(|e| {
+                    Error::unidentifiable(format!(
+                        "EKF innovation covariance could not be inverted: {e}"
+                    ))
+                })?
+            }
+        };
+        let gain = &pht * s_inv;
+        Ok(Update { gain, pht, s })
+    }
+
+    /// The Joseph-form covariance update `(I − KH)P(I − KH)ᵀ + K·R·Kᵀ`, which
+    /// stays symmetric positive semi-definite and is first-order insensitive to
+    /// errors in `K`. Expanded (`H·P = (P·Hᵀ)ᵀ`, `P` symmetric) it is
+    /// `P − K(PHᵀ)ᵀ + (K·S − PHᵀ)Kᵀ`: rank-`n` corrections (`n` readings),
+    /// O(n·p²) instead of the O(p³) of forming `I − KH`.
+    fn joseph(&self, cov: &DMatrix<f64>) -> DMatrix<f64> {
+        let k = &self.gain;
+        let mut out = cov - k * self.pht.transpose() + (k * &self.s - &self.pht) * k.transpose();
+        // Symmetrise: rounding would otherwise accumulate asymmetry over hundreds of updates.
+        out = (&out + out.transpose()) * 0.5;
+        out
+    }
+}
+
+/// The information matrix of a pass, `H̃ᵀH̃ + r·I`, ready to solve with: its
+/// Cholesky factor, or, when rounding left it indefinite, its pseudo-inverse.
+enum Information {
+    Factor(Cholesky<f64, Dyn>),
+    Pseudo(DMatrix<f64>),
+}
+
+impl Information {
+    fn solve(&self, b: &DVector<f64>) -> DVector<f64> {
+        match self {
+            Information::Factor(c) => c.solve(b),
+            Information::Pseudo(inv) => inv * b,
+        }
+    }
+
+    fn inverse(&self) -> DMatrix<f64> {
+        match self {
+            Information::Factor(c) => c.inverse(),
+            Information::Pseudo(inv) => inv.clone(),
+        }
+    }
+}
+
+/// Readings linearised at `at`: `h(at) = r`, `∂h/∂x = jac` (every parameter's column), and what was measured.
+struct Linearised<'a> {
+    measured: &'a DVector<f64>,
+    r: &'a DVector<f64>,
+    jac: &'a DMatrix<f64>,
+    at: &'a DVector<f64>,
+}
+
+/// One pass of the iterated filter over the readings linearised at `lin.at`,
+/// with the prior `(x0, P0 = S²)`, `S = diag(prior_scale)`; returns the
+/// estimate and the information matrix, whose inverse times `r·S²` is the
+/// covariance (formed only for the last pass).
+///
+/// A linear Kalman pass over `h(lin) + H·(x − lin)` ends, whatever the order
+/// of its updates, at the batch linear MAP estimate
+/// `P = (P0⁻¹ + HᵀH/r)⁻¹`, `x = x0 + P·Hᵀ(z − h(lin) − H·(x0 − lin))/r`:
+/// one normal-equation solve per pass instead of a covariance update per
+/// pose. It is solved in prior-scaled coordinates `u = S⁻¹(x − x0)`, where
+/// the matrix is `H̃ᵀH̃ + r·I` with `H̃ = H·S`.
+fn information_pass(
+    lin: &Linearised,
+    x0: &DVector<f64>,
+    subset: &[usize],
+    prior_scale: &DVector<f64>,
+    r_var: f64,
+) -> Result<(DVector<f64>, Information)> {
+    let p = subset.len();
+    let mut hs = lin.jac.select_columns(subset);
+    for (a, mut col) in hs.column_iter_mut().enumerate() {
+        col *= prior_scale[a];
+    }
+    let u_lin = DVector::from_fn(p, |a, _| {
+        (lin.at[subset[a]] - x0[subset[a]]) / prior_scale[a]
+    });
+    let y = lin.measured - lin.r + &hs * u_lin;
+    // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
+    let hst = hs.transpose();
+    let mut info = &hst * &hs;
+    for i in 0..p {
+        info[(i, i)] += r_var;
+    }
+    let factor = match info.clone().cholesky() {
+        Some(chol) => Information::Factor(chol),
+        // As in `Update::new`: directions known to rounding are dropped, not failed on.
+        None => {
+            let top = info.amax();
+            Information::Pseudo(info.pseudo_inverse(1e-14 * top).map_err(|e| {
+                Error::unidentifiable(format!("EKF information matrix could not be inverted: {e}"))
+            })?)
+        }
+    };
+    let u = factor.solve(&(hst * y));
+    let mut x = x0.clone();
+    for (a, &i) in subset.iter().enumerate() {
+        x[i] += prior_scale[a] * u[a];
+    }
+    Ok((x, factor))
 }
 
 fn pass_record(

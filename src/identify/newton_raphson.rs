@@ -12,8 +12,9 @@ use crate::identify::identifiability::scale_columns;
 use crate::kinematics::{readings, stacked_jacobian};
 use crate::model::Model;
 use crate::model::poses::Pose;
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
 use serde::Serialize;
+use std::cell::OnceCell;
 
 /// What to identify from: poses and, for each, one reading per sensor (m).
 #[derive(Debug, Clone, Copy)]
@@ -317,7 +318,9 @@ pub fn newton_raphson_from(
     }
     let mut x = start.clone();
     let measured = DVector::from_column_slice(data.readings);
-    let (r0, mut jac_full) = stacked_jacobian(model, &x, data.poses);
+    // A trial is evaluated with its Jacobian, so an accepted step needs no
+    // second pass over the poses (a rejected one, rare, wastes it).
+    let (r0, jac0) = stacked_jacobian(model, &x, data.poses);
     let mut e = &measured - r0;
     let mut cost = 0.5 * e.norm_squared();
     let initial_cost = cost;
@@ -325,12 +328,9 @@ pub fn newton_raphson_from(
     let mut termination = Termination::MaxIterations;
     let mut damping = 0.0;
     let floor = rounding_floor(&measured);
-    let mut normal = Normal::new(p);
+    let (mut scale, mut normal) = Normal::at(&jac0, subset, &e, options.truncation);
 
     'outer: for _ in 0..options.max_iterations {
-        let mut jac = jac_full.select_columns(subset);
-        let scale = scale_columns(&mut jac);
-        normal.factor(&jac, &e, options.truncation);
         let mut rejected = 0;
         loop {
             let z = normal.step(damping);
@@ -339,7 +339,8 @@ pub fn newton_raphson_from(
             for (k, &i) in subset.iter().enumerate() {
                 trial[i] += z[k] / scale[k];
             }
-            let e_trial = residuals(model, &trial, data);
+            let (r_trial, jac_trial) = stacked_jacobian(model, &trial, data.poses);
+            let e_trial = &measured - r_trial;
             let trial_cost = 0.5 * e_trial.norm_squared();
             if trial_cost < cost {
                 let decrease = cost - trial_cost;
@@ -351,7 +352,7 @@ pub fn newton_raphson_from(
                     step_norm,
                     damping,
                     rejected,
-                    kept: normal.kept,
+                    kept: normal.kept(),
                 });
                 let old = cost;
                 cost = trial_cost;
@@ -362,6 +363,9 @@ pub fn newton_raphson_from(
                     .map(|(k, &i)| (x[i] * scale[k]).powi(2))
                     .sum::<f64>()
                     .sqrt();
+                // The normal equations at the new point: for the next step,
+                // or for the covariance if this one was the last.
+                (scale, normal) = Normal::at(&jac_trial, subset, &e, options.truncation);
                 if decrease <= options.function_tolerance * old {
                     termination = Termination::FunctionTolerance;
                     break 'outer;
@@ -375,7 +379,6 @@ pub fn newton_raphson_from(
                     termination = Termination::RoundingLevel;
                     break 'outer;
                 }
-                jac_full = stacked_jacobian(model, &x, data.poses).1;
                 break;
             }
             // The model's own prediction of the decrease is below rounding: we are at the floor.
@@ -385,19 +388,14 @@ pub fn newton_raphson_from(
             }
             rejected += 1;
             damping = if damping == 0.0 {
-                1e-6 * normal.largest
+                1e-6 * normal.largest()
             } else {
                 damping * 10.0
             };
         }
     }
 
-    // Covariance at the solution, from the scaled normal matrix's eigenpairs.
-    let mut jac = stacked_jacobian(model, &x, data.poses)
-        .1
-        .select_columns(subset);
-    let scale = scale_columns(&mut jac);
-    normal.factor(&jac, &e, options.truncation);
+    // Covariance at the solution, from the scaled normal matrix at `x`.
     let dof = (m - p).max(1) as f64;
     let noise_sigma = (2.0 * cost / dof).sqrt();
     let inv = normal.inverse();
@@ -440,16 +438,29 @@ fn rounding_floor(measured: &DVector<f64>) -> f64 {
     0.5 * measured.len() as f64 * (16.0 * ulp).powi(2)
 }
 
-/// The scaled normal matrix `JᵀJ = V Λ Vᵀ` and gradient `Jᵀe`, for cheap LM retries.
+/// The scaled normal equations `JᵀJ z = Jᵀe` at one point, for cheap LM retries.
 ///
-/// The eigenvectors of `JᵀJ` are the right singular vectors of `J` and
-/// `λ = σ²`, so `z = V diag(1/(λ+μ)) Vᵀ Jᵀe` over the kept `σ` is the
-/// truncated-SVD step at `μ = 0`. Columns are unit-scaled first, which keeps
-/// κ(J) near 1e3 on the shipped rigs, so forming `JᵀJ` loses nothing that
-/// the 1e-8 truncation would keep.
+/// The step is the truncated-SVD one: with `JᵀJ = V Λ Vᵀ` (the eigenvectors
+/// of `JᵀJ` are the right singular vectors of `J`, `λ = σ²`),
+/// `z = V diag(1/(λ+μ)) Vᵀ Jᵀe` over the kept `σ`. When no `σ` can be
+/// dropped, that is the Gauss–Newton step `(JᵀJ)⁻¹Jᵀe`, which a Cholesky
+/// factor gives at a fraction of an eigen-decomposition's cost; the
+/// eigenpairs are computed only when something may be truncated, or when a
+/// rejected step needs the spectrum for its damping. Columns are unit-scaled
+/// first, which keeps κ(J) near 1e3 on the shipped rigs, so forming `JᵀJ`
+/// loses nothing that the 1e-8 truncation would keep.
 struct Normal {
-    eigen: SymmetricEigen<f64, nalgebra::Dyn>,
+    a: DMatrix<f64>,
     g: DVector<f64>,
+    truncation: f64,
+    /// `JᵀJ`'s factor, when nothing is provably truncated.
+    chol: Option<Cholesky<f64, Dyn>>,
+    spectrum: OnceCell<Spectrum>,
+}
+
+/// `JᵀJ`'s eigenpairs and what the truncation keeps of them.
+struct Spectrum {
+    eigen: SymmetricEigen<f64, Dyn>,
     vt_g: DVector<f64>,
     largest: f64,
     kept: usize,
@@ -457,64 +468,102 @@ struct Normal {
 }
 
 impl Normal {
-    fn new(p: usize) -> Normal {
-        Normal {
-            eigen: SymmetricEigen::new(DMatrix::identity(p, p)),
-            g: DVector::zeros(p),
-            vt_g: DVector::zeros(p),
-            largest: 1.0,
-            kept: p,
-            cut: 0.0,
+    /// The normal equations of `jac_full`'s `subset` columns, unit-scaled, and
+    /// residuals `e`; returns the column scales with them.
+    fn at(
+        jac_full: &DMatrix<f64>,
+        subset: &[usize],
+        e: &DVector<f64>,
+        truncation: f64,
+    ) -> (DVector<f64>, Normal) {
+        let mut jac = jac_full.select_columns(subset);
+        let scale = scale_columns(&mut jac);
+        // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
+        let jt = jac.transpose();
+        let a = &jt * &jac;
+        let g = &jt * e;
+        // The cut is truncation²·λ_max ≤ truncation²·tr(A) = c; A − c·I
+        // positive definite means every eigenvalue is above c, so none is cut
+        // (a test as exact as the computed eigenvalues it stands in for).
+        let c = truncation * truncation * a.trace();
+        let clear = DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| {
+            if i == j { a[(i, j)] - c } else { a[(i, j)] }
+        })
+        .cholesky()
+        .is_some();
+        let chol = if clear { a.clone().cholesky() } else { None };
+        let normal = Normal {
+            a,
+            g,
+            truncation,
+            chol,
+            spectrum: OnceCell::new(),
+        };
+        (scale, normal)
+    }
+
+    fn spectrum(&self) -> &Spectrum {
+        self.spectrum.get_or_init(|| {
+            let eigen = SymmetricEigen::new(self.a.clone());
+            let largest = eigen.eigenvalues.max();
+            let cut = (self.truncation * self.truncation) * largest;
+            let kept = eigen.eigenvalues.iter().filter(|&&l| l > cut).count();
+            let vt_g = eigen.eigenvectors.tr_mul(&self.g);
+            Spectrum {
+                eigen,
+                vt_g,
+                largest,
+                kept,
+                cut,
+            }
+        })
+    }
+
+    /// The largest eigenvalue of `JᵀJ`.
+    fn largest(&self) -> f64 {
+        self.spectrum().largest
+    }
+
+    /// Singular values kept in the step.
+    fn kept(&self) -> usize {
+        match &self.chol {
+            Some(_) => self.g.len(),
+            None => self.spectrum().kept,
         }
     }
 
-    fn factor(&mut self, jac: &DMatrix<f64>, e: &DVector<f64>, truncation: f64) {
-        // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
-        let jt = jac.transpose();
-        let a = &jt * jac;
-        self.g = &jt * e;
-        self.eigen = SymmetricEigen::new(a);
-        self.largest = self.eigen.eigenvalues.max();
-        self.cut = (truncation * truncation) * self.largest;
-        self.kept = self
-            .eigen
-            .eigenvalues
-            .iter()
-            .filter(|&&l| l > self.cut)
-            .count();
-        self.vt_g = self.eigen.eigenvectors.tr_mul(&self.g);
-    }
-
     fn step(&self, damping: f64) -> DVector<f64> {
-        let w = DVector::from_fn(self.vt_g.len(), |i, _| {
-            let l = self.eigen.eigenvalues[i];
-            if l > self.cut {
-                self.vt_g[i] / (l + damping)
+        if let (Some(chol), 0.0) = (&self.chol, damping) {
+            return chol.solve(&self.g);
+        }
+        let s = self.spectrum();
+        let w = DVector::from_fn(s.vt_g.len(), |i, _| {
+            let l = s.eigen.eigenvalues[i];
+            if l > s.cut {
+                s.vt_g[i] / (l + damping)
             } else {
                 0.0
             }
         });
-        &self.eigen.eigenvectors * w
+        &s.eigen.eigenvectors * w
     }
 
     /// `(JᵀJ)⁻¹` over the kept eigenpairs (the truncated pseudo-inverse).
     fn inverse(&self) -> DMatrix<f64> {
-        let v = &self.eigen.eigenvectors;
-        let w = DVector::from_fn(self.vt_g.len(), |i, _| {
-            let l = self.eigen.eigenvalues[i];
-            if l > self.cut { 1.0 / l } else { 0.0 }
+        if let Some(chol) = &self.chol {
+            return chol.inverse();
+        }
+        let s = self.spectrum();
+        let v = &s.eigen.eigenvectors;
+        let w = DVector::from_fn(s.vt_g.len(), |i, _| {
+            let l = s.eigen.eigenvalues[i];
+            if l > s.cut { 1.0 / l } else { 0.0 }
         });
         v * DMatrix::from_diagonal(&w) * v.transpose()
     }
 
     /// The linear model's cost decrease for step `z`: `gᵀz − ½ zᵀJᵀJz`.
     fn predicted_decrease(&self, z: &DVector<f64>) -> f64 {
-        let vz = self.eigen.eigenvectors.tr_mul(z);
-        let quad: f64 = vz
-            .iter()
-            .zip(self.eigen.eigenvalues.iter())
-            .map(|(v, l)| l * v * v)
-            .sum();
-        self.g.dot(z) - 0.5 * quad
+        self.g.dot(z) - 0.5 * z.dot(&(&self.a * z))
     }
 }

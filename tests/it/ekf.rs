@@ -1,9 +1,12 @@
 //! The Kalman identifiers against the model and against Newton–Raphson.
 
 use crate::fixtures::{model, noisy, simulate, subset};
+use nalgebra::{DMatrix, DVector};
 use wirecal::identify::ekf::{self, EkfOptions};
 use wirecal::identify::evaluate;
 use wirecal::identify::{self, Measurements, NewtonOptions};
+use wirecal::kinematics;
+use wirecal::model::Model;
 use wirecal::model::poses::{self};
 use wirecal::truth::{self, Perturbation};
 
@@ -152,4 +155,128 @@ fn bad_priors_are_rejected() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("beta1") && err.contains("positive"), "{err}");
+}
+
+/// The iterated EKF as a sequential filter, written out from the model's
+/// public readings and Jacobians: each pose's readings one update with the
+/// full Joseph form, pass 1 iterating each update (Bell & Cathey), later
+/// passes linearised at the previous pass's estimate from the prior again.
+/// The identifier solves those later passes in information form instead.
+fn sequential_iterated_ekf(
+    m: &Model,
+    data: &Measurements,
+    subset: &[usize],
+    prior_sigma: &DVector<f64>,
+    r_var: f64,
+    passes: usize,
+) -> (DVector<f64>, DMatrix<f64>) {
+    let (n, p) = (m.n_readings(), subset.len());
+    let x0 = m.nominal_params();
+    let p0 = DMatrix::from_fn(p, p, |a, b| {
+        if a == b {
+            prior_sigma[subset[a]].powi(2)
+        } else {
+            0.0
+        }
+    });
+    let update = |cov: &DMatrix<f64>, h: &DMatrix<f64>| {
+        let pht = cov * h.transpose();
+        let mut s = h * &pht;
+        s = (&s + s.transpose()) * 0.5;
+        for i in 0..n {
+            s[(i, i)] += r_var;
+        }
+        let gain = s.cholesky().unwrap().solve(&pht.transpose()).transpose();
+        let a = DMatrix::identity(p, p) - &gain * h;
+        let out = &a * cov * a.transpose() + &gain * gain.transpose() * r_var;
+        (gain, (&out + out.transpose()) * 0.5)
+    };
+    let (mut x, mut cov) = (x0.clone(), p0.clone());
+    for (k, q) in data.poses.iter().enumerate() {
+        let z = &data.readings[k * n..(k + 1) * n];
+        let prior_x = x.clone();
+        let mut last = None;
+        for _ in 0..10 {
+            let (r, jac) = kinematics::reading_jacobian(m, &x, q);
+            let h = jac.select_columns(subset);
+            let dx = DVector::from_fn(p, |a, _| prior_x[subset[a]] - x[subset[a]]);
+            let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - &h * dx;
+            let (gain, next_cov) = update(&cov, &h);
+            let step = &gain * innov;
+            let mut moved = 0.0f64;
+            let mut next = prior_x.clone();
+            for (a, &i) in subset.iter().enumerate() {
+                next[i] += step[a];
+                moved = moved.max(((next[i] - x[i]) / prior_sigma[i]).abs());
+            }
+            x = next;
+            last = Some(next_cov);
+            if moved < 1e-12 {
+                break;
+            }
+        }
+        cov = last.unwrap();
+    }
+    for _ in 1..passes {
+        let lin = x.clone();
+        let (mut xp, mut cp) = (x0.clone(), p0.clone());
+        for (k, q) in data.poses.iter().enumerate() {
+            let z = &data.readings[k * n..(k + 1) * n];
+            let (r, jac) = kinematics::reading_jacobian(m, &lin, q);
+            let h = jac.select_columns(subset);
+            let dx = DVector::from_fn(p, |a, _| xp[subset[a]] - lin[subset[a]]);
+            let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - &h * dx;
+            let (gain, next_cov) = update(&cp, &h);
+            let step = &gain * innov;
+            for (a, &i) in subset.iter().enumerate() {
+                xp[i] += step[a];
+            }
+            cp = next_cov;
+        }
+        x = xp;
+        cov = cp;
+    }
+    (x, cov)
+}
+
+#[test]
+fn information_form_passes_equal_the_sequential_filter() {
+    // Noisy readings: with noise-free ones R is the 1e-9 m floor and the
+    // sequential form's covariance is rounding (8e-3 apart, estimates 6e-11).
+    for (rig, sensors, sigma) in [("isotropic", None, 1e-5), ("portal", Some(6), 1e-4)] {
+        let m = model(rig, sensors);
+        let x_true = truth::draw(&m, &Perturbation::DEFAULT, 23);
+        let cal = poses::uniform(&m.rig.workspace, 40, 8);
+        let r = noisy(&simulate(&m, &x_true, &cal), sigma, 10);
+        let sel = subset(&m, &cal);
+        let prior = Perturbation::DEFAULT.sigmas(&m);
+        let data = Measurements {
+            poses: &cal,
+            readings: &r,
+        };
+        let opts = EkfOptions {
+            noise_sigma: sigma,
+            ..EkfOptions::default()
+        };
+        let k = ekf::ekf(&m, &data, &sel, &prior, &opts).unwrap();
+        let passes = k.summary.iterations.len();
+        let r_var = sigma * sigma;
+        let (x_ref, cov_ref) = sequential_iterated_ekf(&m, &data, &sel, &prior, r_var, passes);
+        // Both in prior σ, against the estimate's own distance from nominal.
+        let x0 = m.nominal_params();
+        let scaled = |x: &DVector<f64>, y: &DVector<f64>| {
+            sel.iter()
+                .map(|&i| ((x[i] - y[i]) / prior[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let dx = scaled(&k.params, &x_ref) / scaled(&x_ref, &x0);
+        let dc = (&k.covariance - &cov_ref).norm() / cov_ref.norm();
+        println!(
+            "{rig} {sensors:?} σ {sigma:e}: {} parameters, {passes} passes, estimate {dx:.1e}, covariance {dc:.1e} relative",
+            sel.len()
+        );
+        assert!(dx <= 1e-9, "{rig}: estimates differ by {dx:e} relative");
+        assert!(dc <= 1e-9, "{rig}: covariances differ by {dc:e} relative");
+    }
 }
