@@ -14,6 +14,7 @@ use wirecal::truth::{self, Perturbation};
 fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
     for (rig, n) in [
         ("isotropic-shared", None),
+        ("isotropic", None),
         ("portal", Some(6)),
         ("portal", Some(1)),
     ] {
