@@ -6,8 +6,9 @@
       figures: every split's counts and E_T statistics, exactly.
   check_outputs.py design DESIGN/design.json
       each layout's rank is its parameter count less the 12 the readings cannot
-      see (the gauge: 6 of the world frame, 6 of the gripper's), and the
-      synthesised layout is isotropic at home to rounding.
+      see (the gauge: 6 of the world frame, 6 of the gripper's; 9 when the
+      rig's wires end at eyelets, which make the gripper frame's rotation
+      observable), and the synthesised layout is isotropic at home to rounding.
   check_outputs.py plan PLAN/plan.json CANDIDATES
       every rejected candidate has a reason (one pose may have several), the subset has
       the rank, and the exchange's grid is no worse than the greedy start and
@@ -57,13 +58,27 @@ def same_splits(run_path, replay_path):
     print(f"check_outputs: replay equals the run ({len(run['splits'])} splits, {compared} fields)")
 
 
+def has_eyelets(rig_toml):
+    """Whether a rig asset ends any wire at an eyelet off its gripper point."""
+    import tomllib
+    with open(rig_toml, "rb") as f:
+        rig = tomllib.load(f)
+    return any(any(v != 0 for v in s.get("eyelet", [0, 0, 0])) for s in rig.get("sensor", []))
+
+
 def design(path):
     d = load(path)
+    folder = os.path.dirname(path)
+    repo = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
     for layout in d["layouts"]:
         obs = layout["observability"]
-        expected = obs["parameters"] - GAUGE
+        written = os.path.join(folder, "rigs", f"{layout['label']}.toml")
+        shipped = os.path.join(repo, "assets", "rigs", f"{layout['asset']}.toml")
+        asset = written if os.path.exists(written) else shipped
+        gauge = GAUGE - 3 if has_eyelets(asset) else GAUGE
+        expected = obs["parameters"] - gauge
         if obs["rank"] != expected:
-            fail(f"{layout['label']}: rank {obs['rank']}, expected {obs['parameters']} - {GAUGE} = {expected}")
+            fail(f"{layout['label']}: rank {obs['rank']}, expected {obs['parameters']} - {gauge} = {expected}")
     synth = [l for l in d["layouts"] if l["label"].endswith("-synth")]
     if not synth:
         fail(f"{path}: no synthesised layout")
@@ -71,7 +86,6 @@ def design(path):
         if l["home_isotropy"]["residual"] >= 1e-12:
             fail(f"{l['label']}: isotropy residual {l['home_isotropy']['residual']:.3e} at home, expected < 1e-12")
     # Each layout's rig picture (issue 19) is beside design.json, well-formed, and has its wires.
-    folder = os.path.dirname(path)
     for l in d["layouts"]:
         if not l.get("picture"):
             fail(f"{l['label']}: no rig picture")
@@ -80,7 +94,7 @@ def design(path):
         # Two views, the home pose and the shown one: four lines per sensor.
         if len(wires) != 4 * l["sensors"]:
             fail(f"{l['label']}: {len(wires)} wires drawn in {l['picture']}, expected 4 × {l['sensors']}")
-    print(f"check_outputs: {len(d['layouts'])} layouts, ranks = parameters - {GAUGE}, each drawn")
+    print(f"check_outputs: {len(d['layouts'])} layouts, ranks = parameters less the gauge, each drawn")
 
 
 def plan(path, candidates):
