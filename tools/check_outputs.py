@@ -107,11 +107,14 @@ def plan(path, candidates):
     opt, greedy = p["optimised"], p["greedy"]
     if opt["rank"] != len(p["subset"]):
         fail(f"{path}: rank {opt['rank']} for a subset of {len(p['subset'])}")
+    # The objective the exchange optimised (p["objective"], e.g. o1, with one
+    # column scaling for every grid), not the identifier's own-scaled index of
+    # the same name, which an improving exchange may still lower a little.
     name = p["objective"]
-    random_best = p["random"]["indices"][name]["max"]
-    if not (opt[name] >= greedy[name] and opt[name] > random_best):
-        fail(f"{path}: {name} {opt[name]:.4e} (greedy {greedy[name]:.4e}, best random {random_best:.4e})")
-    print(f"check_outputs: plan {name} {opt[name]:.4e} >= greedy {greedy[name]:.4e} > best random {random_best:.4e}")
+    random_best = p["random"]["indices"]["objective"]["max"]
+    if not (opt["objective"] >= greedy["objective"] and opt["objective"] > random_best):
+        fail(f"{path}: {name} objective {opt['objective']:.4e} (greedy {greedy['objective']:.4e}, best random {random_best:.4e})")
+    print(f"check_outputs: plan {name} objective {opt['objective']:.4e} >= greedy {greedy['objective']:.4e} > best random {random_best:.4e}")
 
 
 def characterisation(path, sensor, degree):
