@@ -77,6 +77,16 @@ pub fn of_visits(model: &Model, visits: &[crate::bench::Visit]) -> Result<String
     to_csv(model, &index, &poses, &readings)
 }
 
+/// Writes a tracker run's `points.csv` ([`of_visits`]) into `dir`; a wire
+/// rig's run has none, and nothing is written.
+pub fn write_for_run(dir: &Path, model: &Model, visits: &[crate::bench::Visit]) -> Result<()> {
+    if model.rig.tracker.is_none() {
+        return Ok(());
+    }
+    let p = dir.join("points.csv");
+    std::fs::write(&p, of_visits(model, visits)?).map_err(|e| Error::io(&p, e))
+}
+
 /// `wirecal import POINTS.csv --robot R --rig TRACKER -o LOG.mcap`: a real
 /// tracker's points as a log that `wirecal replay` identifies from. The file
 /// holds no times: pose `k` of the file (in its order) is logged at `k` s,

@@ -92,11 +92,7 @@ pub fn run(
         if s.outputs.mcap {
             std::fs::write(&log_path, bytes).map_err(|e| Error::io(&log_path, e))?;
         }
-        if sim.model.rig.tracker.is_some() {
-            let p = dir.join("points.csv");
-            let csv = log::points_csv::of_visits(&sim.model, &sim.visits)?;
-            std::fs::write(&p, csv).map_err(|e| Error::io(&p, e))?;
-        }
+        log::points_csv::write_for_run(&dir, &sim.model, &sim.visits)?;
         report.figures.push(crate::report::picture::figure(sim));
         if s.outputs.plots {
             let plots = report.plots();

@@ -179,12 +179,8 @@ fn run_single(
         // The log keeps the raw readings; replaying it with this table reproduces the run.
         table.write(&out.join("compensation.toml"))?;
     }
-    if sim.model.rig.tracker.is_some() {
-        // The tracker's points in the plain layout other calibration tools read.
-        let p = out.join("points.csv");
-        let csv = wirecal::log::points_csv::of_visits(&sim.model, &sim.visits)?;
-        std::fs::write(&p, csv).map_err(|e| Error::io(&p, e))?;
-    }
+    // A tracker's points in the plain layout other calibration tools read.
+    wirecal::log::points_csv::write_for_run(out, &sim.model, &sim.visits)?;
     report.figures.push(wirecal::report::picture::figure(&sim));
     if s.outputs.plots {
         let plots = report.plots();
