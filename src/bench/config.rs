@@ -95,9 +95,11 @@ pub struct PhysicsConfig {
     /// pose's rules and clearance: a wire that touched something on the way
     /// may have been deflected or rubbed, so the pose the move reaches is
     /// marked infeasible with what clashed, how deep and when, and the robot
-    /// goes on to the next pose. False (the default until the scenarios' visit
-    /// orders avoid the clashes: on the default scenario it refuses 89 of 102
-    /// poses, see docs/moves.md) judges the settled pose alone.
+    /// goes on to the next pose. False (the default until the scenarios draw
+    /// poses their wires can reach: on the default scenario, even along the
+    /// planned route (`[poses] route`), 70 of 102 drawn poses cannot be
+    /// reached from home without two wires passing through each other, see
+    /// docs/moves.md) judges the settled pose alone.
     pub check_moves: bool,
 }
 

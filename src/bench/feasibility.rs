@@ -103,6 +103,14 @@ pub enum Infeasible {
         /// Time into the move of the first sample that clashed, s.
         time: f64,
     },
+    /// The pose was not visited: on the nominal model, the straight joint
+    /// path from home (where the wires are hooked on, untangled) to it
+    /// clashes, so the cell's route planner cannot reach it with untangled
+    /// wires (see `design::plan::route`).
+    Unreachable {
+        /// The nominal path's clash, an [`Infeasible::OnTheWay`].
+        clash: Box<Infeasible>,
+    },
     /// A reflector is outside the tracker's range.
     TrackerRange {
         /// Reflector name.
@@ -123,7 +131,9 @@ impl Infeasible {
             | Infeasible::GuideAngle { sensor, .. }
             | Infeasible::WireContact { sensor, .. } => vec![sensor.as_str()],
             Infeasible::WiresTooClose { a, b, .. } => vec![a.as_str(), b.as_str()],
-            Infeasible::OnTheWay { clash, .. } => clash.sensors(),
+            Infeasible::OnTheWay { clash, .. } | Infeasible::Unreachable { clash } => {
+                clash.sensors()
+            }
             Infeasible::JointRange { .. }
             | Infeasible::Collision { .. }
             | Infeasible::OutsideAcceptance { .. }
@@ -201,6 +211,10 @@ impl fmt::Display for Infeasible {
                     _ => write!(f, " at worst"),
                 }
             }
+            Infeasible::Unreachable { clash } => write!(
+                f,
+                "refused before the run, as no straight joint path from home reaches it with untangled wires on the nominal model: {clash}"
+            ),
             Infeasible::TrackerRange {
                 reflector,
                 distance,

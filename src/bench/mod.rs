@@ -347,7 +347,7 @@ impl Bench {
             home: None,
             tracker: tracker::Sight::new(model, x),
         };
-        let home = bench.run(&model.rig.home, true, None)?;
+        let home = bench.run(&model.rig.home, &[], true, None)?;
         if let Some(why) = home.outcome.reasons() {
             return Err(Error::infeasible(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
@@ -382,13 +382,54 @@ impl Bench {
 
     /// Moves to `q`, settles and reads.
     pub fn visit(&mut self, q: &Pose) -> Result<Visit> {
-        self.run(q, false, None)
+        self.run(q, &[], false, None)
     }
 
     /// As [`Bench::visit`], handing `sink` a [`Sample`] at the sampling rate
     /// through the move and the dwell.
     pub fn visit_sampled(&mut self, q: &Pose, sink: &mut dyn FnMut(&Sample)) -> Result<Visit> {
-        self.run(q, false, Some(sink))
+        self.run(q, &[], false, Some(sink))
+    }
+
+    /// As [`Bench::visit_sampled`], moving to `q` through the `via` poses
+    /// in turn: a via pose is moved through (the robot comes to rest there
+    /// and goes on), not dwelt at nor read, and its samples are the move's;
+    /// `physics.check_moves` judges the whole route.
+    pub fn visit_through(
+        &mut self,
+        via: &[Pose],
+        q: &Pose,
+        sink: &mut dyn FnMut(&Sample),
+    ) -> Result<Visit> {
+        self.run(q, via, false, Some(sink))
+    }
+
+    /// Records a visit of `q` that the cell refused before the run, for
+    /// `reasons`: the robot does not move, as for a pose outside the joint
+    /// ranges.
+    pub fn refuse(&mut self, q: &Pose, reasons: Vec<Infeasible>) -> Visit {
+        let index = self.visits;
+        self.visits += 1;
+        self.unmoved(index, q, reasons)
+    }
+
+    /// Visit `index` of `q`, refused for `reasons` without moving.
+    fn unmoved(&self, index: usize, q: &Pose, reasons: Vec<Infeasible>) -> Visit {
+        Visit {
+            index,
+            q: *q,
+            outcome: Outcome::Infeasible(reasons),
+            move_steps: 0,
+            settle_steps: 0,
+            dwell_start: self.time,
+            dwell_end: self.time,
+            truth: VisitTruth {
+                q_drive: self.q_cmd,
+                q: self.scene.q(),
+                tool: self.scene.tool(),
+                wires: self.wires(),
+            },
+        }
     }
 
     /// Visits every pose in turn.
@@ -488,6 +529,7 @@ impl Bench {
     fn run(
         &mut self,
         q: &Pose,
+        via: &[Pose],
         zeroing: bool,
         mut sink: Option<&mut dyn FnMut(&Sample)>,
     ) -> Result<Visit> {
@@ -499,25 +541,22 @@ impl Bench {
                 q[j]
             )));
         }
+        for v in via {
+            if v.iter().any(|a| !a.is_finite())
+                || !feasibility::joint_ranges(&self.ranges, v).is_empty()
+            {
+                return Err(Error::input(format!(
+                    "visit {index}: the via pose {} on the way to {} is not a finite pose inside the joint ranges",
+                    degrees(v),
+                    degrees(q)
+                )));
+            }
+        }
         self.visits += 1;
         let out_of_range = feasibility::joint_ranges(&self.ranges, q);
         if !out_of_range.is_empty() {
             // Not moved: the controller refuses the command.
-            return Ok(Visit {
-                index,
-                q: *q,
-                outcome: Outcome::Infeasible(out_of_range),
-                move_steps: 0,
-                settle_steps: 0,
-                dwell_start: self.time,
-                dwell_end: self.time,
-                truth: VisitTruth {
-                    q_drive: self.q_cmd,
-                    q: self.scene.q(),
-                    tool: self.scene.tool(),
-                    wires: self.wires(),
-                },
-            });
+            return Ok(self.unmoved(index, q, out_of_range));
         }
         let sigma = self.config.effective_joint_repeatability();
         let repeatability = if self.config.ideal {
@@ -531,57 +570,68 @@ impl Bench {
             .collect();
         let with_offset = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + offset[j]) };
         let dt = self.config.dt;
-        let path = if self.config.moves {
-            MinJerk::new(
-                self.q_cmd,
-                *q,
-                self.config.max_joint_speed,
-                self.config.max_joint_accel,
-            )
-        } else {
-            MinJerk {
-                from: self.q_cmd,
-                to: *q,
-                duration: 0.0,
-            }
-        };
+        // One minimum-jerk leg to each via pose in turn (moved through: the
+        // robot stops there, but neither dwells nor reads), then to `q`.
+        let mut legs = Vec::with_capacity(via.len() + 1);
+        let mut from = self.q_cmd;
+        for to in via.iter().chain(std::iter::once(q)) {
+            legs.push(if self.config.moves {
+                MinJerk::new(
+                    from,
+                    *to,
+                    self.config.max_joint_speed,
+                    self.config.max_joint_accel,
+                )
+            } else {
+                MinJerk {
+                    from,
+                    to: *to,
+                    duration: 0.0,
+                }
+            });
+            from = *to;
+        }
         // Damping for the inertia at the target (the lost motion hardly changes it).
         self.scene.set_target(&with_offset(q));
-        let move_steps = (path.duration / dt).ceil() as usize;
         let stride = self.move_stride;
         let move_start = self.time;
         // The zeroing move is not judged: the wires are hooked on at home.
         let mut sweep =
             (self.config.check_moves && !zeroing).then(|| sweep::Sweep::new(self.wires()));
-        let mut k = 0;
-        while k < move_steps {
-            // Long steps on the stride grid, whose points include every sample
-            // instant; short ones to reach it and to end on the move's last step.
-            let n = if self.steps.is_multiple_of(stride as u64) && k + stride <= move_steps {
-                stride
-            } else {
-                1
-            };
-            k += n;
-            let c = path.at(k as f64 * dt);
-            // Each joint moves one way along the path, so the play operator
-            // ends where it would have followed it step by step.
-            let link = self.play.follow(&c);
-            self.scene.move_target(&with_offset(&link));
-            self.advance(n);
-            self.emit(&mut sink, Phase::Move, index, &c, &noise);
-            if let Some(sweep) = &mut sweep
-                && self.steps.is_multiple_of(self.sample_every as u64)
-            {
-                let wires = self.wires();
-                let shapes: Vec<_> = self.scene.shapes().collect();
-                sweep.sample(
-                    self.time - move_start,
-                    &shapes,
-                    &self.sensors,
-                    &wires,
-                    self.config.wire_clearance,
-                );
+        let mut move_steps = 0;
+        for path in &legs {
+            let leg_steps = (path.duration / dt).ceil() as usize;
+            move_steps += leg_steps;
+            let mut k = 0;
+            while k < leg_steps {
+                // Long steps on the stride grid, whose points include every sample
+                // instant; short ones to reach it and to end on the leg's last step.
+                let n = if self.steps.is_multiple_of(stride as u64) && k + stride <= leg_steps {
+                    stride
+                } else {
+                    1
+                };
+                k += n;
+                let c = path.at(k as f64 * dt);
+                // Each joint moves one way along a leg, so the play operator
+                // ends where it would have followed it step by step.
+                let link = self.play.follow(&c);
+                self.scene.move_target(&with_offset(&link));
+                self.advance(n);
+                self.emit(&mut sink, Phase::Move, index, &c, &noise);
+                if let Some(sweep) = &mut sweep
+                    && self.steps.is_multiple_of(self.sample_every as u64)
+                {
+                    let wires = self.wires();
+                    let shapes: Vec<_> = self.scene.shapes().collect();
+                    sweep.sample(
+                        self.time - move_start,
+                        &shapes,
+                        &self.sensors,
+                        &wires,
+                        self.config.wire_clearance,
+                    );
+                }
             }
         }
         self.q_cmd = *q;

@@ -91,7 +91,7 @@ pub(crate) fn calibrate_grid(
     let s = &loaded.scenario;
     let poses: Vec<Pose> = grid.iter().chain(control).copied().collect();
     let mut samples = Vec::new();
-    let sim = pipeline::simulate_poses(s, model.clone(), seed, &poses, &mut |x| {
+    let sim = pipeline::simulate_poses(s, model.clone(), seed, &poses, grid.len(), &mut |x| {
         samples.push(x.clone())
     })?;
     let measured = |v: &[crate::bench::Visit]| {

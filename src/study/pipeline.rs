@@ -4,6 +4,7 @@
 use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
 use crate::bench::{Bench, Sample, Simulation, Visit};
+use crate::design::plan::NominalRig;
 use crate::error::{Error, Result};
 use crate::identify::calibrate::{CalibrationSpec, Split};
 use crate::identify::{Estimator, NewtonOptions};
@@ -19,7 +20,7 @@ use crate::model::rig::{Rig, SensorHardware};
 use crate::report::Report;
 use crate::seeds::Seeds;
 use crate::sensor::compensation::{self, Compensation};
-use crate::study::scenario::{Loaded, RigSpec, Scenario};
+use crate::study::scenario::{Loaded, RigSpec, RouteChoice, Scenario};
 use crate::truth::Truth;
 use serde::{Deserialize, Serialize};
 use std::io::{Cursor, Seek, Write};
@@ -96,7 +97,17 @@ pub fn simulate(
     sink: &mut dyn FnMut(&crate::bench::Sample),
 ) -> Result<Simulation> {
     let poses = pose_set(scenario, &model, Seeds::from_master(seed).poses)?;
-    simulate_poses(scenario, model, seed, &poses, sink)
+    let first = first_block(scenario, poses.len());
+    simulate_poses(scenario, model, seed, &poses, first, sink)
+}
+
+/// How many of `n` poses of [`pose_set`] come before its control poses
+/// (all of them without `[poses] file`): each block is routed on its own.
+fn first_block(scenario: &Scenario, n: usize) -> usize {
+    match scenario.poses.file {
+        Some(_) => n.saturating_sub(scenario.poses.control),
+        None => n,
+    }
 }
 
 /// The poses a scenario visits: its `[poses] file` grid followed by
@@ -114,16 +125,79 @@ pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pos
     }
 }
 
-/// As [`simulate`], visiting `poses` instead of the scenario's.
+/// As [`simulate`], visiting `poses` instead of the scenario's: the first
+/// `first` of them, then the rest, each block routed in turn (see
+/// [`route`]), so the visits of each block stay together.
 pub(crate) fn simulate_poses(
     scenario: &Scenario,
     model: Model,
     seed: u64,
     poses: &[Pose],
+    first: usize,
     sink: &mut dyn FnMut(&crate::bench::Sample),
 ) -> Result<Simulation> {
     let truth = draw_truth(scenario, &model, seed);
-    visit_poses(scenario, model, truth, seed, poses, sink, &mut |_| {})
+    visit_poses(
+        scenario,
+        model,
+        truth,
+        seed,
+        (poses, first),
+        sink,
+        &mut |_| {},
+    )
+}
+
+/// The route the scenario's bench drives through `poses` (the first
+/// `first`, then the rest), as steps on indices into `poses`, and what
+/// planning it found: the scenario's `[poses] route`, planned on the
+/// nominal model only.
+pub fn route(
+    scenario: &Scenario,
+    model: &Model,
+    poses: &[Pose],
+    first: usize,
+) -> Result<crate::design::plan::route::Route> {
+    use crate::design::plan::route::{self, Route, Step};
+    let draw = || Route {
+        steps: (0..poses.len())
+            .map(|pose| Step::Drive {
+                pose,
+                via: Vec::new(),
+            })
+            .collect(),
+        ..Route::default()
+    };
+    let p = &scenario.physics;
+    if scenario.poses.route == RouteChoice::Draw || !(p.check_moves && p.moves) {
+        return Ok(draw());
+    }
+    let rig = NominalRig::new(model, p)?;
+    let home = model.rig.home;
+    let first = first.min(poses.len());
+    let mut out = route::plan(&rig, &home, &home, &poses[..first]);
+    let start = out
+        .steps
+        .iter()
+        .rev()
+        .find_map(|s| match s {
+            Step::Drive { pose, .. } => Some(poses[*pose]),
+            Step::Refuse { .. } => None,
+        })
+        .unwrap_or(home);
+    let rest = route::plan(&rig, &home, &start, &poses[first..]);
+    out.stats += rest.stats;
+    out.steps.extend(rest.steps.into_iter().map(|s| match s {
+        Step::Drive { pose, via } => Step::Drive {
+            pose: pose + first,
+            via,
+        },
+        Step::Refuse { pose, reasons } => Step::Refuse {
+            pose: pose + first,
+            reasons,
+        },
+    }));
+    Ok(out)
 }
 
 /// The truth of a scenario's bench run with master seed `seed`.
@@ -135,17 +209,19 @@ fn draw_truth(scenario: &Scenario, model: &Model, seed: u64) -> Truth {
     )
 }
 
-/// As [`simulate_poses`] with the truth drawn; `on_visit` hears of each
-/// visit as it ends.
+/// As [`simulate_poses`] with the truth drawn, `poses` and the length of
+/// their first block; `on_visit` hears of each visit as it ends.
 fn visit_poses(
     scenario: &Scenario,
     model: Model,
     truth: Truth,
     seed: u64,
-    poses: &[Pose],
+    (poses, first): (&[Pose], usize),
     sink: &mut dyn FnMut(&crate::bench::Sample),
     on_visit: &mut dyn FnMut(&Visit),
 ) -> Result<Simulation> {
+    use crate::design::plan::route::Step;
+    let route = route(scenario, &model, poses, first)?;
     let mut bench = Bench::new(
         &model,
         &truth,
@@ -153,8 +229,11 @@ fn visit_poses(
         Seeds::from_master(seed).bench,
     )?;
     let mut visits = Vec::with_capacity(poses.len());
-    for q in poses {
-        let v = bench.visit_sampled(q, sink)?;
+    for step in route.steps {
+        let v = match step {
+            Step::Drive { pose, via } => bench.visit_through(&via, &poses[pose], sink)?,
+            Step::Refuse { pose, reasons } => bench.refuse(&poses[pose], reasons),
+        };
         on_visit(&v);
         visits.push(v);
     }
@@ -264,7 +343,7 @@ pub(crate) fn run_on(
         model,
         truth,
         s.seed,
-        poses,
+        (poses, first_block(s, poses.len())),
         &mut |x| {
             if visit != Some(x.visit) {
                 visit = Some(x.visit);

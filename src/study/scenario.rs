@@ -174,6 +174,8 @@ pub struct PoseSpec {
     pub file: Option<String>,
     /// With `file`: poses drawn in the workspace after the grid's, for a control set.
     pub control: usize,
+    /// The route the bench drives through the poses.
+    pub route: RouteChoice,
 }
 
 impl Default for PoseSpec {
@@ -182,8 +184,23 @@ impl Default for PoseSpec {
             count: 102,
             file: None,
             control: 0,
+            route: RouteChoice::Planned,
         }
     }
+}
+
+/// `[poses] route`: how the bench goes from pose to pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RouteChoice {
+    /// The poses in list order, each by the straight joint path from the last.
+    Draw,
+    /// As a cell plans it on the nominal model
+    /// ([`crate::design::plan::route::plan`]): a clear move first, else a
+    /// detour through home, and a pose unreachable from home refused
+    /// before the run (the grid's poses and the control poses each routed
+    /// in turn). The same as `draw` when `physics.check_moves` is off.
+    Planned,
 }
 
 /// `[identification]`.

@@ -292,3 +292,214 @@ fn the_check_changes_nothing_but_the_refusals() {
         }
     }
 }
+
+/// The radius of the ball on the base, m: as thick as the gripper's capsule,
+/// the thinnest body the planner's instants are spaced for.
+const BALL: f64 = 0.025;
+
+/// The isotropic rig with a ball on the base where S1's wire runs (70 % of
+/// the way from its nozzle) at [`MIDWAY`], and the ball's centre.
+fn rig_with_ball_midway() -> (Model, Vector3<f64>) {
+    let plain = Model::new(fixtures::robot(), Rig::load("isotropic").unwrap());
+    let (exit, end) = wire(&plain, &MIDWAY);
+    let centre = exit + (end - exit) * 0.7;
+    let mut robot = fixtures::robot();
+    robot.base_shapes.push(Shape::Sphere {
+        center: [centre.x, centre.y, centre.z],
+        radius: BALL,
+    });
+    (Model::new(robot, plain.rig.clone()), centre)
+}
+
+/// The waist's and the shoulder's turn in [`FIRST`] and [`SECOND`], rad.
+const SWING: f64 = 0.5;
+/// Two poses, one with the waist turned, one with the shoulder, and the
+/// pose halfway along the straight joint path between them (the
+/// minimum-jerk path's pose at half its time).
+const FIRST: Pose = [-SWING, 0.0, 0.0, 0.0, 0.0, 0.0];
+const SECOND: Pose = [0.0, SWING, 0.0, 0.0, 0.0, 0.0];
+const MIDWAY: Pose = [-SWING / 2.0, SWING / 2.0, 0.0, 0.0, 0.0, 0.0];
+/// A pose whose path from home passes [`MIDWAY`].
+const BEYOND: Pose = [-SWING, SWING, 0.0, 0.0, 0.0, 0.0];
+
+/// Least distance of S1's wire from `centre` along the bench's move from
+/// `from` to `to`, at 400 instants of its closed form.
+fn closest(m: &Model, centre: &Vector3<f64>, from: &Pose, to: &Pose) -> f64 {
+    let physics = PhysicsConfig::ideal();
+    let (_, duration) = command(from, to, &physics, 0.0);
+    (0..=400)
+        .map(|k| {
+            let (q, _) = command(from, to, &physics, duration * k as f64 / 400.0);
+            let (exit, end) = wire(m, &q);
+            segment_distance(centre, centre, &exit, &end)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The planned route: the move between two poses sweeps S1's wire through
+/// a ball on the base, so the route goes through home, whose paths to both
+/// are clear; a pose whose path from home meets the ball is refused before
+/// the run. The bench then drives the route clear, and the direct move it
+/// avoided is refused on the way.
+#[test]
+fn the_planned_route_detours_through_home_and_the_bench_finds_it_clear() {
+    use wirecal::design::plan::route::{self, Step};
+    let (m, centre) = rig_with_ball_midway();
+    let home = m.rig.home;
+    // The geometry, from the closed form: only the direct move and the
+    // path home → BEYOND meet the ball.
+    assert!(closest(&m, &centre, &home, &FIRST) > 1.5 * BALL);
+    assert!(closest(&m, &centre, &home, &SECOND) > 1.5 * BALL);
+    assert!(closest(&m, &centre, &FIRST, &SECOND) < 1e-3);
+    assert!(closest(&m, &centre, &home, &BEYOND) < 1e-3);
+    let (exit, end) = wire(&m, &BEYOND);
+    assert!(segment_distance(&centre, &centre, &exit, &end) > 1.5 * BALL);
+
+    let physics = PhysicsConfig {
+        check_moves: true,
+        ..PhysicsConfig::ideal()
+    };
+    let rig = NominalRig::new(&m, &physics).unwrap();
+    let planned = route::plan(&rig, &home, &home, &[FIRST, SECOND, BEYOND]);
+    let Step::Refuse { pose: 2, reasons } = &planned.steps[0] else {
+        panic!("{:?}", planned.steps);
+    };
+    let touch = Infeasible::WireContact {
+        sensor: "S1".into(),
+        what: Owner::Base,
+    };
+    // Among its reasons (the path also passes S1 through another wire), the ball.
+    assert!(
+        reasons.iter().any(|r| matches!(r,
+            Infeasible::Unreachable { clash } if matches!(&**clash,
+                Infeasible::OnTheWay { clash, .. } if **clash == touch))),
+        "{reasons:?}"
+    );
+    assert_eq!(
+        planned.steps[1..],
+        [
+            Step::Drive {
+                pose: 0,
+                via: Vec::new()
+            },
+            Step::Drive {
+                pose: 1,
+                via: vec![home]
+            }
+        ]
+    );
+    let s = planned.stats;
+    assert_eq!((s.detours, s.reordered, s.refused), (1, 0, 1));
+
+    // The bench drives the route and its own check finds it clear.
+    let truth = nominal_truth(&m);
+    let mut bench = Bench::new(&m, &truth, &physics, 1).unwrap();
+    let refused = bench.refuse(&BEYOND, reasons.clone());
+    assert!(
+        refused
+            .outcome
+            .wire_trouble("S1")
+            .is_some_and(|w| w.starts_with("refused before the run")),
+        "{:?}",
+        refused.outcome
+    );
+    assert_eq!(refused.move_steps, 0);
+    let mut samples: Vec<Sample> = Vec::new();
+    let a = bench
+        .visit_through(&[], &FIRST, &mut |s| samples.push(s.clone()))
+        .unwrap();
+    let b = bench
+        .visit_through(&[home], &SECOND, &mut |s| samples.push(s.clone()))
+        .unwrap();
+    assert!(a.readings().is_some(), "{:?}", a.outcome);
+    assert!(b.readings().is_some(), "{:?}", b.outcome);
+    // The detour is one move: its samples come before the dwell, home among them.
+    let moved: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.visit == b.index && s.phase == wirecal::bench::Phase::Move)
+        .collect();
+    assert!(moved.iter().all(|s| s.t <= b.dwell_start + 1e-12));
+    // At rest at home within a sample period of the first leg's end (the
+    // minimum-jerk profile is within ~1e-5 rad of its end there).
+    let nearest = moved
+        .iter()
+        .map(|s| {
+            (0..6)
+                .map(|j| (s.q_encoder[j] - home[j]).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(nearest < 1e-4, "the detour came {nearest} rad from home");
+    let (_, out) = command(&FIRST, &home, &physics, 0.0);
+    let (_, back) = command(&home, &SECOND, &physics, 0.0);
+    let dt = physics.dt;
+    assert_eq!(
+        b.move_steps,
+        (out / dt).ceil() as usize + (back / dt).ceil() as usize
+    );
+
+    // The direct move it avoided is refused on the way, on the truth too.
+    let mut direct = Bench::new(&m, &truth, &physics, 1).unwrap();
+    direct.visit(&FIRST).unwrap();
+    let v = direct.visit(&SECOND).unwrap();
+    let seen = on_the_way(&v.outcome);
+    assert!(
+        seen.iter()
+            .any(|r| matches!(r, Infeasible::OnTheWay { clash, .. } if **clash == touch)),
+        "{:?}",
+        v.outcome
+    );
+}
+
+/// With `physics.check_moves = false`, both routes are the bench of before
+/// the route: the scenario's poses in draw order, each by
+/// [`Bench::visit_sampled`] from the last, sample for sample and visit for
+/// visit; with the check on, the planned route differs from the drawn one.
+#[test]
+fn with_the_check_off_either_route_is_the_draw_order() {
+    use wirecal::seeds::Seeds;
+    use wirecal::study::{pipeline, scenario};
+    let sim = |overrides: &[&str]| {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let loaded = scenario::load(None, &o, None).unwrap();
+        let s = &loaded.scenario;
+        let model = pipeline::model(&loaded, &s.rig).unwrap();
+        let mut samples = Vec::new();
+        let sim = pipeline::simulate(s, model, s.seed, &mut |x| samples.push(x.clone())).unwrap();
+        (loaded, sim, samples)
+    };
+    let base = [
+        "poses.count=8",
+        "physics.check_moves=false",
+        "identification.splits=[8]",
+    ];
+    let (loaded, planned, planned_samples) = sim(&base);
+    let (_, drawn, drawn_samples) = sim(&[base[0], base[1], base[2], "poses.route=\"draw\""]);
+    // Before the route: the bench over the drawn poses, in order.
+    let s = &loaded.scenario;
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let seeds = Seeds::from_master(s.seed);
+    let poses = pipeline::pose_set(s, &model, seeds.poses).unwrap();
+    let truth = Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
+    let mut bench = Bench::new(&model, &truth, &s.physics, seeds.bench).unwrap();
+    let mut samples = Vec::new();
+    let visits: Vec<_> = poses
+        .iter()
+        .map(|q| {
+            bench
+                .visit_sampled(q, &mut |x| samples.push(x.clone()))
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(planned.visits, visits);
+    assert_eq!(drawn.visits, visits);
+    assert_eq!(planned_samples, samples);
+    assert_eq!(drawn_samples, samples);
+
+    // With the check on the planned route leaves out or reorders poses
+    // (the default scenario's first eight include some no straight path
+    // from home reaches untangled).
+    let (_, on, _) = sim(&[base[0], base[2], "physics.check_moves=true"]);
+    let order: Vec<_> = on.visits.iter().map(|v| v.q).collect();
+    assert_ne!(order, poses);
+}

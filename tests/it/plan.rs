@@ -14,7 +14,12 @@ use wirecal::truth::Truth;
 fn verdict(reasons: &[Infeasible]) -> Vec<String> {
     let mut v: Vec<String> = reasons
         .iter()
-        .filter(|r| !matches!(r, Infeasible::OnTheWay { .. }))
+        .filter(|r| {
+            !matches!(
+                r,
+                Infeasible::OnTheWay { .. } | Infeasible::Unreachable { .. }
+            )
+        })
         .map(|r| match r {
             Infeasible::JointRange { joint, .. } => format!("range {joint}"),
             Infeasible::WireRange { sensor, .. } => format!("wire range {sensor}"),
@@ -25,7 +30,9 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
             Infeasible::OutsideAcceptance { reflector, .. } => format!("cone {reflector}"),
             Infeasible::BeamBlocked { reflector, what } => format!("beam {reflector} {what}"),
             Infeasible::TrackerRange { reflector, .. } => format!("tracker range {reflector}"),
-            Infeasible::OnTheWay { .. } => unreachable!("filtered out above"),
+            Infeasible::OnTheWay { .. } | Infeasible::Unreachable { .. } => {
+                unreachable!("filtered out above")
+            }
         })
         .collect();
     v.sort();

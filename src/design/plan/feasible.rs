@@ -224,5 +224,6 @@ pub fn kind(r: &Infeasible) -> &'static str {
         Infeasible::BeamBlocked { .. } => "beam blocked",
         Infeasible::TrackerRange { .. } => "tracker range",
         Infeasible::OnTheWay { .. } => "clash on the way",
+        Infeasible::Unreachable { .. } => "unreachable from home",
     }
 }

@@ -18,6 +18,7 @@ pub mod feasible;
 pub mod grid;
 pub mod order;
 pub mod predicted;
+pub mod route;
 
 pub use exchange::Objective;
 pub use feasible::NominalRig;
