@@ -87,6 +87,11 @@ pub struct PhysicsConfig {
     /// the encoder's count), only the move's own samples do; `move_dt = dt`
     /// steps the moves at `dt` too.
     pub move_dt: f64,
+    /// Time step of the hold after settling, s, on the same rule as
+    /// `move_dt`: the settled joints barely move, so the hold's samples and
+    /// its mean are those of a hold stepped at `dt` (within 1e-9 m, tested);
+    /// `hold_dt = dt` steps it at `dt`. Settling itself always steps at `dt`.
+    pub hold_dt: f64,
     /// Least distance between two wires' centre lines, m (a 0.45 mm wire
     /// diameter plus a margin for sag and vibration).
     pub wire_clearance: f64,
@@ -122,6 +127,7 @@ impl Default for PhysicsConfig {
             max_joint_speed: 1.0,
             max_joint_accel: 4.0,
             move_dt: 0.01,
+            hold_dt: 0.01,
             wire_clearance: 1e-3,
             check_moves: false,
         }
@@ -185,7 +191,17 @@ impl PhysicsConfig {
     /// Steps of `dt` in one step of a move: `move_dt` in whole `dt`s, at
     /// least one, cut to a divisor of the sample period.
     pub(crate) fn move_stride(&self) -> Result<usize> {
-        let whole = ((self.move_dt / self.dt) * (1.0 + 1e-9)).floor().max(1.0) as usize;
+        self.stride(self.move_dt)
+    }
+
+    /// Steps of `dt` in one step of the hold (see [`PhysicsConfig::hold_dt`]).
+    pub(crate) fn hold_stride(&self) -> Result<usize> {
+        self.stride(self.hold_dt)
+    }
+
+    /// `step` in whole `dt`s, at least one, cut to a divisor of the sample period.
+    fn stride(&self, step: f64) -> Result<usize> {
+        let whole = ((step / self.dt) * (1.0 + 1e-9)).floor().max(1.0) as usize;
         let every = self.sample_every()?;
         Ok((1..=whole.min(every))
             .rev()
@@ -209,6 +225,7 @@ impl PhysicsConfig {
             ("max_joint_speed", self.max_joint_speed),
             ("max_joint_accel", self.max_joint_accel),
             ("move_dt", self.move_dt),
+            ("hold_dt", self.hold_dt),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -251,6 +268,9 @@ impl PhysicsConfig {
         }
         if self.move_dt > 0.01 {
             return bad("move_dt", "a time step of at most 0.01 s", self.move_dt);
+        }
+        if self.hold_dt > 0.01 {
+            return bad("hold_dt", "a time step of at most 0.01 s", self.hold_dt);
         }
         if self.solver_iterations == 0 {
             return Err(Error::input(

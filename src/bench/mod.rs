@@ -226,6 +226,8 @@ pub struct Bench {
     sample_every: usize,
     /// Steps of `dt` in one step of a move (see [`PhysicsConfig::move_dt`]).
     move_stride: usize,
+    /// Steps of `dt` in one step of the hold (see [`PhysicsConfig::hold_dt`]).
+    hold_stride: usize,
     rng: StdRng,
     unit: Normal<f64>,
     q_cmd: Pose,
@@ -336,6 +338,7 @@ impl Bench {
             config: config.clone(),
             sample_every: config.sample_every()?,
             move_stride: config.move_stride()?,
+            hold_stride: config.hold_stride()?,
             rng: StdRng::seed_from_u64(seed),
             unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
             q_cmd: [0.0; JOINTS],
@@ -679,8 +682,19 @@ impl Bench {
                 // A data logger needs a still stretch to average over, as on a
                 // real rig; the visit's reading is the hold's mean, as replay's.
                 let hold = (self.config.hold_time / dt).round() as usize;
-                for _ in 0..hold {
-                    self.step();
+                let mut k = 0;
+                while k < hold {
+                    // As in the move: long steps on the stride grid, which
+                    // holds every sample instant.
+                    let n = if self.steps.is_multiple_of(self.hold_stride as u64)
+                        && k + self.hold_stride <= hold
+                    {
+                        self.hold_stride
+                    } else {
+                        1
+                    };
+                    k += n;
+                    self.advance(n);
                     if !self.steps.is_multiple_of(self.sample_every as u64) {
                         continue;
                     }

@@ -31,6 +31,10 @@ pub struct SlideConfig {
     /// Time step while moving, s, taken down to a whole number of `dt`; the
     /// settling and the hold step at `dt`, so the readings do not depend on it.
     pub move_dt: f64,
+    /// Time step of the hold after settling, s, taken down to a whole number
+    /// of `dt`: the settled carriage does not move, so the reading is that of
+    /// a hold stepped at `dt` (tested).
+    pub hold_dt: f64,
     /// Carriage mass, kg.
     pub carriage_mass: f64,
     /// Position-loop stiffness of the linear motor, N/m.
@@ -56,6 +60,7 @@ impl Default for SlideConfig {
         SlideConfig {
             dt: 1e-3,
             move_dt: 0.01,
+            hold_dt: 0.01,
             carriage_mass: 2.0,
             stiffness: 1e6,
             damping_ratio: 1.0,
@@ -122,6 +127,7 @@ impl Slide {
         let positive = [
             ("dt", config.dt),
             ("move_dt", config.move_dt),
+            ("hold_dt", config.hold_dt),
             ("carriage_mass", config.carriage_mass),
             ("stiffness", config.stiffness),
             ("encoder_resolution", config.encoder_resolution),
@@ -292,8 +298,13 @@ impl Slide {
                 self.config.max_settle_steps
             )));
         }
-        for _ in 0..(self.config.hold_time / dt).round() as usize {
-            self.step();
+        let hold = (self.config.hold_time / dt).round() as usize;
+        let stride = ((self.config.hold_dt / dt) * (1.0 + 1e-9)).floor().max(1.0) as usize;
+        let mut k = 0;
+        while k < hold {
+            let m = stride.min(hold - k);
+            k += m;
+            self.advance(m);
         }
         let wire = self.wire();
         let noise = self.repeatability * self.unit.sample(&mut self.rng);

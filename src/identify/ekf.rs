@@ -17,7 +17,7 @@ use crate::identify::{
 };
 use crate::kinematics::{reading_jacobian, stacked_jacobian};
 use crate::model::{Model, ParamKind};
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Dyn};
 use serde::Serialize;
 
 /// Filter settings.
@@ -128,11 +128,13 @@ pub fn ekf(
         let mut update = None;
         for _ in 0..rounds {
             let (r, jac) = reading_jacobian(model, &x, q);
-            let h = jac.select_columns(subset);
+            // `Hᵀ` (p × n) straight from the subset's columns: the products
+            // below want it so, and it is read without a copy of `H`.
+            let ht = DMatrix::from_fn(p, n, |a, i| jac[(i, subset[a])]);
             // Innovation about the prior, linearised at the current iterate.
             let dx = DVector::from_fn(p, |a, _| prior_x[subset[a]] - x[subset[a]]);
-            let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - &h * dx;
-            let u = Update::new(&cov, &h, r_var)?;
+            let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - ht.tr_mul(&dx);
+            let u = Update::new(&cov, &ht, r_var)?;
             let step = &u.gain * innov;
             update = Some(u);
             let mut moved = 0.0f64;
@@ -231,16 +233,22 @@ struct Update {
 }
 
 impl Update {
-    /// The update of covariance `cov` by readings with Jacobian `h` and noise variance `r_var`.
+    /// The update of covariance `cov` by readings with Jacobian `H`, given as
+    /// `ht = Hᵀ`, and noise variance `r_var`.
     ///
     /// With noise-free readings `R` is tiny and `H·P·Hᵀ` can lose definiteness to
     /// rounding late in a pass; the pseudo-inverse then drops the directions
     /// already known to rounding instead of failing.
-    fn new(cov: &DMatrix<f64>, h: &DMatrix<f64>, r_var: f64) -> Result<Update> {
-        let pht = cov * h.transpose();
-        let mut s = h * &pht;
-        s = (&s + s.transpose()) * 0.5;
-        for i in 0..s.nrows() {
+    fn new(cov: &DMatrix<f64>, ht: &DMatrix<f64>, r_var: f64) -> Result<Update> {
+        let pht = cov * ht;
+        let mut s = ht.tr_mul(&pht);
+        let n = s.nrows();
+        for i in 0..n {
+            for j in 0..i {
+                let v = (s[(i, j)] + s[(j, i)]) * 0.5;
+                s[(i, j)] = v;
+                s[(j, i)] = v;
+            }
             s[(i, i)] += r_var;
         }
         // S is n × n (one pose's readings): its inverse costs n small solves,
@@ -264,12 +272,29 @@ impl Update {
     /// stays symmetric positive semi-definite and is first-order insensitive to
     /// errors in `K`. Expanded (`H·P = (P·Hᵀ)ᵀ`, `P` symmetric) it is
     /// `P − K(PHᵀ)ᵀ + (K·S − PHᵀ)Kᵀ`: rank-`n` corrections (`n` readings),
-    /// O(n·p²) instead of the O(p³) of forming `I − KH`.
+    /// O(n·p²) instead of the O(p³) of forming `I − KH`, here as the one
+    /// product `P + [K·S − PHᵀ, −K]·[K, PHᵀ]ᵀ`.
     fn joseph(&self, cov: &DMatrix<f64>) -> DMatrix<f64> {
         let k = &self.gain;
-        let mut out = cov - k * self.pht.transpose() + (k * &self.s - &self.pht) * k.transpose();
+        let (p, n) = k.shape();
+        let mut left = DMatrix::zeros(p, 2 * n);
+        left.columns_mut(0, n).copy_from(&(k * &self.s - &self.pht));
+        left.columns_mut(n, n).copy_from(&(-k));
+        let mut right = DMatrix::zeros(p, 2 * n);
+        right.columns_mut(0, n).copy_from(k);
+        right.columns_mut(n, n).copy_from(&self.pht);
+        // `rightᵀ` as a strided view: the GEMM reads it without a copy.
+        let right_t = DMatrixView::from_slice_with_strides(right.as_slice(), 2 * n, p, p, 1);
+        let mut out = cov.clone();
+        out.gemm(1.0, &left, &right_t, 1.0);
         // Symmetrise: rounding would otherwise accumulate asymmetry over hundreds of updates.
-        out = (&out + out.transpose()) * 0.5;
+        for i in 0..p {
+            for j in 0..i {
+                let v = (out[(i, j)] + out[(j, i)]) * 0.5;
+                out[(i, j)] = v;
+                out[(j, i)] = v;
+            }
+        }
         out
     }
 }
@@ -332,9 +357,11 @@ fn information_pass(
         (lin.at[subset[a]] - x0[subset[a]]) / prior_scale[a]
     });
     let y = lin.measured - lin.r + &hs * u_lin;
-    // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
-    let hst = hs.transpose();
-    let mut info = &hst * &hs;
+    // `H̃ᵀ` as a strided view of `H̃`'s own buffer: the product goes through
+    // the blocked GEMM (`tr_mul` is a plain dot-product loop) without a copy.
+    let m = hs.nrows();
+    let hst = DMatrixView::from_slice_with_strides(hs.as_slice(), p, m, m, 1);
+    let mut info = hst * &hs;
     for i in 0..p {
         info[(i, i)] += r_var;
     }
@@ -348,7 +375,7 @@ fn information_pass(
             })?)
         }
     };
-    let u = factor.solve(&(hst * y));
+    let u = factor.solve(&hs.tr_mul(&y));
     let mut x = x0.clone();
     for (a, &i) in subset.iter().enumerate() {
         x[i] += prior_scale[a] * u[a];

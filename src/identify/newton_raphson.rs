@@ -8,11 +8,10 @@
 
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
-use crate::identify::identifiability::scale_columns;
 use crate::kinematics::{readings, stacked_jacobian};
 use crate::model::poses::Pose;
 use crate::model::{Model, ParamLayout};
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
+use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Dyn, SymmetricEigen};
 use serde::Serialize;
 use std::cell::OnceCell;
 
@@ -481,21 +480,33 @@ impl Normal {
         e: &DVector<f64>,
         truncation: f64,
     ) -> (DVector<f64>, Normal) {
-        let mut jac = jac_full.select_columns(subset);
-        let scale = scale_columns(&mut jac);
-        // `transpose() * …` goes through the blocked GEMM; `tr_mul` is a plain dot-product loop.
-        let jt = jac.transpose();
-        let a = &jt * &jac;
-        let g = &jt * e;
+        let (m, p) = (e.len(), subset.len());
+        // The subset's columns, unit-scaled, copied in one pass each.
+        let mut scale = DVector::zeros(p);
+        let mut data = Vec::with_capacity(m * p);
+        for (k, &i) in subset.iter().enumerate() {
+            let col = jac_full.column(i);
+            let n = col.norm();
+            scale[k] = if n > 0.0 { n } else { 1.0 };
+            let inv = 1.0 / scale[k];
+            data.extend(col.iter().map(|v| v * inv));
+        }
+        let jac = DMatrix::from_vec(m, p, data);
+        // `Jᵀ` as a strided view of `J`'s own buffer: the product goes
+        // through the blocked GEMM (`tr_mul` is a plain dot-product loop)
+        // without copying the transpose.
+        let jt = DMatrixView::from_slice_with_strides(jac.as_slice(), p, m, m, 1);
+        let a = jt * &jac;
+        let g = jac.tr_mul(e);
         // The cut is truncation²·λ_max ≤ truncation²·tr(A) = c; A − c·I
         // positive definite means every eigenvalue is above c, so none is cut
         // (a test as exact as the computed eigenvalues it stands in for).
         let c = truncation * truncation * a.trace();
-        let clear = DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| {
-            if i == j { a[(i, j)] - c } else { a[(i, j)] }
-        })
-        .cholesky()
-        .is_some();
+        let mut shifted = a.clone();
+        for i in 0..p {
+            shifted[(i, i)] -= c;
+        }
+        let clear = shifted.cholesky().is_some();
         let chol = if clear { a.clone().cholesky() } else { None };
         let normal = Normal {
             a,

@@ -386,6 +386,13 @@ pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Re
     )
 }
 
+/// [`iso9283`] of the true robot that [`run_single`] draws (the same
+/// truth, from the scenario's seed), so it can run beside the run.
+pub fn iso9283_of_run(loaded: &Loaded, model: &Model, quick: bool) -> Result<Iso9283> {
+    let s = &loaded.scenario;
+    iso9283(loaded, model, &draw_truth(s, model, s.seed), quick)
+}
+
 /// The target test of a scenario's run (`[targets]`; `None` when off): the
 /// true robot of `sim` at target poses drawn in the rig's workspace from
 /// their own seed stream, nominal and corrected with the model of the

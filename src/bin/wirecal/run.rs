@@ -132,6 +132,31 @@ fn run_single(
     );
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let log_path = out.join("log.mcap");
+    // The ISO 9283 test needs only the true robot, so it runs beside the
+    // bench run, the log and the identification, on its own bench.
+    std::thread::scope(|scope| {
+        let iso = s
+            .outputs
+            .iso9283
+            .then(|| scope.spawn(|| pipeline::iso9283_of_run(loaded, &model, quick)));
+        single_with(loaded, out, shown, check, quick, viz, &log_path, iso)
+    })
+}
+
+/// The rest of [`run_single`], `iso` the ISO 9283 test running beside it.
+#[allow(clippy::too_many_arguments)]
+fn single_with(
+    loaded: &Loaded,
+    out: &Path,
+    shown: &Path,
+    check: bool,
+    quick: bool,
+    viz: &Viz,
+    log_path: &Path,
+    iso: Option<std::thread::ScopedJoinHandle<'_, Result<wirecal::bench::iso9283::Iso9283>>>,
+) -> Result<()> {
+    let s = &loaded.scenario;
+    let log_path = log_path.to_path_buf();
     let pipeline::SingleRun {
         sim,
         samples,
@@ -159,10 +184,12 @@ fn run_single(
         after.inspect(ProgressBar::finish_and_clear);
         run?
     };
-    if s.outputs.iso9283 {
+    if let Some(iso) = iso {
         // Its figures are in the answer at the end.
         let wait = spinner("ISO 9283 cycles on the true robot".into());
-        report.iso9283 = Some(pipeline::iso9283(loaded, &sim.model, &sim.truth, quick)?);
+        // A panic there is a bug, raised here as if it had happened here.
+        let result = iso.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+        report.iso9283 = Some(result?);
         wait.finish_and_clear();
     }
     let wait = spinner(format!(
