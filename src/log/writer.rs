@@ -80,6 +80,10 @@ impl<W: Write + Seek> McapSink<W> {
     pub(crate) fn new(w: W, with_truth: bool) -> Result<Self> {
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // zstd's level 1: the default run's log encodes in 39 % less time
+            // than at zstd's default level 3 (criterion `mcap` `record`, 0.68
+            // against 1.12 s under load) and is smaller here (18.6 against 20.6 MB).
+            .compression_level(1)
             .profile("")
             // Chunks end where the recorder says (dwell ends), never in mid-dwell.
             .chunk_size(None);
