@@ -233,15 +233,39 @@ pub fn run_single(
     log_path: &std::path::Path,
     on_stage: &mut dyn FnMut(Stage),
 ) -> Result<SingleRun> {
+    run_single_observed(loaded, log_path, on_stage, &mut |_| {})
+}
+
+/// What a bench run hands on as it happens, besides its log (to the Rerun
+/// recording, so that it is written while the bench runs).
+#[derive(Debug, Clone, Copy)]
+pub enum Observed<'a> {
+    /// The model and the drawn truth, before the first sample.
+    Start(&'a Model, &'a Truth),
+    /// A sample, in the bench's order.
+    Sample(&'a Sample),
+    /// A visit, once it has ended.
+    Visit(&'a Visit),
+}
+
+/// [`run_single`], handing `observe` the truth, then each sample and
+/// visit as the bench makes them.
+pub fn run_single_observed(
+    loaded: &Loaded,
+    log_path: &std::path::Path,
+    on_stage: &mut dyn FnMut(Stage),
+    observe: &mut dyn FnMut(Observed<'_>),
+) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
     let poses = pose_set(s, &model, Seeds::from_master(s.seed).poses)?;
-    run_on(loaded, &s.rig, model, &poses, log_path, on_stage)
+    run_on(loaded, &s.rig, model, &poses, log_path, on_stage, observe)
 }
 
 /// [`run_single`] on `rig` (whose model is `model`) at the commanded
 /// `poses`: the truth drawn from the scenario's seed, the bench run with its
-/// log encoded beside it, and the identification from that log.
+/// log encoded beside it (and each event handed to `observe`), and the
+/// identification from that log.
 pub(crate) fn run_on(
     loaded: &Loaded,
     rig: &RigSpec,
@@ -249,9 +273,13 @@ pub(crate) fn run_on(
     poses: &[Pose],
     log_path: &std::path::Path,
     on_stage: &mut dyn FnMut(Stage),
+    observe: &mut dyn FnMut(Observed<'_>),
 ) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let truth = draw_truth(s, &model, s.seed);
+    observe(Observed::Start(&model, &truth));
+    // Both bench callbacks hand events on.
+    let observe = std::cell::RefCell::new(observe);
     // The log is encoded on its own thread while the bench runs.
     let rec = Recorder::with_sink(
         McapSink::new(Cursor::new(Vec::new()), true)?,
@@ -270,9 +298,13 @@ pub(crate) fn run_on(
                 visit = Some(x.visit);
                 on_stage(Stage::Visit(x.visit));
             }
+            (observe.borrow_mut())(Observed::Sample(x));
             recorder.sample(x)
         },
-        &mut |v| recorder.visit(v),
+        &mut |v| {
+            (observe.borrow_mut())(Observed::Visit(v));
+            recorder.visit(v)
+        },
     );
     // The recorder's thread ends either way; the bench's error comes first.
     let recorded = recorder.finish();

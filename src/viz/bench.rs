@@ -49,9 +49,10 @@ impl Recording {
     /// = the sample's time): the true robot, the wires coloured by tension,
     /// and the tensions and readings as scalars.
     pub fn log_sample(&self, s: &Sample) -> Result<()> {
-        let x = self.truth()?.clone();
+        let x = self.truth()?;
+        // Later calls without a time of their own (an event) stay at this one.
         self.set_time(s.visit, s.t);
-        self.log_robot_with_tool(Variant::Truth, &x, &s.q_true, &s.tool)?;
+        let placement = self.robot_placement(x, &s.q_true, Some(&s.tool))?;
         let m = &self.model;
         let wires: Vec<WireLine> = m
             .rig
@@ -61,16 +62,21 @@ impl Recording {
             .zip(&s.tensions)
             .map(|((i, sensor), t)| WireLine {
                 points: vec![
-                    kinematics::ground_point(m, &x, sensor.ground),
-                    s.tool.point(&kinematics::wire_end(m, &x, i)),
+                    kinematics::ground_point(m, x, sensor.ground),
+                    s.tool.point(&kinematics::wire_end(m, x, i)),
                 ],
                 value: *t,
                 infeasible: None,
             })
             .collect();
-        self.log_wires(Variant::Truth, &wires, self.tension)?;
-        self.log_sensor_scalars("tension", &s.tensions)?;
-        self.log_sensor_scalars("reading", &s.readings)
+        self.push_sample(
+            s.visit,
+            s.t,
+            placement,
+            |rows| self.wire_rows_into(&wires, self.tension, rows),
+            &s.tensions,
+            &s.readings,
+        )
     }
 
     /// Logs the end of a visit at its time point (`pose` = its index,

@@ -31,13 +31,16 @@
 
 mod bench;
 pub mod colour;
+mod columns;
 mod map;
 mod plan;
 mod runs;
+mod stream;
 
 pub use map::{MapCloud, record_error_map};
 pub use plan::record_grid;
 pub use runs::{RESIDUAL_SCALE, identify_all, record_replay, record_simulation};
+pub use stream::BenchRecorder;
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::identify::{Estimate, Measurements, residuals};
@@ -51,6 +54,7 @@ use colour::Rgba;
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 use rerun::RecordingStream;
 use rerun::components::FillMode;
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -200,6 +204,8 @@ pub struct Recording {
     tension: WireColour,
     /// The bench's true parameters, once [`Recording::log_bench`] has run.
     truth: Option<DVector<f64>>,
+    /// Samples not sent yet (see [`columns`]).
+    pending: RefCell<columns::SampleColumns>,
 }
 
 fn rerun_error(
@@ -266,6 +272,7 @@ impl Recording {
             static_logged: Vec::new(),
             tension: tension_span(model),
             truth: None,
+            pending: RefCell::default(),
         };
         r.log_static(paths::WORLD, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         r.log_shapes(
@@ -287,11 +294,14 @@ impl Recording {
         rerun_error(&self.path, "Rerun logging failed", e)
     }
 
+    // Buffered samples go first, so row ids keep the order of the calls.
     fn log(&self, entity: &str, what: &impl rerun::AsComponents) -> Result<()> {
+        self.send_samples()?;
         self.rec.log(entity, what).map_err(|e| self.err(e))
     }
 
     fn log_static(&self, entity: &str, what: &impl rerun::AsComponents) -> Result<()> {
+        self.send_samples()?;
         self.rec.log_static(entity, what).map_err(|e| self.err(e))
     }
 
@@ -390,14 +400,32 @@ impl Recording {
         q: &Pose,
         tool: Option<&Frame>,
     ) -> Result<()> {
+        let root = variant.root();
+        for (j, (t, r)) in self.robot_placement(x, q, tool)?.into_iter().enumerate() {
+            let what = rerun::Transform3D::from_translation_rotation(t, r);
+            if j < JOINTS {
+                self.log(&format!("{root}/link{}", j + 1), &what)?;
+            } else {
+                self.log(&format!("{root}/gripper"), &what)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The translation and rotation of every link, then of the gripper (its
+    /// frame `tool` when given, else from the kinematics).
+    fn robot_placement(
+        &self,
+        x: &DVector<f64>,
+        q: &Pose,
+        tool: Option<&Frame>,
+    ) -> Result<[Rigid; JOINTS + 1]> {
         self.check_params(x)?;
         let frames = kinematics::link_frames(&self.model, x, q);
-        let root = variant.root();
-        for (j, f) in frames[..JOINTS].iter().enumerate() {
-            self.log(&format!("{root}/link{}", j + 1), &transform(f))?;
-        }
-        let gripper = tool.unwrap_or(&frames[JOINTS]);
-        self.log(&format!("{root}/gripper"), &transform(gripper))
+        Ok(std::array::from_fn(|j| match (j, tool) {
+            (JOINTS, Some(tool)) => rigid(tool),
+            _ => rigid(&frames[j]),
+        }))
     }
 
     /// A ghost: logs the static parts of `variant` on first use, then places
@@ -438,6 +466,24 @@ impl Recording {
         wires: &[WireLine],
         colour: WireColour,
     ) -> Result<()> {
+        let w = self.wire_rows(wires, colour)?;
+        self.log(
+            &format!("{}/wires", variant.root()),
+            &rerun::LineStrips3D::new(w.strips)
+                .with_colors(w.colours)
+                .with_radii(w.radii)
+                .with_labels(w.labels),
+        )
+    }
+
+    /// What [`Recording::log_wires`] draws of `wires`, appended to `out`:
+    /// one strip, colour, radius and label per sensor.
+    fn wire_rows_into(
+        &self,
+        wires: &[WireLine],
+        colour: WireColour,
+        out: &mut WireRows,
+    ) -> Result<()> {
         let sensors = &self.model.rig.sensors;
         if wires.len() != sensors.len() {
             return Err(Error::input(format!(
@@ -447,36 +493,32 @@ impl Recording {
                 wires.len()
             )));
         }
-        let mut strips = Vec::with_capacity(wires.len());
-        let mut colours = Vec::with_capacity(wires.len());
-        let mut radii = Vec::with_capacity(wires.len());
-        let mut labels = Vec::with_capacity(wires.len());
         for (w, s) in wires.iter().zip(sensors) {
-            strips.push(w.points.iter().map(f32x3).collect::<Vec<_>>());
+            out.strips.push(w.points.iter().map(f32x3).collect::<Vec<_>>());
             let value = match colour {
                 WireColour::Tension { .. } => format!("{:.2} N", w.value),
                 WireColour::Residual { .. } => format!("{:+.3} mm", w.value * 1e3),
             };
             match &w.infeasible {
                 Some(why) => {
-                    colours.push(colour::INFEASIBLE);
-                    radii.push(INFEASIBLE_RADIUS);
-                    labels.push(format!("{} ✗ {why}", s.name));
+                    out.colours.push(colour::INFEASIBLE);
+                    out.radii.push(INFEASIBLE_RADIUS);
+                    out.labels.push(format!("{} ✗ {why}", s.name));
                 }
                 None => {
-                    colours.push(colour::wire(colour, w.value));
-                    radii.push(WIRE_RADIUS);
-                    labels.push(format!("{} {value}", s.name));
+                    out.colours.push(colour::wire(colour, w.value));
+                    out.radii.push(WIRE_RADIUS);
+                    out.labels.push(format!("{} {value}", s.name));
                 }
             }
         }
-        self.log(
-            &format!("{}/wires", variant.root()),
-            &rerun::LineStrips3D::new(strips)
-                .with_colors(colours)
-                .with_radii(radii)
-                .with_labels(labels),
-        )
+        Ok(())
+    }
+
+    fn wire_rows(&self, wires: &[WireLine], colour: WireColour) -> Result<WireRows> {
+        let mut out = WireRows::default();
+        self.wire_rows_into(wires, colour, &mut out)?;
+        Ok(out)
     }
 
     /// Logs one scalar per sensor under `sensors/KIND/S…` at the current time point.
@@ -669,6 +711,7 @@ impl Recording {
 
     /// Writes everything out and closes the file (and the viewer stream).
     pub fn finish(self) -> Result<()> {
+        self.send_samples()?;
         let flushed = if self.spawned {
             self.rec.flush_with_timeout(FLUSH_TIMEOUT)
         } else {
@@ -841,9 +884,21 @@ fn z_to(d: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
-fn transform(f: &Frame) -> rerun::Transform3D {
+/// A frame as Rerun draws it: translation and rotation.
+type Rigid = ([f32; 3], rerun::Quaternion);
+
+fn rigid(f: &Frame) -> Rigid {
     let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(f.r));
-    rerun::Transform3D::from_translation_rotation(f32x3(&f.p), quaternion(&q))
+    (f32x3(&f.p), quaternion(&q))
+}
+
+/// Wires as drawn: per sensor a strip, its colour, radius and label.
+#[derive(Debug, Default)]
+struct WireRows {
+    strips: Vec<Vec<[f32; 3]>>,
+    colours: Vec<Rgba>,
+    radii: Vec<f32>,
+    labels: Vec<String>,
 }
 
 /// A guide's exit cone: its rim and four generators from the nozzle.

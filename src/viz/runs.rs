@@ -1,7 +1,7 @@
 //! Whole recordings: a scenario's bench run from its samples and visits, and
 //! a replayed log from its readings and the nominal model alone.
 
-use super::{Guide, Recording, RecordingOptions, Variant, paths};
+use super::{BenchRecorder, Guide, Recording, RecordingOptions, Variant, paths};
 use crate::bench::Sample;
 use crate::bench::Simulation;
 use crate::error::{ErrorKind, Result};
@@ -81,41 +81,18 @@ pub fn record_simulation(
     estimate: Option<&Estimate>,
     options: &RecordingOptions,
 ) -> Result<()> {
-    let mut rec = Recording::create(path, &sim.model, options)?;
-    rec.log_truth(&sim.truth.params)?;
+    let mut rec = BenchRecorder::start(path, &sim.model, &sim.truth.params, options)?;
     let mut next = samples.iter().peekable();
     for v in &sim.visits {
         while let Some(s) = next.next_if(|s| s.visit <= v.index) {
-            rec.log_sample(s)?;
+            rec.sample(s);
         }
-        rec.log_visit(v)?;
+        rec.visit(v);
     }
     for s in next {
-        rec.log_sample(s)?;
+        rec.sample(s);
     }
-    let measured: Vec<_> = sim
-        .visits
-        .iter()
-        .filter(|v| v.readings().is_some())
-        .collect();
-    let (poses, readings) = sim.measurements();
-    let stamps: Vec<(usize, f64)> = measured.iter().map(|v| (v.index, v.dwell_end)).collect();
-    let data = Measurements {
-        poses: &poses,
-        readings: &readings,
-    };
-    let own;
-    let estimate = match estimate {
-        Some(e) => Some(e),
-        None => {
-            own = identify_all(&sim.model, &data)?;
-            own.as_ref()
-        }
-    };
-    match estimate {
-        Some(e) => rec.log_identification(e, &data, &stamps, RESIDUAL_SCALE)?,
-        None => rec.log_event("too few measured poses to identify the robot", true)?,
-    }
+    rec.identified(sim, estimate);
     rec.finish()
 }
 

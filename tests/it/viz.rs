@@ -194,3 +194,66 @@ fn whole_recordings_of_a_scenario_run_and_of_its_replay() {
     assert_eq!(&bytes[..4], b"RRF2");
     assert!(bytes.len() > 20_000, "only {} bytes", bytes.len());
 }
+
+/// The recording's thread (`viz::BenchRecorder`): an error there (here a
+/// sample with a reading short) comes back from `finish` naming the file and
+/// what was expected, and the unfinished file is removed; a recorder dropped
+/// unfinished (a failed run) leaves no file; `finish` without the end is a
+/// usage error, not a recording that silently lacks its identification.
+#[test]
+fn the_recording_thread_reports_its_errors_and_leaves_no_half_file() {
+    use wirecal::bench::{Bench, PhysicsConfig};
+    use wirecal::truth::Truth;
+    use wirecal::viz::BenchRecorder;
+    let model = model("isotropic", None);
+    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
+    let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
+    let mut samples = Vec::new();
+    let q = poses::uniform(&model.rig.workspace, 1, 3)[0];
+    let visit = bench.visit_sampled(&q, &mut |s| samples.push(s.clone())).unwrap();
+    let sim = wirecal::bench::Simulation {
+        steps: bench.steps(),
+        sim_time: bench.time(),
+        model: model.clone(),
+        truth: truth.clone(),
+        visits: vec![visit.clone()],
+    };
+    let options = RecordingOptions::default();
+
+    let path = out("thread-error.rrd");
+    let mut rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
+    let mut bad = samples[0].clone();
+    bad.readings.pop();
+    rec.sample(&bad);
+    for s in &samples {
+        rec.sample(s);
+    }
+    rec.visit(&visit);
+    rec.identified(&sim, None);
+    let e = rec.finish().unwrap_err().to_string();
+    assert!(e.contains(&path.display().to_string()), "{e}");
+    assert!(e.contains("expected 6 readings"), "{e}");
+    assert!(!path.exists(), "the unfinished recording was left behind");
+
+    let path = out("thread-dropped.rrd");
+    let rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
+    rec.sample(&samples[0]);
+    drop(rec);
+    assert!(!path.exists(), "a recording dropped unfinished was left behind");
+
+    let path = out("thread-no-end.rrd");
+    let rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
+    let e = rec.finish().unwrap_err().to_string();
+    assert!(e.contains("before BenchRecorder::identified"), "{e}");
+    assert!(!path.exists());
+
+    let path = out("thread-ok.rrd");
+    let mut rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
+    for s in &samples {
+        rec.sample(s);
+    }
+    rec.visit(&visit);
+    rec.identified(&sim, None);
+    rec.finish().unwrap();
+    assert_eq!(&std::fs::read(&path).unwrap()[..4], b"RRF2");
+}

@@ -22,6 +22,7 @@ mod bounds;
 mod design_rig;
 mod plan_poses;
 mod predict;
+mod recording;
 mod run;
 mod staging;
 

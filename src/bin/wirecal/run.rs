@@ -1,5 +1,6 @@
 //! The `run` and `merge` commands: outputs, progress and the `--check` verdict.
 
+use crate::recording;
 use crate::staging;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -19,55 +20,6 @@ pub struct Viz {
     pub rrd: Option<PathBuf>,
     /// Also open a viewer.
     pub spawn: bool,
-}
-
-/// Writes the Rerun recording of a bench run, with the N-R estimate on all measured poses.
-#[cfg(feature = "viz")]
-fn record_rrd(
-    path: &Path,
-    named: &Path,
-    sim: &wirecal::bench::Simulation,
-    samples: &[wirecal::bench::Sample],
-    report: &wirecal::report::Report,
-    id: &str,
-    spawn: bool,
-) -> Result<()> {
-    let estimate = report
-        .splits
-        .last()
-        .and_then(|sp| {
-            sp.runs
-                .iter()
-                .find(|r| r.method == wirecal::identify::Estimator::NewtonRaphson)
-        })
-        .map(|r| &r.estimate);
-    let options = wirecal::viz::RecordingOptions {
-        recording_id: id.to_string(),
-        spawn,
-        ..Default::default()
-    };
-    wirecal::viz::record_simulation(path, sim, samples, estimate, &options)
-        .map_err(|e| e.relabel("spawn", "--spawn"))?;
-    eprintln!("wirecal: wrote {}", named.display());
-    Ok(())
-}
-
-/// Without the `viz` feature there is no Rerun SDK to write with.
-#[cfg(not(feature = "viz"))]
-fn record_rrd(
-    _: &Path,
-    named: &Path,
-    _: &wirecal::bench::Simulation,
-    _: &[wirecal::bench::Sample],
-    _: &wirecal::report::Report,
-    _: &str,
-    _: bool,
-) -> Result<()> {
-    eprintln!(
-        "wirecal: warning: built without the `viz` feature: {} not written",
-        named.display()
-    );
-    Ok(())
 }
 
 /// Runs a loaded scenario into `out`, atomically: into a folder beside it,
@@ -132,9 +84,11 @@ fn run_single(
     );
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let log_path = out.join("log.mcap");
+    // The recording is written on its own thread while the bench runs.
+    let mut live = recording::Live::plan(s, &model, viz, out, shown);
     let pipeline::SingleRun {
         sim,
-        samples,
+        samples: _,
         log,
         mut report,
         warnings,
@@ -144,21 +98,27 @@ fn run_single(
         let bar = progress(s.poses.count + 1, "visits");
         let mut after = None;
         let compensated = s.rig.compensation.as_deref().is_some_and(|c| c != "none");
-        let run = pipeline::run_single(loaded, &log_path, &mut |stage| match stage {
-            Stage::Visit(v) => bar.set_position(v as u64),
-            Stage::Identifying => {
-                bar.finish_and_clear();
-                after = Some(spinner(if compensated {
-                    "characterising the sensors on the slide, then identifying".into()
-                } else {
-                    "identifying from the log".into()
-                }));
-            }
-        });
+        let run = pipeline::run_single_observed(
+            loaded,
+            &log_path,
+            &mut |stage| match stage {
+                Stage::Visit(v) => bar.set_position(v as u64),
+                Stage::Identifying => {
+                    bar.finish_and_clear();
+                    after = Some(spinner(if compensated {
+                        "characterising the sensors on the slide, then identifying".into()
+                    } else {
+                        "identifying from the log".into()
+                    }));
+                }
+            },
+            &mut |o| live.observe(o),
+        );
         bar.finish_and_clear();
         after.inspect(ProgressBar::finish_and_clear);
         run?
     };
+    live.identified(&sim, &report);
     if s.outputs.iso9283 {
         // Its figures are in the answer at the end.
         let wait = spinner("ISO 9283 cycles on the true robot".into());
@@ -187,23 +147,7 @@ fn run_single(
         report.figures.extend(plots);
     }
     report.write(out)?;
-    let mut recorded = None;
-    if sim.model.rig.tracker.is_some() && (s.outputs.rrd || viz.rrd.is_some()) {
-        // The recording draws wires and per-sensor scalars; a tracker's points are not drawn yet.
-        eprintln!(
-            "wirecal: warning: the Rerun recording does not draw a laser-tracker rig yet: none written"
-        );
-    } else if s.outputs.rrd || viz.rrd.is_some() {
-        let path = viz.rrd.clone().unwrap_or_else(|| out.join("bench.rrd"));
-        let id = format!("wirecal-{}-seed{}", s.name, s.seed);
-        // Named where it will be once the staged folder is in place.
-        let named = path
-            .strip_prefix(out)
-            .map_or_else(|_| path.clone(), |rel| shown.join(rel));
-        record_rrd(&path, &named, &sim, &samples, &report, &id, viz.spawn)?;
-        // Without `viz` nothing was written, so nothing to open.
-        recorded = cfg!(feature = "viz").then_some(named);
-    }
+    let recorded = live.finish()?;
     eprintln!(
         "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
         report.poses,
