@@ -83,8 +83,16 @@ pub fn run(
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let readings = model.n_readings();
         let log_path = dir.join("log.mcap");
-        let run = pipeline::run_on(loaded, rig, model, &poses, &log_path, &mut |_| {}, &mut |_| {})
-            .map_err(|e| e.context(format!("rig `{name}`")))?;
+        let run = pipeline::run_on(
+            loaded,
+            rig,
+            model,
+            &poses,
+            &log_path,
+            &mut |_| {},
+            &mut |_| {},
+        )
+        .map_err(|e| e.context(format!("rig `{name}`")))?;
         let (sim, bytes) = (&run.sim, &run.log);
         let mut report = run.report;
         report.iso9283 = iso.clone();

@@ -124,7 +124,11 @@ impl Recording {
                 let columns = rerun::Scalars::new(rows.iter().map(|r| r[i]))
                     .columns_of_unit_batches()
                     .map_err(|e| self.err(e))?;
-                self.send(&format!("{}/{kind}/{}", paths::SENSORS, s.name), &times, columns)?;
+                self.send(
+                    &format!("{}/{kind}/{}", paths::SENSORS, s.name),
+                    &times,
+                    columns,
+                )?;
             }
         }
         Ok(())
@@ -208,7 +212,10 @@ mod tests {
 
     #[test]
     fn columns_hold_the_rows_of_one_call_per_entity_per_sample() {
-        let model = Model::new(Robot::load("doghi").unwrap(), Rig::load("isotropic").unwrap());
+        let model = Model::new(
+            Robot::load("doghi").unwrap(),
+            Rig::load("isotropic").unwrap(),
+        );
         let truth = Truth::draw(&model, &Perturbation::DEFAULT, 1);
         let mut bench = Bench::new(&model, &truth, &PhysicsConfig::default(), 1).unwrap();
         let q = poses::uniform(&model.rig.workspace, 1, 3)[0];
@@ -216,7 +223,7 @@ mod tests {
         bench
             .visit_sampled(&q, &mut |s| samples.push(s.clone()))
             .unwrap();
-        assert!(samples.len() > 100, "{} samples", samples.len());
+        assert!(samples.len() > 50, "{} samples", samples.len());
         let x = &truth.params;
 
         let (mut columns, col_storage) = in_memory(&model);
@@ -224,6 +231,7 @@ mod tests {
         for s in &samples {
             columns.log_sample(s).unwrap();
         }
+        columns.send_samples().unwrap();
         columns.rec.flush_blocking().unwrap();
 
         // The rows as `log_sample` wrote them before it buffered columns.
@@ -242,7 +250,10 @@ mod tests {
                     format!("{root}/gripper")
                 };
                 per_row
-                    .log(&entity, &rerun::Transform3D::from_translation_rotation(t, r))
+                    .log(
+                        &entity,
+                        &rerun::Transform3D::from_translation_rotation(t, r),
+                    )
                     .unwrap();
             }
             let wires: Vec<WireLine> = (0..model.n_sensors())

@@ -494,7 +494,8 @@ impl Recording {
             )));
         }
         for (w, s) in wires.iter().zip(sensors) {
-            out.strips.push(w.points.iter().map(f32x3).collect::<Vec<_>>());
+            out.strips
+                .push(w.points.iter().map(f32x3).collect::<Vec<_>>());
             let value = match colour {
                 WireColour::Tension { .. } => format!("{:.2} N", w.value),
                 WireColour::Residual { .. } => format!("{:+.3} mm", w.value * 1e3),

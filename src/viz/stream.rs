@@ -131,7 +131,8 @@ impl BenchRecorder {
         drop(self.events.take());
         match self.thread.take().map(JoinHandle::join) {
             None => Ok(()),
-            Some(Ok(done)) => done,
+            // Whatever went wrong there, it went wrong writing this file.
+            Some(Ok(done)) => done.map_err(|e| e.in_file(&self.path)),
             Some(Err(_)) => Err(Error::output(
                 "the Rerun recording's thread stopped unexpectedly",
                 std::io::Error::other("thread panicked"),

@@ -210,10 +210,12 @@ fn the_recording_thread_reports_its_errors_and_leaves_no_half_file() {
     let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
     let mut samples = Vec::new();
     let q = poses::uniform(&model.rig.workspace, 1, 3)[0];
-    let visit = bench.visit_sampled(&q, &mut |s| samples.push(s.clone())).unwrap();
+    let visit = bench
+        .visit_sampled(&q, &mut |s| samples.push(s.clone()))
+        .unwrap();
     let sim = wirecal::bench::Simulation {
-        steps: bench.steps(),
-        sim_time: bench.time(),
+        steps: 0,
+        sim_time: visit.dwell_end,
         model: model.clone(),
         truth: truth.clone(),
         visits: vec![visit.clone()],
@@ -239,7 +241,10 @@ fn the_recording_thread_reports_its_errors_and_leaves_no_half_file() {
     let rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
     rec.sample(&samples[0]);
     drop(rec);
-    assert!(!path.exists(), "a recording dropped unfinished was left behind");
+    assert!(
+        !path.exists(),
+        "a recording dropped unfinished was left behind"
+    );
 
     let path = out("thread-no-end.rrd");
     let rec = BenchRecorder::start(&path, &model, &truth.params, &options).unwrap();
