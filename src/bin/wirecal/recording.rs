@@ -18,6 +18,8 @@ pub struct Live {
     failed: Option<wirecal::Error>,
 }
 
+// Without `viz` only the name is used, in the warning that nothing was written.
+#[cfg_attr(not(feature = "viz"), allow(dead_code))]
 struct Target {
     path: PathBuf,
     /// Where it will be once the staged folder is in place.
