@@ -120,9 +120,7 @@ impl Truth {
         // Zeroing sets each reading to its offset at home; a gain the model
         // has no parameter for stays out of `dl`, so it is an error of the
         // readings alone, `g·(d − d_home)`, that an ideal bench leaves out.
-        let modelled: Vec<f64> = (0..n)
-            .map(|i| model.layout.gain(i).map_or(0.0, |_| gain[i]))
-            .collect();
+        let modelled: Vec<f64> = (0..n).map(|i| modelled_gain(model, &gain, i)).collect();
         let dl = zeroing_dl(model, &params, &zero_error, &modelled);
         for (i, v) in dl.iter().enumerate() {
             params[model.layout.dl(i)] = *v;
@@ -135,6 +133,14 @@ impl Truth {
             gain,
         }
     }
+}
+
+/// Sensor `i`'s gain error as far as `model` describes it: the drawn one
+/// where the model has a gain parameter, none where it has not. The truth's
+/// `dl` and an ideal bench's readings both follow it, so that the model's
+/// parameters define what an ideal sensor reads.
+pub(crate) fn modelled_gain(model: &Model, gain: &[f64], i: usize) -> f64 {
+    model.layout.gain(i).map_or(0.0, |_| gain[i])
 }
 
 /// The `dl` that zeroing at the home pose implies in model terms:

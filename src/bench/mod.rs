@@ -318,8 +318,8 @@ impl Bench {
                 config.ideal,
             );
             // Ideal sensors read the model exactly: a gain only where it has one.
-            if config.ideal && model.layout.gain(i).is_some() {
-                reel.gain = truth.gain[i];
+            if config.ideal {
+                reel.gain = crate::truth::modelled_gain(model, &truth.gain, i);
             }
             reels.push(reel);
             ends.push(kinematics::wire_end(model, x, i));
