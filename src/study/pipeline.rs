@@ -149,9 +149,8 @@ pub(crate) fn simulate_poses(
 }
 
 /// The route the scenario's bench drives through `poses` (the first
-/// `first`, then the rest), as steps on indices into `poses`, and what
-/// planning it found: the scenario's `[poses] route`, planned on the
-/// nominal model only.
+/// `first`, then the rest), as steps on indices into `poses`: the
+/// scenario's `[poses] route`, planned on the nominal model only.
 pub fn route(
     scenario: &Scenario,
     model: &Model,
@@ -166,7 +165,6 @@ pub fn route(
                 via: Vec::new(),
             })
             .collect(),
-        ..Route::default()
     };
     let p = &scenario.physics;
     if scenario.poses.route == RouteChoice::Draw || !(p.check_moves && p.moves) {
@@ -186,7 +184,6 @@ pub fn route(
         })
         .unwrap_or(home);
     let rest = route::plan(&rig, &home, &start, &poses[first..]);
-    out.stats += rest.stats;
     out.steps.extend(rest.steps.into_iter().map(|s| match s {
         Step::Drive { pose, via } => Step::Drive {
             pose: pose + first,

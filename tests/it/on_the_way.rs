@@ -388,8 +388,10 @@ fn the_planned_route_detours_through_home_and_the_bench_finds_it_clear() {
             }
         ]
     );
-    let s = planned.stats;
-    assert_eq!((s.detours, s.reordered, s.refused), (1, 0, 1));
+    assert_eq!(
+        (planned.detours(), planned.reordered(), planned.refused()),
+        (1, 0, 1)
+    );
 
     // The bench drives the route and its own check finds it clear.
     let truth = nominal_truth(&m);

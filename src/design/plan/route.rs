@@ -16,7 +16,6 @@
 use super::feasible::NominalRig;
 use crate::bench::Infeasible;
 use crate::model::poses::Pose;
-use serde::Serialize;
 
 /// One step of a route.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,35 +38,50 @@ pub enum Step {
     },
 }
 
-/// What planning a route found.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub struct RouteStats {
-    /// Moves checked on the nominal model.
-    pub checked: usize,
-    /// Poses visited out of list order for a clear move.
-    pub reordered: usize,
-    /// Poses reached through home.
-    pub detours: usize,
-    /// Poses refused before the run (their path from home clashes).
-    pub refused: usize,
-}
-
-impl std::ops::AddAssign for RouteStats {
-    fn add_assign(&mut self, o: RouteStats) {
-        self.checked += o.checked;
-        self.reordered += o.reordered;
-        self.detours += o.detours;
-        self.refused += o.refused;
-    }
-}
-
 /// A planned route: every pose of the list once, driven or refused.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Route {
     /// The steps in the order they are taken.
     pub steps: Vec<Step>,
-    /// What planning found.
-    pub stats: RouteStats,
+}
+
+impl Route {
+    /// Poses refused before the run (their path from home clashes).
+    pub fn refused(&self) -> usize {
+        self.steps
+            .iter()
+            .filter(|s| matches!(s, Step::Refuse { .. }))
+            .count()
+    }
+
+    /// Poses reached through home.
+    pub fn detours(&self) -> usize {
+        self.steps
+            .iter()
+            .filter(|s| matches!(s, Step::Drive { via, .. } if !via.is_empty()))
+            .count()
+    }
+
+    /// Poses driven to out of list order: not the first of those still to
+    /// be driven to.
+    pub fn reordered(&self) -> usize {
+        let mut left: Vec<usize> = self.driven().collect();
+        left.sort_unstable();
+        let mut reordered = 0;
+        for pose in self.driven() {
+            let k = left.iter().position(|&i| i == pose).unwrap_or(0);
+            reordered += usize::from(k > 0);
+            left.remove(k);
+        }
+        reordered
+    }
+
+    fn driven(&self) -> impl Iterator<Item = usize> + '_ {
+        self.steps.iter().filter_map(|s| match s {
+            Step::Drive { pose, .. } => Some(*pose),
+            Step::Refuse { .. } => None,
+        })
+    }
 }
 
 /// The route through `poses` from `start`, the robot's pose before the
@@ -80,11 +94,9 @@ pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Rout
     let mut left = Vec::with_capacity(poses.len());
     for (i, q) in poses.iter().enumerate() {
         let clash = rig.check_move(home, q);
-        route.stats.checked += 1;
         if clash.is_empty() {
             left.push(i);
         } else {
-            route.stats.refused += 1;
             route.steps.push(Step::Refuse {
                 pose: i,
                 reasons: clash
@@ -96,24 +108,11 @@ pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Rout
     }
     let mut at = *start;
     while !left.is_empty() {
-        let mut pick = None;
-        for (k, &i) in left.iter().enumerate() {
-            route.stats.checked += 1;
-            if rig.check_move(&at, &poses[i]).is_empty() {
-                pick = Some(k);
-                break;
-            }
-        }
-        let (k, via) = match pick {
-            Some(k) => (k, Vec::new()),
-            None => {
-                route.stats.detours += 1;
-                (0, vec![*home])
-            }
-        };
-        if k > 0 {
-            route.stats.reordered += 1;
-        }
+        let pick = left
+            .iter()
+            .position(|&i| rig.check_move(&at, &poses[i]).is_empty());
+        // None clear: the first through home.
+        let (k, via) = pick.map_or((0, vec![*home]), |k| (k, Vec::new()));
         let i = left.remove(k);
         at = poses[i];
         route.steps.push(Step::Drive { pose: i, via });
