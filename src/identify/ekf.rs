@@ -2,20 +2,28 @@
 //! pose's readings one update.
 //!
 //! The plain EKF linearises each update once, at the estimate before it, and
-//! makes one pass. The iterated variant first iterates each update to its own
-//! Gauss–Newton fixed point (Bell & Cathey's IEKF), then makes further passes
-//! in which every update is linearised at the previous pass's estimate while
-//! the prior stays at nominal: a linear Kalman pass over those linearised
-//! readings is exactly one Gauss–Newton step on the batch MAP problem, so the
-//! passes converge to the MAP estimate, and with noise-free readings to the
-//! exact fit.
+//! makes one pass. The iterated variant first relinearises each update at
+//! its own iterate (Bell & Cathey's IEKF, `update_iterations` Gauss–Newton
+//! iterations per update), then makes further passes in which every update is
+//! linearised at the previous pass's estimate while the prior stays at
+//! nominal: a linear Kalman pass over those linearised readings is exactly one
+//! Gauss–Newton step on the batch MAP problem, so the passes converge to the
+//! MAP estimate, and with noise-free readings to the exact fit.
+//!
+//! The passes reach the same MAP from wherever pass 1 ends, so its updates are
+//! iterated twice, not to their own fixed points, which cost half the filter's
+//! time: on 18 noise-free truths (the isotropic and portal rigs, 1×, 3× and
+//! 10× the default spread) 1, 2 and 10 iterations per update ended at the
+//! same estimate in as many passes, give or take two
+//! (`tests/it/ekf.rs`, `the_first_pass_iterations_do_not_move_the_map_estimate`).
 
 use crate::error::{Error, Result};
+use crate::identify::normal::Stacked;
 use crate::identify::{
     Estimate, Estimator, Iteration, Measurements, Summary, Termination, residuals,
     std_and_correlation,
 };
-use crate::kinematics::{reading_jacobian, stacked_jacobian};
+use crate::kinematics::reading_rows;
 use crate::model::{Model, ParamKind};
 use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Dyn};
 use serde::Serialize;
@@ -29,7 +37,8 @@ pub struct EkfOptions {
     pub noise_sigma: f64,
     /// Floor on σ: readings are never trusted beyond this, m (keeps R invertible on noise-free data).
     pub noise_floor: f64,
-    /// Gauss–Newton iterations per update (iterated variant).
+    /// Gauss–Newton iterations per update of the first pass (iterated
+    /// variant), fewer when an update has converged.
     pub update_iterations: usize,
     /// Passes over the data (iterated variant).
     pub max_passes: usize,
@@ -43,7 +52,7 @@ impl Default for EkfOptions {
             iterated: true,
             noise_sigma: 1e-4,
             noise_floor: 1e-9,
-            update_iterations: 10,
+            update_iterations: 2,
             max_passes: 20,
             pass_tolerance: 1e-10,
         }
@@ -117,6 +126,10 @@ pub fn ekf(
 
     // Pass 1: sequential updates, each linearised (and, iterated, re-linearised) at its own iterate.
     let (mut x, mut cov) = (x0.clone(), p0.clone());
+    // One pose's readings and Jacobian rows, reused (`reading_rows` writes
+    // the same entries every time).
+    let mut r = vec![0.0; n];
+    let mut rows = DMatrix::zeros(n, model.n_params());
     for (k, q) in data.poses.iter().enumerate() {
         let z = &data.readings[k * n..(k + 1) * n];
         let prior_x = x.clone();
@@ -127,10 +140,10 @@ pub fn ekf(
         };
         let mut update = None;
         for _ in 0..rounds {
-            let (r, jac) = reading_jacobian(model, &x, q);
+            reading_rows(model, &x, q, &mut r, &mut rows, 0);
             // `Hᵀ` (p × n) straight from the subset's columns: the products
-            // below want it so, and it is read without a copy of `H`.
-            let ht = DMatrix::from_fn(p, n, |a, i| jac[(i, subset[a])]);
+            // below want it so.
+            let ht = DMatrix::from_fn(p, n, |a, i| rows[(i, subset[a])]);
             // Innovation about the prior, linearised at the current iterate.
             let dx = DVector::from_fn(p, |a, _| prior_x[subset[a]] - x[subset[a]]);
             let innov = DVector::from_fn(n, |i, _| z[i] - r[i]) - ht.tr_mul(&dx);
@@ -154,8 +167,8 @@ pub fn ekf(
     }
     // Readings and Jacobian at the estimate: its cost, and the next pass's linearisation.
     let measured = DVector::from_column_slice(data.readings);
-    let (mut r_lin, mut jac_lin) = stacked_jacobian(model, &x, data.poses);
-    let mut c = 0.5 * (&measured - &r_lin).norm_squared();
+    let mut at = Stacked::at(model, &x, data.poses, subset);
+    let mut c = 0.5 * (&measured - &at.r).norm_squared();
     iterations.push(pass_record(c, m, &x, &x0, subset, &prior_scale));
     let mut termination = Termination::FunctionTolerance;
 
@@ -167,8 +180,7 @@ pub fn ekf(
             let lin = x.clone();
             let linear = Linearised {
                 measured: &measured,
-                r: &r_lin,
-                jac: &jac_lin,
+                readings: &at,
                 at: &lin,
             };
             let (xp, factor) = information_pass(&linear, &x0, subset, &prior_scale, r_var)?;
@@ -176,8 +188,8 @@ pub fn ekf(
                 .map(|a| ((xp[subset[a]] - lin[subset[a]]) / prior_scale[a]).powi(2))
                 .sum::<f64>()
                 .sqrt();
-            (r_lin, jac_lin) = stacked_jacobian(model, &xp, data.poses);
-            let new_cost = 0.5 * (&measured - &r_lin).norm_squared();
+            at = Stacked::at(model, &xp, data.poses, subset);
+            let new_cost = 0.5 * (&measured - &at.r).norm_squared();
             x = xp;
             information = Some(factor);
             let previous_cost = std::mem::replace(&mut c, new_cost);
@@ -322,11 +334,11 @@ impl Information {
     }
 }
 
-/// Readings linearised at `at`: `h(at) = r`, `∂h/∂x = jac` (every parameter's column), and what was measured.
+/// Readings linearised at `at` (`h(at)` and the subset's columns of
+/// `∂h/∂x`, in `readings`), and what was measured.
 struct Linearised<'a> {
     measured: &'a DVector<f64>,
-    r: &'a DVector<f64>,
-    jac: &'a DMatrix<f64>,
+    readings: &'a Stacked,
     at: &'a DVector<f64>,
 }
 
@@ -349,19 +361,19 @@ fn information_pass(
     r_var: f64,
 ) -> Result<(DVector<f64>, Information)> {
     let p = subset.len();
-    let mut hs = lin.jac.select_columns(subset);
-    for (a, mut col) in hs.column_iter_mut().enumerate() {
-        col *= prior_scale[a];
-    }
+    // With `H̃ = H·S`, `e = z − h(lin)` and `u = S⁻¹(x − x0)`, the pass's MAP
+    // solves `(H̃ᵀH̃ + r·I)·u = H̃ᵀ(e + H̃·u_lin)`; it is solved for the step
+    // `u − u_lin`, whose right side `H̃ᵀe − r·u_lin` vanishes at the MAP, so
+    // its rounding shrinks with the step instead of staying at that of
+    // `H̃ᵀH̃·u_lin` (a floor that kept the passes ~5e-9 prior σ apart, above the
+    // tolerance, on a portal rig at 10× the default spread:
+    // `tests/it/ekf.rs`). `H̃ᵀH̃ = S·HᵀH·S`, from `H`'s own normal equations.
+    let (hth, hte) = lin.readings.equations(&(lin.measured - &lin.readings.r));
     let u_lin = DVector::from_fn(p, |a, _| {
         (lin.at[subset[a]] - x0[subset[a]]) / prior_scale[a]
     });
-    let y = lin.measured - lin.r + &hs * u_lin;
-    // `H̃ᵀ` as a strided view of `H̃`'s own buffer: the product goes through
-    // the blocked GEMM (`tr_mul` is a plain dot-product loop) without a copy.
-    let m = hs.nrows();
-    let hst = DMatrixView::from_slice_with_strides(hs.as_slice(), p, m, m, 1);
-    let mut info = hst * &hs;
+    let rhs = hte.component_mul(prior_scale) - &u_lin * r_var;
+    let mut info = DMatrix::from_fn(p, p, |a, b| prior_scale[a] * hth[(a, b)] * prior_scale[b]);
     for i in 0..p {
         info[(i, i)] += r_var;
     }
@@ -375,10 +387,10 @@ fn information_pass(
             })?)
         }
     };
-    let u = factor.solve(&hs.tr_mul(&y));
-    let mut x = x0.clone();
+    let du = factor.solve(&rhs);
+    let mut x = lin.at.clone();
     for (a, &i) in subset.iter().enumerate() {
-        x[i] += prior_scale[a] * u[a];
+        x[i] += prior_scale[a] * du[a];
     }
     Ok((x, factor))
 }

@@ -15,6 +15,7 @@ pub mod ekf;
 pub mod evaluate;
 pub mod identifiability;
 pub mod newton_raphson;
+mod normal;
 
 pub use identifiability::{Analysis, Priority};
 pub use newton_raphson::*;

@@ -8,10 +8,11 @@
 
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
-use crate::kinematics::{readings, stacked_jacobian};
+use crate::identify::normal::Stacked;
+use crate::kinematics::readings;
 use crate::model::poses::Pose;
 use crate::model::{Model, ParamLayout};
-use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Dyn, SymmetricEigen};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
 use serde::Serialize;
 use std::cell::OnceCell;
 
@@ -323,27 +324,38 @@ pub fn newton_raphson_from(
     let measured = DVector::from_column_slice(data.readings);
     // A trial is evaluated with its Jacobian, so an accepted step needs no
     // second pass over the poses (a rejected one, rare, wastes it).
-    let (r0, jac0) = stacked_jacobian(model, &x, data.poses);
-    let mut e = &measured - r0;
+    let at0 = Stacked::at(model, &x, data.poses, subset);
+    let mut e = &measured - &at0.r;
     let mut cost = 0.5 * e.norm_squared();
     let initial_cost = cost;
     let mut iterations = Vec::new();
     let mut termination = Termination::MaxIterations;
     let mut damping = 0.0;
     let floor = rounding_floor(&measured);
-    let (mut scale, mut normal) = Normal::at(&jac0, subset, &e, options.truncation);
+    let (mut scale, mut normal) = Normal::at(&at0, &e, options.truncation);
 
     'outer: for _ in 0..options.max_iterations {
         let mut rejected = 0;
         loop {
             let z = normal.step(damping);
             let step_norm = z.norm();
+            // An undamped step below the tolerance is the Gauss–Newton fixed
+            // point reached: stop before paying for its trial (Ceres' test,
+            // on the step it would take).
+            if damping == 0.0
+                && step_norm
+                    <= options.parameter_tolerance
+                        * (scaled_norm(&x, subset, &scale) + options.parameter_tolerance)
+            {
+                termination = Termination::ParameterTolerance;
+                break 'outer;
+            }
             let mut trial = x.clone();
             for (k, &i) in subset.iter().enumerate() {
                 trial[i] += z[k] / scale[k];
             }
-            let (r_trial, jac_trial) = stacked_jacobian(model, &trial, data.poses);
-            let e_trial = &measured - r_trial;
+            let at_trial = Stacked::at(model, &trial, data.poses, subset);
+            let e_trial = &measured - &at_trial.r;
             let trial_cost = 0.5 * e_trial.norm_squared();
             if trial_cost < cost {
                 let decrease = cost - trial_cost;
@@ -360,15 +372,10 @@ pub fn newton_raphson_from(
                 let old = cost;
                 cost = trial_cost;
                 damping = if damping > 0.0 { damping / 10.0 } else { 0.0 };
-                let x_norm: f64 = subset
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &i)| (x[i] * scale[k]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
+                let x_norm = scaled_norm(&x, subset, &scale);
                 // The normal equations at the new point: for the next step,
                 // or for the covariance if this one was the last.
-                (scale, normal) = Normal::at(&jac_trial, subset, &e, options.truncation);
+                (scale, normal) = Normal::at(&at_trial, &e, options.truncation);
                 if decrease <= options.function_tolerance * old {
                     termination = Termination::FunctionTolerance;
                     break 'outer;
@@ -425,6 +432,16 @@ pub fn newton_raphson_from(
     })
 }
 
+/// The norm of `x`'s `subset` entries scaled by `scale`.
+fn scaled_norm(x: &DVector<f64>, subset: &[usize], scale: &DVector<f64>) -> f64 {
+    subset
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| (x[i] * scale[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Standard deviations and the correlation matrix of a covariance.
 pub(crate) fn std_and_correlation(cov: &DMatrix<f64>) -> (DVector<f64>, DMatrix<f64>) {
     let p = cov.nrows();
@@ -472,32 +489,23 @@ struct Spectrum {
 }
 
 impl Normal {
-    /// The normal equations of `jac_full`'s `subset` columns, unit-scaled, and
+    /// The normal equations of the Jacobian columns in `at`, unit-scaled, and
     /// residuals `e`; returns the column scales with them.
-    fn at(
-        jac_full: &DMatrix<f64>,
-        subset: &[usize],
-        e: &DVector<f64>,
-        truncation: f64,
-    ) -> (DVector<f64>, Normal) {
-        let (m, p) = (e.len(), subset.len());
-        // The subset's columns, unit-scaled, copied in one pass each.
-        let mut scale = DVector::zeros(p);
-        let mut data = Vec::with_capacity(m * p);
-        for (k, &i) in subset.iter().enumerate() {
-            let col = jac_full.column(i);
-            let n = col.norm();
-            scale[k] = if n > 0.0 { n } else { 1.0 };
-            let inv = 1.0 / scale[k];
-            data.extend(col.iter().map(|v| v * inv));
+    fn at(at: &Stacked, e: &DVector<f64>, truncation: f64) -> (DVector<f64>, Normal) {
+        let (mut a, mut g) = at.equations(e);
+        let p = g.len();
+        // The columns' norms, from JᵀJ's diagonal; scaling its entries is
+        // scaling the columns before the product, to rounding.
+        let scale = DVector::from_fn(p, |k, _| {
+            let d = a[(k, k)].sqrt();
+            if d > 0.0 { d } else { 1.0 }
+        });
+        for j in 0..p {
+            g[j] /= scale[j];
+            for i in 0..p {
+                a[(i, j)] /= scale[i] * scale[j];
+            }
         }
-        let jac = DMatrix::from_vec(m, p, data);
-        // `Jᵀ` as a strided view of `J`'s own buffer: the product goes
-        // through the blocked GEMM (`tr_mul` is a plain dot-product loop)
-        // without copying the transpose.
-        let jt = DMatrixView::from_slice_with_strides(jac.as_slice(), p, m, m, 1);
-        let a = jt * &jac;
-        let g = jac.tr_mul(e);
         // The cut is truncation²·λ_max ≤ truncation²·tr(A) = c; A − c·I
         // positive definite means every eigenvalue is above c, so none is cut
         // (a test as exact as the computed eigenvalues it stands in for).

@@ -178,7 +178,9 @@ pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> 
 /// Readings at one pose and their Jacobian with respect to every parameter.
 ///
 /// Writes `n_sensors` readings into `r` and the matching rows of `jac`
-/// (columns in parameter order), starting at row `row`.
+/// (columns in parameter order), starting at row `row`. It writes the same
+/// entries at every pose and leaves the others (zero) as they are, so one
+/// pose's rows can be reused for the next without clearing them.
 pub(crate) fn reading_rows(
     model: &Model,
     x: &DVector<f64>,

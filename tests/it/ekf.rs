@@ -163,16 +163,16 @@ fn bad_priors_are_rejected() {
 
 /// The iterated EKF as a sequential filter, written out from the model's
 /// public readings and Jacobians: each pose's readings one update with the
-/// full Joseph form, pass 1 iterating each update (Bell & Cathey), later
-/// passes linearised at the previous pass's estimate from the prior again.
-/// The identifier solves those later passes in information form instead.
+/// full Joseph form, pass 1 iterating each update `rounds` times (Bell &
+/// Cathey), later passes linearised at the previous pass's estimate from the
+/// prior again. The identifier solves those later passes in information form
+/// instead.
 fn sequential_iterated_ekf(
     m: &Model,
     data: &Measurements,
     subset: &[usize],
     prior_sigma: &DVector<f64>,
-    r_var: f64,
-    passes: usize,
+    (r_var, rounds, passes): (f64, usize, usize),
 ) -> (DVector<f64>, DMatrix<f64>) {
     let (n, p) = (m.n_readings(), subset.len());
     let x0 = m.nominal_params();
@@ -200,7 +200,7 @@ fn sequential_iterated_ekf(
         let z = &data.readings[k * n..(k + 1) * n];
         let prior_x = x.clone();
         let mut last = None;
-        for _ in 0..10 {
+        for _ in 0..rounds {
             let (r, jac) = kinematics::reading_jacobian(m, &x, q);
             let h = jac.select_columns(subset);
             let dx = DVector::from_fn(p, |a, _| prior_x[subset[a]] - x[subset[a]]);
@@ -265,7 +265,13 @@ fn information_form_passes_equal_the_sequential_filter() {
         let k = ekf::ekf(&m, &data, &sel, &prior, &opts).unwrap();
         let passes = k.summary.iterations.len();
         let r_var = sigma * sigma;
-        let (x_ref, cov_ref) = sequential_iterated_ekf(&m, &data, &sel, &prior, r_var, passes);
+        let (x_ref, cov_ref) = sequential_iterated_ekf(
+            &m,
+            &data,
+            &sel,
+            &prior,
+            (r_var, opts.update_iterations, passes),
+        );
         // Both in prior σ, against the estimate's own distance from nominal.
         let x0 = m.nominal_params();
         let scaled = |x: &DVector<f64>, y: &DVector<f64>| {
@@ -282,5 +288,63 @@ fn information_form_passes_equal_the_sequential_filter() {
         );
         assert!(dx <= 1e-9, "{rig}: estimates differ by {dx:e} relative");
         assert!(dc <= 1e-9, "{rig}: covariances differ by {dc:e} relative");
+    }
+}
+
+#[test]
+fn the_first_pass_iterations_do_not_move_the_map_estimate() {
+    // The passes converge to the MAP from wherever pass 1 ends, so pass 1's
+    // iterations per update (2 by default) buy no accuracy: 1, 2 and 10 end
+    // at the same estimate, from truths at 1× and 10× the default spread.
+    let d = Perturbation::DEFAULT;
+    for (rig, sensors, spread) in [("isotropic", None, 1.0), ("portal", Some(6), 10.0)] {
+        let m = model(rig, sensors);
+        let wide = Perturbation {
+            translation: d.translation * spread,
+            rotation: d.rotation * spread,
+            ground: d.ground * spread,
+            gripper: d.gripper * spread,
+            dl: d.dl * spread,
+        };
+        let x_true = truth::draw(&m, &wide, 31);
+        let cal = poses::uniform(&m.rig.workspace, 60, 9);
+        let r = noisy(&simulate(&m, &x_true, &cal), 1e-5, 12);
+        let sel = subset(&m, &cal);
+        let prior = ekf::default_prior(&m);
+        let data = Measurements {
+            poses: &cal,
+            readings: &r,
+        };
+        let run = |rounds| {
+            let opts = EkfOptions {
+                noise_sigma: 1e-5,
+                update_iterations: rounds,
+                ..EkfOptions::default()
+            };
+            ekf::ekf(&m, &data, &sel, &prior, &opts).unwrap()
+        };
+        let reference = run(10);
+        assert!(
+            reference.summary.termination.converged(),
+            "{}",
+            reference.summary.report()
+        );
+        for rounds in [1, 2] {
+            let k = run(rounds);
+            let apart = sel
+                .iter()
+                .map(|&i| ((k.params[i] - reference.params[i]) / prior[i]).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "{rig} ×{spread}: {rounds} iterations per update, {} passes (10: {}), {apart:.1e} prior σ apart",
+                k.summary.iterations.len(),
+                reference.summary.iterations.len()
+            );
+            assert!(k.summary.termination.converged(), "{}", k.summary.report());
+            assert!(
+                apart <= 1e-9,
+                "{rig} ×{spread}, {rounds}: {apart:e} prior σ apart"
+            );
+        }
     }
 }

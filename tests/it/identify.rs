@@ -66,10 +66,11 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
             evaluate::WorldFrame::RigPoints,
         );
         let pe = evaluate::pose_errors(&model, &est.params, &x_true, &ctl, &a);
-        // Model-made readings: at the rounding floor (measured ≤ 3.3e-15 m
-        // E_T, ≤ 6.6e-15 m and rad aligned), not at 1e-9.
+        // Model-made readings: within one step below the parameter tolerance
+        // of the rounding floor, as N–R stops before taking such a step
+        // (measured ≤ 2.6e-14 m E_T, ≤ 6.7e-14 m and 4.1e-13 rad aligned), not at 1e-9.
         assert!(pe.position_max <= 1e-13, "{label}: aligned position {pe:?}");
-        assert!(pe.rotation_max <= 1e-13, "{label}: aligned rotation {pe:?}");
+        assert!(pe.rotation_max <= 1e-12, "{label}: aligned rotation {pe:?}");
         // Without alignment the gauge shows: the raw errors are of the perturbation's order.
         let raw = evaluate::pose_errors(&model, &est.params, &x_true, &ctl, &Alignment::none());
         assert!(raw.position_rms > 1e-5, "{label}: raw {raw:?}");
