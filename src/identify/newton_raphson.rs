@@ -468,8 +468,9 @@ fn rounding_floor(measured: &DVector<f64>) -> f64 {
 /// factor gives at a fraction of an eigen-decomposition's cost; the
 /// eigenpairs are computed only when something may be truncated, or when a
 /// rejected step needs the spectrum for its damping. Columns are unit-scaled
-/// first, which keeps κ(J) near 1e3 on the shipped rigs, so forming `JᵀJ`
-/// loses nothing that the 1e-8 truncation would keep.
+/// (`JᵀJ`'s entries divided by the columns' norms, as scaling `J` first
+/// would give to rounding), which keeps κ(J) near 1e3 on the shipped rigs, so
+/// forming `JᵀJ` loses nothing that the 1e-8 truncation would keep.
 struct Normal {
     a: DMatrix<f64>,
     g: DVector<f64>,

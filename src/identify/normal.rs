@@ -109,3 +109,47 @@ impl Stacked {
         (a, g)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Stacked;
+    use crate::kinematics::stacked_jacobian;
+    use crate::model::Model;
+    use crate::model::poses;
+    use crate::model::rig::Rig;
+    use crate::model::robot::Robot;
+    use nalgebra::DVector;
+
+    /// The sparse sums against the dense products of the full stacked
+    /// Jacobian's subset columns, on every kind of rig and column.
+    #[test]
+    fn the_sparse_normal_equations_are_the_dense_ones() {
+        for rig in ["isotropic", "isotropic-shared", "portal", "tracker"] {
+            let model = Model::new(Robot::load("doghi").unwrap(), Rig::load(rig).unwrap())
+                .with_sensor_gain()
+                .with_joint_compliance();
+            let np = model.n_params();
+            // Off nominal, so no column is zero by symmetry.
+            let x =
+                model.nominal_params() + DVector::from_fn(np, |i, _| 1e-3 * (i as f64 * 0.7).sin());
+            let set = poses::uniform(&model.rig.workspace, 13, 3);
+            // Every third parameter left out, the rest in a shuffled order.
+            let mut subset: Vec<usize> = (0..np).filter(|i| i % 3 != 1).collect();
+            subset.reverse();
+            subset.swap(0, 5);
+            let (r, jac) = stacked_jacobian(&model, &x, &set);
+            let e = DVector::from_fn(r.len(), |i, _| (i as f64 * 1.3).cos());
+            let stacked = Stacked::at(&model, &x, &set, &subset);
+            assert_eq!(stacked.r, r, "{rig}: readings");
+            let (a, g) = stacked.equations(&e);
+            let j = jac.select_columns(&subset);
+            let (a_ref, g_ref) = (j.transpose() * &j, j.transpose() * &e);
+            let da = (&a - &a_ref).amax() / a_ref.amax();
+            let dg = (&g - &g_ref).amax() / g_ref.amax();
+            assert!(
+                da <= 1e-14 && dg <= 1e-14,
+                "{rig}: JᵀJ {da:e}, Jᵀe {dg:e} apart"
+            );
+        }
+    }
+}
