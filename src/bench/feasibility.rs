@@ -7,7 +7,7 @@ use super::scene::{Owner, to_vec};
 use crate::model::rig::Sensor;
 use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
-use parry3d_f64::math::Pose;
+use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::{self, Ray};
 use parry3d_f64::shape::{Segment, Shape};
 use std::fmt;
@@ -304,31 +304,108 @@ pub(crate) fn wire_meets(
 }
 
 fn meets(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
-    query::intersection_test(&Pose::IDENTITY, seg, pose, shape).is_ok_and(|r| r.intersecting)
+    !clear_of(seg, shape, pose)
+        && query::intersection_test(&Pose::IDENTITY, seg, pose, shape).is_ok_and(|r| r.intersecting)
 }
 
-/// Distance from `p` to the segment from `a` to `b`.
-fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let d = b - a;
-    let l2 = d.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
+/// How far a bound must prove a pair clear of its rule for the exact query
+/// to be skipped, m. Far above the bounds' rounding (~1e-15 m at the bench's
+/// metre scale) and the distance under which parry's GJK calls two shapes
+/// intersecting (its `eps_tol`, ~2e-14 m), so a skip changes no verdict: it
+/// only saves the query.
+const SKIP_MARGIN: f64 = 1e-9;
+
+/// A lower bound on the distance of segments `a` and `b`, m: their gap along
+/// the line through parry's closest points. Two convex sets are at least
+/// their gap along any direction apart, so rounding in the closest points
+/// can only loosen the bound, never make it exceed the distance.
+fn segment_gap(a: &Segment, b: &Segment) -> f64 {
+    let (la, lb) = query::details::closest_points_segment_segment_with_locations_nD(
+        (&a.a, &a.b),
+        (&b.a, &b.b),
+    );
+    let (u, n) = (b.point_at(&lb) - a.point_at(&la)).normalize_and_length();
+    if n == 0.0 {
+        return 0.0;
+    }
+    u.dot(b.a).min(u.dot(b.b)) - u.dot(a.a).max(u.dot(a.b))
+}
+
+/// Whether the segment from `p` to `q` misses the box `[-h, h]` (its own
+/// frame): clipped to each slab in turn, nothing of it is left.
+fn misses_box(p: Vector, q: Vector, h: Vector) -> bool {
+    let d = q - p;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for i in 0..3 {
+        if d[i] == 0.0 {
+            if p[i].abs() > h[i] {
+                return true;
+            }
+        } else {
+            let (a, b) = ((-h[i] - p[i]) / d[i], (h[i] - p[i]) / d[i]);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+            if t0 > t1 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// A lower bound on the distance of `seg` from `shape`, m (at most zero
+/// where it proves nothing): from a ball's centre, a capsule's axis, a
+/// cuboid's slabs (the segment's gap from the box along each of its axes),
+/// any other shape's bounding sphere.
+fn gap_to(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> f64 {
+    if let Some(ball) = shape.as_ball() {
+        let c = pose.translation;
+        segment_gap(seg, &Segment::new(c, c)) - ball.radius
+    } else if let Some(capsule) = shape.as_capsule() {
+        segment_gap(seg, &capsule.segment.transformed(pose)) - capsule.radius
+    } else if let Some(cuboid) = shape.as_cuboid() {
+        let (p, q) = (
+            pose.inverse_transform_point(seg.a),
+            pose.inverse_transform_point(seg.b),
+        );
+        let h = cuboid.half_extents;
+        (0..3)
+            .map(|i| (p[i].min(q[i]) - h[i]).max(-h[i] - p[i].max(q[i])))
+            .fold(f64::NEG_INFINITY, f64::max)
     } else {
-        0.0
-    };
-    (a + d * t - p).norm()
+        let sphere = shape.compute_bounding_sphere(pose);
+        let c = sphere.center;
+        segment_gap(seg, &Segment::new(c, c)) - sphere.radius
+    }
+}
+
+/// Whether `seg` is proven farther than [`SKIP_MARGIN`] from `shape` at
+/// `pose`, so no query can find them touching: by [`gap_to`], or for a
+/// cuboid by the segment missing the box widened by the margin.
+fn clear_of(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
+    gap_to(seg, shape, pose) > SKIP_MARGIN
+        || shape.as_cuboid().is_some_and(|c| {
+            misses_box(
+                pose.inverse_transform_point(seg.a),
+                pose.inverse_transform_point(seg.b),
+                c.half_extents + Vector::splat(SKIP_MARGIN),
+            )
+        })
 }
 
 /// The part of `wire` that is checked against `owner`'s shape, trimmed where
-/// the wire is attached to it. A wire whose whole segment stays outside the
-/// shape's bounding sphere is clear without a parry query (the sphere holds
-/// the shape, so this changes no verdict; it only saves the query).
+/// the wire is attached to it. A wire whose whole segment is proven clear of
+/// the shape ([`clear_of`]) is clear without trimming it (the trimmed part
+/// lies on the whole).
 fn contact_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
-    let sphere = shape.compute_bounding_sphere(pose);
-    let centre = Vector3::new(sphere.center.x, sphere.center.y, sphere.center.z);
-    if point_segment_distance(&centre, &w.exit, &w.end) > sphere.radius * (1.0 + 1e-9) + 1e-12 {
+    if clear_of(&segment(&w.exit, &w.end), shape, pose) {
         return Part::Clear;
     }
+    attached_part(owner, w, shape, pose)
+}
+
+/// As [`contact_part`], without the bound.
+fn attached_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
     match owner {
         // Anchored on the gripper: trim where the wire leaves its own link.
         o if *o == Owner::Link(JOINTS - 1) => wire_part(&w.exit, &w.end, shape, pose, true),
@@ -366,28 +443,62 @@ fn trimmed(wire: &Wire, from_exit: bool, from_end: bool) -> (Vector3<f64>, Vecto
     (a, b)
 }
 
-/// The distance of wires `i` and `k` (trimmed where they share an end) and
-/// the least they may have, m: the clearance, or for a shared end the smaller
-/// of the clearance and the trim.
-fn pair(sensors: &[Sensor], wires: &[Wire], i: usize, k: usize, clearance: f64) -> (f64, f64) {
+/// Wires `i` and `k` as they are compared: their segments (trimmed where
+/// they share an end), the least distance they may have, m (the clearance,
+/// or for a shared end the smaller of the clearance and the trim), and a
+/// lower bound on how far they are past it, m ([`segment_gap`]).
+struct Pairing {
+    a: Segment,
+    b: Segment,
+    threshold: f64,
+    slack: f64,
+}
+
+fn pairing(sensors: &[Sensor], wires: &[Wire], i: usize, k: usize, clearance: f64) -> Pairing {
     let (a, b) = (&sensors[i], &sensors[k]);
     let shared_ground = a.ground == b.ground;
     let shared_gripper = a.gripper == b.gripper;
     let (a0, a1) = trimmed(&wires[i], shared_ground, shared_gripper);
     let (b0, b1) = trimmed(&wires[k], shared_ground, shared_gripper);
-    let distance = query::distance(
-        &Pose::IDENTITY,
-        &segment(&a0, &a1),
-        &Pose::IDENTITY,
-        &segment(&b0, &b1),
-    )
-    .map_or(0.0, |d| d.distance);
     let threshold = if shares_end(a, b) {
         clearance.min(SHARED_END_TRIM)
     } else {
         clearance
     };
-    (distance, threshold)
+    let (a, b) = (segment(&a0, &a1), segment(&b0, &b1));
+    let slack = segment_gap(&a, &b) - threshold;
+    Pairing {
+        a,
+        b,
+        threshold,
+        slack,
+    }
+}
+
+/// Wires `i` and `k`, compared as `p`, if they come closer than they may,
+/// and by how much, m. Parry's distance decides, unless the bound proves
+/// them clear.
+fn paired_too_close(
+    p: &Pairing,
+    sensors: &[Sensor],
+    i: usize,
+    k: usize,
+    clearance: f64,
+) -> Option<(Infeasible, f64)> {
+    if p.slack > SKIP_MARGIN {
+        return None;
+    }
+    let distance =
+        query::distance(&Pose::IDENTITY, &p.a, &Pose::IDENTITY, &p.b).map_or(0.0, |d| d.distance);
+    (distance < p.threshold).then(|| {
+        let r = Infeasible::WiresTooClose {
+            a: sensors[i].name.clone(),
+            b: sensors[k].name.clone(),
+            distance,
+            clearance,
+        };
+        (r, p.threshold - distance)
+    })
 }
 
 /// Wires `i` and `k` if they come closer than they may, and by how much, m.
@@ -398,16 +509,8 @@ fn too_close(
     k: usize,
     clearance: f64,
 ) -> Option<(Infeasible, f64)> {
-    let (distance, threshold) = pair(sensors, wires, i, k, clearance);
-    (distance < threshold).then(|| {
-        let r = Infeasible::WiresTooClose {
-            a: sensors[i].name.clone(),
-            b: sensors[k].name.clone(),
-            distance,
-            clearance,
-        };
-        (r, threshold - distance)
-    })
+    let p = pairing(sensors, wires, i, k, clearance);
+    paired_too_close(&p, sensors, i, k, clearance)
 }
 
 /// The wires' clashes at one instant of a move, by the rules of [`check`]:
@@ -416,17 +519,33 @@ fn too_close(
 /// wire's penetration into the body, or the clearance less the wires'
 /// distance). Ranges, exit angles and the robot's own collisions are the
 /// settled pose's to judge.
+///
+/// `slack` holds, for each wire–shape pair (wire after wire, its shapes in
+/// turn) and then each pair of wires (`i < k`), a lower bound on how far it
+/// was clear of its rule when last judged, less the most it can have moved
+/// since ([`Slack`]); a pair whose slack proves it clear is skipped, every
+/// other judged as at the settled pose and its slack renewed.
 pub(crate) fn clashes(
     shapes: &[Placed<'_>],
     sensors: &[Sensor],
     wires: &[Wire],
     clearance: f64,
+    slack: &mut [f64],
 ) -> Vec<(Infeasible, f64)> {
     let mut out = Vec::new();
+    let mut slack = slack.iter_mut();
     for (s, w) in sensors.iter().zip(wires) {
-        for (owner, shape, pose) in shapes {
-            let deep = match contact_part(owner, w, *shape, pose) {
-                Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
+        let whole = segment(&w.exit, &w.end);
+        for ((owner, shape, pose), gap) in shapes.iter().zip(slack.by_ref()) {
+            if *gap > SKIP_MARGIN {
+                continue;
+            }
+            *gap = gap_to(&whole, *shape, pose);
+            if clear_of(&whole, *shape, pose) {
+                continue;
+            }
+            let deep = match attached_part(owner, w, *shape, pose) {
+                Part::Inside => Some(depth(&whole, *shape, pose)),
                 Part::Clear => None,
                 Part::Check(seg) => meets(&seg, *shape, pose).then(|| depth(&seg, *shape, pose)),
             };
@@ -443,10 +562,119 @@ pub(crate) fn clashes(
     }
     for i in 0..wires.len() {
         for k in i + 1..wires.len() {
-            out.extend(too_close(sensors, wires, i, k, clearance));
+            let Some(gap) = slack.next() else { return out };
+            if *gap > SKIP_MARGIN {
+                continue;
+            }
+            let p = pairing(sensors, wires, i, k, clearance);
+            *gap = p.slack;
+            out.extend(paired_too_close(&p, sensors, i, k, clearance));
         }
     }
     out
+}
+
+/// The pairs' slack of [`clashes`] along a move: each pair's proven
+/// clearance, less the most it can have closed since it was proven.
+pub(crate) struct Slack {
+    /// Per pair, in [`clashes`]' order, m.
+    pub(crate) gaps: Vec<f64>,
+    /// The shapes' poses at the last instant.
+    poses: Vec<Pose>,
+    /// Each shape's reach from its pose's origin, m.
+    reach: Vec<f64>,
+    /// How far each wire, each wire trimmed and each shape moved at most
+    /// since the last instant, m (kept for their allocations).
+    raw: Vec<f64>,
+    trim: Vec<f64>,
+    moved: Vec<f64>,
+}
+
+impl Slack {
+    /// No pair proven yet.
+    pub(crate) fn new() -> Slack {
+        Slack {
+            gaps: Vec::new(),
+            poses: Vec::new(),
+            reach: Vec::new(),
+            raw: Vec::new(),
+            trim: Vec::new(),
+            moved: Vec::new(),
+        }
+    }
+
+    /// Takes the move from `before` to `after` (its shapes, the same shapes
+    /// at every instant, `shapes`) off every pair's slack. A point of a wire
+    /// moves no more than the farther of its ends (a trimmed end, whose
+    /// place along the wire shifts as it turns and stretches, no more than
+    /// `2 + 4·trim/length` times that); a point of a shape no more than its
+    /// pose's translation plus twice the change of its quaternion (the
+    /// nearer of `±q`) times its reach from the pose's origin. A distance
+    /// shrinks by no more than the two motions together.
+    pub(crate) fn advance(
+        &mut self,
+        shapes: &[Placed<'_>],
+        sensors: &[Sensor],
+        before: &[Wire],
+        after: &[Wire],
+    ) {
+        let n = after.len();
+        let pairs = n * shapes.len() + n * n.saturating_sub(1) / 2;
+        if self.gaps.len() != pairs || self.poses.len() != shapes.len() || before.len() != n {
+            self.gaps = vec![f64::NEG_INFINITY; pairs];
+            self.poses = shapes.iter().map(|(_, _, p)| *p).collect();
+            self.reach = shapes
+                .iter()
+                .map(|(_, shape, _)| {
+                    let sphere = shape.compute_local_bounding_sphere();
+                    sphere.center.length() + sphere.radius
+                })
+                .collect();
+            return;
+        }
+        self.raw.clear();
+        self.raw.extend(
+            before
+                .iter()
+                .zip(after)
+                .map(|(b, a)| (b.exit - a.exit).norm().max((b.end - a.end).norm())),
+        );
+        self.trim.clear();
+        self.trim.extend(
+            self.raw
+                .iter()
+                .zip(after)
+                .map(|(m, a)| m * (2.0 + 4.0 * SHARED_END_TRIM / (a.end - a.exit).norm())),
+        );
+        self.moved.clear();
+        for ((was, reach), (_, _, now)) in self.poses.iter_mut().zip(&self.reach).zip(shapes) {
+            let dq = (now.rotation - was.rotation)
+                .length()
+                .min((now.rotation + was.rotation).length());
+            self.moved
+                .push((now.translation - was.translation).length() + 2.0 * dq * reach);
+            *was = *now;
+        }
+        let mut gaps = self.gaps.iter_mut();
+        for m in &self.raw {
+            // The shapes first: zip takes from its first iterator first.
+            for (s, gap) in self.moved.iter().zip(gaps.by_ref()) {
+                *gap -= m + s;
+            }
+        }
+        for i in 0..n {
+            for k in i + 1..n {
+                let motion = if shares_end(&sensors[i], &sensors[k]) {
+                    self.trim[i] + self.trim[k]
+                } else {
+                    self.raw[i] + self.raw[k]
+                };
+                if let Some(gap) = gaps.next() {
+                    *gap -= motion;
+                }
+            }
+        }
+    }
 }
 
 /// Where the lines of segments `a` and `b` come closest, as fractions along
@@ -468,29 +696,49 @@ fn line_crossing(
     Some((s, t, da.cross(&db).dot(&(-r))))
 }
 
-/// The pairs of wires, sharing no end, that passed through each other
-/// between two instants: their lines' closest points inside both wires at
-/// both instants, and the one on the other side of the other after. Such a
-/// crossing can be quicker than the clearance band takes between samples.
-pub(crate) fn crossed(sensors: &[Sensor], before: &[Wire], after: &[Wire]) -> Vec<(usize, usize)> {
-    let inside = |(s, t, _): (f64, f64, f64)| (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t);
-    let mut out = Vec::new();
-    for i in 0..after.len() {
-        for k in i + 1..after.len() {
-            if shares_end(&sensors[i], &sensors[k]) {
-                continue;
-            }
-            let at = |w: &[Wire]| line_crossing((&w[i].exit, &w[i].end), (&w[k].exit, &w[k].end));
-            if let (Some(p), Some(q)) = (at(before), at(after))
-                && inside(p)
-                && inside(q)
-                && p.2 * q.2 < 0.0
-            {
-                out.push((i, k));
-            }
+/// Where the line of each pair of wires that share no end comes closest
+/// to the other's (`i < k`, pair after pair), by [`line_crossing`]: `None`
+/// for wires that share an end and for parallel ones. Into `out`, which
+/// keeps its allocation.
+pub(crate) fn crossings(
+    sensors: &[Sensor],
+    wires: &[Wire],
+    out: &mut Vec<Option<(f64, f64, f64)>>,
+) {
+    out.clear();
+    for i in 0..wires.len() {
+        for k in i + 1..wires.len() {
+            out.push(if shares_end(&sensors[i], &sensors[k]) {
+                None
+            } else {
+                line_crossing(
+                    (&wires[i].exit, &wires[i].end),
+                    (&wires[k].exit, &wires[k].end),
+                )
+            });
         }
     }
-    out
+}
+
+/// The pairs of `n` wires, sharing no end, that passed through each other
+/// between two instants, from their [`crossings`] there: their lines'
+/// closest points inside both wires at both instants, and the one on the
+/// other side of the other after. Such a crossing can be quicker than the
+/// clearance band takes between samples.
+pub(crate) fn crossed(
+    n: usize,
+    before: &[Option<(f64, f64, f64)>],
+    after: &[Option<(f64, f64, f64)>],
+) -> Vec<(usize, usize)> {
+    let inside = |(s, t, _): (f64, f64, f64)| (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t);
+    let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |k| (i, k)));
+    pairs
+        .zip(before.iter().zip(after))
+        .filter_map(|(ik, lines)| match lines {
+            (Some(p), Some(q)) if inside(*p) && inside(*q) && p.2 * q.2 < 0.0 => Some(ik),
+            _ => None,
+        })
+        .collect()
 }
 
 /// A collision shape placed in the world: its owner, the shape and its world pose.

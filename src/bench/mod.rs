@@ -236,6 +236,11 @@ pub struct Bench {
     steps: u64,
     visits: usize,
     forces: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The wires where the scene is now, when `placed` (set by
+    /// [`Bench::place_wires`], cleared by each step): the logger, the check
+    /// along the moves and the next step's forces read the same wires.
+    now: Vec<Wire>,
+    placed: bool,
     home: Option<Visit>,
     /// A tracker rig's tracker, which reads instead of the (absent) wires.
     tracker: Option<tracker::Sight>,
@@ -347,6 +352,8 @@ impl Bench {
             steps: 0,
             visits: 0,
             forces: Vec::with_capacity(n),
+            now: Vec::with_capacity(n),
+            placed: false,
             home: None,
             tracker: tracker::Sight::new(model, x),
         };
@@ -454,16 +461,34 @@ impl Bench {
         self.advance(1);
     }
 
+    /// Places the wires where the scene is now into `now`, unless they are
+    /// there since the last step (a wire depends on the pose alone, not on
+    /// its reel's tracking).
+    fn place_wires(&mut self) {
+        if self.placed {
+            return;
+        }
+        let tool = self.scene.tool();
+        self.now.clear();
+        self.now.extend(
+            self.reels
+                .iter()
+                .zip(&self.ends)
+                .map(|(r, g)| r.wire(&tool.point(g))),
+        );
+        self.placed = true;
+    }
+
     /// One physics step `n` times `dt` long, the wires pulling on the gripper.
     fn advance(&mut self, n: usize) {
-        let tool = self.scene.tool();
+        self.place_wires();
         self.forces.clear();
-        for (r, g) in self.reels.iter_mut().zip(&self.ends) {
-            let w = r.wire(&tool.point(g));
-            r.track(&w);
+        for (r, w) in self.reels.iter_mut().zip(&self.now) {
+            r.track(w);
             self.forces.push((w.force(), w.end));
         }
         self.scene.step(&self.forces, n as f64 * self.config.dt);
+        self.placed = false;
         self.steps += n as u64;
         self.time = self.steps as f64 * self.config.dt;
     }
@@ -499,9 +524,9 @@ impl Bench {
             return;
         }
         let noise = sample(self.sample_noise, &self.unit, &mut self.sample_rng, noise);
-        let wires = self.wires();
-        if let Some(reading) = self.read(&wires, &noise) {
-            self.send(sink, phase, visit, q, &wires, reading);
+        self.place_wires();
+        if let Some(reading) = self.read(&self.now, &noise) {
+            self.send(sink, phase, visit, q, &self.now, reading);
         }
     }
 
@@ -625,13 +650,13 @@ impl Bench {
                 if let Some(sweep) = &mut sweep
                     && self.steps.is_multiple_of(self.sample_every as u64)
                 {
-                    let wires = self.wires();
+                    self.place_wires();
                     let shapes: Vec<_> = self.scene.shapes().collect();
                     sweep.sample(
                         self.time - move_start,
                         &shapes,
                         &self.sensors,
-                        &wires,
+                        &self.now,
                         self.config.wire_clearance,
                     );
                 }
@@ -749,11 +774,11 @@ impl Bench {
                         continue;
                     }
                     let e = sample(self.sample_noise, &self.unit, hold_rng, noise);
-                    let wires = self.wires();
-                    if let Some(reading) = self.read(&wires, &e) {
+                    self.place_wires();
+                    if let Some(reading) = self.read(&self.now, &e) {
                         taken.push(reading.clone());
                         if let Some(sink) = sink {
-                            self.send(&mut **sink, Phase::Dwell, index, q, &wires, reading);
+                            self.send(&mut **sink, Phase::Dwell, index, q, &self.now, reading);
                         }
                     }
                 }

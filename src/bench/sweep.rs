@@ -4,7 +4,7 @@
 //! the time of its first sample and its deepest one (see
 //! [`super::PhysicsConfig::check_moves`]).
 
-use super::feasibility::{self, Infeasible, Placed};
+use super::feasibility::{self, Infeasible, Placed, Slack};
 use super::reel::Wire;
 use crate::model::rig::Sensor;
 
@@ -19,7 +19,13 @@ struct Seen {
 pub(crate) struct Sweep {
     seen: Vec<Seen>,
     /// The wires at the last instant checked.
-    last: Option<Vec<Wire>>,
+    last: Vec<Wire>,
+    /// Their [`feasibility::crossings`], once the first sample knows the
+    /// sensors, and the buffer of the next instant's.
+    lines: Option<Vec<Option<(f64, f64, f64)>>>,
+    next: Vec<Option<(f64, f64, f64)>>,
+    /// What each pair has proven of its clearance, for skipping it.
+    slack: Slack,
 }
 
 /// Whether `a` and `b` are the same clash (the same wire and body, or the
@@ -42,7 +48,10 @@ impl Sweep {
     pub(crate) fn new(start: Vec<Wire>) -> Sweep {
         Sweep {
             seen: Vec::new(),
-            last: Some(start),
+            last: start,
+            lines: None,
+            next: Vec::new(),
+            slack: Slack::new(),
         }
     }
 
@@ -55,21 +64,29 @@ impl Sweep {
         wires: &[Wire],
         clearance: f64,
     ) {
-        let mut found = feasibility::clashes(shapes, sensors, wires, clearance);
-        if let Some(last) = &self.last {
-            // Passed through each other since: their distance went to zero.
-            for (i, k) in feasibility::crossed(sensors, last, wires) {
-                let r = Infeasible::WiresTooClose {
-                    a: sensors[i].name.clone(),
-                    b: sensors[k].name.clone(),
-                    distance: 0.0,
-                    clearance,
-                };
-                found.retain(|(o, _)| !same(o, &r));
-                found.push((r, clearance));
-            }
+        self.slack.advance(shapes, sensors, &self.last, wires);
+        let mut found =
+            feasibility::clashes(shapes, sensors, wires, clearance, &mut self.slack.gaps);
+        let before = self.lines.get_or_insert_with(|| {
+            let mut lines = Vec::new();
+            feasibility::crossings(sensors, &self.last, &mut lines);
+            lines
+        });
+        feasibility::crossings(sensors, wires, &mut self.next);
+        // Passed through each other since: their distance went to zero.
+        for (i, k) in feasibility::crossed(wires.len(), before, &self.next) {
+            let r = Infeasible::WiresTooClose {
+                a: sensors[i].name.clone(),
+                b: sensors[k].name.clone(),
+                distance: 0.0,
+                clearance,
+            };
+            found.retain(|(o, _)| !same(o, &r));
+            found.push((r, clearance));
         }
-        self.last = Some(wires.to_vec());
+        std::mem::swap(before, &mut self.next);
+        self.last.clear();
+        self.last.extend_from_slice(wires);
         for (clash, depth) in found {
             match self.seen.iter_mut().find(|s| same(&s.worst, &clash)) {
                 Some(s) if depth > s.depth => {
