@@ -310,10 +310,10 @@ fn meets(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
 
 /// How far a bound must prove a pair clear of its rule for the exact query
 /// to be skipped, m. Far above the bounds' rounding (~1e-15 m at the bench's
-/// metre scale) and the distance under which parry's GJK calls two shapes
-/// intersecting (its `eps_tol`, ~2e-14 m), so a skip changes no verdict: it
-/// only saves the query.
-const SKIP_MARGIN: f64 = 1e-9;
+/// metre scale) and the gap parry's GJK resolves (about √ε times the shapes'
+/// size, ~1e-8 m here: closer than that it may call them intersecting), so a
+/// skip changes no verdict: it only saves the query.
+const SKIP_MARGIN: f64 = 1e-6;
 
 /// A lower bound on the distance of segments `a` and `b`, m: their gap along
 /// the line through parry's closest points. Two convex sets are at least
@@ -816,4 +816,326 @@ pub(crate) fn check(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    //! The bounds against parry's own queries, and the screened check along
+    //! moves against the straightforward one (every pair by parry, no bound).
+
+    use super::*;
+    use crate::bench::scene::to_pose;
+    use crate::kinematics;
+    use crate::model::Model;
+    use crate::model::assets::Shape as AssetShape;
+    use crate::model::poses;
+    use crate::model::rig::Rig;
+    use crate::model::robot::Robot;
+    use parry3d_f64::shape::SharedShape;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    fn point(rng: &mut StdRng, r: f64) -> Vector {
+        Vector::new(
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+        )
+    }
+
+    fn parry_distance(a: &Segment, shape: &dyn Shape, pose: &Pose) -> f64 {
+        query::distance(&Pose::IDENTITY, a, pose, shape)
+            .unwrap()
+            .distance
+    }
+
+    #[test]
+    fn the_segment_gap_is_parrys_distance_from_below() {
+        let mut rng = StdRng::seed_from_u64(7);
+        for n in 0..20_000 {
+            let a = Segment::new(point(&mut rng, 1.0), point(&mut rng, 1.0));
+            let b = match n % 4 {
+                // Nearly parallel, a few µm to mm off.
+                0 => {
+                    let off = point(&mut rng, 1e-3);
+                    let tilt = point(&mut rng, 1e-9);
+                    Segment::new(a.a + off, a.b + off + tilt)
+                }
+                // Through a point of `a`, or up to 10 µm beside it.
+                1 => {
+                    let p = a.a.lerp(a.b, rng.random_range(0.0..1.0)) + point(&mut rng, 1e-5);
+                    Segment::new(p, p + point(&mut rng, 0.5))
+                }
+                // A point.
+                2 => {
+                    let p = point(&mut rng, 1.0);
+                    Segment::new(p, p)
+                }
+                _ => Segment::new(point(&mut rng, 1.0), point(&mut rng, 1.0)),
+            };
+            let d = parry_distance(&a, &b, &Pose::IDENTITY);
+            let gap = segment_gap(&a, &b);
+            assert!(gap <= d + 1e-15, "gap {gap} over distance {d}");
+            // Tight where a skip hangs on it (past the margin; nearer, the
+            // closest points' direction is rounding), but where parry takes
+            // nearly parallel segments for parallel ones (a looser bound
+            // there, never a wrong one).
+            if n % 4 != 0 && d > SKIP_MARGIN {
+                assert!(gap >= d - 1e-9, "gap {gap} far under distance {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_shape_is_skipped_only_where_parry_finds_it_clear() {
+        // The shapes with a closed form. Any other keeps its bounding sphere,
+        // as before these bounds (parry's GJK resolves a cylinder only to a
+        // few µm, so no margin makes the sphere agree with it everywhere).
+        let shapes = [
+            AssetShape::Sphere {
+                center: [0.01, -0.02, 0.03],
+                radius: 0.05,
+            },
+            AssetShape::Capsule {
+                a: [0.0, 0.0, -0.1],
+                b: [0.02, 0.03, 0.2],
+                radius: 0.04,
+            },
+            AssetShape::Cuboid {
+                center: [0.0, 0.01, 0.0],
+                half_extents: [0.3, 0.02, 0.05],
+            },
+        ];
+        let mut rng = StdRng::seed_from_u64(11);
+        for shape in &shapes {
+            let (sh, local) = shape.to_parry().unwrap();
+            let (mut skipped, mut far) = (0, 0);
+            for _ in 0..20_000 {
+                let body = Pose::from_parts(
+                    point(&mut rng, 1.0),
+                    parry3d_f64::math::Rotation::from_scaled_axis(point(&mut rng, 3.0)),
+                );
+                let pose = body * local;
+                // A segment from near the shape's surface: a point on it
+                // (parry's projection of a random point), moved out by 10 nm
+                // to 1 mm (evenly in the exponent) or in by up to 1 mm.
+                let p = point(&mut rng, 0.5) + pose.translation;
+                let on = sh.project_point(&pose, p, false).point;
+                let out = if rng.random_bool(0.8) {
+                    10f64.powf(rng.random_range(-8.0..-3.0))
+                } else {
+                    -rng.random_range(0.0..1e-3)
+                };
+                let start = on + (p - on).normalize_or_zero() * out;
+                let seg = Segment::new(start, start + point(&mut rng, 0.6));
+                let d = parry_distance(&seg, sh.as_ref(), &pose);
+                let hit = query::intersection_test(&Pose::IDENTITY, &seg, &pose, sh.as_ref())
+                    .unwrap()
+                    .intersecting;
+                // Over parry's distance only where its GJK cannot resolve
+                // the gap (its distance calls a capsule a few 1e-7 m away
+                // touching; its intersection test, a few 1e-8 m).
+                let g = gap_to(&seg, sh.as_ref(), &pose);
+                assert!(
+                    g <= d + 1e-12 || (d == 0.0 && g < SKIP_MARGIN),
+                    "{shape:?}: gap {g} over distance {d}"
+                );
+                let clear = clear_of(&seg, sh.as_ref(), &pose);
+                if clear {
+                    assert!(!hit && d > SKIP_MARGIN / 2.0, "{shape:?}: skipped at {d} m");
+                }
+                // Parry's distance of a capsule can be ~1e-5 m long.
+                if d > 1e-4 {
+                    far += 1;
+                    skipped += usize::from(clear);
+                }
+            }
+            // Every pair clearly apart is skipped.
+            assert_eq!(skipped, far, "{shape:?}");
+            assert!(far > 1_000, "{shape:?}: {far}");
+        }
+    }
+
+    /// [`clashes`] with no bound and no slack: every wire–shape pair and
+    /// every pair of wires by parry's queries.
+    fn straightforward(
+        shapes: &[Placed<'_>],
+        sensors: &[Sensor],
+        wires: &[Wire],
+        clearance: f64,
+    ) -> Vec<(Infeasible, f64)> {
+        let mut out = Vec::new();
+        for (s, w) in sensors.iter().zip(wires) {
+            for (owner, shape, pose) in shapes {
+                let parry_meets = |seg: &Segment| {
+                    query::intersection_test(&Pose::IDENTITY, seg, pose, *shape)
+                        .unwrap()
+                        .intersecting
+                };
+                let deep = match attached_part(owner, w, *shape, pose) {
+                    Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
+                    Part::Clear => None,
+                    Part::Check(seg) => parry_meets(&seg).then(|| depth(&seg, *shape, pose)),
+                };
+                if let Some(d) = deep {
+                    let r = Infeasible::WireContact {
+                        sensor: s.name.clone(),
+                        what: *owner,
+                    };
+                    if !out.iter().any(|(o, _)| *o == r) {
+                        out.push((r, d));
+                    }
+                }
+            }
+        }
+        for i in 0..wires.len() {
+            for k in i + 1..wires.len() {
+                let p = pairing(sensors, wires, i, k, clearance);
+                let distance = parry_distance(&p.a, &p.b, &Pose::IDENTITY);
+                if distance < p.threshold {
+                    let r = Infeasible::WiresTooClose {
+                        a: sensors[i].name.clone(),
+                        b: sensors[k].name.clone(),
+                        distance,
+                        clearance,
+                    };
+                    out.push((r, p.threshold - distance));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_screened_check_along_moves_finds_what_every_query_finds() {
+        let model = Model::new(
+            Robot::load("doghi").unwrap(),
+            Rig::load("isotropic").unwrap(),
+        );
+        let x = model.nominal_params();
+        let wires_at = |q: &[f64; JOINTS]| -> Vec<Wire> {
+            let tool = kinematics::tool_frame(&model, &x, q);
+            (0..model.n_sensors())
+                .map(|i| {
+                    let exit = model.rig.ground[model.rig.sensors[i].ground].xyz;
+                    let end = tool.point(&kinematics::wire_end(&model, &x, i));
+                    Wire {
+                        exit,
+                        end,
+                        angle: 0.0,
+                        length: (end - exit).norm(),
+                        tension: 0.0,
+                    }
+                })
+                .collect()
+        };
+        // The robot's and the frame's shapes, and obstacles of every kind
+        // halfway along four wires at home, for the moves to sweep through.
+        let mut local: Vec<(Owner, SharedShape, Pose)> = Vec::new();
+        for s in &model.robot.base_shapes {
+            let (sh, p) = s.to_parry().unwrap();
+            local.push((Owner::Base, sh, p));
+        }
+        for (j, joint) in model.robot.joints.iter().enumerate() {
+            for s in &joint.link.shapes {
+                let (sh, p) = s.to_parry().unwrap();
+                local.push((Owner::Link(j), sh, p));
+            }
+        }
+        let home = wires_at(&model.rig.home);
+        let at = |i: usize| {
+            let m = (home[i].exit + home[i].end) / 2.0;
+            [m.x, m.y, m.z]
+        };
+        let add = |p: [f64; 3], d: [f64; 3]| [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+        let obstacles = [
+            AssetShape::Sphere {
+                center: at(0),
+                radius: 0.03,
+            },
+            AssetShape::Capsule {
+                a: at(1),
+                b: add(at(1), [0.0, 0.1, 0.0]),
+                radius: 0.02,
+            },
+            AssetShape::Cuboid {
+                center: at(2),
+                half_extents: [0.02, 0.05, 0.02],
+            },
+            AssetShape::Cylinder {
+                a: at(3),
+                b: add(at(3), [0.0, 0.0, 0.1]),
+                radius: 0.02,
+            },
+        ];
+        for (k, s) in model.rig.structure.iter().chain(&obstacles).enumerate() {
+            let (sh, p) = s.to_parry().unwrap();
+            local.push((Owner::Structure(k), sh, p));
+        }
+        let place = |q: &[f64; JOINTS]| -> Vec<Placed<'_>> {
+            let frames = kinematics::link_frames(&model, &x, q);
+            local
+                .iter()
+                .map(|(owner, sh, p)| {
+                    let pose = match owner {
+                        Owner::Link(j) => to_pose(&frames[*j]) * *p,
+                        _ => *p,
+                    };
+                    (*owner, sh.as_ref(), pose)
+                })
+                .collect()
+        };
+        let clearance = 1e-3;
+        let sensors = &model.rig.sensors;
+        let (mut contacts, mut close, mut judged, mut pairs) = (0, 0, 0, 0);
+        let mut from = model.rig.home;
+        // Random poses in draw order, each move sampled at 60 instants.
+        for to in poses::uniform(&model.rig.workspace, 25, 3) {
+            let mut slack = Slack::new();
+            let mut last = wires_at(&from);
+            for n in 1..=60 {
+                let s = n as f64 / 60.0;
+                let q: [f64; JOINTS] = std::array::from_fn(|j| from[j] + (to[j] - from[j]) * s);
+                let (shapes, wires) = (place(&q), wires_at(&q));
+                slack.advance(&shapes, sensors, &last, &wires);
+                let before = slack.gaps.clone();
+                let fast = clashes(&shapes, sensors, &wires, clearance, &mut slack.gaps);
+                let all = straightforward(&shapes, sensors, &wires, clearance);
+                assert_eq!(fast, all, "move to {to:?} at {s}");
+                judged += before.iter().filter(|g| **g <= SKIP_MARGIN).count();
+                pairs += before.len();
+                // Every slack, old or renewed, bounds what it stands for.
+                let mut gaps = slack.gaps.iter();
+                for w in &wires {
+                    let whole = segment(&w.exit, &w.end);
+                    for (_, shape, pose) in &shapes {
+                        let d = parry_distance(&whole, *shape, pose);
+                        assert!(*gaps.next().unwrap() <= d + 1e-12);
+                    }
+                }
+                for i in 0..wires.len() {
+                    for k in i + 1..wires.len() {
+                        let p = pairing(sensors, &wires, i, k, clearance);
+                        let d = parry_distance(&p.a, &p.b, &Pose::IDENTITY);
+                        assert!(*gaps.next().unwrap() <= d - p.threshold + 1e-12);
+                    }
+                }
+                for (r, _) in &all {
+                    match r {
+                        Infeasible::WireContact { .. } => contacts += 1,
+                        _ => close += 1,
+                    }
+                }
+                last = wires;
+            }
+            from = to;
+        }
+        // Enough of each clash to mean something (723 contacts and 61 pairs
+        // too close when written), and most pairs skipped (all but 8.6 %).
+        assert!(
+            contacts > 300 && close > 30,
+            "{contacts} contacts, {close} too close"
+        );
+        assert!(judged * 5 < pairs, "{judged} of {pairs} pairs judged");
+    }
 }

@@ -651,7 +651,7 @@ impl Bench {
                     && self.steps.is_multiple_of(self.sample_every as u64)
                 {
                     self.place_wires();
-                    let shapes: Vec<_> = self.scene.shapes().collect();
+                    let shapes = self.scene.shapes();
                     sweep.sample(
                         self.time - move_start,
                         &shapes,
@@ -679,7 +679,7 @@ impl Bench {
                 r.zero(drum);
             }
         }
-        let shapes: Vec<_> = self.scene.shapes().collect();
+        let shapes = self.scene.shapes();
         let mut reasons = feasibility::check(
             &shapes,
             &self.sensors,

@@ -349,17 +349,18 @@ impl Scene {
         );
     }
 
-    /// Every collision shape with its owner and current world pose.
-    pub(crate) fn shapes(
-        &self,
-    ) -> impl Iterator<Item = (Owner, &dyn parry3d_f64::shape::Shape, Iso)> {
-        self.shapes.iter().filter_map(|(owner, h)| {
+    /// Every collision shape with its owner and current world pose, in one
+    /// allocation (the check along the moves places them at every sample).
+    pub(crate) fn shapes(&self) -> Vec<(Owner, &dyn parry3d_f64::shape::Shape, Iso)> {
+        let mut out = Vec::with_capacity(self.shapes.len());
+        out.extend(self.shapes.iter().filter_map(|(owner, h)| {
             let c = self.colliders.get(*h)?;
             let pose = match (c.parent(), c.position_wrt_parent()) {
                 (Some(b), Some(local)) => *self.bodies.get(b)?.position() * *local,
                 _ => *c.position(),
             };
             Some((*owner, c.shape(), pose))
-        })
+        }));
+        out
     }
 }
