@@ -7,7 +7,7 @@ use super::scene::{Owner, to_vec};
 use crate::model::rig::Sensor;
 use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
-use parry3d_f64::math::Pose;
+use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::{self, Ray};
 use parry3d_f64::shape::{Segment, Shape};
 use std::fmt;
@@ -304,31 +304,108 @@ pub(crate) fn wire_meets(
 }
 
 fn meets(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
-    query::intersection_test(&Pose::IDENTITY, seg, pose, shape).is_ok_and(|r| r.intersecting)
+    !clear_of(seg, shape, pose)
+        && query::intersection_test(&Pose::IDENTITY, seg, pose, shape).is_ok_and(|r| r.intersecting)
 }
 
-/// Distance from `p` to the segment from `a` to `b`.
-fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let d = b - a;
-    let l2 = d.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
+/// How far a bound must prove a pair clear of its rule for the exact query
+/// to be skipped, m. Far above the bounds' rounding (~1e-15 m at the bench's
+/// metre scale) and the gap parry's GJK resolves (about √ε times the shapes'
+/// size, ~1e-8 m here: closer than that it may call them intersecting), so a
+/// skip changes no verdict: it only saves the query.
+const SKIP_MARGIN: f64 = 1e-6;
+
+/// A lower bound on the distance of segments `a` and `b`, m: their gap along
+/// the line through parry's closest points. Two convex sets are at least
+/// their gap along any direction apart, so rounding in the closest points
+/// can only loosen the bound, never make it exceed the distance.
+fn segment_gap(a: &Segment, b: &Segment) -> f64 {
+    let (la, lb) = query::details::closest_points_segment_segment_with_locations_nD(
+        (&a.a, &a.b),
+        (&b.a, &b.b),
+    );
+    let (u, n) = (b.point_at(&lb) - a.point_at(&la)).normalize_and_length();
+    if n == 0.0 {
+        return 0.0;
+    }
+    u.dot(b.a).min(u.dot(b.b)) - u.dot(a.a).max(u.dot(a.b))
+}
+
+/// Whether the segment from `p` to `q` misses the box `[-h, h]` (its own
+/// frame): clipped to each slab in turn, nothing of it is left.
+fn misses_box(p: Vector, q: Vector, h: Vector) -> bool {
+    let d = q - p;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for i in 0..3 {
+        if d[i] == 0.0 {
+            if p[i].abs() > h[i] {
+                return true;
+            }
+        } else {
+            let (a, b) = ((-h[i] - p[i]) / d[i], (h[i] - p[i]) / d[i]);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+            if t0 > t1 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// A lower bound on the distance of `seg` from `shape`, m (at most zero
+/// where it proves nothing): from a ball's centre, a capsule's axis, a
+/// cuboid's slabs (the segment's gap from the box along each of its axes),
+/// any other shape's bounding sphere.
+fn gap_to(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> f64 {
+    if let Some(ball) = shape.as_ball() {
+        let c = pose.translation;
+        segment_gap(seg, &Segment::new(c, c)) - ball.radius
+    } else if let Some(capsule) = shape.as_capsule() {
+        segment_gap(seg, &capsule.segment.transformed(pose)) - capsule.radius
+    } else if let Some(cuboid) = shape.as_cuboid() {
+        let (p, q) = (
+            pose.inverse_transform_point(seg.a),
+            pose.inverse_transform_point(seg.b),
+        );
+        let h = cuboid.half_extents;
+        (0..3)
+            .map(|i| (p[i].min(q[i]) - h[i]).max(-h[i] - p[i].max(q[i])))
+            .fold(f64::NEG_INFINITY, f64::max)
     } else {
-        0.0
-    };
-    (a + d * t - p).norm()
+        let sphere = shape.compute_bounding_sphere(pose);
+        let c = sphere.center;
+        segment_gap(seg, &Segment::new(c, c)) - sphere.radius
+    }
+}
+
+/// Whether `seg` is proven farther than [`SKIP_MARGIN`] from `shape` at
+/// `pose`, so no query can find them touching: by [`gap_to`], or for a
+/// cuboid by the segment missing the box widened by the margin.
+fn clear_of(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
+    gap_to(seg, shape, pose) > SKIP_MARGIN
+        || shape.as_cuboid().is_some_and(|c| {
+            misses_box(
+                pose.inverse_transform_point(seg.a),
+                pose.inverse_transform_point(seg.b),
+                c.half_extents + Vector::splat(SKIP_MARGIN),
+            )
+        })
 }
 
 /// The part of `wire` that is checked against `owner`'s shape, trimmed where
-/// the wire is attached to it. A wire whose whole segment stays outside the
-/// shape's bounding sphere is clear without a parry query (the sphere holds
-/// the shape, so this changes no verdict; it only saves the query).
+/// the wire is attached to it. A wire whose whole segment is proven clear of
+/// the shape ([`clear_of`]) is clear without trimming it (the trimmed part
+/// lies on the whole).
 fn contact_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
-    let sphere = shape.compute_bounding_sphere(pose);
-    let centre = Vector3::new(sphere.center.x, sphere.center.y, sphere.center.z);
-    if point_segment_distance(&centre, &w.exit, &w.end) > sphere.radius * (1.0 + 1e-9) + 1e-12 {
+    if clear_of(&segment(&w.exit, &w.end), shape, pose) {
         return Part::Clear;
     }
+    attached_part(owner, w, shape, pose)
+}
+
+/// As [`contact_part`], without the bound.
+fn attached_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
     match owner {
         // Anchored on the gripper: trim where the wire leaves its own link.
         o if *o == Owner::Link(JOINTS - 1) => wire_part(&w.exit, &w.end, shape, pose, true),
@@ -366,28 +443,62 @@ fn trimmed(wire: &Wire, from_exit: bool, from_end: bool) -> (Vector3<f64>, Vecto
     (a, b)
 }
 
-/// The distance of wires `i` and `k` (trimmed where they share an end) and
-/// the least they may have, m: the clearance, or for a shared end the smaller
-/// of the clearance and the trim.
-fn pair(sensors: &[Sensor], wires: &[Wire], i: usize, k: usize, clearance: f64) -> (f64, f64) {
+/// Wires `i` and `k` as they are compared: their segments (trimmed where
+/// they share an end), the least distance they may have, m (the clearance,
+/// or for a shared end the smaller of the clearance and the trim), and a
+/// lower bound on how far they are past it, m ([`segment_gap`]).
+struct Pairing {
+    a: Segment,
+    b: Segment,
+    threshold: f64,
+    slack: f64,
+}
+
+fn pairing(sensors: &[Sensor], wires: &[Wire], i: usize, k: usize, clearance: f64) -> Pairing {
     let (a, b) = (&sensors[i], &sensors[k]);
     let shared_ground = a.ground == b.ground;
     let shared_gripper = a.gripper == b.gripper;
     let (a0, a1) = trimmed(&wires[i], shared_ground, shared_gripper);
     let (b0, b1) = trimmed(&wires[k], shared_ground, shared_gripper);
-    let distance = query::distance(
-        &Pose::IDENTITY,
-        &segment(&a0, &a1),
-        &Pose::IDENTITY,
-        &segment(&b0, &b1),
-    )
-    .map_or(0.0, |d| d.distance);
     let threshold = if shares_end(a, b) {
         clearance.min(SHARED_END_TRIM)
     } else {
         clearance
     };
-    (distance, threshold)
+    let (a, b) = (segment(&a0, &a1), segment(&b0, &b1));
+    let slack = segment_gap(&a, &b) - threshold;
+    Pairing {
+        a,
+        b,
+        threshold,
+        slack,
+    }
+}
+
+/// Wires `i` and `k`, compared as `p`, if they come closer than they may,
+/// and by how much, m. Parry's distance decides, unless the bound proves
+/// them clear.
+fn paired_too_close(
+    p: &Pairing,
+    sensors: &[Sensor],
+    i: usize,
+    k: usize,
+    clearance: f64,
+) -> Option<(Infeasible, f64)> {
+    if p.slack > SKIP_MARGIN {
+        return None;
+    }
+    let distance =
+        query::distance(&Pose::IDENTITY, &p.a, &Pose::IDENTITY, &p.b).map_or(0.0, |d| d.distance);
+    (distance < p.threshold).then(|| {
+        let r = Infeasible::WiresTooClose {
+            a: sensors[i].name.clone(),
+            b: sensors[k].name.clone(),
+            distance,
+            clearance,
+        };
+        (r, p.threshold - distance)
+    })
 }
 
 /// Wires `i` and `k` if they come closer than they may, and by how much, m.
@@ -398,16 +509,8 @@ fn too_close(
     k: usize,
     clearance: f64,
 ) -> Option<(Infeasible, f64)> {
-    let (distance, threshold) = pair(sensors, wires, i, k, clearance);
-    (distance < threshold).then(|| {
-        let r = Infeasible::WiresTooClose {
-            a: sensors[i].name.clone(),
-            b: sensors[k].name.clone(),
-            distance,
-            clearance,
-        };
-        (r, threshold - distance)
-    })
+    let p = pairing(sensors, wires, i, k, clearance);
+    paired_too_close(&p, sensors, i, k, clearance)
 }
 
 /// The wires' clashes at one instant of a move, by the rules of [`check`]:
@@ -416,17 +519,33 @@ fn too_close(
 /// wire's penetration into the body, or the clearance less the wires'
 /// distance). Ranges, exit angles and the robot's own collisions are the
 /// settled pose's to judge.
+///
+/// `slack` holds, for each wire–shape pair (wire after wire, its shapes in
+/// turn) and then each pair of wires (`i < k`), a lower bound on how far it
+/// was clear of its rule when last judged, less the most it can have moved
+/// since ([`Slack`]); a pair whose slack proves it clear is skipped, every
+/// other judged as at the settled pose and its slack renewed.
 pub(crate) fn clashes(
     shapes: &[Placed<'_>],
     sensors: &[Sensor],
     wires: &[Wire],
     clearance: f64,
+    slack: &mut [f64],
 ) -> Vec<(Infeasible, f64)> {
     let mut out = Vec::new();
+    let mut slack = slack.iter_mut();
     for (s, w) in sensors.iter().zip(wires) {
-        for (owner, shape, pose) in shapes {
-            let deep = match contact_part(owner, w, *shape, pose) {
-                Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
+        let whole = segment(&w.exit, &w.end);
+        for ((owner, shape, pose), gap) in shapes.iter().zip(slack.by_ref()) {
+            if *gap > SKIP_MARGIN {
+                continue;
+            }
+            *gap = gap_to(&whole, *shape, pose);
+            if clear_of(&whole, *shape, pose) {
+                continue;
+            }
+            let deep = match attached_part(owner, w, *shape, pose) {
+                Part::Inside => Some(depth(&whole, *shape, pose)),
                 Part::Clear => None,
                 Part::Check(seg) => meets(&seg, *shape, pose).then(|| depth(&seg, *shape, pose)),
             };
@@ -443,10 +562,119 @@ pub(crate) fn clashes(
     }
     for i in 0..wires.len() {
         for k in i + 1..wires.len() {
-            out.extend(too_close(sensors, wires, i, k, clearance));
+            let Some(gap) = slack.next() else { return out };
+            if *gap > SKIP_MARGIN {
+                continue;
+            }
+            let p = pairing(sensors, wires, i, k, clearance);
+            *gap = p.slack;
+            out.extend(paired_too_close(&p, sensors, i, k, clearance));
         }
     }
     out
+}
+
+/// The pairs' slack of [`clashes`] along a move: each pair's proven
+/// clearance, less the most it can have closed since it was proven.
+pub(crate) struct Slack {
+    /// Per pair, in [`clashes`]' order, m.
+    pub(crate) gaps: Vec<f64>,
+    /// The shapes' poses at the last instant.
+    poses: Vec<Pose>,
+    /// Each shape's reach from its pose's origin, m.
+    reach: Vec<f64>,
+    /// How far each wire, each wire trimmed and each shape moved at most
+    /// since the last instant, m (kept for their allocations).
+    raw: Vec<f64>,
+    trim: Vec<f64>,
+    moved: Vec<f64>,
+}
+
+impl Slack {
+    /// No pair proven yet.
+    pub(crate) fn new() -> Slack {
+        Slack {
+            gaps: Vec::new(),
+            poses: Vec::new(),
+            reach: Vec::new(),
+            raw: Vec::new(),
+            trim: Vec::new(),
+            moved: Vec::new(),
+        }
+    }
+
+    /// Takes the move from `before` to `after` (its shapes, the same shapes
+    /// at every instant, `shapes`) off every pair's slack. A point of a wire
+    /// moves no more than the farther of its ends (a trimmed end, whose
+    /// place along the wire shifts as it turns and stretches, no more than
+    /// `2 + 4·trim/length` times that); a point of a shape no more than its
+    /// pose's translation plus twice the change of its quaternion (the
+    /// nearer of `±q`) times its reach from the pose's origin. A distance
+    /// shrinks by no more than the two motions together.
+    pub(crate) fn advance(
+        &mut self,
+        shapes: &[Placed<'_>],
+        sensors: &[Sensor],
+        before: &[Wire],
+        after: &[Wire],
+    ) {
+        let n = after.len();
+        let pairs = n * shapes.len() + n * n.saturating_sub(1) / 2;
+        if self.gaps.len() != pairs || self.poses.len() != shapes.len() || before.len() != n {
+            self.gaps = vec![f64::NEG_INFINITY; pairs];
+            self.poses = shapes.iter().map(|(_, _, p)| *p).collect();
+            self.reach = shapes
+                .iter()
+                .map(|(_, shape, _)| {
+                    let sphere = shape.compute_local_bounding_sphere();
+                    sphere.center.length() + sphere.radius
+                })
+                .collect();
+            return;
+        }
+        self.raw.clear();
+        self.raw.extend(
+            before
+                .iter()
+                .zip(after)
+                .map(|(b, a)| (b.exit - a.exit).norm().max((b.end - a.end).norm())),
+        );
+        self.trim.clear();
+        self.trim.extend(
+            self.raw
+                .iter()
+                .zip(after)
+                .map(|(m, a)| m * (2.0 + 4.0 * SHARED_END_TRIM / (a.end - a.exit).norm())),
+        );
+        self.moved.clear();
+        for ((was, reach), (_, _, now)) in self.poses.iter_mut().zip(&self.reach).zip(shapes) {
+            let dq = (now.rotation - was.rotation)
+                .length()
+                .min((now.rotation + was.rotation).length());
+            self.moved
+                .push((now.translation - was.translation).length() + 2.0 * dq * reach);
+            *was = *now;
+        }
+        let mut gaps = self.gaps.iter_mut();
+        for m in &self.raw {
+            // The shapes first: zip takes from its first iterator first.
+            for (s, gap) in self.moved.iter().zip(gaps.by_ref()) {
+                *gap -= m + s;
+            }
+        }
+        for i in 0..n {
+            for k in i + 1..n {
+                let motion = if shares_end(&sensors[i], &sensors[k]) {
+                    self.trim[i] + self.trim[k]
+                } else {
+                    self.raw[i] + self.raw[k]
+                };
+                if let Some(gap) = gaps.next() {
+                    *gap -= motion;
+                }
+            }
+        }
+    }
 }
 
 /// Where the lines of segments `a` and `b` come closest, as fractions along
@@ -468,29 +696,49 @@ fn line_crossing(
     Some((s, t, da.cross(&db).dot(&(-r))))
 }
 
-/// The pairs of wires, sharing no end, that passed through each other
-/// between two instants: their lines' closest points inside both wires at
-/// both instants, and the one on the other side of the other after. Such a
-/// crossing can be quicker than the clearance band takes between samples.
-pub(crate) fn crossed(sensors: &[Sensor], before: &[Wire], after: &[Wire]) -> Vec<(usize, usize)> {
-    let inside = |(s, t, _): (f64, f64, f64)| (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t);
-    let mut out = Vec::new();
-    for i in 0..after.len() {
-        for k in i + 1..after.len() {
-            if shares_end(&sensors[i], &sensors[k]) {
-                continue;
-            }
-            let at = |w: &[Wire]| line_crossing((&w[i].exit, &w[i].end), (&w[k].exit, &w[k].end));
-            if let (Some(p), Some(q)) = (at(before), at(after))
-                && inside(p)
-                && inside(q)
-                && p.2 * q.2 < 0.0
-            {
-                out.push((i, k));
-            }
+/// Where the line of each pair of wires that share no end comes closest
+/// to the other's (`i < k`, pair after pair), by [`line_crossing`]: `None`
+/// for wires that share an end and for parallel ones. Into `out`, which
+/// keeps its allocation.
+pub(crate) fn crossings(
+    sensors: &[Sensor],
+    wires: &[Wire],
+    out: &mut Vec<Option<(f64, f64, f64)>>,
+) {
+    out.clear();
+    for i in 0..wires.len() {
+        for k in i + 1..wires.len() {
+            out.push(if shares_end(&sensors[i], &sensors[k]) {
+                None
+            } else {
+                line_crossing(
+                    (&wires[i].exit, &wires[i].end),
+                    (&wires[k].exit, &wires[k].end),
+                )
+            });
         }
     }
-    out
+}
+
+/// The pairs of `n` wires, sharing no end, that passed through each other
+/// between two instants, from their [`crossings`] there: their lines'
+/// closest points inside both wires at both instants, and the one on the
+/// other side of the other after. Such a crossing can be quicker than the
+/// clearance band takes between samples.
+pub(crate) fn crossed(
+    n: usize,
+    before: &[Option<(f64, f64, f64)>],
+    after: &[Option<(f64, f64, f64)>],
+) -> Vec<(usize, usize)> {
+    let inside = |(s, t, _): (f64, f64, f64)| (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t);
+    let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |k| (i, k)));
+    pairs
+        .zip(before.iter().zip(after))
+        .filter_map(|(ik, lines)| match lines {
+            (Some(p), Some(q)) if inside(*p) && inside(*q) && p.2 * q.2 < 0.0 => Some(ik),
+            _ => None,
+        })
+        .collect()
 }
 
 /// A collision shape placed in the world: its owner, the shape and its world pose.
@@ -568,4 +816,326 @@ pub(crate) fn check(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    //! The bounds against parry's own queries, and the screened check along
+    //! moves against the straightforward one (every pair by parry, no bound).
+
+    use super::*;
+    use crate::bench::scene::to_pose;
+    use crate::kinematics;
+    use crate::model::Model;
+    use crate::model::assets::Shape as AssetShape;
+    use crate::model::poses;
+    use crate::model::rig::Rig;
+    use crate::model::robot::Robot;
+    use parry3d_f64::shape::SharedShape;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    fn point(rng: &mut StdRng, r: f64) -> Vector {
+        Vector::new(
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+        )
+    }
+
+    fn parry_distance(a: &Segment, shape: &dyn Shape, pose: &Pose) -> f64 {
+        query::distance(&Pose::IDENTITY, a, pose, shape)
+            .unwrap()
+            .distance
+    }
+
+    #[test]
+    fn the_segment_gap_is_parrys_distance_from_below() {
+        let mut rng = StdRng::seed_from_u64(7);
+        for n in 0..20_000 {
+            let a = Segment::new(point(&mut rng, 1.0), point(&mut rng, 1.0));
+            let b = match n % 4 {
+                // Nearly parallel, a few µm to mm off.
+                0 => {
+                    let off = point(&mut rng, 1e-3);
+                    let tilt = point(&mut rng, 1e-9);
+                    Segment::new(a.a + off, a.b + off + tilt)
+                }
+                // Through a point of `a`, or up to 10 µm beside it.
+                1 => {
+                    let p = a.a.lerp(a.b, rng.random_range(0.0..1.0)) + point(&mut rng, 1e-5);
+                    Segment::new(p, p + point(&mut rng, 0.5))
+                }
+                // A point.
+                2 => {
+                    let p = point(&mut rng, 1.0);
+                    Segment::new(p, p)
+                }
+                _ => Segment::new(point(&mut rng, 1.0), point(&mut rng, 1.0)),
+            };
+            let d = parry_distance(&a, &b, &Pose::IDENTITY);
+            let gap = segment_gap(&a, &b);
+            assert!(gap <= d + 1e-15, "gap {gap} over distance {d}");
+            // Tight where a skip hangs on it (past the margin; nearer, the
+            // closest points' direction is rounding), but where parry takes
+            // nearly parallel segments for parallel ones (a looser bound
+            // there, never a wrong one).
+            if n % 4 != 0 && d > SKIP_MARGIN {
+                assert!(gap >= d - 1e-9, "gap {gap} far under distance {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_shape_is_skipped_only_where_parry_finds_it_clear() {
+        // The shapes with a closed form. Any other keeps its bounding sphere,
+        // as before these bounds (parry's GJK resolves a cylinder only to a
+        // few µm, so no margin makes the sphere agree with it everywhere).
+        let shapes = [
+            AssetShape::Sphere {
+                center: [0.01, -0.02, 0.03],
+                radius: 0.05,
+            },
+            AssetShape::Capsule {
+                a: [0.0, 0.0, -0.1],
+                b: [0.02, 0.03, 0.2],
+                radius: 0.04,
+            },
+            AssetShape::Cuboid {
+                center: [0.0, 0.01, 0.0],
+                half_extents: [0.3, 0.02, 0.05],
+            },
+        ];
+        let mut rng = StdRng::seed_from_u64(11);
+        for shape in &shapes {
+            let (sh, local) = shape.to_parry().unwrap();
+            let (mut skipped, mut far) = (0, 0);
+            for _ in 0..20_000 {
+                let body = Pose::from_parts(
+                    point(&mut rng, 1.0),
+                    parry3d_f64::math::Rotation::from_scaled_axis(point(&mut rng, 3.0)),
+                );
+                let pose = body * local;
+                // A segment from near the shape's surface: a point on it
+                // (parry's projection of a random point), moved out by 10 nm
+                // to 1 mm (evenly in the exponent) or in by up to 1 mm.
+                let p = point(&mut rng, 0.5) + pose.translation;
+                let on = sh.project_point(&pose, p, false).point;
+                let out = if rng.random_bool(0.8) {
+                    10f64.powf(rng.random_range(-8.0..-3.0))
+                } else {
+                    -rng.random_range(0.0..1e-3)
+                };
+                let start = on + (p - on).normalize_or_zero() * out;
+                let seg = Segment::new(start, start + point(&mut rng, 0.6));
+                let d = parry_distance(&seg, sh.as_ref(), &pose);
+                let hit = query::intersection_test(&Pose::IDENTITY, &seg, &pose, sh.as_ref())
+                    .unwrap()
+                    .intersecting;
+                // Over parry's distance only where its GJK cannot resolve
+                // the gap (its distance calls a capsule a few 1e-7 m away
+                // touching; its intersection test, a few 1e-8 m).
+                let g = gap_to(&seg, sh.as_ref(), &pose);
+                assert!(
+                    g <= d + 1e-12 || (d == 0.0 && g < SKIP_MARGIN),
+                    "{shape:?}: gap {g} over distance {d}"
+                );
+                let clear = clear_of(&seg, sh.as_ref(), &pose);
+                if clear {
+                    assert!(!hit && d > SKIP_MARGIN / 2.0, "{shape:?}: skipped at {d} m");
+                }
+                // Parry's distance of a capsule can be ~1e-5 m long.
+                if d > 1e-4 {
+                    far += 1;
+                    skipped += usize::from(clear);
+                }
+            }
+            // Every pair clearly apart is skipped.
+            assert_eq!(skipped, far, "{shape:?}");
+            assert!(far > 1_000, "{shape:?}: {far}");
+        }
+    }
+
+    /// [`clashes`] with no bound and no slack: every wire–shape pair and
+    /// every pair of wires by parry's queries.
+    fn straightforward(
+        shapes: &[Placed<'_>],
+        sensors: &[Sensor],
+        wires: &[Wire],
+        clearance: f64,
+    ) -> Vec<(Infeasible, f64)> {
+        let mut out = Vec::new();
+        for (s, w) in sensors.iter().zip(wires) {
+            for (owner, shape, pose) in shapes {
+                let parry_meets = |seg: &Segment| {
+                    query::intersection_test(&Pose::IDENTITY, seg, pose, *shape)
+                        .unwrap()
+                        .intersecting
+                };
+                let deep = match attached_part(owner, w, *shape, pose) {
+                    Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
+                    Part::Clear => None,
+                    Part::Check(seg) => parry_meets(&seg).then(|| depth(&seg, *shape, pose)),
+                };
+                if let Some(d) = deep {
+                    let r = Infeasible::WireContact {
+                        sensor: s.name.clone(),
+                        what: *owner,
+                    };
+                    if !out.iter().any(|(o, _)| *o == r) {
+                        out.push((r, d));
+                    }
+                }
+            }
+        }
+        for i in 0..wires.len() {
+            for k in i + 1..wires.len() {
+                let p = pairing(sensors, wires, i, k, clearance);
+                let distance = parry_distance(&p.a, &p.b, &Pose::IDENTITY);
+                if distance < p.threshold {
+                    let r = Infeasible::WiresTooClose {
+                        a: sensors[i].name.clone(),
+                        b: sensors[k].name.clone(),
+                        distance,
+                        clearance,
+                    };
+                    out.push((r, p.threshold - distance));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_screened_check_along_moves_finds_what_every_query_finds() {
+        let model = Model::new(
+            Robot::load("doghi").unwrap(),
+            Rig::load("isotropic").unwrap(),
+        );
+        let x = model.nominal_params();
+        let wires_at = |q: &[f64; JOINTS]| -> Vec<Wire> {
+            let tool = kinematics::tool_frame(&model, &x, q);
+            (0..model.n_sensors())
+                .map(|i| {
+                    let exit = model.rig.ground[model.rig.sensors[i].ground].xyz;
+                    let end = tool.point(&kinematics::wire_end(&model, &x, i));
+                    Wire {
+                        exit,
+                        end,
+                        angle: 0.0,
+                        length: (end - exit).norm(),
+                        tension: 0.0,
+                    }
+                })
+                .collect()
+        };
+        // The robot's and the frame's shapes, and obstacles of every kind
+        // halfway along four wires at home, for the moves to sweep through.
+        let mut local: Vec<(Owner, SharedShape, Pose)> = Vec::new();
+        for s in &model.robot.base_shapes {
+            let (sh, p) = s.to_parry().unwrap();
+            local.push((Owner::Base, sh, p));
+        }
+        for (j, joint) in model.robot.joints.iter().enumerate() {
+            for s in &joint.link.shapes {
+                let (sh, p) = s.to_parry().unwrap();
+                local.push((Owner::Link(j), sh, p));
+            }
+        }
+        let home = wires_at(&model.rig.home);
+        let at = |i: usize| {
+            let m = (home[i].exit + home[i].end) / 2.0;
+            [m.x, m.y, m.z]
+        };
+        let add = |p: [f64; 3], d: [f64; 3]| [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+        let obstacles = [
+            AssetShape::Sphere {
+                center: at(0),
+                radius: 0.03,
+            },
+            AssetShape::Capsule {
+                a: at(1),
+                b: add(at(1), [0.0, 0.1, 0.0]),
+                radius: 0.02,
+            },
+            AssetShape::Cuboid {
+                center: at(2),
+                half_extents: [0.02, 0.05, 0.02],
+            },
+            AssetShape::Cylinder {
+                a: at(3),
+                b: add(at(3), [0.0, 0.0, 0.1]),
+                radius: 0.02,
+            },
+        ];
+        for (k, s) in model.rig.structure.iter().chain(&obstacles).enumerate() {
+            let (sh, p) = s.to_parry().unwrap();
+            local.push((Owner::Structure(k), sh, p));
+        }
+        let place = |q: &[f64; JOINTS]| -> Vec<Placed<'_>> {
+            let frames = kinematics::link_frames(&model, &x, q);
+            local
+                .iter()
+                .map(|(owner, sh, p)| {
+                    let pose = match owner {
+                        Owner::Link(j) => to_pose(&frames[*j]) * *p,
+                        _ => *p,
+                    };
+                    (*owner, sh.as_ref(), pose)
+                })
+                .collect()
+        };
+        let clearance = 1e-3;
+        let sensors = &model.rig.sensors;
+        let (mut contacts, mut close, mut judged, mut pairs) = (0, 0, 0, 0);
+        let mut from = model.rig.home;
+        // Random poses in draw order, each move sampled at 60 instants.
+        for to in poses::uniform(&model.rig.workspace, 25, 3) {
+            let mut slack = Slack::new();
+            let mut last = wires_at(&from);
+            for n in 1..=60 {
+                let s = n as f64 / 60.0;
+                let q: [f64; JOINTS] = std::array::from_fn(|j| from[j] + (to[j] - from[j]) * s);
+                let (shapes, wires) = (place(&q), wires_at(&q));
+                slack.advance(&shapes, sensors, &last, &wires);
+                let before = slack.gaps.clone();
+                let fast = clashes(&shapes, sensors, &wires, clearance, &mut slack.gaps);
+                let all = straightforward(&shapes, sensors, &wires, clearance);
+                assert_eq!(fast, all, "move to {to:?} at {s}");
+                judged += before.iter().filter(|g| **g <= SKIP_MARGIN).count();
+                pairs += before.len();
+                // Every slack, old or renewed, bounds what it stands for.
+                let mut gaps = slack.gaps.iter();
+                for w in &wires {
+                    let whole = segment(&w.exit, &w.end);
+                    for (_, shape, pose) in &shapes {
+                        let d = parry_distance(&whole, *shape, pose);
+                        assert!(*gaps.next().unwrap() <= d + 1e-12);
+                    }
+                }
+                for i in 0..wires.len() {
+                    for k in i + 1..wires.len() {
+                        let p = pairing(sensors, &wires, i, k, clearance);
+                        let d = parry_distance(&p.a, &p.b, &Pose::IDENTITY);
+                        assert!(*gaps.next().unwrap() <= d - p.threshold + 1e-12);
+                    }
+                }
+                for (r, _) in &all {
+                    match r {
+                        Infeasible::WireContact { .. } => contacts += 1,
+                        _ => close += 1,
+                    }
+                }
+                last = wires;
+            }
+            from = to;
+        }
+        // Enough of each clash to mean something (723 contacts and 61 pairs
+        // too close when written), and most pairs skipped (all but 8.6 %).
+        assert!(
+            contacts > 300 && close > 30,
+            "{contacts} contacts, {close} too close"
+        );
+        assert!(judged * 5 < pairs, "{judged} of {pairs} pairs judged");
+    }
 }
