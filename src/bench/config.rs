@@ -100,11 +100,10 @@ pub struct PhysicsConfig {
     /// pose's rules and clearance: a wire that touched something on the way
     /// may have been deflected or rubbed, so the pose the move reaches is
     /// marked infeasible with what clashed, how deep and when, and the robot
-    /// goes on to the next pose. False (the default until the scenarios draw
-    /// poses their wires can reach: on the default scenario, even along the
-    /// planned route (`[poses] route`), 70 of 102 drawn poses cannot be
-    /// reached from home without two wires passing through each other, see
-    /// docs/moves.md) judges the settled pose alone.
+    /// goes on to the next pose. On by default; with the planned route
+    /// (`[poses] route`) the scenarios then draw poses whose path from home
+    /// the wires clear on the nominal model (docs/moves.md). False judges
+    /// the settled pose alone.
     pub check_moves: bool,
 }
 
@@ -131,7 +130,7 @@ impl Default for PhysicsConfig {
             move_dt: 0.01,
             hold_dt: 0.01,
             wire_clearance: 1e-3,
-            check_moves: false,
+            check_moves: true,
         }
     }
 }

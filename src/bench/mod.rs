@@ -782,6 +782,19 @@ pub struct InfeasiblePose {
     pub reasons: Vec<String>,
 }
 
+/// How the route the bench drove through a run's poses was planned
+/// (`[poses] route`; all zero when the poses are visited in list order).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RouteCounts {
+    /// Poses refused before the run: their straight joint path from home
+    /// clashes on the nominal model.
+    pub refused: usize,
+    /// Poses reached through home, no move from the pose before being clear.
+    pub detours: usize,
+    /// Poses driven to out of list order.
+    pub reordered: usize,
+}
+
 /// What a bench run produced.
 pub struct Simulation {
     /// The nominal model.
@@ -794,6 +807,8 @@ pub struct Simulation {
     pub steps: u64,
     /// Simulated time, s.
     pub sim_time: f64,
+    /// How the route through the poses was planned.
+    pub route: RouteCounts,
 }
 
 impl Simulation {

@@ -14,8 +14,15 @@ pub const MAX_POSES: usize = 100_000;
 
 /// `n` poses drawn uniformly in the joint box `ranges` (radians). Same seed, same poses.
 pub fn uniform(ranges: &[(f64, f64); JOINTS], n: usize, seed: u64) -> Vec<Pose> {
+    uniform_stream(ranges, seed).take(n).collect()
+}
+
+/// The endless draw whose first `n` poses are [`uniform`]'s, for drawing
+/// until enough pass a test.
+pub fn uniform_stream(ranges: &[(f64, f64); JOINTS], seed: u64) -> impl Iterator<Item = Pose> {
+    let ranges = *ranges;
     let mut rng = StdRng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| std::array::from_fn(|j| rng.random_range(ranges[j].0..=ranges[j].1)))
-        .collect()
+    std::iter::repeat_with(move || {
+        std::array::from_fn(|j| rng.random_range(ranges[j].0..=ranges[j].1))
+    })
 }

@@ -16,7 +16,7 @@ pub mod table;
 mod targets;
 pub mod terminal;
 
-use crate::bench::InfeasiblePose;
+use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::bench::iso9283::Iso9283;
 use crate::bench::targets::TargetTest;
 use crate::error::{Error, Result};
@@ -53,6 +53,11 @@ pub struct Report {
     pub splits: Vec<Split>,
     /// Poses that could not be measured, with the reasons.
     pub infeasible: Vec<InfeasiblePose>,
+    /// How the bench's route through the poses was planned (`[poses]
+    /// route`): poses refused before the run, detours through home,
+    /// poses visited out of list order. Absent for a replayed log.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route: Option<RouteCounts>,
     /// The ISO 9283 test of the same true robot, when the scenario asks for it
     /// (`outputs.iso9283`): the repeatability floor of the pose errors.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -109,6 +114,7 @@ impl Report {
             poses,
             truth_known,
             infeasible: Vec::new(),
+            route: None,
             iso9283: None,
             targets: None,
             warnings: model.robot.warnings.clone(),
@@ -124,6 +130,16 @@ impl Report {
             .map_err(|e| Error::output("report JSON encoding failed", e))
     }
 
+    /// The sentence on the bench's route ([`Report::route`]), if known.
+    pub fn route_sentence(&self) -> Option<String> {
+        self.route.map(|r| {
+            format!(
+                "Route: {} poses refused before the run (no straight joint path from home keeps the wires untangled on the nominal model), {} reached through home, {} visited out of list order.",
+                r.refused, r.detours, r.reordered
+            )
+        })
+    }
+
     /// The Markdown text.
     pub fn markdown(&self) -> String {
         let mm = |v: f64| format!("{:.4}", v * 1e3);
@@ -134,6 +150,9 @@ impl Report {
             "Robot `{}`, rig `{}` with {} sensors, {} measured poses, readings from {}.\n",
             self.robot, self.rig, self.sensors, self.poses, self.source
         );
+        if let Some(r) = self.route_sentence() {
+            let _ = writeln!(s, "{r}\n");
+        }
         // The rig first: what was measured, before the figures of how well.
         if let Some(f) = self.figures.iter().find(|f| f.file == picture::FILE) {
             let _ = writeln!(s, "![{}]({})\n", f.caption, f.file);

@@ -26,6 +26,9 @@ pub fn answer(report: &Report) -> String {
         report.infeasible.len(),
         report.source
     );
+    if let Some(r) = report.route_sentence() {
+        let _ = writeln!(s, "{r}");
+    }
     let mut t = table([
         "poses: calibration\n/ control",
         "method",

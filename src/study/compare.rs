@@ -66,7 +66,10 @@ pub fn run(
         .map(|r| pipeline::model(loaded, r))
         .collect::<Result<_>>()?;
     let seeds = Seeds::from_master(s.seed);
-    let poses = pipeline::pose_set(s, &models[0], seeds.poses)?;
+    // The same poses for every rig: each reachable on all of them.
+    let all: Vec<&Model> = models.iter().collect();
+    let poses =
+        pipeline::pose_set_for(s, &all, seeds.poses).map_err(|e| e.in_file(&loaded.path))?;
     let iso = if s.outputs.iso9283 {
         // The robot's truth is the same draw for every rig: test it once.
         let truth = Truth::draw(&models[0], &s.truth.perturbation(), seeds.truth);

@@ -11,7 +11,7 @@ use crate::design::plan::Spread;
 use crate::error::{Error, Result};
 use crate::identify::evaluate::{self, WorldFrame};
 use crate::model::Model;
-use crate::model::poses::{self, Pose};
+use crate::model::poses::Pose;
 use crate::report::table::Table;
 use crate::seeds::Seeds;
 use crate::study::pipeline;
@@ -158,11 +158,13 @@ pub fn compare(
         .par_iter()
         .map(|&(t, optimised)| {
             let seed = loaded.scenario.seed.wrapping_add(t as u64);
-            let set = poses::uniform(
-                &model.rig.workspace,
+            let set = pipeline::draw_poses(
+                &loaded.scenario,
+                &[model],
                 control,
                 Seeds::from_master(seed).poses,
-            );
+                "--control",
+            )?;
             let g = if optimised { grid } else { &random[t][..] };
             calibrate_grid(loaded, model, g, &set, seed, t)
         })

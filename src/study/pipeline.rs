@@ -3,7 +3,7 @@
 
 use crate::bench::characterise;
 use crate::bench::iso9283::Iso9283;
-use crate::bench::{Bench, Sample, Simulation, Visit};
+use crate::bench::{Bench, RouteCounts, Sample, Simulation, Visit};
 use crate::design::plan::NominalRig;
 use crate::error::{Error, Result};
 use crate::identify::calibrate::{CalibrationSpec, Split};
@@ -111,18 +111,80 @@ fn first_block(scenario: &Scenario, n: usize) -> usize {
 }
 
 /// The poses a scenario visits: its `[poses] file` grid followed by
-/// `control` poses drawn in the workspace, or `count` drawn poses.
+/// `control` poses drawn in the workspace, or `count` drawn poses (see
+/// [`draw_poses`]).
 pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pose>> {
+    pose_set_for(scenario, &[model], seed)
+}
+
+/// [`pose_set`] for runs of the same poses on each of `models` (a
+/// comparison): the workspace is the first's, and a drawn pose must be
+/// reachable on every one.
+pub fn pose_set_for(scenario: &Scenario, models: &[&Model], seed: u64) -> Result<Vec<Pose>> {
     let spec = &scenario.poses;
+    let Some(first) = models.first() else {
+        return Err(Error::input("a pose set needs a model to draw for"));
+    };
     match &spec.file {
         Some(file) => {
             let mut poses =
-                crate::design::plan::grid::read(std::path::Path::new(file), &model.robot.ranges())?;
-            poses.extend(poses::uniform(&model.rig.workspace, spec.control, seed));
+                crate::design::plan::grid::read(std::path::Path::new(file), &first.robot.ranges())?;
+            poses.extend(draw_poses(
+                scenario,
+                models,
+                spec.control,
+                seed,
+                "poses.control",
+            )?);
             Ok(poses)
         }
-        None => Ok(poses::uniform(&model.rig.workspace, spec.count, seed)),
+        None => draw_poses(scenario, models, spec.count, seed, "poses.count"),
     }
+}
+
+/// Whether the scenario's route is planned on the nominal model:
+/// `route = "planned"` and the bench checks its moves.
+fn plans_route(scenario: &Scenario) -> bool {
+    let p = &scenario.physics;
+    scenario.poses.route == RouteChoice::Planned && p.check_moves && p.moves
+}
+
+/// `n` poses drawn uniformly in the first model's workspace from `seed`.
+/// When the route is planned ([`plans_route`]), the draw goes on until `n`
+/// poses pass the planner's rule from home on every model's nominal rig
+/// ([`route::reachable`], at most `n × REACH_DRAWS` candidates), so the
+/// route refuses none; too few is an error at `key`. Otherwise the draw is
+/// [`poses::uniform`]'s.
+pub(crate) fn draw_poses(
+    scenario: &Scenario,
+    models: &[&Model],
+    n: usize,
+    seed: u64,
+    key: &str,
+) -> Result<Vec<Pose>> {
+    use crate::design::plan::route::{self, REACH_DRAWS};
+    let Some(first) = models.first() else {
+        return Err(Error::input("a pose draw needs a model to draw for"));
+    };
+    let ranges = &first.rig.workspace;
+    if !plans_route(scenario) {
+        return Ok(poses::uniform(ranges, n, seed));
+    }
+    let rigs: Vec<NominalRig> = models
+        .iter()
+        .map(|m| NominalRig::new(m, &scenario.physics))
+        .collect::<Result<_>>()?;
+    let homes: Vec<(&NominalRig, Pose)> =
+        rigs.iter().zip(models).map(|(r, m)| (r, m.rig.home)).collect();
+    route::reachable(&homes, poses::uniform_stream(ranges, seed), n)
+        .map(|(poses, _)| poses)
+        .map_err(|short| {
+            Error::infeasible(format!(
+                "expected {n} poses whose straight joint path from home keeps the wires untangled on the nominal model (route = \"planned\" with physics.check_moves), found {} of the {} candidates drawn ({REACH_DRAWS} per pose asked for); ask for fewer, or set poses.route = \"draw\" to visit drawn poses as they come",
+                short.passed, short.drawn
+            ))
+            .with_place(key)
+        })
 }
 
 /// As [`simulate`], visiting `poses` instead of the scenario's: the first
@@ -166,11 +228,10 @@ pub fn route(
             })
             .collect(),
     };
-    let p = &scenario.physics;
-    if scenario.poses.route == RouteChoice::Draw || !(p.check_moves && p.moves) {
+    if !plans_route(scenario) {
         return Ok(draw());
     }
-    let rig = NominalRig::new(model, p)?;
+    let rig = NominalRig::new(model, &scenario.physics)?;
     let home = model.rig.home;
     let first = first.min(poses.len());
     let mut out = route::plan(&rig, &home, &home, &poses[..first]);
@@ -219,6 +280,11 @@ fn visit_poses(
 ) -> Result<Simulation> {
     use crate::design::plan::route::Step;
     let route = route(scenario, &model, poses, first)?;
+    let counts = RouteCounts {
+        refused: route.refused(),
+        detours: route.detours(),
+        reordered: route.reordered(),
+    };
     let mut bench = Bench::new(
         &model,
         &truth,
@@ -240,6 +306,7 @@ fn visit_poses(
         model,
         truth,
         visits,
+        route: counts,
     })
 }
 
@@ -334,7 +401,8 @@ pub fn run_single_observed(
 ) -> Result<SingleRun> {
     let s = &loaded.scenario;
     let model = model(loaded, &s.rig)?;
-    let poses = pose_set(s, &model, Seeds::from_master(s.seed).poses)?;
+    let poses = pose_set(s, &model, Seeds::from_master(s.seed).poses)
+        .map_err(|e| e.in_file(&loaded.path))?;
     run_on(loaded, &s.rig, model, &poses, log_path, on_stage, observe)
 }
 
@@ -444,6 +512,7 @@ pub(crate) fn identify_log(
         None => "simulation".into(),
     };
     report.infeasible = sim.infeasible();
+    report.route = Some(sim.route);
     Ok(Identified {
         replay,
         report,
@@ -741,7 +810,8 @@ pub(crate) fn trial_report(
     let mut samples = Vec::new();
     let sim = simulate(&loaded.scenario, model, seed, &mut |s| {
         samples.push(s.clone())
-    })?;
+    })
+    .map_err(|e| e.in_file(&loaded.path))?;
     let meta = run_metadata(loaded, spec, &sim)?;
     let log = in_memory_log(&meta, &sim, &samples)?;
     let s = &loaded.scenario;

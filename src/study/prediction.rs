@@ -115,7 +115,8 @@ pub(crate) fn predict_config(
     let mut identified = 0;
     for t in 0..trials {
         let seed = s.seed.wrapping_add(t as u64);
-        let drawn = pipeline::pose_set(s, &model, Seeds::from_master(seed).poses)?;
+        let drawn = pipeline::pose_set(s, &model, Seeds::from_master(seed).poses)
+            .map_err(|e| e.in_file(&loaded.path))?;
         // The bench visits every drawn pose in order (the lost motion's
         // sign follows it) and measures those it can.
         let visit_bias = opts
@@ -276,13 +277,20 @@ pub struct GridPrediction {
     pub random_e_spos: Vec<f64>,
 }
 
-/// `plan-poses`' `count` control poses: drawn uniformly in the rig's
-/// workspace with the scenario's seed.
-pub fn control_poses(loaded: &Loaded, model: &crate::model::Model, count: usize) -> Vec<Pose> {
-    crate::model::poses::uniform(
-        &model.rig.workspace,
+/// `plan-poses`' `count` control poses: drawn in the rig's workspace with
+/// the scenario's seed, as a run of the scenario draws its control poses
+/// ([`pipeline::draw_poses`]: reachable from home when the route is planned).
+pub fn control_poses(
+    loaded: &Loaded,
+    model: &crate::model::Model,
+    count: usize,
+) -> Result<Vec<Pose>> {
+    pipeline::draw_poses(
+        &loaded.scenario,
+        &[model],
         count,
         Seeds::from_master(loaded.scenario.seed).poses,
+        "--control",
     )
 }
 
@@ -302,7 +310,7 @@ pub fn predict_grids(
         rtol: s.identification.rtol,
         ..Settings::default()
     };
-    let ctl = control_poses(loaded, model, control);
+    let ctl = control_poses(loaded, model, control)?;
     let one = |cal: &[Pose]| -> Result<SplitPrediction> {
         // The bench visits the grid, then the control poses: the lost
         // motion's sign follows that order, as in `wirecal predict`.

@@ -115,6 +115,7 @@ fn simulation() -> (Simulation, [f64; 6]) {
         visits,
         steps: 0,
         sim_time: 0.0,
+        route: Default::default(),
     };
     (sim, q2)
 }

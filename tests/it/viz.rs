@@ -219,6 +219,7 @@ fn the_recording_thread_reports_its_errors_and_leaves_no_half_file() {
         model: model.clone(),
         truth: truth.clone(),
         visits: vec![visit.clone()],
+        route: Default::default(),
     };
     let options = RecordingOptions::default();
 

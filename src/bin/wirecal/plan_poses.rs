@@ -82,7 +82,7 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         priority: s.identification.priority.clone(),
         rtol: s.identification.rtol,
     };
-    let control = wirecal::study::prediction::control_poses(&loaded, &model, a.control);
+    let control = wirecal::study::prediction::control_poses(&loaded, &model, a.control)?;
     let planned = plan::plan_with_control(&model, &s.physics, &opts, &control)?;
     let r = &planned.report;
     eprintln!(

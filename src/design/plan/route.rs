@@ -12,10 +12,14 @@
 //! instants and the crossing test are the same). A pose whose path from
 //! home clashes cannot be reached with untangled wires along a straight
 //! joint path at all: it is refused before the run, with the clash.
+//!
+//! A route's poses can also be drawn so that none is refused
+//! ([`reachable`]): candidates kept while their path from home is clear.
 
 use super::feasible::NominalRig;
 use crate::bench::Infeasible;
 use crate::model::poses::Pose;
+use rayon::prelude::*;
 
 /// One step of a route.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,4 +122,69 @@ pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Rout
         route.steps.push(Step::Drive { pose: i, via });
     }
     route
+}
+
+/// Candidates [`reachable`] draws per pose asked for before it gives up:
+/// on the DOGHI stand-in's isotropic rig about a third of the workspace's
+/// uniform draws pass (32 of the default scenario's first 102), on the
+/// UR5e's a quarter; twenty leaves room for a rig five times as tangled.
+pub const REACH_DRAWS: usize = 20;
+
+/// Candidates checked at once by [`reachable`] (in parallel), at least.
+const REACH_CHUNK: usize = 32;
+
+/// What a [`reachable`] draw that found too few had: how many of how many
+/// candidates passed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shortfall {
+    /// Candidates that passed.
+    pub passed: usize,
+    /// Candidates drawn (`count × REACH_DRAWS`, or all there were).
+    pub drawn: usize,
+}
+
+/// The first `count` of `candidates` that every one of `rigs` (each with
+/// its home pose) reaches from home, by the rule [`plan`] refuses by: the
+/// straight joint path from home is clear ([`NominalRig::check_move`]), so
+/// a route through them refuses none. Returns them in draw order with the
+/// number of candidates drawn, or the [`Shortfall`] when fewer than `count`
+/// of the first `count × REACH_DRAWS` pass. Deterministic: the candidates
+/// are checked in parallel, taken in order.
+pub fn reachable(
+    rigs: &[(&NominalRig, Pose)],
+    candidates: impl Iterator<Item = Pose>,
+    count: usize,
+) -> Result<(Vec<Pose>, usize), Shortfall> {
+    let mut candidates = candidates.take(count.saturating_mul(REACH_DRAWS));
+    let mut out = Vec::with_capacity(count);
+    let mut drawn = 0;
+    while out.len() < count {
+        let chunk: Vec<Pose> = candidates
+            .by_ref()
+            .take((count - out.len()).max(REACH_CHUNK))
+            .collect();
+        if chunk.is_empty() {
+            return Err(Shortfall {
+                passed: out.len(),
+                drawn,
+            });
+        }
+        let clear: Vec<bool> = chunk
+            .par_iter()
+            .map(|q| {
+                rigs.iter()
+                    .all(|(rig, home)| rig.check_move(home, q).is_empty())
+            })
+            .collect();
+        for (q, ok) in chunk.into_iter().zip(clear) {
+            if out.len() == count {
+                break;
+            }
+            drawn += 1;
+            if ok {
+                out.push(q);
+            }
+        }
+    }
+    Ok((out, drawn))
 }
