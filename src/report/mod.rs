@@ -16,9 +16,9 @@ pub mod table;
 mod targets;
 pub mod terminal;
 
-use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::bench::iso9283::Iso9283;
 use crate::bench::targets::TargetTest;
+use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::error::{Error, Result};
 use crate::identify::calibrate::Split;
 use crate::model::Model;

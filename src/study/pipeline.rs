@@ -174,8 +174,11 @@ pub(crate) fn draw_poses(
         .iter()
         .map(|m| NominalRig::new(m, &scenario.physics))
         .collect::<Result<_>>()?;
-    let homes: Vec<(&NominalRig, Pose)> =
-        rigs.iter().zip(models).map(|(r, m)| (r, m.rig.home)).collect();
+    let homes: Vec<(&NominalRig, Pose)> = rigs
+        .iter()
+        .zip(models)
+        .map(|(r, m)| (r, m.rig.home))
+        .collect();
     route::reachable(&homes, poses::uniform_stream(ranges, seed), n)
         .map(|(poses, _)| poses)
         .map_err(|short| {

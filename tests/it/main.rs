@@ -36,6 +36,7 @@ mod plan;
 mod predict;
 mod predict_bench;
 mod properties;
+mod reach;
 mod realism;
 mod report;
 mod run;

@@ -498,9 +498,9 @@ fn with_the_check_off_either_route_is_the_draw_order() {
     assert_eq!(planned_samples, samples);
     assert_eq!(drawn_samples, samples);
 
-    // With the check on the planned route leaves out or reorders poses
-    // (the default scenario's first eight include some no straight path
-    // from home reaches untangled).
+    // With the check on the draw itself differs: the default scenario's
+    // first eight include some no straight path from home reaches
+    // untangled, which the reachable draw skips.
     let (_, on, _) = sim(&[base[0], base[2], "physics.check_moves=true"]);
     let order: Vec<_> = on.visits.iter().map(|v| v.q).collect();
     assert_ne!(order, poses);
