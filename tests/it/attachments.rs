@@ -80,7 +80,13 @@ fn the_ideal_bench_pulls_each_wire_at_its_eyelet() {
     let model = model("isotropic", None);
     let shared = model.clone().with_shared_points();
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
-    let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9).unwrap();
+    let physics = PhysicsConfig {
+        // The settled pose alone: the poses come in draw order, whose moves
+        // tangle the isotropic wires (the check along them: on_the_way.rs).
+        check_moves: false,
+        ..PhysicsConfig::ideal()
+    };
+    let mut bench = Bench::new(&model, &truth, &physics, 9).unwrap();
     let (mut follows, mut shared_off, mut measured) = (0.0f64, 0.0f64, 0);
     for q in poses::uniform(&model.rig.workspace, 12, 21) {
         let v = bench.visit(&q).unwrap();

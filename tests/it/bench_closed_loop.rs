@@ -30,7 +30,13 @@ fn ideal_bench_readings_identify_the_truth() {
     for rig in ["isotropic", "portal"] {
         let model = model(rig, None);
         let truth = Truth::draw(&model, &Perturbation::DEFAULT, 42);
-        let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 1).unwrap();
+        let physics = PhysicsConfig {
+            // The settled pose alone: the poses come in draw order, whose moves
+            // tangle the isotropic wires (the check along them: on_the_way.rs).
+            check_moves: false,
+            ..PhysicsConfig::ideal()
+        };
+        let mut bench = Bench::new(&model, &truth, &physics, 1).unwrap();
         let candidates = poses::uniform(&model.rig.workspace, 400, 1);
         let (cal, r_cal) = measure(&mut bench, &candidates, 100);
         let (ctl, r_ctl) = measure(

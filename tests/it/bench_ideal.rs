@@ -13,7 +13,13 @@ fn ideal_readings_equal_the_model_at_the_true_parameters() {
     for (rig, sensors) in [("portal", 6), ("isotropic", 6), ("portal", 2)] {
         let model = model(rig, Some(sensors));
         let truth = Truth::draw(&model, &Perturbation::DEFAULT, 5);
-        let mut bench = Bench::new(&model, &truth, &PhysicsConfig::ideal(), 9).unwrap();
+        let physics = PhysicsConfig {
+            // The settled pose alone: the poses come in draw order, whose moves
+            // tangle the isotropic wires (the check along them: on_the_way.rs).
+            check_moves: false,
+            ..PhysicsConfig::ideal()
+        };
+        let mut bench = Bench::new(&model, &truth, &physics, 9).unwrap();
         let rig = format!("{rig} ({sensors} sensors)");
         let candidates = poses::uniform(&model.rig.workspace, 400, 21);
         let (mut measured, mut infeasible) = (0, 0);

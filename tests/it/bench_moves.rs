@@ -32,7 +32,13 @@ fn assert_same_dwells(reference: &PhysicsConfig, coarse: &PhysicsConfig, n_poses
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 7);
     let poses = poses::uniform(&model.rig.workspace, n_poses, 3);
     let run = |cfg: &PhysicsConfig| {
-        let mut bench = Bench::new(&model, &truth, cfg, 5).unwrap();
+        // The dwells are compared; the check along the moves, whose clash
+        // times follow the move's step, is on_the_way.rs's.
+        let cfg = PhysicsConfig {
+            check_moves: false,
+            ..cfg.clone()
+        };
+        let mut bench = Bench::new(&model, &truth, &cfg, 5).unwrap();
         visit_all(&mut bench, &poses)
     };
     let (reference_visits, ref_samples) = run(reference);

@@ -36,6 +36,8 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     let config = PhysicsConfig {
         settle_dq: 1e-13,
         settle_velocity: 1e-10,
+        // The draw order's moves tangle the wires; the dwells are what counts here.
+        check_moves: false,
         ..PhysicsConfig::default()
     };
     let (bytes, visits, truth) = bench_log(&config, 30);

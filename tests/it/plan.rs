@@ -255,7 +255,11 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
             encoder_phase: vec![0.0; n],
             gain: vec![0.0; n],
         };
-        let physics = PhysicsConfig::ideal();
+        // The settled pose, the planner's `check` (its moves: on_the_way.rs).
+        let physics = PhysicsConfig {
+            check_moves: false,
+            ..PhysicsConfig::ideal()
+        };
         let mut bench = Bench::new(&model, &truth, &physics, 3).unwrap();
         let planner = NominalRig::new(&model, &physics).unwrap();
         // Full ranges reject for every reason; the workspace gives feasible poses.

@@ -155,11 +155,12 @@ fn predict_command_writes_the_figures_and_the_map() {
     let spos = json["configs"][0]["splits"][0]["calibration"]["e_spos"]
         .as_f64()
         .unwrap();
-    // Measured 1.0832 mm (and the control set's E_T 1.1567 mm): within 10 %.
-    assert!((spos / 1.0832e-3 - 1.0).abs() < 0.1, "{spos}");
+    // Measured 0.9715 mm (and the control set's E_T 1.0201 mm) on the
+    // default scenario's poses drawn reachable from home: within 10 %.
+    assert!((spos / 0.9715e-3 - 1.0).abs() < 0.1, "{spos}");
     let ctl = &json["configs"][0]["splits"][0]["control"];
     assert!(
-        (ctl["e_t"].as_f64().unwrap() / 1.1567e-3 - 1.0).abs() < 0.1,
+        (ctl["e_t"].as_f64().unwrap() / 1.0201e-3 - 1.0).abs() < 0.1,
         "{ctl}"
     );
     assert_eq!(

@@ -13,7 +13,7 @@ asset = "isotropic"
 count = 14
 [identification]
 algorithms = ["nr", "ekf"]
-splits = [10, 14]
+splits = [14, 10]
 [targets]
 count = 3
 [outputs]

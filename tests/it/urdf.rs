@@ -76,7 +76,11 @@ fn doghi_urdf_gives_the_toml_bench_readings() {
         truth.params,
         Truth::draw(&urdf, &Perturbation::DEFAULT, 5).params
     );
-    let cfg = PhysicsConfig::default();
+    // The settled readings (the draw order's moves tangle the wires).
+    let cfg = PhysicsConfig {
+        check_moves: false,
+        ..PhysicsConfig::default()
+    };
     let mut a = Bench::new(&toml, &truth, &cfg, 9).unwrap();
     let mut b = Bench::new(&urdf, &truth, &cfg, 9).unwrap();
     let (mut measured, mut worst) = (0, 0.0f64);

@@ -37,6 +37,8 @@ pub struct NominalRig {
     limits: Vec<f64>,
     clearance: f64,
     ranges: [(f64, f64); JOINTS],
+    /// The rig's home pose, where the wires are hooked on.
+    home: Pose,
     /// The bench's moves: speed and acceleration limits, and whether they are checked.
     moves: (f64, f64, bool),
     /// Shapes in their owner's frame: base and structure in the world, links in `F_j`.
@@ -111,6 +113,7 @@ impl NominalRig {
             sensors: model.rig.sensors.clone(),
             clearance: physics.wire_clearance,
             ranges: model.robot.ranges(),
+            home: model.rig.home,
             moves: (
                 physics.max_joint_speed,
                 physics.max_joint_accel,
@@ -125,6 +128,11 @@ impl NominalRig {
     /// The nominal sensors' reels (lip, tension), in the rig's sensor order.
     pub(crate) fn reels(&self) -> &[Reel] {
         &self.reels
+    }
+
+    /// The rig's home pose, where the wires are hooked on.
+    pub fn home(&self) -> &Pose {
+        &self.home
     }
 
     /// Every reason commanded pose `q` cannot be measured on the nominal rig (empty if it can).

@@ -92,7 +92,10 @@ pub struct Screening {
     pub reasons: BTreeMap<&'static str, usize>,
 }
 
-/// Draws `count` candidates in `ranges` and keeps those `rig` can measure.
+/// Draws `count` candidates in `ranges` and keeps those `rig` can measure
+/// and, when it checks moves, reach from its home pose by the rule a
+/// planned route refuses by ([`route::plan`]), so a planned grid run with
+/// `route = "planned"` has no pose refused before the run.
 pub fn screen(
     rig: &NominalRig,
     ranges: &[(f64, f64); crate::model::robot::JOINTS],
@@ -100,7 +103,19 @@ pub fn screen(
     seed: u64,
 ) -> Screening {
     let drawn = poses::uniform(ranges, count, seed);
-    let verdicts: Vec<Vec<Infeasible>> = drawn.par_iter().map(|q| rig.check(q)).collect();
+    let verdicts: Vec<Vec<Infeasible>> = drawn
+        .par_iter()
+        .map(|q| {
+            let why = rig.check(q);
+            if !why.is_empty() {
+                return why;
+            }
+            rig.check_move(rig.home(), q)
+                .into_iter()
+                .map(|c| Infeasible::Unreachable { clash: Box::new(c) })
+                .collect()
+        })
+        .collect();
     let mut reasons = BTreeMap::new();
     let mut feasible = Vec::new();
     for (q, why) in drawn.iter().zip(&verdicts) {
