@@ -455,7 +455,10 @@ fn plan_poses_trials_write_their_figures_to_plan_json_and_plan_md() {
     let mut args = vec![
         "plan-poses",
         "-n",
-        "12",
+        // Enough that the grid poses the truth refuses on the way (near
+        // the wires' crossings, docs/moves.md) leave more readings than
+        // parameters.
+        "16",
         "--candidates",
         "300",
         "--random-grids",
@@ -494,9 +497,10 @@ fn plan_poses_trials_write_their_figures_to_plan_json_and_plan_md() {
                 f["calibration_poses"].as_u64().unwrap(),
                 f["control_poses"].as_u64().unwrap(),
             );
-            assert!((1..=12).contains(&cal) && (1..=4).contains(&ctl), "{f}");
-            // The same control poses on the same bench after either grid.
-            assert_eq!(ctl, acc["optimised"][t]["control_poses"].as_u64().unwrap());
+            assert!((1..=16).contains(&cal) && (1..=4).contains(&ctl), "{f}");
+            // The same control poses after either grid; how many are
+            // measured depends on the route from the grid's last pose (a
+            // move can clash on the truth, docs/moves.md).
             for k in keys {
                 let v = f[k].as_f64().unwrap();
                 assert!(v.is_finite() && v >= 0.0, "{grid} trial {t}: {k} = {v}");
