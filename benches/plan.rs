@@ -3,7 +3,9 @@
 //! screening of the candidates, the rows (identifiable subset and scaled
 //! Jacobian rows), the exchange, and the whole choice; then the same with
 //! `--objective predicted` (its context, its exchange, and a whole
-//! `plan_with_control` run with one random grid).
+//! `plan_with_control` run with one random grid). Last, what the default
+//! scenario plans before its bench runs: its 102 poses drawn reachable from
+//! home (`pose_set`) and the route through them (`route`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -90,5 +92,25 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The default scenario's planning before the run.
+fn scenario(c: &mut Criterion) {
+    use wirecal::seeds::Seeds;
+    use wirecal::study::{pipeline, scenario};
+    let loaded = scenario::load(None, &[], None).unwrap();
+    let s = &loaded.scenario;
+    let model = pipeline::model(&loaded, &s.rig).unwrap();
+    let seed = Seeds::from_master(s.seed).poses;
+    let poses = pipeline::pose_set(s, &model, seed).unwrap();
+    let mut g = c.benchmark_group("default_scenario_plan");
+    g.sample_size(10).measurement_time(Duration::from_secs(10));
+    g.bench_function("reachable_draw", |b| {
+        b.iter(|| pipeline::pose_set(s, &model, black_box(seed)).unwrap())
+    });
+    g.bench_function("route", |b| {
+        b.iter(|| pipeline::route(s, &model, black_box(&poses), poses.len()).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, scenario);
 criterion_main!(benches);

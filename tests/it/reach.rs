@@ -33,13 +33,20 @@ fn the_reachable_draw_keeps_the_uniform_poses_whose_path_from_home_is_clear() {
     let rig = NominalRig::new(&model, &s.physics).unwrap();
     let home = model.rig.home;
     let candidates = poses::uniform(&model.rig.workspace, 16 * 20, seed);
-    let clear: Vec<_> = candidates
-        .iter()
-        .filter(|q| rig.check_move(&home, q).is_empty())
+    let passing: Vec<usize> = (0..candidates.len())
+        .filter(|&k| rig.check_move(&home, &candidates[k]).is_empty())
         .take(16)
-        .copied()
         .collect();
+    let clear: Vec<_> = passing.iter().map(|&k| candidates[k]).collect();
     assert_eq!(drawn, clear);
+    // The draw says how many candidates it took: up to the 16th passing one.
+    let (again, used) = plan::route::reachable(
+        &[(&rig, home)],
+        poses::uniform_stream(&model.rig.workspace, seed),
+        16,
+    )
+    .unwrap();
+    assert_eq!((again, used), (drawn.clone(), passing[15] + 1));
     for q in &drawn {
         assert!(rig.check_move(&home, q).is_empty(), "{q:?}");
     }
