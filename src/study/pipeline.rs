@@ -150,12 +150,12 @@ fn plans_route(scenario: &Scenario) -> bool {
 }
 
 /// `n` poses drawn uniformly in the first model's workspace from `seed`.
-/// When the route is planned ([`plans_route`]), the draw goes on until `n`
-/// poses pass the planner's rule from home on every model's nominal rig
-/// ([`route::reachable`], at most `n × REACH_DRAWS` candidates), so the
-/// route refuses none; too few is an error at `key`. Otherwise the draw is
-/// [`poses::uniform`]'s.
-pub(crate) fn draw_poses(
+/// When the route is planned (`route = "planned"` with the moves checked),
+/// the draw goes on until `n` poses pass the planner's rule from home on
+/// every model's nominal rig ([`crate::design::plan::route::reachable`], at
+/// most `n × REACH_DRAWS` candidates), so the route refuses none; too few
+/// is an error at `key`. Otherwise the draw is [`poses::uniform`]'s.
+pub fn draw_poses(
     scenario: &Scenario,
     models: &[&Model],
     n: usize,

@@ -167,12 +167,15 @@ impl TruthSpec {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoseSpec {
-    /// Number of poses drawn uniformly in the rig's workspace (without `file`).
+    /// Number of poses drawn uniformly in the rig's workspace (without
+    /// `file`); with the planned route, drawn until that many are reachable
+    /// from home ([`crate::study::pipeline::draw_poses`]).
     pub count: usize,
     /// A pose-grid file (`wirecal plan-poses`), relative to the scenario file;
     /// its poses are visited in order instead of `count` drawn ones.
     pub file: Option<String>,
-    /// With `file`: poses drawn in the workspace after the grid's, for a control set.
+    /// With `file`: poses drawn in the workspace after the grid's, for a
+    /// control set (drawn as `count`'s are).
     pub control: usize,
     /// The route the bench drives through the poses.
     pub route: RouteChoice,
