@@ -345,8 +345,9 @@ fn planned_grid_beats_random_and_greedy_grids() {
     let p = plan::plan(&model, &physics, &opts).unwrap();
     let r = &p.report;
     assert_eq!(p.grid.len(), 24);
-    // Measured 571 of 600.
-    assert!((550..=590).contains(&r.feasible), "{}", r.feasible);
+    // Measured 211 of 600 (571 at their poses alone: the route's rule from
+    // home, the check along the moves being on, rejects most of the rest).
+    assert!((190..=230).contains(&r.feasible), "{}", r.feasible);
     assert!(r.optimised.objective >= r.greedy.objective);
     assert!(r.optimised.objective > r.random.indices["objective"].max);
     // The identifier's own O1 (each grid's scaling) agrees.

@@ -421,8 +421,8 @@ fn a_run_equals_the_bench_visits_identified_without_the_log() {
         (sq / readings.len() as f64).sqrt()
     };
     let splits = r["splits"].as_array().unwrap();
-    // splits = [10, 14]: each as asked, or all that was measured.
-    let expected: Vec<usize> = [10, 14].map(|n: usize| n.min(poses.len())).to_vec();
+    // splits = [14, 10]: each as asked, or all that was measured.
+    let expected: Vec<usize> = [14, 10].map(|n: usize| n.min(poses.len())).to_vec();
     assert_eq!(splits.len(), expected.len());
     for (split, &n) in splits.iter().zip(&expected) {
         assert_eq!(split["calibration_poses"], n);
