@@ -126,8 +126,9 @@ pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Rout
 
 /// Candidates [`reachable`] draws per pose asked for before it gives up:
 /// on the DOGHI stand-in's isotropic rig about a third of the workspace's
-/// uniform draws pass (32 of the default scenario's first 102), on the
-/// UR5e's a quarter; twenty leaves room for a rig five times as tangled.
+/// uniform draws pass (the default scenario's 102 are the passing ones of
+/// its first 271), on the UR5e's a quarter; twenty leaves room for a rig
+/// five times as tangled.
 pub const REACH_DRAWS: usize = 20;
 
 /// Candidates checked at once by [`reachable`] (in parallel), at least.
