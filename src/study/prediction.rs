@@ -117,8 +117,10 @@ pub(crate) fn predict_config(
         let seed = s.seed.wrapping_add(t as u64);
         let drawn = pipeline::pose_set(s, &model, Seeds::from_master(seed).poses)
             .map_err(|e| e.in_file(&loaded.path))?;
-        // The bench visits every drawn pose in order (the lost motion's
-        // sign follows it) and measures those it can.
+        // The bench visits the drawn poses in draw order (the lost
+        // motion's sign follows it; a planned route may reorder a few and
+        // detour through home, which this leaves out: docs/moves.md) and
+        // measures those it can.
         let visit_bias = opts
             .systematics
             .any()
