@@ -501,10 +501,11 @@ impl Normal {
             let d = a[(k, k)].sqrt();
             if d > 0.0 { d } else { 1.0 }
         });
+        let inv = scale.map(|s| 1.0 / s);
         for j in 0..p {
-            g[j] /= scale[j];
+            g[j] *= inv[j];
             for i in 0..p {
-                a[(i, j)] /= scale[i] * scale[j];
+                a[(i, j)] *= inv[i] * inv[j];
             }
         }
         // The cut is truncation²·λ_max ≤ truncation²·tr(A) = c; A − c·I

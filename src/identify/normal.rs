@@ -43,7 +43,6 @@ impl Stacked {
         let count = poses.len().div_ceil(8) * 8;
         let mut r = DVector::zeros(poses.len() * n);
         let mut cols = vec![0.0; count * n * p];
-        let mut nonzero = vec![false; n * p];
         // One pose's rows, reused: it stays in cache, where the full
         // Jacobian's column-major rows are a page apart. Zeroed once, as
         // `reading_rows` writes the same entries at every pose.
@@ -61,10 +60,14 @@ impl Stacked {
             for (c, &i) in subset.iter().enumerate() {
                 for (s, &v) in rows[i * n..(i + 1) * n].iter().enumerate() {
                     cols[(s * p + c) * count + k] = v;
-                    nonzero[s * p + c] |= v != 0.0;
                 }
             }
         }
+        // A scan of each run, which stops at its first non-zero (most runs' first entry).
+        let nonzero = cols
+            .chunks_exact(count)
+            .map(|run| run.iter().any(|&v| v != 0.0))
+            .collect();
         Stacked {
             n,
             poses: count,
