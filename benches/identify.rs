@@ -1,4 +1,5 @@
-//! One Newton–Raphson identification, and one iterated EKF, of the
+//! One Newton–Raphson identification, and one iterated EKF (pass 1 with two
+//! iterations per update, the default, and with ten), of the
 //! six-sensor isotropic rig on 102 poses from nominal (noise-free readings of
 //! a perturbed truth); and the identifiability analysis of those poses.
 
@@ -63,6 +64,24 @@ fn bench(c: &mut Criterion) {
                 &analysis.selected,
                 &prior,
                 &ekf_opts,
+            )
+            .unwrap()
+        })
+    });
+    // Pass 1 iterating each update to its fixed point (at most ten), the
+    // default before two: what the two save.
+    let ten = EkfOptions {
+        update_iterations: 10,
+        ..ekf_opts
+    };
+    c.bench_function("iterated_ekf_10_updates_isotropic6_102poses", |b| {
+        b.iter(|| {
+            ekf::ekf(
+                black_box(&model),
+                black_box(&data),
+                &analysis.selected,
+                &prior,
+                &ten,
             )
             .unwrap()
         })

@@ -424,7 +424,7 @@ impl Bench {
     }
 
     /// Visit `index` of `q`, refused for `reasons` without moving.
-    fn unmoved(&self, index: usize, q: &Pose, reasons: Vec<Infeasible>) -> Visit {
+    fn unmoved(&mut self, index: usize, q: &Pose, reasons: Vec<Infeasible>) -> Visit {
         Visit {
             index,
             q: *q,
@@ -447,13 +447,10 @@ impl Bench {
         poses.iter().map(|q| self.visit(q)).collect()
     }
 
-    fn wires(&self) -> Vec<Wire> {
-        let tool = self.scene.tool();
-        self.reels
-            .iter()
-            .zip(&self.ends)
-            .map(|(r, g)| r.wire(&tool.point(g)))
-            .collect()
+    /// A copy of the wires where the scene is now ([`Bench::place_wires`]).
+    fn wires(&mut self) -> Vec<Wire> {
+        self.place_wires();
+        self.now.clone()
     }
 
     /// One physics step with the wires pulling on the gripper.

@@ -11,8 +11,9 @@
 //! MAP estimate, and with noise-free readings to the exact fit.
 //!
 //! The passes reach the same MAP from wherever pass 1 ends, so its updates are
-//! iterated twice, not to their own fixed points, which cost half the filter's
-//! time: on 18 noise-free truths (the isotropic and portal rigs, 1×, 3× and
+//! iterated twice, not to their own fixed points, which took 1.4–1.9 times as
+//! long (`cargo bench --bench identify`, `iterated_ekf_10_updates_…` against
+//! `iterated_ekf_…`): on 18 noise-free truths (the isotropic and portal rigs, 1×, 3× and
 //! 10× the default spread) 1, 2 and 10 iterations per update ended at the
 //! same estimate in as many passes, give or take two
 //! (`tests/it/ekf.rs`, `the_first_pass_iterations_do_not_move_the_map_estimate`).
