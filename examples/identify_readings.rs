@@ -88,7 +88,7 @@ fn read(path: &Path, n: usize) -> Result<(Vec<Pose>, Vec<f64>)> {
             .split(',')
             .map(|f| f.trim().parse::<f64>())
             .collect::<std::result::Result<Vec<f64>, _>>()
-            .map_err(|e| Error::at(path, place(), e.to_string()).with_source(e))?;
+            .map_err(|e| Error::at(path, place(), e.to_string()).with_underlying(e))?;
         if values.len() != 6 + n {
             return Err(Error::at(
                 path,

@@ -85,7 +85,7 @@ def design(path):
     for l in synth:
         if l["home_isotropy"]["residual"] >= 1e-12:
             fail(f"{l['label']}: isotropy residual {l['home_isotropy']['residual']:.3e} at home, expected < 1e-12")
-    # Each layout's rig picture (issue 19) is beside design.json, well-formed, and has its wires.
+    # Each layout's rig picture (docs/design.md) is beside design.json, well-formed, and has its wires.
     for l in d["layouts"]:
         if not l.get("picture"):
             fail(f"{l['label']}: no rig picture")

@@ -83,18 +83,8 @@ impl std::fmt::Display for Owner {
 
 /// The physics world of the bench.
 pub struct Scene {
-    pipeline: PhysicsPipeline,
-    params: IntegrationParameters,
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd: CCDSolver,
-    gravity: Vector,
+    /// Rapier's sets, pipeline and parameters.
+    world: PhysicsWorld,
     links: [RigidBodyHandle; JOINTS],
     joints: [MultibodyJointHandle; JOINTS],
     origins: [Frame; JOINTS],
@@ -204,18 +194,14 @@ impl Scene {
         };
         let g = if cfg.effective_gravity() { -9.81 } else { 0.0 };
         let mut scene = Scene {
-            pipeline: PhysicsPipeline::new(),
-            params,
-            islands: IslandManager::new(),
-            broad_phase: BroadPhaseBvh::new(),
-            narrow_phase: NarrowPhase::new(),
-            bodies,
-            colliders,
-            impulse_joints: ImpulseJointSet::new(),
-            multibody_joints,
-            soft_bodies: SoftBodySet::new(),
-            ccd: CCDSolver::new(),
-            gravity: Vector::new(0.0, 0.0, g),
+            world: PhysicsWorld {
+                gravity: Vector::new(0.0, 0.0, g),
+                integration_parameters: params,
+                bodies,
+                colliders,
+                multibody_joints,
+                ..PhysicsWorld::new()
+            },
             links: links
                 .try_into()
                 .map_err(|_| Error::input("expected six links"))?,
@@ -238,7 +224,8 @@ impl Scene {
     /// The true joint angles (Rapier's joint coordinates), rad.
     pub(crate) fn q(&self) -> Pose {
         std::array::from_fn(|j| {
-            self.multibody_joints
+            self.world
+                .multibody_joints
                 .get(self.joints[j])
                 .and_then(|(mb, id)| mb.link(id))
                 .map_or(f64::NAN, |l| l.joint().coords()[ANG_X])
@@ -258,7 +245,7 @@ impl Scene {
     pub(crate) fn move_target(&mut self, target: &Pose) {
         for (j, angle) in target.iter().enumerate() {
             let (k, d) = (self.stiffness[j], self.damping[j]);
-            let Some((mb, id)) = self.multibody_joints.get_mut(self.joints[j]) else {
+            let Some((mb, id)) = self.world.multibody_joints.get_mut(self.joints[j]) else {
                 continue;
             };
             let Some(link) = mb.link_mut(id) else {
@@ -312,7 +299,7 @@ impl Scene {
 
     /// The pose of link `j`'s body (its joint frame after rotation), world frame.
     pub(crate) fn link_pose(&self, j: usize) -> Frame {
-        to_frame(self.bodies[self.links[j]].position())
+        to_frame(self.world.bodies[self.links[j]].position())
     }
 
     /// The true gripper frame, from the last link body.
@@ -324,29 +311,15 @@ impl Scene {
     /// application, world frame) acting on the last link, replacing those of
     /// the previous step.
     pub(crate) fn step(&mut self, forces: &[(Vector3<f64>, Vector3<f64>)], dt: f64) {
-        self.params.dt = dt;
-        let rb = &mut self.bodies[self.links[JOINTS - 1]];
+        self.world.integration_parameters.dt = dt;
+        let rb = &mut self.world.bodies[self.links[JOINTS - 1]];
         // Both resets: the torque of point forces would otherwise accumulate.
         rb.reset_forces(false);
         rb.reset_torques(false);
         for (f, p) in forces {
             rb.add_force_at_point(to_vec(f), to_vec(p), false);
         }
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        self.world.step();
     }
 
     /// Every collision shape with its owner and current world pose, in one
@@ -354,9 +327,9 @@ impl Scene {
     pub(crate) fn shapes(&self) -> Vec<(Owner, &dyn parry3d_f64::shape::Shape, Iso)> {
         let mut out = Vec::with_capacity(self.shapes.len());
         out.extend(self.shapes.iter().filter_map(|(owner, h)| {
-            let c = self.colliders.get(*h)?;
+            let c = self.world.colliders.get(*h)?;
             let pose = match (c.parent(), c.position_wrt_parent()) {
-                (Some(b), Some(local)) => *self.bodies.get(b)?.position() * *local,
+                (Some(b), Some(local)) => *self.world.bodies.get(b)?.position() * *local,
                 _ => *c.position(),
             };
             Some((*owner, c.shape(), pose))

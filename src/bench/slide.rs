@@ -89,17 +89,8 @@ pub(crate) struct SlideReading {
 
 /// The slide with one sensor mounted.
 pub(crate) struct Slide {
-    pipeline: PhysicsPipeline,
-    params: IntegrationParameters,
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd: CCDSolver,
+    /// Rapier's sets, pipeline and parameters; no gravity (the axis is level).
+    world: PhysicsWorld,
     carriage: RigidBodyHandle,
     joint: MultibodyJointHandle,
     reel: Reel,
@@ -170,17 +161,14 @@ impl Slide {
             ..IntegrationParameters::default()
         };
         let mut slide = Slide {
-            pipeline: PhysicsPipeline::new(),
-            params,
-            islands: IslandManager::new(),
-            broad_phase: BroadPhaseBvh::new(),
-            narrow_phase: NarrowPhase::new(),
-            bodies,
-            colliders,
-            impulse_joints: ImpulseJointSet::new(),
-            multibody_joints,
-            soft_bodies: SoftBodySet::new(),
-            ccd: CCDSolver::new(),
+            world: PhysicsWorld {
+                gravity: DVec3::ZERO,
+                integration_parameters: params,
+                bodies,
+                colliders,
+                multibody_joints,
+                ..PhysicsWorld::new()
+            },
             carriage,
             joint,
             reel,
@@ -199,7 +187,8 @@ impl Slide {
 
     /// The carriage position along the axis (the joint coordinate), m.
     pub(crate) fn x(&self) -> f64 {
-        self.multibody_joints
+        self.world
+            .multibody_joints
             .get(self.joint)
             .and_then(|(mb, id)| mb.link(id))
             .map_or(f64::NAN, |l| l.joint().coords()[LIN_X])
@@ -208,7 +197,7 @@ impl Slide {
     fn drive(&mut self, target: f64) {
         self.target = target;
         let (k, d) = (self.config.stiffness, self.damping);
-        if let Some((mb, id)) = self.multibody_joints.get_mut(self.joint)
+        if let Some((mb, id)) = self.world.multibody_joints.get_mut(self.joint)
             && let Some(link) = mb.link_mut(id)
         {
             let dof = link.assembly_id();
@@ -218,7 +207,7 @@ impl Slide {
     }
 
     fn wire(&self) -> Wire {
-        let end = to_na(self.bodies[self.carriage].position().translation);
+        let end = to_na(self.world.bodies[self.carriage].position().translation);
         self.reel.wire(&end)
     }
 
@@ -229,28 +218,14 @@ impl Slide {
 
     /// One step `n` times `dt` long.
     fn advance(&mut self, n: usize) {
-        self.params.dt = n as f64 * self.config.dt;
+        self.world.integration_parameters.dt = n as f64 * self.config.dt;
         let w = self.wire();
         self.reel.track(&w);
-        let rb = &mut self.bodies[self.carriage];
+        let rb = &mut self.world.bodies[self.carriage];
         rb.reset_forces(false);
         rb.reset_torques(false);
         rb.add_force_at_point(to_vec(&w.force()), to_vec(&w.end), false);
-        self.pipeline.step(
-            DVec3::ZERO,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        self.world.step();
         self.steps += n as u64;
     }
 

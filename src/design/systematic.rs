@@ -53,9 +53,14 @@ impl Systematics {
     pub fn any(&self) -> bool {
         self.lost_motion || self.compliance || self.lip
     }
+}
+
+impl std::str::FromStr for Systematics {
+    type Err = crate::error::Error;
+
     /// Parses `all`, `none` or a comma list of `lost-motion`, `compliance`,
-    /// `lip`; errors name the setting as `what`.
-    pub fn parse(text: &str, what: &str) -> Result<Systematics> {
+    /// `lip`.
+    fn from_str(text: &str) -> Result<Systematics> {
         match text.trim() {
             "all" => return Ok(Systematics::ALL),
             "none" => return Ok(Systematics::NONE),
@@ -69,8 +74,9 @@ impl Systematics {
                 "lip" => s.lip = true,
                 _ => {
                     return Err(Error::input(format!(
-                        "{what}: expected all, none or a comma list of lost-motion, compliance, lip; found `{word}` in `{text}`"
-                    )));
+                        "expected all, none or a comma list of lost-motion, compliance, lip; found `{word}` in `{text}`"
+                    ))
+                    .with_place("systematics"));
                 }
             }
         }

@@ -62,7 +62,7 @@ pub(crate) fn parse_toml<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) 
                 format!("line {line}, column {col}")
             })
             .unwrap_or_else(|| "document".to_string());
-        Error::at(path, place, e.message().to_string()).with_source(e)
+        Error::at(path, place, e.message().to_string()).with_underlying(e)
     })
 }
 

@@ -58,7 +58,7 @@ pub fn load(path: &Path, options: &UrdfOptions) -> Result<Robot> {
 /// Parses URDF text; `path` names the file in errors and resolves relative meshes.
 pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
     let urdf = urdf_rs::read_from_string(text).map_err(|e| {
-        Error::at(path, "document", format!("expected a URDF robot: {e}")).with_source(e)
+        Error::at(path, "document", format!("expected a URDF robot: {e}")).with_underlying(e)
     })?;
     Reader {
         path,

@@ -163,7 +163,7 @@ pub fn compare(
                 &[model],
                 control,
                 Seeds::from_master(seed).poses,
-                "--control",
+                "control",
             )?;
             let g = if optimised { grid } else { &random[t][..] };
             calibrate_grid(loaded, model, g, &set, seed, t)

@@ -1,13 +1,18 @@
-//! Studies: scenario files, the pipeline that runs them, sweeps, expectations,
-//! replays, and the bench trials of the design tools.
+//! Studies: scenario files, the pipeline that runs them, the folders a run
+//! writes, sweeps, expectations, replays, and the bench trials of the design
+//! tools.
 
 pub mod compare;
 pub mod expect;
 pub mod grid_trials;
 pub mod pipeline;
 pub mod prediction;
+pub(crate) mod recording;
 pub mod replay;
-pub mod rig_comparison;
+pub mod layout_comparison;
+pub mod run_folder;
 pub mod scenario;
 pub mod shards;
+pub mod show;
+pub mod staging;
 pub mod sweep;

@@ -82,7 +82,7 @@ fn hardware_with(
         table.insert(k.clone(), v.clone());
     }
     let hw: SensorHardware = table.try_into().map_err(|e: toml::de::Error| {
-        Error::at(scenario, "rig.hardware", e.message().to_string()).with_source(e)
+        Error::at(scenario, "rig.hardware", e.message().to_string()).with_underlying(e)
     })?;
     hw.validate(scenario, "rig.hardware")?;
     Ok(hw)

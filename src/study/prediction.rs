@@ -292,7 +292,7 @@ pub fn control_poses(
         &[model],
         count,
         Seeds::from_master(loaded.scenario.seed).poses,
-        "--control",
+        "control",
     )
 }
 

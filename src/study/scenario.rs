@@ -553,7 +553,7 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
                 (Some((l, c)), None) => format!("line {l}, column {c}"),
                 _ => "document".to_string(),
             };
-            Error::at(&path, place, e.message().to_string()).with_source(e)
+            Error::at(&path, place, e.message().to_string()).with_underlying(e)
         })?;
         (scenario, merged)
     };

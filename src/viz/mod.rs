@@ -242,7 +242,7 @@ impl Recording {
                     ),
                 )
                 .with_place("spawn")
-                .with_source(e)
+                .with_underlying(e)
             })?)
         } else {
             None

@@ -83,8 +83,7 @@ fn setup() -> (Model, DVector<f64>, Vec<Pose>) {
     // Shared points: the gripper frame's whole rigid motion is a gauge there
     // (eyelets would make its rotation observable).
     let model = model("isotropic-shared", None);
-    let truth = truth::draw(&model, &Perturbation::DEFAULT, 21);
-    let set = poses::uniform(&model.rig.workspace, 40, 22);
+    let Drawn { truth, poses: set, .. } = drawn(&model, 21, 40, 22);
     (model, truth, set)
 }
 

@@ -1,4 +1,4 @@
-//! Real attachments (issue 14, item 3): each wire ends at its own eyelet
+//! Real attachments (docs/sensors.md, "Real attachments"): each wire ends at its own eyelet
 //! beside its gripper point, the bench and the identifier's model follow the
 //! rig asset, and assuming shared points is measurably wrong.
 
@@ -128,9 +128,7 @@ fn shared_truth(shared: &Model, truth: &Truth) -> nalgebra::DVector<f64> {
 #[test]
 fn assuming_shared_points_leaves_a_residual_the_asset_model_does_not() {
     let model = model("isotropic", None);
-    let x = wirecal::truth::draw(&model, &Perturbation::DEFAULT, 2);
-    let set = poses::uniform(&model.rig.workspace, 60, 8);
-    let readings = simulate(&model, &x, &set);
+    let Drawn { truth: x, poses: set, readings } = drawn(&model, 2, 60, 8);
     let (_, follows) = newton(&model, &set, &readings);
     let shared = model.clone().with_shared_points();
     let (_, assumes) = newton(&shared, &set, &readings);

@@ -1,6 +1,6 @@
 //! The `wirecal` command line, run as a user would.
 
-use crate::fixtures::{scratch, wirecal};
+use crate::fixtures::{scratch, wirecal, wirecal_code};
 
 #[test]
 fn identifiability_json_is_machine_readable() {
@@ -69,7 +69,19 @@ fn the_command_line_names_its_flags_in_errors() {
         ),
         (
             vec!["run", "--shard", "3/2"],
-            "--shard `3/2`: expected K/N with 1 ≤ K ≤ N",
+            "'3/2' for '--shard <K/N|env|env/N>': expected K/N with 1 ≤ K ≤ N",
+        ),
+        (
+            vec!["run", "--shard", "1/2", "--out", "/nonexistent/x"],
+            "--shard: expected a scenario with a [sweep]",
+        ),
+        (
+            vec!["identifiability", "--priority", "robot,nonsense"],
+            "'robot,nonsense' for '--priority <PRIORITY>': ",
+        ),
+        (
+            vec!["replay", "x.mcap", "--algorithm", "nr2", "--out", "/nonexistent/x"],
+            "'nr2' for '--algorithm <ALGORITHM>'",
         ),
         (
             vec!["characterise", "--sensor", "S9", "--out", "/nonexistent/x"],
@@ -110,7 +122,7 @@ fn iso9283_writes_its_files_and_checks_its_expectations() {
     assert!(stderr.contains("RP [mm], ISO 9283 worst"), "{stderr}");
     // Two cycles and --check, with the expectations given.
     let check = |expect: &str| {
-        wirecal(&[
+        wirecal_code(&[
             "iso9283",
             scenario,
             "--quick",
@@ -125,13 +137,13 @@ fn iso9283_writes_its_files_and_checks_its_expectations() {
     };
     // An impossible bound fails --check and says which.
     // Verdicts are results: on stdout, the failure on stderr.
-    let (ok, stdout, stderr) = check("expect=[{ index = \"RP\", max = 1e-6 }]");
-    assert!(!ok);
+    let (code, stdout, stderr) = check("expect=[{ index = \"RP\", max = 1e-6 }]");
+    assert_eq!(code, 1, "a missed expectation exits 1: {stderr}");
     assert!(stdout.contains("MISSED  RP [mm]"), "{stdout}");
     assert!(stderr.contains("1 of 1 expectations missed"), "{stderr}");
     // Expectations, but none that the ISO test answers: --check cannot pass on them.
-    let (ok, _, stderr) = check("expect=[{ index = \"E_T\", max = 1.0 }]");
-    assert!(!ok);
+    let (code, _, stderr) = check("expect=[{ index = \"E_T\", max = 1.0 }]");
+    assert_eq!(code, 1, "{stderr}");
     assert!(
         stderr.contains("none of the scenario's expectations applies"),
         "{stderr}"
@@ -178,4 +190,43 @@ fn a_closed_stdout_does_not_panic_the_command() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+/// README, "Exit codes": each kind of failure exits with its own code, and
+/// `--help` lists them. (3, no convergence, has no command-line trigger yet:
+/// `tests/it/staging.rs` holds its folder in place, and the binary's own
+/// tests hold every kind to its code.)
+#[test]
+fn each_kind_of_failure_exits_with_its_code() {
+    let dir = scratch("cli-exit-codes");
+    let garbage = dir.join("garbage.mcap");
+    std::fs::write(&garbage, "not an MCAP log").unwrap();
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    for (args, code, says) in [
+        (vec!["run", "--no-such-flag"], 2, "unexpected argument"),
+        (vec!["run", "--shard", "0/2"], 2, "expected K/N"),
+        (vec!["run", "--set", "nokey"], 2, "--set `nokey`"),
+        (
+            vec!["identifiability", "--rig", "missing.toml"],
+            5,
+            "missing.toml",
+        ),
+        (
+            vec!["replay", garbage.to_str().unwrap(), "--out", out],
+            6,
+            "garbage.mcap",
+        ),
+    ] {
+        let (got, _, stderr) = wirecal_code(&args);
+        assert_eq!(got, code, "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    let (code, help, _) = wirecal_code(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(
+        help.contains("Exit codes:") && help.contains("\n  3   an estimator did not converge"),
+        "{help}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

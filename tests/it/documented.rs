@@ -1,4 +1,4 @@
-//! Behaviours the documentation promises (issue 18, item 5), one test each,
+//! Behaviours the documentation (README, docs/, `--help`) promises, one test each,
 //! each quoting the sentence it holds the code to.
 
 use crate::fixtures::{csv_of, metadata, model, scratch, simulate, wirecal};
@@ -33,8 +33,7 @@ fn import_without_a_resolution_uses_the_rigs_drum_and_counts_per_revolution() {
     let m = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let x = truth::draw(&m, &Perturbation::DEFAULT, 8);
-    let set = poses::uniform(&m.rig.workspace, 6, 8);
+    let Drawn { truth: x, poses: set, .. } = drawn(&m, 8, 6, 8);
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&m, &x, &set, res)).unwrap();
     let counts: Vec<Vec<i64>> = std::fs::read_to_string(&csv)
@@ -94,8 +93,7 @@ fn model_log() -> Vec<u8> {
     )
     .unwrap();
     let m = rec.model().clone();
-    let x = truth::draw(&m, &Perturbation::DEFAULT, 4);
-    let set = poses::uniform(&m.rig.workspace, 12, 4);
+    let Drawn { truth: x, poses: set, .. } = drawn(&m, 4, 12, 4);
     record_model_run(&mut rec, &x, &m.rig.home, &set, (0.3, 0.4, 100.0)).unwrap();
     rec.finish().unwrap().into_inner()
 }
@@ -190,9 +188,7 @@ fn e_t(m: &wirecal::model::Model, x: &DVector<f64>, set: &[[f64; 6]], r: &[f64])
 fn the_one_pass_ekf_stops_at_its_linearisation_error_on_noise_free_readings() {
     for sensors in [6, 1] {
         let m = model("portal", Some(sensors));
-        let x_true = truth::draw(&m, &Perturbation::DEFAULT, 6);
-        let set = poses::uniform(&m.rig.workspace, 102, 6);
-        let r = simulate(&m, &x_true, &set);
+        let Drawn { truth: x_true, poses: set, readings: r } = drawn(&m, 6, 102, 6);
         let s = Settings {
             estimator: Estimator::OnePassEkf,
             noise_sigma: Some(0.0),
@@ -218,9 +214,8 @@ fn the_one_pass_ekf_stops_at_its_linearisation_error_on_noise_free_readings() {
 #[test]
 fn the_ekf_noise_floor_binds_below_1e_9_m_and_not_above() {
     let m = model("portal", Some(3));
-    let x_true = truth::draw(&m, &Perturbation::DEFAULT, 9);
-    let set = poses::uniform(&m.rig.workspace, 40, 9);
-    let r = crate::fixtures::noisy(&simulate(&m, &x_true, &set), 1e-7, 9);
+    let Drawn { truth: x_true, poses: set, readings: clean } = drawn(&m, 9, 40, 9);
+    let r = crate::fixtures::noisy(&clean, 1e-7, 9);
     let sel = crate::fixtures::subset(&m, &set);
     let prior = Perturbation::DEFAULT.sigmas(&m);
     let data = Measurements {
@@ -698,13 +693,13 @@ fn missed_sweep(out: &Path, env: &[(&str, &str)], more: &[&str]) -> (bool, Strin
     crate::fixtures::wirecal_env(env, &args)
 }
 
-/// README: "`--check` exits non-zero when an expectation is missed (and says
-/// which and by how much)"; docs/scenarios.md: "`wirecal run --check` prints
+/// README: "`--check` exits 1 when an expectation is missed (and says
+/// which and by how much"; docs/scenarios.md: "`wirecal run --check` prints
 /// every expectation with its value, writes them to `expectations.txt`, and
-/// exits non-zero naming each one missed and by how much"; `wirecal merge
-/// --help`: "Exit non-zero when an expectation is missed". The sweep and
-/// the merge of its two shards both fail with the same verdict, and the
-/// same run without `--check` succeeds.
+/// exits 1 (README, "Exit codes") naming each one missed and by how much";
+/// `wirecal merge --help`: "Exit non-zero (1) when an expectation is
+/// missed". The sweep and the merge of its two shards both fail with the
+/// same verdict and code, and the same run without `--check` succeeds.
 #[test]
 fn a_missed_expectation_fails_sweep_check_and_merge_check() {
     let dir = scratch("doc-sweep-check");
@@ -737,19 +732,19 @@ fn a_missed_expectation_fails_sweep_check_and_merge_check() {
         if check {
             args.push("--check");
         }
-        wirecal(&args)
+        crate::fixtures::wirecal_code(&args)
     };
-    let (ok, _, err) = merge(true);
-    assert!(!ok, "{err}");
+    let (code, _, err) = merge(true);
+    assert_eq!(code, 1, "a missed expectation exits 1: {err}");
     assert!(err.contains("1 of 1 expectations missed"), "{err}");
     assert_eq!(
         std::fs::read_to_string(merged.join("expectations.txt")).unwrap(),
         said,
         "the merge's verdict is the sweep's"
     );
-    let (ok, _, err) = merge(false);
-    assert!(
-        ok,
+    let (code, _, err) = merge(false);
+    assert_eq!(
+        code, 0,
         "without --check a missed expectation is reported, not fatal: {err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -52,6 +52,30 @@ pub fn model_with(rig: &str, hardware: SensorHardware) -> Model {
     Model::new(robot(), r)
 }
 
+/// A truth drawn about nominal, a pose set, and the model's readings of one at the other.
+pub struct Drawn {
+    /// The true parameters: the default perturbation drawn from the truth seed.
+    pub truth: DVector<f64>,
+    /// The poses, drawn uniformly in the rig's workspace.
+    pub poses: Vec<Pose>,
+    /// The readings of the truth at the poses, pose-major, noise-free ([`simulate`]).
+    pub readings: Vec<f64>,
+}
+
+/// The test setup most identifier tests start from: the truth drawn with the
+/// default perturbation from `truth_seed`, `n` poses in the rig's workspace
+/// from `pose_seed`, and the readings the model makes of the one at the other.
+pub fn drawn(model: &Model, truth_seed: u64, n: usize, pose_seed: u64) -> Drawn {
+    let truth = wirecal::truth::draw(model, &wirecal::truth::Perturbation::DEFAULT, truth_seed);
+    let poses = wirecal::model::poses::uniform(&model.rig.workspace, n, pose_seed);
+    let readings = simulate(model, &truth, &poses);
+    Drawn {
+        truth,
+        poses,
+        readings,
+    }
+}
+
 /// The model's readings at parameters `x`, pose-major.
 pub fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
     poses
@@ -122,13 +146,23 @@ pub fn wirecal(args: &[&str]) -> (bool, String, String) {
 
 /// As [`wirecal`], with the environment variables `env` set.
 pub fn wirecal_env(env: &[(&str, &str)], args: &[&str]) -> (bool, String, String) {
+    let (code, stdout, stderr) = wirecal_code_env(env, args);
+    (code == 0, stdout, stderr)
+}
+
+/// As [`wirecal`], with the exit code instead of success (README, "Exit codes").
+pub fn wirecal_code(args: &[&str]) -> (i32, String, String) {
+    wirecal_code_env(&[], args)
+}
+
+fn wirecal_code_env(env: &[(&str, &str)], args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_wirecal"))
         .args(args)
         .envs(env.iter().copied())
         .output()
         .unwrap();
     (
-        out.status.success(),
+        out.status.code().expect("wirecal exited, not killed by a signal"),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )

@@ -1,4 +1,4 @@
-//! Hostile input (issue 16): every case a hostile but realistic user found
+//! Hostile input: every case a hostile but realistic user found
 //! that panicked, aborted or silently computed garbage now gets an error
 //! naming the file, the place and what was expected.
 
@@ -67,15 +67,16 @@ fn plan_poses_with_no_more_candidates_than_poses_is_an_error_not_a_panic() {
         panic!("a plan from one candidate");
     };
     let e = e.to_string();
-    assert!(e.contains("draw more candidates (--candidates)"), "{e}");
+    assert!(
+        e.starts_with("candidates 1: ") && e.contains("draw more candidates"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_calibration_set_with_no_more_readings_than_parameters_is_an_error() {
     let m = model("isotropic", None);
-    let x = truth::draw(&m, &Perturbation::DEFAULT, 3);
-    let set = poses::uniform(&m.rig.workspace, 12, 3);
-    let readings = simulate(&m, &x, &set);
+    let Drawn { truth: x, poses: set, readings } = drawn(&m, 3, 12, 3);
     let spec = CalibrationSpec {
         splits: vec![1],
         ..CalibrationSpec::default()
@@ -99,8 +100,7 @@ fn a_calibration_set_with_no_more_readings_than_parameters_is_an_error() {
 fn an_imported_angle_or_count_out_of_range_names_its_line_and_column() {
     let dir = scratch("hostile-import");
     let m = model("isotropic", None);
-    let x = truth::draw(&m, &Perturbation::DEFAULT, 5);
-    let set = poses::uniform(&m.rig.workspace, 3, 5);
+    let Drawn { truth: x, poses: set, .. } = drawn(&m, 5, 3, 5);
     let res = 2e-5;
     let good = csv_of(&m, &x, &set, res);
     let log = dir.join("log.mcap");

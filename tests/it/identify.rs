@@ -16,10 +16,8 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         .collect();
     for (rig, n) in cases {
         let model = model(rig, n);
-        let x_true = truth::draw(&model, &Perturbation::DEFAULT, 42);
-        let cal = poses::uniform(&model.rig.workspace, 100, 1);
+        let Drawn { truth: x_true, poses: cal, readings: r_cal } = drawn(&model, 42, 100, 1);
         let ctl = poses::uniform(&model.rig.workspace, 50, 2);
-        let r_cal = simulate(&model, &x_true, &cal);
         let r_ctl = simulate(&model, &x_true, &ctl);
         let sel = subset(&model, &cal);
         let data = Measurements {
@@ -93,9 +91,7 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
     let sigma = 1e-4;
     for (rig, n) in [("isotropic", None), ("portal", Some(6))] {
         let model = model(rig, n);
-        let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
-        let cal = poses::uniform(&model.rig.workspace, 100, 3);
-        let clean = simulate(&model, &x_true, &cal);
+        let Drawn { truth: x_true, poses: cal, readings: clean } = drawn(&model, 5, 100, 3);
         let sel = subset(&model, &cal);
         let opts = NewtonOptions::default();
         // The truth in the identifier's gauge: the noise-free estimate.
@@ -168,9 +164,7 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
 #[test]
 fn summary_reports_every_iteration_and_why_it_stopped() {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 8);
-    let cal = poses::uniform(&model.rig.workspace, 60, 4);
-    let r = simulate(&model, &x_true, &cal);
+    let Drawn { truth: x_true, poses: cal, readings: r } = drawn(&model, 8, 60, 4);
     let (sel, est) = newton(&model, &cal, &r);
     let s = &est.summary;
     let costs: Vec<f64> = s.iterations.iter().map(|i| i.cost).collect();
@@ -240,9 +234,8 @@ fn bad_readings_are_rejected_with_their_place() {
 #[test]
 fn covariance_matches_an_svd_of_the_jacobian() {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 6);
-    let cal = poses::uniform(&model.rig.workspace, 102, 7);
-    let r = noisy(&simulate(&model, &x_true, &cal), 1e-4, 3);
+    let Drawn { truth: x_true, poses: cal, readings: clean } = drawn(&model, 6, 102, 7);
+    let r = noisy(&clean, 1e-4, 3);
     let (sel, est) = newton(&model, &cal, &r);
     let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)
         .1
@@ -272,9 +265,7 @@ fn the_front_door_gives_what_a_calibration_run_gives() {
     use wirecal::identify::calibrate::{self, CalibrationSpec};
     use wirecal::identify::{Estimator, Settings};
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
-    let set = poses::uniform(&model.rig.workspace, 40, 6);
-    let readings = simulate(&model, &x_true, &set);
+    let Drawn { truth: x_true, poses: set, readings } = drawn(&model, 5, 40, 6);
     let estimators = [
         Estimator::NewtonRaphson,
         Estimator::IteratedEkf,
@@ -324,8 +315,7 @@ fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
 #[test]
 fn the_example_readings_are_the_perturbed_models() {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 11);
-    let set = poses::uniform(&model.rig.workspace, 50, 12);
+    let Drawn { truth: x_true, poses: set, .. } = drawn(&model, 11, 50, 12);
     let n = model.n_sensors();
     let readings = noisy(&simulate(&model, &x_true, &set), 5e-5, 13);
     let mut text = (1..=6)

@@ -9,7 +9,7 @@ use wirecal::design::layout::{Isotropy, asset};
 use wirecal::kinematics;
 use wirecal::model::rig::Rig;
 use wirecal::model::{Model, ParamLayout};
-use wirecal::study::rig_comparison::{self, CompareOptions, LayoutSpec};
+use wirecal::study::layout_comparison::{self, CompareOptions, LayoutSpec};
 
 /// `JᵀJ` of the wire lengths with respect to the gripper-frame errors
 /// `a7 b7 c7 α7 β7 γ7` at nominal (small translations and rotations of the
@@ -315,7 +315,7 @@ fn design_compare_writes_observability_and_calibration_figures() {
         ideal: true,
         ..CompareOptions::default()
     };
-    let (report, _) = rig_comparison::compare(&specs, &options, &dir).unwrap();
+    let (report, _) = layout_comparison::compare(&specs, &options, &dir).unwrap();
     assert_eq!(report.layouts.len(), 2);
     let (iso, portal) = (&report.layouts[0], &report.layouts[1]);
     assert!(iso.home_isotropy.residual < 1e-13);

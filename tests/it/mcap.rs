@@ -35,8 +35,7 @@ pub(crate) fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     )
     .unwrap();
     let model = rec.model().clone();
-    let x = truth::draw(&model, &Perturbation::DEFAULT, seed);
-    let set = poses::uniform(&model.rig.workspace, n, seed);
+    let Drawn { truth: x, poses: set, .. } = drawn(&model, seed, n, seed);
     rec.truth_params(&x).unwrap();
     let readings = record_model_run(
         &mut rec,
@@ -617,8 +616,7 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
     let model = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let x = truth::draw(&model, &Perturbation::DEFAULT, 5);
-    let set = poses::uniform(&model.rig.workspace, 40, 5);
+    let Drawn { truth: x, poses: set, .. } = drawn(&model, 5, 40, 5);
     let res = 2e-5;
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&model, &x, &set, res)).unwrap();
@@ -728,8 +726,7 @@ fn the_cli_imports_and_replays() {
     let model = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let x = truth::draw(&model, &Perturbation::DEFAULT, 6);
-    let set = poses::uniform(&model.rig.workspace, 30, 6);
+    let Drawn { truth: x, poses: set, .. } = drawn(&model, 6, 30, 6);
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&model, &x, &set, 1e-5)).unwrap();
     let log = dir.join("log.mcap");

@@ -486,7 +486,7 @@ fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
             .to_string()
     };
     assert!(err(&model, &PhysicsConfig::ideal(), &control).contains("no noise"));
-    assert!(err(&model, &physics, &[]).contains("--control"));
+    assert!(err(&model, &physics, &[]).starts_with("control 0: "));
     let two = crate::fixtures::model("portal", Some(2));
     assert!(err(&two, &physics, &control).contains("gripper point"));
     let (ok, out, _) = crate::fixtures::wirecal(&["plan-poses", "--help"]);

@@ -51,8 +51,7 @@ proptest! {
         n in 12..40usize,
     ) {
         let model = &models()[rig];
-        let x = truth::draw(model, &Perturbation::DEFAULT, seed);
-        let set = poses::uniform(&model.rig.workspace, n, seed);
+        let Drawn { truth: x, poses: set, .. } = drawn(model, seed, n, seed);
         let priority: Priority = identifiability::DEFAULT_PRIORITY.parse().unwrap();
         let a = identifiability::analyse(model, &x, &set, &priority, identifiability::RTOL).unwrap();
         prop_assert_eq!(a.null_space.len(), model.n_params() - a.rank);

@@ -1,4 +1,4 @@
-//! The bench's realism effects (issue 14), each against a closed form: the
+//! The bench's realism effects (docs/sensors.md), each against a closed form: the
 //! readings' white noise in time under replay's window averages, and the
 //! sensors' gain error as the slide and the identifier see it.
 

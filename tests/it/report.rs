@@ -10,9 +10,8 @@ use wirecal::truth::{self, Perturbation};
 #[test]
 fn splits_and_methods_are_reported_like_tables_7_and_8() {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 3);
-    let set = poses::uniform(&model.rig.workspace, 102, 2);
-    let readings = noisy(&simulate(&model, &x_true, &set), 1e-4, 4);
+    let Drawn { truth: x_true, poses: set, readings: clean } = drawn(&model, 3, 102, 2);
+    let readings = noisy(&clean, 1e-4, 4);
     let spec = CalibrationSpec {
         splits: vec![50, 80, 102],
         estimators: vec![Estimator::NewtonRaphson, Estimator::IteratedEkf],

@@ -356,7 +356,7 @@ fn a_compensated_run_replays_with_the_table_it_wrote_to_the_same_numbers() {
 }
 
 /// The run's figures by a second path that does not identify through the
-/// log (issue 18, item 2): the bench's own visits (each reading as the bench
+/// log: the bench's own visits (each reading as the bench
 /// takes it at the end of its dwell) against the log's windows (recorded,
 /// read back and averaged): the same poses, readings within one encoder
 /// count; then identified through the front door on the nominal model, the

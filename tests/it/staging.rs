@@ -1,4 +1,4 @@
-//! Atomic output folders for every command that writes one (issue 16): a
+//! Atomic output folders for every command that writes one: a
 //! second command into the same `--out` replaces the first's output whole, a
 //! failed one leaves it as it was, and an input inside `--out` (which the
 //! replacement would delete) is refused before anything is written.
@@ -117,4 +117,30 @@ fn a_plan_replaces_its_out_whole_and_refuses_its_scenario_inside_it() {
         "{err}"
     );
     assert!(scenario.is_file());
+}
+
+/// Missed expectations and no convergence leave whole outputs that say what
+/// is wrong with them (README, "Exit codes": 1 and 3): the folder is put in
+/// place with the error; any other error leaves the old one.
+#[test]
+fn outputs_that_stand_are_put_in_place_with_their_error() {
+    use wirecal::{Error, ErrorKind};
+    let dir = scratch("staging-stand");
+    let out = dir.join("out");
+    for (error, stands) in [
+        (Error::not_converged("the cap was reached"), true),
+        (Error::new(ErrorKind::Check, "1 of 1 expectations missed"), true),
+        (Error::input("bad"), false),
+    ] {
+        let _ = std::fs::remove_dir_all(&out);
+        let kind = error.kind();
+        let got = wirecal::study::staging::atomically(&out, &[], |staged| {
+            std::fs::write(staged.path().join("report.json"), "{}").unwrap();
+            Err::<(), _>(error)
+        });
+        assert_eq!(got.unwrap_err().kind(), kind);
+        assert_eq!(out.join("report.json").is_file(), stands, "{kind:?}");
+        assert_eq!(kind.outputs_stand(), stands);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

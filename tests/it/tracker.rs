@@ -158,9 +158,7 @@ fn tracker_identifiability_counts_and_names_the_gauge() {
 #[test]
 fn noisy_tracker_estimates_scatter_as_their_reported_sigma() {
     let model = model("tracker", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 5);
-    let cal = poses::uniform(&model.rig.workspace, 30, 3);
-    let clean = simulate(&model, &x_true, &cal);
+    let Drawn { truth: x_true, poses: cal, readings: clean } = drawn(&model, 5, 30, 3);
     let sel = subset(&model, &cal);
     let reference = identify::newton_raphson(
         &model,
@@ -276,9 +274,7 @@ fn a_shape_on_the_beam_blocks_the_tracker() {
 fn points_csv_round_trips_and_names_bad_places() {
     use wirecal::log::points_csv::{HEADER, parse_csv, to_csv};
     let model = model("tracker", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 3);
-    let set = poses::uniform(&model.rig.workspace, 5, 4);
-    let r = simulate(&model, &x_true, &set);
+    let Drawn { truth: x_true, poses: set, readings: r } = drawn(&model, 3, 5, 4);
     let index = [0, 2, 3, 7, 9];
     let text = to_csv(&model, &index, &set, &r).unwrap();
     assert!(text.starts_with(HEADER));

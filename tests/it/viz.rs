@@ -39,9 +39,7 @@ fn out(name: &str) -> PathBuf {
 /// nominal model, then identified.
 fn write_replay(path: &std::path::Path) -> usize {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 7);
-    let set = poses::uniform(&model.rig.workspace, 20, 3);
-    let readings = simulate(&model, &x_true, &set);
+    let Drawn { truth: x_true, poses: set, readings } = drawn(&model, 7, 20, 3);
     let nominal = model.nominal_params();
     let mut rec = Recording::create(path, &model, &RecordingOptions::default()).unwrap();
     let n = model.n_sensors();

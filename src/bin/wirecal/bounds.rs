@@ -1,7 +1,11 @@
-//! Value parsers for numeric flags: clap rejects an out-of-range value with
-//! the flag's name and the range, before any work starts.
+//! Value parsers for flags: clap rejects an out-of-range count or a string
+//! that does not parse with the flag's name and what was expected, before any
+//! work starts (and exits 2, as any bad input does).
 
+use wirecal::design::systematic::Systematics;
+use wirecal::identify::Priority;
 use wirecal::model::poses::MAX_POSES;
+use wirecal::model::robot::JOINTS;
 
 /// Most candidates `plan-poses` draws (their rows take ~2.5 kB each).
 pub const MAX_CANDIDATES: usize = 200_000;
@@ -58,6 +62,92 @@ pub fn rtol(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A finite number at least `lo`.
+fn at_least(s: &str, lo: f64, what: &str) -> Result<f64, String> {
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected {what}, found `{s}`"))?;
+    if x.is_finite() && x >= lo {
+        Ok(x)
+    } else {
+        Err(format!("expected {what}, found {s}"))
+    }
+}
+
+/// What the compensation leaves per reading, mm: finite, not negative.
+pub fn residual_mm(s: &str) -> Result<f64, String> {
+    at_least(s, 0.0, "a finite non-negative length in mm")
+}
+
+/// A wire encoder's resolution, metres per count: finite and positive.
+pub fn resolution(s: &str) -> Result<f64, String> {
+    let x = at_least(s, 0.0, "a positive number of metres per count")?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("expected a positive number of metres per count, found {s}"))
+    }
+}
+
+/// A trial count of `predict`, `1..=MAX_TRIALS`, as pose sets.
+pub fn pose_sets(s: &str) -> Result<usize, String> {
+    count_in(s, 1, MAX_TRIALS).map_err(|e| format!("{e} (at least 1 pose set)"))
+}
+
+/// A map's points per axis: at least 2, at most 1000.
+pub fn map_points(s: &str) -> Result<usize, String> {
+    count_in(s, 2, 1000).map_err(|e| format!("{e} (at least 2 points per axis)"))
+}
+
+/// Two different joints, 1-based, such as `2,3`: their 0-based indices.
+pub fn joint_pair(s: &str) -> Result<(usize, usize), String> {
+    let joints: Option<Vec<usize>> = s.split(',').map(|j| j.trim().parse().ok()).collect();
+    match joints.as_deref() {
+        Some(&[x, y]) if (1..=JOINTS).contains(&x) && (1..=JOINTS).contains(&y) && x != y => {
+            Ok((x - 1, y - 1))
+        }
+        _ => Err(format!(
+            "expected two different joints in 1..={JOINTS} such as 2,3, found `{s}`"
+        )),
+    }
+}
+
+/// Six joint angles in degrees, comma-separated.
+pub fn pose_deg(s: &str) -> Result<[f64; JOINTS], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|a| a.trim().parse::<f64>().ok().filter(|a| a.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| format!("expected six joint angles in degrees, found `{s}`"))?;
+    v.try_into().map_err(|v: Vec<f64>| {
+        format!(
+            "expected six joint angles in degrees, found {}",
+            v.len()
+        )
+    })
+}
+
+/// The library's error as clap's: its message, which clap puts after the flag and value.
+fn message<T>(r: wirecal::Result<T>) -> Result<T, String> {
+    r.map_err(|e| e.message().to_string())
+}
+
+/// A priority order for the identifiable subset.
+pub fn priority(s: &str) -> Result<Priority, String> {
+    message(s.parse())
+}
+
+/// Which systematic errors a prediction models.
+pub fn systematics(s: &str) -> Result<Systematics, String> {
+    message(s.parse())
+}
+
+/// A shard, `K/N`, `env` or `env/N` (the scheduler's variables read now).
+pub fn shard(s: &str) -> Result<(usize, usize), String> {
+    message(wirecal::study::shards::parse(s, &|v| std::env::var(v).ok()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -79,5 +169,26 @@ mod tests {
         assert!(candidates(&(MAX_CANDIDATES + 1).to_string()).is_err());
         assert_eq!(trials("3"), Ok(3));
         assert!(trials("-1").is_err());
+    }
+
+    #[test]
+    fn parsed_strings_are_refused_with_what_was_expected() {
+        assert_eq!(joint_pair("2,3"), Ok((1, 2)));
+        for bad in ["2,2", "0,1", "1,7", "2", "1,2,3", "a,b"] {
+            assert!(joint_pair(bad).unwrap_err().contains("two different joints"));
+        }
+        assert_eq!(pose_deg("0,10,-20,0,0,5"), Ok([0.0, 10.0, -20.0, 0.0, 0.0, 5.0]));
+        assert!(pose_deg("0,0,0").unwrap_err().contains("found 3"));
+        assert!(pose_deg("0,0,0,0,0,nan").is_err());
+        for bad in ["0", "-1e-6", "inf", "nan", "x"] {
+            assert!(resolution(bad).is_err(), "{bad}");
+        }
+        assert!(residual_mm("-1").unwrap_err().contains("non-negative"));
+        assert_eq!(residual_mm("0"), Ok(0.0));
+        assert!(map_points("1").unwrap_err().contains("at least 2 points"));
+        assert!(pose_sets("0").unwrap_err().contains("at least 1 pose set"));
+        assert!(systematics("lost-motion,gears").unwrap_err().contains("`gears`"));
+        assert!(shard("3/2").unwrap_err().contains("expected K/N with 1 ≤ K ≤ N"));
+        assert!(priority("robot,nonsense").is_err());
     }
 }

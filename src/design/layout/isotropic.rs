@@ -373,7 +373,7 @@ fn header(spec: &IsotropicSpec, c: &Candidate, size: (f64, f64)) -> String {
     }
     format!(
         "Isotropic rig synthesised by `wirecal design-rig isotropic --distance {} --radius {} --pose {}{}`\n\
-         (paper §III.C, after Fassi & Legnani's isotropic hexapod with two terns; src/layout/isotropic.rs).\n\
+         (paper §III.C, after Fassi & Legnani's isotropic hexapod with two terns; src/design/layout/isotropic.rs).\n\
          \n\
          Three wire ends at 120° on a {} m circle in the gripper's xy plane, two wires each; each pair\n\
          runs at 54.7° from the gripper z axis, mirrored about it, at 30° from the radial direction.\n\

@@ -259,7 +259,7 @@ impl<'a> DetState<'a> {
     pub(crate) fn refresh(&mut self) -> Result<()> {
         let chol = self.m.clone().cholesky().ok_or_else(|| {
             Error::unidentifiable(format!(
-                "the {} poses cannot identify the {} parameters of the subset (singular information); ask for more poses (-n) or draw more candidates (--candidates)",
+                "the {} poses cannot identify the {} parameters of the subset (singular information); ask for more poses or draw more candidates",
                 self.design.len(),
                 self.cand.params()
             ))

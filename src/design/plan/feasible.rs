@@ -12,7 +12,7 @@
 
 use crate::bench::feasibility::{self, Infeasible, Placed};
 use crate::bench::scene::{Owner, to_pose};
-use crate::bench::sweep::Sweep;
+use crate::bench::move_clashes::MoveClashes;
 use crate::bench::trajectory::MinJerk;
 use crate::bench::{PhysicsConfig, Reel, Wire};
 use crate::error::{Error, Result};
@@ -185,7 +185,7 @@ impl NominalRig {
         }
         let path = MinJerk::new(*from, *to, speed, accel);
         let n = move_points(from, to);
-        let mut sweep = Sweep::new(self.place(from).1);
+        let mut sweep = MoveClashes::new(self.place(from).1);
         // The ends too: clear at a feasible pose, they close the crossing check.
         for k in 1..=n + 1 {
             let t = path.duration * k as f64 / (n + 1) as f64;

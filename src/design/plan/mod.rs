@@ -405,11 +405,12 @@ pub fn plan_with_control(
     let k = model.n_sensors();
     if s.feasible.len() <= opts.n {
         return Err(Error::infeasible(format!(
-            "plan-poses: only {} of {} candidates are feasible, no more than the {} poses asked for (the exchange needs some to choose from); draw more candidates (--candidates) or ask for fewer poses (-n)",
+            "only {} of {} candidates are feasible, no more than the {} poses asked for (the exchange needs some to choose from); draw more candidates or ask for fewer poses",
             s.feasible.len(),
             s.drawn,
             opts.n
-        )));
+        ))
+        .with_place(format!("candidates {}", opts.candidates)));
     }
     let (cand, analysis) = prepare(model, &s.feasible, opts)?;
     if opts.n * k < cand.params() {

@@ -97,13 +97,15 @@ impl Context {
         let jv = budget.joint_variance();
         if rv == 0.0 && jv.iter().all(|v| *v == 0.0) {
             return Err(Error::input(
-                "--objective predicted: the bench has no noise (physics.ideal, or zero sensor and joint repeatability), so every grid predicts zero error; choose o1, o3, o4, o5 or d",
-            ));
+                "the bench has no noise (physics.ideal, or zero sensor and joint repeatability), so every grid predicts zero error; choose o1, o3, o4, o5 or d",
+            )
+            .with_place("objective predicted"));
         }
         if control.is_empty() {
             return Err(Error::input(
-                "--objective predicted: expected control poses to predict the error on (--control N with N ≥ 1)",
-            ));
+                "expected control poses for the predicted objective to predict the error on (N ≥ 1)",
+            )
+            .with_place("control 0"));
         }
         if feasible.len() != cand.len() || subset.len() != cand.params() {
             return Err(Error::input(format!(
@@ -118,10 +120,11 @@ impl Context {
         let g = predict::gripper_points(model, &x);
         let gripper = predict::gripper_from_points(model, subset, &g).ok_or_else(|| {
             Error::input(format!(
-                "--objective predicted: rig `{}` has {} gripper point(s), not three non-collinear ones, so the evaluation fits its gripper frame over the poses, which this objective does not model; choose o1, o3, o4, o5 or d",
+                "rig `{}` has {} gripper point(s), not three non-collinear ones, so the evaluation fits its gripper frame over the poses, which this objective does not model; choose o1, o3, o4, o5 or d",
                 model.rig.name,
                 g.len()
             ))
+            .with_place("objective predicted")
         })?;
         let d = &cand.scale;
         let (k, p) = (cand.k(), cand.params());
@@ -344,7 +347,7 @@ pub(crate) fn exchange_traced(
 ) -> Result<(Vec<usize>, f64, Stats)> {
     let singular = |n: usize| {
         Error::unidentifiable(format!(
-            "the {n} poses cannot identify the {} parameters of the subset (singular information); ask for more poses (-n) or draw more candidates (--candidates)",
+            "the {n} poses cannot identify the {} parameters of the subset (singular information); ask for more poses or draw more candidates",
             cand.params()
         ))
     };

@@ -1,39 +1,41 @@
 //! `wirecal predict`: the accuracy a scenario's calibration is predicted to
 //! reach, without the bench (prediction.json, prediction.md, prediction-map*.svg).
 
+use crate::args::ScenarioArgs;
+use crate::command::plan_poses::write;
+use crate::terminal::Terminal;
 use std::path::{Path, PathBuf};
 use wirecal::design::systematic::Systematics;
 use wirecal::error::{Error, Result};
 use wirecal::report::heatmap::{self, HeatMap};
 use wirecal::study::prediction::{self, PredictOptions};
-
-use crate::plan_poses::write;
+use wirecal::study::show::Show;
 
 /// `wirecal predict` arguments.
 #[derive(clap::Args)]
-pub struct Predict {
+pub(crate) struct Predict {
     #[command(flatten)]
-    scenario: crate::ScenarioArgs,
+    scenario: ScenarioArgs,
     /// Output folder (default: out/NAME-prediction), replaced whole and atomically.
     #[arg(long)]
     out: Option<PathBuf>,
     /// What the sensors' curve compensation leaves per reading, mm (one standard deviation).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::bounds::residual_mm)]
     compensation_residual_mm: f64,
-    /// Average over this many trials' pose sets (seeds seed, seed+1, … as a sweep draws them).
-    #[arg(long, default_value_t = 1)]
+    /// Average over this many trials' pose sets (seeds seed, seed+1, … as a sweep draws them; 1 to 10000).
+    #[arg(long, default_value_t = 1, value_parser = crate::bounds::pose_sets)]
     trials: usize,
     /// The map's two joints, 1-based (e.g. 2,3), swept over the rig's workspace, the others at home.
-    #[arg(long, value_delimiter = ',', default_values_t = [2, 3])]
-    map_joints: Vec<usize>,
-    /// Map points per axis.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value = "2,3", value_parser = crate::bounds::joint_pair)]
+    map_joints: (usize, usize),
+    /// Map points per axis (2 to 1000).
+    #[arg(long, default_value_t = 60, value_parser = crate::bounds::map_points)]
     map_points: usize,
     /// The bench's systematic errors to model: all, none, or a comma list of
     /// lost-motion (its sign from the visit order), compliance (gravity and
     /// the wires' pull), lip (the wire's wrap around the nozzle).
-    #[arg(long, default_value = "all")]
-    systematics: String,
+    #[arg(long, default_value = "all", value_parser = crate::bounds::systematics)]
+    systematics: Systematics,
     /// Also write the maps as a Rerun recording here: the predicted error as
     /// a point cloud at the gripper's positions, coloured on one scale with a legend.
     #[arg(long)]
@@ -43,65 +45,40 @@ pub struct Predict {
     json: bool,
 }
 
-pub fn run(a: &Predict) -> Result<()> {
-    if a.rrd.is_some() && !cfg!(feature = "viz") {
-        return Err(Error::input(
-            "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
-        ));
-    }
-    let loaded = a.scenario.load()?;
-    let c = a.compensation_residual_mm;
-    if !(c.is_finite() && c >= 0.0) {
-        return Err(Error::input(format!(
-            "--compensation-residual-mm: expected a finite non-negative length in mm, found {c}"
-        )));
-    }
-    if a.trials == 0 {
-        return Err(Error::input(
-            "--trials: expected at least 1 pose set, found 0",
-        ));
-    }
-    let (ja, jb) = match a.map_joints[..] {
-        [x, y] if (1..=6).contains(&x) && (1..=6).contains(&y) && x != y => (x - 1, y - 1),
-        _ => {
-            return Err(Error::input(format!(
-                "--map-joints: expected two different joints in 1..=6 such as 2,3, found {:?}",
-                a.map_joints
-            )));
+impl Predict {
+    pub(crate) fn run(self) -> Result<()> {
+        if self.rrd.is_some() && !cfg!(feature = "viz") {
+            return Err(Error::input(
+                "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+            ));
         }
-    };
-    if a.map_points < 2 {
-        return Err(Error::input(format!(
-            "--map-points: expected at least 2 points per axis, found {}",
-            a.map_points
-        )));
+        let loaded = self.scenario.load()?;
+        let (ja, jb) = self.map_joints;
+        let opts = PredictOptions {
+            compensation_residual: self.compensation_residual_mm * 1e-3,
+            trials: self.trials,
+            map: Some((ja, jb, self.map_points)),
+            systematics: self.systematics,
+        };
+        let p = prediction::predict_scenario(&loaded, &opts)?;
+        let out = ScenarioArgs::out(self.out, &loaded, "-prediction");
+        let inputs = loaded.input_files();
+        let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+        let json = wirecal::study::staging::atomically(&out, &inputs, |staged| {
+            write_outputs(staged.path(), &p)
+        })?;
+        if let Some(rrd) = &self.rrd {
+            record(rrd, &loaded, &p)?;
+            Terminal.note(&format!("wrote {}", rrd.display()));
+        }
+        if self.json {
+            outln!("{json}");
+        } else {
+            out!("{}", p.markdown());
+        }
+        Terminal.note(&format!("wrote {}", out.display()));
+        Ok(())
     }
-    let systematics = Systematics::parse(&a.systematics, "--systematics")?;
-    let opts = PredictOptions {
-        compensation_residual: c * 1e-3,
-        trials: a.trials,
-        map: Some((ja, jb, a.map_points)),
-        systematics,
-    };
-    let p = prediction::predict_scenario(&loaded, &opts)?;
-    let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out").join(format!("{}-prediction", loaded.scenario.name))
-    });
-    let inputs = loaded.input_files();
-    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    let json =
-        crate::staging::atomically(&out, &inputs, |staged| write_outputs(staged.path(), &p))?;
-    if let Some(rrd) = &a.rrd {
-        record(rrd, &loaded, &p)?;
-        eprintln!("wirecal: wrote {}", rrd.display());
-    }
-    if a.json {
-        outln!("{json}");
-    } else {
-        out!("{}", p.markdown());
-    }
-    eprintln!("wirecal: wrote {}", out.display());
-    Ok(())
 }
 
 /// prediction.json, prediction.md and the maps' SVGs into `out`; returns the JSON.

@@ -1,21 +1,22 @@
-//! The `run` command's Rerun recording, written on its own thread while the
-//! bench runs ([`wirecal::viz::BenchRecorder`]) and closed after the report.
+//! A single run's Rerun recording, written on its own thread while the
+//! bench runs (`viz::BenchRecorder`) and closed after the report.
 
-use crate::run::Viz;
+use crate::error::Result;
+use crate::model::Model;
+use crate::report::Report;
+use crate::study::pipeline::Observed;
+use crate::study::run_folder::Viz;
+use crate::study::scenario::Scenario;
+use crate::study::show::Show;
 use std::path::{Path, PathBuf};
-use wirecal::error::Result;
-use wirecal::model::Model;
-use wirecal::report::Report;
-use wirecal::study::pipeline::Observed;
-use wirecal::study::scenario::Scenario;
 
 /// Where a run's recording goes, and the recording once it has started.
 pub struct Live {
     target: Option<Target>,
     #[cfg(feature = "viz")]
-    recorder: Option<wirecal::viz::BenchRecorder>,
+    recorder: Option<crate::viz::BenchRecorder>,
     /// Why the recording could not start, reported after the run.
-    failed: Option<wirecal::Error>,
+    failed: Option<crate::Error>,
 }
 
 // Without `viz` only the name is used, in the warning that nothing was written.
@@ -32,12 +33,19 @@ impl Live {
     /// What a single run of `scenario` on `model` records into `out`
     /// (shown as `shown`): `bench.rrd` when the scenario asks for it, or
     /// `viz.rrd`; none for a laser-tracker rig (with a warning).
-    pub fn plan(scenario: &Scenario, model: &Model, viz: &Viz, out: &Path, shown: &Path) -> Live {
+    pub fn plan(
+        scenario: &Scenario,
+        model: &Model,
+        viz: &Viz,
+        out: &Path,
+        shown: &Path,
+        show: &dyn Show,
+    ) -> Live {
         let wanted = scenario.outputs.rrd || viz.rrd.is_some();
         let target = if wanted && model.rig.tracker.is_some() {
             // The recording draws wires and per-sensor scalars; a tracker's points are not drawn yet.
-            eprintln!(
-                "wirecal: warning: the Rerun recording does not draw a laser-tracker rig yet: none written"
+            show.note(
+                "warning: the Rerun recording does not draw a laser-tracker rig yet: none written",
             );
             None
         } else if wanted {
@@ -68,14 +76,14 @@ impl Live {
         match (o, &self.recorder) {
             (Observed::Start(model, truth), None) => {
                 let Some(t) = &self.target else { return };
-                let options = wirecal::viz::RecordingOptions {
+                let options = crate::viz::RecordingOptions {
                     recording_id: t.id.clone(),
                     spawn: t.spawn,
                     ..Default::default()
                 };
-                match wirecal::viz::BenchRecorder::start(&t.path, model, &truth.params, &options) {
+                match crate::viz::BenchRecorder::start(&t.path, model, &truth.params, &options) {
                     Ok(r) => self.recorder = Some(r),
-                    Err(e) => self.failed = Some(e.relabel("spawn", "--spawn")),
+                    Err(e) => self.failed = Some(e),
                 }
             }
             (Observed::Sample(s), Some(r)) => r.sample(s),
@@ -91,14 +99,14 @@ impl Live {
     /// Hands the recording the run's estimate, the N-R one on all measured
     /// poses, as soon as the report has it.
     #[cfg(feature = "viz")]
-    pub fn identified(&mut self, sim: &wirecal::bench::Simulation, report: &Report) {
+    pub fn identified(&mut self, sim: &crate::bench::Simulation, report: &Report) {
         let estimate = report
             .splits
             .last()
             .and_then(|sp| {
                 sp.runs
                     .iter()
-                    .find(|r| r.method == wirecal::identify::Estimator::NewtonRaphson)
+                    .find(|r| r.method == crate::identify::Estimator::NewtonRaphson)
             })
             .map(|r| &r.estimate);
         if let Some(r) = &mut self.recorder {
@@ -107,10 +115,10 @@ impl Live {
     }
 
     #[cfg(not(feature = "viz"))]
-    pub fn identified(&mut self, _: &wirecal::bench::Simulation, _: &Report) {}
+    pub fn identified(&mut self, _: &crate::bench::Simulation, _: &Report) {}
 
     /// Waits for the recording to be written; the name it was written under, if any.
-    pub fn finish(self) -> Result<Option<PathBuf>> {
+    pub fn finish(self, show: &dyn Show) -> Result<Option<PathBuf>> {
         if let Some(e) = self.failed {
             return Err(e);
         }
@@ -120,21 +128,21 @@ impl Live {
         #[cfg(feature = "viz")]
         {
             let r = self.recorder.ok_or_else(|| {
-                wirecal::Error::new(
-                    wirecal::ErrorKind::Usage,
+                crate::Error::new(
+                    crate::ErrorKind::Usage,
                     "the Rerun recording was planned but never started",
                 )
             })?;
-            r.finish().map_err(|e| e.relabel("spawn", "--spawn"))?;
-            eprintln!("wirecal: wrote {}", t.named.display());
+            r.finish()?;
+            show.note(&format!("wrote {}", t.named.display()));
             Ok(Some(t.named))
         }
         #[cfg(not(feature = "viz"))]
         {
-            eprintln!(
-                "wirecal: warning: built without the `viz` feature: {} not written",
+            show.note(&format!(
+                "warning: built without the `viz` feature: {} not written",
                 t.named.display()
-            );
+            ));
             Ok(None)
         }
     }

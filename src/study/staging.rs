@@ -2,8 +2,8 @@
 //! `--out` and renames it into place only when everything is written, so a
 //! reader never finds a mix of two runs, or a half run that looks whole.
 
+use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
-use wirecal::{Error, ErrorKind, Result};
 
 /// Files that mark a folder as a wirecal output (one it may replace).
 const MARKERS: &[&str] = &[
@@ -18,8 +18,9 @@ const MARKERS: &[&str] = &[
 ];
 
 /// Runs `write` into a staged folder for `out` and puts it in place when it
-/// succeeds, or when it fails only on missed expectations (that output is
-/// whole and says so). `inputs` are files the command reads: one inside `out`
+/// succeeds, or when it fails with an error after which the outputs stand
+/// ([`ErrorKind::outputs_stand`](crate::error::ErrorKind::outputs_stand):
+/// missed expectations, no convergence; that output is whole and says so). `inputs` are files the command reads: one inside `out`
 /// would be deleted with the folder it replaces, so that is refused first.
 pub fn atomically<T>(
     out: &Path,
@@ -33,7 +34,7 @@ pub fn atomically<T>(
             staged.commit()?;
             Ok(v)
         }
-        Err(e) if e.kind() == ErrorKind::Check => {
+        Err(e) if e.kind().outputs_stand() => {
             staged.commit()?;
             Err(e)
         }
@@ -50,9 +51,9 @@ fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
         if input.canonicalize().is_ok_and(|p| p.starts_with(&out)) {
             return Err(Error::at(
                 input,
-                "--out",
+                "out",
                 format!(
-                    "this input lies inside --out ({}), which is replaced as a whole when the command succeeds; choose another --out",
+                    "this input lies inside the output folder ({}), which is replaced as a whole when the command succeeds; choose another output folder",
                     out_arg.display()
                 ),
             ));
@@ -79,7 +80,7 @@ impl Staged {
             if !out.is_dir() {
                 return Err(Error::at(
                     out,
-                    "--out",
+                    "out",
                     "expected a folder (or a path that does not exist yet), found a file",
                 ));
             }
@@ -91,9 +92,9 @@ impl Staged {
             if !ours {
                 return Err(Error::at(
                     out,
-                    "--out",
+                    "out",
                     format!(
-                        "the folder exists and is not a wirecal output (none of {}); a run replaces its --out folder as a whole, so choose a new or empty one",
+                        "the folder exists and is not a wirecal output (none of {}); a run replaces its output folder as a whole, so choose a new or empty one",
                         MARKERS.join(", ")
                     ),
                 ));
@@ -101,7 +102,7 @@ impl Staged {
         }
         let name = out
             .file_name()
-            .ok_or_else(|| Error::input("--out: expected a folder name, found none"))?
+            .ok_or_else(|| Error::input("expected a folder name, found none").with_place("out"))?
             .to_string_lossy()
             .into_owned();
         let parent = match out.parent() {
@@ -138,7 +139,7 @@ impl Staged {
     }
 
     /// Moves the written folder to `--out`, replacing an earlier output.
-    pub fn commit(mut self) -> Result<()> {
+    fn commit(mut self) -> Result<()> {
         let old = self.tmp.with_extension("old");
         if self.out.exists() {
             std::fs::rename(&self.out, &old).map_err(|e| Error::io(&self.out, e))?;

@@ -16,7 +16,7 @@ struct Seen {
 }
 
 /// The clashes of one move so far, in the order they first appeared.
-pub(crate) struct Sweep {
+pub(crate) struct MoveClashes {
     seen: Vec<Seen>,
     /// The wires at the last instant checked.
     last: Vec<Wire>,
@@ -43,10 +43,10 @@ fn same(a: &Infeasible, b: &Infeasible) -> bool {
     }
 }
 
-impl Sweep {
+impl MoveClashes {
     /// A move that starts with the wires at `start`.
-    pub(crate) fn new(start: Vec<Wire>) -> Sweep {
-        Sweep {
+    pub(crate) fn new(start: Vec<Wire>) -> MoveClashes {
+        MoveClashes {
             seen: Vec::new(),
             last: start,
             lines: None,

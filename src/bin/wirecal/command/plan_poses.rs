@@ -1,17 +1,19 @@
 //! `wirecal plan-poses`: an observability-optimal pose grid, its report and,
 //! on request, the calibration accuracy it gives against random grids.
 
+use crate::terminal::Terminal;
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use wirecal::design::plan::{self, Objective};
 use wirecal::error::{Error, Result};
 use wirecal::study::grid_trials;
-use wirecal::study::scenario;
+use wirecal::study::scenario::{self, Loaded};
+use wirecal::study::show::Show;
 
 /// The command's arguments.
 #[derive(Args)]
-pub struct PlanPoses {
+pub(crate) struct PlanPoses {
     /// Scenario giving the robot, rig, bench physics (feasibility), priority and tolerance, and
     /// for --trials the truth and the identifier (default: the embedded default scenario).
     scenario: Option<PathBuf>,
@@ -61,17 +63,55 @@ pub(crate) fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
 }
 
-/// Runs the command.
-pub fn run(a: &PlanPoses) -> Result<()> {
-    if a.rrd.is_some() && !cfg!(feature = "viz") {
-        return Err(Error::input(
-            "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
-        ));
+impl PlanPoses {
+    /// Plans the grid, predicts it, and with `--trials` calibrates on it.
+    pub(crate) fn run(self) -> Result<()> {
+        if self.rrd.is_some() && !cfg!(feature = "viz") {
+            return Err(Error::input(
+                "--rrd: this wirecal was built without the `viz` feature; rebuild with default features",
+            ));
+        }
+        let loaded = scenario::load(self.scenario.as_deref(), &self.set, None)?;
+        let (planned, outputs) = plan(&self, &loaded)?;
+        let inputs = loaded.input_files();
+        let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+        wirecal::study::staging::atomically(&self.out, &inputs, |staged| {
+            outputs.write(staged.path())?;
+            if let Some(rrd) = &self.rrd {
+                record(&staged.place(rrd), &outputs.model, &planned.grid)?;
+                Terminal.note(&format!("wrote {}", rrd.display()));
+            }
+            Ok(())
+        })?;
+        let grid_path = self.out.join("grid.toml");
+        Terminal.note(&format!("wrote {}", grid_path.display()));
+        Ok(())
     }
-    let loaded =
-        scenario::load(a.scenario.as_deref(), &a.set, None).map_err(crate::overrides_as_flags)?;
+}
+
+/// What plan-poses writes.
+struct Outputs {
+    model: wirecal::model::Model,
+    grid: String,
+    json: String,
+    markdown: String,
+}
+
+impl Outputs {
+    /// grid.toml, plan.json and plan.md into `dir`; plan.md is the answer.
+    fn write(&self, dir: &Path) -> Result<()> {
+        write(&dir.join("grid.toml"), &self.grid)?;
+        write(&dir.join("plan.json"), &self.json)?;
+        write(&dir.join("plan.md"), &self.markdown)?;
+        out!("{}", self.markdown);
+        Ok(())
+    }
+}
+
+/// The grid and, rendered, what is written of it.
+fn plan(a: &PlanPoses, loaded: &Loaded) -> Result<(plan::Planned, Outputs)> {
     let s = &loaded.scenario;
-    let model = wirecal::study::pipeline::model(&loaded, &s.rig)?;
+    let model = wirecal::study::pipeline::model(loaded, &s.rig)?;
     let opts = plan::GridOptions {
         n: a.poses,
         candidates: a.candidates,
@@ -82,11 +122,11 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         priority: s.identification.priority.clone(),
         rtol: s.identification.rtol,
     };
-    let control = wirecal::study::prediction::control_poses(&loaded, &model, a.control)?;
+    let control = wirecal::study::prediction::control_poses(loaded, &model, a.control)?;
     let planned = plan::plan_with_control(&model, &s.physics, &opts, &control)?;
     let r = &planned.report;
-    eprintln!(
-        "wirecal: {} of {} candidates feasible ({:.2} s); {} of them chosen by {} ({:.2} s, {} exchanges)",
+    Terminal.note(&format!(
+        "{} of {} candidates feasible ({:.2} s); {} of them chosen by {} ({:.2} s, {} exchanges)",
         r.feasible,
         r.candidates,
         planned.screening_time.as_secs_f64(),
@@ -94,65 +134,50 @@ pub fn run(a: &PlanPoses) -> Result<()> {
         r.objective.name(),
         planned.exchange_time.as_secs_f64(),
         r.stats.exchanges
-    );
+    ));
     let predicted = wirecal::study::prediction::predict_grids(
-        &loaded,
+        loaded,
         &model,
         &planned.grid,
         &planned.random,
         a.control,
     )?;
-    let bar = (a.trials > 0)
-        .then(|| crate::run::spinner(format!("{} trials on the bench, two grids each", a.trials)));
     let accuracy = if a.trials > 0 {
-        Some(
-            grid_trials::compare(
-                &loaded,
-                &model,
-                &planned.grid,
-                &planned.random,
-                a.trials,
-                a.control,
-            )
-            .map_err(|e| e.relabel("trials ", "--trials "))?,
-        )
+        let bar = Terminal.spinner(&format!(
+            "{} trials on the bench, two grids each",
+            a.trials
+        ));
+        let c = grid_trials::compare(
+            loaded,
+            &model,
+            &planned.grid,
+            &planned.random,
+            a.trials,
+            a.control,
+        );
+        bar.finish();
+        Some(c?)
     } else {
         None
     };
-    if let Some(b) = bar {
-        b.finish_and_clear();
+    let json = serde_json::to_string_pretty(&Output {
+        plan: r,
+        predicted: &predicted,
+        accuracy: accuracy.as_ref(),
+    })
+    .map_err(|e| Error::output("JSON encoding failed", e))?;
+    let mut markdown = r.markdown();
+    markdown.push_str(&predicted.markdown());
+    if let Some(c) = &accuracy {
+        markdown.push_str(&c.markdown());
     }
-    let inputs = loaded.input_files();
-    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    crate::staging::atomically(&a.out, &inputs, |staged| {
-        let dir = staged.path();
-        write(
-            &dir.join("grid.toml"),
-            &plan::grid::render(&r.header(), &planned.grid),
-        )?;
-        let json = serde_json::to_string_pretty(&Output {
-            plan: r,
-            predicted: &predicted,
-            accuracy: accuracy.as_ref(),
-        })
-        .map_err(|e| Error::output("JSON encoding failed", e))?;
-        write(&dir.join("plan.json"), &(json + "\n"))?;
-        let mut md = r.markdown();
-        md.push_str(&predicted.markdown());
-        if let Some(c) = &accuracy {
-            md.push_str(&c.markdown());
-        }
-        write(&dir.join("plan.md"), &md)?;
-        out!("{md}");
-        if let Some(rrd) = &a.rrd {
-            record(&staged.place(rrd), &model, &planned.grid)?;
-            eprintln!("wirecal: wrote {}", rrd.display());
-        }
-        Ok(())
-    })?;
-    let grid_path = a.out.join("grid.toml");
-    eprintln!("wirecal: wrote {}", grid_path.display());
-    Ok(())
+    let outputs = Outputs {
+        grid: plan::grid::render(&r.header(), &planned.grid),
+        json: json + "\n",
+        markdown,
+        model,
+    };
+    Ok((planned, outputs))
 }
 
 #[cfg(feature = "viz")]
@@ -165,7 +190,7 @@ fn record(
         recording_id: "wirecal-plan-poses".into(),
         ..Default::default()
     };
-    wirecal::viz::record_grid(rrd, model, grid, &options).map_err(|e| e.relabel("spawn", "--spawn"))
+    wirecal::viz::record_grid(rrd, model, grid, &options)
 }
 
 #[cfg(not(feature = "viz"))]

@@ -1,17 +1,20 @@
-//! The `run` and `merge` commands: outputs, progress and the `--check` verdict.
+//! The folders of `wirecal run`, `merge`, `iso9283` and `characterise`: a
+//! scenario's outputs written atomically ([`staging`]), what is said about
+//! them ([`Show`]: the answer, progress, diagnostics) and the `check`
+//! verdict (an error of kind [`ErrorKind::Check`] once the folder is in
+//! place). The command line only parses its flags and calls these.
 
-use crate::recording;
-use crate::staging;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use crate::error::{Error, ErrorKind, Result};
+use crate::study::expect::{self, Verdict};
+use crate::study::pipeline;
+use crate::study::pipeline::Stage;
+use crate::study::recording;
+use crate::study::scenario::{self, Loaded};
+use crate::study::show::{Show, warn_all};
+use crate::study::staging;
+use crate::study::sweep::{self, Shard};
 use rayon::prelude::*;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use wirecal::error::{Error, ErrorKind, Result};
-use wirecal::study::expect::{self, Verdict};
-use wirecal::study::pipeline;
-use wirecal::study::pipeline::Stage;
-use wirecal::study::scenario::{self, Loaded};
-use wirecal::study::sweep::{self, Shard};
 
 /// Where the Rerun recording goes.
 #[derive(Debug, Clone, Default)]
@@ -25,6 +28,8 @@ pub struct Viz {
 /// Runs a loaded scenario into `out`, atomically: into a folder beside it,
 /// renamed into place when all is written (replacing an earlier output); a
 /// failed run leaves `out` as it was. Shards add their file to `out` instead.
+/// `check`: missed expectations are an error ([`ErrorKind::Check`], the
+/// folder in place); `quick`: fewer sweep trials; `shard`: K of N.
 pub fn run(
     loaded: &Loaded,
     out: &Path,
@@ -32,13 +37,14 @@ pub fn run(
     quick: bool,
     shard: Option<(usize, usize)>,
     viz: &Viz,
+    show: &dyn Show,
 ) -> Result<()> {
     if shard.is_some() {
         if loaded.scenario.sweep.is_none() {
-            return Err(Error::input("--shard needs a scenario with a [sweep]"));
+            return Err(Error::input("expected a scenario with a [sweep]").with_place("shard"));
         }
         pipeline::preflight(loaded)?;
-        return run_sweep(loaded, out, out, check, quick, shard);
+        return run_sweep(loaded, out, out, check, quick, shard, show);
     }
     pipeline::preflight(loaded)?;
     if check && loaded.scenario.expect.is_empty() {
@@ -48,16 +54,16 @@ pub fn run(
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         if loaded.scenario.sweep.is_some() {
-            run_sweep(loaded, staged.path(), out, check, quick, None)
+            run_sweep(loaded, staged.path(), out, check, quick, None, show)
         } else if loaded.scenario.compare.is_some() {
-            run_compare(loaded, staged.path(), out, check, quick)
+            run_compare(loaded, staged.path(), out, check, quick, show)
         } else {
             // A recording named inside `--out` is written into the staged folder.
             let viz = Viz {
                 rrd: viz.rrd.as_deref().map(|p| staged.place(p)),
                 spawn: viz.spawn,
             };
-            run_single(loaded, staged.path(), out, check, quick, &viz)
+            run_single(loaded, staged.path(), out, check, quick, &viz, show)
         }
     })
 }
@@ -70,22 +76,23 @@ fn run_single(
     check: bool,
     quick: bool,
     viz: &Viz,
+    show: &dyn Show,
 ) -> Result<()> {
     let s = &loaded.scenario;
     let model = pipeline::model(loaded, &s.rig)?;
-    warn_all(&model.robot.warnings);
-    eprintln!(
-        "wirecal: scenario `{}`: {} poses on rig `{}` ({} sensors), seed {}",
+    warn_all(show, &model.robot.warnings);
+    show.note(&format!(
+        "scenario `{}`: {} poses on rig `{}` ({} sensors), seed {}",
         s.name,
         s.poses.count,
         model.rig.name,
         model.n_sensors(),
         s.seed
-    );
+    ));
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let log_path = out.join("log.mcap");
     // The recording is written on its own thread while the bench runs.
-    let live = recording::Live::plan(s, &model, viz, out, shown);
+    let live = recording::Live::plan(s, &model, viz, out, shown, show);
     // The ISO 9283 test needs only the true robot, so it runs beside the
     // bench run, the log and the identification, on its own bench.
     std::thread::scope(|scope| {
@@ -93,7 +100,7 @@ fn run_single(
             .outputs
             .iso9283
             .then(|| scope.spawn(|| pipeline::iso9283_of_run(loaded, &model, quick)));
-        single_with(loaded, out, shown, check, quick, live, &log_path, iso)
+        single_with(loaded, out, shown, check, quick, live, &log_path, iso, show)
     })
 }
 
@@ -107,7 +114,8 @@ fn single_with(
     quick: bool,
     mut live: recording::Live,
     log_path: &Path,
-    iso: Option<std::thread::ScopedJoinHandle<'_, Result<wirecal::bench::iso9283::Iso9283>>>,
+    iso: Option<std::thread::ScopedJoinHandle<'_, Result<crate::bench::iso9283::Iso9283>>>,
+    show: &dyn Show,
 ) -> Result<()> {
     let s = &loaded.scenario;
     let log_path = log_path.to_path_buf();
@@ -120,45 +128,47 @@ fn single_with(
         compensation,
     } = {
         // The zeroing visit, then the poses.
-        let bar = progress(s.poses.count + 1, "visits");
+        let bar = show.bar(s.poses.count + 1, "visits");
         let mut after = None;
         let compensated = s.rig.compensation.as_deref().is_some_and(|c| c != "none");
         let run = pipeline::run_single_observed(
             loaded,
             &log_path,
             &mut |stage| match stage {
-                Stage::Visit(v) => bar.set_position(v as u64),
+                Stage::Visit(v) => bar.set(v),
                 Stage::Identifying => {
-                    bar.finish_and_clear();
-                    after = Some(spinner(if compensated {
-                        "characterising the sensors on the slide, then identifying".into()
+                    bar.finish();
+                    after = Some(show.spinner(if compensated {
+                        "characterising the sensors on the slide, then identifying"
                     } else {
-                        "identifying from the log".into()
+                        "identifying from the log"
                     }));
                 }
             },
             &mut |o| live.observe(o),
         );
-        bar.finish_and_clear();
-        after.inspect(ProgressBar::finish_and_clear);
+        bar.finish();
+        if let Some(after) = after {
+            after.finish();
+        }
         run?
     };
     live.identified(&sim, &report);
     if let Some(iso) = iso {
         // Its figures are in the answer at the end.
-        let wait = spinner("ISO 9283 cycles on the true robot".into());
+        let wait = show.spinner("ISO 9283 cycles on the true robot");
         // A panic there is a bug, raised here as if it had happened here.
         let result = iso.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
         report.iso9283 = Some(result?);
-        wait.finish_and_clear();
+        wait.finish();
     }
-    let wait = spinner(format!(
+    let wait = show.spinner(&format!(
         "{} target poses, at their nominal and corrected angles",
         s.targets.count(quick)
     ));
     report.targets = pipeline::targets(loaded, &sim, &report, quick)?;
-    wait.finish_and_clear();
-    warn_all(&warnings);
+    wait.finish();
+    warn_all(show, &warnings);
     if s.outputs.mcap {
         std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
     }
@@ -167,75 +177,55 @@ fn single_with(
         table.write(&out.join("compensation.toml"))?;
     }
     // A tracker's points in the plain layout other calibration tools read.
-    wirecal::log::points_csv::write_for_run(out, &sim.model, &sim.visits)?;
-    report.figures.push(wirecal::report::picture::figure(&sim));
+    crate::log::points_csv::write_for_run(out, &sim.model, &sim.visits)?;
+    report.figures.push(crate::report::picture::figure(&sim));
     if s.outputs.plots {
         let plots = report.plots();
         report.figures.extend(plots);
     }
     report.write(out)?;
-    let recorded = live.finish()?;
-    eprintln!(
-        "wirecal: {} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
+    let recorded = live.finish(show)?;
+    show.note(&format!(
+        "{} of {} poses measured, {} steps ({:.1} s simulated); wrote {}",
         report.poses,
         s.poses.count,
         sim.steps,
         sim.sim_time,
         shown.join("report.md").display()
-    );
-    print_answer(&report, shown, recorded.as_deref());
+    ));
+    print_answer(show, &report, shown, recorded.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
-    finish(&verdicts, out, check, false)
+    finish(&verdicts, out, check, false, show)
 }
 
 /// A `[compare]` scenario written into `out`, to be shown as `shown`.
-fn run_compare(loaded: &Loaded, out: &Path, shown: &Path, check: bool, quick: bool) -> Result<()> {
+fn run_compare(
+    loaded: &Loaded,
+    out: &Path,
+    shown: &Path,
+    check: bool,
+    quick: bool,
+    show: &dyn Show,
+) -> Result<()> {
     let s = &loaded.scenario;
-    eprintln!(
-        "wirecal: comparison `{}`: {} rigs, {} poses, seed {}",
+    show.note(&format!(
+        "comparison `{}`: {} rigs, {} poses, seed {}",
         s.name,
         s.compare.as_ref().map_or(0, |c| c.rigs.len()),
         s.poses.count,
         s.seed
-    );
-    let compared = wirecal::study::compare::run(loaded, out, quick, &mut |rig| {
-        eprintln!("wirecal: rig `{rig}`: bench run, identification and targets")
+    ));
+    let compared = crate::study::compare::run(loaded, out, quick, &mut |rig| {
+        show.note(&format!("rig `{rig}`: bench run, identification and targets"))
     })?;
-    eprintln!("wirecal: wrote {}", shown.join("compare.md").display());
-    out!("{}", compared.comparison.answer());
-    outln!(
-        "Open next: {} (the table and each parameter's σ per rig).",
+    show.note(&format!("wrote {}", shown.join("compare.md").display()));
+    show.answer(&compared.comparison.answer());
+    show.answer(&format!(
+        "Open next: {} (the table and each parameter's σ per rig).\n",
         shown.join("compare.md").display()
-    );
-    let verdicts = wirecal::study::compare::check(loaded, &compared);
-    finish(&verdicts, out, check, false)
-}
-
-/// A progress bar of `len` `what` on stderr.
-pub fn progress(len: usize, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
-    // Silent in CI and when stderr is not a terminal.
-    if std::env::var_os("CI").is_some() || !std::io::stderr().is_terminal() {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    if let Ok(style) = ProgressStyle::with_template(&format!(
-        "{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}"
-    )) {
-        bar.set_style(style);
-    }
-    bar
-}
-
-/// A spinner on stderr saying what runs, for work with no count to show;
-/// hidden as the bar is.
-pub fn spinner(what: String) -> ProgressBar {
-    let bar = progress(0, "");
-    if let Ok(style) = ProgressStyle::with_template("{spinner} {msg}, {elapsed} elapsed") {
-        bar.set_style(style);
-    }
-    bar.set_message(what);
-    bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    bar
+    ));
+    let verdicts = crate::study::compare::check(loaded, &compared);
+    finish(&verdicts, out, check, false, show)
 }
 
 fn run_sweep(
@@ -245,6 +235,7 @@ fn run_sweep(
     check: bool,
     quick: bool,
     shard: Option<(usize, usize)>,
+    show: &dyn Show,
 ) -> Result<()> {
     let all = pipeline::sweep_jobs(loaded, quick);
     let jobs: Vec<_> = match shard {
@@ -256,8 +247,8 @@ fn run_sweep(
             .collect(),
         None => all.clone(),
     };
-    eprintln!(
-        "wirecal: sweep `{}`: {} trials{}{}",
+    show.note(&format!(
+        "sweep `{}`: {} trials{}{}",
         loaded.scenario.name,
         jobs.len(),
         if quick { " (quick)" } else { "" },
@@ -265,17 +256,17 @@ fn run_sweep(
             ", shard {k}/{n} of {}",
             all.len()
         ))
-    );
-    let bar = progress(jobs.len(), "trials");
+    ));
+    let bar = show.bar(jobs.len(), "trials");
     let trials: Vec<pipeline::Trial> = jobs
         .par_iter()
         .map(|&(c, t, seed)| {
             let r = pipeline::trial(loaded, c, t, seed);
-            bar.inc(1);
+            bar.inc();
             r
         })
         .collect::<Result<_>>()?;
-    bar.finish_and_clear();
+    bar.finish();
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     if let Some((k, n)) = shard {
         let file = Shard {
@@ -294,26 +285,26 @@ fn run_sweep(
         let part = out.join(format!(".shard-{k}-of-{n}.json.part"));
         std::fs::write(&part, text + "\n").map_err(|e| Error::io(&part, e))?;
         std::fs::rename(&part, &p).map_err(|e| Error::io(&p, e))?;
-        eprintln!(
-            "wirecal: wrote {}; merge all shards with `wirecal merge`",
+        show.note(&format!(
+            "wrote {}; merge all shards with `wirecal merge`",
             p.display()
-        );
+        ));
         return Ok(());
     }
     let report = sweep::aggregate(&loaded.scenario, trials)?;
     report.write(out)?;
-    eprintln!("wirecal: wrote {}", shown.join("report.md").display());
-    out!("{}", report.answer());
-    outln!(
-        "Open next: {} (the tables and plots).",
+    show.note(&format!("wrote {}", shown.join("report.md").display()));
+    show.answer(&report.answer());
+    show.answer(&format!(
+        "Open next: {} (the tables and plots).\n",
         shown.join("report.md").display()
-    );
+    ));
     let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
-    finish(&verdicts, out, check, false)
+    finish(&verdicts, out, check, false, show)
 }
 
 /// Merges shard files into one sweep report.
-pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
+pub fn merge(inputs: &[PathBuf], out: &Path, check: bool, show: &dyn Show) -> Result<()> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {
@@ -346,7 +337,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
                 format!("line {}, column {}", e.line(), e.column()),
                 format!("expected a wirecal shard file: {e}"),
             )
-            .with_source(e)
+            .with_underlying(e)
         })?;
         if s.schema != "wirecal.shard/1" {
             return Err(Error::at(
@@ -386,37 +377,45 @@ pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
     let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         report.write(staged.path())?;
-        eprintln!(
-            "wirecal: merged {} shards into {}",
+        show.note(&format!(
+            "merged {} shards into {}",
             first.shards,
             out.join("report.md").display()
-        );
-        out!("{}", report.answer());
+        ));
+        show.answer(&report.answer());
         let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
-        finish(&verdicts, staged.path(), check, false)
+        finish(&verdicts, staged.path(), check, false, show)
     })
 }
 
-/// `--check` on a scenario with no `[[expect]]` would pass whatever the figures.
+/// `check` on a scenario with no `[[expect]]` would pass whatever the figures.
 fn nothing_to_check(loaded: &Loaded) -> Error {
     Error::input(format!(
-        "--check: scenario `{}` has no [[expect]], so there is nothing to check \
-         (add expectations, or run without --check)",
+        "scenario `{}` has no [[expect]], so there is nothing to check \
+         (add expectations, or run without the check)",
         loaded.scenario.name
     ))
+    .with_place("check")
 }
 
-/// Checks the expectations; their verdicts are results, printed on stdout
-/// (on stderr when stdout carries JSON).
-fn finish(verdicts: &[Verdict], out: &Path, check: bool, json_on_stdout: bool) -> Result<()> {
+/// Checks the expectations; their verdicts are results, the answer's last
+/// lines (moved aside when stdout carries JSON).
+fn finish(
+    verdicts: &[Verdict],
+    out: &Path,
+    check: bool,
+    json_on_stdout: bool,
+    show: &dyn Show,
+) -> Result<()> {
     if verdicts.is_empty() {
         if check {
             // Expectations exist, but none that this command evaluates (e.g. `iso9283`
             // checks only the ISO indices): the output stands, the check fails.
             return Err(Error::new(
                 ErrorKind::Check,
-                "--check: none of the scenario's expectations applies to this command's results",
-            ));
+                "none of the scenario's expectations applies to this command's results",
+            )
+            .with_place("check"));
         }
         return Ok(());
     }
@@ -429,9 +428,9 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool, json_on_stdout: bool) -
     .chain(text.iter().map(|t| format!("  {t}")));
     for l in lines {
         if json_on_stdout {
-            eprintln!("{l}");
+            show.aside(&l);
         } else {
-            outln!("{l}");
+            show.answer(&format!("{l}\n"));
         }
     }
     let p = out.join("expectations.txt");
@@ -446,8 +445,17 @@ fn finish(verdicts: &[Verdict], out: &Path, check: bool, json_on_stdout: bool) -
     Ok(())
 }
 
-/// Runs the ISO 9283 test of a scenario's true robot into `out` (`wirecal iso9283`).
-pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool) -> Result<()> {
+/// Runs the ISO 9283 test of a scenario's true robot into `out` (`wirecal
+/// iso9283`): `quick` runs its quick cycles, `json` puts the JSON in the
+/// answer.
+pub fn iso9283(
+    loaded: &Loaded,
+    out: &Path,
+    check: bool,
+    quick: bool,
+    json: bool,
+    show: &dyn Show,
+) -> Result<()> {
     let s = &loaded.scenario;
     if s.sweep.is_some() {
         return Err(Error::input(
@@ -458,101 +466,97 @@ pub fn iso9283(loaded: &Loaded, out: &Path, check: bool, quick: bool, json: bool
         return Err(nothing_to_check(loaded));
     }
     let model = pipeline::model(loaded, &s.rig)?;
-    let truth = wirecal::truth::Truth::draw(
+    let truth = crate::truth::Truth::draw(
         &model,
         &s.truth.perturbation(),
-        wirecal::seeds::Seeds::from_master(s.seed).truth,
+        crate::seeds::Seeds::from_master(s.seed).truth,
     );
     let cycles = s.iso9283.cycles(quick);
-    eprintln!(
-        "wirecal: ISO 9283 on the true `{}` of scenario `{}` (seed {}), {cycles} cycles",
+    show.note(&format!(
+        "ISO 9283 on the true `{}` of scenario `{}` (seed {}), {cycles} cycles",
         model.robot.name, s.name, s.seed
-    );
-    let bar = spinner(format!("ISO 9283: {cycles} cycles of 5 poses"));
+    ));
+    let bar = show.spinner(&format!("ISO 9283: {cycles} cycles of 5 poses"));
     let iso = pipeline::iso9283(loaded, &model, &truth, quick);
-    bar.finish_and_clear();
+    bar.finish();
     let iso = iso?;
     let inputs = loaded.input_files();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         iso.write(staged.path())?;
         if json {
-            outln!("{}", iso.json()?);
+            show.answer(&format!("{}\n", iso.json()?));
         } else {
-            print_iso(&iso);
+            print_iso(show, &iso);
         }
-        eprintln!("wirecal: wrote {}", out.join("iso9283.md").display());
+        show.note(&format!("wrote {}", out.join("iso9283.md").display()));
         finish(
             &expect::check_iso(&s.expect, &iso),
             staged.path(),
             check,
             json,
+            show,
         )
     })
 }
 
-fn print_iso(iso: &wirecal::bench::iso9283::Iso9283) {
+fn print_iso(show: &dyn Show, iso: &crate::bench::iso9283::Iso9283) {
     let w = &iso.worst;
-    outln!(
-        "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad",
+    show.answer(&format!(
+        "  ISO 9283 ({} cycles, cube edge {:.0} mm): RP {:.3} mm, ±{:.3} mrad; vAP {:.3} mm, {:.3} mrad\n",
         iso.cycles,
         iso.test_poses.cube.edge * 1e3,
         w.rp_position * 1e3,
         w.rp_orientation * 1e3,
         w.vap_position * 1e3,
         w.vap_orientation * 1e3
-    );
+    ));
 }
 
-/// Warnings on stderr, each once: a repeated one says how many times it came.
-pub fn warn_all<S: AsRef<str>>(warnings: &[S]) {
-    let mut seen: Vec<(&str, usize)> = Vec::new();
-    for w in warnings {
-        match seen.iter_mut().find(|(s, _)| *s == w.as_ref()) {
-            Some((_, n)) => *n += 1,
-            None => seen.push((w.as_ref(), 1)),
-        }
-    }
-    for (w, n) in seen {
-        match n {
-            1 => eprintln!("wirecal: warning: {w}"),
-            _ => eprintln!("wirecal: warning ({n} times): {w}"),
-        }
-    }
-}
-
-/// The answer on stdout: the results table, then what to open next.
-pub fn print_answer(report: &wirecal::report::Report, out: &Path, rrd: Option<&Path>) {
-    out!("{}", wirecal::report::terminal::answer(report));
+/// The answer: the results table, then what to open next (the report in
+/// `out`, the recording `rrd` if one was written).
+pub fn print_answer(
+    show: &dyn Show,
+    report: &crate::report::Report,
+    out: &Path,
+    rrd: Option<&Path>,
+) {
+    show.answer(&crate::report::terminal::answer(report));
     match rrd {
-        Some(r) => outln!(
-            "Open next: {} (tables, plots, a picture of the rig); `rerun {}` (the bench in 3D).",
+        Some(r) => show.answer(&format!(
+            "Open next: {} (tables, plots, a picture of the rig); `rerun {}` (the bench in 3D).\n",
             out.join("report.html").display(),
             r.display()
-        ),
-        None => outln!(
-            "Open next: {} (tables, plots, a picture of the rig).",
+        )),
+        None => show.answer(&format!(
+            "Open next: {} (tables, plots, a picture of the rig).\n",
             out.join("report.html").display()
-        ),
+        )),
     }
 }
 
-/// `wirecal characterise`: the scenario's true sensors (its truth draw) on the slide.
-pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result<()> {
+/// `wirecal characterise`: the scenario's true sensors (its truth draw) on
+/// the slide, or only `sensor`, into `out`.
+pub fn characterise(
+    loaded: &Loaded,
+    sensor: Option<&str>,
+    out: &Path,
+    show: &dyn Show,
+) -> Result<()> {
     let s = &loaded.scenario;
     let model = pipeline::model(loaded, &s.rig)?;
-    let seeds = wirecal::seeds::Seeds::from_master(s.seed);
-    let truth = wirecal::truth::Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
-    let bar = spinner("characterising the sensors on the slide".into());
-    let results = wirecal::bench::characterise::all(
+    let seeds = crate::seeds::Seeds::from_master(s.seed);
+    let truth = crate::truth::Truth::draw(&model, &s.truth.perturbation(), seeds.truth);
+    let bar = show.spinner("characterising the sensors on the slide");
+    let results = crate::bench::characterise::all(
         &model,
         &truth,
-        &wirecal::bench::characterise::Protocol::default(),
+        &crate::bench::characterise::Protocol::default(),
         seeds.bench ^ pipeline::CHARACTERISATION_STREAM,
         sensor,
     );
-    bar.finish_and_clear();
-    let results = results.map_err(|e| e.relabel("sensor ", "--sensor "))?;
+    bar.finish();
+    let results = results?;
     let title = format!(
         "scenario `{}`, rig `{}`, seed {}",
         s.name, model.rig.name, s.seed
@@ -560,21 +564,21 @@ pub fn characterise(loaded: &Loaded, sensor: Option<&str>, out: &Path) -> Result
     let inputs = loaded.input_files();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
-        wirecal::report::characterisation::write(staged.path(), &results, &title)
+        crate::report::characterisation::write(staged.path(), &results, &title)
     })?;
     for r in &results {
-        outln!(
-            "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)",
+        show.answer(&format!(
+            "  {}: degree {}, residual RMS {:.4} mm, hysteresis {:+.4} mm (worst {:.4} mm)\n",
             r.sensor,
             r.degree,
             r.residual_rms_m * 1e3,
             r.hysteresis_mean_m * 1e3,
             r.hysteresis_worst_m * 1e3
-        );
+        ));
     }
-    eprintln!(
-        "wirecal: wrote {}",
+    show.note(&format!(
+        "wrote {}",
         out.join("characterisation.md").display()
-    );
+    ));
     Ok(())
 }
