@@ -34,11 +34,11 @@ pub mod characterise;
 mod config;
 pub mod feasibility;
 pub mod iso9283;
+pub(crate) mod move_clashes;
 mod play;
 pub mod reel;
 pub mod scene;
 pub mod slide;
-pub(crate) mod move_clashes;
 pub mod targets;
 mod tracker;
 pub mod trajectory;
@@ -621,8 +621,8 @@ impl Bench {
         let stride = self.move_stride;
         let move_start = self.time;
         // The zeroing move is not judged: the wires are hooked on at home.
-        let mut sweep =
-            (self.config.check_moves && !zeroing).then(|| move_clashes::MoveClashes::new(self.wires()));
+        let mut sweep = (self.config.check_moves && !zeroing)
+            .then(|| move_clashes::MoveClashes::new(self.wires()));
         let mut move_steps = 0;
         for path in &legs {
             let leg_steps = (path.duration / dt).ceil() as usize;
@@ -689,7 +689,11 @@ impl Bench {
             reasons.extend(t.check(&tool, &shapes));
         }
         drop(shapes);
-        reasons.extend(sweep.map(move_clashes::MoveClashes::reasons).unwrap_or_default());
+        reasons.extend(
+            sweep
+                .map(move_clashes::MoveClashes::reasons)
+                .unwrap_or_default(),
+        );
         let outcome = if reasons.is_empty() {
             let reading = match &self.tracker {
                 Some(t) => {

@@ -275,7 +275,8 @@ impl RunMetadata {
         let rig = match (&rig.tracker, self.sensors) {
             (Some(_), 0) => rig,
             _ => rig.with_sensors(self.sensors).map_err(|e| {
-                Error::log(file, format!("{} sensors", topic::METADATA), e.message()).with_underlying(e)
+                Error::log(file, format!("{} sensors", topic::METADATA), e.message())
+                    .with_underlying(e)
             })?,
         };
         Ok(Model::new(robot, rig))

@@ -5,11 +5,11 @@
 pub mod compare;
 pub mod expect;
 pub mod grid_trials;
+pub mod layout_comparison;
 pub mod pipeline;
 pub mod prediction;
 pub(crate) mod recording;
 pub mod replay;
-pub mod layout_comparison;
 pub mod run_folder;
 pub mod scenario;
 pub mod shards;

@@ -216,7 +216,9 @@ fn run_compare(
         s.seed
     ));
     let compared = crate::study::compare::run(loaded, out, quick, &mut |rig| {
-        show.note(&format!("rig `{rig}`: bench run, identification and targets"))
+        show.note(&format!(
+            "rig `{rig}`: bench run, identification and targets"
+        ))
     })?;
     show.note(&format!("wrote {}", shown.join("compare.md").display()));
     show.answer(&compared.comparison.answer());

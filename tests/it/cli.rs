@@ -80,7 +80,14 @@ fn the_command_line_names_its_flags_in_errors() {
             "'robot,nonsense' for '--priority <PRIORITY>': ",
         ),
         (
-            vec!["replay", "x.mcap", "--algorithm", "nr2", "--out", "/nonexistent/x"],
+            vec![
+                "replay",
+                "x.mcap",
+                "--algorithm",
+                "nr2",
+                "--out",
+                "/nonexistent/x",
+            ],
             "'nr2' for '--algorithm <ALGORITHM>'",
         ),
         (
@@ -216,6 +223,23 @@ fn each_kind_of_failure_exits_with_its_code() {
             vec!["replay", garbage.to_str().unwrap(), "--out", out],
             6,
             "garbage.mcap",
+        ),
+        (
+            vec![
+                "run",
+                "--set",
+                "poses.count=3",
+                "--set",
+                "identification.splits=[3]",
+                "--set",
+                "expect=[]",
+                "--set",
+                "targets.count=0",
+                "--out",
+                out,
+            ],
+            4,
+            "no more than the 18 identified parameters",
         ),
     ] {
         let (got, _, stderr) = wirecal_code(&args);

@@ -162,7 +162,9 @@ fn wirecal_code_env(env: &[(&str, &str)], args: &[&str]) -> (i32, String, String
         .output()
         .unwrap();
     (
-        out.status.code().expect("wirecal exited, not killed by a signal"),
+        out.status
+            .code()
+            .expect("wirecal exited, not killed by a signal"),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )

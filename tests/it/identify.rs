@@ -1,12 +1,11 @@
 //! Closed-loop identification on model-generated readings.
 
-use crate::fixtures::{model, newton, noisy, simulate, subset};
+use crate::fixtures::{Drawn, drawn, model, newton, noisy, simulate, subset};
 use wirecal::identify::evaluate::{self, Alignment};
 use wirecal::identify::identifiability::{self};
 use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
 use wirecal::model::poses::{self};
-use wirecal::truth::{self, Perturbation};
 
 #[test]
 fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
@@ -16,7 +15,11 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         .collect();
     for (rig, n) in cases {
         let model = model(rig, n);
-        let Drawn { truth: x_true, poses: cal, readings: r_cal } = drawn(&model, 42, 100, 1);
+        let Drawn {
+            truth: x_true,
+            poses: cal,
+            readings: r_cal,
+        } = drawn(&model, 42, 100, 1);
         let ctl = poses::uniform(&model.rig.workspace, 50, 2);
         let r_ctl = simulate(&model, &x_true, &ctl);
         let sel = subset(&model, &cal);
@@ -91,7 +94,11 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
     let sigma = 1e-4;
     for (rig, n) in [("isotropic", None), ("portal", Some(6))] {
         let model = model(rig, n);
-        let Drawn { truth: x_true, poses: cal, readings: clean } = drawn(&model, 5, 100, 3);
+        let Drawn {
+            poses: cal,
+            readings: clean,
+            ..
+        } = drawn(&model, 5, 100, 3);
         let sel = subset(&model, &cal);
         let opts = NewtonOptions::default();
         // The truth in the identifier's gauge: the noise-free estimate.
@@ -164,7 +171,11 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
 #[test]
 fn summary_reports_every_iteration_and_why_it_stopped() {
     let model = model("isotropic", None);
-    let Drawn { truth: x_true, poses: cal, readings: r } = drawn(&model, 8, 60, 4);
+    let Drawn {
+        poses: cal,
+        readings: r,
+        ..
+    } = drawn(&model, 8, 60, 4);
     let (sel, est) = newton(&model, &cal, &r);
     let s = &est.summary;
     let costs: Vec<f64> = s.iterations.iter().map(|i| i.cost).collect();
@@ -234,7 +245,11 @@ fn bad_readings_are_rejected_with_their_place() {
 #[test]
 fn covariance_matches_an_svd_of_the_jacobian() {
     let model = model("isotropic", None);
-    let Drawn { truth: x_true, poses: cal, readings: clean } = drawn(&model, 6, 102, 7);
+    let Drawn {
+        poses: cal,
+        readings: clean,
+        ..
+    } = drawn(&model, 6, 102, 7);
     let r = noisy(&clean, 1e-4, 3);
     let (sel, est) = newton(&model, &cal, &r);
     let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)
@@ -265,7 +280,11 @@ fn the_front_door_gives_what_a_calibration_run_gives() {
     use wirecal::identify::calibrate::{self, CalibrationSpec};
     use wirecal::identify::{Estimator, Settings};
     let model = model("isotropic", None);
-    let Drawn { truth: x_true, poses: set, readings } = drawn(&model, 5, 40, 6);
+    let Drawn {
+        poses: set,
+        readings,
+        ..
+    } = drawn(&model, 5, 40, 6);
     let estimators = [
         Estimator::NewtonRaphson,
         Estimator::IteratedEkf,
@@ -315,7 +334,11 @@ fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
 #[test]
 fn the_example_readings_are_the_perturbed_models() {
     let model = model("isotropic", None);
-    let Drawn { truth: x_true, poses: set, .. } = drawn(&model, 11, 50, 12);
+    let Drawn {
+        truth: x_true,
+        poses: set,
+        ..
+    } = drawn(&model, 11, 50, 12);
     let n = model.n_sensors();
     let readings = noisy(&simulate(&model, &x_true, &set), 5e-5, 13);
     let mut text = (1..=6)

@@ -4,7 +4,7 @@
 //! `PROPTEST_CASES=N` sets the cases of each (default 32, 24 and 256: about
 //! 10 s together in a debug run).
 
-use crate::fixtures::{model, simulate};
+use crate::fixtures::{Drawn, drawn, model, simulate};
 use crate::mcap::{chunk_ends, model_run, read};
 use nalgebra::DVector;
 use proptest::prelude::*;
@@ -13,7 +13,7 @@ use wirecal::identify::identifiability::scale_columns;
 use wirecal::identify::identifiability::{self, Priority};
 use wirecal::kinematics::{reading_jacobian, readings, stacked_jacobian};
 use wirecal::model::Model;
-use wirecal::model::poses::{self, Pose};
+use wirecal::model::poses::Pose;
 use wirecal::truth::{self, Perturbation};
 
 fn config(default: u32) -> ProptestConfig {

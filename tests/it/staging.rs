@@ -32,7 +32,7 @@ fn a_replay_replaces_its_out_whole_and_refuses_a_log_inside_it() {
     let (ok, _, err) = wirecal(&["replay", s(&log), "--out", s(&run)]);
     assert!(!ok);
     assert!(
-        err.contains("log.mcap") && err.contains("inside --out"),
+        err.contains("log.mcap") && err.contains("--out: this input lies inside the output folder"),
         "{err}"
     );
     assert_eq!(names(&run), before);
@@ -113,7 +113,7 @@ fn a_plan_replaces_its_out_whole_and_refuses_its_scenario_inside_it() {
     let (ok, _, err) = plan(Some(&scenario));
     assert!(!ok);
     assert!(
-        err.contains("mine.toml") && err.contains("inside --out"),
+        err.contains("mine.toml") && err.contains("--out: this input lies inside the output folder"),
         "{err}"
     );
     assert!(scenario.is_file());
@@ -129,7 +129,10 @@ fn outputs_that_stand_are_put_in_place_with_their_error() {
     let out = dir.join("out");
     for (error, stands) in [
         (Error::not_converged("the cap was reached"), true),
-        (Error::new(ErrorKind::Check, "1 of 1 expectations missed"), true),
+        (
+            Error::new(ErrorKind::Check, "1 of 1 expectations missed"),
+            true,
+        ),
         (Error::input("bad"), false),
     ] {
         let _ = std::fs::remove_dir_all(&out);

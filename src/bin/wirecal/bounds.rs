@@ -86,7 +86,9 @@ pub fn resolution(s: &str) -> Result<f64, String> {
     if x > 0.0 {
         Ok(x)
     } else {
-        Err(format!("expected a positive number of metres per count, found {s}"))
+        Err(format!(
+            "expected a positive number of metres per count, found {s}"
+        ))
     }
 }
 
@@ -120,12 +122,8 @@ pub fn pose_deg(s: &str) -> Result<[f64; JOINTS], String> {
         .map(|a| a.trim().parse::<f64>().ok().filter(|a| a.is_finite()))
         .collect::<Option<_>>()
         .ok_or_else(|| format!("expected six joint angles in degrees, found `{s}`"))?;
-    v.try_into().map_err(|v: Vec<f64>| {
-        format!(
-            "expected six joint angles in degrees, found {}",
-            v.len()
-        )
-    })
+    v.try_into()
+        .map_err(|v: Vec<f64>| format!("expected six joint angles in degrees, found {}", v.len()))
 }
 
 /// The library's error as clap's: its message, which clap puts after the flag and value.
@@ -175,9 +173,16 @@ mod tests {
     fn parsed_strings_are_refused_with_what_was_expected() {
         assert_eq!(joint_pair("2,3"), Ok((1, 2)));
         for bad in ["2,2", "0,1", "1,7", "2", "1,2,3", "a,b"] {
-            assert!(joint_pair(bad).unwrap_err().contains("two different joints"));
+            assert!(
+                joint_pair(bad)
+                    .unwrap_err()
+                    .contains("two different joints")
+            );
         }
-        assert_eq!(pose_deg("0,10,-20,0,0,5"), Ok([0.0, 10.0, -20.0, 0.0, 0.0, 5.0]));
+        assert_eq!(
+            pose_deg("0,10,-20,0,0,5"),
+            Ok([0.0, 10.0, -20.0, 0.0, 0.0, 5.0])
+        );
         assert!(pose_deg("0,0,0").unwrap_err().contains("found 3"));
         assert!(pose_deg("0,0,0,0,0,nan").is_err());
         for bad in ["0", "-1e-6", "inf", "nan", "x"] {
@@ -187,8 +192,16 @@ mod tests {
         assert_eq!(residual_mm("0"), Ok(0.0));
         assert!(map_points("1").unwrap_err().contains("at least 2 points"));
         assert!(pose_sets("0").unwrap_err().contains("at least 1 pose set"));
-        assert!(systematics("lost-motion,gears").unwrap_err().contains("`gears`"));
-        assert!(shard("3/2").unwrap_err().contains("expected K/N with 1 ≤ K ≤ N"));
+        assert!(
+            systematics("lost-motion,gears")
+                .unwrap_err()
+                .contains("`gears`")
+        );
+        assert!(
+            shard("3/2")
+                .unwrap_err()
+                .contains("expected K/N with 1 ≤ K ≤ N")
+        );
         assert!(priority("robot,nonsense").is_err());
     }
 }

@@ -29,8 +29,8 @@ mod terminal;
 use clap::{Parser, Subcommand};
 use command::*;
 use flags::{
-    CANDIDATES, CHECK, CONTROL, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH, SENSOR, SET, SHARD,
-    SPAWN, TIP, TRIALS,
+    CANDIDATES, CHECK, CONTROL, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH, SENSOR, SET, SHARD, SPAWN,
+    TIP, TRIALS,
 };
 use std::process::ExitCode;
 

@@ -11,8 +11,8 @@
 //! minimum-jerk path, at a few instants rather than at every sample.
 
 use crate::bench::feasibility::{self, Infeasible, Placed};
-use crate::bench::scene::{Owner, to_pose};
 use crate::bench::move_clashes::MoveClashes;
+use crate::bench::scene::{Owner, to_pose};
 use crate::bench::trajectory::MinJerk;
 use crate::bench::{PhysicsConfig, Reel, Wire};
 use crate::error::{Error, Result};

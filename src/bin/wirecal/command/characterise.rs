@@ -22,11 +22,6 @@ impl Characterise {
     pub(crate) fn run(self) -> wirecal::Result<()> {
         let loaded = self.scenario.load()?;
         let out = ScenarioArgs::out(self.out, &loaded, "-characterisation");
-        wirecal::study::run_folder::characterise(
-            &loaded,
-            self.sensor.as_deref(),
-            &out,
-            &Terminal,
-        )
+        wirecal::study::run_folder::characterise(&loaded, self.sensor.as_deref(), &out, &Terminal)
     }
 }

@@ -30,8 +30,7 @@ pub(crate) struct Correct {
 impl Correct {
     pub(crate) fn run(self) -> wirecal::Result<()> {
         let targets = &self.targets;
-        let text =
-            std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
+        let text = std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
         let list = correct::read_targets(targets, &text)?;
         // Tool poses need no rig: any shipped one completes the model.
         let rig = Rig::load("isotropic")?;

@@ -73,7 +73,10 @@ impl Import {
             &self.rig,
             &self.output,
         )?;
-        outln!("wrote {}: {n} poses of tracker points", self.output.display());
+        outln!(
+            "wrote {}: {n} poses of tracker points",
+            self.output.display()
+        );
         Ok(())
     }
 }

@@ -143,10 +143,7 @@ fn plan(a: &PlanPoses, loaded: &Loaded) -> Result<(plan::Planned, Outputs)> {
         a.control,
     )?;
     let accuracy = if a.trials > 0 {
-        let bar = Terminal.spinner(&format!(
-            "{} trials on the bench, two grids each",
-            a.trials
-        ));
+        let bar = Terminal.spinner(&format!("{} trials on the bench, two grids each", a.trials));
         let c = grid_trials::compare(
             loaded,
             &model,

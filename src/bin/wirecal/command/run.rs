@@ -42,13 +42,7 @@ impl Run {
             spawn: self.spawn,
         };
         run_folder::run(
-            &loaded,
-            &out,
-            self.check,
-            self.quick,
-            self.shard,
-            &viz,
-            &Terminal,
+            &loaded, &out, self.check, self.quick, self.shard, &viz, &Terminal,
         )
     }
 }
