@@ -109,10 +109,13 @@ fn a_robot_needs_six_joints_and_a_missing_file_names_itself() {
         e.starts_with("no/such/rig.toml: ") && e.contains("portal, isotropic"),
         "{e}"
     );
-    // A caller can tell a missing file from bad content, and see the I/O error.
+    // A caller can tell a missing file from bad content, and act on the I/O
+    // error, whose text the message already holds (so it is not the source).
     assert_eq!(err.kind(), wirecal::ErrorKind::Io);
-    let io = std::error::Error::source(&err)
+    assert!(std::error::Error::source(&err).is_none());
+    let io = err
+        .underlying()
         .and_then(|s| s.downcast_ref::<std::io::Error>())
-        .expect("the I/O error is the source");
+        .expect("the I/O error is underneath");
     assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
 }

@@ -377,9 +377,10 @@ fn the_hardware_section_is_optional_and_validated() {
     let e = parse("[sensor_hardware]\ndrum_radios = 0.02\n").unwrap_err();
     assert!(e.message().contains("drum_radios"), "{e}");
     assert!(e.place().unwrap().starts_with("line "));
-    // The TOML error underneath is the source.
-    let source = std::error::Error::source(&e).expect("a source");
-    assert!(source.is::<toml::de::Error>(), "{source:?}");
+    // The TOML error is underneath, its text in the message, not the source.
+    assert!(std::error::Error::source(&e).is_none());
+    let under = e.underlying().expect("the TOML error");
+    assert!(under.is::<toml::de::Error>(), "{under:?}");
 }
 
 #[test]
