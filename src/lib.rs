@@ -2,7 +2,7 @@
 //! of 6-DOF robot arms with draw-wire sensors (after Tiboni & Legnani).
 //!
 //! The flow, one direction: a [`study`] (scenario file) draws the [`truth`]
-//! (the nominal [`model`] perturbed), the [`bench`] measures it (Rapier arm,
+//! (the nominal [`model`] perturbed), the [`bench`](mod@bench) measures it (Rapier arm,
 //! wire reels, feasibility), the [`log`] records the readings to MCAP and
 //! reads them back into stationary windows, the identifier ([`identify`])
 //! estimates the parameters from the nominal model and the readings alone,

@@ -74,7 +74,7 @@ pub fn draw(model: &Model, spec: &Perturbation, seed: u64) -> DVector<f64> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Truth {
     /// The true parameter vector in the model's layout. Its `dl` entries are the
-    /// ones zeroing implies (see [`zeroing_dl`]), not independent draws.
+    /// ones zeroing implies (see `zeroing_dl`), not independent draws.
     pub params: DVector<f64>,
     /// Each sensor's zero-setting error: the counter's preset at zeroing, m.
     pub zero_error: Vec<f64>,

@@ -31,7 +31,7 @@
 //! - Orientation: the attained frame's rotation from the commanded one as a
 //!   rotation vector in the base frame, whose components are the small angles
 //!   `a, b, c` about the base x, y, z axes. RP for orientation is `±3·S_a,b,c`;
-//!   the figures reported as "RP [mrad]" and "vAP [mrad]" are the largest of
+//!   the figures reported as "RP \[mrad\]" and "vAP \[mrad\]" are the largest of
 //!   the three components.
 
 use crate::bench::{Bench, PhysicsConfig};
@@ -397,10 +397,10 @@ pub struct Worst {
     pub vap_orientation: f64,
 }
 
-/// The outcome of the test (`iso9283.json`, schema [`SCHEMA`]).
+/// The outcome of the test (`iso9283.json`, schema `wirecal.iso9283/1`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Iso9283 {
-    /// Always [`SCHEMA`].
+    /// Always `wirecal.iso9283/1`.
     pub schema: &'static str,
     /// Robot name.
     pub robot: String,

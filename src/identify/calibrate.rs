@@ -1,6 +1,6 @@
 //! The calibration job: split the measured poses into calibration and control
 //! sets, choose the identifiable subset on the calibration set, identify with
-//! each requested estimator (through [`identify::estimate`], as the front
+//! each requested estimator (through `identify::estimate`, as the front
 //! door does), and evaluate before and after.
 //!
 //! It sees only the nominal model and readings; the truth, when a simulation

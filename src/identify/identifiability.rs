@@ -33,7 +33,7 @@ pub(crate) const GROUPS: &[(&str, &str)] = &[
 /// The default priority: robot axes first, then what the paper found poorly observable.
 pub const DEFAULT_PRIORITY: &str = "robot,gripper,dl,ground,tool";
 
-/// A parameter group of a priority order ([`GROUPS`]).
+/// A parameter group of a priority order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Group {
     /// `robot`: the joint-axis errors `a1 … beta6`.

@@ -5,9 +5,9 @@
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
 //! estimate of the subset it found identifiable, with its covariance and the
-//! solver's [`Summary`]. Its two steps are [`identifiable`] and [`estimate`].
-//! It is what a run does for each estimator, minus the calibration/control
-//! splits and the evaluation ([`calibrate`] adds those, through [`estimate`]).
+//! solver's [`Summary`]. Its first step, [`identifiable`], is the analysis
+//! alone. It is what a run does for each estimator, minus the
+//! calibration/control splits and the evaluation ([`calibrate`] adds those).
 
 pub mod calibrate;
 pub mod compliance;

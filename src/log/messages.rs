@@ -26,7 +26,7 @@
 //! channels; wire tensions live there because a draw-wire sensor does not
 //! report them. The output is deterministic: `log_time` is simulation time,
 //! struct fields serialise in declaration order and the mcap writer orders
-//! its summary by id. Each chunk ends at a dwell end ([`Recorder::dwell_end`]),
+//! its summary by id. Each chunk ends at a dwell end ([`Recorder::dwell_end`](super::Recorder::dwell_end)),
 //! so a file cut short loses at most the pose in progress.
 
 use crate::error::{Error, ErrorKind, Result};

@@ -45,7 +45,7 @@ pub struct SampleRecord<'a> {
 }
 
 /// Where a [`Recorder`] puts its messages: an MCAP file ([`McapSink`]) or a
-/// log in memory ([`super::MemoryLog`]). Both get the same typed messages
+/// log in memory (`MemoryLog`). Both get the same typed messages
 /// from the same [`Recorder`], so a log read back from the file and the log
 /// kept in memory differ only by the JSON encoding, which round-trips.
 pub trait Sink {

@@ -302,7 +302,7 @@ pub(crate) fn urdf_faithful(
 
 /// `calibrated-robot.urdf` for the estimate `x`: a robot read from URDF goes
 /// back out as that URDF with the identified joint origins (names, meshes and
-/// every element kept; see [`urdf_faithful`]); any other robot in wirecal's
+/// every element kept; see `urdf_faithful`); any other robot in wirecal's
 /// own layout ([`robot_urdf`]), as is a URDF whose document cannot be
 /// encoded again (the header then says why).
 pub fn calibrated_urdf(model: &Model, x: &DVector<f64>, header: &str) -> String {

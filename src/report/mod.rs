@@ -33,7 +33,7 @@ pub(crate) const SCHEMA: &str = "wirecal.report/1";
 /// Everything a run or a replay reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
-    /// Always [`SCHEMA`].
+    /// Always `wirecal.report/1`.
     pub schema: &'static str,
     /// wirecal's version.
     pub wirecal_version: &'static str,

@@ -87,7 +87,7 @@ impl Curve {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Compensation {
-    /// Always [`FORMAT`].
+    /// Always `wirecal.compensation/1`.
     pub format: String,
     /// Free text: where the curves came from.
     #[serde(default)]

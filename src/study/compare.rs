@@ -2,7 +2,7 @@
 //! robot (its 30 errors are the first draws of the scenario's truth seed,
 //! whatever the rig) at the same commanded poses (drawn once, in the first
 //! rig's workspace), on a bench run of its own, recorded, read back and
-//! identified by the single run's own path ([`pipeline::run_on`]), and its
+//! identified by the single run's own path (`pipeline::run_on`), and its
 //! target test made.
 //! One ISO 9283 test of the true robot gives the floor.
 

@@ -190,7 +190,7 @@ fn target_verdict(e: &Expectation, t: &TargetTest) -> Verdict {
     Verdict::new(what, value, e)
 }
 
-/// Checks the ISO 9283 expectations (indices [`ISO_INDICES`]) against a test; the others are skipped.
+/// Checks the ISO 9283 expectations (indices `ISO_INDICES`) against a test; the others are skipped.
 pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
     expect
         .iter()

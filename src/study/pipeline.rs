@@ -729,7 +729,7 @@ pub struct TrialFigures {
 
 /// The log a bench run writes, kept in memory: the [`Log`] that
 /// [`log::read_log`] gives for the MCAP file of the same run, from the same
-/// [`Recorder`], without the encoding (see [`MemoryLog`]).
+/// [`Recorder`], without the encoding (see `MemoryLog`).
 pub fn in_memory_log(meta: &RunMetadata, sim: &Simulation, samples: &[Sample]) -> Result<Log> {
     record(MemoryLog::new(Path::new("<memory>")), meta, sim, samples)
 }
@@ -771,7 +771,7 @@ fn metadata_for(loaded: &Loaded, rig: &RigSpec, model: &Model) -> Result<RunMeta
     Ok(meta)
 }
 
-/// Records a scenario's bench run to MCAP on `w` (see [`record`]) and returns `w`.
+/// Records a scenario's bench run to MCAP on `w` (see `record`) and returns `w`.
 pub fn record_simulation<W: Write + Seek>(
     w: W,
     loaded: &Loaded,

@@ -1,4 +1,4 @@
-//! The planner's feasibility check: the bench's rules ([`feasibility::check`])
+//! The planner's feasibility check: the bench's rules (`bench::feasibility::check`)
 //! applied at the nominal geometry and the commanded pose, without physics.
 //!
 //! The links' shapes are placed by the nominal link frames (a Rapier link

@@ -3,7 +3,7 @@
 //! before the robot's floor), an I-optimal design.
 //!
 //! On the planner's scaled subset, candidate `c` brings the rows `A_c` and
-//! the readings' covariance `Σ_c` ([`predict::reading_covariance`]: the
+//! the readings' covariance `Σ_c` (`predict::reading_covariance`: the
 //! sensors' noise and the joints' offsets through the joint Jacobian), so a
 //! design has `M = Σ A_cᵀA_c`, `V = Σ A_cᵀΣ_cA_c` and the estimate's
 //! covariance is the sandwich `C = M⁻¹VM⁻¹`, as [`predict::predict`] has it.
