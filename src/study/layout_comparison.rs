@@ -424,6 +424,50 @@ pub fn compare(
     options: &CompareOptions,
     out: &Path,
 ) -> Result<(DesignReport, Vec<Timing>)> {
+    check_options(specs, options)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let robot = Robot::load_with(&options.robot, &urdf_options(options))?;
+    let layouts = resolve(specs, &robot, out)?;
+    let scenario_path = out.join("design-scenario.toml");
+    let text = scenario_text(options, &robot_asset(options)?, &layouts);
+    std::fs::write(&scenario_path, &text).map_err(|e| Error::io(&scenario_path, e))?;
+    let loaded = scenario::load(Some(&scenario_path), &[], None)?;
+    let analysed = layouts
+        .iter()
+        .enumerate()
+        .map(|(c, l)| analyse(c, l, &robot, &loaded, options))
+        .collect::<Result<Vec<_>>>()?;
+    let jobs = pipeline::sweep_jobs(&loaded, false);
+    let reports: Vec<(usize, f64, crate::report::Report)> = jobs
+        .par_iter()
+        .map(|&(c, trial, seed)| {
+            let t0 = Instant::now();
+            // Each layout's first trial is drawn.
+            let r = pipeline::trial_report(&loaded, c, seed, trial == 0)
+                .map_err(|e| e.context(format_args!("layout `{}`", layouts[c].label)))?;
+            Ok((c, t0.elapsed().as_secs_f64(), r))
+        })
+        .collect::<Result<_>>()?;
+    let mut results = Vec::with_capacity(layouts.len());
+    let mut timings = Vec::with_capacity(layouts.len());
+    for (c, (l, mut a)) in layouts.iter().zip(analysed).enumerate() {
+        let mine: Vec<&crate::report::Report> =
+            reports.iter().filter(|r| r.0 == c).map(|r| &r.2).collect();
+        a.timing.trials = reports.iter().filter(|r| r.0 == c).map(|r| r.1).sum();
+        timings.push(a.timing.clone());
+        results.push(result(c, l, a, &mine));
+    }
+    let report = DesignReport {
+        schema: "wirecal.design/1",
+        options: options.clone(),
+        layouts: results,
+    };
+    report.write(out)?;
+    Ok((report, timings))
+}
+
+/// The options' counts, checked before anything is written.
+fn check_options(specs: &[LayoutSpec], options: &CompareOptions) -> Result<()> {
     if specs.is_empty() {
         return Err(Error::input(
             "design-rig compare: expected at least one layout",
@@ -440,273 +484,160 @@ pub fn compare(
             options.poses, options.calibration_poses
         )));
     }
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let robot = Robot::load_with(&options.robot, &urdf_options(options))?;
-    let layouts = resolve(specs, &robot, out)?;
-    let robot_asset = if crate::model::assets::BUILTIN_ROBOTS
+    Ok(())
+}
+
+/// The robot as design-scenario.toml names it: a built-in name, or the
+/// file's absolute path (the scenario is read from the output folder).
+fn robot_asset(options: &CompareOptions) -> Result<String> {
+    if crate::model::assets::BUILTIN_ROBOTS
         .iter()
         .any(|(b, _)| *b == options.robot)
     {
-        options.robot.clone()
-    } else {
-        std::fs::canonicalize(&options.robot)
-            .map_err(|e| Error::io(Path::new(&options.robot), e))?
-            .display()
-            .to_string()
-    };
-    let scenario_path = out.join("design-scenario.toml");
-    let text = scenario_text(options, &robot_asset, &layouts);
-    std::fs::write(&scenario_path, &text).map_err(|e| Error::io(&scenario_path, e))?;
-    let loaded = scenario::load(Some(&scenario_path), &[], None)?;
+        return Ok(options.robot.clone());
+    }
+    Ok(std::fs::canonicalize(&options.robot)
+        .map_err(|e| Error::io(Path::new(&options.robot), e))?
+        .display()
+        .to_string())
+}
 
+/// What a layout gives before its bench trials: its isotropy at home, its
+/// observability over the first trial's poses, the accuracy predicted over
+/// all trials' poses, and the time each took.
+struct Analysed {
+    iso: Isotropy,
+    observability: ObservabilityFigures,
+    predicted: SplitPrediction,
+    timing: Timing,
+}
+
+/// Layout `c`, `l`, analysed on the trials' scenario `loaded`.
+fn analyse(
+    c: usize,
+    l: &Resolved,
+    robot: &Robot,
+    loaded: &scenario::Loaded,
+    options: &CompareOptions,
+) -> Result<Analysed> {
+    let t0 = Instant::now();
+    let model = Model::new(robot.clone(), l.rig.clone());
     let pose_seed = Seeds::from_master(options.seed).poses;
-    let mut observed = Vec::with_capacity(layouts.len());
-    let mut predicted = Vec::with_capacity(layouts.len());
-    let mut timings = Vec::with_capacity(layouts.len());
-    for (c, l) in layouts.iter().enumerate() {
-        let t0 = Instant::now();
-        let model = Model::new(robot.clone(), l.rig.clone());
-        let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
-        let a = identify::identifiable(&model, &set, &Settings::default())?;
-        let iso = Isotropy::of(&l.rig, &robot.nominal_tool(&l.rig.home));
-        observed.push((
-            iso,
-            ObservabilityFigures {
-                parameters: a.names.len(),
-                rank: a.rank,
-                null_directions: a.names.len() - a.rank,
-                indices: a.observability,
-            },
-        ));
-        let observability = t0.elapsed().as_secs_f64();
-        let t0 = Instant::now();
-        // The trials' own configuration: the same rig, poses and physics.
-        let config = loaded
-            .scenario
-            .sweep
-            .as_ref()
-            .and_then(|s| s.configs.get(c))
-            .ok_or_else(|| {
-                Error::input("design-rig compare: the trials' scenario lost a layout")
-            })?;
-        let opts = PredictOptions {
-            compensation_residual: 0.0,
-            trials: options.trials,
-            map: None,
-            systematics: crate::design::systematic::Systematics::ALL,
-        };
-        let mut p = prediction::predict_config(&loaded, config, &opts)
-            .map_err(|e| e.context(format_args!("layout `{}`", l.label)))?;
-        predicted.push(p.splits.remove(0));
-        timings.push(Timing {
+    let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
+    let a = identify::identifiable(&model, &set, &Settings::default())?;
+    let iso = Isotropy::of(&l.rig, &robot.nominal_tool(&l.rig.home));
+    let observability = ObservabilityFigures {
+        parameters: a.names.len(),
+        rank: a.rank,
+        null_directions: a.names.len() - a.rank,
+        indices: a.observability,
+    };
+    let observability_time = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    // The trials' own configuration: the same rig, poses and physics.
+    let config = loaded
+        .scenario
+        .sweep
+        .as_ref()
+        .and_then(|s| s.configs.get(c))
+        .ok_or_else(|| Error::input("design-rig compare: the trials' scenario lost a layout"))?;
+    let opts = PredictOptions {
+        compensation_residual: 0.0,
+        trials: options.trials,
+        map: None,
+        systematics: crate::design::systematic::Systematics::ALL,
+    };
+    let mut p = prediction::predict_config(loaded, config, &opts)
+        .map_err(|e| e.context(format_args!("layout `{}`", l.label)))?;
+    Ok(Analysed {
+        iso,
+        observability,
+        predicted: p.splits.remove(0),
+        timing: Timing {
             label: l.label.clone(),
-            observability,
+            observability: observability_time,
             trials: 0.0,
             prediction: t0.elapsed().as_secs_f64(),
-        });
-    }
+        },
+    })
+}
 
-    let jobs = pipeline::sweep_jobs(&loaded, false);
-    let reports: Vec<(usize, f64, crate::report::Report)> = jobs
-        .par_iter()
-        .map(|&(c, trial, seed)| {
-            let t0 = Instant::now();
-            // Each layout's first trial is drawn.
-            let r = pipeline::trial_report(&loaded, c, seed, trial == 0)
-                .map_err(|e| e.context(format_args!("layout `{}`", layouts[c].label)))?;
-            Ok((c, t0.elapsed().as_secs_f64(), r))
-        })
-        .collect::<Result<_>>()?;
-
-    let mut results = Vec::with_capacity(layouts.len());
-    for (c, ((l, (iso, obs)), predicted)) in layouts.iter().zip(observed).zip(predicted).enumerate()
-    {
-        let mine: Vec<&crate::report::Report> =
-            reports.iter().filter(|r| r.0 == c).map(|r| &r.2).collect();
-        timings[c].trials = reports.iter().filter(|r| r.0 == c).map(|r| r.1).sum();
-        let picture_svg = mine.first().and_then(|r| {
-            let rig = r
-                .figures
-                .iter()
-                .find(|f| f.file == crate::report::picture::FILE);
-            rig.map(|f| f.svg.clone())
-        });
-        let name: String = l
-            .label
-            .chars()
-            .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '-' })
-            .collect();
-        let picture = picture_svg
-            .as_ref()
-            .map(|_| format!("rig-{}-{name}.svg", c + 1));
-        let split = |r: &&crate::report::Report| r.splits.first().cloned();
-        let splits: Vec<_> = mine.iter().filter_map(split).collect();
-        let run = |s: &crate::identify::calibrate::Split| s.runs.first().cloned();
-        let stat = |f: &dyn Fn(&crate::identify::calibrate::Split) -> Option<f64>| {
-            Stat::of(splits.iter().filter_map(f))
-        };
-        results.push(LayoutResult {
-            label: l.label.clone(),
-            asset: l.asset.clone(),
-            layout: l.rig.layout,
-            sensors: l.rig.sensors.len(),
-            ground_points: l.rig.ground.len(),
-            gripper_points: l.rig.gripper.len(),
-            home_isotropy: iso,
-            observability: obs,
-            calibration: CalibrationFigures {
-                trials: mine.len(),
-                measured_poses: Stat::of(mine.iter().map(|r| r.poses as f64)),
-                e_t_control_before: stat(&|s| s.before_control.map(|c| c.rms)),
-                e_t_control_after: stat(&|s| run(s).and_then(|r| r.control).map(|c| c.rms)),
-                e_t_calibration_after: stat(&|s| run(s).map(|r| r.calibration.rms)),
-                e_spos_before: stat(&|s| {
-                    run(s)
-                        .and_then(|r| r.truth)
-                        .map(|t| t.before_aligned.position_rms)
-                }),
-                e_spos_after: stat(&|s| {
-                    run(s)
-                        .and_then(|r| r.truth)
-                        .map(|t| t.after_aligned.position_rms)
-                }),
-                e_srot_after: stat(&|s| {
-                    run(s)
-                        .and_then(|r| r.truth)
-                        .map(|t| t.after_aligned.rotation_rms)
-                }),
-            },
-            predicted,
-            picture,
-            picture_svg,
-        });
+/// Layout `c`'s figures over its trials' reports `mine`.
+fn result(c: usize, l: &Resolved, a: Analysed, mine: &[&crate::report::Report]) -> LayoutResult {
+    let picture_svg = mine.first().and_then(|r| {
+        let rig = r
+            .figures
+            .iter()
+            .find(|f| f.file == crate::report::picture::FILE);
+        rig.map(|f| f.svg.clone())
+    });
+    let name: String = l
+        .label
+        .chars()
+        .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '-' })
+        .collect();
+    let picture = picture_svg
+        .as_ref()
+        .map(|_| format!("rig-{}-{name}.svg", c + 1));
+    LayoutResult {
+        label: l.label.clone(),
+        asset: l.asset.clone(),
+        layout: l.rig.layout,
+        sensors: l.rig.sensors.len(),
+        ground_points: l.rig.ground.len(),
+        gripper_points: l.rig.gripper.len(),
+        home_isotropy: a.iso,
+        observability: a.observability,
+        calibration: calibration(mine),
+        predicted: a.predicted,
+        picture,
+        picture_svg,
     }
-    let report = DesignReport {
-        schema: "wirecal.design/1",
-        options: options.clone(),
-        layouts: results,
+}
+
+/// The calibration figures of a layout's trials, each the first split's
+/// first estimator.
+fn calibration(mine: &[&crate::report::Report]) -> CalibrationFigures {
+    let split = |r: &&crate::report::Report| r.splits.first().cloned();
+    let splits: Vec<_> = mine.iter().filter_map(split).collect();
+    let run = |s: &crate::identify::calibrate::Split| s.runs.first().cloned();
+    let stat = |f: &dyn Fn(&crate::identify::calibrate::Split) -> Option<f64>| {
+        Stat::of(splits.iter().filter_map(f))
     };
-    report.write(out)?;
-    Ok((report, timings))
+    CalibrationFigures {
+        trials: mine.len(),
+        measured_poses: Stat::of(mine.iter().map(|r| r.poses as f64)),
+        e_t_control_before: stat(&|s| s.before_control.map(|c| c.rms)),
+        e_t_control_after: stat(&|s| run(s).and_then(|r| r.control).map(|c| c.rms)),
+        e_t_calibration_after: stat(&|s| run(s).map(|r| r.calibration.rms)),
+        e_spos_before: stat(&|s| {
+            run(s)
+                .and_then(|r| r.truth)
+                .map(|t| t.before_aligned.position_rms)
+        }),
+        e_spos_after: stat(&|s| {
+            run(s)
+                .and_then(|r| r.truth)
+                .map(|t| t.after_aligned.position_rms)
+        }),
+        e_srot_after: stat(&|s| {
+            run(s)
+                .and_then(|r| r.truth)
+                .map(|t| t.after_aligned.rotation_rms)
+        }),
+    }
 }
 
 impl DesignReport {
     /// The Markdown text: one column per layout.
     pub(crate) fn markdown(&self) -> String {
         let mut s = String::new();
-        let o = &self.options;
         let _ = writeln!(s, "# wirecal design-rig\n");
-        let _ = writeln!(
-            s,
-            "Robot `{}`; {} poses per trial drawn in each rig's workspace (seed {}), {} for calibration and the \
-             rest as the control set; {} trial(s) per layout on the {} bench; Newton–Raphson. Observability: the \
-             identification Jacobian over the first trial's {} nominal poses (column-scaled; O1–O5 of the \
-             identifiable subset). Isotropy: `JᵀJ` of the wire Jacobian w.r.t. the gripper twist at home \
-             (rotations about the gripper origin; condition with rotations per √(j′/j)).\n",
-            o.robot,
-            o.poses,
-            o.seed,
-            o.calibration_poses,
-            o.trials,
-            if o.ideal {
-                "ideal (noise-free)"
-            } else {
-                "realistic"
-            },
-            o.poses
-        );
-        let head: Vec<&str> = self.layouts.iter().map(|l| l.label.as_str()).collect();
-        let mut t = Table::new(std::iter::once("").chain(head));
-        let row = |t: &mut Table, label: &str, f: &dyn Fn(&LayoutResult) -> String| {
-            t.row(std::iter::once(label.to_string()).chain(self.layouts.iter().map(f)));
-        };
-        let mm = |st: &Stat| {
-            if st.n == 0 {
-                "–".to_string()
-            } else if st.n == 1 {
-                format!("{:.4}", st.mean * 1e3)
-            } else {
-                format!(
-                    "{:.4} ({:.4}–{:.4})",
-                    st.mean * 1e3,
-                    st.min * 1e3,
-                    st.max * 1e3
-                )
-            }
-        };
-        row(&mut t, "layout", &|l| {
-            format!("{:?}", l.layout).to_lowercase()
-        });
-        row(&mut t, "sensors / ground / gripper points", &|l| {
-            format!("{} / {} / {}", l.sensors, l.ground_points, l.gripper_points)
-        });
-        row(&mut t, "home JᵀJ diagonal", &|l| {
-            let d: Vec<String> = (0..6)
-                .map(|a| format!("{:.3}", l.home_isotropy.jtj[a][a]))
-                .collect();
-            d.join(", ")
-        });
-        row(&mut t, "home isotropy residual", &|l| {
-            format!("{:.1e}", l.home_isotropy.residual)
-        });
-        row(&mut t, "home condition", &|l| {
-            format!("{:.3}", l.home_isotropy.condition)
-        });
-        row(&mut t, "parameters", &|l| {
-            l.observability.parameters.to_string()
-        });
-        row(&mut t, "rank (identifiable)", &|l| {
-            l.observability.rank.to_string()
-        });
-        let idx = |f: fn(&Observability) -> f64| {
-            move |l: &LayoutResult| format!("{:.4e}", f(&l.observability.indices))
-        };
-        row(&mut t, "O1", &idx(|o| o.o1));
-        row(&mut t, "O2", &idx(|o| o.o2));
-        row(&mut t, "O3", &idx(|o| o.o3));
-        row(&mut t, "O4", &idx(|o| o.o4));
-        row(&mut t, "O5", &idx(|o| o.o5));
-        row(&mut t, "condition", &idx(|o| o.condition));
-        row(&mut t, "measured poses", &|l| {
-            format!("{:.1}", l.calibration.measured_poses.mean)
-        });
-        row(&mut t, "E_T control before [mm]", &|l| {
-            mm(&l.calibration.e_t_control_before)
-        });
-        row(&mut t, "E_T control after [mm]", &|l| {
-            mm(&l.calibration.e_t_control_after)
-        });
-        row(&mut t, "E_T calibration after [mm]", &|l| {
-            mm(&l.calibration.e_t_calibration_after)
-        });
-        row(&mut t, "E_Spos before [mm]", &|l| {
-            mm(&l.calibration.e_spos_before)
-        });
-        row(&mut t, "E_Spos after [mm]", &|l| {
-            mm(&l.calibration.e_spos_after)
-        });
-        row(&mut t, "E_Srot after [mrad]", &|l| {
-            mm(&l.calibration.e_srot_after)
-        });
-        let p = |f: fn(&SplitPrediction) -> f64| {
-            move |l: &LayoutResult| format!("{:.4}", f(&l.predicted) * 1e3)
-        };
-        row(
-            &mut t,
-            "predicted E_T control after [mm]",
-            &p(|p| p.control.map_or(f64::NAN, |c| c.e_t)),
-        );
-        row(
-            &mut t,
-            "predicted E_T calibration after [mm]",
-            &p(|p| p.calibration.e_t),
-        );
-        row(&mut t, "predicted E_Spos after [mm]", &p(|p| p.e_spos_all));
-        row(
-            &mut t,
-            "predicted E_Srot after [mrad]",
-            &p(|p| p.e_srot_all),
-        );
+        let _ = writeln!(s, "{}", self.setting());
+        let mut t =
+            Table::new(std::iter::once("").chain(self.layouts.iter().map(|l| l.label.as_str())));
+        self.geometry_rows(&mut t);
+        self.accuracy_rows(&mut t);
         let _ = writeln!(
             s,
             "{t}\nValues over trials: mean (min–max). Predicted: first order, no bench (docs/prediction.md), \
@@ -725,6 +656,119 @@ impl DesignReport {
             }
         }
         s
+    }
+
+    /// What was compared and how: the paragraph before the table.
+    fn setting(&self) -> String {
+        let o = &self.options;
+        format!(
+            "Robot `{}`; {} poses per trial drawn in each rig's workspace (seed {}), {} for calibration and the \
+             rest as the control set; {} trial(s) per layout on the {} bench; Newton–Raphson. Observability: the \
+             identification Jacobian over the first trial's {} nominal poses (column-scaled; O1–O5 of the \
+             identifiable subset). Isotropy: `JᵀJ` of the wire Jacobian w.r.t. the gripper twist at home \
+             (rotations about the gripper origin; condition with rotations per √(j′/j)).\n",
+            o.robot,
+            o.poses,
+            o.seed,
+            o.calibration_poses,
+            o.trials,
+            if o.ideal {
+                "ideal (noise-free)"
+            } else {
+                "realistic"
+            },
+            o.poses
+        )
+    }
+
+    /// A row of the table: `label`, then `f` of each layout.
+    fn row(&self, t: &mut Table, label: &str, f: &dyn Fn(&LayoutResult) -> String) {
+        t.row(std::iter::once(label.to_string()).chain(self.layouts.iter().map(f)));
+    }
+
+    /// The rows of each layout's geometry, isotropy and observability.
+    fn geometry_rows(&self, t: &mut Table) {
+        self.row(t, "layout", &|l| format!("{:?}", l.layout).to_lowercase());
+        self.row(t, "sensors / ground / gripper points", &|l| {
+            format!("{} / {} / {}", l.sensors, l.ground_points, l.gripper_points)
+        });
+        self.row(t, "home JᵀJ diagonal", &|l| {
+            let d: Vec<String> = (0..6)
+                .map(|a| format!("{:.3}", l.home_isotropy.jtj[a][a]))
+                .collect();
+            d.join(", ")
+        });
+        self.row(t, "home isotropy residual", &|l| {
+            format!("{:.1e}", l.home_isotropy.residual)
+        });
+        self.row(t, "home condition", &|l| {
+            format!("{:.3}", l.home_isotropy.condition)
+        });
+        self.row(t, "parameters", &|l| l.observability.parameters.to_string());
+        self.row(t, "rank (identifiable)", &|l| {
+            l.observability.rank.to_string()
+        });
+        let idx = |f: fn(&Observability) -> f64| {
+            move |l: &LayoutResult| format!("{:.4e}", f(&l.observability.indices))
+        };
+        self.row(t, "O1", &idx(|o| o.o1));
+        self.row(t, "O2", &idx(|o| o.o2));
+        self.row(t, "O3", &idx(|o| o.o3));
+        self.row(t, "O4", &idx(|o| o.o4));
+        self.row(t, "O5", &idx(|o| o.o5));
+        self.row(t, "condition", &idx(|o| o.condition));
+    }
+
+    /// The rows of the accuracy the bench trials reached, and the predicted one.
+    fn accuracy_rows(&self, t: &mut Table) {
+        let mm = |st: &Stat| {
+            if st.n == 0 {
+                "–".to_string()
+            } else if st.n == 1 {
+                format!("{:.4}", st.mean * 1e3)
+            } else {
+                format!(
+                    "{:.4} ({:.4}–{:.4})",
+                    st.mean * 1e3,
+                    st.min * 1e3,
+                    st.max * 1e3
+                )
+            }
+        };
+        self.row(t, "measured poses", &|l| {
+            format!("{:.1}", l.calibration.measured_poses.mean)
+        });
+        self.row(t, "E_T control before [mm]", &|l| {
+            mm(&l.calibration.e_t_control_before)
+        });
+        self.row(t, "E_T control after [mm]", &|l| {
+            mm(&l.calibration.e_t_control_after)
+        });
+        self.row(t, "E_T calibration after [mm]", &|l| {
+            mm(&l.calibration.e_t_calibration_after)
+        });
+        self.row(t, "E_Spos before [mm]", &|l| {
+            mm(&l.calibration.e_spos_before)
+        });
+        self.row(t, "E_Spos after [mm]", &|l| mm(&l.calibration.e_spos_after));
+        self.row(t, "E_Srot after [mrad]", &|l| {
+            mm(&l.calibration.e_srot_after)
+        });
+        let p = |f: fn(&SplitPrediction) -> f64| {
+            move |l: &LayoutResult| format!("{:.4}", f(&l.predicted) * 1e3)
+        };
+        self.row(
+            t,
+            "predicted E_T control after [mm]",
+            &p(|p| p.control.map_or(f64::NAN, |c| c.e_t)),
+        );
+        self.row(
+            t,
+            "predicted E_T calibration after [mm]",
+            &p(|p| p.calibration.e_t),
+        );
+        self.row(t, "predicted E_Spos after [mm]", &p(|p| p.e_spos_all));
+        self.row(t, "predicted E_Srot after [mrad]", &p(|p| p.e_srot_all));
     }
 
     /// Writes `design.json`, `design.md` and the rigs' pictures into `dir`.

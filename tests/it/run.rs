@@ -211,7 +211,8 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(!ok);
     assert!(
-        err.contains("shard-1-of-2.json") && err.contains("--out: this input lies inside the output folder"),
+        err.contains("shard-1-of-2.json")
+            && err.contains("--out: this input lies inside the output folder"),
         "{err}"
     );
     assert!(parts.join("shard-1-of-2.json").is_file());

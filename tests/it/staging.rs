@@ -113,7 +113,8 @@ fn a_plan_replaces_its_out_whole_and_refuses_its_scenario_inside_it() {
     let (ok, _, err) = plan(Some(&scenario));
     assert!(!ok);
     assert!(
-        err.contains("mine.toml") && err.contains("--out: this input lies inside the output folder"),
+        err.contains("mine.toml")
+            && err.contains("--out: this input lies inside the output folder"),
         "{err}"
     );
     assert!(scenario.is_file());
