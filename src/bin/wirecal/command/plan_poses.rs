@@ -98,6 +98,27 @@ struct Outputs {
 }
 
 impl Outputs {
+    /// The files of `output`, `grid` its grid.
+    fn new(
+        model: wirecal::model::Model,
+        grid: &[wirecal::model::poses::Pose],
+        output: &Output<'_>,
+    ) -> Result<Outputs> {
+        let json = serde_json::to_string_pretty(output)
+            .map_err(|e| Error::output("JSON encoding failed", e))?;
+        let mut markdown = output.plan.markdown();
+        markdown.push_str(&output.predicted.markdown());
+        if let Some(c) = output.accuracy {
+            markdown.push_str(&c.markdown());
+        }
+        Ok(Outputs {
+            grid: plan::grid::render(&output.plan.header(), grid),
+            json: json + "\n",
+            markdown,
+            model,
+        })
+    }
+
     /// grid.toml, plan.json and plan.md into `dir`; plan.md is the answer.
     fn write(&self, dir: &Path) -> Result<()> {
         write(&dir.join("grid.toml"), &self.grid)?;
@@ -157,23 +178,12 @@ fn plan(a: &PlanPoses, loaded: &Loaded) -> Result<(plan::Planned, Outputs)> {
     } else {
         None
     };
-    let json = serde_json::to_string_pretty(&Output {
+    let output = Output {
         plan: r,
         predicted: &predicted,
         accuracy: accuracy.as_ref(),
-    })
-    .map_err(|e| Error::output("JSON encoding failed", e))?;
-    let mut markdown = r.markdown();
-    markdown.push_str(&predicted.markdown());
-    if let Some(c) = &accuracy {
-        markdown.push_str(&c.markdown());
-    }
-    let outputs = Outputs {
-        grid: plan::grid::render(&r.header(), &planned.grid),
-        json: json + "\n",
-        markdown,
-        model,
     };
+    let outputs = Outputs::new(model, &planned.grid, &output)?;
     Ok((planned, outputs))
 }
 
