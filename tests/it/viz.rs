@@ -2,12 +2,12 @@
 //! truth) and the identification, written to a file; and the errors on bad
 //! calls. `tools/check_rrd.sh` reads such files back with rerun's own tools.
 
-use crate::fixtures::{Drawn, drawn, model, simulate};
+use crate::fixtures::{Drawn, drawn, model};
 use nalgebra::DVector;
 use std::path::PathBuf;
 use wirecal::identify::{self, Measurements, Settings};
 use wirecal::model::poses;
-use wirecal::truth::{self, Perturbation};
+use wirecal::truth::Perturbation;
 use wirecal::viz::{Recording, RecordingOptions, Variant};
 
 /// Reads `path` back with Rerun's own decoder (`tools/check_rrd.sh`: PyPI
@@ -40,9 +40,9 @@ fn out(name: &str) -> PathBuf {
 fn write_replay(path: &std::path::Path) -> usize {
     let model = model("isotropic", None);
     let Drawn {
-        truth: x_true,
         poses: set,
         readings,
+        ..
     } = drawn(&model, 7, 20, 3);
     let nominal = model.nominal_params();
     let mut rec = Recording::create(path, &model, &RecordingOptions::default()).unwrap();
