@@ -4,7 +4,7 @@
 //! closed forms. The frames are composed here by hand, not by `Frame`'s own
 //! product, so the construction is independent of the code it checks.
 
-use crate::fixtures::{Drawn, drawn, model, simulate};
+use crate::fixtures::{drawn, model, simulate};
 use nalgebra::{DVector, Vector3};
 use wirecal::identify::evaluate::{self, Alignment, WorldFrame};
 use wirecal::kinematics::{link_frames, tool_frame};
@@ -82,9 +82,7 @@ fn setup() -> (Model, DVector<f64>, Vec<Pose>) {
     // Shared points: the gripper frame's whole rigid motion is a gauge there
     // (eyelets would make its rotation observable).
     let model = model("isotropic-shared", None);
-    let Drawn {
-        truth, poses: set, ..
-    } = drawn(&model, 21, 40, 22);
+    let (truth, set, _) = drawn(&model, 21, 40, 22);
     (model, truth, set)
 }
 

@@ -1,7 +1,7 @@
 //! Behaviours the documentation (README, docs/, `--help`) promises, one test each,
 //! each quoting the sentence it holds the code to.
 
-use crate::fixtures::{Drawn, csv_of, drawn, metadata, model, scratch, wirecal};
+use crate::fixtures::{csv_of, drawn, metadata, model, scratch, wirecal};
 use nalgebra::DVector;
 use std::io::Cursor;
 use std::path::Path;
@@ -32,11 +32,7 @@ fn import_without_a_resolution_uses_the_rigs_drum_and_counts_per_revolution() {
     let m = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&m, 8, 6, 8);
+    let (x, set, _) = drawn(&m, 8, 6, 8);
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&m, &x, &set, res)).unwrap();
     let counts: Vec<Vec<i64>> = std::fs::read_to_string(&csv)
@@ -96,11 +92,7 @@ fn model_log() -> Vec<u8> {
     )
     .unwrap();
     let m = rec.model().clone();
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&m, 4, 12, 4);
+    let (x, set, _) = drawn(&m, 4, 12, 4);
     record_model_run(&mut rec, &x, &m.rig.home, &set, (0.3, 0.4, 100.0)).unwrap();
     rec.finish().unwrap().into_inner()
 }
@@ -195,11 +187,7 @@ fn e_t(m: &wirecal::model::Model, x: &DVector<f64>, set: &[[f64; 6]], r: &[f64])
 fn the_one_pass_ekf_stops_at_its_linearisation_error_on_noise_free_readings() {
     for sensors in [6, 1] {
         let m = model("portal", Some(sensors));
-        let Drawn {
-            poses: set,
-            readings: r,
-            ..
-        } = drawn(&m, 6, 102, 6);
+        let (_, set, r) = drawn(&m, 6, 102, 6);
         let s = Settings {
             estimator: Estimator::OnePassEkf,
             noise_sigma: Some(0.0),
@@ -225,11 +213,7 @@ fn the_one_pass_ekf_stops_at_its_linearisation_error_on_noise_free_readings() {
 #[test]
 fn the_ekf_noise_floor_binds_below_1e_9_m_and_not_above() {
     let m = model("portal", Some(3));
-    let Drawn {
-        poses: set,
-        readings: clean,
-        ..
-    } = drawn(&m, 9, 40, 9);
+    let (_, set, clean) = drawn(&m, 9, 40, 9);
     let r = crate::fixtures::noisy(&clean, 1e-7, 9);
     let sel = crate::fixtures::subset(&m, &set);
     let prior = Perturbation::DEFAULT.sigmas(&m);

@@ -1,6 +1,6 @@
 //! The Kalman identifiers against the model and against Newton–Raphson.
 
-use crate::fixtures::{Drawn, drawn, model, noisy, simulate, subset};
+use crate::fixtures::{drawn, model, noisy, simulate, subset};
 use nalgebra::{DMatrix, DVector};
 use wirecal::identify::ekf::{self, EkfOptions};
 use wirecal::identify::evaluate;
@@ -19,11 +19,7 @@ fn iterated_ekf_reaches_the_exact_fit_on_noise_free_readings() {
         ("portal", Some(1)),
     ] {
         let model = model(rig, n);
-        let Drawn {
-            truth: x_true,
-            poses: cal,
-            readings: r,
-        } = drawn(&model, 21, 100, 5);
+        let (x_true, cal, r) = drawn(&model, 21, 100, 5);
         let ctl = poses::uniform(&model.rig.workspace, 40, 6);
         let sel = subset(&model, &cal);
         let prior = Perturbation::DEFAULT.sigmas(&model);
@@ -94,11 +90,7 @@ fn iterated_ekf_agrees_with_newton_raphson_on_noisy_readings() {
     // the perturbation holds none of them (the eyelets' 3 mm levers leave the
     // gripper frame's rotation weak enough for the prior to matter).
     let model = model("isotropic-shared", None);
-    let Drawn {
-        poses: cal,
-        readings: clean,
-        ..
-    } = drawn(&model, 22, 102, 7);
+    let (_, cal, clean) = drawn(&model, 22, 102, 7);
     let r = noisy(&clean, 1e-4, 9);
     let sel = subset(&model, &cal);
     let data = Measurements {
@@ -254,11 +246,7 @@ fn information_form_passes_equal_the_sequential_filter() {
     // sequential form's covariance is rounding (8e-3 apart, estimates 6e-11).
     for (rig, sensors, sigma) in [("isotropic", None, 1e-5), ("portal", Some(6), 1e-4)] {
         let m = model(rig, sensors);
-        let Drawn {
-            poses: cal,
-            readings: clean,
-            ..
-        } = drawn(&m, 23, 40, 8);
+        let (_, cal, clean) = drawn(&m, 23, 40, 8);
         let r = noisy(&clean, sigma, 10);
         let sel = subset(&m, &cal);
         let prior = Perturbation::DEFAULT.sigmas(&m);

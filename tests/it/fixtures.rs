@@ -52,28 +52,20 @@ pub fn model_with(rig: &str, hardware: SensorHardware) -> Model {
     Model::new(robot(), r)
 }
 
-/// A truth drawn about nominal, a pose set, and the model's readings of one at the other.
-pub struct Drawn {
-    /// The true parameters: the default perturbation drawn from the truth seed.
-    pub truth: DVector<f64>,
-    /// The poses, drawn uniformly in the rig's workspace.
-    pub poses: Vec<Pose>,
-    /// The readings of the truth at the poses, pose-major, noise-free ([`simulate`]).
-    pub readings: Vec<f64>,
-}
-
-/// The test setup most identifier tests start from: the truth drawn with the
-/// default perturbation from `truth_seed`, `n` poses in the rig's workspace
-/// from `pose_seed`, and the readings the model makes of the one at the other.
-pub fn drawn(model: &Model, truth_seed: u64, n: usize, pose_seed: u64) -> Drawn {
+/// The test setup most identifier tests start from: the true parameters
+/// drawn with the default perturbation from `truth_seed`, `n` poses drawn
+/// uniformly in the rig's workspace from `pose_seed`, and the noise-free
+/// readings of the one at the other ([`simulate`], pose-major), in that order.
+pub fn drawn(
+    model: &Model,
+    truth_seed: u64,
+    n: usize,
+    pose_seed: u64,
+) -> (DVector<f64>, Vec<Pose>, Vec<f64>) {
     let truth = wirecal::truth::draw(model, &wirecal::truth::Perturbation::DEFAULT, truth_seed);
     let poses = wirecal::model::poses::uniform(&model.rig.workspace, n, pose_seed);
     let readings = simulate(model, &truth, &poses);
-    Drawn {
-        truth,
-        poses,
-        readings,
-    }
+    (truth, poses, readings)
 }
 
 /// The model's readings at parameters `x`, pose-major.

@@ -2,7 +2,7 @@
 //! that panicked, aborted or silently computed garbage now gets an error
 //! naming the file, the place and what was expected.
 
-use crate::fixtures::{Drawn, csv_of, drawn, model, scratch, small_run, wirecal};
+use crate::fixtures::{csv_of, drawn, model, scratch, small_run, wirecal};
 use wirecal::bench::PhysicsConfig;
 use wirecal::design::plan::{self, Objective};
 use wirecal::identify::calibrate::{self, CalibrationSpec};
@@ -75,11 +75,7 @@ fn plan_poses_with_no_more_candidates_than_poses_is_an_error_not_a_panic() {
 #[test]
 fn a_calibration_set_with_no_more_readings_than_parameters_is_an_error() {
     let m = model("isotropic", None);
-    let Drawn {
-        truth: x,
-        poses: set,
-        readings,
-    } = drawn(&m, 3, 12, 3);
+    let (x, set, readings) = drawn(&m, 3, 12, 3);
     let spec = CalibrationSpec {
         splits: vec![1],
         ..CalibrationSpec::default()
@@ -103,11 +99,7 @@ fn a_calibration_set_with_no_more_readings_than_parameters_is_an_error() {
 fn an_imported_angle_or_count_out_of_range_names_its_line_and_column() {
     let dir = scratch("hostile-import");
     let m = model("isotropic", None);
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&m, 5, 3, 5);
+    let (x, set, _) = drawn(&m, 5, 3, 5);
     let res = 2e-5;
     let good = csv_of(&m, &x, &set, res);
     let log = dir.join("log.mcap");

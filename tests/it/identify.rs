@@ -1,6 +1,6 @@
 //! Closed-loop identification on model-generated readings.
 
-use crate::fixtures::{Drawn, drawn, model, newton, noisy, simulate, subset};
+use crate::fixtures::{drawn, model, newton, noisy, simulate, subset};
 use wirecal::identify::evaluate::{self, Alignment};
 use wirecal::identify::identifiability::{self};
 use wirecal::identify::{self, Measurements, NewtonOptions};
@@ -15,11 +15,7 @@ fn noise_free_closed_loop_recovers_the_truth_for_every_rig() {
         .collect();
     for (rig, n) in cases {
         let model = model(rig, n);
-        let Drawn {
-            truth: x_true,
-            poses: cal,
-            readings: r_cal,
-        } = drawn(&model, 42, 100, 1);
+        let (x_true, cal, r_cal) = drawn(&model, 42, 100, 1);
         let ctl = poses::uniform(&model.rig.workspace, 50, 2);
         let r_ctl = simulate(&model, &x_true, &ctl);
         let sel = subset(&model, &cal);
@@ -94,11 +90,7 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
     let sigma = 1e-4;
     for (rig, n) in [("isotropic", None), ("portal", Some(6))] {
         let model = model(rig, n);
-        let Drawn {
-            poses: cal,
-            readings: clean,
-            ..
-        } = drawn(&model, 5, 100, 3);
+        let (_, cal, clean) = drawn(&model, 5, 100, 3);
         let sel = subset(&model, &cal);
         let opts = NewtonOptions::default();
         // The truth in the identifier's gauge: the noise-free estimate.
@@ -171,11 +163,7 @@ fn noisy_estimates_scatter_as_their_reported_covariance() {
 #[test]
 fn summary_reports_every_iteration_and_why_it_stopped() {
     let model = model("isotropic", None);
-    let Drawn {
-        poses: cal,
-        readings: r,
-        ..
-    } = drawn(&model, 8, 60, 4);
+    let (_, cal, r) = drawn(&model, 8, 60, 4);
     let (sel, est) = newton(&model, &cal, &r);
     let s = &est.summary;
     let costs: Vec<f64> = s.iterations.iter().map(|i| i.cost).collect();
@@ -245,11 +233,7 @@ fn bad_readings_are_rejected_with_their_place() {
 #[test]
 fn covariance_matches_an_svd_of_the_jacobian() {
     let model = model("isotropic", None);
-    let Drawn {
-        poses: cal,
-        readings: clean,
-        ..
-    } = drawn(&model, 6, 102, 7);
+    let (_, cal, clean) = drawn(&model, 6, 102, 7);
     let r = noisy(&clean, 1e-4, 3);
     let (sel, est) = newton(&model, &cal, &r);
     let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)
@@ -280,11 +264,7 @@ fn the_front_door_gives_what_a_calibration_run_gives() {
     use wirecal::identify::calibrate::{self, CalibrationSpec};
     use wirecal::identify::{Estimator, Settings};
     let model = model("isotropic", None);
-    let Drawn {
-        poses: set,
-        readings,
-        ..
-    } = drawn(&model, 5, 40, 6);
+    let (_, set, readings) = drawn(&model, 5, 40, 6);
     let estimators = [
         Estimator::NewtonRaphson,
         Estimator::IteratedEkf,
@@ -334,11 +314,7 @@ fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
 #[test]
 fn the_example_readings_are_the_perturbed_models() {
     let model = model("isotropic", None);
-    let Drawn {
-        truth: x_true,
-        poses: set,
-        ..
-    } = drawn(&model, 11, 50, 12);
+    let (x_true, set, _) = drawn(&model, 11, 50, 12);
     let n = model.n_sensors();
     let readings = noisy(&simulate(&model, &x_true, &set), 5e-5, 13);
     let mut text = (1..=6)

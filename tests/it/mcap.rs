@@ -1,6 +1,6 @@
 //! The log path: record, replay, import, and logs that are cut, damaged or wrong.
 
-use crate::fixtures::{Drawn, csv_of, drawn, metadata, scratch, wirecal};
+use crate::fixtures::{csv_of, drawn, metadata, scratch, wirecal};
 use nalgebra::DVector;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -34,11 +34,7 @@ pub(crate) fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     )
     .unwrap();
     let model = rec.model().clone();
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&model, seed, n, seed);
+    let (x, set, _) = drawn(&model, seed, n, seed);
     rec.truth_params(&x).unwrap();
     let readings = record_model_run(
         &mut rec,
@@ -619,11 +615,7 @@ fn an_imported_csv_replays_like_a_simulated_log_without_truth() {
     let model = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&model, 5, 40, 5);
+    let (x, set, _) = drawn(&model, 5, 40, 5);
     let res = 2e-5;
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&model, &x, &set, res)).unwrap();
@@ -733,11 +725,7 @@ fn the_cli_imports_and_replays() {
     let model = metadata(Origin::Import, 100.0)
         .model(Path::new("m"))
         .unwrap();
-    let Drawn {
-        truth: x,
-        poses: set,
-        ..
-    } = drawn(&model, 6, 30, 6);
+    let (x, set, _) = drawn(&model, 6, 30, 6);
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_of(&model, &x, &set, 1e-5)).unwrap();
     let log = dir.join("log.mcap");

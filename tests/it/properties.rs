@@ -4,7 +4,7 @@
 //! `PROPTEST_CASES=N` sets the cases of each (default 32, 24 and 256: about
 //! 10 s together in a debug run).
 
-use crate::fixtures::{Drawn, drawn, model, simulate};
+use crate::fixtures::{drawn, model, simulate};
 use crate::mcap::{chunk_ends, model_run, read};
 use nalgebra::DVector;
 use proptest::prelude::*;
@@ -51,7 +51,7 @@ proptest! {
         n in 12..40usize,
     ) {
         let model = &models()[rig];
-        let Drawn { truth: x, poses: set, .. } = drawn(model, seed, n, seed);
+        let (x, set, _) = drawn(model, seed, n, seed);
         let priority: Priority = identifiability::DEFAULT_PRIORITY.parse().unwrap();
         let a = identifiability::analyse(model, &x, &set, &priority, identifiability::RTOL).unwrap();
         prop_assert_eq!(a.null_space.len(), model.n_params() - a.rank);

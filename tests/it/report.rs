@@ -1,6 +1,6 @@
 //! The calibration job and its report.
 
-use crate::fixtures::{Drawn, drawn, model, noisy, scratch};
+use crate::fixtures::{drawn, model, noisy, scratch};
 use wirecal::identify::Estimator;
 use wirecal::identify::calibrate::{self, CalibrationSpec};
 use wirecal::report::Report;
@@ -9,11 +9,7 @@ use wirecal::truth::Perturbation;
 #[test]
 fn splits_and_methods_are_reported_like_tables_7_and_8() {
     let model = model("isotropic", None);
-    let Drawn {
-        truth: x_true,
-        poses: set,
-        readings: clean,
-    } = drawn(&model, 3, 102, 2);
+    let (x_true, set, clean) = drawn(&model, 3, 102, 2);
     let readings = noisy(&clean, 1e-4, 4);
     let spec = CalibrationSpec {
         splits: vec![50, 80, 102],

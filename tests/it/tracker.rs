@@ -1,7 +1,7 @@
 //! The laser-tracker rig: its asset, the identifier on point readings
 //! (closed loop, noise-free and noisy, N–R and the EKF), identifiability.
 
-use crate::fixtures::{Drawn, drawn, model, simulate, subset};
+use crate::fixtures::{drawn, model, simulate, subset};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use wirecal::identify::evaluate::{self, Alignment, WorldFrame};
@@ -158,11 +158,7 @@ fn tracker_identifiability_counts_and_names_the_gauge() {
 #[test]
 fn noisy_tracker_estimates_scatter_as_their_reported_sigma() {
     let model = model("tracker", None);
-    let Drawn {
-        poses: cal,
-        readings: clean,
-        ..
-    } = drawn(&model, 5, 30, 3);
+    let (_, cal, clean) = drawn(&model, 5, 30, 3);
     let sel = subset(&model, &cal);
     let reference = identify::newton_raphson(
         &model,
@@ -278,11 +274,7 @@ fn a_shape_on_the_beam_blocks_the_tracker() {
 fn points_csv_round_trips_and_names_bad_places() {
     use wirecal::log::points_csv::{HEADER, parse_csv, to_csv};
     let model = model("tracker", None);
-    let Drawn {
-        poses: set,
-        readings: r,
-        ..
-    } = drawn(&model, 3, 5, 4);
+    let (_, set, r) = drawn(&model, 3, 5, 4);
     let index = [0, 2, 3, 7, 9];
     let text = to_csv(&model, &index, &set, &r).unwrap();
     assert!(text.starts_with(HEADER));

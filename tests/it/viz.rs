@@ -2,7 +2,7 @@
 //! truth) and the identification, written to a file; and the errors on bad
 //! calls. `tools/check_rrd.sh` reads such files back with rerun's own tools.
 
-use crate::fixtures::{Drawn, drawn, model};
+use crate::fixtures::{drawn, model};
 use nalgebra::DVector;
 use std::path::PathBuf;
 use wirecal::identify::{self, Measurements, Settings};
@@ -39,11 +39,7 @@ fn out(name: &str) -> PathBuf {
 /// nominal model, then identified.
 fn write_replay(path: &std::path::Path) -> usize {
     let model = model("isotropic", None);
-    let Drawn {
-        poses: set,
-        readings,
-        ..
-    } = drawn(&model, 7, 20, 3);
+    let (_, set, readings) = drawn(&model, 7, 20, 3);
     let nominal = model.nominal_params();
     let mut rec = Recording::create(path, &model, &RecordingOptions::default()).unwrap();
     let n = model.n_sensors();
