@@ -58,7 +58,7 @@ pub fn run(
         } else if loaded.scenario.compare.is_some() {
             run_compare(loaded, staged.path(), out, check, quick, show)
         } else {
-            // A recording named inside `--out` is written into the staged folder.
+            // A recording named inside `out` is written into the staged folder.
             let viz = Viz {
                 rrd: viz.rrd.as_deref().map(|p| staged.place(p)),
                 spawn: viz.spawn,

@@ -1,5 +1,5 @@
 //! Atomic output folders: a command writes into a temporary folder beside
-//! `--out` and renames it into place only when everything is written, so a
+//! `out` and renames it into place only when everything is written, so a
 //! reader never finds a mix of two runs, or a half run that looks whole.
 
 use crate::error::{Error, Result};
@@ -42,10 +42,10 @@ pub fn atomically<T>(
     }
 }
 
-/// Refuses inputs that lie inside `--out`, which the commit replaces.
+/// Refuses inputs that lie inside `out`, which the commit replaces.
 fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
     let Ok(out) = out_arg.canonicalize() else {
-        return Ok(()); // `--out` does not exist yet: nothing inside it.
+        return Ok(()); // `out` does not exist yet: nothing inside it.
     };
     for input in inputs {
         if input.canonicalize().is_ok_and(|p| p.starts_with(&out)) {
@@ -62,7 +62,7 @@ fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
-/// A temporary folder beside `--out`; removed unless committed.
+/// A temporary folder beside `out`; removed unless committed.
 pub struct Staged {
     out: PathBuf,
     tmp: PathBuf,
@@ -74,7 +74,7 @@ impl Staged {
     ///
     /// `out` may be missing, an empty folder or an earlier wirecal output
     /// (which a successful run replaces as a whole); anything else is refused,
-    /// so a mistyped `--out` never deletes a user's files.
+    /// so a mistyped `out` never deletes a user's files.
     fn new(out: &Path) -> Result<Staged> {
         if out.exists() {
             if !out.is_dir() {
@@ -127,7 +127,7 @@ impl Staged {
         &self.tmp
     }
 
-    /// Where to write a file the user named: inside `--out` it goes into the
+    /// Where to write a file the user named: inside `out` it goes into the
     /// staged folder (or the replacement would delete it), elsewhere it stays.
     pub fn place(&self, file: &Path) -> PathBuf {
         // Compared as absolute paths, so `./out/x.rrd` is inside `out`.
@@ -138,7 +138,7 @@ impl Staged {
         }
     }
 
-    /// Moves the written folder to `--out`, replacing an earlier output.
+    /// Moves the written folder to `out`, replacing an earlier output.
     fn commit(mut self) -> Result<()> {
         let old = self.tmp.with_extension("old");
         if self.out.exists() {
