@@ -196,6 +196,10 @@ pub struct RunMetadata {
     /// Folders `package://` resolved against when the URDF robot was read.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub robot_package_path: Vec<String>,
+    /// What an import read, said for the report (a ROS 2 bag: its topics
+    /// and clock); absent for the bench and a CSV import.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported_from: Option<String>,
 }
 
 impl RunMetadata {
@@ -226,6 +230,7 @@ impl RunMetadata {
             resolution_m: None,
             robot_tip: None,
             robot_package_path: Vec::new(),
+            imported_from: None,
         }
     }
 

@@ -6,6 +6,7 @@ pub mod import;
 pub mod messages;
 pub mod points_csv;
 pub mod reader;
+pub mod ros2;
 pub mod windows;
 pub mod writer;
 

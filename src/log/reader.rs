@@ -457,7 +457,7 @@ fn record_name(bytes: &[u8], at: usize) -> String {
 }
 
 /// Reads `bytes[part]` record by record into `st`.
-fn pass(bytes: &[u8], part: Range<usize>, st: &mut ReadState, file: &Path) -> Result<Stop> {
+fn pass(bytes: &[u8], part: Range<usize>, st: &mut impl Records, file: &Path) -> Result<Stop> {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_start_magic(part.start > 0)
@@ -485,7 +485,7 @@ fn pass(bytes: &[u8], part: Range<usize>, st: &mut ReadState, file: &Path) -> Re
             Ok(LinearReadEvent::Record { opcode, data }) => {
                 record = pos;
                 match mcap::parse_record(opcode, data) {
-                    Ok(rec) => st.record(file, rec)?,
+                    Ok(rec) => st.take_record(file, rec)?,
                     Err(e) => {
                         return Ok(Stop::Bad {
                             at: pos,
@@ -577,6 +577,66 @@ fn with_warnings(e: Error, warnings: &[String]) -> Error {
 /// the summary is intact; without one (a file cut short has none) reading
 /// stops at the damage. Each skipped stretch is a warning and a [`Lost`].
 pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
+    let mut st = ReadState::default();
+    let read = read_records(bytes, file, &mut st)?;
+    // A ROS 2 bag holds no run metadata: say what to do with it.
+    if st.metadata.is_none() && super::ros2::is_bag(bytes) {
+        return Err(Error::log(
+            file,
+            topic::METADATA,
+            "this is a ROS 2 bag, not a wirecal log: import it first with the robot and rig it was recorded on (`wirecal import`, docs/ros2.md)",
+        ));
+    }
+    finish(st, file, read.warnings, read.lost, read.damaged)
+}
+
+/// What reading an MCAP file record by record hands the records to: a
+/// wirecal log's state, or a ROS 2 bag's ([`super::ros2`]).
+pub(crate) trait Records {
+    /// Takes one record.
+    fn take_record(&mut self, file: &Path, rec: Record) -> Result<()>;
+    /// Takes the summary's channels this reading has not met: their records
+    /// may have been in a chunk that was skipped.
+    fn take_summary_channels(&mut self, summary: &mcap::Summary, file: &Path) -> Result<()>;
+    /// Whether the data end record has been read.
+    fn complete(&self) -> bool;
+    /// Latest log time of a message read, ns.
+    fn latest(&self) -> u64;
+    /// Messages read on `topic`.
+    fn read_on(&self, topic: &str) -> usize;
+}
+
+impl Records for ReadState {
+    fn take_record(&mut self, file: &Path, rec: Record) -> Result<()> {
+        self.record(file, rec)
+    }
+    fn take_summary_channels(&mut self, summary: &mcap::Summary, file: &Path) -> Result<()> {
+        self.adopt_channels(summary, file)
+    }
+    fn complete(&self) -> bool {
+        self.complete
+    }
+    fn latest(&self) -> u64 {
+        self.latest
+    }
+    fn read_on(&self, topic: &str) -> usize {
+        self.messages.get(topic).copied().unwrap_or(0)
+    }
+}
+
+/// What [`read_records`] met on the way besides the records.
+pub(crate) struct Reading {
+    /// What was skipped, and why.
+    pub(crate) warnings: Vec<String>,
+    /// The stretches that could not be read.
+    pub(crate) lost: Vec<Lost>,
+    /// Whether damage was found (rather than a clean end or a cut).
+    pub(crate) damaged: bool,
+}
+
+/// Reads an MCAP file's records into `st`, as [`read_log`] describes:
+/// damaged chunks skipped, a cut file read to the cut.
+pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> Result<Reading> {
     // An MCAP file opens with its magic; anything else is not a log at all,
     // and a file shorter than the magic is a log cut before its first record.
     if bytes.is_empty() {
@@ -604,7 +664,6 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     }
     bounds.push(bytes.len());
     bounds.dedup();
-    let mut st = ReadState::default();
     let mut warnings = Vec::new();
     let mut lost = Vec::new();
     let mut damaged = false;
@@ -629,9 +688,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             Some(why) => Stop::Bad { at: from, why },
             None => match overlong_in_chunk(bytes, from..to) {
                 Some((at, why)) => Stop::Bad { at, why },
-                None => {
-                    pass(bytes, from..to, &mut st, file).map_err(|e| with_warnings(e, &warnings))?
-                }
+                None => pass(bytes, from..to, st, file).map_err(|e| with_warnings(e, &warnings))?,
             },
         };
         let (at, why) = match stop {
@@ -648,7 +705,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             }
             Stop::Short { record } if map.is_none() => {
                 // No intact summary: the file was cut (or is still being written).
-                let what = if st.complete {
+                let what = if st.complete() {
                     "the summary section is cut short (the data was read whole)".to_string()
                 } else if record < mcap::MAGIC.len() {
                     format!("the file ends at byte {} inside the magic", bytes.len())
@@ -660,7 +717,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
                     lost.push(Lost {
                         from_byte: record as u64,
                         to_byte: bytes.len() as u64,
-                        start_s: st.latest as f64 * 1e-9,
+                        start_s: st.latest() as f64 * 1e-9,
                         end_s: None,
                         why: "the file was cut short".into(),
                     });
@@ -688,7 +745,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             Stop::Bad { at, why } => (at, why),
         };
         damaged = true;
-        if st.complete {
+        if st.complete() {
             warnings.push(format!(
                 "the summary section is damaged: {why} (the data was read whole)"
             ));
@@ -701,7 +758,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             lost.push(Lost {
                 from_byte: at as u64,
                 to_byte: bytes.len() as u64,
-                start_s: st.latest as f64 * 1e-9,
+                start_s: st.latest() as f64 * 1e-9,
                 end_s: None,
                 why: format!("damage: {why}"),
             });
@@ -749,7 +806,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             )),
         }
         // The channels defined in the skipped part are in the summary.
-        st.adopt_channels(&m.summary, file)
+        st.take_summary_channels(&m.summary, file)
             .map_err(|e| with_warnings(e, &warnings))?;
     }
     // The summary, when it can be trusted, says how many messages were written.
@@ -761,7 +818,7 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             let Some(c) = summary.channels.get(id) else {
                 continue;
             };
-            let read = st.messages.get(&c.topic).copied().unwrap_or(0) as u64;
+            let read = st.read_on(&c.topic) as u64;
             if read != *n {
                 warnings.push(format!(
                     "the summary counts {n} messages on {}, but {read} could be read",
@@ -770,7 +827,11 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
             }
         }
     }
-    finish(st, file, warnings, lost, damaged)
+    Ok(Reading {
+        warnings,
+        lost,
+        damaged,
+    })
 }
 
 fn finish(

@@ -61,7 +61,7 @@ pub(crate) fn stationary_windows(samples: &[LogSample], opts: &WindowOptions) ->
 }
 
 /// Mean about the last value: a run of equal values averages to that value, to the bit.
-fn mean(values: impl Iterator<Item = f64> + Clone) -> f64 {
+pub(crate) fn mean(values: impl Iterator<Item = f64> + Clone) -> f64 {
     let Some(anchor) = values.clone().last() else {
         return f64::NAN;
     };

@@ -163,6 +163,9 @@ pub fn replay_command_with(
     if let Some(file) = compensation {
         report.source = format!("log, readings compensated ({})", file.display());
     }
+    if let Some(from) = &replay.log.metadata.imported_from {
+        report.source = format!("{}, imported from {from}", report.source);
+    }
     report.figures.push(rig_figure(&replay));
     let plots = report.plots();
     report.figures.extend(plots);

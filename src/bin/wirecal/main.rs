@@ -18,6 +18,7 @@ macro_rules! outln {
     }};
 }
 
+mod bag_args;
 mod bounds;
 mod design_rig;
 mod plan_poses;
@@ -230,9 +231,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN), or a tracker's points CSV (docs/tracker.md) with a tracker rig, into an MCAP log.
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN), a tracker's points CSV (docs/tracker.md) with a tracker rig, or a ROS 2 bag (docs/ros2.md), into an MCAP log.
     Import {
-        /// The CSV file.
+        /// The CSV file, or a ROS 2 bag (.mcap).
         csv: PathBuf,
         /// Robot asset: a built-in name (doghi), a TOML or a URDF file.
         #[arg(long)]
@@ -251,6 +252,8 @@ enum Command {
         /// The log to write.
         #[arg(short, long)]
         output: PathBuf,
+        #[command(flatten)]
+        bag: bag_args::BagArgs,
     },
     /// Corrects targets: the joint angles at which the calibrated robot puts the tool where the nominal one would (docs/robots.md).
     Correct {
@@ -464,8 +467,45 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             sensors,
             resolution,
             output,
+            bag,
         } => {
             let loaded_rig = Rig::load(&rig)?;
+            if wirecal::log::ros2::is_mcap_file(&csv)? {
+                let resolution = resolution.unwrap_or(loaded_rig.hardware.resolution());
+                let done = wirecal::log::ros2::import_command(
+                    &csv,
+                    &robot,
+                    &urdf.options(),
+                    &rig,
+                    sensors,
+                    resolution,
+                    &bag.topics(),
+                    &output,
+                )
+                .map_err(|e| {
+                    e.relabel("resolution ", "--resolution ")
+                        .relabel("joint_names", "--joint-names")
+                        .relabel("wire_names", "--wire-names")
+                        .relabel("tip", "--tip")
+                        .relabel("package_path", "--package-path")
+                })?;
+                run::warn_all(
+                    &done
+                        .warnings
+                        .iter()
+                        .chain(&done.not_measured)
+                        .collect::<Vec<_>>(),
+                );
+                outln!(
+                    "wrote {}: {} samples, {} poses measured, {} not ({})",
+                    output.display(),
+                    done.samples,
+                    done.poses,
+                    done.not_measured.len(),
+                    done.time
+                );
+                return Ok(());
+            }
             if loaded_rig.tracker.is_some() {
                 if sensors.is_some() || resolution.is_some() {
                     return Err(wirecal::Error::input(format!(
