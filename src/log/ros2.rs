@@ -1393,8 +1393,9 @@ impl Writing {
         out
     }
 
-    /// Why the window `r` of the samples is not trusted whole: it touches a
-    /// stretch of the bag that could not be read (it may have been cut short).
+    /// Why the window `r` of the samples is not trusted whole: a stretch of
+    /// the bag that could not be read lies between the samples either side of
+    /// it (the window may have been cut short, or have lost samples).
     fn cut_short(&self, r: &Range<usize>) -> Option<String> {
         let log = |i: usize| -> u64 {
             if self.sample_log.is_empty() {
@@ -1410,16 +1411,15 @@ impl Writing {
         };
         let before = r.start.checked_sub(1).map_or(0, log);
         let after = if r.end < n { log(r.end) } else { u64::MAX };
-        let (first, last) = (log(r.start), log(r.end - 1));
-        let touches = |(a, b): (u64, u64)| (a < first && b > before) || (a < after && b > last);
-        self.lost.iter().any(|l| touches(*l)).then(|| {
-            "the stationary window touches a stretch of the bag that could not be read, so it may have been cut short".to_string()
+        self.lost.iter().any(|&(a, b)| a < after && b > before).then(|| {
+            "the stationary window touches a stretch of the bag that could not be read, so it may not be whole".to_string()
         })
     }
 
     /// Writes the log: every sample, a dwell marker pair around each stop
-    /// (a stop with a reason is not measured), a tracker's reading at each
-    /// window's end; a chunk ends at each stop's end. Returns the poses measured.
+    /// (a stop with a reason is not measured), a tracker's reading of each
+    /// window when its last reflector was sighted; a chunk ends at each
+    /// stop's end. Returns the poses measured.
     fn write(
         &self,
         out: &Path,
@@ -1429,17 +1429,48 @@ impl Writing {
         stops: &mut [Stop],
         resolution: f64,
     ) -> Result<usize> {
-        let tracker = model.rig.tracker.is_some();
+        // A tracker window's reading: its time, the window's mean joints, the points.
+        let mut readings: Vec<Option<(u64, Pose, Vec<f64>)>> = Vec::with_capacity(stops.len());
+        for stop in stops.iter_mut() {
+            let reading = (model.rig.tracker.is_some() && stop.why.is_none())
+                .then(|| {
+                    let w = &samples[stop.range.clone()];
+                    // From the window's first sample to the next one, which has moved.
+                    let span = (
+                        w[0].t_ns,
+                        samples.get(stop.range.end).map_or(u64::MAX, |s| s.t_ns),
+                    );
+                    let inner = if w.len() >= 3 { &w[1..w.len() - 1] } else { w };
+                    let q: Pose = std::array::from_fn(|j| mean(inner.iter().map(|x| x.q[j])));
+                    self.points_in(span, model)
+                        .map(|(points, last)| (last, q, points))
+                        .map_err(|why| stop.why = Some(why))
+                        .ok()
+                })
+                .flatten();
+            readings.push(reading);
+        }
         let mut rec = Recorder::create(out, meta, false)?;
         let t = |ns: u64| ns as f64 * 1e-9;
         let mut next = 0;
         let mut measured = 0;
+        let put =
+            |rec: &mut Recorder<_>, pose: usize, r: &mut Option<(u64, Pose, Vec<f64>)>| match r
+                .take()
+            {
+                Some((at, q, points)) => rec.tracker_points(pose, t(at), &q, &points),
+                None => Ok(()),
+            };
         for (k, s) in samples.iter().enumerate() {
             let at = t(s.t_ns);
-            if let Some(stop) = stops.get(next)
-                && stop.range.start == k
-            {
+            if stops.get(next).is_some_and(|st| st.range.start == k) {
                 rec.dwell_start(next, at).map_err(|e| e.in_file(out))?;
+            }
+            if readings
+                .get(next)
+                .is_some_and(|r| r.as_ref().is_some_and(|r| r.0 <= s.t_ns))
+            {
+                put(&mut rec, next, &mut readings[next]).map_err(|e| e.in_file(out))?;
             }
             let counts: Vec<i64> = s
                 .readings
@@ -1455,25 +1486,15 @@ impl Writing {
                 truth: None,
             })
             .map_err(|e| e.in_file(out))?;
-            let Some(stop) = stops.get_mut(next).filter(|st| st.range.end == k + 1) else {
+            let Some(stop) = stops.get(next).filter(|st| st.range.end == k + 1) else {
                 continue;
             };
-            if tracker && stop.why.is_none() {
-                let w = &samples[stop.range.clone()];
-                let span = (w[0].t_ns, w[w.len() - 1].t_ns);
-                match self.points_in(span, model) {
-                    Ok(points) => {
-                        let inner = if w.len() >= 3 { &w[1..w.len() - 1] } else { w };
-                        let q: Pose = std::array::from_fn(|j| mean(inner.iter().map(|x| x.q[j])));
-                        rec.tracker_points(next, at, &q, &points)
-                            .map_err(|e| e.in_file(out))?;
-                    }
-                    Err(why) => stop.why = Some(why),
-                }
-            }
+            // A reading after the window's last sample, before the robot moved on.
+            let end = readings[next].as_ref().map_or(at, |r| t(r.0).max(at));
+            put(&mut rec, next, &mut readings[next]).map_err(|e| e.in_file(out))?;
             measured += usize::from(stop.why.is_none());
             let reasons = stop.why.clone().map(|w| vec![w]);
-            rec.dwell_end(next, at, reasons.as_deref())
+            rec.dwell_end(next, end, reasons.as_deref())
                 .map_err(|e| e.in_file(out))?;
             next += 1;
         }
@@ -1481,11 +1502,16 @@ impl Writing {
         Ok(measured)
     }
 
-    /// The mean position of each reflector sighted within `span` (ns), the
-    /// rig's order; or which reflector was not seen.
-    fn points_in(&self, span: (u64, u64), model: &Model) -> std::result::Result<Vec<f64>, String> {
+    /// The mean position of each reflector sighted in `span` (ns, the end
+    /// left out), the rig's order, with the last sighting's time; or which
+    /// reflector was not seen.
+    fn points_in(
+        &self,
+        span: (u64, u64),
+        model: &Model,
+    ) -> std::result::Result<(Vec<f64>, u64), String> {
         let from = self.sightings.partition_point(|(t, _)| *t < span.0);
-        let to = self.sightings.partition_point(|(t, _)| *t <= span.1);
+        let to = self.sightings.partition_point(|(t, _)| *t < span.1);
         let seen = &self.sightings[from..to];
         let mut points = Vec::with_capacity(3 * model.rig.gripper.len());
         for (slot, g) in model.rig.gripper.iter().enumerate() {
@@ -1500,7 +1526,7 @@ impl Writing {
                 points.push(mean(mine.clone().map(|(_, s)| s.p[c])));
             }
         }
-        Ok(points)
+        Ok((points, seen.last().map_or(span.0, |(t, _)| *t)))
     }
 }
 
@@ -1615,7 +1641,7 @@ uint32 nanosec
         le.extend(2u32.to_le_bytes());
         le.extend(3u32.to_le_bytes());
         le.extend(b"R1\0");
-        le.extend([0u8; 5]); // to the 8-byte alignment of the doubles (offset 19 → 24)
+        le.extend([0u8; 1]); // to the doubles' 8-byte alignment, counted after the encapsulation (15 → 16)
         for v in [1.0f64, 2.0, 3.0] {
             le.extend(v.to_le_bytes());
         }
@@ -1630,7 +1656,7 @@ uint32 nanosec
         be.extend(2u32.to_be_bytes());
         be.extend(3u32.to_be_bytes());
         be.extend(b"R1\0");
-        be.extend([0u8; 5]);
+        be.extend([0u8; 1]);
         for v in [1.0f64, 2.0, 3.0] {
             be.extend(v.to_be_bytes());
         }
@@ -1638,11 +1664,79 @@ uint32 nanosec
         assert_eq!(m.point.z, 3.0);
         let e = cdr::<PointStamped>(&[0, 7, 0, 0]).err().unwrap();
         assert!(e.contains("encapsulation 0x0007"), "{e}");
-        let e = cdr::<PointStamped>(&le[..20]).err().unwrap();
+        let e = cdr::<PointStamped>(&le[..24]).err().unwrap();
         assert!(e.starts_with("CDR"), "{e}");
         // A damaged string length asks for more than the message holds.
         let mut long = le.clone();
         long[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(cdr::<PointStamped>(&long).is_err());
+    }
+
+    fn sample(t_ns: u64, q0: f64) -> LogSample {
+        LogSample {
+            t_ns,
+            q: [q0, 0.5, 0.0, 0.0, 0.0, 0.0],
+            readings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_stop_that_creeps_is_named_and_a_move_into_a_window_is_not() {
+        // 100 Hz: at rest at 0, a 1 s minimum-jerk move to 1, a 0.5 s creep
+        // of 1 µrad a sample, a move to 2, at rest again.
+        let mut q = Vec::new();
+        q.extend([0.0; 50]);
+        let jerk = |u: f64| u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        q.extend((1..=100).map(|s| jerk(f64::from(s) / 100.0)));
+        q.extend((1..=50).map(|s| 1.0 + 1e-6 * f64::from(s)));
+        let c = *q.last().unwrap();
+        q.extend((1..=100).map(|s| c + (2.0 - c) * jerk(f64::from(s) / 100.0)));
+        q.extend([2.0; 50]);
+        let samples: Vec<LogSample> = q
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| sample(k as u64 * 10_000_000, v))
+            .collect();
+        let opts = WindowOptions::default();
+        let windows = stationary_windows(&samples, &opts);
+        assert_eq!(windows.len(), 2, "{windows:?}");
+        let stops = unsettled(&samples, &windows, &opts);
+        assert_eq!(stops.len(), 1);
+        let r = &stops[0].range;
+        // The creep (samples 150..200), with the slow ends of the moves either side.
+        assert!(
+            r.start <= 151 && r.end >= 199 && r.start > 120 && r.end < 230,
+            "{r:?}"
+        );
+        let why = stops[0].why.as_deref().unwrap();
+        assert!(
+            why.starts_with("the robot did not settle: joint 1 moved ")
+                && why.ends_with(
+                    "(a stationary window holds every joint within 1e-7 rad for 0.05 s)"
+                ),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn a_window_is_cut_short_when_a_lost_stretch_lies_beside_or_inside_it() {
+        let w = |lost: Vec<(u64, u64)>| Writing {
+            joints: (0..10).map(|k| (k * 10, [0.0; JOINTS], k * 10)).collect(),
+            wires: Vec::new(),
+            sightings: Vec::new(),
+            lost,
+            sample_log: Vec::new(),
+            warnings: Vec::new(),
+        };
+        // Samples 2, 3, 4 (log times 20–40; 10 before, 50 after).
+        let r = 2..5;
+        assert!(w(vec![]).cut_short(&r).is_none());
+        assert!(w(vec![(55, 58), (0, 5)]).cut_short(&r).is_none());
+        assert!(w(vec![(45, 48)]).cut_short(&r).is_some());
+        assert!(w(vec![(12, 15)]).cut_short(&r).is_some());
+        assert!(w(vec![(30, 33)]).cut_short(&r).is_some());
+        // A cut after the last sample: the last window, not an earlier one.
+        let cut = w(vec![(90, u64::MAX)]);
+        assert!(cut.cut_short(&r).is_none() && cut.cut_short(&(7..10)).is_some());
     }
 }

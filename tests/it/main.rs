@@ -39,6 +39,7 @@ mod properties;
 mod reach;
 mod realism;
 mod report;
+mod ros2;
 mod run;
 mod scenario;
 mod staging;
