@@ -37,7 +37,7 @@ pub struct Report {
     pub schema: &'static str,
     /// wirecal's version.
     pub wirecal_version: &'static str,
-    /// Where the readings came from: `simulation` or `log`, with `, readings compensated (WHAT)` when a compensation table was applied.
+    /// Where the readings came from: `simulation` or `log`, with `, readings compensated (WHAT)` when a compensation table was applied and `, imported from …` for an imported ROS 2 bag.
     pub source: String,
     /// Robot name.
     pub robot: String,

@@ -4,8 +4,8 @@
 # import must reproduce, and PyPI's mcap-ros2-support writing the bags from
 # the logs' joint angles, readings and points (tools/ros2/bags.py).
 #
-#   tools/ros2/make-bags.sh tests/it/inputs/ros2            # regenerate the committed bags
-#   tools/ros2/make-bags.sh DIR --check tests/it/inputs/ros2 # write afresh into DIR, fail if they differ
+#   tools/ros2/make-bags.sh tests/it/inputs/ros2   # regenerate the committed bags
+#   tools/ros2/make-bags.sh DIR                    # or write them anywhere (.ci/run compares)
 #
 # WIRECAL_BIN: the folder holding the wirecal binary (default target/debug).
 # The pinned writer (tools/ros2/requirements.txt) goes into a venv under
@@ -13,8 +13,6 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 out=$(realpath -m "$1")
-committed=""
-[[ ${2:-} == --check ]] && committed=$(realpath -m "$3")
 bin=$(realpath -m "${WIRECAL_BIN:-$here/../../target/debug}")
 pins=$(sha256sum "$here/requirements.txt" | cut -c1-12)
 venv=$HOME/.cache/wirecal/ros2-venv-$pins
@@ -26,14 +24,10 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 for run in wires tracker; do
-  "$bin/wirecal" run "$here/$run.toml" --out "$work/$run" > /dev/null 2> "$work/$run.log"
-  "$bin/wirecal" replay "$work/$run/log.mcap" --out "$work/$run-replay" > /dev/null 2>> "$work/$run.log"
+  { "$bin/wirecal" run "$here/$run.toml" --out "$work/$run" &&
+    "$bin/wirecal" replay "$work/$run/log.mcap" --out "$work/$run-replay"; } > "$work/$run.log" 2>&1 ||
+    { cat "$work/$run.log" >&2; exit 1; }
 done
 mkdir -p "$out"
+rm -f "$out"/*.mcap "$out"/expected.json
 "$venv/bin/python" "$here/bags.py" "$work/wires" "$work/wires-replay" "$work/tracker" "$work/tracker-replay" "$out"
-if [[ -n $committed ]]; then
-  if ! diff -rq "$out" "$committed"; then
-    echo "the committed ROS 2 test bags in $committed are not what the bench gives now: regenerate them with tools/ros2/make-bags.sh $committed" >&2
-    exit 1
-  fi
-fi
