@@ -1144,12 +1144,21 @@ pub fn import_bag(
     let clock = choose_clock(&st, topics, tracker);
     let mut w = Writing::new(&st, &clock, &read);
     warnings.append(&mut w.warnings);
+    // What was skipped is often why nothing is left.
+    let said = |e: Error, warnings: &[String]| {
+        if warnings.is_empty() {
+            e
+        } else {
+            e.with_hint(&format!("while reading: {}", warnings.join("; ")))
+        }
+    };
     if tracker && w.sightings.is_empty() {
-        return Err(Error::at(
+        let e = Error::at(
             bag,
             format!("topic {}", topics.tracker),
             format!("no tracker reading could be read; {}", st.listing()),
-        ));
+        );
+        return Err(said(e, &warnings));
     }
     let samples = if tracker {
         w.joints
@@ -1164,11 +1173,12 @@ pub fn import_bag(
         w.pair(&mut warnings)
     };
     if samples.is_empty() {
-        return Err(Error::at(
+        let e = Error::at(
             bag,
             format!("topic {}", topics.wires),
             "no joint sample has a wire reading at or shortly before it: expected the wire sensors recorded beside the joints",
-        ));
+        );
+        return Err(said(e, &warnings));
     }
     check_ranges(bag, topics, model, &joint_names, &samples, &w)?;
     let mut meta = meta.clone();

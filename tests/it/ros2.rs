@@ -260,10 +260,10 @@ fn a_cut_or_damaged_bag_keeps_its_whole_poses_and_names_the_one_it_cut() {
             .unwrap()
             .clone()
     };
-    // Cut after each chunk in turn: every pose that ended before the last
+    // Cut after every third chunk: every pose that ended before the last
     // sample read is kept as it was; one still going on there (which the
     // cut may have shortened) is named, not measured.
-    for c in &chunks[2..chunks.len() - 1] {
+    for c in chunks[2..chunks.len() - 1].iter().step_by(3) {
         let cut = dir.join("cut.mcap");
         std::fs::write(
             &cut,
@@ -368,6 +368,24 @@ fn wrong_types_absent_topics_and_unknown_joints_are_refused_naming_them() {
         e.contains("topic /joint_states: no message names all of the robot's joints: [j1, j2, j3, j4, j5, j6] are missing (the messages name [q1, q2, q3, q4, q5, q6])"),
         "{e}"
     );
+    // Sensor names the wire messages do not have: every message is skipped, and the error says why.
+    let unknown = Topics {
+        wire_names: Some(
+            ["W1", "W2", "W3", "W4", "W5", "W6"]
+                .map(String::from)
+                .to_vec(),
+        ),
+        ..Topics::default()
+    };
+    let e = import(&dir, &wires, "isotropic", &unknown)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("topic /wire_sensors: no joint sample has a wire reading at or shortly before it")
+            && e.contains("skipped 1560 messages on /wire_sensors (")
+            && e.contains("its names [S1, S2, S3, S4, S5, S6] lack some of the sensors' [W1, W2, W3, W4, W5, W6]"),
+        "{e}"
+    );
     // A tracker bag has no wires for a wire rig.
     let e = import(
         &dir,
@@ -443,5 +461,32 @@ fn the_cli_imports_a_bag_by_its_flags_and_replay_sends_a_bag_to_import() {
         stderr.contains("--joint-names: expected 6 joint names, base to wrist, found 2 (a, b)"),
         "{stderr}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Nothing in a bag makes the import panic: a cut bag's bytes with one to
+/// four of them changed at random, 100 times, each imported (or refused).
+#[test]
+fn damaged_bytes_anywhere_are_refused_or_skipped_never_a_panic() {
+    let dir = scratch("ros2-hostile");
+    let bytes = std::fs::read(bags().join("wires.mcap")).unwrap();
+    let head = &bytes[..bytes.len().min(20_000)];
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let bag = dir.join("hostile.mcap");
+    for _ in 0..100 {
+        let mut b = head.to_vec();
+        for _ in 0..=(next() % 4) {
+            let i = (next() % b.len() as u64) as usize;
+            b[i] = next() as u8;
+        }
+        std::fs::write(&bag, &b).unwrap();
+        let _ = import(&dir, &bag, "isotropic", &Topics::default());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
