@@ -28,7 +28,9 @@
 
 use super::reader::{Reading, Records, read_records};
 use super::windows::{WindowOptions, mean, stationary_windows};
-use super::{LogSample, Origin, Recorder, RunMetadata, SampleRecord, asset_sources};
+use super::{
+    LogSample, McapSink, Origin, Recorder, RunMetadata, SampleRecord, Sink, asset_sources,
+};
 use crate::error::{Error, Result};
 use crate::log::import::READING_SLACK_M;
 use crate::model::Model;
@@ -1460,7 +1462,10 @@ impl Writing {
                 .flatten();
             readings.push(reading);
         }
-        let mut rec = Recorder::create(out, meta, false)?;
+        let file = std::fs::File::create(out).map_err(|e| Error::io(out, e))?;
+        let sink =
+            McapSink::new(std::io::BufWriter::new(file), false).map_err(|e| e.in_file(out))?;
+        let mut rec = Recorder::with_sink(NoScene(sink), meta).map_err(|e| e.in_file(out))?;
         let t = |ns: u64| ns as f64 * 1e-9;
         let mut next = 0;
         let mut measured = 0;
@@ -1537,6 +1542,31 @@ impl Writing {
             }
         }
         Ok((points, seen.last().map_or(span.0, |(t, _)| *t)))
+    }
+}
+
+/// A log without the nominal model's `/tf` and `/wires/scene` per sample:
+/// the bag has the cell's own transforms, and drawing them was most of the
+/// cost of writing a long session (their channels stay, empty).
+struct NoScene<W: std::io::Write + std::io::Seek>(McapSink<W>);
+
+impl<W: std::io::Write + std::io::Seek> Sink for NoScene<W> {
+    type Output = W;
+
+    fn wants(&self, topic: &str) -> bool {
+        ![super::topic::TF, super::topic::WIRES_SCENE].contains(&topic) && self.0.wants(topic)
+    }
+
+    fn write(&mut self, topic: &'static str, log_time: u64, msg: &super::Message) -> Result<()> {
+        self.0.write(topic, log_time, msg)
+    }
+
+    fn end_chunk(&mut self) -> Result<()> {
+        self.0.end_chunk()
+    }
+
+    fn finish(self) -> Result<W> {
+        self.0.finish()
     }
 }
 
