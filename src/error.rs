@@ -42,6 +42,10 @@ pub enum ErrorKind {
     Usage,
     /// The results missed expectations the scenario sets.
     Check,
+    /// An estimator stopped at its iteration cap before converging. The
+    /// outputs are whole and say so (`stopped: NOT converged`), but the
+    /// estimate is not one to use.
+    NotConverged,
 }
 
 /// An error on user data, on the environment or on a call.
@@ -77,6 +81,11 @@ impl Error {
     /// Data that cannot identify the model ([`ErrorKind::Unidentifiable`]).
     pub fn unidentifiable(message: impl Into<String>) -> Self {
         Error::new(ErrorKind::Unidentifiable, message)
+    }
+
+    /// An estimate that did not converge ([`ErrorKind::NotConverged`]).
+    pub fn not_converged(message: impl Into<String>) -> Self {
+        Error::new(ErrorKind::NotConverged, message)
     }
 
     /// Something that cannot be done physically ([`ErrorKind::Infeasible`]).

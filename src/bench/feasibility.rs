@@ -123,6 +123,17 @@ pub enum Infeasible {
 }
 
 impl Infeasible {
+    /// The tracker's reflector a reason concerns (its range, its acceptance
+    /// cone, its beam), if it is one of those.
+    pub fn reflector(&self) -> Option<&str> {
+        match self {
+            Infeasible::OutsideAcceptance { reflector, .. }
+            | Infeasible::BeamBlocked { reflector, .. }
+            | Infeasible::TrackerRange { reflector, .. } => Some(reflector),
+            _ => None,
+        }
+    }
+
     /// The wires a reason concerns, by sensor name (none for joint ranges,
     /// collisions and the tracker's sight lines).
     pub fn sensors(&self) -> Vec<&str> {

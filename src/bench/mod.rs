@@ -685,8 +685,20 @@ impl Bench {
             self.config.wire_clearance,
         );
         let tool = self.scene.tool();
+        // A reflector the tracker cannot sight is left out of the pose's
+        // reading, as a real tracker's operator leaves it: the pose is lost
+        // only when none is seen.
+        let mut unseen: Vec<bool> = Vec::new();
         if let Some(t) = &self.tracker {
-            reasons.extend(t.check(&tool, &shapes));
+            let sight = t.check(&tool, &shapes);
+            unseen = t
+                .names
+                .iter()
+                .map(|n| sight.iter().any(|r| r.reflector() == Some(n.as_str())))
+                .collect();
+            if unseen.iter().all(|u| *u) {
+                reasons.extend(sight);
+            }
         }
         drop(shapes);
         reasons.extend(sweep.map(sweep::Sweep::reasons).unwrap_or_default());
@@ -697,9 +709,13 @@ impl Bench {
                     let z: Vec<f64> = (0..t.len())
                         .map(|_| scale * self.unit.sample(&mut self.rng))
                         .collect();
+                    let mut metres = t.read(&tool, &z);
+                    for (k, _) in unseen.iter().enumerate().filter(|(_, u)| **u) {
+                        metres[3 * k..3 * k + 3].fill(f64::NAN);
+                    }
                     Reading {
                         counts: Vec::new(),
-                        metres: t.read(&tool, &z),
+                        metres,
                     }
                 }
                 None if !taken.is_empty() => hold_mean(&taken),

@@ -25,7 +25,7 @@ pub(crate) struct Sight {
     reflectors: Vec<Vector3<f64>>,
     /// Their facing directions, gripper frame (as built: not perturbed).
     normals: Vec<Vector3<f64>>,
-    names: Vec<String>,
+    pub(crate) names: Vec<String>,
     hardware: TrackerHardware,
 }
 

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::identify::compliance::{self, JointCompliance};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
 use crate::identify::identifiability::{self, Analysis, Priority};
+use crate::identify::screen;
 use crate::identify::{
     self, Estimate, Estimator, Measurements, NewtonOptions, ParameterRow, Settings, Summary,
 };
@@ -133,6 +134,15 @@ pub struct Split {
     pub before_calibration: TransducerErrors,
     /// The same on the control set.
     pub before_control: Option<TransducerErrors>,
+    /// The nominal robot's E_T on the calibration set with the frames the
+    /// readings cannot see (a tracker's pose and reflectors) fitted on it
+    /// ([`screen::frames_fitted`]): the before that measures the robot. Absent
+    /// for a wire rig, whose nozzle holes are given in the robot's frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub before_fitted_calibration: Option<TransducerErrors>,
+    /// The same frames, fitted on the calibration set, on the control set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub before_fitted_control: Option<TransducerErrors>,
     /// RMS residual of each sensor before calibration, on the calibration set, m.
     pub before_per_sensor: Vec<f64>,
     /// Identifiability on the calibration set.
@@ -249,11 +259,19 @@ pub fn calibrate(
                 estimate: est,
             });
         }
+        let fitted = screen::frames_fitted(model, &cal);
         out.push(Split {
             calibration_poses: n_cal,
             control_poses: ctl.poses.len(),
             before_calibration: evaluate::transducer_errors(model, &nominal, &cal),
             before_control: has_ctl.then(|| evaluate::transducer_errors(model, &nominal, &ctl)),
+            before_fitted_calibration: fitted
+                .as_ref()
+                .map(|x| evaluate::transducer_errors(model, x, &cal)),
+            before_fitted_control: fitted
+                .as_ref()
+                .filter(|_| has_ctl)
+                .map(|x| evaluate::transducer_errors(model, x, &ctl)),
             before_per_sensor: per_sensor_rms(model, &nominal, &cal),
             identifiability: analysis,
             runs,
@@ -272,6 +290,7 @@ fn per_sensor_rms(model: &Model, x: &DVector<f64>, data: &Measurements) -> Vec<f
                 .iter()
                 .skip(i)
                 .step_by(n)
+                .filter(|v| !v.is_nan())
                 .fold((0.0, 0usize), |(s, c), v| (s + v * v, c + 1));
             (s / c.max(1) as f64).sqrt()
         })

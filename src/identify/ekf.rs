@@ -20,9 +20,9 @@
 
 use crate::error::{Error, Result};
 use crate::identify::normal::Stacked;
+use crate::identify::weights::Weights;
 use crate::identify::{
-    Estimate, Estimator, Iteration, Measurements, Summary, Termination, residuals,
-    std_and_correlation,
+    Estimate, Estimator, Iteration, Measurements, Summary, Termination, std_and_correlation,
 };
 use crate::kinematics::reading_rows;
 use crate::model::{Model, ParamKind};
@@ -120,9 +120,15 @@ pub fn ekf(
     let x0 = model.nominal_params();
     let p0 = DMatrix::from_diagonal(&DVector::from_fn(p, |k, _| prior_sigma[subset[k]].powi(2)));
     let prior_scale = DVector::from_fn(p, |k, _| prior_sigma[subset[k]]);
-    let m = data.readings.len();
-    let cost = |x: &DVector<f64>| 0.5 * residuals(model, x, data).norm_squared();
-    let initial_cost = cost(&x0);
+    // Whitened readings keep R = σ²·I: the weights are relative to the model's σ.
+    let weights = Weights::of(model, data);
+    let w = weights.as_ref();
+    let m = w.map_or(data.readings.len(), Weights::seen);
+    let measured = match w {
+        Some(w) => DVector::from_vec(w.whiten_all(data.readings)),
+        None => DVector::from_column_slice(data.readings),
+    };
+    let initial_cost = 0.5 * (&measured - Stacked::at(model, &x0, data.poses, &[], w).r).norm_squared();
     let mut iterations = Vec::new();
 
     // Pass 1: sequential updates, each linearised (and, iterated, re-linearised) at its own iterate.
@@ -132,7 +138,7 @@ pub fn ekf(
     let mut r = vec![0.0; n];
     let mut rows = DMatrix::zeros(n, model.n_params());
     for (k, q) in data.poses.iter().enumerate() {
-        let z = &data.readings[k * n..(k + 1) * n];
+        let z = &measured.as_slice()[k * n..(k + 1) * n];
         let prior_x = x.clone();
         let rounds = if options.iterated {
             options.update_iterations.max(1)
@@ -142,6 +148,10 @@ pub fn ekf(
         let mut update = None;
         for _ in 0..rounds {
             reading_rows(model, &x, q, &mut r, &mut rows, 0);
+            if let Some(w) = w {
+                w.whiten(k, &mut r);
+                w.whiten_rows(k, &mut rows);
+            }
             // `Hᵀ` (p × n) straight from the subset's columns: the products
             // below want it so.
             let ht = DMatrix::from_fn(p, n, |a, i| rows[(i, subset[a])]);
@@ -167,8 +177,7 @@ pub fn ekf(
         }
     }
     // Readings and Jacobian at the estimate: its cost, and the next pass's linearisation.
-    let measured = DVector::from_column_slice(data.readings);
-    let mut at = Stacked::at(model, &x, data.poses, subset);
+    let mut at = Stacked::at(model, &x, data.poses, subset, w);
     let mut c = 0.5 * (&measured - &at.r).norm_squared();
     iterations.push(pass_record(c, m, &x, &x0, subset, &prior_scale));
     let mut termination = Termination::FunctionTolerance;
@@ -189,7 +198,7 @@ pub fn ekf(
                 .map(|a| ((xp[subset[a]] - lin[subset[a]]) / prior_scale[a]).powi(2))
                 .sum::<f64>()
                 .sqrt();
-            at = Stacked::at(model, &xp, data.poses, subset);
+            at = Stacked::at(model, &xp, data.poses, subset, w);
             let new_cost = 0.5 * (&measured - &at.r).norm_squared();
             x = xp;
             information = Some(factor);

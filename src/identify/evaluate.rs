@@ -31,11 +31,16 @@ pub struct TransducerErrors {
 
 /// E_T and E_T^max of model `x` on `data`.
 pub fn transducer_errors(model: &Model, x: &DVector<f64>, data: &Measurements) -> TransducerErrors {
-    let e = residuals(model, x, data);
+    // Readings not taken (NaN) are not errors.
+    let e: Vec<f64> = residuals(model, x, data)
+        .iter()
+        .copied()
+        .filter(|v| !v.is_nan())
+        .collect();
     let n = e.len().max(1) as f64;
     TransducerErrors {
-        rms: (e.norm_squared() / n).sqrt(),
-        max: e.amax(),
+        rms: (e.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+        max: e.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
         mean_abs: e.iter().map(|v| v.abs()).sum::<f64>() / n,
         min_abs: e.iter().fold(f64::INFINITY, |a, v| a.min(v.abs())),
     }

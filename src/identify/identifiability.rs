@@ -28,6 +28,8 @@ pub(crate) const GROUPS: &[(&str, &str)] = &[
     ("dl", "zero-setting errors dl*"),
     ("ground", "ground points B*.x/y/z"),
     ("tool", "gripper-frame errors a7 b7 c7 alpha7 beta7 gamma7"),
+    ("tracker", "a tracker rig's pose errors T.x T.y T.z T.alpha T.beta T.gamma"),
+    ("reflectors", "a tracker rig's reflectors R*.x/y/z"),
 ];
 
 /// The default priority: robot axes first, then what the paper found poorly observable.
@@ -46,6 +48,10 @@ pub enum Group {
     Ground,
     /// `tool`: the gripper-frame errors `a7 b7 c7 alpha7 beta7 gamma7`.
     Tool,
+    /// `tracker`: a tracker rig's pose errors `T.x … T.gamma` (in `ground` too).
+    Tracker,
+    /// `reflectors`: a tracker rig's reflectors `R1.x …` (in `gripper` too).
+    Reflectors,
 }
 
 impl Group {
@@ -74,6 +80,11 @@ impl Group {
                 Group::Gripper => kind(i) == ParamKind::Gripper,
                 Group::Ground => matches!(kind(i), ParamKind::Ground | ParamKind::GroundRotation),
                 Group::Dl => kind(i) == ParamKind::ZeroOffset,
+                Group::Tracker => {
+                    model.layout.tracker
+                        && (model.layout.tracker()..model.layout.tracker() + 6).contains(&i)
+                }
+                Group::Reflectors => model.layout.tracker && kind(i) == ParamKind::Gripper,
             })
             .collect()
     }
@@ -109,7 +120,7 @@ impl Default for Priority {
 fn unknown_entry(entry: &str) -> Error {
     let groups: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     Error::input(format!(
-        "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3",
+        "priority entry `{entry}`: expected a group ({}) or a parameter name such as a2, B1.x, dl3, T.alpha, R1.x",
         groups.join(", ")
     ))
 }
@@ -132,7 +143,8 @@ fn is_parameter_name(name: &str) -> bool {
     let point = name
         .rsplit_once('.')
         .is_some_and(|(p, c)| !p.is_empty() && ["x", "y", "z"].contains(&c));
-    robot || tool || dl || point
+    let tracker = ["T.alpha", "T.beta", "T.gamma"].contains(&name);
+    robot || tool || dl || point || tracker
 }
 
 impl std::str::FromStr for Priority {
@@ -143,7 +155,11 @@ impl std::str::FromStr for Priority {
             .map(str::trim)
             .filter(|e| !e.is_empty())
             .map(
-                |entry| match Group::ALL.iter().find(|g| g.name() == entry) {
+                |entry| match Group::ALL
+                    .iter()
+                    .chain(&[Group::Tracker, Group::Reflectors])
+                    .find(|g| g.name() == entry)
+                {
                     Some(&g) => Ok(PriorityEntry::Group(g)),
                     None if is_parameter_name(entry) => {
                         Ok(PriorityEntry::Parameter(entry.to_string()))

@@ -9,6 +9,7 @@
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::normal::Stacked;
+use crate::identify::weights::Weights;
 use crate::kinematics::readings;
 use crate::model::poses::Pose;
 use crate::model::{Model, ParamLayout};
@@ -37,12 +38,21 @@ impl Measurements<'_> {
                 self.readings.len()
             )));
         }
-        if let Some(i) = self.readings.iter().position(|r| !r.is_finite()) {
+        // NaN is a reading not taken (a reflector the tracker did not see);
+        // an infinity is no reading at all.
+        if let Some(i) = self.readings.iter().position(|r| r.is_infinite()) {
             return Err(Error::input(format!(
-                "reading {} of pose {} is {}: expected a finite length",
+                "reading {} of pose {} is {}: expected a finite length (or NaN: not taken)",
                 i % n + 1,
                 i / n,
                 self.readings[i]
+            )));
+        }
+        if let Some(k) = (0..self.poses.len())
+            .find(|k| self.readings[k * n..(k + 1) * n].iter().all(|r| r.is_nan()))
+        {
+            return Err(Error::input(format!(
+                "pose {k} has no reading taken (all NaN): expected at least one"
             )));
         }
         if let Some(k) = self
@@ -279,7 +289,7 @@ impl Estimate {
     }
 }
 
-/// Residuals `measured − model` at `x`.
+/// Residuals `measured − model` at `x`; NaN where a reading was not taken.
 pub(crate) fn residuals(model: &Model, x: &DVector<f64>, data: &Measurements) -> DVector<f64> {
     let n = model.n_readings();
     let mut e = DVector::zeros(data.readings.len());
@@ -310,7 +320,8 @@ pub fn newton_raphson_from(
     options: &NewtonOptions,
 ) -> Result<Estimate> {
     data.validate(model)?;
-    let m = data.readings.len();
+    let weights = Weights::of(model, data);
+    let m = weights.as_ref().map_or(data.readings.len(), Weights::seen);
     let p = subset.len();
     if p == 0 || m < p {
         return Err(Error::unidentifiable(format!(
@@ -321,10 +332,14 @@ pub fn newton_raphson_from(
         return Err(Error::input(format!("parameter index {i} is out of range")));
     }
     let mut x = start.clone();
-    let measured = DVector::from_column_slice(data.readings);
+    let measured = match &weights {
+        Some(w) => DVector::from_vec(w.whiten_all(data.readings)),
+        None => DVector::from_column_slice(data.readings),
+    };
+    let w = weights.as_ref();
     // A trial is evaluated with its Jacobian, so an accepted step needs no
     // second pass over the poses (a rejected one, rare, wastes it).
-    let at0 = Stacked::at(model, &x, data.poses, subset);
+    let at0 = Stacked::at(model, &x, data.poses, subset, w);
     let mut e = &measured - &at0.r;
     let mut cost = 0.5 * e.norm_squared();
     let initial_cost = cost;
@@ -354,7 +369,7 @@ pub fn newton_raphson_from(
             for (k, &i) in subset.iter().enumerate() {
                 trial[i] += z[k] / scale[k];
             }
-            let at_trial = Stacked::at(model, &trial, data.poses, subset);
+            let at_trial = Stacked::at(model, &trial, data.poses, subset, w);
             let e_trial = &measured - &at_trial.r;
             let trial_cost = 0.5 * e_trial.norm_squared();
             if trial_cost < cost {

@@ -12,6 +12,7 @@
 //! their exact-zero terms. The Jacobian is kept for the subset only, slot by
 //! slot, never as the full `poses·n × params` matrix.
 
+use crate::identify::weights::Weights;
 use crate::kinematics::reading_rows;
 use crate::model::Model;
 use crate::model::poses::Pose;
@@ -35,8 +36,15 @@ pub(crate) struct Stacked {
 }
 
 impl Stacked {
-    /// The readings of `model` at `x` over `poses`, and their Jacobian's `subset` columns.
-    pub(crate) fn at(model: &Model, x: &DVector<f64>, poses: &[Pose], subset: &[usize]) -> Stacked {
+    /// The readings of `model` at `x` over `poses`, and their Jacobian's
+    /// `subset` columns, each pose's whitened by `weights` when given.
+    pub(crate) fn at(
+        model: &Model,
+        x: &DVector<f64>,
+        poses: &[Pose],
+        subset: &[usize],
+        weights: Option<&Weights>,
+    ) -> Stacked {
         let (n, p) = (model.n_readings(), subset.len());
         // Each run padded with zeros to a multiple of the dot product's
         // eight-way unrolling: no scalar tail.
@@ -48,14 +56,12 @@ impl Stacked {
         // `reading_rows` writes the same entries at every pose.
         let mut rows = DMatrix::zeros(n, model.n_params());
         for (k, q) in poses.iter().enumerate() {
-            reading_rows(
-                model,
-                x,
-                q,
-                &mut r.as_mut_slice()[k * n..(k + 1) * n],
-                &mut rows,
-                0,
-            );
+            let rk = &mut r.as_mut_slice()[k * n..(k + 1) * n];
+            reading_rows(model, x, q, rk, &mut rows, 0);
+            if let Some(w) = weights {
+                w.whiten(k, rk);
+                w.whiten_rows(k, &mut rows);
+            }
             let rows = rows.as_slice();
             for (c, &i) in subset.iter().enumerate() {
                 for (s, &v) in rows[i * n..(i + 1) * n].iter().enumerate() {
@@ -142,7 +148,7 @@ mod tests {
             subset.swap(0, 5);
             let (r, jac) = stacked_jacobian(&model, &x, &set);
             let e = DVector::from_fn(r.len(), |i, _| (i as f64 * 1.3).cos());
-            let stacked = Stacked::at(&model, &x, &set, &subset);
+            let stacked = Stacked::at(&model, &x, &set, &subset, None);
             assert_eq!(stacked.r, r, "{rig}: readings");
             let (a, g) = stacked.equations(&e);
             let j = jac.select_columns(&subset);

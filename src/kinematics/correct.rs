@@ -4,8 +4,9 @@
 //!
 //! Targets CSV: a header, then one target a row (blank lines and `#`
 //! comment lines are skipped), either `q1..q6` (joint
-//! angles the nominal robot is given, rad) or `x,y,z,roll,pitch,yaw` (a tool
-//! pose in the base frame: m and rad, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`).
+//! angles the nominal robot is given, rad; `q1_deg…` in degrees, `q1_rad…`)
+//! or `x,y,z,roll,pitch,yaw` (a tool pose in the base frame: m and rad,
+//! `R = Rz(yaw)·Ry(pitch)·Rx(roll)`; `x_mm…`, `roll_deg…` likewise).
 //! Corrected CSV: `row,status,q1..q6,reason`, one line per target, in order;
 //! `status` is `ok` or `unreachable` (then the angles are empty and `reason`
 //! says why: outside a joint range, or no solution / a singularity).
@@ -43,19 +44,32 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
     };
     let joints = ["q1", "q2", "q3", "q4", "q5", "q6"];
     let pose = ["x", "y", "z", "roll", "pitch", "yaw"];
-    let is_joints = header == joints;
-    if !is_joints && header != pose {
+    // Each column's name and its factor to SI: a `_rad`/`_deg`, `_m`/`_mm`
+    // suffix, or none (SI, as this format has always been read).
+    let split: Vec<(&str, Option<csv_file::Unit>)> =
+        header.iter().map(|h| csv_file::split_unit(h)).collect();
+    let names: Vec<&str> = split.iter().map(|(n, _)| *n).collect();
+    let is_joints = names == joints;
+    let units_fit = split.iter().enumerate().all(|(k, (_, u))| match u {
+        None => true,
+        Some(u) => u.is_angle() == (is_joints || k >= 3),
+    });
+    if (!is_joints && names != pose) || !units_fit {
         return Err(Error::at(
             path,
             format!("line {hline}"),
             format!(
-                "expected the header `{}` (rad) or `{}` (m, rad), found `{}`",
+                "expected the header `{}` (rad; or q1_deg…, q1_rad…) or `{}` (m, rad; or x_mm…, roll_deg…), found `{}`",
                 joints.join(","),
                 pose.join(","),
                 header.join(",")
             ),
         ));
     }
+    let factor: Vec<f64> = split
+        .iter()
+        .map(|(_, u)| u.map_or(1.0, csv_file::Unit::to_si))
+        .collect();
     let mut out = Vec::new();
     for row in rows {
         let (line, rec) = row?;
@@ -69,7 +83,7 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
         let mut v = [0.0; 6];
         for (k, field) in rec.iter().enumerate() {
             let place = format!("line {line}, column {}", header[k]);
-            v[k] = csv_file::number(path, place, field, "a finite number")?;
+            v[k] = csv_file::number(path, place, field, "a finite number")? * factor[k];
         }
         out.push((
             line,

@@ -302,18 +302,50 @@ pub fn import_command_with(
     let (robot_src, rig_src) = asset_sources(robot, rig)?;
     let full = Rig::parse(&rig_src)?;
     let n = sensors.unwrap_or(full.sensors.len());
-    full.with_sensors(n)?;
-    let text = std::fs::read_to_string(csv).map_err(|e| Error::io(csv, e))?;
-    let rows = parse_csv(csv, &text, n)?;
     let model = Model::new(Robot::from_source(&robot_src, urdf)?, full.with_sensors(n)?);
-    check_ranges(csv, &rows, &model, resolution)?;
+    import_model(
+        csv,
+        out,
+        &model,
+        &RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(urdf),
+        resolution,
+    )
+}
+
+/// The import of `csv` into `out` for `model` (its rig's sensors those the
+/// file has), with `meta` (the assets and scenario recorded; its sampling
+/// rate and resolution are set from the file and `resolution`). The robot's
+/// joint map, if any, takes the file's controller joints to the model's.
+pub fn import_model(
+    csv: &Path,
+    out: &Path,
+    model: &Model,
+    meta: &RunMetadata,
+    resolution: f64,
+) -> Result<ImportSummary> {
+    if !(resolution.is_finite() && resolution > 0.0) {
+        return Err(Error::input(
+            "expected a positive wire encoder resolution in metres per count",
+        )
+        .with_place(format!("resolution {resolution}")));
+    }
+    let n = model.n_sensors();
+    let text = std::fs::read_to_string(csv).map_err(|e| Error::io(csv, e))?;
+    let mut rows = parse_csv(csv, &csv_file::squeezed(&text), n)?;
+    if let Some(map) = &model.robot.joint_map {
+        for r in rows.iter_mut() {
+            r.q = map.to_model(&r.q);
+        }
+    }
+    check_ranges(csv, &rows, model, resolution)?;
     let rate = if rows.len() > 1 {
         (rows.len() - 1) as f64 / (rows[rows.len() - 1].t - rows[0].t)
     } else {
         1.0
     };
-    let mut meta =
-        RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, rate).with_urdf_options(urdf);
+    let mut meta = meta.clone();
+    meta.sample_rate_hz = rate;
+    meta.sensors = n;
     meta.resolution_m = Some(resolution);
     write_log(out, &meta, &rows, resolution)
 }

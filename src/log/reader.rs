@@ -854,6 +854,15 @@ fn finish(
     let mut samples = Vec::with_capacity(st.encoder.len());
     let (mut unmatched, mut wrong_len, mut not_finite) = (0, 0, 0);
     for (t, q) in &st.encoder {
+        // A tracker rig's log has no wire channel: its samples are the joints'.
+        if model.rig.tracker.is_some() {
+            samples.push(LogSample {
+                t_ns: *t,
+                q: *q,
+                readings: Vec::new(),
+            });
+            continue;
+        }
         let Some(r) = st.lengths.get(t) else {
             unmatched += 1;
             continue;
@@ -935,17 +944,20 @@ fn tracker_points(
         let q = <Pose>::try_from(m.q_rad.as_slice())
             .ok()
             .filter(|q| q.iter().all(|v| v.is_finite()));
-        let why = if model.rig.tracker.is_none() {
-            Some(format!("rig `{}` has no tracker", model.rig.name))
-        } else if !m
+        // The reflectors seen, in the rig's order, each once: their slots.
+        let slots: Option<Vec<usize>> = m
             .reflectors
             .iter()
-            .map(String::as_str)
-            .eq(names.iter().copied())
-            || m.points_m.len() != names.len()
-        {
+            .map(|r| names.iter().position(|n| n == r))
+            .collect();
+        let in_order = slots
+            .as_ref()
+            .is_some_and(|s| !s.is_empty() && s.windows(2).all(|w| w[0] < w[1]));
+        let why = if model.rig.tracker.is_none() {
+            Some(format!("rig `{}` has no tracker", model.rig.name))
+        } else if !in_order || m.points_m.len() != m.reflectors.len() {
             Some(format!(
-                "reflectors {:?} with {} points: expected {names:?}, one point each",
+                "reflectors {:?} with {} points: expected some of {names:?} in that order, one point each",
                 m.reflectors,
                 m.points_m.len()
             ))
@@ -956,14 +968,21 @@ fn tracker_points(
         } else {
             None
         };
-        match (why, q) {
-            (None, Some(q)) => out.push(PointReading {
-                t_ns,
-                pose: m.pose,
-                q,
-                readings: m.points_m.iter().flatten().copied().collect(),
-            }),
-            (why, _) => bad.push(format!(
+        match (why, q, slots) {
+            (None, Some(q), Some(slots)) => {
+                // An unseen reflector's coordinates are NaN: the identifier leaves them out.
+                let mut readings = vec![f64::NAN; 3 * names.len()];
+                for (&k, p) in slots.iter().zip(&m.points_m) {
+                    readings[3 * k..3 * k + 3].copy_from_slice(p);
+                }
+                out.push(PointReading {
+                    t_ns,
+                    pose: m.pose,
+                    q,
+                    readings,
+                })
+            }
+            (why, _, _) => bad.push(format!(
                 "pose {} at {:.3} s: {}",
                 m.pose,
                 t_ns as f64 * 1e-9,

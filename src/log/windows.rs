@@ -78,6 +78,17 @@ pub struct Window {
     pub end_s: f64,
     /// Samples averaged (the window's inner samples, its two edge samples left out).
     pub samples: usize,
+    /// The logger's index of the pose (a tracker reading's, or the measured
+    /// dwell's whose end marker falls in the window), when the log says.
+    pub pose: Option<usize>,
+}
+
+impl Replay {
+    /// The name of pose `k` of the identification data in reports: the
+    /// logger's pose index, else its place among the windows.
+    pub fn pose_label(&self, k: usize) -> usize {
+        self.windows.get(k).and_then(|w| w.pose).unwrap_or(k)
+    }
 }
 
 /// A log turned into identification data.
@@ -149,10 +160,21 @@ pub fn windows(log: Log, opts: &WindowOptions) -> Replay {
         for i in 0..log.model.n_sensors() {
             readings.push(mean(w.iter().map(|s| s.readings[i])));
         }
+        let pose = log
+            .markers
+            .iter()
+            .find(|m| {
+                m.event == MarkerEvent::DwellEnd
+                    && m.measured != Some(false)
+                    && m.t_s >= t0 - 1e-9
+                    && m.t_s <= t1 + 1e-9
+            })
+            .map(|m| m.pose);
         out_w.push(Window {
             start_s: t0,
             end_s: t1,
             samples: w.len(),
+            pose,
         });
     }
     warnings.extend(closing_warnings(
@@ -213,6 +235,7 @@ fn tracker_poses(log: Log) -> Replay {
             start_s: t,
             end_s: t,
             samples: 1,
+            pose: Some(p.pose),
         });
     }
     warnings.extend(closing_warnings(

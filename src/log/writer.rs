@@ -68,6 +68,18 @@ pub struct McapSink<W: Write + Seek> {
     writer: mcap::Writer<W>,
     channels: BTreeMap<&'static str, u16>,
     sequence: BTreeMap<u16, u32>,
+    with_truth: bool,
+}
+
+/// The wire channels, created with their first message (a tracker rig's log has none).
+fn is_lazy(topic: &str) -> bool {
+    [
+        topic::WIRE_COUNTS,
+        topic::WIRE_LENGTH,
+        topic::WIRES_SCENE,
+        topic::TRUTH_WIRE,
+    ]
+    .contains(&topic)
 }
 
 fn mcap_err(e: mcap::McapError) -> Error {
@@ -91,7 +103,7 @@ impl<W: Write + Seek> McapSink<W> {
         let none = BTreeMap::new();
         let mut channels = BTreeMap::new();
         for &(topic, schema) in CHANNELS {
-            if topic.starts_with("/truth/") && !with_truth {
+            if (topic.starts_with("/truth/") && !with_truth) || is_lazy(topic) {
                 continue;
             }
             let text = schema_for(schema);
@@ -107,6 +119,7 @@ impl<W: Write + Seek> McapSink<W> {
             writer,
             channels,
             sequence: BTreeMap::new(),
+            with_truth,
         })
     }
 }
@@ -115,14 +128,22 @@ impl<W: Write + Seek> Sink for McapSink<W> {
     type Output = W;
 
     fn wants(&self, topic: &str) -> bool {
-        self.channels.contains_key(topic) || TRACKER_CHANNELS.iter().any(|(t, _)| *t == topic)
+        self.channels.contains_key(topic)
+            || TRACKER_CHANNELS.iter().any(|(t, _)| *t == topic)
+            || (is_lazy(topic) && (self.with_truth || !topic.starts_with("/truth/")))
     }
 
     fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
-        // A tracker rig's channels start with their first message, so a wire
-        // rig's log holds none of them.
-        if let Some(&(_, schema)) = TRACKER_CHANNELS.iter().find(|(t, _)| *t == topic)
+        // A tracker rig's channels and the wires' start with their first
+        // message, so a wire rig's log holds no tracker channel and a
+        // tracker rig's no wire channel.
+        let lazy = TRACKER_CHANNELS
+            .iter()
+            .chain(CHANNELS.iter().filter(|(t, _)| is_lazy(t)))
+            .find(|(t, _)| *t == topic);
+        if let Some(&(_, schema)) = lazy
             && !self.channels.contains_key(topic)
+            && self.wants(topic)
         {
             let text = schema_for(schema);
             let id = self
@@ -296,26 +317,32 @@ impl<S: Sink> Recorder<S> {
             ns,
             &Message::JointState(&joint(s.q_encoder)),
         )?;
-        let counts = WireCounts {
-            t_s: s.t,
-            counts: s.counts.to_vec(),
-        };
-        self.put(topic::WIRE_COUNTS, ns, &Message::WireCounts(&counts))?;
-        let length = WireLength {
-            t_s: s.t,
-            length_m: s
-                .readings
-                .iter()
-                .map(|r| r.is_finite().then_some(*r))
-                .collect(),
-        };
-        self.put(topic::WIRE_LENGTH, ns, &Message::WireLength(&length))?;
-        if self.sink.wants(topic::TF) || self.sink.wants(topic::WIRES_SCENE) {
+        // A tracker rig has no wires: its log holds no wire channel's messages.
+        let wired = self.model.rig.tracker.is_none();
+        if wired {
+            let counts = WireCounts {
+                t_s: s.t,
+                counts: s.counts.to_vec(),
+            };
+            self.put(topic::WIRE_COUNTS, ns, &Message::WireCounts(&counts))?;
+            let length = WireLength {
+                t_s: s.t,
+                length_m: s
+                    .readings
+                    .iter()
+                    .map(|r| r.is_finite().then_some(*r))
+                    .collect(),
+            };
+            self.put(topic::WIRE_LENGTH, ns, &Message::WireLength(&length))?;
+        }
+        if self.sink.wants(topic::TF) || (wired && self.sink.wants(topic::WIRES_SCENE)) {
             let frames = kinematics::link_frames(&self.model, &self.nominal, s.q_encoder);
             let tf = frame_transforms(ns, &frames);
             self.put(topic::TF, ns, &Message::FrameTransforms(&tf))?;
-            let scene = wire_scene(ns, &self.model, &self.nominal, &frames[JOINTS]);
-            self.put(topic::WIRES_SCENE, ns, &Message::SceneUpdate(&scene))?;
+            if wired {
+                let scene = wire_scene(ns, &self.model, &self.nominal, &frames[JOINTS]);
+                self.put(topic::WIRES_SCENE, ns, &Message::SceneUpdate(&scene))?;
+            }
         }
         if let Some(tr) = s.truth
             && self.sink.wants(topic::TRUTH_GRIPPER)
@@ -328,12 +355,14 @@ impl<S: Sink> Recorder<S> {
                 orientation_xyzw,
             };
             self.put(topic::TRUTH_GRIPPER, ns, &Message::TrueGripper(&g))?;
-            let w = TrueWire {
-                t_s: s.t,
-                length_m: tr.lengths.to_vec(),
-                tension_n: tr.tensions.to_vec(),
-            };
-            self.put(topic::TRUTH_WIRE, ns, &Message::TrueWire(&w))?;
+            if wired {
+                let w = TrueWire {
+                    t_s: s.t,
+                    length_m: tr.lengths.to_vec(),
+                    tension_n: tr.tensions.to_vec(),
+                };
+                self.put(topic::TRUTH_WIRE, ns, &Message::TrueWire(&w))?;
+            }
         }
         Ok(())
     }
@@ -351,26 +380,37 @@ impl<S: Sink> Recorder<S> {
             )));
         };
         let n = self.model.n_readings();
-        if points.len() != n || points.iter().any(|v| !v.is_finite()) {
+        // A reflector the tracker did not see is NaN in `points` and left out
+        // of the message; one seen is finite in all three coordinates.
+        let seen: Vec<bool> = points
+            .chunks(3)
+            .map(|c| c.iter().all(|v| v.is_finite()))
+            .collect();
+        let partial = points
+            .chunks(3)
+            .zip(&seen)
+            .any(|(c, s)| !s && !c.iter().all(|v| v.is_nan()));
+        if points.len() != n || partial || !seen.contains(&true) {
             return Err(Error::input(format!(
-                "tracker reading at pose {pose} has {} values: expected {n} finite ones (x y z per reflector)",
+                "tracker reading at pose {pose} has {} values: expected {n} (x y z per reflector), each reflector's three finite or, unseen, all NaN, and one reflector seen at least",
                 points.len()
             )));
         }
         let pose_frame = tracker.pose;
         let ns = self.time(t)?;
+        let names = self.model.rig.gripper.iter().map(|g| g.name.clone());
+        let (reflectors, points_m) = names
+            .zip(points.chunks(3))
+            .zip(&seen)
+            .filter(|(_, s)| **s)
+            .map(|((name, c), _)| (name, [c[0], c[1], c[2]]))
+            .unzip();
         let msg = TrackerPoints {
             t_s: t,
             pose,
             q_rad: q.to_vec(),
-            reflectors: self
-                .model
-                .rig
-                .gripper
-                .iter()
-                .map(|g| g.name.clone())
-                .collect(),
-            points_m: points.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            reflectors,
+            points_m,
         };
         self.put(topic::TRACKER_POINTS, ns, &Message::TrackerPoints(&msg))?;
         if self.sink.wants(topic::TRACKER_SCENE) {

@@ -40,6 +40,16 @@ pub fn rig(model: &Model, x: &DVector<f64>) -> Rig {
     for (k, p) in rig.gripper.iter_mut().enumerate() {
         p.xyz = x.fixed_rows::<3>(layout.gripper(k)).into();
     }
+    if let Some(t) = rig.tracker.as_mut() {
+        // The identified tracker frame: T_nom·Trans(x, y, z)·Rx·Ry·Rz.
+        let i = layout.tracker();
+        t.pose = t
+            .pose
+            .translate(&nalgebra::Vector3::new(x[i], x[i + 1], x[i + 2]))
+            .rotate_x(x[i + 3])
+            .rotate_y(x[i + 4])
+            .rotate_z(x[i + 5]);
+    }
     let home = robot(model, x).nominal_tool(&rig.home);
     for (i, s) in rig.sensors.iter_mut().enumerate() {
         let d = (rig.ground[s.ground].xyz - home.point(&(rig.gripper[s.gripper].xyz + s.eyelet)))

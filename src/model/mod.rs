@@ -15,6 +15,7 @@
 pub mod assets;
 pub mod calibrated;
 pub mod frame;
+pub mod joint_map;
 pub mod poses;
 pub mod rig;
 pub mod rig_toml;

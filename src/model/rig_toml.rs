@@ -26,12 +26,7 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
     let layout = match rig.layout {
         Layout::Portal => "portal",
         Layout::Isotropic => "isotropic",
-        Layout::Tracker => {
-            return Err(Error::input(format!(
-                "rig `{}` is a tracker rig: expected a wire rig to write as a wire-rig asset",
-                rig.name
-            )));
-        }
+        Layout::Tracker => return tracker_toml(rig, s),
     };
     let list = |v: &[f64]| {
         let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
@@ -86,6 +81,55 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
     let hardware = toml::to_string(&rig.hardware)
         .map_err(|e| Error::output(&format!("rig `{}`: sensor_hardware", rig.name), e))?;
     let _ = write!(s, "\n[sensor_hardware]\n{hardware}");
+    Ok(s)
+}
+
+/// A tracker rig as its asset's TOML (`s` holds the header already):
+/// the tracker's pose, its figures, the reflectors with their normals.
+fn tracker_toml(rig: &Rig, mut s: String) -> Result<String> {
+    let Some(t) = &rig.tracker else {
+        return Err(Error::input(format!(
+            "rig `{}` has a tracker layout but no tracker",
+            rig.name
+        )));
+    };
+    let list = |v: &[f64]| {
+        let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
+        format!("[{}]", parts.join(", "))
+    };
+    let _ = writeln!(s, "name = {}", quoted(&rig.name));
+    let _ = writeln!(s, "description = {}", quoted(&rig.description));
+    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
+    let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
+    let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
+    let _ = writeln!(
+        s,
+        "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
+        list(&lo),
+        list(&hi)
+    );
+    let rpy = crate::model::frame::rpy_of(&t.pose.r);
+    let _ = writeln!(
+        s,
+        "\n[tracker]\nxyz = {}\nrpy_deg = {}",
+        triple(t.pose.p.as_slice()),
+        list(&rpy)
+    );
+    let hardware = toml::to_string(&t.hardware)
+        .map_err(|e| Error::output(&format!("rig `{}`: tracker.hardware", rig.name), e))?;
+    let _ = write!(s, "\n[tracker.hardware]\n{hardware}");
+    for (p, n) in rig.gripper.iter().zip(&t.normals) {
+        let _ = writeln!(
+            s,
+            "\n[[reflector]]\nname = {}\nxyz = {}\nnormal = {}",
+            quoted(&p.name),
+            triple(p.xyz.as_slice()),
+            triple(n.as_slice())
+        );
+    }
+    for st in &rig.structure {
+        let _ = writeln!(s, "\n[[structure]]\n{}", st.to_toml_inline());
+    }
     Ok(s)
 }
 

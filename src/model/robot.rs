@@ -3,6 +3,7 @@
 use crate::error::{Error, Result};
 use crate::model::assets::{self, Shape, Source};
 use crate::model::frame::Frame;
+use crate::model::joint_map::JointMap;
 use crate::model::urdf::{self, UrdfOptions};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
@@ -29,6 +30,9 @@ pub struct Robot {
     /// The URDF it was read from, if any: the export writes that document back
     /// with the identified joint origins.
     pub(crate) urdf: Option<std::sync::Arc<urdf::UrdfChain>>,
+    /// How the controller's joint readings map to this model's joints, when
+    /// they differ (FANUC's J2/J3 coupling: [`JointMap`]).
+    pub joint_map: Option<JointMap>,
 }
 
 /// One revolute joint and the link it moves.
@@ -69,6 +73,9 @@ struct RawRobot {
     gripper: RawGripper,
     #[serde(default)]
     base: Option<RawBase>,
+    /// The controller's joints to the model's ([`JointMap`]).
+    #[serde(default)]
+    joint_map: Option<JointMap>,
 }
 
 #[derive(Deserialize)]
@@ -242,6 +249,7 @@ impl Robot {
             base_shapes,
             warnings: Vec::new(),
             urdf: None,
+            joint_map: raw.joint_map,
         })
     }
 

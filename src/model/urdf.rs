@@ -87,6 +87,52 @@ fn pose(p: &urdf_rs::Pose) -> Frame {
     Frame::from_xyz_rpy(p.xyz.0, p.rpy.0)
 }
 
+/// Density of the solid box a link without `<inertial>` is given, kg/m³ (water's:
+/// a cast arm link is mostly hollow, and its order of magnitude is what matters).
+const DERIVED_DENSITY: f64 = 1000.0;
+/// Side of the cube a link without `<inertial>` nor collision shapes is given, m.
+const DERIVED_SIDE: f64 = 0.1;
+
+/// A link's mass, centre of mass and inertia tensor (link frame) when its URDF
+/// gives none: a solid box spanning its collision shapes' bounds, at
+/// [`DERIVED_DENSITY`]; a [`DERIVED_SIDE`] cube at the link's origin without shapes.
+fn derived_inertial(shapes: &[Shape]) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    let mut grow = |c: [f64; 3], r: f64| {
+        let c = Vector3::from(c);
+        lo = lo.inf(&c.add_scalar(-r));
+        hi = hi.sup(&c.add_scalar(r));
+    };
+    for s in shapes {
+        match s {
+            Shape::Capsule { a, b, radius } | Shape::Cylinder { a, b, radius } => {
+                grow(*a, *radius);
+                grow(*b, *radius);
+            }
+            Shape::Sphere { center, radius } => grow(*center, *radius),
+            Shape::Cuboid {
+                center,
+                half_extents,
+            } => {
+                let (c, h) = (Vector3::from(*center), Vector3::from(*half_extents));
+                grow((c - h).into(), 0.0);
+                grow((c + h).into(), 0.0);
+            }
+            Shape::Convex { points } => points.iter().for_each(|p| grow(*p, 0.0)),
+        }
+    }
+    let (centre, size) = if lo.iter().zip(hi.iter()).all(|(l, h)| h > l) {
+        ((lo + hi) / 2.0, hi - lo)
+    } else {
+        (Vector3::zeros(), Vector3::repeat(DERIVED_SIDE))
+    };
+    let m = DERIVED_DENSITY * size.product();
+    let sq = size.component_mul(&size);
+    let i = Vector3::new(sq.y + sq.z, sq.x + sq.z, sq.x + sq.y) * (m / 12.0);
+    (m, centre, Matrix3::from_diagonal(&i))
+}
+
 /// The rotation taking z onto the unit vector `a` (the shortest one; π about x for −z).
 fn align_z(a: &Vector3<f64>) -> Matrix3<f64> {
     let z = Vector3::z();
@@ -187,13 +233,26 @@ impl Reader<'_> {
         let mut out = Vec::with_capacity(JOINTS);
         let mut bodies = bodies.into_iter();
         let base = bodies.next().expect("the base body is always there");
+        let mut derived = Vec::new();
         for ((name, origin, range), body) in joints.into_iter().zip(bodies) {
+            if body.masses.is_empty() {
+                derived.push(body.urdf_links.join(", "));
+            }
             out.push(Joint {
                 link: self.link(&name, body)?,
                 name,
                 origin,
                 range,
             });
+        }
+        if !derived.is_empty() {
+            // ROS-Industrial's support packages ship no <inertial>: what reads
+            // no masses (import, replay, correct, the identifier) is unaffected.
+            self.warnings.push(format!(
+                "{}: link(s) {} have no <inertial>: the bench's physics uses a solid box of their collision shapes' bounds at {DERIVED_DENSITY} kg/m³ (a {DERIVED_SIDE} m cube without shapes); import, replay, correct and the identifier read no masses",
+                self.path.display(),
+                derived.join("; ")
+            ));
         }
         Ok(Robot {
             name: urdf.name.clone(),
@@ -202,6 +261,7 @@ impl Reader<'_> {
             gripper,
             base_shapes: base.shapes,
             warnings: self.warnings,
+            joint_map: None,
             urdf: Some(std::sync::Arc::new(UrdfChain {
                 doc: urdf.clone(),
                 moving,
@@ -513,13 +573,12 @@ impl Reader<'_> {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
-        let mass: f64 = body.masses.iter().map(|(m, _, _)| m).sum();
-        if mass <= 0.0 {
-            return Err(self.err(
-                format!("{place} <inertial>"),
-                "expected a positive mass (the bench's arm is dynamic): give the link an <inertial>",
-            ));
+        let mut body = body;
+        if body.masses.is_empty() {
+            body.masses.push(derived_inertial(&body.shapes));
         }
+        // Positive: the masses pushed are, and a derived one is.
+        let mass: f64 = body.masses.iter().map(|(m, _, _)| m).sum();
         let com = body
             .masses
             .iter()

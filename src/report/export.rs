@@ -60,6 +60,15 @@ pub fn robot_toml(robot: &Robot, header: &str) -> String {
     }
     let _ = writeln!(s, "\nname = {}", quoted(&robot.name));
     let _ = writeln!(s, "description = {}", quoted(&robot.description));
+    if let Some(m) = &robot.joint_map {
+        // A top-level key: before the first table.
+        let e: Vec<String> = m.entries().iter().map(|e| quoted(e)).collect();
+        let _ = writeln!(
+            s,
+            "# The controller's joints j1..j6 to this model's q1..q6 (docs/real-data.md).\njoint_map = [{}]",
+            e.join(", ")
+        );
+    }
     for j in &robot.joints {
         let l = &j.link;
         let _ = writeln!(s, "\n[[joint]]\nname = {}", quoted(&j.name));
@@ -389,11 +398,15 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
             calibrated_urdf(model, &run.estimate.params, &header),
         ),
     ];
-    // A tracker rig has no wire-rig asset to write: its identified pose and
-    // reflectors (T.x …, R1.x …) are in parameters.csv.
-    if model.rig.tracker.is_none() {
-        files.push(("calibrated-rig.toml", rig_toml::to_toml(&rig, &rig_header)?));
-    }
+    let rig_header = if model.rig.tracker.is_some() {
+        format!(
+            "Rig {} {by}: the tracker's pose and the reflectors.\n\
+             Its frames are the calibrated robot's (the gauge): see docs/robots.md."
+        , model.rig.name)
+    } else {
+        rig_header
+    };
+    files.push(("calibrated-rig.toml", rig_toml::to_toml(&rig, &rig_header)?));
     files.push(("parameters.csv", parameters_csv(model, run)));
     Ok(files)
 }

@@ -12,6 +12,7 @@ mod html;
 pub mod iso9283;
 pub mod picture;
 pub(crate) mod plot;
+mod screen;
 pub mod table;
 mod targets;
 pub mod terminal;
@@ -25,6 +26,7 @@ use crate::model::Model;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
+pub use screen::Screen;
 use table::Table;
 
 /// Identifies the JSON layout; bumped on incompatible changes.
@@ -70,6 +72,14 @@ pub struct Report {
     /// unreadable, and the fallback taken), one sentence each, as on stderr.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Each pose's residuals after calibration and the poses that stood out
+    /// (a replayed log's, and a bench run's read back from its log).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub screen: Option<Screen>,
+    /// What the readings are: `wires` or `tracker`.
+    pub instrument: &'static str,
+    /// The name of each reading of a pose: `S1 …` (wires), `R1.x R1.y …` (a tracker's points).
+    pub reading_names: Vec<String>,
     /// The calibrated robot and the parameters, by file name ([`export::files`]), written beside the report.
     #[serde(skip)]
     pub exports: Vec<(&'static str, String)>,
@@ -97,7 +107,40 @@ fn splits_first_run(model: &Model, splits: &[Split]) -> Result<Vec<(&'static str
         .map_or_else(|| Ok(Vec::new()), |run| export::files(model, run))
 }
 
+/// The name of each reading of a pose: `S1 …` for wires, `R1.x R1.y R1.z …` for a tracker.
+fn reading_names(model: &Model) -> Vec<String> {
+    if model.rig.tracker.is_some() {
+        model
+            .rig
+            .gripper
+            .iter()
+            .flat_map(|g| ["x", "y", "z"].map(|a| format!("{}.{a}", g.name)))
+            .collect()
+    } else {
+        (1..=model.n_sensors()).map(|i| format!("S{i}")).collect()
+    }
+}
+
 impl Report {
+    /// The runs whose estimator stopped before converging, one sentence each
+    /// (a command that made them exits non-zero: [`crate::ErrorKind::NotConverged`]).
+    pub fn unconverged(&self) -> Vec<String> {
+        self.splits
+            .iter()
+            .flat_map(|sp| sp.runs.iter().map(move |r| (sp, r)))
+            .filter(|(_, r)| !r.summary.termination.converged())
+            .map(|(sp, r)| {
+                format!(
+                    "{} on the {}-pose calibration set {} after {} iterations",
+                    r.method.label(),
+                    sp.calibration_poses,
+                    r.summary.termination.describe(),
+                    r.summary.iterations.len()
+                )
+            })
+            .collect()
+    }
+
     /// A report over `splits` of a calibration of `model`.
     pub fn new(model: &Model, source: &str, poses: usize, splits: Vec<Split>) -> Result<Report> {
         let truth_known = splits
@@ -118,6 +161,13 @@ impl Report {
             iso9283: None,
             targets: None,
             warnings: model.robot.warnings.clone(),
+            screen: None,
+            instrument: if model.rig.tracker.is_some() {
+                "tracker"
+            } else {
+                "wires"
+            },
+            reading_names: reading_names(model),
             exports: splits_first_run(model, &splits)?,
             figures: Vec::new(),
             splits,
@@ -171,6 +221,26 @@ impl Report {
             ]);
         }
         let _ = write!(s, "{t}");
+        if self.splits.iter().any(|sp| sp.before_fitted_calibration.is_some()) {
+            let _ = writeln!(
+                s,
+                "\nThe table's before is the nominal robot with the tracker where the rig asset places it. \
+                 With the tracker's pose and the reflectors fitted on the calibration set (the robot nominal), \
+                 the before that measures the robot (calibration set / control set):\n"
+            );
+            let mut t = Table::new(["N° of poses", "E_T [mm], frames fitted", "E_T^max [mm]"]);
+            for sp in &self.splits {
+                if let Some(f) = &sp.before_fitted_calibration {
+                    let ctl = sp.before_fitted_control;
+                    t.row([
+                        sp.calibration_poses.to_string(),
+                        format!("{}/{}", mm(f.rms), ctl.map_or("-".into(), |c| mm(c.rms))),
+                        format!("{}/{}", mm(f.max), ctl.map_or("-".into(), |c| mm(c.max))),
+                    ]);
+                }
+            }
+            let _ = write!(s, "{t}");
+        }
         let _ = writeln!(
             s,
             "\n## After calibration (calibration set / control set; cf. Table 8)\n"
@@ -237,6 +307,9 @@ impl Report {
                 }
             }
             let _ = write!(s, "{table}");
+        }
+        if let Some(sc) = &self.screen {
+            s.push_str(&sc.markdown());
         }
         s.push_str(&compliance::markdown(&self.splits));
         if let Some(t) = &self.targets {
@@ -396,7 +469,7 @@ impl Report {
                 threshold,
             ),
         });
-        let labels: Vec<String> = (1..=self.sensors).map(|i| format!("S{i}")).collect();
+        let labels = self.reading_names.clone();
         let mut series: Vec<(&str, Vec<f64>)> = vec![(
             "before",
             last.before_per_sensor.iter().map(|v| v * 1e3).collect(),
@@ -407,16 +480,22 @@ impl Report {
                 r.per_sensor.iter().map(|v| v * 1e3).collect(),
             ));
         }
+        let (caption, title) = if self.instrument == "tracker" {
+            (
+                "RMS point residual per reflector coordinate before and after calibration, largest calibration set",
+                "RMS residual per reflector coordinate",
+            )
+        } else {
+            (
+                "RMS wire residual per sensor before and after calibration, largest calibration set",
+                "RMS residual per sensor",
+            )
+        };
         out.push(Figure {
             file: "residuals.svg",
-            caption:
-                "RMS wire residual per sensor before and after calibration, largest calibration set"
-                    .into(),
+            caption: caption.into(),
             svg: plot::bars(
-                &format!(
-                    "RMS residual per sensor, {} calibration poses",
-                    last.calibration_poses
-                ),
+                &format!("{title}, {} calibration poses", last.calibration_poses),
                 "RMS residual [mm]",
                 &labels,
                 &series,
@@ -433,6 +512,9 @@ impl Report {
                     max: e.max * 1e3,
                 });
             }
+        }
+        if let Some(sc) = &self.screen {
+            out.push(sc.figure());
         }
         out.push(Figure {
             file: "ranges.svg",

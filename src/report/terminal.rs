@@ -16,17 +16,34 @@ after a best-fit alignment of the world and gripper frames, over all measured po
 /// repeatability figures the report holds.
 pub fn answer(report: &Report) -> String {
     let mut s = String::new();
+    let tracker = report.instrument == "tracker";
+    let instrument = if tracker {
+        format!(
+            "a laser tracker, {} reflectors",
+            report.reading_names.len() / 3
+        )
+    } else {
+        format!("{} sensors", report.sensors)
+    };
+    let unmeasured = if tracker { "not measured" } else { "infeasible" };
     let _ = writeln!(
         s,
-        "Calibration of `{}` on rig `{}` ({} sensors): {} poses measured, {} infeasible.\nReadings: {}.",
+        "Calibration of `{}` on rig `{}` ({instrument}): {} poses measured, {} {unmeasured}.\nReadings: {}.",
         report.robot,
         report.rig,
-        report.sensors,
         report.poses,
         report.infeasible.len(),
         report.source
     );
     if let Some(r) = report.route_sentence() {
+        let r = if tracker {
+            r.replace(
+                "keeps the wires untangled on the nominal model",
+                "is clear on the nominal model",
+            )
+        } else {
+            r
+        };
         let _ = writeln!(s, "{r}");
     }
     let mut t = table([
@@ -61,17 +78,72 @@ pub fn answer(report: &Report) -> String {
     }
     align_figures(&mut t, 2);
     let _ = writeln!(s, "{t}");
-    // A tracker rig, the only one without sensors, fits point coordinates.
-    let legend = if report.sensors == 0 {
+    // A tracker fits point coordinates.
+    let legend = if tracker {
         LEGEND.replacen(
             "wire-reading residual",
-            "residual of the tracker's x y z readings",
+            "residual of the tracker's x y z point readings",
             1,
         )
     } else {
         LEGEND.to_string()
     };
     let _ = writeln!(s, "{legend}");
+    let fitted: Vec<String> = report
+        .splits
+        .iter()
+        .filter_map(|sp| {
+            let f = sp.before_fitted_calibration?;
+            Some(format!(
+                "{} poses {:.4}{}",
+                sp.calibration_poses,
+                f.rms * 1e3,
+                sp.before_fitted_control
+                    .map_or(String::new(), |c| format!(" (control {:.4})", c.rms * 1e3))
+            ))
+        })
+        .collect();
+    if !fitted.is_empty() {
+        let _ = writeln!(
+            s,
+            "Before, frames fitted (the nominal robot with the tracker's pose and the reflectors fitted on the calibration poses: the robot's own error): E_T {} mm; the table's before is the rig as given.",
+            fitted.join(", ")
+        );
+    }
+    if let Some(sc) = &report.screen {
+        let out: Vec<String> = sc
+            .poses
+            .iter()
+            .filter(|p| p.outlier)
+            .map(|p| format!("pose {} ({:.1} σ)", p.pose, p.normalised))
+            .collect();
+        if !out.is_empty() {
+            let _ = writeln!(
+                s,
+                "Outliers (residual above {} σ of the fit, {} model of the {}-pose split): {}{}.",
+                sc.threshold,
+                method(sc.method),
+                sc.calibration_poses,
+                out.join(", "),
+                if sc.choice == crate::identify::screen::OutlierChoice::Flag {
+                    "; identified from all the same (--set identification.outliers=exclude leaves them out)"
+                } else {
+                    ""
+                }
+            );
+        }
+        for p in &sc.excluded {
+            let _ = writeln!(
+                s,
+                "Left out as an outlier: pose {} ({:.1} σ, RMS {:.3} mm); E_T after {:.4} mm with every pose, {:.4} mm without.",
+                p.pose,
+                p.normalised,
+                p.rms * 1e3,
+                sc.with_every_pose.unwrap_or(f64::NAN) * 1e3,
+                sc.e_t_after * 1e3
+            );
+        }
+    }
     if !report.truth_known {
         let _ = writeln!(s, "A log holds no truth: E_Spos and E_Srot need the bench.");
     }

@@ -337,7 +337,10 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
             },
             |n| n * 1e-3,
         )),
-        newton: NewtonOptions::default(),
+        newton: NewtonOptions {
+            max_iterations: id.max_iterations,
+            ..NewtonOptions::default()
+        },
         sensor_gain: id.sensor_gain,
         joint_compliance: id.joint_compliance,
     }

@@ -5,7 +5,7 @@ use crate::identify::Estimator;
 use crate::identify::calibrate;
 use crate::report::Report;
 use crate::study::pipeline;
-use crate::study::scenario::{self, Scenario};
+use crate::study::scenario::{self, OutlierChoice, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -33,18 +33,26 @@ pub struct ReplayInfo {
 
 /// The scenario a log was recorded from, or the defaults when it has none (an import).
 pub fn scenario_of(log: &Log, file: &Path) -> Result<Scenario> {
+    Ok(loaded_of(log, file, &[])?.scenario)
+}
+
+/// [`scenario_of`] with `overrides` (`--set`) applied, as loaded.
+fn loaded_of(log: &Log, file: &Path, overrides: &[String]) -> Result<scenario::Loaded> {
     let path = PathBuf::from(format!("{}#scenario", file.display()));
     let text = if log.metadata.scenario.trim().is_empty() {
         "name = \"replay\"\n"
     } else {
         &log.metadata.scenario
     };
-    Ok(scenario::load_text(&path, text)?.scenario)
+    scenario::load_with(path, text.to_string(), overrides, None)
 }
 
 /// Identifies from a replay exactly as a run does from its visits (the
 /// scenario's splits and priority, the logged truth for the pose errors),
-/// with the estimators `estimators`.
+/// with the estimators `estimators`: the poses `identification.control`
+/// holds out form every split's control set, each pose's residuals are
+/// screened for outliers (`identification.outliers`), and each outlier is
+/// named in the report's warnings, or left out and the calibration repeated.
 pub fn calibrate_replay(
     replay: &Replay,
     scenario: &Scenario,
@@ -68,19 +76,158 @@ pub fn calibrate_replay(
             replay,
         ));
     }
-    let mut spec = pipeline::calibration_spec(scenario, model, replay.poses.len());
+    let id = &scenario.identification;
+    let n = model.n_readings();
+    let labels: Vec<usize> = (0..replay.poses.len())
+        .map(|k| replay.pose_label(k))
+        .collect();
+    // The held-out poses go last: every split's control set holds them.
+    let held = id
+        .control
+        .as_ref()
+        .map_or(vec![false; labels.len()], |c| c.held_out(&labels));
+    let mut order: Vec<usize> = (0..labels.len()).filter(|&k| !held[k]).collect();
+    let pool = order.len();
+    order.extend((0..labels.len()).filter(|&k| held[k]));
+    if id.control.is_some() && (pool == 0 || pool == labels.len()) {
+        return Err(Error::input(format!(
+            "identification.control holds out {} of the {} measured poses: expected some for the calibration and some for the control set",
+            labels.len() - pool,
+            labels.len()
+        )));
+    }
+    let mut data = Data {
+        labels: order.iter().map(|&k| labels[k]).collect(),
+        poses: order.iter().map(|&k| replay.poses[k]).collect(),
+        readings: order
+            .iter()
+            .flat_map(|&k| replay.readings[k * n..(k + 1) * n].iter().copied())
+            .collect(),
+        pool,
+    };
+    let mut spec = pipeline::calibration_spec(scenario, model, pool);
     spec.estimators = estimators.to_vec();
-    let splits = calibrate::calibrate(
-        model,
-        &replay.poses,
-        &replay.readings,
-        &spec,
-        replay.log.truth.as_ref(),
-    )
-    .map_err(|e| with_log_warnings(e, replay))?;
-    let mut report = Report::new(model, "log", replay.poses.len(), splits)?;
+    let calibrate = |d: &Data, spec: &calibrate::CalibrationSpec| {
+        calibrate::calibrate(model, &d.poses, &d.readings, spec, replay.log.truth.as_ref())
+            .map_err(|e| with_log_warnings(e, replay))
+    };
+    let mut splits = calibrate(&data, &spec)?;
+    let mut screen = screen_of(model, &data, &splits, id);
+    let mut excluded = Vec::new();
+    let all_poses = screen.clone();
+    if id.outliers == OutlierChoice::Exclude {
+        // Worst first, one at a time: a gross error drags the fit, and
+        // others stand out only through it.
+        while let Some(worst) = screen
+            .poses
+            .iter()
+            .filter(|p| p.outlier && p.set == "calibration")
+            .max_by(|a, b| a.normalised.total_cmp(&b.normalised))
+            .cloned()
+        {
+            if data.pool <= 1 || excluded.len() * 5 >= labels.len() {
+                break;
+            }
+            let k = data.labels.iter().position(|l| *l == worst.pose).unwrap_or(0);
+            data.labels.remove(k);
+            data.poses.remove(k);
+            data.readings.drain(k * n..(k + 1) * n);
+            data.pool -= 1;
+            spec.splits = spec.splits.iter().map(|&s| s.min(data.pool)).collect();
+            spec.splits.dedup();
+            excluded.push(worst);
+            splits = calibrate(&data, &spec)?;
+            screen = screen_of(model, &data, &splits, id);
+        }
+    }
+    let mut report = Report::new(model, "log", data.poses.len(), splits)?;
     report.infeasible = unmeasured(&replay.log);
+    for p in screen.poses.iter().filter(|p| p.outlier) {
+        report.warnings.push(format!(
+            "pose {} ({} set) stands out: its residual is {:.1} σ of the fit (RMS {:.4} mm, max {:.4} mm, against a robust σ of {:.4} mm){}",
+            p.pose,
+            p.set,
+            p.normalised,
+            p.rms * 1e3,
+            p.max * 1e3,
+            screen.scale * 1e3,
+            if id.outliers == OutlierChoice::Flag {
+                "; `--set identification.outliers=exclude` leaves such poses out"
+            } else {
+                ""
+            }
+        ));
+    }
+    for p in &excluded {
+        report.warnings.push(format!(
+            "left out pose {} as an outlier ({:.1} σ, RMS {:.4} mm): E_T after {} on the calibration set {:.4} mm with it, {:.4} mm without",
+            p.pose,
+            p.normalised,
+            p.rms * 1e3,
+            screen.method.label(),
+            all_poses.e_t_after * 1e3,
+            screen.e_t_after * 1e3
+        ));
+    }
+    let with_every_pose = (!excluded.is_empty()).then_some(all_poses.e_t_after);
+    report.screen = Some(crate::report::Screen {
+        excluded,
+        with_every_pose,
+        control: data.labels[data.pool..].to_vec(),
+        ..screen
+    });
     Ok(report)
+}
+
+/// The poses identified from, in calibration order: the first `pool` may
+/// calibrate, the rest are held out for control.
+struct Data {
+    labels: Vec<usize>,
+    poses: Vec<crate::model::poses::Pose>,
+    readings: Vec<f64>,
+    pool: usize,
+}
+
+/// Each pose's residuals after the largest split's first estimator.
+fn screen_of(
+    model: &crate::model::Model,
+    data: &Data,
+    splits: &[calibrate::Split],
+    id: &scenario::IdentificationSpec,
+) -> crate::report::Screen {
+    use crate::identify::{Measurements, screen};
+    let n = model.n_readings();
+    let split = splits
+        .iter()
+        .max_by_key(|s| s.calibration_poses)
+        .expect("a calibration has a split");
+    let run = &split.runs[0];
+    let x = &run.estimate.params;
+    let c = split.calibration_poses;
+    let cal = Measurements {
+        poses: &data.poses[..c],
+        readings: &data.readings[..c * n],
+    };
+    let ctl = Measurements {
+        poses: &data.poses[c..],
+        readings: &data.readings[c * n..],
+    };
+    let scale = screen::robust_scale(model, x, &cal);
+    let t = id.outlier_sigma;
+    let mut poses = screen::pose_residuals(model, x, &cal, &data.labels[..c], "calibration", scale, t);
+    poses.extend(screen::pose_residuals(model, x, &ctl, &data.labels[c..], "control", scale, t));
+    crate::report::Screen {
+        method: run.method,
+        calibration_poses: c,
+        scale,
+        threshold: t,
+        choice: id.outliers,
+        e_t_after: run.calibration.rms,
+        poses,
+        excluded: Vec::new(),
+        with_every_pose: None,
+        control: Vec::new(),
+    }
 }
 
 /// The poses the logger marked not measured, with its reasons and the joint
@@ -137,30 +284,73 @@ pub fn replay_command_with(
     compensation: Option<&Path>,
     out: &Path,
 ) -> Result<(Report, ReplayInfo)> {
-    let opts = WindowOptions::default();
-    let mut replay = replay_file(log, &opts)?;
-    if let Some(file) = compensation {
+    replay(
+        log,
+        out,
+        &ReplayOptions {
+            algorithm: Some(estimator),
+            compensation,
+            ..ReplayOptions::default()
+        },
+    )
+}
+
+/// What `wirecal replay` takes beyond the log.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReplayOptions<'a> {
+    /// A scenario file whose settings replace the log's recorded scenario
+    /// (`--scenario`): everything but the bench (splits, control, priority,
+    /// algorithms, σ, priors, outliers, the robot's joint map).
+    pub scenario: Option<&'a Path>,
+    /// `key=value` overrides on that scenario (`--set`).
+    pub set: &'a [String],
+    /// One estimator instead of the scenario's `identification.algorithms`.
+    pub algorithm: Option<Estimator>,
+    /// A compensation table to correct the readings with first.
+    pub compensation: Option<&'a Path>,
+}
+
+/// `wirecal replay LOG --out DIR [--scenario FILE] [--set K=V]…`: reads the
+/// log, identifies with the scenario's settings (the log's own, or the file
+/// given, with the overrides), and writes the run's `report.json`,
+/// `report.md`, the calibrated robot and rig, `replay.json` (windows and
+/// warnings) and `scenario.toml` (the settings used) into `DIR`.
+pub fn replay(log: &Path, out: &Path, opts: &ReplayOptions) -> Result<(Report, ReplayInfo)> {
+    let wopts = WindowOptions::default();
+    let mut replay = replay_file(log, &wopts)?;
+    if let Some(file) = opts.compensation {
         let table = crate::sensor::compensation::Compensation::load(file)?;
         let applied =
             crate::sensor::compensation::apply(&replay.log.model, &table, &mut replay.readings)
                 .map_err(|e| e.in_file(file))?;
         replay.warnings.extend(applied.warnings());
     }
-    let scenario = scenario_of(&replay.log, log)?;
-    let recorded = scenario
+    let recorded = loaded_of(&replay.log, log, &[])?;
+    let loaded = match opts.scenario {
+        Some(path) => scenario::load(Some(path), opts.set, None)?,
+        None => loaded_of(&replay.log, log, opts.set)?,
+    };
+    remap_joints(&mut replay, &recorded.scenario, &loaded.scenario)?;
+    let scenario = &loaded.scenario;
+    let compensated = recorded
+        .scenario
         .rig
         .compensation
         .as_deref()
         .filter(|c| *c != "none");
-    if let (Some(c), None) = (recorded, compensation) {
+    if let (Some(c), None) = (compensated, opts.compensation) {
         replay.warnings.push(format!(
             "the run that recorded this log compensated its readings (rig.compensation = \"{c}\"); \
              this replay identifies from the raw readings, so its figures differ from the run's \
              (pass --compensation with the run's compensation.toml to reproduce them)"
         ));
     }
-    let mut report = calibrate_replay(&replay, &scenario, &[estimator])?;
-    if let Some(file) = compensation {
+    let estimators = match opts.algorithm {
+        Some(e) => vec![e],
+        None => scenario.identification.algorithms.clone(),
+    };
+    let mut report = calibrate_replay(&replay, scenario, &estimators)?;
+    if let Some(file) = opts.compensation {
         report.source = format!("log, readings compensated ({})", file.display());
     }
     report.figures.push(rig_figure(&replay));
@@ -172,7 +362,7 @@ pub fn replay_command_with(
         origin: replay.log.metadata.origin,
         samples: replay.log.samples.len(),
         messages: replay.log.messages.clone(),
-        window_options: opts,
+        window_options: wopts,
         windows: replay.windows.clone(),
         warnings: replay.warnings.clone(),
     };
@@ -180,7 +370,32 @@ pub fn replay_command_with(
         .map_err(|e| Error::output("JSON encoding failed", e))?;
     let p = out.join("replay.json");
     std::fs::write(&p, json + "\n").map_err(|e| Error::io(&p, e))?;
+    let p = out.join("scenario.toml");
+    std::fs::write(&p, &loaded.text).map_err(|e| Error::io(&p, e))?;
     Ok((report, info))
+}
+
+/// The log's joints are the model's through the joint map the import used
+/// (its recorded scenario's, else the robot asset's); a replay asking for
+/// another map gets the poses through that one instead, and the calibrated
+/// robot records it.
+fn remap_joints(replay: &mut Replay, recorded: &Scenario, wanted: &Scenario) -> Result<()> {
+    let asset = replay.log.model.robot.joint_map.clone();
+    let used = recorded.robot.joint_map.clone().or(asset.clone());
+    let want = wanted.robot.joint_map.clone().or(asset);
+    if used != want {
+        for q in replay.poses.iter_mut() {
+            let j = used.as_ref().map_or(*q, |m| m.to_controller(q));
+            *q = want.as_ref().map_or(j, |m| m.to_model(&j));
+        }
+        replay.warnings.push(format!(
+            "the log's joints were recorded through the joint map {}; this replay uses {}",
+            used.as_ref().map_or("(none)".into(), |m| format!("{:?}", m.entries())),
+            want.as_ref().map_or("(none)".into(), |m| format!("{:?}", m.entries()))
+        ));
+    }
+    replay.log.model.robot.joint_map = want;
+    Ok(())
 }
 
 /// The log's nominal rig at home and at its first pose, wires straight: a
@@ -213,4 +428,110 @@ fn rig_figure(replay: &Replay) -> crate::report::Figure {
             &poses,
         ),
     }
+}
+
+/// What `wirecal import` takes.
+#[derive(Debug, Clone, Default)]
+pub struct ImportOptions<'a> {
+    /// The robot asset (a built-in name, a TOML or a URDF file); `None`: the scenario's `robot.asset`.
+    pub robot: Option<&'a str>,
+    /// How a URDF robot is read (`--tip`, `--package-path`); the scenario's when empty.
+    pub urdf: Option<crate::model::urdf::UrdfOptions>,
+    /// The rig asset; `None`: the scenario's `rig.asset`.
+    pub rig: Option<&'a str>,
+    /// A scenario file for the settings the log records (`identification`,
+    /// `robot.joint_map`), which `wirecal replay` then uses.
+    pub scenario: Option<&'a Path>,
+    /// `key=value` overrides on it (`--set`).
+    pub set: &'a [String],
+    /// A wire rig's sensors used (its first N; default all).
+    pub sensors: Option<usize>,
+    /// A wire rig's encoder resolution, m per count (default the rig's).
+    pub resolution: Option<f64>,
+    /// A tracker points file's column names, when it has no header line.
+    pub columns: Option<&'a [String]>,
+}
+
+/// What an import wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Imported {
+    /// A wire rig's samples.
+    Wires(crate::log::import::ImportSummary),
+    /// A tracker's points.
+    Points(crate::log::points_csv::PointsSummary),
+}
+
+/// `wirecal import DATA --robot R --rig G [--scenario FILE] [--set K=V]… -o LOG`:
+/// a real rig's CSV (wire counts, or a tracker's points with a tracker rig)
+/// as a log, with the scenario's settings recorded in it for the replay,
+/// the controller's joints taken to the model's by `robot.joint_map`.
+pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> {
+    let loaded = match opts.scenario {
+        Some(p) => scenario::load(Some(p), opts.set, None)?,
+        None => scenario::load_with(
+            PathBuf::from("<import>"),
+            "name = \"import\"\n".into(),
+            opts.set,
+            None,
+        )?,
+    };
+    let s = &loaded.scenario;
+    let robot_name = opts
+        .robot
+        .map_or_else(|| loaded.asset(&s.robot.asset), str::to_string);
+    let rig_name = opts
+        .rig
+        .map_or_else(|| loaded.asset(&s.rig.asset), str::to_string);
+    let urdf = opts.urdf.clone().unwrap_or_else(|| loaded.urdf_options());
+    let (robot_src, rig_src) = asset_sources(&robot_name, &rig_name)?;
+    let mut robot = crate::model::robot::Robot::from_source(&robot_src, &urdf)?;
+    if let Some(m) = &s.robot.joint_map {
+        robot.joint_map = Some(m.clone());
+    }
+    let full = crate::model::rig::Rig::parse(&rig_src)?;
+    let tracker = full.tracker.is_some();
+    if tracker && (opts.sensors.is_some() || opts.resolution.is_some()) {
+        return Err(Error::input(format!(
+            "rig `{}` is a laser-tracker rig: sensors and resolution are for wire rigs",
+            full.name
+        )));
+    }
+    if !tracker && opts.columns.is_some() {
+        return Err(Error::input(format!(
+            "rig `{}` is a wire rig: columns are for a tracker's points file",
+            full.name
+        )));
+    }
+    // The log's scenario: the settings as given, the assets as imported.
+    let text = recorded_scenario(&loaded.text, &robot_name, &rig_name)?;
+    if tracker {
+        let model = crate::model::Model::new(robot, full);
+        let job = crate::log::points_csv::PointsImport {
+            model: &model,
+            robot: &robot_src,
+            urdf: &urdf,
+            rig: &rig_src,
+            scenario: &text,
+            columns: opts.columns,
+        };
+        return crate::log::points_csv::import(csv, out, &job).map(Imported::Points);
+    }
+    let n = opts.sensors.unwrap_or(full.sensors.len());
+    let rig = full.with_sensors(n)?;
+    let resolution = opts.resolution.unwrap_or(rig.hardware.resolution());
+    let model = crate::model::Model::new(robot, rig);
+    let mut meta = RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0)
+        .with_urdf_options(&urdf);
+    meta.scenario = text;
+    crate::log::import::import_model(csv, out, &model, &meta, resolution).map(Imported::Wires)
+}
+
+/// The scenario `text` with `robot.asset` and `rig.asset` set to what was imported.
+fn recorded_scenario(text: &str, robot: &str, rig: &str) -> Result<String> {
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e| Error::input(format!("the scenario: {e}")))?;
+    doc["robot"]["asset"] = toml_edit::value(robot);
+    doc["rig"]["asset"] = toml_edit::value(rig);
+    Ok(doc.to_string())
 }

@@ -6,7 +6,9 @@ use crate::bench::PhysicsConfig;
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::identifiability::{self, Priority};
+pub use crate::identify::screen::OutlierChoice;
 use crate::model::assets;
+use crate::model::joint_map::JointMap;
 use crate::model::poses::MAX_POSES;
 use crate::truth::Perturbation;
 use serde::{Deserialize, Serialize};
@@ -82,6 +84,11 @@ pub struct RobotSpec {
     /// are looked up (relative to the scenario file).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub package_path: Vec<String>,
+    /// The controller's joints `j1..j6` to the model's, one sum per model
+    /// joint (`["j1", "j2", "j2 + j3", "j4", "j5", "j6"]` for FANUC's J3);
+    /// replaces the robot asset's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joint_map: Option<JointMap>,
 }
 
 impl Default for RobotSpec {
@@ -90,6 +97,7 @@ impl Default for RobotSpec {
             asset: "doghi".into(),
             tip: None,
             package_path: Vec::new(),
+            joint_map: None,
         }
     }
 }
@@ -231,7 +239,53 @@ pub struct IdentificationSpec {
     /// asset's eyelet offsets are left out of the identifier's model (the
     /// bench keeps them), to measure what assuming shared points costs.
     pub shared_points: bool,
+    /// Poses held out of every calibration set, for the control set: a
+    /// fraction of the measured poses (spread evenly), every k-th
+    /// (`{ every = 4 }`), or a list of the log's pose indices.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlSpec>,
+    /// What is done with a pose whose residual after calibration stands out
+    /// (`flag`: named in the report and on the terminal; `exclude`: also left
+    /// out and the calibration repeated, one pose at a time).
+    pub outliers: OutlierChoice,
+    /// How far a pose's RMS residual (whitened) may stand above the
+    /// residuals' robust σ before it is an outlier, in σ.
+    pub outlier_sigma: f64,
+    /// Newton–Raphson's iteration cap (a run that reaches it has not
+    /// converged, and the command exits non-zero).
+    pub max_iterations: usize,
 }
+
+/// `identification.control`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ControlSpec {
+    /// Every k-th measured pose (the k-th, 2k-th, …).
+    Every {
+        /// k ≥ 2.
+        every: usize,
+    },
+    /// These poses, by the log's pose index.
+    Poses(Vec<usize>),
+    /// This fraction of the measured poses, spread evenly over them.
+    Fraction(f64),
+}
+
+impl ControlSpec {
+    /// Which of `labels` (the measured poses' indices, in order) are held out.
+    pub fn held_out(&self, labels: &[usize]) -> Vec<bool> {
+        let n = labels.len();
+        match self {
+            ControlSpec::Every { every } => (0..n).map(|k| (k + 1) % every.max(&1) == 0).collect(),
+            ControlSpec::Poses(list) => labels.iter().map(|l| list.contains(l)).collect(),
+            ControlSpec::Fraction(f) => (0..n)
+                .map(|k| ((k + 1) as f64 * f).floor() > (k as f64 * f).floor())
+                .collect(),
+        }
+    }
+}
+
+
 
 impl Default for IdentificationSpec {
     fn default() -> Self {
@@ -244,6 +298,10 @@ impl Default for IdentificationSpec {
             sensor_gain: false,
             joint_compliance: false,
             shared_points: false,
+            control: None,
+            outliers: OutlierChoice::Flag,
+            outlier_sigma: 5.0,
+            max_iterations: crate::identify::NewtonOptions::default().max_iterations,
         }
     }
 }
@@ -484,6 +542,12 @@ fn load_robot(
 ) -> Result<crate::model::robot::Robot> {
     let options = urdf_options(scenario_path, spec);
     crate::model::robot::Robot::load_with(&resolve_asset(scenario_path, &spec.asset), &options)
+        .map(|mut r| {
+            if let Some(m) = &spec.joint_map {
+                r.joint_map = Some(m.clone());
+            }
+            r
+        })
         .map_err(|e| {
             // The error is about the scenario's key when it names the option itself.
             let key = match e.place() {
@@ -528,6 +592,17 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
             DEFAULT.to_string(),
         ),
     };
+    load_with(path, text, overrides, seed)
+}
+
+/// As [`load`], from text already read (`path` names it in errors and
+/// resolves its relative paths): a log's recorded scenario, with overrides.
+pub fn load_with(
+    path: PathBuf,
+    text: String,
+    overrides: &[String],
+    seed: Option<u64>,
+) -> Result<Loaded> {
     // Parse once as a table, to report syntax errors with their line and column.
     let _: toml::Table = assets::parse_toml(&path, &text)?;
     let (mut scenario, final_text): (Scenario, String) = if overrides.is_empty() && seed.is_none() {
@@ -722,6 +797,42 @@ fn validate(s: &Scenario) -> Result<()> {
         return err(
             "identification.rtol",
             format!("expected a tolerance in (0, 1), found {}", id.rtol),
+        );
+    }
+    match &id.control {
+        Some(ControlSpec::Every { every }) if *every < 2 => {
+            return err(
+                "identification.control",
+                format!("expected every = 2 or more (every k-th pose held out), found {every}"),
+            );
+        }
+        Some(ControlSpec::Fraction(f)) if !(*f > 0.0 && *f < 1.0) => {
+            return err(
+                "identification.control",
+                format!("expected a fraction in (0, 1) of the poses held out, found {f}"),
+            );
+        }
+        Some(ControlSpec::Poses(p)) if p.is_empty() => {
+            return err(
+                "identification.control",
+                "expected a list of pose indices to hold out, found an empty one".into(),
+            );
+        }
+        _ => {}
+    }
+    if !(1..=10_000).contains(&id.max_iterations) {
+        return err(
+            "identification.max_iterations",
+            format!("expected 1..=10000 iterations, found {}", id.max_iterations),
+        );
+    }
+    if !(id.outlier_sigma.is_finite() && id.outlier_sigma > 1.0) {
+        return err(
+            "identification.outlier_sigma",
+            format!(
+                "expected a threshold above 1 σ, found {}",
+                id.outlier_sigma
+            ),
         );
     }
     if let Some(n) = id.noise_mm

@@ -37,6 +37,7 @@ mod predict;
 mod predict_bench;
 mod properties;
 mod reach;
+mod realdata;
 mod realism;
 mod report;
 mod run;

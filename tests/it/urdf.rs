@@ -437,8 +437,6 @@ fn urdfs_that_are_not_a_6r_chain_get_named_errors() {
         "",
     );
     expect_error(&no_limit, &none, &["joint \"j3\" <limit>", "lower < upper"]);
-    let massless = TILTED.replace(r#"<mass value="2"/>"#, r#"<mass value="0"/>"#);
-    expect_error(&massless, &none, &["\"l3\"", "positive mass"]);
     let zero_axis = TILTED.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 0 0"/>"#);
     expect_error(&zero_axis, &none, &["joint \"j4\" <axis>", "non-zero"]);
     expect_error(

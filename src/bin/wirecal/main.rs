@@ -203,9 +203,15 @@ enum Command {
     Replay {
         /// The log.
         log: PathBuf,
-        /// Identification algorithm: nr, ekf (iterated) or ekf1 (one pass).
-        #[arg(long, default_value = "nr")]
-        algorithm: String,
+        /// One identification algorithm: nr, ekf (iterated) or ekf1 (one pass) (default: the scenario's, N-R and the EKF).
+        #[arg(long)]
+        algorithm: Option<String>,
+        /// A scenario file whose settings replace the log's own (everything but the bench: splits, identification.control, priority, algorithms, σ, priors, outliers, robot.joint_map).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Overrides a setting of the log's scenario (or of --scenario), e.g. `--set identification.control=0.25`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Output folder (report.json, report.md, report.html, replay.json), replaced whole and atomically.
         #[arg(long)]
         out: PathBuf,
@@ -234,14 +240,23 @@ enum Command {
     Import {
         /// The CSV file.
         csv: PathBuf,
-        /// Robot asset: a built-in name (doghi), a TOML or a URDF file.
+        /// Robot asset: a built-in name (doghi), a TOML or a URDF file (default: the scenario's robot.asset).
         #[arg(long)]
-        robot: String,
+        robot: Option<String>,
         #[command(flatten)]
         urdf: UrdfArgs,
-        /// Rig asset: a built-in name (portal, isotropic) or a TOML file.
+        /// Rig asset: a built-in name (portal, isotropic, tracker) or a TOML file (default: the scenario's rig.asset).
         #[arg(long)]
-        rig: String,
+        rig: Option<String>,
+        /// A scenario file whose settings the log records for its replay (identification, robot.joint_map).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Overrides a setting of the scenario, e.g. `--set 'robot.joint_map=["j1","j2","j2+j3","j4","j5","j6"]'`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// A tracker points file without a header line: its column names, comma-separated (`-` skips a column; docs/tracker.md).
+        #[arg(long, value_delimiter = ',')]
+        columns: Option<Vec<String>>,
         /// Use only the rig's first N sensors (default: all).
         #[arg(long)]
         sensors: Option<usize>,
@@ -357,21 +372,26 @@ fn run(cli: Cli) -> wirecal::Result<()> {
         Command::Replay {
             log,
             algorithm,
+            scenario,
+            set,
             out,
             rrd,
             spawn,
             compensation,
         } => {
-            let estimator: Estimator = algorithm.parse()?;
+            let algorithm: Option<Estimator> = algorithm.map(|a| a.parse()).transpose()?;
             let mut inputs = vec![log.as_path()];
             inputs.extend(compensation.as_deref());
+            inputs.extend(scenario.as_deref());
             let (report, info) = staging::atomically(&out, &inputs, |staged| {
-                let replayed = wirecal::study::replay::replay_command_with(
-                    &log,
-                    estimator,
-                    compensation.as_deref(),
-                    staged.path(),
-                )?;
+                let options = wirecal::study::replay::ReplayOptions {
+                    scenario: scenario.as_deref(),
+                    set: &set,
+                    algorithm,
+                    compensation: compensation.as_deref(),
+                };
+                let replayed = wirecal::study::replay::replay(&log, staged.path(), &options)
+                    .map_err(overrides_as_flags)?;
                 if let Some(path) = &rrd {
                     record_replay(&log, &staged.place(path), spawn)?;
                     if cfg!(feature = "viz") {
@@ -394,7 +414,7 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 &out,
                 rrd.as_deref().filter(|_| cfg!(feature = "viz")),
             );
-            Ok(())
+            not_converged(&report)
         }
         Command::Characterise {
             scenario,
@@ -430,9 +450,24 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             {
                 eprintln!("wirecal: warning: {w}");
             }
+            // A controller whose joints couple (robot.joint_map, recorded in the
+            // calibrated robot) gives and takes its own joints.
+            let map = calibrated.robot.joint_map.clone();
             let results: Vec<Corrected> = list
                 .iter()
-                .map(|(_, t)| correct::correct(&calibrated, &nominal, t))
+                .map(|(_, t)| match (&map, t) {
+                    (Some(m), correct::Target::Joints(j)) => {
+                        match correct::correct(&calibrated, &nominal, &correct::Target::Joints(m.to_model(j))) {
+                            Corrected::Reached(q) => Corrected::Reached(m.to_controller(&q)),
+                            other => other,
+                        }
+                    }
+                    (Some(m), t) => match correct::correct(&calibrated, &nominal, t) {
+                        Corrected::Reached(q) => Corrected::Reached(m.to_controller(&q)),
+                        other => other,
+                    },
+                    (None, t) => correct::correct(&calibrated, &nominal, t),
+                })
                 .collect();
             for (i, (r, (line, _))) in results.iter().zip(&list).enumerate() {
                 if let Corrected::Unreachable(why) = r {
@@ -461,59 +496,70 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             robot,
             urdf,
             rig,
+            scenario,
+            set,
+            columns,
             sensors,
             resolution,
             output,
         } => {
-            let loaded_rig = Rig::load(&rig)?;
-            if loaded_rig.tracker.is_some() {
-                if sensors.is_some() || resolution.is_some() {
-                    return Err(wirecal::Error::input(format!(
-                        "rig `{}` is a laser-tracker rig: --sensors and --resolution are for wire rigs",
-                        loaded_rig.name
-                    )));
-                }
-                let n = wirecal::log::points_csv::import_command(
-                    &csv,
-                    &robot,
-                    &urdf.options(),
-                    &rig,
-                    &output,
-                )
-                .map_err(|e| {
-                    e.relabel("tip", "--tip")
-                        .relabel("package_path", "--package-path")
-                })?;
-                outln!("wrote {}: {n} poses of tracker points", output.display());
-                return Ok(());
-            }
-            let resolution = match resolution {
-                Some(r) => r,
-                None => loaded_rig.hardware.resolution(),
-            };
-            let s = wirecal::log::import::import_command_with(
-                &csv,
-                &robot,
-                &urdf.options(),
-                &rig,
+            use wirecal::study::replay::{ImportOptions, Imported};
+            let given = urdf.tip.is_some() || !urdf.package_path.is_empty();
+            let options = ImportOptions {
+                robot: robot.as_deref(),
+                urdf: given.then(|| urdf.options()),
+                rig: rig.as_deref(),
+                scenario: scenario.as_deref(),
+                set: &set,
                 sensors,
                 resolution,
-                &output,
-            )
-            .map_err(|e| {
-                e.relabel("resolution ", "--resolution ")
+                columns: columns.as_deref(),
+            };
+            let done = wirecal::study::replay::import(&csv, &output, &options).map_err(|e| {
+                overrides_as_flags(e)
+                    .relabel("resolution ", "--resolution ")
                     .relabel("tip", "--tip")
                     .relabel("package_path", "--package-path")
             })?;
-            outln!(
-                "wrote {}: {} samples, {} stationary windows",
-                output.display(),
-                s.rows,
-                s.windows
-            );
+            match done {
+                Imported::Points(p) => outln!(
+                    "wrote {}: {} poses of tracker points{}{}",
+                    output.display(),
+                    p.poses,
+                    if p.unseen > 0 {
+                        format!(", {} reflector sightings missing", p.unseen)
+                    } else {
+                        String::new()
+                    },
+                    if p.unmeasured > 0 {
+                        format!(", {} poses marked not measured", p.unmeasured)
+                    } else {
+                        String::new()
+                    }
+                ),
+                Imported::Wires(s) => outln!(
+                    "wrote {}: {} samples, {} stationary windows",
+                    output.display(),
+                    s.rows,
+                    s.windows
+                ),
+            }
             Ok(())
         }
     }
+}
+
+/// A report whose estimators did not all converge: said on the terminal,
+/// and an error of its own kind (its outputs are in place).
+fn not_converged(report: &wirecal::report::Report) -> wirecal::Result<()> {
+    let runs = report.unconverged();
+    if runs.is_empty() {
+        return Ok(());
+    }
+    Err(wirecal::Error::not_converged(format!(
+        "the identification did not converge: {}; the outputs are written, but do not use this estimate (more iterations, better starting frames or fewer parameters: docs/real-data.md)",
+        runs.join("; ")
+    )))
 }
 
 fn print_analysis(model: &Model, a: &Analysis) {

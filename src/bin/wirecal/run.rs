@@ -185,7 +185,8 @@ fn single_with(
     );
     print_answer(&report, shown, recorded.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
-    finish(&verdicts, out, check, false)
+    finish(&verdicts, out, check, false)?;
+    crate::not_converged(&report)
 }
 
 /// A `[compare]` scenario written into `out`, to be shown as `shown`.
