@@ -376,13 +376,13 @@ pub fn replay(log: &Path, out: &Path, opts: &ReplayOptions) -> Result<(Report, R
 }
 
 /// The log's joints are the model's through the joint map the import used
-/// (its recorded scenario's, else the robot asset's); a replay asking for
-/// another map gets the poses through that one instead, and the calibrated
-/// robot records it.
+/// (its recorded scenario's, else the robot asset's); a replay whose
+/// scenario names another map gets the poses through that one instead, and
+/// the calibrated robot records it.
 fn remap_joints(replay: &mut Replay, recorded: &Scenario, wanted: &Scenario) -> Result<()> {
     let asset = replay.log.model.robot.joint_map.clone();
-    let used = recorded.robot.joint_map.clone().or(asset.clone());
-    let want = wanted.robot.joint_map.clone().or(asset);
+    let used = recorded.robot.joint_map.clone().or(asset);
+    let want = wanted.robot.joint_map.clone().or(used.clone());
     if used != want {
         for q in replay.poses.iter_mut() {
             let j = used.as_ref().map_or(*q, |m| m.to_controller(q));

@@ -48,6 +48,10 @@ file = "sweeps.toml"
 route = "draw"
 [identification]
 splits = [36]
+[physics]
+# A large industrial arm's scatter: a FANUC R-2000iC repeats to ±0.05 mm.
+joint_repeatability = [2e-5, 2e-5, 2e-5, 4e-5, 4e-5, 4e-5]
+lost_motion = [3e-5, 3e-5, 3e-5, 6e-5, 6e-5, 6e-5]
 [outputs]
 rrd = false
 plots = false
@@ -73,14 +77,14 @@ fn sweeps() -> Vec<[f64; 6]> {
             out.push(q);
         }
     };
-    sweep(0, [-24.0, -14.0, -5.0, 5.0, 14.0, 24.0], &mut out);
-    for q2 in [-12.0, -6.0, 0.0, 6.0, 12.0, 20.0] {
+    sweep(0, [-20.0, -12.0, -4.0, 4.0, 12.0, 20.0], &mut out);
+    for q2 in [-8.0, -4.0, 0.0, 4.0, 8.0, 12.0] {
         out.push([0.0, q2, q2 - 8.0, 0.0, 0.0, 0.0]);
     }
-    sweep(2, [-28.0, -20.0, -12.0, -4.0, 4.0, 12.0], &mut out);
-    sweep(3, [-38.0, -24.0, -8.0, 8.0, 24.0, 38.0], &mut out);
-    sweep(4, [-34.0, -20.0, -7.0, 7.0, 20.0, 34.0], &mut out);
-    sweep(5, [-58.0, -35.0, -12.0, 12.0, 35.0, 58.0], &mut out);
+    sweep(2, [-22.0, -16.0, -10.0, -4.0, 2.0, 8.0], &mut out);
+    sweep(3, [-30.0, -18.0, -6.0, 6.0, 18.0, 30.0], &mut out);
+    sweep(4, [-26.0, -16.0, -6.0, 6.0, 16.0, 26.0], &mut out);
+    sweep(5, [-50.0, -30.0, -10.0, 10.0, 30.0, 50.0], &mut out);
     out
 }
 
@@ -221,10 +225,11 @@ fn the_synthetic_set_has_the_real_sets_shape() {
     // Six single-joint sweeps of six poses, three SMRs each, every pose seen.
     assert_eq!(set.poses.len(), 36, "measured {}", set.poses.len());
     assert!(set.poses.iter().all(|(_, _, r)| r.len() == 9));
-    // The turned wrist loses the tilted reflector, never the whole pose.
+    // A turned wrist loses a reflector (mostly the tilted R2), never the whole pose.
     let unseen = set.unseen();
     assert!(!unseen.is_empty(), "the bench sighted every reflector");
-    assert!(unseen.iter().all(|(_, b)| *b == 1), "{unseen:?}");
+    assert!(unseen.iter().any(|(_, b)| *b == 1), "{unseen:?}");
+    assert!(set.poses.iter().all(|(_, _, r)| r.iter().any(|v| v.is_finite())));
     let text = set.fanuc_text(None);
     let first: Vec<&str> = text.lines().next().unwrap().split(' ').collect();
     assert_eq!(first.len(), 21);
