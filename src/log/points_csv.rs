@@ -314,7 +314,7 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         }
     };
     let expected = format!(
-        "pose, q1_rad..q6_rad or q1_deg..q6_deg, then reflector,x_m,y_m,z_m (one row per reflector) or {}.x_m,… for each of {} (one row per pose; _mm for millimetres), optional measured and reason, `-` to skip",
+        "the header `{HEADER}` (one row per reflector; q1_deg… for degrees, x_mm… for millimetres) or q1_rad..q6_rad and {}.x_m,… for each of {} (one row per pose), optional pose, measured and reason, `-` to skip a column",
         reflectors.first().unwrap_or(&"R1"),
         reflectors.join(", ")
     );

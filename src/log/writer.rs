@@ -59,6 +59,11 @@ pub trait Sink {
     fn end_chunk(&mut self) -> Result<()>;
     /// Ends the log.
     fn finish(self) -> Result<Self::Output>;
+
+    /// Opens the wire channels, for a wire rig's log (a tracker's has none).
+    fn wires(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// An MCAP file: zstd chunks ended at the recorder's dwell ends, JSON messages
@@ -71,8 +76,8 @@ pub struct McapSink<W: Write + Seek> {
     with_truth: bool,
 }
 
-/// The wire channels, created with their first message (a tracker rig's log has none).
-fn is_lazy(topic: &str) -> bool {
+/// The wire channels, created for a wire rig only ([`Sink::wires`]).
+fn is_wire(topic: &str) -> bool {
     [
         topic::WIRE_COUNTS,
         topic::WIRE_LENGTH,
@@ -103,7 +108,7 @@ impl<W: Write + Seek> McapSink<W> {
         let none = BTreeMap::new();
         let mut channels = BTreeMap::new();
         for &(topic, schema) in CHANNELS {
-            if (topic.starts_with("/truth/") && !with_truth) || is_lazy(topic) {
+            if (topic.starts_with("/truth/") && !with_truth) || is_wire(topic) {
                 continue;
             }
             let text = schema_for(schema);
@@ -124,37 +129,47 @@ impl<W: Write + Seek> McapSink<W> {
     }
 }
 
+impl<W: Write + Seek> McapSink<W> {
+    /// Adds `topic`'s channel with its schema.
+    fn add_channel(&mut self, topic: &'static str, schema: &'static str) -> Result<()> {
+        let text = schema_for(schema);
+        let id = self
+            .writer
+            .add_schema(schema, "jsonschema", text.as_bytes())
+            .map_err(mcap_err)?;
+        let ch = self
+            .writer
+            .add_channel(id, topic, "json", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        self.channels.insert(topic, ch);
+        Ok(())
+    }
+}
+
 impl<W: Write + Seek> Sink for McapSink<W> {
     type Output = W;
 
     fn wants(&self, topic: &str) -> bool {
-        self.channels.contains_key(topic)
-            || TRACKER_CHANNELS.iter().any(|(t, _)| *t == topic)
-            || (is_lazy(topic) && (self.with_truth || !topic.starts_with("/truth/")))
+        self.channels.contains_key(topic) || TRACKER_CHANNELS.iter().any(|(t, _)| *t == topic)
+    }
+
+    fn wires(&mut self) -> Result<()> {
+        for &(topic, schema) in CHANNELS.iter().filter(|(t, _)| is_wire(t)) {
+            if topic.starts_with("/truth/") && !self.with_truth {
+                continue;
+            }
+            self.add_channel(topic, schema)?;
+        }
+        Ok(())
     }
 
     fn write(&mut self, topic: &'static str, log_time: u64, msg: &Message) -> Result<()> {
-        // A tracker rig's channels and the wires' start with their first
-        // message, so a wire rig's log holds no tracker channel and a
-        // tracker rig's no wire channel.
-        let lazy = TRACKER_CHANNELS
-            .iter()
-            .chain(CHANNELS.iter().filter(|(t, _)| is_lazy(t)))
-            .find(|(t, _)| *t == topic);
-        if let Some(&(_, schema)) = lazy
+        // A tracker rig's channels start with their first message, so a wire
+        // rig's log holds none of them.
+        if let Some(&(_, schema)) = TRACKER_CHANNELS.iter().find(|(t, _)| *t == topic)
             && !self.channels.contains_key(topic)
-            && self.wants(topic)
         {
-            let text = schema_for(schema);
-            let id = self
-                .writer
-                .add_schema(schema, "jsonschema", text.as_bytes())
-                .map_err(mcap_err)?;
-            let ch = self
-                .writer
-                .add_channel(id, topic, "json", &BTreeMap::new())
-                .map_err(mcap_err)?;
-            self.channels.insert(topic, ch);
+            self.add_channel(topic, schema)?;
         }
         let Some(&channel_id) = self.channels.get(topic) else {
             return Err(Error::usage(format!(
@@ -239,6 +254,9 @@ impl<S: Sink> Recorder<S> {
             nominal,
             last_ns: 0,
         };
+        if rec.model.rig.tracker.is_none() {
+            rec.sink.wires()?;
+        }
         rec.sink
             .write(topic::METADATA, 0, &Message::Metadata(meta))?;
         rec.sink.end_chunk()?;

@@ -492,15 +492,17 @@ pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> 
     let tracker = full.tracker.is_some();
     if tracker && (opts.sensors.is_some() || opts.resolution.is_some()) {
         return Err(Error::input(format!(
-            "rig `{}` is a laser-tracker rig: sensors and resolution are for wire rigs",
+            "rig `{}` is a laser-tracker rig: a sensor count and a resolution are for wire rigs",
             full.name
-        )));
+        ))
+        .with_place(if opts.sensors.is_some() { "sensors" } else { "resolution" }));
     }
     if !tracker && opts.columns.is_some() {
         return Err(Error::input(format!(
-            "rig `{}` is a wire rig: columns are for a tracker's points file",
+            "rig `{}` is a wire rig: column names are for a tracker's points file",
             full.name
-        )));
+        ))
+        .with_place("columns"));
     }
     // The log's scenario: the settings as given, the assets as imported.
     let text = recorded_scenario(&loaded.text, &robot_name, &rig_name)?;

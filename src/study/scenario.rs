@@ -252,7 +252,10 @@ pub struct IdentificationSpec {
     /// residuals' robust σ before it is an outlier, in σ.
     pub outlier_sigma: f64,
     /// Newton–Raphson's iteration cap (a run that reaches it has not
-    /// converged, and the command exits non-zero).
+    /// converged, and the command exits non-zero). Ill-conditioned fits
+    /// (few poses for the parameters) take hundreds of damped steps: the
+    /// default run's 12-pose cut needs 408 to reach its minimum, whose E_T is
+    /// 20 % below that of its 50th iterate.
     pub max_iterations: usize,
 }
 
@@ -301,7 +304,7 @@ impl Default for IdentificationSpec {
             control: None,
             outliers: OutlierChoice::Flag,
             outlier_sigma: 5.0,
-            max_iterations: crate::identify::NewtonOptions::default().max_iterations,
+            max_iterations: 1000,
         }
     }
 }

@@ -208,7 +208,8 @@ fn bad_readings_are_rejected_with_their_place() {
     let model = model("portal", Some(2));
     let cal = poses::uniform(&model.rig.workspace, 10, 4);
     let mut r = simulate(&model, &model.nominal_params(), &cal);
-    r[7] = f64::NAN;
+    // NaN is a reading not taken; an infinity is no reading.
+    r[7] = f64::INFINITY;
     let err = identify::newton_raphson(
         &model,
         &Measurements {
@@ -312,9 +313,15 @@ fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
     let mut readings = simulate(&model, &model.nominal_params(), &set);
     let id = identify::identify(&model, &set, &readings, &Settings::default()).unwrap();
     assert_eq!(id.analysis.selected.len(), 18);
-    readings[4] = f64::NAN;
+    readings[4] = f64::INFINITY;
     let e = identify::identify(&model, &set, &readings, &Settings::default()).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Input, "{e}");
+    // A pose with no reading taken (all NaN) is refused too.
+    readings[4] = 0.0;
+    readings[6..12].fill(f64::NAN);
+    let e = identify::identify(&model, &set, &readings, &Settings::default()).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input, "{e}");
+    assert!(e.to_string().contains("pose 1 has no reading taken"), "{e}");
 }
 
 /// `examples/identify_readings.csv` is the DOGHI stand-in on the isotropic rig

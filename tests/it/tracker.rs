@@ -298,13 +298,11 @@ fn points_csv_round_trips_and_names_bad_places() {
         .lines()
         .filter(|l| !l.starts_with("2,") || !l.contains(",R2,"))
         .collect();
-    let e = bad(&dropped.join("\n"));
-    assert!(
-        e.contains("points.csv")
-            && e.contains("line 5")
-            && e.contains("pose 2 has no row for reflector R2"),
-        "{e}"
-    );
+    // A reflector not seen has no row: the pose keeps the others.
+    let partial = parse_csv(file, &dropped.join("\n"), &model).unwrap();
+    assert_eq!(partial.index, index);
+    assert!(partial.readings[3 * 3 + 3..3 * 3 + 6].iter().all(|v| v.is_nan()));
+    assert_eq!(partial.readings[..3 * 3 + 3], r[..3 * 3 + 3]);
     let e = bad(&text.replacen(",R1,", ",R9,", 1));
     assert!(
         e.contains("line 2, column 8") && e.contains("R1, R2, R3"),
@@ -312,7 +310,7 @@ fn points_csv_round_trips_and_names_bad_places() {
     );
     let e = bad(&format!("{HEADER}\n0,0,0,0,0,0,x,R1,1,2,3\n"));
     assert!(
-        e.contains("line 2, column 7") && e.contains("finite number"),
+        e.contains("line 2, column 7") && e.contains("finite"),
         "{e}"
     );
     let e = bad(&format!("{text}0,0,0,0,0,0,0,R1,1,2,3\n"));
@@ -358,7 +356,9 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
     assert!(replay.warnings.is_empty(), "{:?}", replay.warnings);
     assert!(csv.poses.len() >= 5, "{} of 16 poses seen", csv.poses.len());
     assert_eq!(replay.poses, csv.poses);
-    assert_eq!(replay.readings, csv.readings);
+    // The same bits, NaN (a reflector not seen) included.
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&replay.readings), bits(&csv.readings));
     let (measured, infeasible) = {
         let r: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
@@ -402,7 +402,7 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
     assert!(stdout.contains(&format!("{} poses of tracker points", csv.poses.len())));
     let back = replay_file(&imported, &WindowOptions::default()).unwrap();
     assert_eq!(back.poses, csv.poses);
-    assert_eq!(back.readings, csv.readings);
+    assert_eq!(bits(&back.readings), bits(&csv.readings));
     assert!(back.log.truth.is_none());
     // Cut anywhere: whole poses only, the first ones, and the cut is named.
     let bytes = std::fs::read(&log).unwrap();
@@ -472,7 +472,7 @@ fn a_tracker_rig_refuses_wire_keys_with_the_place() {
         dir.join("x.mcap").to_str().unwrap(),
     ]);
     assert!(
-        !ok && err.contains("--sensors and --resolution are for wire rigs"),
+        !ok && err.contains("--sensors") && err.contains("are for wire rigs"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

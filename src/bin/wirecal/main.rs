@@ -517,7 +517,9 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             };
             let done = wirecal::study::replay::import(&csv, &output, &options).map_err(|e| {
                 overrides_as_flags(e)
-                    .relabel("resolution ", "--resolution ")
+                    .relabel("resolution", "--resolution")
+                    .relabel("sensors", "--sensors")
+                    .relabel("columns", "--columns")
                     .relabel("tip", "--tip")
                     .relabel("package_path", "--package-path")
             })?;

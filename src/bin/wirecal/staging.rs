@@ -33,7 +33,7 @@ pub fn atomically<T>(
             staged.commit()?;
             Ok(v)
         }
-        Err(e) if e.kind() == ErrorKind::Check => {
+        Err(e) if matches!(e.kind(), ErrorKind::Check | ErrorKind::NotConverged) => {
             staged.commit()?;
             Err(e)
         }
