@@ -411,7 +411,13 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
         let cut = bytes.len() * k / 8;
         let l = read_log(&bytes[..cut], &log).unwrap();
         assert!(l.points.len() <= full.len());
-        assert_eq!(l.points[..], full[..l.points.len()], "cut at {cut}");
+        // Compared as bits: a reflector not seen is NaN in both.
+        let key = |p: &[wirecal::log::PointReading]| -> Vec<(u64, usize, Vec<u64>)> {
+            p.iter()
+                .map(|r| (r.t_ns, r.pose, bits(&r.readings)))
+                .collect()
+        };
+        assert_eq!(key(&l.points), key(&full[..l.points.len()]), "cut at {cut}");
         assert!(
             l.warnings.iter().any(|w| w.contains("cut")),
             "{:?}",
