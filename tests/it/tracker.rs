@@ -407,16 +407,16 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
     // Cut anywhere: whole poses only, the first ones, and the cut is named.
     let bytes = std::fs::read(&log).unwrap();
     let full = read_log(&bytes, &log).unwrap().points;
+    // Compared as bits: a reflector not seen is NaN in both.
+    let key = |p: &[wirecal::log::PointReading]| -> Vec<(u64, usize, Vec<u64>)> {
+        p.iter()
+            .map(|r| (r.t_ns, r.pose, bits(&r.readings)))
+            .collect()
+    };
     for k in 1..8 {
         let cut = bytes.len() * k / 8;
         let l = read_log(&bytes[..cut], &log).unwrap();
         assert!(l.points.len() <= full.len());
-        // Compared as bits: a reflector not seen is NaN in both.
-        let key = |p: &[wirecal::log::PointReading]| -> Vec<(u64, usize, Vec<u64>)> {
-            p.iter()
-                .map(|r| (r.t_ns, r.pose, bits(&r.readings)))
-                .collect()
-        };
         assert_eq!(key(&l.points), key(&full[..l.points.len()]), "cut at {cut}");
         assert!(
             l.warnings.iter().any(|w| w.contains("cut")),
@@ -434,7 +434,8 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
         l.points.len(),
         full.len()
     );
-    assert!(l.points.iter().all(|p| full.contains(p)));
+    let all = key(&full);
+    assert!(key(&l.points).iter().all(|p| all.contains(p)));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
