@@ -152,10 +152,57 @@ struct RawTrackerRig {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawTracker {
-    xyz: [f64; 3],
-    rpy_deg: [f64; 3],
+    #[serde(default)]
+    xyz: Option<[f64; 3]>,
+    #[serde(default)]
+    rpy_deg: Option<[f64; 3]>,
+    /// The robot base frame's pose in the tracker's frame as a 3 × 4 matrix
+    /// `[R | t]` (t in mm), the layout laser-tracker software exports:
+    /// `y = R·p + t` for a world point `p`.
+    #[serde(default)]
+    world_in_tracker_mm: Option<[[f64; 4]; 3]>,
     #[serde(default)]
     hardware: TrackerHardware,
+}
+
+impl RawTracker {
+    /// The tracker frame's pose in the world, from either spelling.
+    fn pose(&self, path: &std::path::Path) -> Result<Frame> {
+        match (self.xyz, self.rpy_deg, &self.world_in_tracker_mm) {
+            (Some(xyz), Some(rpy), None) => {
+                assets::finite(path, "tracker.xyz", &xyz)?;
+                assets::finite(path, "tracker.rpy_deg", &rpy)?;
+                Ok(Frame::from_xyz_rpy(xyz, rpy.map(f64::to_radians)))
+            }
+            (None, None, Some(m)) => {
+                let place = "tracker.world_in_tracker_mm";
+                assets::finite(path, place, m.as_flattened())?;
+                let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+                // A matrix printed to a few digits is a rotation to those
+                // digits: the nearest rotation (polar decomposition) is kept.
+                let svd = r.svd(true, true);
+                let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+                    return Err(Error::at(path, place, "expected a rotation in the first three columns"));
+                };
+                let rot = u * vt;
+                if (rot - r).abs().max() > 1e-3 || rot.determinant() < 0.0 {
+                    return Err(Error::at(
+                        path,
+                        place,
+                        "expected a rotation in the first three columns (orthonormal to 1e-3, determinant +1)",
+                    ));
+                }
+                let t = Vector3::new(m[0][3], m[1][3], m[2][3]) * 1e-3;
+                // y = R·p + t: the tracker frame in the world is its inverse.
+                Ok(Frame { r: rot, p: t }.inverse())
+            }
+            _ => Err(Error::at(
+                path,
+                "tracker",
+                "expected the tracker's pose as xyz and rpy_deg, or as world_in_tracker_mm (one of the two)",
+            )),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -182,8 +229,7 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
     let path = &src.path;
     assets::finite(path, "home_deg", &raw.home_deg)?;
     let workspace = raw.workspace.radians(path)?;
-    assets::finite(path, "tracker.xyz", &raw.tracker.xyz)?;
-    assets::finite(path, "tracker.rpy_deg", &raw.tracker.rpy_deg)?;
+    let pose = raw.tracker.pose(path)?;
     raw.tracker.hardware.validate(path)?;
     if raw.reflector.is_empty() {
         return Err(Error::at(
@@ -221,7 +267,6 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
     for (s, shape) in raw.structure.iter().enumerate() {
         shape.validate(path, &format!("structure[{s}]"))?;
     }
-    let rpy = raw.tracker.rpy_deg.map(f64::to_radians);
     Ok(Rig {
         name: raw.name,
         description: raw.description,
@@ -234,7 +279,7 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
         structure: raw.structure,
         hardware: SensorHardware::default(),
         tracker: Some(Tracker {
-            pose: Frame::from_xyz_rpy(raw.tracker.xyz, rpy),
+            pose,
             normals,
             hardware: raw.tracker.hardware,
         }),
