@@ -42,7 +42,8 @@ impl Screen {
             s,
             "\n## Residuals per pose ({}, {} calibration poses)\n\n\
              Each pose's RMS and largest residual after calibration, and its RMS whitened residual in σ of the fit \
-             (robust σ {:.4} mm: 1.4826 × the median |residual|, at least the instrument's σ); above {} σ a pose is an outlier.\n",
+             (robust σ {:.4} mm: 1.4826 × the median |residual|, at least the instrument's σ; a control pose's against \
+             the control set's own, never below the fit's); above {} σ a pose is an outlier.\n",
             self.method.label(),
             self.calibration_poses,
             self.scale * 1e3,

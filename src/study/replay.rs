@@ -215,7 +215,12 @@ fn screen_of(
     let scale = screen::robust_scale(model, x, &cal);
     let t = id.outlier_sigma;
     let mut poses = screen::pose_residuals(model, x, &cal, &data.labels[..c], "calibration", scale, t);
-    poses.extend(screen::pose_residuals(model, x, &ctl, &data.labels[c..], "control", scale, t));
+    if !ctl.poses.is_empty() {
+        // A control pose is predicted, not fitted: it stands out only
+        // against the other control poses (never below the fit's σ).
+        let ctl_scale = screen::robust_scale(model, x, &ctl).max(scale);
+        poses.extend(screen::pose_residuals(model, x, &ctl, &data.labels[c..], "control", ctl_scale, t));
+    }
     crate::report::Screen {
         method: run.method,
         calibration_poses: c,
