@@ -87,7 +87,12 @@ fn replay(c: &mut Criterion) {
             .len();
         eprintln!("{name}: {} bytes, {poses} poses", bytes.len());
         c.bench_function(name, |b| {
-            b.iter(|| windows(read_log(black_box(bytes), path).unwrap(), &WindowOptions::default()))
+            b.iter(|| {
+                windows(
+                    read_log(black_box(bytes), path).unwrap(),
+                    &WindowOptions::default(),
+                )
+            })
         });
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -128,7 +128,8 @@ pub fn ekf(
         Some(w) => DVector::from_vec(w.whiten_all(data.readings)),
         None => DVector::from_column_slice(data.readings),
     };
-    let initial_cost = 0.5 * (&measured - Stacked::at(model, &x0, data.poses, &[], w).r).norm_squared();
+    let initial_cost =
+        0.5 * (&measured - Stacked::at(model, &x0, data.poses, &[], w).r).norm_squared();
     let mut iterations = Vec::new();
 
     // Pass 1: sequential updates, each linearised (and, iterated, re-linearised) at its own iterate.

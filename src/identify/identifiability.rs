@@ -28,7 +28,10 @@ pub(crate) const GROUPS: &[(&str, &str)] = &[
     ("dl", "zero-setting errors dl*"),
     ("ground", "ground points B*.x/y/z"),
     ("tool", "gripper-frame errors a7 b7 c7 alpha7 beta7 gamma7"),
-    ("tracker", "a tracker rig's pose errors T.x T.y T.z T.alpha T.beta T.gamma"),
+    (
+        "tracker",
+        "a tracker rig's pose errors T.x T.y T.z T.alpha T.beta T.gamma",
+    ),
     ("reflectors", "a tracker rig's reflectors R*.x/y/z"),
 ];
 
@@ -154,8 +157,8 @@ impl std::str::FromStr for Priority {
         spec.split(',')
             .map(str::trim)
             .filter(|e| !e.is_empty())
-            .map(
-                |entry| match Group::ALL
+            .map(|entry| {
+                match Group::ALL
                     .iter()
                     .chain(&[Group::Tracker, Group::Reflectors])
                     .find(|g| g.name() == entry)
@@ -165,8 +168,8 @@ impl std::str::FromStr for Priority {
                         Ok(PriorityEntry::Parameter(entry.to_string()))
                     }
                     None => Err(unknown_entry(entry)),
-                },
-            )
+                }
+            })
             .collect::<Result<_>>()
             .map(Priority)
     }

@@ -74,7 +74,11 @@ pub fn to_csv(model: &Model, index: &[usize], poses: &[Pose], readings: &[f64]) 
     for ((k, q), r) in index.iter().zip(poses).zip(readings.chunks(n)) {
         let qs: Vec<String> = q.iter().map(|a| a.to_string()).collect();
         // A reflector not seen (NaN) has no row.
-        for (name, y) in names.iter().zip(r.chunks(3)).filter(|(_, y)| y[0].is_finite()) {
+        for (name, y) in names
+            .iter()
+            .zip(r.chunks(3))
+            .filter(|(_, y)| y[0].is_finite())
+        {
             let _ = writeln!(s, "{k},{},{name},{},{},{}", qs.join(","), y[0], y[1], y[2]);
         }
     }
@@ -186,8 +190,8 @@ pub fn import(csv: &Path, out: &Path, job: &PointsImport) -> Result<PointsSummar
             ));
         }
     }
-    let mut meta = RunMetadata::new(Origin::Import, job.robot, job.rig, 0, 1.0)
-        .with_urdf_options(job.urdf);
+    let mut meta =
+        RunMetadata::new(Origin::Import, job.robot, job.rig, 0, 1.0).with_urdf_options(job.urdf);
     meta.scenario = job.scenario.to_string();
     let mut rec = Recorder::create(out, &meta, false)?;
     let n = model.n_readings();
@@ -228,9 +232,11 @@ pub fn import(csv: &Path, out: &Path, job: &PointsImport) -> Result<PointsSummar
                     rec.tracker_points(i, t, &q, &points.readings[k * n..(k + 1) * n])?;
                     rec.dwell_end(i, t, None)
                 }
-                (_, Some(u)) => {
-                    rec.dwell_end(i, t, Some(std::slice::from_ref(&points.unmeasured[u].reason)))
-                }
+                (_, Some(u)) => rec.dwell_end(
+                    i,
+                    t,
+                    Some(std::slice::from_ref(&points.unmeasured[u].reason)),
+                ),
                 _ => unreachable!("every entry is one or the other"),
             }
         };
@@ -400,7 +406,9 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         cols.push(col);
     }
     let wide = cols.iter().any(|c| matches!(c, Col::Point(..)));
-    let long = cols.iter().any(|c| matches!(c, Col::Reflector | Col::Coord(_)));
+    let long = cols
+        .iter()
+        .any(|c| matches!(c, Col::Reflector | Col::Coord(_)));
     let mut missing: Vec<String> = (0..JOINTS)
         .filter(|j| !cols.contains(&Col::Joint(*j)))
         .map(|j| format!("q{}", j + 1))
@@ -409,7 +417,9 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         return Err(Error::at(
             file,
             at(0),
-            format!("the header mixes the long layout (reflector, x, y, z) with the wide one (R1.x, …): expected {expected}"),
+            format!(
+                "the header mixes the long layout (reflector, x, y, z) with the wide one (R1.x, …): expected {expected}"
+            ),
         ));
     }
     if wide {
@@ -436,7 +446,11 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
     if !missing.is_empty() {
         return Err(Error::at(
             file,
-            if line == 0 { "--columns".to_string() } else { format!("line {line}") },
+            if line == 0 {
+                "--columns".to_string()
+            } else {
+                format!("line {line}")
+            },
             format!(
                 "the header has no {} column: expected {expected}",
                 missing.join(", ")
@@ -490,12 +504,17 @@ pub fn parse_csv_with(
                 Error::at(
                     file,
                     "line 1",
-                    format!("expected the header `{HEADER}` (or give --columns), found an empty file"),
+                    format!(
+                        "expected the header `{HEADER}` (or give --columns), found an empty file"
+                    ),
                 )
             })??;
             let names: Vec<String> = h.iter().map(str::to_string).collect();
-            header(file, line, &names, model)
-                .map_err(|e| e.with_hint("a file without a header line is read with --columns NAME,… (docs/tracker.md)"))?
+            header(file, line, &names, model).map_err(|e| {
+                e.with_hint(
+                    "a file without a header line is read with --columns NAME,… (docs/tracker.md)",
+                )
+            })?
         }
     };
     let (to_rad, to_m) = (head.angle.to_si(), head.length.to_si());
@@ -514,7 +533,11 @@ pub fn parse_csv_with(
                 format!(
                     "expected {} fields (as the header{}), found {}",
                     head.cols.len(),
-                    if head.line == 0 { " given by --columns" } else { "" },
+                    if head.line == 0 {
+                        " given by --columns"
+                    } else {
+                        ""
+                    },
                     r.len()
                 ),
             ));
@@ -538,14 +561,22 @@ pub fn parse_csv_with(
                 if f.is_empty() || f.eq_ignore_ascii_case("nan") {
                     Ok(None)
                 } else {
-                    num(&format!("a finite coordinate in {} (or empty: not seen)", head.length.suffix())).map(Some)
+                    num(&format!(
+                        "a finite coordinate in {} (or empty: not seen)",
+                        head.length.suffix()
+                    ))
+                    .map(Some)
                 }
             };
             match *col {
                 Col::Skip => {}
                 Col::Pose => {
                     out.pose = Some(f.parse().map_err(|_| {
-                        Error::at(file, place(c), format!("expected a non-negative pose index, found `{f}`"))
+                        Error::at(
+                            file,
+                            place(c),
+                            format!("expected a non-negative pose index, found `{f}`"),
+                        )
                     })?)
                 }
                 Col::Joint(j) => {
@@ -602,21 +633,41 @@ pub fn parse_csv_with(
                     let [lo, hi] = tracker.hardware.range;
                     let u = head.length.suffix();
                     if d > 1.5 * hi {
-                        let fix = if head.length == Unit::M { "; if the file holds millimetres, name the columns x_mm, y_mm, z_mm (or R1.x_mm, …)" } else { "" };
-                        return Err(Error::at(file, format!("line {line}, {what}"), format!(
-                            "the point is {d:.3} m from the tracker, beyond its {hi} m range: the header says {u}{fix}"
-                        )));
+                        let fix = if head.length == Unit::M {
+                            "; if the file holds millimetres, name the columns x_mm, y_mm, z_mm (or R1.x_mm, …)"
+                        } else {
+                            ""
+                        };
+                        return Err(Error::at(
+                            file,
+                            format!("line {line}, {what}"),
+                            format!(
+                                "the point is {d:.3} m from the tracker, beyond its {hi} m range: the header says {u}{fix}"
+                            ),
+                        ));
                     }
                     if d < 0.5 * lo {
-                        let fix = if head.length == Unit::Mm { "; if the file holds metres, name the columns x_m, y_m, z_m (or R1.x_m, …)" } else { "" };
-                        return Err(Error::at(file, format!("line {line}, {what}"), format!(
-                            "the point is {d:.4} m from the tracker, inside its {lo} m minimum range: the header says {u}{fix}"
-                        )));
+                        let fix = if head.length == Unit::Mm {
+                            "; if the file holds metres, name the columns x_m, y_m, z_m (or R1.x_m, …)"
+                        } else {
+                            ""
+                        };
+                        return Err(Error::at(
+                            file,
+                            format!("line {line}, {what}"),
+                            format!(
+                                "the point is {d:.4} m from the tracker, inside its {lo} m minimum range: the header says {u}{fix}"
+                            ),
+                        ));
                     }
                     Ok(Some(p))
                 }
                 [None, None, None] => Ok(None),
-                _ => Err(Error::at(file, format!("line {line}, {what}"), "expected x, y and z all given, or all empty (not seen)")),
+                _ => Err(Error::at(
+                    file,
+                    format!("line {line}, {what}"),
+                    "expected x, y and z all given, or all empty (not seen)",
+                )),
             }
         };
         if head.wide {
@@ -633,7 +684,13 @@ pub fn parse_csv_with(
 
 /// The rows grouped into poses: wide, one per row (index from the `pose`
 /// column, else the row's place); long, one per block of equal `pose`.
-fn assemble(file: &Path, angle: Unit, wide: bool, rows: Vec<Row>, names: &[&str]) -> Result<Points> {
+fn assemble(
+    file: &Path,
+    angle: Unit,
+    wide: bool,
+    rows: Vec<Row>,
+    names: &[&str],
+) -> Result<Points> {
     let mut out = Points {
         index: Vec::new(),
         poses: Vec::new(),
@@ -659,7 +716,9 @@ fn assemble(file: &Path, angle: Unit, wide: bool, rows: Vec<Row>, names: &[&str]
             return Err(Error::at(
                 file,
                 format!("line {}", first.line),
-                format!("pose {index} after pose {prev}: expected each pose's rows together, in increasing order"),
+                format!(
+                    "pose {index} after pose {prev}: expected each pose's rows together, in increasing order"
+                ),
             ));
         }
         last = Some(index);
@@ -670,25 +729,32 @@ fn assemble(file: &Path, angle: Unit, wide: bool, rows: Vec<Row>, names: &[&str]
                 return Err(Error::at(
                     file,
                     format!("line {}", r.line),
-                    format!("pose {index}'s joint angles differ from its first row's: expected one pose per index"),
+                    format!(
+                        "pose {index}'s joint angles differ from its first row's: expected one pose per index"
+                    ),
                 ));
             }
             if r.measured != first.measured {
                 return Err(Error::at(
                     file,
                     format!("line {}", r.line),
-                    format!("pose {index}'s `measured` differs from its first row's: expected one value per pose"),
+                    format!(
+                        "pose {index}'s `measured` differs from its first row's: expected one value per pose"
+                    ),
                 ));
             }
             for (slot, p) in r.points.iter().enumerate() {
-                if let Some(p) = p {
-                    if points[slot].replace(*p).is_some() {
-                        return Err(Error::at(
-                            file,
-                            format!("line {}", r.line),
-                            format!("reflector {} appears twice in pose {index}: expected it once", names[slot]),
-                        ));
-                    }
+                if let Some(p) = p
+                    && points[slot].replace(*p).is_some()
+                {
+                    return Err(Error::at(
+                        file,
+                        format!("line {}", r.line),
+                        format!(
+                            "reflector {} appears twice in pose {index}: expected it once",
+                            names[slot]
+                        ),
+                    ));
                 }
             }
         }
@@ -697,12 +763,18 @@ fn assemble(file: &Path, angle: Unit, wide: bool, rows: Vec<Row>, names: &[&str]
                 .iter()
                 .find_map(|r| r.reason.clone())
                 .unwrap_or_else(|| "marked not measured in the file (measured = 0)".into());
-            out.unmeasured.push(Unmeasured { index, q: first.q, reason });
+            out.unmeasured.push(Unmeasured {
+                index,
+                q: first.q,
+                reason,
+            });
         } else if points.iter().all(Option::is_none) {
             return Err(Error::at(
                 file,
                 format!("line {}", first.line),
-                format!("pose {index} has no reflector seen: expected at least one point, or measured = 0 with a reason"),
+                format!(
+                    "pose {index} has no reflector seen: expected at least one point, or measured = 0 with a reason"
+                ),
             ));
         } else {
             out.index.push(index);

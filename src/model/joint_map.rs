@@ -169,7 +169,11 @@ mod tests {
             assert!((a - b).abs() < 1e-14);
         }
         assert!(!m.is_identity());
-        assert!(map(&["j1", "j2", "j3", "j4", "j5", "j6"]).unwrap().is_identity());
+        assert!(
+            map(&["j1", "j2", "j3", "j4", "j5", "j6"])
+                .unwrap()
+                .is_identity()
+        );
     }
 
     #[test]

@@ -182,7 +182,11 @@ impl RawTracker {
                 // digits: the nearest rotation (polar decomposition) is kept.
                 let svd = r.svd(true, true);
                 let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-                    return Err(Error::at(path, place, "expected a rotation in the first three columns"));
+                    return Err(Error::at(
+                        path,
+                        place,
+                        "expected a rotation in the first three columns",
+                    ));
                 };
                 let rot = u * vt;
                 if (rot - r).abs().max() > 1e-3 || rot.determinant() < 0.0 {

@@ -401,8 +401,9 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     let rig_header = if model.rig.tracker.is_some() {
         format!(
             "Rig {} {by}: the tracker's pose and the reflectors.\n\
-             Its frames are the calibrated robot's (the gauge): see docs/robots.md."
-        , model.rig.name)
+             Its frames are the calibrated robot's (the gauge): see docs/robots.md.",
+            model.rig.name
+        )
     } else {
         rig_header
     };

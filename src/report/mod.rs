@@ -23,10 +23,10 @@ use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::error::{Error, Result};
 use crate::identify::calibrate::Split;
 use crate::model::Model;
+pub use screen::Screen;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-pub use screen::Screen;
 use table::Table;
 
 /// Identifies the JSON layout; bumped on incompatible changes.
@@ -221,7 +221,11 @@ impl Report {
             ]);
         }
         let _ = write!(s, "{t}");
-        if self.splits.iter().any(|sp| sp.before_fitted_calibration.is_some()) {
+        if self
+            .splits
+            .iter()
+            .any(|sp| sp.before_fitted_calibration.is_some())
+        {
             let _ = writeln!(
                 s,
                 "\nThe table's before is the nominal robot with the tracker where the rig asset places it. \

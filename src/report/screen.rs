@@ -82,7 +82,11 @@ impl Screen {
                 format!("{:.4}", p.rms * 1e3),
                 format!("{:.4}", p.max * 1e3),
                 format!("{:.1}", p.normalised),
-                if p.outlier { "outlier".into() } else { String::new() },
+                if p.outlier {
+                    "outlier".into()
+                } else {
+                    String::new()
+                },
             ]);
         }
         let _ = write!(s, "{t}");

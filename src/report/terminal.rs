@@ -25,7 +25,11 @@ pub fn answer(report: &Report) -> String {
     } else {
         format!("{} sensors", report.sensors)
     };
-    let unmeasured = if tracker { "not measured" } else { "infeasible" };
+    let unmeasured = if tracker {
+        "not measured"
+    } else {
+        "infeasible"
+    };
     let _ = writeln!(
         s,
         "Calibration of `{}` on rig `{}` ({instrument}): {} poses measured, {} {unmeasured}.\nReadings: {}.",

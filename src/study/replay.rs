@@ -108,8 +108,14 @@ pub fn calibrate_replay(
     let mut spec = pipeline::calibration_spec(scenario, model, pool);
     spec.estimators = estimators.to_vec();
     let calibrate = |d: &Data, spec: &calibrate::CalibrationSpec| {
-        calibrate::calibrate(model, &d.poses, &d.readings, spec, replay.log.truth.as_ref())
-            .map_err(|e| with_log_warnings(e, replay))
+        calibrate::calibrate(
+            model,
+            &d.poses,
+            &d.readings,
+            spec,
+            replay.log.truth.as_ref(),
+        )
+        .map_err(|e| with_log_warnings(e, replay))
     };
     let mut splits = calibrate(&data, &spec)?;
     let mut screen = screen_of(model, &data, &splits, id);
@@ -128,7 +134,11 @@ pub fn calibrate_replay(
             if data.pool <= 1 || excluded.len() * 5 >= labels.len() {
                 break;
             }
-            let k = data.labels.iter().position(|l| *l == worst.pose).unwrap_or(0);
+            let k = data
+                .labels
+                .iter()
+                .position(|l| *l == worst.pose)
+                .unwrap_or(0);
             data.labels.remove(k);
             data.poses.remove(k);
             data.readings.drain(k * n..(k + 1) * n);
@@ -214,12 +224,21 @@ fn screen_of(
     };
     let scale = screen::robust_scale(model, x, &cal);
     let t = id.outlier_sigma;
-    let mut poses = screen::pose_residuals(model, x, &cal, &data.labels[..c], "calibration", scale, t);
+    let mut poses =
+        screen::pose_residuals(model, x, &cal, &data.labels[..c], "calibration", scale, t);
     if !ctl.poses.is_empty() {
         // A control pose is predicted, not fitted: it stands out only
         // against the other control poses (never below the fit's σ).
         let ctl_scale = screen::robust_scale(model, x, &ctl).max(scale);
-        poses.extend(screen::pose_residuals(model, x, &ctl, &data.labels[c..], "control", ctl_scale, t));
+        poses.extend(screen::pose_residuals(
+            model,
+            x,
+            &ctl,
+            &data.labels[c..],
+            "control",
+            ctl_scale,
+            t,
+        ));
     }
     crate::report::Screen {
         method: run.method,
@@ -395,8 +414,10 @@ fn remap_joints(replay: &mut Replay, recorded: &Scenario, wanted: &Scenario) -> 
         }
         replay.warnings.push(format!(
             "the log's joints were recorded through the joint map {}; this replay uses {}",
-            used.as_ref().map_or("(none)".into(), |m| format!("{:?}", m.entries())),
-            want.as_ref().map_or("(none)".into(), |m| format!("{:?}", m.entries()))
+            used.as_ref()
+                .map_or("(none)".into(), |m| format!("{:?}", m.entries())),
+            want.as_ref()
+                .map_or("(none)".into(), |m| format!("{:?}", m.entries()))
         ));
     }
     replay.log.model.robot.joint_map = want;
@@ -500,7 +521,11 @@ pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> 
             "rig `{}` is a laser-tracker rig: a sensor count and a resolution are for wire rigs",
             full.name
         ))
-        .with_place(if opts.sensors.is_some() { "sensors" } else { "resolution" }));
+        .with_place(if opts.sensors.is_some() {
+            "sensors"
+        } else {
+            "resolution"
+        }));
     }
     if !tracker && opts.columns.is_some() {
         return Err(Error::input(format!(
@@ -527,8 +552,8 @@ pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> 
     let rig = full.with_sensors(n)?;
     let resolution = opts.resolution.unwrap_or(rig.hardware.resolution());
     let model = crate::model::Model::new(robot, rig);
-    let mut meta = RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0)
-        .with_urdf_options(&urdf);
+    let mut meta =
+        RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(&urdf);
     meta.scenario = text;
     crate::log::import::import_model(csv, out, &model, &meta, resolution).map(Imported::Wires)
 }

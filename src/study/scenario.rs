@@ -288,8 +288,6 @@ impl ControlSpec {
     }
 }
 
-
-
 impl Default for IdentificationSpec {
     fn default() -> Self {
         IdentificationSpec {
@@ -832,10 +830,7 @@ fn validate(s: &Scenario) -> Result<()> {
     if !(id.outlier_sigma.is_finite() && id.outlier_sigma > 1.0) {
         return err(
             "identification.outlier_sigma",
-            format!(
-                "expected a threshold above 1 σ, found {}",
-                id.outlier_sigma
-            ),
+            format!("expected a threshold above 1 σ, found {}", id.outlier_sigma),
         );
     }
     if let Some(n) = id.noise_mm

@@ -216,7 +216,8 @@ fn replay(log: &Path, out: &Path, more: &[&str]) -> (bool, String, String, Value
 }
 
 fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("expected a number, found {v}"))
+    v.as_f64()
+        .unwrap_or_else(|| panic!("expected a number, found {v}"))
 }
 
 #[test]
@@ -229,7 +230,11 @@ fn the_synthetic_set_has_the_real_sets_shape() {
     let unseen = set.unseen();
     assert!(!unseen.is_empty(), "the bench sighted every reflector");
     assert!(unseen.iter().any(|(_, b)| *b == 1), "{unseen:?}");
-    assert!(set.poses.iter().all(|(_, _, r)| r.iter().any(|v| v.is_finite())));
+    assert!(
+        set.poses
+            .iter()
+            .all(|(_, _, r)| r.iter().any(|v| v.is_finite()))
+    );
     let text = set.fanuc_text(None);
     let first: Vec<&str> = text.lines().next().unwrap().split(' ').collect();
     assert_eq!(first.len(), 21);
@@ -347,15 +352,29 @@ fn item3_tracker_parameters_are_named_and_its_rig_is_exported_and_read_back() {
     let model = crate::fixtures::model("tracker", None);
     let p: Priority = "tracker,reflectors,robot,T.alpha,R2.x".parse().unwrap();
     let tiers = p.tiers(&model).unwrap();
-    let names = |t: &Vec<usize>| -> Vec<String> { t.iter().map(|&i| model.names()[i].clone()).collect() };
-    assert_eq!(names(&tiers[0]), ["T.x", "T.y", "T.z", "T.alpha", "T.beta", "T.gamma"]);
+    let names =
+        |t: &Vec<usize>| -> Vec<String> { t.iter().map(|&i| model.names()[i].clone()).collect() };
+    assert_eq!(
+        names(&tiers[0]),
+        ["T.x", "T.y", "T.z", "T.alpha", "T.beta", "T.gamma"]
+    );
     assert_eq!(names(&tiers[1]).len(), 9);
     assert!(names(&tiers[1]).contains(&"R2.x".to_string()));
-    let e = "robot,trackers".parse::<Priority>().unwrap_err().to_string();
-    assert!(e.contains("tracker") && e.contains("reflectors") && e.contains("T.alpha"), "{e}");
+    let e = "robot,trackers"
+        .parse::<Priority>()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("tracker") && e.contains("reflectors") && e.contains("T.alpha"),
+        "{e}"
+    );
     // A tracker replay writes calibrated-rig.toml, which loads as a rig.
     let set = bench_set("realdata-item3");
-    let log = set.import("n.txt", &set.fanuc_text(None), &["--set", "identification.priority=robot,tracker,reflectors"]);
+    let log = set.import(
+        "n.txt",
+        &set.fanuc_text(None),
+        &["--set", "identification.priority=robot,tracker,reflectors"],
+    );
     let out = set.dir.join("replay");
     let (ok, _, err, json) = replay(&log, &out, &[]);
     assert!(ok, "{err}");
@@ -371,7 +390,11 @@ fn item3_tracker_parameters_are_named_and_its_rig_is_exported_and_read_back() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!((t.pose.p.x - (2.8 - tx)).abs() < 1e-6 || (t.pose.p.x - (2.8 + tx)).abs() < 1e-6, "{} {tx}", t.pose.p.x);
+    assert!(
+        (t.pose.p.x - (2.8 - tx)).abs() < 1e-6 || (t.pose.p.x - (2.8 + tx)).abs() < 1e-6,
+        "{} {tx}",
+        t.pose.p.x
+    );
     assert_eq!(rig.gripper.len(), 3);
     assert_eq!(json["instrument"], "tracker");
 }
@@ -384,13 +407,21 @@ fn item4_a_replay_that_does_not_converge_exits_non_zero_and_says_so() {
     let (ok, stdout, err, json) = replay(
         &log,
         &out,
-        &["--algorithm", "nr", "--set", "identification.max_iterations=1"],
+        &[
+            "--algorithm",
+            "nr",
+            "--set",
+            "identification.max_iterations=1",
+        ],
     );
     assert!(!ok, "exited 0: {stdout}");
     assert!(err.contains("did not converge"), "{err}");
     assert!(err.contains("NOT converged"), "{err}");
     // The outputs are in place, and say so too.
-    assert_eq!(json["splits"][0]["runs"][0]["summary"]["termination"], "max_iterations");
+    assert_eq!(
+        json["splits"][0]["runs"][0]["summary"]["termination"],
+        "max_iterations"
+    );
     let e = wirecal::Error::not_converged("x");
     assert_eq!(e.kind(), wirecal::ErrorKind::NotConverged);
 }
@@ -421,7 +452,10 @@ fn item5_one_unit_rule_for_every_csv_and_values_that_cannot_be_what_the_header_s
     // Millimetres under _m: a point kilometres from a 20 m tracker.
     let (ok, _, err) = import(&COLUMNS.replace("_mm", "_m"));
     assert!(!ok);
-    assert!(err.contains("beyond its 20 m range") && err.contains("x_mm"), "{err}");
+    assert!(
+        err.contains("beyond its 20 m range") && err.contains("x_mm"),
+        "{err}"
+    );
     // Degrees under _rad: past a full turn, or out of range read as radians.
     let (ok, _, err) = import(&COLUMNS.replace("_deg", "_rad"));
     assert!(!ok);
@@ -440,7 +474,10 @@ fn item5_one_unit_rule_for_every_csv_and_values_that_cannot_be_what_the_header_s
     let a = wirecal::log::points_csv::parse_csv(Path::new("si.csv"), si, &model).unwrap();
     let b = wirecal::log::points_csv::parse_csv(Path::new("mm.csv"), mm, &model).unwrap();
     for (x, y) in a.readings.iter().zip(&b.readings) {
-        assert!((x - y).abs() < 1e-15 || (x.is_nan() && y.is_nan()), "{x} {y}");
+        assert!(
+            (x - y).abs() < 1e-15 || (x.is_nan() && y.is_nan()),
+            "{x} {y}"
+        );
     }
     for (x, y) in a.poses[0].iter().zip(&b.poses[0]) {
         assert!((x - y).abs() < 1e-15, "{x} {y}");
@@ -511,18 +548,32 @@ fn item7_a_urdf_without_inertials_loads_with_one_warning_and_builds_a_bench() {
     std::fs::write(&path, R2000IC).unwrap();
     let robot = wirecal::model::robot::Robot::load(path.to_str().unwrap())
         .unwrap_or_else(|e| panic!("{e}"));
-    let about: Vec<&String> = robot.warnings.iter().filter(|w| w.contains("<inertial>")).collect();
+    let about: Vec<&String> = robot
+        .warnings
+        .iter()
+        .filter(|w| w.contains("<inertial>"))
+        .collect();
     assert_eq!(about.len(), 1, "{:?}", robot.warnings);
-    assert!(about[0].contains("link_1") && about[0].contains("link_6"), "{}", about[0]);
+    assert!(
+        about[0].contains("link_1") && about[0].contains("link_6"),
+        "{}",
+        about[0]
+    );
     // The chain: 312 / 1075 / 1280 mm, as the real set's sweeps measure.
     let tool = robot.nominal_tool(&[0.0; 6]);
-    assert!((tool.p - nalgebra::Vector3::new(0.312 + 1.280 + 0.215, 0.0, 0.670 + 1.075 + 0.225)).norm() < 1e-12, "{}", tool.p);
+    assert!(
+        (tool.p - nalgebra::Vector3::new(0.312 + 1.280 + 0.215, 0.0, 0.670 + 1.075 + 0.225)).norm()
+            < 1e-12,
+        "{}",
+        tool.p
+    );
     // Every link has a positive mass and inertia for the bench.
     for j in &robot.joints {
         assert!(j.link.mass > 0.0 && j.link.inertia.iter().all(|v| *v > 0.0));
     }
     // And import reads it: the command line takes it as the robot.
-    let model = wirecal::model::Model::new(robot, wirecal::model::rig::Rig::load("tracker").unwrap());
+    let model =
+        wirecal::model::Model::new(robot, wirecal::model::rig::Rig::load("tracker").unwrap());
     assert_eq!(model.n_params(), 45);
 }
 
@@ -537,8 +588,16 @@ fn item8_the_joint_map_takes_fanuc_joints_to_the_model_and_back() {
     let rig = set.dir.join("rig.toml");
     let plain = set.dir.join("plain.mcap");
     let (ok, _, err) = wirecal(&[
-        "import", file.to_str().unwrap(), "--robot", "doghi", "--rig", rig.to_str().unwrap(),
-        "--columns", COLUMNS, "-o", plain.to_str().unwrap(),
+        "import",
+        file.to_str().unwrap(),
+        "--robot",
+        "doghi",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--columns",
+        COLUMNS,
+        "-o",
+        plain.to_str().unwrap(),
     ]);
     let mapped = set.import("m.txt", &text, &[]);
     let (_, _, _, with) = replay(&mapped, &set.dir.join("with"), &["--algorithm", "nr"]);
@@ -546,7 +605,10 @@ fn item8_the_joint_map_takes_fanuc_joints_to_the_model_and_back() {
     if ok {
         let (_, _, _, without) = replay(&plain, &set.dir.join("without"), &["--algorithm", "nr"]);
         let before_without = f(&without["splits"][0]["before_fitted_calibration"]["rms"]);
-        assert!(before_without > 10.0 * before_with, "{before_without} {before_with}");
+        assert!(
+            before_without > 10.0 * before_with,
+            "{before_without} {before_with}"
+        );
     } else {
         assert!(err.contains("joint map"), "{err}");
     }
@@ -560,8 +622,13 @@ fn item8_the_joint_map_takes_fanuc_joints_to_the_model_and_back() {
     // The export records the map, and reads it back.
     let out = set.dir.join("with");
     let toml = std::fs::read_to_string(out.join("calibrated-robot.toml")).unwrap();
-    assert!(toml.contains("joint_map = [\"j1\", \"j2\", \"j2 + j3\""), "{toml}");
-    let back = wirecal::model::robot::Robot::load(out.join("calibrated-robot.toml").to_str().unwrap()).unwrap();
+    assert!(
+        toml.contains("joint_map = [\"j1\", \"j2\", \"j2 + j3\""),
+        "{toml}"
+    );
+    let back =
+        wirecal::model::robot::Robot::load(out.join("calibrated-robot.toml").to_str().unwrap())
+            .unwrap();
     let map = back.joint_map.expect("the map read back");
     let j = [0.1, -0.5, 0.5, 0.0, 0.2, 0.0];
     assert_eq!(map.to_model(&j)[2], 0.0);
@@ -581,7 +648,13 @@ fn item9_a_gross_outlier_is_named_and_left_out_and_the_figure_comes_back() {
     let clean_et = f(&c["splits"][0]["runs"][0]["calibration"]["rms"]);
     // The clean set names no pose.
     let flagged = |j: &Value| -> Vec<u64> {
-        j["screen"]["poses"].as_array().unwrap().iter().filter(|p| p["outlier"] == true).map(|p| p["pose"].as_u64().unwrap()).collect()
+        j["screen"]["poses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["outlier"] == true)
+            .map(|p| p["pose"].as_u64().unwrap())
+            .collect()
     };
     assert!(flagged(&c).is_empty(), "{:?}", flagged(&c));
     // Flagged by default: named on the terminal and in the report, all poses used.
@@ -593,16 +666,39 @@ fn item9_a_gross_outlier_is_named_and_left_out_and_the_figure_comes_back() {
     assert!(dirty_et > 1.5 * clean_et, "{dirty_et} {clean_et}");
     // Excluded: the pose named, the figure within 5 % of the clean one
     // (over one pose fewer), and the figure with it beside.
-    let (ok, stdout, err, e) = replay(&dirty, &set.dir.join("e"), &["--algorithm", "nr", "--set", "identification.outliers=exclude"]);
+    let (ok, stdout, err, e) = replay(
+        &dirty,
+        &set.dir.join("e"),
+        &[
+            "--algorithm",
+            "nr",
+            "--set",
+            "identification.outliers=exclude",
+        ],
+    );
     assert!(ok, "{err}");
-    let excluded: Vec<u64> = e["screen"]["excluded"].as_array().unwrap().iter().map(|p| p["pose"].as_u64().unwrap()).collect();
+    let excluded: Vec<u64> = e["screen"]["excluded"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["pose"].as_u64().unwrap())
+        .collect();
     assert_eq!(excluded, [planted as u64]);
     let after = f(&e["splits"][0]["runs"][0]["calibration"]["rms"]);
-    assert!((after / clean_et - 1.0).abs() < 0.05, "{after} against {clean_et}");
+    assert!(
+        (after / clean_et - 1.0).abs() < 0.05,
+        "{after} against {clean_et}"
+    );
     assert!((f(&e["screen"]["with_every_pose"]) - dirty_et).abs() < 1e-12);
-    assert!(stdout.contains(&format!("Left out as an outlier: pose {planted}")), "{stdout}");
+    assert!(
+        stdout.contains(&format!("Left out as an outlier: pose {planted}")),
+        "{stdout}"
+    );
     let md = std::fs::read_to_string(set.dir.join("e/report.md")).unwrap();
-    assert!(md.contains("## Residuals per pose") && md.contains("outlier"), "{md}");
+    assert!(
+        md.contains("## Residuals per pose") && md.contains("outlier"),
+        "{md}"
+    );
     assert!(set.dir.join("e/pose-residuals.svg").is_file());
 }
 
@@ -628,8 +724,21 @@ fn item9_the_tracker_is_weighted_along_and_across_its_beam() {
             [n.x, n.y, n.z]
         })
         .collect();
-    let data = Measurements { poses: &poses, readings: &noisy };
-    let id = identify::identify(&model, &poses, &noisy, &Settings { estimator: Estimator::NewtonRaphson, newton: NewtonOptions::default(), ..Settings::default() }).unwrap();
+    let data = Measurements {
+        poses: &poses,
+        readings: &noisy,
+    };
+    let id = identify::identify(
+        &model,
+        &poses,
+        &noisy,
+        &Settings {
+            estimator: Estimator::NewtonRaphson,
+            newton: NewtonOptions::default(),
+            ..Settings::default()
+        },
+    )
+    .unwrap();
     // N-R's σ̂ is of the whitened residuals: the model's reading σ, within 10 %.
     let ratio = id.estimate.noise_sigma / model.reading_sigma();
     assert!((ratio - 1.0).abs() < 0.1, "σ̂ / σ = {ratio}");
@@ -640,22 +749,44 @@ fn item9_the_tracker_is_weighted_along_and_across_its_beam() {
 fn item10_a_pose_marked_not_measured_is_left_out_with_its_reason_and_the_words_fit_the_tracker() {
     let set = bench_set("realdata-item10");
     // The long layout with a measured column and a reason.
-    let mut csv = String::from("pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m,measured,reason\n");
+    let mut csv = String::from(
+        "pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m,measured,reason\n",
+    );
     for (row, (k, q, r)) in set.poses.iter().enumerate() {
         let qs: Vec<String> = q.iter().map(|v| v.to_string()).collect();
         for (b, c) in r.chunks(3).enumerate() {
             if c[0].is_nan() {
                 continue;
             }
-            let (m, why) = if row == 3 { ("0", "the robot was bumped") } else { ("1", "") };
-            csv.push_str(&format!("{k},{},R{},{},{},{},{m},{why}\n", qs.join(","), b + 1, c[0], c[1], c[2]));
+            let (m, why) = if row == 3 {
+                ("0", "the robot was bumped")
+            } else {
+                ("1", "")
+            };
+            csv.push_str(&format!(
+                "{k},{},R{},{},{},{},{m},{why}\n",
+                qs.join(","),
+                b + 1,
+                c[0],
+                c[1],
+                c[2]
+            ));
         }
     }
     let file = set.dir.join("points.csv");
     std::fs::write(&file, &csv).unwrap();
     let log = set.dir.join("p.mcap");
     let rig = set.dir.join("rig.toml");
-    let (ok, out, err) = wirecal(&["import", file.to_str().unwrap(), "--robot", "doghi", "--rig", rig.to_str().unwrap(), "-o", log.to_str().unwrap()]);
+    let (ok, out, err) = wirecal(&[
+        "import",
+        file.to_str().unwrap(),
+        "--robot",
+        "doghi",
+        "--rig",
+        rig.to_str().unwrap(),
+        "-o",
+        log.to_str().unwrap(),
+    ]);
     assert!(ok, "{err}");
     assert!(out.contains("1 poses marked not measured"), "{out}");
     let (ok, stdout, err, json) = replay(&log, &set.dir.join("r"), &[]);
@@ -675,8 +806,16 @@ fn item10_a_pose_marked_not_measured_is_left_out_with_its_reason_and_the_words_f
 #[test]
 fn item11_a_tracker_runs_log_has_no_wire_channels() {
     let set = bench_set("realdata-item11");
-    let log = wirecal::log::read_log(&std::fs::read(set.dir.join("bench.mcap")).unwrap(), Path::new("bench.mcap")).unwrap();
-    let wires: Vec<&String> = log.messages.keys().filter(|t| t.starts_with("/wire")).collect();
+    let log = wirecal::log::read_log(
+        &std::fs::read(set.dir.join("bench.mcap")).unwrap(),
+        Path::new("bench.mcap"),
+    )
+    .unwrap();
+    let wires: Vec<&String> = log
+        .messages
+        .keys()
+        .filter(|t| t.starts_with("/wire"))
+        .collect();
     assert!(wires.is_empty(), "{:?}", log.messages);
     assert_eq!(log.messages["/tracker/points"], 36);
     // And it replays to the run's figures.

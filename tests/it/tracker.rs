@@ -301,7 +301,11 @@ fn points_csv_round_trips_and_names_bad_places() {
     // A reflector not seen has no row: the pose keeps the others.
     let partial = parse_csv(file, &dropped.join("\n"), &model).unwrap();
     assert_eq!(partial.index, index);
-    assert!(partial.readings[3 * 3 + 3..3 * 3 + 6].iter().all(|v| v.is_nan()));
+    assert!(
+        partial.readings[3 * 3 + 3..3 * 3 + 6]
+            .iter()
+            .all(|v| v.is_nan())
+    );
     assert_eq!(partial.readings[..3 * 3 + 3], r[..3 * 3 + 3]);
     let e = bad(&text.replacen(",R1,", ",R9,", 1));
     assert!(

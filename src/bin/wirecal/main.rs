@@ -457,7 +457,11 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 .iter()
                 .map(|(_, t)| match (&map, t) {
                     (Some(m), correct::Target::Joints(j)) => {
-                        match correct::correct(&calibrated, &nominal, &correct::Target::Joints(m.to_model(j))) {
+                        match correct::correct(
+                            &calibrated,
+                            &nominal,
+                            &correct::Target::Joints(m.to_model(j)),
+                        ) {
                             Corrected::Reached(q) => Corrected::Reached(m.to_controller(&q)),
                             other => other,
                         }
