@@ -122,6 +122,24 @@ fn wrap_into(q: &Pose, ranges: &[(f64, f64); JOINTS]) -> Pose {
     })
 }
 
+/// [`correct`] for a controller whose joints couple: the calibrated robot's
+/// joint map ([`crate::model::joint_map::JointMap`], recorded in its TOML)
+/// takes a joint target from the controller's joints to the model's, and the
+/// corrected angles back; without a map, [`correct`] itself.
+pub fn correct_controller(calibrated: &Model, nominal: &Model, target: &Target) -> Corrected {
+    let Some(map) = &calibrated.robot.joint_map else {
+        return correct(calibrated, nominal, target);
+    };
+    let target = match target {
+        Target::Joints(j) => Target::Joints(map.to_model(j)),
+        t => t.clone(),
+    };
+    match correct(calibrated, nominal, &target) {
+        Corrected::Reached(q) => Corrected::Reached(map.to_controller(&q)),
+        other => other,
+    }
+}
+
 /// The corrected joint angles for `target`: the nominal model's tool pose (for
 /// joint targets) reached by the calibrated model, seeded at the nominal
 /// angles (or, for a pose target, at the middle of the ranges).

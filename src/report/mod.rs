@@ -35,7 +35,7 @@ pub(crate) const SCHEMA: &str = "wirecal.report/1";
 /// Everything a run or a replay reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
-    /// Always [`SCHEMA`].
+    /// Always `wirecal.report/1`.
     pub schema: &'static str,
     /// wirecal's version.
     pub wirecal_version: &'static str,
@@ -139,6 +139,20 @@ impl Report {
                 )
             })
             .collect()
+    }
+
+    /// An error of its own kind ([`crate::ErrorKind::NotConverged`]: the
+    /// outputs stand) when an estimator stopped before converging, saying
+    /// which; `Ok` otherwise.
+    pub fn converged(&self) -> Result<()> {
+        let runs = self.unconverged();
+        if runs.is_empty() {
+            return Ok(());
+        }
+        Err(Error::not_converged(format!(
+            "the identification did not converge: {}; the outputs are written, but do not use this estimate (a higher identification.max_iterations, better starting frames or fewer parameters: docs/real-data.md)",
+            runs.join("; ")
+        )))
     }
 
     /// A report over `splits` of a calibration of `model`.

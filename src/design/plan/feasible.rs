@@ -1,4 +1,4 @@
-//! The planner's feasibility check: the bench's rules ([`feasibility::check`])
+//! The planner's feasibility check: the bench's rules (`bench::feasibility::check`)
 //! applied at the nominal geometry and the commanded pose, without physics.
 //!
 //! The links' shapes are placed by the nominal link frames (a Rapier link
@@ -11,8 +11,8 @@
 //! minimum-jerk path, at a few instants rather than at every sample.
 
 use crate::bench::feasibility::{self, Infeasible, Placed};
+use crate::bench::move_clashes::MoveClashes;
 use crate::bench::scene::{Owner, to_pose};
-use crate::bench::sweep::Sweep;
 use crate::bench::trajectory::MinJerk;
 use crate::bench::{PhysicsConfig, Reel, Wire};
 use crate::error::{Error, Result};
@@ -185,7 +185,7 @@ impl NominalRig {
         }
         let path = MinJerk::new(*from, *to, speed, accel);
         let n = move_points(from, to);
-        let mut sweep = Sweep::new(self.place(from).1);
+        let mut sweep = MoveClashes::new(self.place(from).1);
         // The ends too: clear at a feasible pose, they close the crossing check.
         for k in 1..=n + 1 {
             let t = path.duration * k as f64 / (n + 1) as f64;
