@@ -53,6 +53,7 @@ fn replay(c: &mut Criterion) {
         None,
         &[
             "rig.asset=\"tracker\"".into(),
+            "rig.compensation=\"none\"".into(),
             "outputs.rrd=false".into(),
             "targets.count=0".into(),
             "expect=[]".into(),
