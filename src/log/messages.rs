@@ -835,6 +835,7 @@ mod tests {
             },
         );
         meta.resolution_m = Some(2e-5);
+        meta.imported_from = Some("a ROS 2 bag".into());
         let model = meta.model(Path::new("m")).unwrap();
         let x = model.nominal_params();
         let frames = kinematics::link_frames(&model, &x, &[0.1; JOINTS]);

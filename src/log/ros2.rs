@@ -1518,8 +1518,9 @@ impl Writing {
     }
 
     /// The mean position of each reflector sighted in `span` (ns, the end
-    /// left out), the rig's order, with the last sighting's time; or which
-    /// reflector was not seen.
+    /// left out), the rig's order, NaN for one not seen (as the bench leaves
+    /// out a reflector it cannot sight), with the last sighting's time; or
+    /// why the window has no reading (no reflector seen).
     fn points_in(
         &self,
         span: (u64, u64),
@@ -1528,20 +1529,23 @@ impl Writing {
         let from = self.sightings.partition_point(|(t, _)| *t < span.0);
         let to = self.sightings.partition_point(|(t, _)| *t < span.1);
         let seen = &self.sightings[from..to];
+        let Some(last) = seen.last() else {
+            return Err(
+                "the tracker saw none of the reflectors while the robot stood still".to_string(),
+            );
+        };
         let mut points = Vec::with_capacity(3 * model.rig.gripper.len());
-        for (slot, g) in model.rig.gripper.iter().enumerate() {
+        for slot in 0..model.rig.gripper.len() {
             let mine = seen.iter().filter(|(_, s)| s.slot == slot);
-            if mine.clone().next().is_none() {
-                return Err(format!(
-                    "the tracker did not see reflector {} while the robot stood still",
-                    g.name
-                ));
-            }
             for c in 0..3 {
-                points.push(mean(mine.clone().map(|(_, s)| s.p[c])));
+                points.push(if mine.clone().next().is_none() {
+                    f64::NAN
+                } else {
+                    mean(mine.clone().map(|(_, s)| s.p[c]))
+                });
             }
         }
-        Ok((points, seen.last().map_or(span.0, |(t, _)| *t)))
+        Ok((points, last.0))
     }
 }
 
@@ -1567,6 +1571,10 @@ impl<W: std::io::Write + std::io::Seek> Sink for NoScene<W> {
 
     fn finish(self) -> Result<W> {
         self.0.finish()
+    }
+
+    fn wires(&mut self) -> Result<()> {
+        self.0.wires()
     }
 }
 

@@ -186,8 +186,8 @@ fn a_tracker_bag_of_points_or_poses_imports_as_the_tracker_run() {
         &Topics::default(),
     )
     .unwrap();
-    assert_eq!(done.poses, 9);
-    // The poses the bench's tracker could not see are named, with why.
+    assert_eq!(done.poses, 10);
+    // The poses the bench's tracker could see no reflector of are named, with why.
     assert_eq!(
         done.not_measured.len(),
         want["infeasible"].as_array().unwrap().len()
@@ -195,7 +195,7 @@ fn a_tracker_bag_of_points_or_poses_imports_as_the_tracker_run() {
     assert!(
         done.not_measured[0].starts_with("pose 1 at ")
             && done.not_measured[0]
-                .ends_with("the tracker did not see reflector R1 while the robot stood still"),
+                .ends_with("the tracker saw none of the reflectors while the robot stood still"),
         "{:?}",
         done.not_measured
     );

@@ -46,7 +46,7 @@ impl Correct {
         }
         let results: Vec<Corrected> = list
             .iter()
-            .map(|(_, t)| correct::correct(&calibrated, &nominal, t))
+            .map(|(_, t)| correct::correct_controller(&calibrated, &nominal, t))
             .collect();
         for (i, (r, (line, _))) in results.iter().zip(&list).enumerate() {
             if let Corrected::Unreachable(why) = r {

@@ -1,11 +1,11 @@
 //! `wirecal import`: a real rig's CSV, a tracker's points CSV, or a ROS 2
-//! bag, into an MCAP log.
+//! bag, into an MCAP log, with the scenario settings its replay uses.
 
 use crate::args::UrdfArgs;
 use crate::terminal::Terminal;
 use clap::Args;
 use std::path::PathBuf;
-use wirecal::model::rig::Rig;
+use wirecal::study::replay::{ImportOptions, Imported};
 use wirecal::study::show::warn_all;
 
 /// `wirecal import` arguments.
@@ -13,14 +13,23 @@ use wirecal::study::show::warn_all;
 pub(crate) struct Import {
     /// The CSV file, or a ROS 2 bag (.mcap).
     csv: PathBuf,
-    /// Robot asset: a built-in name (doghi), a TOML or a URDF file.
+    /// Robot asset: a built-in name (doghi), a TOML or a URDF file (default: the scenario's robot.asset).
     #[arg(long)]
-    robot: String,
+    robot: Option<String>,
     #[command(flatten)]
     urdf: UrdfArgs,
-    /// Rig asset: a built-in name (portal, isotropic, isotropic-shared, tracker) or a TOML file.
+    /// Rig asset: a built-in name (portal, isotropic, isotropic-shared, tracker) or a TOML file (default: the scenario's rig.asset).
     #[arg(long)]
-    rig: String,
+    rig: Option<String>,
+    /// A scenario file whose settings the log records for its replay (identification, robot.joint_map).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Overrides a setting of the scenario, e.g. `--set 'robot.joint_map=["j1","j2","j2 + j3","j4","j5","j6"]'`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// A tracker points file without a header line: its column names, comma-separated (`-` skips a column; docs/tracker.md).
+    #[arg(long, value_delimiter = ',')]
+    columns: Option<Vec<String>>,
     /// Use only the rig's first N sensors (default: all).
     #[arg(long)]
     sensors: Option<usize>,
@@ -36,79 +45,54 @@ pub(crate) struct Import {
 
 impl Import {
     pub(crate) fn run(self) -> wirecal::Result<()> {
-        let rig = Rig::load(&self.rig)?;
-        if wirecal::log::ros2::is_mcap_file(&self.csv)? {
-            return self.bag(&rig);
-        }
-        if rig.tracker.is_some() {
-            return self.tracker(&rig);
-        }
-        let resolution = match self.resolution {
-            Some(r) => r,
-            None => rig.hardware.resolution(),
+        let given = self.urdf.tip.is_some() || !self.urdf.package_path.is_empty();
+        let topics = self.bag.topics();
+        let options = ImportOptions {
+            robot: self.robot.as_deref(),
+            urdf: given.then(|| self.urdf.options()),
+            rig: self.rig.as_deref(),
+            scenario: self.scenario.as_deref(),
+            set: &self.set,
+            sensors: self.sensors,
+            resolution: self.resolution,
+            columns: self.columns.as_deref(),
+            bag: Some(&topics),
         };
-        let s = wirecal::log::import::import_command_with(
-            &self.csv,
-            &self.robot,
-            &self.urdf.options(),
-            &self.rig,
-            self.sensors,
-            resolution,
-            &self.output,
-        )?;
-        outln!(
-            "wrote {}: {} samples, {} stationary windows",
-            self.output.display(),
-            s.rows,
-            s.windows
-        );
-        Ok(())
-    }
-
-    /// A ROS 2 bag (docs/ros2.md).
-    fn bag(&self, rig: &Rig) -> wirecal::Result<()> {
-        let done = wirecal::log::ros2::import_command(
-            &self.csv,
-            &self.robot,
-            &self.urdf.options(),
-            &self.rig,
-            self.sensors,
-            self.resolution.unwrap_or(rig.hardware.resolution()),
-            &self.bag.topics(),
-            &self.output,
-        )?;
-        let notes: Vec<&String> = done.warnings.iter().chain(&done.not_measured).collect();
-        warn_all(&Terminal, &notes);
-        outln!(
-            "wrote {}: {} samples, {} poses measured, {} not ({})",
-            self.output.display(),
-            done.samples,
-            done.poses,
-            done.not_measured.len(),
-            done.time
-        );
-        Ok(())
-    }
-
-    /// A tracker's points CSV.
-    fn tracker(&self, rig: &Rig) -> wirecal::Result<()> {
-        if self.sensors.is_some() || self.resolution.is_some() {
-            return Err(wirecal::Error::input(format!(
-                "rig `{}` is a laser-tracker rig: --sensors and --resolution are for wire rigs",
-                rig.name
-            )));
+        match wirecal::study::replay::import(&self.csv, &self.output, &options)? {
+            Imported::Points(p) => outln!(
+                "wrote {}: {} poses of tracker points{}{}",
+                self.output.display(),
+                p.poses,
+                if p.unseen > 0 {
+                    format!(", {} reflector sightings missing", p.unseen)
+                } else {
+                    String::new()
+                },
+                if p.unmeasured > 0 {
+                    format!(", {} poses marked not measured", p.unmeasured)
+                } else {
+                    String::new()
+                }
+            ),
+            Imported::Bag(b) => {
+                let notes: Vec<&String> = b.warnings.iter().chain(&b.not_measured).collect();
+                warn_all(&Terminal, &notes);
+                outln!(
+                    "wrote {}: {} samples, {} poses measured, {} not ({})",
+                    self.output.display(),
+                    b.samples,
+                    b.poses,
+                    b.not_measured.len(),
+                    b.time
+                )
+            }
+            Imported::Wires(s) => outln!(
+                "wrote {}: {} samples, {} stationary windows",
+                self.output.display(),
+                s.rows,
+                s.windows
+            ),
         }
-        let n = wirecal::log::points_csv::import_command(
-            &self.csv,
-            &self.robot,
-            &self.urdf.options(),
-            &self.rig,
-            &self.output,
-        )?;
-        outln!(
-            "wrote {}: {n} poses of tracker points",
-            self.output.display()
-        );
         Ok(())
     }
 }

@@ -13,9 +13,15 @@ use wirecal::study::staging;
 pub(crate) struct Replay {
     /// The log.
     log: PathBuf,
-    /// Identification algorithm.
-    #[arg(long, value_enum, default_value_t = Algorithm::Nr)]
-    algorithm: Algorithm,
+    /// One identification algorithm (default: the scenario's, Newton–Raphson and the iterated EKF, as a run).
+    #[arg(long, value_enum)]
+    algorithm: Option<Algorithm>,
+    /// A scenario file whose settings replace the log's own: everything but the bench (splits, identification.control, priority, algorithms, σ, priors, outliers, robot.joint_map).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Overrides a setting of the log's scenario (or of --scenario), e.g. `--set identification.control=0.25`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Output folder (report.json, report.md, report.html, replay.json), replaced whole and atomically.
     #[arg(long)]
     out: PathBuf,
@@ -35,13 +41,15 @@ impl Replay {
         let log = &self.log;
         let mut inputs = vec![log.as_path()];
         inputs.extend(self.compensation.as_deref());
+        inputs.extend(self.scenario.as_deref());
         let (report, info) = staging::atomically(&self.out, &inputs, |staged| {
-            let replayed = wirecal::study::replay::replay_command_with(
-                log,
-                self.algorithm.into(),
-                self.compensation.as_deref(),
-                staged.path(),
-            )?;
+            let options = wirecal::study::replay::ReplayOptions {
+                scenario: self.scenario.as_deref(),
+                set: &self.set,
+                algorithm: self.algorithm.map(Into::into),
+                compensation: self.compensation.as_deref(),
+            };
+            let replayed = wirecal::study::replay::replay(log, staged.path(), &options)?;
             if let Some(path) = &self.rrd {
                 record(log, &staged.place(path), self.spawn)?;
                 if cfg!(feature = "viz") {
@@ -61,7 +69,7 @@ impl Replay {
         Terminal.note(&format!("wrote {}", self.out.join("report.md").display()));
         let rrd = self.rrd.as_deref().filter(|_| cfg!(feature = "viz"));
         print_answer(&Terminal, &report, &self.out, rrd);
-        Ok(())
+        report.converged()
     }
 }
 
