@@ -1,7 +1,9 @@
 //! The calibration job: split the measured poses into calibration and control
-//! sets, choose the identifiable subset on the calibration set, identify with
-//! each requested estimator (through [`identify::estimate`], as the front
-//! door does), and evaluate before and after.
+//! sets, choose on the calibration set the subset to estimate (the
+//! structural analysis, then the selection by the noise:
+//! [`crate::identify::selection`]), identify with each requested estimator
+//! (through [`identify::estimate`], as the front door does), and evaluate
+//! before and after.
 //!
 //! It sees only the nominal model and readings; the truth, when a simulation
 //! provides it, is passed separately and used for the pose errors alone.
@@ -10,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::identify::compliance::{self, JointCompliance};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
 use crate::identify::identifiability::{self, Analysis, Priority};
+use crate::identify::selection::{self, Selection};
 use crate::identify::{
     self, Estimate, Estimator, Measurements, NewtonOptions, ParameterRow, Settings, Summary,
 };
@@ -35,10 +38,11 @@ pub struct CalibrationSpec {
     pub rtol: f64,
     /// Newton–Raphson's settings.
     pub newton: NewtonOptions,
-    /// Reading noise σ the EKFs assume, m (`None`: the rig's sensor repeatability).
+    /// σ of one reading, m, for the selection and the EKFs (`None`: a
+    /// pilot fit's residual σ; see [`Settings::noise_sigma`]).
     pub noise_sigma: Option<f64>,
-    /// Prior standard deviation of every parameter for the EKFs (`None`:
-    /// [`identify::ekf::default_prior`]).
+    /// Prior standard deviation of every parameter, for the selection and the
+    /// EKFs (`None`: [`identify::ekf::default_prior`]).
     pub prior_sigma: Option<DVector<f64>>,
     /// Estimate a scale (gain) per sensor as well ([`Model::with_sensor_gain`]):
     /// the model is extended, and the prior (if given for the model without
@@ -93,7 +97,8 @@ pub struct Run {
     pub per_sensor: Vec<f64>,
     /// The solver's summary.
     pub summary: Summary,
-    /// Estimated parameters (subset) with their standard deviations.
+    /// Every parameter in vector order: estimate, σ where estimated, prior,
+    /// predicted σ and status (the split's selection).
     pub parameters: Vec<ParameterRow>,
     /// The identified joint compliances and stiffnesses, when the model has them.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -108,7 +113,8 @@ pub struct Run {
 /// Gripper pose errors against the truth over all measured poses.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TruthErrors {
-    /// Before calibration (nominal model), raw frames.
+    /// Before calibration (nominal model; a tracker registered on its
+    /// readings), raw frames.
     pub before_raw: PoseErrors,
     /// After calibration, raw frames (the gauge shows here).
     pub after_raw: PoseErrors,
@@ -129,14 +135,18 @@ pub struct Split {
     pub calibration_poses: usize,
     /// Control poses.
     pub control_poses: usize,
-    /// The nominal model's E_T and E_T^max on the calibration set.
+    /// The nominal model's E_T and E_T^max on the calibration set (a
+    /// tracker's pose registered on its readings: where the estimators start).
     pub before_calibration: TransducerErrors,
     /// The same on the control set.
     pub before_control: Option<TransducerErrors>,
     /// RMS residual of each sensor before calibration, on the calibration set, m.
     pub before_per_sensor: Vec<f64>,
-    /// Identifiability on the calibration set.
+    /// Identifiability on the calibration set (structural: rank, gauge).
     pub identifiability: Analysis,
+    /// What was estimated and what held, and why: the reading σ, every
+    /// parameter's prior, predicted σ and status.
+    pub selection: Selection,
     /// One entry per estimator.
     pub runs: Vec<Run>,
 }
@@ -203,7 +213,8 @@ pub fn calibrate(
             readings: &readings[n_cal * n..],
         };
         let has_ctl = !ctl.poses.is_empty();
-        let nominal = model.nominal_params();
+        // The nominal model, a tracker registered on the calibration set.
+        let nominal = selection::start(model, &cal);
         let analysis =
             identifiability::analyse(model, &nominal, cal.poses, &spec.priority, spec.rtol)?;
         // As many readings as parameters fit exactly: a zero residual that says nothing.
@@ -215,10 +226,27 @@ pub fn calibrate(
                 model.names().len()
             )));
         }
+        let settings = spec.settings(Estimator::NewtonRaphson);
+        let (selection, pilot) = selection::select(
+            model,
+            &nominal,
+            &cal,
+            &analysis,
+            &settings.prior(model),
+            settings.noise_sigma,
+            &settings.newton,
+        )?;
         let mut runs = Vec::new();
         for &method in &spec.estimators {
-            let est = identify::estimate(model, &cal, &analysis.selected, &spec.settings(method))?;
-            let parameters = est.parameters(model);
+            let est = identify::estimate(
+                model,
+                &nominal,
+                &cal,
+                &selection,
+                pilot.clone(),
+                &spec.settings(method),
+            )?;
+            let parameters = est.parameters(model, &selection);
             let truth = truth.map(|t| {
                 let errors = |x: &DVector<f64>, frame: Option<WorldFrame>| {
                     let a = frame.map_or(evaluate::Alignment::none(), |f| {
@@ -256,6 +284,7 @@ pub fn calibrate(
             before_control: has_ctl.then(|| evaluate::transducer_errors(model, &nominal, &ctl)),
             before_per_sensor: per_sensor_rms(model, &nominal, &cal),
             identifiability: analysis,
+            selection,
             runs,
         });
     }

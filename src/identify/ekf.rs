@@ -90,6 +90,27 @@ pub fn ekf(
     prior_sigma: &DVector<f64>,
     options: &EkfOptions,
 ) -> Result<Estimate> {
+    ekf_from(
+        model,
+        &model.nominal_params(),
+        data,
+        subset,
+        prior_sigma,
+        options,
+    )
+}
+
+/// As [`ekf`], with the prior centred on `start` instead of nominal (a
+/// tracker's registered pose, [`crate::identify::selection`]); the
+/// parameters outside `subset` stay where `start` has them.
+pub fn ekf_from(
+    model: &Model,
+    start: &DVector<f64>,
+    data: &Measurements,
+    subset: &[usize],
+    prior_sigma: &DVector<f64>,
+    options: &EkfOptions,
+) -> Result<Estimate> {
     data.validate(model)?;
     let p = subset.len();
     let n = model.n_readings();
@@ -117,7 +138,14 @@ pub fn ekf(
     }
     let sigma = options.noise_sigma.max(options.noise_floor);
     let r_var = sigma * sigma;
-    let x0 = model.nominal_params();
+    if start.len() != model.n_params() {
+        return Err(Error::input(format!(
+            "expected a start of {} parameters, found {}",
+            model.n_params(),
+            start.len()
+        )));
+    }
+    let x0 = start.clone();
     let p0 = DMatrix::from_diagonal(&DVector::from_fn(p, |k, _| prior_sigma[subset[k]].powi(2)));
     let prior_scale = DVector::from_fn(p, |k, _| prior_sigma[subset[k]]);
     let m = data.readings.len();

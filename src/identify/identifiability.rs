@@ -23,15 +23,21 @@ pub const RTOL: f64 = 1e-9;
 
 /// Parameter groups a priority order is written in.
 pub(crate) const GROUPS: &[(&str, &str)] = &[
-    ("robot", "joint-axis errors a1..beta6"),
-    ("gripper", "gripper points G*.x/y/z"),
+    ("robot", "joint-axis errors a1..beta6 (base and arm)"),
+    ("gripper", "gripper points G*.x/y/z (a tracker's reflectors R*)"),
     ("dl", "zero-setting errors dl*"),
-    ("ground", "ground points B*.x/y/z"),
+    ("ground", "ground points B*.x/y/z (a tracker's pose T.*)"),
     ("tool", "gripper-frame errors a7 b7 c7 alpha7 beta7 gamma7"),
+    ("base", "joints 1 and 2's axis errors a1..beta2 (where the robot stands)"),
+    ("arm", "joints 3 to 6's axis errors a3..beta6"),
 ];
 
-/// The default priority: robot axes first, then what the paper found poorly observable.
-pub const DEFAULT_PRIORITY: &str = "robot,gripper,dl,ground,tool";
+/// The default priority: the arm's axes first, then the rig, then the
+/// robot's base and the tool last, so that the gauges the readings cannot
+/// see are held in the base and the tool (the exported robot's base and tool
+/// stay nominal, the rig absorbs the world and gripper frames;
+/// docs/identifiability.md, "Choosing the subset").
+pub const DEFAULT_PRIORITY: &str = "arm,gripper,dl,ground,base,tool";
 
 /// A parameter group of a priority order ([`GROUPS`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,16 +52,24 @@ pub enum Group {
     Ground,
     /// `tool`: the gripper-frame errors `a7 b7 c7 alpha7 beta7 gamma7`.
     Tool,
+    /// `base`: joints 1 and 2's axis errors `a1 … beta2`: joint 1's axis and
+    /// what carries a rotation about it and a translation along it, the six
+    /// directions of the world frame.
+    Base,
+    /// `arm`: joints 3 to 6's axis errors `a3 … beta6`.
+    Arm,
 }
 
 impl Group {
     /// Every group, in [`GROUPS`]' order.
-    pub(crate) const ALL: [Group; 5] = [
+    pub(crate) const ALL: [Group; 7] = [
         Group::Robot,
         Group::Gripper,
         Group::Dl,
         Group::Ground,
         Group::Tool,
+        Group::Base,
+        Group::Arm,
     ];
 
     /// The name it is written with.
@@ -70,6 +84,8 @@ impl Group {
         (0..model.n_params())
             .filter(|&i| match self {
                 Group::Robot => i < tool,
+                Group::Base => i < ParamLayout::joint(2),
+                Group::Arm => (ParamLayout::joint(2)..tool).contains(&i),
                 Group::Tool => (tool..tool + 6).contains(&i),
                 Group::Gripper => kind(i) == ParamKind::Gripper,
                 Group::Ground => matches!(kind(i), ParamKind::Ground | ParamKind::GroundRotation),
@@ -92,7 +108,7 @@ pub enum PriorityEntry {
 /// cannot tell them all apart: groups and parameter names, most wanted first.
 /// Each entry is a tier; parameters not named go last.
 ///
-/// Written as a comma-separated list (`robot,gripper,dl,ground,tool`, the
+/// Written as a comma-separated list (`arm,gripper,dl,ground,base,tool`, the
 /// [`Default`]) in scenario files, on the command line and through serde.
 /// Parsing checks the groups and the form of parameter names; whether the
 /// model has each named parameter is checked by [`Priority::tiers`].
@@ -101,7 +117,18 @@ pub struct Priority(pub Vec<PriorityEntry>);
 
 impl Default for Priority {
     fn default() -> Self {
-        Priority(Group::ALL.map(PriorityEntry::Group).to_vec())
+        Priority(
+            [
+                Group::Arm,
+                Group::Gripper,
+                Group::Dl,
+                Group::Ground,
+                Group::Base,
+                Group::Tool,
+            ]
+            .map(PriorityEntry::Group)
+            .to_vec(),
+        )
     }
 }
 

@@ -4,8 +4,9 @@
 //! The front door is [`identify`]: a nominal model, the commanded poses and
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
-//! estimate of the subset it found identifiable, with its covariance and the
-//! solver's [`Summary`]. Its two steps are [`identifiable`] and [`estimate`].
+//! subset the readings determine better than the prior ([`selection`]), its
+//! estimate with its covariance and the solver's [`Summary`]. Its steps are
+//! [`identifiable`], [`selection`] and [`estimate`].
 //! It is what a run does for each estimator, minus the calibration/control
 //! splits and the evaluation ([`calibrate`] adds those, through [`estimate`]).
 
@@ -16,8 +17,10 @@ pub mod evaluate;
 pub mod identifiability;
 pub mod newton_raphson;
 mod normal;
+pub mod selection;
 
 pub use identifiability::{Analysis, Priority};
+pub use selection::{Selection, Status};
 pub use newton_raphson::*;
 
 use crate::error::{Error, Result};
@@ -119,17 +122,21 @@ pub struct Settings {
     pub rtol: f64,
     /// Newton–Raphson's settings.
     pub newton: NewtonOptions,
-    /// Reading noise σ the EKFs assume, m (`None`: [`Model::reading_sigma`]).
+    /// σ of one reading, m: what the selection predicts each parameter's σ
+    /// with ([`selection`]) and the EKFs assume. `None`: the residual σ of
+    /// a pilot Newton–Raphson fit on the structural subset (dof-corrected),
+    /// which holds the robot's own scatter as well as the sensors'.
     pub noise_sigma: Option<f64>,
-    /// Prior σ of every parameter of the model for the EKFs, in vector order
-    /// (`None`: [`ekf::default_prior`]).
+    /// Prior σ of every parameter of the model, in vector order: the
+    /// selection holds a parameter whose predicted σ exceeds it, and the EKFs
+    /// start from it (`None`: [`ekf::default_prior`]).
     pub prior_sigma: Option<DVector<f64>>,
 }
 
 impl Default for Settings {
     /// Newton–Raphson, the default priority and rank tolerance
-    /// ([`identifiability::RTOL`]); for the EKFs, the rig's sensor
-    /// repeatability as the reading noise and [`ekf::default_prior`] as the prior.
+    /// ([`identifiability::RTOL`]), the reading σ from a pilot fit and
+    /// [`ekf::default_prior`] as the prior.
     fn default() -> Self {
         Settings {
             estimator: Estimator::NewtonRaphson,
@@ -142,23 +149,41 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// The prior σ of every parameter of `model`: the settings' or [`ekf::default_prior`].
+    pub(crate) fn prior(&self, model: &Model) -> DVector<f64> {
+        match &self.prior_sigma {
+            Some(p) => p.clone(),
+            None => ekf::default_prior(model),
+        }
+    }
+}
+
 /// What [`identify`] found.
 #[derive(Debug, Clone)]
 pub struct Identification {
-    /// The identifiability analysis of the poses at nominal: rank, named null
-    /// space, the subset estimated and the parameters held at nominal.
+    /// The identifiability analysis of the poses at the starting point: rank,
+    /// named null space, the structural subset and the gauge held at nominal.
     pub analysis: Analysis,
+    /// What was estimated: the structural subset less the parameters the
+    /// readings determine worse than their prior, with the reading σ and
+    /// every parameter's prior, predicted σ and status.
+    pub selection: Selection,
     /// The estimate: the full parameter vector, the covariance and σ of the
     /// subset, and the solver's summary (iterations, why it stopped).
     pub estimate: Estimate,
-    /// The estimated parameters by name, with their nominal values and σ, in subset order.
+    /// Every parameter by name, in vector order: nominal value, estimate,
+    /// σ (estimated ones), prior, predicted σ and status.
     pub parameters: Vec<ParameterRow>,
 }
 
 /// Identifies the model's parameters from `readings` (m, pose-major, one per
 /// sensor) taken at `poses` (commanded joint angles, rad): the identifiability
-/// analysis of the poses at nominal chooses the subset, the estimator
-/// estimates it from nominal, and the rest stays at nominal (the gauge).
+/// analysis of the poses chooses the structural subset, the selection holds
+/// what the readings determine worse than its prior ([`selection`]), the
+/// estimator estimates the rest from the starting point (nominal; a
+/// tracker's pose registered on its readings first), and the held
+/// parameters stay at nominal (the gauge, and the weak directions).
 pub fn identify(
     model: &Model,
     poses: &[Pose],
@@ -167,18 +192,31 @@ pub fn identify(
 ) -> Result<Identification> {
     let data = Measurements { poses, readings };
     data.validate(model)?;
-    let analysis = identifiable(model, poses, settings)?;
-    let estimate = estimate(model, &data, &analysis.selected, settings)?;
+    let start = selection::start(model, &data);
+    let analysis =
+        identifiability::analyse(model, &start, poses, &settings.priority, settings.rtol)?;
+    let prior = settings.prior(model);
+    let (selection, pilot) = selection::select(
+        model,
+        &start,
+        &data,
+        &analysis,
+        &prior,
+        settings.noise_sigma,
+        &settings.newton,
+    )?;
+    let estimate = estimate(model, &start, &data, &selection, pilot, settings)?;
     Ok(Identification {
-        parameters: estimate.parameters(model),
+        parameters: estimate.parameters(model, &selection),
         analysis,
+        selection,
         estimate,
     })
 }
 
 /// What `poses` can identify: the identifiability analysis at nominal with
-/// the settings' priority and rank tolerance (its `selected` subset is what
-/// [`identify`] estimates). Needs no readings.
+/// the settings' priority and rank tolerance (its `selected` subset is the
+/// structural one [`identify`] starts its selection from). Needs no readings.
 pub fn identifiable(model: &Model, poses: &[Pose], settings: &Settings) -> Result<Analysis> {
     identifiability::analyse(
         model,
@@ -189,27 +227,32 @@ pub fn identifiable(model: &Model, poses: &[Pose], settings: &Settings) -> Resul
     )
 }
 
-/// Estimates the parameters `subset` (e.g. an [`Analysis`]' `selected`)
-/// from `data` with the settings' estimator; the others stay at nominal.
+/// Estimates `selection`'s subset from `data` with the settings'
+/// estimator, from `start`; the others stay where `start` has them. The
+/// EKFs assume the selection's reading σ and the settings' prior, centred
+/// on `start`. `pilot`, the selection's Newton–Raphson fit of the structural
+/// subset, is the Newton–Raphson estimate when nothing was dropped.
 pub(crate) fn estimate(
     model: &Model,
+    start: &DVector<f64>,
     data: &Measurements,
-    subset: &[usize],
+    selection: &Selection,
+    pilot: Option<Estimate>,
     settings: &Settings,
 ) -> Result<Estimate> {
+    let subset = &selection.selected;
     match settings.estimator {
-        Estimator::NewtonRaphson => newton_raphson(model, data, subset, &settings.newton),
+        Estimator::NewtonRaphson => match pilot {
+            Some(p) if p.subset == *subset => Ok(p),
+            _ => newton_raphson_from(model, start, data, subset, &settings.newton),
+        },
         Estimator::IteratedEkf | Estimator::OnePassEkf => {
-            let prior = match &settings.prior_sigma {
-                Some(p) => p.clone(),
-                None => ekf::default_prior(model),
-            };
             let options = ekf::EkfOptions {
                 iterated: settings.estimator == Estimator::IteratedEkf,
-                noise_sigma: settings.noise_sigma.unwrap_or(model.reading_sigma()),
+                noise_sigma: selection.noise_sigma,
                 ..ekf::EkfOptions::default()
             };
-            ekf::ekf(model, data, subset, &prior, &options)
+            ekf::ekf_from(model, start, data, subset, &settings.prior(model), &options)
         }
     }
 }

@@ -9,6 +9,7 @@
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::normal::Stacked;
+use crate::identify::selection::{Choice, Selection};
 use crate::kinematics::readings;
 use crate::model::poses::Pose;
 use crate::model::{Model, ParamLayout};
@@ -249,31 +250,42 @@ pub struct Estimate {
     pub summary: Summary,
 }
 
-/// One estimated parameter.
+/// One parameter of an identification: its values, its σ if estimated,
+/// and why it was estimated or held ([`crate::identify::selection::Choice`]:
+/// status, prior, predicted σ, the null direction of a gauge-held one).
 #[derive(Debug, Clone, Serialize)]
 pub struct ParameterRow {
     /// Name.
     pub name: String,
     /// Nominal value (SI).
     pub nominal: f64,
-    /// Estimate (SI).
+    /// Estimate (SI); a held parameter's is where the estimator started
+    /// (nominal, or a tracker's registered pose).
     pub estimate: f64,
-    /// Standard deviation (SI).
-    pub sigma: f64,
+    /// Standard deviation of the estimate (SI), from its covariance: the
+    /// posterior σ of the EKFs, σ̂²(JᵀJ)⁻¹ of Newton–Raphson; `None` where held.
+    pub sigma: Option<f64>,
+    /// Status, prior and predicted σ.
+    #[serde(flatten)]
+    pub choice: Choice,
 }
 
 impl Estimate {
-    /// The estimated parameters of `model` by name, with their nominal values and σ, in subset order.
-    pub(crate) fn parameters(&self, model: &Model) -> Vec<ParameterRow> {
+    /// Every parameter of `model` by name, in vector order, with its
+    /// nominal value, estimate, σ and `selection`'s choice for it.
+    pub(crate) fn parameters(&self, model: &Model, selection: &Selection) -> Vec<ParameterRow> {
         let nominal = model.nominal_params();
-        self.subset
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| ParameterRow {
+        (0..model.n_params())
+            .map(|i| ParameterRow {
                 name: model.names()[i].clone(),
                 nominal: nominal[i],
                 estimate: self.params[i],
-                sigma: self.std_dev[k],
+                sigma: self
+                    .subset
+                    .iter()
+                    .position(|&j| j == i)
+                    .map(|k| self.std_dev[k]),
+                choice: selection.parameters[i].clone(),
             })
             .collect()
     }

@@ -91,7 +91,7 @@ impl MethodFigures {
             .parameters
             .iter()
             .filter(|p| is_robot(&p.name))
-            .map(|p| (p.name.clone(), p.sigma))
+            .filter_map(|p| Some((p.name.clone(), p.sigma?)))
             .collect();
         let rotation = |n: &str| n.contains("alpha") || n.contains("beta") || n.contains("gamma");
         let pick = |rot: bool| -> Vec<f64> {

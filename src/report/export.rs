@@ -9,13 +9,15 @@
 //! frame, so they move with the corrected joint. The base (world) frame is the
 //! one the identifier held fixed (the gauge, see `docs/robots.md`).
 
-use crate::error::Result;
-use crate::identify::calibrate::Run;
+use crate::error::{Error, Result};
+use crate::identify::Estimator;
+use crate::identify::calibrate::{Run, Split};
 use crate::model::assets::{Shape, toml_degrees};
 use crate::model::frame::{Frame, rot_z};
 use crate::model::robot::Robot;
 use crate::model::{Model, ParamLayout, calibrated, rig_toml};
 use nalgebra::{DVector, Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
 pub use crate::model::calibrated::robot as calibrated_robot;
@@ -323,33 +325,157 @@ pub fn calibrated_urdf(model: &Model, x: &DVector<f64>, header: &str) -> String 
     }
 }
 
-/// `parameters.csv`: every parameter of the model, estimated or held at nominal
-/// (`name,nominal,estimate,sigma,unit,status`; σ empty where held).
+/// `parameters.csv`: every parameter of the model, estimated or held at
+/// nominal (`name,nominal,estimate,sigma,unit,status,prior,predicted_sigma`;
+/// σ empty where held, the predicted σ empty where a gauge holds it; status
+/// `identified`, `held_gauge` or `held_weak`: [`crate::identify::Status`]).
 pub fn parameters_csv(model: &Model, run: &Run) -> String {
-    let est = &run.estimate;
-    let nominal = model.nominal_params();
-    let mut s = String::from("name,nominal,estimate,sigma,unit,status\n");
-    for (i, name) in model.names().iter().enumerate() {
+    let mut s = String::from("name,nominal,estimate,sigma,unit,status,prior,predicted_sigma\n");
+    for (i, row) in run.parameters.iter().enumerate() {
         let unit = model.layout.kind(i).unit();
-        let row = run.parameters.iter().find(|p| p.name == *name);
-        let sigma = row.map_or(String::new(), |r| num(r.sigma));
-        let status = if est.subset.contains(&i) {
-            "identified"
-        } else {
-            "held"
-        };
+        let c = &row.choice;
         let _ = writeln!(
             s,
-            "{name},{},{},{sigma},{unit},{status}",
-            num(nominal[i]),
-            num(est.params[i])
+            "{},{},{},{},{unit},{},{},{}",
+            row.name,
+            num(row.nominal),
+            num(row.estimate),
+            row.sigma.map_or(String::new(), num),
+            c.status.name(),
+            num(c.prior),
+            c.predicted_sigma.map_or(String::new(), num)
         );
     }
     s
 }
 
-/// The files for `run` (the caller picks it: a report uses its first split's
-/// first estimator): `calibrated-robot.toml`, `calibrated-robot.urdf`,
+/// Which model to export (`[outputs] export` in a scenario): a split by its
+/// calibration-set size and an estimator; each absent one by [`choose`]'s rule.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExportChoice {
+    /// The calibration-set size asked for (a size beyond the measured poses
+    /// is the split of every measured pose, as the splits themselves shrink).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub split: Option<usize>,
+    /// The estimator.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<Estimator>,
+}
+
+/// The model a report exports, and why that one.
+#[derive(Debug, Clone, Serialize)]
+pub struct Exported {
+    /// Index of the split in the report's `splits`.
+    pub split: usize,
+    /// Its calibration and control poses.
+    pub calibration_poses: usize,
+    /// Its control poses.
+    pub control_poses: usize,
+    /// Index of the run in the split's `runs`.
+    pub run: usize,
+    /// Its estimator.
+    pub method: Estimator,
+    /// Why this one, a sentence.
+    pub reason: String,
+}
+
+/// The model to export from `splits` as `choice` asks: the split of the
+/// largest calibration set unless one is named; the estimator named, else,
+/// where the split has control poses, the one with the lowest E_T on them
+/// (what no estimate was fitted to), else the iterated EKF (its prior holds
+/// what the readings leave loose), else the split's first. `None` without a
+/// run; an error when the named split or estimator is not in the report.
+pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported>> {
+    let Some(last) = splits.iter().max_by_key(|s| s.calibration_poses) else {
+        return Ok(None);
+    };
+    let measured = last.calibration_poses + last.control_poses;
+    let (split, by_size) = match choice.split {
+        Some(n) => {
+            let want = n.min(measured);
+            let k = splits
+                .iter()
+                .position(|s| s.calibration_poses == want)
+                .ok_or_else(|| {
+                    Error::input(format!(
+                        "outputs.export.split = {n}: expected the calibration-set size of one of the splits ({})",
+                        splits
+                            .iter()
+                            .map(|s| s.calibration_poses.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                })?;
+            (k, "the split asked for (outputs.export.split)")
+        }
+        None => {
+            let k = splits
+                .iter()
+                .rposition(|s| s.calibration_poses == last.calibration_poses)
+                .unwrap_or(0);
+            (k, "the largest calibration set")
+        }
+    };
+    let sp = &splits[split];
+    if sp.runs.is_empty() {
+        return Ok(None);
+    }
+    let (run, why) = match choice.method {
+        Some(m) => {
+            let k = sp.runs.iter().position(|r| r.method == m).ok_or_else(|| {
+                Error::input(format!(
+                    "outputs.export.method = {m}: expected one of the estimators run ({})",
+                    sp.runs
+                        .iter()
+                        .map(|r| r.method.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?;
+            (k, "the estimator asked for (outputs.export.method)".to_string())
+        }
+        None => {
+            let control = sp
+                .runs
+                .iter()
+                .enumerate()
+                .filter_map(|(k, r)| Some((k, r.control?.rms)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let ekf = sp
+                .runs
+                .iter()
+                .position(|r| r.method == Estimator::IteratedEkf);
+            if sp.runs.len() == 1 {
+                (0, "the only estimator run".to_string())
+            } else if let Some((k, _)) = control {
+                (k, "the lowest E_T on the control poses".to_string())
+            } else if let Some(k) = ekf {
+                (
+                    k,
+                    "no control poses to judge by, so the iterated EKF (its prior holds what the readings leave loose)"
+                        .to_string(),
+                )
+            } else {
+                (
+                    0,
+                    "the first estimator run (no control poses, no iterated EKF)".to_string(),
+                )
+            }
+        }
+    };
+    Ok(Some(Exported {
+        split,
+        calibration_poses: sp.calibration_poses,
+        control_poses: sp.control_poses,
+        run,
+        method: sp.runs[run].method,
+        reason: format!("{by_size}; {why}"),
+    }))
+}
+
+/// The files for `run` (a report exports the one [`choose`] picks):
+/// `calibrated-robot.toml`, `calibrated-robot.urdf`,
 /// `calibrated-rig.toml` (wire rigs), `parameters.csv`.
 pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     // A run that estimated sensor gains or joint compliances has them after

@@ -10,6 +10,7 @@ pub mod export;
 pub mod heatmap;
 mod html;
 pub mod iso9283;
+mod parameters;
 pub mod picture;
 pub(crate) mod plot;
 pub mod table;
@@ -70,12 +71,19 @@ pub struct Report {
     /// unreadable, and the fallback taken), one sentence each, as on stderr.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Which split's and estimator's model is exported beside the report,
+    /// and why ([`export::choose`]); absent without a run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exported: Option<export::Exported>,
     /// The calibrated robot and the parameters, by file name ([`export::files`]), written beside the report.
     #[serde(skip)]
     pub exports: Vec<(&'static str, String)>,
     /// The figures, written beside the report and shown in report.md and report.html.
     #[serde(skip)]
     pub figures: Vec<Figure>,
+    /// The kind of each parameter the splits hold, in vector order (units in report.md).
+    #[serde(skip)]
+    kinds: Vec<crate::model::ParamKind>,
 }
 
 /// A figure of a report: an SVG file and its caption.
@@ -89,17 +97,32 @@ pub struct Figure {
     pub svg: String,
 }
 
-/// The export files of the first split's first estimator, if there is one.
-fn splits_first_run(model: &Model, splits: &[Split]) -> Result<Vec<(&'static str, String)>> {
-    splits
-        .first()
-        .and_then(|s| s.runs.first())
-        .map_or_else(|| Ok(Vec::new()), |run| export::files(model, run))
-}
-
 impl Report {
-    /// A report over `splits` of a calibration of `model`.
+    /// A report over `splits` of a calibration of `model`, exporting the
+    /// model [`export::choose`]'s rule picks.
     pub fn new(model: &Model, source: &str, poses: usize, splits: Vec<Split>) -> Result<Report> {
+        Report::exporting(model, source, poses, splits, &export::ExportChoice::default())
+    }
+
+    /// As [`Report::new`], exporting the model `choice` asks for.
+    pub fn exporting(
+        model: &Model,
+        source: &str,
+        poses: usize,
+        splits: Vec<Split>,
+        choice: &export::ExportChoice,
+    ) -> Result<Report> {
+        let exported = export::choose(&splits, choice)?;
+        // A run that estimated gains or compliances has them after the model's.
+        let layout = splits
+            .iter()
+            .find_map(|s| s.runs.first())
+            .map_or(model.layout, |r| r.estimate.layout);
+        let kinds = (0..layout.len()).map(|i| layout.kind(i)).collect();
+        let exports = match &exported {
+            Some(e) => export::files(model, &splits[e.split].runs[e.run])?,
+            None => Vec::new(),
+        };
         let truth_known = splits
             .iter()
             .flat_map(|s| &s.runs)
@@ -118,10 +141,31 @@ impl Report {
             iso9283: None,
             targets: None,
             warnings: model.robot.warnings.clone(),
-            exports: splits_first_run(model, &splits)?,
+            exported,
+            exports,
+            kinds,
             figures: Vec::new(),
             splits,
         })
+    }
+
+    /// The split and run whose model is exported ([`Report::exported`]).
+    pub fn exported_run(&self) -> Option<(&Split, &crate::identify::calibrate::Run)> {
+        let e = self.exported.as_ref()?;
+        let sp = self.splits.get(e.split)?;
+        Some((sp, sp.runs.get(e.run)?))
+    }
+
+    /// The sentence naming the exported model, if any.
+    pub fn export_sentence(&self) -> Option<String> {
+        let e = self.exported.as_ref()?;
+        Some(format!(
+            "Exported (calibrated-robot.urdf, .toml, parameters.csv): the {} model of the {} / {} split ({}).",
+            terminal::method(e.method),
+            e.calibration_poses,
+            e.control_poses,
+            e.reason
+        ))
     }
 
     /// The JSON text.
@@ -239,6 +283,7 @@ impl Report {
             let _ = write!(s, "{table}");
         }
         s.push_str(&compliance::markdown(&self.splits));
+        s.push_str(&parameters::markdown(&self.splits, &self.kinds));
         if let Some(t) = &self.targets {
             s.push('\n');
             s.push_str(&targets::markdown(t, self.iso9283.as_ref()));

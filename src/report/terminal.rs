@@ -75,6 +75,9 @@ pub fn answer(report: &Report) -> String {
     if !report.truth_known {
         let _ = writeln!(s, "A log holds no truth: E_Spos and E_Srot need the bench.");
     }
+    if let Some(e) = report.export_sentence() {
+        let _ = writeln!(s, "{e}");
+    }
     if let Some(tt) = &report.targets {
         let _ = writeln!(
             s,

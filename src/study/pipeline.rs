@@ -326,17 +326,11 @@ pub fn calibration_spec(scenario: &Scenario, model: &Model, measured: usize) -> 
         estimators: id.algorithms.clone(),
         priority: id.priority.clone(),
         rtol: id.rtol,
-        prior_sigma: Some(scenario.truth.perturbation().sigmas(model)),
-        // What the readings' noise is: none in ideal mode, else the sensors'
-        // repeatability (a tracker's mean σ at home).
-        noise_sigma: Some(id.noise_mm.map_or(
-            if scenario.physics.ideal {
-                0.0
-            } else {
-                model.reading_sigma()
-            },
-            |n| n * 1e-3,
-        )),
+        // The bench's prior is its truth's spread, unless the scenario states one.
+        prior_sigma: Some(scenario.prior().sigmas(model)),
+        // The user's reading σ, else the pilot fit's residual σ: the
+        // readings' own scatter, robot included (rounding on an ideal bench).
+        noise_sigma: id.noise_mm.map(|n| n * 1e-3),
         newton: NewtonOptions::default(),
         sensor_gain: id.sensor_gain,
         joint_compliance: id.joint_compliance,
@@ -575,8 +569,8 @@ pub fn iso9283_of_run(loaded: &Loaded, model: &Model, quick: bool) -> Result<Iso
 
 /// The target test of a scenario's run (`[targets]`; `None` when off): the
 /// true robot of `sim` at target poses drawn in the rig's workspace from
-/// their own seed stream, nominal and corrected with the model of the
-/// report's first split's first estimator (the one exported beside it), its
+/// their own seed stream, nominal and corrected with the model the report
+/// exports ([`Report::exported`]), its
 /// frames fitted to the truth's over the measured poses (the evaluation's
 /// best fit; see [`crate::bench::targets`]). `quick` visits `targets.quick_count`.
 pub fn targets(
@@ -587,11 +581,7 @@ pub fn targets(
 ) -> Result<Option<crate::bench::targets::TargetTest>> {
     let s = &loaded.scenario;
     let n = s.targets.count(quick);
-    let Some((split, run)) = report
-        .splits
-        .first()
-        .and_then(|sp| Some((sp, sp.runs.first()?)))
-    else {
+    let Some((split, run)) = report.exported_run() else {
         return Ok(None);
     };
     if n == 0 {

@@ -78,7 +78,13 @@ pub fn calibrate_replay(
         replay.log.truth.as_ref(),
     )
     .map_err(|e| with_log_warnings(e, replay))?;
-    let mut report = Report::new(model, "log", replay.poses.len(), splits)?;
+    // The scenario's export choice, its estimator only if this replay ran it.
+    let export = &scenario.outputs.export;
+    let choice = crate::report::export::ExportChoice {
+        split: export.split,
+        method: export.method.filter(|m| estimators.contains(m)),
+    };
+    let mut report = Report::exporting(model, "log", replay.poses.len(), splits, &choice)?;
     report.infeasible = unmeasured(&replay.log);
     Ok(report)
 }

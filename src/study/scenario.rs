@@ -8,6 +8,7 @@ use crate::identify::Estimator;
 use crate::identify::identifiability::{self, Priority};
 use crate::model::assets;
 use crate::model::poses::MAX_POSES;
+use crate::report::export::ExportChoice;
 use crate::truth::Perturbation;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -219,8 +220,17 @@ pub struct IdentificationSpec {
     pub priority: Priority,
     /// Relative rank tolerance.
     pub rtol: f64,
-    /// Reading noise the EKF assumes, mm (default: the rig's sensor repeatability).
+    /// σ of one reading, mm: what the selection predicts each parameter's σ
+    /// with and the EKFs assume (default: the residual σ of a pilot
+    /// Newton–Raphson fit, which holds the robot's scatter as well as the
+    /// sensors'; docs/identifiability.md, "Weak directions").
     pub noise_mm: Option<f64>,
+    /// What is known of each parameter group before the readings, one σ
+    /// each in the keys of `[truth]` (mm, mrad); a key not given takes
+    /// `[truth]`'s spread, the bench's own prior. A parameter the readings
+    /// would determine worse than this is held at nominal, and the EKFs start
+    /// from it.
+    pub prior: PriorSpec,
     /// Estimate a scale (gain) per sensor, `gain1 …`, beside the geometry.
     pub sensor_gain: bool,
     /// Estimate a compliance per joint, `c1 … c6` (rad/(N·m)), beside the
@@ -241,10 +251,49 @@ impl Default for IdentificationSpec {
             priority: Priority::default(),
             rtol: identifiability::RTOL,
             noise_mm: None,
+            prior: PriorSpec::default(),
             sensor_gain: false,
             joint_compliance: false,
             shared_points: false,
         }
+    }
+}
+
+/// `[identification.prior]`: the prior σ of each parameter group, mm and
+/// mrad, in `[truth]`'s keys; each absent key is `[truth]`'s spread.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PriorSpec {
+    /// Robot translations `a_j b_j c_7`, mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub translation_mm: Option<f64>,
+    /// Robot rotations `alpha_j beta_j gamma_7` (and a tracker's), mrad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_mrad: Option<f64>,
+    /// Ground points (and a tracker's position), mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ground_mm: Option<f64>,
+    /// Gripper points (a tracker's reflectors), mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gripper_mm: Option<f64>,
+    /// Zero-setting errors, mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dl_mm: Option<f64>,
+}
+
+impl Scenario {
+    /// The identification's prior, in SI: `[identification.prior]` over
+    /// `[truth]`'s spreads.
+    pub fn prior(&self) -> Perturbation {
+        let (p, t) = (&self.identification.prior, &self.truth);
+        TruthSpec {
+            translation_mm: p.translation_mm.unwrap_or(t.translation_mm),
+            rotation_mrad: p.rotation_mrad.unwrap_or(t.rotation_mrad),
+            ground_mm: p.ground_mm.unwrap_or(t.ground_mm),
+            gripper_mm: p.gripper_mm.unwrap_or(t.gripper_mm),
+            dl_mm: p.dl_mm.unwrap_or(t.dl_mm),
+        }
+        .perturbation()
     }
 }
 
@@ -261,6 +310,10 @@ pub struct OutputSpec {
     /// Run the ISO 9283 test on the same true robot and report RP and vAP
     /// beside the calibration's pose errors (the floor they are held against).
     pub iso9283: bool,
+    /// Which model is exported (`calibrated-robot.*`, `parameters.csv`):
+    /// `{ split = N, method = "nr" }`, each absent one by the rule of
+    /// [`crate::report::export::choose`].
+    pub export: ExportChoice,
 }
 
 impl Default for OutputSpec {
@@ -270,6 +323,7 @@ impl Default for OutputSpec {
             rrd: true,
             plots: true,
             iso9283: false,
+            export: ExportChoice::default(),
         }
     }
 }
@@ -730,6 +784,56 @@ fn validate(s: &Scenario) -> Result<()> {
         return err(
             "identification.noise_mm",
             format!("expected a non-negative noise σ, found {n}"),
+        );
+    }
+    let p = &id.prior;
+    for (k, v) in [
+        ("identification.prior.translation_mm", p.translation_mm),
+        ("identification.prior.rotation_mrad", p.rotation_mrad),
+        ("identification.prior.ground_mm", p.ground_mm),
+        ("identification.prior.gripper_mm", p.gripper_mm),
+        ("identification.prior.dl_mm", p.dl_mm),
+    ] {
+        if let Some(v) = v
+            && !(v.is_finite() && v >= 0.0)
+        {
+            return err(
+                k,
+                format!(
+                    "expected a non-negative standard deviation (0: known exactly, held at nominal), found {v}"
+                ),
+            );
+        }
+    }
+    let ex = &s.outputs.export;
+    if let Some(n) = ex.split
+        && !id.splits.contains(&n)
+    {
+        return err(
+            "outputs.export.split",
+            format!(
+                "expected one of identification.splits ({}), found {n}",
+                id.splits
+                    .iter()
+                    .map(|n| n.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
+    if let Some(m) = ex.method
+        && !id.algorithms.contains(&m)
+    {
+        return err(
+            "outputs.export.method",
+            format!(
+                "expected one of identification.algorithms ({}), found {m}",
+                id.algorithms
+                    .iter()
+                    .map(|m| m.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         );
     }
     let iso = &s.iso9283;
