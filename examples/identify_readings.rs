@@ -51,17 +51,25 @@ fn run() -> Result<()> {
         a.names.len(),
         a.fixed_names().join(" ")
     );
-    println!("\nestimated, as change from nominal ± 1σ:");
+    let sel = &id.selection;
+    println!(
+        "held at nominal as weak (the readings, σ {:.4} mm, would determine them worse than their prior): {}",
+        sel.noise_sigma * 1e3,
+        sel.weak_names(model.names()).join(" ")
+    );
+    println!("\nestimated, as change from nominal ± 1σ (prior σ):");
     for p in &id.parameters {
+        let Some(sigma) = p.sigma else { continue };
         let angle = model
             .index_of(&p.name)
             .is_some_and(|i| model.layout.kind(i).is_angle());
         let unit = if angle { "mrad" } else { "mm" };
         println!(
-            "  {:<8} {:>+9.4} ± {:.4} {unit}",
+            "  {:<8} {:>+9.4} ± {:.4} {unit} ({:.4})",
             p.name,
             (p.estimate - p.nominal) * 1e3,
-            p.sigma * 1e3
+            sigma * 1e3,
+            p.choice.prior * 1e3
         );
     }
     let s = &id.estimate.summary;

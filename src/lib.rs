@@ -41,7 +41,9 @@
 //! assert!(summary.termination.converged(), "{}", summary.report());
 //! assert!((id.estimate.params[a2] - 0.5e-3).abs() < 1e-9);
 //! for p in &id.parameters {
-//!     println!("{:<6} {:+.6} m or rad, σ {:.1e}", p.name, p.estimate - p.nominal, p.sigma);
+//!     // σ for what was estimated; a held parameter says why (`p.choice.status`).
+//!     let sigma = p.sigma.map_or("held".into(), |s| format!("σ {s:.1e}"));
+//!     println!("{:<6} {:+.6} m or rad, {sigma}", p.name, p.estimate - p.nominal);
 //! }
 //! # Ok::<(), wirecal::Error>(())
 //! ```

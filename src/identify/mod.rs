@@ -29,6 +29,9 @@ use crate::model::poses::Pose;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
+/// The least reading σ the EKFs assume for a tracker's points, m (see [`estimate`]).
+pub const TRACKER_NOISE_FLOOR: f64 = 1e-7;
+
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
 /// command line and in `report.json`'s `method`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -247,10 +250,21 @@ pub(crate) fn estimate(
             _ => newton_raphson_from(model, start, data, subset, &settings.newton),
         },
         Estimator::IteratedEkf | Estimator::OnePassEkf => {
+            let defaults = ekf::EkfOptions::default();
             let options = ekf::EkfOptions {
                 iterated: settings.estimator == Estimator::IteratedEkf,
                 noise_sigma: selection.noise_sigma,
-                ..ekf::EkfOptions::default()
+                // A tracker's points are read at metres from its rotation
+                // errors: trusted below 0.1 µm, the first pass takes its
+                // linearised readings for exact and diverges on noise-free
+                // ones (measured: 1e-8 m diverges, 1e-7 m converges to E_T
+                // 3e-12 m). Wires keep the filter's own floor (1e-9 m).
+                noise_floor: if model.rig.tracker.is_some() {
+                    TRACKER_NOISE_FLOOR
+                } else {
+                    defaults.noise_floor
+                },
+                ..defaults
             };
             ekf::ekf_from(model, start, data, subset, &settings.prior(model), &options)
         }

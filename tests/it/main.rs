@@ -41,6 +41,7 @@ mod realism;
 mod report;
 mod run;
 mod scenario;
+mod selection;
 mod staging;
 mod targets;
 mod tracker;

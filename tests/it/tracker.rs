@@ -177,9 +177,15 @@ fn noisy_tracker_estimates_scatter_as_their_reported_sigma() {
         for seed in 0..20 {
             let r = tracker_noise(&model, &clean, 100 + seed);
             let id = identify::identify(&model, &cal, &r, &settings(estimator)).unwrap();
-            assert_eq!(id.analysis.selected, sel);
+            // The same subset, analysed at the tracker's registration
+            // (its pivoting order may differ), nothing held as weak.
+            let mut found = id.estimate.subset.clone();
+            found.sort_unstable();
+            let mut want = sel.clone();
+            want.sort_unstable();
+            assert_eq!(found, want);
             let est = id.estimate;
-            for (k, &i) in sel.iter().enumerate() {
+            for (k, &i) in est.subset.iter().enumerate() {
                 let z = (est.params[i] - reference.params[i]) / est.std_dev[k];
                 z2 += z * z;
                 count += 1;
