@@ -161,15 +161,21 @@ impl Bias {
 /// A prediction for one rig, pose set and noise budget.
 #[derive(Debug, Clone)]
 pub struct Prediction {
-    /// The identifiable subset (parameter indices), as the identifier chooses it.
+    /// The estimated subset (parameter indices), as the identifier chooses
+    /// it: the structural one less what the noise holds ([`identify::selection`]).
     pub subset: Vec<usize>,
-    /// Covariance of the subset's estimate, in subset order (m, rad).
+    /// The parameters held as weak: nominal in the estimate, off by their
+    /// prior σ in the truth, which the estimate absorbs.
+    pub held: Vec<usize>,
+    /// `subset` then `held`: the parameters whose errors the maps act on.
+    columns: Vec<usize>,
+    /// Covariance of the errors of `subset` then `held` (m, rad).
     pub covariance: DMatrix<f64>,
     /// The figures on the calibration set.
     pub calibration: SetPrediction,
     /// The figures on the control set, if there is one.
     pub control: Option<SetPrediction>,
-    /// The estimate's systematic error from the [`Bias`], in subset order (m, rad).
+    /// The estimate's systematic error from the [`Bias`], `subset` then `held` order (m, rad).
     pub shift: DVector<f64>,
     /// A factor `F` with `F·Fᵀ = covariance`.
     factor: DMatrix<f64>,
@@ -220,9 +226,8 @@ pub fn predict_biased(
     budget.validate()?;
     bias.validate(model.n_sensors(), calibration.len(), control.len())?;
     let analysis = identify::identifiable(model, calibration, settings)?;
-    let subset = analysis.selected.clone();
-    let s = subset.len();
-    if s == 0 {
+    let structural = analysis.selected.clone();
+    if structural.is_empty() {
         return Err(Error::input(
             "prediction: the calibration poses identify no parameter",
         ));
@@ -237,63 +242,51 @@ pub fn predict_biased(
         jv
     };
     let m = model.n_sensors();
-    // Per pose: the subset's reading Jacobian and the readings' covariance.
+    // Per pose: every parameter's reading Jacobian and the readings' covariance.
     let blocks = |poses: &[Pose]| -> Vec<(DMatrix<f64>, DMatrix<f64>)> {
         poses
             .iter()
             .map(|q| {
                 let (_, jac) = reading_jacobian(model, &x, q);
-                let js = jac.select_columns(&subset);
-                (js, reading_covariance(model, &x, q, rv, &noise_jv))
+                (jac, reading_covariance(model, &x, q, rv, &noise_jv))
             })
             .collect()
     };
     let cal = blocks(calibration);
-    let mut normal = DMatrix::zeros(s, s);
-    let mut meat = DMatrix::zeros(s, s);
-    let mut trace_sigma = 0.0;
-    for (js, sigma) in &cal {
-        normal += js.transpose() * js;
-        meat += js.transpose() * sigma * js;
-        trace_sigma += sigma.trace();
-    }
-    // Scale the columns to unit norm so metres and radians condition alike.
-    let scale = DVector::from_iterator(s, (0..s).map(|i| 1.0 / normal[(i, i)].sqrt().max(1e-300)));
-    let scaled = DMatrix::from_fn(s, s, |i, j| normal[(i, j)] * scale[i] * scale[j]);
-    let chol = scaled.cholesky().ok_or_else(|| {
-        Error::input("prediction: the identifiable subset's normal matrix is not positive definite")
-    })?;
-    let inv_scaled = chol.inverse();
-    let inv = DMatrix::from_fn(s, s, |i, j| inv_scaled[(i, j)] * scale[i] * scale[j]);
-    let covariance = &inv * &meat * &inv;
-    let covariance = (&covariance + covariance.transpose()) * 0.5;
-    let factor = psd_factor(&covariance);
     let n_cal = (calibration.len() * m) as f64;
-    // The bias's shift of the estimate, and what of it the fit leaves in the residuals.
-    let mut g = DVector::zeros(s);
-    for ((js, _), b) in cal.iter().zip(&bias.calibration) {
-        g += js.transpose() * b;
-    }
-    let shift = &inv * g;
-    let left = |blocks: &[(DMatrix<f64>, DMatrix<f64>)], b: &[DVector<f64>]| -> f64 {
-        blocks
-            .iter()
-            .zip(b)
-            .map(|((js, _), b)| (b - js * &shift).norm_squared())
-            .sum()
+    // The selection as the identifier makes it: the reading σ given, else
+    // the residual σ its pilot fit of the structural subset would see.
+    let pilot = Fit::of(&cal, &structural, &[], &[], &bias.calibration)?;
+    let noise = match settings.noise_sigma {
+        Some(s) => s,
+        None => (pilot.e_t_squared() / (n_cal - structural.len() as f64).max(1.0)).sqrt(),
     };
-    // E_T on the calibration set: E‖(I−H)e‖² = tr Σ − tr((JᵀJ)⁻¹ JᵀΣJ), plus ‖(I−H)b‖².
-    let e_t_cal =
-        ((trace_sigma - (&inv * &meat).trace()).max(0.0) + left(&cal, &bias.calibration)) / n_cal;
-    let e_t_cal = e_t_cal.sqrt();
-
+    let prior = settings.prior(model);
+    let (subset, held) =
+        identify::selection::by_noise(&structural, &pilot.normal, &prior, noise);
+    let prior_h: Vec<f64> = held.iter().map(|&i| prior[i]).collect();
+    let fit = Fit::of(&cal, &subset, &held, &prior_h, &bias.calibration)?;
+    let e_t_cal = (fit.e_t_squared() / n_cal).sqrt();
+    // The errors of the estimated parameters, then of the held ones.
+    let columns: Vec<usize> = subset.iter().chain(&held).copied().collect();
+    let covariance = fit.covariance.clone();
+    let factor = psd_factor(&covariance);
     let all: Vec<Pose> = calibration.iter().chain(control).copied().collect();
-    let (world, gripper) = alignment_maps(model, &x, &subset, &all);
-    let ctl_blocks = blocks(control);
-    let ctl_left = left(&ctl_blocks, &bias.control);
+    let (world, gripper) = alignment_maps(model, &x, &columns, &all);
+    let ctl_blocks: Vec<(DMatrix<f64>, DMatrix<f64>)> = blocks(control)
+        .into_iter()
+        .map(|(j, sigma)| (j.select_columns(&columns), sigma))
+        .collect();
+    let ctl_left: f64 = ctl_blocks
+        .iter()
+        .zip(&bias.control)
+        .map(|((js, _), b)| (b - js * &fit.shift).norm_squared())
+        .sum();
     let mut p = Prediction {
-        shift,
+        shift: fit.shift.clone(),
         subset,
+        held,
+        columns,
         covariance,
         factor,
         world,
@@ -320,6 +313,105 @@ pub fn predict_biased(
         p.control = Some(p.over_set(model, control, e_t));
     }
     Ok(p)
+}
+
+/// The first-order fit of the estimated `subset` over a pose set, with the
+/// parameters `held` at nominal while the truth has them off by their prior
+/// σ (`prior_h`), each pose's full reading Jacobian and covariance in
+/// `blocks`, and the visits' systematic errors `bias` (or none).
+struct Fit {
+    /// `J_SᵀJ_S` of the subset.
+    normal: DMatrix<f64>,
+    /// Covariance of the error of `subset ++ held` (m, rad): the subset's
+    /// sandwich `(JᵀJ)⁻¹JᵀΣJ(JᵀJ)⁻¹` plus what the held errors push into it
+    /// (`A·P_H·Aᵀ`, `A = (J_SᵀJ_S)⁻¹J_SᵀJ_H`), and the held errors' `P_H`.
+    covariance: DMatrix<f64>,
+    /// The bias's shift of the subset's estimate, zero for the held.
+    shift: DVector<f64>,
+    /// E‖(I − H)e‖² of the calibration set: the noise's, the held errors',
+    /// the bias's.
+    residual: f64,
+}
+
+impl Fit {
+    fn of(
+        blocks: &[(DMatrix<f64>, DMatrix<f64>)],
+        subset: &[usize],
+        held: &[usize],
+        prior_h: &[f64],
+        bias: &[DVector<f64>],
+    ) -> Result<Fit> {
+        let (s, h) = (subset.len(), held.len());
+        let mut normal = DMatrix::zeros(s, s);
+        let mut meat = DMatrix::zeros(s, s);
+        let mut cross = DMatrix::zeros(s, h);
+        let mut held_normal = DMatrix::zeros(h, h);
+        let mut trace_sigma = 0.0;
+        let mut g = DVector::zeros(s);
+        for (k, (jac, sigma)) in blocks.iter().enumerate() {
+            let js = jac.select_columns(subset);
+            let jh = jac.select_columns(held);
+            normal += js.transpose() * &js;
+            meat += js.transpose() * sigma * &js;
+            cross += js.transpose() * &jh;
+            held_normal += jh.transpose() * &jh;
+            trace_sigma += sigma.trace();
+            if let Some(b) = bias.get(k) {
+                g += js.transpose() * b;
+            }
+        }
+        // Scale the columns to unit norm so metres and radians condition alike.
+        let scale =
+            DVector::from_iterator(s, (0..s).map(|i| 1.0 / normal[(i, i)].sqrt().max(1e-300)));
+        let scaled = DMatrix::from_fn(s, s, |i, j| normal[(i, j)] * scale[i] * scale[j]);
+        let chol = scaled.cholesky().ok_or_else(|| {
+            Error::input(
+                "prediction: the identifiable subset's normal matrix is not positive definite",
+            )
+        })?;
+        let inv_scaled = chol.inverse();
+        let inv = DMatrix::from_fn(s, s, |i, j| inv_scaled[(i, j)] * scale[i] * scale[j]);
+        let noise = &inv * &meat * &inv;
+        let ph = DMatrix::from_diagonal(&DVector::from_iterator(
+            h,
+            prior_h.iter().map(|p| p * p),
+        ));
+        // The estimate absorbs the held parameters' errors: ε_S = A·δ_H, ε_H = −δ_H.
+        let a = &inv * &cross;
+        let mut covariance = DMatrix::zeros(s + h, s + h);
+        covariance
+            .view_mut((0, 0), (s, s))
+            .copy_from(&(&noise + &a * &ph * a.transpose()));
+        let off = -(&a * &ph);
+        covariance.view_mut((0, s), (s, h)).copy_from(&off);
+        covariance.view_mut((s, 0), (h, s)).copy_from(&off.transpose());
+        covariance.view_mut((s, s), (h, h)).copy_from(&ph);
+        let covariance = (&covariance + covariance.transpose()) * 0.5;
+        let shift_s = &inv * g;
+        let mut shift = DVector::zeros(s + h);
+        shift.rows_mut(0, s).copy_from(&shift_s);
+        // What the fit leaves of the bias, ‖(I−H)b‖² = Σ‖b − J_S·shift‖².
+        let left: f64 = blocks
+            .iter()
+            .zip(bias)
+            .map(|((jac, _), b)| (b - jac.select_columns(subset) * &shift_s).norm_squared())
+            .sum();
+        // E‖(I−H)J_H δ_H‖² = tr(P_H·(J_HᵀJ_H − J_HᵀJ_S·A)).
+        let held_left = (&ph * (&held_normal - cross.transpose() * &a)).trace();
+        let residual =
+            (trace_sigma - (&inv * &meat).trace()).max(0.0) + held_left.max(0.0) + left;
+        Ok(Fit {
+            normal,
+            covariance,
+            shift,
+            residual,
+        })
+    }
+
+    /// E‖(I − H)e‖² over the calibration set's readings, m².
+    fn e_t_squared(&self) -> f64 {
+        self.residual
+    }
 }
 
 /// The readings' covariance at a visit of `q`: `rv·I` of their own noise
@@ -578,7 +670,7 @@ impl Prediction {
     /// (6 × s): rows 0..3 position, 3..6 rotation, world frame.
     pub fn error_map(&self, model: &Model, q: &Pose) -> DMatrix<f64> {
         let x = model.nominal_params();
-        let (a, b) = aligned_rows(model, &x, &self.subset, &self.gripper, q);
+        let (a, b) = aligned_rows(model, &x, &self.columns, &self.gripper, q);
         a + b * &self.world
     }
 

@@ -200,6 +200,20 @@ pub(crate) fn select(
     ))
 }
 
+/// The selection's rule alone, for a prediction without readings: the
+/// structural subset `structural` with its normal matrix `normal` (`JᵀJ`,
+/// subset order), the prior of every parameter and the reading σ. Returns
+/// the estimated subset and the parameters held as weak, in drop order.
+pub(crate) fn by_noise(
+    structural: &[usize],
+    normal: &DMatrix<f64>,
+    prior: &DVector<f64>,
+    noise_sigma: f64,
+) -> (Vec<usize>, Vec<usize>) {
+    let (kept, weak, _) = eliminate(structural, normal, prior, noise_sigma);
+    (kept, weak)
+}
+
 /// Backward elimination on the structural subset `structural` with its
 /// normal matrix `normal` (`JᵀJ`, subset order): drops the parameter of the
 /// largest `σ_k/prior_k` while it exceeds 1. Returns the kept subset (in

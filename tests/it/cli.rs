@@ -19,15 +19,18 @@ fn identifiability_json_is_machine_readable() {
         assert_eq!(v["names"].as_array().unwrap().len(), params);
         assert_eq!(v["selected"].as_array().unwrap().len(), rank);
         assert_eq!(v["null_space"].as_array().unwrap().len(), params - rank);
-        // O1 on the default poses, measured: rank 25 (1 sensor) 0.013705,
-        // 51 (isotropic-shared) 0.017944, 54 (isotropic, eyelets) 0.015443,
-        // 60 (portal 6) 0.021819; within 5 %.
+        // O1 of the subset the default priority selects, on the default
+        // poses, measured: rank 25 (1 sensor) 0.012595, 51 (isotropic-shared)
+        // 0.018816, 54 (isotropic, eyelets) 0.016149, 60 (portal 6) 0.022709;
+        // within 5 %. (Holding the gauge in the nozzles instead, the order
+        // before the base and tool were last, gave 0.013705, 0.017944,
+        // 0.015443, 0.021819: the index depends on the columns chosen.)
         let o1 = v["observability"]["o1"].as_f64().unwrap();
         let measured = match rank {
-            25 => 0.013705,
-            51 => 0.017944,
-            54 => 0.015443,
-            _ => 0.021819,
+            25 => 0.012595,
+            51 => 0.018816,
+            54 => 0.016149,
+            _ => 0.022709,
         };
         assert!((o1 / measured - 1.0).abs() < 0.05, "rank {rank}: O1 {o1}");
     }

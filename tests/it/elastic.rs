@@ -202,7 +202,8 @@ fn clean_rig() -> Model {
 /// The closed loop: a bench whose only error beyond the geometry is its
 /// joints' compliance (1e4 N·m/rad: soft, so it shows), gravity and the
 /// wires' pull on, no joint noise or lost motion. The identifier with
-/// compliances recovers every joint's 1e-4 rad/(N·m) within 3σ and the
+/// compliances recovers each joint's 1e-4 rad/(N·m) within 3σ (the wrist's
+/// the readings cannot tell better than the prior are held) and the
 /// geometry to the floor the same identifier reaches on the model's own
 /// readings with the same noise; without compliances it leaves a pose error
 /// several times larger.
@@ -248,7 +249,15 @@ fn a_compliant_bench_is_identified_with_its_stiffness() {
         let i = mc.layout.kind(mc.n_params() - JOINTS + j);
         assert_eq!(i, ParamKind::Compliance);
         let c = mc.n_params() - JOINTS + j;
-        let at = est.subset.iter().position(|&s| s == c).expect("identified");
+        // A compliance the readings would give worse than its prior (1e-4
+        // rad/(N·m)) is held: measured, c6 (σ 2.1e-4) of the wrist.
+        let Some(at) = est.subset.iter().position(|&s| s == c) else {
+            let choice = &id.selection.parameters[c];
+            println!("c{}: held, {choice:?}", j + 1);
+            assert!(choice.predicted_sigma.unwrap() > choice.prior, "c{}", j + 1);
+            assert!(j >= 3, "c{} of the arm held", j + 1);
+            continue;
+        };
         let (e, s) = (est.params[c], est.std_dev[at]);
         println!(
             "c{}: {e:.4e} ± {s:.1e} rad/(N·m) (stiffness {:.0} N·m/rad, true {k})",

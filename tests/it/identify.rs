@@ -294,9 +294,18 @@ fn the_front_door_gives_what_a_calibration_run_gives() {
         assert_eq!(id.analysis.selected, splits[0].identifiability.selected);
         assert_eq!(run.method, estimator);
         assert_eq!(id.estimate.summary.estimator, estimator);
+        assert_eq!(id.selection.selected, splits[0].selection.selected);
         assert_eq!(id.estimate.params, run.estimate.params, "{estimator}");
+        // Every parameter, in vector order; σ for the estimated subset alone.
         let names: Vec<&str> = id.parameters.iter().map(|p| p.name.as_str()).collect();
-        assert_eq!(names, id.analysis.selected_names());
+        assert_eq!(names, model.names());
+        let mut estimated: Vec<usize> = (0..names.len())
+            .filter(|&i| id.parameters[i].sigma.is_some())
+            .collect();
+        let mut subset = id.selection.selected.clone();
+        subset.sort_unstable();
+        estimated.sort_unstable();
+        assert_eq!(estimated, subset);
     }
 }
 

@@ -89,14 +89,18 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
     let replayed =
         wirecal::study::replay::calibrate_replay(&r, &scenario, &spec.estimators).unwrap();
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
+    // The same subset estimated (the selection's noise σ from the readings).
+    assert_eq!(direct[0].selection.selected, replayed.splits[0].selection.selected);
     eprintln!(
         "readings {rms:.2e} m RMS apart; E_T after N-R: run {:.4e} m, replay {:.4e} m",
         d.calibration.rms, e.calibration.rms
     );
-    // Measured: 8.2149e-4 against 8.2148e-4 m (1.2e-5 relative).
+    // The least RMS residual over a model is 1-Lipschitz in the readings, so
+    // the two fits' E_T differ by no more than the readings do. Measured:
+    // 1.0171e-3 against 1.0158e-3 m, the readings 1.3e-5 m apart.
     assert!(
-        (d.calibration.rms - e.calibration.rms).abs() < 1e-3 * d.calibration.rms,
-        "E_T {} vs {}",
+        (d.calibration.rms - e.calibration.rms).abs() <= rms,
+        "E_T {} vs {}, readings {rms} apart",
         d.calibration.rms,
         e.calibration.rms
     );

@@ -450,9 +450,12 @@ fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
     // ground coordinates hold the gauge may differ, and the aligned error
     // does not depend on it).
     let budget = NoiseBudget::from_bench(&model.rig.hardware, &physics, 0.0);
+    // The planner predicts the structural subset: nothing held as weak (a
+    // stated reading σ of 0), as its objective has it.
     let settings = wirecal::identify::Settings {
         priority: opts.priority.clone(),
         rtol: opts.rtol,
+        noise_sigma: Some(0.0),
         ..Default::default()
     };
     let e_spos = |grid: &[wirecal::model::poses::Pose]| {

@@ -26,7 +26,8 @@ fn budget() -> NoiseBudget {
 
 /// Mean over `trials` of E_T² (calibration, control) and E_Spos², E_Srot²
 /// (calibration set, best-fit alignment over all poses) from noisy model-made
-/// identifications of one true model.
+/// identifications, each of a true model drawn from the prior (what the
+/// prediction averages over: the parameters held as weak are off by it).
 fn monte_carlo(rig: &str, sensors: Option<usize>, n_cal: usize, n_ctl: usize, trials: usize) {
     let model = fixtures::model(rig, sensors);
     let all = poses::uniform(&model.rig.workspace, n_cal + n_ctl, 7);
@@ -34,11 +35,17 @@ fn monte_carlo(rig: &str, sensors: Option<usize>, n_cal: usize, n_ctl: usize, tr
     let b = budget();
     let settings = Settings::default();
     let p = predict::predict(&model, cal, ctl, &b, &settings).unwrap();
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 11);
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
     let unit = Normal::new(0.0, 1.0).unwrap();
     let (mut et_cal, mut et_ctl, mut pos, mut rot) = (0.0, 0.0, 0.0, 0.0);
-    for _ in 0..trials {
+    let sorted = |v: &[usize]| {
+        let mut v = v.to_vec();
+        v.sort_unstable();
+        v
+    };
+    let (mut same, mut apart) = (0, 0);
+    for trial in 0..trials {
+        let x_true = truth::draw(&model, &Perturbation::DEFAULT, 11 + trial as u64);
         let mut readings = Vec::new();
         for q in &all {
             // The visit's joint offset: repeatability plus a half band of random sign.
@@ -55,7 +62,13 @@ fn monte_carlo(rig: &str, sensors: Option<usize>, n_cal: usize, n_ctl: usize, tr
         }
         let m = model.n_sensors();
         let id = identify::identify(&model, cal, &readings[..n_cal * m], &settings).unwrap();
-        assert_eq!(id.analysis.selected, p.subset);
+        assert_eq!(id.analysis.selected.len(), p.subset.len() + p.held.len());
+        let (found, want) = (sorted(&id.selection.selected), sorted(&p.subset));
+        if found == want {
+            same += 1;
+        }
+        apart += found.iter().filter(|i| !want.contains(i)).count()
+            + want.iter().filter(|i| !found.contains(i)).count();
         let est = &id.estimate.params;
         let ctl_data = Measurements {
             poses: ctl,
@@ -76,6 +89,16 @@ fn monte_carlo(rig: &str, sensors: Option<usize>, n_cal: usize, n_ctl: usize, tr
         pos += e.position_rms.powi(2);
         rot += e.rotation_rms.powi(2);
     }
+    // The held set is the identifier's but where a parameter's predicted σ
+    // sits near its prior (the pilot's σ varies by draw). Measured: 23 held
+    // on the isotropic rig, the same in 62 of 150 trials, 0.96 parameters
+    // apart on average; 16 on the two-sensor portal, 82 of 150, 0.46 apart.
+    let apart = apart as f64 / trials as f64;
+    println!(
+        "{rig} {sensors:?}: {} held as weak, the identifier's choice in {same} of {trials} trials, {apart:.2} parameters apart on average",
+        p.held.len()
+    );
+    assert!(apart <= 1.5, "{apart} parameters apart on average");
     let n = trials as f64;
     let ctl_p = p.control.unwrap();
     let checks = [
@@ -115,7 +138,13 @@ fn map_points_are_predictions_and_scale_with_noise() {
     let model = fixtures::model("isotropic", None);
     let cal = poses::uniform(&model.rig.workspace, 40, 3);
     let b = budget();
-    let p = predict::predict(&model, &cal, &[], &b, &Settings::default()).unwrap();
+    // A stated reading σ of 0 holds nothing: the errors are the noise's alone.
+    let settings = Settings {
+        noise_sigma: Some(0.0),
+        ..Settings::default()
+    };
+    let p = predict::predict(&model, &cal, &[], &b, &settings).unwrap();
+    assert!(p.held.is_empty());
     let map = predict::error_map(&model, &p, 1, 2, 5).unwrap();
     assert_eq!(map.position.len(), 25);
     let mut q = model.rig.home;
@@ -129,7 +158,7 @@ fn map_points_are_predictions_and_scale_with_noise() {
         joint_sigma: b.joint_sigma.map(|s| 2.0 * s),
         lost_motion: b.lost_motion.map(|s| 2.0 * s),
     };
-    let p2 = predict::predict(&model, &cal, &[], &double, &Settings::default()).unwrap();
+    let p2 = predict::predict(&model, &cal, &[], &double, &settings).unwrap();
     let r = p2.calibration.e_spos / p.calibration.e_spos;
     assert!((r - 2.0).abs() < 1e-9, "ratio {r}");
     assert!(predict::error_map(&model, &p, 1, 1, 5).is_err());

@@ -89,7 +89,11 @@ fn bias_shift_matches_a_nonlinear_identification() {
             .zip(&bias.joints)
             .flat_map(|(q, d)| at(q, d).into_iter().zip(zero.clone()).map(|(r, z)| r - z))
             .collect();
-        let settings = Settings::default();
+        // Nothing held as weak (a stated σ of 0): the bias alone, on one truth.
+        let settings = Settings {
+            noise_sigma: Some(0.0),
+            ..Settings::default()
+        };
         let id = identify::identify(&model, &all, &readings, &settings).unwrap();
         let est = &id.estimate.params;
         let a = evaluate::align(&model, est, &x_true, &all, WorldFrame::BestFit);
