@@ -315,6 +315,9 @@ fn a_run_with_sensor_gains_exports_them() {
             "identification.sensor_gain=true",
             "identification.joint_compliance=true",
             "identification.algorithms=[\"nr\"]",
+            // A stated σ of 0 holds nothing as weak: every gain and
+            // compliance the rig can see is estimated and exported.
+            "identification.noise_mm=0",
             // 62 parameters: 10 poses' 60 readings would fit them exactly.
             "poses.count=20",
             "identification.splits=[18]",
@@ -329,7 +332,7 @@ fn a_run_with_sensor_gains_exports_them() {
         .collect();
     assert_eq!(tail, ["c1", "c2", "c3", "c4", "c5", "c6"], "{csv}");
     for l in &lines[lines.len() - 6..] {
-        assert!(l.ends_with(",rad/(N·m),identified"), "{l}");
+        assert!(l.contains(",rad/(N·m),identified,"), "{l}");
     }
     assert!(
         lines
@@ -360,7 +363,7 @@ fn a_run_with_sensor_gains_exports_them() {
     assert!(md.contains("## Joint compliance (identified, ±1σ)"), "{md}");
     let gains: Vec<&str> = csv.lines().filter(|l| l.starts_with("gain")).collect();
     assert_eq!(gains.len(), 6, "{csv}");
-    let identified = gains.iter().filter(|l| l.ends_with(",identified")).count();
+    let identified = gains.iter().filter(|l| l.contains(",identified,")).count();
     assert_eq!(identified, 5, "{gains:?}");
     let rig = std::fs::read_to_string(out.join("calibrated-rig.toml")).unwrap();
     assert!(

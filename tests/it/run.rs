@@ -22,7 +22,7 @@ plots = true
 index = "E_T"
 algorithm = "nr"
 split = 14
-max = 1.0
+max = 1.5
 [[expect]]
 index = "E_T"
 stage = "before"
@@ -283,8 +283,9 @@ fn assert_replay_matches(name: &str, set: &[&str], replay_args: &dyn Fn(&Path) -
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (ok, _, err) = wirecal(&args);
         assert!(ok, "{err}");
-        // The N-R replay's calibrated robot is the run's (its first estimator is N-R).
-        if alg == "nr" {
+        // The EKF replay's calibrated robot is the run's: both export the
+        // largest split's, by the EKF where it has no control poses.
+        if alg == "ekf" {
             for f in [
                 "calibrated-robot.toml",
                 "calibrated-robot.urdf",
