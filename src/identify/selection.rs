@@ -242,12 +242,10 @@ fn eliminate(
             .enumerate()
             .map(|(a, &k)| {
                 let p = prior[structural[k]];
-                let ratio = if sigma[a] == 0.0 {
-                    0.0
-                } else if p > 0.0 {
-                    sigma[a] / p
-                } else {
+                let ratio = if p == 0.0 {
                     f64::INFINITY
+                } else {
+                    sigma[a] / p
                 };
                 (a, ratio)
             })
@@ -398,5 +396,10 @@ mod tests {
         assert_eq!(weak, vec![1, 3]);
         assert!((predicted[3].unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(predicted[4], None);
+        // A zero prior holds its parameter even at a stated σ of 0.
+        let mut known = prior.clone();
+        known[2] = 0.0;
+        let (kept, weak, _) = eliminate(&[0, 1, 2, 3], &normal, &known, 0.0);
+        assert_eq!((kept, weak), (vec![0, 1, 3], vec![2]));
     }
 }

@@ -48,7 +48,7 @@ pub struct RigFigures {
     pub rank: usize,
     /// Per estimator of the first split.
     pub methods: Vec<MethodFigures>,
-    /// The target test's RMS position error after correction, m (first estimator).
+    /// The target test's RMS position error after correction, m (the exported model).
     pub target_after_m: Option<f64>,
     /// The same before correction (nominal angles), m.
     pub target_before_m: Option<f64>,
@@ -190,7 +190,7 @@ impl Comparison {
         }
         terminal::align_figures(&mut t, 2);
         let mut s = format!(
-            "Instruments compared on one robot, one truth and the same {} commanded poses (first split; E_Spos, E_Srot with best-fit frames; σ over the identified robot parameters; targets corrected with the first estimator):\n{t}\n",
+            "Instruments compared on one robot, one truth and the same {} commanded poses (first split; E_Spos, E_Srot with best-fit frames; σ over the identified robot parameters; targets corrected with the exported model):\n{t}\n",
             self.poses
         );
         if let Some(f) = self.floor() {
