@@ -407,7 +407,7 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
                             .join(", ")
                     ))
                 })?;
-            (k, "the split asked for (outputs.export.split)")
+            (k, "the split asked for in outputs.export")
         }
         None => {
             let k = splits
@@ -433,7 +433,7 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
                         .join(", ")
                 ))
             })?;
-            (k, "the estimator asked for (outputs.export.method)".to_string())
+            (k, "the estimator asked for in outputs.export".to_string())
         }
         None => {
             let control = sp
@@ -453,13 +453,13 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
             } else if let Some(k) = ekf {
                 (
                     k,
-                    "no control poses to judge by, so the iterated EKF (its prior holds what the readings leave loose)"
+                    "no control poses to judge by, so the iterated EKF, whose prior holds what the readings leave loose"
                         .to_string(),
                 )
             } else {
                 (
                     0,
-                    "the first estimator run (no control poses, no iterated EKF)".to_string(),
+                    "no control poses and no iterated EKF, so the first estimator run".to_string(),
                 )
             }
         }

@@ -160,7 +160,7 @@ impl Report {
     pub fn export_sentence(&self) -> Option<String> {
         let e = self.exported.as_ref()?;
         Some(format!(
-            "Exported (calibrated-robot.urdf, .toml, parameters.csv): the {} model of the {} / {} split ({}).",
+            "Exported (calibrated-robot.urdf, .toml, parameters.csv): the {} model of the {} / {} split: {}.",
             terminal::method(e.method),
             e.calibration_poses,
             e.control_poses,

@@ -179,7 +179,7 @@ enum Command {
         /// Relative rank tolerance, in (0, 1): σ_i > RTOL·σ_1 counts as identifiable.
         #[arg(long, default_value_t = identifiability::RTOL, value_parser = bounds::rtol)]
         rtol: f64,
-        /// Priority order for the subset: groups (robot, gripper, dl, ground, tool) and parameter names.
+        /// Priority order for the subset: groups (robot, base, arm, gripper, dl, ground, tool) and parameter names.
         #[arg(long, default_value = identifiability::DEFAULT_PRIORITY)]
         priority: String,
         /// Print JSON instead of text.
