@@ -2,7 +2,7 @@
 //! sets, choose on the calibration set the subset to estimate (the
 //! structural analysis, then the selection by the noise:
 //! [`crate::identify::selection`]), identify with each requested estimator
-//! (through [`identify::estimate`], as the front door does), and evaluate
+//! (through `identify::estimate`, as the front door does), and evaluate
 //! before and after.
 //!
 //! It sees only the nominal model and readings; the truth, when a simulation

@@ -39,7 +39,7 @@ pub(crate) const GROUPS: &[(&str, &str)] = &[
 /// docs/identifiability.md, "Choosing the subset").
 pub const DEFAULT_PRIORITY: &str = "arm,gripper,dl,ground,base,tool";
 
-/// A parameter group of a priority order ([`GROUPS`]).
+/// A parameter group of a priority order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Group {
     /// `robot`: the joint-axis errors `a1 … beta6`.

@@ -5,10 +5,10 @@
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
 //! subset the readings determine better than the prior ([`selection`]), its
-//! estimate with its covariance and the solver's [`Summary`]. Its steps are
-//! [`identifiable`], [`selection`] and [`estimate`].
-//! It is what a run does for each estimator, minus the calibration/control
-//! splits and the evaluation ([`calibrate`] adds those, through [`estimate`]).
+//! estimate with its covariance and the solver's [`Summary`]. Its first
+//! step, [`identifiable`], is the structural analysis alone. It is what a run
+//! does for each estimator, minus the calibration/control splits and the
+//! evaluation ([`calibrate`] adds those).
 
 pub mod calibrate;
 pub mod compliance;

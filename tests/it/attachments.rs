@@ -1,8 +1,8 @@
-//! Real attachments (issue 14, item 3): each wire ends at its own eyelet
+//! Real attachments (docs/sensors.md, "Real attachments"): each wire ends at its own eyelet
 //! beside its gripper point, the bench and the identifier's model follow the
 //! rig asset, and assuming shared points is measurably wrong.
 
-use crate::fixtures::{model, newton, simulate};
+use crate::fixtures::{drawn, model, newton};
 use nalgebra::Vector3;
 use wirecal::bench::{Bench, Outcome, PhysicsConfig};
 use wirecal::kinematics;
@@ -128,9 +128,7 @@ fn shared_truth(shared: &Model, truth: &Truth) -> nalgebra::DVector<f64> {
 #[test]
 fn assuming_shared_points_leaves_a_residual_the_asset_model_does_not() {
     let model = model("isotropic", None);
-    let x = wirecal::truth::draw(&model, &Perturbation::DEFAULT, 2);
-    let set = poses::uniform(&model.rig.workspace, 60, 8);
-    let readings = simulate(&model, &x, &set);
+    let (_, set, readings) = drawn(&model, 2, 60, 8);
     let (_, follows) = newton(&model, &set, &readings);
     let shared = model.clone().with_shared_points();
     let (_, assumes) = newton(&shared, &set, &readings);

@@ -4,7 +4,7 @@
 //! `PROPTEST_CASES=N` sets the cases of each (default 32, 24 and 256: about
 //! 10 s together in a debug run).
 
-use crate::fixtures::{model, simulate};
+use crate::fixtures::{drawn, model, simulate};
 use crate::mcap::{chunk_ends, model_run, read};
 use nalgebra::DVector;
 use proptest::prelude::*;
@@ -13,7 +13,7 @@ use wirecal::identify::identifiability::scale_columns;
 use wirecal::identify::identifiability::{self, Priority};
 use wirecal::kinematics::{reading_jacobian, readings, stacked_jacobian};
 use wirecal::model::Model;
-use wirecal::model::poses::{self, Pose};
+use wirecal::model::poses::Pose;
 use wirecal::truth::{self, Perturbation};
 
 fn config(default: u32) -> ProptestConfig {
@@ -51,8 +51,7 @@ proptest! {
         n in 12..40usize,
     ) {
         let model = &models()[rig];
-        let x = truth::draw(model, &Perturbation::DEFAULT, seed);
-        let set = poses::uniform(&model.rig.workspace, n, seed);
+        let (x, set, _) = drawn(model, seed, n, seed);
         let priority: Priority = identifiability::DEFAULT_PRIORITY.parse().unwrap();
         let a = identifiability::analyse(model, &x, &set, &priority, identifiability::RTOL).unwrap();
         prop_assert_eq!(a.null_space.len(), model.n_params() - a.rank);
