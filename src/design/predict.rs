@@ -262,8 +262,7 @@ pub fn predict_biased(
         None => (pilot.e_t_squared() / (n_cal - structural.len() as f64).max(1.0)).sqrt(),
     };
     let prior = settings.prior(model);
-    let (subset, held) =
-        identify::selection::by_noise(&structural, &pilot.normal, &prior, noise);
+    let (subset, held) = identify::selection::by_noise(&structural, &pilot.normal, &prior, noise);
     let prior_h: Vec<f64> = held.iter().map(|&i| prior[i]).collect();
     let fit = Fit::of(&cal, &subset, &held, &prior_h, &bias.calibration)?;
     let e_t_cal = (fit.e_t_squared() / n_cal).sqrt();
@@ -372,10 +371,7 @@ impl Fit {
         let inv_scaled = chol.inverse();
         let inv = DMatrix::from_fn(s, s, |i, j| inv_scaled[(i, j)] * scale[i] * scale[j]);
         let noise = &inv * &meat * &inv;
-        let ph = DMatrix::from_diagonal(&DVector::from_iterator(
-            h,
-            prior_h.iter().map(|p| p * p),
-        ));
+        let ph = DMatrix::from_diagonal(&DVector::from_iterator(h, prior_h.iter().map(|p| p * p)));
         // The estimate absorbs the held parameters' errors: ε_S = A·δ_H, ε_H = −δ_H.
         let a = &inv * &cross;
         let mut covariance = DMatrix::zeros(s + h, s + h);
@@ -384,7 +380,9 @@ impl Fit {
             .copy_from(&(&noise + &a * &ph * a.transpose()));
         let off = -(&a * &ph);
         covariance.view_mut((0, s), (s, h)).copy_from(&off);
-        covariance.view_mut((s, 0), (h, s)).copy_from(&off.transpose());
+        covariance
+            .view_mut((s, 0), (h, s))
+            .copy_from(&off.transpose());
         covariance.view_mut((s, s), (h, h)).copy_from(&ph);
         let covariance = (&covariance + covariance.transpose()) * 0.5;
         let shift_s = &inv * g;
@@ -398,8 +396,7 @@ impl Fit {
             .sum();
         // E‖(I−H)J_H δ_H‖² = tr(P_H·(J_HᵀJ_H − J_HᵀJ_S·A)).
         let held_left = (&ph * (&held_normal - cross.transpose() * &a)).trace();
-        let residual =
-            (trace_sigma - (&inv * &meat).trace()).max(0.0) + held_left.max(0.0) + left;
+        let residual = (trace_sigma - (&inv * &meat).trace()).max(0.0) + held_left.max(0.0) + left;
         Ok(Fit {
             normal,
             covariance,

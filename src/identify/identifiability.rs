@@ -24,11 +24,17 @@ pub const RTOL: f64 = 1e-9;
 /// Parameter groups a priority order is written in.
 pub(crate) const GROUPS: &[(&str, &str)] = &[
     ("robot", "joint-axis errors a1..beta6 (base and arm)"),
-    ("gripper", "gripper points G*.x/y/z (a tracker's reflectors R*)"),
+    (
+        "gripper",
+        "gripper points G*.x/y/z (a tracker's reflectors R*)",
+    ),
     ("dl", "zero-setting errors dl*"),
     ("ground", "ground points B*.x/y/z (a tracker's pose T.*)"),
     ("tool", "gripper-frame errors a7 b7 c7 alpha7 beta7 gamma7"),
-    ("base", "joints 1 and 2's axis errors a1..beta2 (where the robot stands)"),
+    (
+        "base",
+        "joints 1 and 2's axis errors a1..beta2 (where the robot stands)",
+    ),
     ("arm", "joints 3 to 6's axis errors a3..beta6"),
 ];
 

@@ -20,8 +20,8 @@ mod normal;
 pub mod selection;
 
 pub use identifiability::{Analysis, Priority};
-pub use selection::{Selection, Status};
 pub use newton_raphson::*;
+pub use selection::{Selection, Status};
 
 use crate::error::{Error, Result};
 use crate::model::Model;

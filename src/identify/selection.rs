@@ -153,8 +153,7 @@ pub(crate) fn select(
     };
     let stacked = Stacked::at(model, start, data.poses, &analysis.selected);
     let (normal, _) = stacked.equations(&DVector::zeros(stacked.r.len()));
-    let (selected, weak, predicted) =
-        eliminate(&analysis.selected, &normal, prior, noise_sigma);
+    let (selected, weak, predicted) = eliminate(&analysis.selected, &normal, prior, noise_sigma);
     let names = model.names();
     let parameters = (0..model.n_params())
         .map(|i| {
@@ -334,7 +333,10 @@ pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
     let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
     let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
     let i = model.layout.tracker();
-    for (c, v) in [e.p.x, e.p.y, e.p.z, alpha, beta, gamma].into_iter().enumerate() {
+    for (c, v) in [e.p.x, e.p.y, e.p.z, alpha, beta, gamma]
+        .into_iter()
+        .enumerate()
+    {
         x[i + c] = v;
     }
     x
@@ -361,7 +363,10 @@ mod tests {
             truth[i + c] = v;
         }
         let set = poses::uniform(&model.rig.workspace, 12, 4);
-        let readings: Vec<f64> = set.iter().flat_map(|q| readings(&model, &truth, q)).collect();
+        let readings: Vec<f64> = set
+            .iter()
+            .flat_map(|q| readings(&model, &truth, q))
+            .collect();
         let data = Measurements {
             poses: &set,
             readings: &readings,

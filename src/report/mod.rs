@@ -101,7 +101,13 @@ impl Report {
     /// A report over `splits` of a calibration of `model`, exporting the
     /// model [`export::choose`]'s rule picks.
     pub fn new(model: &Model, source: &str, poses: usize, splits: Vec<Split>) -> Result<Report> {
-        Report::exporting(model, source, poses, splits, &export::ExportChoice::default())
+        Report::exporting(
+            model,
+            source,
+            poses,
+            splits,
+            &export::ExportChoice::default(),
+        )
     }
 
     /// As [`Report::new`], exporting the model `choice` asks for.

@@ -90,7 +90,10 @@ fn a_physics_bench_log_replays_to_the_visits_within_a_count() {
         wirecal::study::replay::calibrate_replay(&r, &scenario, &spec.estimators).unwrap();
     let (d, e) = (&direct[0].runs[0], &replayed.splits[0].runs[0]);
     // The same subset estimated (the selection's noise σ from the readings).
-    assert_eq!(direct[0].selection.selected, replayed.splits[0].selection.selected);
+    assert_eq!(
+        direct[0].selection.selected,
+        replayed.splits[0].selection.selected
+    );
     eprintln!(
         "readings {rms:.2e} m RMS apart; E_T after N-R: run {:.4e} m, replay {:.4e} m",
         d.calibration.rms, e.calibration.rms

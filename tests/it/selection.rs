@@ -23,8 +23,13 @@ use wirecal::truth::{self, Perturbation};
 /// rotations too where no eyelet lever shows them.
 #[test]
 fn the_default_priority_holds_the_gauge_in_the_base_and_the_tool() {
-    assert_eq!(DEFAULT_PRIORITY.parse::<Priority>().unwrap(), Priority::default());
-    let base = ["a1", "b1", "alpha1", "beta1", "b2", "beta2", "a7", "b7", "c7"];
+    assert_eq!(
+        DEFAULT_PRIORITY.parse::<Priority>().unwrap(),
+        Priority::default()
+    );
+    let base = [
+        "a1", "b1", "alpha1", "beta1", "b2", "beta2", "a7", "b7", "c7",
+    ];
     let rotations = ["alpha7", "beta7", "gamma7"];
     for (rig, eyelets) in [
         ("isotropic", true),
@@ -161,7 +166,11 @@ fn noise_free_readings_keep_every_direction_and_noise_holds_the_weak() {
         let p = id.parameters.iter().find(|p| p.name == name).unwrap();
         let c = &p.choice;
         assert_eq!(c.status, Status::HeldWeak, "{name}: {c:?}");
-        println!("{name}: predicted σ {:e} rad, prior {:e}", c.predicted_sigma.unwrap(), c.prior);
+        println!(
+            "{name}: predicted σ {:e} rad, prior {:e}",
+            c.predicted_sigma.unwrap(),
+            c.prior
+        );
         assert_eq!(p.sigma, None);
         assert_eq!(p.estimate, p.nominal);
     }
@@ -294,10 +303,17 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
             (p_a - p_b).norm(),
             (r_a.transpose() * r_b - nalgebra::Matrix3::identity()).amax(),
         );
-        println!("{estimator}: the two world frames {:.3} µm, {:.3} µrad apart", dt * 1e6, dq * 1e6);
+        println!(
+            "{estimator}: the two world frames {:.3} µm, {:.3} µrad apart",
+            dt * 1e6,
+            dq * 1e6
+        );
         // Measured: N-R 4 µm, 3 µrad; the EKF 40 µm, 68 µrad (its prior on the
         // tracker is about each registration, in each tracker's own axes).
-        assert!(dt < 1e-4 && dq < 1e-4, "{estimator}: world frames {dt} m, {dq} rad apart");
+        assert!(
+            dt < 1e-4 && dq < 1e-4,
+            "{estimator}: world frames {dt} m, {dq} rad apart"
+        );
         // Judged in the tracker's frame, as a user with a tracker would.
         let frame = evaluate::align(
             &m,
@@ -428,7 +444,11 @@ fn the_exported_model_is_named_on_stdout_and_in_the_report() {
         assert!(line.contains(label), "{line}");
         // parameters.csv is the chosen run's, row for row.
         let csv = std::fs::read_to_string(out.join("parameters.csv")).unwrap();
-        for (row, p) in csv.lines().skip(1).zip(run["parameters"].as_array().unwrap()) {
+        for (row, p) in csv
+            .lines()
+            .skip(1)
+            .zip(run["parameters"].as_array().unwrap())
+        {
             let cells: Vec<&str> = row.split(',').collect();
             assert_eq!(cells[0], p["name"].as_str().unwrap());
             let v: f64 = cells[2].parse().unwrap();
