@@ -29,7 +29,8 @@ use crate::model::poses::Pose;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-/// The least reading σ the EKFs assume for a tracker's points, m (see [`estimate`]).
+/// The least reading σ the EKFs assume for a tracker's points, m: trusted
+/// below 0.1 µm, their first pass diverged on noise-free readings.
 pub const TRACKER_NOISE_FLOOR: f64 = 1e-7;
 
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
