@@ -43,6 +43,7 @@ mod report;
 mod ros2;
 mod run;
 mod scenario;
+mod selection;
 mod staging;
 mod targets;
 mod tracker;

@@ -32,7 +32,7 @@ pub(crate) struct Identifiability {
     /// Relative rank tolerance, in (0, 1): σ_i > RTOL·σ_1 counts as identifiable.
     #[arg(long, default_value_t = identifiability::RTOL, value_parser = crate::bounds::rtol)]
     rtol: f64,
-    /// Priority order for the subset: groups (robot, gripper, dl, ground, tool) and parameter names.
+    /// Priority order for the subset: groups (robot, base, arm, gripper, dl, ground, tool) and parameter names.
     #[arg(long, default_value = identifiability::DEFAULT_PRIORITY, value_parser = crate::bounds::priority)]
     priority: Priority,
     /// Print JSON instead of text.
