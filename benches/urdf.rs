@@ -47,7 +47,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             targets
                 .iter()
-                .map(|t| correct::correct(&calibrated, &nominal, black_box(t)))
+                .map(|t| correct::correct(&calibrated, &nominal, black_box(t), None))
                 .collect::<Vec<_>>()
         })
     });

@@ -15,6 +15,9 @@ pub struct Seeds {
     pub targets: u64,
     /// The per-visit noise of the correction test's bench.
     pub targets_bench: u64,
+    /// The touch-up points of the registration and the user's pointing
+    /// error at them ([`crate::bench::touch`]).
+    pub registration: u64,
 }
 
 impl Seeds {
@@ -35,6 +38,7 @@ impl Seeds {
             iso: next(),
             targets: next(),
             targets_bench: next(),
+            registration: next(),
         }
     }
 }

@@ -30,16 +30,19 @@
 //! # Ok::<(), wirecal::Error>(())
 //! ```
 
+pub mod approach;
 pub mod characterise;
 mod config;
 pub mod feasibility;
 pub mod iso9283;
 mod play;
 pub mod reel;
+pub mod registered;
 pub mod scene;
 pub mod slide;
 pub(crate) mod sweep;
 pub mod targets;
+pub mod touch;
 mod tracker;
 pub mod trajectory;
 
@@ -412,6 +415,23 @@ impl Bench {
         sink: &mut dyn FnMut(&Sample),
     ) -> Result<Visit> {
         self.run(q, via, false, Some(sink))
+    }
+
+    /// As [`Bench::visit`], the final motion onto `q` one-sided when
+    /// `approach` says so: through its pre-pose ([`approach::OneSided`]).
+    pub fn visit_approached(
+        &mut self,
+        q: &Pose,
+        approach: Option<&approach::OneSided>,
+    ) -> Result<Visit> {
+        match approach {
+            // A pose outside the ranges is refused unmoved, as by a visit.
+            Some(a) if feasibility::joint_ranges(&self.ranges, q).is_empty() => {
+                let pre = a.pre_pose(q, &self.ranges);
+                self.run(q, &[pre], false, None)
+            }
+            _ => self.visit(q),
+        }
     }
 
     /// Records a visit of `q` that the cell refused before the run, for

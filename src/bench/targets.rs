@@ -1,34 +1,31 @@
-//! The correction measured on the bench (`[targets]`): the true robot sent to
-//! target poses twice, once at each target's nominal joint angles and once at
-//! the angles [`correct`](crate::kinematics::correct::correct) gives on the
-//! calibrated model, and its true tool pose against the target each time.
+//! The correction measured on the bench (`[targets]`), like for like: the
+//! true robot sent to each target three times, once per model a user could
+//! load, each registered on the same touch-ups
+//! ([`crate::bench::registered::Registered`]), its true tool pose read
+//! against the target each time.
 //!
-//! A target is a joint vector `q`; the pose to reach is where the nominal
-//! model puts the tool at `q` in the nominal world frame, what a program
-//! taught or planned on the nominal robot asks for. The attained pose is read
-//! as a laser tracker would read it: the bench's true gripper frame
-//! ([`crate::bench::VisitTruth::tool`]), so the wires' own feasibility does
-//! not matter here.
-//!
-//! The calibrated model is expressed in the true world and tool frames first
-//! ([`registered`]): wire lengths cannot see them (the gauge), and a user
-//! re-registers the base and re-teaches the tool centre point on the real
-//! cell (docs/robots.md). This test assumes both done perfectly: the world by
-//! the best fit of the evaluation
-//! ([`align`](crate::identify::evaluate::align) with
-//! [`WorldFrame::BestFit`](crate::identify::evaluate::WorldFrame::BestFit)),
-//! the tool by the gripper points.
+//! A target is a joint vector `q` a program taught or planned on the
+//! nominal robot gives; the pose to reach is where the registered nominal
+//! model puts the tool at `q`. The nominal robot is commanded at `q`; the
+//! calibrated one at the angles
+//! [`correct`](crate::kinematics::correct::correct) gives on its registered
+//! model, within the same [`Bound`] as `wirecal correct` (past it the target
+//! is refused, with the correction it would have made); the floor at the
+//! angles the registered true geometry gives (no bound: it is the bench's
+//! reference). The attained pose is read as a laser tracker would read it:
+//! the bench's true gripper frame ([`crate::bench::VisitTruth::tool`]), so
+//! the wires' own feasibility does not matter here. When the route
+//! approaches its poses one-sided, so does every target visit.
 
-use crate::bench::{Bench, Infeasible, Outcome, PhysicsConfig};
+use crate::bench::approach::OneSided;
+use crate::bench::registered::{Models, Registered};
+use crate::bench::{Bench, Infeasible, Outcome};
 use crate::error::Result;
 use crate::identify::Estimator;
-use crate::identify::evaluate::{Alignment, FitMethod};
-use crate::kinematics::{self, correct};
+use crate::kinematics::correct::{self, Bound, Corrected, Correction};
+use crate::kinematics;
 use crate::model::frame::{Frame, rotation_angle};
 use crate::model::poses::Pose;
-use crate::model::{Model, calibrated};
-use crate::truth::Truth;
-use nalgebra::DVector;
 use serde::Serialize;
 
 /// Mean, RMS and largest of a set of non-negative errors (m or rad).
@@ -71,7 +68,8 @@ pub struct PoseStats {
 }
 
 impl PoseStats {
-    fn of(errors: &[(f64, f64)]) -> PoseStats {
+    /// The statistics of `(position, rotation)` errors.
+    pub fn of(errors: &[(f64, f64)]) -> PoseStats {
         let p: Vec<f64> = errors.iter().map(|e| e.0).collect();
         let r: Vec<f64> = errors.iter().map(|e| e.1).collect();
         PoseStats {
@@ -86,15 +84,27 @@ impl PoseStats {
 pub struct TargetRow {
     /// The nominal joint angles, rad.
     pub q: Pose,
-    /// The corrected joint angles, rad, if the calibrated model reaches the target.
-    pub q_corrected: Option<Pose>,
-    /// The true tool's position and orientation error at `q` (m, rad).
-    pub before: Option<(f64, f64)>,
-    /// The same at `q_corrected` (m, rad).
-    pub after: Option<(f64, f64)>,
-    /// Why a figure is missing: the correction's reason, or the bench's refusal.
+    /// The calibrated model's correction, made or refused.
+    pub correction: Option<Correction>,
+    /// Whether the correction was refused (past the bound).
+    pub refused: bool,
+    /// The angles the floor (the registered true geometry) commands, rad.
+    pub q_floor: Option<Pose>,
+    /// The true tool's position and orientation error (m, rad) with each
+    /// model's command (the nominal robot's is `q`).
+    pub errors: Models<Option<(f64, f64)>>,
+    /// Why a figure is missing: the correction's refusal or reason, or the bench's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+}
+
+/// The largest correction over the targets (made or refused).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Largest {
+    /// Largest joint correction, rad.
+    pub joint: f64,
+    /// Largest tool displacement, m.
+    pub tool: f64,
 }
 
 /// The outcome of the test (`targets` in `report.json`).
@@ -104,49 +114,44 @@ pub struct TargetTest {
     pub method: Estimator,
     /// Its calibration-set size.
     pub calibration_poses: usize,
-    /// How the calibrated model's world frame was registered.
-    pub world_fit: FitMethod,
-    /// How its tool frame was registered.
-    pub gripper_fit: FitMethod,
+    /// The bound past which a correction is refused.
+    pub bound: Bound,
     /// Targets drawn.
     pub count: usize,
-    /// Targets measured both before and after correction (the figures are over these).
+    /// Targets measured with all three models (the figures are over these).
     pub corrected: usize,
-    /// Errors at the nominal angles.
+    /// Targets whose correction was refused (past the bound).
+    pub refused: usize,
+    /// The largest correction (made or refused), if any was computed.
+    pub largest: Option<Largest>,
+    /// Errors with the nominal robot, at the nominal angles.
     pub before: PoseStats,
-    /// Errors at the corrected angles.
+    /// Errors with the calibrated robot, at the corrected angles.
     pub after: PoseStats,
+    /// Errors with the true geometry's angles: the floor.
+    pub floor: PoseStats,
     /// Every target, in order.
     pub targets: Vec<TargetRow>,
     /// Physics steps the test took.
     pub steps: u64,
 }
 
-/// The identified model to correct with, and where it came from.
-#[derive(Debug, Clone)]
-pub struct Calibration<'a> {
-    /// The full estimated parameter vector (the nominal model's layout).
-    pub estimate: &'a DVector<f64>,
-    /// Its frames fitted to the true ones (the re-registration).
-    pub alignment: Alignment,
+/// The model the targets are corrected with, and where it came from.
+#[derive(Debug, Clone, Copy)]
+pub struct Calibration {
     /// The estimator.
     pub method: Estimator,
     /// Its calibration-set size.
     pub calibration_poses: usize,
 }
 
-/// The calibrated model (`estimate`, the full parameter vector) expressed in
-/// the frames `alignment` fits: `W·M_est(q)·X` at its nominal parameters.
-pub fn registered(model: &Model, estimate: &DVector<f64>, alignment: &Alignment) -> Model {
-    let mut robot = calibrated::robot(model, estimate);
-    robot.joints[0].origin = alignment.world.mul(&robot.joints[0].origin);
-    robot.gripper = robot.gripper.mul(&alignment.gripper);
-    Model::new(robot, calibrated::rig(model, estimate))
-}
-
 /// The true tool frame after a visit of `q`, or why the robot refused it.
-fn attained(bench: &mut Bench, q: &Pose) -> Result<std::result::Result<Frame, String>> {
-    let v = bench.visit(q)?;
+fn attained(
+    bench: &mut Bench,
+    q: &Pose,
+    approach: Option<&OneSided>,
+) -> Result<std::result::Result<Frame, String>> {
+    let v = bench.visit_approached(q, approach)?;
     if let Outcome::Infeasible(why) = &v.outcome
         && let Some(r) = why
             .iter()
@@ -164,63 +169,104 @@ fn error(target: &Frame, got: &Frame) -> (f64, f64) {
     )
 }
 
-/// Runs the test on a fresh bench of `truth` (noise stream `seed`): each
-/// target at its nominal angles, then at its corrected ones.
+/// Runs the test on `bench` (after its touch-ups): each target with the
+/// nominal, the calibrated and the floor's command in turn.
 pub fn measure(
-    model: &Model,
-    cal: &Calibration,
-    truth: &Truth,
-    physics: &PhysicsConfig,
-    seed: u64,
+    bench: &mut Bench,
+    registered: &Registered,
+    cal: Calibration,
     targets: &[Pose],
+    bound: &Bound,
+    approach: Option<&OneSided>,
 ) -> Result<TargetTest> {
-    let corrector = registered(model, cal.estimate, &cal.alignment);
-    let mut bench = Bench::new(model, truth, physics, seed)?;
     let steps0 = bench.steps();
-    let x0 = model.nominal_params();
+    let m = &registered.models;
+    let x0 = m.nominal.nominal_params();
     let mut rows = Vec::with_capacity(targets.len());
     for q in targets {
-        let goal = kinematics::tool_frame(model, &x0, q);
+        let goal = kinematics::tool_frame(&m.nominal, &x0, q);
         let mut row = TargetRow {
             q: *q,
-            q_corrected: None,
-            before: None,
-            after: None,
+            correction: None,
+            refused: false,
+            q_floor: None,
+            errors: Models {
+                nominal: None,
+                calibrated: None,
+                floor: None,
+            },
             reason: None,
         };
-        match attained(&mut bench, q)? {
-            Ok(f) => row.before = Some(error(&goal, &f)),
-            Err(why) => row.reason = Some(why),
+        let mut reasons = Vec::new();
+        match attained(bench, q, approach)? {
+            Ok(f) => row.errors.nominal = Some(error(&goal, &f)),
+            Err(why) => reasons.push(why),
         }
-        if row.before.is_some() {
-            match correct::correct(&corrector, model, &correct::Target::Joints(*q)) {
-                correct::Corrected::Reached(qc) => {
-                    row.q_corrected = Some(qc);
-                    match attained(&mut bench, &qc)? {
-                        Ok(f) => row.after = Some(error(&goal, &f)),
-                        Err(why) => row.reason = Some(why),
+        if row.errors.nominal.is_some() {
+            let target = correct::Target::Joints(*q);
+            match correct::correct(&m.calibrated, &m.nominal, &target, Some(bound)) {
+                Corrected::Reached(c) => {
+                    row.correction = Some(c);
+                    match attained(bench, &c.q, approach)? {
+                        Ok(f) => row.errors.calibrated = Some(error(&goal, &f)),
+                        Err(why) => reasons.push(why),
                     }
                 }
-                correct::Corrected::Unreachable(why) => row.reason = Some(why),
+                Corrected::Refused(c, why) => {
+                    row.correction = Some(c);
+                    row.refused = true;
+                    reasons.push(format!("refused: {why}"));
+                }
+                Corrected::Unreachable(why) => reasons.push(why),
+            }
+            match correct::correct(&m.floor, &m.nominal, &target, None) {
+                Corrected::Reached(c) | Corrected::Refused(c, _) => {
+                    row.q_floor = Some(c.q);
+                    match attained(bench, &c.q, approach)? {
+                        Ok(f) => row.errors.floor = Some(error(&goal, &f)),
+                        Err(why) => reasons.push(format!("the floor's command: {why}")),
+                    }
+                }
+                Corrected::Unreachable(why) => reasons.push(format!("the floor's command: {why}")),
             }
         }
+        row.reason = (!reasons.is_empty()).then(|| reasons.join("; "));
         rows.push(row);
     }
-    let pairs: Vec<((f64, f64), (f64, f64))> = rows
+    let all: Vec<Models<(f64, f64)>> = rows
         .iter()
-        .filter_map(|r| Some((r.before?, r.after?)))
+        .filter_map(|r| {
+            Some(Models {
+                nominal: r.errors.nominal?,
+                calibrated: r.errors.calibrated?,
+                floor: r.errors.floor?,
+            })
+        })
         .collect();
-    let before: Vec<_> = pairs.iter().map(|p| p.0).collect();
-    let after: Vec<_> = pairs.iter().map(|p| p.1).collect();
+    let stats = |f: fn(&Models<(f64, f64)>) -> (f64, f64)| {
+        PoseStats::of(&all.iter().map(f).collect::<Vec<_>>())
+    };
+    let largest = rows
+        .iter()
+        .filter_map(|r| r.correction)
+        .fold(None, |acc: Option<Largest>, c| {
+            let (j, t) = acc.map_or((0.0, 0.0), |l| (l.joint, l.tool));
+            Some(Largest {
+                joint: j.max(c.joint),
+                tool: t.max(c.tool),
+            })
+        });
     Ok(TargetTest {
         method: cal.method,
         calibration_poses: cal.calibration_poses,
-        world_fit: cal.alignment.world_fit,
-        gripper_fit: cal.alignment.gripper_fit,
+        bound: *bound,
         count: targets.len(),
-        corrected: pairs.len(),
-        before: PoseStats::of(&before),
-        after: PoseStats::of(&after),
+        corrected: all.len(),
+        refused: rows.iter().filter(|r| r.refused).count(),
+        largest,
+        before: stats(|e| e.nominal),
+        after: stats(|e| e.calibrated),
+        floor: stats(|e| e.floor),
         targets: rows,
         steps: bench.steps() - steps0,
     })

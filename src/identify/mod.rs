@@ -16,6 +16,7 @@ pub mod evaluate;
 pub mod identifiability;
 pub mod newton_raphson;
 mod normal;
+pub mod register;
 
 pub use identifiability::{Analysis, Priority};
 pub use newton_raphson::*;

@@ -1,23 +1,35 @@
 //! Target correction: the joint angles at which the calibrated robot puts the
 //! tool where the nominal robot would (damped least squares through
-//! [`ik::solve`], joint ranges enforced), and the targets' CSV format.
+//! [`ik::solve`], joint ranges enforced), bounded so that it cannot hurt, and
+//! the targets' CSV format.
+//!
+//! A correction is the calibrated model's answer to a small error: a
+//! calibration moves joints by fractions of a degree and the tool by
+//! millimetres. A larger one says the two models disagree in something else
+//! (another base frame, another tool, a bad estimate), so past a [`Bound`]
+//! (2° on any joint or 10 mm at the tool by default) the target is refused
+//! with the correction it would have made, unless the caller forces it.
 //!
 //! Targets CSV: a header, then one target a row (blank lines and `#`
 //! comment lines are skipped), either `q1..q6` (joint
 //! angles the nominal robot is given, rad) or `x,y,z,roll,pitch,yaw` (a tool
 //! pose in the base frame: m and rad, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`).
-//! Corrected CSV: `row,status,q1..q6,reason`, one line per target, in order;
-//! `status` is `ok` or `unreachable` (then the angles are empty and `reason`
-//! says why: outside a joint range, or no solution / a singularity).
+//! Corrected CSV: `row,status,q1..q6,joint_deg,tool_mm,reason`, one line per
+//! target, in order; `status` is `ok`, `refused` (beyond the bound: no
+//! angles, `joint_deg` and `tool_mm` the correction it would have made) or
+//! `unreachable` (no angles; `reason` says why: outside a joint range, or
+//! no solution / a singularity). `joint_deg` is the largest joint
+//! correction, `tool_mm` how far it moves the tool on the calibrated model.
 
 use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
 use crate::kinematics::{self, ik};
 use crate::model::Model;
-use crate::model::frame::Frame;
+use crate::model::frame::{Frame, rotation_angle};
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
 use nalgebra::DVector;
+use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -83,13 +95,78 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
     Ok(out)
 }
 
+/// The largest correction made without being forced: past it a target is
+/// refused ([`Corrected::Refused`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Bound {
+    /// On any joint, rad.
+    pub joint: f64,
+    /// At the tool (the tool centre point's displacement), m.
+    pub tool: f64,
+}
+
+impl Default for Bound {
+    /// 2° on any joint, 10 mm at the tool.
+    fn default() -> Self {
+        Bound {
+            joint: 2f64.to_radians(),
+            tool: 10e-3,
+        }
+    }
+}
+
+impl Bound {
+    /// Why `c` is beyond the bound, if it is.
+    pub fn exceeded(&self, c: &Correction, model: &Model) -> Option<String> {
+        let joint = c.joint > self.joint;
+        let tool = c.tool > self.tool;
+        (joint || tool).then(|| {
+            format!(
+                "the correction would turn joint {} by {:.3}° and move the tool by {:.3} mm, beyond the bound of {}° on any joint and {} mm at the tool: the calibrated and the nominal robot disagree by more than a calibration corrects (another base frame or tool, or a poor estimate)",
+                model.robot.joints[c.worst_joint].name,
+                c.joint.to_degrees(),
+                c.tool * 1e3,
+                self.joint.to_degrees(),
+                self.tool * 1e3
+            )
+        })
+    }
+}
+
+/// What a correction changed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Correction {
+    /// The corrected joint angles, rad.
+    pub q: Pose,
+    /// The largest change of a joint angle from the target's (nominal) angles, rad.
+    pub joint: f64,
+    /// The joint it is on (0-based).
+    pub worst_joint: usize,
+    /// How far the correction moves the tool centre point on the calibrated model, m.
+    pub tool: f64,
+    /// How far it turns the tool on the calibrated model, rad.
+    pub tool_rotation: f64,
+}
+
 /// The outcome for one target.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Corrected {
-    /// The joint angles to command.
-    Reached(Pose),
+    /// The joint angles to command, and what they change.
+    Reached(Correction),
+    /// Beyond the bound: the correction it would make, and why it is refused.
+    Refused(Correction, String),
     /// Why no joint angles within the ranges reach it.
     Unreachable(String),
+}
+
+impl Corrected {
+    /// The correction made or refused, if there is one.
+    pub fn correction(&self) -> Option<&Correction> {
+        match self {
+            Corrected::Reached(c) | Corrected::Refused(c, _) => Some(c),
+            Corrected::Unreachable(_) => None,
+        }
+    }
 }
 
 /// Moves each angle by whole turns into its range when it can.
@@ -110,18 +187,31 @@ fn wrap_into(q: &Pose, ranges: &[(f64, f64); JOINTS]) -> Pose {
 
 /// The corrected joint angles for `target`: the nominal model's tool pose (for
 /// joint targets) reached by the calibrated model, seeded at the nominal
-/// angles (or, for a pose target, at the middle of the ranges).
-pub fn correct(calibrated: &Model, nominal: &Model, target: &Target) -> Corrected {
+/// angles (for a pose target, at the nominal model's solution from the middle
+/// of the ranges), refused past `bound` (`None`: forced, never refused).
+pub fn correct(
+    calibrated: &Model,
+    nominal: &Model,
+    target: &Target,
+    bound: Option<&Bound>,
+) -> Corrected {
     let ranges = calibrated.robot.ranges();
+    let x0 = nominal.nominal_params();
     let (goal, seed) = match target {
-        Target::Joints(q) => (
-            kinematics::tool_frame(nominal, &nominal.nominal_params(), q),
-            *q,
-        ),
-        Target::Tool(f) => (
-            *f,
-            std::array::from_fn(|j| (ranges[j].0 + ranges[j].1) / 2.0),
-        ),
+        Target::Joints(q) => (kinematics::tool_frame(nominal, &x0, q), *q),
+        Target::Tool(f) => {
+            let mid = std::array::from_fn(|j| (ranges[j].0 + ranges[j].1) / 2.0);
+            // The angles the nominal robot would be given: what is corrected.
+            match ik::solve(nominal, &x0, f, &mid, &ik::IkOptions::default()) {
+                Ok(q) => (*f, wrap_into(&q, &ranges)),
+                Err(e) => {
+                    return Corrected::Unreachable(format!(
+                        "the nominal robot reaches no joint angles there: {}",
+                        e.message()
+                    ));
+                }
+            }
+        }
     };
     let x: DVector<f64> = calibrated.nominal_params();
     let q = match ik::solve(calibrated, &x, &goal, &seed, &ik::IkOptions::default()) {
@@ -146,21 +236,99 @@ pub fn correct(calibrated: &Model, nominal: &Model, target: &Target) -> Correcte
             "the solution lies at a singularity (Jacobian singular values {smin:.1e} to {smax:.1e})"
         ));
     }
-    Corrected::Reached(q)
+    let (from, to) = (
+        kinematics::tool_frame(calibrated, &x, &seed),
+        kinematics::tool_frame(calibrated, &x, &q),
+    );
+    // By the shorter way round: a target given a turn off its range is the same target.
+    let turned: Pose = std::array::from_fn(|j| {
+        let d = (q[j] - seed[j]).rem_euclid(std::f64::consts::TAU);
+        d.min(std::f64::consts::TAU - d)
+    });
+    let worst_joint = (0..JOINTS)
+        .max_by(|&a, &b| turned[a].total_cmp(&turned[b]))
+        .unwrap_or(0);
+    let c = Correction {
+        q,
+        joint: turned[worst_joint],
+        worst_joint,
+        tool: (to.p - from.p).norm(),
+        tool_rotation: rotation_angle(&(from.r.transpose() * to.r)),
+    };
+    match bound.and_then(|b| b.exceeded(&c, calibrated)) {
+        Some(why) => Corrected::Refused(c, why),
+        None => Corrected::Reached(c),
+    }
+}
+
+/// What `wirecal correct` says of `results` (those of the targets `list`,
+/// each with its line), one sentence a line: each target refused or
+/// unreachable, then the count and the largest correction made.
+pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, (r, (line, _))) in results.iter().zip(list).enumerate() {
+        match r {
+            Corrected::Unreachable(why) => {
+                out.push(format!("target {} (line {line}): unreachable: {why}", i + 1));
+            }
+            Corrected::Refused(_, why) => {
+                out.push(format!(
+                    "target {} (line {line}): refused (--force to correct it anyway): {why}",
+                    i + 1
+                ));
+            }
+            Corrected::Reached(_) => {}
+        }
+    }
+    let count = |f: fn(&Corrected) -> bool| results.iter().filter(|r| f(r)).count();
+    let made: Vec<(usize, &Correction)> = results
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| match r {
+            Corrected::Reached(c) => Some((i + 1, c)),
+            _ => None,
+        })
+        .collect();
+    let largest = |f: fn(&Correction) -> f64| {
+        made.iter()
+            .max_by(|a, b| f(a.1).total_cmp(&f(b.1)))
+            .copied()
+    };
+    let sizes = match (largest(|c| c.joint), largest(|c| c.tool)) {
+        (Some((i, j)), Some((k, t))) => format!(
+            "; the largest correction made turns joint {} by {:.3}° (target {i}) and moves the tool by {:.3} mm (target {k})",
+            model.robot.joints[j.worst_joint].name,
+            j.joint.to_degrees(),
+            t.tool * 1e3
+        ),
+        _ => String::new(),
+    };
+    out.push(format!(
+        "corrected {} of {} targets ({} refused, {} unreachable){sizes}",
+        made.len(),
+        results.len(),
+        count(|r| matches!(r, Corrected::Refused(..))),
+        count(|r| matches!(r, Corrected::Unreachable(_))),
+    ));
+    out
 }
 
 /// The corrected CSV (see the module doc).
 pub fn write_corrected(results: &[Corrected]) -> String {
-    let mut s = String::from("row,status,q1,q2,q3,q4,q5,q6,reason\n");
+    let mut s = String::from("row,status,q1,q2,q3,q4,q5,q6,joint_deg,tool_mm,reason\n");
+    let size = |c: &Correction| format!("{:?},{:?}", c.joint.to_degrees(), c.tool * 1e3);
+    let quote = |why: &str| format!("\"{}\"", why.replace('"', "'"));
     for (i, r) in results.iter().enumerate() {
         match r {
-            Corrected::Reached(q) => {
-                let qs: Vec<String> = q.iter().map(|v| format!("{v:?}")).collect();
-                let _ = writeln!(s, "{},ok,{},", i + 1, qs.join(","));
+            Corrected::Reached(c) => {
+                let qs: Vec<String> = c.q.iter().map(|v| format!("{v:?}")).collect();
+                let _ = writeln!(s, "{},ok,{},{},", i + 1, qs.join(","), size(c));
+            }
+            Corrected::Refused(c, why) => {
+                let _ = writeln!(s, "{},refused,,,,,,,{},{}", i + 1, size(c), quote(why));
             }
             Corrected::Unreachable(why) => {
-                let why = why.replace('"', "'");
-                let _ = writeln!(s, "{},unreachable,,,,,,,\"{why}\"", i + 1);
+                let _ = writeln!(s, "{},unreachable,,,,,,,,,{}", i + 1, quote(why));
             }
         }
     }

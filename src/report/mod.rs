@@ -12,15 +12,17 @@ mod html;
 pub mod iso9283;
 pub mod picture;
 pub(crate) mod plot;
+mod registered;
 pub mod table;
 mod targets;
 pub mod terminal;
 
 use crate::bench::iso9283::Iso9283;
+use crate::bench::registered::RegisteredFigure;
 use crate::bench::targets::TargetTest;
 use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::error::{Error, Result};
-use crate::identify::calibrate::Split;
+use crate::identify::calibrate::{Run, Split};
 use crate::model::Model;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -62,6 +64,11 @@ pub struct Report {
     /// (`outputs.iso9283`): the repeatability floor of the pose errors.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iso9283: Option<Iso9283>,
+    /// The exported robot as a user gets it: registered on touch-ups on
+    /// the bench beside the nominal robot and the true geometry registered
+    /// the same way (a bench run; absent for a replayed log).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub registered: Option<RegisteredFigure>,
     /// The correction measured on the bench at target poses, when the
     /// scenario asks for it (`[targets]`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -89,12 +96,16 @@ pub struct Figure {
     pub svg: String,
 }
 
-/// The export files of the first split's first estimator, if there is one.
-fn splits_first_run(model: &Model, splits: &[Split]) -> Result<Vec<(&'static str, String)>> {
+/// The split and estimator whose model is exported: the first split's first.
+pub fn exported(splits: &[Split]) -> Option<(&Split, &Run)> {
     splits
         .first()
-        .and_then(|s| s.runs.first())
-        .map_or_else(|| Ok(Vec::new()), |run| export::files(model, run))
+        .and_then(|s| Some((s, s.runs.first()?)))
+}
+
+/// The export files of the [`exported`] model, if there is one.
+fn splits_first_run(model: &Model, splits: &[Split]) -> Result<Vec<(&'static str, String)>> {
+    exported(splits).map_or_else(|| Ok(Vec::new()), |(_, run)| export::files(model, run))
 }
 
 impl Report {
@@ -116,6 +127,7 @@ impl Report {
             infeasible: Vec::new(),
             route: None,
             iso9283: None,
+            registered: None,
             targets: None,
             warnings: model.robot.warnings.clone(),
             exports: splits_first_run(model, &splits)?,
@@ -206,9 +218,11 @@ impl Report {
                 s,
                 "\n## Gripper pose against the truth (all measured poses)\n\n\
                  *Best fit*: the estimate expressed in the true world and gripper frames, \
-                 fitted over the poses (the gauge the readings cannot see): the model's own error. \
+                 fitted over the poses (the gauge the readings cannot see): the model's own error, \
+                 which no user can fit (they register the robot instead: the next section). \
                  *Rig frame*: the world fitted on the estimated nozzle points instead, so their \
-                 uncertainty adds in. *Raw*: as identified.\n"
+                 uncertainty adds in. *Raw*: in the frames the identifier left, the held \
+                 parameters at nominal, with no registration at all.\n"
             );
             let mut table = Table::new([
                 "Cal. set",
@@ -237,6 +251,10 @@ impl Report {
                 }
             }
             let _ = write!(s, "{table}");
+        }
+        if let Some(r) = &self.registered {
+            s.push('\n');
+            s.push_str(&registered::markdown(r));
         }
         s.push_str(&compliance::markdown(&self.splits));
         if let Some(t) = &self.targets {

@@ -3,36 +3,37 @@
 
 use crate::bench::iso9283::Iso9283;
 use crate::bench::targets::{Stats, TargetTest};
-use crate::identify::evaluate::FitMethod;
 use crate::report::table::Table;
 use std::fmt::Write as _;
-
-fn fit(f: FitMethod, points: &'static str) -> &'static str {
-    match f {
-        FitMethod::Points => points,
-        FitMethod::Poses => "a best fit over the measured poses",
-    }
-}
 
 /// The Markdown section (`iso`: the same robot's ISO 9283 test, if run).
 pub(crate) fn markdown(t: &TargetTest, iso: Option<&Iso9283>) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "## Target poses on the bench: before and after correction\n\n\
+        "## Target poses on the bench: each robot commanded to reach them\n\n\
          The true robot sent to {} target poses drawn in the rig's workspace (not the \
-         calibration poses), once at each target's nominal joint angles and once at the \
-         angles corrected on the {} model of the {}-pose split (`wirecal correct`), its \
-         true tool pose read against where the nominal model puts the tool. The calibrated \
-         model is re-registered first (world: {}; tool: {}), as a user would on the cell. \
-         {} of {} targets measured both ways; the figures are over those.\n",
+         calibration poses). A target is where the registered nominal robot puts the tool at \
+         the target's joint angles, what a program taught or planned on the nominal robot asks \
+         for. Each robot registered on the same touch-ups (the section above) commands it in \
+         turn: the nominal robot at those angles; the calibrated one ({} model of the {}-pose \
+         split) at the angles `wirecal correct` gives on it, within its bound ({}° on any \
+         joint, {} mm at the tool; {} refused); the floor at the angles the registered true \
+         geometry gives. The true tool pose is read against the target. {} of {} targets \
+         measured all three ways; the figures are over those.{}\n",
         t.count,
         t.method.label(),
         t.calibration_poses,
-        fit(t.world_fit, "the nozzle holes"),
-        fit(t.gripper_fit, "the gripper points"),
+        t.bound.joint.to_degrees(),
+        t.bound.tool * 1e3,
+        t.refused,
         t.corrected,
-        t.count
+        t.count,
+        t.largest.map_or(String::new(), |l| format!(
+            " The largest correction turned a joint by {:.3}° and moved the tool by {:.3} mm.",
+            l.joint.to_degrees(),
+            l.tool * 1e3
+        ))
     );
     let mut table = Table::new([
         "",
@@ -44,7 +45,11 @@ pub(crate) fn markdown(t: &TargetTest, iso: Option<&Iso9283>) -> String {
         "max [mrad]",
     ]);
     let cells = |p: &Stats| [p.mean, p.rms, p.max].map(|v| format!("{:.4}", v * 1e3));
-    for (label, e) in [("nominal angles", &t.before), ("corrected", &t.after)] {
+    for (label, e) in [
+        ("nominal, at the target's angles", &t.before),
+        ("calibrated, corrected", &t.after),
+        ("floor: the true geometry's angles", &t.floor),
+    ] {
         let [a, b, c] = cells(&e.position);
         let [d, f, g] = cells(&e.rotation);
         table.row([label.to_string(), a, b, c, d, f, g]);
@@ -52,7 +57,7 @@ pub(crate) fn markdown(t: &TargetTest, iso: Option<&Iso9283>) -> String {
     let _ = write!(s, "{table}");
     let _ = writeln!(
         s,
-        "\nRMS position error after/before: {:.3}.",
+        "\nRMS position error corrected/nominal: {:.3}.",
         t.after.position.rms / t.before.position.rms
     );
     match iso {

@@ -8,7 +8,8 @@ use std::fmt::Write;
 /// What the figures mean, printed under the table.
 const LEGEND: &str = "E_T: RMS wire-reading residual (what the identifier fits).\n\
 E_Spos, E_Srot: RMS gripper position and orientation error against the true robot, \
-after a best-fit alignment of the world and gripper frames, over all measured poses.";
+after a best-fit alignment of the world and gripper frames, over all measured poses \
+(the model's own error: no user can fit the truth's frames; a user registers the robot, below).";
 
 /// The table of a calibration's results: per split (calibration/control
 /// poses) and method, E_T before and after, on the control set, and E_Spos
@@ -75,17 +76,23 @@ pub fn answer(report: &Report) -> String {
     if !report.truth_known {
         let _ = writeln!(s, "A log holds no truth: E_Spos and E_Srot need the bench.");
     }
+    if let Some(r) = &report.registered {
+        let _ = writeln!(s, "{}", super::registered::answer(r));
+    }
     if let Some(tt) = &report.targets {
         let _ = writeln!(
             s,
-            "Target poses (the correction tried on the bench): position error {:.3} → {:.3} mm RMS, \
-             {} of {} targets corrected ({} model of the {}-pose split).",
-            tt.before.position.rms * 1e3,
-            tt.after.position.rms * 1e3,
+            "Target poses (`wirecal correct` tried on the bench, every robot registered): {} of {} targets corrected, {} refused past the bound ({}° on a joint, {} mm at the tool){}.",
             tt.corrected,
             tt.count,
-            method(tt.method),
-            tt.calibration_poses
+            tt.refused,
+            tt.bound.joint.to_degrees(),
+            tt.bound.tool * 1e3,
+            tt.largest.map_or(String::new(), |l| format!(
+                "; the largest correction {:.3}° on a joint, {:.3} mm at the tool",
+                l.joint.to_degrees(),
+                l.tool * 1e3
+            ))
         );
     }
     if let Some(iso) = &report.iso9283 {

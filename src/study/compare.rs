@@ -99,7 +99,10 @@ pub fn run(
         let (sim, bytes) = (&run.sim, &run.log);
         let mut report = run.report;
         report.iso9283 = iso.clone();
-        report.targets = pipeline::targets(loaded, sim, &report, quick)?;
+        if let Some(u) = pipeline::user_test(loaded, sim, &report, quick)? {
+            report.registered = Some(u.registered);
+            report.targets = u.targets;
+        }
         if s.outputs.mcap {
             std::fs::write(&log_path, bytes).map_err(|e| Error::io(&log_path, e))?;
         }

@@ -1,12 +1,13 @@
 //! Expectations: the bounds a scenario sets on its results, and which were missed.
 
 use crate::bench::iso9283::Iso9283;
+use crate::bench::registered::RegisteredFigure;
 use crate::bench::targets::TargetTest;
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::calibrate::{Run, Split};
 use crate::report::Report;
-use crate::study::scenario::{Expectation, ISO_INDICES, TARGET_INDICES};
+use crate::study::scenario::{Expectation, ISO_INDICES, REGISTERED_INDICES, TARGET_INDICES};
 use crate::study::sweep::SweepReport;
 use serde::Serialize;
 
@@ -86,7 +87,7 @@ impl Verdict {
 
 fn unit(index: &str) -> (&'static str, f64) {
     match index {
-        "E_Srot" | "RP_rot" | "vAP_rot" | "target_rot" => ("mrad", 1e3),
+        "E_Srot" | "RP_rot" | "vAP_rot" | "target_rot" | "registered_rot" => ("mrad", 1e3),
         "rank" | "target_gain" => ("", 1.0),
         _ => ("mm", 1e3),
     }
@@ -161,15 +162,15 @@ fn iso_verdict(e: &Expectation, iso: &Iso9283) -> Verdict {
 /// The target test's verdict of expectation `e` (one of [`TARGET_INDICES`]).
 fn target_verdict(e: &Expectation, t: &TargetTest) -> Verdict {
     let (u, scale) = unit(&e.index);
-    let stats = if e.stage == "before" {
-        &t.before
-    } else {
-        &t.after
+    let stats = match e.stage.as_str() {
+        "before" => &t.before,
+        "floor" => &t.floor,
+        _ => &t.after,
     };
     let (value, what) = match e.index.as_str() {
         "target_gain" => (
             t.after.position.rms / t.before.position.rms,
-            "target_gain (RMS position error after/before correction)".to_string(),
+            "target_gain (RMS position error corrected/nominal, both registered)".to_string(),
         ),
         "target_pos" => (
             stats.position.rms * scale,
@@ -188,6 +189,37 @@ fn target_verdict(e: &Expectation, t: &TargetTest) -> Verdict {
         t.calibration_poses
     );
     Verdict::new(what, value, e)
+}
+
+/// The verdict of expectation `e` (one of [`REGISTERED_INDICES`]) on the
+/// figure as a user gets it.
+fn registered_verdict(e: &Expectation, f: &RegisteredFigure, i: usize) -> Result<Verdict> {
+    let (u, scale) = unit(&e.index);
+    let set = match e.set.as_str() {
+        "calibration" => Some(&f.calibration),
+        "control" => f.control.as_ref(),
+        _ => f.targets.as_ref(),
+    }
+    .ok_or_else(|| Error::input(format!("expect[{i}]: the run has no {} poses", e.set)))?;
+    let (who, stats) = match e.stage.as_str() {
+        "before" => ("nominal", &set.errors.nominal),
+        "floor" => ("floor", &set.errors.floor),
+        _ => ("calibrated", &set.errors.calibrated),
+    };
+    let value = if e.index == "registered_pos" {
+        stats.position.rms
+    } else {
+        stats.rotation.rms
+    } * scale;
+    let what = format!(
+        "{} [{u}] {who} (registered, RMS), {} {} poses, {} {} poses",
+        e.index,
+        set.poses,
+        e.set,
+        f.method.label(),
+        f.calibration_poses
+    );
+    Ok(Verdict::new(what, value, e))
 }
 
 /// Checks the ISO 9283 expectations (indices [`ISO_INDICES`]) against a test; the others are skipped.
@@ -227,6 +259,15 @@ fn report_verdict(e: &Expectation, i: usize, report: &Report) -> Result<Verdict>
             ))
         })?;
         return Ok(target_verdict(e, t));
+    }
+    if REGISTERED_INDICES.contains(&e.index.as_str()) {
+        let f = report.registered.as_ref().ok_or_else(|| {
+            Error::input(format!(
+                "expect[{i}]: {} needs the registration on the bench, which this run did not make",
+                e.index
+            ))
+        })?;
+        return registered_verdict(e, f, i);
     }
     let split = pick_split(&report.splits, report.poses, e, i)?;
     let (u, scale) = unit(&e.index);

@@ -179,7 +179,13 @@ pub fn draw_poses(
         .zip(models)
         .map(|(r, m)| (r, m.rig.home))
         .collect();
-    route::reachable(&homes, poses::uniform_stream(ranges, seed), n)
+    let approach = scenario.poses.one_sided();
+    route::reachable(
+        &homes,
+        poses::uniform_stream(ranges, seed),
+        n,
+        approach.as_ref(),
+    )
         .map(|(poses, _)| poses)
         .map_err(|short| {
             Error::infeasible(format!(
@@ -223,13 +229,21 @@ pub fn route(
     first: usize,
 ) -> Result<crate::design::plan::route::Route> {
     use crate::design::plan::route::{self, Route, Step};
-    let draw = || Route {
-        steps: (0..poses.len())
-            .map(|pose| Step::Drive {
-                pose,
-                via: Vec::new(),
-            })
-            .collect(),
+    let approach = scenario.poses.one_sided();
+    let draw = || {
+        let ranges = model.robot.ranges();
+        Route {
+            steps: (0..poses.len())
+                .map(|pose| Step::Drive {
+                    pose,
+                    via: approach
+                        .iter()
+                        .map(|a| a.pre_pose(&poses[pose], &ranges))
+                        .collect(),
+                    detour: false,
+                })
+                .collect(),
+        }
     };
     if !plans_route(scenario) {
         return Ok(draw());
@@ -237,7 +251,8 @@ pub fn route(
     let rig = NominalRig::new(model, &scenario.physics)?;
     let home = model.rig.home;
     let first = first.min(poses.len());
-    let mut out = route::plan(&rig, &home, &home, &poses[..first]);
+    let approach = approach.as_ref();
+    let mut out = route::plan(&rig, &home, &home, &poses[..first], approach);
     let start = out
         .steps
         .iter()
@@ -247,11 +262,12 @@ pub fn route(
             Step::Refuse { .. } => None,
         })
         .unwrap_or(home);
-    let rest = route::plan(&rig, &home, &start, &poses[first..]);
+    let rest = route::plan(&rig, &home, &start, &poses[first..], approach);
     out.steps.extend(rest.steps.into_iter().map(|s| match s {
-        Step::Drive { pose, via } => Step::Drive {
+        Step::Drive { pose, via, detour } => Step::Drive {
             pose: pose + first,
             via,
+            detour,
         },
         Step::Refuse { pose, reasons } => Step::Refuse {
             pose: pose + first,
@@ -297,7 +313,7 @@ fn visit_poses(
     let mut visits = Vec::with_capacity(poses.len());
     for step in route.steps {
         let v = match step {
-            Step::Drive { pose, via } => bench.visit_through(&via, &poses[pose], sink)?,
+            Step::Drive { pose, via, .. } => bench.visit_through(&via, &poses[pose], sink)?,
             Step::Refuse { pose, reasons } => bench.refuse(&poses[pose], reasons),
         };
         on_visit(&v);
@@ -573,55 +589,105 @@ pub fn iso9283_of_run(loaded: &Loaded, model: &Model, quick: bool) -> Result<Iso
     iso9283(loaded, model, &draw_truth(s, model, s.seed), quick)
 }
 
-/// The target test of a scenario's run (`[targets]`; `None` when off): the
-/// true robot of `sim` at target poses drawn in the rig's workspace from
-/// their own seed stream, nominal and corrected with the model of the
-/// report's first split's first estimator (the one exported beside it), its
-/// frames fitted to the truth's over the measured poses (the evaluation's
-/// best fit; see [`crate::bench::targets`]). `quick` visits `targets.quick_count`.
-pub fn targets(
+/// What the registration on the bench gives a run: the figure as a user
+/// gets it, and the target test (`[targets]`; `None` when off).
+pub struct UserTest {
+    /// The figure as a user gets it.
+    pub registered: crate::bench::registered::RegisteredFigure,
+    /// The target test.
+    pub targets: Option<crate::bench::targets::TargetTest>,
+}
+
+/// Separates the user's pointing errors from the touch-up points' draw.
+const POINTING_STREAM: u64 = 0x7041_4E71_0000_0001;
+
+/// The robot as a user gets it, from a scenario's run (see
+/// [`crate::bench::registered`]): on a fresh bench of the true robot of
+/// `sim` (the targets' noise stream), the touch-ups of `[registration]`,
+/// the nominal, the exported (the report's first split's first estimator,
+/// exported beside it) and the true geometry registered on them, their tool
+/// errors over the run's calibration and control poses, and then, when the
+/// scenario has `[targets]`, the target test on the same bench (target
+/// poses drawn in the rig's workspace from their own stream; `quick`
+/// visits `targets.quick_count`). `None` when the report has no estimate.
+pub fn user_test(
     loaded: &Loaded,
     sim: &Simulation,
     report: &Report,
     quick: bool,
-) -> Result<Option<crate::bench::targets::TargetTest>> {
+) -> Result<Option<UserTest>> {
+    use crate::bench::registered::{Models, Registered, RegisteredFigure, SetErrors};
+    use crate::bench::{targets, touch};
     let s = &loaded.scenario;
-    let n = s.targets.count(quick);
-    let Some((split, run)) = report
-        .splits
-        .first()
-        .and_then(|sp| Some((sp, sp.runs.first()?)))
-    else {
+    let Some((split, run)) = crate::report::exported(&report.splits) else {
         return Ok(None);
     };
-    if n == 0 {
-        return Ok(None);
-    }
     let seeds = Seeds::from_master(s.seed);
-    let (measured, _) = sim.measurements();
-    let alignment = crate::identify::evaluate::align(
-        &sim.model,
-        &run.estimate.params,
-        &sim.truth.params,
-        &measured,
-        crate::identify::evaluate::WorldFrame::BestFit,
-    );
-    let cal = crate::bench::targets::Calibration {
-        estimate: &run.estimate.params,
-        alignment,
+    let model = &sim.model;
+    let spec = s.registration.touch(&s.poses);
+    let plan = touch::plan(model, &spec, seeds.registration).map_err(|e| e.in_file(&loaded.path))?;
+    let mut bench = Bench::new(model, &sim.truth, &s.physics, seeds.targets_bench)?;
+    let touches = touch::touch_up(
+        &mut bench,
+        model,
+        &plan,
+        &spec,
+        seeds.registration ^ POINTING_STREAM,
+    )?;
+    let x0 = model.nominal_params();
+    let params = Models {
+        nominal: &x0,
+        calibrated: &run.estimate.params,
+        floor: &sim.truth.params,
+    };
+    let registered = Registered::new(model, params, &touches, false)?;
+    let at_true = Registered::new(model, params, &touches, true)?;
+    // The identifier's poses: the measured visits, in the order visited.
+    let measured: Vec<&Visit> = sim
+        .visits
+        .iter()
+        .filter(|v| v.readings().is_some())
+        .collect();
+    let (cal, ctl) = measured.split_at(split.calibration_poses.min(measured.len()));
+    let n = s.targets.count(quick);
+    let targets = if n == 0 {
+        None
+    } else {
+        let goals = poses::uniform(&model.rig.workspace, n, seeds.targets);
+        Some(targets::measure(
+            &mut bench,
+            &registered,
+            targets::Calibration {
+                method: run.method,
+                calibration_poses: split.calibration_poses,
+            },
+            &goals,
+            &s.targets.bound(),
+            spec.approach.as_ref(),
+        )?)
+    };
+    let figure = RegisteredFigure {
         method: run.method,
         calibration_poses: split.calibration_poses,
+        touch: spec,
+        registrations: registered.registrations,
+        calibration: registered.errors(cal, false),
+        control: (!ctl.is_empty()).then(|| registered.errors(ctl, false)),
+        targets: targets.as_ref().map(|t| SetErrors {
+            poses: t.corrected,
+            errors: Models {
+                nominal: t.before,
+                calibrated: t.after,
+                floor: t.floor,
+            },
+        }),
+        true_angles: at_true.errors(&measured, true),
+        touches,
     };
-    let targets = poses::uniform(&sim.model.rig.workspace, n, seeds.targets);
-    crate::bench::targets::measure(
-        &sim.model,
-        &cal,
-        &sim.truth,
-        &s.physics,
-        seeds.targets_bench,
-        &targets,
-    )
-    .map(Some)
+    Ok(Some(UserTest {
+        registered: figure,
+        targets,
+    }))
 }
 
 /// Applies the compensation `rig` asks for to a replay's readings: a table

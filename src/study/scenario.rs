@@ -54,6 +54,10 @@ pub struct Scenario {
     /// The correction measured on the bench at target poses.
     #[serde(default)]
     pub targets: TargetSpec,
+    /// How the robots are registered on the cell for the figure as a user
+    /// gets it (touch-ups on the bench).
+    #[serde(default)]
+    pub registration: RegistrationSpec,
     /// Repetitions over rigs and seeds (studies such as the paper's Figure 10).
     #[serde(default)]
     pub sweep: Option<SweepSpec>,
@@ -179,6 +183,12 @@ pub struct PoseSpec {
     pub control: usize,
     /// The route the bench drives through the poses.
     pub route: RouteChoice,
+    /// The final motion onto every pose (the registration's touch-ups and
+    /// the targets' visits included: a user commands them the same way).
+    pub approach: ApproachChoice,
+    /// With `approach = "one-sided"`: how far below each pose every joint
+    /// starts its last motion, degrees (more than the lost motion's band).
+    pub approach_deg: f64,
 }
 
 impl Default for PoseSpec {
@@ -188,8 +198,33 @@ impl Default for PoseSpec {
             file: None,
             control: 0,
             route: RouteChoice::Planned,
+            approach: ApproachChoice::Direct,
+            approach_deg: 1.0,
         }
     }
+}
+
+impl PoseSpec {
+    /// The one-sided approach the scenario asks for, if it does.
+    pub fn one_sided(&self) -> Option<crate::bench::approach::OneSided> {
+        (self.approach == ApproachChoice::OneSided).then_some(
+            crate::bench::approach::OneSided {
+                offset: self.approach_deg.to_radians(),
+            },
+        )
+    }
+}
+
+/// `[poses] approach`: how the robot makes its last motion onto a pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ApproachChoice {
+    /// Straight from wherever the robot was: each joint's lost motion takes
+    /// its sign from the visit order.
+    Direct,
+    /// Through a pre-pose `approach_deg` below on every joint
+    /// ([`crate::bench::approach::OneSided`]), as ISO 9283 approaches.
+    OneSided,
 }
 
 /// `[poses] route`: how the bench goes from pose to pose.
@@ -305,18 +340,74 @@ pub struct TargetSpec {
     pub count: usize,
     /// Targets under `--quick` (at most `count`).
     pub quick_count: usize,
+    /// A correction turning any joint by more than this is refused, degrees
+    /// (`wirecal correct --max-joint-deg`).
+    pub max_joint_deg: f64,
+    /// A correction moving the tool by more than this is refused, mm
+    /// (`wirecal correct --max-tool-mm`).
+    pub max_tool_mm: f64,
 }
 
 impl Default for TargetSpec {
     fn default() -> Self {
+        let b = crate::kinematics::correct::Bound::default();
         TargetSpec {
             count: 0,
             quick_count: 10,
+            max_joint_deg: b.joint.to_degrees(),
+            max_tool_mm: b.tool * 1e3,
+        }
+    }
+}
+
+/// `[registration]`: how the robots are registered on the cell for the
+/// figure as a user gets it ([`crate::bench::touch`]): the base on touched-up
+/// points, the tool centre point by the 4-point method.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrationSpec {
+    /// Points of known position the base is registered on (at least 3).
+    pub points: usize,
+    /// How far the 4-point method turns the tool about its x and y axes, degrees.
+    pub tcp_angle_deg: f64,
+    /// The user's pointing error at each touch, one standard deviation per
+    /// axis, mm, on top of the robot's own repeatability (which the bench's
+    /// touch-ups carry).
+    pub pointing_mm: f64,
+}
+
+impl Default for RegistrationSpec {
+    fn default() -> Self {
+        let t = crate::bench::touch::TouchSpec::default();
+        RegistrationSpec {
+            points: t.points,
+            tcp_angle_deg: t.tcp_angle.to_degrees(),
+            pointing_mm: t.pointing * 1e3,
+        }
+    }
+}
+
+impl RegistrationSpec {
+    /// The touch-ups it asks for, with the poses' final approach.
+    pub fn touch(&self, poses: &PoseSpec) -> crate::bench::touch::TouchSpec {
+        crate::bench::touch::TouchSpec {
+            points: self.points,
+            tcp_angle: self.tcp_angle_deg.to_radians(),
+            pointing: self.pointing_mm * 1e-3,
+            approach: poses.one_sided(),
         }
     }
 }
 
 impl TargetSpec {
+    /// The bound past which a correction is refused.
+    pub fn bound(&self) -> crate::kinematics::correct::Bound {
+        crate::kinematics::correct::Bound {
+            joint: self.max_joint_deg.to_radians(),
+            tool: self.max_tool_mm * 1e-3,
+        }
+    }
+
     /// Targets to visit.
     pub fn count(&self, quick: bool) -> usize {
         if quick {
@@ -401,6 +492,13 @@ pub struct Expectation {
 /// position and orientation errors (mm, mrad; `stage` before or after
 /// correction) and `target_gain`, the after/before ratio of the RMS position error.
 pub(crate) const TARGET_INDICES: [&str; 3] = ["target_pos", "target_rot", "target_gain"];
+
+/// The expectation indices that read the figure as a user gets it
+/// (`registered` in `report.json`): the RMS tool position and orientation
+/// error (mm, mrad) of the registered nominal (`stage = "before"`),
+/// calibrated (`"after"`) or true geometry (`"floor"`) on the calibration,
+/// control or target poses (`set`).
+pub(crate) const REGISTERED_INDICES: [&str; 2] = ["registered_pos", "registered_rot"];
 
 /// The expectation indices that read the ISO 9283 test's worst figures.
 pub(crate) const ISO_INDICES: [&str; 4] = ["RP", "RP_rot", "vAP", "vAP_rot"];
@@ -656,6 +754,8 @@ pub const MAX_TRUTH_SIGMA: f64 = 100.0;
 pub const MAX_CYCLES: usize = 1_000;
 /// Most targets a scenario's target test may visit.
 pub const MAX_TARGETS: usize = 100_000;
+/// Most touch-up points a registration may ask for.
+pub const MAX_TOUCH_POINTS: usize = 100;
 /// Most trials per sweep configuration.
 pub const MAX_TRIALS: usize = 10_000;
 
@@ -757,6 +857,46 @@ fn validate(s: &Scenario) -> Result<()> {
             ),
         );
     }
+    let t = &s.targets;
+    for (k, v) in [
+        ("targets.max_joint_deg", t.max_joint_deg),
+        ("targets.max_tool_mm", t.max_tool_mm),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return err(k, format!("expected a positive bound, found {v}"));
+        }
+    }
+    let r = &s.registration;
+    if r.points < 3 || r.points > MAX_TOUCH_POINTS {
+        return err(
+            "registration.points",
+            format!(
+                "expected 3..={MAX_TOUCH_POINTS} points to register the base on, found {}",
+                r.points
+            ),
+        );
+    }
+    if !(r.tcp_angle_deg.is_finite() && r.tcp_angle_deg > 0.0 && r.tcp_angle_deg <= 80.0) {
+        return err(
+            "registration.tcp_angle_deg",
+            format!("expected an angle in (0°, 80°], found {}", r.tcp_angle_deg),
+        );
+    }
+    if !(r.pointing_mm.is_finite() && r.pointing_mm >= 0.0) {
+        return err(
+            "registration.pointing_mm",
+            format!("expected a non-negative σ, found {}", r.pointing_mm),
+        );
+    }
+    if !(s.poses.approach_deg.is_finite() && s.poses.approach_deg > 0.0 && s.poses.approach_deg <= 45.0) {
+        return err(
+            "poses.approach_deg",
+            format!(
+                "expected an angle in (0°, 45°], found {}",
+                s.poses.approach_deg
+            ),
+        );
+    }
     if s.targets.count > 0 && s.sweep.is_some() {
         return err(
             "targets.count",
@@ -811,25 +951,55 @@ fn validate(s: &Scenario) -> Result<()> {
                     ),
                 );
             }
+        } else if REGISTERED_INDICES.contains(&e.index.as_str()) {
+            if s.sweep.is_some() {
+                return err(
+                    &place,
+                    format!(
+                        "index `{}`: a sweep does not register its robots",
+                        e.index
+                    ),
+                );
+            }
+            if e.set == "targets" && s.targets.count == 0 {
+                return err(
+                    &place,
+                    format!(
+                        "index `{}` on set targets needs the target test: expected targets.count > 0",
+                        e.index
+                    ),
+                );
+            }
         } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
             return err(
                 &place,
                 format!(
-                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP, vAP_rot, target_pos, target_rot or target_gain",
+                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP, vAP_rot, target_pos, target_rot, target_gain, registered_pos or registered_rot",
                     e.index
                 ),
             );
         }
-        if !["before", "after"].contains(&e.stage.as_str()) {
+        let floored = REGISTERED_INDICES.contains(&e.index.as_str())
+            || ["target_pos", "target_rot"].contains(&e.index.as_str());
+        if !(["before", "after"].contains(&e.stage.as_str()) || floored && e.stage == "floor") {
             return err(
                 &place,
-                format!("stage `{}`: expected before or after", e.stage),
+                format!(
+                    "stage `{}`: expected before or after{}",
+                    e.stage,
+                    if floored { " (or floor)" } else { "" }
+                ),
             );
         }
-        if !["calibration", "control"].contains(&e.set.as_str()) {
+        let targeted = REGISTERED_INDICES.contains(&e.index.as_str());
+        if !(["calibration", "control"].contains(&e.set.as_str()) || targeted && e.set == "targets") {
             return err(
                 &place,
-                format!("set `{}`: expected calibration or control", e.set),
+                format!(
+                    "set `{}`: expected calibration or control{}",
+                    e.set,
+                    if targeted { " (or targets)" } else { "" }
+                ),
             );
         }
         if e.max.is_none() && e.min.is_none() {

@@ -1,7 +1,8 @@
 //! `correct`: the corrected angles put the calibrated robot's tool where the
-//! nominal robot's would be (checked by the forward kinematics), an
-//! unreachable target is reported by row with its reason, and the command
-//! writes the CSV a user reads.
+//! nominal robot's would be (checked by the forward kinematics), a
+//! correction past the bound is refused with its reason and its size unless
+//! forced, an unreachable target is reported by row with its reason, and the
+//! command writes the CSV a user reads.
 
 use crate::fixtures::{model, scratch, wirecal};
 use rand::{RngExt, SeedableRng};
@@ -29,10 +30,12 @@ fn corrected_angles_reach_the_nominal_tool_pose_on_the_calibrated_robot() {
             rng.random_range(lo + 0.3 * (hi - lo)..hi - 0.3 * (hi - lo))
         });
         let want = kinematics::tool_frame(&nominal, &nominal.nominal_params(), &q);
-        let Corrected::Reached(qc) = correct::correct(&calibrated, &nominal, &Target::Joints(q))
+        let Corrected::Reached(c) =
+            correct::correct(&calibrated, &nominal, &Target::Joints(q), None)
         else {
             panic!("{q:?} unreachable");
         };
+        let qc = c.q;
         // Independent check: the truth-side model (nominal + x) at the corrected angles.
         let got = kinematics::tool_frame(&nominal, &x, &qc);
         worst = worst.max((got.p - want.p).norm());
@@ -49,7 +52,7 @@ fn corrected_angles_reach_the_nominal_tool_pose_on_the_calibrated_robot() {
         p: nalgebra::Vector3::new(5.0, 0.0, 0.0),
     });
     assert!(matches!(
-        correct::correct(&calibrated, &nominal, &far),
+        correct::correct(&calibrated, &nominal, &far, None),
         Corrected::Unreachable(_)
     ));
 }
@@ -84,7 +87,10 @@ fn the_correct_command_writes_one_row_per_target_and_names_the_unreachable() {
     let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3, "{text}");
+    assert!(lines[0].ends_with(",joint_deg,tool_mm,reason"), "{text}");
     assert!(lines[1].starts_with("1,ok,"), "{text}");
+    // The same robot: nothing to correct.
+    assert!(lines[1].ends_with(",0.0,0.0,"), "{text}");
     assert!(lines[2].starts_with("2,unreachable,"), "{text}");
     let refused = |csv: &str| {
         std::fs::write(&targets, csv).unwrap();
@@ -110,5 +116,133 @@ fn the_correct_command_writes_one_row_per_target_and_names_the_unreachable() {
     // file's own line.
     let err = refused("# targets\nq1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n\n# the second\n0,0,x,0,0,0\n");
     assert!(err.contains("line 6, column q3"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A robot whose first joint sits 30 mm off the nominal one: every tool pose
+/// of the nominal robot needs a correction of about that much.
+fn shifted(nominal: &Model) -> nalgebra::DVector<f64> {
+    let mut x = nominal.nominal_params();
+    x[nominal.index_of("a1").unwrap()] += 30e-3;
+    x
+}
+
+#[test]
+fn a_correction_past_the_bound_is_refused_with_its_size_unless_forced() {
+    let nominal = model("isotropic", None);
+    let x = shifted(&nominal);
+    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let q = [0.1, -0.2, 0.1, 0.3, 0.4, -0.2];
+    let target = Target::Joints(q);
+    let bound = correct::Bound::default();
+    assert_eq!(
+        (bound.joint.to_degrees(), bound.tool),
+        (2.0, 10e-3),
+        "the documented default"
+    );
+    let Corrected::Refused(c, why) = correct::correct(&calibrated, &nominal, &target, Some(&bound))
+    else {
+        panic!("not refused");
+    };
+    assert!(why.contains("beyond the bound") && why.contains("10 mm"), "{why}");
+    // Its size, computed here on the calibrated parameters (not its asset).
+    let (from, to) = (
+        kinematics::tool_frame(&nominal, &x, &q),
+        kinematics::tool_frame(&nominal, &x, &c.q),
+    );
+    assert!((c.tool - (to.p - from.p).norm()).abs() < 1e-12);
+    let turned = q
+        .iter()
+        .zip(&c.q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!((c.joint - turned).abs() < 1e-12);
+    assert!(c.tool > 25e-3 && c.tool < 35e-3, "{c:?}");
+    assert!(why.contains(&format!("{:.3} mm", c.tool * 1e3)), "{why}");
+    // Forced: the same angles, made.
+    let Corrected::Reached(forced) = correct::correct(&calibrated, &nominal, &target, None) else {
+        panic!("forced and not reached");
+    };
+    assert_eq!(forced, c);
+    // A looser bound lets it through; the summary names the largest one.
+    let loose = correct::Bound {
+        joint: 10f64.to_radians(),
+        tool: 0.1,
+    };
+    let results = vec![
+        correct::correct(&calibrated, &nominal, &target, Some(&loose)),
+        correct::correct(&calibrated, &nominal, &target, Some(&bound)),
+    ];
+    assert!(matches!(results[0], Corrected::Reached(_)));
+    let list = vec![(2, target.clone()), (3, target)];
+    let lines = correct::summary(&results, &list, &calibrated);
+    println!("{}", lines.join("\n"));
+    assert!(lines[0].starts_with("target 2 (line 3): refused"), "{lines:?}");
+    let last = lines.last().unwrap();
+    assert!(
+        last.starts_with("corrected 1 of 2 targets (1 refused, 0 unreachable)")
+            && last.contains(&format!("moves the tool by {:.3} mm (target 1)", c.tool * 1e3)),
+        "{last}"
+    );
+}
+
+#[test]
+fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
+    let dir = scratch("correct-bound");
+    let nominal = model("isotropic", None);
+    let robot = dir.join("shifted.toml");
+    std::fs::write(
+        &robot,
+        export::robot_toml(
+            &export::calibrated_robot(&nominal, &shifted(&nominal)),
+            "joint 1 moved by 30 mm",
+        ),
+    )
+    .unwrap();
+    let targets = dir.join("targets.csv");
+    std::fs::write(&targets, "q1,q2,q3,q4,q5,q6\n0.1,-0.2,0.1,0.3,0.4,-0.2\n").unwrap();
+    let out = dir.join("corrected.csv");
+    let run = |more: &[&str]| {
+        let mut args = vec![
+            "correct",
+            targets.to_str().unwrap(),
+            "--robot",
+            robot.to_str().unwrap(),
+            "--nominal",
+            "doghi",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(more);
+        let (ok, _, err) = wirecal(&args);
+        assert!(ok, "{err}");
+        (err, std::fs::read_to_string(&out).unwrap())
+    };
+    let (err, csv) = run(&[]);
+    assert!(
+        err.contains("target 1 (line 2): refused (--force") && err.contains("beyond the bound"),
+        "{err}"
+    );
+    let row = csv.lines().nth(1).unwrap();
+    assert!(row.starts_with("1,refused,,,,,,,"), "{csv}");
+    let tool_mm: f64 = row.split(',').nth(9).unwrap().parse().unwrap();
+    assert!(tool_mm > 25.0 && tool_mm < 35.0, "{row}");
+    let (err, csv) = run(&["--force"]);
+    assert!(err.contains("corrected 1 of 1 targets") && err.contains("--force"), "{err}");
+    assert!(csv.lines().nth(1).unwrap().starts_with("1,ok,"), "{csv}");
+    let (_, csv) = run(&["--max-tool-mm", "50", "--max-joint-deg", "5"]);
+    assert!(csv.lines().nth(1).unwrap().starts_with("1,ok,"), "{csv}");
+    let (ok, _, err) = wirecal(&[
+        "correct",
+        targets.to_str().unwrap(),
+        "--robot",
+        "doghi",
+        "--nominal",
+        "doghi",
+        "--max-tool-mm=-1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("--max-tool-mm: expected a positive bound"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

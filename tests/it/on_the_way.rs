@@ -360,7 +360,7 @@ fn the_planned_route_detours_through_home_and_the_bench_finds_it_clear() {
         ..PhysicsConfig::ideal()
     };
     let rig = NominalRig::new(&m, &physics).unwrap();
-    let planned = route::plan(&rig, &home, &home, &[FIRST, SECOND, BEYOND]);
+    let planned = route::plan(&rig, &home, &home, &[FIRST, SECOND, BEYOND], None);
     let Step::Refuse { pose: 2, reasons } = &planned.steps[0] else {
         panic!("{:?}", planned.steps);
     };
@@ -380,11 +380,13 @@ fn the_planned_route_detours_through_home_and_the_bench_finds_it_clear() {
         [
             Step::Drive {
                 pose: 0,
-                via: Vec::new()
+                via: Vec::new(),
+                detour: false
             },
             Step::Drive {
                 pose: 1,
-                via: vec![home]
+                via: vec![home],
+                detour: true
             }
         ]
     );

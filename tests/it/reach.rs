@@ -44,6 +44,7 @@ fn the_reachable_draw_keeps_the_uniform_poses_whose_path_from_home_is_clear() {
         &[(&rig, home)],
         poses::uniform_stream(&model.rig.workspace, seed),
         16,
+        None,
     )
     .unwrap();
     assert_eq!((again, used), (drawn.clone(), passing[15] + 1));

@@ -268,6 +268,15 @@ enum Command {
         /// The corrected CSV to write.
         #[arg(short, long)]
         output: PathBuf,
+        /// Refuse a target whose correction turns any joint by more than this, degrees.
+        #[arg(long, default_value_t = 2.0)]
+        max_joint_deg: f64,
+        /// Refuse a target whose correction moves the tool by more than this, mm.
+        #[arg(long, default_value_t = 10.0)]
+        max_tool_mm: f64,
+        /// Correct every target, whatever its correction (no bound).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -413,8 +422,22 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             nominal,
             urdf,
             output,
+            max_joint_deg,
+            max_tool_mm,
+            force,
         } => {
-            use wirecal::kinematics::correct::{self, Corrected};
+            use wirecal::kinematics::correct::{self, Bound};
+            let bound = Bound {
+                joint: max_joint_deg.to_radians(),
+                tool: max_tool_mm * 1e-3,
+            };
+            for (flag, v) in [("--max-joint-deg", max_joint_deg), ("--max-tool-mm", max_tool_mm)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(wirecal::Error::input(format!(
+                        "{flag}: expected a positive bound, found {v}"
+                    )));
+                }
+            }
             let text =
                 std::fs::read_to_string(&targets).map_err(|e| wirecal::Error::io(&targets, e))?;
             let list = correct::read_targets(&targets, &text)?;
@@ -430,29 +453,25 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             {
                 eprintln!("wirecal: warning: {w}");
             }
-            let results: Vec<Corrected> = list
+            let results: Vec<_> = list
                 .iter()
-                .map(|(_, t)| correct::correct(&calibrated, &nominal, t))
+                .map(|(_, t)| correct::correct(&calibrated, &nominal, t, (!force).then_some(&bound)))
                 .collect();
-            for (i, (r, (line, _))) in results.iter().zip(&list).enumerate() {
-                if let Corrected::Unreachable(why) = r {
-                    eprintln!(
-                        "wirecal: target {} (line {line}): unreachable: {why}",
-                        i + 1
-                    );
-                }
+            for line in correct::summary(&results, &list, &calibrated) {
+                eprintln!("wirecal: {line}");
             }
             std::fs::write(&output, correct::write_corrected(&results))
                 .map_err(|e| wirecal::Error::io(&output, e))?;
-            let bad = results
-                .iter()
-                .filter(|r| matches!(r, Corrected::Unreachable(_)))
-                .count();
             eprintln!(
-                "wirecal: corrected {} of {} targets into {}",
-                results.len() - bad,
-                results.len(),
-                output.display()
+                "wirecal: wrote {} ({})",
+                output.display(),
+                if force {
+                    "--force: no bound".to_string()
+                } else {
+                    format!(
+                        "refused past {max_joint_deg}° on a joint or {max_tool_mm} mm at the tool; --force corrects them all"
+                    )
+                }
             );
             Ok(())
         }

@@ -153,10 +153,13 @@ fn single_with(
         wait.finish_and_clear();
     }
     let wait = spinner(format!(
-        "{} target poses, at their nominal and corrected angles",
+        "registering the robots on touch-ups, then {} target poses",
         s.targets.count(quick)
     ));
-    report.targets = pipeline::targets(loaded, &sim, &report, quick)?;
+    if let Some(u) = pipeline::user_test(loaded, &sim, &report, quick)? {
+        report.registered = Some(u.registered);
+        report.targets = u.targets;
+    }
     wait.finish_and_clear();
     warn_all(&warnings);
     if s.outputs.mcap {

@@ -171,6 +171,11 @@ impl NominalRig {
         (placed, wires)
     }
 
+    /// The robot's joint ranges.
+    pub fn ranges(&self) -> &[(f64, f64); JOINTS] {
+        &self.ranges
+    }
+
     /// The clashes of the bench's move from `from` to `to` (the minimum-jerk
     /// path at the physics' speed and acceleration limits, a straight line
     /// in joint space), as [`Infeasible::OnTheWay`] reasons with their time

@@ -15,9 +15,15 @@
 //!
 //! A route's poses can also be drawn so that none is refused
 //! ([`reachable`]): candidates kept while their path from home is clear.
+//!
+//! With a one-sided approach ([`OneSided`]) every pose is driven to through
+//! its pre-pose, the last via of its step: a move is clear when both its
+//! legs are, from where the robot is to the pre-pose and from there to the
+//! pose.
 
 use super::feasible::NominalRig;
 use crate::bench::Infeasible;
+use crate::bench::approach::OneSided;
 use crate::model::poses::Pose;
 use rayon::prelude::*;
 
@@ -25,12 +31,16 @@ use rayon::prelude::*;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Step {
     /// Drive to pose `pose` of the list through the `via` poses (empty for
-    /// the direct move; home for a detour).
+    /// the direct move; home for a detour; the pre-pose last with a
+    /// one-sided approach).
     Drive {
         /// Index in the pose list.
         pose: usize,
         /// Poses moved through on the way, in turn.
         via: Vec<Pose>,
+        /// Whether the move goes through home (no move from the pose
+        /// before was clear).
+        detour: bool,
     },
     /// Pose `pose` is not visited, for these reasons
     /// ([`Infeasible::Unreachable`], one per clash of its path from home).
@@ -62,7 +72,7 @@ impl Route {
     pub fn detours(&self) -> usize {
         self.steps
             .iter()
-            .filter(|s| matches!(s, Step::Drive { via, .. } if !via.is_empty()))
+            .filter(|s| matches!(s, Step::Drive { detour: true, .. }))
             .count()
     }
 
@@ -88,16 +98,55 @@ impl Route {
     }
 }
 
+/// What stands in the way of the move from `from` onto `q` on `rig`
+/// (empty if it is clear): the straight joint path, or with `approach` its
+/// two legs through the pre-pose of `q`.
+pub fn check_approach(
+    rig: &NominalRig,
+    from: &Pose,
+    q: &Pose,
+    approach: Option<&OneSided>,
+) -> Vec<Infeasible> {
+    match approach {
+        None => rig.check_move(from, q),
+        Some(a) => {
+            let pre = a.pre_pose(q, rig.ranges());
+            let mut clash = rig.check_move(from, &pre);
+            if clash.is_empty() {
+                clash = rig.check_move(&pre, q);
+            }
+            clash
+        }
+    }
+}
+
+/// The via poses of a move onto `q`: `through` (home for a detour, or
+/// none), then its pre-pose with a one-sided `approach`.
+fn vias(rig: &NominalRig, through: Option<&Pose>, q: &Pose, approach: Option<&OneSided>) -> Vec<Pose> {
+    through
+        .copied()
+        .into_iter()
+        .chain(approach.map(|a| a.pre_pose(q, rig.ranges())))
+        .collect()
+}
+
 /// The route through `poses` from `start`, the robot's pose before the
-/// first move, on `rig`'s nominal model with home `home`. Refusals come
-/// first in the steps (they are decided before the run), in list order.
-/// If the rig does not check moves ([`NominalRig::check_move`] finds
-/// nothing), the route is the list in order, every move direct.
-pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Route {
+/// first move, on `rig`'s nominal model with home `home`, each pose
+/// approached as `approach` says. Refusals come first in the steps (they
+/// are decided before the run), in list order. If the rig does not check
+/// moves ([`NominalRig::check_move`] finds nothing), the route is the list
+/// in order, every move direct (through its pre-pose with `approach`).
+pub fn plan(
+    rig: &NominalRig,
+    home: &Pose,
+    start: &Pose,
+    poses: &[Pose],
+    approach: Option<&OneSided>,
+) -> Route {
     let mut route = Route::default();
     let mut left = Vec::with_capacity(poses.len());
     for (i, q) in poses.iter().enumerate() {
-        let clash = rig.check_move(home, q);
+        let clash = check_approach(rig, home, q, approach);
         if clash.is_empty() {
             left.push(i);
         } else {
@@ -114,12 +163,17 @@ pub fn plan(rig: &NominalRig, home: &Pose, start: &Pose, poses: &[Pose]) -> Rout
     while !left.is_empty() {
         let pick = left
             .iter()
-            .position(|&i| rig.check_move(&at, &poses[i]).is_empty());
+            .position(|&i| check_approach(rig, &at, &poses[i], approach).is_empty());
         // None clear: the first through home.
-        let (k, via) = pick.map_or((0, vec![*home]), |k| (k, Vec::new()));
+        let (k, through) = pick.map_or((0, Some(home)), |k| (k, None));
         let i = left.remove(k);
+        let via = vias(rig, through, &poses[i], approach);
         at = poses[i];
-        route.steps.push(Step::Drive { pose: i, via });
+        route.steps.push(Step::Drive {
+            pose: i,
+            via,
+            detour: through.is_some(),
+        });
     }
     route
 }
@@ -146,8 +200,8 @@ pub struct Shortfall {
 
 /// The first `count` of `candidates` that every one of `rigs` (each with
 /// its home pose) reaches from home, by the rule [`plan`] refuses by: the
-/// straight joint path from home is clear ([`NominalRig::check_move`]), so
-/// a route through them refuses none. Returns them in draw order with the
+/// straight joint path from home (with `approach`, through the pre-pose) is
+/// clear ([`check_approach`]), so a route through them refuses none. Returns them in draw order with the
 /// number of candidates drawn, or the [`Shortfall`] when fewer than `count`
 /// of the first `count × REACH_DRAWS` pass. Deterministic: the candidates
 /// are checked in parallel, taken in order.
@@ -155,6 +209,7 @@ pub fn reachable(
     rigs: &[(&NominalRig, Pose)],
     candidates: impl Iterator<Item = Pose>,
     count: usize,
+    approach: Option<&OneSided>,
 ) -> Result<(Vec<Pose>, usize), Shortfall> {
     let mut candidates = candidates.take(count.saturating_mul(REACH_DRAWS));
     let mut out = Vec::with_capacity(count);
@@ -174,7 +229,7 @@ pub fn reachable(
             .par_iter()
             .map(|q| {
                 rigs.iter()
-                    .all(|(rig, home)| rig.check_move(home, q).is_empty())
+                    .all(|(rig, home)| check_approach(rig, home, q, approach).is_empty())
             })
             .collect();
         for (q, ok) in chunk.into_iter().zip(clear) {

@@ -1,0 +1,288 @@
+//! The registration's touch-ups, made on the bench as a user makes them on a
+//! cell: the true robot jogged until its tool centre point (the true gripper
+//! frame's origin) touches a point, and the joint encoders read there.
+//!
+//! - The tool centre point (the 4-point method): one fixed point, the
+//!   nominal tool position at a well-conditioned pose near the middle of the
+//!   rig's workspace ([`crate::bench::iso9283::reference_pose`]), touched
+//!   with the tool turned by `tcp_angle` either way about its own x and y
+//!   axes.
+//! - The base: `points` points of known world position spread over the
+//!   workspace: of the nominal tool positions at candidate poses drawn in the
+//!   rig's workspace, the one farthest from their centre, then each time the
+//!   one farthest from those chosen.
+//!
+//! The jog aims at the point plus the user's pointing error (`pointing`, one
+//! standard deviation per axis), starting from the nominal model's angles
+//! for it, and corrects by the nominal model's position Jacobian (a
+//! controller's Cartesian jog) from where the true tool is until it is
+//! within [`JOG_TOL`] or [`JOG_VISITS`] visits are made. Each visit is a
+//! bench visit: its lost motion follows the approach, its repeatability is a
+//! fresh draw, the joints settle under gravity and the wires' pull. On a
+//! noisy robot the jog therefore ends one repeatability draw from the point,
+//! which is the touch-up noise the robot's repeatability sets.
+
+use crate::bench::approach::OneSided;
+use crate::bench::{Bench, Infeasible, Outcome};
+use crate::error::{Error, Result};
+use crate::kinematics::{self, ik};
+use crate::model::Model;
+use crate::model::frame::{Frame, rot_x, rot_y};
+use crate::model::poses::{self, Pose};
+use crate::model::robot::JOINTS;
+use nalgebra::{Matrix3, SMatrix, Vector3};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+use serde::Serialize;
+
+/// A jog stops once the tool centre point is this close to its aim, m.
+pub const JOG_TOL: f64 = 1e-6;
+
+/// Visits a jog makes at most per touch.
+pub const JOG_VISITS: usize = 6;
+
+/// Candidate poses drawn per base point asked for.
+const CANDIDATES: usize = 40;
+
+/// How the touch-ups are made (`[registration]` in a scenario).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TouchSpec {
+    /// Points of known position the base is registered on (at least 3).
+    pub points: usize,
+    /// How far the 4-point method turns the tool about its x and y axes, rad.
+    pub tcp_angle: f64,
+    /// The user's pointing error at a touch, one standard deviation per axis, m.
+    pub pointing: f64,
+    /// The final approach of every visit, when one-sided.
+    pub approach: Option<OneSided>,
+}
+
+impl Default for TouchSpec {
+    fn default() -> Self {
+        TouchSpec {
+            points: 4,
+            tcp_angle: 30f64.to_radians(),
+            pointing: 0.0,
+            approach: None,
+        }
+    }
+}
+
+/// One touch-up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Touch {
+    /// The joint encoder angles at the touch (the command), rad.
+    pub q: Pose,
+    /// The bench's settled joint angles there (truth), rad.
+    pub q_true: Pose,
+    /// The point touched, world, m: a known point, or the 4-point method's
+    /// fixed point.
+    pub point: Vector3<f64>,
+    /// How far the true tool centre point was from the point, m.
+    pub miss: f64,
+    /// Visits the jog made.
+    pub visits: usize,
+}
+
+/// The touch-ups of one registration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Touches {
+    /// One point touched from several orientations (the 4-point method).
+    pub tcp: Vec<Touch>,
+    /// The base's points of known position.
+    pub base: Vec<Touch>,
+}
+
+impl Touches {
+    /// The 4-point method's encoder angles (or the true ones, `true_angles`).
+    pub fn tcp_angles(&self, true_angles: bool) -> Vec<Pose> {
+        self.tcp
+            .iter()
+            .map(|t| if true_angles { t.q_true } else { t.q })
+            .collect()
+    }
+
+    /// The base's touches: encoder (or true) angles and known points.
+    pub fn base_points(&self, true_angles: bool) -> Vec<(Pose, Vector3<f64>)> {
+        self.base
+            .iter()
+            .map(|t| (if true_angles { t.q_true } else { t.q }, t.point))
+            .collect()
+    }
+
+    /// Every touch's miss, m.
+    pub fn misses(&self) -> impl Iterator<Item = f64> + '_ {
+        self.tcp.iter().chain(&self.base).map(|t| t.miss)
+    }
+}
+
+/// The touch-ups' plan on the nominal model: the 4-point method's tool
+/// frames with their nominal angles, and the base's points with theirs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Tool frames at the fixed point, with the nominal angles reaching each.
+    pub tcp: Vec<(Frame, Pose)>,
+    /// Known points, with the nominal angles putting the tool there.
+    pub base: Vec<(Vector3<f64>, Pose)>,
+}
+
+/// The touch-ups' plan for `model` (see the module doc); `seed` draws the
+/// base's candidate poses.
+pub fn plan(model: &Model, spec: &TouchSpec, seed: u64) -> Result<Plan> {
+    if spec.points < 3 {
+        return Err(Error::input(format!(
+            "registration.points: expected at least 3 points to register the base on, found {}",
+            spec.points
+        )));
+    }
+    if !(spec.tcp_angle.is_finite() && spec.tcp_angle > 0.0 && spec.tcp_angle < 1.5) {
+        return Err(Error::input(format!(
+            "registration.tcp_angle_deg: expected an angle in (0°, 86°), found {}°",
+            spec.tcp_angle.to_degrees()
+        )));
+    }
+    let x = model.nominal_params();
+    let ranges = model.robot.ranges();
+    let opts = ik::IkOptions::default();
+    let centre = crate::bench::iso9283::reference_pose(model, &x, opts.scale);
+    let at = kinematics::tool_frame(model, &x, &centre);
+    let turns: [Matrix3<f64>; 4] = {
+        let a = spec.tcp_angle;
+        [rot_x(a), rot_x(-a), rot_y(a), rot_y(-a)]
+    };
+    let mut tcp = Vec::with_capacity(turns.len());
+    for (k, turn) in turns.iter().enumerate() {
+        let f = Frame {
+            r: at.r * turn,
+            p: at.p,
+        };
+        let q = ik::solve(model, &x, &f, &centre, &opts)
+            .ok()
+            .filter(|q| ik::within(q, &ranges))
+            .ok_or_else(|| {
+                Error::infeasible(format!(
+                    "registration: robot `{}` cannot turn its tool by {:.1}° about its {} axis at {:?} m within its joint ranges (the 4-point method's touch {}); lower registration.tcp_angle_deg",
+                    model.robot.name,
+                    spec.tcp_angle.to_degrees() * if k % 2 == 0 { 1.0 } else { -1.0 },
+                    if k < 2 { "x" } else { "y" },
+                    at.p.as_slice(),
+                    k + 1
+                ))
+            })?;
+        tcp.push((f, q));
+    }
+    let candidates = poses::uniform(&model.rig.workspace, CANDIDATES * spec.points, seed);
+    let at: Vec<Vector3<f64>> = candidates
+        .iter()
+        .map(|q| kinematics::tool_frame(model, &x, q).p)
+        .collect();
+    let mean = at.iter().sum::<Vector3<f64>>() / at.len() as f64;
+    let farthest = |score: &dyn Fn(&Vector3<f64>) -> f64| {
+        (0..at.len())
+            .max_by(|&a, &b| score(&at[a]).total_cmp(&score(&at[b])))
+            .unwrap_or(0)
+    };
+    let mut chosen = vec![farthest(&|p| (p - mean).norm())];
+    while chosen.len() < spec.points {
+        let next = farthest(&|p| {
+            chosen
+                .iter()
+                .map(|&c| (p - at[c]).norm())
+                .fold(f64::INFINITY, f64::min)
+        });
+        chosen.push(next);
+    }
+    Ok(Plan {
+        tcp,
+        base: chosen.into_iter().map(|c| (at[c], candidates[c])).collect(),
+    })
+}
+
+/// The 3 × 6 position rows of the nominal model's joint Jacobian at `q`.
+fn position_jacobian(model: &Model, q: &Pose) -> SMatrix<f64, 3, JOINTS> {
+    let j = kinematics::pose_joint_jacobian(model, &model.nominal_params(), q);
+    SMatrix::<f64, 3, JOINTS>::from_fn(|r, c| j[(r, c)])
+}
+
+/// Jogs the true robot on `bench` from the nominal angles `q0` until its
+/// tool centre point is at `aim` (see the module doc); `point` is what the
+/// touch is recorded against.
+fn jog(
+    bench: &mut Bench,
+    model: &Model,
+    q0: &Pose,
+    aim: &Vector3<f64>,
+    point: &Vector3<f64>,
+    approach: Option<&OneSided>,
+) -> Result<Touch> {
+    let mut q = *q0;
+    let mut visits = 0;
+    loop {
+        visits += 1;
+        let v = bench.visit_approached(&q, approach)?;
+        if let Outcome::Infeasible(why) = &v.outcome
+            && let Some(r) = why
+                .iter()
+                .find(|r| matches!(r, Infeasible::JointRange { .. }))
+        {
+            return Err(Error::infeasible(format!(
+                "registration: the jog to the touch-up point {:?} m left the joint ranges: {r}",
+                point.as_slice()
+            )));
+        }
+        let off = aim - v.truth.tool.p;
+        if off.norm() < JOG_TOL || visits >= JOG_VISITS {
+            return Ok(Touch {
+                q,
+                q_true: v.truth.q,
+                point: *point,
+                miss: (v.truth.tool.p - point).norm(),
+                visits,
+            });
+        }
+        // The least joint motion that moves the tool by `off` (J⁺·off).
+        let j = position_jacobian(model, &q);
+        let jjt = j * j.transpose();
+        let step = jjt
+            .try_inverse()
+            .map(|inv| j.transpose() * (inv * off))
+            .ok_or_else(|| {
+                Error::infeasible(format!(
+                    "registration: the jog to {:?} m met a singularity",
+                    point.as_slice()
+                ))
+            })?;
+        for (a, d) in q.iter_mut().zip(step.iter()) {
+            *a += d;
+        }
+    }
+}
+
+/// Makes the touch-ups of `plan` on `bench` (the 4-point method's, then the
+/// base's), the user's pointing errors drawn from `seed`.
+pub fn touch_up(
+    bench: &mut Bench,
+    model: &Model,
+    plan: &Plan,
+    spec: &TouchSpec,
+    seed: u64,
+) -> Result<Touches> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let unit = Normal::new(0.0, 1.0).expect("unit normal is valid");
+    let mut pointing = || {
+        Vector3::from_fn(|_, _| spec.pointing * unit.sample(&mut rng))
+    };
+    let approach = spec.approach.as_ref();
+    let mut tcp = Vec::with_capacity(plan.tcp.len());
+    for (f, q) in &plan.tcp {
+        let aim = f.p + pointing();
+        tcp.push(jog(bench, model, q, &aim, &f.p, approach)?);
+    }
+    let mut base = Vec::with_capacity(plan.base.len());
+    for (c, q) in &plan.base {
+        let aim = c + pointing();
+        base.push(jog(bench, model, q, &aim, c, approach)?);
+    }
+    Ok(Touches { tcp, base })
+}
