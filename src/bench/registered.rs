@@ -161,7 +161,8 @@ pub struct RegisteredFigure {
     /// On the control poses, if there are any.
     pub control: Option<SetErrors>,
     /// At the target poses, each model commanded to reach the targets
-    /// (the target test's figures), when the run has targets.
+    /// (the target test's figures), when the run has targets and some were
+    /// measured all three ways.
     pub targets: Option<SetErrors>,
     /// Every measured pose, the models registered and judged at the bench's
     /// settled joint angles instead of the encoders': the geometry alone,

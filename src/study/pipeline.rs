@@ -673,7 +673,8 @@ pub fn user_test(
         registrations: registered.registrations,
         calibration: registered.errors(cal, false),
         control: (!ctl.is_empty()).then(|| registered.errors(ctl, false)),
-        targets: targets.as_ref().map(|t| SetErrors {
+        // None measured all three ways (every correction refused): no figure.
+        targets: targets.as_ref().filter(|t| t.corrected > 0).map(|t| SetErrors {
             poses: t.corrected,
             errors: Models {
                 nominal: t.before,

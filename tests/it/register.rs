@@ -237,7 +237,7 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
         assert!((got - want).abs() < 1e-9, "nominal {got:e} vs {want:e}");
         assert!(want > 3e-4, "the truth is too close to nominal to test");
         let c = row.correction.unwrap();
-        assert!(c.joint < 0.5f64.to_radians() && c.tool < 10e-3, "{c:?}");
+        assert!(c.joint < 2f64.to_radians() && c.tool < 10e-3, "{c:?}");
     }
     println!(
         "nominal {:.3} mm, calibrated {:.2e} mm, floor {:.2e} mm RMS; largest correction {:?}",

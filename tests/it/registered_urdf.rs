@@ -157,7 +157,9 @@ fn dwells(log: &Path) -> Vec<([f64; 6], Rt)> {
             }
         }
     }
-    let last = |t: f64, v: &[(f64, _)]| v.partition_point(|s: &(f64, _)| s.0 <= t) - 1;
+    fn last<T>(t: f64, v: &[(f64, T)]) -> usize {
+        v.partition_point(|s| s.0 <= t) - 1
+    }
     ends.iter()
         .map(|&t| (encoder[last(t, &encoder)].1, truth[last(t, &truth)].1))
         .collect()
