@@ -30,7 +30,7 @@ fn procedure(f: &RegisteredFigure) -> String {
          about its x and y axes), its tool orientation as the model has it{}. The touch-ups \
          were made on the bench: the true robot jogged{} until its tool centre point touched \
          each point, {visits} visits in all; the true tool centre point missed the points by \
-         {:.4} mm RMS, {:.4} mm at most (the robot's repeatability{})",
+         {:.4} mm RMS, {:.4} mm at most (what the robot's repeatability{} leaves a jog)",
         t.points,
         f.touches.tcp.len(),
         t.tcp_angle.to_degrees(),
@@ -49,7 +49,7 @@ fn procedure(f: &RegisteredFigure) -> String {
         if t.pointing > 0.0 {
             " and the pointing error"
         } else {
-            " is what is left"
+            ""
         }
     )
 }
@@ -127,24 +127,45 @@ pub(crate) fn markdown(f: &RegisteredFigure) -> String {
     s
 }
 
-/// The terminal's line: what the calibration buys a user against the
+/// The terminal's lines: what the calibration buys a user against the
 /// nominal robot and against the floor, on the [`RegisteredFigure::headline`] set.
 pub(crate) fn answer(f: &RegisteredFigure) -> String {
     let (set, e) = f.headline();
     let p = e.errors.map(|s| s.position.rms * 1e3);
     let r = e.errors.map(|s| s.rotation.rms * 1e3);
-    let verdict = match e.gain() {
-        Some(g) if p.calibrated < p.nominal => format!(
-            "the calibration removes {:.0} % of the nominal robot's error above the floor",
+    let bought = p.nominal - p.calibrated;
+    let against_nominal = if bought >= 0.0 {
+        format!(
+            "The calibration buys {bought:.3} mm ({:.0} %) against the nominal robot",
+            1e2 * bought / p.nominal
+        )
+    } else {
+        format!(
+            "The calibrated robot is {:.3} mm ({:.0} %) worse than the nominal one",
+            -bought,
+            -1e2 * bought / p.nominal
+        )
+    };
+    let excess = p.nominal - p.floor;
+    let against_floor = match e.gain() {
+        Some(g) if g > 1.0 => format!(
+            "it goes {:.3} mm below the floor the nominal robot is {excess:.3} mm above (within the registration's own scatter)",
+            p.floor - p.calibrated
+        ),
+        Some(g) => format!(
+            "of the {excess:.3} mm the nominal robot is above the floor it removes {:.0} %",
             g * 1e2
         ),
-        Some(_) => "the calibrated robot is no better than the nominal one here".into(),
-        None => "the nominal robot is at the floor already".into(),
+        None => format!(
+            "the nominal robot is at the floor already ({:.3} mm from it, within the registration's own scatter): the joints' lost motion, repeatability and compliance, not the geometry, decide what the robot reaches",
+            -excess
+        ),
     };
     format!(
-        "As a user gets it ({} model of the {}-pose split, base registered on {} touched-up points, TCP by the 4-point method), \
+        "As a user gets it (the exported {} model of the {}-pose split, its base registered on {} touched-up points, its TCP by the 4-point method), \
          tool error on the {} {set}: nominal {:.3} mm / {:.2} mrad, calibrated {:.3} mm / {:.2} mrad, \
-         floor {:.3} mm / {:.2} mrad (the true geometry: what lost motion, repeatability and compliance leave); {verdict}.",
+         floor {:.3} mm / {:.2} mrad (the true geometry registered the same way: what lost motion, repeatability and compliance leave).\n\
+         {against_nominal}; {against_floor}.",
         method(f.method),
         f.calibration_poses,
         f.touch.points,
