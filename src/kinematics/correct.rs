@@ -122,7 +122,7 @@ impl Bound {
         let tool = c.tool > self.tool;
         (joint || tool).then(|| {
             format!(
-                "the correction would turn joint {} by {:.3}° and move the tool by {:.3} mm, beyond the bound of {}° on any joint and {} mm at the tool: the calibrated and the nominal robot disagree by more than a calibration corrects (another base frame or tool, or a poor estimate)",
+                "the correction would turn joint {} by {:.3}° and move the tool by {:.3} mm, beyond the bound of {}° on any joint and {} mm at the tool: more than a calibration corrects: the calibrated and the nominal robot disagree in something else (another base frame or tool, a poor estimate), or the target is near a wrist singularity, where a small turn of the tool needs a large one of the wrist",
                 model.robot.joints[c.worst_joint].name,
                 c.joint.to_degrees(),
                 c.tool * 1e3,

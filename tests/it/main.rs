@@ -5,6 +5,7 @@
 mod fixtures;
 
 mod alignment;
+mod approach;
 mod assets;
 mod attachments;
 mod bench_closed_loop;
