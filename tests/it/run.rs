@@ -29,9 +29,8 @@ stage = "before"
 split = 14
 min = 1e6
 [[expect]]
-index = "target_gain"
-min = 0.05
-max = 0.9
+index = "registered_pos"
+max = 4.0
 "#;
 
 #[test]
@@ -73,7 +72,7 @@ fn a_run_is_deterministic_and_check_reports_what_was_missed() {
         "{stdout}"
     );
     assert!(stdout.contains("ok      E_T [mm] after N-R"), "{stdout}");
-    assert!(stdout.contains("ok      target_gain"), "{stdout}");
+    assert!(stdout.contains("ok      registered_pos"), "{stdout}");
     assert!(stdout.contains("2 of 3 met"), "{stdout}");
     assert!(err.contains("1 of 3 expectations missed"), "{err}");
     // The answer table is on stdout too, the diagnostics are not.
