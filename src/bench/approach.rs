@@ -35,6 +35,8 @@ impl OneSided {
     /// (a joint within `offset` of its lower limit starts at the limit, so
     /// its last motion is shorter; at the limit itself it makes none).
     pub fn pre_pose(&self, q: &Pose, ranges: &[(f64, f64); JOINTS]) -> Pose {
-        std::array::from_fn(|j| (q[j] - self.offset).clamp(ranges[j].0, ranges[j].1.max(ranges[j].0)))
+        std::array::from_fn(|j| {
+            (q[j] - self.offset).clamp(ranges[j].0, ranges[j].1.max(ranges[j].0))
+        })
     }
 }

@@ -82,9 +82,8 @@ impl Registered {
             calibrated: reg(params.calibrated)?,
             floor: reg(params.floor)?,
         };
-        let build = |r: &Registration, x: &DVector<f64>| {
-            Model::new(r.robot(model, x), model.rig.clone())
-        };
+        let build =
+            |r: &Registration, x: &DVector<f64>| Model::new(r.robot(model, x), model.rig.clone());
         Ok(Registered {
             models: Models {
                 nominal: build(&registrations.nominal, params.nominal),

@@ -22,8 +22,8 @@ use crate::bench::registered::{Models, Registered};
 use crate::bench::{Bench, Infeasible, Outcome};
 use crate::error::Result;
 use crate::identify::Estimator;
-use crate::kinematics::correct::{self, Bound, Corrected, Correction};
 use crate::kinematics;
+use crate::kinematics::correct::{self, Bound, Corrected, Correction};
 use crate::model::frame::{Frame, rotation_angle};
 use crate::model::poses::Pose;
 use serde::Serialize;
@@ -78,6 +78,9 @@ impl PoseStats {
         }
     }
 }
+
+/// A position and an orientation error, m and rad.
+type PoseError = (f64, f64);
 
 /// One target.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -233,7 +236,7 @@ pub fn measure(
         row.reason = (!reasons.is_empty()).then(|| reasons.join("; "));
         rows.push(row);
     }
-    let all: Vec<Models<(f64, f64)>> = rows
+    let all: Vec<Models<PoseError>> = rows
         .iter()
         .filter_map(|r| {
             Some(Models {
@@ -243,8 +246,8 @@ pub fn measure(
             })
         })
         .collect();
-    let stats = |f: fn(&Models<(f64, f64)>) -> (f64, f64)| {
-        PoseStats::of(&all.iter().map(f).collect::<Vec<_>>())
+    let stats = |pick: &dyn Fn(&Models<PoseError>) -> PoseError| {
+        PoseStats::of(&all.iter().map(pick).collect::<Vec<_>>())
     };
     let largest = rows
         .iter()
@@ -264,9 +267,9 @@ pub fn measure(
         corrected: all.len(),
         refused: rows.iter().filter(|r| r.refused).count(),
         largest,
-        before: stats(|e| e.nominal),
-        after: stats(|e| e.calibrated),
-        floor: stats(|e| e.floor),
+        before: stats(&|e| e.nominal),
+        after: stats(&|e| e.calibrated),
+        floor: stats(&|e| e.floor),
         targets: rows,
         steps: bench.steps() - steps0,
     })

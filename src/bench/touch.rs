@@ -270,9 +270,7 @@ pub fn touch_up(
 ) -> Result<Touches> {
     let mut rng = StdRng::seed_from_u64(seed);
     let unit = Normal::new(0.0, 1.0).expect("unit normal is valid");
-    let mut pointing = || {
-        Vector3::from_fn(|_, _| spec.pointing * unit.sample(&mut rng))
-    };
+    let mut pointing = || Vector3::from_fn(|_, _| spec.pointing * unit.sample(&mut rng));
     let approach = spec.approach.as_ref();
     let mut tcp = Vec::with_capacity(plan.tcp.len());
     for (f, q) in &plan.tcp {

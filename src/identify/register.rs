@@ -101,7 +101,10 @@ pub fn teach_tcp(
         .map_err(|e| Error::unidentifiable(format!("the 4-point method: {e}")))?;
     let t = Vector3::new(z[0], z[1], z[2]);
     let c = Vector3::new(z[3], z[4], z[5]);
-    let ss: f64 = frames.iter().map(|f| (f.point(&t) - c).norm_squared()).sum();
+    let ss: f64 = frames
+        .iter()
+        .map(|f| (f.point(&t) - c).norm_squared())
+        .sum();
     Ok((t, c, (ss / n as f64).sqrt()))
 }
 

@@ -269,7 +269,10 @@ pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -
     for (i, (r, (line, _))) in results.iter().zip(list).enumerate() {
         match r {
             Corrected::Unreachable(why) => {
-                out.push(format!("target {} (line {line}): unreachable: {why}", i + 1));
+                out.push(format!(
+                    "target {} (line {line}): unreachable: {why}",
+                    i + 1
+                ));
             }
             Corrected::Refused(_, why) => {
                 out.push(format!(

@@ -98,9 +98,7 @@ pub struct Figure {
 
 /// The split and estimator whose model is exported: the first split's first.
 pub fn exported(splits: &[Split]) -> Option<(&Split, &Run)> {
-    splits
-        .first()
-        .and_then(|s| Some((s, s.runs.first()?)))
+    splits.first().and_then(|s| Some((s, s.runs.first()?)))
 }
 
 /// The export files of the [`exported`] model, if there is one.

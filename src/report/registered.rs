@@ -35,7 +35,10 @@ fn procedure(f: &RegisteredFigure) -> String {
         f.touches.tcp.len(),
         t.tcp_angle.to_degrees(),
         if t.pointing > 0.0 {
-            format!(", a pointing error of σ {:.3} mm per axis", t.pointing * 1e3)
+            format!(
+                ", a pointing error of σ {:.3} mm per axis",
+                t.pointing * 1e3
+            )
         } else {
             String::new()
         },

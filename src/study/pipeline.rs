@@ -625,7 +625,8 @@ pub fn user_test(
     let seeds = Seeds::from_master(s.seed);
     let model = &sim.model;
     let spec = s.registration.touch(&s.poses);
-    let plan = touch::plan(model, &spec, seeds.registration).map_err(|e| e.in_file(&loaded.path))?;
+    let plan =
+        touch::plan(model, &spec, seeds.registration).map_err(|e| e.in_file(&loaded.path))?;
     let mut bench = Bench::new(model, &sim.truth, &s.physics, seeds.targets_bench)?;
     let touches = touch::touch_up(
         &mut bench,
@@ -674,14 +675,17 @@ pub fn user_test(
         calibration: registered.errors(cal, false),
         control: (!ctl.is_empty()).then(|| registered.errors(ctl, false)),
         // None measured all three ways (every correction refused): no figure.
-        targets: targets.as_ref().filter(|t| t.corrected > 0).map(|t| SetErrors {
-            poses: t.corrected,
-            errors: Models {
-                nominal: t.before,
-                calibrated: t.after,
-                floor: t.floor,
-            },
-        }),
+        targets: targets
+            .as_ref()
+            .filter(|t| t.corrected > 0)
+            .map(|t| SetErrors {
+                poses: t.corrected,
+                errors: Models {
+                    nominal: t.before,
+                    calibrated: t.after,
+                    floor: t.floor,
+                },
+            }),
         true_angles: at_true.errors(&measured, true),
         touches,
     };

@@ -207,11 +207,9 @@ impl Default for PoseSpec {
 impl PoseSpec {
     /// The one-sided approach the scenario asks for, if it does.
     pub fn one_sided(&self) -> Option<crate::bench::approach::OneSided> {
-        (self.approach == ApproachChoice::OneSided).then_some(
-            crate::bench::approach::OneSided {
-                offset: self.approach_deg.to_radians(),
-            },
-        )
+        (self.approach == ApproachChoice::OneSided).then_some(crate::bench::approach::OneSided {
+            offset: self.approach_deg.to_radians(),
+        })
     }
 }
 
@@ -888,7 +886,10 @@ fn validate(s: &Scenario) -> Result<()> {
             format!("expected a non-negative σ, found {}", r.pointing_mm),
         );
     }
-    if !(s.poses.approach_deg.is_finite() && s.poses.approach_deg > 0.0 && s.poses.approach_deg <= 45.0) {
+    if !(s.poses.approach_deg.is_finite()
+        && s.poses.approach_deg > 0.0
+        && s.poses.approach_deg <= 45.0)
+    {
         return err(
             "poses.approach_deg",
             format!(
@@ -955,10 +956,7 @@ fn validate(s: &Scenario) -> Result<()> {
             if s.sweep.is_some() {
                 return err(
                     &place,
-                    format!(
-                        "index `{}`: a sweep does not register its robots",
-                        e.index
-                    ),
+                    format!("index `{}`: a sweep does not register its robots", e.index),
                 );
             }
             if e.set == "targets" && s.targets.count == 0 {
@@ -992,7 +990,8 @@ fn validate(s: &Scenario) -> Result<()> {
             );
         }
         let targeted = REGISTERED_INDICES.contains(&e.index.as_str());
-        if !(["calibration", "control"].contains(&e.set.as_str()) || targeted && e.set == "targets") {
+        if !(["calibration", "control"].contains(&e.set.as_str()) || targeted && e.set == "targets")
+        {
             return err(
                 &place,
                 format!(

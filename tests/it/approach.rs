@@ -28,12 +28,15 @@ fn simulate(n: usize, more: &[&str]) -> (wirecal::bench::Simulation, scenario::L
 
 #[test]
 fn a_one_sided_approach_takes_up_every_joints_lost_motion_the_same_way() {
-    let (sim, loaded) = simulate(10, &["poses.approach=\"one-sided\"", "poses.approach_deg=1.0"]);
+    let (sim, loaded) = simulate(
+        10,
+        &["poses.approach=\"one-sided\"", "poses.approach_deg=1.0"],
+    );
     let w = loaded.scenario.physics.lost_motion;
     let mut worst: f64 = 0.0;
     for v in &sim.visits {
-        for j in 0..6 {
-            worst = worst.max((v.truth.q_drive[j] - (v.q[j] - 0.5 * w[j])).abs());
+        for ((drive, q), w) in v.truth.q_drive.iter().zip(&v.q).zip(&w) {
+            worst = worst.max((drive - (q - 0.5 * w)).abs());
         }
     }
     println!("one-sided: drives from q − w/2 by at most {worst:e} rad");
@@ -47,7 +50,10 @@ fn a_one_sided_approach_takes_up_every_joints_lost_motion_the_same_way() {
         let Step::Drive { pose, via, .. } = step else {
             continue;
         };
-        assert_eq!(via.last(), Some(&pre.pre_pose(&poses[*pose], &sim.model.robot.ranges())));
+        assert_eq!(
+            via.last(),
+            Some(&pre.pre_pose(&poses[*pose], &sim.model.robot.ranges()))
+        );
     }
     // Directly, the sign follows the visit order: some drives sit above.
     let (direct, _) = simulate(10, &[]);
@@ -71,6 +77,8 @@ fn an_approach_angle_outside_its_range_is_an_error_naming_the_key() {
     assert!(OneSided::new(f64::NAN).is_err());
     // A pre-pose stays in the joint ranges.
     let ranges = [(-1.0, 1.0); 6];
-    let pre = OneSided::new(0.1).unwrap().pre_pose(&[-0.95, 0.0, 0.5, -1.0, 0.0, 0.0], &ranges);
+    let pre = OneSided::new(0.1)
+        .unwrap()
+        .pre_pose(&[-0.95, 0.0, 0.5, -1.0, 0.0, 0.0], &ranges);
     assert_eq!(pre, [-1.0, -0.1, 0.4, -1.0, -0.1, -0.1]);
 }

@@ -144,7 +144,10 @@ fn a_correction_past_the_bound_is_refused_with_its_size_unless_forced() {
     else {
         panic!("not refused");
     };
-    assert!(why.contains("beyond the bound") && why.contains("10 mm"), "{why}");
+    assert!(
+        why.contains("beyond the bound") && why.contains("10 mm"),
+        "{why}"
+    );
     // Its size, computed here on the calibrated parameters (not its asset).
     let (from, to) = (
         kinematics::tool_frame(&nominal, &x, &q),
@@ -177,11 +180,17 @@ fn a_correction_past_the_bound_is_refused_with_its_size_unless_forced() {
     let list = vec![(2, target.clone()), (3, target)];
     let lines = correct::summary(&results, &list, &calibrated);
     println!("{}", lines.join("\n"));
-    assert!(lines[0].starts_with("target 2 (line 3): refused"), "{lines:?}");
+    assert!(
+        lines[0].starts_with("target 2 (line 3): refused"),
+        "{lines:?}"
+    );
     let last = lines.last().unwrap();
     assert!(
         last.starts_with("corrected 1 of 2 targets (1 refused, 0 unreachable)")
-            && last.contains(&format!("moves the tool by {:.3} mm (target 1)", c.tool * 1e3)),
+            && last.contains(&format!(
+                "moves the tool by {:.3} mm (target 1)",
+                c.tool * 1e3
+            )),
         "{last}"
     );
 }
@@ -228,7 +237,10 @@ fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
     let tool_mm: f64 = row.split(',').nth(9).unwrap().parse().unwrap();
     assert!(tool_mm > 25.0 && tool_mm < 35.0, "{row}");
     let (err, csv) = run(&["--force"]);
-    assert!(err.contains("corrected 1 of 1 targets") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains("corrected 1 of 1 targets") && err.contains("--force"),
+        "{err}"
+    );
     assert!(csv.lines().nth(1).unwrap().starts_with("1,ok,"), "{csv}");
     let (_, csv) = run(&["--max-tool-mm", "50", "--max-joint-deg", "5"]);
     assert!(csv.lines().nth(1).unwrap().starts_with("1,ok,"), "{csv}");
@@ -243,6 +255,9 @@ fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(!ok && err.contains("--max-tool-mm: expected a positive bound"), "{err}");
+    assert!(
+        !ok && err.contains("--max-tool-mm: expected a positive bound"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

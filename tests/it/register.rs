@@ -38,7 +38,13 @@ fn compose(a: &Frame, b: &Frame) -> Frame {
 }
 
 /// `W·F(q)·tcp`, from the model's link frames (flange: joint 6's frame).
-fn cell_point(model: &Model, x: &DVector<f64>, w: &Frame, tcp: &Vector3<f64>, q: &Pose) -> Vector3<f64> {
+fn cell_point(
+    model: &Model,
+    x: &DVector<f64>,
+    w: &Frame,
+    tcp: &Vector3<f64>,
+    q: &Pose,
+) -> Vector3<f64> {
     let f = kinematics::link_frames(model, x, q)[5];
     w.point(&f.point(tcp))
 }
@@ -118,7 +124,10 @@ fn the_four_point_method_and_the_base_fit_recover_a_known_base_and_tool() {
     let err = register::register(&model, &x, &one_axis, &base).unwrap_err();
     assert!(err.to_string().contains("do not determine"), "{err}");
     let err = register::register(&model, &x, &tcp_q, &base[..2]).unwrap_err();
-    assert!(err.to_string().contains("at least 3 touched-up points"), "{err}");
+    assert!(
+        err.to_string().contains("at least 3 touched-up points"),
+        "{err}"
+    );
 }
 
 /// The true robot, an ideal bench (rigid, no noise, no lost motion) and its touch-ups.
@@ -144,7 +153,12 @@ fn touch_ups_on_an_ideal_bench_register_the_true_geometry_on_the_bench_frames() 
     // The base points are spread: no two within 0.2 m.
     for (i, a) in touches.base.iter().enumerate() {
         for b in &touches.base[i + 1..] {
-            assert!((a.point - b.point).norm() > 0.2, "{:?} {:?}", a.point, b.point);
+            assert!(
+                (a.point - b.point).norm() > 0.2,
+                "{:?} {:?}",
+                a.point,
+                b.point
+            );
         }
     }
     let reg = register::register(
@@ -225,7 +239,12 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
         None,
     )
     .unwrap();
-    assert_eq!((test.count, test.corrected, test.refused), (6, 6, 0), "{:?}", test.targets);
+    assert_eq!(
+        (test.count, test.corrected, test.refused),
+        (6, 6, 0),
+        "{:?}",
+        test.targets
+    );
     let nominal = &registered.registrations.nominal;
     for (row, q) in test.targets.iter().zip(&goals) {
         // The target: where the registered nominal robot puts the tool at q;
@@ -248,7 +267,10 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
     );
     // Noise-free readings identify the truth up to the gauge, which the
     // registration absorbs: the calibrated robot is at the floor.
-    assert!(test.after.position.max < 2e-5 && test.floor.position.max < 2e-5, "{test:?}");
+    assert!(
+        test.after.position.max < 2e-5 && test.floor.position.max < 2e-5,
+        "{test:?}"
+    );
     assert!(test.after.rotation.max < 1e-4, "{:?}", test.after);
     // A tight bound refuses every correction, with the correction it would make.
     let tight = Bound {
@@ -268,6 +290,10 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
     )
     .unwrap();
     assert_eq!((refused.refused, refused.corrected), (6, 0));
-    assert!(refused.targets.iter().all(|r| r.correction.is_some()
-        && r.reason.as_deref().is_some_and(|w| w.contains("beyond the bound"))));
+    assert!(refused.targets.iter().all(|r| {
+        r.correction.is_some()
+            && r.reason
+                .as_deref()
+                .is_some_and(|w| w.contains("beyond the bound"))
+    }));
 }

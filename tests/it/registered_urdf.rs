@@ -79,7 +79,11 @@ struct Registered {
     tool: Rt,
 }
 
-fn register(robot: &urdf_rs::Robot, tcp: &[[f64; 6]], base: &[([f64; 6], Vector3<f64>)]) -> Registered {
+fn register(
+    robot: &urdf_rs::Robot,
+    tcp: &[[f64; 6]],
+    base: &[([f64; 6], Vector3<f64>)],
+) -> Registered {
     let flanges: Vec<Rt> = tcp.iter().map(|q| urdf_fk(robot, q).0).collect();
     let n = flanges.len() as f64;
     let rbar = flanges.iter().map(|f| f.0).sum::<Matrix3<f64>>() / n;
@@ -209,7 +213,10 @@ fn the_exported_urdf_registered_outside_wirecal_gives_the_reported_figures() {
         .iter()
         .map(|t| {
             let p = &t["point"];
-            (pose6(&t["q"]), Vector3::from_fn(|i, _| p[i].as_f64().unwrap()))
+            (
+                pose6(&t["q"]),
+                Vector3::from_fn(|i, _| p[i].as_f64().unwrap()),
+            )
         })
         .collect();
     assert_eq!((tcp.len(), base.len()), (4, 4));

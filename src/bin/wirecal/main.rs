@@ -431,7 +431,10 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                 joint: max_joint_deg.to_radians(),
                 tool: max_tool_mm * 1e-3,
             };
-            for (flag, v) in [("--max-joint-deg", max_joint_deg), ("--max-tool-mm", max_tool_mm)] {
+            for (flag, v) in [
+                ("--max-joint-deg", max_joint_deg),
+                ("--max-tool-mm", max_tool_mm),
+            ] {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(wirecal::Error::input(format!(
                         "{flag}: expected a positive bound, found {v}"
@@ -455,7 +458,9 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             }
             let results: Vec<_> = list
                 .iter()
-                .map(|(_, t)| correct::correct(&calibrated, &nominal, t, (!force).then_some(&bound)))
+                .map(|(_, t)| {
+                    correct::correct(&calibrated, &nominal, t, (!force).then_some(&bound))
+                })
                 .collect();
             for line in correct::summary(&results, &list, &calibrated) {
                 eprintln!("wirecal: {line}");

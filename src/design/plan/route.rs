@@ -122,7 +122,12 @@ pub fn check_approach(
 
 /// The via poses of a move onto `q`: `through` (home for a detour, or
 /// none), then its pre-pose with a one-sided `approach`.
-fn vias(rig: &NominalRig, through: Option<&Pose>, q: &Pose, approach: Option<&OneSided>) -> Vec<Pose> {
+fn vias(
+    rig: &NominalRig,
+    through: Option<&Pose>,
+    q: &Pose,
+    approach: Option<&OneSided>,
+) -> Vec<Pose> {
     through
         .copied()
         .into_iter()
