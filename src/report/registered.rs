@@ -160,7 +160,7 @@ pub(crate) fn answer(f: &RegisteredFigure) -> String {
             g * 1e2
         ),
         None => format!(
-            "the nominal robot is at the floor already ({:.3} mm from it, within the registration's own scatter): the joints' lost motion, repeatability and compliance, not the geometry, decide what the robot reaches",
+            "the nominal robot is at the floor already ({:.3} mm below it, within the registration's own scatter): the joints' lost motion, repeatability and compliance, not the geometry, decide what the robot reaches",
             -excess
         ),
     };
