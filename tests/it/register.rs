@@ -297,3 +297,37 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
                 .is_some_and(|w| w.contains("beyond the bound"))
     }));
 }
+
+#[test]
+fn bad_registration_keys_and_expectations_are_errors_naming_the_key() {
+    use wirecal::study::scenario;
+    let err = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        scenario::load(None, &o, None).unwrap_err().to_string()
+    };
+    for (o, key) in [
+        ("registration.points=2", "registration.points"),
+        ("registration.tcp_angle_deg=0", "registration.tcp_angle_deg"),
+        ("registration.pointing_mm=-1", "registration.pointing_mm"),
+        ("targets.max_joint_deg=0", "targets.max_joint_deg"),
+        ("targets.max_tool_mm=nan", "targets.max_tool_mm"),
+    ] {
+        let e = err(&[o]);
+        assert!(e.contains(key), "{o}: {e}");
+    }
+    let e = err(&[
+        "targets.count=0",
+        "expect=[{ index = \"registered_pos\", set = \"targets\", max = 1.0 }]",
+    ]);
+    assert!(e.contains("needs the target test"), "{e}");
+    let e = err(&["expect=[{ index = \"E_T\", stage = \"floor\", max = 1.0 }]"]);
+    assert!(e.contains("expected before or after"), "{e}");
+    // The floor and the targets set are for the registered figure.
+    let o: Vec<String> = [
+        "expect=[{ index = \"registered_rot\", stage = \"floor\", set = \"targets\", max = 9.0 }]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    assert!(scenario::load(None, &o, None).is_ok());
+}
