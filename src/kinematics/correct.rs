@@ -116,6 +116,22 @@ impl Default for Bound {
 }
 
 impl Bound {
+    /// The bound of `joint_deg` degrees and `tool_mm` millimetres, each
+    /// positive and finite (an error placed at `max_joint_deg` or `max_tool_mm`).
+    pub fn from_user(joint_deg: f64, tool_mm: f64) -> Result<Bound> {
+        for (place, v) in [("max_joint_deg", joint_deg), ("max_tool_mm", tool_mm)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(
+                    Error::input(format!("expected a positive bound, found {v}")).with_place(place),
+                );
+            }
+        }
+        Ok(Bound {
+            joint: joint_deg.to_radians(),
+            tool: tool_mm * 1e-3,
+        })
+    }
+
     /// Why `c` is beyond the bound, if it is.
     pub fn exceeded(&self, c: &Correction, model: &Model) -> Option<String> {
         let joint = c.joint > self.joint;

@@ -191,7 +191,7 @@ fn target_verdict(e: &Expectation, t: &TargetTest) -> Verdict {
     Verdict::new(what, value, e)
 }
 
-/// The verdict of expectation `e` (one of [`REGISTERED_INDICES`]) on the
+/// The verdict of expectation `e` (one of `REGISTERED_INDICES`) on the
 /// figure as a user gets it.
 fn registered_verdict(e: &Expectation, f: &RegisteredFigure, i: usize) -> Result<Verdict> {
     let (u, scale) = unit(&e.index);
@@ -222,7 +222,7 @@ fn registered_verdict(e: &Expectation, f: &RegisteredFigure, i: usize) -> Result
     Ok(Verdict::new(what, value, e))
 }
 
-/// Checks the ISO 9283 expectations (indices [`ISO_INDICES`]) against a test; the others are skipped.
+/// Checks the ISO 9283 expectations (indices `ISO_INDICES`) against a test; the others are skipped.
 pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
     expect
         .iter()

@@ -52,6 +52,22 @@ pub fn model_with(rig: &str, hardware: SensorHardware) -> Model {
     Model::new(robot(), r)
 }
 
+/// The test setup most identifier tests start from: the true parameters
+/// drawn with the default perturbation from `truth_seed`, `n` poses drawn
+/// uniformly in the rig's workspace from `pose_seed`, and the noise-free
+/// readings of the one at the other ([`simulate`], pose-major), in that order.
+pub fn drawn(
+    model: &Model,
+    truth_seed: u64,
+    n: usize,
+    pose_seed: u64,
+) -> (DVector<f64>, Vec<Pose>, Vec<f64>) {
+    let truth = wirecal::truth::draw(model, &wirecal::truth::Perturbation::DEFAULT, truth_seed);
+    let poses = wirecal::model::poses::uniform(&model.rig.workspace, n, pose_seed);
+    let readings = simulate(model, &truth, &poses);
+    (truth, poses, readings)
+}
+
 /// The model's readings at parameters `x`, pose-major.
 pub fn simulate(model: &Model, x: &DVector<f64>, poses: &[Pose]) -> Vec<f64> {
     poses
@@ -122,13 +138,25 @@ pub fn wirecal(args: &[&str]) -> (bool, String, String) {
 
 /// As [`wirecal`], with the environment variables `env` set.
 pub fn wirecal_env(env: &[(&str, &str)], args: &[&str]) -> (bool, String, String) {
+    let (code, stdout, stderr) = wirecal_code_env(env, args);
+    (code == 0, stdout, stderr)
+}
+
+/// As [`wirecal`], with the exit code instead of success (README, "Exit codes").
+pub fn wirecal_code(args: &[&str]) -> (i32, String, String) {
+    wirecal_code_env(&[], args)
+}
+
+fn wirecal_code_env(env: &[(&str, &str)], args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_wirecal"))
         .args(args)
         .envs(env.iter().copied())
         .output()
         .unwrap();
     (
-        out.status.success(),
+        out.status
+            .code()
+            .expect("wirecal exited, not killed by a signal"),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )

@@ -1,0 +1,83 @@
+//! `wirecal correct`: the joint angles at which the calibrated robot puts
+//! the tool where the nominal one would.
+
+use crate::args::UrdfArgs;
+use clap::Args;
+use std::path::PathBuf;
+use wirecal::kinematics::correct::{self, Bound};
+use wirecal::model::Model;
+use wirecal::model::rig::Rig;
+
+/// `wirecal correct` arguments.
+#[derive(Args)]
+pub(crate) struct Correct {
+    /// Targets CSV: `q1..q6` (rad) or `x,y,z,roll,pitch,yaw` (m, rad).
+    targets: PathBuf,
+    /// The calibrated robot (`calibrated-robot.urdf` or `.toml` of a run).
+    #[arg(long)]
+    robot: String,
+    /// The nominal robot the targets were made for (a built-in name, a TOML or a URDF file).
+    #[arg(long)]
+    nominal: String,
+    /// How the URDF robots are read (both: the calibrated URDF keeps the nominal's link names).
+    #[command(flatten)]
+    urdf: UrdfArgs,
+    /// The corrected CSV to write.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Refuse a target whose correction turns any joint by more than this, degrees.
+    #[arg(long, default_value_t = 2.0)]
+    max_joint_deg: f64,
+    /// Refuse a target whose correction moves the tool by more than this, mm.
+    #[arg(long, default_value_t = 10.0)]
+    max_tool_mm: f64,
+    /// Correct every target, whatever its correction (no bound).
+    #[arg(long)]
+    force: bool,
+}
+
+impl Correct {
+    pub(crate) fn run(self) -> wirecal::Result<()> {
+        let bound = Bound::from_user(self.max_joint_deg, self.max_tool_mm)?;
+        let targets = &self.targets;
+        let text = std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
+        let list = correct::read_targets(targets, &text)?;
+        // Tool poses need no rig: any shipped one completes the model.
+        let rig = Rig::load("isotropic")?;
+        let calibrated = Model::new(self.urdf.load(&self.robot)?, rig.clone());
+        let nominal = Model::new(self.urdf.load(&self.nominal)?, rig);
+        for w in calibrated
+            .robot
+            .warnings
+            .iter()
+            .chain(&nominal.robot.warnings)
+        {
+            eprintln!("wirecal: warning: {w}");
+        }
+        let results: Vec<_> = list
+            .iter()
+            .map(|(_, t)| {
+                correct::correct(&calibrated, &nominal, t, (!self.force).then_some(&bound))
+            })
+            .collect();
+        for line in correct::summary(&results, &list, &calibrated) {
+            eprintln!("wirecal: {line}");
+        }
+        let output = &self.output;
+        std::fs::write(output, correct::write_corrected(&results))
+            .map_err(|e| wirecal::Error::io(output, e))?;
+        eprintln!(
+            "wirecal: wrote {} ({})",
+            output.display(),
+            if self.force {
+                "--force: no bound".to_string()
+            } else {
+                format!(
+                    "refused past {}° on a joint or {} mm at the tool; --force corrects them all",
+                    self.max_joint_deg, self.max_tool_mm
+                )
+            }
+        );
+        Ok(())
+    }
+}
