@@ -163,6 +163,8 @@ pub struct RegisteredFigure {
     /// (the target test's figures), when the run has targets and some were
     /// measured all three ways.
     pub targets: Option<SetErrors>,
+    /// Targets the target test drew (0 without one).
+    pub targets_drawn: usize,
     /// Every measured pose, the models registered and judged at the bench's
     /// settled joint angles instead of the encoders': the geometry alone,
     /// without the lost motion, compliance and repeatability the encoders
@@ -171,12 +173,15 @@ pub struct RegisteredFigure {
 }
 
 impl RegisteredFigure {
-    /// The set a user reads first: the target poses, else the control
-    /// poses, else the calibration poses; with its name.
+    /// The set a user reads first: the target poses when every one was
+    /// measured (refusals leave a biased few), else the control poses, else
+    /// the target poses measured, else the calibration poses; with its name.
     pub fn headline(&self) -> (&'static str, &SetErrors) {
+        let every = |t: &&SetErrors| t.poses == self.targets_drawn;
         match (&self.targets, &self.control) {
-            (Some(t), _) => ("target poses", t),
-            (None, Some(c)) => ("control poses", c),
+            (Some(t), _) if every(&t) => ("target poses", t),
+            (_, Some(c)) => ("control poses", c),
+            (Some(t), None) => ("target poses measured", t),
             (None, None) => ("calibration poses", &self.calibration),
         }
     }

@@ -686,6 +686,7 @@ pub fn user_test(
                     floor: t.floor,
                 },
             }),
+        targets_drawn: targets.as_ref().map_or(0, |t| t.count),
         true_angles: at_true.errors(&measured, true),
         touches,
     };
