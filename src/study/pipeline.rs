@@ -604,8 +604,8 @@ const POINTING_STREAM: u64 = 0x7041_4E71_0000_0001;
 /// The robot as a user gets it, from a scenario's run (see
 /// [`crate::bench::registered`]): on a fresh bench of the true robot of
 /// `sim` (the targets' noise stream), the touch-ups of `[registration]`,
-/// the nominal, the exported (the report's first split's first estimator,
-/// exported beside it) and the true geometry registered on them, their tool
+/// the nominal, the exported ([`crate::report::exported`]) and the true
+/// geometry registered on them, their tool
 /// errors over the run's calibration and control poses, and then, when the
 /// scenario has `[targets]`, the target test on the same bench (target
 /// poses drawn in the rig's workspace from their own stream; `quick`
