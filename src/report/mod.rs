@@ -14,15 +14,17 @@ mod parameters;
 pub mod picture;
 pub(crate) mod plot;
 mod screen;
+mod registered;
 pub mod table;
 mod targets;
 pub mod terminal;
 
 use crate::bench::iso9283::Iso9283;
+use crate::bench::registered::RegisteredFigure;
 use crate::bench::targets::TargetTest;
 use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::error::{Error, Result};
-use crate::identify::calibrate::Split;
+use crate::identify::calibrate::{Run, Split};
 use crate::model::Model;
 pub use screen::Screen;
 use serde::Serialize;
@@ -65,6 +67,11 @@ pub struct Report {
     /// (`outputs.iso9283`): the repeatability floor of the pose errors.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iso9283: Option<Iso9283>,
+    /// The exported robot as a user gets it: registered on touch-ups on
+    /// the bench beside the nominal robot and the true geometry registered
+    /// the same way (a bench run; absent for a replayed log).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub registered: Option<RegisteredFigure>,
     /// The correction measured on the bench at target poses, when the
     /// scenario asks for it (`[targets]`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -202,6 +209,7 @@ impl Report {
             infeasible: Vec::new(),
             route: None,
             iso9283: None,
+            registered: None,
             targets: None,
             warnings: model.robot.warnings.clone(),
             screen: None,
@@ -344,9 +352,11 @@ impl Report {
                 s,
                 "\n## Gripper pose against the truth (all measured poses)\n\n\
                  *Best fit*: the estimate expressed in the true world and gripper frames, \
-                 fitted over the poses (the gauge the readings cannot see): the model's own error. \
+                 fitted over the poses (the gauge the readings cannot see): the model's own error, \
+                 which no user can fit (they register the robot instead: the next section). \
                  *Rig frame*: the world fitted on the estimated nozzle points instead, so their \
-                 uncertainty adds in. *Raw*: as identified.\n"
+                 uncertainty adds in. *Raw*: in the frames the identifier left, the held \
+                 parameters at nominal, with no registration at all.\n"
             );
             let mut table = Table::new([
                 "Cal. set",
@@ -375,6 +385,10 @@ impl Report {
                 }
             }
             let _ = write!(s, "{table}");
+        }
+        if let Some(r) = &self.registered {
+            s.push('\n');
+            s.push_str(&registered::markdown(r));
         }
         if let Some(sc) = &self.screen {
             s.push_str(&sc.markdown());
