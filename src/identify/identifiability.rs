@@ -192,16 +192,15 @@ impl std::str::FromStr for Priority {
         spec.split(',')
             .map(str::trim)
             .filter(|e| !e.is_empty())
-            .map(|entry| {
-                match Group::ALL.iter().find(|g| g.name() == entry)
-                {
+            .map(
+                |entry| match Group::ALL.iter().find(|g| g.name() == entry) {
                     Some(&g) => Ok(PriorityEntry::Group(g)),
                     None if is_parameter_name(entry) => {
                         Ok(PriorityEntry::Parameter(entry.to_string()))
                     }
                     None => Err(unknown_entry(entry)),
-                }
-            })
+                },
+            )
             .collect::<Result<_>>()
             .map(Priority)
     }
@@ -409,6 +408,14 @@ pub fn analyse(
         )));
     }
     let (_, mut jac) = stacked_jacobian(model, x, poses);
+    // nalgebra's SVD never ends on a NaN: refuse it instead.
+    if let Some(i) = jac.iter().position(|v| !v.is_finite()) {
+        return Err(Error::input(format!(
+            "the reading Jacobian at pose {} is not finite (parameter `{}`): expected finite joint angles and parameters",
+            i % jac.nrows() / model.n_readings() + 1,
+            model.names()[i / jac.nrows()]
+        )));
+    }
     let norms = scale_columns(&mut jac);
     let n = jac.ncols();
     let svd = jac.clone().svd(false, true);

@@ -18,8 +18,8 @@ pub mod identifiability;
 pub mod newton_raphson;
 mod normal;
 pub mod screen;
-pub(crate) mod weights;
 pub mod selection;
+pub(crate) mod weights;
 
 pub use identifiability::{Analysis, Priority};
 pub use newton_raphson::*;

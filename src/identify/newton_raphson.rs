@@ -9,8 +9,8 @@
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::normal::Stacked;
-use crate::identify::weights::Weights;
 use crate::identify::selection::{Choice, Selection};
+use crate::identify::weights::Weights;
 use crate::kinematics::readings;
 use crate::model::poses::Pose;
 use crate::model::{Model, ParamLayout};

@@ -13,7 +13,6 @@
 
 use crate::identify::weights::Weights;
 use crate::identify::{Measurements, NewtonOptions, residuals};
-use crate::kinematics::readings;
 use crate::model::Model;
 use nalgebra::DVector;
 use serde::Serialize;
@@ -134,7 +133,7 @@ pub fn frames_fitted(model: &Model, data: &Measurements) -> Option<DVector<f64>>
     if subset.is_empty() || data.readings.len() <= subset.len() {
         return None;
     }
-    let start = registered_start(model, data);
+    let start = crate::identify::selection::start(model, data);
     crate::identify::newton_raphson_from(
         model,
         &start,
@@ -147,68 +146,4 @@ pub fn frames_fitted(model: &Model, data: &Measurements) -> Option<DVector<f64>>
     )
     .ok()
     .map(|e| e.params)
-}
-
-/// The nominal parameters with the tracker's pose errors set by a Kabsch
-/// fit of the nominal model's reflector positions (world) onto the measured
-/// points (tracker frame): what a rough placement needs to converge.
-fn registered_start(model: &Model, data: &Measurements) -> DVector<f64> {
-    let mut x = model.nominal_params();
-    if model.rig.tracker.is_none() {
-        return x;
-    }
-    let n = model.n_readings();
-    // Nominal readings in the tracker frame, and the measured ones.
-    let (mut a, mut b) = (Vec::new(), Vec::new());
-    for (k, q) in data.poses.iter().enumerate() {
-        let r = readings(model, &x, q);
-        for (p, z) in r.chunks(3).zip(data.readings[k * n..(k + 1) * n].chunks(3)) {
-            if z.iter().all(|v| v.is_finite()) {
-                a.push(nalgebra::Vector3::new(p[0], p[1], p[2]));
-                b.push(nalgebra::Vector3::new(z[0], z[1], z[2]));
-            }
-        }
-    }
-    if a.len() < 3 {
-        return x;
-    }
-    // Measured = C·nominal: the true tracker frame is T_nom·C⁻¹.
-    let Some(c) = crate::identify::evaluate::kabsch(&a, &b) else {
-        return x;
-    };
-    let corr = c.inverse();
-    // T_nom·Trans(d)·Rx·Ry·Rz = T_nom·C⁻¹: d = C⁻¹'s translation, angles its rotation's.
-    let [rx, ry, rz] = xyz_angles(&corr.r);
-    let i = model.layout.tracker();
-    x[i] = corr.p.x;
-    x[i + 1] = corr.p.y;
-    x[i + 2] = corr.p.z;
-    x[i + 3] = rx;
-    x[i + 4] = ry;
-    x[i + 5] = rz;
-    x
-}
-
-/// Angles `(α, β, γ)` with `R = Rx(α)·Ry(β)·Rz(γ)`.
-fn xyz_angles(r: &nalgebra::Matrix3<f64>) -> [f64; 3] {
-    let beta = r[(0, 2)].clamp(-1.0, 1.0).asin();
-    let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
-    let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
-    [alpha, beta, gamma]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::xyz_angles;
-    use crate::model::frame::Frame;
-
-    #[test]
-    fn xyz_angles_invert_the_tracker_rotation_order() {
-        let (a, b, c) = (0.3, -0.4, 1.2);
-        let f = Frame::identity().rotate_x(a).rotate_y(b).rotate_z(c);
-        let got = xyz_angles(&f.r);
-        for (g, w) in got.iter().zip([a, b, c]) {
-            assert!((g - w).abs() < 1e-14, "{got:?}");
-        }
-    }
 }

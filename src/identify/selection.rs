@@ -17,10 +17,10 @@
 //! estimator estimates it, so they agree on what is held.
 
 use crate::error::{Error, Result};
-use crate::identify::weights::Weights;
 use crate::identify::evaluate::kabsch;
 use crate::identify::identifiability::{Analysis, Gauge};
 use crate::identify::normal::Stacked;
+use crate::identify::weights::Weights;
 use crate::identify::{Estimate, Measurements, NewtonOptions, newton_raphson_from};
 use crate::kinematics::{gripper_point, tool_frame};
 use crate::model::Model;
@@ -154,7 +154,13 @@ pub(crate) fn select(
     };
     // Whitened as the estimators whiten them (a tracker's beam, unseen reflectors).
     let weights = Weights::of(model, data);
-    let stacked = Stacked::at(model, start, data.poses, &analysis.selected, weights.as_ref());
+    let stacked = Stacked::at(
+        model,
+        start,
+        data.poses,
+        &analysis.selected,
+        weights.as_ref(),
+    );
     let (normal, _) = stacked.equations(&DVector::zeros(stacked.r.len()));
     let (selected, weak, predicted) = eliminate(&analysis.selected, &normal, prior, noise_sigma);
     let names = model.names();
@@ -321,8 +327,11 @@ pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
         let tool = tool_frame(model, &x, q);
         for g in 0..ng {
             let r = &data.readings[(k * ng + g) * 3..][..3];
-            seen.push(Vector3::new(r[0], r[1], r[2]));
-            world.push(tool.point(&gripper_point(model, &x, g)));
+            // A reflector not seen (NaN) takes no part.
+            if r.iter().all(|v| v.is_finite()) {
+                seen.push(Vector3::new(r[0], r[1], r[2]));
+                world.push(tool.point(&gripper_point(model, &x, g)));
+            }
         }
     }
     // Too few or collinear points leave the nominal pose as the start.
@@ -331,10 +340,7 @@ pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
     };
     // T = T_nom·Trans(x, y, z)·Rx(α)·Ry(β)·Rz(γ).
     let e = tracker.pose.inverse().mul(&registered);
-    let r = &e.r;
-    let beta = r[(0, 2)].clamp(-1.0, 1.0).asin();
-    let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
-    let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
+    let [alpha, beta, gamma] = xyz_angles(&e.r);
     let i = model.layout.tracker();
     for (c, v) in [e.p.x, e.p.y, e.p.z, alpha, beta, gamma]
         .into_iter()
@@ -345,9 +351,29 @@ pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
     x
 }
 
+/// Angles `(α, β, γ)` with `R = Rx(α)·Ry(β)·Rz(γ)`.
+fn xyz_angles(r: &nalgebra::Matrix3<f64>) -> [f64; 3] {
+    let beta = r[(0, 2)].clamp(-1.0, 1.0).asin();
+    let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
+    let gamma = (-r[(0, 1)]).atan2(r[(0, 0)]);
+    [alpha, beta, gamma]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn xyz_angles_invert_the_tracker_rotation_order() {
+        use crate::model::frame::Frame;
+        let (a, b, c) = (0.3, -0.4, 1.2);
+        let f = Frame::identity().rotate_x(a).rotate_y(b).rotate_z(c);
+        let got = xyz_angles(&f.r);
+        for (g, w) in got.iter().zip([a, b, c]) {
+            assert!((g - w).abs() < 1e-14, "{got:?}");
+        }
+    }
+
     use crate::kinematics::points::tracker_frame;
     use crate::kinematics::readings;
     use crate::model::poses;

@@ -110,7 +110,7 @@ pub fn answer(report: &Report) -> String {
     if !fitted.is_empty() {
         let _ = writeln!(
             s,
-            "Before, frames fitted (the nominal robot with the tracker's pose and the reflectors fitted on the calibration poses: the robot's own error): E_T {} mm; the table's before is the rig as given.",
+            "Before, frames fitted (the nominal robot with the tracker's pose and the reflectors fitted on the calibration poses: the robot's own error): E_T {} mm; the table's before registers the tracker on its points, the reflectors as given.",
             fitted.join(", ")
         );
     }

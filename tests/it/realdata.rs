@@ -334,15 +334,23 @@ fn item2_before_measures_the_robot_not_the_guess_of_the_rig() {
         f(&sa["before_fitted_calibration"]["rms"]),
         f(&sb["before_fitted_calibration"]["rms"]),
     );
-    // As given, the misplaced rig's before is its placement error (metres
-    // off); fitted, both are the robot's own error, to the same figure.
-    assert!(given_b > 100.0 * given_a.max(1e-3), "{given_a} {given_b}");
+    // The tracker is registered on its points before anything is
+    // estimated, so even as given the misplaced rig's before is the robot's
+    // error, not its placement's (metres); fitted (the reflectors too), both
+    // are the robot's own error, to the same figure.
+    assert!(
+        (given_a - given_b).abs() < 1e-3 * given_a,
+        "{given_a} {given_b}"
+    );
     assert!((fit_a - fit_b).abs() < 1e-3 * fit_a, "{fit_a} {fit_b}");
     assert!(fit_a <= given_a + 1e-12, "{fit_a} > {given_a}");
     // Both on the terminal, labelled.
     for s in [&stdout, &stdout_off] {
         assert!(s.contains("Before, frames fitted"), "{s}");
-        assert!(s.contains("the table's before is the rig as given"), "{s}");
+        assert!(
+            s.contains("the table's before registers the tracker on its points"),
+            "{s}"
+        );
     }
 }
 

@@ -225,7 +225,7 @@ fn tracker_noise(model: &Model, clean: &[f64], seed: u64) -> Vec<f64> {
 /// A tracker set up half a metre and 20° from where the rig asset says is
 /// registered and estimated, never taken for the robot: the exported joints
 /// are within 1 mm and 0.1° of those from a tracker where the asset says
-/// (measured: N-R 6 µm and 19 µrad, the EKF 28 µm and 65 µrad), the base
+/// (measured: N-R 129 µm and 263 µrad, the EKF 166 µm and 316 µrad), the base
 /// stays nominal, and each tracker is estimated where it truly is, in one
 /// world frame for both.
 #[test]
@@ -308,10 +308,13 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
             dt * 1e6,
             dq * 1e6
         );
-        // Measured: N-R 4 µm, 3 µrad; the EKF 40 µm, 68 µrad (its prior on the
-        // tracker is about each registration, in each tracker's own axes).
+        // Measured: N-R 63 µm, 287 µrad; the EKF 151 µm, 351 µrad (its prior
+        // on the tracker is about each registration, in each tracker's own
+        // axes). Each placement's points are weighted along and across its
+        // own beams, so the two fits weigh the robot's scatter differently
+        // (unweighted, N-R's were 4 µm, 3 µrad).
         assert!(
-            dt < 1e-4 && dq < 1e-4,
+            dt < 2e-4 && dq < 5e-4,
             "{estimator}: world frames {dt} m, {dq} rad apart"
         );
         // Judged in the tracker's frame, as a user with a tracker would.
