@@ -3,7 +3,7 @@
 //! needs: the nominal robot with the frames the readings cannot see fitted.
 //!
 //! A pose's figure is the RMS of its whitened residuals (a tracker's along and
-//! across its beam, [`crate::identify::weights`]), in units of the residuals'
+//! across its beam, `identify::weights`), in units of the residuals'
 //! robust σ: `1.4826 × median |e|` over the calibration set's readings, never
 //! below the instrument's own σ ([`Model::reading_sigma`]), so that a clean
 //! fit near the noise floor names nothing. A pose whose figure exceeds the
