@@ -44,6 +44,19 @@ pub enum ErrorKind {
     Check,
 }
 
+impl ErrorKind {
+    /// The exit status of a `wirecal` command that ends with this error: 3
+    /// for missed expectations (`--check`: the outputs are written and stand,
+    /// the figures missed their bounds), 1 for every other error (2 is
+    /// the command line's own usage error).
+    pub fn exit_code(self) -> u8 {
+        match self {
+            ErrorKind::Check => 3,
+            _ => 1,
+        }
+    }
+}
+
 /// An error on user data, on the environment or on a call.
 #[derive(Debug, Clone)]
 pub struct Error {

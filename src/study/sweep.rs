@@ -88,14 +88,23 @@ pub struct SweepReport {
     pub trials: Vec<Trial>,
 }
 
-/// Aggregates trials (any order, e.g. from merged shards) into a report.
+/// Aggregates trials (any order, e.g. from merged shards, but each once)
+/// into a report.
 pub fn aggregate(scenario: &Scenario, mut trials: Vec<Trial>) -> Result<SweepReport> {
     let sw = scenario
         .sweep
         .as_ref()
         .ok_or_else(|| Error::input("the scenario has no [sweep]"))?;
     trials.sort_by_key(|t| (t.config, t.trial));
-    trials.dedup_by_key(|t| (t.config, t.trial));
+    if let Some(w) = trials
+        .windows(2)
+        .find(|w| (w[0].config, w[0].trial) == (w[1].config, w[1].trial))
+    {
+        return Err(Error::usage(format!(
+            "config {} trial {} is given twice; expected each trial once",
+            w[0].config, w[0].trial
+        )));
+    }
     let mut configs = Vec::new();
     for (c, spec) in sw.configs.iter().enumerate() {
         let ts: Vec<&Trial> = trials.iter().filter(|t| t.config == c).collect();
@@ -314,11 +323,12 @@ impl SweepReport {
     }
 }
 
-/// A shard's trials, with the scenario text they were run from.
+/// A shard's trials, with the scenario text they were run from
+/// (`shard-K-of-N.json`; read and merged by [`crate::study::shards`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shard {
-    /// Always `wirecal.shard/1`.
+    /// Always `wirecal.shard/1` ([`crate::study::shards::SCHEMA`]).
     pub schema: String,
     /// The scenario text (after overrides), so a merge needs nothing else.
     pub scenario: String,
@@ -328,6 +338,10 @@ pub struct Shard {
     pub shards: usize,
     /// Whether the sweep ran in quick mode.
     pub quick: bool,
+    /// The sweep this shard belongs to (`wirecal run --sweep-id`), so that a
+    /// merge can refuse the stale parts of another sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_id: Option<String>,
     /// The trials this shard ran.
     pub trials: Vec<Trial>,
 }

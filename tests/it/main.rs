@@ -15,6 +15,7 @@ mod bench_sensors;
 mod calibrated_rig;
 mod characterise;
 mod cli;
+mod cluster;
 mod correct;
 mod documented;
 mod ekf;

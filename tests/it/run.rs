@@ -2,7 +2,6 @@
 
 use crate::fixtures::{SWEEP, scratch, wirecal, wirecal_env};
 use std::path::Path;
-use std::process::Command;
 
 const SMALL: &str = r#"
 name = "small"
@@ -154,31 +153,9 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(ok, "{err}");
     assert_eq!(report(&whole), report(&merged));
-    // As a scheduler runs them: each shard its own process, told which by
-    // the variables Slurm (through tools/slurm-sweep.sh) or a Kubernetes
-    // Indexed Job sets.
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/slurm-sweep.sh");
-    let slurm = dir.join("slurm");
-    let slurm_out = slurm.to_str().unwrap();
-    for (step, id) in [("shard", "0"), ("shard", "1"), ("merge", "")] {
-        let out = Command::new(script)
-            .args([s, slurm_out, "2"])
-            .env("WIRECAL", env!("CARGO_BIN_EXE_wirecal"))
-            .env("WIRECAL_SWEEP_STEP", step)
-            .envs([
-                ("SLURM_ARRAY_TASK_ID", id),
-                ("SLURM_ARRAY_TASK_MIN", "0"),
-                ("SLURM_ARRAY_TASK_COUNT", "2"),
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    assert_eq!(report(&whole), report(&slurm.join("merged")));
+    // As a Kubernetes Indexed Job runs them: each shard its own process,
+    // told which by the variable the Job sets (tests/it/cluster.rs runs the
+    // shipped scripts).
     let k8s = dir.join("k8s");
     for index in ["0", "1"] {
         let (ok, _, err) = wirecal_env(
@@ -254,7 +231,7 @@ fn shards_merge_into_the_unsharded_sweep() {
         "--out",
         merged.to_str().unwrap(),
     ]);
-    assert!(!ok && err.contains("shards [2] of 2 are missing"), "{err}");
+    assert!(!ok && err.contains("shard 2 of 2 is missing"), "{err}");
 }
 
 /// Runs SMALL with `set`, replays its log with `replay_args` and compares the figures.

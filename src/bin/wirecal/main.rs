@@ -121,6 +121,17 @@ enum Command {
         /// a Kubernetes Indexed Job's JOB_COMPLETION_INDEX.
         #[arg(long, value_name = "K/N|env|env/N")]
         shard: Option<String>,
+        /// The sweep a shard belongs to, written into its file: `wirecal merge --sweep-id`
+        /// refuses the shards of any other (1 to 64 letters, digits, `.`, `_`, `-`).
+        #[arg(long, value_name = "ID", requires = "shard")]
+        sweep_id: Option<String>,
+        /// Keep the shard's file if `--out` holds it already from the same scenario, mode and
+        /// sweep id (a rerun would write the same trials), instead of running the shard again.
+        #[arg(long, requires = "shard")]
+        resume: bool,
+        /// Check the scenario, its assets and the shard, say what would run, and run nothing.
+        #[arg(long)]
+        dry_run: bool,
         /// Write the Rerun recording here (default: OUT/bench.rrd; a build without the default `viz` feature warns and writes none).
         #[arg(long)]
         rrd: Option<PathBuf>,
@@ -156,6 +167,10 @@ enum Command {
         /// Exit non-zero when an expectation is missed.
         #[arg(long)]
         check: bool,
+        /// Merge only the shards of this sweep (`wirecal run --sweep-id`): shard files of
+        /// any other are refused, named.
+        #[arg(long, value_name = "ID")]
+        sweep_id: Option<String>,
     },
     /// Which parameters a rig can identify over a pose set: SVD rank, named null space, subset, O1–O5.
     Identifiability {
@@ -277,7 +292,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("wirecal: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.kind().exit_code())
         }
     }
 }
@@ -290,6 +305,9 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             check,
             quick,
             shard,
+            sweep_id,
+            resume,
+            dry_run,
             rrd,
             spawn,
         } => {
@@ -301,8 +319,23 @@ fn run(cli: Cli) -> wirecal::Result<()> {
                     shards::parse(s, &|v| std::env::var(v).ok())
                         .map_err(|e| e.relabel("shard ", "--shard "))
                 })
-                .transpose()?;
-            run::run(&loaded, &out, check, quick, shard, &run::Viz { rrd, spawn })
+                .transpose()?
+                .map(|shard| run::ShardRun {
+                    shard,
+                    sweep_id,
+                    resume,
+                });
+            if dry_run {
+                return run::dry_run(&loaded, check, quick, shard.as_ref());
+            }
+            run::run(
+                &loaded,
+                &out,
+                check,
+                quick,
+                shard.as_ref(),
+                &run::Viz { rrd, spawn },
+            )
         }
         Command::Iso9283 {
             scenario,
@@ -317,7 +350,12 @@ fn run(cli: Cli) -> wirecal::Result<()> {
             });
             run::iso9283(&loaded, &out, check, quick, json)
         }
-        Command::Merge { inputs, out, check } => run::merge(&inputs, &out, check),
+        Command::Merge {
+            inputs,
+            out,
+            check,
+            sweep_id,
+        } => run::merge(&inputs, &out, check, sweep_id.as_deref()),
         Command::PlanPoses(args) => plan_poses::run(&args),
         Command::Predict(args) => predict::run(&args),
         Command::Identifiability {

@@ -10,7 +10,8 @@ use wirecal::error::{Error, ErrorKind, Result};
 use wirecal::study::expect::{self, Verdict};
 use wirecal::study::pipeline;
 use wirecal::study::pipeline::Stage;
-use wirecal::study::scenario::{self, Loaded};
+use wirecal::study::scenario::Loaded;
+use wirecal::study::shards;
 use wirecal::study::sweep::{self, Shard};
 
 /// Where the Rerun recording goes.
@@ -22,6 +23,19 @@ pub struct Viz {
     pub spawn: bool,
 }
 
+/// Which shard of a sweep a run writes (`--shard K/N`), and the sweep it
+/// belongs to (`--sweep-id`).
+#[derive(Debug, Clone)]
+pub struct ShardRun {
+    /// Shard K of N.
+    pub shard: (usize, usize),
+    /// The sweep's id, written into the shard file.
+    pub sweep_id: Option<String>,
+    /// Keep a shard file already in `--out` that this run would write
+    /// ([`shards::done`]) instead of running the shard again.
+    pub resume: bool,
+}
+
 /// Runs a loaded scenario into `out`, atomically: into a folder beside it,
 /// renamed into place when all is written (replacing an earlier output); a
 /// failed run leaves `out` as it was. Shards add their file to `out` instead.
@@ -30,25 +44,33 @@ pub fn run(
     out: &Path,
     check: bool,
     quick: bool,
-    shard: Option<(usize, usize)>,
+    shard: Option<&ShardRun>,
     viz: &Viz,
 ) -> Result<()> {
-    if shard.is_some() {
-        if loaded.scenario.sweep.is_none() {
-            return Err(Error::input("--shard needs a scenario with a [sweep]"));
+    check_run(loaded, check, quick, shard)?;
+    if let Some(s) = shard {
+        if s.resume && shards::done(out, loaded, quick, s.shard, s.sweep_id.as_deref()) {
+            eprintln!(
+                "wirecal: kept {}: it holds this shard of this sweep already (--resume)",
+                out.join(shards::file_name(s.shard.0, s.shard.1)).display()
+            );
+            return Ok(());
         }
-        pipeline::preflight(loaded)?;
-        return run_sweep(loaded, out, out, check, quick, shard);
-    }
-    pipeline::preflight(loaded)?;
-    if check && loaded.scenario.expect.is_empty() {
-        return Err(nothing_to_check(loaded));
+        return run_sweep(
+            loaded,
+            out,
+            out,
+            check,
+            quick,
+            Some(s.shard),
+            s.sweep_id.as_deref(),
+        );
     }
     let inputs = loaded.input_files();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         if loaded.scenario.sweep.is_some() {
-            run_sweep(loaded, staged.path(), out, check, quick, None)
+            run_sweep(loaded, staged.path(), out, check, quick, None, None)
         } else if loaded.scenario.compare.is_some() {
             run_compare(loaded, staged.path(), out, check, quick)
         } else {
@@ -60,6 +82,54 @@ pub fn run(
             run_single(loaded, staged.path(), out, check, quick, &viz)
         }
     })
+}
+
+/// What a run checks before it runs anything: the scenario's assets and
+/// settings, `--check` with something to check, a shard of a sweep that has
+/// that many trials.
+fn check_run(loaded: &Loaded, check: bool, quick: bool, shard: Option<&ShardRun>) -> Result<()> {
+    if let Some(s) = shard {
+        if loaded.scenario.sweep.is_none() {
+            return Err(Error::input("--shard needs a scenario with a [sweep]"));
+        }
+        if let Some(id) = &s.sweep_id {
+            shards::check_sweep_id(id).map_err(|e| e.relabel("sweep id", "--sweep-id"))?;
+        }
+        shards::jobs(loaded, quick, Some(s.shard)).map_err(|e| e.relabel("shard ", "--shard "))?;
+    }
+    pipeline::preflight(loaded)?;
+    if check && loaded.scenario.expect.is_empty() {
+        return Err(nothing_to_check(loaded));
+    }
+    Ok(())
+}
+
+/// `wirecal run --dry-run`: the checks a run makes before it starts, and
+/// what it would run, on stdout; nothing is run or written.
+pub fn dry_run(loaded: &Loaded, check: bool, quick: bool, shard: Option<&ShardRun>) -> Result<()> {
+    check_run(loaded, check, quick, shard)?;
+    let s = &loaded.scenario;
+    let what = if s.sweep.is_some() {
+        let all = pipeline::sweep_jobs(loaded, quick).len();
+        match shard {
+            Some(r) => {
+                let (k, n) = r.shard;
+                let mine = shards::jobs(loaded, quick, Some(r.shard))?.len();
+                format!("a sweep of {all} trials; shard {k} of {n} runs {mine} of them")
+            }
+            None => format!("a sweep of {all} trials"),
+        }
+    } else if let Some(c) = &s.compare {
+        format!("a comparison of {} rigs", c.rigs.len())
+    } else {
+        "a single run".to_string()
+    };
+    outln!(
+        "scenario `{}`{}: {what}; its inputs check (--dry-run: nothing run)",
+        s.name,
+        if quick { " (quick)" } else { "" }
+    );
+    Ok(())
 }
 
 /// A single run written into `dir`, to be shown as `shown`.
@@ -245,17 +315,9 @@ fn run_sweep(
     check: bool,
     quick: bool,
     shard: Option<(usize, usize)>,
+    sweep_id: Option<&str>,
 ) -> Result<()> {
-    let all = pipeline::sweep_jobs(loaded, quick);
-    let jobs: Vec<_> = match shard {
-        Some((k, n)) => all
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| i % n == k - 1)
-            .map(|(_, j)| *j)
-            .collect(),
-        None => all.clone(),
-    };
+    let jobs = shards::jobs(loaded, quick, shard)?;
     eprintln!(
         "wirecal: sweep `{}`: {} trials{}{}",
         loaded.scenario.name,
@@ -263,7 +325,7 @@ fn run_sweep(
         if quick { " (quick)" } else { "" },
         shard.map_or(String::new(), |(k, n)| format!(
             ", shard {k}/{n} of {}",
-            all.len()
+            pipeline::sweep_jobs(loaded, quick).len()
         ))
     );
     let bar = progress(jobs.len(), "trials");
@@ -279,14 +341,15 @@ fn run_sweep(
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     if let Some((k, n)) = shard {
         let file = Shard {
-            schema: "wirecal.shard/1".into(),
+            schema: shards::SCHEMA.into(),
             scenario: loaded.text.clone(),
             shard: k,
             shards: n,
             quick,
+            sweep_id: sweep_id.map(str::to_string),
             trials,
         };
-        let p = out.join(format!("shard-{k}-of-{n}.json"));
+        let p = out.join(shards::file_name(k, n));
         let text = serde_json::to_string_pretty(&file)
             .map_err(|e| Error::output("shard JSON encoding failed", e))?;
         // Written beside and renamed: a merge watching the folder (tools/k8s-sweep.yaml)
@@ -312,87 +375,24 @@ fn run_sweep(
     finish(&verdicts, out, check, false)
 }
 
-/// Merges shard files into one sweep report.
-pub fn merge(inputs: &[PathBuf], out: &Path, check: bool) -> Result<()> {
-    let mut files = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| Error::io(p, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    f.file_name()
-                        .and_then(|n| n.to_str())
-                        .is_some_and(|n| n.starts_with("shard-") && n.ends_with(".json"))
-                })
-                .collect();
-            found.sort();
-            files.extend(found);
-        } else {
-            files.push(p.clone());
-        }
+/// Merges the shard files of one sweep (`sweep_id`, when given) into one
+/// sweep report; [`shards::merge`] checks that they add up.
+pub fn merge(inputs: &[PathBuf], out: &Path, check: bool, sweep_id: Option<&str>) -> Result<()> {
+    let merged = shards::merge(shards::read(inputs)?, sweep_id)?;
+    if check && merged.loaded.scenario.expect.is_empty() {
+        return Err(nothing_to_check(&merged.loaded));
     }
-    if files.is_empty() {
-        return Err(Error::input(
-            "merge: expected shard files (shard-K-of-N.json) or folders holding them",
-        ));
-    }
-    let mut shards = Vec::new();
-    for f in &files {
-        let text = std::fs::read_to_string(f).map_err(|e| Error::io(f, e))?;
-        let s: Shard = serde_json::from_str(&text).map_err(|e| {
-            Error::at(
-                f,
-                format!("line {}, column {}", e.line(), e.column()),
-                format!("expected a wirecal shard file: {e}"),
-            )
-            .with_source(e)
-        })?;
-        if s.schema != "wirecal.shard/1" {
-            return Err(Error::at(
-                f,
-                "schema",
-                format!("expected wirecal.shard/1, found {}", s.schema),
-            ));
-        }
-        shards.push((f.clone(), s));
-    }
-    let (first_path, first) = shards[0].clone();
-    for (p, s) in &shards[1..] {
-        if s.scenario != first.scenario || s.shards != first.shards || s.quick != first.quick {
-            return Err(Error::at(
-                p,
-                "scenario",
-                format!(
-                    "expected the same scenario, shard count and mode as {}",
-                    first_path.display()
-                ),
-            ));
-        }
-    }
-    let loaded = scenario::load_text(&first_path, &first.scenario)?;
-    let mut have: Vec<usize> = shards.iter().map(|(_, s)| s.shard).collect();
-    have.sort_unstable();
-    have.dedup();
-    let missing: Vec<usize> = (1..=first.shards).filter(|k| !have.contains(k)).collect();
-    if !missing.is_empty() {
-        return Err(Error::input(format!(
-            "merge: shards {missing:?} of {} are missing; expected all of them",
-            first.shards
-        )));
-    }
-    let trials = shards.into_iter().flat_map(|(_, s)| s.trials).collect();
-    let report = sweep::aggregate(&loaded.scenario, trials)?;
-    let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    let report = sweep::aggregate(&merged.loaded.scenario, merged.trials)?;
+    let inputs: Vec<&Path> = merged.files.iter().map(PathBuf::as_path).collect();
     staging::atomically(out, &inputs, |staged| {
         report.write(staged.path())?;
         eprintln!(
             "wirecal: merged {} shards into {}",
-            first.shards,
+            merged.shards,
             out.join("report.md").display()
         );
         out!("{}", report.answer());
-        let verdicts = expect::check_sweep(&loaded.scenario.expect, &report);
+        let verdicts = expect::check_sweep(&merged.loaded.scenario.expect, &report);
         finish(&verdicts, staged.path(), check, false)
     })
 }
