@@ -14,8 +14,8 @@
 # 3 for a missed expectation) whenever the merge does.
 #
 # OUT holds one sweep: OUT/sweep.env (its id, scenario, shard count, options),
-# OUT/parts (the shard files), OUT/logs (shard-K.log, merge.log; each task's
-# attempts appended) and OUT/merged. A new sweep into an OUT that holds one is
+# OUT/parts (the shard files), OUT/logs (shard-K.log, merge.log, each task's
+# attempts appended; `jobs`, the sweep's array jobs) and OUT/merged. A new sweep into an OUT that holds one is
 # refused; `--only` resubmits shards of the sweep OUT holds, with a new merge.
 # OUT, the scenario, its assets and the binary must be on a file system every
 # node sees, and stay there until the merge has run.
@@ -43,6 +43,30 @@ usage="usage: $0 [--cpus-per-task N] [--mem SIZE] [--time LIMIT] [--no-requeue] 
 
 # The file name a shard writes (wirecal's study::shards::file_name).
 shard_file() { echo "shard-$1-of-$2.json"; }
+
+# Whether shard $1 is in an --array spec $2 (e.g. 1-8 or 2,5).
+in_spec() {
+  local p
+  local -a ps
+  IFS=, read -r -a ps <<< "$2"
+  for p in "${ps[@]}"; do
+    if [[ $p == *-* ]]; then (( $1 >= ${p%-*} && $1 <= ${p#*-} )) && return 0
+    else (( $1 == p )) && return 0; fi
+  done
+  return 1
+}
+
+# What Slurm still knows of shard $1's last task (OUT/logs/jobs lists the
+# sweep's arrays, oldest first): ", task 20_3: JobState=… Reason=… ExitCode=…".
+task_state() {
+  local id spec task
+  [[ -f $out/logs/jobs ]] || return 0
+  while read -r id spec; do in_spec "$1" "$spec" && task=${id}_$1; done < "$out/logs/jobs"
+  [[ -n ${task:-} ]] || return 0
+  local said
+  said=$(scontrol -o show job "$task" 2>/dev/null | grep -o 'JobState=[^ ]*\|Reason=[^ ]*\|ExitCode=[^ ]*' | tr '\n' ' ')
+  echo ", task $task${said:+: ${said% }}"
+}
 
 # What OUT/sweep.env holds (sourced at the top level: its `declare`s are global).
 no_sweep() { echo "$me: $1/sweep.env is missing: expected the OUT of a sweep submitted before" >&2; exit 1; }
@@ -73,11 +97,12 @@ case ${WIRECAL_SWEEP_STEP:-submit} in
         echo "$me: ${#missing[@]} of $shards shards wrote no shard file:" >&2
         for k in "${missing[@]:0:20}"; do
           log=$out/logs/shard-$k.log
+          echo "  shard $k$(task_state "$k"):" >&2
           if [[ -s $log ]]; then
-            echo "  shard $k: $log ends:" >&2
-            tail -n 4 "$log" | sed 's/^/    /' >&2
+            echo "    $log ends:" >&2
+            tail -n 4 "$log" | sed 's/^/      /' >&2
           else
-            echo "  shard $k: no log at $log (the task never started)" >&2
+            echo "    no log at $log: the task never started" >&2
           fi
         done
         (( ${#missing[@]} <= 20 )) || echo "  … and $(( ${#missing[@]} - 20 )) more" >&2
@@ -177,6 +202,7 @@ array_job=$(sbatch "${common[@]}" --job-name="wirecal-sweep-$sweep_id" --array="
   --cpus-per-task="$cpus" --time="$time" --output="$out/logs/shard-%a.log" \
   --export=ALL,WIRECAL_SWEEP_STEP=shard "$script" "$out")
 array_job=${array_job%%;*}
+echo "$array_job $array" >> "$out/logs/jobs"
 if ! merge_job=$(sbatch "${common[@]}" --job-name="wirecal-merge-$sweep_id" \
     --dependency="afterany:$array_job$after" --kill-on-invalid-dep=yes \
     --cpus-per-task=1 --time=0:30:00 --output="$out/logs/merge.log" \

@@ -331,16 +331,14 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
             .filter(|f| f.shard.sweep_id.as_deref() != Some(id))
             .collect();
         if let Some(first) = others.first() {
+            let (one, named) = (others.len() == 1, files_named(&others));
+            let what = match &first.shard.sweep_id {
+                Some(o) => format!("{} of sweep `{o}`, not `{id}`", if one { "is" } else { "are" }),
+                None => format!("{} no sweep id, not `{id}`", if one { "has" } else { "have" }),
+            };
             return Err(Error::input(format!(
-                "merge: {} {} of sweep {}, not `{id}` (--sweep-id): stale parts of another sweep are never merged; \
-                 remove them, or merge them on their own",
-                files_named(&others),
-                if others.len() == 1 { "is" } else { "are" },
-                first
-                    .shard
-                    .sweep_id
-                    .as_deref()
-                    .map_or("without an id".to_string(), |o| format!("`{o}`"))
+                "merge: {named} {what} (--sweep-id): stale parts of another sweep are never merged; \
+                 remove them, or merge them on their own"
             )));
         }
     }
