@@ -45,14 +45,21 @@ pub enum ErrorKind {
 }
 
 impl ErrorKind {
-    /// The exit status of a `wirecal` command that ends with this error: 3
-    /// for missed expectations (`--check`: the outputs are written and stand,
-    /// the figures missed their bounds), 1 for every other error (2 is
-    /// the command line's own usage error).
+    /// The code the `wirecal` command exits with on an error of this kind: 1
+    /// for missed expectations (`--check`: the outputs are written and say
+    /// which), 2 for bad input or a request that cannot be met (as clap's own
+    /// refusal of a flag), 4 for data that cannot identify the model, 5 for
+    /// a file not read or written, 6 for a log that cannot be replayed, 70
+    /// for wirecal's own fault. (The numbers of the `cli` branch's table.)
     pub fn exit_code(self) -> u8 {
         match self {
-            ErrorKind::Check => 3,
-            _ => 1,
+            ErrorKind::Check => 1,
+            ErrorKind::Input | ErrorKind::Infeasible => 2,
+            ErrorKind::Unidentifiable => 4,
+            ErrorKind::Io | ErrorKind::Output => 5,
+            ErrorKind::Log => 6,
+            // EX_SOFTWARE (sysexits.h): wirecal's fault, not the user's.
+            ErrorKind::Usage => 70,
         }
     }
 }

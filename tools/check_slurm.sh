@@ -12,7 +12,8 @@
 # on the 2-CPU node with the resources asked for and their logs in OUT/logs;
 # a second sweep into the same OUT is refused; in a second sweep a shard made
 # to fail and one cancelled make the merge fail naming both, `--only` mends
-# them, and the merge's missed expectation (`--check`) ends its job with exit 3.
+# them, and the merge's missed expectation (`--check`) ends its job with exit 1 (a
+# missing shard, an input error, exits 2).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 (( $# == 3 )) || { echo "usage: $0 BIN_DIR SCRATCH ONE" >&2; exit 2; }
@@ -91,7 +92,7 @@ said=$(WIRECAL=$flaky sweep "$figure10" "$out" 4 "${options[@]}")
 read -r array merge < <(sed -n 's/.*array job \([0-9]*\).* merge job \([0-9]*\).*/\1 \2/p' <<< "$said")
 scancel "${array}_4"
 state=$(ended "$merge")
-[[ $state == "JobState=FAILED ExitCode=1:0" ]] || fail "merge job $merge with shards failed: $state"
+[[ $state == "JobState=FAILED ExitCode=2:0" ]] || fail "merge job $merge with shards failed: $state"
 log=$(cat "$out/logs/merge.log")
 for want in "shards 2 and 4 of 4 are missing" "shard 2 made to fail" "shard 4, task ${array}_4" "--only 2,4 $out"; do
   [[ $log == *"$want"* ]] || fail "the merge's log does not say '$want':
@@ -101,7 +102,7 @@ rm "$scratch/fail"
 said=$(sweep --only 2,4 "$out")
 read -r _ merge < <(sed -n 's/.*array job \([0-9]*\).* merge job \([0-9]*\).*/\1 \2/p' <<< "$said")
 state=$(ended "$merge")
-[[ $state == "JobState=FAILED ExitCode=3:0" ]] || fail "merge job $merge after --only: $state; $(tail -n 5 "$out/logs/merge.log")"
+[[ $state == "JobState=FAILED ExitCode=1:0" ]] || fail "merge job $merge after --only: $state; $(tail -n 5 "$out/logs/merge.log")"
 same "$scratch/slurm-one" "$out/merged"
 grep -q MISSED "$out/merged/expectations.txt" || fail "no missed expectation in $out/merged/expectations.txt"
-echo "check_slurm: a failed and a cancelled shard fail the merge, --only mends them, a missed expectation ends it with exit 3 ($(( SECONDS - start )) s)" >&2
+echo "check_slurm: a failed and a cancelled shard fail the merge, --only mends them, a missed expectation ends it with exit 1 ($(( SECONDS - start )) s)" >&2

@@ -57,8 +57,9 @@ kind: ConfigMap
 metadata:
   name: wirecal-sweep-scripts
 data:
-  # Exit 2 (a usage error: wirecal's, or a sweep id already merged) fails
-  # the index at once (the shard Job's podFailurePolicy); other failures are tried again.
+  # Exit 2 (bad input: wirecal's, or a sweep id already merged; a retry would
+  # fail the same) fails the index at once (the shard Job's podFailurePolicy);
+  # other failures are tried again.
   shard.sh: |
     set -eu
     k=$((JOB_COMPLETION_INDEX + 1))
@@ -99,7 +100,7 @@ data:
     say() { echo "wirecal-merge: $*" | tee -a "$log" >&2; }
     if [ -e "$dir/merged" ]; then
       say "sweep $SWEEP_ID is already merged into $dir/merged: a new sweep needs a new SWEEP_ID"
-      exit 1
+      exit 2
     fi
     say "waiting for the $SHARDS shards of sweep $SWEEP_ID in $dir/parts, $(date -u +%Y-%m-%dT%H:%M:%SZ)"
     # Every shard has its file or has failed on its last try.
@@ -122,9 +123,12 @@ data:
     { wirecal merge "$dir/parts" --sweep-id "$SWEEP_ID" --out "$dir/merged" $check 2>&1 || echo $? > "$rc"; } | tee -a "$log"
     status=0
     [ ! -f "$rc" ] || { status=$(cat "$rc"); rm -f "$rc"; }
+    # A failure reported is consumed: a later apply of this sweep waits for its own.
     for k in $failed; do
-      say "shard $k failed (exit $(cat "$dir/parts/shard-$k-of-$SHARDS.failed")); $dir/logs/shard-$k.log ends:"
+      marker=$dir/parts/shard-$k-of-$SHARDS.failed
+      say "shard $k failed (exit $(cat "$marker")); $dir/logs/shard-$k.log ends:"
       tail -n 4 "$dir/logs/shard-$k.log" | sed 's/^/    /' | tee -a "$log" >&2
+      mv "$marker" "$marker.reported"
     done
     [ -z "$failed" ] || say "resubmit them: kubectl delete job wirecal-sweep wirecal-merge, then apply the file again with SWEEP_ID $SWEEP_ID"
     exit "$status"

@@ -10,8 +10,9 @@
 # (`afterany`), and runs `wirecal merge OUT/parts --sweep-id ID --out OUT/merged`
 # (with `--check` when the run options have it): the same report as one process
 # running the whole sweep, or an error naming each missing shard with the end
-# of its log and the command that resubmits it. The merge job fails (non-zero,
-# 3 for a missed expectation) whenever the merge does.
+# of its log and the command that resubmits it. The merge job fails whenever
+# the merge does, with its exit code (1: an expectation missed; 2: shards
+# missing or not adding up).
 #
 # OUT holds one sweep: OUT/sweep.env (its id, scenario, shard count, options),
 # OUT/parts (the shard files), OUT/logs (shard-K.log, merge.log, each task's
@@ -69,7 +70,7 @@ task_state() {
 }
 
 # What OUT/sweep.env holds (sourced at the top level: its `declare`s are global).
-no_sweep() { echo "$me: $1/sweep.env is missing: expected the OUT of a sweep submitted before" >&2; exit 1; }
+no_sweep() { echo "$me: $1/sweep.env is missing: expected the OUT of a sweep submitted before" >&2; exit 2; }
 
 case ${WIRECAL_SWEEP_STEP:-submit} in
   shard)

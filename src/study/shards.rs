@@ -136,6 +136,16 @@ pub fn jobs(loaded: &Loaded, quick: bool, shard: Option<(usize, usize)>) -> Resu
     Ok(all.into_iter().skip(k - 1).step_by(n).collect())
 }
 
+/// The scenario's path as a shard file records it: absolute, so that a
+/// merge run from another folder finds what the scenario names relative to
+/// itself (a built-in scenario's `<builtin>/…` as it is).
+pub fn recorded_path(loaded: &Loaded) -> PathBuf {
+    if loaded.path.starts_with("<builtin>") {
+        return loaded.path.clone();
+    }
+    std::path::absolute(&loaded.path).unwrap_or_else(|_| loaded.path.clone())
+}
+
 /// Longest sweep id accepted.
 pub const MAX_SWEEP_ID: usize = 64;
 
@@ -333,8 +343,14 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
         if let Some(first) = others.first() {
             let (one, named) = (others.len() == 1, files_named(&others));
             let what = match &first.shard.sweep_id {
-                Some(o) => format!("{} of sweep `{o}`, not `{id}`", if one { "is" } else { "are" }),
-                None => format!("{} no sweep id, not `{id}`", if one { "has" } else { "have" }),
+                Some(o) => format!(
+                    "{} of sweep `{o}`, not `{id}`",
+                    if one { "is" } else { "are" }
+                ),
+                None => format!(
+                    "{} no sweep id, not `{id}`",
+                    if one { "has" } else { "have" }
+                ),
             };
             return Err(Error::input(format!(
                 "merge: {named} {what} (--sweep-id): stale parts of another sweep are never merged; \
@@ -363,7 +379,22 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
         )));
     }
     let (n, quick) = (first.shard.shards, first.shard.quick);
-    let loaded = scenario::load_text(&first.path, &first.shard.scenario)?;
+    // Relative paths in the text are the scenario file's (shards written
+    // before the path was recorded: the shard file's folder).
+    let base = first.shard.scenario_path.as_deref().unwrap_or(&first.path);
+    let loaded = scenario::load_text(base, &first.shard.scenario).map_err(|e| {
+        e.context(format_args!(
+            "merge: the scenario of {}",
+            first.path.display()
+        ))
+    })?;
+    let sweep = loaded.scenario.sweep.as_ref().ok_or_else(|| {
+        Error::at(
+            &first.path,
+            "scenario",
+            "expected a scenario with a [sweep]",
+        )
+    })?;
     let all = pipeline::sweep_jobs(&loaded, quick);
     if n > all.len() {
         return Err(Error::at(
@@ -403,13 +434,6 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
             }
         )));
     }
-    let sweep = loaded.scenario.sweep.as_ref().ok_or_else(|| {
-        Error::at(
-            &first.path,
-            "scenario",
-            "expected a scenario with a [sweep]",
-        )
-    })?;
     let per_config = all.len() / sweep.configs.len();
     let mut sensors: Vec<Option<(usize, PathBuf)>> = vec![None; sweep.configs.len()];
     let mut trials = Vec::with_capacity(all.len());
@@ -775,6 +799,7 @@ mod tests {
         let shard = |scenario: &str, shards: usize, quick: bool, id: Option<&str>| Shard {
             schema: SCHEMA.into(),
             scenario: scenario.into(),
+            scenario_path: None,
             shard: 1,
             shards,
             quick,

@@ -9,7 +9,7 @@ use crate::study::pipeline::Trial;
 use crate::study::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Mean and range of a figure over trials.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -332,6 +332,10 @@ pub struct Shard {
     pub schema: String,
     /// The scenario text (after overrides), so a merge needs nothing else.
     pub scenario: String,
+    /// Where the scenario was read from (absolute): what its relative paths
+    /// (a `[poses] file`) are relative to when a merge loads the text again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_path: Option<PathBuf>,
     /// This shard's number, 1-based.
     pub shard: usize,
     /// Shards in all.

@@ -220,11 +220,14 @@ fn slurm_script_resubmits_a_failed_shard_and_merges_as_one_process() {
         states[1].starts_with("1_2 ") && states[1] != "1_2 0",
         "{states:?}"
     );
-    assert_eq!(states[2], "2 1", "the merge fails loudly: {states:?}");
+    assert_eq!(
+        states[2], "2 2",
+        "the merge fails loudly, an input error: {states:?}"
+    );
     let log = read(&out.join("logs/merge.log"));
     assert!(log.contains("shard 2 of 2 is missing"), "{log}");
     assert!(
-        log.contains("shard 2: ") && log.contains("shard 2 made to fail"),
+        log.contains("shard 2, task 1_2:") && log.contains("shard 2 made to fail"),
         "{log}"
     );
     assert!(log.contains(&format!("--only 2 {o}")), "{log}");
@@ -315,7 +318,7 @@ fn slurm_script_refuses_before_it_creates_or_queues_anything() {
     assert!(!out.exists());
 
     // A sweep whose expectation is missed: every shard succeeds, the merge
-    // job fails with exit 3.
+    // job fails with exit 1.
     let (ok, _, err) = slurm.submit(
         &dir,
         &bin,
@@ -331,7 +334,7 @@ fn slurm_script_refuses_before_it_creates_or_queues_anything() {
     );
     assert!(ok, "{err}");
     let states = slurm.run_queue(&bin);
-    assert_eq!(states, ["1_1 0", "1_2 0", "2 3"]);
+    assert_eq!(states, ["1_1 0", "1_2 0", "2 1"]);
     assert!(read(&out.join("merged/expectations.txt")).contains("MISSED"));
     // A second sweep into the same folder is refused, naming what is there.
     let (ok, _, err) = slurm.submit(&dir, &bin, &[s, o, "4", "--quick"]);
@@ -494,7 +497,7 @@ fn k8s_sweep_merges_as_one_process_and_guards_its_sweep_id() {
     let (rc, said) = pods.shard("a", 0, 0);
     assert!(rc == 2 && said.contains("already merged"), "{rc} {said}");
     let (rc, said) = pods.merge("a");
-    assert!(rc != 0 && said.contains("already merged"), "{rc} {said}");
+    assert!(rc == 2 && said.contains("already merged"), "{rc} {said}");
 
     // Shard 2 fails on both tries: the merge stops waiting and names it.
     std::fs::write(dir.join("fail"), "").unwrap();
@@ -508,12 +511,19 @@ fn k8s_sweep_merges_as_one_process_and_guards_its_sweep_id() {
     let (rc, said) = pods.shard("b", 1, 1);
     assert!(rc == 1 && said.contains("failed on its last try"), "{said}");
     let (rc, said) = pods.merge("b");
-    assert_eq!(rc, 1, "{said}");
+    assert_eq!(rc, 2, "{said}");
     assert!(said.contains("shard 2 of 2 is missing"), "{said}");
     assert!(
         said.contains("shard 2 failed (exit 1)") && said.contains("shard 2 made to fail"),
         "{said}"
     );
+    // Reported, the failure no longer counts: the next apply waits for its own.
+    assert!(
+        pods.root
+            .join("b/parts/shard-2-of-2.failed.reported")
+            .is_file()
+    );
+    assert!(!pods.root.join("b/parts/shard-2-of-2.failed").exists());
     // Applied again under the same id: shard 1 is kept, shard 2 runs.
     std::fs::remove_file(dir.join("fail")).unwrap();
     let (rc, said) = pods.shard("b", 0, 0);
@@ -524,7 +534,7 @@ fn k8s_sweep_merges_as_one_process_and_guards_its_sweep_id() {
     assert_eq!(rc, 0, "{said}");
     assert_same_sweep(&one, &pods.root.join("b/merged"));
 
-    // A missed expectation: the merge exits 3.
+    // A missed expectation: the merge exits 1.
     let pods = Pods {
         run_options: "--quick\n--check\n--set\nexpect=[{ index = \"E_Spos\", max = 1e-9 }]\n"
             .into(),
@@ -534,7 +544,7 @@ fn k8s_sweep_merges_as_one_process_and_guards_its_sweep_id() {
         assert_eq!(pods.shard("c", k, 0).0, 0);
     }
     let (rc, said) = pods.merge("c");
-    assert_eq!(rc, 3, "{said}");
+    assert_eq!(rc, 1, "{said}");
 }
 
 /// Issue 34's merge cases and issue 38's "refuses shards of another sweep":
@@ -788,4 +798,61 @@ fn resume_keeps_only_the_same_shard_and_dry_run_runs_nothing() {
     assert!(ok && !err.contains("kept"), "{err}");
     let (ok, _, err) = run(&["--sweep-id", "a b"]);
     assert!(!ok && err.contains("--sweep-id `a b`"), "{err}");
+}
+
+/// A sweep on a pose grid (`[poses] file`, relative to the scenario) merges
+/// wherever the merge runs: the shard records the scenario's path.
+#[test]
+fn merge_finds_the_scenarios_own_files_from_another_folder() {
+    let dir = scratch("merge-grid");
+    std::fs::create_dir_all(dir.join("scn/grids")).unwrap();
+    std::fs::copy(
+        Path::new(ROOT).join("scenarios/grids/isotropic-o1-102.toml"),
+        dir.join("scn/grids/isotropic-o1-102.toml"),
+    )
+    .unwrap();
+    let scn = dir.join("scn/sweep.toml");
+    std::fs::write(&scn, SWEEP).unwrap();
+    let parts = dir.join("parts");
+    let (ok, _, err) = wirecal(&[
+        "run",
+        scn.to_str().unwrap(),
+        "--quick",
+        "--shard",
+        "1/1",
+        "--set",
+        "poses.file=\"grids/isotropic-o1-102.toml\"",
+        "--set",
+        "sweep.configs=[{ asset = \"isotropic\" }]",
+        "--set",
+        "sweep.quick_trials=1",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_wirecal"))
+        .current_dir(&elsewhere)
+        .args(["merge", "../parts", "--out", "merged"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(elsewhere.join("merged/report.json").is_file());
+    // Without the scenario's files the merge says which it could not find.
+    std::fs::remove_dir_all(dir.join("scn/grids")).unwrap();
+    let (ok, _, err) = wirecal(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        dir.join("m2").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("merge: the scenario of") && err.contains("isotropic-o1-102.toml"),
+        "{err}"
+    );
 }

@@ -343,6 +343,7 @@ fn run_sweep(
         let file = Shard {
             schema: shards::SCHEMA.into(),
             scenario: loaded.text.clone(),
+            scenario_path: Some(shards::recorded_path(loaded)),
             shard: k,
             shards: n,
             quick,
