@@ -45,21 +45,16 @@ pub enum ErrorKind {
 }
 
 impl ErrorKind {
-    /// The code the `wirecal` command exits with on an error of this kind: 1
-    /// for missed expectations (`--check`: the outputs are written and say
-    /// which), 2 for bad input or a request that cannot be met (as clap's own
-    /// refusal of a flag), 4 for data that cannot identify the model, 5 for
-    /// a file not read or written, 6 for a log that cannot be replayed, 70
-    /// for wirecal's own fault. (The numbers of the `cli` branch's table.)
+    /// The code the `wirecal` command exits with on an error of this kind:
+    /// 2 for bad input or a request that cannot be met (as clap's own refusal
+    /// of a flag), so a batch scheduler need not retry what would fail the
+    /// same; 1 for missed expectations (`--check`: the outputs are written and
+    /// say which) and every other error. (The `cli` branch's table, whose 1
+    /// and 2 these are, gives the others codes of their own.)
     pub fn exit_code(self) -> u8 {
         match self {
-            ErrorKind::Check => 1,
             ErrorKind::Input | ErrorKind::Infeasible => 2,
-            ErrorKind::Unidentifiable => 4,
-            ErrorKind::Io | ErrorKind::Output => 5,
-            ErrorKind::Log => 6,
-            // EX_SOFTWARE (sysexits.h): wirecal's fault, not the user's.
-            ErrorKind::Usage => 70,
+            _ => 1,
         }
     }
 }
