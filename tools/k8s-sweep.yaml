@@ -72,7 +72,7 @@ data:
       echo 2 > "$dir/parts/shard-$k-of-$SHARDS.failed"
       exit 2
     fi
-    say "shard $k of $SHARDS of sweep $SWEEP_ID, pod $HOSTNAME, try $((${FAILURES:-0} + 1)) of $((RETRIES + 1)), $(date -u +%Y-%m-%dT%H:%M:%SZ)"
+    say "shard $k of $SHARDS of sweep $SWEEP_ID, pod ${HOSTNAME:-?}, try $((${FAILURES:-0} + 1)) of $((RETRIES + 1)), $(date -u +%Y-%m-%dT%H:%M:%SZ)"
     rm -f "$dir/parts/shard-$k-of-$SHARDS.failed"
     # RUN_OPTIONS: one argument a line.
     set -f
@@ -81,7 +81,7 @@ data:
     set -- $RUN_OPTIONS
     unset IFS
     set +f
-    rc=$dir/logs/.shard-$k.rc.$HOSTNAME
+    rc=$dir/logs/.shard-$k.rc.${HOSTNAME:-$$}
     rm -f "$rc"
     { wirecal run "$SCENARIO" "$@" --shard "$k/$SHARDS" --sweep-id "$SWEEP_ID" \
         --out "$dir/parts" --resume 2>&1 || echo $? > "$rc"; } | tee -a "$log"
@@ -118,7 +118,7 @@ data:
     done
     check=
     ! printf '%s\n' "$RUN_OPTIONS" | grep -qx -- --check || check=--check
-    rc=$dir/logs/.merge.rc.$HOSTNAME
+    rc=$dir/logs/.merge.rc.${HOSTNAME:-$$}
     rm -f "$rc"
     { wirecal merge "$dir/parts" --sweep-id "$SWEEP_ID" --out "$dir/merged" $check 2>&1 || echo $? > "$rc"; } | tee -a "$log"
     status=0

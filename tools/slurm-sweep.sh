@@ -116,13 +116,13 @@ case ${WIRECAL_SWEEP_STEP:-submit} in
   *) die "WIRECAL_SWEEP_STEP must be shard, merge or unset, found '$WIRECAL_SWEEP_STEP'" ;;
 esac
 
-cpus=2 mem=2G time=1:00:00 requeue=--requeue only=
+cpus=2 mem=2G time=1:00:00 requeue=(--requeue) only=
 while (( $# )); do
   case $1 in
     --cpus-per-task) cpus=${2:?"$me: --cpus-per-task needs a count"}; shift 2 ;;
     --mem) mem=${2:?"$me: --mem needs a size, e.g. 2G"}; shift 2 ;;
     --time) time=${2:?"$me: --time needs a limit, e.g. 1:00:00"}; shift 2 ;;
-    --no-requeue) requeue=; shift ;;
+    --no-requeue) requeue=(); shift ;;
     --only) only=${2:?"$me: --only needs shard numbers, e.g. 2,5"}; shift 2 ;;
     --cpus-per-task=*|--mem=*|--time=*|--only=*) set -- "${1%%=*}" "${1#*=}" "${@:2}" ;;
     -h|--help) echo "$usage"; exit 0 ;;
@@ -191,7 +191,7 @@ else
 fi
 
 # Every job works in OUT (which exists), never in the submit folder, and logs into OUT/logs.
-common=(--parsable --chdir="$out" --open-mode=append --mem="$mem" $requeue)
+common=(--parsable --chdir="$out" --open-mode=append --mem="$mem" "${requeue[@]}")
 after=
 if [[ -n $only ]]; then
   # A merge still waiting is replaced by this one, which also waits for any
