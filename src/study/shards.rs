@@ -163,7 +163,7 @@ pub fn check_sweep_id(id: &str) -> Result<()> {
         Err(Error::input(format!(
             "expected 1 to {MAX_SWEEP_ID} letters, digits, `.`, `_` or `-`"
         ))
-        .with_place(format!("sweep id `{id}`")))
+        .with_place(format!("sweep_id `{id}`")))
     }
 }
 
@@ -266,7 +266,7 @@ pub fn parse_file(path: &Path, text: &str) -> Result<Shard> {
             format!("line {}, column {}", e.line(), e.column()),
             format!("expected a wirecal shard file: {e}"),
         )
-        .with_source(e)
+        .with_underlying(e)
     })?;
     if s.schema != SCHEMA {
         return Err(Error::at(
@@ -353,7 +353,7 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
                 ),
             };
             return Err(Error::input(format!(
-                "merge: {named} {what} (--sweep-id): stale parts of another sweep are never merged; \
+                "merge: {named} {what} (the sweep id asked for): stale parts of another sweep are never merged; \
                  remove them, or merge them on their own"
             )));
         }
@@ -911,6 +911,6 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("sweep id `a b`"), "{e}");
+        assert!(e.contains("sweep_id `a b`"), "{e}");
     }
 }

@@ -1,18 +1,16 @@
 //! The calibration job and its report.
 
-use crate::fixtures::{model, noisy, scratch, simulate};
+use crate::fixtures::{drawn, model, noisy, scratch};
 use wirecal::identify::Estimator;
 use wirecal::identify::calibrate::{self, CalibrationSpec};
-use wirecal::model::poses;
 use wirecal::report::Report;
-use wirecal::truth::{self, Perturbation};
+use wirecal::truth::Perturbation;
 
 #[test]
 fn splits_and_methods_are_reported_like_tables_7_and_8() {
     let model = model("isotropic", None);
-    let x_true = truth::draw(&model, &Perturbation::DEFAULT, 3);
-    let set = poses::uniform(&model.rig.workspace, 102, 2);
-    let readings = noisy(&simulate(&model, &x_true, &set), 1e-4, 4);
+    let (x_true, set, clean) = drawn(&model, 3, 102, 2);
+    let readings = noisy(&clean, 1e-4, 4);
     let spec = CalibrationSpec {
         splits: vec![50, 80, 102],
         estimators: vec![Estimator::NewtonRaphson, Estimator::IteratedEkf],

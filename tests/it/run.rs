@@ -188,7 +188,8 @@ fn shards_merge_into_the_unsharded_sweep() {
     ]);
     assert!(!ok);
     assert!(
-        err.contains("shard-1-of-2.json") && err.contains("inside --out"),
+        err.contains("shard-1-of-2.json")
+            && err.contains("--out: this input lies inside the output folder"),
         "{err}"
     );
     assert!(parts.join("shard-1-of-2.json").is_file());
@@ -333,7 +334,7 @@ fn a_compensated_run_replays_with_the_table_it_wrote_to_the_same_numbers() {
 }
 
 /// The run's figures by a second path that does not identify through the
-/// log (issue 18, item 2): the bench's own visits (each reading as the bench
+/// log: the bench's own visits (each reading as the bench
 /// takes it at the end of its dwell) against the log's windows (recorded,
 /// read back and averaged): the same poses, readings within one encoder
 /// count; then identified through the front door on the nominal model, the
