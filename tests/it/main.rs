@@ -40,6 +40,7 @@ mod properties;
 mod reach;
 mod realism;
 mod report;
+mod ros2;
 mod run;
 mod scenario;
 mod staging;

@@ -41,6 +41,12 @@ pub(crate) const CANDIDATES: Flag = flag("candidates", "--candidates");
 pub(crate) const CONTROL: Flag = flag("control", "--control");
 /// `--objective`: `plan-poses`' index.
 pub(crate) const OBJECTIVE: Flag = flag("objective", "--objective");
+/// `--resolution`: `import`'s wire encoder resolution.
+pub(crate) const RESOLUTION: Flag = flag("resolution", "--resolution");
+/// `--joint-names`: `import`'s joints by their names in a ROS 2 bag.
+pub(crate) const JOINT_NAMES: Flag = flag("joint_names", "--joint-names");
+/// `--wire-names`: `import`'s wire sensors by their names in a ROS 2 bag.
+pub(crate) const WIRE_NAMES: Flag = flag("wire_names", "--wire-names");
 /// `--out`: a command's output folder.
 pub(crate) const OUT: Flag = flag("out", "--out");
 

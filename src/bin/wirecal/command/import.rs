@@ -1,15 +1,17 @@
-//! `wirecal import`: a real rig's CSV, or a tracker's points CSV, into an
-//! MCAP log.
+//! `wirecal import`: a real rig's CSV, a tracker's points CSV, or a ROS 2
+//! bag, into an MCAP log.
 
 use crate::args::UrdfArgs;
+use crate::terminal::Terminal;
 use clap::Args;
 use std::path::PathBuf;
 use wirecal::model::rig::Rig;
+use wirecal::study::show::warn_all;
 
 /// `wirecal import` arguments.
 #[derive(Args)]
 pub(crate) struct Import {
-    /// The CSV file.
+    /// The CSV file, or a ROS 2 bag (.mcap).
     csv: PathBuf,
     /// Robot asset: a built-in name (doghi), a TOML or a URDF file.
     #[arg(long)]
@@ -28,11 +30,16 @@ pub(crate) struct Import {
     /// The log to write.
     #[arg(short, long)]
     output: PathBuf,
+    #[command(flatten)]
+    bag: crate::bag_args::BagArgs,
 }
 
 impl Import {
     pub(crate) fn run(self) -> wirecal::Result<()> {
         let rig = Rig::load(&self.rig)?;
+        if wirecal::log::ros2::is_mcap_file(&self.csv)? {
+            return self.bag(&rig);
+        }
         if rig.tracker.is_some() {
             return self.tracker(&rig);
         }
@@ -54,6 +61,31 @@ impl Import {
             self.output.display(),
             s.rows,
             s.windows
+        );
+        Ok(())
+    }
+
+    /// A ROS 2 bag (docs/ros2.md).
+    fn bag(&self, rig: &Rig) -> wirecal::Result<()> {
+        let done = wirecal::log::ros2::import_command(
+            &self.csv,
+            &self.robot,
+            &self.urdf.options(),
+            &self.rig,
+            self.sensors,
+            self.resolution.unwrap_or(rig.hardware.resolution()),
+            &self.bag.topics(),
+            &self.output,
+        )?;
+        let notes: Vec<&String> = done.warnings.iter().chain(&done.not_measured).collect();
+        warn_all(&Terminal, &notes);
+        outln!(
+            "wrote {}: {} samples, {} poses measured, {} not ({})",
+            self.output.display(),
+            done.samples,
+            done.poses,
+            done.not_measured.len(),
+            done.time
         );
         Ok(())
     }
