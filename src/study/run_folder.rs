@@ -264,7 +264,8 @@ fn single_with(
     ));
     print_answer(show, &report, shown, recorded.as_deref());
     let verdicts = expect::check_report(&s.expect, &report);
-    finish(&verdicts, out, check, false, show)
+    finish(&verdicts, out, check, false, show)?;
+    report.converged()
 }
 
 /// A `[compare]` scenario written into `out`, to be shown as `shown`.

@@ -30,8 +30,8 @@ mod terminal;
 use clap::{Parser, Subcommand};
 use command::*;
 use flags::{
-    CANDIDATES, CHECK, CONTROL, JOINT_NAMES, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH, RESOLUTION,
-    SENSOR, SET, SHARD, SPAWN, SWEEP_ID, TIP, TRIALS, WIRE_NAMES,
+    CANDIDATES, CHECK, COLUMNS, CONTROL, JOINT_NAMES, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH,
+    RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, SWEEP_ID, TIP, TRIALS, WIRE_NAMES,
 };
 use std::process::ExitCode;
 
@@ -102,12 +102,18 @@ impl Command {
                 .run()
                 .name_flags(&[SET, CANDIDATES, TRIALS, CONTROL, OBJECTIVE, OUT]),
             Command::Predict(a) => a.run().name_flags(&[SET, OUT]),
-            Command::Replay(a) => a.run().name_flags(&[SPAWN, OUT]),
+            Command::Replay(a) => a.run().name_flags(&[SET, SPAWN, OUT]),
             Command::Characterise(a) => a.run().name_flags(&[SET, SENSOR, OUT]),
-            Command::Import(a) => {
-                a.run()
-                    .name_flags(&[TIP, PACKAGE_PATH, RESOLUTION, JOINT_NAMES, WIRE_NAMES])
-            }
+            Command::Import(a) => a.run().name_flags(&[
+                SET,
+                TIP,
+                PACKAGE_PATH,
+                SENSORS,
+                RESOLUTION,
+                COLUMNS,
+                JOINT_NAMES,
+                WIRE_NAMES,
+            ]),
             Command::Correct(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
         }
     }
