@@ -150,7 +150,13 @@ pub fn calibrate_replay(
             screen = screen_of(model, &data, &splits, id);
         }
     }
-    let mut report = Report::new(model, "log", data.poses.len(), splits)?;
+    // The scenario's export choice, its estimator only if this replay ran it.
+    let export = &scenario.outputs.export;
+    let choice = crate::report::export::ExportChoice {
+        split: export.split,
+        method: export.method.filter(|m| estimators.contains(m)),
+    };
+    let mut report = Report::exporting(model, "log", data.poses.len(), splits, &choice)?;
     report.infeasible = unmeasured(&replay.log);
     for p in screen.poses.iter().filter(|p| p.outlier) {
         report.warnings.push(format!(
