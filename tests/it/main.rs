@@ -5,6 +5,7 @@
 mod fixtures;
 
 mod alignment;
+mod approach;
 mod assets;
 mod attachments;
 mod bench_closed_loop;
@@ -40,13 +41,14 @@ mod properties;
 mod reach;
 mod realdata;
 mod realism;
+mod register;
+mod registered_urdf;
 mod report;
 mod ros2;
 mod run;
 mod scenario;
 mod selection;
 mod staging;
-mod targets;
 mod tracker;
 mod urdf;
 mod urdf_options;

@@ -51,6 +51,10 @@ pub(crate) const COLUMNS: Flag = flag("columns", "--columns");
 pub(crate) const JOINT_NAMES: Flag = flag("joint_names", "--joint-names");
 /// `--wire-names`: `import`'s wire sensors by their names in a ROS 2 bag.
 pub(crate) const WIRE_NAMES: Flag = flag("wire_names", "--wire-names");
+/// `--max-joint-deg`: `correct`'s bound on a joint.
+pub(crate) const MAX_JOINT_DEG: Flag = flag("max_joint_deg", "--max-joint-deg");
+/// `--max-tool-mm`: `correct`'s bound at the tool.
+pub(crate) const MAX_TOOL_MM: Flag = flag("max_tool_mm", "--max-tool-mm");
 /// `--out`: a command's output folder.
 pub(crate) const OUT: Flag = flag("out", "--out");
 
