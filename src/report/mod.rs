@@ -24,7 +24,7 @@ use crate::bench::registered::RegisteredFigure;
 use crate::bench::targets::TargetTest;
 use crate::bench::{InfeasiblePose, RouteCounts};
 use crate::error::{Error, Result};
-use crate::identify::calibrate::{Run, Split};
+use crate::identify::calibrate::Split;
 use crate::model::Model;
 pub use screen::Screen;
 use serde::Serialize;
