@@ -23,6 +23,8 @@ pub(crate) const SET: Flag = flag("override", "--set");
 pub(crate) const CHECK: Flag = flag("check", "--check");
 /// `--shard` (its value is parsed by clap; a scenario without a sweep is not).
 pub(crate) const SHARD: Flag = flag("shard", "--shard");
+/// `--sweep-id`: the sweep a shard belongs to, or a merge takes.
+pub(crate) const SWEEP_ID: Flag = flag("sweep_id", "--sweep-id");
 /// `--spawn`: the Rerun viewer.
 pub(crate) const SPAWN: Flag = flag("spawn", "--spawn");
 /// `--tip`: a URDF robot's tip link.

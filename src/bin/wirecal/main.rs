@@ -31,8 +31,8 @@ use clap::{Parser, Subcommand};
 use command::*;
 use flags::{
     CANDIDATES, CHECK, COLUMNS, CONTROL, JOINT_NAMES, MAX_JOINT_DEG, MAX_TOOL_MM, NameFlags,
-    OBJECTIVE, OUT, PACKAGE_PATH, RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, TIP, TRIALS,
-    WIRE_NAMES,
+    OBJECTIVE, OUT, PACKAGE_PATH, RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, SWEEP_ID, TIP,
+    TRIALS, WIRE_NAMES,
 };
 use std::process::ExitCode;
 
@@ -92,9 +92,11 @@ impl Command {
     /// Runs the command; an error names the flags that gave its values.
     fn run(self) -> wirecal::Result<()> {
         match self {
-            Command::Run(a) => a.run().name_flags(&[SET, CHECK, SHARD, SPAWN, OUT]),
+            Command::Run(a) => a
+                .run()
+                .name_flags(&[SET, CHECK, SHARD, SWEEP_ID, SPAWN, OUT]),
             Command::Iso9283(a) => a.run().name_flags(&[SET, CHECK, OUT]),
-            Command::Merge(a) => a.run().name_flags(&[CHECK, OUT]),
+            Command::Merge(a) => a.run().name_flags(&[CHECK, SWEEP_ID, OUT]),
             Command::Identifiability(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
             Command::DesignRig(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
             Command::PlanPoses(a) => a

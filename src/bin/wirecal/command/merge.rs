@@ -15,10 +15,20 @@ pub(crate) struct Merge {
     /// Exit non-zero (1) when an expectation is missed.
     #[arg(long)]
     check: bool,
+    /// Merge only the shards of this sweep (`wirecal run --sweep-id`): shard files of
+    /// any other are refused, named.
+    #[arg(long, value_name = "ID")]
+    sweep_id: Option<String>,
 }
 
 impl Merge {
     pub(crate) fn run(self) -> wirecal::Result<()> {
-        wirecal::study::run_folder::merge(&self.inputs, &self.out, self.check, &Terminal)
+        wirecal::study::run_folder::merge(
+            &self.inputs,
+            &self.out,
+            self.check,
+            self.sweep_id.as_deref(),
+            &Terminal,
+        )
     }
 }
