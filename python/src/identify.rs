@@ -209,9 +209,9 @@ impl PySummary {
     /// `newton_raphson`, `iterated_ekf` or `one_pass_ekf`.
     #[getter]
     fn algorithm(&self) -> Res<String> {
-        let v = serde_json::to_value(self.inner.estimator)
-            .map_err(|e| Error::output("JSON encoding failed", e))?;
-        Ok(v.as_str().unwrap_or_default().to_string())
+        // The summary's own spelling (its serde `algorithm`), not the estimator's `nr`.
+        let v = serde_json::to_value(&self.inner).map_err(|e| Error::output("JSON encoding failed", e))?;
+        Ok(v["algorithm"].as_str().unwrap_or_default().to_string())
     }
 
     /// ½‖residual‖² at the start (nominal), m².

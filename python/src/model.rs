@@ -7,6 +7,7 @@ use crate::errors::{Res, argument};
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::path::PathBuf;
 use wirecal::kinematics;
 use wirecal::model::poses;
@@ -142,6 +143,27 @@ impl PyRig {
     #[getter]
     fn sensor_names(&self) -> Vec<String> {
         self.inner.sensors.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// Each sensor, a dict: `name`, the `ground` and `gripper` point it
+    /// joins (names), its `range` (m), `zero_offset` (m) and `eyelet`
+    /// (its wire end's offset from the gripper point, gripper frame, m).
+    #[getter]
+    fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let rig = &self.inner;
+        rig.sensors
+            .iter()
+            .map(|s| {
+                let d = PyDict::new(py);
+                d.set_item("name", &s.name)?;
+                d.set_item("ground", &rig.ground[s.ground].name)?;
+                d.set_item("gripper", &rig.gripper[s.gripper].name)?;
+                d.set_item("range", [s.range.0, s.range.1])?;
+                d.set_item("zero_offset", s.zero_offset)?;
+                d.set_item("eyelet", [s.eyelet.x, s.eyelet.y, s.eyelet.z])?;
+                Ok(d)
+            })
+            .collect()
     }
 
     /// The ground points' (nozzles') names.

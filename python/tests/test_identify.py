@@ -1,0 +1,102 @@
+"""Identifiability, identification and prediction from Python, against
+what the model itself says (noise-free readings of a drawn truth)."""
+
+import numpy as np
+import pytest
+
+import wirecal
+
+
+def test_noise_free_readings_give_back_the_truth_in_the_identifiable_subset(model, poses, truth):
+    # The held parameters (the gauge) at nominal in the truth too: the rest
+    # is identifiable, so the fit must return the truth itself.
+    held = wirecal.identifiability(model, poses).fixed_indices
+    x_true = truth.copy()
+    x_true[held] = model.nominal()[held]
+    readings = model.readings(poses, x_true)
+    fit = wirecal.identify(model, poses, readings)
+    assert fit.summary.converged, fit.summary.report()
+    assert fit.summary.algorithm == "newton_raphson"
+    s = fit.subset_indices
+    assert fit.subset == [model.names[i] for i in s]
+    assert sorted(s + held) == list(range(model.n_params))
+    assert np.max(np.abs(fit.residuals)) < 1e-12
+    assert np.max(np.abs(fit.params - x_true)) < 1e-9
+    assert np.array_equal(fit.params[held], model.nominal()[held])
+    assert fit.analysis.fixed_indices == held
+    assert fit.sigma.shape == (len(s),) and fit.covariance.shape == (len(s), len(s))
+    assert np.allclose(np.diag(fit.covariance), fit.sigma**2)
+    assert np.allclose(np.diag(fit.correlation), 1.0)
+
+
+def test_residuals_are_the_readings_less_the_model(model, poses, truth, readings, rng):
+    noisy = readings + rng.normal(0, 1e-4, readings.shape)
+    fit = wirecal.identify(model, poses, noisy)
+    assert np.array_equal(fit.residuals, noisy - model.readings(poses, fit.params))
+    assert np.array_equal(fit.residuals_before, noisy - model.readings(poses))
+    rms = np.sqrt(np.mean(fit.residuals**2))
+    assert rms == pytest.approx(fit.summary.final_rms, rel=1e-12)
+    assert np.sqrt(np.mean(fit.residuals_before**2)) == pytest.approx(fit.summary.initial_rms, rel=1e-12)
+    # σ̂ from the residuals: √(Σe² / (m − p)).
+    m, p = noisy.size, len(fit.subset)
+    assert fit.noise_sigma == pytest.approx(np.sqrt(np.sum(fit.residuals**2) / (m - p)), rel=1e-12)
+    assert np.array_equal(fit.predict(poses), model.readings(poses, fit.params))
+    rows = fit.parameters
+    assert [r["name"] for r in rows] == fit.subset
+    assert [r["estimate"] for r in rows] == list(fit.params[fit.subset_indices])
+    assert [r["sigma"] for r in rows] == list(fit.sigma)
+
+
+def test_the_ekfs_identify_too(model, poses, truth, readings, rng):
+    noisy = readings + rng.normal(0, 1e-4, readings.shape)
+    nr = wirecal.identify(model, poses, noisy)
+    for name, algorithm in [("ekf", "iterated_ekf"), ("ekf1", "one_pass_ekf")]:
+        fit = wirecal.identify(model, poses, noisy, estimator=name, noise_sigma=1e-4)
+        assert fit.summary.algorithm == algorithm
+        assert fit.subset == nr.subset
+        assert fit.summary.final_rms < 0.2 * fit.summary.initial_rms
+    # A tighter prior pulls the iterated EKF's estimate toward nominal.
+    loose = wirecal.identify(model, poses, noisy, estimator="ekf", noise_sigma=1e-4)
+    prior = np.full(model.n_params, 1e-6)
+    tight = wirecal.identify(model, poses, noisy, estimator="ekf", noise_sigma=1e-4, prior_sigma=prior)
+    x0 = model.nominal()
+    assert np.linalg.norm(tight.params - x0) < 0.1 * np.linalg.norm(loose.params - x0)
+
+
+def test_identifiability_names_the_gauge(model, poses):
+    a = wirecal.identifiability(model, poses)
+    # The isotropic rig's 63 parameters less the 9 gauge directions (6 world, 3 gripper).
+    assert (a.rank, len(a.names), len(a.null_space)) == (54, 63, 9)
+    gauges = sorted(c["gauge"] for c in a.null_space)
+    assert gauges == ["gripper_frame"] * 3 + ["world_frame"] * 6
+    assert set(a.fixed) == {c["terms"][0][0] for c in a.null_space}
+    assert a.selected_indices + a.fixed_indices != [] and sorted(a.selected_indices + a.fixed_indices) == list(range(63))
+    sv = a.singular_values
+    assert np.all(np.diff(sv) <= 0) and sv[a.rank] < a.rtol * sv[0] < sv[a.rank - 1]
+    assert a.to_dict()["rank"] == 54
+    # A priority moves which parameters are held, not how many.
+    b = wirecal.identifiability(model, poses, priority="tool,robot,gripper,dl,ground")
+    assert b.rank == 54 and set(b.selected) >= {"a7", "b7", "c7"}
+
+
+def test_identification_of_a_tracker_s_points(poses):
+    tracker = wirecal.Model("doghi", "tracker")
+    truth = wirecal.draw_truth(tracker, seed=4)
+    points = tracker.readings(poses, truth)
+    assert points.shape == (len(poses), tracker.n_readings)
+    fit = wirecal.identify(tracker, poses, points)
+    assert fit.summary.converged and np.max(np.abs(fit.residuals)) < 1e-11
+
+
+def test_predicted_accuracy(model):
+    cal, ctl = model.uniform_poses(60, seed=1), model.uniform_poses(20, seed=2)
+    p = wirecal.predict(model, cal, ctl)
+    assert p.calibration["poses"] == 60 and p.control["poses"] == 20
+    assert len(p.subset) == 54 and p.covariance.shape == (54, 54)
+    at = p.at(ctl[0])
+    assert set(at) == {"position", "rotation", "floor_position", "floor_rotation"}
+    # Half the reading noise and no joint scatter: the position error halves.
+    quiet = wirecal.predict(model, cal, ctl, joint_sigma=0.0, lost_motion=0.0, reading_sigma=5e-5, resolution=0.0)
+    quieter = wirecal.predict(model, cal, ctl, joint_sigma=0.0, lost_motion=0.0, reading_sigma=2.5e-5, resolution=0.0)
+    assert quieter.over(ctl)["position"] == pytest.approx(quiet.over(ctl)["position"] / 2, rel=1e-9)
+    assert p.over(ctl)["position"] == pytest.approx(p.control["e_spos"], rel=1e-12)
