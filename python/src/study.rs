@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use wirecal::log::{Replay, WindowOptions, replay_file};
 use wirecal::sensor::compensation::{self, Compensation};
-use wirecal::study::pipeline;
+use wirecal::study::{pipeline, replay};
 use wirecal::study::run_folder::{self, Viz};
 use wirecal::study::scenario::{self, Loaded};
 use wirecal::study::show::{Progress, Show, Silent};
@@ -351,6 +351,15 @@ pub fn read_log(py: Python<'_>, path: PathBuf, compensation: Option<PathBuf>) ->
                     _ => e,
                 })?;
             replay.warnings.extend(applied.warnings());
+        } else if let Some(c) = replay::scenario_of(&replay.log, &path)?
+            .rig
+            .compensation
+            .filter(|c| c != "none")
+        {
+            replay.warnings.push(format!(
+                "the run that recorded this log compensated its readings (rig.compensation = \"{c}\"); \
+                 these are the raw readings (pass compensation= the run's compensation.toml to read them as the run did)"
+            ));
         }
         Ok(replay)
     })?;
