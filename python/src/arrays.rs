@@ -32,7 +32,9 @@ pub fn poses(name: &str, a: &Floats<'_>) -> Res<Poses> {
         _ => {
             return Err(argument(
                 name,
-                format!("expected joint angles of shape (6,) or (n, 6), rad, found shape {shape:?}"),
+                format!(
+                    "expected joint angles of shape (6,) or (n, 6), rad, found shape {shape:?}"
+                ),
             ));
         }
     };
@@ -71,7 +73,12 @@ pub fn params(name: &str, a: Option<&Floats<'_>>, model: &Model) -> Res<DVector<
     let Some(a) = a else {
         return Ok(model.nominal_params());
     };
-    vector(name, a, model.n_params(), "parameters (model.names order, SI units)")
+    vector(
+        name,
+        a,
+        model.n_params(),
+        "parameters (model.names order, SI units)",
+    )
 }
 
 /// A vector of `len` floats (argument `name`, `what` they are).
@@ -115,11 +122,7 @@ pub fn out_poses<'py>(py: Python<'py>, poses: &[Pose]) -> Bound<'py, PyArray2<f6
 }
 
 /// One matrix per pose out: `(n, r, c)`, or `(r, c)` for a single pose.
-pub fn out_matrices<'py>(
-    py: Python<'py>,
-    ms: &[DMatrix<f64>],
-    single: bool,
-) -> Bound<'py, PyAny> {
+pub fn out_matrices<'py>(py: Python<'py>, ms: &[DMatrix<f64>], single: bool) -> Bound<'py, PyAny> {
     if single {
         return out_matrix(py, &ms[0]).into_any();
     }
@@ -143,9 +146,8 @@ pub fn out_per_pose<'py>(py: Python<'py>, rows: Vec<Vec<f64>>, single: bool) -> 
 /// A serializable value as Python objects, as `json.loads` of its JSON
 /// would give them (`report.json`'s spelling: m and rad, NaN as None).
 pub fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> Res<Bound<'py, PyAny>> {
-    let value = serde_json::to_value(v).map_err(|e| {
-        wirecal::Error::output("JSON encoding failed", e)
-    })?;
+    let value =
+        serde_json::to_value(v).map_err(|e| wirecal::Error::output("JSON encoding failed", e))?;
     Ok(json_to_py(py, &value)?)
 }
 
@@ -163,7 +165,10 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
         },
         Value::String(s) => s.into_bound_py_any(py)?,
         Value::Array(a) => {
-            let items = a.iter().map(|x| json_to_py(py, x)).collect::<PyResult<Vec<_>>>()?;
+            let items = a
+                .iter()
+                .map(|x| json_to_py(py, x))
+                .collect::<PyResult<Vec<_>>>()?;
             PyList::new(py, items)?.into_any()
         }
         Value::Object(o) => {

@@ -9,7 +9,9 @@ use pyo3::prelude::*;
 use wirecal::Error;
 use wirecal::bench::PhysicsConfig;
 use wirecal::design::predict::{self as design_predict, NoiseBudget, Prediction};
-use wirecal::identify::{self as front_door, Analysis, Estimator, Identification, Priority, Settings, Summary};
+use wirecal::identify::{
+    self as front_door, Analysis, Estimator, Identification, Priority, Settings, Summary,
+};
 use wirecal::kinematics;
 use wirecal::model::poses::Pose;
 use wirecal::model::robot::JOINTS;
@@ -38,29 +40,47 @@ fn settings(
     }
     if let Some(r) = rtol {
         if !(r.is_finite() && r > 0.0 && r < 1.0) {
-            return Err(argument("rtol", format!("expected a relative tolerance in (0, 1), found {r}")));
+            return Err(argument(
+                "rtol",
+                format!("expected a relative tolerance in (0, 1), found {r}"),
+            ));
         }
         s.rtol = r;
     }
     if let Some(n) = noise_sigma {
         if !(n.is_finite() && n >= 0.0) {
-            return Err(argument("noise_sigma", format!("expected a finite σ ≥ 0, m, found {n}")));
+            return Err(argument(
+                "noise_sigma",
+                format!("expected a finite σ ≥ 0, m, found {n}"),
+            ));
         }
         s.noise_sigma = Some(n);
     }
     if let Some(p) = prior_sigma {
-        let p = arrays::vector("prior_sigma", p, model.n_params(), "prior σ (model.names order, SI units)")?;
+        let p = arrays::vector(
+            "prior_sigma",
+            p,
+            model.n_params(),
+            "prior σ (model.names order, SI units)",
+        )?;
         if let Some(i) = p.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(argument(
                 "prior_sigma",
-                format!("expected finite σ > 0, found {} for `{}`", p[i], model.names()[i]),
+                format!(
+                    "expected finite σ > 0, found {} for `{}`",
+                    p[i],
+                    model.names()[i]
+                ),
             ));
         }
         s.prior_sigma = Some(p);
     }
     if let Some(n) = max_iterations {
         if n == 0 {
-            return Err(argument("max_iterations", "expected at least 1 iteration, found 0"));
+            return Err(argument(
+                "max_iterations",
+                "expected at least 1 iteration, found 0",
+            ));
         }
         s.newton.max_iterations = n;
     }
@@ -136,7 +156,11 @@ impl PyAnalysis {
     /// The identifiable subset's names, in selection order.
     #[getter]
     fn selected(&self) -> Vec<String> {
-        self.inner.selected_names().into_iter().map(String::from).collect()
+        self.inner
+            .selected_names()
+            .into_iter()
+            .map(String::from)
+            .collect()
     }
 
     /// The identifiable subset's indices, in selection order.
@@ -148,7 +172,11 @@ impl PyAnalysis {
     /// The parameters held at nominal (the gauge), by name.
     #[getter]
     fn fixed(&self) -> Vec<String> {
-        self.inner.fixed_names().into_iter().map(String::from).collect()
+        self.inner
+            .fixed_names()
+            .into_iter()
+            .map(String::from)
+            .collect()
     }
 
     /// The parameters held at nominal, by index.
@@ -210,7 +238,8 @@ impl PySummary {
     #[getter]
     fn algorithm(&self) -> Res<String> {
         // The summary's own spelling (its serde `algorithm`), not the estimator's `nr`.
-        let v = serde_json::to_value(&self.inner).map_err(|e| Error::output("JSON encoding failed", e))?;
+        let v = serde_json::to_value(&self.inner)
+            .map_err(|e| Error::output("JSON encoding failed", e))?;
         Ok(v["algorithm"].as_str().unwrap_or_default().to_string())
     }
 
@@ -298,7 +327,11 @@ pub struct PyIdentification {
 
 impl PyIdentification {
     /// measured − model at parameters `x`, (n, n_readings).
-    fn residuals_at<'py>(&self, py: Python<'py>, x: &nalgebra::DVector<f64>) -> Bound<'py, PyArray2<f64>> {
+    fn residuals_at<'py>(
+        &self,
+        py: Python<'py>,
+        x: &nalgebra::DVector<f64>,
+    ) -> Bound<'py, PyArray2<f64>> {
         let model = &self.model.get().inner;
         let m = model.n_readings();
         let e: Vec<f64> = self
@@ -307,7 +340,9 @@ impl PyIdentification {
             .enumerate()
             .flat_map(|(k, q)| {
                 let r = kinematics::readings(model, x, q);
-                (0..m).map(move |i| self.readings[k * m + i] - r[i]).collect::<Vec<_>>()
+                (0..m)
+                    .map(move |i| self.readings[k * m + i] - r[i])
+                    .collect::<Vec<_>>()
             })
             .collect();
         arrays::out_rows(py, e, m)
@@ -333,7 +368,12 @@ impl PyIdentification {
     #[getter]
     fn subset(&self) -> Vec<String> {
         let names = self.model.get().inner.names();
-        self.inner.estimate.subset.iter().map(|&i| names[i].clone()).collect()
+        self.inner
+            .estimate
+            .subset
+            .iter()
+            .map(|&i| names[i].clone())
+            .collect()
     }
 
     /// The estimated parameters' indices in the vector, in subset order.
@@ -407,7 +447,11 @@ impl PyIdentification {
         let model = &self.model.get().inner;
         let p = arrays::poses("q", &q)?;
         let x = &self.inner.estimate.params;
-        let r = p.poses.iter().map(|q| kinematics::readings(model, x, q)).collect();
+        let r = p
+            .poses
+            .iter()
+            .map(|q| kinematics::readings(model, x, q))
+            .collect();
         Ok(arrays::out_per_pose(py, r, p.single))
     }
 
@@ -420,7 +464,11 @@ impl PyIdentification {
             self.poses.len(),
             s.initial_rms,
             s.final_rms(),
-            if s.termination.converged() { "converged" } else { "NOT converged" }
+            if s.termination.converged() {
+                "converged"
+            } else {
+                "NOT converged"
+            }
         )
     }
 }
@@ -482,7 +530,11 @@ impl PyPrediction {
     #[getter]
     fn subset(&self) -> Vec<String> {
         let names = self.model.get().inner.names();
-        self.inner.subset.iter().map(|&i| names[i].clone()).collect()
+        self.inner
+            .subset
+            .iter()
+            .map(|&i| names[i].clone())
+            .collect()
     }
 
     /// The predicted covariance of the subset's estimate (SI).
@@ -509,7 +561,10 @@ impl PyPrediction {
     fn at<'py>(&self, py: Python<'py>, q: Floats<'py>) -> Res<Bound<'py, PyAny>> {
         let p = arrays::poses("q", &q)?;
         if !p.single {
-            return Err(argument("q", "expected one joint vector, shape (6,): use over() for many"));
+            return Err(argument(
+                "q",
+                "expected one joint vector, shape (6,): use over() for many",
+            ));
         }
         arrays::to_py(py, &self.inner.at(&self.model.get().inner, &p.poses[0]))
     }
@@ -527,8 +582,13 @@ fn per_joint(name: &str, v: Option<Floats<'_>>, default: [f64; JOINTS]) -> Res<[
     let a = v.as_array();
     match a.shape() {
         [] => Ok([a.iter().copied().next().unwrap_or_default(); JOINTS]),
-        [JOINTS] => Ok(std::array::from_fn(|j| a.iter().copied().nth(j).unwrap_or_default())),
-        s => Err(argument(name, format!("expected one figure or six (one per joint), rad, found shape {s:?}"))),
+        [JOINTS] => Ok(std::array::from_fn(|j| {
+            a.iter().copied().nth(j).unwrap_or_default()
+        })),
+        s => Err(argument(
+            name,
+            format!("expected one figure or six (one per joint), rad, found shape {s:?}"),
+        )),
     }
 }
 
@@ -561,7 +621,11 @@ pub fn predict(
         Some(c) => arrays::poses("control", c)?.poses,
         None => Vec::new(),
     };
-    let base = NoiseBudget::from_bench(&m.rig.hardware, &PhysicsConfig::default(), compensation_residual);
+    let base = NoiseBudget::from_bench(
+        &m.rig.hardware,
+        &PhysicsConfig::default(),
+        compensation_residual,
+    );
     let budget = NoiseBudget {
         reading_sigma: reading_sigma.unwrap_or(base.reading_sigma),
         resolution: resolution.unwrap_or(base.resolution),

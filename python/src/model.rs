@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use wirecal::kinematics;
 use wirecal::model::poses;
 use wirecal::model::rig::{Layout, Rig};
@@ -18,12 +18,12 @@ use wirecal::model::{Model, poses::MAX_POSES};
 use wirecal::truth::{self, Perturbation};
 
 /// A path or built-in name as wirecal's loaders take it.
-fn name_or_path(p: &PathBuf) -> String {
+fn name_or_path(p: &Path) -> String {
     p.to_string_lossy().into_owned()
 }
 
 /// A nominal 6R robot, from a built-in name (`doghi`) or a TOML or URDF file.
-#[pyclass(name = "Robot", module = "wirecal", frozen, from_py_object)]
+#[pyclass(name = "Robot", module = "wirecal", frozen)]
 #[derive(Clone)]
 pub struct PyRobot {
     pub inner: Robot,
@@ -86,7 +86,7 @@ impl PyRobot {
 
 /// A nominal rig: draw-wire sensors (ground and gripper points) or a laser
 /// tracker, from a built-in name (`isotropic`, `portal`, `tracker`, …) or a TOML file.
-#[pyclass(name = "Rig", module = "wirecal", frozen, from_py_object)]
+#[pyclass(name = "Rig", module = "wirecal", frozen)]
 #[derive(Clone)]
 pub struct PyRig {
     pub inner: Rig,
@@ -198,15 +198,15 @@ impl PyRig {
 
 /// The robot given as a `Robot` or a name or path.
 #[derive(FromPyObject)]
-pub enum RobotArg {
-    Robot(PyRobot),
+pub enum RobotArg<'py> {
+    Robot(Bound<'py, PyRobot>),
     Name(PathBuf),
 }
 
 /// The rig given as a `Rig` or a name or path.
 #[derive(FromPyObject)]
-pub enum RigArg {
-    Rig(PyRig),
+pub enum RigArg<'py> {
+    Rig(Bound<'py, PyRig>),
     Name(PathBuf),
 }
 
@@ -241,18 +241,18 @@ impl PyModel {
     #[pyo3(signature = (robot, rig, *, sensor_gain=false, joint_compliance=false, shared_points=false))]
     fn new(
         py: Python<'_>,
-        robot: RobotArg,
-        rig: RigArg,
+        robot: RobotArg<'_>,
+        rig: RigArg<'_>,
         sensor_gain: bool,
         joint_compliance: bool,
         shared_points: bool,
     ) -> Res<PyModel> {
         let robot = match robot {
-            RobotArg::Robot(r) => r.inner,
+            RobotArg::Robot(r) => r.get().inner.clone(),
             RobotArg::Name(n) => PyRobot::load(py, n, None, Vec::new())?.inner,
         };
         let rig = match rig {
-            RigArg::Rig(r) => r.inner,
+            RigArg::Rig(r) => r.get().inner.clone(),
             RigArg::Name(n) => PyRig::load(py, n)?.inner,
         };
         let mut m = Model::new(robot, rig);
@@ -337,11 +337,22 @@ impl PyModel {
 
     /// `n` joint vectors drawn uniformly in the rig's workspace, shape (n, 6), rad.
     #[pyo3(signature = (n, seed=1))]
-    fn uniform_poses<'py>(&self, py: Python<'py>, n: usize, seed: u64) -> Res<Bound<'py, PyArray2<f64>>> {
+    fn uniform_poses<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        seed: u64,
+    ) -> Res<Bound<'py, PyArray2<f64>>> {
         if n > MAX_POSES {
-            return Err(argument("n", format!("expected at most {MAX_POSES} poses, found {n}")));
+            return Err(argument(
+                "n",
+                format!("expected at most {MAX_POSES} poses, found {n}"),
+            ));
         }
-        Ok(arrays::out_poses(py, &poses::uniform(&self.inner.rig.workspace, n, seed)))
+        Ok(arrays::out_poses(
+            py,
+            &poses::uniform(&self.inner.rig.workspace, n, seed),
+        ))
     }
 
     /// The readings at joint angles `q` (shape (6,) or (n, 6), rad) with
@@ -382,7 +393,12 @@ impl PyModel {
         q: Floats<'py>,
         x: Option<Floats<'py>>,
     ) -> Res<Bound<'py, PyAny>> {
-        let (j, single) = at_poses(&self.inner, &q, x.as_ref(), kinematics::reading_joint_jacobian)?;
+        let (j, single) = at_poses(
+            &self.inner,
+            &q,
+            x.as_ref(),
+            kinematics::reading_joint_jacobian,
+        )?;
         Ok(arrays::out_matrices(py, &j, single))
     }
 
@@ -430,7 +446,10 @@ pub fn draw_truth<'py>(
     scale: f64,
 ) -> Res<Bound<'py, PyArray1<f64>>> {
     if !(scale.is_finite() && scale >= 0.0) {
-        return Err(argument("scale", format!("expected a finite factor ≥ 0, found {scale}")));
+        return Err(argument(
+            "scale",
+            format!("expected a finite factor ≥ 0, found {scale}"),
+        ));
     }
     let d = Perturbation::DEFAULT;
     let spec = Perturbation {
@@ -440,5 +459,8 @@ pub fn draw_truth<'py>(
         gripper: d.gripper * scale,
         dl: d.dl * scale,
     };
-    Ok(arrays::out_vector(py, &truth::draw(&model.inner, &spec, seed)))
+    Ok(arrays::out_vector(
+        py,
+        &truth::draw(&model.inner, &spec, seed),
+    ))
 }

@@ -12,16 +12,18 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use wirecal::log::{Replay, WindowOptions, replay_file};
 use wirecal::sensor::compensation::{self, Compensation};
-use wirecal::study::{pipeline, replay};
 use wirecal::study::run_folder::{self, Viz};
 use wirecal::study::scenario::{self, Loaded};
 use wirecal::study::show::{Progress, Show, Silent};
+use wirecal::study::{pipeline, replay};
 use wirecal::{Error, ErrorKind};
 
 /// `set` as `KEY=VALUE` overrides: a list of such strings, or a dict whose
 /// values are written as TOML (numbers, booleans, strings, lists).
 fn overrides(py: Python<'_>, set: Option<&Bound<'_, PyAny>>) -> Res<Vec<String>> {
-    let Some(set) = set else { return Ok(Vec::new()) };
+    let Some(set) = set else {
+        return Ok(Vec::new());
+    };
     if let Ok(d) = set.cast::<PyDict>() {
         let dumps = py.import("json")?.getattr("dumps")?;
         return d
@@ -38,10 +40,18 @@ fn overrides(py: Python<'_>, set: Option<&Bound<'_, PyAny>>) -> Res<Vec<String>>
 }
 
 /// The scenario at `path` (None: the embedded default), overridden.
-fn load(py: Python<'_>, path: Option<&Path>, set: Option<&Bound<'_, PyAny>>, seed: Option<u64>) -> Res<Loaded> {
+fn load(
+    py: Python<'_>,
+    path: Option<&Path>,
+    set: Option<&Bound<'_, PyAny>>,
+    seed: Option<u64>,
+) -> Res<Loaded> {
     let set = overrides(py, set)?;
     if seed.is_some_and(|s| s > i64::MAX as u64) {
-        return Err(argument("seed", "expected a seed of 0 to 9223372036854775807 (a TOML integer)"));
+        return Err(argument(
+            "seed",
+            "expected a seed of 0 to 9223372036854775807 (a TOML integer)",
+        ));
     }
     Ok(scenario::load(path, &set, seed)?)
 }
@@ -58,7 +68,10 @@ impl Show for Kept {
         self.answer.lock().expect("not poisoned").push_str(text);
     }
     fn note(&self, line: &str) {
-        self.notes.lock().expect("not poisoned").push(line.to_string());
+        self.notes
+            .lock()
+            .expect("not poisoned")
+            .push(line.to_string());
     }
     fn aside(&self, line: &str) {
         self.note(line);
@@ -78,7 +91,12 @@ fn report_of<'py>(py: Python<'py>, out: &Path) -> Res<Bound<'py, PyAny>> {
         .iter()
         .map(|f| out.join(f))
         .find(|p| p.is_file())
-        .ok_or_else(|| Error::new(ErrorKind::Usage, format!("{}: the run wrote no report.json", out.display())))?;
+        .ok_or_else(|| {
+            Error::new(
+                ErrorKind::Usage,
+                format!("{}: the run wrote no report.json", out.display()),
+            )
+        })?;
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
     Ok(py.import("json")?.call_method1("loads", (text,))?)
 }
@@ -181,7 +199,12 @@ impl PyScenario {
     /// `rtol`, `noise_sigma`, `prior_sigma`) a run passes, so that
     /// `identify(model, poses[:n], readings[:n], estimator=e, **s["settings"])`
     /// is the run's identification of split n.
-    fn calibration<'py>(&self, py: Python<'py>, model: &PyModel, measured: usize) -> Res<Bound<'py, PyDict>> {
+    fn calibration<'py>(
+        &self,
+        py: Python<'py>,
+        model: &PyModel,
+        measured: usize,
+    ) -> Res<Bound<'py, PyDict>> {
         let spec = pipeline::calibration_spec(&self.loaded.scenario, &model.inner, measured);
         if spec.sensor_gain || spec.joint_compliance {
             return Err(argument(
@@ -190,7 +213,11 @@ impl PyScenario {
             ));
         }
         let d = PyDict::new(py);
-        let splits: Vec<usize> = if spec.splits.is_empty() { vec![measured] } else { spec.splits.clone() };
+        let splits: Vec<usize> = if spec.splits.is_empty() {
+            vec![measured]
+        } else {
+            spec.splits.clone()
+        };
         d.set_item("splits", splits)?;
         let est: Vec<String> = spec.estimators.iter().map(|e| e.to_string()).collect();
         d.set_item("estimators", est)?;
@@ -198,14 +225,20 @@ impl PyScenario {
         s.set_item("priority", spec.priority.to_string())?;
         s.set_item("rtol", spec.rtol)?;
         s.set_item("noise_sigma", spec.noise_sigma)?;
-        s.set_item("prior_sigma", spec.prior_sigma.as_ref().map(|p| arrays::out_vector(py, p)))?;
+        s.set_item(
+            "prior_sigma",
+            spec.prior_sigma.as_ref().map(|p| arrays::out_vector(py, p)),
+        )?;
         s.set_item("max_iterations", spec.newton.max_iterations)?;
         d.set_item("settings", s)?;
         Ok(d)
     }
 
     fn __repr__(&self) -> String {
-        format!("Scenario({:?}, seed {})", self.loaded.scenario.name, self.loaded.scenario.seed)
+        format!(
+            "Scenario({:?}, seed {})",
+            self.loaded.scenario.name, self.loaded.scenario.seed
+        )
     }
 }
 
@@ -263,7 +296,11 @@ impl PyLog {
     /// The true parameter vector of a simulated run (its `/truth` channels), or None.
     #[getter]
     fn truth<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.replay.log.truth.as_ref().map(|t| arrays::out_vector(py, t))
+        self.replay
+            .log
+            .truth
+            .as_ref()
+            .map(|t| arrays::out_vector(py, t))
     }
 
     /// The windows, one dict per pose: start_s, end_s, samples.
@@ -363,6 +400,11 @@ pub fn read_log(py: Python<'_>, path: PathBuf, compensation: Option<PathBuf>) ->
         }
         Ok(replay)
     })?;
-    let model = Py::new(py, PyModel { inner: replay.log.model.clone() })?;
+    let model = Py::new(
+        py,
+        PyModel {
+            inner: replay.log.model.clone(),
+        },
+    )?;
     Ok(PyLog { replay, model })
 }

@@ -24,6 +24,7 @@ SMALL = [
     "outputs.iso9283=false",
     "targets.count=5",
     "outputs.plots=false",
+    "outputs.rrd=false",
 ]
 
 

@@ -5,6 +5,7 @@ units (m, rad); array-like arguments (lists, integer arrays) are converted."""
 from __future__ import annotations
 
 import os
+import pathlib
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -227,7 +228,7 @@ class Scenario:
     @property
     def text(self) -> str: ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> pathlib.Path: ...
     def model(self) -> Model: ...
     def calibration(self, model: Model, measured: int) -> dict[str, Any]:
         """``splits``, ``estimators`` and ``settings`` (``identify``'s keyword arguments) of a run."""
@@ -236,7 +237,7 @@ class Log:
     """A log read back into poses and readings."""
 
     @property
-    def file(self) -> str: ...
+    def file(self) -> pathlib.Path: ...
     @property
     def model(self) -> Model: ...
     @property
