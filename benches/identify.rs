@@ -1,7 +1,8 @@
 //! One Newton–Raphson identification, and one iterated EKF (pass 1 with two
 //! iterations per update, the default, and with ten), of the
 //! six-sensor isotropic rig on 102 poses from nominal (noise-free readings of
-//! a perturbed truth); and the identifiability analysis of those poses.
+//! a perturbed truth); the same through the front door (`identify::identify`:
+//! the analysis, then N-R); and the identifiability analysis of those poses.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -82,6 +83,21 @@ fn bench(c: &mut Criterion) {
                 &analysis.selected,
                 &prior,
                 &ten,
+            )
+            .unwrap()
+        })
+    });
+    // The front door, analysis and N-R in one call: what the Python
+    // package's `wirecal.identify` calls (python/benchmarks/identify.py times
+    // it from Python on the same poses and readings).
+    let settings = identify::Settings::default();
+    c.bench_function("front_door_nr_isotropic6_102poses", |b| {
+        b.iter(|| {
+            identify::identify(
+                black_box(&model),
+                black_box(&set),
+                black_box(&readings),
+                &settings,
             )
             .unwrap()
         })
