@@ -41,15 +41,16 @@ def test_residuals_are_the_readings_less_the_model(model, poses, truth, readings
     m, p = noisy.size, len(fit.subset)
     assert fit.noise_sigma == pytest.approx(np.sqrt(np.sum(fit.residuals**2) / (m - p)), rel=1e-12)
     assert np.array_equal(fit.predict(poses), model.readings(poses, fit.params))
-    rows = fit.parameters
-    assert [r["name"] for r in rows] == fit.subset
-    assert [r["estimate"] for r in rows] == list(fit.params[fit.subset_indices])
-    assert [r["sigma"] for r in rows] == list(fit.sigma)
+    # The estimated parameters by name: their estimates and σ, as floats.
+    rows = {r["name"]: r for r in fit.parameters}
+    for k, (name, i) in enumerate(zip(fit.subset, fit.subset_indices)):
+        assert (rows[name]["estimate"], rows[name]["sigma"]) == (fit.params[i], fit.sigma[k])
+        assert rows[name]["nominal"] == model.nominal()[i]
 
 
 def test_the_ekfs_identify_too(model, poses, truth, readings, rng):
     noisy = readings + rng.normal(0, 1e-4, readings.shape)
-    nr = wirecal.identify(model, poses, noisy)
+    nr = wirecal.identify(model, poses, noisy, noise_sigma=1e-4)
     for name, algorithm in [("ekf", "iterated_ekf"), ("ekf1", "one_pass_ekf")]:
         fit = wirecal.identify(model, poses, noisy, estimator=name, noise_sigma=1e-4)
         assert fit.summary.algorithm == algorithm
