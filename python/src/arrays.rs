@@ -59,7 +59,7 @@ pub fn readings(name: &str, a: &Floats<'_>, n: usize, model: &Model) -> Res<Vec<
         return Err(argument(
             name,
             format!(
-                "expected {n} × {m} readings (shape ({n}, {m}), or ({}) flat, one row per pose), m, found shape {:?}",
+                "expected {n} × {m} readings (shape ({n}, {m}), or ({},) flat, one row per pose), found shape {:?}",
                 n * m,
                 v.shape()
             ),

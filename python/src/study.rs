@@ -212,6 +212,12 @@ impl PyScenario {
                 "this scenario estimates sensor gains or joint compliances: build the model with Model(..., sensor_gain=..., joint_compliance=...) and pass its prior yourself",
             ));
         }
+        if self.loaded.scenario.identification.shared_points && model.inner.rig.has_eyelets() {
+            return Err(argument(
+                "model",
+                "this scenario identifies assuming shared points: pass Model(model.robot, model.rig, shared_points=True)",
+            ));
+        }
         let d = PyDict::new(py);
         let splits: Vec<usize> = if spec.splits.is_empty() {
             vec![measured]
