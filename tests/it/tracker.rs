@@ -294,13 +294,15 @@ fn points_csv_round_trips_and_names_bad_places() {
         .lines()
         .filter(|l| !l.starts_with("2,") || !l.contains(",R2,"))
         .collect();
-    let e = bad(&dropped.join("\n"));
+    // A reflector not seen has no row: the pose keeps the others.
+    let partial = parse_csv(file, &dropped.join("\n"), &model).unwrap();
+    assert_eq!(partial.index, index);
     assert!(
-        e.contains("points.csv")
-            && e.contains("line 5")
-            && e.contains("pose 2 has no row for reflector R2"),
-        "{e}"
+        partial.readings[3 * 3 + 3..3 * 3 + 6]
+            .iter()
+            .all(|v| v.is_nan())
     );
+    assert_eq!(partial.readings[..3 * 3 + 3], r[..3 * 3 + 3]);
     let e = bad(&text.replacen(",R1,", ",R9,", 1));
     assert!(
         e.contains("line 2, column 8") && e.contains("R1, R2, R3"),
@@ -308,7 +310,7 @@ fn points_csv_round_trips_and_names_bad_places() {
     );
     let e = bad(&format!("{HEADER}\n0,0,0,0,0,0,x,R1,1,2,3\n"));
     assert!(
-        e.contains("line 2, column 7") && e.contains("finite number"),
+        e.contains("line 2, column 7") && e.contains("finite"),
         "{e}"
     );
     let e = bad(&format!("{text}0,0,0,0,0,0,0,R1,1,2,3\n"));
@@ -354,7 +356,9 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
     assert!(replay.warnings.is_empty(), "{:?}", replay.warnings);
     assert!(csv.poses.len() >= 5, "{} of 16 poses seen", csv.poses.len());
     assert_eq!(replay.poses, csv.poses);
-    assert_eq!(replay.readings, csv.readings);
+    // The same bits, NaN (a reflector not seen) included.
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&replay.readings), bits(&csv.readings));
     let (measured, infeasible) = {
         let r: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
@@ -398,16 +402,22 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
     assert!(stdout.contains(&format!("{} poses of tracker points", csv.poses.len())));
     let back = replay_file(&imported, &WindowOptions::default()).unwrap();
     assert_eq!(back.poses, csv.poses);
-    assert_eq!(back.readings, csv.readings);
+    assert_eq!(bits(&back.readings), bits(&csv.readings));
     assert!(back.log.truth.is_none());
     // Cut anywhere: whole poses only, the first ones, and the cut is named.
     let bytes = std::fs::read(&log).unwrap();
     let full = read_log(&bytes, &log).unwrap().points;
+    // Compared as bits: a reflector not seen is NaN in both.
+    let key = |p: &[wirecal::log::PointReading]| -> Vec<(u64, usize, Vec<u64>)> {
+        p.iter()
+            .map(|r| (r.t_ns, r.pose, bits(&r.readings)))
+            .collect()
+    };
     for k in 1..8 {
         let cut = bytes.len() * k / 8;
         let l = read_log(&bytes[..cut], &log).unwrap();
         assert!(l.points.len() <= full.len());
-        assert_eq!(l.points[..], full[..l.points.len()], "cut at {cut}");
+        assert_eq!(key(&l.points), key(&full[..l.points.len()]), "cut at {cut}");
         assert!(
             l.warnings.iter().any(|w| w.contains("cut")),
             "{:?}",
@@ -424,7 +434,8 @@ fn a_tracker_run_logs_replays_imports_and_survives_a_cut() {
         l.points.len(),
         full.len()
     );
-    assert!(l.points.iter().all(|p| full.contains(p)));
+    let all = key(&full);
+    assert!(key(&l.points).iter().all(|p| all.contains(p)));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -468,7 +479,7 @@ fn a_tracker_rig_refuses_wire_keys_with_the_place() {
         dir.join("x.mcap").to_str().unwrap(),
     ]);
     assert!(
-        !ok && err.contains("--sensors and --resolution are for wire rigs"),
+        !ok && err.contains("--sensors") && err.contains("are for wire rigs"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -21,6 +21,7 @@ macro_rules! outln {
 }
 
 mod args;
+mod bag_args;
 mod bounds;
 mod command;
 mod flags;
@@ -29,8 +30,8 @@ mod terminal;
 use clap::{Parser, Subcommand};
 use command::*;
 use flags::{
-    CANDIDATES, CHECK, CONTROL, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH, SENSOR, SET, SHARD, SPAWN,
-    TIP, TRIALS,
+    CANDIDATES, CHECK, COLUMNS, CONTROL, JOINT_NAMES, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH,
+    RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, TIP, TRIALS, WIRE_NAMES,
 };
 use std::process::ExitCode;
 
@@ -80,7 +81,7 @@ enum Command {
     Replay(replay::Replay),
     /// Characterise a scenario's true sensors on the linear slide: errors, fitted degree, hysteresis, compensation.toml.
     Characterise(characterise::Characterise),
-    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN), or a tracker's points CSV (docs/tracker.md) with a tracker rig, into an MCAP log.
+    /// Turn a real rig's CSV (t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..cN), a tracker's points CSV (docs/tracker.md) with a tracker rig, or a ROS 2 bag (docs/ros2.md), into an MCAP log.
     Import(import::Import),
     /// Corrects targets: the joint angles at which the calibrated robot puts the tool where the nominal one would (docs/robots.md).
     Correct(correct::Correct),
@@ -99,9 +100,18 @@ impl Command {
                 .run()
                 .name_flags(&[SET, CANDIDATES, TRIALS, CONTROL, OBJECTIVE, OUT]),
             Command::Predict(a) => a.run().name_flags(&[SET, OUT]),
-            Command::Replay(a) => a.run().name_flags(&[SPAWN, OUT]),
+            Command::Replay(a) => a.run().name_flags(&[SET, SPAWN, OUT]),
             Command::Characterise(a) => a.run().name_flags(&[SET, SENSOR, OUT]),
-            Command::Import(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
+            Command::Import(a) => a.run().name_flags(&[
+                SET,
+                TIP,
+                PACKAGE_PATH,
+                SENSORS,
+                RESOLUTION,
+                COLUMNS,
+                JOINT_NAMES,
+                WIRE_NAMES,
+            ]),
             Command::Correct(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
         }
     }
