@@ -480,7 +480,9 @@ impl PyIdentification {
 /// (`priority`, `rtol`), `estimator` (`nr` Newton–Raphson, `ekf` the
 /// iterated EKF, `ekf1` the one-pass EKF) estimates it from nominal, the
 /// rest stays at nominal. The EKFs assume reading noise `noise_sigma` (m)
-/// and per-parameter prior σ `prior_sigma`.
+/// and per-parameter prior σ `prior_sigma`. A NaN reading is one not taken
+/// (a reflector the tracker did not see): it weighs nothing; every pose
+/// needs one reading taken, and an infinite reading is refused.
 #[pyfunction]
 #[pyo3(signature = (model, poses, readings, *, estimator="nr", priority=None, rtol=None, noise_sigma=None, prior_sigma=None, max_iterations=None))]
 #[allow(clippy::too_many_arguments)]

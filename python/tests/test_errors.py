@@ -18,11 +18,20 @@ def test_an_array_of_the_wrong_shape_names_the_argument(model, poses, readings):
         wirecal.identify(model, poses[:, :5], readings)
 
 
-def test_a_non_finite_reading_is_refused_with_its_place(model, poses, readings):
+def test_an_infinite_reading_is_refused_with_its_place(model, poses, readings):
     bad = readings.copy()
-    bad[3, 2] = np.nan
-    with pytest.raises(errors.InputError, match=r"reading 3 of pose 3 is NaN: expected a finite length"):
+    bad[3, 2] = np.inf
+    with pytest.raises(errors.InputError, match=r"reading 3 of pose 3 is inf: expected a finite length \(or NaN: not taken\)"):
         wirecal.identify(model, poses, bad)
+
+
+def test_nan_is_a_reading_not_taken_but_a_pose_needs_one(model, poses, readings):
+    some = readings.copy()
+    some[3, 2] = np.nan
+    assert wirecal.identify(model, poses, some).summary.converged
+    some[5, :] = np.nan
+    with pytest.raises(errors.InputError, match=r"pose 5 has no reading taken \(all NaN\): expected at least one"):
+        wirecal.identify(model, poses, some)
 
 
 def test_no_pose_cannot_identify(model):

@@ -284,7 +284,8 @@ def identify(
     max_iterations: Optional[int] = None,
 ) -> Identification:
     """Identifies from joint angles (n, 6) and readings (n, n_readings):
-    ``estimator`` ``nr`` (Newton-Raphson), ``ekf`` (iterated EKF) or ``ekf1``."""
+    ``estimator`` ``nr`` (Newton-Raphson), ``ekf`` (iterated EKF) or ``ekf1``.
+    A NaN reading is one not taken (it weighs nothing); every pose needs one."""
 
 def predict(
     model: Model,
