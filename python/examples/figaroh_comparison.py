@@ -10,7 +10,12 @@ motion in them). wirecal identifies them through its front door
 angles in its CSV layout, twice: with its own parameter selection, and with
 its parameter set matched to wirecal's (every joint's six placement errors,
 the base and the markers, reduced by FIGAROH's own elimination on the data
-to the identifiable ones). FIGAROH runs in its own virtual environment, this
+to the identifiable ones). wirecal weights a tracker's points along and
+across the beam; FIGAROH weighs every coordinate alike, so wirecal also
+fits them unweighted (the rig with one σ at every range and direction),
+FIGAROH's own cost, which its matched fit is compared with. The poses are
+those on which all three reflectors were seen (FIGAROH's layout has no
+missing marker). FIGAROH runs in its own virtual environment, this
 same file in worker mode:
 
     python3 -m venv figaroh-venv && figaroh-venv/bin/pip install figaroh==1.0.2
@@ -144,8 +149,7 @@ def main() -> None:
     work = args.work or Path(tempfile.mkdtemp(prefix="wirecal-figaroh-"))
     work.mkdir(parents=True, exist_ok=True)
     # The data: the default scenario's robot and truth on the tracker rig,
-    # enough poses drawn that 60 are measured (the reflectors face the
-    # tracker on about half of them).
+    # enough poses drawn that 60 are measured with every reflector seen.
     run = work / "run"
     wirecal.run(
         set=[
@@ -163,17 +167,28 @@ def main() -> None:
         out=run,
     )
     log = wirecal.read_log(run / "log.mcap")
-    if len(log.poses) < args.poses:
-        sys.exit(f"only {len(log.poses)} poses were measured, fewer than --poses {args.poses}")
-    poses, points = log.poses[: args.poses], log.readings[: args.poses]
+    # FIGAROH's layout has every marker on every row: the poses on which the
+    # tracker saw all three reflectors (wirecal keeps the partly sighted
+    # ones, NaN for a reflector not seen; FIGAROH refuses them).
+    seen = np.all(np.isfinite(log.readings), axis=1)
+    if seen.sum() < args.poses:
+        sys.exit(f"only {seen.sum()} poses were measured with every reflector seen, fewer than --poses {args.poses}")
+    poses, points = log.poses[seen][: args.poses], log.readings[seen][: args.poses]
     model = log.model
     print(f"data: {model}, {args.poses} poses × {len(model.rig.gripper_names)} reflectors ({work})")
 
     # wirecal: the identification in this process (the readings already in
     # arrays, as FIGAROH's least_squares has them).
     t_identify, fit = median_time(lambda: wirecal.identify(model, poses, points), max(args.repeat, 20))
-    rms = float(np.sqrt(np.mean(fit.residuals**2)))
-    emax = float(np.max(np.abs(fit.residuals)))
+    # wirecal weights a tracker's points along and across its beam (its
+    # distance meter is better than its encoders); FIGAROH's least squares
+    # weighs every coordinate alike. The same fit unweighted, FIGAROH's
+    # cost: the rig with one σ along and across the beam at every range.
+    flat = wirecal.Model(model.robot, unweighted_rig(work))
+    assert flat.names == model.names
+    flat_fit = wirecal.identify(flat, poses, points)
+    rms, flat_rms = (float(np.sqrt(np.mean(f.residuals**2))) for f in (fit, flat_fit))
+    emax, flat_emax = (float(np.max(np.abs(f.residuals))) for f in (fit, flat_fit))
     t_log = t_replay = None
     if args.wirecal_bin:
         # The points as a real tracker's CSV, imported into a log of their
@@ -228,7 +243,8 @@ def main() -> None:
         print("FIGAROH not run: pass --figaroh-python (see this file's docstring)")
 
     print(f"\n{'':<44} {'parameters':>10} {'RMS [µm]':>12} {'max [µm]':>10} {'time [ms]':>10}")
-    print(f"{'wirecal N-R: identify':<44} {len(fit.subset):>10} {rms * 1e6:>12.6f} {emax * 1e6:>10.3f} {t_identify * 1e3:>10.2f}")
+    print(f"{'wirecal N-R: identify (beam-weighted)':<44} {len(fit.subset):>10} {rms * 1e6:>12.6f} {emax * 1e6:>10.3f} {t_identify * 1e3:>10.2f}")
+    print(f"{'wirecal N-R: identify, unweighted':<44} {len(flat_fit.subset):>10} {flat_rms * 1e6:>12.6f} {flat_emax * 1e6:>10.3f}")
     if t_log is not None:
         print(f"{'  read_log + identify (the imported points)':<44} {'':>10} {'':>12} {'':>10} {t_log * 1e3:>10.2f}")
         print(f"{'  wirecal replay, a whole process':<44} {'':>10} {'':>12} {'':>10} {t_replay * 1e3:>10.2f}")
@@ -238,9 +254,24 @@ def main() -> None:
             name = f"FIGAROH {fig['version']}, {what}"
             print(f"{name:<44} {f['parameters']:>10} {f['rms'] * 1e6:>12.6f} {f['max'] * 1e6:>10.3f} {f['seconds'] * 1e3:>10.1f}")
             print(f"{'  its least_squares (LM) alone':<44} {'':>10} {f['lm_rms'] * 1e6:>12.6f} {'':>10} {f['lm_seconds'] * 1e3:>10.1f}")
-        same = abs(fig["matched"]["rms"] - rms) / rms
-        print(f"\nmatched RMS against wirecal's: relative difference {same:.1e}")
+        same = abs(fig["matched"]["rms"] - flat_rms) / flat_rms
+        print(f"\nFIGAROH's matched RMS against wirecal's unweighted: relative difference {same:.1e}")
     print(f"times: medians of {args.repeat} runs; FIGAROH's include building its Pinocchio model and reading its CSV")
+
+
+def unweighted_rig(work: Path):
+    """assets/rigs/tracker.toml with one σ along and across the beam at every
+    range: wirecal's per-pose whitening is then the identity."""
+    import wirecal
+
+    text = (REPO / "assets" / "rigs" / "tracker.toml").read_text()
+    for key, value in [("distance_sigma", "7.5e-6"), ("distance_sigma_per_m", "0.0"), ("angle_sigma", "0.0")]:
+        lines = [line for line in text.splitlines() if line.startswith(f"{key} ")]
+        assert len(lines) == 1, key
+        text = text.replace(lines[0], f"{key} = {value}")
+    path = work / "tracker-unweighted.toml"
+    path.write_text(text)
+    return wirecal.Rig.load(path)
 
 
 def write_points(work: Path, poses, points, model) -> Path:
