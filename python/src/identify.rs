@@ -422,8 +422,9 @@ impl PyIdentification {
         }
     }
 
-    /// The estimated parameters, one dict each (name, nominal, estimate,
-    /// sigma), as `report.json`'s `parameters`.
+    /// Every parameter, one dict each, as `report.json`'s `parameters`:
+    /// name, nominal, estimate, sigma, prior, predicted_sigma, status
+    /// (identified, held_gauge, held_weak) and held_by.
     #[getter]
     fn parameters<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
         arrays::to_py(py, &self.inner.parameters)
@@ -528,7 +529,9 @@ pub struct PyPrediction {
 
 #[pymethods]
 impl PyPrediction {
-    /// The identifiable subset's names.
+    /// The estimated subset's names, as `identify` chooses it: the
+    /// identifiable one less the parameters the noise would determine worse
+    /// than their prior.
     #[getter]
     fn subset(&self) -> Vec<String> {
         let names = self.model.get().inner.names();
@@ -539,7 +542,15 @@ impl PyPrediction {
             .collect()
     }
 
-    /// The predicted covariance of the subset's estimate (SI).
+    /// The parameters held as weak: nominal in the estimate, off by their
+    /// prior σ in the truth.
+    #[getter]
+    fn held(&self) -> Vec<String> {
+        let names = self.model.get().inner.names();
+        self.inner.held.iter().map(|&i| names[i].clone()).collect()
+    }
+
+    /// The predicted covariance of the errors of `subset` then `held` (SI).
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         arrays::out_matrix(py, &self.inner.covariance)

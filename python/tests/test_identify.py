@@ -56,12 +56,23 @@ def test_the_ekfs_identify_too(model, poses, truth, readings, rng):
         assert fit.summary.algorithm == algorithm
         assert fit.subset == nr.subset
         assert fit.summary.final_rms < 0.2 * fit.summary.initial_rms
-    # A tighter prior pulls the iterated EKF's estimate toward nominal.
+    # A prior tighter than the readings can determine a parameter holds it
+    # at nominal (held_weak): here every parameter but one.
     loose = wirecal.identify(model, poses, noisy, estimator="ekf", noise_sigma=1e-4)
+    kept = loose.subset_indices[0]
     prior = np.full(model.n_params, 1e-6)
+    prior[kept] = 1.0
     tight = wirecal.identify(model, poses, noisy, estimator="ekf", noise_sigma=1e-4, prior_sigma=prior)
+    assert tight.subset == [model.names[kept]]
+    status = {r["name"]: r["status"] for r in tight.parameters}
+    assert status[model.names[kept]] == "identified"
+    assert {status[n] for n in loose.subset[1:]} == {"held_weak"}
     x0 = model.nominal()
-    assert np.linalg.norm(tight.params - x0) < 0.1 * np.linalg.norm(loose.params - x0)
+    held = np.arange(model.n_params) != kept
+    assert np.array_equal(tight.params[held], x0[held]) and tight.params[kept] != x0[kept]
+    # Every parameter held: nothing left to estimate.
+    with pytest.raises(wirecal.errors.UnidentifiableError, match="at least one parameter"):
+        wirecal.identify(model, poses, noisy, estimator="ekf", noise_sigma=1e-4, prior_sigma=np.full(model.n_params, 1e-6))
 
 
 def test_identifiability_names_the_gauge(model, poses):
@@ -93,11 +104,19 @@ def test_predicted_accuracy(model):
     cal, ctl = model.uniform_poses(60, seed=1), model.uniform_poses(20, seed=2)
     p = wirecal.predict(model, cal, ctl)
     assert p.calibration["poses"] == 60 and p.control["poses"] == 20
-    assert len(p.subset) == 54 and p.covariance.shape == (54, 54)
+    # The structural subset (rank 54) less the parameters the reading noise
+    # would determine worse than their prior.
+    structural = wirecal.identifiability(model, cal)
+    assert set(p.subset) < set(structural.selected)
+    assert set(p.held) <= set(structural.selected) - set(p.subset)
+    s = len(p.subset) + len(p.held)
+    assert p.covariance.shape == (s, s)
     at = p.at(ctl[0])
     assert set(at) == {"position", "rotation", "floor_position", "floor_rotation"}
-    # Half the reading noise and no joint scatter: the position error halves.
+    # Half the reading noise and no joint scatter: a smaller position error
+    # (no longer half: the noise chooses which parameters are held as weak,
+    # and a held parameter's error is its prior's, whatever the noise).
     quiet = wirecal.predict(model, cal, ctl, joint_sigma=0.0, lost_motion=0.0, reading_sigma=5e-5, resolution=0.0)
     quieter = wirecal.predict(model, cal, ctl, joint_sigma=0.0, lost_motion=0.0, reading_sigma=2.5e-5, resolution=0.0)
-    assert quieter.over(ctl)["position"] == pytest.approx(quiet.over(ctl)["position"] / 2, rel=1e-9)
+    assert quieter.over(ctl)["position"] < quiet.over(ctl)["position"]
     assert p.over(ctl)["position"] == pytest.approx(p.control["e_spos"], rel=1e-12)

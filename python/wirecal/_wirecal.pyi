@@ -194,7 +194,10 @@ class Identification:
     @property
     def analysis(self) -> Analysis: ...
     @property
-    def parameters(self) -> list[dict[str, Any]]: ...
+    def parameters(self) -> list[dict[str, Any]]:
+        """Every parameter's row as report.json writes it: ``name``,
+        ``nominal``, ``estimate``, ``sigma``, ``prior``, ``predicted_sigma``,
+        ``status`` (identified, held_gauge, held_weak), ``held_by``."""
     @property
     def residuals(self) -> Array:
         """measured − model at the estimate, (n, n_readings), m."""
@@ -208,9 +211,14 @@ class Prediction:
     """Predicted accuracy after calibration, from the nominal model alone."""
 
     @property
-    def subset(self) -> list[str]: ...
+    def subset(self) -> list[str]:
+        """The estimated subset, as ``identify`` chooses it (weak parameters held)."""
     @property
-    def covariance(self) -> Array: ...
+    def held(self) -> list[str]:
+        """The parameters held as weak: nominal in the estimate."""
+    @property
+    def covariance(self) -> Array:
+        """Of the errors of ``subset`` then ``held`` (SI)."""
     @property
     def calibration(self) -> dict[str, float]: ...
     @property
