@@ -17,9 +17,10 @@ pub mod evaluate;
 pub mod identifiability;
 pub mod newton_raphson;
 mod normal;
+pub mod register;
 pub mod screen;
-pub(crate) mod weights;
 pub mod selection;
+pub(crate) mod weights;
 
 pub use identifiability::{Analysis, Priority};
 pub use newton_raphson::*;

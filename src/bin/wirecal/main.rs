@@ -30,8 +30,9 @@ mod terminal;
 use clap::{Parser, Subcommand};
 use command::*;
 use flags::{
-    CANDIDATES, CHECK, COLUMNS, CONTROL, JOINT_NAMES, NameFlags, OBJECTIVE, OUT, PACKAGE_PATH,
-    RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, TIP, TRIALS, WIRE_NAMES,
+    CANDIDATES, CHECK, COLUMNS, CONTROL, JOINT_NAMES, MAX_JOINT_DEG, MAX_TOOL_MM, NameFlags,
+    OBJECTIVE, OUT, PACKAGE_PATH, RESOLUTION, SENSOR, SENSORS, SET, SHARD, SPAWN, TIP, TRIALS,
+    WIRE_NAMES,
 };
 use std::process::ExitCode;
 
@@ -112,7 +113,10 @@ impl Command {
                 JOINT_NAMES,
                 WIRE_NAMES,
             ]),
-            Command::Correct(a) => a.run().name_flags(&[TIP, PACKAGE_PATH]),
+            Command::Correct(a) => {
+                a.run()
+                    .name_flags(&[TIP, PACKAGE_PATH, MAX_JOINT_DEG, MAX_TOOL_MM])
+            }
         }
     }
 }

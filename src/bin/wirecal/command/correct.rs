@@ -4,7 +4,7 @@
 use crate::args::UrdfArgs;
 use clap::Args;
 use std::path::PathBuf;
-use wirecal::kinematics::correct::{self, Corrected};
+use wirecal::kinematics::correct::{self, Bound};
 use wirecal::model::Model;
 use wirecal::model::rig::Rig;
 
@@ -25,10 +25,20 @@ pub(crate) struct Correct {
     /// The corrected CSV to write.
     #[arg(short, long)]
     output: PathBuf,
+    /// Refuse a target whose correction turns any joint by more than this, degrees.
+    #[arg(long, default_value_t = 2.0)]
+    max_joint_deg: f64,
+    /// Refuse a target whose correction moves the tool by more than this, mm.
+    #[arg(long, default_value_t = 10.0)]
+    max_tool_mm: f64,
+    /// Correct every target, whatever its correction (no bound).
+    #[arg(long)]
+    force: bool,
 }
 
 impl Correct {
     pub(crate) fn run(self) -> wirecal::Result<()> {
+        let bound = Bound::from_user(self.max_joint_deg, self.max_tool_mm)?;
         let targets = &self.targets;
         let text = std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
         let list = correct::read_targets(targets, &text)?;
@@ -44,30 +54,34 @@ impl Correct {
         {
             eprintln!("wirecal: warning: {w}");
         }
-        let results: Vec<Corrected> = list
+        let results: Vec<_> = list
             .iter()
-            .map(|(_, t)| correct::correct_controller(&calibrated, &nominal, t))
+            .map(|(_, t)| {
+                correct::correct_controller(
+                    &calibrated,
+                    &nominal,
+                    t,
+                    (!self.force).then_some(&bound),
+                )
+            })
             .collect();
-        for (i, (r, (line, _))) in results.iter().zip(&list).enumerate() {
-            if let Corrected::Unreachable(why) = r {
-                eprintln!(
-                    "wirecal: target {} (line {line}): unreachable: {why}",
-                    i + 1
-                );
-            }
+        for line in correct::summary(&results, &list, &calibrated) {
+            eprintln!("wirecal: {line}");
         }
         let output = &self.output;
         std::fs::write(output, correct::write_corrected(&results))
             .map_err(|e| wirecal::Error::io(output, e))?;
-        let bad = results
-            .iter()
-            .filter(|r| matches!(r, Corrected::Unreachable(_)))
-            .count();
         eprintln!(
-            "wirecal: corrected {} of {} targets into {}",
-            results.len() - bad,
-            results.len(),
-            output.display()
+            "wirecal: wrote {} ({})",
+            output.display(),
+            if self.force {
+                "--force: no bound".to_string()
+            } else {
+                format!(
+                    "refused past {}° on a joint or {} mm at the tool; --force corrects them all",
+                    self.max_joint_deg, self.max_tool_mm
+                )
+            }
         );
         Ok(())
     }
