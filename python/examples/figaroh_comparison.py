@@ -13,7 +13,8 @@ the base and the markers, reduced by FIGAROH's own elimination on the data
 to the identifiable ones). wirecal weights a tracker's points along and
 across the beam; FIGAROH weighs every coordinate alike, so wirecal also
 fits them unweighted (the rig with one σ at every range and direction),
-FIGAROH's own cost, which its matched fit is compared with. The poses are
+FIGAROH's own cost, which its matched fit is compared with, and with a
+prior that holds no weak parameter (FIGAROH estimates them all). The poses are
 those on which all three reflectors were seen (FIGAROH's layout has no
 missing marker). FIGAROH runs in its own virtual environment, this
 same file in worker mode:
@@ -186,7 +187,10 @@ def main() -> None:
     # cost: the rig with one σ along and across the beam at every range.
     flat = wirecal.Model(model.robot, unweighted_rig(work))
     assert flat.names == model.names
-    flat_fit = wirecal.identify(flat, poses, points)
+    # FIGAROH estimates every identifiable parameter; wirecal also holds
+    # those the noise would determine worse than their prior: a prior of
+    # 1 m / 1 rad holds none, for the like-for-like fit.
+    flat_fit = wirecal.identify(flat, poses, points, prior_sigma=np.ones(flat.n_params))
     rms, flat_rms = (float(np.sqrt(np.mean(f.residuals**2))) for f in (fit, flat_fit))
     emax, flat_emax = (float(np.max(np.abs(f.residuals))) for f in (fit, flat_fit))
     t_log = t_replay = None
