@@ -76,7 +76,7 @@ def main():
     print(f"\n{fit.summary.report()}")
     print("joint-axis errors (N-R, all poses), change from nominal ± 1σ:")
     # The first 24 parameters are the six joint axes' (a, b, alpha, beta each).
-    for p in sorted(fit.parameters, key=lambda p: model.index(p["name"])):
+    for p in sorted((p for p in fit.parameters if p["status"] == "identified"), key=lambda p: model.index(p["name"])):
         if model.index(p["name"]) < 24:
             unit = "mrad" if p["name"].startswith(("alpha", "beta")) else "mm"
             print(f"  {p['name']:<7} {(p['estimate'] - p['nominal']) * 1e3:+8.3f} ± {p['sigma'] * 1e3:.3f} {unit}")
