@@ -21,6 +21,13 @@
 //! `unreachable` (no angles; `reason` says why: outside a joint range, or
 //! no solution / a singularity). `joint_deg` is the largest joint
 //! correction, `tool_mm` how far it moves the tool on the calibrated model.
+//!
+//! Where the exact correction is past the bound or does not exist (near a
+//! wrist singularity a few mrad of tool rotation need tens of degrees of
+//! wrist), the damped one is tried: the joint angles that minimise the
+//! tool's error plus a cost on joint motion (1° as 1.7 mrad of tool rotation,
+//! the position first), within the bound;
+//! its row is `ok` with `reason` saying what it leaves.
 
 use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
@@ -176,6 +183,24 @@ pub struct Correction {
     pub tool: f64,
     /// How far it turns the tool on the calibrated model, rad.
     pub tool_rotation: f64,
+    /// The tool's error left against the nominal pose, m and rad: zero for
+    /// an exact correction, the rest of a damped one (near a singularity).
+    pub left: [f64; 2],
+}
+
+impl Correction {
+    /// What a damped correction leaves, in words; `None` for an exact one
+    /// (to a micrometre and a microradian).
+    pub fn damped(&self) -> Option<String> {
+        let [p, r] = self.left;
+        (p > 1e-6 || r > 1e-6).then(|| {
+            format!(
+                "damped: the tool is left {:.3} mm and {:.3} mrad off the nominal pose (near a singularity, the rest needs a large turn of the wrist)",
+                p * 1e3,
+                r * 1e3
+            )
+        })
+    }
 }
 
 /// The outcome for one target.
@@ -273,31 +298,120 @@ pub fn correct(
         }
     };
     let x: DVector<f64> = calibrated.nominal_params();
-    let q = match ik::solve(calibrated, &x, &goal, &seed, &ik::IkOptions::default()) {
-        Ok(q) => wrap_into(&q, &ranges),
-        Err(e) => return Corrected::Unreachable(e.message().to_string()),
+    let in_range = |q: &Pose| -> std::result::Result<(), String> {
+        match (0..JOINTS).find(|&j| !(ranges[j].0..=ranges[j].1).contains(&q[j])) {
+            Some(j) => Err(format!(
+                "joint {} would be at {:.3}°, outside its range [{:.3}°, {:.3}°]",
+                calibrated.robot.joints[j].name,
+                q[j].to_degrees(),
+                ranges[j].0.to_degrees(),
+                ranges[j].1.to_degrees()
+            )),
+            None => Ok(()),
+        }
     };
-    if let Some(j) = (0..JOINTS).find(|&j| !(ranges[j].0..=ranges[j].1).contains(&q[j])) {
-        return Corrected::Unreachable(format!(
-            "joint {} would be at {:.3}°, outside its range [{:.3}°, {:.3}°]",
-            calibrated.robot.joints[j].name,
-            q[j].to_degrees(),
-            ranges[j].0.to_degrees(),
-            ranges[j].1.to_degrees()
-        ));
+    let exact = ik::solve(calibrated, &x, &goal, &seed, &ik::IkOptions::default())
+        .map_err(|e| e.message().to_string())
+        .map(|q| wrap_into(&q, &ranges))
+        .and_then(|q| {
+            in_range(&q)?;
+            // A solution at a singularity is one the controller cannot track.
+            let sv = kinematics::pose_joint_jacobian(calibrated, &x, &q).singular_values();
+            let (smax, smin) = (sv.max(), sv.min());
+            if smin < 1e-9 * smax.max(1.0) {
+                return Err(format!(
+                    "the solution lies at a singularity (Jacobian singular values {smin:.1e} to {smax:.1e})"
+                ));
+            }
+            Ok(q)
+        })
+        .map(|q| correction(calibrated, &x, &goal, &seed, q));
+    let refusal = |c: &Correction| bound.and_then(|b| b.exceeded(c, calibrated));
+    if let Ok(c) = &exact
+        && refusal(c).is_none()
+    {
+        return Corrected::Reached(*c);
     }
-    // A solution at a singularity is one the controller cannot track.
-    let jac = kinematics::pose_joint_jacobian(calibrated, &x, &q);
-    let sv = jac.singular_values();
-    let (smax, smin) = (sv.max(), sv.min());
-    if smin < 1e-9 * smax.max(1.0) {
-        return Corrected::Unreachable(format!(
-            "the solution lies at a singularity (Jacobian singular values {smin:.1e} to {smax:.1e})"
-        ));
+    // Exact only past the bound, or not at all (near a wrist singularity a
+    // small turn of the tool needs a large one of the wrist): the damped
+    // correction, the nearest the tool comes for a small joint motion.
+    let q = wrap_into(&damped(calibrated, &x, &goal, &seed), &ranges);
+    let c = correction(calibrated, &x, &goal, &seed, q);
+    if in_range(&q).is_ok() && refusal(&c).is_none() {
+        return Corrected::Reached(c);
     }
+    match exact {
+        Ok(c) => match refusal(&c) {
+            Some(why) => Corrected::Refused(c, why),
+            None => Corrected::Reached(c),
+        },
+        Err(why) => Corrected::Unreachable(why),
+    }
+}
+
+/// What a joint's turn costs in a damped correction against the tool's
+/// rotation error, m per rad (a rotation error θ counts as θ·0.1 m): 1° of
+/// joint motion weighs as 1.7 mrad of tool rotation, so a rotation only a
+/// large wrist turn reaches is left.
+const JOINT_COST: f64 = 1e-2;
+
+/// How much more a damped correction weighs the tool's position than its
+/// rotation (1 mm as 100 mrad): the position is corrected to micrometres.
+const POSITION: f64 = 10.0;
+
+/// The joint angles minimising `|w·e(q)|² + JOINT_COST²·|q − seed|²`, `e`
+/// the calibrated tool's pose error against `goal` (position weighed by
+/// [`POSITION`], rotation by 0.1 m), by Levenberg–Marquardt steps from `seed`.
+fn damped(model: &Model, x: &DVector<f64>, goal: &Frame, seed: &Pose) -> Pose {
+    use nalgebra::{Matrix6, Vector6};
+    let scale = ik::IkOptions::default().scale;
+    let w = Vector6::new(POSITION, POSITION, POSITION, scale, scale, scale);
+    let mu2 = JOINT_COST * JOINT_COST;
+    let residual =
+        |q: &Pose| ik::pose_error(goal, &kinematics::tool_frame(model, x, q)).component_mul(&w);
+    let off = |q: &Pose| Vector6::from_fn(|k, _| q[k] - seed[k]);
+    let cost = |e: &Vector6<f64>, q: &Pose| e.norm_squared() + mu2 * off(q).norm_squared();
+    let mut q = *seed;
+    let mut e = residual(&q);
+    let mut c = cost(&e, &q);
+    let mut lambda = 1e-6;
+    for _ in 0..100 {
+        let jd = kinematics::pose_joint_jacobian(model, x, &q);
+        let j = Matrix6::from_fn(|r, k| w[r] * jd[(r, k)]);
+        let g = j.transpose() * e - off(&q) * mu2;
+        let jtj = j.transpose() * j + Matrix6::identity() * mu2;
+        let mut stepped = None;
+        for _ in 0..20 {
+            let a = jtj + Matrix6::identity() * lambda;
+            if let Some(step) = a.cholesky().map(|ch| ch.solve(&g)) {
+                let trial: Pose = std::array::from_fn(|k| q[k] + step[k]);
+                let et = residual(&trial);
+                let ct = cost(&et, &trial);
+                if ct < c {
+                    stepped = Some((trial, et, ct, step.norm()));
+                    break;
+                }
+            }
+            lambda *= 10.0;
+        }
+        let Some((trial, et, ct, size)) = stepped else {
+            break;
+        };
+        (q, e, c) = (trial, et, ct);
+        lambda = (lambda * 0.1).max(1e-12);
+        if size < 1e-12 {
+            break;
+        }
+    }
+    q
+}
+
+/// What commanding `q` instead of `seed` changes on the calibrated model,
+/// and the tool's error it leaves against `goal`.
+fn correction(model: &Model, x: &DVector<f64>, goal: &Frame, seed: &Pose, q: Pose) -> Correction {
     let (from, to) = (
-        kinematics::tool_frame(calibrated, &x, &seed),
-        kinematics::tool_frame(calibrated, &x, &q),
+        kinematics::tool_frame(model, x, seed),
+        kinematics::tool_frame(model, x, &q),
     );
     // By the shorter way round: a target given a turn off its range is the same target.
     let turned: Pose = std::array::from_fn(|j| {
@@ -307,16 +421,14 @@ pub fn correct(
     let worst_joint = (0..JOINTS)
         .max_by(|&a, &b| turned[a].total_cmp(&turned[b]))
         .unwrap_or(0);
-    let c = Correction {
+    let e = ik::pose_error(goal, &to);
+    Correction {
         q,
         joint: turned[worst_joint],
         worst_joint,
         tool: (to.p - from.p).norm(),
         tool_rotation: rotation_angle(&(from.r.transpose() * to.r)),
-    };
-    match bound.and_then(|b| b.exceeded(&c, calibrated)) {
-        Some(why) => Corrected::Refused(c, why),
-        None => Corrected::Reached(c),
+        left: [e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm()],
     }
 }
 
@@ -339,7 +451,11 @@ pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -
                     i + 1
                 ));
             }
-            Corrected::Reached(_) => {}
+            Corrected::Reached(c) => {
+                if let Some(why) = c.damped() {
+                    out.push(format!("target {} (line {line}): {why}", i + 1));
+                }
+            }
         }
     }
     let count = |f: fn(&Corrected) -> bool| results.iter().filter(|r| f(r)).count();
@@ -384,7 +500,8 @@ pub fn write_corrected(results: &[Corrected]) -> String {
         match r {
             Corrected::Reached(c) => {
                 let qs: Vec<String> = c.q.iter().map(|v| format!("{v:?}")).collect();
-                let _ = writeln!(s, "{},ok,{},{},", i + 1, qs.join(","), size(c));
+                let why = c.damped().map_or(String::new(), |w| quote(&w));
+                let _ = writeln!(s, "{},ok,{},{},{why}", i + 1, qs.join(","), size(c));
             }
             Corrected::Refused(c, why) => {
                 let _ = writeln!(s, "{},refused,,,,,,,{},{}", i + 1, size(c), quote(why));

@@ -261,3 +261,57 @@ fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// At the zero pose (q5 = 0, the wrist's singularity) the exact correction
+/// of a calibrated wrist turns q4 and q6 by tens of degrees; the damped one
+/// stays within half a degree, puts the tool's position where the nominal
+/// robot's is, and reports the rotation it leaves, as the forward
+/// kinematics measure it.
+#[test]
+fn at_a_wrist_singularity_the_correction_is_damped_and_says_what_it_leaves() {
+    let nominal = model("isotropic", None);
+    // Joint axes off by up to 0.5 mm / 0.5 mrad, as a calibration finds them.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let mut x = nominal.nominal_params();
+    for i in 0..wirecal::model::ROBOT_PARAMS {
+        x[i] += rng.random_range(-5e-4..5e-4);
+    }
+    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let q = [0.0; 6];
+    let want = kinematics::tool_frame(&nominal, &nominal.nominal_params(), &q);
+    let forced = correct::correct(&calibrated, &nominal, &Target::Joints(q), None);
+    let exact = forced.correction().unwrap();
+    println!("forced: {exact:?}");
+    assert!(exact.joint > 10f64.to_radians(), "{exact:?}");
+    let bound = correct::Bound::default();
+    let Corrected::Reached(c) =
+        correct::correct(&calibrated, &nominal, &Target::Joints(q), Some(&bound))
+    else {
+        panic!("not corrected");
+    };
+    println!("damped: {c:?}");
+    assert!(c.joint < 0.5f64.to_radians(), "{c:?}");
+    // Independent check: the calibrated geometry (nominal + x) at the angles.
+    let got = kinematics::tool_frame(&nominal, &x, &c.q);
+    let before = kinematics::tool_frame(&nominal, &x, &q);
+    let angle = |a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>| {
+        nalgebra::Rotation3::from_matrix_unchecked(a.transpose() * b).angle()
+    };
+    assert!(
+        (got.p - want.p).norm() < 1e-6,
+        "{:e}",
+        (got.p - want.p).norm()
+    );
+    assert!((c.left[0] - (got.p - want.p).norm()).abs() < 1e-12);
+    assert!((c.left[1] - angle(&got.r, &want.r)).abs() < 1e-9);
+    // Position first: the arm's share of the position's correction turns the
+    // tool too, and the wrist cannot take it back without a large turn, so
+    // the rotation left is of the calibration's own size (mrad), not zero.
+    println!(
+        "rotation off the nominal pose: {:.3} mrad uncorrected, {:.3} mrad left",
+        angle(&before.r, &want.r) * 1e3,
+        c.left[1] * 1e3
+    );
+    assert!(c.left[1] > 1e-4 && c.left[1] < 5e-3);
+    assert!(c.damped().unwrap().starts_with("damped: the tool is left"));
+}
