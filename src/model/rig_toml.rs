@@ -14,6 +14,31 @@ fn quoted(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
+/// Angles (rad) as a TOML list in degrees.
+fn list(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// A rig asset's first keys: name, description, the layout when it is
+/// written (a tracker's is implied by its table), home and workspace.
+fn head(s: &mut String, rig: &Rig, layout: Option<&str>) {
+    let _ = writeln!(s, "name = {}", quoted(&rig.name));
+    let _ = writeln!(s, "description = {}", quoted(&rig.description));
+    if let Some(layout) = layout {
+        let _ = writeln!(s, "layout = \"{layout}\"");
+    }
+    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
+    let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
+    let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
+    let _ = writeln!(
+        s,
+        "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
+        list(&lo),
+        list(&hi)
+    );
+}
+
 /// The rig as asset TOML, after a comment header (each line gets `# `).
 pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
     let mut s = String::new();
@@ -28,22 +53,7 @@ pub fn to_toml(rig: &Rig, header: &str) -> Result<String> {
         Layout::Isotropic => "isotropic",
         Layout::Tracker => return tracker_toml(rig, s),
     };
-    let list = |v: &[f64]| {
-        let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
-        format!("[{}]", parts.join(", "))
-    };
-    let _ = writeln!(s, "name = {}", quoted(&rig.name));
-    let _ = writeln!(s, "description = {}", quoted(&rig.description));
-    let _ = writeln!(s, "layout = \"{layout}\"");
-    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
-    let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
-    let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
-    let _ = writeln!(
-        s,
-        "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
-        list(&lo),
-        list(&hi)
-    );
+    head(&mut s, rig, Some(layout));
     for (key, points) in [("ground", &rig.ground), ("gripper", &rig.gripper)] {
         s.push('\n');
         for p in points {
@@ -93,21 +103,7 @@ fn tracker_toml(rig: &Rig, mut s: String) -> Result<String> {
             rig.name
         )));
     };
-    let list = |v: &[f64]| {
-        let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
-        format!("[{}]", parts.join(", "))
-    };
-    let _ = writeln!(s, "name = {}", quoted(&rig.name));
-    let _ = writeln!(s, "description = {}", quoted(&rig.description));
-    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
-    let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
-    let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
-    let _ = writeln!(
-        s,
-        "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
-        list(&lo),
-        list(&hi)
-    );
+    head(&mut s, rig, None);
     let rpy = crate::model::frame::rpy_of(&t.pose.r);
     let _ = writeln!(
         s,

@@ -13,15 +13,26 @@ use wirecal::kinematics::{
 use wirecal::model::Model;
 use wirecal::report::export;
 
+/// The nominal robot's parameters each moved by up to ±`size` (m or rad),
+/// and the calibrated robot they make.
+fn calibrated(
+    nominal: &Model,
+    rng: &mut rand::rngs::StdRng,
+    size: f64,
+) -> (nalgebra::DVector<f64>, Model) {
+    let mut x = nominal.nominal_params();
+    for i in 0..wirecal::model::ROBOT_PARAMS {
+        x[i] += rng.random_range(-size..size);
+    }
+    let robot = Model::new(export::calibrated_robot(nominal, &x), nominal.rig.clone());
+    (x, robot)
+}
+
 #[test]
 fn corrected_angles_reach_the_nominal_tool_pose_on_the_calibrated_robot() {
     let nominal = model("isotropic", None);
     let mut rng = rand::rngs::StdRng::seed_from_u64(8);
-    let mut x = nominal.nominal_params();
-    for i in 0..wirecal::model::ROBOT_PARAMS {
-        x[i] += rng.random_range(-2e-3..2e-3);
-    }
-    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let (x, calibrated) = calibrated(&nominal, &mut rng, 2e-3);
     let ranges = nominal.robot.ranges();
     let mut worst: f64 = 0.0;
     for _ in 0..50 {
@@ -272,11 +283,7 @@ fn at_a_wrist_singularity_the_correction_is_damped_and_says_what_it_leaves() {
     let nominal = model("isotropic", None);
     // Joint axes off by up to 0.5 mm / 0.5 mrad, as a calibration finds them.
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-    let mut x = nominal.nominal_params();
-    for i in 0..wirecal::model::ROBOT_PARAMS {
-        x[i] += rng.random_range(-5e-4..5e-4);
-    }
-    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let (x, calibrated) = calibrated(&nominal, &mut rng, 5e-4);
     let q = [0.0; 6];
     let want = kinematics::tool_frame(&nominal, &nominal.nominal_params(), &q);
     let forced = correct::correct(&calibrated, &nominal, &Target::Joints(q), None);
