@@ -76,7 +76,9 @@ impl Registered {
             touches.tcp_angles(true_angles),
             touches.base_points(true_angles),
         );
-        let reg = |x: &DVector<f64>| register::register(model, x, &tcp, &base);
+        let axes = touches.orientation_angles(true_angles);
+        let orientation = axes.as_ref().map(|(a, lever)| (a, *lever));
+        let reg = |x: &DVector<f64>| register::register(model, x, &tcp, orientation, &base);
         let registrations = Models {
             nominal: reg(params.nominal)?,
             calibrated: reg(params.calibrated)?,

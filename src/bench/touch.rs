@@ -7,6 +7,11 @@
 //!   rig's workspace ([`crate::bench::iso9283::reference_pose`]), touched
 //!   with the tool turned by `tcp_angle` either way about its own x and y
 //!   axes.
+//! - The tool's orientation (the 6-point method, when `orientation` > 0):
+//!   the same fixed point touched twice more with the tool in the reference
+//!   pose's orientation, first with the point of the tool's x axis
+//!   `orientation` from the TCP, then with that of its z axis (an
+//!   elongator: ABB's "TCP and Z, X").
 //! - The base: `points` points of known world position spread over the
 //!   workspace: of the nominal tool positions at candidate poses drawn in the
 //!   rig's workspace, the one farthest from their centre, then each time the
@@ -15,7 +20,7 @@
 //! The jog aims at the point plus the user's pointing error (`pointing`, one
 //! standard deviation per axis), starting from the nominal model's angles
 //! for it, and corrects by the nominal model's position Jacobian (a
-//! controller's Cartesian jog) from where the true tool is until it is
+//! controller's Cartesian jog) from where the true tool point is until it is
 //! within [`JOG_TOL`] or [`JOG_VISITS`] visits are made. Each visit is a
 //! bench visit: its lost motion follows the approach, its repeatability is a
 //! fresh draw, the joints settle under gravity and the wires' pull. On a
@@ -54,8 +59,18 @@ pub struct TouchSpec {
     pub tcp_angle: f64,
     /// The user's pointing error at a touch, one standard deviation per axis, m.
     pub pointing: f64,
+    /// How far from the TCP the 6-point method's points of the tool's x and
+    /// z axes are, m; 0: no orientation teach (the tool's orientation as the
+    /// model has it).
+    #[serde(skip_serializing_if = "untaught")]
+    pub orientation: f64,
     /// The final approach of every visit, when one-sided.
     pub approach: Option<OneSided>,
+}
+
+/// No orientation teach (`report.json` then says nothing of it).
+fn untaught(lever: &f64) -> bool {
+    *lever == 0.0
 }
 
 impl Default for TouchSpec {
@@ -64,6 +79,7 @@ impl Default for TouchSpec {
             points: 4,
             tcp_angle: 30f64.to_radians(),
             pointing: 0.0,
+            orientation: 0.0,
             approach: None,
         }
     }
@@ -79,7 +95,8 @@ pub struct Touch {
     /// The point touched, world, m: a known point, or the 4-point method's
     /// fixed point.
     pub point: Vector3<f64>,
-    /// How far the true tool centre point was from the point, m.
+    /// How far the true tool point that touched (the TCP, or the 6-point
+    /// method's point of an axis) was from the point, m.
     pub miss: f64,
     /// Visits the jog made.
     pub visits: usize,
@@ -90,8 +107,23 @@ pub struct Touch {
 pub struct Touches {
     /// One point touched from several orientations (the 4-point method).
     pub tcp: Vec<Touch>,
+    /// The same point touched by the points of the tool's x and z axes (the
+    /// 6-point method's two more touches), when the orientation is taught.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<AxisTouches>,
     /// The base's points of known position.
     pub base: Vec<Touch>,
+}
+
+/// The 6-point method's two touches of the fixed point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AxisTouches {
+    /// How far from the TCP the axes' points are, m.
+    pub lever: f64,
+    /// By the point of the tool's x axis.
+    pub x: Touch,
+    /// By the point of the tool's z axis.
+    pub z: Touch,
 }
 
 impl Touches {
@@ -101,6 +133,15 @@ impl Touches {
             .iter()
             .map(|t| if true_angles { t.q_true } else { t.q })
             .collect()
+    }
+
+    /// The 6-point method's two encoder angles (or the true ones) and its
+    /// lever, m, when taught.
+    pub fn orientation_angles(&self, true_angles: bool) -> Option<([Pose; 2], f64)> {
+        self.orientation.as_ref().map(|o| {
+            let q = |t: &Touch| if true_angles { t.q_true } else { t.q };
+            ([q(&o.x), q(&o.z)], o.lever)
+        })
     }
 
     /// The base's touches: encoder (or true) angles and known points.
@@ -113,7 +154,11 @@ impl Touches {
 
     /// Every touch's miss, m.
     pub fn misses(&self) -> impl Iterator<Item = f64> + '_ {
-        self.tcp.iter().chain(&self.base).map(|t| t.miss)
+        self.tcp
+            .iter()
+            .chain(self.orientation.iter().flat_map(|o| [&o.x, &o.z]))
+            .chain(&self.base)
+            .map(|t| t.miss)
     }
 }
 
@@ -123,6 +168,9 @@ impl Touches {
 pub struct Plan {
     /// Tool frames at the fixed point, with the nominal angles reaching each.
     pub tcp: Vec<(Frame, Pose)>,
+    /// The 6-point method's tool frames putting the points of the tool's x
+    /// and z axes at the fixed point, with their nominal angles.
+    pub orientation: Option<[(Frame, Pose); 2]>,
     /// Known points, with the nominal angles putting the tool there.
     pub base: Vec<(Vector3<f64>, Pose)>,
 }
@@ -142,11 +190,40 @@ pub fn plan(model: &Model, spec: &TouchSpec, seed: u64) -> Result<Plan> {
             spec.tcp_angle.to_degrees()
         )));
     }
+    if !(spec.orientation.is_finite() && (0.0..=1.0).contains(&spec.orientation)) {
+        return Err(Error::input(format!(
+            "registration.orientation_mm: expected a distance in [0, 1000] mm, found {} mm",
+            spec.orientation * 1e3
+        )));
+    }
     let x = model.nominal_params();
     let ranges = model.robot.ranges();
     let opts = ik::IkOptions::default();
     let centre = crate::bench::iso9283::reference_pose(model, &x, opts.scale);
     let at = kinematics::tool_frame(model, &x, &centre);
+    let orientation = if spec.orientation > 0.0 {
+        let axis = |k: usize, name: &str| {
+            let f = Frame {
+                r: at.r,
+                p: at.p - at.r.column(k) * spec.orientation,
+            };
+            ik::solve(model, &x, &f, &centre, &opts)
+                .ok()
+                .filter(|q| ik::within(q, &ranges))
+                .map(|q| (f, q))
+                .ok_or_else(|| {
+                    Error::infeasible(format!(
+                        "registration: robot `{}` cannot put the point {:.0} mm along its tool's {name} axis at {:?} m within its joint ranges (the 6-point method); lower registration.orientation_mm",
+                        model.robot.name,
+                        spec.orientation * 1e3,
+                        at.p.as_slice()
+                    ))
+                })
+        };
+        Some([axis(0, "x")?, axis(2, "z")?])
+    } else {
+        None
+    };
     let turns: [Matrix3<f64>; 4] = {
         let a = spec.tcp_angle;
         [rot_x(a), rot_x(-a), rot_y(a), rot_y(-a)]
@@ -195,24 +272,31 @@ pub fn plan(model: &Model, spec: &TouchSpec, seed: u64) -> Result<Plan> {
     }
     Ok(Plan {
         tcp,
+        orientation,
         base: chosen.into_iter().map(|c| (at[c], candidates[c])).collect(),
     })
 }
 
-/// The 3 × 6 position rows of the nominal model's joint Jacobian at `q`.
-fn position_jacobian(model: &Model, q: &Pose) -> SMatrix<f64, 3, JOINTS> {
-    let j = kinematics::pose_joint_jacobian(model, &model.nominal_params(), q);
-    SMatrix::<f64, 3, JOINTS>::from_fn(|r, c| j[(r, c)])
+/// The nominal model's joint Jacobian at `q` of the tool point `u` (tool
+/// frame, m): the TCP's velocity plus `ω × R·u`.
+fn position_jacobian(model: &Model, q: &Pose, u: &Vector3<f64>) -> SMatrix<f64, 3, JOINTS> {
+    let x = model.nominal_params();
+    let j = kinematics::pose_joint_jacobian(model, &x, q);
+    let ru = kinematics::tool_frame(model, &x, q).r * u;
+    SMatrix::<f64, 3, JOINTS>::from_fn(|r, c| {
+        let w = Vector3::new(j[(3, c)], j[(4, c)], j[(5, c)]);
+        j[(r, c)] + w.cross(&ru)[r]
+    })
 }
 
-/// Jogs the true robot on `bench` from the nominal angles `q0` until its
-/// tool centre point is at `aim` (see the module doc); `point` is what the
-/// touch is recorded against.
+/// Jogs the true robot on `bench` from the nominal angles `q0` until the
+/// tool point `u` (tool frame: the TCP is zero) is at `aim` (see the module
+/// doc); `point` is what the touch is recorded against.
 fn jog(
     bench: &mut Bench,
     model: &Model,
     q0: &Pose,
-    aim: &Vector3<f64>,
+    (u, aim): (&Vector3<f64>, &Vector3<f64>),
     point: &Vector3<f64>,
     approach: Option<&OneSided>,
 ) -> Result<Touch> {
@@ -231,18 +315,19 @@ fn jog(
                 point.as_slice()
             )));
         }
-        let off = aim - v.truth.tool.p;
+        let at = v.truth.tool.point(u);
+        let off = aim - at;
         if off.norm() < JOG_TOL || visits >= JOG_VISITS {
             return Ok(Touch {
                 q,
                 q_true: v.truth.q,
                 point: *point,
-                miss: (v.truth.tool.p - point).norm(),
+                miss: (at - point).norm(),
                 visits,
             });
         }
-        // The least joint motion that moves the tool by `off` (J⁺·off).
-        let j = position_jacobian(model, &q);
+        // The least joint motion that moves the tool point by `off` (J⁺·off).
+        let j = position_jacobian(model, &q, u);
         let jjt = j * j.transpose();
         let step = jjt
             .try_inverse()
@@ -259,8 +344,9 @@ fn jog(
     }
 }
 
-/// Makes the touch-ups of `plan` on `bench` (the 4-point method's, then the
-/// base's), the user's pointing errors drawn from `seed`.
+/// Makes the touch-ups of `plan` on `bench` (the 4-point method's, the
+/// base's, then the 6-point method's two), the user's pointing errors drawn
+/// from `seed`.
 pub fn touch_up(
     bench: &mut Bench,
     model: &Model,
@@ -273,14 +359,36 @@ pub fn touch_up(
     let mut pointing = || Vector3::from_fn(|_, _| spec.pointing * unit.sample(&mut rng));
     let approach = spec.approach.as_ref();
     let mut tcp = Vec::with_capacity(plan.tcp.len());
+    let tcp_point = Vector3::zeros();
     for (f, q) in &plan.tcp {
         let aim = f.p + pointing();
-        tcp.push(jog(bench, model, q, &aim, &f.p, approach)?);
+        tcp.push(jog(bench, model, q, (&tcp_point, &aim), &f.p, approach)?);
     }
     let mut base = Vec::with_capacity(plan.base.len());
     for (c, q) in &plan.base {
         let aim = c + pointing();
-        base.push(jog(bench, model, q, &aim, c, approach)?);
+        base.push(jog(bench, model, q, (&tcp_point, &aim), c, approach)?);
     }
-    Ok(Touches { tcp, base })
+    let orientation = match &plan.orientation {
+        Some(axes) => {
+            let mut touch = |k: usize| {
+                let (_, q) = &axes[k / 2];
+                let c = plan.tcp[0].0.p;
+                let u = Vector3::ith(k, spec.orientation);
+                let aim = c + pointing();
+                jog(bench, model, q, (&u, &aim), &c, approach)
+            };
+            Some(AxisTouches {
+                lever: spec.orientation,
+                x: touch(0)?,
+                z: touch(2)?,
+            })
+        }
+        None => None,
+    };
+    Ok(Touches {
+        tcp,
+        orientation,
+        base,
+    })
 }

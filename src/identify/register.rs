@@ -6,8 +6,16 @@
 //!   cell touched with the tool from several orientations (four, usually).
 //!   With `F(q)` the model's flange frame (after joint 6), the TCP offset `t`
 //!   (flange frame) and the point `c` (world, unknown) solve
-//!   `R(q_k)·t + p(q_k) = c` for every touch in least squares. The tool's
-//!   orientation is the model's own (a 4-point method teaches no rotation).
+//!   `R(q_k)·t + p(q_k) = c` for every touch in least squares.
+//! - **The tool's orientation** by the 6-point method, when taught: the same
+//!   point `c` touched by the point `L` along the tool's x axis and then by
+//!   the one along its z axis. In the flange frame the axis is
+//!   `u = (F(q)⁻¹·c − t) / L`; the taught rotation has the x axis along
+//!   `u_x` and the z axis the part of `u_z` normal to it. Untaught, the tool's
+//!   orientation is the model's own, which a rig measuring points on the
+//!   gripper barely sees (the gripper points turn with the tool frame; on the
+//!   default wire rig only the eyelets' millimetres tell them apart, a σ of
+//!   tens of mrad), so the model keeps its nominal value.
 //! - **The base** on touched-up points of known world positions `c_i`: the
 //!   model's TCP positions `F(q_i)·t` fitted onto them by a rigid transform
 //!   `W` (Kabsch; three or more points, not collinear).
@@ -22,7 +30,7 @@ use crate::model::frame::{Frame, log_rotation};
 use crate::model::poses::Pose;
 use crate::model::robot::{JOINTS, Robot};
 use crate::model::{Model, ParamLayout};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
 
 /// A model registered on a cell.
@@ -31,13 +39,18 @@ pub struct Registration {
     /// The world frame from the model's base: `W`.
     #[serde(serialize_with = "frame_json")]
     pub base: Frame,
-    /// The tool frame from the flange: the model's rotation, the taught TCP offset.
+    /// The tool frame from the flange: the taught (or the model's) rotation,
+    /// the taught TCP offset.
     #[serde(serialize_with = "frame_json")]
     pub tool: Frame,
     /// RMS distance of the touches' TCP positions from their fitted common point, m.
     pub tcp_residual: f64,
     /// RMS distance of the registered TCP positions from the known points, m.
     pub base_residual: f64,
+    /// How far from a right angle the 6-point method's taught x and z axes
+    /// are, rad (`None`: the orientation is the model's own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orientation_residual: Option<f64>,
 }
 
 /// A frame in `report.json`: `xyz` (m) and `rotation_vector` (axis times angle, rad).
@@ -108,17 +121,63 @@ pub fn teach_tcp(
     Ok((t, c, (ss / n as f64).sqrt()))
 }
 
+/// The tool's rotation from the flange taught by the 6-point method (see the
+/// module doc): `axes` the encoder angles at which the points `lever` (m)
+/// along the tool's x and then z axes touched the point `c` (world) that the
+/// TCP `t` (flange frame) was taught on; with how far from a right angle the
+/// two axes were, rad. Errors when the lever is not positive or the axes are
+/// parallel.
+pub fn teach_orientation(
+    model: &Model,
+    x: &DVector<f64>,
+    (t, c): (&Vector3<f64>, &Vector3<f64>),
+    axes: &[Pose; 2],
+    lever: f64,
+) -> Result<(Matrix3<f64>, f64)> {
+    if !(lever.is_finite() && lever > 0.0) {
+        return Err(Error::input(format!(
+            "the 6-point method: expected a positive distance of the axis points from the TCP, found {lever} m"
+        )));
+    }
+    let axis = |q: &Pose| {
+        let f = flange(model, x, q);
+        (f.r.transpose() * (c - f.p) - t) / lever
+    };
+    let (ux, uz) = (axis(&axes[0]), axis(&axes[1]));
+    let ex = ux.normalize();
+    let z = uz - ex * ex.dot(&uz);
+    let apart = z.norm() > 1e-6 * uz.norm() && ex.iter().all(|v| v.is_finite());
+    if !apart {
+        return Err(Error::unidentifiable(
+            "the 6-point method: the touches of the tool's x and z axes give parallel axes; touch the point with the points of two different axes",
+        ));
+    }
+    let ez = z.normalize();
+    let skew = (ux.normalize().dot(&uz.normalize())).asin().abs();
+    Ok((Matrix3::from_columns(&[ex, ez.cross(&ex), ez]), skew))
+}
+
 /// Registers model `x` on a cell: the TCP taught from `tcp` (encoder angles
-/// of one point touched from several orientations, [`teach_tcp`]), then the
-/// base fitted on `base` (encoder angles at points of known world
-/// positions, m). Errors name what the touches lack.
+/// of one point touched from several orientations, [`teach_tcp`]), the
+/// tool's orientation from `orientation` when given (the 6-point method's
+/// two touches and their lever, [`teach_orientation`]), then the base fitted
+/// on `base` (encoder angles at points of known world positions, m). Errors
+/// name what the touches lack.
 pub fn register(
     model: &Model,
     x: &DVector<f64>,
     tcp: &[Pose],
+    orientation: Option<(&[Pose; 2], f64)>,
     base: &[(Pose, Vector3<f64>)],
 ) -> Result<Registration> {
-    let (t, _, tcp_residual) = teach_tcp(model, x, tcp)?;
+    let (t, c, tcp_residual) = teach_tcp(model, x, tcp)?;
+    let (rotation, orientation_residual) = match orientation {
+        Some((axes, lever)) => {
+            let (r, skew) = teach_orientation(model, x, (&t, &c), axes, lever)?;
+            (r, Some(skew))
+        }
+        None => (ParamLayout::gripper_error(model.origin(JOINTS), x).r, None),
+    };
     let at: Vec<Vector3<f64>> = base
         .iter()
         .map(|(q, _)| flange(model, x, q).point(&t))
@@ -135,12 +194,12 @@ pub fn register(
         .zip(&known)
         .map(|(p, c)| (w.point(p) - c).norm_squared())
         .sum();
-    let rotation = ParamLayout::gripper_error(model.origin(JOINTS), x).r;
     Ok(Registration {
         base: w,
         tool: Frame { r: rotation, p: t },
         tcp_residual,
         base_residual: (ss / base.len() as f64).sqrt(),
+        orientation_residual,
     })
 }
 

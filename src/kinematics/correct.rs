@@ -22,12 +22,19 @@
 //! no solution / a singularity). `joint_deg` is the largest joint
 //! correction, `tool_mm` how far it moves the tool on the calibrated model.
 //!
-//! Where the exact correction is past the bound or does not exist (near a
-//! wrist singularity a few mrad of tool rotation need tens of degrees of
-//! wrist), the damped one is tried: the joint angles that minimise the
-//! tool's error plus a cost on joint motion (1° as 1.7 mrad of tool rotation,
-//! the position first), within the bound;
-//! its row is `ok` with `reason` saying what it leaves.
+//! A bounded correction is the exact one where it turns no joint by more
+//! than a quarter of the bound (0.5° of the default 2°). Past that, or where
+//! no exact one exists, it is the damped one (singularity-robust least
+//! squares): the joint angles that minimise the tool's error plus a cost on
+//! joint motion, the position first (1 mm weighed as 100 mrad) and 1° of
+//! joint motion as 5.2 mrad of tool rotation. Near a wrist singularity the
+//! exact correction turns the wrist by degrees for a few mrad of tool
+//! rotation, which a calibration knows no better than that (the default
+//! export's wrist axes have σ of 1.2–1.4 mrad); the damped one corrects the
+//! position and leaves that rotation, its row `ok` with `reason` saying what
+//! it leaves. Where the damped correction is past the bound or leaves a
+//! joint range, the exact one is tried; a forced correction is the exact one
+//! where it exists.
 
 use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
@@ -195,7 +202,7 @@ impl Correction {
         let [p, r] = self.left;
         (p > 1e-6 || r > 1e-6).then(|| {
             format!(
-                "damped: the tool is left {:.3} mm and {:.3} mrad off the nominal pose (near a singularity, the rest needs a large turn of the wrist)",
+                "damped: the tool is left {:.3} mm and {:.3} mrad off the nominal pose (the rest needs a large turn of the wrist)",
                 p * 1e3,
                 r * 1e3
             )
@@ -327,33 +334,39 @@ pub fn correct(
         })
         .map(|q| correction(calibrated, &x, &goal, &seed, q));
     let refusal = |c: &Correction| bound.and_then(|b| b.exceeded(c, calibrated));
-    if let Ok(c) = &exact
-        && refusal(c).is_none()
-    {
+    let q = wrap_into(&damped(calibrated, &x, &goal, &seed), &ranges);
+    let damped = in_range(&q)
+        .ok()
+        .map(|()| correction(calibrated, &x, &goal, &seed, q));
+    // Bounded, the exact correction where it turns no joint by more than a
+    // quarter of the bound (0.5° of the default 2°), else the damped one: near
+    // a wrist singularity the exact one turns the wrist by degrees for a few
+    // mrad of tool rotation, which a calibration knows no better than that.
+    // Forced, the exact one first.
+    let small = |c: &Correction| bound.is_some_and(|b| c.joint <= b.joint / 4.0);
+    let first = match (&exact, bound) {
+        (Ok(c), Some(_)) if !small(c) => [damped, exact.clone().ok()],
+        _ => [exact.clone().ok(), damped],
+    };
+    if let Some(c) = first.iter().flatten().find(|c| refusal(c).is_none()) {
         return Corrected::Reached(*c);
     }
-    // Exact only past the bound, or not at all (near a wrist singularity a
-    // small turn of the tool needs a large one of the wrist): the damped
-    // correction, the nearest the tool comes for a small joint motion.
-    let q = wrap_into(&damped(calibrated, &x, &goal, &seed), &ranges);
-    let c = correction(calibrated, &x, &goal, &seed, q);
-    if in_range(&q).is_ok() && refusal(&c).is_none() {
-        return Corrected::Reached(c);
-    }
-    match exact {
-        Ok(c) => match refusal(&c) {
-            Some(why) => Corrected::Refused(c, why),
-            None => Corrected::Reached(c),
-        },
-        Err(why) => Corrected::Unreachable(why),
+    match (exact, damped) {
+        (Ok(c), _) | (Err(_), Some(c)) => {
+            let why = refusal(&c).unwrap_or_default();
+            Corrected::Refused(c, why)
+        }
+        (Err(why), None) => Corrected::Unreachable(why),
     }
 }
 
 /// What a joint's turn costs in a damped correction against the tool's
 /// rotation error, m per rad (a rotation error θ counts as θ·0.1 m): 1° of
-/// joint motion weighs as 1.7 mrad of tool rotation, so a rotation only a
-/// large wrist turn reaches is left.
-const JOINT_COST: f64 = 1e-2;
+/// joint motion weighs as 5.2 mrad of tool rotation, so a rotation only a
+/// large wrist turn reaches is left. Against the position (×[`POSITION`])
+/// the cost is a few parts in 10⁵ of a well-conditioned arm's: the position
+/// is corrected to the micrometre.
+const JOINT_COST: f64 = 3e-2;
 
 /// How much more a damped correction weighs the tool's position than its
 /// rotation (1 mm as 100 mrad): the position is corrected to micrometres.
@@ -451,11 +464,7 @@ pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -
                     i + 1
                 ));
             }
-            Corrected::Reached(c) => {
-                if let Some(why) = c.damped() {
-                    out.push(format!("target {} (line {line}): {why}", i + 1));
-                }
-            }
+            Corrected::Reached(_) => {}
         }
     }
     let count = |f: fn(&Corrected) -> bool| results.iter().filter(|r| f(r)).count();
@@ -481,8 +490,17 @@ pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -
         ),
         _ => String::new(),
     };
+    // What the damped corrections leave, each row's `reason` saying its own.
+    let damped = made.iter().filter(|(_, c)| c.damped().is_some()).count();
+    let left = match largest(|c| c.left[1]) {
+        Some((i, c)) if damped > 0 => format!(
+            "; {damped} damped, leaving the tool up to {:.3} mrad off the nominal pose (target {i}; each row's reason says what it leaves)",
+            c.left[1] * 1e3
+        ),
+        _ => String::new(),
+    };
     out.push(format!(
-        "corrected {} of {} targets ({} refused, {} unreachable){sizes}",
+        "corrected {} of {} targets ({} refused, {} unreachable){sizes}{left}",
         made.len(),
         results.len(),
         count(|r| matches!(r, Corrected::Refused(..))),

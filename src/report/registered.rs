@@ -22,12 +22,25 @@ fn procedure(f: &RegisteredFigure) -> String {
         .tcp
         .iter()
         .chain(&f.touches.base)
+        .chain(f.touches.orientation.iter().flat_map(|o| [&o.x, &o.z]))
         .map(|t| t.visits)
         .sum();
+    let orientation = match &f.touches.orientation {
+        Some(o) => format!(
+            "its tool orientation taught by the 6-point method (the same point touched twice more, by the points {:.0} mm along the tool's x and z axes)",
+            o.lever * 1e3
+        ),
+        // Points measured on the gripper turn with the tool frame: the
+        // readings barely see its rotation, which the model holds at its prior.
+        None => {
+            "its tool orientation as the model has it (`registration.orientation_mm` teaches it)"
+                .into()
+        }
+    };
     format!(
         "its base registered on {} touched-up points of known position and its tool centre \
          point taught by the 4-point method ({} touches of one point, the tool turned ±{:.0}° \
-         about its x and y axes), its tool orientation as the model has it{}. The touch-ups \
+         about its x and y axes), {orientation}{}. The touch-ups \
          were made on the bench: the true robot jogged{} until its tool centre point touched \
          each point, {visits} visits in all; the true tool centre point missed the points by \
          {:.4} mm RMS, {:.4} mm at most (what the robot's repeatability{} leaves a jog)",
@@ -127,6 +140,19 @@ pub(crate) fn markdown(f: &RegisteredFigure) -> String {
         reg.calibrated.base_residual * 1e3,
         reg.floor.base_residual * 1e3
     );
+    if let (Some(n), Some(c), Some(fl)) = (
+        reg.nominal.orientation_residual,
+        reg.calibrated.orientation_residual,
+        reg.floor.orientation_residual,
+    ) {
+        let _ = writeln!(
+            s,
+            "The 6-point method's taught x and z axes are {:.2} / {:.2} / {:.2} mrad off a right angle (nominal / calibrated / floor).",
+            n * 1e3,
+            c * 1e3,
+            fl * 1e3
+        );
+    }
     s
 }
 
@@ -165,13 +191,18 @@ pub(crate) fn answer(f: &RegisteredFigure) -> String {
         ),
     };
     format!(
-        "As a user gets it (the exported {} model of the {}-pose split, its base registered on {} touched-up points, its TCP by the 4-point method), \
+        "As a user gets it (the exported {} model of the {}-pose split, its base registered on {} touched-up points, its TCP by the 4-point method{}), \
          tool error on the {} {set}: nominal {:.3} mm / {:.2} mrad, calibrated {:.3} mm / {:.2} mrad, \
          floor {:.3} mm / {:.2} mrad (the true geometry registered the same way: what lost motion, repeatability and compliance leave).\n\
          {against_nominal}; {against_floor}.",
         method(f.method),
         f.calibration_poses,
         f.touch.points,
+        if f.touches.orientation.is_some() {
+            " and its orientation by the 6-point method"
+        } else {
+            ""
+        },
         e.poses,
         p.nominal,
         r.nominal,

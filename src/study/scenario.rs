@@ -485,6 +485,10 @@ pub struct RegistrationSpec {
     /// axis, mm, on top of the robot's own repeatability (which the bench's
     /// touch-ups carry).
     pub pointing_mm: f64,
+    /// How far from the TCP the 6-point method's points of the tool's x and z
+    /// axes are, mm: the tool's orientation is taught from two more touches
+    /// of the 4-point method's point; 0 leaves it as the model has it.
+    pub orientation_mm: f64,
 }
 
 impl Default for RegistrationSpec {
@@ -494,6 +498,7 @@ impl Default for RegistrationSpec {
             points: t.points,
             tcp_angle_deg: t.tcp_angle.to_degrees(),
             pointing_mm: t.pointing * 1e3,
+            orientation_mm: t.orientation * 1e3,
         }
     }
 }
@@ -505,6 +510,7 @@ impl RegistrationSpec {
             points: self.points,
             tcp_angle: self.tcp_angle_deg.to_radians(),
             pointing: self.pointing_mm * 1e-3,
+            orientation: self.orientation_mm * 1e-3,
             approach: poses.one_sided(),
         }
     }
@@ -1091,6 +1097,15 @@ fn validate(s: &Scenario) -> Result<()> {
         return err(
             "registration.tcp_angle_deg",
             format!("expected an angle in (0°, 80°], found {}", r.tcp_angle_deg),
+        );
+    }
+    if !(r.orientation_mm.is_finite() && (0.0..=1000.0).contains(&r.orientation_mm)) {
+        return err(
+            "registration.orientation_mm",
+            format!(
+                "expected a distance in [0, 1000] mm (0: no orientation teach), found {}",
+                r.orientation_mm
+            ),
         );
     }
     if !(r.pointing_mm.is_finite() && r.pointing_mm >= 0.0) {

@@ -200,7 +200,7 @@ fn a_correction_past_the_bound_is_refused_with_its_size_unless_forced() {
         last.starts_with("corrected 1 of 2 targets (1 refused, 0 unreachable)")
             && last.contains(&format!(
                 "moves the tool by {:.3} mm (target 1)",
-                c.tool * 1e3
+                results[0].correction().unwrap().tool * 1e3
             )),
         "{last}"
     );
@@ -321,4 +321,51 @@ fn at_a_wrist_singularity_the_correction_is_damped_and_says_what_it_leaves() {
     );
     assert!(c.left[1] > 1e-4 && c.left[1] < 5e-3);
     assert!(c.damped().unwrap().starts_with("damped: the tool is left"));
+}
+
+/// Away from a singularity the damped correction is nearly the exact one:
+/// the tool's position where the nominal robot's is to a micrometre, and
+/// about a tenth of the rotation the target needed left, as the forward
+/// kinematics of the calibrated geometry measure it; under a quarter of the
+/// bound the exact one is made.
+#[test]
+fn away_from_a_singularity_the_damped_correction_is_nearly_the_exact_one() {
+    let nominal = model("isotropic", None);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let (x, calibrated) = calibrated(&nominal, &mut rng, 5e-4);
+    let q = [0.3, -0.4, 0.5, 0.2, 1.2, -0.3];
+    let want = kinematics::tool_frame(&nominal, &nominal.nominal_params(), &q);
+    let forced = correct::correct(&calibrated, &nominal, &Target::Joints(q), None);
+    let exact = forced.correction().unwrap();
+    assert!(exact.left[0] < 1e-9 && exact.left[1] < 1e-9, "{exact:?}");
+    let small = correct::Bound::default();
+    assert!(exact.joint < small.joint / 4.0, "{exact:?}");
+    let made = correct::correct(&calibrated, &nominal, &Target::Joints(q), Some(&small));
+    assert_eq!(made.correction(), Some(exact));
+    // A bound 4× the exact correction's largest joint turn: the damped one.
+    let bound = correct::Bound {
+        joint: exact.joint * 3.9,
+        tool: 1.0,
+    };
+    let Corrected::Reached(c) =
+        correct::correct(&calibrated, &nominal, &Target::Joints(q), Some(&bound))
+    else {
+        panic!("not corrected");
+    };
+    let angle = |a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>| {
+        nalgebra::Rotation3::from_matrix_unchecked(a.transpose() * b).angle()
+    };
+    let got = kinematics::tool_frame(&nominal, &x, &c.q);
+    let before = kinematics::tool_frame(&nominal, &x, &q);
+    let (needed, left) = (angle(&before.r, &want.r), angle(&got.r, &want.r));
+    println!(
+        "position left {:.2e} m; rotation needed {:.3} mrad, left {:.4} mrad; joints moved {:.4}° (exact {:.4}°)",
+        (got.p - want.p).norm(),
+        needed * 1e3,
+        left * 1e3,
+        c.joint.to_degrees(),
+        exact.joint.to_degrees()
+    );
+    assert!((got.p - want.p).norm() < 1e-6);
+    assert!(needed > 1e-4 && left < 0.15 * needed && c.joint <= exact.joint);
 }

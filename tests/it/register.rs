@@ -90,7 +90,7 @@ fn the_four_point_method_and_the_base_fit_recover_a_known_base_and_tool() {
         .into_iter()
         .map(|q| (q, cell_point(&model, &x, &w, &tcp, &q)))
         .collect();
-    let reg = register::register(&model, &x, &tcp_q, &base).unwrap();
+    let reg = register::register(&model, &x, &tcp_q, None, &base).unwrap();
     println!(
         "base off by {:.1e} m, {:.1e} rad; tcp off by {:.1e} m; residuals {:.1e}, {:.1e} m",
         (reg.base.p - w.p).norm(),
@@ -111,7 +111,7 @@ fn the_four_point_method_and_the_base_fit_recover_a_known_base_and_tool() {
         assert!((b.p - cell_point(&model, &x, &w, &tcp, &q)).norm() < 1e-10);
     }
     // What the touches lack is named.
-    let err = register::register(&model, &x, &tcp_q[..2], &base).unwrap_err();
+    let err = register::register(&model, &x, &tcp_q[..2], None, &base).unwrap_err();
     assert!(err.to_string().contains("at least 3 touches"), "{err}");
     let one_axis: Vec<Pose> = [0.0, 0.3, -0.3]
         .iter()
@@ -121,13 +121,87 @@ fn the_four_point_method_and_the_base_fit_recover_a_known_base_and_tool() {
             q
         })
         .collect();
-    let err = register::register(&model, &x, &one_axis, &base).unwrap_err();
+    let err = register::register(&model, &x, &one_axis, None, &base).unwrap_err();
     assert!(err.to_string().contains("do not determine"), "{err}");
-    let err = register::register(&model, &x, &tcp_q, &base[..2]).unwrap_err();
+    let err = register::register(&model, &x, &tcp_q, None, &base[..2]).unwrap_err();
     assert!(
         err.to_string().contains("at least 3 touched-up points"),
         "{err}"
     );
+}
+
+#[test]
+fn the_six_point_method_teaches_a_known_tool_orientation() {
+    let model = model("isotropic", None);
+    let x = perturbed(&model, 4);
+    let w = Frame {
+        r: *Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(-0.2, 1.0, 0.5)), 0.05)
+            .matrix(),
+        p: Vector3::new(-0.11, 0.07, 0.02),
+    };
+    // A tool whose rotation is not the model's: 40 mrad off it.
+    let frames = kinematics::link_frames(&model, &x, &[0.1, -0.2, 0.3, 0.4, -0.5, 0.6]);
+    let gripper = compose(&frames[5].inverse(), &frames[6]);
+    let tool = Frame {
+        r: gripper.r
+            * *Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(1.0, 2.0, -1.0)), 0.04)
+                .matrix(),
+        p: Vector3::new(0.012, -0.021, 0.118),
+    };
+    let c = Vector3::new(0.75, 0.05, 0.55);
+    let r0 = *Rotation3::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0).matrix();
+    let (opts, seed): (_, Pose) = (ik::IkOptions::default(), [0.0, 0.0, 0.0, 0.0, 0.3, 0.0]);
+    // The angles that put the tool frame at `in_cell`: F = W⁻¹·in_cell·tool⁻¹.
+    let reach = |in_cell: Frame| {
+        let flange = compose(&compose(&w.inverse(), &in_cell), &tool.inverse());
+        ik::solve(&model, &x, &compose(&flange, &gripper), &seed, &opts).unwrap()
+    };
+    let tcp_q: Vec<Pose> = [(0.4, 0.0), (-0.4, 0.0), (0.0, 0.4), (0.0, -0.4)]
+        .iter()
+        .map(|&(a, b)| {
+            let r = r0 * *Rotation3::from_euler_angles(a, b, 0.0).matrix();
+            reach(Frame { r, p: c })
+        })
+        .collect();
+    // The points `lever` along the tool's x and z axes on c.
+    let lever = 0.15;
+    let axes = [0, 2].map(|k| {
+        reach(Frame {
+            r: r0,
+            p: c - r0.column(k) * lever,
+        })
+    });
+    let base: Vec<(Pose, Vector3<f64>)> = poses::uniform(&model.rig.workspace, 5, 4)
+        .into_iter()
+        .map(|q| (q, cell_point(&model, &x, &w, &tool.p, &q)))
+        .collect();
+    let reg = register::register(&model, &x, &tcp_q, Some((&axes, lever)), &base).unwrap();
+    let off = (reg.tool.r - tool.r).norm();
+    println!(
+        "taught rotation off by {off:.1e}, residual {:?}",
+        reg.orientation_residual
+    );
+    assert!(off < 1e-10 && (reg.tool.p - tool.p).norm() < 1e-10);
+    assert!(reg.orientation_residual.unwrap() < 1e-10);
+    // The registered robot asset carries the taught tool.
+    let asset = Model::new(reg.robot(&model, &x), model.rig.clone());
+    let q = poses::uniform(&model.rig.workspace, 1, 6)[0];
+    let f = kinematics::tool_frame(&asset, &asset.nominal_params(), &q);
+    let flange = kinematics::link_frames(&model, &x, &q)[5];
+    let truth = compose(&compose(&w, &flange), &tool);
+    assert!((f.p - truth.p).norm() < 1e-10 && (f.r - truth.r).norm() < 1e-10);
+    // Parallel axes and a lever that is not positive are named.
+    let err = register::register(
+        &model,
+        &x,
+        &tcp_q,
+        Some((&[axes[0], axes[0]], lever)),
+        &base,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("parallel axes"), "{err}");
+    let err = register::register(&model, &x, &tcp_q, Some((&axes, 0.0)), &base).unwrap_err();
+    assert!(err.to_string().contains("positive distance"), "{err}");
 }
 
 /// The true robot, an ideal bench (rigid, no noise, no lost motion) and its touch-ups.
@@ -165,6 +239,7 @@ fn touch_ups_on_an_ideal_bench_register_the_true_geometry_on_the_bench_frames() 
         &model,
         &truth.params,
         &touches.tcp_angles(false),
+        None,
         &touches.base_points(false),
     )
     .unwrap();
@@ -271,7 +346,16 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
         test.after.position.max < 2e-5 && test.floor.position.max < 2e-5,
         "{test:?}"
     );
-    assert!(test.after.rotation.max < 1e-4, "{:?}", test.after);
+    // In rotation too, but for what a damped correction leaves on purpose
+    // (near the wrist's singularity): the true tool is that far off.
+    for row in &test.targets {
+        let (c, (_, rot)) = (row.correction.unwrap(), row.errors.calibrated.unwrap());
+        assert!(
+            (rot - c.left[1]).abs() < 1e-4,
+            "{rot:e} vs left {:e}",
+            c.left[1]
+        );
+    }
     // A tight bound refuses every correction, with the correction it would make.
     let tight = Bound {
         joint: 1e-6,

@@ -3,7 +3,8 @@
 //! with urdf-rs and moved by a forward kinematics written here, each
 //! registered here on the run's touch-ups (the encoder angles and known
 //! points in `report.json`, what a user's controller records) by the
-//! 4-point method and a Kabsch fit written here, and held against the
+//! 4-point method (and, when the run teaches it, the tool's orientation by
+//! the 6-point method) and a Kabsch fit written here, and held against the
 //! bench's true tool positions read from the log's `/truth/gripper`
 //! channel at each measured dwell. The RMS errors over the calibration and
 //! control poses are those `report.json` reports.
@@ -79,9 +80,18 @@ struct Registered {
     tool: Rt,
 }
 
+/// The 6-point method's two touches: the encoder angles at which the points
+/// `lever` along the tool's x and z axes touched the 4-point method's point.
+struct AxisTouches {
+    lever: f64,
+    x: [f64; 6],
+    z: [f64; 6],
+}
+
 fn register(
     robot: &urdf_rs::Robot,
     tcp: &[[f64; 6]],
+    axes: Option<&AxisTouches>,
     base: &[([f64; 6], Vector3<f64>)],
 ) -> Registered {
     let flanges: Vec<Rt> = tcp.iter().map(|q| urdf_fk(robot, q).0).collect();
@@ -105,11 +115,29 @@ fn register(
         .collect();
     let known: Vec<Vector3<f64>> = base.iter().map(|(_, c)| *c).collect();
     let w = kabsch(&at, &known);
-    // The tool's orientation as the file has it: flange to tip.
-    let ((fr, _), (tr, _)) = urdf_fk(robot, &[0.0; 6]);
+    let rotation = match axes {
+        // Each axis in the flange frame from where its point met the
+        // touched point c (the mean of the 4-point method's TCPs).
+        Some(a) => {
+            let c = rbar * t + pbar;
+            let axis = |q: &[f64; 6]| {
+                let (r, p) = urdf_fk(robot, q).0;
+                (r.transpose() * (c - p) - t) / a.lever
+            };
+            let x = axis(&a.x).normalize();
+            let z = axis(&a.z);
+            let z = (z - x * x.dot(&z)).normalize();
+            Matrix3::from_columns(&[x, z.cross(&x), z])
+        }
+        // The tool's orientation as the file has it: flange to tip.
+        None => {
+            let ((fr, _), (tr, _)) = urdf_fk(robot, &[0.0; 6]);
+            fr.transpose() * tr
+        }
+    };
     Registered {
         w,
-        tool: (fr.transpose() * tr, t),
+        tool: (rotation, t),
     }
 }
 
@@ -175,10 +203,25 @@ fn rms(v: &[f64]) -> f64 {
 
 #[test]
 fn the_exported_urdf_registered_outside_wirecal_gives_the_reported_figures() {
-    let dir = scratch("registered-urdf");
+    registered_outside_wirecal("registered-urdf", 0.0);
+}
+
+#[test]
+fn the_exported_urdf_with_its_orientation_taught_outside_wirecal_gives_the_reported_figures() {
+    registered_outside_wirecal("registered-urdf-6p", 120.0);
+}
+
+/// Runs a small default run whose registration teaches the tool's
+/// orientation over `orientation_mm` (0: not taught), registers both URDFs
+/// here and checks the reported figures.
+fn registered_outside_wirecal(name: &str, orientation_mm: f64) {
+    let dir = scratch(name);
     let out = dir.join("run");
+    let orientation = format!("registration.orientation_mm={orientation_mm}");
     let (ok, _, err) = wirecal(&[
         "run",
+        "--set",
+        &orientation,
         "--set",
         "poses.count=24",
         "--set",
@@ -220,6 +263,12 @@ fn the_exported_urdf_registered_outside_wirecal_gives_the_reported_figures() {
         })
         .collect();
     assert_eq!((tcp.len(), base.len()), (4, 4));
+    let axes = reg["touches"].get("orientation").map(|o| AxisTouches {
+        lever: o["lever"].as_f64().unwrap(),
+        x: pose6(&o["x"]["q"]),
+        z: pose6(&o["z"]["q"]),
+    });
+    assert_eq!(axes.is_some(), orientation_mm > 0.0);
     let dwells = dwells(&out.join("log.mcap"));
     assert_eq!(dwells.len(), report["poses"].as_u64().unwrap() as usize);
     let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/doghi.urdf");
@@ -228,7 +277,7 @@ fn the_exported_urdf_registered_outside_wirecal_gives_the_reported_figures() {
         (out.join("calibrated-robot.urdf"), "calibrated"),
     ] {
         let robot = urdf_rs::read_file(&file).unwrap();
-        let r = register(&robot, &tcp, &base);
+        let r = register(&robot, &tcp, axes.as_ref(), &base);
         let errors: Vec<(f64, f64)> = dwells
             .iter()
             .map(|(q, (tr, tp))| {
