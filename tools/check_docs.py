@@ -46,7 +46,7 @@ import tomllib
 GENERATED = re.compile(r"^<!-- generated: (\w[\w-]*):(\S+?)(?: table (\d+))? -->$")
 AS_OF = re.compile(r"^<!-- as of ([0-9a-f]{7,40}): (.+) -->$")
 NOT_MEASURED = re.compile(r"^<!-- (example|defaults): (.+) -->$")
-INLINE = re.compile(r"(\S+?)<!-- = (\w[\w-]*):([^:\s]+):(\S+)((?: [^*\s]\S*)?)((?: \*\S+)?) -->")
+INLINE = re.compile(r"([^\s/(),;<>|]+)<!-- = (\w[\w-]*):([^:\s]+):(\S+)((?: [^*\s]\S*)?)((?: \*\S+)?) -->")
 COMMIT = re.compile(r"\bcommits? ([0-9a-f]{7,40})\b")
 FIGURE = re.compile(r"(?<![\w.])\d+\.\d{2,}(?![\w.])")  # a measured-looking figure
 

@@ -188,8 +188,14 @@ pub fn draw_poses(
     )
         .map(|(poses, _)| poses)
         .map_err(|short| {
+            // None at all is a robot on a rig placed for another (a URDF on the default rig).
+            let hint = if short.passed == 0 {
+                "; none at all: is the rig made for this robot? `wirecal design-rig isotropic --robot ROBOT --pose HOME_DEG` places one about its home (docs/design.md, assets/rigs/ur5e-isotropic.toml)"
+            } else {
+                ""
+            };
             Error::infeasible(format!(
-                "expected {n} poses whose straight joint path from home keeps the wires untangled on the nominal model (route = \"planned\" with physics.check_moves), found {} of the {} candidates drawn ({REACH_DRAWS} per pose asked for); ask for fewer, or set poses.route = \"draw\" to visit drawn poses as they come",
+                "expected {n} poses whose straight joint path from home keeps the wires untangled on the nominal model (route = \"planned\" with physics.check_moves), found {} of the {} candidates drawn ({REACH_DRAWS} per pose asked for); ask for fewer, or set poses.route = \"draw\" to visit drawn poses as they come{hint}",
                 short.passed, short.drawn
             ))
             .with_place(key)

@@ -941,7 +941,8 @@ fn validate(s: &Scenario) -> Result<()> {
         return err(
             "identification.splits",
             format!(
-                "expected sizes in 1..={} (poses.count), found {n}",
+                "expected sizes in 1..={} (poses.count), found {n}: set the splits with the count \
+                 (a split above the poses measured, when some are infeasible, uses them all)",
                 s.poses.count
             ),
         );

@@ -302,7 +302,7 @@ impl SweepReport {
                         .map(|f| plot::Range {
                             label: format!(
                                 "{} {}",
-                                if c.rig == "isotropic" { "ISO" } else { &c.rig },
+                                &c.rig,
                                 c.sensors
                             ),
                             mean: f.e_spos.mean * 1e3,
