@@ -1,14 +1,20 @@
 #!/usr/bin/env python3
 """Checks a run's report.html as a reader's browser sees it.
 
-    check_html.py REPORT.html SCREENSHOT.png [--figures N]
+    check_html.py REPORT.html SCREENSHOT.png [--figures N] [--current PNG]
 
 Static: the page loads nothing (no src, href or url() that leaves the page),
 holds N inline SVG figures, and every SVG file beside it is well-formed XML.
 In a real browser (Debian's chromium, headless): the page loads with no
 console message at all (it has no script, so any message is an error, e.g. a
 blocked load), and its screenshot, written to SCREENSHOT.png, is not blank.
+The screenshot carries the page's SHA-256 (a PNG tEXt chunk, `STAMP`), so
+`--current PNG` checks that a committed screenshot (the README's
+docs/images/report.png) is of this very page; regenerate it with
+`check_html.py out/default/report.html docs/images/report.png --figures 5`.
 """
+
+import hashlib
 
 import argparse
 import html.parser
@@ -21,6 +27,8 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zlib
+
+STAMP = b"wirecal-page-sha256"
 
 
 class Refs(html.parser.HTMLParser):
@@ -55,15 +63,53 @@ def png_distinct_bytes(path):
     return len(set(zlib.decompress(idat)))
 
 
+def chunks(data):
+    """The PNG's chunks as (kind, body, start, end) after its signature."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG file")
+    pos = 8
+    while pos < len(data):
+        (length,) = struct.unpack(">I", data[pos:pos + 4])
+        yield data[pos + 4:pos + 8], data[pos + 8:pos + 8 + length], pos, pos + 12 + length
+        pos += 12 + length
+
+
+def stamp(path, digest):
+    """Writes the page's digest into the PNG as a tEXt chunk before IEND."""
+    data = path.read_bytes()
+    body = STAMP + b"\0" + digest.encode()
+    chunk = struct.pack(">I", len(body)) + b"tEXt" + body + struct.pack(">I", zlib.crc32(b"tEXt" + body))
+    end = next(start for kind, _, start, _ in chunks(data) if kind == b"IEND")
+    path.write_bytes(data[:end] + chunk + data[end:])
+
+
+def stamp_of(path):
+    for kind, body, _, _ in chunks(path.read_bytes()):
+        if kind == b"tEXt" and body.startswith(STAMP + b"\0"):
+            return body[len(STAMP) + 1:].decode()
+    return None
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("page", type=pathlib.Path)
     ap.add_argument("screenshot", type=pathlib.Path)
     ap.add_argument("--figures", type=int, default=1)
     ap.add_argument("--size", default="1100,1500", help="browser window, px")
+    ap.add_argument("--current", type=pathlib.Path, help="a committed screenshot that must be of this page")
     a = ap.parse_args()
     text = a.page.read_text(encoding="utf-8")
+    digest = hashlib.sha256(a.page.read_bytes()).hexdigest()
     failures = []
+    if a.current is not None:
+        try:
+            have = stamp_of(a.current)
+        except (OSError, ValueError) as e:
+            have = f"unreadable ({e})"
+        if have != digest:
+            failures.append(f"{a.current} is not a screenshot of this page (its stamp {have}, the page's "
+                            f"{digest}): regenerate it with `python3 tools/check_html.py out/default/report.html "
+                            f"{a.current} --figures {a.figures}` after `cargo run -- run`")
 
     refs = Refs()
     refs.feed(text)
@@ -106,6 +152,7 @@ def main():
             distinct = png_distinct_bytes(a.screenshot)
             if distinct < 64:
                 failures.append(f"the screenshot looks blank ({distinct} distinct byte values)")
+            stamp(a.screenshot, digest)
 
     if failures:
         for f in failures:
