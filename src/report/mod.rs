@@ -283,11 +283,10 @@ impl Report {
             s,
             "## Before calibration (nominal model; cf. the paper's Table 7)\n"
         );
-        let mut t = Table::new(["", "N° of poses", "E_T [mm]", "E_T^max [mm]"]);
-        for (i, sp) in self.splits.iter().enumerate() {
+        let mut t = Table::new(["Calibration set", "E_T [mm]", "E_T^max [mm]"]);
+        for sp in &self.splits {
             t.row([
-                ((b'a' + i as u8) as char).to_string(),
-                sp.calibration_poses.to_string(),
+                format!("first {} measured poses", sp.calibration_poses),
                 mm(sp.before_calibration.rms),
                 mm(sp.before_calibration.max),
             ]);
@@ -443,12 +442,13 @@ impl Report {
                 o.condition
             );
         }
+        // Folded: a solver's log is for whoever debugs a fit, not for the reader of the answer.
         let _ = writeln!(s, "\n## Solvers\n");
         for sp in &self.splits {
             for r in &sp.runs {
                 let _ = writeln!(
                     s,
-                    "Split {}, {}:\n\n```\n{}```\n",
+                    "<details><summary>{} calibration poses, {}</summary>\n\n```\n{}```\n\n</details>\n",
                     sp.calibration_poses,
                     r.method.label(),
                     r.summary.report()
