@@ -63,8 +63,10 @@ pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWir
 }
 
 /// The settled robot of a bench visit with its wires as the bench had them
-/// (around the nozzle lips), each wire a reason concerns marked with it.
-fn visit_posed(model: &Model, x: &DVector<f64>, v: &Visit) -> Posed {
+/// (around the nozzle lips), each wire a reason concerns marked with it;
+/// `pose` numbers it as the report's infeasible list does (its place in the
+/// visits, not the visit index, which counts the zeroing visit).
+fn visit_posed(model: &Model, x: &DVector<f64>, pose: usize, v: &Visit) -> Posed {
     let reasons = v.outcome.reasons().unwrap_or_default();
     let wires = model
         .rig
@@ -83,7 +85,7 @@ fn visit_posed(model: &Model, x: &DVector<f64>, v: &Visit) -> Posed {
         "not measured"
     };
     Posed {
-        label: format!("pose {} ({measured})", v.index),
+        label: format!("pose {pose} ({measured})"),
         q: v.truth.q,
         wires,
         faint: false,
@@ -117,9 +119,9 @@ pub fn of_simulation(sim: &Simulation) -> String {
     let shown = sim
         .visits
         .iter()
-        .find(wire_trouble)
-        .or_else(|| sim.visits.iter().find(|v| v.readings().is_none()))
-        .or(sim.visits.first());
+        .position(|v| wire_trouble(&v))
+        .or_else(|| sim.visits.iter().position(|v| v.readings().is_none()))
+        .or((!sim.visits.is_empty()).then_some(0));
     let home = model.rig.home;
     let mut poses = vec![Posed {
         label: "home (the encoders' zero)".into(),
@@ -128,7 +130,7 @@ pub fn of_simulation(sim: &Simulation) -> String {
         faint: true,
         reasons: Vec::new(),
     }];
-    poses.extend(shown.map(|v| visit_posed(model, x, v)));
+    poses.extend(shown.map(|k| visit_posed(model, x, k, &sim.visits[k])));
     svg(
         &format!(
             "Rig `{}` with robot `{}` (true geometry, as the bench simulated it)",

@@ -300,11 +300,7 @@ impl SweepReport {
                         .iter()
                         .find(|f| f.method == m)
                         .map(|f| plot::Range {
-                            label: format!(
-                                "{} {}",
-                                &c.rig,
-                                c.sensors
-                            ),
+                            label: format!("{} {}", &c.rig, c.sensors),
                             mean: f.e_spos.mean * 1e3,
                             min: f.e_spos.min * 1e3,
                             max: f.e_spos.max * 1e3,

@@ -202,7 +202,8 @@ fn the_rig_picture_projects_the_bench_geometry_and_marks_the_wires_that_cannot_m
     );
     assert!(red.iter().all(|l| l.contains("0.5 mm apart")));
     // Both reasons in the legend: the joint's, which no wire shows, as a cross.
-    assert!(svg.contains("robot at pose 2 (not measured)"), "{svg}");
+    // Numbered by its place in the visits, as report.json's `infeasible` numbers it.
+    assert!(svg.contains("robot at pose 1 (not measured)"), "{svg}");
     assert!(
         svg.contains(">×</text>") && svg.contains("joint 3"),
         "{svg}"
