@@ -106,7 +106,7 @@ pub fn static_torques(
     reels: &[Reel],
     q: &Pose,
     gravity: bool,
-) -> [f64; JOINTS] {
+) -> Vec<f64> {
     let frames = link_frames(model, x, q);
     let tool = frames[JOINTS];
     let mut forces = if gravity {
@@ -149,7 +149,7 @@ pub fn visit_bias(
         let tau = if which.compliance && !physics.ideal {
             static_torques(model, &x, reels, q, gravity)
         } else {
-            [0.0; JOINTS]
+            vec![0.0; JOINTS]
         };
         std::array::from_fn(|j| link[j] - q[j] + tau[j] / stiffness[j])
     };

@@ -8,8 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::kinematics::stacked_jacobian;
-use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
+use crate::model::robot::MAX_JOINTS;
 use crate::model::{Model, ParamKind, ParamLayout};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -96,7 +95,7 @@ impl Group {
 
     /// The indices of the group's parameters in `model`.
     fn members(self, model: &Model) -> Vec<usize> {
-        let tool = ParamLayout::GRIPPER_FRAME;
+        let tool = model.layout.gripper_frame();
         let kind = |i: usize| model.layout.kind(i);
         (0..model.n_params())
             .filter(|&i| match self {
@@ -166,12 +165,17 @@ fn unknown_entry(entry: &str) -> Error {
 /// Whether `name` has the form of a parameter name of some model: a robot
 /// parameter, `dl` or `gain` and a sensor number, or a point name and `.x`, `.y`, `.z`.
 fn is_parameter_name(name: &str) -> bool {
-    let robot = (1..=JOINTS).any(|j| {
-        ["a", "b", "alpha", "beta"]
-            .iter()
-            .any(|p| name == format!("{p}{j}"))
-    });
-    let tool = ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"].contains(&name);
+    // A joint's `a b alpha beta` and the gripper block's `a b c alpha beta
+    // gamma`, numbered after the last joint (7 for a 6R arm).
+    let robot_numbered = |prefixes: &[&str], most: usize| {
+        prefixes.iter().any(|p| {
+            name.strip_prefix(p)
+                .and_then(|n| n.parse::<usize>().ok())
+                .is_some_and(|n| (1..=most).contains(&n))
+        })
+    };
+    let robot = robot_numbered(&["a", "b", "alpha", "beta"], MAX_JOINTS + 1);
+    let tool = robot_numbered(&["c", "gamma"], MAX_JOINTS + 1);
     let numbered = |prefix: &str| {
         name.strip_prefix(prefix)
             .and_then(|n| n.parse::<usize>().ok())
@@ -393,7 +397,7 @@ pub fn scale_columns(jac: &mut DMatrix<f64>) -> DVector<f64> {
 pub fn analyse(
     model: &Model,
     x: &DVector<f64>,
-    poses: &[Pose],
+    poses: &[impl AsRef<[f64]>],
     priority: &Priority,
     rtol: f64,
 ) -> Result<Analysis> {
@@ -617,9 +621,8 @@ fn name_null_space(
                 .chain(rest.iter().map(|&(c, _)| c))
                 .collect();
             terms.extend(rest.into_iter().map(|(c, v)| (names[c].clone(), v)));
-            let in_tool = |i: usize| {
-                (ParamLayout::GRIPPER_FRAME..ParamLayout::GRIPPER_FRAME + 6).contains(&i)
-            };
+            let tool = model.layout.gripper_frame();
+            let in_tool = |i: usize| (tool..tool + 6).contains(&i);
             let gauge = if all_idx
                 .iter()
                 .all(|&i| in_tool(i) || model.layout.kind(i) == ParamKind::Gripper)

@@ -224,7 +224,13 @@ pub fn identify(
 /// What `poses` can identify: the identifiability analysis at nominal with
 /// the settings' priority and rank tolerance (its `selected` subset is the
 /// structural one [`identify`] starts its selection from). Needs no readings.
-pub fn identifiable(model: &Model, poses: &[Pose], settings: &Settings) -> Result<Analysis> {
+/// `poses` hold one angle per joint of the model (any joint count: see
+/// [`crate::model::robot::Robot::parse_serial`]).
+pub fn identifiable(
+    model: &Model,
+    poses: &[impl AsRef<[f64]>],
+    settings: &Settings,
+) -> Result<Analysis> {
     identifiability::analyse(
         model,
         &model.nominal_params(),

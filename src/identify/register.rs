@@ -135,7 +135,7 @@ pub fn register(
         .zip(&known)
         .map(|(p, c)| (w.point(p) - c).norm_squared())
         .sum();
-    let rotation = ParamLayout::gripper_error(model.origin(JOINTS), x).r;
+    let rotation = ParamLayout::gripper_error(model.origin(JOINTS), x, JOINTS).r;
     Ok(Registration {
         base: w,
         tool: Frame { r: rotation, p: t },

@@ -22,7 +22,6 @@
 //! is their joint derivative at `q + δq` times `τ_j(q)`, exactly.
 
 use crate::model::frame::Frame;
-use crate::model::robot::JOINTS;
 use crate::model::{Model, ParamLayout};
 use nalgebra::{DVector, Vector3};
 
@@ -50,27 +49,31 @@ pub(crate) fn link_weights(model: &Model, frames: &[Frame]) -> Vec<PointForce> {
 /// The static torque about each joint's axis of `forces`, with the joint
 /// frames `frames` (`F_1 … F_6`): each force counts for the joints it is
 /// downstream of.
-pub(crate) fn axis_torques(frames: &[Frame], forces: &[PointForce]) -> [f64; JOINTS] {
-    std::array::from_fn(|j| {
-        let axis: Vector3<f64> = frames[j].r.column(2).into();
-        let origin = frames[j].p;
-        forces
-            .iter()
-            .filter(|(k, _, _)| *k >= j)
-            .map(|(_, p, f)| axis.dot(&(p - origin).cross(f)))
-            .sum()
-    })
+pub(crate) fn axis_torques(frames: &[Frame], forces: &[PointForce]) -> Vec<f64> {
+    frames
+        .iter()
+        .enumerate()
+        .map(|(j, frame)| {
+            let axis: Vector3<f64> = frame.r.column(2).into();
+            let origin = frame.p;
+            forces
+                .iter()
+                .filter(|(k, _, _)| *k >= j)
+                .map(|(_, p, f)| axis.dot(&(p - origin).cross(f)))
+                .sum()
+        })
+        .collect()
 }
 
 /// The known static load torque about every joint at commanded pose `q`,
 /// N·m, from the nominal model: the links' weights and the wires' pull
 /// (none for a tracker rig, whose reflectors pull nothing).
-pub fn load_torques(model: &Model, q: &[f64; JOINTS]) -> [f64; JOINTS] {
-    let mut frames = [Frame::identity(); JOINTS];
+pub fn load_torques(model: &Model, q: &[f64]) -> Vec<f64> {
+    let mut frames = Vec::with_capacity(q.len());
     let mut f = Frame::identity();
-    for (j, (joint, qj)) in model.robot.joints.iter().zip(q).enumerate() {
+    for (joint, qj) in model.robot.joints.iter().zip(q) {
         f = f.mul(&joint.origin).rotate_z(*qj);
-        frames[j] = f;
+        frames.push(f);
     }
     let tool = f.mul(&model.robot.gripper);
     let mut forces = link_weights(model, &frames);
@@ -81,16 +84,16 @@ pub fn load_torques(model: &Model, q: &[f64; JOINTS]) -> [f64; JOINTS] {
         let length = d.norm();
         if length > 0.0 {
             let tension = hw.tension_at_zero + hw.spring_rate * length;
-            forces.push((JOINTS - 1, end, d * (tension / length)));
+            forces.push((frames.len() - 1, end, d * (tension / length)));
         }
     }
     axis_torques(&frames, &forces)
 }
 
-/// The compliances `c_1 … c_6` in `x`, rad/(N·m); `None` for a model without them.
-pub(crate) fn compliances(layout: &ParamLayout, x: &DVector<f64>) -> Option<[f64; JOINTS]> {
+/// The compliances `c_1 … c_N` in `x`, rad/(N·m); `None` for a model without them.
+pub(crate) fn compliances(layout: &ParamLayout, x: &DVector<f64>) -> Option<Vec<f64>> {
     let first = layout.compliance(0)?;
-    Some(std::array::from_fn(|j| x[first + j]))
+    Some((0..layout.joints).map(|j| x[first + j]).collect())
 }
 
 /// Where the links settle at commanded pose `q`, with the loads `tau`:
@@ -98,21 +101,21 @@ pub(crate) fn compliances(layout: &ParamLayout, x: &DVector<f64>) -> Option<[f64
 pub(crate) fn deflect(
     layout: &ParamLayout,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
-    tau: &[f64; JOINTS],
-) -> [f64; JOINTS] {
+    q: &[f64],
+    tau: &[f64],
+) -> Vec<f64> {
     match compliances(layout, x) {
-        Some(c) => std::array::from_fn(|j| q[j] + c[j] * tau[j]),
-        None => *q,
+        Some(c) => (0..q.len()).map(|j| q[j] + c[j] * tau[j]).collect(),
+        None => q.to_vec(),
     }
 }
 
 /// Where the links of `model` with parameters `x` settle at commanded pose
 /// `q` under the known loads ([`load_torques`]); `q` itself for a model
 /// without compliances.
-pub fn deflected(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> [f64; JOINTS] {
+pub fn deflected(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
     if !model.layout.joint_compliance {
-        return *q;
+        return q.to_vec();
     }
     deflect(&model.layout, x, q, &load_torques(model, q))
 }

@@ -19,8 +19,7 @@ pub mod ik;
 pub mod points;
 
 use crate::model::frame::Frame;
-use crate::model::robot::JOINTS;
-use crate::model::{Model, ParamLayout, ROBOT_PARAMS};
+use crate::model::{Model, ParamLayout};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// A spatial twist: a point `p` moves at `w × p + v`.
@@ -58,34 +57,39 @@ impl Twist {
 pub(crate) struct Chain {
     /// `M_0n(q)`: the gripper frame in the world.
     pub tool: Frame,
-    /// The twist of each of the 30 robot parameters, in vector order.
-    pub params: [Twist; ROBOT_PARAMS],
+    /// The twist of each robot parameter (30 for a 6R arm), in vector order.
+    pub params: Vec<Twist>,
     /// The twist of each joint angle.
-    pub joints: [Twist; JOINTS],
+    pub joints: Vec<Twist>,
 }
 
 /// The gripper frame `M_0n(q)`.
-pub fn tool_frame(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Frame {
-    link_frames(model, x, q)[JOINTS]
+pub fn tool_frame(model: &Model, x: &DVector<f64>, q: &[f64]) -> Frame {
+    link_frames(model, x, q)[model.n_joints()]
 }
 
-/// The frame of every joint after its rotation (`F_j`, j = 1..6), then the gripper frame.
-pub fn link_frames(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> [Frame; JOINTS + 1] {
-    let mut out = [Frame::identity(); JOINTS + 1];
+/// The frame of every joint after its rotation (`F_j`, j = 1..N), then the
+/// gripper frame. `q` holds one angle per joint of the model.
+pub fn link_frames(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<Frame> {
+    let n = model.n_joints();
+    debug_assert_eq!(q.len(), n, "one angle per joint");
+    let mut out = Vec::with_capacity(n + 1);
     let mut f = Frame::identity();
     for (j, qj) in q.iter().enumerate() {
         f = ParamLayout::joint_error(&f.mul(model.origin(j)), x, j).rotate_z(*qj);
-        out[j] = f;
+        out.push(f);
     }
-    out[JOINTS] = ParamLayout::gripper_error(&f.mul(model.origin(JOINTS)), x);
+    out.push(ParamLayout::gripper_error(&f.mul(model.origin(n)), x, n));
     out
 }
 
 /// The gripper frame with the twists of all robot parameters and joints.
-pub(crate) fn chain(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Chain {
+pub(crate) fn chain(model: &Model, x: &DVector<f64>, q: &[f64]) -> Chain {
     let zero = Twist::translation(Vector3::zeros());
-    let mut params = [zero; ROBOT_PARAMS];
-    let mut joints = [zero; JOINTS];
+    let n = model.n_joints();
+    debug_assert_eq!(q.len(), n, "one angle per joint");
+    let mut params = vec![zero; model.layout.robot_params()];
+    let mut joints = vec![zero; n];
     let mut f = Frame::identity();
     for (j, qj) in q.iter().enumerate() {
         let i = ParamLayout::joint(j);
@@ -100,8 +104,8 @@ pub(crate) fn chain(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Chain
         joints[j] = Twist::rotation(ry.r.column(2).into(), &t.p);
         f = ry.rotate_z(*qj);
     }
-    let i = ParamLayout::GRIPPER_FRAME;
-    let p = f.mul(model.origin(JOINTS));
+    let i = model.layout.gripper_frame();
+    let p = f.mul(model.origin(n));
     for c in 0..3 {
         params[i + c] = Twist::translation(p.r.column(c).into());
     }
@@ -136,7 +140,7 @@ pub fn wire_end(model: &Model, x: &DVector<f64>, i: usize) -> Vector3<f64> {
 }
 
 /// Nozzle-to-wire-end distances `|B_i − M_0n(q)·G_i|` of every sensor, m.
-pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+pub fn distances(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
     let tool = tool_frame(model, x, q);
     model
         .rig
@@ -158,7 +162,7 @@ fn scale(model: &Model, x: &DVector<f64>, i: usize) -> Option<f64> {
 /// Readings at pose `q`, m: wire readings `r_i = (1 + k_i)(distance_i − L0_i)
 /// + dl_i` (`k_i = 0` without sensor gains), or a tracker rig's reflector
 /// positions in the tracker frame (see [`points`]).
-pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> {
+pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
     let q = &compliance::deflected(model, x, q);
     if let Some(t) = &model.rig.tracker {
         return points::point_readings(model, &t.pose, x, q);
@@ -184,7 +188,7 @@ pub fn readings(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> Vec<f64> 
 pub(crate) fn reading_rows(
     model: &Model,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
     r: &mut [f64],
     jac: &mut DMatrix<f64>,
     row: usize,
@@ -212,7 +216,7 @@ pub(crate) fn reading_rows(
 fn geometric_rows(
     model: &Model,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
     r: &mut [f64],
     jac: &mut DMatrix<f64>,
     row: usize,
@@ -259,7 +263,7 @@ fn geometric_rows(
 pub fn reading_jacobian(
     model: &Model,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
 ) -> (Vec<f64>, DMatrix<f64>) {
     let n = model.n_readings();
     let mut r = vec![0.0; n];
@@ -272,7 +276,7 @@ pub fn reading_jacobian(
 pub fn stacked_jacobian(
     model: &Model,
     x: &DVector<f64>,
-    poses: &[[f64; JOINTS]],
+    poses: &[impl AsRef<[f64]>],
 ) -> (DVector<f64>, DMatrix<f64>) {
     let n = model.n_readings();
     let mut r = DVector::zeros(poses.len() * n);
@@ -281,7 +285,7 @@ pub fn stacked_jacobian(
         reading_rows(
             model,
             x,
-            q,
+            q.as_ref(),
             &mut r.as_mut_slice()[k * n..(k + 1) * n],
             &mut jac,
             k * n,
@@ -293,12 +297,12 @@ pub fn stacked_jacobian(
 /// Readings' Jacobian with respect to the joint angles of the links
 /// (`n_readings × 6`); in a model with compliances, the links' angles, not
 /// the commanded ones (the loads' change with the pose is not differentiated).
-pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64]) -> DMatrix<f64> {
     if let Some(t) = &model.rig.tracker {
         return points::point_joint_jacobian(model, &t.pose, x, q);
     }
     let c = chain(model, x, q);
-    let mut jac = DMatrix::zeros(model.n_sensors(), JOINTS);
+    let mut jac = DMatrix::zeros(model.n_sensors(), model.n_joints());
     for (i, s) in model.rig.sensors.iter().enumerate() {
         let p = c.tool.point(&wire_end(model, x, i));
         let u = (ground_point(model, x, s.ground) - p).normalize();
@@ -314,13 +318,13 @@ pub fn reading_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]
 ///
 /// Rows 0..3: velocity of the gripper frame origin; rows 3..6: angular
 /// velocity, both in the world frame (a perturbation `δR = exp([ω])·R`).
-pub fn pose_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+pub fn pose_jacobian(model: &Model, x: &DVector<f64>, q: &[f64]) -> DMatrix<f64> {
     let c = chain(model, x, q);
     twists_to_pose(&c.params, &c.tool.p)
 }
 
 /// Jacobian of the gripper pose with respect to the joint angles (6 × 6), as [`pose_jacobian`].
-pub fn pose_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64; JOINTS]) -> DMatrix<f64> {
+pub fn pose_joint_jacobian(model: &Model, x: &DVector<f64>, q: &[f64]) -> DMatrix<f64> {
     let c = chain(model, x, q);
     twists_to_pose(&c.joints, &c.tool.p)
 }

@@ -11,7 +11,6 @@
 use super::{Twist, chain, gripper_point};
 use crate::model::Model;
 use crate::model::frame::Frame;
-use crate::model::robot::JOINTS;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// The tracker frame in the world from the parameter vector and its nominal
@@ -42,7 +41,7 @@ pub(crate) fn point_readings(
     model: &Model,
     nominal: &Frame,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
 ) -> Vec<f64> {
     let inv = tracker_chain(model, nominal, x).0.inverse();
     let tool = super::tool_frame(model, x, q);
@@ -60,7 +59,7 @@ pub(crate) fn point_rows(
     model: &Model,
     nominal: &Frame,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
     r: &mut [f64],
     jac: &mut DMatrix<f64>,
     row: usize,
@@ -102,11 +101,11 @@ pub(crate) fn point_joint_jacobian(
     model: &Model,
     nominal: &Frame,
     x: &DVector<f64>,
-    q: &[f64; JOINTS],
+    q: &[f64],
 ) -> DMatrix<f64> {
     let c = chain(model, x, q);
     let rt = tracker_chain(model, nominal, x).0.r.transpose();
-    let mut jac = DMatrix::zeros(model.n_readings(), JOINTS);
+    let mut jac = DMatrix::zeros(model.n_readings(), model.n_joints());
     for k in 0..model.rig.gripper.len() {
         let p = c.tool.point(&gripper_point(model, x, k));
         for (j, t) in c.joints.iter().enumerate() {

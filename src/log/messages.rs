@@ -508,7 +508,7 @@ fn frame_name(j: usize) -> String {
     }
 }
 
-pub(crate) fn frame_transforms(ns: u64, frames: &[Frame; JOINTS + 1]) -> FrameTransforms {
+pub(crate) fn frame_transforms(ns: u64, frames: &[Frame]) -> FrameTransforms {
     let mut parent = Frame::identity();
     let transforms = frames
         .iter()

@@ -19,7 +19,7 @@ pub fn robot(model: &Model, x: &DVector<f64>) -> Robot {
     for (j, joint) in robot.joints.iter_mut().enumerate() {
         joint.origin = ParamLayout::joint_error(&joint.origin, x, j);
     }
-    robot.gripper = ParamLayout::gripper_error(&robot.gripper, x);
+    robot.gripper = ParamLayout::gripper_error(&robot.gripper, x, robot.joints.len());
     robot.name = format!("{}-calibrated", model.robot.name);
     robot
 }

@@ -28,7 +28,8 @@ use crate::model::rig::Rig;
 use crate::model::robot::{JOINTS, Robot};
 use nalgebra::DVector;
 
-/// Number of robot parameters: `6 + 4R` for six revolute joints.
+/// Number of robot parameters of a 6R arm: `6 + 4R` ([`ParamLayout::robot_params`]
+/// for any joint count).
 pub const ROBOT_PARAMS: usize = 6 + 4 * JOINTS;
 
 /// What a parameter is, for units, scaling and perturbation.
@@ -75,6 +76,8 @@ impl ParamKind {
 /// Where each parameter sits in the vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ParamLayout {
+    /// Number of robot joints (the robot's parameters are `4·joints + 6`).
+    pub joints: usize,
     /// Number of ground points.
     pub n_ground: usize,
     /// Number of gripper points.
@@ -100,9 +103,9 @@ impl ParamLayout {
     }
 
     /// `f·Trans(a_7, b_7, c_7)·Rx(α_7)·Ry(β_7)·Rz(γ_7)`: the gripper frame's
-    /// error parameters in `x` applied to `f`.
-    pub(crate) fn gripper_error(f: &Frame, x: &DVector<f64>) -> Frame {
-        let i = Self::GRIPPER_FRAME;
+    /// error parameters in `x` (of a robot with `joints` joints) applied to `f`.
+    pub(crate) fn gripper_error(f: &Frame, x: &DVector<f64>, joints: usize) -> Frame {
+        let i = 4 * joints;
         f.translate(&nalgebra::Vector3::new(x[i], x[i + 1], x[i + 2]))
             .rotate_x(x[i + 3])
             .rotate_y(x[i + 4])
@@ -111,7 +114,7 @@ impl ParamLayout {
 
     /// Total number of parameters.
     pub(crate) fn len(&self) -> usize {
-        let compliances = if self.joint_compliance { JOINTS } else { 0 };
+        let compliances = if self.joint_compliance { self.joints } else { 0 };
         self.gains_end() + compliances
     }
 
@@ -133,7 +136,7 @@ impl ParamLayout {
 
     /// Index of the tracker's `T.x` (then `T.y T.z T.alpha T.beta T.gamma`).
     pub(crate) fn tracker(&self) -> usize {
-        ROBOT_PARAMS + 3 * self.n_ground
+        self.robot_params() + 3 * self.n_ground
     }
 
     /// Readings per pose: one per wire sensor, three (x y z) per reflector.
@@ -150,12 +153,24 @@ impl ParamLayout {
         4 * j
     }
 
-    /// Index of `a7` (the gripper block `a7 b7 c7 alpha7 beta7 gamma7`).
+    /// Index of `a7` in a 6R arm (the gripper block `a7 b7 c7 alpha7 beta7
+    /// gamma7`; [`ParamLayout::gripper_frame`] for any joint count).
     pub const GRIPPER_FRAME: usize = 4 * JOINTS;
+
+    /// Index of the gripper block's first parameter (`a7` for six joints,
+    /// `a{N+1}` for N).
+    pub fn gripper_frame(&self) -> usize {
+        4 * self.joints
+    }
+
+    /// Number of robot parameters: four per joint and the gripper frame's six.
+    pub fn robot_params(&self) -> usize {
+        4 * self.joints + 6
+    }
 
     /// Index of ground point `i`'s x coordinate.
     pub fn ground(&self, i: usize) -> usize {
-        ROBOT_PARAMS + 3 * i
+        self.robot_params() + 3 * i
     }
 
     /// Index of gripper point `k`'s x coordinate.
@@ -175,11 +190,11 @@ impl ParamLayout {
 
     /// The kind of parameter `idx`.
     pub fn kind(&self, idx: usize) -> ParamKind {
-        if idx < ROBOT_PARAMS {
-            let angle = if idx < ParamLayout::GRIPPER_FRAME {
+        if idx < self.robot_params() {
+            let angle = if idx < self.gripper_frame() {
                 idx % 4 >= 2
             } else {
-                idx - ParamLayout::GRIPPER_FRAME >= 3
+                idx - self.gripper_frame() >= 3
             };
             if angle {
                 ParamKind::RobotRotation
@@ -218,13 +233,34 @@ pub struct Model {
     /// Nominal nozzle-to-wire-end distance of each sensor at the home pose, m.
     /// Readings are `distance − l0 + dl`: the encoder is zeroed at home.
     pub l0: Vec<f64>,
+    /// The pose the encoders are zeroed at (the rig's home for a 6R arm).
+    home: Vec<f64>,
     names: Vec<String>,
 }
 
 impl Model {
-    /// Builds the model and its zeroing lengths from nominal assets.
+    /// Builds the model and its zeroing lengths from nominal assets: the
+    /// encoders are zeroed at the rig's home pose, or, for a robot whose
+    /// joint count is not the rig's (a rig asset's home is a 6R pose), at
+    /// `q = 0` ([`Model::new_at`] to choose).
     pub fn new(robot: Robot, rig: Rig) -> Model {
+        let home = if robot.joints.len() == JOINTS {
+            rig.home.to_vec()
+        } else {
+            vec![0.0; robot.joints.len()]
+        };
+        Model::new_at(robot, rig, home)
+    }
+
+    /// As [`Model::new`], the encoders zeroed at `home` (one angle per joint,
+    /// rad).
+    ///
+    /// # Panics
+    /// If `home`'s length is not the robot's joint count (a caller's bug).
+    pub fn new_at(robot: Robot, rig: Rig, home: Vec<f64>) -> Model {
+        assert_eq!(home.len(), robot.joints.len(), "one home angle per joint");
         let layout = ParamLayout {
+            joints: robot.joints.len(),
             n_ground: rig.ground.len(),
             n_gripper: rig.gripper.len(),
             n_sensors: rig.sensors.len(),
@@ -232,17 +268,18 @@ impl Model {
             joint_compliance: false,
             tracker: rig.tracker.is_some(),
         };
-        let names = param_names(&rig);
+        let names = param_names(robot.joints.len(), &rig);
         let mut model = Model {
             robot,
             rig,
             layout,
             l0: Vec::new(),
+            home,
             names,
         };
         // The nominal forward kinematics, without the error parameters (all zero
         // at nominal), so the model needs nothing of `kinematics`.
-        let tool = model.robot.nominal_tool(&model.rig.home);
+        let tool = model.robot.nominal_tool(&model.home);
         model.l0 = model
             .rig
             .sensors
@@ -263,7 +300,8 @@ impl Model {
             return self;
         }
         let layout = self.layout;
-        Model::new(self.robot, self.rig.with_shared_points()).with_extensions(&layout)
+        Model::new_at(self.robot, self.rig.with_shared_points(), self.home)
+            .with_extensions(&layout)
     }
 
     /// The same model with the sensor gains and joint compliances `layout`
@@ -304,7 +342,8 @@ impl Model {
     pub fn with_joint_compliance(mut self) -> Model {
         if !self.layout.joint_compliance {
             self.layout.joint_compliance = true;
-            self.names.extend((1..=JOINTS).map(|j| format!("c{j}")));
+            self.names
+                .extend((1..=self.layout.joints).map(|j| format!("c{j}")));
         }
         self
     }
@@ -340,7 +379,7 @@ impl Model {
     pub fn reading_sigma(&self) -> f64 {
         match (&self.rig.tracker, self.rig.gripper.first()) {
             (Some(t), Some(g)) => {
-                let d = (self.robot.nominal_tool(&self.rig.home).point(&g.xyz) - t.pose.p).norm();
+                let d = (self.robot.nominal_tool(&self.home).point(&g.xyz) - t.pose.p).norm();
                 let (a, c) = (t.hardware.sigma_along(d), t.hardware.sigma_across(d));
                 ((a * a + 2.0 * c * c) / 3.0).sqrt()
             }
@@ -366,9 +405,19 @@ impl Model {
         x
     }
 
-    /// The nominal transform `N_j` (0..6 are the joints, 6 is `N_7`).
+    /// Number of robot joints.
+    pub fn n_joints(&self) -> usize {
+        self.layout.joints
+    }
+
+    /// The pose the encoders are zeroed at, rad.
+    pub fn home(&self) -> &[f64] {
+        &self.home
+    }
+
+    /// The nominal transform `N_j` (0..N are the joints, N is the gripper's).
     pub(crate) fn origin(&self, j: usize) -> &Frame {
-        if j < JOINTS {
+        if j < self.layout.joints {
             &self.robot.joints[j].origin
         } else {
             &self.robot.gripper
@@ -376,15 +425,18 @@ impl Model {
     }
 }
 
-fn param_names(rig: &Rig) -> Vec<String> {
+/// The names in vector order; the gripper block is numbered after the last
+/// joint (`a7 … gamma7` for six joints).
+fn param_names(joints: usize, rig: &Rig) -> Vec<String> {
     let mut names = Vec::new();
-    for j in 1..=JOINTS {
+    for j in 1..=joints {
         for p in ["a", "b", "alpha", "beta"] {
             names.push(format!("{p}{j}"));
         }
     }
-    for p in ["a7", "b7", "c7", "alpha7", "beta7", "gamma7"] {
-        names.push(p.to_string());
+    let g = joints + 1;
+    for p in ["a", "b", "c", "alpha", "beta", "gamma"] {
+        names.push(format!("{p}{g}"));
     }
     for p in &rig.ground {
         for c in ["x", "y", "z"] {

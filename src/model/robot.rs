@@ -9,8 +9,13 @@ use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 use std::path::Path;
 
-/// Number of revolute joints wirecal models.
+/// Number of revolute joints of the arms the bench, planner, logs and
+/// scenarios take (a 6R arm).
 pub const JOINTS: usize = 6;
+
+/// The most joints the model, kinematics and identifiability take
+/// ([`Robot::parse_serial`]).
+pub const MAX_JOINTS: usize = 12;
 
 /// A nominal 6R robot (paper §II, "second option").
 #[derive(Debug, Clone)]
@@ -133,7 +138,7 @@ impl RawOrigin {
 
 impl Robot {
     /// The nominal gripper frame `Π_j [N_j·Rz(q_j)]·N_7` (every error parameter zero).
-    pub fn nominal_tool(&self, q: &[f64; JOINTS]) -> Frame {
+    pub fn nominal_tool(&self, q: &[f64]) -> Frame {
         let mut f = Frame::identity();
         for (joint, qj) in self.joints.iter().zip(q) {
             f = f.mul(&joint.origin).rotate_z(*qj);
@@ -170,24 +175,35 @@ impl Robot {
         Robot::parse(src)
     }
 
-    /// Parses and validates a robot asset.
+    /// Parses and validates a robot asset: a 6R arm (what the bench, the
+    /// planner and the scenarios take).
     pub fn parse(src: &Source) -> Result<Robot> {
-        Robot::parse_raw(src).map_err(|e| assets::with_location(e, &src.text))
+        Robot::parse_raw(src, JOINTS..=JOINTS).map_err(|e| assets::with_location(e, &src.text))
     }
 
-    fn parse_raw(src: &Source) -> Result<Robot> {
+    /// As [`Robot::parse`], a serial arm of 1 to [`MAX_JOINTS`] revolute
+    /// joints: what the model, the kinematics and
+    /// [`crate::identify::identifiable`] take (the bench, planner, logs and
+    /// scenarios still take 6R arms only).
+    pub fn parse_serial(src: &Source) -> Result<Robot> {
+        Robot::parse_raw(src, 1..=MAX_JOINTS).map_err(|e| assets::with_location(e, &src.text))
+    }
+
+    fn parse_raw(src: &Source, counts: std::ops::RangeInclusive<usize>) -> Result<Robot> {
         let raw: RawRobot = assets::parse_toml(&src.path, &src.text)?;
-        if raw.joint.len() != JOINTS {
+        if !counts.contains(&raw.joint.len()) {
+            let expected = if counts.start() == counts.end() {
+                format!("{JOINTS} [[joint]] tables (a 6R arm)")
+            } else {
+                format!("{} to {} [[joint]] tables", counts.start(), counts.end())
+            };
             return Err(Error::at(
                 &src.path,
                 "joint",
-                format!(
-                    "expected {JOINTS} [[joint]] tables (a 6R arm), found {}",
-                    raw.joint.len()
-                ),
+                format!("expected {expected}, found {}", raw.joint.len()),
             ));
         }
-        let mut joints = Vec::with_capacity(JOINTS);
+        let mut joints = Vec::with_capacity(raw.joint.len());
         for (j, rj) in raw.joint.iter().enumerate() {
             let key = format!("joint[{j}]");
             let origin = rj.origin.frame(src, &format!("{key}.origin"))?;
