@@ -57,7 +57,10 @@ pub(crate) fn to_na(v: DVec3) -> Vector3<f64> {
 /// The true joint frames `N_j·E_j` (relative to the previous link) and the gripper `N_7·E_7`.
 pub(crate) fn true_origins(robot: &Robot, x: &DVector<f64>) -> ([Frame; JOINTS], Frame) {
     let origins = std::array::from_fn(|j| ParamLayout::joint_error(&robot.joints[j].origin, x, j));
-    (origins, ParamLayout::gripper_error(&robot.gripper, x, JOINTS))
+    (
+        origins,
+        ParamLayout::gripper_error(&robot.gripper, x, JOINTS),
+    )
 }
 
 /// A collider's shape and where it is attached.

@@ -98,12 +98,7 @@ pub(crate) fn compliances(layout: &ParamLayout, x: &DVector<f64>) -> Option<Vec<
 
 /// Where the links settle at commanded pose `q`, with the loads `tau`:
 /// `q_j + c_j·τ_j`; `q` itself for a model without compliances.
-pub(crate) fn deflect(
-    layout: &ParamLayout,
-    x: &DVector<f64>,
-    q: &[f64],
-    tau: &[f64],
-) -> Vec<f64> {
+pub(crate) fn deflect(layout: &ParamLayout, x: &DVector<f64>, q: &[f64], tau: &[f64]) -> Vec<f64> {
     match compliances(layout, x) {
         Some(c) => (0..q.len()).map(|j| q[j] + c[j] * tau[j]).collect(),
         None => q.to_vec(),

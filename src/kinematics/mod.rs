@@ -260,11 +260,7 @@ fn geometric_rows(
 }
 
 /// Readings at one pose and their Jacobian (`n_readings × n_params`).
-pub fn reading_jacobian(
-    model: &Model,
-    x: &DVector<f64>,
-    q: &[f64],
-) -> (Vec<f64>, DMatrix<f64>) {
+pub fn reading_jacobian(model: &Model, x: &DVector<f64>, q: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
     let n = model.n_readings();
     let mut r = vec![0.0; n];
     let mut jac = DMatrix::zeros(n, model.n_params());

@@ -114,7 +114,11 @@ impl ParamLayout {
 
     /// Total number of parameters.
     pub(crate) fn len(&self) -> usize {
-        let compliances = if self.joint_compliance { self.joints } else { 0 };
+        let compliances = if self.joint_compliance {
+            self.joints
+        } else {
+            0
+        };
         self.gains_end() + compliances
     }
 
@@ -300,8 +304,7 @@ impl Model {
             return self;
         }
         let layout = self.layout;
-        Model::new_at(self.robot, self.rig.with_shared_points(), self.home)
-            .with_extensions(&layout)
+        Model::new_at(self.robot, self.rig.with_shared_points(), self.home).with_extensions(&layout)
     }
 
     /// The same model with the sensor gains and joint compliances `layout`

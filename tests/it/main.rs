@@ -48,6 +48,7 @@ mod ros2;
 mod run;
 mod scenario;
 mod selection;
+mod serial;
 mod staging;
 mod tracker;
 mod urdf;
