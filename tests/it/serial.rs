@@ -221,14 +221,16 @@ fn the_6r_model_refuses_seven_joints_and_names_the_key() {
         e.contains("joint") && e.contains("expected 6 [[joint]] tables (a 6R arm), found 7"),
         "{e}"
     );
-    let none = Source {
-        path: "none.toml".into(),
-        text: src.text.split("[[joint]]").next().unwrap().to_string()
-            + "[gripper]\norigin = { xyz = [0.0, 0.0, 0.1], rpy_deg = [0.0, 0.0, 0.0] }\n",
+    // Twice FR3's seven joints: past the most the model takes.
+    let (head, rest) = src.text.split_once("[[joint]]").unwrap();
+    let (joints, gripper) = rest.split_once("[gripper]").unwrap();
+    let many = Source {
+        path: "fourteen.toml".into(),
+        text: format!("{head}[[joint]]{joints}[[joint]]{joints}[gripper]{gripper}"),
     };
-    let e = Robot::parse_serial(&none).unwrap_err().to_string();
+    let e = Robot::parse_serial(&many).unwrap_err().to_string();
     assert!(
-        e.contains("expected 1 to 12 [[joint]] tables, found 0"),
+        e.contains("expected 1 to 12 [[joint]] tables, found 14"),
         "{e}"
     );
 }
