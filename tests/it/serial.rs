@@ -5,7 +5,6 @@
 //! and the parameter names are wirecal's).
 
 use nalgebra::{DMatrix, DVector, Matrix4, Vector3};
-use wirecal::identify::identifiability::RTOL;
 use wirecal::identify::{self, Settings};
 use wirecal::model::Model;
 use wirecal::model::assets::Source;
