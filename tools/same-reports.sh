@@ -7,7 +7,8 @@
 #   tools/same-reports.sh run BIN DIR [embedded | SCENARIO.toml ...]   # all without
 #   tools/same-reports.sh diff DIR_A DIR_B
 #
-# `diff` exits 0 when every report in DIR_A is identical in DIR_B, 1 when one
+# `diff` exits 0 when every report.json and compare.json in DIR_A is
+# identical in DIR_B, 1 when one
 # differs (the first lines of its diff printed), 2 when one is missing.
 set -u
 case ${1:-} in
@@ -29,19 +30,19 @@ run)
   ;;
 diff)
   a=$2 b=$3 status=0
-  for r in "$a"/*/report.json; do
-    name=$(basename "$(dirname "$r")")
-    if [ ! -f "$b/$name/report.json" ]; then
-      echo "$name: missing in $b"
+  # A comparison scenario writes one report per rig below its folder and a compare.json.
+  while read -r rel; do
+    if [ ! -f "$b/$rel" ]; then
+      echo "$rel: missing in $b"
       status=2
-    elif cmp -s "$r" "$b/$name/report.json"; then
-      echo "$name: report.json identical ($(wc -c <"$r") bytes)"
+    elif cmp -s "$a/$rel" "$b/$rel"; then
+      echo "$rel: identical ($(wc -c <"$a/$rel") bytes)"
     else
-      echo "$name: report.json differs"
-      diff "$r" "$b/$name/report.json" | head -20
+      echo "$rel: differs"
+      diff "$a/$rel" "$b/$rel" | head -20
       [ $status -eq 0 ] && status=1
     fi
-  done
+  done < <(cd "$a" && find . -name report.json -o -name compare.json | sort)
   exit $status
   ;;
 *)
