@@ -176,7 +176,10 @@ pub fn register(
             let (r, skew) = teach_orientation(model, x, (&t, &c), axes, lever)?;
             (r, Some(skew))
         }
-        None => (ParamLayout::gripper_error(model.origin(JOINTS), x).r, None),
+        None => (
+            ParamLayout::gripper_error(model.origin(JOINTS), x, JOINTS).r,
+            None,
+        ),
     };
     let at: Vec<Vector3<f64>> = base
         .iter()
