@@ -12,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::identify::compliance::{self, JointCompliance};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
 use crate::identify::identifiability::{self, Analysis, Priority};
+use crate::identify::probe;
 use crate::identify::screen;
 use crate::identify::selection::{self, Selection};
 use crate::identify::{
@@ -106,6 +107,10 @@ pub struct Run {
     pub joint_compliance: Vec<JointCompliance>,
     /// Pose errors against the truth, when known.
     pub truth: Option<TruthErrors>,
+    /// A tracker rig's reflectors as a frame on the gripper, against the
+    /// nominal ones, with σ ([`probe::of`]): a 6-D reading's probe pose on the tool.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reflector_frame: Option<probe::ReflectorFrame>,
     /// The full estimated parameter vector.
     #[serde(skip)]
     pub estimate: Estimate,
@@ -284,6 +289,7 @@ pub fn calibrate(
                 parameters,
                 joint_compliance: compliance::identified(model, &est),
                 truth,
+                reflector_frame: probe::of(model, &est),
                 estimate: est,
             });
         }

@@ -17,6 +17,7 @@ pub mod evaluate;
 pub mod identifiability;
 pub mod newton_raphson;
 mod normal;
+pub mod probe;
 pub mod register;
 pub mod screen;
 pub mod selection;

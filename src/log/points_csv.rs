@@ -19,6 +19,21 @@
 //!   tracker's frame.
 //! - optional `measured` (1, or 0: a pose not to use) and `reason` (why not).
 //!
+//! A 6-D reading (a tracker's 6-DOF probe, an optical tracker) gives each
+//! pose as a frame: one row per pose with the `q` columns, `x y z` (with
+//! their unit) for the probe's origin in the tracker frame and its
+//! orientation there, either a unit quaternion `qw,qx,qy,qz` (scalar first,
+//! no unit) or a rotation vector (axis·angle) `rx_rad,ry_rad,rz_rad` (or
+//! `_deg`); optional `pose`, `measured` and `reason`. wirecal reads it as the
+//! rig's reflectors seen rigidly from that frame (each reflector's nominal
+//! position, gripper frame, moved by the reading): three points not in a
+//! line fix a frame, so nothing of the reading is lost, and the identifier,
+//! its weights and screen and the reports work on it unchanged. The probe's
+//! frame is taken as the gripper frame nominally; its identified pose on the
+//! tool is report.json's `reflector_frame`, with σ. The orientation's noise
+//! reaches each point as σ_θ times the reflector's distance from the probe's
+//! origin (the tracker rig's: 67 mm, so 0.1 mrad is 6.7 µm).
+//!
 //! The wide layout has one row per pose: the `q` columns, then
 //! `R1.x_mm,R1.y_mm,R1.z_mm,…` for each reflector (any order; empty fields:
 //! not seen), an optional `pose`, `measured` and `reason`. A file without a
@@ -295,6 +310,10 @@ enum Col {
     Coord(usize),
     /// Wide layout: reflector `k`'s x, y or z.
     Point(usize, usize),
+    /// 6-D layout: the quaternion's w, x, y or z.
+    Quat(usize),
+    /// 6-D layout: the rotation vector's x, y or z.
+    RotVec(usize),
     Measured,
     Reason,
     Skip,
@@ -306,6 +325,8 @@ struct Header {
     angle: Unit,
     length: Unit,
     wide: bool,
+    /// 6-D readings: the rotation vector's unit (`None`: a quaternion).
+    six_d: Option<Option<Unit>>,
     /// The header line (0: given on the command line).
     line: usize,
 }
@@ -320,11 +341,11 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         }
     };
     let expected = format!(
-        "the header `{HEADER}` (one row per reflector; q1_deg… for degrees, x_mm… for millimetres) or q1_rad..q6_rad and {}.x_m,… for each of {} (one row per pose), optional pose, measured and reason, `-` to skip a column",
+        "the header `{HEADER}` (one row per reflector; q1_deg… for degrees, x_mm… for millimetres) or q1_rad..q6_rad and {}.x_m,… for each of {} (one row per pose), or q1_rad..q6_rad, x_m,y_m,z_m and qw,qx,qy,qz or rx_rad,ry_rad,rz_rad (a 6-D reading, one row per pose), optional pose, measured and reason, `-` to skip a column",
         reflectors.first().unwrap_or(&"R1"),
         reflectors.join(", ")
     );
-    let (mut angle, mut length) = (None::<Unit>, None::<Unit>);
+    let (mut angle, mut length, mut rot) = (None::<Unit>, None::<Unit>, None::<Unit>);
     let mut cols = Vec::with_capacity(names.len());
     let unit_of = |slot: &mut Option<Unit>, u: Unit, c: usize, what: &str| -> Result<()> {
         match *slot {
@@ -356,6 +377,14 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
             ("reflector", None) => Col::Reflector,
             ("measured", None) => Col::Measured,
             ("reason", None) => Col::Reason,
+            ("qw", None) => Col::Quat(0),
+            ("qx", None) => Col::Quat(1),
+            ("qy", None) => Col::Quat(2),
+            ("qz", None) => Col::Quat(3),
+            ("rx" | "ry" | "rz", Some(u)) if u.is_angle() => {
+                unit_of(&mut rot, u, c, "rotation")?;
+                Col::RotVec(usize::from(base.as_bytes()[1] - b'x'))
+            }
             (b, Some(u)) if u.is_angle() && b.len() == 2 && b.starts_with('q') => {
                 match b[1..].parse::<usize>() {
                     Ok(j) if (1..=JOINTS).contains(&j) => {
@@ -406,9 +435,13 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         cols.push(col);
     }
     let wide = cols.iter().any(|c| matches!(c, Col::Point(..)));
-    let long = cols
-        .iter()
-        .any(|c| matches!(c, Col::Reflector | Col::Coord(_)));
+    let quat = cols.iter().any(|c| matches!(c, Col::Quat(_)));
+    let rotvec = cols.iter().any(|c| matches!(c, Col::RotVec(_)));
+    let six_d = quat || rotvec;
+    let long = !six_d
+        && cols
+            .iter()
+            .any(|c| matches!(c, Col::Reflector | Col::Coord(_)));
     let mut missing: Vec<String> = (0..JOINTS)
         .filter(|j| !cols.contains(&Col::Joint(*j)))
         .map(|j| format!("q{}", j + 1))
@@ -422,7 +455,50 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
             ),
         ));
     }
-    if wide {
+    if six_d {
+        let mixed = if quat && rotvec {
+            Some("a quaternion (qw…) and a rotation vector (rx…)")
+        } else if wide {
+            Some("a 6-D reading (an orientation) with the wide layout (R1.x, …)")
+        } else if cols.contains(&Col::Reflector) {
+            Some("a 6-D reading (an orientation) with a reflector column")
+        } else {
+            None
+        };
+        if let Some(mixed) = mixed {
+            return Err(Error::at(
+                file,
+                at(0),
+                format!("the header mixes {mixed}: expected {expected}"),
+            ));
+        }
+        if reflectors.len() < 3 {
+            return Err(Error::at(
+                file,
+                at(0),
+                format!(
+                    "a 6-D reading is read as the rig's reflectors seen from the probe: expected a rig with three reflectors or more, rig `{}` has {}",
+                    model.rig.name,
+                    reflectors.len()
+                ),
+            ));
+        }
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            if !cols.contains(&Col::Coord(a)) {
+                missing.push(axis.to_string());
+            }
+        }
+        let (names, col): (&[&str], fn(usize) -> Col) = if quat {
+            (&["qw", "qx", "qy", "qz"], Col::Quat)
+        } else {
+            (&["rx", "ry", "rz"], Col::RotVec)
+        };
+        for (i, n) in names.iter().enumerate() {
+            if !cols.contains(&col(i)) {
+                missing.push(n.to_string());
+            }
+        }
+    } else if wide {
         for (k, r) in reflectors.iter().enumerate() {
             for (a, axis) in ["x", "y", "z"].iter().enumerate() {
                 if !cols.contains(&Col::Point(k, a)) {
@@ -462,6 +538,7 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         angle: angle.unwrap_or(Unit::Rad),
         length: length.unwrap_or(Unit::M),
         wide,
+        six_d: six_d.then_some(rot),
         line,
     })
 }
@@ -553,6 +630,9 @@ pub fn parse_csv_with(
         };
         let mut coords: Vec<[Option<f64>; 3]> = vec![[None; 3]; names.len().max(1)];
         let mut long_xyz = [None::<f64>; 3];
+        // 6-D: the orientation's fields, and the first one's column.
+        let mut orient = [None::<f64>; 4];
+        let mut orient_at = None;
         for (c, col) in head.cols.iter().enumerate() {
             let f = &r[c];
             let num = |what: &str| csv_file::number(file, place(c), f, what);
@@ -608,6 +688,32 @@ pub fn parse_csv_with(
                     out.reflector = Some(slot);
                 }
                 Col::Coord(a) => long_xyz[a] = coord()?,
+                Col::Quat(i) | Col::RotVec(i) => {
+                    orient_at.get_or_insert(c);
+                    orient[i] = if f.is_empty() || f.eq_ignore_ascii_case("nan") {
+                        None
+                    } else {
+                        let what = match (*col, head.six_d.flatten()) {
+                            (Col::RotVec(_), Some(u)) => {
+                                format!("a finite rotation vector component in {}", u.suffix())
+                            }
+                            _ => "a finite quaternion component (or empty: not seen)".into(),
+                        };
+                        let v = num(&what)?;
+                        if head.six_d.flatten() == Some(Unit::Rad)
+                            && v.abs() > 2.0 * std::f64::consts::PI + 1e-9
+                        {
+                            return Err(Error::at(
+                                file,
+                                place(c),
+                                format!(
+                                    "a rotation vector component of {v} rad is past a full turn: the header says radians; if the file holds degrees, name the columns rx_deg, ry_deg, rz_deg"
+                                ),
+                            ));
+                        }
+                        Some(v)
+                    };
+                }
                 Col::Point(k, a) => coords[k][a] = coord()?,
                 Col::Measured => {
                     out.measured = match f {
@@ -670,7 +776,27 @@ pub fn parse_csv_with(
                 )),
             }
         };
-        if head.wide {
+        if let Some(rot) = head.six_d {
+            let p = point(long_xyz, "the probe's position")?;
+            let at = place(orient_at.unwrap_or(0));
+            let r = orientation(file, &at, &orient, rot)?;
+            match (p, r) {
+                (Some(p), Some(r)) => {
+                    let p = nalgebra::Vector3::from(p);
+                    for (k, g) in model.rig.gripper.iter().enumerate() {
+                        out.points[k] = Some((p + r * g.xyz).into());
+                    }
+                }
+                (None, None) => {}
+                _ => {
+                    return Err(Error::at(
+                        file,
+                        format!("line {line}"),
+                        "expected the position and the orientation both given, or both empty (not seen)",
+                    ));
+                }
+            }
+        } else if head.wide {
             for (k, xyz) in coords.iter().enumerate().take(names.len()) {
                 out.points[k] = point(*xyz, &format!("reflector {}", names[k]))?;
             }
@@ -679,7 +805,54 @@ pub fn parse_csv_with(
         }
         parsed.push(out);
     }
-    assemble(file, head.angle, head.wide, parsed, &names)
+    assemble(file, head.angle, head.wide || head.six_d.is_some(), parsed, &names)
+}
+
+/// A 6-D reading's orientation from its fields (`rot`: a rotation vector's
+/// unit, `None`: a quaternion, scalar first), or `None` when all are empty;
+/// `at` names the first orientation column.
+fn orientation(
+    file: &Path,
+    at: &str,
+    fields: &[Option<f64>; 4],
+    rot: Option<Unit>,
+) -> Result<Option<nalgebra::Matrix3<f64>>> {
+    let n = if rot.is_some() { 3 } else { 4 };
+    let given: Vec<f64> = fields[..n].iter().flatten().copied().collect();
+    if given.is_empty() {
+        return Ok(None);
+    }
+    if given.len() < n {
+        return Err(Error::at(
+            file,
+            at,
+            "expected every orientation component given, or all empty (not seen)",
+        ));
+    }
+    Ok(Some(match rot {
+        Some(u) => {
+            let v = nalgebra::Vector3::new(given[0], given[1], given[2]) * u.to_si();
+            *nalgebra::Rotation3::from_scaled_axis(v).matrix()
+        }
+        None => {
+            let q = nalgebra::Quaternion::new(given[0], given[1], given[2], given[3]);
+            let norm = q.norm();
+            // A unit quaternion written to six digits is within 1e-5 of norm 1.
+            if (norm - 1.0).abs() > 1e-4 {
+                return Err(Error::at(
+                    file,
+                    at,
+                    format!(
+                        "the quaternion (qw, qx, qy, qz) = ({}, {}, {}, {}) has norm {norm:.6}: expected a unit quaternion, scalar first",
+                        given[0], given[1], given[2], given[3]
+                    ),
+                ));
+            }
+            *nalgebra::UnitQuaternion::from_quaternion(q)
+                .to_rotation_matrix()
+                .matrix()
+        }
+    }))
 }
 
 /// The rows grouped into poses: wide, one per row (index from the `pose`

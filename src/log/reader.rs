@@ -10,6 +10,8 @@
 //! whole before the cut; a damaged chunk (its CRC does not match, or a record
 //! in it is bad) is skipped with a warning, and reading resumes at the next
 //! chunk the summary's chunk index names; nothing in the file can make it panic.
+//! A tracker's log is read for its dwells: the chunks the chunk index shows
+//! to hold none of the metadata, markers, truth or readings are not read.
 
 use super::writer::Sink;
 use crate::error::{Error, Result};
@@ -23,7 +25,7 @@ use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use nalgebra::DVector;
 use serde::Serialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -66,7 +68,8 @@ pub struct Log {
     pub points: Vec<PointReading>,
     /// The true parameter vector, if the log has truth.
     pub truth: Option<DVector<f64>>,
-    /// Messages read per topic.
+    /// Messages read per topic (a tracker's log: its 100 Hz joint and scene
+    /// streams only where they share a chunk with a dwell's reading).
     pub messages: BTreeMap<String, usize>,
     /// Whether the data section was read to its end record.
     pub complete: bool,
@@ -604,6 +607,12 @@ pub(crate) trait Records {
     fn latest(&self) -> u64;
     /// Messages read on `topic`.
     fn read_on(&self, topic: &str) -> usize;
+    /// The channels of `summary` a chunk must hold one of to be worth
+    /// reading, when the others hold nothing this reading uses (`None`: every
+    /// chunk is read).
+    fn needed_channels(&self, _summary: &mcap::Summary) -> Option<BTreeSet<u16>> {
+        None
+    }
 }
 
 impl Records for ReadState {
@@ -621,6 +630,33 @@ impl Records for ReadState {
     }
     fn read_on(&self, topic: &str) -> usize {
         self.messages.get(topic).copied().unwrap_or(0)
+    }
+    /// A tracker's log (points, no wire readings) is read for its dwells
+    /// only: the chunks of 100 Hz joint and scene streams alone are skipped
+    /// (the recorder ends a chunk before each dwell's last sample, reading
+    /// and markers), which is most of the file.
+    fn needed_channels(&self, summary: &mcap::Summary) -> Option<BTreeSet<u16>> {
+        let id = |t: &str| {
+            summary
+                .channels
+                .iter()
+                .find(|(_, c)| c.topic == t)
+                .map(|(id, _)| *id)
+        };
+        if id(topic::TRACKER_POINTS).is_none() || id(topic::WIRE_LENGTH).is_some() {
+            return None;
+        }
+        Some(
+            [
+                topic::METADATA,
+                topic::POSE_MARKER,
+                topic::TRUTH_PARAMS,
+                topic::TRACKER_POINTS,
+            ]
+            .into_iter()
+            .filter_map(id)
+            .collect(),
+        )
     }
 }
 
@@ -664,6 +700,8 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
     }
     bounds.push(bytes.len());
     bounds.dedup();
+    let needed = map.as_ref().and_then(|m| st.needed_channels(&m.summary));
+    let mut skipped = false;
     let mut warnings = Vec::new();
     let mut lost = Vec::new();
     let mut damaged = false;
@@ -684,11 +722,27 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
                 )
             })
         });
+        // A chunk that holds none of the channels needed is passed over
+        // (the records after the last one, the data end's, are read).
+        let unneeded = map.as_ref().zip(needed.as_ref()).and_then(|(m, needed)| {
+            let c = m.chunks.iter().find(|c| c.chunk_start_offset == from as u64)?;
+            let holds = &c.message_index_offsets;
+            (opens.is_none() && !holds.is_empty() && !holds.keys().any(|k| needed.contains(k)))
+                .then(|| (c.chunk_start_offset + c.chunk_length) as usize)
+        });
+        if unneeded.is_some() {
+            skipped = true;
+            if !last {
+                continue;
+            }
+        }
+        let read_from = unneeded.unwrap_or(from);
         let stop = match opens {
             Some(why) => Stop::Bad { at: from, why },
-            None => match overlong_in_chunk(bytes, from..to) {
+            None => match overlong_in_chunk(bytes, read_from..to) {
                 Some((at, why)) => Stop::Bad { at, why },
-                None => pass(bytes, from..to, st, file).map_err(|e| with_warnings(e, &warnings))?,
+                None => pass(bytes, read_from..to, st, file)
+                    .map_err(|e| with_warnings(e, &warnings))?,
             },
         };
         let (at, why) = match stop {
@@ -818,6 +872,9 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             let Some(c) = summary.channels.get(id) else {
                 continue;
             };
+            if skipped && needed.as_ref().is_some_and(|k| !k.contains(id)) {
+                continue;
+            }
             let read = st.read_on(&c.topic) as u64;
             if read != *n {
                 warnings.push(format!(

@@ -306,7 +306,12 @@ impl<S: Sink> Recorder<S> {
             values: values.iter().copied().collect(),
         };
         let t = self.last_ns;
-        self.put(topic::TRUTH_PARAMS, t, &Message::TrueParameters(&msg))
+        self.put(topic::TRUTH_PARAMS, t, &Message::TrueParameters(&msg))?;
+        // A tracker log's reader skips the chunks of 100 Hz streams only.
+        if self.model.rig.tracker.is_some() {
+            self.end_chunk()?;
+        }
+        Ok(())
     }
 
     /// Writes one sample on every channel the sink keeps.
@@ -440,6 +445,21 @@ impl<S: Sink> Recorder<S> {
 
     fn marker(&mut self, m: PoseMarker) -> Result<()> {
         let ns = self.time(m.t_s)?;
+        self.put(topic::POSE_MARKER, ns, &Message::PoseMarker(&m))
+    }
+
+    /// Marks the start of pose `pose`'s dwell at time `t`, logged at the later
+    /// time `at` (its `t_s` says when the dwell started): a tracker's log keeps
+    /// a dwell's markers with its reading, in the chunk its reader reads.
+    pub(crate) fn dwell_start_at(&mut self, pose: usize, t: f64, at: f64) -> Result<()> {
+        let ns = self.time(at.max(t))?;
+        let m = PoseMarker {
+            t_s: t,
+            pose,
+            event: MarkerEvent::DwellStart,
+            measured: None,
+            reasons: Vec::new(),
+        };
         self.put(topic::POSE_MARKER, ns, &Message::PoseMarker(&m))
     }
 
@@ -589,9 +609,25 @@ impl RunWriter {
         samples: &[crate::bench::Sample],
         v: &crate::bench::Visit,
     ) -> Result<()> {
-        self.until(rec, samples, v.dwell_start)?;
-        rec.dwell_start(self.pose, v.dwell_start)?;
-        self.until(rec, samples, v.dwell_end)?;
+        if rec.model.rig.tracker.is_some() {
+            // A tracker reads once per pose: its reader skips the chunks that
+            // hold only the 100 Hz streams, so the dwell's last sample, its
+            // markers and the reading make a chunk of their own (the start
+            // marker logged there, its `t_s` the dwell's start).
+            let dwell = samples
+                .iter()
+                .skip(self.next)
+                .take_while(|s| s.t <= v.dwell_end)
+                .count();
+            self.write(rec, samples, dwell.saturating_sub(1))?;
+            rec.end_chunk()?;
+            self.until(rec, samples, v.dwell_end)?;
+            rec.dwell_start_at(self.pose, v.dwell_start, v.dwell_end)?;
+        } else {
+            self.until(rec, samples, v.dwell_start)?;
+            rec.dwell_start(self.pose, v.dwell_start)?;
+            self.until(rec, samples, v.dwell_end)?;
+        }
         if let Some(points) = v.readings().filter(|_| rec.model.rig.tracker.is_some()) {
             rec.tracker_points(self.pose, v.dwell_end, &v.q, points)?;
         }
@@ -615,7 +651,22 @@ impl RunWriter {
         samples: &[crate::bench::Sample],
         t: f64,
     ) -> Result<()> {
-        while let Some(s) = samples.get(self.next).filter(|s| s.t <= t) {
+        let n = samples
+            .iter()
+            .skip(self.next)
+            .take_while(|s| s.t <= t)
+            .count();
+        self.write(rec, samples, n)
+    }
+
+    /// Writes the next `n` samples.
+    fn write<S: Sink>(
+        &mut self,
+        rec: &mut Recorder<S>,
+        samples: &[crate::bench::Sample],
+        n: usize,
+    ) -> Result<()> {
+        for s in samples.iter().skip(self.next).take(n) {
             rec.sample(&SampleRecord {
                 t: s.t,
                 q_command: &s.q_encoder,

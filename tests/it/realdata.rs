@@ -831,3 +831,189 @@ fn item11_a_tracker_runs_log_has_no_wire_channels() {
     assert!(ok, "{err}");
     assert_eq!(json["poses"], 36);
 }
+
+/// A 6-D set: each pose's probe frame in the tracker frame (x y z in mm, a
+/// unit quaternion) for a truth whose reflectors are the nominal ones moved
+/// rigidly by the probe's pose on the tool `probe` (tool errors zero, so the
+/// rig's reflectors carry the probe's pose alone), with noise `sigma_mm` on
+/// the position and `sigma_rad` about each axis, from `seed`. The frame is
+/// solved from the three true points by Gram–Schmidt (not wirecal's Kabsch).
+fn six_d_csv(
+    model: &wirecal::model::Model,
+    probe: &wirecal::model::frame::Frame,
+    poses: &[Pose],
+    noise: Option<(f64, f64, u64)>,
+) -> (String, nalgebra::DVector<f64>) {
+    use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let mut x = wirecal::truth::draw(model, &wirecal::truth::Perturbation::DEFAULT, 7);
+    let names = model.names().to_vec();
+    for (i, n) in names.iter().enumerate() {
+        if n.ends_with('7') {
+            x[i] = 0.0;
+        }
+    }
+    let v: Vec<Vector3<f64>> = model.rig.gripper.iter().map(|g| g.xyz).collect();
+    for (k, vk) in v.iter().enumerate() {
+        let i = model.layout.gripper(k);
+        let g = probe.point(vk);
+        x.rows_mut(i, 3).copy_from(&g);
+    }
+    let triad = |p: &[Vector3<f64>]| {
+        let e1 = (p[1] - p[0]).normalize();
+        let e2 = (p[2] - p[0] - e1 * e1.dot(&(p[2] - p[0]))).normalize();
+        Matrix3::from_columns(&[e1, e2, e1.cross(&e2)])
+    };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(noise.map_or(0, |n| n.2));
+    let unit = Normal::new(0.0, 1.0).unwrap();
+    let mut csv = String::from("pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_mm,y_mm,z_mm,qw,qx,qy,qz\n");
+    for (k, q) in poses.iter().enumerate() {
+        let y = wirecal::kinematics::readings(model, &x, q);
+        let y: Vec<Vector3<f64>> = y.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        let mut r = triad(&y) * triad(&v).transpose();
+        let mut p = y[0] - r * v[0];
+        if let Some((s_mm, s_rad, _)) = noise {
+            p += Vector3::from_fn(|_, _| unit.sample(&mut rng)) * s_mm * 1e-3;
+            let w = Vector3::from_fn(|_, _| unit.sample(&mut rng)) * s_rad;
+            r = *nalgebra::Rotation3::from_scaled_axis(w).matrix() * r;
+        }
+        let u = UnitQuaternion::from_matrix(&r);
+        let qs: Vec<String> = q.iter().map(|a| a.to_string()).collect();
+        csv += &format!(
+            "{k},{},{},{},{},{},{},{},{}\n",
+            qs.join(","),
+            p.x * 1e3,
+            p.y * 1e3,
+            p.z * 1e3,
+            u.w,
+            u.i,
+            u.j,
+            u.k
+        );
+    }
+    (csv, x)
+}
+
+/// The probe's pose on the tool in the 6-D tests: 2°, −1.5°, 3° and 3, −2, 5 mm.
+fn probe() -> wirecal::model::frame::Frame {
+    use wirecal::model::frame::{rot_x, rot_y, rot_z};
+    wirecal::model::frame::Frame {
+        r: rot_z(3f64.to_radians()) * rot_y((-1.5f64).to_radians()) * rot_x(2f64.to_radians()),
+        p: nalgebra::Vector3::new(0.003, -0.002, 0.005),
+    }
+}
+
+/// Item 6, second half: 6-D readings (a 6-DOF probe) in the points CSV, read
+/// as the reflectors seen from the probe; noise-free, the identifier reaches
+/// the rounding floor and the reflectors' frame is the probe's pose on the tool.
+#[test]
+fn item6_six_d_readings_identify_the_truth_and_the_probes_pose() {
+    use wirecal::identify::evaluate::{self, WorldFrame};
+    use wirecal::identify::{self, Measurements, Settings};
+    let model = crate::fixtures::model("tracker", None);
+    let cal = wirecal::model::poses::uniform(&model.rig.workspace, 60, 1);
+    let ctl = wirecal::model::poses::uniform(&model.rig.workspace, 30, 2);
+    let (csv, x_true) = six_d_csv(&model, &probe(), &cal, None);
+    let file = Path::new("probe.csv");
+    let points = wirecal::log::points_csv::parse_csv(file, &csv, &model).unwrap();
+    // The virtual points are the true reflectors, to the CSV's rounding.
+    let clean = crate::fixtures::simulate(&model, &x_true, &cal);
+    let worst = points
+        .readings
+        .iter()
+        .zip(&clean)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-12, "{worst:e} m");
+    let id = identify::identify(&model, &cal, &points.readings, &Settings::default()).unwrap();
+    let est = &id.estimate.params;
+    let data = Measurements {
+        poses: &cal,
+        readings: &points.readings,
+    };
+    let et = evaluate::transducer_errors(&model, est, &data);
+    let a = evaluate::align(&model, est, &x_true, &cal, WorldFrame::RigPoints);
+    let pe = evaluate::pose_errors(&model, est, &x_true, &ctl, &a);
+    println!(
+        "E_T {:.2e} m, aligned pose max {:.2e} m {:.2e} rad",
+        et.max, pe.position_max, pe.rotation_max
+    );
+    assert!(et.max <= 1e-11, "{et:?}");
+    assert!(pe.position_max <= 1e-11 && pe.rotation_max <= 1e-11, "{pe:?}");
+    // The reflectors' frame is the probe's pose on the tool (a closed form:
+    // the rotation vector of the rotation the test built).
+    let frame = wirecal::identify::probe::of(&model, &id.estimate).unwrap();
+    let want = wirecal::model::frame::log_rotation(&probe().r);
+    for i in 0..3 {
+        assert!(
+            (frame.rotation_rad[i] - want[i]).abs() < 1e-11,
+            "{frame:?} against {want}"
+        );
+    }
+    assert!(frame.rigid_rms_m < 1e-12, "{frame:?}");
+}
+
+/// Item 6, second half, noisy: a 6-D set imported and replayed with the
+/// documented commands determines the tool's orientation, its σ in
+/// report.json, the truth within 4σ; and a malformed quaternion is refused
+/// naming the file, the line and the column.
+#[test]
+fn item6_six_d_readings_with_noise_give_the_tools_orientation_and_its_sigma() {
+    let dir = scratch("six-d");
+    let model = crate::fixtures::model("tracker", None);
+    let cal = wirecal::model::poses::uniform(&model.rig.workspace, 40, 3);
+    // A 6-DOF probe's figures: 10 µm and 50 µrad (0.003°).
+    let (csv, _) = six_d_csv(&model, &probe(), &cal, Some((0.010, 50e-6, 5)));
+    let file = dir.join("probe.csv");
+    std::fs::write(&file, &csv).unwrap();
+    let log = dir.join("probe.mcap");
+    let import = |csv: &Path| {
+        wirecal(&[
+            "import",
+            csv.to_str().unwrap(),
+            "--robot",
+            "doghi",
+            "--rig",
+            "tracker",
+            "-o",
+            log.to_str().unwrap(),
+        ])
+    };
+    let (ok, stdout, err) = import(&file);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("40 poses of tracker points"), "{stdout}");
+    let (ok, _, err, json) = replay(&log, &dir.join("replay"), &["--algorithm", "nr"]);
+    assert!(ok, "{err}");
+    let frame = &json["splits"][0]["runs"][0]["reflector_frame"];
+    let want = wirecal::model::frame::log_rotation(&probe().r);
+    for i in 0..3 {
+        let (got, sigma) = (
+            f(&frame["rotation_rad"][i]),
+            f(&frame["rotation_sigma_rad"][i]),
+        );
+        println!("rotation {i}: {got:.6e} against {:.6e}, σ {sigma:.2e} rad", want[i]);
+        assert!(sigma > 0.0 && sigma < 1e-3, "{frame}");
+        assert!((got - want[i]).abs() < 4.0 * sigma, "{frame}");
+    }
+    // A quaternion that is not a unit one: the file, the line, the column.
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    let mut fields: Vec<String> = lines[3].split(',').map(str::to_string).collect();
+    fields[10] = "0.5".into();
+    lines[3] = fields.join(",");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let (ok, _, err) = import(&bad);
+    assert!(!ok);
+    assert!(
+        err.contains("bad.csv") && err.contains("line 4, column 11") && err.contains("unit quaternion"),
+        "{err}"
+    );
+    // Half an orientation is refused the same way.
+    fields[10] = String::new();
+    lines[3] = fields.join(",");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let (ok, _, err) = import(&bad);
+    assert!(!ok && err.contains("line 4, column 11"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
