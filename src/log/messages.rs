@@ -21,7 +21,7 @@
 //! | `/tracker/scene` | `foxglove.SceneUpdate` | the same points as spheres, world frame (nominal tracker pose) |
 //!
 //! The two `/tracker/*` channels exist only in a tracker rig's log (created
-//! with their first message); its wire channels carry empty readings.
+//! with their first message); a tracker rig's log has no wire channels.
 //! A real rig's log ([`crate::log::import`]) is the same minus the `/truth/*`
 //! channels; wire tensions live there because a draw-wire sensor does not
 //! report them. The output is deterministic: `log_time` is simulation time,

@@ -805,7 +805,13 @@ pub fn parse_csv_with(
         }
         parsed.push(out);
     }
-    assemble(file, head.angle, head.wide || head.six_d.is_some(), parsed, &names)
+    assemble(
+        file,
+        head.angle,
+        head.wide || head.six_d.is_some(),
+        parsed,
+        &names,
+    )
 }
 
 /// A 6-D reading's orientation from its fields (`rot`: a rotation vector's

@@ -725,7 +725,10 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
         // A chunk that holds none of the channels needed is passed over
         // (the records after the last one, the data end's, are read).
         let unneeded = map.as_ref().zip(needed.as_ref()).and_then(|(m, needed)| {
-            let c = m.chunks.iter().find(|c| c.chunk_start_offset == from as u64)?;
+            let c = m
+                .chunks
+                .iter()
+                .find(|c| c.chunk_start_offset == from as u64)?;
             let holds = &c.message_index_offsets;
             (opens.is_none() && !holds.is_empty() && !holds.keys().any(|k| needed.contains(k)))
                 .then(|| (c.chunk_start_offset + c.chunk_length) as usize)
@@ -741,8 +744,9 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             Some(why) => Stop::Bad { at: from, why },
             None => match overlong_in_chunk(bytes, read_from..to) {
                 Some((at, why)) => Stop::Bad { at, why },
-                None => pass(bytes, read_from..to, st, file)
-                    .map_err(|e| with_warnings(e, &warnings))?,
+                None => {
+                    pass(bytes, read_from..to, st, file).map_err(|e| with_warnings(e, &warnings))?
+                }
             },
         };
         let (at, why) = match stop {

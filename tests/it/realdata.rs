@@ -867,10 +867,14 @@ fn six_d_csv(
     };
     let mut rng = rand::rngs::StdRng::seed_from_u64(noise.map_or(0, |n| n.2));
     let unit = Normal::new(0.0, 1.0).unwrap();
-    let mut csv = String::from("pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_mm,y_mm,z_mm,qw,qx,qy,qz\n");
+    let mut csv =
+        String::from("pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_mm,y_mm,z_mm,qw,qx,qy,qz\n");
     for (k, q) in poses.iter().enumerate() {
         let y = wirecal::kinematics::readings(model, &x, q);
-        let y: Vec<Vector3<f64>> = y.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        let y: Vec<Vector3<f64>> = y
+            .chunks(3)
+            .map(|c| Vector3::new(c[0], c[1], c[2]))
+            .collect();
         let mut r = triad(&y) * triad(&v).transpose();
         let mut p = y[0] - r * v[0];
         if let Some((s_mm, s_rad, _)) = noise {
@@ -940,7 +944,10 @@ fn item6_six_d_readings_identify_the_truth_and_the_probes_pose() {
         et.max, pe.position_max, pe.rotation_max
     );
     assert!(et.max <= 1e-11, "{et:?}");
-    assert!(pe.position_max <= 1e-11 && pe.rotation_max <= 1e-11, "{pe:?}");
+    assert!(
+        pe.position_max <= 1e-11 && pe.rotation_max <= 1e-11,
+        "{pe:?}"
+    );
     // The reflectors' frame is the probe's pose on the tool (a closed form:
     // the rotation vector of the rotation the test built).
     let frame = wirecal::identify::probe::of(&model, &id.estimate).unwrap();
@@ -992,7 +999,10 @@ fn item6_six_d_readings_with_noise_give_the_tools_orientation_and_its_sigma() {
             f(&frame["rotation_rad"][i]),
             f(&frame["rotation_sigma_rad"][i]),
         );
-        println!("rotation {i}: {got:.6e} against {:.6e}, σ {sigma:.2e} rad", want[i]);
+        println!(
+            "rotation {i}: {got:.6e} against {:.6e}, σ {sigma:.2e} rad",
+            want[i]
+        );
         assert!(sigma > 0.0 && sigma < 1e-3, "{frame}");
         assert!((got - want[i]).abs() < 4.0 * sigma, "{frame}");
     }
@@ -1006,7 +1016,9 @@ fn item6_six_d_readings_with_noise_give_the_tools_orientation_and_its_sigma() {
     let (ok, _, err) = import(&bad);
     assert!(!ok);
     assert!(
-        err.contains("bad.csv") && err.contains("line 4, column 11") && err.contains("unit quaternion"),
+        err.contains("bad.csv")
+            && err.contains("line 4, column 11")
+            && err.contains("unit quaternion"),
         "{err}"
     );
     // Half an orientation is refused the same way.
