@@ -582,6 +582,10 @@ fn with_warnings(e: Error, warnings: &[String]) -> Error {
 pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     let mut st = ReadState::default();
     let read = read_records(bytes, file, &mut st)?;
+    // The streams in the chunks passed over have gaps by design.
+    if read.skipped {
+        st.missing.retain(|t, _| TRACKER_READS.contains(&t.as_str()));
+    }
     // A ROS 2 bag holds no run metadata: say what to do with it.
     if st.metadata.is_none() && super::ros2::is_bag(bytes) {
         return Err(Error::log(
@@ -646,19 +650,17 @@ impl Records for ReadState {
         if id(topic::TRACKER_POINTS).is_none() || id(topic::WIRE_LENGTH).is_some() {
             return None;
         }
-        Some(
-            [
-                topic::METADATA,
-                topic::POSE_MARKER,
-                topic::TRUTH_PARAMS,
-                topic::TRACKER_POINTS,
-            ]
-            .into_iter()
-            .filter_map(id)
-            .collect(),
-        )
+        Some(TRACKER_READS.into_iter().filter_map(id).collect())
     }
 }
+
+/// The topics a tracker's log is read for ([`Records::needed_channels`]).
+const TRACKER_READS: [&str; 4] = [
+    topic::METADATA,
+    topic::POSE_MARKER,
+    topic::TRUTH_PARAMS,
+    topic::TRACKER_POINTS,
+];
 
 /// What [`read_records`] met on the way besides the records.
 pub(crate) struct Reading {
@@ -668,6 +670,8 @@ pub(crate) struct Reading {
     pub(crate) lost: Vec<Lost>,
     /// Whether damage was found (rather than a clean end or a cut).
     pub(crate) damaged: bool,
+    /// Whether chunks holding no channel needed were passed over.
+    pub(crate) skipped: bool,
 }
 
 /// Reads an MCAP file's records into `st`, as [`read_log`] describes:
@@ -892,6 +896,7 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
         warnings,
         lost,
         damaged,
+        skipped,
     })
 }
 
