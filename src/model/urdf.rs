@@ -57,6 +57,7 @@ pub fn load(path: &Path, options: &UrdfOptions) -> Result<Robot> {
 
 /// Parses URDF text; `path` names the file in errors and resolves relative meshes.
 pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
+    check_depth(path, text)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| {
         Error::at(path, "document", format!("expected a URDF robot: {e}")).with_underlying(e)
     })?;
@@ -66,6 +67,84 @@ pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
         warnings: Vec::new(),
     }
     .robot(&urdf)
+}
+
+/// Deepest element nesting read: the XML parser recurses per level, so a deeper
+/// document would overflow the stack (a URDF nests five levels).
+pub const MAX_XML_DEPTH: usize = 64;
+/// Largest joint-origin or inertial offset and collision coordinate read, m.
+pub const MAX_OFFSET_M: f64 = 1000.0;
+/// Largest joint limit read, rad (sixteen turns: beyond it a sampled move lasts forever).
+pub const MAX_LIMIT_RAD: f64 = 100.0;
+/// Largest link mass read, kg (a heavy industrial arm's link weighs a few tonnes).
+pub const MAX_LINK_MASS_KG: f64 = 1.0e5;
+/// Largest inertia term read, kg·m².
+pub const MAX_INERTIA_KGM2: f64 = 1.0e6;
+
+/// Refuses a document nested deeper than [`MAX_XML_DEPTH`] before it is parsed
+/// (a light scan of tags: comments, CDATA, declarations and end-of-tag `/>` handled).
+fn check_depth(path: &Path, text: &str) -> Result<()> {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut line) = (0usize, 0usize, 1usize);
+    while i < b.len() {
+        match b[i] {
+            b'\n' => line += 1,
+            b'<' => {
+                let rest = &text[i..];
+                let skip_to = |end: &str| rest.find(end).map_or(b.len(), |k| i + k + end.len());
+                let next = if rest.starts_with("<!--") {
+                    skip_to("-->")
+                } else if rest.starts_with("<![CDATA[") {
+                    skip_to("]]>")
+                } else if rest.starts_with("<?") {
+                    skip_to("?>")
+                } else if rest.starts_with("<!") || rest.starts_with("</") {
+                    depth = depth.saturating_sub(usize::from(rest.starts_with("</")));
+                    skip_to(">")
+                } else {
+                    let end = skip_to(">");
+                    if b[..end.min(b.len())].ends_with(b"/>") {
+                    } else {
+                        depth += 1;
+                        if depth > MAX_XML_DEPTH {
+                            return Err(Error::at(
+                                path,
+                                format!("line {line}"),
+                                format!("expected a URDF nested at most {MAX_XML_DEPTH} elements deep, found deeper nesting"),
+                            ));
+                        }
+                    }
+                    end
+                };
+                line += text[i..next.min(b.len())].matches('\n').count();
+                i = next;
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// True when the points span a solid (four of them not in one plane): parry's
+/// hull unwraps on fewer, on coincident or on coplanar points.
+fn spans_volume(pts: &[Vector3<f64>]) -> bool {
+    let Some(a) = pts.first() else { return false };
+    let extent = pts.iter().map(|p| (p - a).amax()).fold(0.0, f64::max);
+    if !(extent.is_finite() && extent > 0.0) {
+        return false;
+    }
+    let tol = 1e-9 * extent;
+    let Some(b) = pts.iter().find(|p| (*p - a).amax() > tol) else {
+        return false;
+    };
+    let ab = (b - a) / extent;
+    let Some(c) = pts.iter().find(|p| ab.cross(&((*p - a) / extent)).amax() > 1e-9) else {
+        return false;
+    };
+    let n = ab.cross(&((c - a) / extent));
+    pts.iter().any(|p| n.dot(&((p - a) / extent)).abs() > 1e-9)
 }
 
 struct Reader<'a> {
@@ -150,6 +229,20 @@ impl Reader<'_> {
         Error::at(self.path, place, msg)
     }
 
+    /// An `<origin>`: finite, its offset within [`MAX_OFFSET_M`].
+    fn origin(&self, p: &urdf_rs::Pose, place: &str) -> Result<Frame> {
+        let (xyz, rpy) = (p.xyz.0, p.rpy.0);
+        if !xyz.iter().chain(&rpy).all(|v| v.is_finite())
+            || xyz.iter().any(|v| v.abs() > MAX_OFFSET_M)
+        {
+            return Err(self.err(
+                format!("{place} <origin>"),
+                format!("expected finite xyz within ±{MAX_OFFSET_M} m and finite rpy (rad), found xyz {xyz:?}, rpy {rpy:?}"),
+            ));
+        }
+        Ok(pose(p))
+    }
+
     fn robot(mut self, urdf: &urdf_rs::Robot) -> Result<Robot> {
         let path = self.chain(urdf)?;
         let links: HashMap<&str, &urdf_rs::Link> =
@@ -167,7 +260,7 @@ impl Reader<'_> {
         let mut moving = Vec::with_capacity(JOINTS);
         let mut last_fixed = None;
         for j in &path {
-            let origin = pose(&j.origin);
+            let origin = self.origin(&j.origin, &format!("joint \"{}\"", j.name))?;
             let index = urdf
                 .joints
                 .iter()
@@ -182,7 +275,15 @@ impl Reader<'_> {
                 }
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                     let place = format!("joint \"{}\"", j.name);
+                    if j.mimic.is_some() {
+                        return Err(self.err(
+                            format!("{place} <mimic>"),
+                            "expected independent joints: a joint that mimics another is not calibrated on its own (wirecal identifies each of the six joints' offsets)",
+                        ));
+                    }
+                    // Scaled by its largest component first: the norm of 1e308 overflows.
                     let axis = Vector3::from(j.axis.xyz.0);
+                    let axis = axis / axis.amax().max(f64::MIN_POSITIVE);
                     if !axis.iter().all(|v| v.is_finite()) || axis.norm() < 1e-9 {
                         return Err(self.err(
                             format!("{place} <axis>"),
@@ -195,11 +296,13 @@ impl Reader<'_> {
                         (-std::f64::consts::PI, std::f64::consts::PI)
                     } else {
                         let (lo, hi) = (j.limit.lower, j.limit.upper);
-                        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                        if !(lo.is_finite() && hi.is_finite() && lo < hi)
+                            || lo.abs().max(hi.abs()) > MAX_LIMIT_RAD
+                        {
                             return Err(self.err(
                                 format!("{place} <limit>"),
                                 format!(
-                                    "expected a revolute joint's limit with lower < upper (rad), found lower {lo}, upper {hi}"
+                                    "expected a revolute joint's limit with lower < upper within ±{MAX_LIMIT_RAD} rad, found lower {lo}, upper {hi}"
                                 ),
                             ));
                         }
@@ -293,6 +396,24 @@ impl Reader<'_> {
                 ),
             ));
         }
+        let mut declared = HashSet::new();
+        for l in &urdf.links {
+            if !declared.insert(l.name.as_str()) {
+                return Err(self.err(
+                    format!("link \"{}\"", l.name),
+                    "expected each <link> name once, found this one declared twice (the second would replace the first)",
+                ));
+            }
+        }
+        let mut joint_names = HashSet::new();
+        for j in &urdf.joints {
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(self.err(
+                    format!("joint \"{}\"", j.name),
+                    "expected each <joint> name once, found this one declared twice",
+                ));
+            }
+        }
         let mut parent_of: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         for j in &urdf.joints {
             if let Some(other) = parent_of.insert(j.child.link.as_str(), j) {
@@ -314,6 +435,14 @@ impl Reader<'_> {
                     format!("joint \"{}\"", j.name),
                     format!("expected a path from a root link to \"{tip}\", but the joints form a loop through link \"{link}\""),
                 ));
+            }
+            for end in [&j.parent.link, &j.child.link] {
+                if !declared.contains(end.as_str()) {
+                    return Err(self.err(
+                        format!("joint \"{}\"", j.name),
+                        format!("expected its parent and child to be declared <link>s, found no <link name=\"{end}\">"),
+                    ));
+                }
             }
             path.push(*j);
             link = j.parent.link.as_str();
@@ -375,27 +504,30 @@ impl Reader<'_> {
         let m = inertial.mass.value;
         let i = &inertial.inertia;
         let values = [m, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
-        if values.iter().any(|v| !v.is_finite()) || m < 0.0 {
+        if values.iter().any(|v| !v.is_finite())
+            || !(0.0..=MAX_LINK_MASS_KG).contains(&m)
+            || values[1..].iter().any(|v| v.abs() > MAX_INERTIA_KGM2)
+        {
             return Err(self.err(
                 format!("{place} <inertial>"),
-                format!("expected a finite non-negative mass and a finite inertia, found mass {m}, inertia {:?}", &values[1..]),
+                format!("expected a mass from 0 to {MAX_LINK_MASS_KG} kg and an inertia within ±{MAX_INERTIA_KGM2} kg·m², found mass {m} kg, inertia {:?}", &values[1..]),
             ));
         }
         if m > 0.0 {
-            let f = to_body.mul(&pose(&inertial.origin));
+            let f = to_body.mul(&self.origin(&inertial.origin, &format!("{place} <inertial>"))?);
             let tensor = Matrix3::new(
                 i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
             );
             body.masses.push((m, f.p, f.r * tensor * f.r.transpose()));
         }
         for (k, c) in link.collision.iter().enumerate() {
-            let f = to_body.mul(&pose(&c.origin));
+            let f = to_body.mul(&self.origin(&c.origin, &format!("{place} <collision> {k}"))?);
             let at = |x: Vector3<f64>| -> [f64; 3] { f.point(&x).into() };
             let bad = |what: &str, v: &[f64]| {
-                v.iter().any(|x| !x.is_finite() || *x <= 0.0).then(|| {
+                v.iter().any(|x| !(*x > 0.0 && *x <= MAX_OFFSET_M)).then(|| {
                     self.err(
                         format!("{place} <collision> {k}"),
-                        format!("expected a positive finite {what}, found {v:?}"),
+                        format!("expected a positive {what} up to {MAX_OFFSET_M} m, found {v:?}"),
                     )
                 })
             };
@@ -454,20 +586,38 @@ impl Reader<'_> {
                 }
                 urdf_rs::Geometry::Mesh { filename, scale } => {
                     let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                    if scale.iter().any(|s| !(s.is_finite() && *s != 0.0 && s.abs() <= 1e6)) {
+                        return Err(self.err(
+                            format!("{place} <collision> {k} <mesh>"),
+                            format!("expected a finite non-zero scale up to 1e6 (1 for a mesh in metres, 0.001 in mm), found {scale:?}"),
+                        ));
+                    }
                     match self.mesh(filename) {
                         Ok(vertices) => {
-                            let pts: Vec<parry3d_f64::math::Vector> = vertices
+                            let scaled: Vec<Vector3<f64>> = vertices
                                 .iter()
-                                .map(|v| {
-                                    let p = at(Vector3::new(
-                                        v[0] * scale[0],
-                                        v[1] * scale[1],
-                                        v[2] * scale[2],
-                                    ));
-                                    parry3d_f64::math::Vector::from_array(p)
-                                })
+                                .map(|v| Vector3::from(*v).component_mul(&Vector3::from(scale)))
                                 .collect();
-                            let (hull, _) = parry3d_f64::transformation::convex_hull(&pts);
+                            if scaled.iter().any(|v| !(v.amax() <= MAX_OFFSET_M)) {
+                                return Err(self.err(
+                                    format!("{place} <collision> {k} <mesh>"),
+                                    format!("expected the mesh {filename}'s vertices, scaled by {scale:?}, finite and within ±{MAX_OFFSET_M} m (is its unit mm without scale=\"0.001 0.001 0.001\"?)"),
+                                ));
+                            }
+                            let pts: Vec<parry3d_f64::math::Vector> = scaled
+                                .iter()
+                                .map(|v| parry3d_f64::math::Vector::from_array(at(*v)))
+                                .collect();
+                            // parry's `convex_hull` unwraps on degenerate input: a flat or
+                            // coincident set is not handed to it, and its `try_` form
+                            // turns a near-degenerate one into "flat".
+                            let hull = if spans_volume(&scaled) {
+                                parry3d_f64::transformation::try_convex_hull(&pts)
+                                    .map(|(h, _)| h)
+                                    .unwrap_or_default()
+                            } else {
+                                Vec::new()
+                            };
                             let points: Vec<[f64; 3]> = hull.iter().map(|p| p.to_array()).collect();
                             let shape = Shape::Convex { points };
                             if shape.to_parry().is_none() {

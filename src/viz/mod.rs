@@ -811,7 +811,10 @@ impl Recording {
                 .iter()
                 .map(|p| parry3d_f64::math::Vector::from_array(*p))
                 .collect();
-            let (vertices, faces) = parry3d_f64::transformation::convex_hull(&pts);
+            // A degenerate set (flat, coincident) has no hull to draw; `convex_hull` unwraps on it.
+            let Ok((vertices, faces)) = parry3d_f64::transformation::try_convex_hull(&pts) else {
+                continue;
+            };
             self.log_static(
                 &format!("{entity}/hulls/{n}"),
                 &rerun::Mesh3D::new(vertices.iter().map(|v| v.to_array().map(|x| x as f32)))
