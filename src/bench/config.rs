@@ -107,6 +107,9 @@ pub struct PhysicsConfig {
     pub check_moves: bool,
 }
 
+/// The shortest time step the bench takes, s (below it a run steps for days).
+const MIN_DT: f64 = 1e-5;
+
 impl Default for PhysicsConfig {
     fn default() -> Self {
         PhysicsConfig {
@@ -263,6 +266,44 @@ impl PhysicsConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(key, "a finite non-negative number", v);
             }
+        }
+        // Physical ranges: past them a run steps for days, or a value is a unit slip.
+        for (key, want, v, lo, hi) in [
+            ("dt", "a time step of at least 1e-5 s", self.dt, MIN_DT, f64::MAX),
+            ("move_dt", "a time step of at least 1e-5 s", self.move_dt, MIN_DT, f64::MAX),
+            ("hold_dt", "a time step of at least 1e-5 s", self.hold_dt, MIN_DT, f64::MAX),
+            ("hold_time", "a hold of at most 60 s", self.hold_time, 0.0, 60.0),
+            ("sample_rate", "a sample rate from 1 to 100000 Hz", self.sample_rate, 1.0, 1e5),
+            ("max_joint_speed", "a joint speed from 0.001 to 100 rad/s", self.max_joint_speed, 1e-3, 100.0),
+            ("max_joint_accel", "a joint acceleration from 0.001 to 10000 rad/s²", self.max_joint_accel, 1e-3, 1e4),
+            ("damping_ratio", "a damping ratio of at most 100", self.damping_ratio, 0.0, 100.0),
+            ("settle_dq", "a settle step of at most 0.01 rad", self.settle_dq, 0.0, 0.01),
+            ("settle_velocity", "a settle velocity of at most 0.1 rad/s", self.settle_velocity, 0.0, 0.1),
+            ("wire_clearance", "a clearance of at most 0.1 m", self.wire_clearance, 0.0, 0.1),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return bad(key, want, v);
+            }
+        }
+        for (key, values) in [
+            ("joint_repeatability", &self.joint_repeatability),
+            ("lost_motion", &self.lost_motion),
+            ("stiffness", &self.stiffness),
+        ] {
+            let (want, hi) = if key == "stiffness" {
+                ("a stiffness of at most 1e9 N·m/rad", 1e9)
+            } else {
+                ("an angle of at most 0.05 rad (2.9°; a real arm's is below 1 mrad)", 0.05)
+            };
+            if let Some((j, v)) = values.iter().enumerate().find(|(_, v)| **v > hi) {
+                return bad(&format!("{key}[{j}]"), want, *v);
+            }
+        }
+        if self.solver_iterations > 1000 || self.max_settle_steps > 10_000_000 {
+            return Err(Error::input(format!(
+                "physics.solver_iterations / max_settle_steps: expected at most 1000 iterations and 10000000 steps, found {} and {}",
+                self.solver_iterations, self.max_settle_steps
+            )));
         }
         if self.dt > 0.01 {
             return bad("dt", "a time step of at most 0.01 s", self.dt);

@@ -79,6 +79,13 @@ impl NoiseBudget {
                 "noise budget: expected finite non-negative figures, found {self:?}"
             )));
         }
+        // A reading's σ of a metre, or a joint's of a radian, is a unit slip:
+        // its square would drown every figure (and overflow past 1e154).
+        if scalars.iter().any(|(_, v)| *v > 1.0) || joints.clone().any(|v| *v > 1.0) {
+            return Err(Error::input(format!(
+                "noise budget: expected reading figures of at most 1 m and joint ones of at most 1 rad, found {self:?}"
+            )));
+        }
         Ok(())
     }
 
@@ -224,6 +231,12 @@ pub fn predict_biased(
     bias: &Bias,
 ) -> Result<Prediction> {
     budget.validate()?;
+    if model.layout.tracker {
+        // Its noise budget and bias are the wire sensors' (one reading per sensor).
+        return Err(Error::input(
+            "prediction: a laser tracker's rig is not predicted (predict models draw-wire sensors' readings); run the scenario instead",
+        ));
+    }
     bias.validate(model.n_sensors(), calibration.len(), control.len())?;
     let analysis = identify::identifiable(model, calibration, settings)?;
     let structural = analysis.selected.clone();
@@ -231,6 +244,18 @@ pub fn predict_biased(
         return Err(Error::input(
             "prediction: the calibration poses identify no parameter",
         ));
+    }
+    // As the run refuses it: as many readings as parameters fit exactly, and
+    // a prediction of that fit (E_Spos 0) says nothing.
+    let readings = calibration.len() * model.n_sensors();
+    if readings <= structural.len() {
+        return Err(Error::unidentifiable(format!(
+            "prediction: the calibration set's {readings} readings ({} poses × {} sensors) are no more than the {} identified parameters, so the fit would be exact and prove nothing; use more calibration poses (several times more readings than the model's {} parameters)",
+            calibration.len(),
+            model.n_sensors(),
+            structural.len(),
+            model.names().len()
+        )));
     }
     let x = model.nominal_params();
     let rv = budget.reading_variance();

@@ -185,6 +185,39 @@ impl SensorHardware {
                 ));
             }
         }
+        // Physical ranges (generous against datasheets: a unit slip lands far outside).
+        for (name, v, hi, unit) in [
+            ("drum_radius", self.drum_radius, 1.0, "m"),
+            ("tension_at_zero", self.tension_at_zero, 1e4, "N"),
+            ("spring_rate", self.spring_rate, 1e6, "N/m"),
+            ("wire_ea", self.wire_ea, 1e9, "N"),
+            ("nonlinearity", self.nonlinearity, 0.1, "of full scale"),
+            ("repeatability", self.repeatability, 0.01, "m"),
+            ("lip_radius", self.lip_radius, 0.1, "m"),
+            ("zero_setting_sigma", self.zero_setting_sigma, 0.1, "m"),
+            ("hysteresis", self.hysteresis, 0.01, "m"),
+            ("sample_noise", self.sample_noise, 0.01, "m"),
+            ("gain_sigma", self.gain_sigma, 0.01, "(relative)"),
+        ] {
+            if v > hi {
+                return Err(Error::at(
+                    path,
+                    format!("{key}.{name}"),
+                    format!("expected at most {hi} {unit}, found {v}"),
+                ));
+            }
+        }
+        // Below this a count stands for less than an atom's width: readings saturate.
+        let resolution = self.resolution();
+        if resolution < 1e-9 {
+            return Err(Error::at(
+                path,
+                format!("{key}.drum_radius"),
+                format!(
+                    "expected a wire length per count (2π·drum_radius/counts_per_rev) of at least 1e-9 m, found {resolution:e} m"
+                ),
+            ));
+        }
         if self.counts_per_rev == 0 {
             return Err(Error::at(
                 path,

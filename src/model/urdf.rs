@@ -74,6 +74,9 @@ pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
 pub const MAX_XML_DEPTH: usize = 64;
 /// Largest joint-origin or inertial offset and collision coordinate read, m.
 pub const MAX_OFFSET_M: f64 = 1000.0;
+/// Largest mesh vertex coordinate read (after its scale), m: a link's mesh
+/// past it is in another unit (a 100 mm part in mm reads as 100 m).
+pub const MAX_MESH_M: f64 = 20.0;
 /// Largest joint limit read, rad (sixteen turns: beyond it a sampled move lasts forever).
 pub const MAX_LIMIT_RAD: f64 = 100.0;
 /// Largest link mass read, kg (a heavy industrial arm's link weighs a few tonnes).
@@ -598,10 +601,11 @@ impl Reader<'_> {
                                 .iter()
                                 .map(|v| Vector3::from(*v).component_mul(&Vector3::from(scale)))
                                 .collect();
-                            if scaled.iter().any(|v| !(v.amax() <= MAX_OFFSET_M)) {
+                            // (`amax` skips NaN: each component is compared.)
+                            if scaled.iter().flat_map(|v| v.iter()).any(|x| !(x.abs() <= MAX_MESH_M)) {
                                 return Err(self.err(
                                     format!("{place} <collision> {k} <mesh>"),
-                                    format!("expected the mesh {filename}'s vertices, scaled by {scale:?}, finite and within ±{MAX_OFFSET_M} m (is its unit mm without scale=\"0.001 0.001 0.001\"?)"),
+                                    format!("expected the mesh {filename}'s vertices, scaled by {scale:?}, finite and within ±{MAX_MESH_M} m (is its unit mm without scale=\"0.001 0.001 0.001\"?)"),
                                 ));
                             }
                             let pts: Vec<parry3d_f64::math::Vector> = scaled

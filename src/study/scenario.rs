@@ -889,6 +889,21 @@ pub const MAX_TRIALS: usize = 10_000;
 
 fn validate(s: &Scenario) -> Result<()> {
     let err = |place: &str, msg: String| Err(Error::input(msg).with_place(place));
+    // The name is the default output folder out/NAME: one plain folder name.
+    if s.name.is_empty()
+        || s.name == "."
+        || s.name == ".."
+        || s.name.contains(['/', '\\'])
+        || s.name.chars().any(char::is_control)
+    {
+        return err(
+            "name",
+            format!(
+                "expected a plain folder name (the run goes to out/NAME), found {:?}",
+                s.name
+            ),
+        );
+    }
     let t = &s.truth;
     for (k, v) in [
         ("truth.translation_mm", t.translation_mm),
@@ -986,11 +1001,11 @@ fn validate(s: &Scenario) -> Result<()> {
         );
     }
     if let Some(n) = id.noise_mm
-        && !(n.is_finite() && n >= 0.0)
+        && !(n.is_finite() && (0.0..=100.0).contains(&n))
     {
         return err(
             "identification.noise_mm",
-            format!("expected a non-negative noise σ, found {n}"),
+            format!("expected a noise σ from 0 to 100 mm, found {n}"),
         );
     }
     let p = &id.prior;

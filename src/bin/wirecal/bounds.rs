@@ -77,7 +77,12 @@ fn at_least(s: &str, lo: f64, what: &str) -> Result<f64, String> {
 
 /// What the compensation leaves per reading, mm: finite, not negative.
 pub fn residual_mm(s: &str) -> Result<f64, String> {
-    at_least(s, 0.0, "a finite non-negative length in mm")
+    let x = at_least(s, 0.0, "a finite non-negative length in mm")?;
+    if x <= 100.0 {
+        Ok(x)
+    } else {
+        Err(format!("expected a length of at most 100 mm, found {s}"))
+    }
 }
 
 /// A wire encoder's resolution, metres per count: finite and positive.
