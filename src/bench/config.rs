@@ -269,17 +269,83 @@ impl PhysicsConfig {
         }
         // Physical ranges: past them a run steps for days, or a value is a unit slip.
         for (key, want, v, lo, hi) in [
-            ("dt", "a time step of at least 1e-5 s", self.dt, MIN_DT, f64::MAX),
-            ("move_dt", "a time step of at least 1e-5 s", self.move_dt, MIN_DT, f64::MAX),
-            ("hold_dt", "a time step of at least 1e-5 s", self.hold_dt, MIN_DT, f64::MAX),
-            ("hold_time", "a hold of at most 60 s", self.hold_time, 0.0, 60.0),
-            ("sample_rate", "a sample rate from 1 to 100000 Hz", self.sample_rate, 1.0, 1e5),
-            ("max_joint_speed", "a joint speed from 0.001 to 100 rad/s", self.max_joint_speed, 1e-3, 100.0),
-            ("max_joint_accel", "a joint acceleration from 0.001 to 10000 rad/s²", self.max_joint_accel, 1e-3, 1e4),
-            ("damping_ratio", "a damping ratio of at most 100", self.damping_ratio, 0.0, 100.0),
-            ("settle_dq", "a settle step of at most 0.01 rad", self.settle_dq, 0.0, 0.01),
-            ("settle_velocity", "a settle velocity of at most 0.1 rad/s", self.settle_velocity, 0.0, 0.1),
-            ("wire_clearance", "a clearance of at most 0.1 m", self.wire_clearance, 0.0, 0.1),
+            (
+                "dt",
+                "a time step of at least 1e-5 s",
+                self.dt,
+                MIN_DT,
+                f64::MAX,
+            ),
+            (
+                "move_dt",
+                "a time step of at least 1e-5 s",
+                self.move_dt,
+                MIN_DT,
+                f64::MAX,
+            ),
+            (
+                "hold_dt",
+                "a time step of at least 1e-5 s",
+                self.hold_dt,
+                MIN_DT,
+                f64::MAX,
+            ),
+            (
+                "hold_time",
+                "a hold of at most 60 s",
+                self.hold_time,
+                0.0,
+                60.0,
+            ),
+            (
+                "sample_rate",
+                "a sample rate from 1 to 100000 Hz",
+                self.sample_rate,
+                1.0,
+                1e5,
+            ),
+            (
+                "max_joint_speed",
+                "a joint speed from 0.001 to 100 rad/s",
+                self.max_joint_speed,
+                1e-3,
+                100.0,
+            ),
+            (
+                "max_joint_accel",
+                "a joint acceleration from 0.001 to 10000 rad/s²",
+                self.max_joint_accel,
+                1e-3,
+                1e4,
+            ),
+            (
+                "damping_ratio",
+                "a damping ratio of at most 100",
+                self.damping_ratio,
+                0.0,
+                100.0,
+            ),
+            (
+                "settle_dq",
+                "a settle step of at most 0.01 rad",
+                self.settle_dq,
+                0.0,
+                0.01,
+            ),
+            (
+                "settle_velocity",
+                "a settle velocity of at most 0.1 rad/s",
+                self.settle_velocity,
+                0.0,
+                0.1,
+            ),
+            (
+                "wire_clearance",
+                "a clearance of at most 0.1 m",
+                self.wire_clearance,
+                0.0,
+                0.1,
+            ),
         ] {
             if !(lo..=hi).contains(&v) {
                 return bad(key, want, v);
@@ -293,7 +359,10 @@ impl PhysicsConfig {
             let (want, hi) = if key == "stiffness" {
                 ("a stiffness of at most 1e9 N·m/rad", 1e9)
             } else {
-                ("an angle of at most 0.05 rad (2.9°; a real arm's is below 1 mrad)", 0.05)
+                (
+                    "an angle of at most 0.05 rad (2.9°; a real arm's is below 1 mrad)",
+                    0.05,
+                )
             };
             if let Some((j, v)) = values.iter().enumerate().find(|(_, v)| **v > hi) {
                 return bad(&format!("{key}[{j}]"), want, *v);

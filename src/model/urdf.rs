@@ -113,7 +113,9 @@ fn check_depth(path: &Path, text: &str) -> Result<()> {
                             return Err(Error::at(
                                 path,
                                 format!("line {line}"),
-                                format!("expected a URDF nested at most {MAX_XML_DEPTH} elements deep, found deeper nesting"),
+                                format!(
+                                    "expected a URDF nested at most {MAX_XML_DEPTH} elements deep, found deeper nesting"
+                                ),
                             ));
                         }
                     }
@@ -143,7 +145,10 @@ fn spans_volume(pts: &[Vector3<f64>]) -> bool {
         return false;
     };
     let ab = (b - a) / extent;
-    let Some(c) = pts.iter().find(|p| ab.cross(&((*p - a) / extent)).amax() > 1e-9) else {
+    let Some(c) = pts
+        .iter()
+        .find(|p| ab.cross(&((*p - a) / extent)).amax() > 1e-9)
+    else {
         return false;
     };
     let n = ab.cross(&((c - a) / extent));
@@ -527,12 +532,16 @@ impl Reader<'_> {
             let f = to_body.mul(&self.origin(&c.origin, &format!("{place} <collision> {k}"))?);
             let at = |x: Vector3<f64>| -> [f64; 3] { f.point(&x).into() };
             let bad = |what: &str, v: &[f64]| {
-                v.iter().any(|x| !(*x > 0.0 && *x <= MAX_OFFSET_M)).then(|| {
-                    self.err(
-                        format!("{place} <collision> {k}"),
-                        format!("expected a positive {what} up to {MAX_OFFSET_M} m, found {v:?}"),
-                    )
-                })
+                v.iter()
+                    .any(|x| !(*x > 0.0 && *x <= MAX_OFFSET_M))
+                    .then(|| {
+                        self.err(
+                            format!("{place} <collision> {k}"),
+                            format!(
+                                "expected a positive {what} up to {MAX_OFFSET_M} m, found {v:?}"
+                            ),
+                        )
+                    })
             };
             let shape = match &c.geometry {
                 urdf_rs::Geometry::Box { size } => {
@@ -589,7 +598,10 @@ impl Reader<'_> {
                 }
                 urdf_rs::Geometry::Mesh { filename, scale } => {
                     let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
-                    if scale.iter().any(|s| !(s.is_finite() && *s != 0.0 && s.abs() <= 1e6)) {
+                    if scale
+                        .iter()
+                        .any(|s| !(s.is_finite() && *s != 0.0 && s.abs() <= 1e6))
+                    {
                         return Err(self.err(
                             format!("{place} <collision> {k} <mesh>"),
                             format!("expected a finite non-zero scale up to 1e6 (1 for a mesh in metres, 0.001 in mm), found {scale:?}"),
@@ -602,7 +614,11 @@ impl Reader<'_> {
                                 .map(|v| Vector3::from(*v).component_mul(&Vector3::from(scale)))
                                 .collect();
                             // (`amax` skips NaN: each component is compared.)
-                            if scaled.iter().flat_map(|v| v.iter()).any(|x| !(x.abs() <= MAX_MESH_M)) {
+                            if scaled
+                                .iter()
+                                .flat_map(|v| v.iter())
+                                .any(|x| !(x.abs() <= MAX_MESH_M))
+                            {
                                 return Err(self.err(
                                     format!("{place} <collision> {k} <mesh>"),
                                     format!("expected the mesh {filename}'s vertices, scaled by {scale:?}, finite and within ±{MAX_MESH_M} m (is its unit mm without scale=\"0.001 0.001 0.001\"?)"),

@@ -42,6 +42,24 @@ pub fn atomically<T>(
     }
 }
 
+/// Refuses an output file that is the input it is made from (the same file
+/// by any path or link): writing it would destroy what is being read.
+pub fn refuse_output_is_input(input: &Path, output: &Path) -> Result<()> {
+    if let (Ok(i), Ok(o)) = (input.canonicalize(), output.canonicalize())
+        && i == o
+    {
+        return Err(Error::at(
+            output,
+            "output",
+            format!(
+                "expected an output other than the input {}: writing it would overwrite what it is made from; choose another output file",
+                input.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Refuses inputs that lie inside `out`, which the commit replaces.
 fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
     let Ok(out) = out_arg.canonicalize() else {

@@ -41,7 +41,21 @@ impl Correct {
         let bound = Bound::from_user(self.max_joint_deg, self.max_tool_mm)?;
         let targets = &self.targets;
         let text = std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
+        wirecal::study::staging::refuse_output_is_input(targets, &self.output)?;
         let list = correct::read_targets(targets, &text)?;
+        // A joint target past sixteen turns is a unit slip, and the inverse
+        // kinematics would spin on it.
+        for (line, t) in &list {
+            if let correct::Target::Joints(q) = t
+                && let Some(v) = q.iter().find(|v| v.abs() > 100.0)
+            {
+                return Err(wirecal::Error::at(
+                    targets,
+                    format!("line {line}"),
+                    format!("expected joint angles within ±100 rad, found {v} rad"),
+                ));
+            }
+        }
         // Tool poses need no rig: any shipped one completes the model.
         let rig = Rig::load("isotropic")?;
         let calibrated = Model::new(self.urdf.load(&self.robot)?, rig.clone());

@@ -45,6 +45,7 @@ pub(crate) struct Import {
 
 impl Import {
     pub(crate) fn run(self) -> wirecal::Result<()> {
+        wirecal::study::staging::refuse_output_is_input(&self.csv, &self.output)?;
         let given = self.urdf.tip.is_some() || !self.urdf.package_path.is_empty();
         let topics = self.bag.topics();
         let options = ImportOptions {
