@@ -241,7 +241,8 @@ def predict_cases(scratch):
         (["--compensation-residual-mm", "nan"], "refuse"), (["--compensation-residual-mm", "1e300"], "refuse"),
         (["--set", "rig.asset=\"tracker\"", "--set", 'rig.compensation="none"', "--map-points", "5"], "any"),
         (["--set", "poses.count=1", "--set", "identification.splits=[1]", "--map-points", "5"], "refuse"),
-        (["--set", "rig.sensors=1", "--map-points", "5"], "refuse"),
+        # One sensor identifies 8 parameters: run accepts it, and so does predict.
+        (["--set", "rig.sensors=1", "--map-points", "5"], "any"),
         (["--set", "poses.count=7", "--set", "identification.splits=[7]", "--map-points", "5"], "refuse"),
         (["--systematics", "bogus"], "refuse"), (["--map-points", "5"], "ok"),
     ]
