@@ -617,7 +617,7 @@ impl Reader<'_> {
                             if scaled
                                 .iter()
                                 .flat_map(|v| v.iter())
-                                .any(|x| !(x.abs() <= MAX_MESH_M))
+                                .any(|x| !(x.is_finite() && x.abs() <= MAX_MESH_M))
                             {
                                 return Err(self.err(
                                     format!("{place} <collision> {k} <mesh>"),
