@@ -357,7 +357,7 @@ impl PhysicsConfig {
             ("stiffness", &self.stiffness),
         ] {
             let (want, hi) = if key == "stiffness" {
-                ("a stiffness of at most 1e9 N·m/rad", 1e9)
+                ("a stiffness of at most 1e15 N·m/rad (1e12 is rigid)", 1e15)
             } else {
                 (
                     "an angle of at most 0.05 rad (2.9°; a real arm's is below 1 mrad)",
