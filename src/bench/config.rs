@@ -341,10 +341,10 @@ impl PhysicsConfig {
             ),
             (
                 "wire_clearance",
-                "a clearance of at most 0.1 m",
+                "a clearance of at most 1 m",
                 self.wire_clearance,
                 0.0,
-                0.1,
+                1.0,
             ),
         ] {
             if !(lo..=hi).contains(&v) {
