@@ -190,7 +190,7 @@ impl SensorHardware {
             ("drum_radius", self.drum_radius, 1.0, "m"),
             ("tension_at_zero", self.tension_at_zero, 1e4, "N"),
             ("spring_rate", self.spring_rate, 1e6, "N/m"),
-            ("wire_ea", self.wire_ea, 1e9, "N"),
+            ("wire_ea", self.wire_ea, 1e15, "N"),
             ("nonlinearity", self.nonlinearity, 0.1, "of full scale"),
             ("repeatability", self.repeatability, 0.01, "m"),
             ("lip_radius", self.lip_radius, 0.1, "m"),
