@@ -49,6 +49,7 @@ mod ros2;
 mod run;
 mod scenario;
 mod selection;
+mod serial;
 mod staging;
 mod tracker;
 mod urdf;
