@@ -584,7 +584,8 @@ pub fn read_log(bytes: &[u8], file: &Path) -> Result<Log> {
     let read = read_records(bytes, file, &mut st)?;
     // The streams in the chunks passed over have gaps by design.
     if read.skipped {
-        st.missing.retain(|t, _| TRACKER_READS.contains(&t.as_str()));
+        st.missing
+            .retain(|t, _| TRACKER_READS.contains(&t.as_str()));
     }
     // A ROS 2 bag holds no run metadata: say what to do with it.
     if st.metadata.is_none() && super::ros2::is_bag(bytes) {
