@@ -364,7 +364,9 @@ impl PyModel {
         q: Floats<'py>,
         x: Option<Floats<'py>>,
     ) -> Res<Bound<'py, PyAny>> {
-        let (r, single) = at_poses(&self.inner, &q, x.as_ref(), kinematics::readings)?;
+        let (r, single) = at_poses(&self.inner, &q, x.as_ref(), |m, x, q| {
+            kinematics::readings(m, x, q)
+        })?;
         Ok(arrays::out_per_pose(py, r, single))
     }
 
@@ -393,12 +395,9 @@ impl PyModel {
         q: Floats<'py>,
         x: Option<Floats<'py>>,
     ) -> Res<Bound<'py, PyAny>> {
-        let (j, single) = at_poses(
-            &self.inner,
-            &q,
-            x.as_ref(),
-            kinematics::reading_joint_jacobian,
-        )?;
+        let (j, single) = at_poses(&self.inner, &q, x.as_ref(), |m, x, q| {
+            kinematics::reading_joint_jacobian(m, x, q)
+        })?;
         Ok(arrays::out_matrices(py, &j, single))
     }
 
