@@ -123,9 +123,14 @@ pub fn metadata(origin: Origin, sample_rate: f64) -> RunMetadata {
     RunMetadata::new(origin, &robot, &rig, 6, sample_rate)
 }
 
-/// An empty folder of this test process's own, named after `name`.
+/// An empty folder of this test's own, named after `name` (each test its own
+/// name): in the target's temporary folder, emptied at the test's start, so
+/// that a run leaves one folder per test for a failure to be read in, not one
+/// per run in the system's temporary folder.
 pub fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wirecal-{name}-{}", std::process::id()));
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("scratch")
+        .join(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
