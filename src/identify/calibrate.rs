@@ -11,6 +11,7 @@
 use crate::error::{Error, Result};
 use crate::identify::compliance::{self, JointCompliance};
 use crate::identify::evaluate::{self, PoseErrors, TransducerErrors, WorldFrame};
+use crate::identify::gauge;
 use crate::identify::identifiability::{self, Analysis, Priority};
 use crate::identify::probe;
 use crate::identify::screen;
@@ -19,7 +20,7 @@ use crate::identify::{
     self, Estimate, Estimator, Measurements, NewtonOptions, ParameterRow, Settings, Summary,
 };
 use crate::model::poses::Pose;
-use crate::model::{Model, ParamLayout};
+use crate::model::{Model, ParamLayout, calibrated};
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -111,6 +112,10 @@ pub struct Run {
     /// nominal ones, with σ ([`probe::of`]): a 6-D reading's probe pose on the tool.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reflector_frame: Option<probe::ReflectorFrame>,
+    /// The minimum-deviation gauge of the exported robot over the calibration
+    /// poses (`None`: they do not fix it, and the identifier's frames are exported).
+    #[serde(skip)]
+    pub gauge: Option<gauge::Gauge>,
     /// The full estimated parameter vector.
     #[serde(skip)]
     pub estimate: Estimate,
@@ -290,6 +295,12 @@ pub fn calibrate(
                 joint_compliance: compliance::identified(model, &est),
                 truth,
                 reflector_frame: probe::of(model, &est),
+                gauge: gauge::minimum_deviation(
+                    &calibrated::robot(model, &est.params),
+                    &model.robot,
+                    cal.poses,
+                )
+                .ok(),
                 estimate: est,
             });
         }

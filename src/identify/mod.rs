@@ -14,6 +14,7 @@ pub mod calibrate;
 pub mod compliance;
 pub mod ekf;
 pub mod evaluate;
+pub mod gauge;
 pub mod identifiability;
 pub mod newton_raphson;
 mod normal;

@@ -54,7 +54,10 @@ pub struct Registration {
 }
 
 /// A frame in `report.json`: `xyz` (m) and `rotation_vector` (axis times angle, rad).
-fn frame_json<S: serde::Serializer>(f: &Frame, s: S) -> std::result::Result<S::Ok, S::Error> {
+pub(crate) fn frame_json<S: serde::Serializer>(
+    f: &Frame,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
     #[derive(Serialize)]
     struct Json {
         xyz: [f64; 3],

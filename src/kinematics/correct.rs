@@ -334,6 +334,15 @@ pub fn correct(
         })
         .map(|q| correction(calibrated, &x, &goal, &seed, q));
     let refusal = |c: &Correction| bound.and_then(|b| b.exceeded(c, calibrated));
+    let small = |c: &Correction| bound.is_some_and(|b| c.joint <= b.joint / 4.0);
+    // The exact correction, forced or small and within the bound, is the
+    // answer: no damped solve is needed.
+    if let Ok(c) = &exact
+        && (bound.is_none() || small(c))
+        && refusal(c).is_none()
+    {
+        return Corrected::Reached(*c);
+    }
     let q = wrap_into(&damped(calibrated, &x, &goal, &seed), &ranges);
     let damped = in_range(&q)
         .ok()
@@ -343,7 +352,6 @@ pub fn correct(
     // a wrist singularity the exact one turns the wrist by degrees for a few
     // mrad of tool rotation, which a calibration knows no better than that.
     // Forced, the exact one first.
-    let small = |c: &Correction| bound.is_some_and(|b| c.joint <= b.joint / 4.0);
     let first = match (&exact, bound) {
         (Ok(c), Some(_)) if !small(c) => [damped, exact.clone().ok()],
         _ => [exact.clone().ok(), damped],

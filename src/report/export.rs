@@ -12,6 +12,7 @@
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
 use crate::identify::calibrate::{Run, Split};
+use crate::identify::gauge::Gauge;
 use crate::model::assets::{Shape, toml_degrees};
 use crate::model::frame::{Frame, rot_z};
 use crate::model::robot::Robot;
@@ -253,13 +254,20 @@ fn set_origin(p: &mut urdf_rs::Pose, f: &Frame) {
 /// last fixed joint before the tip, or, when the tip is the sixth joint's own
 /// link, into a fixed joint to a new last link `TIP_calibrated`.
 pub(crate) fn urdf_faithful(
+    model: &Model,
     chain: &crate::model::urdf::UrdfChain,
     x: &DVector<f64>,
+    gauge: &Gauge,
     header: &str,
 ) -> crate::error::Result<String> {
     let mut doc = chain.doc.clone();
     for (j, (index, a)) in chain.moving.iter().enumerate() {
-        let e = ParamLayout::joint_error(&Frame::identity(), x, j);
+        let mut e = ParamLayout::joint_error(&Frame::identity(), x, j);
+        if j == 0 {
+            // The base motion `T` on `N_1·E_1` is `N_1·(N_1⁻¹·T·N_1)·E_1`.
+            let n1 = model.robot.joints[0].origin;
+            e = n1.inverse().mul(&gauge.base).mul(&n1).mul(&e);
+        }
         let turned = Frame {
             r: a * e.r * a.transpose(),
             p: a * e.p,
@@ -268,7 +276,7 @@ pub(crate) fn urdf_faithful(
         let o = Frame::from_xyz_rpy(joint.origin.xyz.0, joint.origin.rpy.0).mul(&turned);
         set_origin(&mut joint.origin, &o);
     }
-    let e7 = ParamLayout::gripper_error(&Frame::identity(), x, chain.moving.len());
+    let e7 = ParamLayout::gripper_error(&Frame::identity(), x, chain.moving.len()).mul(&gauge.tool);
     match chain.last_fixed {
         Some(k) => {
             let joint = &mut doc.joints[k];
@@ -311,19 +319,20 @@ pub(crate) fn urdf_faithful(
     ))
 }
 
-/// `calibrated-robot.urdf` for the estimate `x`: a robot read from URDF goes
-/// back out as that URDF with the identified joint origins (names, meshes and
-/// every element kept; see `urdf_faithful`); any other robot in wirecal's
-/// own layout ([`robot_urdf`]), as is a URDF whose document cannot be
-/// encoded again (the header then says why).
-pub fn calibrated_urdf(model: &Model, x: &DVector<f64>, header: &str) -> String {
-    let robot = calibrated_robot(model, x);
+/// `calibrated-robot.urdf` for the estimate `x` in `gauge`: a robot read
+/// from URDF goes back out as that URDF with the identified joint origins
+/// (names, meshes and every element kept; see `urdf_faithful`); any other
+/// robot in wirecal's own layout ([`robot_urdf`]), as is a URDF whose
+/// document cannot be encoded again (the header then says why).
+pub fn calibrated_urdf(model: &Model, x: &DVector<f64>, gauge: &Gauge, header: &str) -> String {
+    let mut robot = calibrated_robot(model, x);
+    gauge.apply(&mut robot);
     match &model.robot.urdf {
         Some(chain) => {
             let kept = format!(
                 "{header}\nThe input URDF with the identified joint origins; every link, joint, visual, collision and inertial is as it was on its link."
             );
-            urdf_faithful(chain, x, &kept).unwrap_or_else(|e| {
+            urdf_faithful(model, chain, x, gauge, &kept).unwrap_or_else(|e| {
                 robot_urdf(
                     &robot,
                     &format!("{header}\nWritten in wirecal's own link layout: {e}"),
@@ -387,6 +396,10 @@ pub struct Exported {
     pub method: Estimator,
     /// Why this one, a sentence.
     pub reason: String,
+    /// The base and tool frames it is exported in ([`crate::identify::gauge`];
+    /// `None`: the calibration poses do not fix them, and the identifier's
+    /// own frames are exported).
+    pub gauge: Option<Gauge>,
 }
 
 /// The model to export from `splits` as `choice` asks: the split of the
@@ -480,6 +493,7 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
         run,
         method: sp.runs[run].method,
         reason: format!("{by_size}; {why}"),
+        gauge: sp.runs[run].gauge,
     }))
 }
 
@@ -491,16 +505,30 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     // the model's parameters.
     let extended = model.clone().with_extensions(&run.estimate.layout);
     let model = &extended;
-    let robot = calibrated_robot(model, &run.estimate.params);
-    let rig = calibrated::rig(model, &run.estimate.params);
+    let gauge = run.gauge.unwrap_or_else(Gauge::identity);
+    let mut robot = calibrated_robot(model, &run.estimate.params);
+    gauge.apply(&mut robot);
+    let mut rig = calibrated::rig(model, &run.estimate.params);
+    gauge.apply_rig(&mut rig);
     let by = format!(
         "as identified by wirecal {} ({})",
         env!("CARGO_PKG_VERSION"),
         run.method
     );
     let header = format!(
-        "{} {by}.\nThe base frame is the frame the identifier held fixed: see docs/robots.md.{}",
+        "{} {by}.\n{}{}",
         model.robot.name,
+        match &run.gauge {
+            Some(g) => format!(
+                "Its base and tool frames deviate from the nominal robot's as little as the data allow (the minimum-deviation gauge over the {} calibration poses: the tool {:.3} mm and {:.3} mrad RMS from the nominal tool, {:.3} mm and {:.3} mrad as identified): see docs/robots.md.",
+                g.poses,
+                g.after[0] * 1e3,
+                g.after[1] * 1e3,
+                g.before[0] * 1e3,
+                g.before[1] * 1e3
+            ),
+            None => "The base frame is the frame the identifier held fixed (the calibration poses do not fix a gauge): see docs/robots.md.".to_string(),
+        },
         if model.layout.joint_compliance {
             "\nThe identified joint compliances (c1 …) are in parameters.csv: this format has no stiffness."
         } else {
@@ -521,7 +549,7 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
         ("calibrated-robot.toml", robot_toml(&robot, &header)),
         (
             "calibrated-robot.urdf",
-            calibrated_urdf(model, &run.estimate.params, &header),
+            calibrated_urdf(model, &run.estimate.params, &gauge, &header),
         ),
     ];
     let rig_header = if model.rig.tracker.is_some() {

@@ -171,12 +171,31 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
         let model = Model::new(robot, wirecal::model::rig::Rig::load("isotropic").unwrap());
         for seed in 0..3 {
             let x = identified(&model, seed);
-            let out = export::calibrated_urdf(&model, &x, "test");
+            // A gauge of a few millimetres and milliradians (as a fit makes
+            // them) on the base and the tool: the URDF carries both.
+            let small = |rng: &mut rand::rngs::StdRng, s: f64| {
+                nalgebra::Vector3::from_fn(|_, _| rng.random_range(-s..s))
+            };
+            let frame = |rng: &mut rand::rngs::StdRng| wirecal::model::frame::Frame {
+                r: nalgebra::Rotation3::new(small(rng, 5e-3)).into_inner(),
+                p: small(rng, 5e-3),
+            };
+            let gauge = wirecal::identify::gauge::Gauge {
+                base: frame(&mut rng),
+                tool: frame(&mut rng),
+                ..wirecal::identify::gauge::Gauge::identity()
+            };
+            let out = export::calibrated_urdf(&model, &x, &gauge, "test");
             let back = urdf_rs::read_from_string(&out).unwrap_or_else(|e| panic!("{e}\n{out}"));
             let mut worst = 0.0f64;
             for _ in 0..300 {
                 let q: [f64; 6] = std::array::from_fn(|_| rng.random_range(-3.0..3.0));
-                let m = kinematics::tool_frame(&model, &x, &q);
+                let f = kinematics::tool_frame(&model, &x, &q);
+                let (t, u) = (&gauge.base, &gauge.tool);
+                let m = wirecal::model::frame::Frame {
+                    r: t.r * f.r * u.r,
+                    p: t.r * (f.r * u.p + f.p) + t.p,
+                };
                 let (r, p) = urdf_tool(&back, exported_tip, &q);
                 worst = worst.max((m.p - p).norm()).max((m.r - r).abs().max());
             }
@@ -236,10 +255,15 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
             )
             .unwrap();
             let q = [0.3, -1.2, 0.8, 2.0, -0.4, 1.1];
-            let (m, t) = (
+            let (f, t) = (
                 kinematics::tool_frame(&model, &x, &q),
                 again.nominal_tool(&q),
             );
+            let (b, u) = (&gauge.base, &gauge.tool);
+            let m = wirecal::model::frame::Frame {
+                r: b.r * f.r * u.r,
+                p: b.r * (f.r * u.p + f.p) + b.p,
+            };
             assert!((m.p - t.p).norm() < 1e-12 && (m.r - t.r).abs().max() < 1e-12);
             std::fs::remove_dir_all(&dir).unwrap();
         }

@@ -22,6 +22,7 @@ mod documented;
 mod ekf;
 mod elastic;
 mod export;
+mod gauge;
 mod hostile;
 mod hostile_urdf;
 mod identifiability;

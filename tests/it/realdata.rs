@@ -398,10 +398,18 @@ fn item3_tracker_parameters_are_named_and_its_rig_is_exported_and_read_back() {
         .unwrap()
         .parse()
         .unwrap();
+    // The exported rig is in the exported robot's gauge (report.json's
+    // `exported.gauge.base`): undone, the tracker is where T.* put it.
+    let base = &json["exported"]["gauge"]["base"];
+    let v = |key: &str| -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::from_fn(|i, _| base[key][i].as_f64().unwrap())
+    };
+    let r = nalgebra::Rotation3::new(v("rotation_vector"));
+    let p = r.inverse() * (t.pose.p - v("xyz"));
     assert!(
-        (t.pose.p.x - (2.8 - tx)).abs() < 1e-6 || (t.pose.p.x - (2.8 + tx)).abs() < 1e-6,
+        (p.x - (2.8 - tx)).abs() < 1e-6 || (p.x - (2.8 + tx)).abs() < 1e-6,
         "{} {tx}",
-        t.pose.p.x
+        p.x
     );
     assert_eq!(rig.gripper.len(), 3);
     assert_eq!(json["instrument"], "tracker");
