@@ -18,7 +18,7 @@ use crate::identify::register::{self, Registration};
 use crate::model::Model;
 use crate::model::frame::rotation_angle;
 use crate::model::poses::Pose;
-use nalgebra::{DVector, Matrix3};
+use nalgebra::DVector;
 use serde::Serialize;
 
 /// One value per model: nominal, calibrated, the floor (the true geometry).
@@ -65,14 +65,10 @@ pub struct Registered {
 impl Registered {
     /// Registers `params` (full parameter vectors of `model`'s layout) on
     /// `touches`, at their encoder angles (or the bench's true ones,
-    /// `true_angles`: the geometry alone). `exported_tool` is the turn the
-    /// exported calibrated robot's tool frame makes after `params.calibrated`'s
-    /// (its gauge, [`crate::identify::gauge`]; the identity for none): where
-    /// the touches teach no orientation, the tool's is the exported one.
+    /// `true_angles`: the geometry alone).
     pub fn new(
         model: &Model,
         params: Models<&DVector<f64>>,
-        exported_tool: &Matrix3<f64>,
         touches: &Touches,
         true_angles: bool,
     ) -> Result<Registered> {
@@ -83,13 +79,9 @@ impl Registered {
         let axes = touches.orientation_angles(true_angles);
         let orientation = axes.as_ref().map(|(a, lever)| (a, *lever));
         let reg = |x: &DVector<f64>| register::register(model, x, &tcp, orientation, &base);
-        let mut calibrated = reg(params.calibrated)?;
-        if orientation.is_none() {
-            calibrated.tool.r *= exported_tool;
-        }
         let registrations = Models {
             nominal: reg(params.nominal)?,
-            calibrated,
+            calibrated: reg(params.calibrated)?,
             floor: reg(params.floor)?,
         };
         let build =

@@ -10,11 +10,19 @@
 //! arm's parameters put it: its tool can sit millimetres and milliradians off
 //! the nominal one at every pose, and a correction towards the nominal
 //! robot's targets then turns joints to undo a frame. The minimum-deviation
-//! gauge moves the base by `T` and the tool by `U` (the rig's points by the
-//! same motions, so that every reading is unchanged) with `T` and `U` the
-//! least-squares fit of the calibrated tool `T·C(q)·U` onto the nominal tool
-//! `N(q)` over the calibration poses, each tool seen as its centre point and
-//! the points [`LEVER`] along its three axes (so 1 mrad weighs as 0.1 mm).
+//! gauge moves the base by a rigid motion `T` and the tool centre point by
+//! `u` (the rig's points with them, so that every reading is unchanged),
+//! the least-squares fit of the calibrated tool `T·C(q)·Trans(u)` onto the
+//! nominal tool `N(q)` over the calibration poses, each tool seen as its
+//! centre point and the points [`LEVER`] along its three axes (so 1 mrad
+//! weighs as 0.1 mm).
+//!
+//! The tool frame's rotation is not fitted: the flange's orientation is what
+//! the readings determine, and a turn of the tool fitted onto the nominal
+//! one would put back, on average, the nominal robot's orientation error
+//! that the calibration removed (on the default bench it made the
+//! registered robot's orientation worse than the nominal one's). A user
+//! teaches the TCP's position anyway, and its orientation where it matters.
 
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
@@ -34,9 +42,9 @@ pub struct Gauge {
     /// The base's motion `T` (the calibrated robot's base frame becomes `T·B`).
     #[serde(serialize_with = "crate::identify::register::frame_json")]
     pub base: Frame,
-    /// The tool's motion `U` (the tool frame becomes `G·U`).
-    #[serde(serialize_with = "crate::identify::register::frame_json")]
-    pub tool: Frame,
+    /// The tool centre point's shift `u`, tool frame, m (the tool frame
+    /// becomes `G·Trans(u)`).
+    pub tool: [f64; 3],
     /// Poses fitted over.
     pub poses: usize,
     /// RMS distance and angle of the calibrated tool from the nominal one
@@ -51,7 +59,7 @@ impl Gauge {
     pub fn identity() -> Gauge {
         Gauge {
             base: Frame::identity(),
-            tool: Frame::identity(),
+            tool: [0.0; 3],
             poses: 0,
             before: [0.0; 2],
             after: [0.0; 2],
@@ -64,31 +72,32 @@ impl Gauge {
         if let Some(first) = robot.joints.first_mut() {
             first.origin = self.base.mul(&first.origin);
         }
-        robot.gripper = robot.gripper.mul(&self.tool);
+        robot.gripper = robot.gripper.mul(&self.tool_motion());
+    }
+
+    /// The tool's motion `Trans(u)`.
+    pub fn tool_motion(&self) -> Frame {
+        Frame {
+            r: nalgebra::Matrix3::identity(),
+            p: Vector3::from(self.tool),
+        }
     }
 
     /// `rig` in this gauge, so that every reading of the gauged robot is the
     /// one it had: the points in the world (ground points, the tracker, the
-    /// structure) moved by the base motion, the points on the gripper
-    /// (gripper points, eyelets, reflector normals) by the tool motion's
-    /// inverse. A structure box stays axis-aligned (its centre moves): the
+    /// structure) moved by the base motion, the gripper points (wire ends,
+    /// reflectors) by the tool centre point's shift back. A structure box stays axis-aligned (its centre moves): the
     /// gauge turns by milliradians, and the box is an obstacle's bound.
     pub fn apply_rig(&self, rig: &mut Rig) {
-        let (t, u) = (&self.base, self.tool.inverse());
+        let t = &self.base;
         for p in &mut rig.ground {
             p.xyz = t.point(&p.xyz);
         }
         for p in &mut rig.gripper {
-            p.xyz = u.point(&p.xyz);
-        }
-        for s in &mut rig.sensors {
-            s.eyelet = u.r * s.eyelet;
+            p.xyz -= Vector3::from(self.tool);
         }
         if let Some(tracker) = rig.tracker.as_mut() {
             tracker.pose = t.mul(&tracker.pose);
-            for n in &mut tracker.normals {
-                *n = u.r * *n;
-            }
         }
         let moved = |p: &mut [f64; 3]| *p = t.point(&Vector3::from(*p)).into();
         for shape in &mut rig.structure {
@@ -123,8 +132,17 @@ fn points(f: &Frame) -> [Vector3<f64>; 4] {
     ]
 }
 
+/// `T` of the base's six numbers, `Trans(u)` of the tool's three.
+fn motions(g: &[f64]) -> (Frame, Frame) {
+    let u = Frame {
+        r: nalgebra::Matrix3::identity(),
+        p: Vector3::new(g[6], g[7], g[8]),
+    };
+    (frame_of(&g[..6]), u)
+}
+
 fn residuals(calibrated: &[Frame], nominal: &[Frame], g: &[f64]) -> DVector<f64> {
-    let (t, u) = (frame_of(&g[..6]), frame_of(&g[6..]));
+    let (t, u) = motions(g);
     let mut r = DVector::zeros(12 * calibrated.len());
     for (i, (c, n)) in calibrated.iter().zip(nominal).enumerate() {
         let a = points(&t.mul(c).mul(&u));
@@ -149,8 +167,8 @@ fn deviation(a: &[Frame], b: &[Frame]) -> [f64; 2] {
 }
 
 /// The minimum-deviation gauge of `calibrated` against `nominal` over the
-/// joint angles `poses` (see the module doc): Gauss–Newton on the twelve
-/// numbers of `T` and `U` from no motion, to the rounding floor. Errors when
+/// joint angles `poses` (see the module doc): Gauss–Newton on the nine
+/// numbers of `T` and `u` from no motion, to the rounding floor. Errors when
 /// the poses do not fix the two motions (fewer than two orientations) or the
 /// robots' tools are not finite there.
 pub fn minimum_deviation<Q: AsRef<[f64]>>(
@@ -173,12 +191,13 @@ pub fn minimum_deviation<Q: AsRef<[f64]>>(
         ));
     }
     let before = deviation(&c, &n);
-    let mut g = [0.0; 12];
+    // The base's six numbers, then the tool centre point's three.
+    let mut g = [0.0; 9];
     let mut r = residuals(&c, &n, &g);
     const H: f64 = 1e-6;
     for _ in 0..50 {
-        let mut j = DMatrix::zeros(r.len(), 12);
-        for k in 0..12 {
+        let mut j = DMatrix::zeros(r.len(), 9);
+        for k in 0..9 {
             let (mut plus, mut minus) = (g, g);
             plus[k] += H;
             minus[k] -= H;
@@ -206,11 +225,11 @@ pub fn minimum_deviation<Q: AsRef<[f64]>>(
             break;
         }
     }
-    let (base, tool) = (frame_of(&g[..6]), frame_of(&g[6..]));
+    let (base, tool) = motions(&g);
     let gauged: Vec<Frame> = c.iter().map(|f| base.mul(f).mul(&tool)).collect();
     Ok(Gauge {
         base,
-        tool,
+        tool: tool.p.into(),
         poses: poses.len(),
         before,
         after: deviation(&gauged, &n),

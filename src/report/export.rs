@@ -276,7 +276,8 @@ pub(crate) fn urdf_faithful(
         let o = Frame::from_xyz_rpy(joint.origin.xyz.0, joint.origin.rpy.0).mul(&turned);
         set_origin(&mut joint.origin, &o);
     }
-    let e7 = ParamLayout::gripper_error(&Frame::identity(), x, chain.moving.len()).mul(&gauge.tool);
+    let e7 = ParamLayout::gripper_error(&Frame::identity(), x, chain.moving.len())
+        .mul(&gauge.tool_motion());
     match chain.last_fixed {
         Some(k) => {
             let joint = &mut doc.joints[k];

@@ -644,12 +644,8 @@ pub fn user_test(
         calibrated: &run.estimate.params,
         floor: &sim.truth.params,
     };
-    // The exported robot's tool turns by its gauge.
-    let tool = run
-        .gauge
-        .map_or(nalgebra::Matrix3::identity(), |g| g.tool.r);
-    let registered = Registered::new(model, params, &tool, &touches, false)?;
-    let at_true = Registered::new(model, params, &tool, &touches, true)?;
+    let registered = Registered::new(model, params, &touches, false)?;
+    let at_true = Registered::new(model, params, &touches, true)?;
     // The identifier's poses: the measured visits, in the order visited.
     let measured: Vec<&Visit> = sim
         .visits

@@ -172,7 +172,7 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
         for seed in 0..3 {
             let x = identified(&model, seed);
             // A gauge of a few millimetres and milliradians (as a fit makes
-            // them) on the base and the tool: the URDF carries both.
+            // them) on the base, and a TCP shift: the URDF carries both.
             let small = |rng: &mut rand::rngs::StdRng, s: f64| {
                 nalgebra::Vector3::from_fn(|_, _| rng.random_range(-s..s))
             };
@@ -182,7 +182,7 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
             };
             let gauge = wirecal::identify::gauge::Gauge {
                 base: frame(&mut rng),
-                tool: frame(&mut rng),
+                tool: small(&mut rng, 5e-3).into(),
                 ..wirecal::identify::gauge::Gauge::identity()
             };
             let out = export::calibrated_urdf(&model, &x, &gauge, "test");
@@ -191,10 +191,10 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
             for _ in 0..300 {
                 let q: [f64; 6] = std::array::from_fn(|_| rng.random_range(-3.0..3.0));
                 let f = kinematics::tool_frame(&model, &x, &q);
-                let (t, u) = (&gauge.base, &gauge.tool);
+                let (t, u) = (&gauge.base, nalgebra::Vector3::from(gauge.tool));
                 let m = wirecal::model::frame::Frame {
-                    r: t.r * f.r * u.r,
-                    p: t.r * (f.r * u.p + f.p) + t.p,
+                    r: t.r * f.r,
+                    p: t.r * (f.r * u + f.p) + t.p,
                 };
                 let (r, p) = urdf_tool(&back, exported_tip, &q);
                 worst = worst.max((m.p - p).norm()).max((m.r - r).abs().max());
@@ -259,10 +259,10 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
                 kinematics::tool_frame(&model, &x, &q),
                 again.nominal_tool(&q),
             );
-            let (b, u) = (&gauge.base, &gauge.tool);
+            let (b, u) = (&gauge.base, nalgebra::Vector3::from(gauge.tool));
             let m = wirecal::model::frame::Frame {
-                r: b.r * f.r * u.r,
-                p: b.r * (f.r * u.p + f.p) + b.p,
+                r: b.r * f.r,
+                p: b.r * (f.r * u + f.p) + b.p,
             };
             assert!((m.p - t.p).norm() < 1e-12 && (m.r - t.r).abs().max() < 1e-12);
             std::fs::remove_dir_all(&dir).unwrap();

@@ -1,5 +1,5 @@
 //! The exported robot's minimum-deviation gauge ([`wirecal::identify::gauge`]):
-//! it recovers a planted base and tool motion exactly, its fit is a minimum of
+//! it recovers a planted base motion and TCP shift exactly, its fit is a minimum of
 //! the objective written here, and the gauged robot and rig give every
 //! reading the identified model gives.
 
@@ -34,7 +34,7 @@ fn inverse(a: &Frame) -> Frame {
 }
 
 /// The objective, written out: squared distances of the tool's centre and
-/// of the points `LEVER` along its axes, `T·C(q)·U` against `N(q)`.
+/// of the points `LEVER` along its axes, `T·C(q)·Trans(u)` against `N(q)`.
 fn cost(cal: &Robot, nom: &Robot, qs: &[poses::Pose], t: &Frame, u: &Frame) -> f64 {
     let pts = |f: &Frame| {
         let mut v = vec![f.p];
@@ -60,13 +60,13 @@ fn a_planted_base_and_tool_motion_is_recovered_to_the_rounding_floor() {
     let nominal = Robot::load("doghi").unwrap();
     let (t0, u0) = (
         frame([3e-3, -2e-3, 1e-3, 4e-3, -1e-3, 2e-3]),
-        frame([-1e-3, 5e-4, 2e-3, -3e-3, 6e-3, 1e-3]),
+        [-1e-3, 5e-4, 2e-3],
     );
-    // The nominal robot moved by T0⁻¹ and U0⁻¹: the gauge must undo them.
+    // The nominal robot moved by T0⁻¹ and −u0: the gauge must undo them.
     let mut moved = nominal.clone();
     Gauge {
         base: inverse(&t0),
-        tool: inverse(&u0),
+        tool: u0.map(|v| -v),
         ..Gauge::identity()
     }
     .apply(&mut moved);
@@ -77,11 +77,12 @@ fn a_planted_base_and_tool_motion_is_recovered_to_the_rounding_floor() {
     println!(
         "base {:.1e}, tool {:.1e}, before {:?}, after {:?}",
         off(&g.base, &t0),
-        off(&g.tool, &u0),
+        (Vector3::from(g.tool) - Vector3::from(u0)).norm(),
         g.before,
         g.after
     );
-    assert!(off(&g.base, &t0) < 1e-12 && off(&g.tool, &u0) < 1e-12);
+    assert!(off(&g.base, &t0) < 1e-12);
+    assert!((Vector3::from(g.tool) - Vector3::from(u0)).norm() < 1e-12);
     assert!(g.before[0] > 1e-3 && g.after[0] < 1e-12 && g.after[1] < 1e-12);
     assert_eq!(g.poses, 40);
 }
@@ -97,15 +98,16 @@ fn the_gauge_is_a_minimum_and_leaves_every_reading_as_identified() {
         let g = gauge::minimum_deviation(&cal, &model.robot, &qs).unwrap();
         assert!(g.after[0] < g.before[0], "{rig}: {g:?}");
         // No small turn or shift of either frame lowers the objective.
-        let at = cost(&cal, &model.robot, &qs, &g.base, &g.tool);
-        for k in 0..12 {
+        let shift = |u: [f64; 3]| frame([u[0], u[1], u[2], 0.0, 0.0, 0.0]);
+        let at = cost(&cal, &model.robot, &qs, &g.base, &shift(g.tool));
+        for k in 0..9 {
             for h in [-1e-6, 1e-6] {
                 let mut d = [0.0; 6];
                 d[k % 6] = h;
                 let (t, u) = if k < 6 {
-                    (compose(&frame(d), &g.base), g.tool)
+                    (compose(&frame(d), &g.base), shift(g.tool))
                 } else {
-                    (g.base, compose(&g.tool, &frame(d)))
+                    (g.base, compose(&shift(g.tool), &frame(d)))
                 };
                 let c = cost(&cal, &model.robot, &qs, &t, &u);
                 assert!(

@@ -266,7 +266,6 @@ fn touch_ups_on_an_ideal_bench_register_the_true_geometry_on_the_bench_frames() 
             calibrated: &truth.params,
             floor: &truth.params,
         },
-        &nalgebra::Matrix3::identity(),
         &touches,
         false,
     )
@@ -298,7 +297,6 @@ fn the_target_test_compares_like_with_like_and_a_noise_free_calibration_reaches_
             calibrated: &est.params,
             floor: &truth.params,
         },
-        &nalgebra::Matrix3::identity(),
         &touches,
         false,
     )
