@@ -14,6 +14,7 @@
 
 pub mod assets;
 pub mod calibrated;
+pub mod dh;
 pub mod frame;
 pub mod joint_map;
 pub mod poses;

@@ -37,8 +37,8 @@ fn colour(t: f64) -> String {
 }
 
 /// A heat map of `values` (row-major, `n × n`, x fastest, y upwards) over
-/// the `x` × `y` ranges, with a colour bar in `unit`. Non-finite values are
-/// drawn grey.
+/// the `x` × `y` ranges (round ticks inside them), with a colour bar in
+/// `unit`. Non-finite values are drawn grey.
 #[derive(Debug, Clone, Copy)]
 pub struct HeatMap<'a> {
     /// Title.
@@ -78,6 +78,8 @@ pub fn heat_map(map: &HeatMap) -> String {
     let mut s = String::new();
     super::plot::header(&mut s, W, H, title);
     let cell = SIDE / n.max(1) as f64;
+    // Crisp edges: anti-aliased neighbouring cells leave light seams between them.
+    s.push_str("<g shape-rendering=\"crispEdges\">\n");
     for (k, v) in values.iter().enumerate().take(n * n) {
         let (i, j) = (k % n, k / n);
         let fill = if v.is_finite() {
@@ -90,29 +92,37 @@ pub fn heat_map(map: &HeatMap) -> String {
             r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{fill}"/>"#,
             LEFT + i as f64 * cell,
             TOP + SIDE - (j + 1) as f64 * cell,
-            cell + 0.05,
-            cell + 0.05
+            cell + 0.5,
+            cell + 0.5
         );
     }
+    s.push_str("</g>\n");
     let bottom = TOP + SIDE;
+    // Round ticks along both axes (the grid's ends are the workspace's, not round).
+    for (v, label) in super::plot::ticks_within(x.0, x.1) {
+        let px = LEFT + SIDE * (v - x.0) / (x.1 - x.0);
+        let _ = writeln!(
+            s,
+            r#"<line x1="{px:.2}" y1="{bottom}" x2="{px:.2}" y2="{}" stroke="black"/><text x="{px:.2}" y="{}" text-anchor="middle">{label}</text>"#,
+            bottom + 5.0,
+            bottom + 18.0
+        );
+    }
+    for (v, label) in super::plot::ticks_within(y.0, y.1) {
+        let py = bottom - SIDE * (v - y.0) / (y.1 - y.0);
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{py:.2}" x2="{LEFT}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}" text-anchor="end">{label}</text>"#,
+            LEFT - 5.0,
+            LEFT - 8.0,
+            py + 4.0
+        );
+    }
     let _ = writeln!(
         s,
         r#"<rect x="{LEFT}" y="{TOP}" width="{SIDE}" height="{SIDE}" fill="none" stroke="black"/>
-<text x="{LEFT}" y="{}" text-anchor="start">{:.3}</text><text x="{}" y="{}" text-anchor="end">{:.3}</text>
-<text x="{}" y="{}" text-anchor="end">{:.3}</text><text x="{}" y="{}" text-anchor="end">{:.3}</text>
 <text x="{}" y="{}" text-anchor="middle">{}</text>
 <text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
-        bottom + 16.0,
-        x.0,
-        LEFT + SIDE,
-        bottom + 16.0,
-        x.1,
-        LEFT - 6.0,
-        bottom,
-        y.0,
-        LEFT - 6.0,
-        TOP + 10.0,
-        y.1,
         LEFT + SIDE / 2.0,
         bottom + 40.0,
         escape(xlabel),

@@ -6,6 +6,7 @@
 pub mod characterisation;
 pub mod comparison;
 mod compliance;
+pub mod dh;
 pub mod export;
 pub mod heatmap;
 mod html;
@@ -95,6 +96,9 @@ pub struct Report {
     /// The calibrated robot and the parameters, by file name ([`export::files`]), written beside the report.
     #[serde(skip)]
     pub exports: Vec<(&'static str, String)>,
+    /// The exported and the nominal robot as modified DH tables (with the exports).
+    #[serde(skip)]
+    pub dh: Option<dh::Tables>,
     /// The figures, written beside the report and shown in report.md and report.html.
     #[serde(skip)]
     pub figures: Vec<Figure>,
@@ -189,10 +193,20 @@ impl Report {
             .find_map(|s| s.runs.first())
             .map_or(model.layout, |r| r.estimate.layout);
         let kinds = (0..layout.len()).map(|i| layout.kind(i)).collect();
-        let exports = match &exported {
-            Some(e) => export::files(model, &splits[e.split].runs[e.run])?,
-            None => Vec::new(),
+        let (mut exports, dh) = match &exported {
+            Some(e) => {
+                let run = &splits[e.split].runs[e.run];
+                let calibrated = export::calibrated_robot(model, &run.estimate.params);
+                (
+                    export::files(model, run)?,
+                    Some(dh::Tables::new(&model.robot, &calibrated)),
+                )
+            }
+            None => (Vec::new(), None),
         };
+        if let Some(t) = &dh {
+            exports.extend(t.files(&model.robot.name));
+        }
         let truth_known = splits
             .iter()
             .flat_map(|s| &s.runs)
@@ -221,6 +235,7 @@ impl Report {
             reading_names: reading_names(model),
             exported,
             exports,
+            dh,
             kinds,
             figures: Vec::new(),
             splits,
@@ -394,6 +409,9 @@ impl Report {
         }
         s.push_str(&compliance::markdown(&self.splits));
         s.push_str(&parameters::markdown(&self.splits, &self.kinds));
+        if let Some(t) = &self.dh {
+            s.push_str(&dh::markdown(t));
+        }
         if let Some(t) = &self.targets {
             s.push('\n');
             s.push_str(&targets::markdown(t, self.iso9283.as_ref()));

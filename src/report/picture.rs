@@ -14,6 +14,7 @@ use crate::model::frame::Frame;
 use crate::model::poses::Pose;
 use crate::model::robot::JOINTS;
 use nalgebra::{DVector, Vector3};
+use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt::Write as _;
 
 /// One wire to draw: a polyline from its nozzle to its end on the gripper.
@@ -42,10 +43,14 @@ pub struct Posed {
     pub reasons: Vec<String>,
 }
 
-/// The wires as straight lines from the nozzle holes to the wire ends at `q`,
-/// with no verdict (what a model alone says, without a bench).
+/// The wires as straight lines from the nozzle holes to the wire ends at `q`
+/// (a tracker rig's beams from the tracker to each reflector), with no
+/// verdict (what a model alone says, without a bench).
 pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWire> {
     let tool = kinematics::tool_frame(model, x, q);
+    if let Some(head) = kinematics::points::tracker_frame(model, x) {
+        return beams(model, x, &tool, &head, |_| None);
+    }
     model
         .rig
         .sensors
@@ -62,23 +67,67 @@ pub fn straight_wires(model: &Model, x: &DVector<f64>, q: &Pose) -> Vec<DrawnWir
         .collect()
 }
 
+/// A tracker's beams from its head to each reflector on the gripper at
+/// `tool`, each with what `trouble` says of its reflector.
+fn beams(
+    model: &Model,
+    x: &DVector<f64>,
+    tool: &Frame,
+    head: &Frame,
+    trouble: impl Fn(&str) -> Option<String>,
+) -> Vec<DrawnWire> {
+    model
+        .rig
+        .gripper
+        .iter()
+        .enumerate()
+        .map(|(k, r)| DrawnWire {
+            sensor: r.name.clone(),
+            points: vec![head.p, tool.point(&kinematics::gripper_point(model, x, k))],
+            infeasible: trouble(&r.name),
+        })
+        .collect()
+}
+
+/// Why the tracker cannot sight `reflector` at a visit, its reasons joined by "; ".
+fn beam_trouble(outcome: &Outcome, reflector: &str) -> Option<String> {
+    let Outcome::Infeasible(r) = outcome else {
+        return None;
+    };
+    let why: Vec<String> = r
+        .iter()
+        .filter(|r| r.reflector() == Some(reflector))
+        .map(ToString::to_string)
+        .collect();
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
 /// The settled robot of a bench visit with its wires as the bench had them
 /// (around the nozzle lips), each wire a reason concerns marked with it;
 /// `pose` numbers it as the report's infeasible list does (its place in the
 /// visits, not the visit index, which counts the zeroing visit).
 fn visit_posed(model: &Model, x: &DVector<f64>, pose: usize, v: &Visit) -> Posed {
     let reasons = v.outcome.reasons().unwrap_or_default();
-    let wires = model
-        .rig
-        .sensors
-        .iter()
-        .zip(&v.truth.wires)
-        .map(|(s, w)| DrawnWire {
-            sensor: s.name.clone(),
-            points: vec![kinematics::ground_point(model, x, s.ground), w.exit, w.end],
-            infeasible: v.outcome.wire_trouble(&s.name),
-        })
-        .collect();
+    let wires = match kinematics::points::tracker_frame(model, x) {
+        Some(head) => beams(
+            model,
+            x,
+            &kinematics::tool_frame(model, x, &v.truth.q),
+            &head,
+            |r| beam_trouble(&v.outcome, r),
+        ),
+        None => model
+            .rig
+            .sensors
+            .iter()
+            .zip(&v.truth.wires)
+            .map(|(s, w)| DrawnWire {
+                sensor: s.name.clone(),
+                points: vec![kinematics::ground_point(model, x, s.ground), w.exit, w.end],
+                infeasible: v.outcome.wire_trouble(&s.name),
+            })
+            .collect(),
+    };
     let measured = if reasons.is_empty() {
         "measured"
     } else {
@@ -100,9 +149,14 @@ pub const FILE: &str = "rig.svg";
 pub fn figure(sim: &Simulation) -> Figure {
     Figure {
         file: FILE,
-        caption: "The rig and the true robot, front and top views: at home (outline) and at \
-                  one visited pose, wires that could not measure in red"
-            .into(),
+        caption: if sim.model.rig.tracker.is_some() {
+            "The tracker rig and the true robot, front and top views: at home (outline) and at \
+             one visited pose, the tracker's beams to the reflectors, those it could not sight in red"
+        } else {
+            "The rig and the true robot, front and top views: at home (outline) and at \
+             one visited pose, wires that could not measure in red"
+        }
+        .into(),
         svg: of_simulation(sim),
     }
 }
@@ -350,6 +404,100 @@ const TITLE: f64 = 56.0;
 const LINE: f64 = 16.0;
 const WIRE: &str = "#1f77b4";
 const BAD_WIRE: &str = "#d62728";
+const BEAM: &str = "#9467bd";
+
+/// A capsule seen from the side (segment `a`–`b`, radius `r`) as a polygon:
+/// its outline, to draw without hiding what is behind.
+fn stadium_outline(a: &[f64; 2], b: &[f64; 2], r: f64) -> Vec<[f64; 2]> {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = dx.hypot(dy);
+    let start = if len > 0.0 { dy.atan2(dx) } else { 0.0 };
+    let mut out = Vec::with_capacity(26);
+    // Half a circle round `b` from the left of a→b to its right, then round `a` back.
+    for (c, from) in [(b, start - FRAC_PI_2), (a, start + FRAC_PI_2)] {
+        for k in 0..=12 {
+            let t = from + PI * k as f64 / 12.0;
+            out.push([c[0] + r * t.cos(), c[1] + r * t.sin()]);
+        }
+    }
+    out
+}
+
+/// The world points the gripper bracket joins at a pose: the tool frame's
+/// origin, the rig's gripper points (reflectors, wire anchors) and the wire ends.
+fn bracket_points(model: &Model, x: &DVector<f64>, p: &Posed) -> Vec<Vector3<f64>> {
+    let tool = kinematics::tool_frame(model, x, &p.q);
+    let mut pts = vec![tool.p];
+    pts.extend(
+        (0..model.rig.gripper.len()).map(|k| tool.point(&kinematics::gripper_point(model, x, k))),
+    );
+    pts.extend(p.wires.iter().filter(|w| !w.points.is_empty()).map(|w| {
+        // A tracker's beam ends on its reflector; a wire on its end.
+        w.points[w.points.len() - 1]
+    }));
+    pts
+}
+
+/// The gripper bracket: the hull of its points in the view, a grey plate
+/// (the home pose's an outline).
+fn bracket(s: &mut String, pts: &[[f64; 2]], faint: bool, at: &dyn Fn(&[f64; 2]) -> (f64, f64)) {
+    let corners: Vec<String> = hull(pts.to_vec())
+        .iter()
+        .map(|p| {
+            let (x, y) = at(p);
+            format!("{x:.1},{y:.1}")
+        })
+        .collect();
+    let style = if faint {
+        r##"fill="none" stroke="#777" stroke-dasharray="4 3""##
+    } else {
+        r##"fill="#6b6b6b" fill-opacity="0.85" stroke="#333" stroke-width="1.5" stroke-linejoin="round""##
+    };
+    let _ = writeln!(
+        s,
+        r#"<polygon points="{}" {style}><title>gripper bracket</title></polygon>"#,
+        corners.join(" ")
+    );
+}
+
+/// A laser tracker at `(x, y)` px: its head, and in a side view its tripod.
+fn tracker_symbol(s: &mut String, (x, y): (f64, f64), side: bool) {
+    if side {
+        let _ = write!(
+            s,
+            r##"<path d="M{x:.1},{y:.1} l-9,16 M{x:.1},{y:.1} l9,16 M{x:.1},{y:.1} l0,16" stroke="#333" stroke-width="1.5" fill="none"/>"##
+        );
+    }
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{x:.1}" cy="{y:.1}" r="6" fill="{BEAM}" stroke="#333" stroke-width="1.5"><title>laser tracker</title></circle>"##
+    );
+}
+
+/// A scale bar in the bottom left corner of the panel at `x0`: a round length
+/// (1, 2 or 5 × 10ⁿ m) near a quarter of the panel, at `scale` px per m.
+fn scale_bar(s: &mut String, x0: f64, scale: f64) {
+    let want = 0.25 * (PANEL - 2.0 * MARGIN) / scale;
+    let decade = 10f64.powf(want.log10().floor());
+    let length = [5.0, 2.0, 1.0]
+        .iter()
+        .map(|m| m * decade)
+        .find(|l| *l <= want)
+        .unwrap_or(decade);
+    let (x, y, w) = (x0 + 14.0, TITLE + PANEL - 12.0, length * scale);
+    let text = if length >= 1.0 {
+        format!("{} m", length)
+    } else {
+        format!("{} mm", (length * 1e3).round())
+    };
+    let _ = writeln!(
+        s,
+        r##"<g><path d="M{x:.1},{:.1} v5 h{w:.1} v-5" stroke="#333" stroke-width="1.5" fill="none"/><text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="11" fill="#333">{text}</text></g>"##,
+        y - 5.0,
+        x + w / 2.0,
+        y - 8.0
+    );
+}
 
 /// The picture: `poses` of the robot (parameters `x`) with their wires, the
 /// structure and the nozzles, front and top views at one scale, and a legend
@@ -384,6 +532,7 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
             shapes.extend(joint.link.shapes.iter().map(|s| (paint, s, frames[j])));
         }
     }
+    let head = kinematics::points::tracker_frame(model, x);
     let nozzles: Vec<Vector3<f64>> = model
         .rig
         .sensors
@@ -394,10 +543,11 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
         .iter()
         .map(|v| {
             let mut it = items(v, &shapes);
-            // Far first; a faint outline stays behind what it outlines.
+            // Far first; the faint (home) outline over everything, so a
+            // pose that stands in front of home does not hide it.
             it.sort_by(|a, b| {
-                (a.paint != Paint::Faint)
-                    .cmp(&(b.paint != Paint::Faint))
+                (a.paint == Paint::Faint)
+                    .cmp(&(b.paint == Paint::Faint))
                     .then(b.depth.total_cmp(&a.depth))
             });
             (*v, it)
@@ -431,7 +581,9 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
         scale = scale.min((PANEL - 2.0 * MARGIN) / span);
         boxes.push(e);
     }
-    let legend_lines = poses.len() + poses.iter().map(|p| p.reasons.len()).sum::<usize>() + 1;
+    let legend_lines = poses.len()
+        + poses.iter().map(|p| p.reasons.len()).sum::<usize>()
+        + if head.is_some() { 3 } else { 2 };
     let width = PANEL * views.len() as f64;
     let height = TITLE + PANEL + LINE * legend_lines as f64 + 12.0;
     let mut s = String::new();
@@ -460,11 +612,15 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
                     // Outline then body: a thick line with round caps is the capsule's outline.
                     let (stroke, fill) = i.paint.colours();
                     if i.paint == Paint::Faint {
-                        let _ = writeln!(
-                            s,
-                            r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{stroke}" stroke-width="{:.1}" stroke-linecap="round" stroke-opacity="0.35"/>"#,
-                            w.max(1.0)
-                        );
+                        // Its outline only: drawn over the posed robot, it must not hide it.
+                        let pts: Vec<String> = stadium_outline(a, b, *r)
+                            .iter()
+                            .map(|p| {
+                                let (x, y) = at(p);
+                                format!("{x:.1},{y:.1}")
+                            })
+                            .collect();
+                        let _ = writeln!(s, r#"<polygon points="{}" {paint}/>"#, pts.join(" "));
                     } else {
                         let _ = writeln!(
                             s,
@@ -494,6 +650,16 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
                 }
             }
         }
+        for p in &order {
+            let pts: Vec<[f64; 2]> = bracket_points(model, x, p)
+                .iter()
+                .map(|q| v.flat(q))
+                .collect();
+            bracket(&mut s, &pts, p.faint, &at);
+        }
+        if let Some(head) = &head {
+            tracker_symbol(&mut s, at(&v.flat(&head.p)), v.up == 2);
+        }
         // Wires over everything: they are what the picture is about.
         for p in &order {
             for w in &p.wires {
@@ -512,6 +678,9 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
                     (None, true) => {
                         format!(r#"stroke="{WIRE}" stroke-width="1" stroke-opacity="0.35""#)
                     }
+                    (None, false) if head.is_some() => {
+                        format!(r#"stroke="{BEAM}" stroke-width="1.3" stroke-dasharray="2 2""#)
+                    }
                     (None, false) => format!(r#"stroke="{WIRE}" stroke-width="1.3""#),
                 };
                 let tip = match &w.infeasible {
@@ -526,6 +695,31 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
                 );
             }
         }
+        // Each wire named once, on the pose the picture is about (home if alone).
+        if let Some(p) = order.last() {
+            for w in &p.wires {
+                let (a, b) = if head.is_some() {
+                    // Beams share their start: name each near its reflector.
+                    (w.points[w.points.len() - 1], w.points[0])
+                } else {
+                    (w.points[0], w.points[w.points.len() - 1])
+                };
+                let (x, y) = at(&v.flat(&(a + (b - a) * 0.3)));
+                let colour = if w.infeasible.is_some() {
+                    BAD_WIRE
+                } else {
+                    WIRE
+                };
+                let _ = writeln!(
+                    s,
+                    r#"<text x="{:.1}" y="{:.1}" font-size="11" fill="{colour}" stroke="white" stroke-width="3" paint-order="stroke">{}</text>"#,
+                    x + 3.0,
+                    y - 3.0,
+                    escape(&w.sensor)
+                );
+            }
+        }
+        scale_bar(&mut s, x0, scale);
         for (n, sensor) in nozzles.iter().zip(&model.rig.sensors) {
             let (x, y) = at(&v.flat(n));
             let _ = writeln!(
@@ -552,6 +746,12 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
     let wire_line = |y: f64| {
         format!(
             r#"<line x1="10" y1="{0:.1}" x2="36" y2="{0:.1}" stroke="{WIRE}" stroke-width="1.3"/>"#,
+            y - 4.0
+        )
+    };
+    let beam_line = |y: f64| {
+        format!(
+            r#"<line x1="10" y1="{0:.1}" x2="36" y2="{0:.1}" stroke="{BEAM}" stroke-width="1.3" stroke-dasharray="2 2"/>"#,
             y - 4.0
         )
     };
@@ -587,10 +787,37 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
             legend.push((swatch, why.clone()));
         }
     }
-    legend.push((
-        &wire_line,
-        format!("wires, nozzle (black dot) to gripper; {bad} cannot measure (red, dashed)"),
-    ));
+    let tracker_swatch = |y: f64| {
+        let mut t = String::new();
+        tracker_symbol(&mut t, (23.0, y - 6.0), true);
+        t
+    };
+    let bracket_swatch = |y: f64| {
+        format!(
+            r##"<rect x="14" y="{:.1}" width="18" height="7" fill="#6b6b6b" stroke="#333"/>"##,
+            y - 8.0
+        )
+    };
+    if head.is_some() {
+        legend.push((&tracker_swatch, "laser tracker (head on its tripod)".into()));
+        legend.push((
+            &beam_line,
+            format!("its beams to the reflectors R1 … on the gripper bracket; {bad} not sighted (red, dashed)"),
+        ));
+        legend.push((
+            &bracket_swatch,
+            "gripper bracket holding the reflectors".into(),
+        ));
+    } else {
+        legend.push((
+            &wire_line,
+            format!("wires S1 … from their nozzle (black dot) to the gripper bracket; {bad} cannot measure (red, dashed)"),
+        ));
+        legend.push((
+            &bracket_swatch,
+            "gripper bracket where the wires end".into(),
+        ));
+    }
     for (i, (swatch, text)) in legend.iter().enumerate() {
         let y = TITLE + PANEL + LINE * (i + 1) as f64;
         let _ = writeln!(

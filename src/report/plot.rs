@@ -106,6 +106,20 @@ impl Ticks {
     }
 }
 
+/// Round ticks (1, 2 or 5 × 10ⁿ steps) inside `[lo, hi]`, with their labels:
+/// an axis whose ends are fixed (a heat map's grid).
+pub(crate) fn ticks_within(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Vec::new();
+    }
+    let slack = 1e-9 * (hi - lo);
+    Ticks::covering(lo, hi, TICKS)
+        .labelled()
+        .into_iter()
+        .filter(|(v, _)| *v >= lo - slack && *v <= hi + slack)
+        .collect()
+}
+
 /// A y axis: linear with round ticks, or (when the data spans more than two
 /// decades) logarithmic with a tick at each decade between the exponents
 /// `lo` and `hi`.
@@ -203,14 +217,23 @@ fn x_of(i: usize, n: usize) -> f64 {
     LEFT + (i as f64 + 0.5) * (W - LEFT - RIGHT) / n.max(1) as f64
 }
 
+/// Each label under its category, one line per `\n` in it.
 fn category_labels(s: &mut String, labels: &[String]) {
     for (i, l) in labels.iter().enumerate() {
+        let x = x_of(i, labels.len());
+        let lines: Vec<String> = l
+            .split('\n')
+            .enumerate()
+            .map(|(k, line)| {
+                let dy = if k == 0 { 0.0 } else { 14.0 };
+                format!(r#"<tspan x="{x:.1}" dy="{dy}">{}</tspan>"#, escape(line))
+            })
+            .collect();
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
-            x_of(i, labels.len()),
+            r#"<text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"#,
             H - BOTTOM + 18.0,
-            escape(l)
+            lines.concat()
         );
     }
 }

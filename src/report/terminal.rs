@@ -7,13 +7,15 @@ use std::fmt::Write;
 
 /// What the figures mean, printed under the table.
 const LEGEND: &str = "E_T: RMS wire-reading residual (what the identifier fits).\n\
-E_Spos, E_Srot: RMS gripper position and orientation error against the true robot, \
-after a best-fit alignment of the world and gripper frames, over all measured poses \
-(the model's own error: no user can fit the truth's frames; a user registers the robot, below).";
+E_Spos, E_Srot best fit: RMS gripper position and orientation error against the true robot \
+over all measured poses once the truth's world and gripper frames are fitted to it: the \
+model's own error, which no user can fit (what a user gets of the exported robot, registered, \
+is the figure above the table).";
 
-/// The table of a calibration's results: per split (calibration/control
-/// poses) and method, E_T before and after, on the control set, and E_Spos
-/// and E_Srot after (when the truth is known), then the target and
+/// The answer of a calibration: the exported robot as a user registers it
+/// (when the bench knows the truth), then per split (calibration/control
+/// poses) and method, E_T before and after, on the control set, and the
+/// best-fit E_Spos and E_Srot (when the truth is known), then the target and
 /// repeatability figures the report holds.
 pub fn answer(report: &Report) -> String {
     let mut s = String::new();
@@ -51,13 +53,17 @@ pub fn answer(report: &Report) -> String {
         };
         let _ = writeln!(s, "{r}");
     }
+    // The user's figure first: the exported robot as they register it.
+    if let Some(r) = &report.registered {
+        let _ = writeln!(s, "{}", super::registered::answer(r));
+    }
     let mut t = table([
         "poses: calibration\n/ control",
         "method",
         "E_T [mm]\nbefore → after",
         "E_T [mm] after,\ncontrol poses",
-        "E_Spos [mm]\nafter",
-        "E_Srot [mrad]\nafter",
+        "E_Spos [mm]\nbest fit",
+        "E_Srot [mrad]\nbest fit",
     ]);
     let dash = || "—".to_string();
     for sp in &report.splits {
@@ -154,9 +160,6 @@ pub fn answer(report: &Report) -> String {
     }
     if let Some(e) = report.export_sentence() {
         let _ = writeln!(s, "{e}");
-    }
-    if let Some(r) = &report.registered {
-        let _ = writeln!(s, "{}", super::registered::answer(r));
     }
     if let Some(tt) = &report.targets {
         let _ = writeln!(

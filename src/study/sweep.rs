@@ -300,7 +300,14 @@ impl SweepReport {
                         .iter()
                         .find(|f| f.method == m)
                         .map(|f| plot::Range {
-                            label: format!("{} {}", &c.rig, c.sensors),
+                            // The rig's name whole and the count spelt out: "isotropic 6"
+                            // shortened reads as the ISO 9283 standard.
+                            label: format!(
+                                "{} rig\n{} sensor{}",
+                                &c.rig,
+                                c.sensors,
+                                if c.sensors == 1 { "" } else { "s" }
+                            ),
                             mean: f.e_spos.mean * 1e3,
                             min: f.e_spos.min * 1e3,
                             max: f.e_spos.max * 1e3,

@@ -245,3 +245,102 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
         }
     }
 }
+
+/// The gripper frame at `q` by a DH CSV's own rows (`calibrated-dh.csv`'s
+/// layout), with a forward kinematics written here: `base`, then per joint
+/// `Rx(α)·Tx(a)·Ry(β)·Rz(θ + q)·Tz(d)`, then `tool`.
+fn dh_csv_tool(csv: &str, q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(
+        lines.next().unwrap(),
+        "row,alpha_rad,a_m,beta_rad,theta_rad,d_m,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad"
+    );
+    let cells = |l: &str| -> Vec<f64> {
+        l.split(',')
+            .skip(1)
+            .filter(|c| !c.is_empty())
+            .map(|c| c.parse().unwrap())
+            .collect()
+    };
+    let (mut r, mut p) = (Matrix3::identity(), Vector3::zeros());
+    let mut joints = 0;
+    for line in lines {
+        let v = cells(line);
+        if line.starts_with("base,") || line.starts_with("tool,") {
+            p += r * Vector3::new(v[0], v[1], v[2]);
+            r *= rpy([v[3], v[4], v[5]]);
+            continue;
+        }
+        let (alpha, a, beta, theta, d) = (v[0], v[1], v[2], v[3], v[4]);
+        r *= Rotation3::from_axis_angle(&Vector3::x_axis(), alpha).matrix();
+        p += r * Vector3::new(a, 0.0, 0.0);
+        r *= Rotation3::from_axis_angle(&Vector3::y_axis(), beta).matrix();
+        r *= Rotation3::from_axis_angle(&Vector3::z_axis(), theta + q[joints]).matrix();
+        p += r * Vector3::new(0.0, 0.0, d);
+        joints += 1;
+    }
+    assert_eq!(joints, q.len());
+    (r, p)
+}
+
+/// The DH tables (`calibrated-dh.csv`, `nominal-dh.csv`, as written) move
+/// like the exported URDFs, both by forward kinematics written here, at
+/// random joint angles: ≤1e-9 m and ≤1e-9 rad. On the DOGHI stand-in and on
+/// a UR5e (joints 2, 3, 4 parallel: there the rows take Hayati's β, and no
+/// calibrated length runs to metres as a common normal would).
+#[test]
+fn dh_tables_move_as_the_exported_urdf() {
+    use wirecal::model::frame::log_rotation;
+    use wirecal::report::dh::Tables;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(35);
+    let ur5e = wirecal::model::urdf::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/robots/ur5e.urdf"),
+        &wirecal::model::urdf::UrdfOptions {
+            tip: Some("tool0".into()),
+            package_path: Vec::new(),
+        },
+    )
+    .unwrap();
+    let rig = wirecal::model::rig::Rig::load("isotropic").unwrap();
+    for (model, tip) in [
+        (model("isotropic", None), "tool"),
+        (Model::new(ur5e, rig), "tool0"),
+    ] {
+        let n = model.n_joints();
+        for seed in 0..4 {
+            let x = identified(&model, seed);
+            let calibrated = export::calibrated_robot(&model, &x);
+            let tables = Tables::new(&model.robot, &calibrated);
+            let [(_, cal_csv), (_, nom_csv)] = tables.files(&model.robot.name);
+            let nominal_x = model.nominal_params();
+            let mut worst = (0.0f64, 0.0f64);
+            for (csv, params) in [(&cal_csv, &x), (&nom_csv, &nominal_x)] {
+                let urdf_text = export::calibrated_urdf(&model, params, "test");
+                let urdf = urdf_rs::read_from_string(&urdf_text).unwrap();
+                for _ in 0..300 {
+                    let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
+                    let (r, p) = dh_csv_tool(csv, &q);
+                    let (ru, pu) = urdf_tool(&urdf, tip, q[..6].try_into().unwrap());
+                    worst.0 = worst.0.max((p - pu).norm());
+                    worst.1 = worst.1.max(log_rotation(&(r.transpose() * ru)).norm());
+                }
+            }
+            println!(
+                "{} seed {seed}: {:e} m, {:e} rad",
+                model.robot.name, worst.0, worst.1
+            );
+            assert!(worst.0 <= 1e-9 && worst.1 <= 1e-9, "{worst:?}\n{cal_csv}");
+            let parallel: Vec<bool> = tables.calibrated.rows.iter().map(|r| r.parallel).collect();
+            if tip == "tool0" {
+                assert_eq!(parallel, [false, false, true, true, false, false]);
+                // The calibrated parallel axes are not parallel: β holds that.
+                assert!(tables.calibrated.rows[2].beta.abs() > 1e-6);
+            }
+            for r in &tables.calibrated.rows {
+                assert!(r.a.abs() < 2.0 && r.d.abs() < 2.0, "{r:?}");
+                assert!(r.parallel || r.beta == 0.0);
+            }
+            assert_ne!(cal_csv, nom_csv);
+        }
+    }
+}

@@ -201,6 +201,10 @@ fn predict_command_writes_the_figures_and_the_map() {
     );
     let svg = std::fs::read_to_string(out.join("prediction-map-1.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    // Joint axes in degrees with round ticks, the split named, no seams.
+    assert!(svg.contains("q2 [°]") && svg.contains("q3 [°]"), "{svg}");
+    assert!(svg.contains("calibrated on") && svg.contains("crispEdges"));
+    assert!(svg.matches(r#"text-anchor="end">"#).count() >= 3);
     for (flag, value, says) in [
         ("--map-joints", "2,2", "two different joints"),
         ("--map-points", "1", "at least 2 points"),

@@ -94,28 +94,37 @@ fn write_outputs(out: &Path, p: &prediction::ScenarioPrediction) -> Result<Strin
         .enumerate()
     {
         let mm: Vec<f64> = map.position.iter().map(|v| v * 1e3).collect();
+        // The map is the largest split's (the prediction's last), first trial.
+        let split = cfg.splits.last().map_or(String::new(), |sp| {
+            format!(
+                ", calibrated on {} poses ({} control)",
+                sp.calibration_poses, sp.control_poses
+            )
+        });
         let title = format!(
-            "Predicted E_Spos after calibration: {} ({} sensors)",
+            "Predicted E_Spos: {} ({} sensors){split}",
             cfg.rig, cfg.sensors
         );
         let (xl, yl) = (
-            format!("q{} [rad]", map.joints.0 + 1),
-            format!("q{} [rad]", map.joints.1 + 1),
+            format!("q{} [°]", map.joints.0 + 1),
+            format!("q{} [°]", map.joints.1 + 1),
         );
+        let deg = |r: (f64, f64)| (r.0.to_degrees(), r.1.to_degrees());
         let svg = heatmap::heat_map(&HeatMap {
             title: &title,
             xlabel: &xl,
             ylabel: &yl,
             unit: "mm",
-            x: map.ranges.0,
-            y: map.ranges.1,
+            x: deg(map.ranges.0),
+            y: deg(map.ranges.1),
             n: map.n,
             values: &mm,
         });
         let name = format!("prediction-map-{}.svg", k + 1);
         write(&out.join(&name), &svg)?;
         md.push_str(&format!(
-            "\n![{title}]({name})\n\nMap {}: {} × {} points over q{} × q{}, others at the rig's home; \
+            "\n![{title}]({name})\n\nMap {}: {} × {} points over q{} × q{}, others at the rig's home, \
+             with the covariance of the largest split's calibration (the first trial's poses); \
              predicted position error {:.4}–{:.4} mm.\n",
             k + 1,
             map.n,
