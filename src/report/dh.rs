@@ -6,6 +6,7 @@ use crate::model::dh::{self, Table};
 use crate::model::frame::{Frame, rpy_of};
 use crate::model::robot::Robot;
 use crate::report::table;
+use std::f64::consts::TAU;
 use std::fmt::Write as _;
 
 /// The calibrated robot's file.
@@ -31,9 +32,17 @@ impl Tables {
     /// The tables of `nominal` and `calibrated` (the same chain, identified frames).
     pub fn new(nominal: &Robot, calibrated: &Robot) -> Tables {
         let parallel = dh::parallel_pairs(nominal);
+        let nominal_table = dh::table(nominal, &parallel);
+        let mut calibrated_table = dh::table(calibrated, &parallel);
+        // Each angle on the nominal's turn: a nominal 180° stays near 180°, not −180°.
+        let near = |c: &mut f64, n: f64| *c += TAU * ((n - *c) / TAU).round();
+        for (c, n) in calibrated_table.rows.iter_mut().zip(&nominal_table.rows) {
+            near(&mut c.alpha, n.alpha);
+            near(&mut c.theta, n.theta);
+        }
         Tables {
-            nominal: dh::table(nominal, &parallel),
-            calibrated: dh::table(calibrated, &parallel),
+            nominal: nominal_table,
+            calibrated: calibrated_table,
             joints: nominal.joints.iter().map(|j| j.name.clone()).collect(),
             name: calibrated.name.clone(),
         }

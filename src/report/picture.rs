@@ -675,9 +675,10 @@ pub fn svg(title: &str, model: &Model, x: &DVector<f64>, poses: &[Posed]) -> Str
                     (Some(_), _) => {
                         format!(r#"stroke="{BAD_WIRE}" stroke-width="2" stroke-dasharray="6 3""#)
                     }
-                    (None, true) => {
-                        format!(r#"stroke="{WIRE}" stroke-width="1" stroke-opacity="0.35""#)
-                    }
+                    (None, true) => format!(
+                        r#"stroke="{}" stroke-width="1" stroke-opacity="0.35""#,
+                        if head.is_some() { BEAM } else { WIRE }
+                    ),
                     (None, false) if head.is_some() => {
                         format!(r#"stroke="{BEAM}" stroke-width="1.3" stroke-dasharray="2 2""#)
                     }
