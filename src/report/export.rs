@@ -498,6 +498,17 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
     }))
 }
 
+/// The robot `run` exports: its estimate's joint frames, the base and tool
+/// in its gauge ([`Run::gauge`]; the identifier's own where there is none).
+/// `model` is the model of the run's layout.
+pub fn exported_robot(model: &Model, run: &Run) -> Robot {
+    let mut robot = calibrated_robot(model, &run.estimate.params);
+    if let Some(g) = &run.gauge {
+        g.apply(&mut robot);
+    }
+    robot
+}
+
 /// The files for `run` (a report exports the one [`choose`] picks):
 /// `calibrated-robot.toml`, `calibrated-robot.urdf`,
 /// `calibrated-rig.toml` (wire rigs), `parameters.csv`.
@@ -507,8 +518,7 @@ pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     let extended = model.clone().with_extensions(&run.estimate.layout);
     let model = &extended;
     let gauge = run.gauge.unwrap_or_else(Gauge::identity);
-    let mut robot = calibrated_robot(model, &run.estimate.params);
-    gauge.apply(&mut robot);
+    let robot = exported_robot(model, run);
     let mut rig = calibrated::rig(model, &run.estimate.params);
     gauge.apply_rig(&mut rig);
     let by = format!(

@@ -196,7 +196,7 @@ impl Report {
         let (mut exports, dh) = match &exported {
             Some(e) => {
                 let run = &splits[e.split].runs[e.run];
-                let calibrated = export::calibrated_robot(model, &run.estimate.params);
+                let calibrated = export::exported_robot(model, run);
                 (
                     export::files(model, run)?,
                     Some(dh::Tables::new(&model.robot, &calibrated)),

@@ -333,13 +333,25 @@ fn dh_tables_move_as_the_exported_urdf() {
         let n = model.n_joints();
         for seed in 0..4 {
             let x = identified(&model, seed);
-            let calibrated = export::calibrated_robot(&model, &x);
+            // The exported robot, in a gauge of a few mm and mrad.
+            let gauge = wirecal::identify::gauge::Gauge {
+                base: wirecal::model::frame::Frame {
+                    r: nalgebra::Rotation3::new(nalgebra::Vector3::new(2e-3, -1e-3, 3e-3))
+                        .into_inner(),
+                    p: nalgebra::Vector3::new(1e-3, 2e-3, -1e-3),
+                },
+                tool: [5e-4, -1e-3, 2e-3],
+                ..wirecal::identify::gauge::Gauge::identity()
+            };
+            let mut calibrated = export::calibrated_robot(&model, &x);
+            gauge.apply(&mut calibrated);
             let tables = Tables::new(&model.robot, &calibrated);
             let [(_, cal_csv), (_, nom_csv)] = tables.files(&model.robot.name);
             let nominal_x = model.nominal_params();
+            let none = wirecal::identify::gauge::Gauge::identity();
             let mut worst = (0.0f64, 0.0f64);
-            for (csv, params) in [(&cal_csv, &x), (&nom_csv, &nominal_x)] {
-                let urdf_text = export::calibrated_urdf(&model, params, "test");
+            for (csv, params, g) in [(&cal_csv, &x, &gauge), (&nom_csv, &nominal_x, &none)] {
+                let urdf_text = export::calibrated_urdf(&model, params, g, "test");
                 let urdf = urdf_rs::read_from_string(&urdf_text).unwrap();
                 for _ in 0..300 {
                     let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
