@@ -196,6 +196,15 @@ impl Error {
         }
     }
 
+    /// This error with `to` for its file where it named `from` (a file
+    /// written under a temporary name is reported by its own).
+    pub(crate) fn file_renamed(mut self, from: &Path, to: &Path) -> Self {
+        if self.file.as_deref() == Some(from) {
+            self.file = Some(to.to_path_buf());
+        }
+        self
+    }
+
     /// Sets the file if none is set yet.
     pub(crate) fn in_file(mut self, file: &Path) -> Self {
         if self.file.is_none() {

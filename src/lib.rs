@@ -56,7 +56,7 @@
 //! layers below it, never from one above (`tests/` checks every
 //! `crate::` path against this line):
 //!
-//! layers: error seeds csv_file | model | kinematics | sensor | identify | truth | bench | log | report | viz | design | study
+//! layers: error seeds csv_file linalg | model | kinematics | sensor | identify | truth | bench | log | report | viz | design | study
 //!
 //! The identifier sits below the truth, so it cannot see it; the log below
 //! the study, so it knows models and its own messages, never scenarios or
@@ -68,6 +68,7 @@ pub mod design;
 pub mod error;
 pub mod identify;
 pub mod kinematics;
+pub(crate) mod linalg;
 pub mod log;
 pub mod model;
 pub mod report;

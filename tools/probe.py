@@ -31,6 +31,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -327,12 +328,137 @@ def misc_cases(scratch):
     return cases
 
 
+SMALL = ["--set", "poses.count=12", "--set", "targets.count=2", "--set", "identification.splits=[10]",
+         "--set", "expect=[]", "--set", "outputs.rrd=false"]
+
+
+def dead_pid():
+    return next(p for p in range(4_000_000, 5_000_000) if not os.path.exists(f"/proc/{p}"))
+
+
+def no_partial(folder):
+    return lambda: not any(".partial-" in f for f in os.listdir(folder))
+
+
+def killed_run(scratch, sig):
+    """Starts a run into out/killed, kills it with `sig` after 2 s: what the next run finds."""
+    def setup():
+        p = subprocess.Popen([BIN[0], "run", "--out", os.path.join(scratch, "out", "killed")] + SMALL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=scratch)
+        time.sleep(2)
+        p.send_signal(sig)
+        p.wait()
+    return setup
+
+
+def round3_cases(scratch):
+    """Issue 34's round-3 cases: output folders, signals, a full disk, compare, merge."""
+    B = os.path.join
+    out = B(scratch, "out")
+    cases = []
+    os.makedirs(B(scratch, "real"), exist_ok=True)
+    os.symlink(B(scratch, "real"), B(scratch, "link"))
+    os.symlink(B(scratch, "nowhere"), B(scratch, "dangling"))
+    cases.append(Case("run", "out is a symlink to a folder (followed)", ["run", "--out", B(scratch, "link")] + SMALL, "ok",
+                      timeout=180, after=lambda: os.path.islink(B(scratch, "link")) and os.path.isfile(B(scratch, "real", "report.json"))))
+    cases.append(Case("run", "out is a dangling symlink", ["run", "--out", B(scratch, "dangling")] + SMALL, "refuse"))
+    stale = B(out, f".stale.partial-{dead_pid()}")
+    cases.append(Case("run", "a dead run's .partial beside out", ["run", "--out", B(out, "stale")] + SMALL, "ok", timeout=180,
+                      setup=lambda: os.makedirs(B(stale, "half"), exist_ok=True), after=lambda: not os.path.exists(stale)))
+    for sig in [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL]:
+        cases.append(Case("run", f"the run after one killed by {sig.name}", ["run", "--out", B(out, "killed")] + SMALL, "ok",
+                          timeout=180, setup=killed_run(scratch, sig), after=no_partial(out)))
+    # Two [compare] rigs of one name: folders of their own.
+    cmp_dir = B(out, "cmp")
+    cases.append(Case("run", "two [compare] rigs of one name",
+                      ["run", "--out", cmp_dir, "--set", 'compare.rigs=[{ asset = "isotropic" }, { asset = "isotropic" }]'] + SMALL,
+                      "ok", timeout=240,
+                      after=lambda: os.path.isdir(B(cmp_dir, "isotropic")) and os.path.isdir(B(cmp_dir, "isotropic-2"))))
+    # A full disk (a 64 KiB tmpfs; root only).
+    disk = B(scratch, "disk")
+    os.makedirs(disk)
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", disk], stderr=subprocess.DEVNULL).returncode == 0:
+        MOUNTS.append(disk)
+        cases.append(Case("import", "onto a full disk", ["import", B(scratch, "dwells.csv"), "-o", B(disk, "log.mcap")], "refuse",
+                          after=lambda: os.listdir(disk) == []))
+        cases.append(Case("run", "onto a full disk", ["run", "--out", B(disk, "o")] + SMALL, "refuse", timeout=180,
+                          after=lambda: os.listdir(disk) == []))
+    # merge: shards that do not add up (made by the setup of the first case).
+    parts = B(scratch, "parts")
+    for name, edit in [("emptied", lambda d: d.update(trials=[])),
+                       ("a trial twice", lambda d: d.update(trials=d["trials"] + d["trials"][:1])),
+                       ("unknown config", lambda d: [t.update(config=99) for t in d["trials"][:1]]),
+                       ("another shard's copy", None)]:
+        d = B(scratch, "merge-" + name.replace(" ", "-"))
+        cases.append(Case("merge", name, ["merge", d, "--out", B(out, "m-" + name.replace(" ", "-"))], "refuse",
+                          setup=shard_variant(parts, d, edit)))
+    cases.append(Case("merge", "consistent shards", ["merge", parts, "--out", B(out, "m-ok")], "ok", setup=shards(scratch, parts)))
+    # Predict on one sensor (run accepts it: 8 parameters) and a tracker rig.
+    cases.append(Case("predict", "one sensor, one pose", ["predict", "--set", "rig.sensors=1", "--set", "poses.count=1",
+                                                          "--set", "identification.splits=[1]", "--map-points", "5", "--out", B(out, "p1")], "refuse"))
+    # replay with a scenario naming another rig than the log's.
+    return cases
+
+
+SHARDS = threading.Lock()
+
+
+def shards(scratch, parts):
+    def setup():
+        with SHARDS:
+            make_shards(scratch, parts)
+    return setup
+
+
+def make_shards(scratch, parts):
+        if os.path.isfile(os.path.join(parts, "shard-2-of-2.json")):
+            return
+        os.makedirs(parts, exist_ok=True)
+        for k in ["1/2", "2/2"]:
+            subprocess.run([BIN[0], "run", os.path.join(ROOT, "scenarios", "figure10.toml"), "--quick", "--shard", k,
+                            "--out", parts, "--set", "sweep.quick_trials=1",
+                            "--set", 'sweep.configs=[{ asset = "portal", sensors = 3 }, { asset = "isotropic" }]',
+                            "--set", "poses.count=30", "--set", "identification.splits=[30]", "--set", "expect=[]"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=scratch, check=True)
+
+
+def shard_variant(parts, d, edit):
+    import json
+
+    def setup():
+        shards(os.path.dirname(parts), parts)()
+        os.makedirs(d, exist_ok=True)
+        for k in [1, 2]:
+            with open(os.path.join(parts, f"shard-{k}-of-2.json")) as f:
+                data = json.load(f)
+            if edit is None and k == 2:
+                # Shard 1's file copied in as shard 2.
+                with open(os.path.join(parts, "shard-1-of-2.json")) as f:
+                    data = json.load(f)
+            elif edit is not None and k == 1:
+                edit(data)
+            with open(os.path.join(d, f"shard-{k}-of-2.json"), "w") as f:
+                json.dump(data, f)
+    return setup
+
+
+BIN = []
+MOUNTS = []
+
+
 def _same(a, b):
     with open(a, "rb") as x, open(b, "rb") as y:
         return x.read() == y.read()
 
 
 def prepare(scratch):
+    # 200 dwells of 30 samples: a log larger than the full-disk cases' 64 KiB.
+    with open(os.path.join(scratch, "dwells.csv"), "w") as f:
+        f.write("t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2,c3,c4,c5,c6\n")
+        for k in range(6000):
+            p, m = divmod(k, 30)
+            q = p % 40 + min(m, 15) / 15
+            f.write(f"{k * 0.01:.2f},{q:.4f},{-q / 2:.4f},0,0,0,0,{int(100 * q)},{int(-50 * q)},{int(20 * q)},{int(30 * q)},{int(-10 * q)},{int(5 * q)}\n")
     os.makedirs(os.path.join(scratch, "urdf"))
     os.makedirs(os.path.join(scratch, "out"))
     os.makedirs(os.path.join(scratch, "plan"))
@@ -395,7 +521,8 @@ def main():
     a = ap.parse_args()
     scratch = tempfile.mkdtemp(prefix="wirecal-probe-")
     prepare(scratch)
-    cases = urdf_cases(scratch) + run_cases(scratch) + predict_cases(scratch) + misc_cases(scratch)
+    BIN.append(os.path.abspath(a.bin))
+    cases = urdf_cases(scratch) + run_cases(scratch) + predict_cases(scratch) + misc_cases(scratch) + round3_cases(scratch)
     cases = [c for c in cases if a.only in c.command + " " + c.name]
     table = collections.defaultdict(collections.Counter)
     bad = 0
@@ -412,6 +539,8 @@ def main():
     for cmd, c in sorted(table.items()):
         print(f"{cmd:16} {sum(c.values()):5} " + " ".join(f"{c[o]:8}" for o in outcomes))
     print(f"{'all':16} {sum(sum(c.values()) for c in table.values()):5}")
+    for m in MOUNTS:
+        subprocess.run(["umount", m])
     shutil.rmtree(scratch, ignore_errors=True)
     sys.exit(1 if bad else 0)
 

@@ -284,7 +284,8 @@ pub fn reference_pose(model: &Model, x: &nalgebra::DVector<f64>, scale: f64) -> 
         for r in 3..6 {
             jac.row_mut(r).scale_mut(scale);
         }
-        jac.singular_values().min()
+        // A pose whose Jacobian cannot be decomposed is the worst conditioned.
+        crate::linalg::singular_values(jac).map_or(0.0, |sv| sv.min())
     };
     let mut best = (mid, conditioning(&mid));
     for q in &candidates[1..] {

@@ -454,7 +454,10 @@ pub(crate) fn reading_covariance(
 
 /// A factor `F` with `F·Fᵀ = c` for a symmetric positive semi-definite `c`.
 fn psd_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
-    let e = c.clone().symmetric_eigen();
+    // Not decomposable (not finite): an unknown factor, NaN, never a zero noise.
+    let Some(e) = crate::linalg::symmetric_eigen(c.clone()) else {
+        return DMatrix::from_element(c.nrows(), c.ncols(), f64::NAN);
+    };
     let mut f = e.eigenvectors;
     for (j, l) in e.eigenvalues.iter().enumerate() {
         let r = l.max(0.0).sqrt();
@@ -620,14 +623,17 @@ fn non_collinear(g: &[Vector3<f64>]) -> bool {
     let n = g.len() as f64;
     let c = g.iter().sum::<Vector3<f64>>() / n;
     let h: Matrix3<f64> = g.iter().map(|p| (p - c) * (p - c).transpose()).sum();
-    let mut e: Vec<f64> = h.symmetric_eigen().eigenvalues.iter().copied().collect();
+    let Some(eig) = crate::linalg::symmetric_eigen(h) else {
+        return false;
+    };
+    let mut e: Vec<f64> = eig.eigenvalues.iter().copied().collect();
     e.sort_by(|a, b| b.total_cmp(a));
     e[0] > 0.0 && e[1] > 1e-9 * e[0]
 }
 
 /// `a⁻¹·b` for a 6 × 6 normal matrix (zero where it is singular).
 pub(crate) fn solve6(a: &Matrix6<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
-    let inv = a.pseudo_inverse(1e-12).unwrap_or(Matrix6::zeros());
+    let inv = crate::linalg::pseudo_inverse(*a, 1e-12).unwrap_or(Matrix6::zeros());
     let inv = DMatrix::from_column_slice(6, 6, inv.as_slice());
     inv * b
 }

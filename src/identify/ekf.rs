@@ -308,10 +308,10 @@ impl Update {
             Some(chol) => chol.inverse(),
             None => {
                 let smax = s.amax();
-                s.clone().pseudo_inverse(1e-14 * smax).map_err(|e| {
-                    Error::unidentifiable(format!(
-                        "EKF innovation covariance could not be inverted: {e}"
-                    ))
+                crate::linalg::pseudo_inverse(s.clone(), 1e-14 * smax).ok_or_else(|| {
+                    Error::unidentifiable(
+                        "EKF innovation covariance could not be inverted: not finite, or its SVD did not converge",
+                    )
                 })?
             }
         };
@@ -421,9 +421,13 @@ fn information_pass(
         // As in `Update::new`: directions known to rounding are dropped, not failed on.
         None => {
             let top = info.amax();
-            Information::Pseudo(info.pseudo_inverse(1e-14 * top).map_err(|e| {
-                Error::unidentifiable(format!("EKF information matrix could not be inverted: {e}"))
-            })?)
+            Information::Pseudo(crate::linalg::pseudo_inverse(info, 1e-14 * top).ok_or_else(
+                || {
+                    Error::unidentifiable(
+                        "EKF information matrix could not be inverted: not finite, or its SVD did not converge",
+                    )
+                },
+            )?)
         }
     };
     let du = factor.solve(&rhs);

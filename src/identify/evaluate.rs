@@ -106,7 +106,7 @@ pub(crate) fn kabsch(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> Option<Frame> {
     for (p, q) in a.iter().zip(b) {
         h += (p - ca) * (q - cb).transpose();
     }
-    let svd = h.svd(true, true);
+    let svd = crate::linalg::svd(h, true, true)?;
     let sv = svd.singular_values;
     let smax = sv.max();
     // Collinear or coincident points leave a rotation free.
@@ -221,9 +221,9 @@ fn pose_fit_gripper(
         m += fe.r.transpose() * ft.r;
         t += fe.r.transpose() * (ft.p - fe.p);
     }
-    let svd = m.svd(true, true);
-    let r = match (svd.u, svd.v_t) {
-        (Some(u), Some(v_t)) => {
+    let svd = crate::linalg::svd(m, true, true);
+    let r = match svd.map(|s| (s.u, s.v_t)) {
+        Some((Some(u), Some(v_t))) => {
             let d = (u * v_t).determinant().signum();
             u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t
         }

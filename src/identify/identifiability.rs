@@ -422,10 +422,11 @@ pub fn analyse(
     }
     let norms = scale_columns(&mut jac);
     let n = jac.ncols();
-    let svd = jac.clone().svd(false, true);
+    let svd = crate::linalg::svd(jac.clone(), false, true)
+        .ok_or_else(|| Error::unidentifiable("the Jacobian's SVD did not converge"))?;
     let v_t = svd
         .v_t
-        .ok_or_else(|| Error::unidentifiable("SVD did not converge"))?;
+        .ok_or_else(|| Error::unidentifiable("the Jacobian's SVD did not converge"))?;
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
     order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
     let mut sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
@@ -454,7 +455,8 @@ pub fn analyse(
     let null_space = name_null_space(model, &null_basis, &norms, &fixed);
 
     let sub = jac.select_columns(&selected);
-    let sub_sv = sub.singular_values();
+    let sub_sv = crate::linalg::singular_values(sub)
+        .ok_or_else(|| Error::unidentifiable("the subset's SVD did not converge"))?;
     let observability = Observability::from_singular_values(sub_sv.as_slice(), poses.len());
     Ok(Analysis {
         poses: poses.len(),

@@ -557,7 +557,13 @@ impl Normal {
 
     fn spectrum(&self) -> &Spectrum {
         self.spectrum.get_or_init(|| {
-            let eigen = SymmetricEigen::new(self.a.clone());
+            // Non-finite equations (a diverged step) keep no direction: a
+            // zero step, where nalgebra's own decomposition would loop.
+            let p = self.g.len();
+            let eigen = crate::linalg::symmetric_eigen(self.a.clone()).unwrap_or(SymmetricEigen {
+                eigenvectors: DMatrix::identity(p, p),
+                eigenvalues: DVector::zeros(p),
+            });
             let largest = eigen.eigenvalues.max();
             let cut = (self.truncation * self.truncation) * largest;
             let kept = eigen.eigenvalues.iter().filter(|&&l| l > cut).count();

@@ -100,7 +100,11 @@ pub fn teach_tcp(
             b[3 * k + i] = -f.p[i];
         }
     }
-    let svd = a.clone().svd(true, true);
+    let svd = crate::linalg::svd(a.clone(), true, true).ok_or_else(|| {
+        Error::unidentifiable(
+            "the 4-point method: the touches' flange frames are not finite, or their SVD did not converge",
+        )
+    })?;
     let sv = &svd.singular_values;
     if sv.min() <= 1e-6 * sv.max() {
         return Err(Error::unidentifiable(format!(

@@ -294,7 +294,9 @@ fn predicted_sigma(normal: &DMatrix<f64>, kept: &[usize], noise_sigma: f64) -> V
         None => {
             // Only on a subset the analysis called full rank but rounding
             // does not: its pseudo-inverse's diagonal, the lost directions ∞.
-            let svd = a.svd(true, true);
+            let Some(svd) = crate::linalg::svd(a, true, true) else {
+                return vec![f64::INFINITY; p];
+            };
             let top = svd.singular_values.max();
             let cut = 1e-14 * top;
             if svd.singular_values.iter().any(|&s| s <= cut) {

@@ -323,7 +323,10 @@ pub fn correct(
         .and_then(|q| {
             in_range(&q)?;
             // A solution at a singularity is one the controller cannot track.
-            let sv = kinematics::pose_joint_jacobian(calibrated, &x, &q).singular_values();
+            let sv = crate::linalg::singular_values(kinematics::pose_joint_jacobian(
+                calibrated, &x, &q,
+            ))
+            .ok_or("the Jacobian at the solution is not finite")?;
             let (smax, smin) = (sv.max(), sv.min());
             if smin < 1e-9 * smax.max(1.0) {
                 return Err(format!(

@@ -981,6 +981,21 @@ fn finish(
     let n = model.n_sensors();
     let mut samples = Vec::with_capacity(st.encoder.len());
     let (mut unmatched, mut wrong_len, mut not_finite) = (0, 0, 0);
+    let mut lengths_found = BTreeMap::new();
+    // A reading is a length less the sensor's length at home: past the
+    // sensor's whole span beyond either end of its range it was not
+    // measured by this rig's sensor (an edited log, a unit slip).
+    let plausible: Vec<(f64, f64)> = model
+        .rig
+        .sensors
+        .iter()
+        .zip(&model.l0)
+        .map(|(s, l0)| {
+            let span = (s.range.1 - s.range.0).max(0.1);
+            (s.range.0 - span - l0, s.range.1 + span - l0)
+        })
+        .collect();
+    let (mut beyond, mut first_beyond) = (0usize, None);
     for (t, q) in &st.encoder {
         // A tracker rig's log has no wire channel: its samples are the joints'.
         if model.rig.tracker.is_some() {
@@ -997,9 +1012,20 @@ fn finish(
         };
         if r.len() != n {
             wrong_len += 1;
+            *lengths_found.entry(r.len()).or_insert(0usize) += 1;
             continue;
         }
         let readings: Option<Vec<f64>> = r.iter().map(|v| v.filter(|x| x.is_finite())).collect();
+        let out_of_range = readings.as_ref().and_then(|r| {
+            r.iter()
+                .zip(&plausible)
+                .position(|(v, (lo, hi))| !(lo..=hi).contains(&v))
+        });
+        if let (Some(i), Some(r)) = (out_of_range, &readings) {
+            beyond += 1;
+            first_beyond.get_or_insert((i, r[i]));
+            continue;
+        }
         match readings {
             Some(readings) => samples.push(LogSample {
                 t_ns: *t,
@@ -1022,6 +1048,36 @@ fn finish(
     if not_finite > 0 {
         warnings.push(format!(
             "skipped {not_finite} samples with a NaN or missing wire reading on /wire/length"
+        ));
+    }
+    if let Some((i, v)) = first_beyond {
+        let s = &model.rig.sensors[i];
+        warnings.push(format!(
+            "skipped {beyond} samples with a wire reading no sensor of this rig gives (the first: {} reads {v:.6e} m, a wire of {:.6e} m where its range is {:.3} to {:.3} m): an edited log, or readings in other units",
+            s.name,
+            v + model.l0[i],
+            s.range.0,
+            s.range.1
+        ));
+    }
+    // Not one sample of the metadata's rig: the log contradicts itself.
+    if samples.is_empty() && wrong_len > 0 && model.rig.tracker.is_none() {
+        let found: Vec<String> = lengths_found
+            .iter()
+            .map(|(len, k)| format!("{k} with {len}"))
+            .collect();
+        return Err(with_warnings(
+            Error::log(
+                file,
+                topic::WIRE_LENGTH,
+                format!(
+                    "the metadata names rig `{}` with {n} sensors, but its wire readings hold another count ({} samples: {}): the log's metadata is not the rig it was recorded on",
+                    model.rig.name,
+                    wrong_len,
+                    found.join(", ")
+                ),
+            ),
+            &warnings,
         ));
     }
     let points = tracker_points(&model, st.points, &mut warnings);

@@ -106,7 +106,122 @@ pub struct Replay {
     pub warnings: Vec<String>,
 }
 
+/// Past this RMS of the nominal model's wire-reading residual, m, the
+/// readings were not taken with the log's robot and rig: a robot built to
+/// its drawings misses by millimetres (the default truth by 2.4 mm), and
+/// past it the identifier's linearisation means nothing.
+pub const MAX_NOMINAL_RESIDUAL_M: f64 = 0.1;
+
+/// Past this RMS, m, a replay warns that the log's models may not be the
+/// readings' (possible for a robot far off its drawings, or a rig moved).
+pub const WARN_NOMINAL_RESIDUAL_M: f64 = 0.02;
+
+/// A tracker's points must spread about their centre as the nominal robot's
+/// reflectors do over the same poses, to within this factor (mm read as m
+/// spread 1000 times wider, points all at one place not at all).
+pub const MAX_SPREAD_RATIO: f64 = 1.5;
+
 impl Replay {
+    /// Whether the readings agree with the log's own metadata (its robot
+    /// and rig): refused with the figure when they cannot have been taken
+    /// with them, a warning (returned) when they are far off but possible.
+    /// A wire rig's readings are judged by the nominal model's RMS residual,
+    /// a tracker's points by their spread against the nominal reflectors'
+    /// (the tracker's own placement is registered later, so a residual would
+    /// say nothing yet).
+    pub fn agreement(&self) -> Result<Vec<String>> {
+        let model = &self.log.model;
+        let x = model.nominal_params();
+        let n = model.n_readings();
+        let nominal: Vec<f64> = self
+            .poses
+            .iter()
+            .flat_map(|q| crate::kinematics::readings(model, &x, q))
+            .collect();
+        if self.poses.is_empty() || nominal.len() != self.readings.len() {
+            return Ok(Vec::new());
+        }
+        let names = format!("robot `{}` and rig `{}`", model.robot.name, model.rig.name);
+        let fail = |what: String| -> Result<Vec<String>> {
+            Err(Error::log(
+                &self.log.file,
+                "metadata",
+                format!(
+                    "the readings cannot have been taken with the log's {names}: {what}; were they recorded with another robot or rig, or in other units?"
+                ),
+            ))
+        };
+        if model.rig.tracker.is_some() {
+            let spread = |r: &[f64]| -> Option<f64> {
+                let pts: Vec<[f64; 3]> = r
+                    .chunks_exact(3)
+                    .zip(self.readings.chunks_exact(3))
+                    .filter(|(_, m)| m.iter().all(|v| v.is_finite()))
+                    .map(|(p, _)| [p[0], p[1], p[2]])
+                    .collect();
+                let k = pts.len() as f64;
+                if pts.len() < 2 {
+                    return None;
+                }
+                let c: [f64; 3] =
+                    std::array::from_fn(|i| pts.iter().map(|p| p[i]).sum::<f64>() / k);
+                let ss: f64 = pts
+                    .iter()
+                    .map(|p| (0..3).map(|i| (p[i] - c[i]).powi(2)).sum::<f64>())
+                    .sum();
+                Some((ss / k).sqrt())
+            };
+            let (Some(seen), Some(expected)) = (spread(&self.readings), spread(&nominal)) else {
+                return Ok(Vec::new());
+            };
+            if expected > 0.0
+                && !(seen / expected <= MAX_SPREAD_RATIO && seen * MAX_SPREAD_RATIO >= expected)
+            {
+                return fail(format!(
+                    "the tracker's points spread {seen:.6} m (RMS) about their centre where the nominal reflectors spread {expected:.4} m over the same {} poses, {:.3e} times as far (expected within a factor {MAX_SPREAD_RATIO})",
+                    self.poses.len(),
+                    seen / expected
+                ));
+            }
+            return Ok(Vec::new());
+        }
+        let (mut ss, mut count, mut worst) = (0.0, 0usize, (0usize, 0.0f64));
+        for (k, (m, p)) in self.readings.iter().zip(&nominal).enumerate() {
+            let d = m - p;
+            if d.is_finite() {
+                ss += d * d;
+                count += 1;
+                if d.abs() > worst.1.abs() {
+                    worst = (k % n, d);
+                }
+            }
+        }
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let rms = (ss / count as f64).sqrt();
+        let figure = format!(
+            "the nominal model misses its wire readings by {:.1} mm RMS over {} poses (the most, sensor {}: {:.1} mm)",
+            rms * 1e3,
+            self.poses.len(),
+            model.rig.sensors[worst.0].name,
+            worst.1 * 1e3
+        );
+        if rms > MAX_NOMINAL_RESIDUAL_M {
+            return fail(format!(
+                "{figure}, where a robot built to its drawings misses by millimetres (at most {} mm is identified)",
+                MAX_NOMINAL_RESIDUAL_M * 1e3
+            ));
+        }
+        if rms > WARN_NOMINAL_RESIDUAL_M {
+            return Ok(vec![format!(
+                "{figure}: far more than a robot's and rig's tolerances (over {} mm); check that the log's {names} are the ones the readings were taken with",
+                WARN_NOMINAL_RESIDUAL_M * 1e3
+            )]);
+        }
+        Ok(Vec::new())
+    }
+
     /// The identification data.
     #[cfg(feature = "viz")]
     pub(crate) fn data(&self) -> crate::identify::Measurements<'_> {

@@ -88,7 +88,12 @@ fn is_wire(topic: &str) -> bool {
 }
 
 fn mcap_err(e: mcap::McapError) -> Error {
-    Error::output("writing the MCAP log failed", e)
+    match e {
+        // The I/O error's own sentence ("No space left on device"), not the
+        // crate's "I/O error from writing, or reading a compression stream".
+        mcap::McapError::Io(io) => Error::output("writing the MCAP log failed", io),
+        e => Error::output("writing the MCAP log failed", e),
+    }
 }
 
 impl<W: Write + Seek> McapSink<W> {

@@ -180,8 +180,8 @@ impl RawTracker {
                 let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
                 // A matrix printed to a few digits is a rotation to those
                 // digits: the nearest rotation (polar decomposition) is kept.
-                let svd = r.svd(true, true);
-                let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+                let svd = crate::linalg::svd(r, true, true);
+                let Some((Some(u), Some(vt))) = svd.map(|s| (s.u, s.v_t)) else {
                     return Err(Error::at(
                         path,
                         place,

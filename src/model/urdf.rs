@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
 use crate::model::robot::{JOINTS, Joint, Link, Robot};
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -767,7 +767,12 @@ impl Reader<'_> {
         let (inertia, axes) = if tensor == Matrix3::from_diagonal(&tensor.diagonal()) {
             (tensor.diagonal(), Matrix3::identity())
         } else {
-            let eig = SymmetricEigen::new(tensor);
+            let eig = crate::linalg::symmetric_eigen(tensor).ok_or_else(|| {
+                self.err(
+                    format!("{place} <inertial>"),
+                    "the inertia tensor's principal axes could not be computed (its eigen-decomposition did not converge)",
+                )
+            })?;
             let mut axes = eig.eigenvectors;
             if axes.determinant() < 0.0 {
                 axes.column_mut(2).neg_mut();

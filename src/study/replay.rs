@@ -76,6 +76,9 @@ pub fn calibrate_replay(
             replay,
         ));
     }
+    let disagreement = replay
+        .agreement()
+        .map_err(|e| with_log_warnings(e, replay))?;
     let id = &scenario.identification;
     let n = model.n_readings();
     let labels: Vec<usize> = (0..replay.poses.len())
@@ -157,6 +160,7 @@ pub fn calibrate_replay(
         method: export.method.filter(|m| estimators.contains(m)),
     };
     let mut report = Report::exporting(model, "log", data.poses.len(), splits, &choice)?;
+    report.warnings.extend(disagreement);
     report.infeasible = unmeasured(&replay.log);
     for p in screen.poses.iter().filter(|p| p.outlier) {
         report.warnings.push(format!(
@@ -505,7 +509,33 @@ pub enum Imported {
 /// a real rig's CSV (wire counts, or a tracker's points with a tracker rig)
 /// as a log, with the scenario's settings recorded in it for the replay,
 /// the controller's joints taken to the model's by `robot.joint_map`.
+///
+/// The log is written beside `out` under a temporary name and renamed into
+/// place when whole: a failure (a full disk) leaves no partial log, and an
+/// earlier `out` stands.
 pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> {
+    let name = out
+        .file_name()
+        .map_or_else(|| "import".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    match import_into(csv, &tmp, opts) {
+        Ok(imported) => {
+            std::fs::rename(&tmp, out).map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                Error::io(out, e)
+            })?;
+            Ok(imported)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            // Named by the file the user gave, not the temporary one.
+            Err(e.file_renamed(&tmp, out))
+        }
+    }
+}
+
+/// [`import`] into `out` as it is named.
+fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> {
     let loaded = match opts.scenario {
         Some(p) => scenario::load(Some(p), opts.set, None)?,
         None => scenario::load_with(

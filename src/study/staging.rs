@@ -27,8 +27,11 @@ pub fn atomically<T>(
     inputs: &[&Path],
     write: impl FnOnce(&Staged) -> Result<T>,
 ) -> Result<T> {
+    let named = out;
+    let out = &followed(out)?;
     refuse_inputs_inside(out, inputs)?;
-    let staged = Staged::new(out)?;
+    let mut staged = Staged::new(out)?;
+    staged.named = named.to_path_buf();
     match write(&staged) {
         Ok(v) => {
             staged.commit()?;
@@ -60,6 +63,58 @@ pub fn refuse_output_is_input(input: &Path, output: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `out` itself, or where it leads when it is a symbolic link: the folder
+/// the link names is replaced, the link stays (replacing the link would
+/// leave the folder it names stale). A link that leads nowhere or in a
+/// loop is refused before anything runs.
+fn followed(out: &Path) -> Result<PathBuf> {
+    if !out
+        .symlink_metadata()
+        .is_ok_and(|m| m.file_type().is_symlink())
+    {
+        return Ok(out.to_path_buf());
+    }
+    match out.canonicalize() {
+        Ok(target) => Ok(target),
+        Err(e) => Err(Error::at(
+            out,
+            "out",
+            format!(
+                "expected a folder, or a symbolic link to one; this link leads nowhere ({e}): remove it or name another output folder"
+            ),
+        )),
+    }
+}
+
+/// Removes the staged folders (`.NAME.partial-PID`, and their `.old`) that
+/// a run killed before its end left beside `out`, when that process is gone
+/// (on Linux, no `/proc/PID`): a later run cleans up after it. A folder of a
+/// process still running is another run's, and stays.
+fn remove_stale(parent: &Path, name: &str) {
+    let proc = Path::new("/proc");
+    if !proc.is_dir() {
+        return; // No way to tell a dead process from a live one.
+    }
+    let prefix = format!(".{name}.partial-");
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.filter_map(|e| e.ok()) {
+        let file = entry.file_name();
+        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let pid = pid.strip_suffix(".old").unwrap_or(pid);
+        let dead = pid
+            .parse::<u32>()
+            .is_ok_and(|p| !proc.join(p.to_string()).exists());
+        if dead && entry.file_type().is_ok_and(|t| t.is_dir()) {
+            // Best effort, as the drop's own clean-up.
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
 /// Refuses inputs that lie inside `out`, which the commit replaces.
 fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
     let Ok(out) = out_arg.canonicalize() else {
@@ -83,6 +138,8 @@ fn refuse_inputs_inside(out_arg: &Path, inputs: &[&Path]) -> Result<()> {
 /// A temporary folder beside `out`; removed unless committed.
 pub struct Staged {
     out: PathBuf,
+    /// `out` as the user named it (a link to `out`, or `out` itself).
+    named: PathBuf,
     tmp: PathBuf,
     committed: bool,
 }
@@ -128,6 +185,7 @@ impl Staged {
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        remove_stale(&parent, &name);
         let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
@@ -135,6 +193,7 @@ impl Staged {
         std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
         Ok(Staged {
             out: out.to_path_buf(),
+            named: out.to_path_buf(),
             tmp,
             committed: false,
         })
@@ -150,7 +209,11 @@ impl Staged {
     pub fn place(&self, file: &Path) -> PathBuf {
         // Compared as absolute paths, so `./out/x.rrd` is inside `out`.
         let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-        match absolute(file).strip_prefix(absolute(&self.out)) {
+        let abs = absolute(file);
+        match abs
+            .strip_prefix(absolute(&self.out))
+            .or_else(|_| abs.strip_prefix(absolute(&self.named)))
+        {
             Ok(rest) => self.tmp.join(rest),
             Err(_) => file.to_path_buf(),
         }
@@ -158,7 +221,10 @@ impl Staged {
 
     /// Moves the written folder to `out`, replacing an earlier output.
     fn commit(mut self) -> Result<()> {
-        let old = self.tmp.with_extension("old");
+        // `.NAME.partial-PID.old`: whose it is stays readable (`remove_stale`).
+        let mut old = self.tmp.clone().into_os_string();
+        old.push(".old");
+        let old = PathBuf::from(old);
         if self.out.exists() {
             std::fs::rename(&self.out, &old).map_err(|e| Error::io(&self.out, e))?;
         }

@@ -23,6 +23,7 @@ mod ekf;
 mod elastic;
 mod export;
 mod hostile;
+mod hostile_logs;
 mod hostile_urdf;
 mod identifiability;
 mod identify;

@@ -385,6 +385,15 @@ fn a_replay_that_fails_on_a_cut_log_names_the_file_and_the_cut() {
 
 /// A hand-written log: metadata, then the given (topic, schema) channels and messages.
 fn raw_log(channels: &[(&str, &str)], messages: &[(usize, u64, String)]) -> Vec<u8> {
+    raw_log_with(&metadata(Origin::Import, 100.0), channels, messages)
+}
+
+/// [`raw_log`] with the metadata `meta` (an edited log's).
+pub(crate) fn raw_log_with(
+    meta: &log::RunMetadata,
+    channels: &[(&str, &str)],
+    messages: &[(usize, u64, String)],
+) -> Vec<u8> {
     let mut w = mcap::Writer::with_options(
         Cursor::new(Vec::new()),
         mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)),
@@ -401,7 +410,7 @@ fn raw_log(channels: &[(&str, &str)], messages: &[(usize, u64, String)]) -> Vec<
             .unwrap();
         ids.push(w.add_channel(sid, t, "json", &none).unwrap());
     }
-    let m = serde_json::to_vec(&metadata(Origin::Import, 100.0)).unwrap();
+    let m = serde_json::to_vec(meta).unwrap();
     let h = |channel_id, sequence, log_time| mcap::records::MessageHeader {
         channel_id,
         sequence,
@@ -427,7 +436,7 @@ fn joint(q: &Pose) -> String {
     .unwrap()
 }
 
-fn lengths(r: &[f64]) -> String {
+pub(crate) fn lengths(r: &[f64]) -> String {
     serde_json::to_string(&log::WireLength {
         t_s: 0.0,
         length_m: r.iter().map(|v| v.is_finite().then_some(*v)).collect(),
@@ -473,10 +482,10 @@ fn missing_channels_and_wrong_schemas_are_named() {
 }
 
 /// Hand-written messages: (channel index after the metadata, log time ns, JSON).
-type Messages = Vec<(usize, u64, String)>;
+pub(crate) type Messages = Vec<(usize, u64, String)>;
 
 /// Messages for two dwells of 20 samples at 100 Hz with a move between.
-fn two_dwells(model: &Model) -> (Messages, [Pose; 2], [Vec<f64>; 2]) {
+pub(crate) fn two_dwells(model: &Model) -> (Messages, [Pose; 2], [Vec<f64>; 2]) {
     let x = model.nominal_params();
     let qa = [0.1, -0.2, 0.1, 0.3, 0.4, 0.2];
     let qb = [0.3, -0.1, 0.0, 0.2, 0.5, -0.2];
@@ -503,7 +512,7 @@ fn two_dwells(model: &Model) -> (Messages, [Pose; 2], [Vec<f64>; 2]) {
     (msgs, [qa, qb], [ra, rb])
 }
 
-const DATA: &[(&str, &str)] = &[
+pub(crate) const DATA: &[(&str, &str)] = &[
     (topic::JOINT_ENCODER, "wirecal.JointState"),
     (topic::WIRE_LENGTH, "wirecal.WireLength"),
 ];

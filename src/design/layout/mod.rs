@@ -103,8 +103,9 @@ impl Isotropy {
                 scaled[(a, b)] *= s;
             }
         }
-        let ev = scaled.symmetric_eigenvalues();
-        let (lo, hi) = (ev.min(), ev.max());
+        // Not decomposable (not finite): no conditioning at all.
+        let (lo, hi) = crate::linalg::symmetric_eigen(scaled)
+            .map_or((0.0, 1.0), |e| (e.eigenvalues.min(), e.eigenvalues.max()));
         let condition = if lo > hi * 1e-15 {
             (hi / lo).sqrt()
         } else {

@@ -63,8 +63,12 @@ impl Objective {
     /// [`Objective::Predicted`], which needs the noise and the control poses
     /// ([`super::predicted::Context::value`]).
     pub(crate) fn value(self, m: &DMatrix<f64>, poses: usize) -> f64 {
-        let lambda = m.clone().symmetric_eigenvalues();
-        self.of_eigenvalues(lambda.as_slice(), poses)
+        // A matrix that cannot be decomposed (not finite) counts as singular.
+        let lambda = crate::linalg::symmetric_eigen(m.clone()).map_or_else(
+            || vec![0.0; m.nrows()],
+            |e| e.eigenvalues.as_slice().to_vec(),
+        );
+        self.of_eigenvalues(&lambda, poses)
     }
 
     fn of_eigenvalues(self, lambda: &[f64], poses: usize) -> f64 {
@@ -451,7 +455,10 @@ pub(crate) const SHORT_LIST: usize = 8;
 /// `trace(A_c W A_cᵀ)` of every candidate: the first-order change of the
 /// index when `c` joins, for `W = Σ f'(λ_i) v_i v_iᵀ`.
 fn first_order(cand: &Candidates, obj: Objective, m: &DMatrix<f64>) -> Vec<f64> {
-    let eig = m.clone().symmetric_eigen();
+    // Not decomposable (not finite): no candidate is preferred.
+    let Some(eig) = crate::linalg::symmetric_eigen(m.clone()) else {
+        return vec![0.0; cand.len()];
+    };
     let g = obj.gradient(eig.eigenvalues.as_slice());
     let mut vg = eig.eigenvectors.clone();
     for (j, gj) in g.iter().enumerate() {

@@ -65,7 +65,10 @@ fn factor(s: &DMatrix<f64>) -> DMatrix<f64> {
     if let Some(c) = s.clone().cholesky() {
         return c.l();
     }
-    let e = s.clone().symmetric_eigen();
+    // Not decomposable (not finite): an unknown factor, NaN, never a zero noise.
+    let Some(e) = crate::linalg::symmetric_eigen(s.clone()) else {
+        return DMatrix::from_element(s.nrows(), s.ncols(), f64::NAN);
+    };
     let mut f = e.eigenvectors;
     for (j, l) in e.eigenvalues.iter().enumerate() {
         f.column_mut(j).scale_mut(l.max(0.0).sqrt());
