@@ -336,14 +336,14 @@ def dead_pid():
     return next(p for p in range(4_000_000, 5_000_000) if not os.path.exists(f"/proc/{p}"))
 
 
-def no_partial(folder):
-    return lambda: not any(".partial-" in f for f in os.listdir(folder))
+def no_partial(folder, name):
+    return lambda: not any(f.startswith(f".{name}.partial-") for f in os.listdir(folder))
 
 
 def killed_run(scratch, sig):
-    """Starts a run into out/killed, kills it with `sig` after 2 s: what the next run finds."""
+    """Starts a run into out/killed-SIG, kills it with `sig` after 2 s: what the next run finds."""
     def setup():
-        p = subprocess.Popen([BIN[0], "run", "--out", os.path.join(scratch, "out", "killed")] + SMALL,
+        p = subprocess.Popen([BIN[0], "run", "--out", os.path.join(scratch, "out", "killed-" + sig.name)] + SMALL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=scratch)
         time.sleep(2)
         p.send_signal(sig)
@@ -366,8 +366,8 @@ def round3_cases(scratch):
     cases.append(Case("run", "a dead run's .partial beside out", ["run", "--out", B(out, "stale")] + SMALL, "ok", timeout=180,
                       setup=lambda: os.makedirs(B(stale, "half"), exist_ok=True), after=lambda: not os.path.exists(stale)))
     for sig in [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL]:
-        cases.append(Case("run", f"the run after one killed by {sig.name}", ["run", "--out", B(out, "killed")] + SMALL, "ok",
-                          timeout=180, setup=killed_run(scratch, sig), after=no_partial(out)))
+        cases.append(Case("run", f"the run after one killed by {sig.name}", ["run", "--out", B(out, "killed-" + sig.name)] + SMALL,
+                          "ok", timeout=180, setup=killed_run(scratch, sig), after=no_partial(out, "killed-" + sig.name)))
     # Two [compare] rigs of one name: folders of their own.
     cmp_dir = B(out, "cmp")
     cases.append(Case("run", "two [compare] rigs of one name",
