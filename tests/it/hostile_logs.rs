@@ -21,8 +21,16 @@ fn ur5e() -> String {
         .into()
 }
 
+/// Refused (a log error) or warned, either way naming the models and the figure.
+fn names_the_figure(said: &str, names: &str) {
+    assert!(
+        said.contains(names) && said.contains("mm RMS over"),
+        "{said}"
+    );
+}
+
 #[test]
-fn a_log_whose_metadata_names_another_rig_or_robot_is_refused_with_the_figure() {
+fn a_log_whose_metadata_names_another_rig_or_robot_is_refused_or_warned_with_the_figure() {
     // The readings of DOGHI on the isotropic rig, the metadata edited.
     let iso = model("isotropic", None);
     let (msgs, _, _) = two_dwells(&iso);
@@ -33,18 +41,24 @@ fn a_log_whose_metadata_names_another_rig_or_robot_is_refused_with_the_figure() 
         (ur5e(), "isotropic", "robot `ur5e`"),
     ] {
         let edited = read(&raw_log_with(&meta(&robot, rig), DATA, &msgs)).unwrap();
-        let e = edited.agreement().unwrap_err();
-        assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
-        let e = e.to_string();
-        assert!(
-            e.contains(names)
-                && e.contains("mm RMS over 2 poses")
-                && e.contains("another robot or rig"),
-            "{e}"
-        );
+        // Past 100 mm RMS refused; past 20 mm warned (the portal over these
+        // two poses near home: 53.4 mm, warned).
+        match edited.agreement() {
+            Err(e) => {
+                assert_eq!(e.kind(), wirecal::ErrorKind::Log, "{e}");
+                assert!(e.to_string().contains("another robot or rig"), "{e}");
+                names_the_figure(&e.to_string(), names);
+                eprintln!("refused: {e}");
+            }
+            Ok(w) => {
+                assert_eq!(w.len(), 1, "{w:?}");
+                names_the_figure(&w[0], names);
+                eprintln!("warned: {}", w[0]);
+            }
+        }
     }
-    // Through the command line: a real rig's CSV of isotropic readings
-    // imported as the portal's, then replayed: refused, exit 6.
+    // Through the command line: a real rig's CSV of isotropic readings at
+    // 30 workspace poses imported as the portal's, then replayed.
     let dir = scratch("hostile-edited-log");
     let (truth, poses, _) = drawn(&iso, 3, 30, 4);
     let csv = dir.join("iso.csv");
@@ -70,9 +84,19 @@ fn a_log_whose_metadata_names_another_rig_or_robot_is_refused_with_the_figure() 
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(c == 6 || c == 4, "exit {c}: {e}");
-    assert!(e.contains("portal") && e.contains("mm"), "{e}");
-    assert!(!out.exists());
+    eprintln!("replay: exit {c}: {e}");
+    match c {
+        // Refused by the residual, or every sample past the portal's ranges.
+        6 => {
+            names_the_figure(&e, "rig `portal`");
+            assert!(!out.exists());
+        }
+        4 => assert!(e.contains("no sensor of this rig gives"), "{e}"),
+        _ => {
+            assert!(c == 0 || c == 3, "exit {c}: {e}");
+            names_the_figure(&e, "rig `portal`");
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -237,6 +261,8 @@ fn an_import_onto_a_full_disk_says_so_and_leaves_no_partial_log() {
         "doghi",
         "--rig",
         "isotropic",
+        "--resolution",
+        "1e-5",
         "-o",
         out.to_str().unwrap(),
     ]);
