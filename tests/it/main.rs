@@ -24,6 +24,7 @@ mod elastic;
 mod export;
 mod gauge;
 mod hostile;
+mod hostile_logs;
 mod hostile_urdf;
 mod identifiability;
 mod identify;
