@@ -83,9 +83,9 @@ pub fn default_prior(model: &Model) -> DVector<f64> {
 /// `prior_sigma` holds one standard deviation per parameter of the model
 /// (the user's belief about how far the real robot and rig are from nominal);
 /// only the subset's entries are used.
-pub fn ekf(
+pub fn ekf<Q: AsRef<[f64]>>(
     model: &Model,
-    data: &Measurements,
+    data: &Measurements<Q>,
     subset: &[usize],
     prior_sigma: &DVector<f64>,
     options: &EkfOptions,
@@ -103,10 +103,10 @@ pub fn ekf(
 /// As [`ekf`], with the prior centred on `start` instead of nominal (a
 /// tracker's registered pose, [`crate::identify::selection`]); the
 /// parameters outside `subset` stay where `start` has them.
-pub fn ekf_from(
+pub fn ekf_from<Q: AsRef<[f64]>>(
     model: &Model,
     start: &DVector<f64>,
-    data: &Measurements,
+    data: &Measurements<Q>,
     subset: &[usize],
     prior_sigma: &DVector<f64>,
     options: &EkfOptions,
@@ -176,7 +176,7 @@ pub fn ekf_from(
         };
         let mut update = None;
         for _ in 0..rounds {
-            reading_rows(model, &x, q, &mut r, &mut rows, 0);
+            reading_rows(model, &x, q.as_ref(), &mut r, &mut rows, 0);
             if let Some(w) = w {
                 w.whiten(k, &mut r);
                 w.whiten_rows(k, &mut rows);

@@ -29,7 +29,6 @@ pub use selection::{Selection, Status};
 
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::model::poses::Pose;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
@@ -194,7 +193,7 @@ pub struct Identification {
 /// parameters stay at nominal (the gauge, and the weak directions).
 pub fn identify(
     model: &Model,
-    poses: &[Pose],
+    poses: &[impl AsRef<[f64]>],
     readings: &[f64],
     settings: &Settings,
 ) -> Result<Identification> {
@@ -246,10 +245,10 @@ pub fn identifiable(
 /// EKFs assume the selection's reading σ and the settings' prior, centred
 /// on `start`. `pilot`, the selection's Newton–Raphson fit of the structural
 /// subset, is the Newton–Raphson estimate when nothing was dropped.
-pub(crate) fn estimate(
+pub(crate) fn estimate<Q: AsRef<[f64]>>(
     model: &Model,
     start: &DVector<f64>,
-    data: &Measurements,
+    data: &Measurements<Q>,
     selection: &Selection,
     pilot: Option<Estimate>,
     settings: &Settings,

@@ -19,18 +19,44 @@ use serde::Serialize;
 use std::cell::OnceCell;
 
 /// What to identify from: poses and, for each, one reading per sensor (m).
-#[derive(Debug, Clone, Copy)]
-pub struct Measurements<'a> {
+///
+/// A pose is a 6R [`Pose`] by default; any `Q` that reads as one angle per
+/// joint of the model (`Vec<f64>`, `[f64; 7]`) takes an arm of any joint
+/// count ([`crate::model::robot::Robot::parse_serial`]).
+#[derive(Debug)]
+pub struct Measurements<'a, Q = Pose> {
     /// Commanded joint angles of each pose (what the joint encoders report).
-    pub poses: &'a [Pose],
+    pub poses: &'a [Q],
     /// Readings, `poses.len() × n_sensors`, pose-major.
     pub readings: &'a [f64],
 }
 
-impl Measurements<'_> {
+// By hand: a derive would ask `Q: Copy` of the poses behind the reference.
+impl<Q> Clone for Measurements<'_, Q> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<Q> Copy for Measurements<'_, Q> {}
+
+impl<Q: AsRef<[f64]>> Measurements<'_, Q> {
     /// Checks the shape and that every reading is finite.
     pub(crate) fn validate(&self, model: &Model) -> Result<()> {
         let n = model.n_readings();
+        if let Some((k, q)) = self
+            .poses
+            .iter()
+            .enumerate()
+            .find(|(_, q)| q.as_ref().len() != model.n_joints())
+        {
+            return Err(Error::input(format!(
+                "pose {k} has {} joint angles: expected {} (one per joint of `{}`)",
+                q.as_ref().len(),
+                model.n_joints(),
+                model.robot.name
+            )));
+        }
         if self.readings.len() != self.poses.len() * n {
             return Err(Error::input(format!(
                 "expected {} readings ({} poses × {n} sensors), found {}",
@@ -59,7 +85,7 @@ impl Measurements<'_> {
         if let Some(k) = self
             .poses
             .iter()
-            .position(|q| q.iter().any(|v| !v.is_finite()))
+            .position(|q| q.as_ref().iter().any(|v| !v.is_finite()))
         {
             return Err(Error::input(format!(
                 "pose {k} has a non-finite joint angle"
@@ -302,11 +328,15 @@ impl Estimate {
 }
 
 /// Residuals `measured − model` at `x`; NaN where a reading was not taken.
-pub(crate) fn residuals(model: &Model, x: &DVector<f64>, data: &Measurements) -> DVector<f64> {
+pub(crate) fn residuals<Q: AsRef<[f64]>>(
+    model: &Model,
+    x: &DVector<f64>,
+    data: &Measurements<Q>,
+) -> DVector<f64> {
     let n = model.n_readings();
     let mut e = DVector::zeros(data.readings.len());
     for (k, q) in data.poses.iter().enumerate() {
-        for (i, r) in readings(model, x, q).into_iter().enumerate() {
+        for (i, r) in readings(model, x, q.as_ref()).into_iter().enumerate() {
             e[k * n + i] = data.readings[k * n + i] - r;
         }
     }
@@ -314,9 +344,9 @@ pub(crate) fn residuals(model: &Model, x: &DVector<f64>, data: &Measurements) ->
 }
 
 /// Identifies the parameters `subset` from nominal; the others stay at nominal.
-pub fn newton_raphson(
+pub fn newton_raphson<Q: AsRef<[f64]>>(
     model: &Model,
-    data: &Measurements,
+    data: &Measurements<Q>,
     subset: &[usize],
     options: &NewtonOptions,
 ) -> Result<Estimate> {
@@ -324,10 +354,10 @@ pub fn newton_raphson(
 }
 
 /// Identifies the parameters `subset` starting from `start`.
-pub fn newton_raphson_from(
+pub fn newton_raphson_from<Q: AsRef<[f64]>>(
     model: &Model,
     start: &DVector<f64>,
-    data: &Measurements,
+    data: &Measurements<Q>,
     subset: &[usize],
     options: &NewtonOptions,
 ) -> Result<Estimate> {

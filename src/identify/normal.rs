@@ -15,7 +15,6 @@
 use crate::identify::weights::Weights;
 use crate::kinematics::reading_rows;
 use crate::model::Model;
-use crate::model::poses::Pose;
 use nalgebra::{DMatrix, DVector, DVectorView};
 
 /// Readings at a pose set and the subset's columns of their Jacobian.
@@ -41,7 +40,7 @@ impl Stacked {
     pub(crate) fn at(
         model: &Model,
         x: &DVector<f64>,
-        poses: &[Pose],
+        poses: &[impl AsRef<[f64]>],
         subset: &[usize],
         weights: Option<&Weights>,
     ) -> Stacked {
@@ -57,7 +56,7 @@ impl Stacked {
         let mut rows = DMatrix::zeros(n, model.n_params());
         for (k, q) in poses.iter().enumerate() {
             let rk = &mut r.as_mut_slice()[k * n..(k + 1) * n];
-            reading_rows(model, x, q, rk, &mut rows, 0);
+            reading_rows(model, x, q.as_ref(), rk, &mut rows, 0);
             if let Some(w) = weights {
                 w.whiten(k, rk);
                 w.whiten_rows(k, &mut rows);

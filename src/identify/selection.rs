@@ -117,10 +117,10 @@ impl Selection {
 /// it), the prediction at `start`. Returns the selection and the pilot fit,
 /// if one was made (it is the Newton–Raphson estimate of the structural
 /// subset, so a caller whose subset kept every parameter can reuse it).
-pub(crate) fn select(
+pub(crate) fn select<Q: AsRef<[f64]>>(
     model: &Model,
     start: &DVector<f64>,
-    data: &Measurements,
+    data: &Measurements<Q>,
     analysis: &Analysis,
     prior: &DVector<f64>,
     noise: Option<f64>,
@@ -316,7 +316,7 @@ fn predicted_sigma(normal: &DMatrix<f64>, kept: &[usize], noise_sigma: f64) -> V
 /// points onto the nominal model's at the commanded poses), so that a
 /// tracker set up anywhere is estimated from near its place and never
 /// pulls the robot with it. A wire rig starts at nominal.
-pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
+pub(crate) fn start<Q: AsRef<[f64]>>(model: &Model, data: &Measurements<Q>) -> DVector<f64> {
     let mut x = model.nominal_params();
     let Some(tracker) = &model.rig.tracker else {
         return x;
@@ -324,7 +324,7 @@ pub(crate) fn start(model: &Model, data: &Measurements) -> DVector<f64> {
     let ng = model.rig.gripper.len();
     let (mut seen, mut world) = (Vec::new(), Vec::new());
     for (k, q) in data.poses.iter().enumerate() {
-        let tool = tool_frame(model, &x, q);
+        let tool = tool_frame(model, &x, q.as_ref());
         for g in 0..ng {
             let r = &data.readings[(k * ng + g) * 3..][..3];
             // A reflector not seen (NaN) takes no part.

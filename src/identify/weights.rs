@@ -30,7 +30,7 @@ pub(crate) struct Weights {
 impl Weights {
     /// The weights of `data`, or `None` when every reading is taken and the
     /// rig weights none (a wire rig): the identity.
-    pub(crate) fn of(model: &Model, data: &Measurements) -> Option<Weights> {
+    pub(crate) fn of<Q>(model: &Model, data: &Measurements<Q>) -> Option<Weights> {
         let n = model.n_readings();
         let seen = data.readings.iter().filter(|r| r.is_finite()).count();
         let tracker = model.rig.tracker.as_ref();

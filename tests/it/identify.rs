@@ -305,7 +305,8 @@ fn no_poses_are_unidentifiable_and_bad_readings_are_input() {
     use wirecal::ErrorKind;
     use wirecal::identify::Settings;
     let model = model("isotropic", None);
-    let e = identify::identify(&model, &[], &[], &Settings::default()).unwrap_err();
+    let e =
+        identify::identify(&model, &[] as &[poses::Pose], &[], &Settings::default()).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Unidentifiable, "{e}");
     // Fewer readings than parameters: the subset shrinks to what they can tell.
     let set = poses::uniform(&model.rig.workspace, 3, 1);

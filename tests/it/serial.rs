@@ -267,3 +267,71 @@ fn seven_joint_kinematics_match_the_independent_forward_kinematics() {
         }
     }
 }
+
+/// A noise-free 7-joint identification through the front door, with both
+/// estimators: FR3 on the isotropic and portal rigs, the default
+/// perturbation drawn, readings of the independent forward kinematics
+/// above. The estimate must give the truth's readings to 1e-12 m on the
+/// calibration poses and on poses it never saw (what every identifiable
+/// combination being found means; the gauge held at nominal moves no reading).
+#[test]
+fn a_noise_free_seven_joint_identification_gives_the_true_readings_with_both_estimators() {
+    use wirecal::identify::Estimator;
+    use wirecal::truth::{Perturbation, draw};
+    for rig in ["isotropic", "portal"] {
+        let model = Model::new(fr3(), Rig::load(rig).unwrap());
+        let truth = draw(&model, &Perturbation::DEFAULT, 7);
+        let all = poses(&model.robot, 80);
+        let (calibration, control) = all.split_at(60);
+        let measured: Vec<f64> = calibration
+            .iter()
+            .flat_map(|q| readings(&model, &truth, q))
+            .collect();
+        for estimator in [Estimator::NewtonRaphson, Estimator::IteratedEkf] {
+            let settings = Settings {
+                estimator,
+                ..Settings::default()
+            };
+            let found = identify::identify(&model, calibration, &measured, &settings).unwrap();
+            assert_eq!(
+                found.selection.selected.len(),
+                found.analysis.rank,
+                "{rig}, {estimator:?}: noise-free readings hold no parameter weak"
+            );
+            let worst = |set: &[Vec<f64>]| {
+                set.iter()
+                    .flat_map(|q| {
+                        let (a, b) = (
+                            wirecal::kinematics::readings(&model, &found.estimate.params, q),
+                            readings(&model, &truth, q),
+                        );
+                        a.into_iter().zip(b).map(|(a, b)| (a - b).abs())
+                    })
+                    .fold(0.0, f64::max)
+            };
+            let (fit, unseen) = (worst(calibration), worst(control));
+            println!(
+                "fr3 on {rig}, {estimator:?}: {} of {} parameters, worst reading error {fit:.1e} m (calibration), {unseen:.1e} m (unseen poses)",
+                found.analysis.rank,
+                model.n_params()
+            );
+            assert!(fit <= 1e-12, "{rig}, {estimator:?}: calibration {fit:e} m");
+            assert!(unseen <= 1e-12, "{rig}, {estimator:?}: unseen {unseen:e} m");
+        }
+    }
+}
+
+/// Poses of the wrong length are refused with the count expected.
+#[test]
+fn measurements_of_the_wrong_joint_count_are_refused() {
+    let model = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let six = vec![vec![0.1; 6]; 30];
+    let r = vec![0.0; 30 * model.n_readings()];
+    let e = identify::identify(&model, &six, &r, &Settings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pose 0 has 6 joint angles: expected 7 (one per joint of `fr3`)"),
+        "{e}"
+    );
+}
