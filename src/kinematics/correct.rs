@@ -445,6 +445,83 @@ fn correction(model: &Model, x: &DVector<f64>, goal: &Frame, seed: &Pose, q: Pos
     }
 }
 
+/// The least joint correction, for an arm of any joint count: the angles
+/// `target + dq` at which the calibrated robot puts its tool where the
+/// nominal robot does at `target`, `dq` the shortest (Euclidean, rad) of all
+/// that do. A redundant arm (more than six joints) reaches the tool's pose
+/// along a curve of angles (its self-motion); the least correction is the
+/// point of that curve nearest the target's angles, so that correcting never
+/// drifts along it. Its condition (Lagrange's): `dq` lies in the row space of
+/// the calibrated pose Jacobian `J` at the solution. The iteration
+/// `dq ← J⁺·(e + J·dq)` (`e` the tool's pose error left, `J⁺` the
+/// pseudo-inverse) has exactly those fixed points, and from `dq = 0` it meets
+/// the nearest one: a calibration's corrections are fractions of a degree,
+/// where the curve is all but straight. For six joints it is the exact
+/// correction. Unbounded and without the damping of [`correct`]; a joint
+/// left outside its range, a singular Jacobian or no convergence is an error.
+pub fn least_correction(calibrated: &Model, nominal: &Model, target: &[f64]) -> Result<Vec<f64>> {
+    let n = calibrated.n_joints();
+    if target.len() != n || nominal.n_joints() != n {
+        return Err(Error::input(format!(
+            "a target of {} joint angles for `{}` ({n} joints) against `{}` ({} joints): expected one angle per joint of both",
+            target.len(),
+            calibrated.robot.name,
+            nominal.robot.name,
+            nominal.n_joints()
+        )));
+    }
+    let (x, x0) = (calibrated.nominal_params(), nominal.nominal_params());
+    let goal = kinematics::tool_frame(nominal, &x0, target);
+    let at = |dq: &DVector<f64>| -> Vec<f64> { (0..n).map(|j| target[j] + dq[j]).collect() };
+    let mut dq = DVector::zeros(n);
+    for _ in 0..50 {
+        let q = at(&dq);
+        let e = ik::pose_error(&goal, &kinematics::tool_frame(calibrated, &x, &q));
+        let jac = kinematics::pose_joint_jacobian(calibrated, &x, &q);
+        let svd = jac.clone().svd(true, true);
+        let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+        if smin < 1e-9 * smax.max(1.0) {
+            return Err(Error::infeasible(format!(
+                "the correction of robot `{}` meets a singularity (Jacobian singular values {smin:.1e} to {smax:.1e})",
+                calibrated.robot.name
+            )));
+        }
+        let rhs = DVector::from_column_slice(e.as_slice()) + &jac * &dq;
+        let next = svd
+            .solve(&rhs, 0.0)
+            .map_err(|why| Error::infeasible(format!("the least correction: {why}")))?;
+        let moved = (&next - &dq).amax();
+        dq = next;
+        if moved < 1e-15 {
+            break;
+        }
+    }
+    let q = at(&dq);
+    let e = ik::pose_error(&goal, &kinematics::tool_frame(calibrated, &x, &q));
+    let (dp, dr) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+    let options = ik::IkOptions::default();
+    if !(dp < options.position_tol && dr < options.rotation_tol) {
+        return Err(Error::infeasible(format!(
+            "the least correction of robot `{}` did not converge ({dp:.3e} m, {dr:.3e} rad left)",
+            calibrated.robot.name
+        )));
+    }
+    if let Some(j) = (0..n).find(|&j| {
+        let (lo, hi) = calibrated.robot.joints[j].range;
+        !(lo..=hi).contains(&q[j])
+    }) {
+        let (lo, hi) = calibrated.robot.joints[j].range;
+        return Err(Error::infeasible(format!(
+            "joint {} would be at {:.3}°, outside its range [{:.3}°, {:.3}°]",
+            calibrated.robot.joints[j].name,
+            q[j].to_degrees(),
+            lo.to_degrees(),
+            hi.to_degrees()
+        )));
+    }
+    Ok(q)
+}
+
 /// What `wirecal correct` says of `results` (those of the targets `list`,
 /// each with its line), one sentence a line: each target refused or
 /// unreachable, then the count and the largest correction made.

@@ -59,12 +59,11 @@ fn point(m: &Matrix4<f64>, p: &Vector3<f64>) -> Vector3<f64> {
     m.fixed_view::<3, 3>(0, 0) * p + m.fixed_view::<3, 1>(0, 3)
 }
 
-/// The readings at `q` for the parameters `x`, looked up by name:
+/// The tool frame at `q` for the parameters `x`, looked up by name:
 /// `Π [N_j·Trans(a, b, 0)·Rx(α)·Ry(β)·Rz(q_j)] · N_g·Trans(a, b, c)·Rx·Ry·Rz`.
-fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
+fn tool(model: &Model, x: &DVector<f64>, q: &[f64]) -> Matrix4<f64> {
     let v = |name: &str| x[model.index_of(name).unwrap_or_else(|| panic!("{name}"))];
-    let n = q.len();
-    let mut m = Matrix4::identity();
+    let mut m: Matrix4<f64> = Matrix4::identity();
     for (j, joint) in model.robot.joints.iter().enumerate() {
         let k = j + 1;
         m = m
@@ -74,9 +73,8 @@ fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
             * rot(1, v(&format!("beta{k}")))
             * rot(2, q[j]);
     }
-    let g = n + 1;
-    m = m
-        * homogeneous(&model.robot.gripper)
+    let g = q.len() + 1;
+    m * homogeneous(&model.robot.gripper)
         * trans(
             v(&format!("a{g}")),
             v(&format!("b{g}")),
@@ -84,7 +82,13 @@ fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
         )
         * rot(0, v(&format!("alpha{g}")))
         * rot(1, v(&format!("beta{g}")))
-        * rot(2, v(&format!("gamma{g}")));
+        * rot(2, v(&format!("gamma{g}")))
+}
+
+/// The readings at `q` for the parameters `x`, looked up by name, of the tool of [`tool`].
+fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
+    let v = |name: &str| x[model.index_of(name).unwrap_or_else(|| panic!("{name}"))];
+    let m = tool(model, x, q);
     let rig = &model.rig;
     let xyz = |p: &str| {
         Vector3::new(
@@ -334,4 +338,97 @@ fn measurements_of_the_wrong_joint_count_are_refused() {
         e.contains("pose 0 has 6 joint angles: expected 7 (one per joint of `fr3`)"),
         "{e}"
     );
+}
+
+/// The least joint correction on a redundant arm: FR3 calibrated (the
+/// default perturbation folded into its frames) against its nominal model.
+/// The minimum-norm correction is computed here from its Lagrange condition
+/// written as a null-space projection: the tool's pose error `c(dq)` (six
+/// rows, this file's forward kinematics) is zero and `dq` is orthogonal to
+/// the self-motion direction `n` (the null vector of `∂c/∂dq`, central
+/// differences, by cofactors: `n_i = (−1)^i·det C_{−i}`), seven equations
+/// for seven angles solved by Newton steps on `[C; nᵀ]`.
+#[test]
+fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
+    use nalgebra::{Matrix3, SMatrix, SVector};
+    use wirecal::kinematics::correct::least_correction;
+    use wirecal::model::calibrated;
+    use wirecal::truth::{Perturbation, draw};
+    let nominal = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let truth = draw(&nominal, &Perturbation::DEFAULT, 11);
+    let cal = Model::new(calibrated::robot(&nominal, &truth), nominal.rig.clone());
+    let (xc, x0) = (cal.nominal_params(), nominal.nominal_params());
+    for target in poses(&nominal.robot, 6) {
+        let goal = tool(&nominal, &x0, &target);
+        let at = |dq: &SVector<f64, 7>| -> Vec<f64> { (0..7).map(|j| target[j] + dq[j]).collect() };
+        let c = |dq: &SVector<f64, 7>| -> SVector<f64, 6> {
+            let m = tool(&cal, &xc, &at(dq));
+            let r: Matrix3<f64> =
+                goal.fixed_view::<3, 3>(0, 0).transpose() * m.fixed_view::<3, 3>(0, 0);
+            let p = m.fixed_view::<3, 1>(0, 3) - goal.fixed_view::<3, 1>(0, 3);
+            SVector::<f64, 6>::new(
+                p[0],
+                p[1],
+                p[2],
+                0.5 * (r[(2, 1)] - r[(1, 2)]),
+                0.5 * (r[(0, 2)] - r[(2, 0)]),
+                0.5 * (r[(1, 0)] - r[(0, 1)]),
+            )
+        };
+        let jac = |dq: &SVector<f64, 7>| -> SMatrix<f64, 6, 7> {
+            let h = 1e-6;
+            let mut j = SMatrix::<f64, 6, 7>::zeros();
+            for k in 0..7 {
+                let (mut up, mut down) = (*dq, *dq);
+                up[k] += h;
+                down[k] -= h;
+                j.set_column(k, &((c(&up) - c(&down)) / (2.0 * h)));
+            }
+            j
+        };
+        let null = |cm: &SMatrix<f64, 6, 7>| -> SVector<f64, 7> {
+            SVector::<f64, 7>::from_fn(|i, _| {
+                let minor =
+                    SMatrix::<f64, 6, 6>::from_fn(|r, k| cm[(r, if k < i { k } else { k + 1 })]);
+                if i % 2 == 0 {
+                    minor.determinant()
+                } else {
+                    -minor.determinant()
+                }
+            })
+            .normalize()
+        };
+        let mut dq = SVector::<f64, 7>::zeros();
+        for _ in 0..40 {
+            let cm = jac(&dq);
+            let n = null(&cm);
+            let f = SVector::<f64, 7>::from_fn(|r, _| if r < 6 { c(&dq)[r] } else { n.dot(&dq) });
+            let mut m = SMatrix::<f64, 7, 7>::zeros();
+            m.fixed_view_mut::<6, 7>(0, 0).copy_from(&cm);
+            m.set_row(6, &n.transpose());
+            dq -= m.lu().solve(&f).unwrap();
+        }
+        let n = null(&jac(&dq));
+        assert!(
+            c(&dq).amax() < 1e-12,
+            "the test's solution reaches the goal: {}",
+            c(&dq).amax()
+        );
+        let ours = least_correction(&cal, &nominal, &target).unwrap();
+        let ours = SVector::<f64, 7>::from_fn(|j, _| ours[j] - target[j]);
+        let off = (ours - dq).amax();
+        println!(
+            "|dq| {:.4}°, self-motion part {:.1e} rad, against the test's {off:.1e} rad",
+            dq.norm().to_degrees(),
+            ours.dot(&n)
+        );
+        assert!(off < 1e-9, "{off:e} rad from the minimum-norm correction");
+        assert!(
+            c(&ours).amax() < 1e-10,
+            "ours reaches the goal: {}",
+            c(&ours).amax()
+        );
+        // Corrections of a degree or so: the self-motion had room to drift.
+        assert!(dq.norm() > 1e-4, "a correction to compare: {}", dq.norm());
+    }
 }
