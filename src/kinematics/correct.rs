@@ -500,7 +500,8 @@ pub fn least_correction(calibrated: &Model, nominal: &Model, target: &[f64]) -> 
     let e = ik::pose_error(&goal, &kinematics::tool_frame(calibrated, &x, &q));
     let (dp, dr) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
     let options = ik::IkOptions::default();
-    if !(dp < options.position_tol && dr < options.rotation_tol) {
+    let reached = dp < options.position_tol && dr < options.rotation_tol;
+    if !reached {
         return Err(Error::infeasible(format!(
             "the least correction of robot `{}` did not converge ({dp:.3e} m, {dr:.3e} rad left)",
             calibrated.robot.name
