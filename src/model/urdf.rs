@@ -13,7 +13,7 @@
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
-use crate::model::robot::{JOINTS, Joint, Link, Robot};
+use crate::model::robot::{JOINTS, Joint, Link, MAX_JOINTS, Robot};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -57,6 +57,19 @@ pub fn load(path: &Path, options: &UrdfOptions) -> Result<Robot> {
 
 /// Parses URDF text; `path` names the file in errors and resolves relative meshes.
 pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
+    read(path, text, options, false)
+}
+
+/// As [`parse`], a serial arm of 1 to [`MAX_JOINTS`] revolute or continuous
+/// joints (a 7-joint arm's URDF): what the model, the kinematics, the
+/// identifiability analysis and the estimators take (see
+/// [`Robot::parse_serial`]; the bench, planner, logs and scenarios take 6R
+/// arms only).
+pub fn parse_serial(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
+    read(path, text, options, true)
+}
+
+fn read(path: &Path, text: &str, options: &UrdfOptions, serial: bool) -> Result<Robot> {
     check_depth(path, text)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| {
         Error::at(path, "document", format!("expected a URDF robot: {e}")).with_underlying(e)
@@ -65,6 +78,7 @@ pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
         path,
         options,
         warnings: Vec::new(),
+        serial,
     }
     .robot(&urdf)
 }
@@ -159,6 +173,8 @@ struct Reader<'a> {
     path: &'a Path,
     options: &'a UrdfOptions,
     warnings: Vec<String>,
+    /// Any joint count from 1 to [`MAX_JOINTS`], not exactly [`JOINTS`].
+    serial: bool,
 }
 
 /// What the merged URDF links contribute to one model frame (base or link j).
@@ -267,6 +283,15 @@ impl Reader<'_> {
         let mut joints = Vec::with_capacity(JOINTS);
         let mut moving = Vec::with_capacity(JOINTS);
         let mut last_fixed = None;
+        let count = path
+            .iter()
+            .filter(|j| {
+                matches!(
+                    j.joint_type,
+                    urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+                )
+            })
+            .count();
         for j in &path {
             let origin = self.origin(&j.origin, &format!("joint \"{}\"", j.name))?;
             let index = urdf
@@ -277,7 +302,7 @@ impl Reader<'_> {
             match j.joint_type {
                 urdf_rs::JointType::Fixed => {
                     pending = pending.mul(&origin);
-                    if moving.len() == JOINTS {
+                    if moving.len() == count {
                         last_fixed = Some(index);
                     }
                 }
@@ -462,7 +487,15 @@ impl Reader<'_> {
                 urdf_rs::JointType::Fixed => {}
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                     moving += 1;
-                    if moving > JOINTS {
+                    if self.serial && moving > MAX_JOINTS {
+                        return Err(self.err(
+                            format!("joint \"{}\"", j.name),
+                            format!(
+                                "expected 1 to {MAX_JOINTS} revolute or continuous joints from \"{link}\" to \"{tip}\"; this is joint {moving}"
+                            ),
+                        ));
+                    }
+                    if !self.serial && moving > JOINTS {
                         return Err(self.err(
                             format!("joint \"{}\"", j.name),
                             format!(
@@ -475,14 +508,21 @@ impl Reader<'_> {
                     return Err(self.err(
                         format!("joint \"{}\"", j.name),
                         format!(
-                            "expected a revolute, continuous or fixed joint on the path from \"{link}\" to \"{tip}\" (a 6R arm), found a {} joint",
+                            "expected a revolute, continuous or fixed joint on the path from \"{link}\" to \"{tip}\"{}, found a {} joint",
+                            if self.serial { "" } else { " (a 6R arm)" },
                             format!("{other:?}").to_lowercase()
                         ),
                     ));
                 }
             }
         }
-        if moving < JOINTS {
+        if self.serial && moving == 0 {
+            return Err(self.err(
+                format!("path from \"{link}\" to tip \"{tip}\""),
+                format!("expected 1 to {MAX_JOINTS} revolute or continuous joints, found none"),
+            ));
+        }
+        if !self.serial && moving < JOINTS {
             return Err(self.err(
                 format!("path from \"{link}\" to tip \"{tip}\""),
                 format!(

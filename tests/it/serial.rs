@@ -432,3 +432,138 @@ fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
         assert!(dq.norm() > 1e-4, "a correction to compare: {}", dq.norm());
     }
 }
+
+/// FR3's chain as a URDF (kinematics.yaml's origins and limits, as in
+/// assets/robots/fr3.toml), `extra` inserted before `</robot>`, `joint7`'s
+/// element replaced by `seventh` when given.
+fn fr3_urdf(seventh: Option<&str>, extra: &str) -> String {
+    let h = std::f64::consts::FRAC_PI_2;
+    let origins = [
+        ([0.0, 0.0, 0.333], 0.0),
+        ([0.0, 0.0, 0.0], -h),
+        ([0.0, -0.316, 0.0], h),
+        ([0.0825, 0.0, 0.0], h),
+        ([-0.0825, 0.384, 0.0], -h),
+        ([0.0, 0.0, 0.0], h),
+        ([0.088, 0.0, 0.0], h),
+    ];
+    let limits = [
+        (-2.7437, 2.7437),
+        (-1.7837, 1.7837),
+        (-2.9007, 2.9007),
+        (-3.0421, -0.1518),
+        (-2.8065, 2.8065),
+        (0.5445, 4.5169),
+        (-3.0159, 3.0159),
+    ];
+    let mut s = String::from("<robot name=\"fr3\">\n");
+    for k in 0..=8 {
+        s += &format!("<link name=\"fr3_link{k}\"/>\n");
+    }
+    for (j, ((xyz, roll), (lo, hi))) in origins.iter().zip(limits).enumerate() {
+        let k = j + 1;
+        let joint = format!(
+            "<joint name=\"fr3_joint{k}\" type=\"revolute\"><parent link=\"fr3_link{j}\"/><child link=\"fr3_link{k}\"/><origin xyz=\"{} {} {}\" rpy=\"{roll} 0 0\"/><axis xyz=\"0 0 1\"/><limit lower=\"{lo}\" upper=\"{hi}\" effort=\"87\" velocity=\"2\"/></joint>\n",
+            xyz[0], xyz[1], xyz[2]
+        );
+        s += match (k, seventh) {
+            (7, Some(other)) => other,
+            _ => &joint,
+        };
+    }
+    s += "<joint name=\"fr3_joint8\" type=\"fixed\"><parent link=\"fr3_link7\"/><child link=\"fr3_link8\"/><origin xyz=\"0 0 0.107\" rpy=\"0 0 0\"/></joint>\n";
+    s += extra;
+    s += "</robot>\n";
+    s
+}
+
+/// A 7-joint URDF read by `urdf::parse_serial` is the asset's arm (the same
+/// tool frames to 1e-12 m); `urdf::parse` (6R) refuses it at its seventh
+/// joint; chains the model cannot take are refused with the joint's name
+/// and the reason.
+#[test]
+fn a_seven_joint_urdf_reads_as_the_asset_and_chains_the_model_cannot_take_are_named() {
+    use std::path::Path;
+    use wirecal::kinematics::tool_frame;
+    use wirecal::model::urdf::{UrdfOptions, parse, parse_serial};
+    let path = Path::new("fr3.urdf");
+    let options = UrdfOptions::default();
+    let read = parse_serial(path, &fr3_urdf(None, ""), &options).unwrap();
+    assert_eq!(read.joints.len(), 7);
+    let asset = fr3();
+    let rig = Rig::load("isotropic").unwrap();
+    let (a, b) = (
+        Model::new(read.clone(), rig.clone()),
+        Model::new(asset.clone(), rig),
+    );
+    for q in poses(&asset, 8) {
+        let (fa, fb) = (
+            tool_frame(&a, &a.nominal_params(), &q),
+            tool_frame(&b, &b.nominal_params(), &q),
+        );
+        assert!(
+            (fa.p - fb.p).norm() < 1e-12,
+            "{:?} against {:?}",
+            fa.p,
+            fb.p
+        );
+        assert!((fa.r - fb.r).amax() < 1e-12);
+    }
+    for (j, (r, t)) in read.joints.iter().zip(&asset.joints).enumerate() {
+        assert!(
+            (r.range.0 - t.range.0).abs() < 1e-4 && (r.range.1 - t.range.1).abs() < 1e-4,
+            "joint {}: {:?} against {:?}",
+            j + 1,
+            r.range,
+            t.range
+        );
+    }
+    let e = parse(path, &fr3_urdf(None, ""), &options)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("joint \"fr3_joint7\"") && e.contains("(a 6R arm); this is a seventh"),
+        "{e}"
+    );
+    let kind = |k: &str, axis: &str, more: &str| {
+        format!(
+            "<joint name=\"fr3_joint7\" type=\"{k}\"><parent link=\"fr3_link6\"/><child link=\"fr3_link7\"/><origin xyz=\"0.088 0 0\" rpy=\"1.5707963267948966 0 0\"/><axis xyz=\"{axis}\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/>{more}</joint>\n"
+        )
+    };
+    let cases = [
+        (
+            kind("prismatic", "0 0 1", ""),
+            "",
+            "found a prismatic joint",
+        ),
+        (kind("floating", "0 0 1", ""), "", "found a floating joint"),
+        (kind("planar", "0 0 1", ""), "", "found a planar joint"),
+        (
+            kind("revolute", "0 0 0", ""),
+            "",
+            "<axis>: expected a non-zero finite axis",
+        ),
+        (
+            kind("revolute", "0 0 1", "<mimic joint=\"fr3_joint6\"/>"),
+            "",
+            "<mimic>: expected independent joints",
+        ),
+        (
+            kind("revolute", "0 0 1", ""),
+            "<joint name=\"back\" type=\"fixed\"><parent link=\"fr3_link3\"/><child link=\"fr3_link7\"/></joint>\n",
+            "a loop",
+        ),
+    ];
+    for (seventh, extra, why) in cases {
+        let e = parse_serial(path, &fr3_urdf(Some(&seventh), extra), &options)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fr3.urdf"), "{e}");
+        assert!(e.contains(why), "{why}: {e}");
+        assert!(
+            e.contains("joint \"fr3_joint7\"") || e.contains("joint \"back\""),
+            "{why}: the joint named: {e}"
+        );
+        println!("{e}");
+    }
+}
