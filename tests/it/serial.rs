@@ -59,12 +59,11 @@ fn point(m: &Matrix4<f64>, p: &Vector3<f64>) -> Vector3<f64> {
     m.fixed_view::<3, 3>(0, 0) * p + m.fixed_view::<3, 1>(0, 3)
 }
 
-/// The readings at `q` for the parameters `x`, looked up by name:
+/// The tool frame at `q` for the parameters `x`, looked up by name:
 /// `Π [N_j·Trans(a, b, 0)·Rx(α)·Ry(β)·Rz(q_j)] · N_g·Trans(a, b, c)·Rx·Ry·Rz`.
-fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
+fn tool(model: &Model, x: &DVector<f64>, q: &[f64]) -> Matrix4<f64> {
     let v = |name: &str| x[model.index_of(name).unwrap_or_else(|| panic!("{name}"))];
-    let n = q.len();
-    let mut m = Matrix4::identity();
+    let mut m: Matrix4<f64> = Matrix4::identity();
     for (j, joint) in model.robot.joints.iter().enumerate() {
         let k = j + 1;
         m = m
@@ -74,9 +73,8 @@ fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
             * rot(1, v(&format!("beta{k}")))
             * rot(2, q[j]);
     }
-    let g = n + 1;
-    m = m
-        * homogeneous(&model.robot.gripper)
+    let g = q.len() + 1;
+    m * homogeneous(&model.robot.gripper)
         * trans(
             v(&format!("a{g}")),
             v(&format!("b{g}")),
@@ -84,7 +82,13 @@ fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
         )
         * rot(0, v(&format!("alpha{g}")))
         * rot(1, v(&format!("beta{g}")))
-        * rot(2, v(&format!("gamma{g}")));
+        * rot(2, v(&format!("gamma{g}")))
+}
+
+/// The readings at `q` for the parameters `x`, looked up by name, of the tool of [`tool`].
+fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
+    let v = |name: &str| x[model.index_of(name).unwrap_or_else(|| panic!("{name}"))];
+    let m = tool(model, x, q);
     let rig = &model.rig;
     let xyz = |p: &str| {
         Vector3::new(
@@ -265,5 +269,301 @@ fn seven_joint_kinematics_match_the_independent_forward_kinematics() {
                 );
             }
         }
+    }
+}
+
+/// A noise-free 7-joint identification through the front door, with both
+/// estimators: FR3 on the isotropic and portal rigs, the default
+/// perturbation drawn, readings of the independent forward kinematics
+/// above. The estimate must give the truth's readings to 1e-12 m on the
+/// calibration poses and on poses it never saw (what every identifiable
+/// combination being found means; the gauge held at nominal moves no reading).
+#[test]
+fn a_noise_free_seven_joint_identification_gives_the_true_readings_with_both_estimators() {
+    use wirecal::identify::Estimator;
+    use wirecal::truth::{Perturbation, draw};
+    for rig in ["isotropic", "portal"] {
+        let model = Model::new(fr3(), Rig::load(rig).unwrap());
+        let truth = draw(&model, &Perturbation::DEFAULT, 7);
+        let all = poses(&model.robot, 80);
+        let (calibration, control) = all.split_at(60);
+        let measured: Vec<f64> = calibration
+            .iter()
+            .flat_map(|q| readings(&model, &truth, q))
+            .collect();
+        for estimator in [Estimator::NewtonRaphson, Estimator::IteratedEkf] {
+            let settings = Settings {
+                estimator,
+                ..Settings::default()
+            };
+            let found = identify::identify(&model, calibration, &measured, &settings).unwrap();
+            assert_eq!(
+                found.selection.selected.len(),
+                found.analysis.rank,
+                "{rig}, {estimator:?}: noise-free readings hold no parameter weak"
+            );
+            let worst = |set: &[Vec<f64>]| {
+                set.iter()
+                    .flat_map(|q| {
+                        let (a, b) = (
+                            wirecal::kinematics::readings(&model, &found.estimate.params, q),
+                            readings(&model, &truth, q),
+                        );
+                        a.into_iter().zip(b).map(|(a, b)| (a - b).abs())
+                    })
+                    .fold(0.0, f64::max)
+            };
+            let (fit, unseen) = (worst(calibration), worst(control));
+            println!(
+                "fr3 on {rig}, {estimator:?}: {} of {} parameters, worst reading error {fit:.1e} m (calibration), {unseen:.1e} m (unseen poses)",
+                found.analysis.rank,
+                model.n_params()
+            );
+            assert!(fit <= 1e-12, "{rig}, {estimator:?}: calibration {fit:e} m");
+            assert!(unseen <= 1e-12, "{rig}, {estimator:?}: unseen {unseen:e} m");
+        }
+    }
+}
+
+/// Poses of the wrong length are refused with the count expected.
+#[test]
+fn measurements_of_the_wrong_joint_count_are_refused() {
+    let model = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let six = vec![vec![0.1; 6]; 30];
+    let r = vec![0.0; 30 * model.n_readings()];
+    let e = identify::identify(&model, &six, &r, &Settings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pose 0 has 6 joint angles: expected 7 (one per joint of `fr3`)"),
+        "{e}"
+    );
+}
+
+/// The least joint correction on a redundant arm: FR3 calibrated (the
+/// default perturbation folded into its frames) against its nominal model.
+/// The minimum-norm correction is computed here from its Lagrange condition
+/// written as a null-space projection: the tool's pose error `c(dq)` (six
+/// rows, this file's forward kinematics) is zero and `dq` is orthogonal to
+/// the self-motion direction `n` (the null vector of `∂c/∂dq`, central
+/// differences, by cofactors: `n_i = (−1)^i·det C_{−i}`), seven equations
+/// for seven angles solved by Newton steps on `[C; nᵀ]`.
+#[test]
+fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
+    use nalgebra::{Matrix3, SMatrix, SVector};
+    use wirecal::kinematics::correct::least_correction;
+    use wirecal::model::calibrated;
+    use wirecal::truth::{Perturbation, draw};
+    let nominal = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let truth = draw(&nominal, &Perturbation::DEFAULT, 11);
+    let cal = Model::new(calibrated::robot(&nominal, &truth), nominal.rig.clone());
+    let (xc, x0) = (cal.nominal_params(), nominal.nominal_params());
+    for target in poses(&nominal.robot, 6) {
+        let goal = tool(&nominal, &x0, &target);
+        let at = |dq: &SVector<f64, 7>| -> Vec<f64> { (0..7).map(|j| target[j] + dq[j]).collect() };
+        let c = |dq: &SVector<f64, 7>| -> SVector<f64, 6> {
+            let m = tool(&cal, &xc, &at(dq));
+            let r: Matrix3<f64> =
+                goal.fixed_view::<3, 3>(0, 0).transpose() * m.fixed_view::<3, 3>(0, 0);
+            let p = m.fixed_view::<3, 1>(0, 3) - goal.fixed_view::<3, 1>(0, 3);
+            SVector::<f64, 6>::new(
+                p[0],
+                p[1],
+                p[2],
+                0.5 * (r[(2, 1)] - r[(1, 2)]),
+                0.5 * (r[(0, 2)] - r[(2, 0)]),
+                0.5 * (r[(1, 0)] - r[(0, 1)]),
+            )
+        };
+        let jac = |dq: &SVector<f64, 7>| -> SMatrix<f64, 6, 7> {
+            let h = 1e-6;
+            let mut j = SMatrix::<f64, 6, 7>::zeros();
+            for k in 0..7 {
+                let (mut up, mut down) = (*dq, *dq);
+                up[k] += h;
+                down[k] -= h;
+                j.set_column(k, &((c(&up) - c(&down)) / (2.0 * h)));
+            }
+            j
+        };
+        let null = |cm: &SMatrix<f64, 6, 7>| -> SVector<f64, 7> {
+            SVector::<f64, 7>::from_fn(|i, _| {
+                let minor =
+                    SMatrix::<f64, 6, 6>::from_fn(|r, k| cm[(r, if k < i { k } else { k + 1 })]);
+                if i % 2 == 0 {
+                    minor.determinant()
+                } else {
+                    -minor.determinant()
+                }
+            })
+            .normalize()
+        };
+        let mut dq = SVector::<f64, 7>::zeros();
+        for _ in 0..40 {
+            let cm = jac(&dq);
+            let n = null(&cm);
+            let f = SVector::<f64, 7>::from_fn(|r, _| if r < 6 { c(&dq)[r] } else { n.dot(&dq) });
+            let mut m = SMatrix::<f64, 7, 7>::zeros();
+            m.fixed_view_mut::<6, 7>(0, 0).copy_from(&cm);
+            m.set_row(6, &n.transpose());
+            dq -= m.lu().solve(&f).unwrap();
+        }
+        let n = null(&jac(&dq));
+        assert!(
+            c(&dq).amax() < 1e-12,
+            "the test's solution reaches the goal: {}",
+            c(&dq).amax()
+        );
+        let ours = least_correction(&cal, &nominal, &target).unwrap();
+        let ours = SVector::<f64, 7>::from_fn(|j, _| ours[j] - target[j]);
+        let off = (ours - dq).amax();
+        println!(
+            "|dq| {:.4}°, self-motion part {:.1e} rad, against the test's {off:.1e} rad",
+            dq.norm().to_degrees(),
+            ours.dot(&n)
+        );
+        assert!(off < 1e-9, "{off:e} rad from the minimum-norm correction");
+        assert!(
+            c(&ours).amax() < 1e-10,
+            "ours reaches the goal: {}",
+            c(&ours).amax()
+        );
+        // Corrections of a degree or so: the self-motion had room to drift.
+        assert!(dq.norm() > 1e-4, "a correction to compare: {}", dq.norm());
+    }
+}
+
+/// FR3's chain as a URDF (kinematics.yaml's origins and limits, as in
+/// assets/robots/fr3.toml), `extra` inserted before `</robot>`, `joint7`'s
+/// element replaced by `seventh` when given.
+fn fr3_urdf(seventh: Option<&str>, extra: &str) -> String {
+    let h = std::f64::consts::FRAC_PI_2;
+    let origins = [
+        ([0.0, 0.0, 0.333], 0.0),
+        ([0.0, 0.0, 0.0], -h),
+        ([0.0, -0.316, 0.0], h),
+        ([0.0825, 0.0, 0.0], h),
+        ([-0.0825, 0.384, 0.0], -h),
+        ([0.0, 0.0, 0.0], h),
+        ([0.088, 0.0, 0.0], h),
+    ];
+    let limits = [
+        (-2.7437, 2.7437),
+        (-1.7837, 1.7837),
+        (-2.9007, 2.9007),
+        (-3.0421, -0.1518),
+        (-2.8065, 2.8065),
+        (0.5445, 4.5169),
+        (-3.0159, 3.0159),
+    ];
+    let mut s = String::from("<robot name=\"fr3\">\n");
+    for k in 0..=8 {
+        s += &format!("<link name=\"fr3_link{k}\"/>\n");
+    }
+    for (j, ((xyz, roll), (lo, hi))) in origins.iter().zip(limits).enumerate() {
+        let k = j + 1;
+        let joint = format!(
+            "<joint name=\"fr3_joint{k}\" type=\"revolute\"><parent link=\"fr3_link{j}\"/><child link=\"fr3_link{k}\"/><origin xyz=\"{} {} {}\" rpy=\"{roll} 0 0\"/><axis xyz=\"0 0 1\"/><limit lower=\"{lo}\" upper=\"{hi}\" effort=\"87\" velocity=\"2\"/></joint>\n",
+            xyz[0], xyz[1], xyz[2]
+        );
+        s += match (k, seventh) {
+            (7, Some(other)) => other,
+            _ => &joint,
+        };
+    }
+    s += "<joint name=\"fr3_joint8\" type=\"fixed\"><parent link=\"fr3_link7\"/><child link=\"fr3_link8\"/><origin xyz=\"0 0 0.107\" rpy=\"0 0 0\"/></joint>\n";
+    s += extra;
+    s += "</robot>\n";
+    s
+}
+
+/// A 7-joint URDF read by `urdf::parse_serial` is the asset's arm (the same
+/// tool frames to 1e-12 m); `urdf::parse` (6R) refuses it at its seventh
+/// joint; chains the model cannot take are refused with the joint's name
+/// and the reason.
+#[test]
+fn a_seven_joint_urdf_reads_as_the_asset_and_chains_the_model_cannot_take_are_named() {
+    use std::path::Path;
+    use wirecal::kinematics::tool_frame;
+    use wirecal::model::urdf::{UrdfOptions, parse, parse_serial};
+    let path = Path::new("fr3.urdf");
+    let options = UrdfOptions::default();
+    let read = parse_serial(path, &fr3_urdf(None, ""), &options).unwrap();
+    assert_eq!(read.joints.len(), 7);
+    let asset = fr3();
+    let rig = Rig::load("isotropic").unwrap();
+    let (a, b) = (
+        Model::new(read.clone(), rig.clone()),
+        Model::new(asset.clone(), rig),
+    );
+    for q in poses(&asset, 8) {
+        let (fa, fb) = (
+            tool_frame(&a, &a.nominal_params(), &q),
+            tool_frame(&b, &b.nominal_params(), &q),
+        );
+        assert!(
+            (fa.p - fb.p).norm() < 1e-12,
+            "{:?} against {:?}",
+            fa.p,
+            fb.p
+        );
+        assert!((fa.r - fb.r).amax() < 1e-12);
+    }
+    for (j, (r, t)) in read.joints.iter().zip(&asset.joints).enumerate() {
+        assert!(
+            (r.range.0 - t.range.0).abs() < 1e-4 && (r.range.1 - t.range.1).abs() < 1e-4,
+            "joint {}: {:?} against {:?}",
+            j + 1,
+            r.range,
+            t.range
+        );
+    }
+    let e = parse(path, &fr3_urdf(None, ""), &options)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("joint \"fr3_joint7\"") && e.contains("(a 6R arm); this is a seventh"),
+        "{e}"
+    );
+    let kind = |k: &str, axis: &str, more: &str| {
+        format!(
+            "<joint name=\"fr3_joint7\" type=\"{k}\"><parent link=\"fr3_link6\"/><child link=\"fr3_link7\"/><origin xyz=\"0.088 0 0\" rpy=\"1.5707963267948966 0 0\"/><axis xyz=\"{axis}\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/>{more}</joint>\n"
+        )
+    };
+    let cases = [
+        (
+            kind("prismatic", "0 0 1", ""),
+            "",
+            "found a prismatic joint",
+        ),
+        (kind("floating", "0 0 1", ""), "", "found a floating joint"),
+        (kind("planar", "0 0 1", ""), "", "found a planar joint"),
+        (
+            kind("revolute", "0 0 0", ""),
+            "",
+            "<axis>: expected a non-zero finite axis",
+        ),
+        (
+            kind("revolute", "0 0 1", "<mimic joint=\"fr3_joint6\"/>"),
+            "",
+            "<mimic>: expected independent joints",
+        ),
+        (
+            kind("revolute", "0 0 1", ""),
+            "<joint name=\"back\" type=\"fixed\"><parent link=\"fr3_link3\"/><child link=\"fr3_link7\"/></joint>\n",
+            "a loop",
+        ),
+    ];
+    for (seventh, extra, why) in cases {
+        let e = parse_serial(path, &fr3_urdf(Some(&seventh), extra), &options)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fr3.urdf"), "{e}");
+        assert!(e.contains(why), "{why}: {e}");
+        assert!(
+            e.contains("joint \"fr3_joint7\"") || e.contains("joint \"back\""),
+            "{why}: the joint named: {e}"
+        );
+        println!("{e}");
     }
 }
