@@ -6,8 +6,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wirecal::bench::characterise::{self, Protocol};
 use wirecal::model::Model;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::sensor::polyfit;
 use wirecal::truth::{Perturbation, Truth};
 

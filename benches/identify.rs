@@ -6,14 +6,14 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use wirecal::identify::Priority;
 use wirecal::identify::ekf::{self, EkfOptions};
-use wirecal::identify::identifiability::{self, Priority};
 use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 
 fn bench(c: &mut Criterion) {
@@ -28,12 +28,12 @@ fn bench(c: &mut Criterion) {
         .flat_map(|q| kinematics::readings(&model, &x_true, q))
         .collect();
     let priority = Priority::default();
-    let analysis = identifiability::analyse(
+    let analysis = wirecal::identify::analyse(
         &model,
         &model.nominal_params(),
         &set,
         &priority,
-        identifiability::RTOL,
+        wirecal::identify::RTOL,
     )
     .unwrap();
     let data = Measurements {
@@ -104,12 +104,12 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("identifiability_isotropic6_102poses", |b| {
         b.iter(|| {
-            identifiability::analyse(
+            wirecal::identify::analyse(
                 &model,
                 &model.nominal_params(),
                 black_box(&set),
                 &priority,
-                identifiability::RTOL,
+                wirecal::identify::RTOL,
             )
             .unwrap()
         })

@@ -7,10 +7,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
-use wirecal::identify::identifiability::{self, Priority};
+use wirecal::identify::Priority;
 use wirecal::model::Model;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::robot::Robot;
 
 fn bench(c: &mut Criterion) {
     let robot = Robot::load("doghi").unwrap();
@@ -28,12 +28,12 @@ fn bench(c: &mut Criterion) {
     let priority = Priority::default();
     c.bench_function("observability of a synthesised layout, 102 poses", |b| {
         b.iter(|| {
-            identifiability::analyse(
+            wirecal::identify::analyse(
                 &model,
                 &model.nominal_params(),
                 black_box(&set),
                 &priority,
-                identifiability::RTOL,
+                wirecal::identify::RTOL,
             )
             .unwrap()
         })

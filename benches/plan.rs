@@ -13,8 +13,8 @@ use std::time::Duration;
 use wirecal::bench::PhysicsConfig;
 use wirecal::design::plan::{self, NominalRig, Objective, exchange};
 use wirecal::model::Model;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(
@@ -30,7 +30,7 @@ fn bench(c: &mut Criterion) {
         seed: 1,
         random_grids: 1,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let rig = NominalRig::new(&model, &physics).unwrap();
     let ranges = model.rig.workspace;

@@ -10,9 +10,9 @@ use wirecal::design::predict::{self, Bias, NoiseBudget};
 use wirecal::design::systematic::{self, Systematics};
 use wirecal::identify::Settings;
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(

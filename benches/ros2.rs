@@ -9,9 +9,9 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use wirecal::log::ros2::{self, Topics};
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::model::urdf::UrdfOptions;
 
 const JOINT_STATE: &str = "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n\

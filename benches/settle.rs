@@ -11,9 +11,9 @@ use std::hint::black_box;
 use std::time::Instant;
 use wirecal::bench::{Bench, PhysicsConfig};
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 
 fn bench(c: &mut Criterion) {

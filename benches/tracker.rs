@@ -9,9 +9,9 @@ use std::hint::black_box;
 use wirecal::identify::{self, Estimator, Settings};
 use wirecal::kinematics;
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::truth::{self, Perturbation};
 
 fn bench(c: &mut Criterion) {

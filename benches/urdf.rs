@@ -8,10 +8,9 @@ use std::hint::black_box;
 use std::path::Path;
 use wirecal::kinematics::correct::{self, Target};
 use wirecal::model::Model;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::urdf::{self, UrdfOptions};
-use wirecal::report::export;
 
 fn bench(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/robots");
@@ -31,7 +30,10 @@ fn bench(c: &mut Criterion) {
     for i in 0..wirecal::model::ROBOT_PARAMS {
         x[i] += rng.random_range(-2e-3..2e-3);
     }
-    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let calibrated = Model::new(
+        wirecal::model::calibrated::robot(&nominal, &x),
+        nominal.rig.clone(),
+    );
     let ranges = nominal.robot.ranges();
     let targets: Vec<Target> = (0..1000)
         .map(|_| {

@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wirecal::identify::{self, Settings};
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses::Pose;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::{Error, Result};
 
 fn main() -> ExitCode {

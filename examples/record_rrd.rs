@@ -13,9 +13,9 @@ use std::process::ExitCode;
 use wirecal::bench::{self, Bench, PhysicsConfig, Visit};
 use wirecal::identify::{self, Measurements, Settings};
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::truth::{Perturbation, Truth};
 use wirecal::viz::{self, Recording};
 

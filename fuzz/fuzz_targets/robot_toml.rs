@@ -2,8 +2,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use wirecal::model::assets::Source;
-use wirecal::model::robot::Robot;
+use wirecal::model::Source;
+use wirecal::model::Robot;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {

@@ -8,7 +8,7 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayL
 use pyo3::prelude::*;
 use wirecal::model::Model;
 use wirecal::model::poses::Pose;
-use wirecal::model::robot::JOINTS;
+use wirecal::model::JOINTS;
 
 /// An array-like argument of floats, any shape (lists and integer arrays
 /// are converted, as `numpy.asarray(x, float)` would).

@@ -14,7 +14,7 @@ use wirecal::identify::{
 };
 use wirecal::kinematics;
 use wirecal::model::poses::Pose;
-use wirecal::model::robot::JOINTS;
+use wirecal::model::JOINTS;
 
 /// The settings of the keyword arguments every identification takes.
 fn settings(

@@ -14,7 +14,7 @@ use wirecal::log::{Replay, WindowOptions, replay_file};
 use wirecal::sensor::compensation::{self, Compensation};
 use wirecal::study::run_folder::{self, Viz};
 use wirecal::study::scenario::{self, Loaded};
-use wirecal::study::show::{Progress, Show, Silent};
+use wirecal::study::{Progress, Show, Silent};
 use wirecal::study::{pipeline, replay};
 use wirecal::{Error, ErrorKind};
 

@@ -30,28 +30,31 @@
 //! # Ok::<(), wirecal::Error>(())
 //! ```
 
-pub mod approach;
+pub(crate) mod approach;
 pub mod characterise;
 mod config;
-pub mod feasibility;
+pub(crate) mod feasibility;
 pub mod iso9283;
 pub(crate) mod move_clashes;
 mod play;
-pub mod reel;
-pub mod registered;
-pub mod scene;
-pub mod slide;
+pub(crate) mod reel;
+pub(crate) mod registered;
+pub(crate) mod scene;
+pub(crate) mod slide;
 pub mod targets;
 pub mod touch;
 mod tracker;
-pub mod trajectory;
+pub(crate) mod trajectory;
 
+pub use approach::OneSided;
 pub use config::DEFAULT_JOINT_REPEATABILITY;
 pub use config::{Drive, PhysicsConfig};
 pub use feasibility::Infeasible;
 pub use play::Play;
 pub use reel::{Reel, Wire};
-pub use scene::Scene;
+pub use registered::{Models, Registered, RegisteredFigure, SetErrors};
+pub use scene::Owner;
+use scene::Scene;
 
 use crate::error::{Error, Result};
 use crate::kinematics;

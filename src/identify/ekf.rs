@@ -103,7 +103,7 @@ pub fn ekf(
 /// As [`ekf`], with the prior centred on `start` instead of nominal (a
 /// tracker's registered pose, [`crate::identify::selection`]); the
 /// parameters outside `subset` stay where `start` has them.
-pub fn ekf_from(
+pub(crate) fn ekf_from(
     model: &Model,
     start: &DVector<f64>,
     data: &Measurements,

@@ -11,21 +11,29 @@
 //! evaluation ([`calibrate`] adds those).
 
 pub mod calibrate;
-pub mod compliance;
+pub(crate) mod compliance;
 pub mod ekf;
 pub mod evaluate;
-pub mod identifiability;
-pub mod newton_raphson;
+pub(crate) mod identifiability;
+pub(crate) mod newton_raphson;
 mod normal;
 pub mod probe;
 pub mod register;
-pub mod screen;
-pub mod selection;
+pub(crate) mod screen;
+pub(crate) mod selection;
 pub(crate) mod weights;
 
-pub use identifiability::{Analysis, Priority};
-pub use newton_raphson::*;
-pub use selection::{Selection, Status};
+pub use identifiability::{
+    Analysis, Combination, DEFAULT_PRIORITY, Gauge, Group, Observability, Priority, PriorityEntry,
+    RTOL, analyse, scale_columns,
+};
+pub use newton_raphson::{
+    Estimate, Iteration, Measurements, NewtonOptions, ParameterRow, Summary, Termination,
+    newton_raphson, newton_raphson_from,
+};
+pub(crate) use newton_raphson::{residuals, std_and_correlation};
+pub use screen::{OutlierChoice, PoseResidual};
+pub use selection::{Choice, HeldBy, NoiseSource, Selection, Status};
 
 use crate::error::{Error, Result};
 use crate::model::Model;

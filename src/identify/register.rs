@@ -68,7 +68,7 @@ fn frame_json<S: serde::Serializer>(f: &Frame, s: S) -> std::result::Result<S::O
 }
 
 /// The model's flange frame at `q`: the frame of joint 6 after its rotation.
-pub fn flange(model: &Model, x: &DVector<f64>, q: &Pose) -> Frame {
+pub(crate) fn flange(model: &Model, x: &DVector<f64>, q: &Pose) -> Frame {
     kinematics::link_frames(model, x, q)[JOINTS - 1]
 }
 
@@ -77,7 +77,7 @@ pub fn flange(model: &Model, x: &DVector<f64>, q: &Pose) -> Frame {
 /// offset `t` in the flange frame, the point `c` in the world and the RMS
 /// distance of the touches' `F(q_k)·t` from `c` (m). Errors when the
 /// orientations do not determine `t` (fewer than three, or all about one axis).
-pub fn teach_tcp(
+pub(crate) fn teach_tcp(
     model: &Model,
     x: &DVector<f64>,
     touches: &[Pose],
@@ -127,7 +127,7 @@ pub fn teach_tcp(
 /// TCP `t` (flange frame) was taught on; with how far from a right angle the
 /// two axes were, rad. Errors when the lever is not positive or the axes are
 /// parallel.
-pub fn teach_orientation(
+pub(crate) fn teach_orientation(
     model: &Model,
     x: &DVector<f64>,
     (t, c): (&Vector3<f64>, &Vector3<f64>),

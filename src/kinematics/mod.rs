@@ -13,10 +13,13 @@
 //! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at
 //! `ω × p + v`. One forward pass yields all twists; every Jacobian follows.
 
-pub mod compliance;
+pub(crate) mod compliance;
 pub mod correct;
 pub mod ik;
-pub mod points;
+pub(crate) mod points;
+
+pub use compliance::{GRAVITY, deflected, load_torques};
+pub use points::tracker_frame;
 
 use crate::model::frame::Frame;
 use crate::model::{Model, ParamLayout};

@@ -219,7 +219,7 @@ const ANGLE_SLACK: f64 = 1e-6;
 /// How far a reading may sit outside its sensor's range: the zero-setting
 /// errors the identifier estimates are millimetres; 5 cm is well beyond them
 /// and still far below a wrong resolution or a corrupt count (m).
-pub const READING_SLACK_M: f64 = 0.05;
+pub(crate) const READING_SLACK_M: f64 = 0.05;
 
 /// Rejects a joint angle outside the robot's ranges or a reading whose wire
 /// extension (count × `resolution` + the nominal zeroing length `L0`) is
@@ -284,7 +284,7 @@ pub fn import_command(
 
 /// As [`import_command`], a URDF robot read with `urdf` (`--tip`,
 /// `--package-path`), which the log records for its replay.
-pub fn import_command_with(
+pub(crate) fn import_command_with(
     csv: &Path,
     robot: &str,
     urdf: &UrdfOptions,
@@ -316,7 +316,7 @@ pub fn import_command_with(
 /// file has), with `meta` (the assets and scenario recorded; its sampling
 /// rate and resolution are set from the file and `resolution`). The robot's
 /// joint map, if any, takes the file's controller joints to the model's.
-pub fn import_model(
+pub(crate) fn import_model(
     csv: &Path,
     out: &Path,
     model: &Model,

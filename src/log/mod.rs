@@ -3,14 +3,25 @@
 
 pub(crate) mod background;
 pub mod import;
-pub mod messages;
+pub(crate) mod messages;
 pub mod points_csv;
-pub mod reader;
+pub(crate) mod reader;
 pub mod ros2;
-pub mod windows;
-pub mod writer;
+pub(crate) mod windows;
+pub(crate) mod writer;
 
-pub use messages::*;
-pub use reader::*;
-pub use windows::*;
-pub use writer::*;
+pub(crate) use messages::FORMAT_VERSION;
+pub use messages::{
+    AssetText, FrameTransforms, JointState, MarkerEvent, Message, Origin, PoseMarker, RunMetadata,
+    SceneUpdate, TrackerPoints, TrueGripper, TrueParameters, TrueWire, WireCounts, WireLength,
+    schema_for, topic,
+};
+pub(crate) use reader::MemoryLog;
+pub use reader::{Log, LogSample, Lost, PointReading, read_log};
+pub(crate) use windows::stationary_windows;
+pub use windows::{Replay, Window, WindowOptions, replay_file, windows};
+pub(crate) use writer::nanos;
+pub use writer::{
+    McapSink, Recorder, SampleRecord, SampleTruth, Sink, asset_sources, record_model_run,
+    write_bench_run,
+};

@@ -116,7 +116,11 @@ pub fn of_visits(model: &Model, visits: &[crate::bench::Visit]) -> Result<String
 
 /// Writes a tracker run's `points.csv` ([`of_visits`]) into `dir`; a wire
 /// rig's run has none, and nothing is written.
-pub fn write_for_run(dir: &Path, model: &Model, visits: &[crate::bench::Visit]) -> Result<()> {
+pub(crate) fn write_for_run(
+    dir: &Path,
+    model: &Model,
+    visits: &[crate::bench::Visit],
+) -> Result<()> {
     if model.rig.tracker.is_none() {
         return Ok(());
     }
@@ -558,7 +562,7 @@ struct Row {
 
 /// As [`parse_csv`], with the column names of a file without a header line
 /// (`columns`: every line is data).
-pub fn parse_csv_with(
+pub(crate) fn parse_csv_with(
     file: &Path,
     text: &str,
     model: &Model,

@@ -114,7 +114,7 @@ pub enum Clock {
 }
 
 /// True when `bytes` open an MCAP file whose header names the `ros2` profile.
-pub fn is_bag(bytes: &[u8]) -> bool {
+pub(crate) fn is_bag(bytes: &[u8]) -> bool {
     profile(bytes).as_deref() == Some("ros2")
 }
 
@@ -130,7 +130,7 @@ fn profile(bytes: &[u8]) -> Option<String> {
 }
 
 /// True when the file at `path` is an MCAP file (the import takes a bag, not a CSV).
-pub fn is_mcap_file(path: &Path) -> Result<bool> {
+pub(crate) fn is_mcap_file(path: &Path) -> Result<bool> {
     use std::io::Read as _;
     let mut head = [0u8; 8];
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -1022,7 +1022,7 @@ pub fn import_command(
 /// here), `resolution` the metres per count of counts and of the log's
 /// `/wire/counts`, and `to_model` takes the controller's joint readings (in
 /// `topics`' joint-name order) to the model's joints (the robot's joint map).
-pub fn import_bag(
+pub(crate) fn import_bag(
     bag: &Path,
     out: &Path,
     model: &Model,

@@ -88,7 +88,7 @@ impl Frame {
 
 /// Roll, pitch, yaw of `r = Rz(yaw)·Ry(pitch)·Rx(roll)` (the assets'
 /// `rpy`); pitch by `atan2`, so it keeps full precision near ±90°.
-pub fn rpy_of(r: &Matrix3<f64>) -> [f64; 3] {
+pub(crate) fn rpy_of(r: &Matrix3<f64>) -> [f64; 3] {
     let pitch = (-r[(2, 0)]).atan2(r[(0, 0)].hypot(r[(1, 0)]));
     let yaw = r[(1, 0)].atan2(r[(0, 0)]);
     let m = (rot_z(yaw) * rot_y(pitch)).transpose() * r;

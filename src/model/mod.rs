@@ -12,20 +12,24 @@
 //! nominal: the true tracker frame is `T_nom·Trans(x, y, z)·Rx(α)·Ry(β)·Rz(γ)`),
 //! then its reflectors `R1.x …` as gripper points.
 
-pub mod assets;
+pub(crate) mod assets;
 pub mod calibrated;
 pub mod frame;
-pub mod joint_map;
+pub(crate) mod joint_map;
 pub mod poses;
-pub mod rig;
+pub(crate) mod rig;
 pub mod rig_toml;
-pub mod robot;
-pub mod tracker;
+pub(crate) mod robot;
+pub(crate) mod tracker;
 pub mod urdf;
 
+pub use assets::{BUILTIN_RIGS, BUILTIN_ROBOTS, Shape, Source};
+pub use joint_map::JointMap;
+pub use rig::{Layout, Point, Rig, Sensor, SensorHardware};
+pub use robot::{JOINTS, Joint, Link, MAX_JOINTS, Robot};
+pub use tracker::{Tracker, TrackerHardware};
+
 use crate::model::frame::Frame;
-use crate::model::rig::Rig;
-use crate::model::robot::{JOINTS, Robot};
 use nalgebra::DVector;
 
 /// Number of robot parameters of a 6R arm: `6 + 4R` ([`ParamLayout::robot_params`]

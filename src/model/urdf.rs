@@ -71,18 +71,18 @@ pub fn parse(path: &Path, text: &str, options: &UrdfOptions) -> Result<Robot> {
 
 /// Deepest element nesting read: the XML parser recurses per level, so a deeper
 /// document would overflow the stack (a URDF nests five levels).
-pub const MAX_XML_DEPTH: usize = 64;
+pub(crate) const MAX_XML_DEPTH: usize = 64;
 /// Largest joint-origin or inertial offset and collision coordinate read, m.
-pub const MAX_OFFSET_M: f64 = 1000.0;
+pub(crate) const MAX_OFFSET_M: f64 = 1000.0;
 /// Largest mesh vertex coordinate read (after its scale), m: a link's mesh
 /// past it is in another unit (a 100 mm part in mm reads as 100 m).
-pub const MAX_MESH_M: f64 = 20.0;
+pub(crate) const MAX_MESH_M: f64 = 20.0;
 /// Largest joint limit read, rad (sixteen turns: beyond it a sampled move lasts forever).
-pub const MAX_LIMIT_RAD: f64 = 100.0;
+pub(crate) const MAX_LIMIT_RAD: f64 = 100.0;
 /// Largest link mass read, kg (a heavy industrial arm's link weighs a few tonnes).
-pub const MAX_LINK_MASS_KG: f64 = 1.0e5;
+pub(crate) const MAX_LINK_MASS_KG: f64 = 1.0e5;
 /// Largest inertia term read, kg·m².
-pub const MAX_INERTIA_KGM2: f64 = 1.0e6;
+pub(crate) const MAX_INERTIA_KGM2: f64 = 1.0e6;
 
 /// Refuses a document nested deeper than [`MAX_XML_DEPTH`] before it is parsed
 /// (a light scan of tags: comments, CDATA, declarations and end-of-tag `/>` handled).

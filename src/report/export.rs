@@ -20,7 +20,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
-pub use crate::model::calibrated::robot as calibrated_robot;
+use crate::model::calibrated::robot as calibrated_robot;
 
 /// Roll, pitch, yaw of `r = Rz(yaw)·Ry(pitch)·Rx(roll)`; pitch by `atan2`, so it
 /// keeps full precision near ±90° (where `asin` would lose half the digits).
@@ -338,7 +338,7 @@ pub fn calibrated_urdf(model: &Model, x: &DVector<f64>, header: &str) -> String 
 /// nominal (`name,nominal,estimate,sigma,unit,status,prior,predicted_sigma`;
 /// σ empty where held, the predicted σ empty where a gauge holds it; status
 /// `identified`, `held_gauge` or `held_weak`: [`crate::identify::Status`]).
-pub fn parameters_csv(model: &Model, run: &Run) -> String {
+pub(crate) fn parameters_csv(model: &Model, run: &Run) -> String {
     let mut s = String::from("name,nominal,estimate,sigma,unit,status,prior,predicted_sigma\n");
     for (i, row) in run.parameters.iter().enumerate() {
         let unit = model.layout.kind(i).unit();
@@ -486,7 +486,7 @@ pub fn choose(splits: &[Split], choice: &ExportChoice) -> Result<Option<Exported
 /// The files for `run` (a report exports the one [`choose`] picks):
 /// `calibrated-robot.toml`, `calibrated-robot.urdf`,
 /// `calibrated-rig.toml` (wire rigs), `parameters.csv`.
-pub fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
+pub(crate) fn files(model: &Model, run: &Run) -> Result<Vec<(&'static str, String)>> {
     // A run that estimated sensor gains or joint compliances has them after
     // the model's parameters.
     let extended = model.clone().with_extensions(&run.estimate.layout);

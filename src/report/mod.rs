@@ -3,19 +3,19 @@
 //! Tables 7 and 8, its figures as SVG files, and `report.html`, the same page
 //! with the figures inline.
 
-pub mod characterisation;
-pub mod comparison;
+pub(crate) mod characterisation;
+pub(crate) mod comparison;
 mod compliance;
 pub mod export;
 pub mod heatmap;
 mod html;
-pub mod iso9283;
+pub(crate) mod iso9283;
 mod parameters;
 pub mod picture;
 pub(crate) mod plot;
 mod registered;
 mod screen;
-pub mod table;
+pub(crate) mod table;
 mod targets;
 pub mod terminal;
 

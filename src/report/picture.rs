@@ -97,7 +97,7 @@ fn visit_posed(model: &Model, x: &DVector<f64>, pose: usize, v: &Visit) -> Posed
 pub const FILE: &str = "rig.svg";
 
 /// [`of_simulation`] as a report's figure, [`FILE`].
-pub fn figure(sim: &Simulation) -> Figure {
+pub(crate) fn figure(sim: &Simulation) -> Figure {
     Figure {
         file: FILE,
         caption: "The rig and the true robot, front and top views: at home (outline) and at \

@@ -223,7 +223,7 @@ fn registered_verdict(e: &Expectation, f: &RegisteredFigure, i: usize) -> Result
 }
 
 /// Checks the ISO 9283 expectations (indices `ISO_INDICES`) against a test; the others are skipped.
-pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
+pub(crate) fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
     expect
         .iter()
         .filter(|e| ISO_INDICES.contains(&e.index.as_str()))
@@ -233,7 +233,7 @@ pub fn check_iso(expect: &[Expectation], iso: &Iso9283) -> Vec<Verdict> {
 
 /// Checks a single run's expectations against its report; one the report
 /// cannot answer is a missed verdict that says why.
-pub fn check_report(expect: &[Expectation], report: &Report) -> Vec<Verdict> {
+pub(crate) fn check_report(expect: &[Expectation], report: &Report) -> Vec<Verdict> {
     expect
         .iter()
         .enumerate()

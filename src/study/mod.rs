@@ -2,7 +2,7 @@
 //! writes, sweeps, expectations, replays, and the bench trials of the design
 //! tools.
 
-pub mod compare;
+pub(crate) mod compare;
 pub mod expect;
 pub mod grid_trials;
 pub mod layout_comparison;
@@ -13,6 +13,8 @@ pub mod replay;
 pub mod run_folder;
 pub mod scenario;
 pub mod shards;
-pub mod show;
+pub(crate) mod show;
 pub mod staging;
 pub mod sweep;
+
+pub use show::{Progress, Show, Silent, warn_all};

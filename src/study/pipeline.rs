@@ -120,7 +120,7 @@ pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pos
 /// [`pose_set`] for runs of the same poses on each of `models` (a
 /// comparison): the workspace is the first's, and a drawn pose must be
 /// reachable on every one.
-pub fn pose_set_for(scenario: &Scenario, models: &[&Model], seed: u64) -> Result<Vec<Pose>> {
+pub(crate) fn pose_set_for(scenario: &Scenario, models: &[&Model], seed: u64) -> Result<Vec<Pose>> {
     let spec = &scenario.poses;
     let Some(first) = models.first() else {
         return Err(Error::input("a pose set needs a model to draw for"));
@@ -155,7 +155,7 @@ fn plans_route(scenario: &Scenario) -> bool {
 /// every model's nominal rig ([`crate::design::plan::route::reachable`], at
 /// most `n × REACH_DRAWS` candidates), so the route refuses none; too few
 /// is an error at `key`. Otherwise the draw is [`poses::uniform`]'s.
-pub fn draw_poses(
+pub(crate) fn draw_poses(
     scenario: &Scenario,
     models: &[&Model],
     n: usize,
@@ -403,8 +403,10 @@ pub fn run_single(
 
 /// What a bench run hands on as it happens, besides its log (to the Rerun
 /// recording, so that it is written while the bench runs).
+// Read by the Rerun recording only.
+#[cfg_attr(not(feature = "viz"), allow(dead_code))]
 #[derive(Debug, Clone, Copy)]
-pub enum Observed<'a> {
+pub(crate) enum Observed<'a> {
     /// The model and the drawn truth, before the first sample.
     Start(&'a Model, &'a Truth),
     /// A sample, in the bench's order.
@@ -415,7 +417,7 @@ pub enum Observed<'a> {
 
 /// [`run_single`], handing `observe` the truth, then each sample and
 /// visit as the bench makes them.
-pub fn run_single_observed(
+pub(crate) fn run_single_observed(
     loaded: &Loaded,
     log_path: &std::path::Path,
     on_stage: &mut dyn FnMut(Stage),
@@ -573,7 +575,12 @@ fn infeasible_summary(visits: &[crate::bench::InfeasiblePose]) -> String {
 /// The ISO 9283 test of a scenario's true robot (`truth`, drawn from the
 /// scenario's seed) on its physics, with its own noise stream; `quick` runs
 /// `iso9283.quick_cycles`.
-pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Result<Iso9283> {
+pub(crate) fn iso9283(
+    loaded: &Loaded,
+    model: &Model,
+    truth: &Truth,
+    quick: bool,
+) -> Result<Iso9283> {
     let s = &loaded.scenario;
     crate::bench::iso9283::measure(
         model,
@@ -587,14 +594,14 @@ pub fn iso9283(loaded: &Loaded, model: &Model, truth: &Truth, quick: bool) -> Re
 
 /// [`iso9283`] of the true robot that [`run_single`] draws (the same
 /// truth, from the scenario's seed), so it can run beside the run.
-pub fn iso9283_of_run(loaded: &Loaded, model: &Model, quick: bool) -> Result<Iso9283> {
+pub(crate) fn iso9283_of_run(loaded: &Loaded, model: &Model, quick: bool) -> Result<Iso9283> {
     let s = &loaded.scenario;
     iso9283(loaded, model, &draw_truth(s, model, s.seed), quick)
 }
 
 /// What the registration on the bench gives a run: the figure as a user
 /// gets it, and the target test (`[targets]`; `None` when off).
-pub struct UserTest {
+pub(crate) struct UserTest {
     /// The figure as a user gets it.
     pub registered: crate::bench::registered::RegisteredFigure,
     /// The target test.
@@ -613,7 +620,7 @@ const POINTING_STREAM: u64 = 0x7041_4E71_0000_0001;
 /// scenario has `[targets]`, the target test on the same bench (target
 /// poses drawn in the rig's workspace from their own stream; `quick`
 /// visits `targets.quick_count`). `None` when the report has no estimate.
-pub fn user_test(
+pub(crate) fn user_test(
     loaded: &Loaded,
     sim: &Simulation,
     report: &Report,
@@ -739,7 +746,7 @@ pub(crate) fn compensate(
 /// What a run would otherwise find only after its simulation: every rig's
 /// model builds, the priority names parameters it has, and a compensation
 /// table file loads.
-pub fn preflight(loaded: &Loaded) -> Result<()> {
+pub(crate) fn preflight(loaded: &Loaded) -> Result<()> {
     let s = &loaded.scenario;
     let rigs: Vec<&RigSpec> = match (&s.sweep, &s.compare) {
         (Some(sw), _) => sw.configs.iter().collect(),
@@ -764,7 +771,7 @@ pub fn preflight(loaded: &Loaded) -> Result<()> {
 }
 
 /// Separates the characterisation's noise from the rig bench's.
-pub const CHARACTERISATION_STREAM: u64 = 0xC4A2_AC7E_0000_0001;
+pub(crate) const CHARACTERISATION_STREAM: u64 = 0xC4A2_AC7E_0000_0001;
 
 /// The figures of one trial of a sweep.
 #[derive(Debug, Clone, Serialize, Deserialize)]

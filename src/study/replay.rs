@@ -2,10 +2,11 @@
 
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
+use crate::identify::OutlierChoice;
 use crate::identify::calibrate;
 use crate::report::Report;
 use crate::study::pipeline;
-use crate::study::scenario::{self, OutlierChoice, Scenario};
+use crate::study::scenario::{self, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -308,7 +309,7 @@ pub fn replay_command(
 
 /// As [`replay_command`], with the readings corrected by a compensation
 /// table first (`wirecal replay --compensation FILE`).
-pub fn replay_command_with(
+pub(crate) fn replay_command_with(
     log: &Path,
     estimator: Estimator,
     compensation: Option<&Path>,

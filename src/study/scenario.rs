@@ -5,8 +5,8 @@
 use crate::bench::PhysicsConfig;
 use crate::error::{Error, Result};
 use crate::identify::Estimator;
+use crate::identify::OutlierChoice;
 use crate::identify::identifiability::{self, Priority};
-pub use crate::identify::screen::OutlierChoice;
 use crate::model::assets;
 use crate::model::joint_map::JointMap;
 use crate::model::poses::MAX_POSES;
@@ -754,7 +754,7 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
 
 /// As [`load`], from text already read (`path` names it in errors and
 /// resolves its relative paths): a log's recorded scenario, with overrides.
-pub fn load_with(
+pub(crate) fn load_with(
     path: PathBuf,
     text: String,
     overrides: &[String],
@@ -883,15 +883,15 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, item: &str) -> Result<()> {
 }
 
 /// Largest truth perturbation σ a scenario may ask for, mm or mrad.
-pub const MAX_TRUTH_SIGMA: f64 = 100.0;
+pub(crate) const MAX_TRUTH_SIGMA: f64 = 100.0;
 /// Most ISO 9283 cycles a scenario may ask for (the standard asks for 30).
-pub const MAX_CYCLES: usize = 1_000;
+pub(crate) const MAX_CYCLES: usize = 1_000;
 /// Most targets a scenario's target test may visit.
-pub const MAX_TARGETS: usize = 100_000;
+pub(crate) const MAX_TARGETS: usize = 100_000;
 /// Most touch-up points a registration may ask for.
-pub const MAX_TOUCH_POINTS: usize = 100;
+pub(crate) const MAX_TOUCH_POINTS: usize = 100;
 /// Most trials per sweep configuration.
-pub const MAX_TRIALS: usize = 10_000;
+pub(crate) const MAX_TRIALS: usize = 10_000;
 
 fn validate(s: &Scenario) -> Result<()> {
     let err = |place: &str, msg: String| Err(Error::input(msg).with_place(place));

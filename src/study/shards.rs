@@ -22,7 +22,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 /// A shard file's schema.
-pub const SCHEMA: &str = "wirecal.shard/1";
+pub(crate) const SCHEMA: &str = "wirecal.shard/1";
 
 /// The Slurm array variables: this task's id, the array's lowest id, its task count.
 const SLURM: [&str; 3] = [
@@ -113,13 +113,17 @@ pub fn parse(spec: &str, var: &dyn Fn(&str) -> Option<String>) -> Result<(usize,
 }
 
 /// A trial of a sweep to run: configuration index, trial index, master seed.
-pub type Job = (usize, usize, u64);
+pub(crate) type Job = (usize, usize, u64);
 
 /// The trials a process runs: the whole sweep, or shard `k` of `n` (every
 /// `n`-th trial of the sweep's fixed order, from the `k`-th). A shard count
 /// above the sweep's trials is refused: its shards past the last trial would
 /// be empty, and a merge of them could not tell an empty shard from a lost one.
-pub fn jobs(loaded: &Loaded, quick: bool, shard: Option<(usize, usize)>) -> Result<Vec<Job>> {
+pub(crate) fn jobs(
+    loaded: &Loaded,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> Result<Vec<Job>> {
     let all = pipeline::sweep_jobs(loaded, quick);
     let Some((k, n)) = shard else {
         return Ok(all);
@@ -139,7 +143,7 @@ pub fn jobs(loaded: &Loaded, quick: bool, shard: Option<(usize, usize)>) -> Resu
 /// The scenario's path as a shard file records it: absolute, so that a
 /// merge run from another folder finds what the scenario names relative to
 /// itself (a built-in scenario's `<builtin>/…` as it is).
-pub fn recorded_path(loaded: &Loaded) -> PathBuf {
+pub(crate) fn recorded_path(loaded: &Loaded) -> PathBuf {
     if loaded.path.starts_with("<builtin>") {
         return loaded.path.clone();
     }
@@ -147,12 +151,12 @@ pub fn recorded_path(loaded: &Loaded) -> PathBuf {
 }
 
 /// Longest sweep id accepted.
-pub const MAX_SWEEP_ID: usize = 64;
+pub(crate) const MAX_SWEEP_ID: usize = 64;
 
 /// Checks a sweep id (`--sweep-id`): 1 to [`MAX_SWEEP_ID`] letters, digits,
 /// `.`, `_` or `-`, so that it reads the same in a file name, a job name and
 /// a shell variable.
-pub fn check_sweep_id(id: &str) -> Result<()> {
+pub(crate) fn check_sweep_id(id: &str) -> Result<()> {
     let ok = (1..=MAX_SWEEP_ID).contains(&id.len())
         && id
             .chars()
@@ -168,7 +172,7 @@ pub fn check_sweep_id(id: &str) -> Result<()> {
 }
 
 /// The file name of shard `k` of `n`.
-pub fn file_name(k: usize, n: usize) -> String {
+pub(crate) fn file_name(k: usize, n: usize) -> String {
     format!("shard-{k}-of-{n}.json")
 }
 
@@ -176,7 +180,7 @@ pub fn file_name(k: usize, n: usize) -> String {
 /// a shard file of the same scenario text, mode and sweep id (a run is
 /// deterministic, so it would write the same trials). `wirecal run --resume`
 /// keeps such a file rather than run the shard again.
-pub fn done(
+pub(crate) fn done(
     out: &Path,
     loaded: &Loaded,
     quick: bool,
@@ -207,7 +211,7 @@ pub struct ShardFile {
 
 /// Reads shard files: each input a file, or a folder whose `shard-*.json`
 /// files are read (in name order). A file given twice is read once.
-pub fn read(inputs: &[PathBuf]) -> Result<Vec<ShardFile>> {
+pub(crate) fn read(inputs: &[PathBuf]) -> Result<Vec<ShardFile>> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {

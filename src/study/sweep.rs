@@ -347,7 +347,7 @@ pub struct Shard {
 }
 
 /// Parses `K/N` (1 ≤ K ≤ N).
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let bad =
         || Error::input("expected K/N with 1 ≤ K ≤ N, e.g. 3/8").with_place(format!("shard `{s}`"));
     let (k, n) = s.split_once('/').ok_or_else(bad)?;

@@ -4,7 +4,7 @@
 //! (the gear train's band `w`), at every pose; a direct route leaves the
 //! sign to the visit order.
 
-use wirecal::bench::approach::OneSided;
+use wirecal::bench::OneSided;
 use wirecal::design::plan::route::Step;
 use wirecal::seeds::Seeds;
 use wirecal::study::{pipeline, scenario};

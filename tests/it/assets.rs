@@ -1,8 +1,8 @@
 //! Bad assets are rejected with the file, the key and what was expected.
 
-use wirecal::model::assets::{BUILTIN_RIGS, BUILTIN_ROBOTS, Source};
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
+use wirecal::model::{BUILTIN_RIGS, BUILTIN_ROBOTS, Source};
 
 fn builtin(list: &[(&str, &str)], name: &str) -> String {
     list.iter().find(|(n, _)| *n == name).unwrap().1.to_string()

@@ -7,9 +7,9 @@ use nalgebra::Vector3;
 use wirecal::bench::{Bench, Outcome, PhysicsConfig};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::model::assets::Source;
+use wirecal::model::Rig;
+use wirecal::model::Source;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
 use wirecal::truth::{Perturbation, Truth};
 
 /// The shipped isotropic rig is the paper's shared-point rig but for its

@@ -7,9 +7,9 @@
 use crate::fixtures::model;
 use wirecal::bench::{Bench, Drive, PhysicsConfig, Visit};
 use wirecal::design::systematic::static_torques;
+use wirecal::model::JOINTS;
 use wirecal::model::Model;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::robot::JOINTS;
 use wirecal::truth::{Perturbation, Truth};
 
 /// Largest `|deflection − τ/K|` over the joints and the largest `|τ/K|`.

@@ -14,11 +14,9 @@ use wirecal::truth::{Perturbation, Truth};
 fn quiet_isotropic() -> wirecal::model::Model {
     model_with(
         "isotropic",
-        wirecal::model::rig::SensorHardware {
+        wirecal::model::SensorHardware {
             sample_noise: 0.0,
-            ..wirecal::model::rig::Rig::load("isotropic")
-                .unwrap()
-                .hardware
+            ..wirecal::model::Rig::load("isotropic").unwrap().hardware
         },
     )
 }

@@ -4,12 +4,12 @@
 use crate::fixtures::{model, model_with, visit_all};
 use std::path::{Path, PathBuf};
 use wirecal::ErrorKind;
-use wirecal::bench::scene::Owner;
+use wirecal::bench::Owner;
 use wirecal::bench::{Bench, Infeasible, Outcome, Phase, PhysicsConfig};
 use wirecal::model::Model;
-use wirecal::model::assets::{Shape, Source};
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::{Rig, SensorHardware};
+use wirecal::model::{Rig, SensorHardware};
+use wirecal::model::{Shape, Source};
 use wirecal::truth::{Perturbation, Truth};
 
 fn poses(model: &Model, n: usize, seed: u64) -> Vec<Pose> {
@@ -316,7 +316,7 @@ fn wires_that_cross_a_link_are_caught() {
 }
 
 fn parse(extra: &str) -> wirecal::Result<Rig> {
-    let text = wirecal::model::assets::BUILTIN_RIGS
+    let text = wirecal::model::BUILTIN_RIGS
         .iter()
         .find(|(n, _)| *n == "portal")
         .unwrap()

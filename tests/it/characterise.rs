@@ -7,9 +7,9 @@ use crate::fixtures::{model_with, scratch, wirecal};
 use nalgebra::Vector3;
 use std::path::Path;
 use wirecal::bench::characterise::{self, Protocol};
-use wirecal::bench::reel::{Reel, Wire};
+use wirecal::bench::{Reel, Wire};
 use wirecal::model::Model;
-use wirecal::model::rig::SensorHardware;
+use wirecal::model::SensorHardware;
 use wirecal::sensor::compensation::{self, Compensation};
 use wirecal::truth::{Perturbation, Truth};
 

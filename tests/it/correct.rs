@@ -24,7 +24,10 @@ fn calibrated(
     for i in 0..wirecal::model::ROBOT_PARAMS {
         x[i] += rng.random_range(-size..size);
     }
-    let robot = Model::new(export::calibrated_robot(nominal, &x), nominal.rig.clone());
+    let robot = Model::new(
+        wirecal::model::calibrated::robot(nominal, &x),
+        nominal.rig.clone(),
+    );
     (x, robot)
 }
 
@@ -142,7 +145,10 @@ fn shifted(nominal: &Model) -> nalgebra::DVector<f64> {
 fn a_correction_past_the_bound_is_refused_with_its_size_unless_forced() {
     let nominal = model("isotropic", None);
     let x = shifted(&nominal);
-    let calibrated = Model::new(export::calibrated_robot(&nominal, &x), nominal.rig.clone());
+    let calibrated = Model::new(
+        wirecal::model::calibrated::robot(&nominal, &x),
+        nominal.rig.clone(),
+    );
     let q = [0.1, -0.2, 0.1, 0.3, 0.4, -0.2];
     let target = Target::Joints(q);
     let bound = correct::Bound::default();
@@ -214,7 +220,7 @@ fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
     std::fs::write(
         &robot,
         export::robot_toml(
-            &export::calibrated_robot(&nominal, &shifted(&nominal)),
+            &wirecal::model::calibrated::robot(&nominal, &shifted(&nominal)),
             "joint 1 moved by 30 mm",
         ),
     )

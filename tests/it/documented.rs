@@ -262,8 +262,8 @@ fn the_ekf_noise_floor_binds_below_1e_9_m_and_not_above() {
 /// mm the two wires are not reported.
 #[test]
 fn wires_closer_than_the_clearance_are_infeasible_at_their_segment_distance() {
-    use wirecal::bench::{Bench, Outcome, PhysicsConfig, feasibility::Infeasible};
-    use wirecal::model::rig::{Point, Rig};
+    use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig};
+    use wirecal::model::{Point, Rig};
     use wirecal::truth::Truth;
     let rig = Rig::load("isotropic").unwrap();
     let (a, b) = (0, 2);

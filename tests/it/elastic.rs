@@ -8,11 +8,11 @@ use crate::fixtures::{analyse, model, noisy, robot, simulate};
 use nalgebra::DVector;
 use wirecal::bench::{self, Bench, PhysicsConfig};
 use wirecal::identify::evaluate::{self, WorldFrame};
-use wirecal::identify::{self, Settings, identifiability::DEFAULT_PRIORITY};
-use wirecal::kinematics::{self, compliance};
+use wirecal::identify::{self, DEFAULT_PRIORITY, Settings};
+use wirecal::kinematics;
+use wirecal::model::JOINTS;
+use wirecal::model::Rig;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::JOINTS;
 use wirecal::model::{Model, ParamKind};
 use wirecal::truth::{Perturbation, Truth};
 
@@ -112,7 +112,7 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
     let mut worst_ratio = [0.0f64; JOINTS];
     for q in poses::uniform(&m.rig.workspace, 6, 77) {
         let v = bench.visit(&q).unwrap();
-        let tau = compliance::load_torques(&m, &q);
+        let tau = wirecal::kinematics::load_torques(&m, &q);
         for j in 0..JOINTS {
             let deflection = v.truth.q[j] - v.truth.q_drive[j];
             worst = worst.max((deflection - tau[j] / k[j]).abs());
@@ -125,8 +125,8 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
         }
         // Iterated once to the deflected pose: the loads there, and what
         // their change does to the readings.
-        let settled = compliance::deflected(&mc, &x, &q);
-        let again = compliance::load_torques(&m, &settled);
+        let settled = wirecal::kinematics::deflected(&mc, &x, &q);
+        let again = wirecal::kinematics::load_torques(&m, &settled);
         let refined: Pose = std::array::from_fn(|j| q[j] + again[j] / k[j]);
         for j in 0..JOINTS {
             second = second.max(((again[j] - tau[j]) / k[j]).abs());

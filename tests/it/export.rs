@@ -9,8 +9,8 @@ use rand::{RngExt, SeedableRng};
 use std::path::Path;
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::model::assets::Source;
-use wirecal::model::robot::Robot;
+use wirecal::model::Robot;
+use wirecal::model::Source;
 use wirecal::report::export;
 
 /// The nominal parameters with every robot error drawn at ~1 mm / 1 mrad.
@@ -58,7 +58,7 @@ fn exported_urdf_and_toml_reproduce_the_identified_tool_poses() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(4);
     for seed in 0..5 {
         let x = identified(&model, seed);
-        let robot = export::calibrated_robot(&model, &x);
+        let robot = wirecal::model::calibrated::robot(&model, &x);
         let urdf_text = export::robot_urdf(&robot, "test");
         let urdf = urdf_rs::read_from_string(&urdf_text).unwrap();
         let toml_text = export::robot_toml(&robot, "test");
@@ -98,7 +98,7 @@ fn exported_urdf_and_toml_reproduce_the_identified_tool_poses() {
 fn exported_urdf_loads_as_a_robot_with_the_same_kinematics() {
     let model = model("isotropic", None);
     let x = identified(&model, 9);
-    let robot = export::calibrated_robot(&model, &x);
+    let robot = wirecal::model::calibrated::robot(&model, &x);
     let text = export::robot_urdf(&robot, "a header -- with dashes & <brackets>");
     let back =
         wirecal::model::urdf::parse(Path::new("c.urdf"), &text, &Default::default()).unwrap();
@@ -168,7 +168,7 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
         };
         let robot =
             wirecal::model::urdf::parse(Path::new("ur5e-decorated.urdf"), &text, &options).unwrap();
-        let model = Model::new(robot, wirecal::model::rig::Rig::load("isotropic").unwrap());
+        let model = Model::new(robot, wirecal::model::Rig::load("isotropic").unwrap());
         for seed in 0..3 {
             let x = identified(&model, seed);
             let out = export::calibrated_urdf(&model, &x, "test");

@@ -8,14 +8,14 @@ use rand_distr::{Distribution, Normal};
 use std::path::PathBuf;
 use std::process::Command;
 use wirecal::bench::{Bench, Sample, Visit};
-use wirecal::identify::identifiability::{self, Analysis, Priority};
 use wirecal::identify::{self, Estimate, Measurements, NewtonOptions, Settings};
+use wirecal::identify::{Analysis, Priority};
 use wirecal::kinematics;
 use wirecal::log::{Origin, RunMetadata, asset_sources};
 use wirecal::model::Model;
+use wirecal::model::Robot;
 use wirecal::model::poses::Pose;
-use wirecal::model::rig::{Rig, SensorHardware};
-use wirecal::model::robot::Robot;
+use wirecal::model::{Rig, SensorHardware};
 
 /// The DOGHI stand-in.
 pub fn robot() -> Robot {
@@ -86,12 +86,12 @@ pub fn noisy(clean: &[f64], sigma: f64, seed: u64) -> Vec<f64> {
 /// The identifiability analysis over `poses` at nominal, in `priority` order.
 pub fn analyse(model: &Model, poses: &[Pose], priority: &str) -> Analysis {
     let p: Priority = priority.parse().unwrap();
-    identifiability::analyse(
+    wirecal::identify::analyse(
         model,
         &model.nominal_params(),
         poses,
         &p,
-        identifiability::RTOL,
+        wirecal::identify::RTOL,
     )
     .unwrap()
 }

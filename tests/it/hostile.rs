@@ -5,8 +5,8 @@
 use crate::fixtures::{csv_of, drawn, model, scratch, small_run, wirecal};
 use wirecal::bench::PhysicsConfig;
 use wirecal::design::plan::{self, Objective};
+use wirecal::identify::RTOL;
 use wirecal::identify::calibrate::{self, CalibrationSpec};
-use wirecal::identify::identifiability::{self, RTOL};
 use wirecal::log::import;
 use wirecal::model::poses;
 
@@ -31,7 +31,8 @@ fn the_library_refuses_a_tolerance_outside_the_unit_interval() {
     let m = model("isotropic", None);
     let set = poses::uniform(&m.rig.workspace, 30, 1);
     for rtol in [f64::NAN, f64::INFINITY, 1.0, 0.0, -1.0] {
-        let r = identifiability::analyse(&m, &m.nominal_params(), &set, &Default::default(), rtol);
+        let r =
+            wirecal::identify::analyse(&m, &m.nominal_params(), &set, &Default::default(), rtol);
         assert!(r.is_err(), "{rtol}");
     }
 }
@@ -43,8 +44,8 @@ fn a_tiny_tolerance_does_not_count_rounding_noise_in_the_rank() {
     let set = poses::uniform(&m.rig.workspace, 102, 1);
     let x = m.nominal_params();
     let p = Default::default();
-    let default = identifiability::analyse(&m, &x, &set, &p, RTOL).unwrap();
-    let tiny = identifiability::analyse(&m, &x, &set, &p, 1e-30).unwrap();
+    let default = wirecal::identify::analyse(&m, &x, &set, &p, RTOL).unwrap();
+    let tiny = wirecal::identify::analyse(&m, &x, &set, &p, 1e-30).unwrap();
     assert_eq!(tiny.rank, default.rank);
     assert_eq!(default.rank, 51);
 }

@@ -3,14 +3,14 @@
 
 use crate::fixtures::{self, model, simulate};
 use nalgebra::DVector;
-use wirecal::identify::identifiability::{self, Gauge, Observability, Priority};
+use wirecal::identify::{Gauge, Observability, Priority};
 use wirecal::kinematics;
 use wirecal::model::frame::{Frame, rot_x, rot_y, rot_z};
 use wirecal::model::poses;
 use wirecal::model::{Model, ParamLayout};
 
 /// The analysis over 102 workspace poses.
-fn analyse(model: &Model, priority: &str) -> identifiability::Analysis {
+fn analyse(model: &Model, priority: &str) -> wirecal::identify::Analysis {
     fixtures::analyse(
         model,
         &poses::uniform(&model.rig.workspace, 102, 1),
@@ -33,7 +33,7 @@ fn named_null_space_leaves_readings_unchanged() {
         .chain([("isotropic-shared", None), ("isotropic", None)])
     {
         let model = model(rig, n);
-        let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
+        let a = analyse(&model, wirecal::identify::DEFAULT_PRIORITY);
         counts.push(a.rank);
         assert_eq!(a.selected.len(), a.rank);
         assert_eq!(a.null_space.len(), model.n_params() - a.rank);
@@ -129,7 +129,7 @@ fn gripper_frame_gauge_is_exact_and_in_the_null_space() {
             );
         }
         // And the gauge's nominal tool-frame parameters are what the default subset fixes.
-        let a = analyse(&model, identifiability::DEFAULT_PRIORITY);
+        let a = analyse(&model, wirecal::identify::DEFAULT_PRIORITY);
         for k in 0..gauges {
             assert!(
                 a.fixed.contains(&(g + k)),
@@ -161,7 +161,7 @@ fn priority_order_is_the_users() {
         .filter(|n| n.starts_with('G'))
         .count();
     assert_eq!(fixed_g, 6, "{:?}", a.fixed_names());
-    assert!(a.observability.o2 > identifiability::RTOL);
+    assert!(a.observability.o2 > wirecal::identify::RTOL);
     // A bad group fails when the order is read; a parameter the model lacks, when it meets the model.
     let e = "robot,nonsense".parse::<Priority>().unwrap_err();
     assert!(e.to_string().contains("priority entry `nonsense`"), "{e}");
@@ -173,7 +173,7 @@ fn priority_order_is_the_users() {
     assert_eq!(p.to_string(), "robot,B9.x");
     assert_eq!(
         Priority::default().to_string(),
-        identifiability::DEFAULT_PRIORITY
+        wirecal::identify::DEFAULT_PRIORITY
     );
 }
 
@@ -226,11 +226,11 @@ fn paper_table_4_choice_has_the_rank_we_explain() {
         let set = poses::uniform(&model.rig.workspace, 102, 1);
         let (_, jac) = kinematics::stacked_jacobian(&model, &model.nominal_params(), &set);
         let mut sub = jac.select_columns(&cols);
-        identifiability::scale_columns(&mut sub);
+        wirecal::identify::scale_columns(&mut sub);
         let sv = sub.singular_values();
         let rank = sv
             .iter()
-            .filter(|&&s| s > identifiability::RTOL * sv.max())
+            .filter(|&&s| s > wirecal::identify::RTOL * sv.max())
             .count();
         found.push((cols.len(), rank));
     }

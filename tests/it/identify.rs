@@ -2,7 +2,7 @@
 
 use crate::fixtures::{drawn, model, newton, noisy, simulate, subset};
 use wirecal::identify::evaluate::{self, Alignment};
-use wirecal::identify::identifiability::{self};
+
 use wirecal::identify::{self, Measurements, NewtonOptions};
 use wirecal::kinematics;
 use wirecal::model::poses::{self};
@@ -240,7 +240,7 @@ fn covariance_matches_an_svd_of_the_jacobian() {
     let mut jac = kinematics::stacked_jacobian(&model, &est.params, &cal)
         .1
         .select_columns(&sel);
-    let norms = identifiability::scale_columns(&mut jac);
+    let norms = wirecal::identify::scale_columns(&mut jac);
     let svd = jac.svd(false, true);
     let vt = svd.v_t.unwrap();
     let p = sel.len();

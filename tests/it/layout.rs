@@ -3,11 +3,12 @@
 
 use crate::fixtures::{self, model, robot, scratch, wirecal};
 use nalgebra::{DMatrix, Matrix6};
+use wirecal::design::layout::Isotropy;
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
-use wirecal::design::layout::{Isotropy, asset};
 use wirecal::kinematics;
-use wirecal::model::rig::Rig;
+use wirecal::model::Rig;
+use wirecal::model::rig_toml as asset;
 use wirecal::model::{Model, ParamLayout};
 use wirecal::study::layout_comparison::{self, CompareOptions, LayoutSpec};
 
@@ -202,11 +203,11 @@ fn the_portal_generator_reproduces_the_shipped_portal_nozzles_and_frame() {
     assert_eq!(rig.structure.len(), shipped.structure.len());
     for (a, b) in rig.structure.iter().zip(&shipped.structure) {
         let (
-            wirecal::model::assets::Shape::Cuboid {
+            wirecal::model::Shape::Cuboid {
                 center: ca,
                 half_extents: ha,
             },
-            wirecal::model::assets::Shape::Cuboid {
+            wirecal::model::Shape::Cuboid {
                 center: cb,
                 half_extents: hb,
             },

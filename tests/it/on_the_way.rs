@@ -5,15 +5,15 @@
 
 use crate::fixtures::{self, segment_distance};
 use nalgebra::Vector3;
-use wirecal::bench::scene::Owner;
+use wirecal::bench::Owner;
 use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig, Sample};
 use wirecal::design::plan::NominalRig;
 use wirecal::design::plan::order::visit_order;
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::model::assets::Shape;
+use wirecal::model::Rig;
+use wirecal::model::Shape;
 use wirecal::model::poses::Pose;
-use wirecal::model::rig::Rig;
 use wirecal::truth::Truth;
 
 /// The ball's radius, m.

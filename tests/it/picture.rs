@@ -2,7 +2,7 @@
 
 use crate::fixtures::{model, noisy, scratch, simulate};
 use nalgebra::Vector3;
-use wirecal::bench::feasibility::Infeasible;
+use wirecal::bench::Infeasible;
 use wirecal::bench::{Outcome, Reading, Simulation, Visit, VisitTruth, Wire};
 use wirecal::identify::calibrate::{self, CalibrationSpec};
 use wirecal::kinematics;

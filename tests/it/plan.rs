@@ -47,10 +47,10 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
 mod judge {
     use crate::fixtures::segment_distance as segments;
     use nalgebra::Vector3;
+    use wirecal::bench::Owner;
     use wirecal::bench::Wire;
-    use wirecal::bench::scene::Owner;
     use wirecal::model::Model;
-    use wirecal::model::assets::Shape;
+    use wirecal::model::Shape;
     use wirecal::model::frame::Frame;
 
     /// Sample spacing along a wire or a capsule's axis, m.
@@ -340,7 +340,7 @@ fn planned_grid_beats_random_and_greedy_grids() {
         seed: 4,
         random_grids: 10,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let p = plan::plan(&model, &physics, &opts).unwrap();
     let r = &p.report;
@@ -375,7 +375,7 @@ fn eigenvalue_objectives_beat_random_grids_on_the_rig() {
             seed: 2,
             random_grids: 8,
             priority: Default::default(),
-            rtol: wirecal::identify::identifiability::RTOL,
+            rtol: wirecal::identify::RTOL,
         };
         let r = plan::plan(&model, &PhysicsConfig::default(), &opts)
             .unwrap()
@@ -440,7 +440,7 @@ fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
         seed: 3,
         random_grids: 6,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let p = plan::plan_with_control(&model, &physics, &opts, &control).unwrap();
     let r = &p.report;

@@ -10,8 +10,8 @@ use wirecal::design::predict::{self, NoiseBudget};
 use wirecal::identify::evaluate::{self, WorldFrame};
 use wirecal::identify::{self, Measurements, Settings};
 use wirecal::kinematics;
+use wirecal::model::JOINTS;
 use wirecal::model::poses;
-use wirecal::model::robot::JOINTS;
 use wirecal::truth::{self, Perturbation};
 
 fn budget() -> NoiseBudget {

@@ -9,8 +9,8 @@ use crate::mcap::{chunk_ends, model_run, read};
 use nalgebra::DVector;
 use proptest::prelude::*;
 use std::sync::OnceLock;
-use wirecal::identify::identifiability::scale_columns;
-use wirecal::identify::identifiability::{self, Priority};
+use wirecal::identify::Priority;
+use wirecal::identify::scale_columns;
 use wirecal::kinematics::{reading_jacobian, readings, stacked_jacobian};
 use wirecal::model::Model;
 use wirecal::model::poses::Pose;
@@ -52,8 +52,8 @@ proptest! {
     ) {
         let model = &models()[rig];
         let (x, set, _) = drawn(model, seed, n, seed);
-        let priority: Priority = identifiability::DEFAULT_PRIORITY.parse().unwrap();
-        let a = identifiability::analyse(model, &x, &set, &priority, identifiability::RTOL).unwrap();
+        let priority: Priority = wirecal::identify::DEFAULT_PRIORITY.parse().unwrap();
+        let a = wirecal::identify::analyse(model, &x, &set, &priority, wirecal::identify::RTOL).unwrap();
         prop_assert_eq!(a.null_space.len(), model.n_params() - a.rank);
         // The analysis's claim: in column-scaled coordinates (`d_s = d ∘ norms`) a
         // null direction meets the Jacobian below its rank threshold, so the

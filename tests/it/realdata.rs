@@ -386,7 +386,7 @@ fn item3_tracker_parameters_are_named_and_its_rig_is_exported_and_read_back() {
     let out = set.dir.join("replay");
     let (ok, _, err, json) = replay(&log, &out, &[]);
     assert!(ok, "{err}");
-    let rig = wirecal::model::rig::Rig::load(out.join("calibrated-rig.toml").to_str().unwrap())
+    let rig = wirecal::model::Rig::load(out.join("calibrated-rig.toml").to_str().unwrap())
         .unwrap_or_else(|e| panic!("{e}"));
     let t = rig.tracker.as_ref().expect("a tracker rig");
     // The identified pose: the nominal one moved by the identified errors.
@@ -474,8 +474,8 @@ fn item5_one_unit_rule_for_every_csv_and_values_that_cannot_be_what_the_header_s
     assert!(err.contains("names its unit"), "{err}");
     // The long layout in mm and degrees reads as the SI one.
     let model = wirecal::model::Model::new(
-        wirecal::model::robot::Robot::load("doghi").unwrap(),
-        wirecal::model::rig::Rig::load(rig.to_str().unwrap()).unwrap(),
+        wirecal::model::Robot::load("doghi").unwrap(),
+        wirecal::model::Rig::load(rig.to_str().unwrap()).unwrap(),
     );
     let si = "pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m\n0,0.1,0.2,0.3,0,0,0,R1,-2.5,0.1,0.3\n";
     let mm = "pose,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,reflector,x_mm,y_mm,z_mm\n0,5.729577951308232,11.459155902616464,17.188733853924695,0,0,0,R1,-2500,100,300\n";
@@ -554,8 +554,8 @@ fn item7_a_urdf_without_inertials_loads_with_one_warning_and_builds_a_bench() {
     let dir = scratch("realdata-item7");
     let path = dir.join("r2000ic165f.urdf");
     std::fs::write(&path, R2000IC).unwrap();
-    let robot = wirecal::model::robot::Robot::load(path.to_str().unwrap())
-        .unwrap_or_else(|e| panic!("{e}"));
+    let robot =
+        wirecal::model::Robot::load(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
     let about: Vec<&String> = robot
         .warnings
         .iter()
@@ -580,8 +580,7 @@ fn item7_a_urdf_without_inertials_loads_with_one_warning_and_builds_a_bench() {
         assert!(j.link.mass > 0.0 && j.link.inertia.iter().all(|v| *v > 0.0));
     }
     // And import reads it: the command line takes it as the robot.
-    let model =
-        wirecal::model::Model::new(robot, wirecal::model::rig::Rig::load("tracker").unwrap());
+    let model = wirecal::model::Model::new(robot, wirecal::model::Rig::load("tracker").unwrap());
     assert_eq!(model.n_params(), 45);
 }
 
@@ -635,8 +634,7 @@ fn item8_the_joint_map_takes_fanuc_joints_to_the_model_and_back() {
         "{toml}"
     );
     let back =
-        wirecal::model::robot::Robot::load(out.join("calibrated-robot.toml").to_str().unwrap())
-            .unwrap();
+        wirecal::model::Robot::load(out.join("calibrated-robot.toml").to_str().unwrap()).unwrap();
     let map = back.joint_map.expect("the map read back");
     let j = [0.1, -0.5, 0.5, 0.0, 0.2, 0.0];
     assert_eq!(map.to_model(&j)[2], 0.0);

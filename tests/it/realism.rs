@@ -11,8 +11,8 @@ use wirecal::bench::{Bench, PhysicsConfig};
 use wirecal::kinematics;
 use wirecal::log::{self, Origin, Recorder, WindowOptions, write_bench_run};
 use wirecal::model::ParamKind;
+use wirecal::model::SensorHardware;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::SensorHardware;
 use wirecal::truth::{Perturbation, Truth};
 
 /// Per-sample white noise σ_s on top of the per-visit repeatability σ_r:
@@ -209,7 +209,7 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
     let set = poses::uniform(&eyelets.rig.workspace, 102, 1);
     let with_gains = eyelets.clone().with_sensor_gain();
     let rank = |m: &wirecal::model::Model| {
-        crate::fixtures::analyse(m, &set, identify::identifiability::DEFAULT_PRIORITY).rank
+        crate::fixtures::analyse(m, &set, identify::DEFAULT_PRIORITY).rank
     };
     assert_eq!(rank(&with_gains), rank(&eyelets) + eyelets.n_sensors());
     let plain = model("isotropic-shared", None);
@@ -217,9 +217,8 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
     let n = m.n_params();
     let ns = m.n_sensors();
     let set = poses::uniform(&m.rig.workspace, 102, 1);
-    let analysis = |m: &wirecal::model::Model| {
-        crate::fixtures::analyse(m, &set, identify::identifiability::DEFAULT_PRIORITY)
-    };
+    let analysis =
+        |m: &wirecal::model::Model| crate::fixtures::analyse(m, &set, identify::DEFAULT_PRIORITY);
     let (a0, a1) = (analysis(&plain), analysis(&m));
     assert_eq!(
         a1.rank,

@@ -9,9 +9,9 @@
 use crate::fixtures::{model, newton, simulate};
 use nalgebra::{DVector, Rotation3, Unit, Vector3};
 use rand::{RngExt, SeedableRng};
-use wirecal::bench::registered::{Models, Registered};
 use wirecal::bench::touch::{self, JOG_TOL, JOG_VISITS, TouchSpec};
 use wirecal::bench::{Bench, PhysicsConfig, targets};
+use wirecal::bench::{Models, Registered};
 use wirecal::identify::Estimator;
 use wirecal::identify::register;
 use wirecal::kinematics::{self, correct::Bound, ik};

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use wirecal::identify::Estimator;
 use wirecal::log::ros2::{self, BagImport, Topics, WireUnit};
 use wirecal::log::{Replay, WindowOptions, replay_file};
-use wirecal::model::rig::Rig;
+use wirecal::model::Rig;
 use wirecal::model::urdf::UrdfOptions;
 
 /// The folder of the bags: `WIRECAL_ROS2_BAGS`, else the committed ones.

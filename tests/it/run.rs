@@ -107,8 +107,7 @@ fn a_run_is_deterministic_and_check_reports_what_was_missed() {
     let md = std::fs::read_to_string(a.join("report.md")).unwrap();
     assert!(md.contains("## Target poses on the bench"), "{md}");
     // The calibrated rig loads as a user's rig asset would.
-    let rig =
-        wirecal::model::rig::Rig::load(a.join("calibrated-rig.toml").to_str().unwrap()).unwrap();
+    let rig = wirecal::model::Rig::load(a.join("calibrated-rig.toml").to_str().unwrap()).unwrap();
     assert_eq!(rig.name, "isotropic-calibrated");
     // Another seed gives another truth.
     let (ok, _, _) = wirecal(&["run", s, "--seed", "4", "--out", b.to_str().unwrap()]);

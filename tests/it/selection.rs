@@ -7,11 +7,11 @@ use crate::fixtures::{analyse, model, noisy, simulate};
 use nalgebra::DVector;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use wirecal::identify::NoiseSource;
 use wirecal::identify::calibrate::{self, CalibrationSpec};
 use wirecal::identify::evaluate;
-use wirecal::identify::identifiability::{DEFAULT_PRIORITY, Gauge, Priority};
-use wirecal::identify::selection::NoiseSource;
 use wirecal::identify::{self, Estimator, Measurements, Settings, Status};
+use wirecal::identify::{DEFAULT_PRIORITY, Gauge, Priority};
 use wirecal::model::Model;
 use wirecal::model::poses::{self, Pose};
 use wirecal::report::export::{self, ExportChoice};
@@ -291,7 +291,7 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
         // The tracker, not the robot, took the displacement: each estimated
         // tracker is its true one in the same world frame (the estimate's
         // base, held nominal), `W = T_est·T_true⁻¹` alike for both.
-        let frame = |x: &DVector<f64>| wirecal::kinematics::points::tracker_frame(&m, x).unwrap();
+        let frame = |x: &DVector<f64>| wirecal::kinematics::tracker_frame(&m, x).unwrap();
         let world = |est: &DVector<f64>, truth: &DVector<f64>| {
             let (fe, ft) = (frame(est), frame(truth));
             let r = fe.r * ft.r.transpose();

@@ -7,10 +7,10 @@
 use nalgebra::{DMatrix, DVector, Matrix4, Vector3};
 use wirecal::identify::{self, Settings};
 use wirecal::model::Model;
-use wirecal::model::assets::Source;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
+use wirecal::model::Source;
 use wirecal::model::frame::Frame;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 
 fn fr3() -> Robot {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/fr3.toml");

@@ -137,7 +137,7 @@ fn tracker_identifiability_counts_and_names_the_gauge() {
     // The tracker's pose trades against the robot's base axes (the world
     // gauge: where the robot stands in the tracker's frame), the gripper
     // frame's six against the reflectors (the gripper gauge).
-    use wirecal::identify::identifiability::Gauge;
+    use wirecal::identify::Gauge;
     let world = a
         .null_space
         .iter()
@@ -248,8 +248,8 @@ fn ideal_bench_sights_the_reflectors_as_the_model_and_reports_the_cone() {
 #[test]
 fn a_shape_on_the_beam_blocks_the_tracker() {
     use wirecal::bench::{Bench, PhysicsConfig};
-    use wirecal::model::rig::Rig;
-    use wirecal::model::robot::Robot;
+    use wirecal::model::Rig;
+    use wirecal::model::Robot;
     use wirecal::truth::Truth;
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rigs/tracker.toml"),

@@ -9,10 +9,10 @@ use rand::{RngExt, SeedableRng};
 use std::path::{Path, PathBuf};
 use wirecal::bench::{Bench, Outcome, PhysicsConfig};
 use wirecal::model::Model;
-use wirecal::model::assets::Shape;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
+use wirecal::model::Shape;
 use wirecal::model::frame::Frame;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::model::urdf::{self, UrdfOptions};
 use wirecal::truth::{Perturbation, Truth};
 

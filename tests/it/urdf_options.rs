@@ -6,7 +6,7 @@ use crate::fixtures::{cube_stl, scratch, wirecal};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 use wirecal::log::{Origin, RunMetadata};
-use wirecal::model::assets::{Shape, Source};
+use wirecal::model::{Shape, Source};
 use wirecal::study::scenario;
 
 fn asset(rel: &str) -> PathBuf {
@@ -34,7 +34,7 @@ fn robot_tip_moves_the_gripper_frame_and_the_log_keeps_it() {
     let path = scenario_file(&dir, "tip = \"link6\"", &ur5e);
     let loaded = scenario::load(Some(&path), &[], None).unwrap();
     let at_link6 = loaded.robot().unwrap();
-    let at_tool0 = wirecal::model::robot::Robot::load(ur5e.to_str().unwrap()).unwrap();
+    let at_tool0 = wirecal::model::Robot::load(ur5e.to_str().unwrap()).unwrap();
     // tool0 is link6 moved 0.0996 m along its z (the DH table's d6): in closed form.
     let q = [2.9, -1.4, 1.7, -3.0, -1.5, 0.4];
     let (f6, f0) = (at_link6.nominal_tool(&q), at_tool0.nominal_tool(&q));
@@ -98,9 +98,8 @@ fn robot_package_path_resolves_meshes_relative_to_the_scenario() {
     assert_eq!(without.warnings.len(), 1, "{:?}", without.warnings);
     assert!(without.warnings[0].contains("cube.stl"));
     // The warning and its fallback reach report.json and report.md, not only stderr.
-    let rig =
-        wirecal::model::rig::Rig::load(asset("assets/rigs/ur5e-isotropic.toml").to_str().unwrap())
-            .unwrap();
+    let rig = wirecal::model::Rig::load(asset("assets/rigs/ur5e-isotropic.toml").to_str().unwrap())
+        .unwrap();
     let report = wirecal::report::Report::new(
         &wirecal::model::Model::new(without.clone(), rig),
         "log",

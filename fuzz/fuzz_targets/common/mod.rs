@@ -1,7 +1,7 @@
 //! What more than one target needs (a folder, not a file, so it is no target).
 
 use std::sync::OnceLock;
-use wirecal::model::{Model, rig::Rig, robot::Robot};
+use wirecal::model::{Model, Rig, Robot};
 
 /// The DOGHI stand-in on the isotropic rig, built once per process.
 pub fn model() -> &'static Model {

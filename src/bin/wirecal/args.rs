@@ -4,7 +4,7 @@
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use wirecal::identify::Estimator;
-use wirecal::model::robot::Robot;
+use wirecal::model::Robot;
 use wirecal::model::urdf::UrdfOptions;
 use wirecal::study::scenario;
 

@@ -4,8 +4,8 @@
 
 use wirecal::design::systematic::Systematics;
 use wirecal::identify::Priority;
+use wirecal::model::JOINTS;
 use wirecal::model::poses::MAX_POSES;
-use wirecal::model::robot::JOINTS;
 
 /// Most candidates `plan-poses` draws (their rows take ~2.5 kB each).
 pub const MAX_CANDIDATES: usize = 200_000;

@@ -4,7 +4,7 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use wirecal::study::show::{Progress, Show};
+use wirecal::study::{Progress, Show};
 
 /// The terminal as a [`Show`].
 pub(crate) struct Terminal;

@@ -25,11 +25,12 @@
 //! pattern's free rotation about `n` (the phase) and the handedness are chosen
 //! to give the smallest frame that meets the constraints.
 
-use super::{DEFAULT_WORKSPACE_DEG, Isotropy, asset, numbered};
+use super::{DEFAULT_WORKSPACE_DEG, Isotropy, numbered};
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
 use crate::model::rig::{Layout, Rig, Sensor, SensorHardware};
+use crate::model::rig_toml as asset;
 use crate::model::robot::{JOINTS, Robot};
 use nalgebra::Vector3;
 

@@ -9,7 +9,6 @@
 //! gripper origin), has the row `−[uᵀ, (r × u)ᵀ]`. The layout is isotropic at
 //! a pose when `JᵀJ = diag(j, j, j, j′, j′, j′)` there (paper §III.C).
 
-pub use crate::model::rig_toml as asset;
 pub mod isotropic;
 pub mod portal;
 

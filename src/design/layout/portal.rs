@@ -9,10 +9,11 @@
 //! studies. Each wire end sits on the side of the cross that faces its nozzle
 //! at home, so the wires fan out without crossing there.
 
-use super::{DEFAULT_WORKSPACE_DEG, asset, numbered};
+use super::{DEFAULT_WORKSPACE_DEG, numbered};
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
 use crate::model::rig::{Layout, Point, Rig, Sensor, SensorHardware};
+use crate::model::rig_toml as asset;
 use crate::model::robot::{JOINTS, Robot};
 use nalgebra::Vector3;
 

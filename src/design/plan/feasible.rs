@@ -208,7 +208,7 @@ impl NominalRig {
 /// wire can cross (the 45 mm forearm, 30 mm gripper capsules), so a wire that
 /// sweeps through a link is seen at a checked instant (one that sweeps
 /// through another wire is found by the crossing test between instants).
-pub const MOVE_STEP: f64 = 0.05;
+pub(crate) const MOVE_STEP: f64 = 0.05;
 
 /// Instants at which the planner checks a move from `from` to `to`: enough
 /// that the minimum-jerk path, whose fastest stretch covers 1.875 times its

@@ -101,7 +101,7 @@ impl Route {
 /// What stands in the way of the move from `from` onto `q` on `rig`
 /// (empty if it is clear): the straight joint path, or with `approach` its
 /// two legs through the pre-pose of `q`.
-pub fn check_approach(
+pub(crate) fn check_approach(
     rig: &NominalRig,
     from: &Pose,
     q: &Pose,
@@ -188,7 +188,7 @@ pub fn plan(
 /// uniform draws pass (the default scenario's 102 are the passing ones of
 /// its first 271), on the UR5e's a quarter; twenty leaves room for a rig
 /// five times as tangled.
-pub const REACH_DRAWS: usize = 20;
+pub(crate) const REACH_DRAWS: usize = 20;
 
 /// Candidates checked at once by [`reachable`] (in parallel), at least.
 const REACH_CHUNK: usize = 32;

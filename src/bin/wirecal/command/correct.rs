@@ -6,7 +6,7 @@ use clap::Args;
 use std::path::PathBuf;
 use wirecal::kinematics::correct::{self, Bound};
 use wirecal::model::Model;
-use wirecal::model::rig::Rig;
+use wirecal::model::Rig;
 
 /// `wirecal correct` arguments.
 #[derive(Args)]

@@ -6,9 +6,9 @@ use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
-use wirecal::model::robot::JOINTS;
+use wirecal::model::JOINTS;
+use wirecal::study::Show;
 use wirecal::study::layout_comparison::{self, CompareOptions, LayoutSpec};
-use wirecal::study::show::Show;
 use wirecal::{Error, Result};
 
 /// `wirecal design-rig` arguments: an action, or the default comparison's options.

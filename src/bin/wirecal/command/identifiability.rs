@@ -3,11 +3,11 @@
 
 use crate::args::UrdfArgs;
 use clap::Args;
-use wirecal::identify::identifiability::{self, Analysis};
+use wirecal::identify::Analysis;
 use wirecal::identify::{self, Priority, Settings};
 use wirecal::model::Model;
+use wirecal::model::Rig;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
 
 /// `wirecal identifiability` arguments.
 #[derive(Args)]
@@ -30,10 +30,10 @@ pub(crate) struct Identifiability {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Relative rank tolerance, in (0, 1): σ_i > RTOL·σ_1 counts as identifiable.
-    #[arg(long, default_value_t = identifiability::RTOL, value_parser = crate::bounds::rtol)]
+    #[arg(long, default_value_t = wirecal::identify::RTOL, value_parser = crate::bounds::rtol)]
     rtol: f64,
     /// Priority order for the subset: groups (robot, base, arm, gripper, dl, ground, tool) and parameter names.
-    #[arg(long, default_value = identifiability::DEFAULT_PRIORITY, value_parser = crate::bounds::priority)]
+    #[arg(long, default_value = wirecal::identify::DEFAULT_PRIORITY, value_parser = crate::bounds::priority)]
     priority: Priority,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -108,9 +108,9 @@ fn print_subset(a: &Analysis) {
     );
     for c in &a.null_space {
         let tag = match c.gauge {
-            identifiability::Gauge::GripperFrame => "gripper frame",
-            identifiability::Gauge::WorldFrame => "world frame  ",
-            identifiability::Gauge::Other => "other        ",
+            wirecal::identify::Gauge::GripperFrame => "gripper frame",
+            wirecal::identify::Gauge::WorldFrame => "world frame  ",
+            wirecal::identify::Gauge::Other => "other        ",
         };
         outln!("  [{tag}] {c}");
     }

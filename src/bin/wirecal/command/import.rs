@@ -6,7 +6,7 @@ use crate::terminal::Terminal;
 use clap::Args;
 use std::path::PathBuf;
 use wirecal::study::replay::{ImportOptions, Imported};
-use wirecal::study::show::warn_all;
+use wirecal::study::warn_all;
 
 /// `wirecal import` arguments.
 #[derive(Args)]

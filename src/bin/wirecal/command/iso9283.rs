@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 /// `wirecal iso9283` arguments.
 #[derive(Args)]
-pub(crate) struct Iso9283 {
+pub struct Iso9283 {
     // Its robot, truth and physics.
     #[command(flatten)]
     scenario: ScenarioArgs,

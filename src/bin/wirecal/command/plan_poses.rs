@@ -7,9 +7,9 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use wirecal::design::plan::{self, Objective};
 use wirecal::error::{Error, Result};
+use wirecal::study::Show;
 use wirecal::study::grid_trials;
 use wirecal::study::scenario::{self, Loaded};
-use wirecal::study::show::Show;
 
 /// The command's arguments.
 #[derive(Args)]

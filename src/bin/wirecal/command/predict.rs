@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use wirecal::design::systematic::Systematics;
 use wirecal::error::{Error, Result};
 use wirecal::report::heatmap::{self, HeatMap};
+use wirecal::study::Show;
 use wirecal::study::prediction::{self, PredictOptions};
-use wirecal::study::show::Show;
 
 /// `wirecal predict` arguments.
 #[derive(clap::Args)]

@@ -5,8 +5,8 @@ use crate::terminal::Terminal;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use wirecal::study::run_folder::print_answer;
-use wirecal::study::show::{Show, warn_all};
 use wirecal::study::staging;
+use wirecal::study::{Show, warn_all};
 
 /// `wirecal replay` arguments.
 #[derive(Args)]

@@ -8,7 +8,7 @@ use wirecal::study::run_folder::{self, ShardRun, Viz};
 
 /// `wirecal run` arguments.
 #[derive(Args)]
-pub(crate) struct Run {
+pub struct Run {
     #[command(flatten)]
     scenario: ScenarioArgs,
     /// Output folder (default: out/NAME), replaced whole and atomically when the run succeeds.
