@@ -11,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 use wirecal::bench::PhysicsConfig;
-use wirecal::design::plan::{self, NominalRig, Objective, exchange};
+use wirecal::design::plan::{self, NominalRig, Objective};
 use wirecal::model::Model;
 use wirecal::model::Rig;
 use wirecal::model::Robot;
@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
     let ranges = model.rig.workspace;
     let screened = plan::screen(&rig, &ranges, opts.candidates, 1);
     let (cand, _) = plan::prepare(&model, &screened.feasible, &opts).unwrap();
-    let start = exchange::random(cand.len(), opts.n, 2);
+    let start = plan::random_grid(cand.len(), opts.n, 2);
     let mut g = c.benchmark_group("plan_102_of_5000");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.bench_function("feasibility", |b| {
@@ -46,15 +46,15 @@ fn bench(c: &mut Criterion) {
         b.iter(|| plan::prepare(&model, black_box(&screened.feasible), &opts).unwrap())
     });
     g.bench_function("exchange", |b| {
-        b.iter(|| exchange::optimise(&cand, Objective::O1, black_box(start.clone())).unwrap())
+        b.iter(|| plan::exchange(&cand, Objective::O1, black_box(start.clone())).unwrap())
     });
     g.bench_function("total", |b| {
         b.iter(|| {
             let rig = NominalRig::new(&model, &physics).unwrap();
             let s = plan::screen(&rig, &ranges, black_box(opts.candidates), 1);
             let (cand, _) = plan::prepare(&model, &s.feasible, &opts).unwrap();
-            let start = exchange::random(cand.len(), opts.n, 2);
-            exchange::optimise(&cand, Objective::O1, start).unwrap()
+            let start = plan::random_grid(cand.len(), opts.n, 2);
+            plan::exchange(&cand, Objective::O1, start).unwrap()
         })
     });
     g.finish();

@@ -62,7 +62,7 @@ fn run() -> Result<()> {
         let Some(sigma) = p.sigma else { continue };
         let angle = model
             .index_of(&p.name)
-            .is_some_and(|i| model.layout.kind(i).is_angle());
+            .is_some_and(|i| model.layout().kind(i).is_angle());
         let unit = if angle { "mrad" } else { "mm" };
         println!(
             "  {:<8} {:>+9.4} ± {:.4} {unit} ({:.4})",

@@ -1,29 +1,4 @@
-//! Errors that read as sentences: which file, which place in it, what was
-//! expected. Each has an [`ErrorKind`] a caller can match on, and the command
-//! line exits with a code of its own for each kind ([`ErrorKind::exit_code`]).
-//!
-//! ## Text and source
-//!
-//! The sentence ([`Display`](fmt::Display)) is complete on its own: file,
-//! place, what was wrong and what was expected, with the text of the error
-//! underneath when there is one (an [`std::io::Error`]'s "No such file or
-//! directory", a TOML, JSON, MCAP or Rerun error's message, or the wirecal
-//! error given context). Because that text is already in the sentence,
-//! [`source`](std::error::Error::source) returns nothing, so a chain printer
-//! (`anyhow`'s `{:#}`, an error report) says it once. The error underneath is
-//! kept to act on, not to print: [`Error::underlying`] (e.g. downcast it to
-//! `std::io::Error` for its [`kind`](std::io::Error::kind)).
-//!
-//! ## Names in errors
-//!
-//! The library names a value by what the library calls it, in the error's
-//! [`place`](Error::place): a scenario key (`identification.splits`), an
-//! asset's field, a function's argument or option (`tip`, `package_path`,
-//! `sensor S9`, `override `…). It never names a command-line flag, which a
-//! caller of the library does not have; advice in a message names the option
-//! the same way. The command line renames the places its own flags gave, in
-//! one table (`src/bin/wirecal/flags.rs`, through [`Error::relabel`]: `tip` →
-//! `--tip`), and clap names the flags whose values it parses itself.
+//! The crate's error type (its policy in [`Error`]'s doc).
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -95,6 +70,33 @@ impl ErrorKind {
 }
 
 /// An error on user data, on the environment or on a call.
+///
+/// Errors that read as sentences: which file, which place in it, what was
+/// expected. Each has an [`ErrorKind`] a caller can match on, and the command
+/// line exits with a code of its own for each kind ([`ErrorKind::exit_code`]).
+///
+/// ## Text and source
+///
+/// The sentence ([`Display`](fmt::Display)) is complete on its own: file,
+/// place, what was wrong and what was expected, with the text of the error
+/// underneath when there is one (an [`std::io::Error`]'s "No such file or
+/// directory", a TOML, JSON, MCAP or Rerun error's message, or the wirecal
+/// error given context). Because that text is already in the sentence,
+/// [`source`](std::error::Error::source) returns nothing, so a chain printer
+/// (`anyhow`'s `{:#}`, an error report) says it once. The error underneath is
+/// kept to act on, not to print: [`Error::underlying`] (e.g. downcast it to
+/// `std::io::Error` for its [`kind`](std::io::Error::kind)).
+///
+/// ## Names in errors
+///
+/// The library names a value by what the library calls it, in the error's
+/// [`place`](Error::place): a scenario key (`identification.splits`), an
+/// asset's field, a function's argument or option (`tip`, `package_path`,
+/// `sensor S9`, `override `…). It never names a command-line flag, which a
+/// caller of the library does not have; advice in a message names the option
+/// the same way. The command line renames the places its own flags gave, in
+/// one table (`src/bin/wirecal/flags.rs`, through [`Error::relabel`]: `tip` →
+/// `--tip`), and clap names the flags whose values it parses itself.
 #[derive(Debug, Clone)]
 pub struct Error {
     kind: ErrorKind,

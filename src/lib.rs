@@ -21,8 +21,8 @@
 //! holds the rest at nominal, as a run does:
 //!
 //! ```
-//! use wirecal::identify::{self, Settings};
-//! use wirecal::model::{Model, poses, rig::Rig, robot::Robot};
+//! use wirecal::model::poses;
+//! use wirecal::{Model, Rig, Robot, Settings, identify};
 //!
 //! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
 //! // Your rig's poses and readings go here: these are the nominal model's
@@ -33,7 +33,7 @@
 //! x[a2] += 0.5e-3;
 //! let readings: Vec<f64> = poses
 //!     .iter()
-//!     .flat_map(|q| wirecal::kinematics::readings(&model, &x, q))
+//!     .flat_map(|q| wirecal::readings(&model, &x, q))
 //!     .collect();
 //!
 //! let id = identify::identify(&model, &poses, &readings, &Settings::default())?;
@@ -52,6 +52,21 @@
 //! as sentences and carry an [`ErrorKind`] (a missing file, bad input at a
 //! place in a file, data that cannot identify the model, a damaged log, …).
 //!
+//! ## The front
+//!
+//! The crate root re-exports the front door on short paths: [`Model`],
+//! [`Robot`], [`Rig`] and its [`Layout`], the joint [`Pose`], [`readings`]
+//! (a model's sensor readings at a pose), the identifier's [`Settings`],
+//! [`Estimator`], [`Identification`] and [`Summary`], the log's
+//! [`Recorder`], [`Replay`] and [`replay_file`], the scenario runner [`run`]
+//! with [`load_scenario`] and its [`Loaded`] scenario, and the errors. The
+//! rest is in its stage, on one path: a stage's submodules are private and
+//! it re-exports flat what a user names (`model::SensorHardware`,
+//! `identify::NewtonOptions`), except a submodule that is a namespace of
+//! functions read with its name (`model::poses::uniform`,
+//! `kinematics::ik::solve`, `study::scenario::load_text`), whose items stay
+//! under it.
+//!
 //! Layers, lowest first. A module may import from its own layer and the
 //! layers below it, never from one above (`tests/` checks every
 //! `crate::` path against this line):
@@ -62,10 +77,12 @@
 //! the study, so it knows models and its own messages, never scenarios or
 //! reports. The command line (`src/bin/wirecal/`) sits on top of them all.
 
+#![warn(missing_docs, unreachable_pub)]
+
 pub mod bench;
 pub(crate) mod csv_file;
 pub mod design;
-pub mod error;
+mod error;
 pub mod identify;
 pub mod kinematics;
 pub mod log;
@@ -79,3 +96,13 @@ pub mod truth;
 pub mod viz;
 
 pub use error::{Error, ErrorKind, Result};
+
+// The front door, on one short path each: the model, the poses and readings,
+// the identifier, the log, the scenario runner (the rest stays in its stage).
+pub use identify::{Estimator, Identification, Settings, Summary};
+pub use kinematics::readings;
+pub use log::{Recorder, Replay, replay_file};
+pub use model::poses::Pose;
+pub use model::{Layout, Model, Rig, Robot};
+pub use study::run_folder::run;
+pub use study::scenario::{Loaded, load as load_scenario};

@@ -294,7 +294,7 @@ impl PyModel {
     #[getter]
     fn units(&self) -> Vec<&'static str> {
         (0..self.inner.n_params())
-            .map(|i| self.inner.layout.kind(i).unit())
+            .map(|i| self.inner.layout().kind(i).unit())
             .collect()
     }
 

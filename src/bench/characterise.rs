@@ -1,5 +1,5 @@
 //! The sensors' characterisation (paper §III.B): each true sensor on the
-//! linear slide ([`crate::bench::slide`]), 650 mm of stroke in 50 mm steps,
+//! linear slide (the bench's slide), 650 mm of stroke in 50 mm steps,
 //! four passes alternating up and down; the errors `e_i = m_ref − m_sensor`,
 //! a polynomial whose degree the data chooses ([`crate::sensor::polyfit`]), the
 //! hysteresis, and the compensation table ([`crate::sensor::compensation`]).

@@ -21,6 +21,7 @@ const SHARED_END_TRIM: f64 = 0.02;
 
 /// Why a pose cannot be measured.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Infeasible {
     /// A commanded joint angle is outside the robot's range.
     JointRange {

@@ -72,6 +72,7 @@ use trajectory::MinJerk;
 
 /// Where a sample was taken in a visit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Phase {
     /// Moving along the trajectory to the pose.
     Move,

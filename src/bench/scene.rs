@@ -85,7 +85,7 @@ impl std::fmt::Display for Owner {
 }
 
 /// The physics world of the bench.
-pub struct Scene {
+pub(crate) struct Scene {
     /// Rapier's sets, pipeline and parameters.
     world: PhysicsWorld,
     links: [RigidBodyHandle; JOINTS],

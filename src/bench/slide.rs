@@ -76,7 +76,7 @@ impl Default for SlideConfig {
 
 /// One settled reading of the slide.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SlideReading {
+pub(crate) struct SlideReading {
     /// Reference encoder counts (absolute, from the slide's zero).
     pub reference_counts: i64,
     /// The sensor's reading since its zeroing, m (`None` before zeroing).

@@ -169,7 +169,7 @@ impl Bias {
 #[derive(Debug, Clone)]
 pub struct Prediction {
     /// The estimated subset (parameter indices), as the identifier chooses
-    /// it: the structural one less what the noise holds ([`identify::selection`]).
+    /// it: the structural one less what the noise holds ([`Selection`](crate::identify::Selection)).
     pub subset: Vec<usize>,
     /// The parameters held as weak: nominal in the estimate, off by their
     /// prior σ in the truth, which the estimate absorbs.

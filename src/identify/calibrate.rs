@@ -1,7 +1,7 @@
 //! The calibration job: split the measured poses into calibration and control
 //! sets, choose on the calibration set the subset to estimate (the
 //! structural analysis, then the selection by the noise:
-//! [`crate::identify::selection`]), identify with each requested estimator
+//! [`Selection`]), identify with each requested estimator
 //! (through `identify::estimate`, as the front door does), and evaluate
 //! before and after.
 //!
@@ -148,7 +148,7 @@ pub struct Split {
     pub before_control: Option<TransducerErrors>,
     /// The nominal robot's E_T on the calibration set with the frames the
     /// readings cannot see (a tracker's pose and reflectors) fitted on it
-    /// ([`screen::frames_fitted`]): the before that measures the robot. Absent
+    /// (`screen::frames_fitted`): the before that measures the robot. Absent
     /// for a wire rig, whose nozzle holes are given in the robot's frame.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub before_fitted_calibration: Option<TransducerErrors>,

@@ -26,7 +26,7 @@ pub struct JointCompliance {
 /// The compliances `est` identified, joint order; joints held at nominal
 /// (not identifiable on the poses) are left out, as is every joint of an
 /// estimate without compliances.
-pub fn identified(model: &Model, est: &Estimate) -> Vec<JointCompliance> {
+pub(crate) fn identified(model: &Model, est: &Estimate) -> Vec<JointCompliance> {
     (0..JOINTS)
         .filter_map(|j| {
             let i = model.layout.compliance(j)?;

@@ -4,7 +4,7 @@
 //! The front door is [`identify`]: a nominal model, the commanded poses and
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
-//! subset the readings determine better than the prior ([`selection`]), its
+//! subset the readings determine better than the prior ([`Selection`]), its
 //! estimate with its covariance and the solver's [`Summary`]. Its first
 //! step, [`identifiable`], is the structural analysis alone. It is what a run
 //! does for each estimator, minus the calibration/control splits and the
@@ -48,6 +48,7 @@ pub const TRACKER_NOISE_FLOOR: f64 = 1e-7;
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
 /// command line and in `report.json`'s `method`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum Estimator {
     /// Newton–Raphson (the paper's term): Gauss–Newton with truncated-SVD
     /// steps and a Levenberg–Marquardt safeguard.
@@ -139,7 +140,7 @@ pub struct Settings {
     /// Newton–Raphson's settings.
     pub newton: NewtonOptions,
     /// σ of one reading, m: what the selection predicts each parameter's σ
-    /// with ([`selection`]) and the EKFs assume. `None`: the residual σ of
+    /// with ([`Selection`]) and the EKFs assume. `None`: the residual σ of
     /// a pilot Newton–Raphson fit on the structural subset (dof-corrected),
     /// which holds the robot's own scatter as well as the sensors'.
     pub noise_sigma: Option<f64>,
@@ -196,7 +197,7 @@ pub struct Identification {
 /// Identifies the model's parameters from `readings` (m, pose-major, one per
 /// sensor) taken at `poses` (commanded joint angles, rad): the identifiability
 /// analysis of the poses chooses the structural subset, the selection holds
-/// what the readings determine worse than its prior ([`selection`]), the
+/// what the readings determine worse than its prior ([`Selection`]), the
 /// estimator estimates the rest from the starting point (nominal; a
 /// tracker's pose registered on its readings first), and the held
 /// parameters stay at nominal (the gauge, and the weak directions).

@@ -96,6 +96,7 @@ impl Default for NewtonOptions {
 /// Why the solver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Termination {
     /// The relative cost decrease fell below `function_tolerance`.
     FunctionTolerance,

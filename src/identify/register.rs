@@ -158,9 +158,9 @@ pub(crate) fn teach_orientation(
 }
 
 /// Registers model `x` on a cell: the TCP taught from `tcp` (encoder angles
-/// of one point touched from several orientations, [`teach_tcp`]), the
+/// of one point touched from several orientations, `teach_tcp`), the
 /// tool's orientation from `orientation` when given (the 6-point method's
-/// two touches and their lever, [`teach_orientation`]), then the base fitted
+/// two touches and their lever, `teach_orientation`), then the base fitted
 /// on `base` (encoder angles at points of known world positions, m). Errors
 /// name what the touches lack.
 pub fn register(

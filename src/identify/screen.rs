@@ -47,7 +47,7 @@ pub struct PoseResidual {
 
 /// Each pose's residuals of model `x` on `data`, with `labels` (the poses'
 /// names) and `set`, in σ of `scale` (m, whitened units).
-pub fn pose_residuals(
+pub(crate) fn pose_residuals(
     model: &Model,
     x: &DVector<f64>,
     data: &Measurements,
@@ -95,7 +95,7 @@ fn whitened(model: &Model, x: &DVector<f64>, data: &Measurements) -> Vec<f64> {
 
 /// The robust σ of the whitened residuals of `x` on `data`, m: `1.4826 ×
 /// median |e|` over the readings taken, at least the instrument's σ.
-pub fn robust_scale(model: &Model, x: &DVector<f64>, data: &Measurements) -> f64 {
+pub(crate) fn robust_scale(model: &Model, x: &DVector<f64>, data: &Measurements) -> f64 {
     let taken: Vec<bool> = data.readings.iter().map(|r| r.is_finite()).collect();
     let mut a: Vec<f64> = whitened(model, x, data)
         .into_iter()
@@ -115,7 +115,7 @@ pub fn robust_scale(model: &Model, x: &DVector<f64>, data: &Measurements) -> f64
 /// The parameters of the frames the readings cannot see apart from the
 /// robot: a tracker's pose and its reflectors. A wire rig has none (its
 /// nozzle holes are measured in the robot's base frame).
-pub fn frame_parameters(model: &Model) -> Vec<usize> {
+pub(crate) fn frame_parameters(model: &Model) -> Vec<usize> {
     if model.rig.tracker.is_none() {
         return Vec::new();
     }
@@ -128,7 +128,7 @@ pub fn frame_parameters(model: &Model) -> Vec<usize> {
 /// that measures the robot, not the guess of where the instrument stands.
 /// Starts from a rigid fit of the tracker frame to the points, so a rough
 /// placement converges. `None` for a wire rig or when the fit fails.
-pub fn frames_fitted(model: &Model, data: &Measurements) -> Option<DVector<f64>> {
+pub(crate) fn frames_fitted(model: &Model, data: &Measurements) -> Option<DVector<f64>> {
     let subset = frame_parameters(model);
     if subset.is_empty() || data.readings.len() <= subset.len() {
         return None;

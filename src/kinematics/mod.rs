@@ -7,7 +7,7 @@
 //! `(1 + k_i)(|B_i − M_0n(q)·G_i| − L0_i) + dl_i` in a model with sensor
 //! gains `k_i` ([`Model::with_sensor_gain`]). In a model with joint
 //! compliances ([`Model::with_joint_compliance`]) the readings are those of
-//! the links' settled pose `q + δq` under the known loads ([`compliance`]).
+//! the links' settled pose `q + δq` under the known loads ([`deflected`]).
 //!
 //! Each robot parameter and joint angle moves everything after it rigidly, so
 //! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at

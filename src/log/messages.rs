@@ -149,6 +149,7 @@ impl Message<'_> {
 /// Where a log's data came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Origin {
     /// The virtual bench (truth channels present).
     Bench,

@@ -22,7 +22,7 @@
 //! measured, with the reason), so a replay names those too.
 //!
 //! The bag is read record by record as wirecal's logs are
-//! ([`super::reader`]): a cut or damaged bag yields what it holds whole, and a
+//! (`super::reader`): a cut or damaged bag yields what it holds whole, and a
 //! window that touches a stretch that could not be read is skipped (it may
 //! have been cut short), named.
 

@@ -39,6 +39,7 @@ pub const ROBOT_PARAMS: usize = 6 + 4 * JOINTS;
 /// What a parameter is, for units, scaling and perturbation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum ParamKind {
     /// A robot translation error (`a_j`, `b_j`, `c_7`), m.
     RobotTranslation,
@@ -236,11 +237,11 @@ pub struct Model {
     pub robot: Robot,
     /// The nominal rig.
     pub rig: Rig,
-    /// Parameter layout for this robot and rig.
-    pub layout: ParamLayout,
-    /// Nominal nozzle-to-wire-end distance of each sensor at the home pose, m.
-    /// Readings are `distance − l0 + dl`: the encoder is zeroed at home.
-    pub l0: Vec<f64>,
+    /// Parameter layout for this robot and rig (derived: [`Model::layout`]).
+    pub(crate) layout: ParamLayout,
+    /// Nominal nozzle-to-wire-end distance of each sensor at the home pose, m
+    /// (derived: [`Model::l0`]).
+    pub(crate) l0: Vec<f64>,
     /// The pose the encoders are zeroed at (the rig's home for a 6R arm).
     home: Vec<f64>,
     names: Vec<String>,
@@ -258,6 +259,18 @@ impl Model {
             vec![0.0; robot.joints.len()]
         };
         Model::new_at(robot, rig, home)
+    }
+
+    /// The parameter layout for this robot and rig (derived from them when
+    /// the model is built).
+    pub fn layout(&self) -> &ParamLayout {
+        &self.layout
+    }
+
+    /// The nominal nozzle-to-wire-end distance of each sensor at the home
+    /// pose, m: readings are `distance − l0 + dl`, the encoder zeroed at home.
+    pub fn l0(&self) -> &[f64] {
+        &self.l0
     }
 
     /// As [`Model::new`], the encoders zeroed at `home` (one angle per joint,
@@ -343,7 +356,7 @@ impl Model {
 
     /// The same model with a compliance per joint, `c1 … c6` (rad/(N·m)),
     /// last: the joints deflect by `δq_j = c_j·τ_j(q)` under the known loads
-    /// (see [`crate::kinematics::compliance`]) and the readings are those of
+    /// (see `crate::kinematics::compliance`) and the readings are those of
     /// `q + δq`. Nominal compliances are zero (rigid joints). A model that has
     /// them is returned unchanged.
     pub fn with_joint_compliance(mut self) -> Model {

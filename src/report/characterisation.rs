@@ -76,7 +76,7 @@ pub(crate) fn plot(r: &SensorResult) -> String {
 
 /// Writes `characterisation.json`, `characterisation.md`, `compensation.toml`
 /// and one `characterisation-NAME.svg` per sensor into `dir`.
-pub fn write(dir: &Path, results: &[SensorResult], title: &str) -> Result<()> {
+pub(crate) fn write(dir: &Path, results: &[SensorResult], title: &str) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let json = serde_json::to_string_pretty(&serde_json::json!({
         "schema": "wirecal.characterisation/1",

@@ -14,11 +14,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// `compare.json`'s schema.
-pub const SCHEMA: &str = "wirecal.comparison/1";
+pub(crate) const SCHEMA: &str = "wirecal.comparison/1";
 
 /// The comparison of instruments on one robot.
 #[derive(Debug, Clone, Serialize)]
-pub struct Comparison {
+pub(crate) struct Comparison {
     /// Always [`SCHEMA`].
     pub schema: &'static str,
     /// The scenario's name.
@@ -35,7 +35,7 @@ pub struct Comparison {
 
 /// One rig's figures in a comparison.
 #[derive(Debug, Clone, Serialize)]
-pub struct RigFigures {
+pub(crate) struct RigFigures {
     /// The label: the rig's name, with `@N` when it keeps N sensors.
     pub label: String,
     /// The folder (under the comparison's) holding the rig's full report and log.
@@ -56,7 +56,7 @@ pub struct RigFigures {
 
 /// One estimator's figures for one rig.
 #[derive(Debug, Clone, Serialize)]
-pub struct MethodFigures {
+pub(crate) struct MethodFigures {
     /// Estimator.
     pub method: Estimator,
     /// E_Spos after calibration (best-fit frames), m.
@@ -183,7 +183,7 @@ impl Comparison {
     }
 
     /// What `wirecal run` prints: the table and the floor.
-    pub fn answer(&self) -> String {
+    pub(crate) fn answer(&self) -> String {
         let mut t = terminal::table(Self::HEADER);
         for r in self.rows() {
             t.add_row(r);
@@ -201,7 +201,7 @@ impl Comparison {
     }
 
     /// `compare.md`: the table, the floor and each robot parameter's σ per rig.
-    pub fn markdown(&self) -> String {
+    pub(crate) fn markdown(&self) -> String {
         let mut s = format!("# Instruments compared: `{}`\n\n", self.scenario);
         let _ = writeln!(
             s,
@@ -253,7 +253,7 @@ impl Comparison {
     }
 
     /// Writes `compare.json` and `compare.md` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
+    pub(crate) fn write(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self)
             .map_err(|e| Error::output("JSON encoding failed", e))?;
         for (name, text) in [

@@ -92,7 +92,7 @@ pub struct Report {
     /// and why ([`export::choose`]); absent without a run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exported: Option<export::Exported>,
-    /// The calibrated robot and the parameters, by file name ([`export::files`]), written beside the report.
+    /// The calibrated robot and the parameters, by file name (`export::files`), written beside the report.
     #[serde(skip)]
     pub exports: Vec<(&'static str, String)>,
     /// The figures, written beside the report and shown in report.md and report.html.

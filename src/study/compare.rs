@@ -20,7 +20,7 @@ use std::path::Path;
 
 /// What a comparison produced: the table and each rig's full report (in
 /// the scenario's order, each written into its folder under the output).
-pub struct Compared {
+pub(crate) struct Compared {
     /// The side-by-side figures.
     pub comparison: Comparison,
     /// Each rig's spec and report.
@@ -49,7 +49,7 @@ fn label(spec: &RigSpec, model: &Model, taken: &[RigFigures]) -> (String, String
 /// writes them), and the comparison. `quick` shortens the ISO 9283 test and
 /// the target test as in a single run; `on_rig` hears each rig's label as
 /// its bench run starts.
-pub fn run(
+pub(crate) fn run(
     loaded: &Loaded,
     out: &Path,
     quick: bool,
@@ -133,7 +133,7 @@ pub fn run(
 /// Checks a comparison's expectations: each names its rig by `config` (the
 /// rig's asset, and its sensor count if it set one) and is checked against
 /// that rig's report as a single run's is; the ISO 9283 indices need no rig.
-pub fn check(loaded: &Loaded, compared: &Compared) -> Vec<Verdict> {
+pub(crate) fn check(loaded: &Loaded, compared: &Compared) -> Vec<Verdict> {
     let iso = compared.comparison.iso9283.as_ref();
     loaded
         .scenario

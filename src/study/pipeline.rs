@@ -112,7 +112,7 @@ fn first_block(scenario: &Scenario, n: usize) -> usize {
 
 /// The poses a scenario visits: its `[poses] file` grid followed by
 /// `control` poses drawn in the workspace, or `count` drawn poses (see
-/// [`draw_poses`]).
+/// `draw_poses`).
 pub fn pose_set(scenario: &Scenario, model: &Model, seed: u64) -> Result<Vec<Pose>> {
     pose_set_for(scenario, &[model], seed)
 }

@@ -281,7 +281,7 @@ pub struct GridPrediction {
 
 /// `plan-poses`' `count` control poses: drawn in the rig's workspace with
 /// the scenario's seed, as a run of the scenario draws its control poses
-/// ([`pipeline::draw_poses`]: reachable from home when the route is planned).
+/// (`pipeline::draw_poses`: reachable from home when the route is planned).
 pub fn control_poses(
     loaded: &Loaded,
     model: &crate::model::Model,

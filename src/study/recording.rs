@@ -11,7 +11,7 @@ use crate::study::show::Show;
 use std::path::{Path, PathBuf};
 
 /// Where a run's recording goes, and the recording once it has started.
-pub struct Live {
+pub(crate) struct Live {
     target: Option<Target>,
     #[cfg(feature = "viz")]
     recorder: Option<crate::viz::BenchRecorder>,
@@ -33,7 +33,7 @@ impl Live {
     /// What a single run of `scenario` on `model` records into `out`
     /// (shown as `shown`): `bench.rrd` when the scenario asks for it, or
     /// `viz.rrd`; none for a laser-tracker rig (with a warning).
-    pub fn plan(
+    pub(crate) fn plan(
         scenario: &Scenario,
         model: &Model,
         viz: &Viz,
@@ -72,7 +72,7 @@ impl Live {
 
     /// Hands the recording what the bench does as it happens.
     #[cfg(feature = "viz")]
-    pub fn observe(&mut self, o: Observed<'_>) {
+    pub(crate) fn observe(&mut self, o: Observed<'_>) {
         match (o, &self.recorder) {
             (Observed::Start(model, truth), None) => {
                 let Some(t) = &self.target else { return };
@@ -94,12 +94,12 @@ impl Live {
 
     /// Without the `viz` feature there is no Rerun SDK to write with.
     #[cfg(not(feature = "viz"))]
-    pub fn observe(&mut self, _: Observed<'_>) {}
+    pub(crate) fn observe(&mut self, _: Observed<'_>) {}
 
     /// Hands the recording the run's estimate, the N-R one on all measured
     /// poses, as soon as the report has it.
     #[cfg(feature = "viz")]
-    pub fn identified(&mut self, sim: &crate::bench::Simulation, report: &Report) {
+    pub(crate) fn identified(&mut self, sim: &crate::bench::Simulation, report: &Report) {
         let estimate = report
             .splits
             .last()
@@ -115,10 +115,10 @@ impl Live {
     }
 
     #[cfg(not(feature = "viz"))]
-    pub fn identified(&mut self, _: &crate::bench::Simulation, _: &Report) {}
+    pub(crate) fn identified(&mut self, _: &crate::bench::Simulation, _: &Report) {}
 
     /// Waits for the recording to be written; the name it was written under, if any.
-    pub fn finish(self, show: &dyn Show) -> Result<Option<PathBuf>> {
+    pub(crate) fn finish(self, show: &dyn Show) -> Result<Option<PathBuf>> {
         if let Some(e) = self.failed {
             return Err(e);
         }

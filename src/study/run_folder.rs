@@ -35,7 +35,7 @@ pub struct ShardRun {
     /// then refuse the shards of any other).
     pub sweep_id: Option<String>,
     /// Keep a shard file already in `out` that this run would write
-    /// ([`shards::done`]) instead of running the shard again.
+    /// (`shards::done`) instead of running the shard again.
     pub resume: bool,
 }
 

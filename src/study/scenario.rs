@@ -182,7 +182,7 @@ impl TruthSpec {
 pub struct PoseSpec {
     /// Number of poses drawn uniformly in the rig's workspace (without
     /// `file`); with the planned route, drawn until that many are reachable
-    /// from home ([`crate::study::pipeline::draw_poses`]).
+    /// from home (`crate::study::pipeline::draw_poses`).
     pub count: usize,
     /// A pose-grid file (`wirecal plan-poses`), relative to the scenario file;
     /// its poses are visited in order instead of `count` drawn ones.

@@ -8,7 +8,7 @@
 //!
 //! `tools/slurm-sweep.sh` and `tools/k8s-sweep.yaml` run a sweep this way.
 //!
-//! Also what a shard runs ([`jobs`]), its file ([`read`], [`parse_file`]) and
+//! Also what a shard runs (`jobs`), its file (`read`, [`parse_file`]) and
 //! how shards are merged ([`merge`]): every shard of one sweep once, each
 //! holding exactly its own trials, or an error that names the files and
 //! says what is wrong with them.

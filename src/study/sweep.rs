@@ -324,7 +324,7 @@ impl SweepReport {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shard {
-    /// Always `wirecal.shard/1` ([`crate::study::shards::SCHEMA`]).
+    /// Always `wirecal.shard/1` (`crate::study::shards::SCHEMA`).
     pub schema: String,
     /// The scenario text (after overrides), so a merge needs nothing else.
     pub scenario: String,

@@ -117,7 +117,7 @@ fn shared_truth(shared: &Model, truth: &Truth) -> nalgebra::DVector<f64> {
     let d = kinematics::distances(shared, &x, &shared.rig.home);
     for i in 0..shared.n_sensors() {
         x[shared.index_of(&format!("dl{}", i + 1)).unwrap()] =
-            shared.l0[i] - d[i] + truth.zero_error[i];
+            shared.l0()[i] - d[i] + truth.zero_error[i];
     }
     x
 }

@@ -160,7 +160,7 @@ fn compensation_undoes_the_drum_error_on_zeroed_rig_readings() {
         for i in 0..n {
             let mut reel = slide_reel(&hw, &m, i, &truth);
             reel.zero_error = 0.0;
-            let home = m.l0[i];
+            let home = m.l0()[i];
             reel.zero(reel.drum_length(&straight(&reel, home), 0.0));
             let p = home + d;
             let (_, r) = reel

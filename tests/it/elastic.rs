@@ -40,8 +40,8 @@ fn the_compliance_jacobian_matches_central_differences() {
     let n = m.n_params();
     assert_eq!(m.names()[n - 7], "gain6");
     assert_eq!(m.names()[n - 6], "c1");
-    assert_eq!(m.layout.kind(n - 1), ParamKind::Compliance);
-    assert_eq!(m.layout.kind(n - 1).unit(), "rad/(N·m)");
+    assert_eq!(m.layout().kind(n - 1), ParamKind::Compliance);
+    assert_eq!(m.layout().kind(n - 1).unit(), "rad/(N·m)");
     let t = Truth::draw(&plain, &Perturbation::DEFAULT, 2);
     let x = with_compliances(&m, &t.params, &C);
     for q in poses::uniform(&m.rig.workspace, 5, 7) {
@@ -50,7 +50,7 @@ fn the_compliance_jacobian_matches_central_differences() {
         let mut worst: f64 = 0.0;
         for c in 0..n {
             // The compliances' columns are ~τ (tens of m per rad/(N·m)).
-            let h = if m.layout.kind(c) == ParamKind::Compliance {
+            let h = if m.layout().kind(c) == ParamKind::Compliance {
                 1e-8
             } else {
                 1e-6
@@ -246,7 +246,7 @@ fn a_compliant_bench_is_identified_with_its_stiffness() {
     let (floor, _) = spos(&mc, &model_readings);
     let est = &id.estimate;
     for j in 0..JOINTS {
-        let i = mc.layout.kind(mc.n_params() - JOINTS + j);
+        let i = mc.layout().kind(mc.n_params() - JOINTS + j);
         assert_eq!(i, ParamKind::Compliance);
         let c = mc.n_params() - JOINTS + j;
         // A compliance the readings would give worse than its prior (1e-4

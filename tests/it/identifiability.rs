@@ -89,7 +89,7 @@ fn gripper_frame_change(model: &Model, motion: &Frame) -> f64 {
     }
     let inv = motion.inverse();
     for k in 0..model.rig.gripper.len() {
-        let i = model.layout.gripper(k);
+        let i = model.layout().gripper(k);
         let p = inv.point(&kinematics::gripper_point(model, &x0, k));
         x1.fixed_rows_mut::<3>(i).copy_from(&p);
     }

@@ -116,7 +116,7 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
         );
         assert!(
             model
-                .l0
+                .l0()
                 .iter()
                 .all(|&l| l > spec.range.0 && l < spec.range.1)
         );

@@ -198,8 +198,7 @@ fn a_wire_swept_through_a_link_refuses_the_pose_at_the_crossing_time() {
         panic!("the planner found {refused:?}");
     };
     assert_eq!(**clash, touch);
-    let step = duration
-        / (wirecal::design::plan::feasible::move_points(&m.rig.home, &end_pose()) + 1) as f64;
+    let step = duration / (wirecal::design::plan::move_points(&m.rig.home, &end_pose()) + 1) as f64;
     assert!(
         *time >= crossing && *time < crossing + step + 1e-9,
         "{time} s"

@@ -58,7 +58,7 @@ fn simulation() -> (Simulation, [f64; 6]) {
                 Wire {
                     // A lip 5 mm off the nozzle hole, as the bench's reels have.
                     exit: x
-                        .fixed_rows::<3>(model.layout.ground(s.ground))
+                        .fixed_rows::<3>(model.layout().ground(s.ground))
                         .into_owned()
                         + Vector3::new(0.0, 0.0, 0.005),
                     end,
@@ -132,7 +132,7 @@ fn the_rig_picture_projects_the_bench_geometry_and_marks_the_wires_that_cannot_m
     let world: Vec<Vector3<f64>> = sensors
         .iter()
         .map(|s| {
-            x.fixed_rows::<3>(model.layout.ground(s.ground))
+            x.fixed_rows::<3>(model.layout().ground(s.ground))
                 .into_owned()
         })
         .collect();

@@ -33,6 +33,7 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
             Infeasible::OnTheWay { .. } | Infeasible::Unreachable { .. } => {
                 unreachable!("filtered out above")
             }
+            other => format!("{other:?}"),
         })
         .collect();
     v.sort();
@@ -299,7 +300,7 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
             let mine = planner.check(q);
             assert_eq!(verdict(&mine), judged, "{rig}, q = {q:?}");
             feasible += usize::from(mine.is_empty());
-            kinds.extend(mine.iter().map(plan::feasible::kind));
+            kinds.extend(mine.iter().map(plan::infeasible_kind));
         }
         println!(
             "{rig}: {feasible} of {} feasible; reasons seen: {kinds:?}; judged in {:.2} s",

@@ -854,7 +854,7 @@ fn six_d_csv(
     }
     let v: Vec<Vector3<f64>> = model.rig.gripper.iter().map(|g| g.xyz).collect();
     for (k, vk) in v.iter().enumerate() {
-        let i = model.layout.gripper(k);
+        let i = model.layout().gripper(k);
         let g = probe.point(vk);
         x.rows_mut(i, 3).copy_from(&g);
     }

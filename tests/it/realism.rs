@@ -118,7 +118,7 @@ fn the_slide_sees_the_gain_error_as_a_linear_term() {
     // the gain's share of the home distance's error, `g·(L0 − d)`, microns.
     for k in 0..t.params.len() {
         let d = (t.params[k] - t0.params[k]).abs();
-        match with.layout.kind(k) {
+        match with.layout().kind(k) {
             ParamKind::ZeroOffset => assert!(d < 1e-5, "{}: {d:e}", with.names()[k]),
             _ => assert_eq!(d, 0.0, "{}", with.names()[k]),
         }
@@ -151,8 +151,8 @@ fn the_gain_jacobian_matches_central_differences() {
     let m = model("isotropic", None).with_sensor_gain();
     let n = m.n_params();
     assert_eq!(m.names()[n - 1], "gain6");
-    assert_eq!(m.layout.kind(n - 6), ParamKind::Gain);
-    assert_eq!(m.layout.kind(n - 7), ParamKind::ZeroOffset);
+    assert_eq!(m.layout().kind(n - 6), ParamKind::Gain);
+    assert_eq!(m.layout().kind(n - 7), ParamKind::ZeroOffset);
     let mut x = m.nominal_params();
     let t = Truth::draw(&model("isotropic", None), &Perturbation::DEFAULT, 2);
     x.rows_mut(0, n - 6).copy_from(&t.params);

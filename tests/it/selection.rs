@@ -271,7 +271,7 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
         let (mut dp, mut dr) = (0.0f64, 0.0f64);
         for i in 0..wirecal::model::ROBOT_PARAMS {
             let d = (a.estimate.params[i] - b.estimate.params[i]).abs();
-            if m.layout.kind(i).is_angle() {
+            if m.layout().kind(i).is_angle() {
                 dr = dr.max(d);
             } else {
                 dp = dp.max(d);
@@ -568,7 +568,7 @@ fn a_stated_prior_and_noise_are_the_selection_s() {
     assert_eq!(sel.noise_source, NoiseSource::Given);
     assert_eq!(sel.noise_sigma, 2e-4);
     for (i, c) in sel.parameters.iter().enumerate() {
-        if m.layout.kind(i) == wirecal::model::ParamKind::RobotTranslation {
+        if m.layout().kind(i) == wirecal::model::ParamKind::RobotTranslation {
             assert_ne!(c.status, Status::Identified, "{}", m.names()[i]);
             assert_eq!(c.prior, 1e-9);
         }
@@ -576,7 +576,7 @@ fn a_stated_prior_and_noise_are_the_selection_s() {
     let est = &splits[0].runs[0].estimate.params;
     let nominal = m.nominal_params();
     for i in 0..m.n_params() {
-        if m.layout.kind(i) == wirecal::model::ParamKind::RobotTranslation {
+        if m.layout().kind(i) == wirecal::model::ParamKind::RobotTranslation {
             assert_eq!(est[i], nominal[i], "{}", m.names()[i]);
         }
     }

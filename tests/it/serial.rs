@@ -114,7 +114,7 @@ fn readings(model: &Model, x: &DVector<f64>, q: &[f64]) -> Vec<f64> {
         .enumerate()
         .map(|(i, s)| {
             let end = xyz(&rig.gripper[s.gripper].name) + s.eyelet;
-            (xyz(&rig.ground[s.ground].name) - point(&m, &end)).norm() - model.l0[i]
+            (xyz(&rig.ground[s.ground].name) - point(&m, &end)).norm() - model.l0()[i]
                 + v(&format!("dl{}", i + 1))
         })
         .collect()
@@ -183,7 +183,7 @@ fn identifiable_counts_match_an_independent_svd_for_5_6_7_joints_on_every_rig_ki
         for (name, robot) in &robots {
             let n = robot.joints.len();
             let model = Model::new(robot.clone(), Rig::load(rig).unwrap());
-            assert_eq!(model.layout.robot_params(), 4 * n + 6);
+            assert_eq!(model.layout().robot_params(), 4 * n + 6);
             let set = poses(robot, 40);
             let analysis = identify::identifiable(&model, &set, &Settings::default()).unwrap();
             let independent = independent_rank(&model, &set);
@@ -238,7 +238,7 @@ fn the_6r_model_refuses_seven_joints_and_names_the_key() {
 fn seven_joint_kinematics_match_the_independent_forward_kinematics() {
     let model = Model::new(fr3(), Rig::load("isotropic").unwrap());
     let mut x = model.nominal_params();
-    for i in 0..model.layout.robot_params() {
+    for i in 0..model.layout().robot_params() {
         x[i] = 1e-3 * ((i * 7 % 11) as f64 - 5.0);
     }
     for q in poses(&model.robot, 5) {

@@ -41,9 +41,9 @@ fn tracker_asset_has_the_pose_and_reflector_parameters() {
             "R2.y", "R2.z", "R3.x", "R3.y", "R3.z"
         ]
     );
-    assert_eq!(m.layout.kind(33), ParamKind::GroundRotation);
-    assert_eq!(m.layout.kind(30), ParamKind::Ground);
-    assert_eq!(m.layout.kind(36), ParamKind::Gripper);
+    assert_eq!(m.layout().kind(33), ParamKind::GroundRotation);
+    assert_eq!(m.layout().kind(30), ParamKind::Ground);
+    assert_eq!(m.layout().kind(36), ParamKind::Gripper);
     // The datasheet's figures (Leica AT500, half the MPE).
     assert_eq!(t.hardware.distance_sigma, 5e-6);
     assert_eq!(t.hardware.acceptance_deg, 30.0);

@@ -1,6 +1,6 @@
 //! Rig layouts: synthesis of the isotropic layout ([`isotropic`]), a portal
 //! generator ([`portal`]), the wire Jacobian with respect to the gripper
-//! twist and its isotropy figures, and rig assets written as TOML ([`asset`]).
+//! twist and its isotropy figures, and rig assets written as TOML ([`asset`](crate::model::rig_toml)).
 //!
 //! The wire Jacobian `J` (one row per sensor) maps the gripper twist — the
 //! velocity `v` of the gripper-frame origin and the angular velocity `ω`, both

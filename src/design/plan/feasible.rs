@@ -212,7 +212,7 @@ pub(crate) const MOVE_STEP: f64 = 0.05;
 
 /// Instants at which the planner checks a move from `from` to `to`: enough
 /// that the minimum-jerk path, whose fastest stretch covers 1.875 times its
-/// mean, turns no joint more than [`MOVE_STEP`] between two, at least three.
+/// mean, turns no joint more than `MOVE_STEP` between two, at least three.
 pub fn move_points(from: &Pose, to: &Pose) -> usize {
     let span = (0..JOINTS)
         .map(|j| (to[j] - from[j]).abs())

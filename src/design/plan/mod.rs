@@ -2,7 +2,7 @@
 //!
 //! Candidates are drawn in the joint ranges (the rig's workspace sub-ranges,
 //! or the robot's full ranges), screened by the bench's feasibility rules at
-//! the nominal geometry ([`feasible`]), and `n` of them are chosen by an
+//! the nominal geometry (`feasible`), and `n` of them are chosen by an
 //! observability index of the identifiable subset ([`exchange`]). The subset
 //! and its gauge are fixed as the identifier fixes them
 //! ([`identifiability::analyse`] with the same priority and tolerance).
@@ -13,15 +13,15 @@
 //! gives them. The indices reported for a grid are then recomputed the
 //! identifier's way, with the grid's own scaling ([`Indices`]).
 
-pub mod exchange;
-pub mod feasible;
+pub(crate) mod exchange;
+pub(crate) mod feasible;
 pub mod grid;
 pub mod order;
 pub mod predicted;
 pub mod route;
 
-pub use exchange::Objective;
-pub use feasible::NominalRig;
+pub use exchange::{Objective, optimise as exchange, random as random_grid};
+pub use feasible::{NominalRig, kind as infeasible_kind, move_points};
 
 use crate::bench::{Infeasible, PhysicsConfig};
 use crate::design::predict::NoiseBudget;

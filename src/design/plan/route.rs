@@ -206,7 +206,7 @@ pub struct Shortfall {
 /// The first `count` of `candidates` that every one of `rigs` (each with
 /// its home pose) reaches from home, by the rule [`plan`] refuses by: the
 /// straight joint path from home (with `approach`, through the pre-pose) is
-/// clear ([`check_approach`]), so a route through them refuses none. Returns them in draw order with the
+/// clear (`check_approach`), so a route through them refuses none. Returns them in draw order with the
 /// number of candidates drawn, or the [`Shortfall`] when fewer than `count`
 /// of the first `count × REACH_DRAWS` pass. Deterministic: the candidates
 /// are checked in parallel, taken in order.

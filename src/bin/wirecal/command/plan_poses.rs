@@ -6,10 +6,10 @@ use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use wirecal::design::plan::{self, Objective};
-use wirecal::error::{Error, Result};
 use wirecal::study::Show;
 use wirecal::study::grid_trials;
 use wirecal::study::scenario::{self, Loaded};
+use wirecal::{Error, Result};
 
 /// The command's arguments.
 #[derive(Args)]

@@ -6,10 +6,10 @@ use crate::command::plan_poses::write;
 use crate::terminal::Terminal;
 use std::path::{Path, PathBuf};
 use wirecal::design::systematic::Systematics;
-use wirecal::error::{Error, Result};
 use wirecal::report::heatmap::{self, HeatMap};
 use wirecal::study::Show;
 use wirecal::study::prediction::{self, PredictOptions};
+use wirecal::{Error, Result};
 
 /// `wirecal predict` arguments.
 #[derive(clap::Args)]
