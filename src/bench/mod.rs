@@ -583,6 +583,74 @@ impl Bench {
         mut sink: Option<&mut dyn FnMut(&Sample)>,
     ) -> Result<Visit> {
         let index = self.visits;
+        self.check_command(index, q, via)?;
+        self.visits += 1;
+        let out_of_range = feasibility::joint_ranges(&self.ranges, q);
+        if !out_of_range.is_empty() {
+            // Not moved: the controller refuses the command.
+            return Ok(self.unmoved(index, q, out_of_range));
+        }
+        let sigma = self.config.effective_joint_repeatability();
+        let repeatability = if self.config.ideal {
+            0.0
+        } else {
+            self.repeatability
+        };
+        let offset: Pose = std::array::from_fn(|j| sigma[j] * self.unit.sample(&mut self.rng));
+        let noise: Vec<f64> = (0..self.reels.len())
+            .map(|_| repeatability * self.unit.sample(&mut self.rng))
+            .collect();
+        let with_offset = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + offset[j]) };
+        let legs = self.legs(via, q);
+        // Damping for the inertia at the target (the lost motion hardly changes it).
+        self.scene.set_target(&with_offset(q));
+        // The zeroing move is not judged: the wires are hooked on at home.
+        let mut sweep = (self.config.check_moves && !zeroing)
+            .then(|| move_clashes::MoveClashes::new(self.wires()));
+        let move_steps = self.drive(&legs, index, &offset, &noise, &mut sink, &mut sweep);
+        self.q_cmd = *q;
+        let q_drive = with_offset(&self.play.follow(q));
+        self.scene.move_target(&q_drive);
+        let dwell_start = self.time;
+        let mut hold_rng = self.hold_stream(index);
+        let mut taken = Vec::new();
+        let settle_steps = self.dwell(index, q, &noise, &mut sink, &mut hold_rng, &mut taken)?;
+        let wires = self.wires();
+        // The zeroing is one more sample of its own, as a counter reset is (and
+        // so is the reading of a hold too short to hold a sample).
+        let noise = sample(self.sample_noise, &self.unit, &mut hold_rng, &noise);
+        if zeroing {
+            for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
+                let drum = r.drum_length(w, *e);
+                r.zero(drum);
+            }
+        }
+        let (reasons, unseen, tool) = self.judge(&wires, sweep);
+        let outcome = if reasons.is_empty() {
+            Outcome::Measured(self.measure(&tool, &unseen, &taken, &wires, &noise)?)
+        } else {
+            Outcome::Infeasible(reasons)
+        };
+        Ok(Visit {
+            index,
+            q: *q,
+            outcome,
+            move_steps,
+            settle_steps,
+            dwell_start,
+            dwell_end: self.time,
+            truth: VisitTruth {
+                q_drive,
+                q: self.scene.q(),
+                tool: self.scene.tool(),
+                wires,
+            },
+        })
+    }
+
+    /// Refuses a command that is not a finite pose, or a via pose outside the
+    /// joint ranges (visit `index`).
+    fn check_command(&self, index: usize, q: &Pose, via: &[Pose]) -> Result<()> {
         if let Some(j) = q.iter().position(|a| !a.is_finite()) {
             return Err(Error::input(format!(
                 "visit {index}: joint {} is commanded to {}; expected a finite angle",
@@ -601,26 +669,12 @@ impl Bench {
                 )));
             }
         }
-        self.visits += 1;
-        let out_of_range = feasibility::joint_ranges(&self.ranges, q);
-        if !out_of_range.is_empty() {
-            // Not moved: the controller refuses the command.
-            return Ok(self.unmoved(index, q, out_of_range));
-        }
-        let sigma = self.config.effective_joint_repeatability();
-        let repeatability = if self.config.ideal {
-            0.0
-        } else {
-            self.repeatability
-        };
-        let offset: Pose = std::array::from_fn(|j| sigma[j] * self.unit.sample(&mut self.rng));
-        let noise: Vec<f64> = (0..self.reels.len())
-            .map(|_| repeatability * self.unit.sample(&mut self.rng))
-            .collect();
-        let with_offset = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + offset[j]) };
-        let dt = self.config.dt;
-        // One minimum-jerk leg to each via pose in turn (moved through: the
-        // robot stops there, but neither dwells nor reads), then to `q`.
+        Ok(())
+    }
+
+    /// One minimum-jerk leg to each via pose in turn (moved through: the
+    /// robot stops there, but neither dwells nor reads), then to `q`.
+    fn legs(&self, via: &[Pose], q: &Pose) -> Vec<MinJerk> {
         let mut legs = Vec::with_capacity(via.len() + 1);
         let mut from = self.q_cmd;
         for to in via.iter().chain(std::iter::once(q)) {
@@ -640,15 +694,27 @@ impl Bench {
             });
             from = *to;
         }
-        // Damping for the inertia at the target (the lost motion hardly changes it).
-        self.scene.set_target(&with_offset(q));
-        let stride = self.move_stride;
+        legs
+    }
+
+    /// Drives along `legs` (the joints offset by this visit's repeatability
+    /// draw), sampling as it goes and, with `sweep`, the wires' clashes along
+    /// the move. Returns the steps taken.
+    fn drive(
+        &mut self,
+        legs: &[MinJerk],
+        index: usize,
+        offset: &Pose,
+        noise: &[f64],
+        sink: &mut Option<&mut dyn FnMut(&Sample)>,
+        sweep: &mut Option<move_clashes::MoveClashes>,
+    ) -> usize {
         let move_start = self.time;
-        // The zeroing move is not judged: the wires are hooked on at home.
-        let mut sweep = (self.config.check_moves && !zeroing)
-            .then(|| move_clashes::MoveClashes::new(self.wires()));
+        let with_offset = |c: &Pose| -> Pose { std::array::from_fn(|j| c[j] + offset[j]) };
+        let dt = self.config.dt;
+        let stride = self.move_stride;
         let mut move_steps = 0;
-        for path in &legs {
+        for path in legs {
             let leg_steps = (path.duration / dt).ceil() as usize;
             move_steps += leg_steps;
             let mut k = 0;
@@ -667,8 +733,8 @@ impl Bench {
                 let link = self.play.follow(&c);
                 self.scene.move_target(&with_offset(&link));
                 self.advance(n);
-                self.emit(&mut sink, Phase::Move, index, &c, &noise);
-                if let Some(sweep) = &mut sweep
+                self.emit(sink, Phase::Move, index, &c, noise);
+                if let Some(sweep) = sweep.as_mut()
                     && self.steps.is_multiple_of(self.sample_every as u64)
                 {
                     self.place_wires();
@@ -683,28 +749,22 @@ impl Bench {
                 }
             }
         }
-        self.q_cmd = *q;
-        let q_drive = with_offset(&self.play.follow(q));
-        self.scene.move_target(&q_drive);
-        let dwell_start = self.time;
-        let mut hold_rng = self.hold_stream(index);
-        let mut taken = Vec::new();
-        let settle_steps = self.dwell(index, q, &noise, &mut sink, &mut hold_rng, &mut taken)?;
-        let wires = self.wires();
-        // The zeroing is one more sample of its own, as a counter reset is (and
-        // so is the reading of a hold too short to hold a sample).
-        let noise = sample(self.sample_noise, &self.unit, &mut hold_rng, &noise);
-        if zeroing {
-            for ((r, w), e) in self.reels.iter_mut().zip(&wires).zip(&noise) {
-                let drum = r.drum_length(w, *e);
-                r.zero(drum);
-            }
-        }
+        move_steps
+    }
+
+    /// The pose's feasibility at the end of the dwell (and along the move,
+    /// from `sweep`), which of the tracker's reflectors it cannot sight, and
+    /// the tool frame.
+    fn judge(
+        &self,
+        wires: &[Wire],
+        sweep: Option<move_clashes::MoveClashes>,
+    ) -> (Vec<Infeasible>, Vec<bool>, Frame) {
         let shapes = self.scene.shapes();
         let mut reasons = feasibility::check(
             &shapes,
             &self.sensors,
-            &wires,
+            wires,
             &self.limits,
             self.config.wire_clearance,
         );
@@ -730,45 +790,38 @@ impl Bench {
                 .map(move_clashes::MoveClashes::reasons)
                 .unwrap_or_default(),
         );
-        let outcome = if reasons.is_empty() {
-            let reading = match &self.tracker {
-                Some(t) => {
-                    let scale = if self.config.ideal { 0.0 } else { 1.0 };
-                    let z: Vec<f64> = (0..t.len())
-                        .map(|_| scale * self.unit.sample(&mut self.rng))
-                        .collect();
-                    let mut metres = t.read(&tool, &z);
-                    for (k, _) in unseen.iter().enumerate().filter(|(_, u)| **u) {
-                        metres[3 * k..3 * k + 3].fill(f64::NAN);
-                    }
-                    Reading {
-                        counts: Vec::new(),
-                        metres,
-                    }
+        (reasons, unseen, tool)
+    }
+
+    /// The reading of a feasible pose: the tracker's reflectors (those it
+    /// cannot sight NaN), the hold's mean, or the encoders read once.
+    fn measure(
+        &mut self,
+        tool: &Frame,
+        unseen: &[bool],
+        taken: &[Reading],
+        wires: &[Wire],
+        noise: &[f64],
+    ) -> Result<Reading> {
+        Ok(match &self.tracker {
+            Some(t) => {
+                let scale = if self.config.ideal { 0.0 } else { 1.0 };
+                let z: Vec<f64> = (0..t.len())
+                    .map(|_| scale * self.unit.sample(&mut self.rng))
+                    .collect();
+                let mut metres = t.read(tool, &z);
+                for (k, _) in unseen.iter().enumerate().filter(|(_, u)| **u) {
+                    metres[3 * k..3 * k + 3].fill(f64::NAN);
                 }
-                None if !taken.is_empty() => hold_mean(&taken),
-                None => self.read(&wires, &noise).ok_or_else(|| {
-                    Error::usage("the wire encoders were read before zeroing".to_string())
-                })?,
-            };
-            Outcome::Measured(reading)
-        } else {
-            Outcome::Infeasible(reasons)
-        };
-        Ok(Visit {
-            index,
-            q: *q,
-            outcome,
-            move_steps,
-            settle_steps,
-            dwell_start,
-            dwell_end: self.time,
-            truth: VisitTruth {
-                q_drive,
-                q: self.scene.q(),
-                tool: self.scene.tool(),
-                wires,
-            },
+                Reading {
+                    counts: Vec::new(),
+                    metres,
+                }
+            }
+            None if !taken.is_empty() => hold_mean(taken),
+            None => self.read(wires, noise).ok_or_else(|| {
+                Error::usage("the wire encoders were read before zeroing".to_string())
+            })?,
         })
     }
 

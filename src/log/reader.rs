@@ -678,23 +678,7 @@ pub(crate) struct Reading {
 /// Reads an MCAP file's records into `st`, as [`read_log`] describes:
 /// damaged chunks skipped, a cut file read to the cut.
 pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> Result<Reading> {
-    // An MCAP file opens with its magic; anything else is not a log at all,
-    // and a file shorter than the magic is a log cut before its first record.
-    if bytes.is_empty() {
-        return Err(Error::log(
-            file,
-            "byte 0",
-            "the file is empty: expected an MCAP log",
-        ));
-    }
-    let head = &bytes[..bytes.len().min(mcap::MAGIC.len())];
-    if head != &mcap::MAGIC[..head.len()] {
-        return Err(Error::log(
-            file,
-            "byte 0",
-            "not an MCAP file: expected the MCAP magic (0x89 \"MCAP0\" CR LF) at the start",
-        ));
-    }
+    check_magic(bytes, file)?;
     let map = ChunkMap::of(bytes);
     // The parts read one after another: with a chunk index, the records
     // before the first chunk, then each chunk with the records after it
@@ -872,8 +856,47 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
         st.take_summary_channels(&m.summary, file)
             .map_err(|e| with_warnings(e, &warnings))?;
     }
-    // The summary, when it can be trusted, says how many messages were written.
-    if let Some(m) = &map
+    count_check(map.as_ref(), skipped, needed.as_ref(), st, &mut warnings);
+    Ok(Reading {
+        warnings,
+        lost,
+        damaged,
+        skipped,
+    })
+}
+
+/// An MCAP file opens with its magic; anything else is not a log at all,
+/// and a file shorter than the magic is a log cut before its first record.
+fn check_magic(bytes: &[u8], file: &Path) -> Result<()> {
+    if bytes.is_empty() {
+        return Err(Error::log(
+            file,
+            "byte 0",
+            "the file is empty: expected an MCAP log",
+        ));
+    }
+    let head = &bytes[..bytes.len().min(mcap::MAGIC.len())];
+    if head != &mcap::MAGIC[..head.len()] {
+        return Err(Error::log(
+            file,
+            "byte 0",
+            "not an MCAP file: expected the MCAP magic (0x89 \"MCAP0\" CR LF) at the start",
+        ));
+    }
+    Ok(())
+}
+
+/// The summary, when it can be trusted, says how many messages were written:
+/// a warning for each channel read short (of the channels read, when chunks
+/// were passed over).
+fn count_check(
+    map: Option<&ChunkMap>,
+    skipped: bool,
+    needed: Option<&BTreeSet<u16>>,
+    st: &impl Records,
+    warnings: &mut Vec<String>,
+) {
+    if let Some(m) = map
         && let Some(stats) = &m.summary.stats
     {
         let summary = &m.summary;
@@ -881,7 +904,7 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             let Some(c) = summary.channels.get(id) else {
                 continue;
             };
-            if skipped && needed.as_ref().is_some_and(|k| !k.contains(id)) {
+            if skipped && needed.is_some_and(|k| !k.contains(id)) {
                 continue;
             }
             let read = st.read_on(&c.topic) as u64;
@@ -893,22 +916,16 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             }
         }
     }
-    Ok(Reading {
-        warnings,
-        lost,
-        damaged,
-        skipped,
-    })
 }
 
 fn finish(
-    st: ReadState,
+    mut st: ReadState,
     file: &Path,
     mut warnings: Vec<String>,
     lost: Vec<Lost>,
     damaged: bool,
 ) -> Result<Log> {
-    let Some(metadata) = st.metadata else {
+    let Some(metadata) = st.metadata.take() else {
         // What stopped the reading is why there is no metadata: say it.
         let why = if warnings.is_empty() {
             String::new()
@@ -923,36 +940,64 @@ fn finish(
             ),
         ));
     };
-    let checked = (|| {
-        if metadata.format_version != FORMAT_VERSION {
+    let model = metadata_model(&metadata, &st, file).map_err(|e| with_warnings(e, &warnings))?;
+    state_warnings(&st, &mut warnings);
+    let samples = paired_samples(&st, &model, &mut warnings);
+    let points = tracker_points(&model, std::mem::take(&mut st.points), &mut warnings);
+    let truth = truth_of(st.truth.take(), &model, &mut warnings);
+    // Damage is named where it was found; a missing end without damage is a cut.
+    if !st.complete && !damaged {
+        warnings.push("the log has no data end record: it was cut short or is still being written; replay uses what was read whole".into());
+    }
+    Ok(Log {
+        metadata,
+        model,
+        samples,
+        markers: st.markers,
+        points,
+        truth,
+        messages: st.messages,
+        complete: st.complete,
+        warnings,
+        lost,
+        file: file.to_path_buf(),
+    })
+}
+
+/// The model a log's metadata describes, once its format version and the
+/// channels a replay needs are checked.
+fn metadata_model(metadata: &RunMetadata, st: &ReadState, file: &Path) -> Result<Model> {
+    if metadata.format_version != FORMAT_VERSION {
+        return Err(Error::log(
+            file,
+            topic::METADATA,
+            format!(
+                "log format version {} is not supported: expected {FORMAT_VERSION}",
+                metadata.format_version
+            ),
+        ));
+    }
+    let model = metadata.model(file)?;
+    // A tracker rig reads points, whose channel starts with its first reading.
+    let needed: &[&str] = if model.rig.tracker.is_some() {
+        &[]
+    } else {
+        &[topic::JOINT_ENCODER, topic::WIRE_LENGTH]
+    };
+    for &t in needed {
+        if !st.channels.values().any(|c| c == t) {
             return Err(Error::log(
                 file,
-                topic::METADATA,
-                format!(
-                    "log format version {} is not supported: expected {FORMAT_VERSION}",
-                    metadata.format_version
-                ),
+                format!("channel {t}"),
+                "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
             ));
         }
-        let model = metadata.model(file)?;
-        // A tracker rig reads points, whose channel starts with its first reading.
-        let needed: &[&str] = if model.rig.tracker.is_some() {
-            &[]
-        } else {
-            &[topic::JOINT_ENCODER, topic::WIRE_LENGTH]
-        };
-        for &t in needed {
-            if !st.channels.values().any(|c| c == t) {
-                return Err(Error::log(
-                    file,
-                    format!("channel {t}"),
-                    "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
-                ));
-            }
-        }
-        Ok(model)
-    })();
-    let model = checked.map_err(|e| with_warnings(e, &warnings))?;
+    }
+    Ok(model)
+}
+
+/// What the reading passed over or put right, one warning each kind.
+fn state_warnings(st: &ReadState, warnings: &mut Vec<String>) {
     for (opcode, n) in &st.unknown {
         warnings.push(format!(
             "skipped {n} records of opcode {opcode:#04x}, which MCAP does not define: damage, or a newer writer's records"
@@ -978,6 +1023,12 @@ fn finish(
             "skipped {n} unreadable messages on {topic} ({why})"
         ));
     }
+}
+
+/// The joint encoder samples paired with the wire readings of the same log
+/// time (a tracker rig's: the joints alone); the others are counted in a
+/// warning each kind.
+fn paired_samples(st: &ReadState, model: &Model, warnings: &mut Vec<String>) -> Vec<LogSample> {
     let n = model.n_sensors();
     let mut samples = Vec::with_capacity(st.encoder.len());
     let (mut unmatched, mut wrong_len, mut not_finite) = (0, 0, 0);
@@ -1024,8 +1075,16 @@ fn finish(
             "skipped {not_finite} samples with a NaN or missing wire reading on /wire/length"
         ));
     }
-    let points = tracker_points(&model, st.points, &mut warnings);
-    let truth = match st.truth {
+    samples
+}
+
+/// The logged truth, when it is the model's parameters and finite.
+fn truth_of(
+    truth: Option<TrueParameters>,
+    model: &Model,
+    warnings: &mut Vec<String>,
+) -> Option<DVector<f64>> {
+    match truth {
         Some(p) if p.names == model.names() && p.values.iter().all(|v| v.is_finite()) => {
             Some(DVector::from_vec(p.values))
         }
@@ -1038,24 +1097,7 @@ fn finish(
             None
         }
         None => None,
-    };
-    // Damage is named where it was found; a missing end without damage is a cut.
-    if !st.complete && !damaged {
-        warnings.push("the log has no data end record: it was cut short or is still being written; replay uses what was read whole".into());
     }
-    Ok(Log {
-        metadata,
-        model,
-        samples,
-        markers: st.markers,
-        points,
-        truth,
-        messages: st.messages,
-        complete: st.complete,
-        warnings,
-        lost,
-        file: file.to_path_buf(),
-    })
 }
 
 /// The `/tracker/points` messages that fit `model`'s tracker rig (its

@@ -893,16 +893,58 @@ pub(crate) const MAX_TOUCH_POINTS: usize = 100;
 /// Most trials per sweep configuration.
 pub(crate) const MAX_TRIALS: usize = 10_000;
 
+/// Refuses a scenario at `place` with `msg`.
+fn refuse(place: &str, msg: String) -> Result<()> {
+    Err(Error::input(msg).with_place(place))
+}
+
+/// Every bound of a scenario, in the order its tables are read: the first
+/// one broken is the error.
 fn validate(s: &Scenario) -> Result<()> {
-    let err = |place: &str, msg: String| Err(Error::input(msg).with_place(place));
-    // The name is the default output folder out/NAME: one plain folder name.
+    validate_name(s)?;
+    validate_truth(s)?;
+    s.physics.validate()?;
+    if s.poses.count == 0 || s.poses.count > MAX_POSES {
+        return refuse(
+            "poses.count",
+            format!(
+                "expected a pose count in 1..={MAX_POSES}, found {}",
+                s.poses.count
+            ),
+        );
+    }
+    validate_identification(s)?;
+    validate_prior(s)?;
+    validate_export(s)?;
+    validate_tests(s)?;
+    if !(s.poses.approach_deg.is_finite()
+        && s.poses.approach_deg > 0.0
+        && s.poses.approach_deg <= 45.0)
+    {
+        return refuse(
+            "poses.approach_deg",
+            format!(
+                "expected an angle in (0°, 45°], found {}",
+                s.poses.approach_deg
+            ),
+        );
+    }
+    validate_sweep_and_compare(s)?;
+    for (i, e) in s.expect.iter().enumerate() {
+        validate_expectation(s, i, e)?;
+    }
+    Ok(())
+}
+
+/// The name is the default output folder out/NAME: one plain folder name.
+fn validate_name(s: &Scenario) -> Result<()> {
     if s.name.is_empty()
         || s.name == "."
         || s.name == ".."
         || s.name.contains(['/', '\\'])
         || s.name.chars().any(char::is_control)
     {
-        return err(
+        return refuse(
             "name",
             format!(
                 "expected a plain folder name (the run goes to out/NAME), found {:?}",
@@ -910,6 +952,11 @@ fn validate(s: &Scenario) -> Result<()> {
             ),
         );
     }
+    Ok(())
+}
+
+/// The truth's perturbation σ.
+fn validate_truth(s: &Scenario) -> Result<()> {
     let t = &s.truth;
     for (k, v) in [
         ("truth.translation_mm", t.translation_mm),
@@ -919,7 +966,7 @@ fn validate(s: &Scenario) -> Result<()> {
         ("truth.dl_mm", t.dl_mm),
     ] {
         if !(v.is_finite() && v >= 0.0) {
-            return err(
+            return refuse(
                 k,
                 format!("expected a non-negative standard deviation, found {v}"),
             );
@@ -927,7 +974,7 @@ fn validate(s: &Scenario) -> Result<()> {
         // A perturbation is a manufacturing tolerance; past this the arm is
         // another robot, and the identifier's linearisation means nothing.
         if v > MAX_TRUTH_SIGMA {
-            return err(
+            return refuse(
                 k,
                 format!(
                     "expected a standard deviation of at most {MAX_TRUTH_SIGMA} (mm or mrad; the paper's are 1), found {v}"
@@ -935,31 +982,26 @@ fn validate(s: &Scenario) -> Result<()> {
             );
         }
     }
-    s.physics.validate()?;
-    if s.poses.count == 0 || s.poses.count > MAX_POSES {
-        return err(
-            "poses.count",
-            format!(
-                "expected a pose count in 1..={MAX_POSES}, found {}",
-                s.poses.count
-            ),
-        );
-    }
+    Ok(())
+}
+
+/// The identification's estimators, splits, tolerances and control set.
+fn validate_identification(s: &Scenario) -> Result<()> {
     let id = &s.identification;
     if id.algorithms.is_empty() {
-        return err(
+        return refuse(
             "identification.algorithms",
             "expected at least one of nr, ekf, ekf1".into(),
         );
     }
     if id.splits.is_empty() {
-        return err(
+        return refuse(
             "identification.splits",
             "expected at least one calibration-set size".into(),
         );
     }
     if let Some(&n) = id.splits.iter().find(|&&n| n == 0 || n > s.poses.count) {
-        return err(
+        return refuse(
             "identification.splits",
             format!(
                 "expected sizes in 1..={} (poses.count), found {n}: set the splits with the count \
@@ -969,26 +1011,26 @@ fn validate(s: &Scenario) -> Result<()> {
         );
     }
     if !(id.rtol > 0.0 && id.rtol < 1.0) {
-        return err(
+        return refuse(
             "identification.rtol",
             format!("expected a tolerance in (0, 1), found {}", id.rtol),
         );
     }
     match &id.control {
         Some(ControlSpec::Every { every }) if *every < 2 => {
-            return err(
+            return refuse(
                 "identification.control",
                 format!("expected every = 2 or more (every k-th pose held out), found {every}"),
             );
         }
         Some(ControlSpec::Fraction(f)) if !(*f > 0.0 && *f < 1.0) => {
-            return err(
+            return refuse(
                 "identification.control",
                 format!("expected a fraction in (0, 1) of the poses held out, found {f}"),
             );
         }
         Some(ControlSpec::Poses(p)) if p.is_empty() => {
-            return err(
+            return refuse(
                 "identification.control",
                 "expected a list of pose indices to hold out, found an empty one".into(),
             );
@@ -996,13 +1038,13 @@ fn validate(s: &Scenario) -> Result<()> {
         _ => {}
     }
     if !(1..=10_000).contains(&id.max_iterations) {
-        return err(
+        return refuse(
             "identification.max_iterations",
             format!("expected 1..=10000 iterations, found {}", id.max_iterations),
         );
     }
     if !(id.outlier_sigma.is_finite() && id.outlier_sigma > 1.0) {
-        return err(
+        return refuse(
             "identification.outlier_sigma",
             format!("expected a threshold above 1 σ, found {}", id.outlier_sigma),
         );
@@ -1010,11 +1052,17 @@ fn validate(s: &Scenario) -> Result<()> {
     if let Some(n) = id.noise_mm
         && !(n.is_finite() && (0.0..=100.0).contains(&n))
     {
-        return err(
+        return refuse(
             "identification.noise_mm",
             format!("expected a noise σ from 0 to 100 mm, found {n}"),
         );
     }
+    Ok(())
+}
+
+/// The identification's prior σ.
+fn validate_prior(s: &Scenario) -> Result<()> {
+    let id = &s.identification;
     let p = &id.prior;
     for (k, v) in [
         ("identification.prior.translation_mm", p.translation_mm),
@@ -1026,7 +1074,7 @@ fn validate(s: &Scenario) -> Result<()> {
         if let Some(v) = v
             && !(v.is_finite() && v >= 0.0)
         {
-            return err(
+            return refuse(
                 k,
                 format!(
                     "expected a non-negative standard deviation (0: known exactly, held at nominal), found {v}"
@@ -1034,11 +1082,17 @@ fn validate(s: &Scenario) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// The exported split and method: ones the identification runs.
+fn validate_export(s: &Scenario) -> Result<()> {
+    let id = &s.identification;
     let ex = &s.outputs.export;
     if let Some(n) = ex.split
         && !id.splits.contains(&n)
     {
-        return err(
+        return refuse(
             "outputs.export.split",
             format!(
                 "expected one of identification.splits ({}), found {n}",
@@ -1053,7 +1107,7 @@ fn validate(s: &Scenario) -> Result<()> {
     if let Some(m) = ex.method
         && !id.algorithms.contains(&m)
     {
-        return err(
+        return refuse(
             "outputs.export.method",
             format!(
                 "expected one of identification.algorithms ({}), found {m}",
@@ -1065,9 +1119,14 @@ fn validate(s: &Scenario) -> Result<()> {
             ),
         );
     }
+    Ok(())
+}
+
+/// The ISO 9283 test, the target test and the registration.
+fn validate_tests(s: &Scenario) -> Result<()> {
     let iso = &s.iso9283;
     if !(2..=MAX_CYCLES).contains(&iso.cycles) || !(2..=MAX_CYCLES).contains(&iso.quick_cycles) {
-        return err(
+        return refuse(
             "iso9283.cycles",
             format!(
                 "expected 2..={MAX_CYCLES} cycles (and quick_cycles), found {} and {}",
@@ -1076,13 +1135,13 @@ fn validate(s: &Scenario) -> Result<()> {
         );
     }
     if !(iso.approach_mm.is_finite() && iso.approach_mm > 0.0) {
-        return err(
+        return refuse(
             "iso9283.approach_mm",
             format!("expected a positive distance, found {}", iso.approach_mm),
         );
     }
     if s.targets.count > MAX_TARGETS {
-        return err(
+        return refuse(
             "targets.count",
             format!(
                 "expected at most {MAX_TARGETS} targets, found {}",
@@ -1096,12 +1155,12 @@ fn validate(s: &Scenario) -> Result<()> {
         ("targets.max_tool_mm", t.max_tool_mm),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return err(k, format!("expected a positive bound, found {v}"));
+            return refuse(k, format!("expected a positive bound, found {v}"));
         }
     }
     let r = &s.registration;
     if r.points < 3 || r.points > MAX_TOUCH_POINTS {
-        return err(
+        return refuse(
             "registration.points",
             format!(
                 "expected 3..={MAX_TOUCH_POINTS} points to register the base on, found {}",
@@ -1110,13 +1169,13 @@ fn validate(s: &Scenario) -> Result<()> {
         );
     }
     if !(r.tcp_angle_deg.is_finite() && r.tcp_angle_deg > 0.0 && r.tcp_angle_deg <= 80.0) {
-        return err(
+        return refuse(
             "registration.tcp_angle_deg",
             format!("expected an angle in (0°, 80°], found {}", r.tcp_angle_deg),
         );
     }
     if !(r.orientation_mm.is_finite() && (0.0..=1000.0).contains(&r.orientation_mm)) {
-        return err(
+        return refuse(
             "registration.orientation_mm",
             format!(
                 "expected a distance in [0, 1000] mm (0: no orientation teach), found {}",
@@ -1125,25 +1184,18 @@ fn validate(s: &Scenario) -> Result<()> {
         );
     }
     if !(r.pointing_mm.is_finite() && r.pointing_mm >= 0.0) {
-        return err(
+        return refuse(
             "registration.pointing_mm",
             format!("expected a non-negative σ, found {}", r.pointing_mm),
         );
     }
-    if !(s.poses.approach_deg.is_finite()
-        && s.poses.approach_deg > 0.0
-        && s.poses.approach_deg <= 45.0)
-    {
-        return err(
-            "poses.approach_deg",
-            format!(
-                "expected an angle in (0°, 45°], found {}",
-                s.poses.approach_deg
-            ),
-        );
-    }
+    Ok(())
+}
+
+/// A sweep or a comparison, not both, and each well formed.
+fn validate_sweep_and_compare(s: &Scenario) -> Result<()> {
     if s.targets.count > 0 && s.sweep.is_some() {
-        return err(
+        return refuse(
             "targets.count",
             "a sweep does not run the target test: expected 0 with a [sweep]".into(),
         );
@@ -1155,104 +1207,106 @@ fn validate(s: &Scenario) -> Result<()> {
                 .quick_trials
                 .is_some_and(|q| !(1..=MAX_TRIALS).contains(&q)))
     {
-        return err(
+        return refuse(
             "sweep",
             format!("expected at least one config and 1..={MAX_TRIALS} trials"),
         );
     }
     if let Some(c) = &s.compare {
         if s.sweep.is_some() {
-            return err(
+            return refuse(
                 "compare",
                 "a comparison runs each rig once: expected [compare] or [sweep], not both".into(),
             );
         }
         if c.rigs.len() < 2 {
-            return err(
+            return refuse(
                 "compare.rigs",
                 format!("expected two rigs or more, found {}", c.rigs.len()),
             );
         }
     }
-    for (i, e) in s.expect.iter().enumerate() {
-        let place = format!("expect[{i}]");
-        if ISO_INDICES.contains(&e.index.as_str()) {
-            if s.sweep.is_some() {
-                return err(
-                    &place,
-                    format!(
-                        "index `{}`: a sweep does not run the ISO 9283 test",
-                        e.index
-                    ),
-                );
-            }
-        } else if TARGET_INDICES.contains(&e.index.as_str()) {
-            if s.targets.count == 0 {
-                return err(
-                    &place,
-                    format!(
-                        "index `{}` needs the target test: expected targets.count > 0",
-                        e.index
-                    ),
-                );
-            }
-        } else if REGISTERED_INDICES.contains(&e.index.as_str()) {
-            if s.sweep.is_some() {
-                return err(
-                    &place,
-                    format!("index `{}`: a sweep does not register its robots", e.index),
-                );
-            }
-            if e.set == "targets" && s.targets.count == 0 {
-                return err(
-                    &place,
-                    format!(
-                        "index `{}` on set targets needs the target test: expected targets.count > 0",
-                        e.index
-                    ),
-                );
-            }
-        } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
-            return err(
+    Ok(())
+}
+
+/// The `i`-th expectation: an index the run computes, its stage, set and bound.
+fn validate_expectation(s: &Scenario, i: usize, e: &Expectation) -> Result<()> {
+    let place = format!("expect[{i}]");
+    if ISO_INDICES.contains(&e.index.as_str()) {
+        if s.sweep.is_some() {
+            return refuse(
                 &place,
                 format!(
-                    "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP, vAP_rot, target_pos, target_rot, target_gain, registered_pos or registered_rot",
+                    "index `{}`: a sweep does not run the ISO 9283 test",
                     e.index
                 ),
             );
         }
-        let floored = REGISTERED_INDICES.contains(&e.index.as_str())
-            || ["target_pos", "target_rot"].contains(&e.index.as_str());
-        if !(["before", "after"].contains(&e.stage.as_str()) || floored && e.stage == "floor") {
-            return err(
+    } else if TARGET_INDICES.contains(&e.index.as_str()) {
+        if s.targets.count == 0 {
+            return refuse(
                 &place,
                 format!(
-                    "stage `{}`: expected before or after{}",
-                    e.stage,
-                    if floored { " (or floor)" } else { "" }
+                    "index `{}` needs the target test: expected targets.count > 0",
+                    e.index
                 ),
             );
         }
-        let targeted = REGISTERED_INDICES.contains(&e.index.as_str());
-        if !(["calibration", "control"].contains(&e.set.as_str()) || targeted && e.set == "targets")
-        {
-            return err(
+    } else if REGISTERED_INDICES.contains(&e.index.as_str()) {
+        if s.sweep.is_some() {
+            return refuse(
+                &place,
+                format!("index `{}`: a sweep does not register its robots", e.index),
+            );
+        }
+        if e.set == "targets" && s.targets.count == 0 {
+            return refuse(
                 &place,
                 format!(
-                    "set `{}`: expected calibration or control{}",
-                    e.set,
-                    if targeted { " (or targets)" } else { "" }
+                    "index `{}` on set targets needs the target test: expected targets.count > 0",
+                    e.index
                 ),
             );
         }
-        if e.max.is_none() && e.min.is_none() {
-            return err(&place, "expected a bound: max, min or both".into());
-        }
-        if let Some(o) = &e.over_trials
-            && !["mean", "max"].contains(&o.as_str())
-        {
-            return err(&place, format!("over_trials `{o}`: expected mean or max"));
-        }
+    } else if !["E_T", "E_T_max", "E_Spos", "E_Srot", "rank"].contains(&e.index.as_str()) {
+        return refuse(
+            &place,
+            format!(
+                "index `{}`: expected E_T, E_T_max, E_Spos, E_Srot, rank, RP, RP_rot, vAP, vAP_rot, target_pos, target_rot, target_gain, registered_pos or registered_rot",
+                e.index
+            ),
+        );
+    }
+    let floored = REGISTERED_INDICES.contains(&e.index.as_str())
+        || ["target_pos", "target_rot"].contains(&e.index.as_str());
+    if !(["before", "after"].contains(&e.stage.as_str()) || floored && e.stage == "floor") {
+        return refuse(
+            &place,
+            format!(
+                "stage `{}`: expected before or after{}",
+                e.stage,
+                if floored { " (or floor)" } else { "" }
+            ),
+        );
+    }
+    let targeted = REGISTERED_INDICES.contains(&e.index.as_str());
+    if !(["calibration", "control"].contains(&e.set.as_str()) || targeted && e.set == "targets") {
+        return refuse(
+            &place,
+            format!(
+                "set `{}`: expected calibration or control{}",
+                e.set,
+                if targeted { " (or targets)" } else { "" }
+            ),
+        );
+    }
+    if e.max.is_none() && e.min.is_none() {
+        return refuse(&place, "expected a bound: max, min or both".into());
+    }
+    if let Some(o) = &e.over_trials
+        && !["mean", "max"].contains(&o.as_str())
+    {
+        return refuse(&place, format!("over_trials `{o}`: expected mean or max"));
     }
     Ok(())
 }
