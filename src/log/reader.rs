@@ -919,13 +919,13 @@ fn count_check(
 }
 
 fn finish(
-    mut st: ReadState,
+    st: ReadState,
     file: &Path,
     mut warnings: Vec<String>,
     lost: Vec<Lost>,
     damaged: bool,
 ) -> Result<Log> {
-    let Some(metadata) = st.metadata.take() else {
+    let Some(metadata) = st.metadata else {
         // What stopped the reading is why there is no metadata: say it.
         let why = if warnings.is_empty() {
             String::new()
@@ -940,64 +940,36 @@ fn finish(
             ),
         ));
     };
-    let model = metadata_model(&metadata, &st, file).map_err(|e| with_warnings(e, &warnings))?;
-    state_warnings(&st, &mut warnings);
-    let samples = paired_samples(&st, &model, &mut warnings);
-    let points = tracker_points(&model, std::mem::take(&mut st.points), &mut warnings);
-    let truth = truth_of(st.truth.take(), &model, &mut warnings);
-    // Damage is named where it was found; a missing end without damage is a cut.
-    if !st.complete && !damaged {
-        warnings.push("the log has no data end record: it was cut short or is still being written; replay uses what was read whole".into());
-    }
-    Ok(Log {
-        metadata,
-        model,
-        samples,
-        markers: st.markers,
-        points,
-        truth,
-        messages: st.messages,
-        complete: st.complete,
-        warnings,
-        lost,
-        file: file.to_path_buf(),
-    })
-}
-
-/// The model a log's metadata describes, once its format version and the
-/// channels a replay needs are checked.
-fn metadata_model(metadata: &RunMetadata, st: &ReadState, file: &Path) -> Result<Model> {
-    if metadata.format_version != FORMAT_VERSION {
-        return Err(Error::log(
-            file,
-            topic::METADATA,
-            format!(
-                "log format version {} is not supported: expected {FORMAT_VERSION}",
-                metadata.format_version
-            ),
-        ));
-    }
-    let model = metadata.model(file)?;
-    // A tracker rig reads points, whose channel starts with its first reading.
-    let needed: &[&str] = if model.rig.tracker.is_some() {
-        &[]
-    } else {
-        &[topic::JOINT_ENCODER, topic::WIRE_LENGTH]
-    };
-    for &t in needed {
-        if !st.channels.values().any(|c| c == t) {
+    let checked = (|| {
+        if metadata.format_version != FORMAT_VERSION {
             return Err(Error::log(
                 file,
-                format!("channel {t}"),
-                "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
+                topic::METADATA,
+                format!(
+                    "log format version {} is not supported: expected {FORMAT_VERSION}",
+                    metadata.format_version
+                ),
             ));
         }
-    }
-    Ok(model)
-}
-
-/// What the reading passed over or put right, one warning each kind.
-fn state_warnings(st: &ReadState, warnings: &mut Vec<String>) {
+        let model = metadata.model(file)?;
+        // A tracker rig reads points, whose channel starts with its first reading.
+        let needed: &[&str] = if model.rig.tracker.is_some() {
+            &[]
+        } else {
+            &[topic::JOINT_ENCODER, topic::WIRE_LENGTH]
+        };
+        for &t in needed {
+            if !st.channels.values().any(|c| c == t) {
+                return Err(Error::log(
+                    file,
+                    format!("channel {t}"),
+                    "the log has no such channel: expected joint encoder samples on /joint/encoder and wire readings on /wire/length",
+                ));
+            }
+        }
+        Ok(model)
+    })();
+    let model = checked.map_err(|e| with_warnings(e, &warnings))?;
     for (opcode, n) in &st.unknown {
         warnings.push(format!(
             "skipped {n} records of opcode {opcode:#04x}, which MCAP does not define: damage, or a newer writer's records"
@@ -1023,12 +995,6 @@ fn state_warnings(st: &ReadState, warnings: &mut Vec<String>) {
             "skipped {n} unreadable messages on {topic} ({why})"
         ));
     }
-}
-
-/// The joint encoder samples paired with the wire readings of the same log
-/// time (a tracker rig's: the joints alone); the others are counted in a
-/// warning each kind.
-fn paired_samples(st: &ReadState, model: &Model, warnings: &mut Vec<String>) -> Vec<LogSample> {
     let n = model.n_sensors();
     let mut samples = Vec::with_capacity(st.encoder.len());
     let (mut unmatched, mut wrong_len, mut not_finite) = (0, 0, 0);
@@ -1075,16 +1041,8 @@ fn paired_samples(st: &ReadState, model: &Model, warnings: &mut Vec<String>) -> 
             "skipped {not_finite} samples with a NaN or missing wire reading on /wire/length"
         ));
     }
-    samples
-}
-
-/// The logged truth, when it is the model's parameters and finite.
-fn truth_of(
-    truth: Option<TrueParameters>,
-    model: &Model,
-    warnings: &mut Vec<String>,
-) -> Option<DVector<f64>> {
-    match truth {
+    let points = tracker_points(&model, st.points, &mut warnings);
+    let truth = match st.truth {
         Some(p) if p.names == model.names() && p.values.iter().all(|v| v.is_finite()) => {
             Some(DVector::from_vec(p.values))
         }
@@ -1097,7 +1055,24 @@ fn truth_of(
             None
         }
         None => None,
+    };
+    // Damage is named where it was found; a missing end without damage is a cut.
+    if !st.complete && !damaged {
+        warnings.push("the log has no data end record: it was cut short or is still being written; replay uses what was read whole".into());
     }
+    Ok(Log {
+        metadata,
+        model,
+        samples,
+        markers: st.markers,
+        points,
+        truth,
+        messages: st.messages,
+        complete: st.complete,
+        warnings,
+        lost,
+        file: file.to_path_buf(),
+    })
 }
 
 /// The `/tracker/points` messages that fit `model`'s tracker rig (its
