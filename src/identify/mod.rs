@@ -43,7 +43,7 @@ use serde::{Deserialize, Serialize};
 
 /// The least reading σ the EKFs assume for a tracker's points, m: trusted
 /// below 0.1 µm, their first pass diverged on noise-free readings.
-pub const TRACKER_NOISE_FLOOR: f64 = 1e-7;
+pub(crate) const TRACKER_NOISE_FLOOR: f64 = 1e-7;
 
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
 /// command line and in `report.json`'s `method`.
