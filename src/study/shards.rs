@@ -340,48 +340,9 @@ pub struct Merged {
 pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
     if let Some(id) = sweep_id {
         check_sweep_id(id)?;
-        let others: Vec<&ShardFile> = files
-            .iter()
-            .filter(|f| f.shard.sweep_id.as_deref() != Some(id))
-            .collect();
-        if let Some(first) = others.first() {
-            let (one, named) = (others.len() == 1, files_named(&others));
-            let what = match &first.shard.sweep_id {
-                Some(o) => format!(
-                    "{} of sweep `{o}`, not `{id}`",
-                    if one { "is" } else { "are" }
-                ),
-                None => format!(
-                    "{} no sweep id, not `{id}`",
-                    if one { "has" } else { "have" }
-                ),
-            };
-            return Err(Error::input(format!(
-                "merge: {named} {what} (the sweep id asked for): stale parts of another sweep are never merged; \
-                 remove them, or merge them on their own"
-            )));
-        }
+        check_all_of(&files, id)?;
     }
-    let first = files
-        .first()
-        .ok_or_else(|| Error::input("merge: expected at least one shard file"))?;
-    let others: Vec<&ShardFile> = files
-        .iter()
-        .filter(|f| !same_sweep(&f.shard, &first.shard))
-        .collect();
-    if let Some(other) = others.first() {
-        return Err(Error::input(format!(
-            "merge: the shard files are of more than one sweep: {} {} from {} in {}; expected the shards of one sweep",
-            files_named(&others),
-            if others.len() == 1 {
-                "differs"
-            } else {
-                "differ"
-            },
-            first.path.display(),
-            differences(&other.shard, &first.shard).join(", ")
-        )));
-    }
+    let first = one_sweep(&files)?;
     let (n, quick) = (first.shard.shards, first.shard.quick);
     // Relative paths in the text are the scenario file's (shards written
     // before the path was recorded: the shard file's folder).
@@ -412,32 +373,7 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
             ),
         ));
     }
-    let mut by_shard: Vec<(usize, &Path)> = files
-        .iter()
-        .map(|f| (f.shard.shard, f.path.as_path()))
-        .collect();
-    by_shard.sort();
-    if let Some(w) = by_shard.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(Error::input(format!(
-            "merge: shard {} of {n} is in two files, {} and {}; expected each shard once",
-            w[0].0,
-            w[0].1.display(),
-            w[1].1.display()
-        )));
-    }
-    let missing = gaps(by_shard.iter().map(|(k, _)| *k), n);
-    if !missing.is_empty() {
-        let count: usize = missing.iter().map(|(a, b)| b - a + 1).sum();
-        return Err(Error::input(format!(
-            "merge: {} of {n} {} missing{}; expected all {n} (shard-K-of-{n}.json)",
-            describe_ranges(&missing, "shard", "shards"),
-            if count == 1 { "is" } else { "are" },
-            match sweep_id.or(first.shard.sweep_id.as_deref()) {
-                Some(id) => format!(" from sweep `{id}`"),
-                None => String::new(),
-            }
-        )));
-    }
+    check_every_shard_once(&files, n, sweep_id.or(first.shard.sweep_id.as_deref()))?;
     let per_config = all.len() / sweep.configs.len();
     let mut sensors: Vec<Option<(usize, PathBuf)>> = vec![None; sweep.configs.len()];
     let mut trials = Vec::with_capacity(all.len());
@@ -514,6 +450,90 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
         shards: n,
         files: files.into_iter().map(|f| f.path).collect(),
     })
+}
+
+/// Refuses shard files of a sweep other than `id`: stale parts of another
+/// sweep are never merged.
+fn check_all_of(files: &[ShardFile], id: &str) -> Result<()> {
+    let others: Vec<&ShardFile> = files
+        .iter()
+        .filter(|f| f.shard.sweep_id.as_deref() != Some(id))
+        .collect();
+    if let Some(first) = others.first() {
+        let (one, named) = (others.len() == 1, files_named(&others));
+        let what = match &first.shard.sweep_id {
+            Some(o) => format!(
+                "{} of sweep `{o}`, not `{id}`",
+                if one { "is" } else { "are" }
+            ),
+            None => format!(
+                "{} no sweep id, not `{id}`",
+                if one { "has" } else { "have" }
+            ),
+        };
+        return Err(Error::input(format!(
+            "merge: {named} {what} (the sweep id asked for): stale parts of another sweep are never merged; \
+             remove them, or merge them on their own"
+        )));
+    }
+    Ok(())
+}
+
+/// The first of `files`, once every other is of the same sweep.
+fn one_sweep(files: &[ShardFile]) -> Result<&ShardFile> {
+    let first = files
+        .first()
+        .ok_or_else(|| Error::input("merge: expected at least one shard file"))?;
+    let others: Vec<&ShardFile> = files
+        .iter()
+        .filter(|f| !same_sweep(&f.shard, &first.shard))
+        .collect();
+    if let Some(other) = others.first() {
+        return Err(Error::input(format!(
+            "merge: the shard files are of more than one sweep: {} {} from {} in {}; expected the shards of one sweep",
+            files_named(&others),
+            if others.len() == 1 {
+                "differs"
+            } else {
+                "differ"
+            },
+            first.path.display(),
+            differences(&other.shard, &first.shard).join(", ")
+        )));
+    }
+    Ok(first)
+}
+
+/// Refuses a shard in two files, or one missing of the `n` (`sweep_id`:
+/// the sweep named in the error).
+fn check_every_shard_once(files: &[ShardFile], n: usize, sweep_id: Option<&str>) -> Result<()> {
+    let mut by_shard: Vec<(usize, &Path)> = files
+        .iter()
+        .map(|f| (f.shard.shard, f.path.as_path()))
+        .collect();
+    by_shard.sort();
+    if let Some(w) = by_shard.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(Error::input(format!(
+            "merge: shard {} of {n} is in two files, {} and {}; expected each shard once",
+            w[0].0,
+            w[0].1.display(),
+            w[1].1.display()
+        )));
+    }
+    let missing = gaps(by_shard.iter().map(|(k, _)| *k), n);
+    if !missing.is_empty() {
+        let count: usize = missing.iter().map(|(a, b)| b - a + 1).sum();
+        return Err(Error::input(format!(
+            "merge: {} of {n} {} missing{}; expected all {n} (shard-K-of-{n}.json)",
+            describe_ranges(&missing, "shard", "shards"),
+            if count == 1 { "is" } else { "are" },
+            match sweep_id {
+                Some(id) => format!(" from sweep `{id}`"),
+                None => String::new(),
+            }
+        )));
+    }
+    Ok(())
 }
 
 /// A trial's own counts and figures: the scenario's estimators, each once;
