@@ -14,6 +14,7 @@
 
 pub(crate) mod assets;
 pub mod calibrated;
+pub mod dh;
 pub mod frame;
 pub(crate) mod joint_map;
 pub mod poses;
