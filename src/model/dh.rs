@@ -21,7 +21,7 @@ use nalgebra::{Matrix3, Vector3};
 /// nearer, the common normal's foot moves by the axes' distance over the
 /// angle, and a float rounding of a nominal 90° (a URDF's `1.5708`) would
 /// already move it by kilometres.
-pub const PARALLEL_RAD: f64 = 1e-2;
+pub(crate) const PARALLEL_RAD: f64 = 1e-2;
 
 /// One row of a [`Table`]: the transform from frame `j−1` to frame `j`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,7 +53,7 @@ pub struct Table {
 
 /// For each pair of consecutive joints (`j`, `j+1`), whether their axes are
 /// parallel within [`PARALLEL_RAD`] at `q = 0` (the table's `β` rows).
-pub fn parallel_pairs(robot: &Robot) -> Vec<bool> {
+pub(crate) fn parallel_pairs(robot: &Robot) -> Vec<bool> {
     let axes = axes(robot);
     axes.windows(2)
         .map(|w| w[0].1.cross(&w[1].1).norm() < PARALLEL_RAD.sin())
@@ -92,7 +92,7 @@ fn perpendicular(z: &Vector3<f64>, hint: &Vector3<f64>) -> Vector3<f64> {
 ///
 /// The table's forward kinematics is the robot's at every joint angle: each
 /// DH frame is fixed in its link, with z along the joint's axis.
-pub fn table(robot: &Robot, parallel: &[bool]) -> Table {
+pub(crate) fn table(robot: &Robot, parallel: &[bool]) -> Table {
     let axes = axes(robot);
     let n = axes.len();
     // Each DH frame's origin and x axis, and where the row into it meets its axis.

@@ -10,9 +10,9 @@ use std::f64::consts::TAU;
 use std::fmt::Write as _;
 
 /// The calibrated robot's file.
-pub const CALIBRATED: &str = "calibrated-dh.csv";
+pub(crate) const CALIBRATED: &str = "calibrated-dh.csv";
 /// The nominal robot's file.
-pub const NOMINAL: &str = "nominal-dh.csv";
+pub(crate) const NOMINAL: &str = "nominal-dh.csv";
 
 /// The nominal and the calibrated robot as DH tables, with the same rows
 /// taking Hayati's `β` (those whose axes are parallel on the nominal robot).
@@ -87,7 +87,7 @@ fn frame_cells(f: &Frame) -> String {
 /// `row,alpha_rad,a_m,beta_rad,theta_rad,d_m,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad`:
 /// the `base` row (frame 0 in the world) and the `tool` row (the gripper
 /// frame in the last DH frame) fill the frame columns, each joint's row the DH ones.
-pub fn csv(t: &Table, joints: &[String], name: &str) -> String {
+pub(crate) fn csv(t: &Table, joints: &[String], name: &str) -> String {
     let mut s = format!(
         "# {name} as modified DH (Craig): joint row j is Rx(alpha)·Tx(a)·Ry(beta)·Rz(theta + q_j)·Tz(d), \
          frame j-1 to frame j, z_j the joint's axis; beta (Hayati) is zero except where axes j-1 and j are \

@@ -20,7 +20,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
-use crate::model::calibrated::robot as calibrated_robot;
+pub(crate) use crate::model::calibrated::robot as calibrated_robot;
 
 /// Roll, pitch, yaw of `r = Rz(yaw)·Ry(pitch)·Rx(roll)`; pitch by `atan2`, so it
 /// keeps full precision near ±90° (where `asin` would lose half the digits).

@@ -301,7 +301,7 @@ fn dh_tables_move_as_the_exported_urdf() {
         },
     )
     .unwrap();
-    let rig = wirecal::model::rig::Rig::load("isotropic").unwrap();
+    let rig = wirecal::model::Rig::load("isotropic").unwrap();
     for (model, tip) in [
         (model("isotropic", None), "tool"),
         (Model::new(ur5e, rig), "tool0"),
@@ -309,7 +309,7 @@ fn dh_tables_move_as_the_exported_urdf() {
         let n = model.n_joints();
         for seed in 0..4 {
             let x = identified(&model, seed);
-            let calibrated = export::calibrated_robot(&model, &x);
+            let calibrated = wirecal::model::calibrated::robot(&model, &x);
             let tables = Tables::new(&model.robot, &calibrated);
             let [(_, cal_csv), (_, nom_csv)] = tables.files(&model.robot.name);
             let nominal_x = model.nominal_params();
