@@ -279,7 +279,6 @@ impl Report {
 
     /// The Markdown text.
     pub fn markdown(&self) -> String {
-        let mm = |v: f64| format!("{:.4}", v * 1e3);
         let mut s = String::new();
         let _ = writeln!(s, "# wirecal calibration report\n");
         let _ = writeln!(
@@ -294,6 +293,38 @@ impl Report {
         if let Some(f) = self.figures.iter().find(|f| f.file == picture::FILE) {
             let _ = writeln!(s, "![{}]({})\n", f.caption, f.file);
         }
+        self.before_section(&mut s);
+        self.after_section(&mut s);
+        self.truth_section(&mut s);
+        if let Some(r) = &self.registered {
+            s.push('\n');
+            s.push_str(&registered::markdown(r));
+        }
+        if let Some(sc) = &self.screen {
+            s.push_str(&sc.markdown());
+        }
+        s.push_str(&compliance::markdown(&self.splits));
+        s.push_str(&parameters::markdown(&self.splits, &self.kinds));
+        if let Some(t) = &self.dh {
+            s.push_str(&dh::markdown(t));
+        }
+        if let Some(t) = &self.targets {
+            s.push('\n');
+            s.push_str(&targets::markdown(t, self.iso9283.as_ref()));
+        }
+        if let Some(iso) = &self.iso9283 {
+            s.push('\n');
+            s.push_str(&self.floor(iso));
+        }
+        self.unmeasured_figures_warnings(&mut s);
+        self.identifiability_section(&mut s);
+        self.solvers_section(&mut s);
+        s
+    }
+
+    /// The before table (nominal model), with the frames fitted for a tracker.
+    fn before_section(&self, s: &mut String) {
+        let mm = |v: f64| format!("{:.4}", v * 1e3);
         let _ = writeln!(
             s,
             "## Before calibration (nominal model; cf. the paper's Table 7)\n"
@@ -331,6 +362,11 @@ impl Report {
             }
             let _ = write!(s, "{t}");
         }
+    }
+
+    /// The after table: each split and estimator, calibration / control set.
+    fn after_section(&self, s: &mut String) {
+        let mm = |v: f64| format!("{:.4}", v * 1e3);
         let _ = writeln!(
             s,
             "\n## After calibration (calibration set / control set; cf. Table 8)\n"
@@ -361,6 +397,11 @@ impl Report {
             }
         }
         let _ = write!(s, "{t}");
+    }
+
+    /// The gripper pose against the truth, when the run knows it.
+    fn truth_section(&self, s: &mut String) {
+        let mm = |v: f64| format!("{:.4}", v * 1e3);
         if self.truth_known {
             let _ = writeln!(
                 s,
@@ -400,26 +441,10 @@ impl Report {
             }
             let _ = write!(s, "{table}");
         }
-        if let Some(r) = &self.registered {
-            s.push('\n');
-            s.push_str(&registered::markdown(r));
-        }
-        if let Some(sc) = &self.screen {
-            s.push_str(&sc.markdown());
-        }
-        s.push_str(&compliance::markdown(&self.splits));
-        s.push_str(&parameters::markdown(&self.splits, &self.kinds));
-        if let Some(t) = &self.dh {
-            s.push_str(&dh::markdown(t));
-        }
-        if let Some(t) = &self.targets {
-            s.push('\n');
-            s.push_str(&targets::markdown(t, self.iso9283.as_ref()));
-        }
-        if let Some(iso) = &self.iso9283 {
-            s.push('\n');
-            s.push_str(&self.floor(iso));
-        }
+    }
+
+    /// The poses not measured, the figures but the rig's, the warnings.
+    fn unmeasured_figures_warnings(&self, s: &mut String) {
         if !self.infeasible.is_empty() {
             let _ = writeln!(s, "\n## Poses not measured ({})\n", self.infeasible.len());
             for p in &self.infeasible {
@@ -443,6 +468,10 @@ impl Report {
                 let _ = writeln!(s, "- {w}");
             }
         }
+    }
+
+    /// Each calibration set's identifiability.
+    fn identifiability_section(&self, s: &mut String) {
         let _ = writeln!(s, "\n## Identifiability (per calibration set)\n");
         for sp in &self.splits {
             let a = &sp.identifiability;
@@ -460,7 +489,10 @@ impl Report {
                 o.condition
             );
         }
-        // Folded: a solver's log is for whoever debugs a fit, not for the reader of the answer.
+    }
+
+    /// The solvers' logs, folded: for whoever debugs a fit, not for the reader of the answer.
+    fn solvers_section(&self, s: &mut String) {
         let _ = writeln!(s, "\n## Solvers\n");
         for sp in &self.splits {
             for r in &sp.runs {
@@ -473,7 +505,6 @@ impl Report {
                 );
             }
         }
-        s
     }
 
     /// The pose errors after calibration set against the robot's ISO 9283
