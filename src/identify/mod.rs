@@ -14,6 +14,7 @@ pub mod calibrate;
 pub(crate) mod compliance;
 pub mod ekf;
 pub mod evaluate;
+pub mod gauge;
 pub(crate) mod identifiability;
 pub(crate) mod newton_raphson;
 mod normal;

@@ -54,7 +54,10 @@ pub struct Registration {
 }
 
 /// A frame in `report.json`: `xyz` (m) and `rotation_vector` (axis times angle, rad).
-fn frame_json<S: serde::Serializer>(f: &Frame, s: S) -> std::result::Result<S::Ok, S::Error> {
+pub(crate) fn frame_json<S: serde::Serializer>(
+    f: &Frame,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
     #[derive(Serialize)]
     struct Json {
         xyz: [f64; 3],
@@ -100,7 +103,11 @@ pub(crate) fn teach_tcp(
             b[3 * k + i] = -f.p[i];
         }
     }
-    let svd = a.clone().svd(true, true);
+    let svd = crate::linalg::svd(a.clone(), true, true).ok_or_else(|| {
+        Error::unidentifiable(
+            "the 4-point method: the touches' flange frames are not finite, or their SVD did not converge",
+        )
+    })?;
     let sv = &svd.singular_values;
     if sv.min() <= 1e-6 * sv.max() {
         return Err(Error::unidentifiable(format!(

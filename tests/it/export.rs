@@ -171,12 +171,31 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
         let model = Model::new(robot, wirecal::model::Rig::load("isotropic").unwrap());
         for seed in 0..3 {
             let x = identified(&model, seed);
-            let out = export::calibrated_urdf(&model, &x, "test");
+            // A gauge of a few millimetres and milliradians (as a fit makes
+            // them) on the base, and a TCP shift: the URDF carries both.
+            let small = |rng: &mut rand::rngs::StdRng, s: f64| {
+                nalgebra::Vector3::from_fn(|_, _| rng.random_range(-s..s))
+            };
+            let frame = |rng: &mut rand::rngs::StdRng| wirecal::model::frame::Frame {
+                r: nalgebra::Rotation3::new(small(rng, 5e-3)).into_inner(),
+                p: small(rng, 5e-3),
+            };
+            let gauge = wirecal::identify::gauge::Gauge {
+                base: frame(&mut rng),
+                tool: small(&mut rng, 5e-3).into(),
+                ..wirecal::identify::gauge::Gauge::identity()
+            };
+            let out = export::calibrated_urdf(&model, &x, &gauge, "test");
             let back = urdf_rs::read_from_string(&out).unwrap_or_else(|e| panic!("{e}\n{out}"));
             let mut worst = 0.0f64;
             for _ in 0..300 {
                 let q: [f64; 6] = std::array::from_fn(|_| rng.random_range(-3.0..3.0));
-                let m = kinematics::tool_frame(&model, &x, &q);
+                let f = kinematics::tool_frame(&model, &x, &q);
+                let (t, u) = (&gauge.base, nalgebra::Vector3::from(gauge.tool));
+                let m = wirecal::model::frame::Frame {
+                    r: t.r * f.r,
+                    p: t.r * (f.r * u + f.p) + t.p,
+                };
                 let (r, p) = urdf_tool(&back, exported_tip, &q);
                 worst = worst.max((m.p - p).norm()).max((m.r - r).abs().max());
             }
@@ -236,10 +255,15 @@ fn exported_urdf_keeps_the_input_urdf_names_and_elements() {
             )
             .unwrap();
             let q = [0.3, -1.2, 0.8, 2.0, -0.4, 1.1];
-            let (m, t) = (
+            let (f, t) = (
                 kinematics::tool_frame(&model, &x, &q),
                 again.nominal_tool(&q),
             );
+            let (b, u) = (&gauge.base, nalgebra::Vector3::from(gauge.tool));
+            let m = wirecal::model::frame::Frame {
+                r: b.r * f.r,
+                p: b.r * (f.r * u + f.p) + b.p,
+            };
             assert!((m.p - t.p).norm() < 1e-12 && (m.r - t.r).abs().max() < 1e-12);
             std::fs::remove_dir_all(&dir).unwrap();
         }
@@ -309,13 +333,25 @@ fn dh_tables_move_as_the_exported_urdf() {
         let n = model.n_joints();
         for seed in 0..4 {
             let x = identified(&model, seed);
-            let calibrated = wirecal::model::calibrated::robot(&model, &x);
+            // The exported robot, in a gauge of a few mm and mrad.
+            let gauge = wirecal::identify::gauge::Gauge {
+                base: wirecal::model::frame::Frame {
+                    r: nalgebra::Rotation3::new(nalgebra::Vector3::new(2e-3, -1e-3, 3e-3))
+                        .into_inner(),
+                    p: nalgebra::Vector3::new(1e-3, 2e-3, -1e-3),
+                },
+                tool: [5e-4, -1e-3, 2e-3],
+                ..wirecal::identify::gauge::Gauge::identity()
+            };
+            let mut calibrated = wirecal::model::calibrated::robot(&model, &x);
+            gauge.apply(&mut calibrated);
             let tables = Tables::new(&model.robot, &calibrated);
             let [(_, cal_csv), (_, nom_csv)] = tables.files(&model.robot.name);
             let nominal_x = model.nominal_params();
+            let none = wirecal::identify::gauge::Gauge::identity();
             let mut worst = (0.0f64, 0.0f64);
-            for (csv, params) in [(&cal_csv, &x), (&nom_csv, &nominal_x)] {
-                let urdf_text = export::calibrated_urdf(&model, params, "test");
+            for (csv, params, g) in [(&cal_csv, &x, &gauge), (&nom_csv, &nominal_x, &none)] {
+                let urdf_text = export::calibrated_urdf(&model, params, g, "test");
                 let urdf = urdf_rs::read_from_string(&urdf_text).unwrap();
                 for _ in 0..300 {
                     let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
