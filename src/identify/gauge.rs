@@ -204,7 +204,9 @@ pub fn minimum_deviation<Q: AsRef<[f64]>>(
             let d = (residuals(&c, &n, &plus) - residuals(&c, &n, &minus)) / (2.0 * H);
             j.set_column(k, &d);
         }
-        let svd = j.svd(true, true);
+        let svd = crate::linalg::svd(j, true, true).ok_or_else(|| {
+            Error::input("the exported robot's gauge: its Jacobian is not finite")
+        })?;
         let sv = &svd.singular_values;
         if sv.min() <= 1e-9 * sv.max() {
             return Err(Error::unidentifiable(format!(
