@@ -13,8 +13,7 @@
 //! ```no_run
 //! use wirecal::bench::{Bench, PhysicsConfig};
 //! use wirecal::model::Model;
-//! use wirecal::model::rig::Rig;
-//! use wirecal::model::robot::Robot;
+//! use wirecal::model::{Rig, Robot};
 //! use wirecal::truth::{Perturbation, Truth};
 //!
 //! let model = Model::new(Robot::load("doghi")?, Rig::load("isotropic")?);
