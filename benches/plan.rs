@@ -11,10 +11,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 use wirecal::bench::PhysicsConfig;
-use wirecal::design::plan::{self, NominalRig, Objective, exchange};
+use wirecal::design::plan::{self, NominalRig, Objective};
 use wirecal::model::Model;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(
@@ -30,13 +30,13 @@ fn bench(c: &mut Criterion) {
         seed: 1,
         random_grids: 1,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let rig = NominalRig::new(&model, &physics).unwrap();
     let ranges = model.rig.workspace;
     let screened = plan::screen(&rig, &ranges, opts.candidates, 1);
     let (cand, _) = plan::prepare(&model, &screened.feasible, &opts).unwrap();
-    let start = exchange::random(cand.len(), opts.n, 2);
+    let start = plan::random_grid(cand.len(), opts.n, 2);
     let mut g = c.benchmark_group("plan_102_of_5000");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.bench_function("feasibility", |b| {
@@ -46,15 +46,15 @@ fn bench(c: &mut Criterion) {
         b.iter(|| plan::prepare(&model, black_box(&screened.feasible), &opts).unwrap())
     });
     g.bench_function("exchange", |b| {
-        b.iter(|| exchange::optimise(&cand, Objective::O1, black_box(start.clone())).unwrap())
+        b.iter(|| plan::exchange(&cand, Objective::O1, black_box(start.clone())).unwrap())
     });
     g.bench_function("total", |b| {
         b.iter(|| {
             let rig = NominalRig::new(&model, &physics).unwrap();
             let s = plan::screen(&rig, &ranges, black_box(opts.candidates), 1);
             let (cand, _) = plan::prepare(&model, &s.feasible, &opts).unwrap();
-            let start = exchange::random(cand.len(), opts.n, 2);
-            exchange::optimise(&cand, Objective::O1, start).unwrap()
+            let start = plan::random_grid(cand.len(), opts.n, 2);
+            plan::exchange(&cand, Objective::O1, start).unwrap()
         })
     });
     g.finish();

@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wirecal::identify::{self, Settings};
 use wirecal::model::Model;
+use wirecal::model::Rig;
+use wirecal::model::Robot;
 use wirecal::model::poses::Pose;
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::Robot;
 use wirecal::{Error, Result};
 
 fn main() -> ExitCode {
@@ -62,7 +62,7 @@ fn run() -> Result<()> {
         let Some(sigma) = p.sigma else { continue };
         let angle = model
             .index_of(&p.name)
-            .is_some_and(|i| model.layout.kind(i).is_angle());
+            .is_some_and(|i| model.layout().kind(i).is_angle());
         let unit = if angle { "mrad" } else { "mm" };
         println!(
             "  {:<8} {:>+9.4} ± {:.4} {unit} ({:.4})",

@@ -11,8 +11,8 @@ use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 use wirecal::kinematics;
 use wirecal::model::poses;
-use wirecal::model::rig::{Layout, Rig};
-use wirecal::model::robot::Robot;
+use wirecal::model::{Layout, Rig};
+use wirecal::model::Robot;
 use wirecal::model::urdf::UrdfOptions;
 use wirecal::model::{Model, poses::MAX_POSES};
 use wirecal::truth::{self, Perturbation};
@@ -294,7 +294,7 @@ impl PyModel {
     #[getter]
     fn units(&self) -> Vec<&'static str> {
         (0..self.inner.n_params())
-            .map(|i| self.inner.layout.kind(i).unit())
+            .map(|i| self.inner.layout().kind(i).unit())
             .collect()
     }
 

@@ -4,29 +4,37 @@
 //! The front door is [`identify`]: a nominal model, the commanded poses and
 //! one reading per sensor at each, and [`Settings`] (defaults for all of it)
 //! give an [`Identification`]: the identifiability analysis of the poses, the
-//! subset the readings determine better than the prior ([`selection`]), its
+//! subset the readings determine better than the prior ([`Selection`]), its
 //! estimate with its covariance and the solver's [`Summary`]. Its first
 //! step, [`identifiable`], is the structural analysis alone. It is what a run
 //! does for each estimator, minus the calibration/control splits and the
 //! evaluation ([`calibrate`] adds those).
 
 pub mod calibrate;
-pub mod compliance;
+pub(crate) mod compliance;
 pub mod ekf;
 pub mod evaluate;
 pub mod gauge;
-pub mod identifiability;
-pub mod newton_raphson;
+pub(crate) mod identifiability;
+pub(crate) mod newton_raphson;
 mod normal;
 pub mod probe;
 pub mod register;
-pub mod screen;
-pub mod selection;
+pub(crate) mod screen;
+pub(crate) mod selection;
 pub(crate) mod weights;
 
-pub use identifiability::{Analysis, Priority};
-pub use newton_raphson::*;
-pub use selection::{Selection, Status};
+pub use identifiability::{
+    Analysis, Combination, DEFAULT_PRIORITY, Gauge, Group, Observability, Priority, PriorityEntry,
+    RTOL, analyse, scale_columns,
+};
+pub use newton_raphson::{
+    Estimate, Iteration, Measurements, NewtonOptions, ParameterRow, Summary, Termination,
+    newton_raphson, newton_raphson_from,
+};
+pub(crate) use newton_raphson::{residuals, std_and_correlation};
+pub use screen::{OutlierChoice, PoseResidual};
+pub use selection::{Choice, HeldBy, NoiseSource, Selection, Status};
 
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -35,11 +43,12 @@ use serde::{Deserialize, Serialize};
 
 /// The least reading σ the EKFs assume for a tracker's points, m: trusted
 /// below 0.1 µm, their first pass diverged on noise-free readings.
-pub const TRACKER_NOISE_FLOOR: f64 = 1e-7;
+pub(crate) const TRACKER_NOISE_FLOOR: f64 = 1e-7;
 
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
 /// command line and in `report.json`'s `method`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum Estimator {
     /// Newton–Raphson (the paper's term): Gauss–Newton with truncated-SVD
     /// steps and a Levenberg–Marquardt safeguard.
@@ -131,7 +140,7 @@ pub struct Settings {
     /// Newton–Raphson's settings.
     pub newton: NewtonOptions,
     /// σ of one reading, m: what the selection predicts each parameter's σ
-    /// with ([`selection`]) and the EKFs assume. `None`: the residual σ of
+    /// with ([`Selection`]) and the EKFs assume. `None`: the residual σ of
     /// a pilot Newton–Raphson fit on the structural subset (dof-corrected),
     /// which holds the robot's own scatter as well as the sensors'.
     pub noise_sigma: Option<f64>,
@@ -188,7 +197,7 @@ pub struct Identification {
 /// Identifies the model's parameters from `readings` (m, pose-major, one per
 /// sensor) taken at `poses` (commanded joint angles, rad): the identifiability
 /// analysis of the poses chooses the structural subset, the selection holds
-/// what the readings determine worse than its prior ([`selection`]), the
+/// what the readings determine worse than its prior ([`Selection`]), the
 /// estimator estimates the rest from the starting point (nominal; a
 /// tracker's pose registered on its readings first), and the held
 /// parameters stay at nominal (the gauge, and the weak directions).

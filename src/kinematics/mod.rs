@@ -7,16 +7,19 @@
 //! `(1 + k_i)(|B_i − M_0n(q)·G_i| − L0_i) + dl_i` in a model with sensor
 //! gains `k_i` ([`Model::with_sensor_gain`]). In a model with joint
 //! compliances ([`Model::with_joint_compliance`]) the readings are those of
-//! the links' settled pose `q + δq` under the known loads ([`compliance`]).
+//! the links' settled pose `q + δq` under the known loads ([`deflected`]).
 //!
 //! Each robot parameter and joint angle moves everything after it rigidly, so
 //! its derivative is a spatial twist `(ω, v)`: a point `p` downstream moves at
 //! `ω × p + v`. One forward pass yields all twists; every Jacobian follows.
 
-pub mod compliance;
+pub(crate) mod compliance;
 pub mod correct;
 pub mod ik;
-pub mod points;
+pub(crate) mod points;
+
+pub use compliance::{GRAVITY, deflected, load_torques};
+pub use points::tracker_frame;
 
 use crate::model::frame::Frame;
 use crate::model::{Model, ParamLayout};

@@ -678,23 +678,7 @@ pub(crate) struct Reading {
 /// Reads an MCAP file's records into `st`, as [`read_log`] describes:
 /// damaged chunks skipped, a cut file read to the cut.
 pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> Result<Reading> {
-    // An MCAP file opens with its magic; anything else is not a log at all,
-    // and a file shorter than the magic is a log cut before its first record.
-    if bytes.is_empty() {
-        return Err(Error::log(
-            file,
-            "byte 0",
-            "the file is empty: expected an MCAP log",
-        ));
-    }
-    let head = &bytes[..bytes.len().min(mcap::MAGIC.len())];
-    if head != &mcap::MAGIC[..head.len()] {
-        return Err(Error::log(
-            file,
-            "byte 0",
-            "not an MCAP file: expected the MCAP magic (0x89 \"MCAP0\" CR LF) at the start",
-        ));
-    }
+    check_magic(bytes, file)?;
     let map = ChunkMap::of(bytes);
     // The parts read one after another: with a chunk index, the records
     // before the first chunk, then each chunk with the records after it
@@ -872,8 +856,47 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
         st.take_summary_channels(&m.summary, file)
             .map_err(|e| with_warnings(e, &warnings))?;
     }
-    // The summary, when it can be trusted, says how many messages were written.
-    if let Some(m) = &map
+    count_check(map.as_ref(), skipped, needed.as_ref(), st, &mut warnings);
+    Ok(Reading {
+        warnings,
+        lost,
+        damaged,
+        skipped,
+    })
+}
+
+/// An MCAP file opens with its magic; anything else is not a log at all,
+/// and a file shorter than the magic is a log cut before its first record.
+fn check_magic(bytes: &[u8], file: &Path) -> Result<()> {
+    if bytes.is_empty() {
+        return Err(Error::log(
+            file,
+            "byte 0",
+            "the file is empty: expected an MCAP log",
+        ));
+    }
+    let head = &bytes[..bytes.len().min(mcap::MAGIC.len())];
+    if head != &mcap::MAGIC[..head.len()] {
+        return Err(Error::log(
+            file,
+            "byte 0",
+            "not an MCAP file: expected the MCAP magic (0x89 \"MCAP0\" CR LF) at the start",
+        ));
+    }
+    Ok(())
+}
+
+/// The summary, when it can be trusted, says how many messages were written:
+/// a warning for each channel read short (of the channels read, when chunks
+/// were passed over).
+fn count_check(
+    map: Option<&ChunkMap>,
+    skipped: bool,
+    needed: Option<&BTreeSet<u16>>,
+    st: &impl Records,
+    warnings: &mut Vec<String>,
+) {
+    if let Some(m) = map
         && let Some(stats) = &m.summary.stats
     {
         let summary = &m.summary;
@@ -881,7 +904,7 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             let Some(c) = summary.channels.get(id) else {
                 continue;
             };
-            if skipped && needed.as_ref().is_some_and(|k| !k.contains(id)) {
+            if skipped && needed.is_some_and(|k| !k.contains(id)) {
                 continue;
             }
             let read = st.read_on(&c.topic) as u64;
@@ -893,12 +916,6 @@ pub(crate) fn read_records(bytes: &[u8], file: &Path, st: &mut impl Records) -> 
             }
         }
     }
-    Ok(Reading {
-        warnings,
-        lost,
-        damaged,
-        skipped,
-    })
 }
 
 fn finish(

@@ -110,16 +110,16 @@ pub struct Replay {
 /// readings were not taken with the log's robot and rig: a robot built to
 /// its drawings misses by millimetres (the default truth by 2.4 mm), and
 /// past it the identifier's linearisation means nothing.
-pub const MAX_NOMINAL_RESIDUAL_M: f64 = 0.1;
+pub(crate) const MAX_NOMINAL_RESIDUAL_M: f64 = 0.1;
 
 /// Past this RMS, m, a replay warns that the log's models may not be the
 /// readings' (possible for a robot far off its drawings, or a rig moved).
-pub const WARN_NOMINAL_RESIDUAL_M: f64 = 0.02;
+pub(crate) const WARN_NOMINAL_RESIDUAL_M: f64 = 0.02;
 
 /// A tracker's points must spread about their centre as the nominal robot's
 /// reflectors do over the same poses, to within this factor (mm read as m
 /// spread 1000 times wider, points all at one place not at all).
-pub const MAX_SPREAD_RATIO: f64 = 1.5;
+pub(crate) const MAX_SPREAD_RATIO: f64 = 1.5;
 
 impl Replay {
     /// Whether the readings agree with the log's own metadata (its robot

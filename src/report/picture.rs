@@ -146,7 +146,7 @@ fn visit_posed(model: &Model, x: &DVector<f64>, pose: usize, v: &Visit) -> Posed
 pub const FILE: &str = "rig.svg";
 
 /// [`of_simulation`] as a report's figure, [`FILE`].
-pub fn figure(sim: &Simulation) -> Figure {
+pub(crate) fn figure(sim: &Simulation) -> Figure {
     Figure {
         file: FILE,
         caption: if sim.model.rig.tracker.is_some() {

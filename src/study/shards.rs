@@ -8,7 +8,7 @@
 //!
 //! `tools/slurm-sweep.sh` and `tools/k8s-sweep.yaml` run a sweep this way.
 //!
-//! Also what a shard runs ([`jobs`]), its file ([`read`], [`parse_file`]) and
+//! Also what a shard runs (`jobs`), its file (`read`, [`parse_file`]) and
 //! how shards are merged ([`merge`]): every shard of one sweep once, each
 //! holding exactly its own trials, or an error that names the files and
 //! says what is wrong with them.
@@ -22,7 +22,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 /// A shard file's schema.
-pub const SCHEMA: &str = "wirecal.shard/1";
+pub(crate) const SCHEMA: &str = "wirecal.shard/1";
 
 /// The Slurm array variables: this task's id, the array's lowest id, its task count.
 const SLURM: [&str; 3] = [
@@ -113,13 +113,17 @@ pub fn parse(spec: &str, var: &dyn Fn(&str) -> Option<String>) -> Result<(usize,
 }
 
 /// A trial of a sweep to run: configuration index, trial index, master seed.
-pub type Job = (usize, usize, u64);
+pub(crate) type Job = (usize, usize, u64);
 
 /// The trials a process runs: the whole sweep, or shard `k` of `n` (every
 /// `n`-th trial of the sweep's fixed order, from the `k`-th). A shard count
 /// above the sweep's trials is refused: its shards past the last trial would
 /// be empty, and a merge of them could not tell an empty shard from a lost one.
-pub fn jobs(loaded: &Loaded, quick: bool, shard: Option<(usize, usize)>) -> Result<Vec<Job>> {
+pub(crate) fn jobs(
+    loaded: &Loaded,
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> Result<Vec<Job>> {
     let all = pipeline::sweep_jobs(loaded, quick);
     let Some((k, n)) = shard else {
         return Ok(all);
@@ -139,7 +143,7 @@ pub fn jobs(loaded: &Loaded, quick: bool, shard: Option<(usize, usize)>) -> Resu
 /// The scenario's path as a shard file records it: absolute, so that a
 /// merge run from another folder finds what the scenario names relative to
 /// itself (a built-in scenario's `<builtin>/…` as it is).
-pub fn recorded_path(loaded: &Loaded) -> PathBuf {
+pub(crate) fn recorded_path(loaded: &Loaded) -> PathBuf {
     if loaded.path.starts_with("<builtin>") {
         return loaded.path.clone();
     }
@@ -147,12 +151,12 @@ pub fn recorded_path(loaded: &Loaded) -> PathBuf {
 }
 
 /// Longest sweep id accepted.
-pub const MAX_SWEEP_ID: usize = 64;
+pub(crate) const MAX_SWEEP_ID: usize = 64;
 
 /// Checks a sweep id (`--sweep-id`): 1 to [`MAX_SWEEP_ID`] letters, digits,
 /// `.`, `_` or `-`, so that it reads the same in a file name, a job name and
 /// a shell variable.
-pub fn check_sweep_id(id: &str) -> Result<()> {
+pub(crate) fn check_sweep_id(id: &str) -> Result<()> {
     let ok = (1..=MAX_SWEEP_ID).contains(&id.len())
         && id
             .chars()
@@ -168,7 +172,7 @@ pub fn check_sweep_id(id: &str) -> Result<()> {
 }
 
 /// The file name of shard `k` of `n`.
-pub fn file_name(k: usize, n: usize) -> String {
+pub(crate) fn file_name(k: usize, n: usize) -> String {
     format!("shard-{k}-of-{n}.json")
 }
 
@@ -176,7 +180,7 @@ pub fn file_name(k: usize, n: usize) -> String {
 /// a shard file of the same scenario text, mode and sweep id (a run is
 /// deterministic, so it would write the same trials). `wirecal run --resume`
 /// keeps such a file rather than run the shard again.
-pub fn done(
+pub(crate) fn done(
     out: &Path,
     loaded: &Loaded,
     quick: bool,
@@ -207,7 +211,7 @@ pub struct ShardFile {
 
 /// Reads shard files: each input a file, or a folder whose `shard-*.json`
 /// files are read (in name order). A file given twice is read once.
-pub fn read(inputs: &[PathBuf]) -> Result<Vec<ShardFile>> {
+pub(crate) fn read(inputs: &[PathBuf]) -> Result<Vec<ShardFile>> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {
@@ -336,48 +340,9 @@ pub struct Merged {
 pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
     if let Some(id) = sweep_id {
         check_sweep_id(id)?;
-        let others: Vec<&ShardFile> = files
-            .iter()
-            .filter(|f| f.shard.sweep_id.as_deref() != Some(id))
-            .collect();
-        if let Some(first) = others.first() {
-            let (one, named) = (others.len() == 1, files_named(&others));
-            let what = match &first.shard.sweep_id {
-                Some(o) => format!(
-                    "{} of sweep `{o}`, not `{id}`",
-                    if one { "is" } else { "are" }
-                ),
-                None => format!(
-                    "{} no sweep id, not `{id}`",
-                    if one { "has" } else { "have" }
-                ),
-            };
-            return Err(Error::input(format!(
-                "merge: {named} {what} (the sweep id asked for): stale parts of another sweep are never merged; \
-                 remove them, or merge them on their own"
-            )));
-        }
+        check_all_of(&files, id)?;
     }
-    let first = files
-        .first()
-        .ok_or_else(|| Error::input("merge: expected at least one shard file"))?;
-    let others: Vec<&ShardFile> = files
-        .iter()
-        .filter(|f| !same_sweep(&f.shard, &first.shard))
-        .collect();
-    if let Some(other) = others.first() {
-        return Err(Error::input(format!(
-            "merge: the shard files are of more than one sweep: {} {} from {} in {}; expected the shards of one sweep",
-            files_named(&others),
-            if others.len() == 1 {
-                "differs"
-            } else {
-                "differ"
-            },
-            first.path.display(),
-            differences(&other.shard, &first.shard).join(", ")
-        )));
-    }
+    let first = one_sweep(&files)?;
     let (n, quick) = (first.shard.shards, first.shard.quick);
     // Relative paths in the text are the scenario file's (shards written
     // before the path was recorded: the shard file's folder).
@@ -408,32 +373,7 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
             ),
         ));
     }
-    let mut by_shard: Vec<(usize, &Path)> = files
-        .iter()
-        .map(|f| (f.shard.shard, f.path.as_path()))
-        .collect();
-    by_shard.sort();
-    if let Some(w) = by_shard.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(Error::input(format!(
-            "merge: shard {} of {n} is in two files, {} and {}; expected each shard once",
-            w[0].0,
-            w[0].1.display(),
-            w[1].1.display()
-        )));
-    }
-    let missing = gaps(by_shard.iter().map(|(k, _)| *k), n);
-    if !missing.is_empty() {
-        let count: usize = missing.iter().map(|(a, b)| b - a + 1).sum();
-        return Err(Error::input(format!(
-            "merge: {} of {n} {} missing{}; expected all {n} (shard-K-of-{n}.json)",
-            describe_ranges(&missing, "shard", "shards"),
-            if count == 1 { "is" } else { "are" },
-            match sweep_id.or(first.shard.sweep_id.as_deref()) {
-                Some(id) => format!(" from sweep `{id}`"),
-                None => String::new(),
-            }
-        )));
-    }
+    check_every_shard_once(&files, n, sweep_id.or(first.shard.sweep_id.as_deref()))?;
     let per_config = all.len() / sweep.configs.len();
     let mut sensors: Vec<Option<(usize, PathBuf)>> = vec![None; sweep.configs.len()];
     let mut trials = Vec::with_capacity(all.len());
@@ -510,6 +450,90 @@ pub fn merge(files: Vec<ShardFile>, sweep_id: Option<&str>) -> Result<Merged> {
         shards: n,
         files: files.into_iter().map(|f| f.path).collect(),
     })
+}
+
+/// Refuses shard files of a sweep other than `id`: stale parts of another
+/// sweep are never merged.
+fn check_all_of(files: &[ShardFile], id: &str) -> Result<()> {
+    let others: Vec<&ShardFile> = files
+        .iter()
+        .filter(|f| f.shard.sweep_id.as_deref() != Some(id))
+        .collect();
+    if let Some(first) = others.first() {
+        let (one, named) = (others.len() == 1, files_named(&others));
+        let what = match &first.shard.sweep_id {
+            Some(o) => format!(
+                "{} of sweep `{o}`, not `{id}`",
+                if one { "is" } else { "are" }
+            ),
+            None => format!(
+                "{} no sweep id, not `{id}`",
+                if one { "has" } else { "have" }
+            ),
+        };
+        return Err(Error::input(format!(
+            "merge: {named} {what} (the sweep id asked for): stale parts of another sweep are never merged; \
+             remove them, or merge them on their own"
+        )));
+    }
+    Ok(())
+}
+
+/// The first of `files`, once every other is of the same sweep.
+fn one_sweep(files: &[ShardFile]) -> Result<&ShardFile> {
+    let first = files
+        .first()
+        .ok_or_else(|| Error::input("merge: expected at least one shard file"))?;
+    let others: Vec<&ShardFile> = files
+        .iter()
+        .filter(|f| !same_sweep(&f.shard, &first.shard))
+        .collect();
+    if let Some(other) = others.first() {
+        return Err(Error::input(format!(
+            "merge: the shard files are of more than one sweep: {} {} from {} in {}; expected the shards of one sweep",
+            files_named(&others),
+            if others.len() == 1 {
+                "differs"
+            } else {
+                "differ"
+            },
+            first.path.display(),
+            differences(&other.shard, &first.shard).join(", ")
+        )));
+    }
+    Ok(first)
+}
+
+/// Refuses a shard in two files, or one missing of the `n` (`sweep_id`:
+/// the sweep named in the error).
+fn check_every_shard_once(files: &[ShardFile], n: usize, sweep_id: Option<&str>) -> Result<()> {
+    let mut by_shard: Vec<(usize, &Path)> = files
+        .iter()
+        .map(|f| (f.shard.shard, f.path.as_path()))
+        .collect();
+    by_shard.sort();
+    if let Some(w) = by_shard.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(Error::input(format!(
+            "merge: shard {} of {n} is in two files, {} and {}; expected each shard once",
+            w[0].0,
+            w[0].1.display(),
+            w[1].1.display()
+        )));
+    }
+    let missing = gaps(by_shard.iter().map(|(k, _)| *k), n);
+    if !missing.is_empty() {
+        let count: usize = missing.iter().map(|(a, b)| b - a + 1).sum();
+        return Err(Error::input(format!(
+            "merge: {} of {n} {} missing{}; expected all {n} (shard-K-of-{n}.json)",
+            describe_ranges(&missing, "shard", "shards"),
+            if count == 1 { "is" } else { "are" },
+            match sweep_id {
+                Some(id) => format!(" from sweep `{id}`"),
+                None => String::new(),
+            }
+        )));
+    }
+    Ok(())
 }
 
 /// A trial's own counts and figures: the scenario's estimators, each once;

@@ -331,7 +331,7 @@ impl SweepReport {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shard {
-    /// Always `wirecal.shard/1` ([`crate::study::shards::SCHEMA`]).
+    /// Always `wirecal.shard/1` (`crate::study::shards::SCHEMA`).
     pub schema: String,
     /// The scenario text (after overrides), so a merge needs nothing else.
     pub scenario: String,
@@ -354,7 +354,7 @@ pub struct Shard {
 }
 
 /// Parses `K/N` (1 ≤ K ≤ N).
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let bad =
         || Error::input("expected K/N with 1 ≤ K ≤ N, e.g. 3/8").with_place(format!("shard `{s}`"));
     let (k, n) = s.split_once('/').ok_or_else(bad)?;

@@ -7,9 +7,9 @@ use nalgebra::Vector3;
 use wirecal::bench::{Bench, Outcome, PhysicsConfig};
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::model::assets::Source;
+use wirecal::model::Rig;
+use wirecal::model::Source;
 use wirecal::model::poses;
-use wirecal::model::rig::Rig;
 use wirecal::truth::{Perturbation, Truth};
 
 /// The shipped isotropic rig is the paper's shared-point rig but for its
@@ -117,7 +117,7 @@ fn shared_truth(shared: &Model, truth: &Truth) -> nalgebra::DVector<f64> {
     let d = kinematics::distances(shared, &x, &shared.rig.home);
     for i in 0..shared.n_sensors() {
         x[shared.index_of(&format!("dl{}", i + 1)).unwrap()] =
-            shared.l0[i] - d[i] + truth.zero_error[i];
+            shared.l0()[i] - d[i] + truth.zero_error[i];
     }
     x
 }

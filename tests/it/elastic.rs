@@ -8,11 +8,11 @@ use crate::fixtures::{analyse, model, noisy, robot, simulate};
 use nalgebra::DVector;
 use wirecal::bench::{self, Bench, PhysicsConfig};
 use wirecal::identify::evaluate::{self, WorldFrame};
-use wirecal::identify::{self, Settings, identifiability::DEFAULT_PRIORITY};
-use wirecal::kinematics::{self, compliance};
+use wirecal::identify::{self, DEFAULT_PRIORITY, Settings};
+use wirecal::kinematics;
+use wirecal::model::JOINTS;
+use wirecal::model::Rig;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::Rig;
-use wirecal::model::robot::JOINTS;
 use wirecal::model::{Model, ParamKind};
 use wirecal::truth::{Perturbation, Truth};
 
@@ -40,8 +40,8 @@ fn the_compliance_jacobian_matches_central_differences() {
     let n = m.n_params();
     assert_eq!(m.names()[n - 7], "gain6");
     assert_eq!(m.names()[n - 6], "c1");
-    assert_eq!(m.layout.kind(n - 1), ParamKind::Compliance);
-    assert_eq!(m.layout.kind(n - 1).unit(), "rad/(N·m)");
+    assert_eq!(m.layout().kind(n - 1), ParamKind::Compliance);
+    assert_eq!(m.layout().kind(n - 1).unit(), "rad/(N·m)");
     let t = Truth::draw(&plain, &Perturbation::DEFAULT, 2);
     let x = with_compliances(&m, &t.params, &C);
     for q in poses::uniform(&m.rig.workspace, 5, 7) {
@@ -50,7 +50,7 @@ fn the_compliance_jacobian_matches_central_differences() {
         let mut worst: f64 = 0.0;
         for c in 0..n {
             // The compliances' columns are ~τ (tens of m per rad/(N·m)).
-            let h = if m.layout.kind(c) == ParamKind::Compliance {
+            let h = if m.layout().kind(c) == ParamKind::Compliance {
                 1e-8
             } else {
                 1e-6
@@ -112,7 +112,7 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
     let mut worst_ratio = [0.0f64; JOINTS];
     for q in poses::uniform(&m.rig.workspace, 6, 77) {
         let v = bench.visit(&q).unwrap();
-        let tau = compliance::load_torques(&m, &q);
+        let tau = wirecal::kinematics::load_torques(&m, &q);
         for j in 0..JOINTS {
             let deflection = v.truth.q[j] - v.truth.q_drive[j];
             worst = worst.max((deflection - tau[j] / k[j]).abs());
@@ -125,8 +125,8 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
         }
         // Iterated once to the deflected pose: the loads there, and what
         // their change does to the readings.
-        let settled = compliance::deflected(&mc, &x, &q);
-        let again = compliance::load_torques(&m, &settled);
+        let settled = wirecal::kinematics::deflected(&mc, &x, &q);
+        let again = wirecal::kinematics::load_torques(&m, &settled);
         let refined: Pose = std::array::from_fn(|j| q[j] + again[j] / k[j]);
         for j in 0..JOINTS {
             second = second.max(((again[j] - tau[j]) / k[j]).abs());
@@ -246,7 +246,7 @@ fn a_compliant_bench_is_identified_with_its_stiffness() {
     let (floor, _) = spos(&mc, &model_readings);
     let est = &id.estimate;
     for j in 0..JOINTS {
-        let i = mc.layout.kind(mc.n_params() - JOINTS + j);
+        let i = mc.layout().kind(mc.n_params() - JOINTS + j);
         assert_eq!(i, ParamKind::Compliance);
         let c = mc.n_params() - JOINTS + j;
         // A compliance the readings would give worse than its prior (1e-4

@@ -7,8 +7,8 @@ use crate::fixtures::model;
 use nalgebra::{Rotation3, Vector3};
 use wirecal::identify::gauge::{self, Gauge, LEVER};
 use wirecal::kinematics;
+use wirecal::model::Robot;
 use wirecal::model::frame::Frame;
-use wirecal::model::robot::Robot;
 use wirecal::model::{Model, calibrated, poses};
 use wirecal::truth::{Perturbation, Truth};
 

@@ -5,15 +5,15 @@
 
 use crate::fixtures::{self, segment_distance};
 use nalgebra::Vector3;
-use wirecal::bench::scene::Owner;
+use wirecal::bench::Owner;
 use wirecal::bench::{Bench, Infeasible, Outcome, PhysicsConfig, Sample};
 use wirecal::design::plan::NominalRig;
 use wirecal::design::plan::order::visit_order;
 use wirecal::kinematics;
 use wirecal::model::Model;
-use wirecal::model::assets::Shape;
+use wirecal::model::Rig;
+use wirecal::model::Shape;
 use wirecal::model::poses::Pose;
-use wirecal::model::rig::Rig;
 use wirecal::truth::Truth;
 
 /// The ball's radius, m.
@@ -198,8 +198,7 @@ fn a_wire_swept_through_a_link_refuses_the_pose_at_the_crossing_time() {
         panic!("the planner found {refused:?}");
     };
     assert_eq!(**clash, touch);
-    let step = duration
-        / (wirecal::design::plan::feasible::move_points(&m.rig.home, &end_pose()) + 1) as f64;
+    let step = duration / (wirecal::design::plan::move_points(&m.rig.home, &end_pose()) + 1) as f64;
     assert!(
         *time >= crossing && *time < crossing + step + 1e-9,
         "{time} s"

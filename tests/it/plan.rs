@@ -33,6 +33,7 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
             Infeasible::OnTheWay { .. } | Infeasible::Unreachable { .. } => {
                 unreachable!("filtered out above")
             }
+            other => format!("{other:?}"),
         })
         .collect();
     v.sort();
@@ -47,10 +48,10 @@ fn verdict(reasons: &[Infeasible]) -> Vec<String> {
 mod judge {
     use crate::fixtures::segment_distance as segments;
     use nalgebra::Vector3;
+    use wirecal::bench::Owner;
     use wirecal::bench::Wire;
-    use wirecal::bench::scene::Owner;
     use wirecal::model::Model;
-    use wirecal::model::assets::Shape;
+    use wirecal::model::Shape;
     use wirecal::model::frame::Frame;
 
     /// Sample spacing along a wire or a capsule's axis, m.
@@ -299,7 +300,7 @@ fn planner_feasibility_equals_the_ideal_bench_at_nominal_truth() {
             let mine = planner.check(q);
             assert_eq!(verdict(&mine), judged, "{rig}, q = {q:?}");
             feasible += usize::from(mine.is_empty());
-            kinds.extend(mine.iter().map(plan::feasible::kind));
+            kinds.extend(mine.iter().map(plan::infeasible_kind));
         }
         println!(
             "{rig}: {feasible} of {} feasible; reasons seen: {kinds:?}; judged in {:.2} s",
@@ -340,7 +341,7 @@ fn planned_grid_beats_random_and_greedy_grids() {
         seed: 4,
         random_grids: 10,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let p = plan::plan(&model, &physics, &opts).unwrap();
     let r = &p.report;
@@ -375,7 +376,7 @@ fn eigenvalue_objectives_beat_random_grids_on_the_rig() {
             seed: 2,
             random_grids: 8,
             priority: Default::default(),
-            rtol: wirecal::identify::identifiability::RTOL,
+            rtol: wirecal::identify::RTOL,
         };
         let r = plan::plan(&model, &PhysicsConfig::default(), &opts)
             .unwrap()
@@ -440,7 +441,7 @@ fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
         seed: 3,
         random_grids: 6,
         priority: Default::default(),
-        rtol: wirecal::identify::identifiability::RTOL,
+        rtol: wirecal::identify::RTOL,
     };
     let p = plan::plan_with_control(&model, &physics, &opts, &control).unwrap();
     let r = &p.report;

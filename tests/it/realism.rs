@@ -11,8 +11,8 @@ use wirecal::bench::{Bench, PhysicsConfig};
 use wirecal::kinematics;
 use wirecal::log::{self, Origin, Recorder, WindowOptions, write_bench_run};
 use wirecal::model::ParamKind;
+use wirecal::model::SensorHardware;
 use wirecal::model::poses::{self, Pose};
-use wirecal::model::rig::SensorHardware;
 use wirecal::truth::{Perturbation, Truth};
 
 /// Per-sample white noise σ_s on top of the per-visit repeatability σ_r:
@@ -118,7 +118,7 @@ fn the_slide_sees_the_gain_error_as_a_linear_term() {
     // the gain's share of the home distance's error, `g·(L0 − d)`, microns.
     for k in 0..t.params.len() {
         let d = (t.params[k] - t0.params[k]).abs();
-        match with.layout.kind(k) {
+        match with.layout().kind(k) {
             ParamKind::ZeroOffset => assert!(d < 1e-5, "{}: {d:e}", with.names()[k]),
             _ => assert_eq!(d, 0.0, "{}", with.names()[k]),
         }
@@ -151,8 +151,8 @@ fn the_gain_jacobian_matches_central_differences() {
     let m = model("isotropic", None).with_sensor_gain();
     let n = m.n_params();
     assert_eq!(m.names()[n - 1], "gain6");
-    assert_eq!(m.layout.kind(n - 6), ParamKind::Gain);
-    assert_eq!(m.layout.kind(n - 7), ParamKind::ZeroOffset);
+    assert_eq!(m.layout().kind(n - 6), ParamKind::Gain);
+    assert_eq!(m.layout().kind(n - 7), ParamKind::ZeroOffset);
     let mut x = m.nominal_params();
     let t = Truth::draw(&model("isotropic", None), &Perturbation::DEFAULT, 2);
     x.rows_mut(0, n - 6).copy_from(&t.params);
@@ -209,7 +209,7 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
     let set = poses::uniform(&eyelets.rig.workspace, 102, 1);
     let with_gains = eyelets.clone().with_sensor_gain();
     let rank = |m: &wirecal::model::Model| {
-        crate::fixtures::analyse(m, &set, identify::identifiability::DEFAULT_PRIORITY).rank
+        crate::fixtures::analyse(m, &set, identify::DEFAULT_PRIORITY).rank
     };
     assert_eq!(rank(&with_gains), rank(&eyelets) + eyelets.n_sensors());
     let plain = model("isotropic-shared", None);
@@ -217,9 +217,8 @@ fn sensor_gains_are_identifiable_up_to_one_scale_and_recovered_within_their_sigm
     let n = m.n_params();
     let ns = m.n_sensors();
     let set = poses::uniform(&m.rig.workspace, 102, 1);
-    let analysis = |m: &wirecal::model::Model| {
-        crate::fixtures::analyse(m, &set, identify::identifiability::DEFAULT_PRIORITY)
-    };
+    let analysis =
+        |m: &wirecal::model::Model| crate::fixtures::analyse(m, &set, identify::DEFAULT_PRIORITY);
     let (a0, a1) = (analysis(&plain), analysis(&m));
     assert_eq!(
         a1.rank,

@@ -7,11 +7,11 @@ use crate::fixtures::{analyse, model, noisy, simulate};
 use nalgebra::DVector;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use wirecal::identify::NoiseSource;
 use wirecal::identify::calibrate::{self, CalibrationSpec};
 use wirecal::identify::evaluate;
-use wirecal::identify::identifiability::{DEFAULT_PRIORITY, Gauge, Priority};
-use wirecal::identify::selection::NoiseSource;
 use wirecal::identify::{self, Estimator, Measurements, Settings, Status};
+use wirecal::identify::{DEFAULT_PRIORITY, Gauge, Priority};
 use wirecal::model::Model;
 use wirecal::model::poses::{self, Pose};
 use wirecal::report::export::{self, ExportChoice};
@@ -271,7 +271,7 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
         let (mut dp, mut dr) = (0.0f64, 0.0f64);
         for i in 0..wirecal::model::ROBOT_PARAMS {
             let d = (a.estimate.params[i] - b.estimate.params[i]).abs();
-            if m.layout.kind(i).is_angle() {
+            if m.layout().kind(i).is_angle() {
                 dr = dr.max(d);
             } else {
                 dp = dp.max(d);
@@ -291,7 +291,7 @@ fn a_tracker_placed_half_a_metre_and_20_degrees_off_exports_the_same_joints() {
         // The tracker, not the robot, took the displacement: each estimated
         // tracker is its true one in the same world frame (the estimate's
         // base, held nominal), `W = T_est·T_true⁻¹` alike for both.
-        let frame = |x: &DVector<f64>| wirecal::kinematics::points::tracker_frame(&m, x).unwrap();
+        let frame = |x: &DVector<f64>| wirecal::kinematics::tracker_frame(&m, x).unwrap();
         let world = |est: &DVector<f64>, truth: &DVector<f64>| {
             let (fe, ft) = (frame(est), frame(truth));
             let r = fe.r * ft.r.transpose();
@@ -568,7 +568,7 @@ fn a_stated_prior_and_noise_are_the_selection_s() {
     assert_eq!(sel.noise_source, NoiseSource::Given);
     assert_eq!(sel.noise_sigma, 2e-4);
     for (i, c) in sel.parameters.iter().enumerate() {
-        if m.layout.kind(i) == wirecal::model::ParamKind::RobotTranslation {
+        if m.layout().kind(i) == wirecal::model::ParamKind::RobotTranslation {
             assert_ne!(c.status, Status::Identified, "{}", m.names()[i]);
             assert_eq!(c.prior, 1e-9);
         }
@@ -576,7 +576,7 @@ fn a_stated_prior_and_noise_are_the_selection_s() {
     let est = &splits[0].runs[0].estimate.params;
     let nominal = m.nominal_params();
     for i in 0..m.n_params() {
-        if m.layout.kind(i) == wirecal::model::ParamKind::RobotTranslation {
+        if m.layout().kind(i) == wirecal::model::ParamKind::RobotTranslation {
             assert_eq!(est[i], nominal[i], "{}", m.names()[i]);
         }
     }

@@ -41,9 +41,9 @@ fn tracker_asset_has_the_pose_and_reflector_parameters() {
             "R2.y", "R2.z", "R3.x", "R3.y", "R3.z"
         ]
     );
-    assert_eq!(m.layout.kind(33), ParamKind::GroundRotation);
-    assert_eq!(m.layout.kind(30), ParamKind::Ground);
-    assert_eq!(m.layout.kind(36), ParamKind::Gripper);
+    assert_eq!(m.layout().kind(33), ParamKind::GroundRotation);
+    assert_eq!(m.layout().kind(30), ParamKind::Ground);
+    assert_eq!(m.layout().kind(36), ParamKind::Gripper);
     // The datasheet's figures (Leica AT500, half the MPE).
     assert_eq!(t.hardware.distance_sigma, 5e-6);
     assert_eq!(t.hardware.acceptance_deg, 30.0);
@@ -137,7 +137,7 @@ fn tracker_identifiability_counts_and_names_the_gauge() {
     // The tracker's pose trades against the robot's base axes (the world
     // gauge: where the robot stands in the tracker's frame), the gripper
     // frame's six against the reflectors (the gripper gauge).
-    use wirecal::identify::identifiability::Gauge;
+    use wirecal::identify::Gauge;
     let world = a
         .null_space
         .iter()
@@ -248,8 +248,8 @@ fn ideal_bench_sights_the_reflectors_as_the_model_and_reports_the_cone() {
 #[test]
 fn a_shape_on_the_beam_blocks_the_tracker() {
     use wirecal::bench::{Bench, PhysicsConfig};
-    use wirecal::model::rig::Rig;
-    use wirecal::model::robot::Robot;
+    use wirecal::model::Rig;
+    use wirecal::model::Robot;
     use wirecal::truth::Truth;
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rigs/tracker.toml"),
