@@ -6,9 +6,9 @@ use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::{Array1, Array2, Array3, ArrayViewD};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLikeDyn};
 use pyo3::prelude::*;
+use wirecal::model::JOINTS;
 use wirecal::model::Model;
 use wirecal::model::poses::Pose;
-use wirecal::model::JOINTS;
 
 /// An array-like argument of floats, any shape (lists and integer arrays
 /// are converted, as `numpy.asarray(x, float)` would).

@@ -13,8 +13,8 @@ use wirecal::identify::{
     self as front_door, Analysis, Estimator, Identification, Priority, Settings, Summary,
 };
 use wirecal::kinematics;
-use wirecal::model::poses::Pose;
 use wirecal::model::JOINTS;
+use wirecal::model::poses::Pose;
 
 /// The settings of the keyword arguments every identification takes.
 fn settings(

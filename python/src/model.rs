@@ -10,10 +10,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 use wirecal::kinematics;
-use wirecal::model::poses;
-use wirecal::model::{Layout, Rig};
 use wirecal::model::Robot;
+use wirecal::model::poses;
 use wirecal::model::urdf::UrdfOptions;
+use wirecal::model::{Layout, Rig};
 use wirecal::model::{Model, poses::MAX_POSES};
 use wirecal::truth::{self, Perturbation};
 
