@@ -33,14 +33,14 @@ fn bench(c: &mut Criterion) {
         rtol: wirecal::identify::RTOL,
     };
     let rig = NominalRig::new(&model, &physics).unwrap();
-    let ranges = model.rig().workspace;
-    let screened = plan::screen(&rig, &ranges, opts.candidates, 1);
+    let ranges = &model.rig().workspace;
+    let screened = plan::screen(&rig, ranges, opts.candidates, 1);
     let (cand, _) = plan::prepare(&model, &screened.feasible, &opts).unwrap();
     let start = plan::random_grid(cand.len(), opts.n, 2);
     let mut g = c.benchmark_group("plan_102_of_5000");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.bench_function("feasibility", |b| {
-        b.iter(|| plan::screen(&rig, &ranges, black_box(opts.candidates), 1))
+        b.iter(|| plan::screen(&rig, ranges, black_box(opts.candidates), 1))
     });
     g.bench_function("rows", |b| {
         b.iter(|| plan::prepare(&model, black_box(&screened.feasible), &opts).unwrap())
@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("total", |b| {
         b.iter(|| {
             let rig = NominalRig::new(&model, &physics).unwrap();
-            let s = plan::screen(&rig, &ranges, black_box(opts.candidates), 1);
+            let s = plan::screen(&rig, ranges, black_box(opts.candidates), 1);
             let (cand, _) = plan::prepare(&model, &s.feasible, &opts).unwrap();
             let start = plan::random_grid(cand.len(), opts.n, 2);
             plan::exchange(&cand, Objective::O1, start).unwrap()
@@ -60,7 +60,7 @@ fn bench(c: &mut Criterion) {
     g.finish();
     // `--objective predicted` (same grid size, 50 control poses in the
     // workspace): the objective's context, then DETMAX and the exchange.
-    let control = wirecal::model::poses::uniform(&ranges, 50, 3);
+    let control = wirecal::model::poses::uniform(ranges, 50, 3);
     let physics_budget =
         wirecal::design::predict::NoiseBudget::from_bench(&model.rig().hardware, &physics, 0.0);
     let (_, analysis) = plan::prepare(&model, &screened.feasible, &opts).unwrap();

@@ -79,7 +79,7 @@ fn session(path: &std::path::Path) -> usize {
     let wc = w
         .add_channel(schema, "/wire_sensors", "cdr", &none)
         .unwrap();
-    let (mut k, mut from) = (0u32, Pose::from(model.rig().home));
+    let (mut k, mut from) = (0u32, model.rig().home);
     let mut put = |q: &Pose, k: &mut u32| {
         let t_ns = 1_766_000_000_000_000_000 + u64::from(*k) * 10_000_000;
         let stamp = || Time {

@@ -17,13 +17,7 @@ fn write(out: &Path) -> wirecal::Result<()> {
     let x = truth::draw(&model, &Perturbation::DEFAULT, 1);
     rec.truth_params(&x)?;
     let set = poses::uniform(&model.rig().workspace, 12, 1);
-    record_model_run(
-        &mut rec,
-        &x,
-        &model.rig().home.into(),
-        &set,
-        (0.5, 0.5, 100.0),
-    )?;
+    record_model_run(&mut rec, &x, &model.rig().home, &set, (0.5, 0.5, 100.0))?;
     rec.finish()?;
     Ok(())
 }

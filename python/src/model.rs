@@ -255,7 +255,7 @@ impl PyModel {
             RigArg::Rig(r) => r.get().inner.clone(),
             RigArg::Name(n) => PyRig::load(py, n)?.inner,
         };
-        let mut m = Model::new(robot, rig);
+        let mut m = Model::try_new(robot, rig)?;
         if shared_points {
             m = m.with_shared_points();
         }

@@ -1,7 +1,7 @@
 //! The bench's physics settings: time step, drives, settling, noise, sampling.
 
 use crate::error::{Error, Result};
-use crate::model::robot::JOINTS;
+use crate::model::robot::{JOINTS, JointKind, Robot};
 use serde::{Deserialize, Serialize};
 
 /// Joint stiffness used in ideal mode, N·m/rad: rigid for any practical purpose
@@ -17,6 +17,32 @@ pub const DEFAULT_JOINT_REPEATABILITY: [f64; JOINTS] = [3.8e-4, 3.8e-4, 3.8e-4, 
 /// tuned with [`DEFAULT_JOINT_REPEATABILITY`].
 pub(crate) const DEFAULT_LOST_MOTION: [f64; JOINTS] =
     [3.7e-3, 3.7e-3, 3.7e-3, 7.2e-3, 7.2e-3, 7.2e-3];
+
+/// Default drive stiffness of a revolute joint, N·m/rad.
+const DEFAULT_STIFFNESS: f64 = 5e4;
+
+/// Defaults of a prismatic joint (a ball-screw linear axis with a preloaded
+/// nut): axial stiffness, N/m (screw, nut and bearings in series, 100–500
+/// N/µm on catalogue axes); repeatability σ, m (±5 µm catalogue class);
+/// lost motion, m (a preloaded nut's few µm).
+const PRISMATIC_STIFFNESS: f64 = 2e8;
+const PRISMATIC_REPEATABILITY: f64 = 2e-6;
+const PRISMATIC_LOST_MOTION: f64 = 5e-6;
+
+/// A per-joint key's defaults: a 6R arm's value on joints 1 to 3, on its
+/// wrist (4 to 6), and a prismatic joint's.
+type Defaults = (f64, f64, f64);
+const STIFFNESS: Defaults = (DEFAULT_STIFFNESS, DEFAULT_STIFFNESS, PRISMATIC_STIFFNESS);
+const REPEATABILITY: Defaults = (
+    DEFAULT_JOINT_REPEATABILITY[0],
+    DEFAULT_JOINT_REPEATABILITY[3],
+    PRISMATIC_REPEATABILITY,
+);
+const LOST_MOTION: Defaults = (
+    DEFAULT_LOST_MOTION[0],
+    DEFAULT_LOST_MOTION[3],
+    PRISMATIC_LOST_MOTION,
+);
 
 /// How the joint drives hold the commanded angle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,8 +62,10 @@ pub enum Drive {
 pub struct PhysicsConfig {
     /// Time step, s.
     pub dt: f64,
-    /// Joint drive stiffness per joint, N·m/rad (Harmonic Drive order: 1e4–1e5).
-    pub stiffness: [f64; JOINTS],
+    /// Joint drive stiffness per joint, N·m/rad (Harmonic Drive order:
+    /// 1e4–1e5), N/m for a prismatic joint. One value per joint of the robot
+    /// (a scenario's is checked against it, [`PhysicsConfig::for_robot`]).
+    pub stiffness: Vec<f64>,
     /// Drive damping as a fraction of critical, `D = 2ζ√(K·I)` with `I` the
     /// inertia about the joint axis at the target pose.
     pub damping_ratio: f64,
@@ -54,14 +82,16 @@ pub struct PhysicsConfig {
     pub ideal: bool,
     /// Joint repeatability: one standard deviation per joint of a random
     /// offset of the drive's target, drawn afresh for every visit, rad (the
-    /// scatter of a joint's servo and encoder from one arrival to the next).
-    pub joint_repeatability: [f64; JOINTS],
+    /// scatter of a joint's servo and encoder from one arrival to the next);
+    /// m for a prismatic joint.
+    pub joint_repeatability: Vec<f64>,
     /// Lost motion per joint, rad: the width of the gear train's dead band.
     /// The link follows the motor through a play operator (see
     /// [`crate::bench::Play`]): after a motion longer than the band it trails
     /// the command by half the band, `−s·lost_motion/2` with `s` the sign of
-    /// the joint's last motion, so a pose reached from two sides differs.
-    pub lost_motion: [f64; JOINTS],
+    /// the joint's last motion, so a pose reached from two sides differs; m
+    /// for a prismatic joint.
+    pub lost_motion: Vec<f64>,
     /// Settled when the largest joint change over one step is below this, rad.
     pub settle_dq: f64,
     /// … and the largest joint rate `|Δq|/dt` is below this, rad/s.
@@ -114,14 +144,14 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         PhysicsConfig {
             dt: 1e-3,
-            stiffness: [5e4; JOINTS],
+            stiffness: vec![DEFAULT_STIFFNESS; JOINTS],
             damping_ratio: 1.0,
             drive: Drive::Spring,
             solver_iterations: 1,
             gravity: true,
             ideal: false,
-            joint_repeatability: DEFAULT_JOINT_REPEATABILITY,
-            lost_motion: DEFAULT_LOST_MOTION,
+            joint_repeatability: DEFAULT_JOINT_REPEATABILITY.to_vec(),
+            lost_motion: DEFAULT_LOST_MOTION.to_vec(),
             settle_dq: 1e-9,
             settle_velocity: 1e-6,
             max_settle_steps: 3000,
@@ -147,30 +177,88 @@ impl PhysicsConfig {
         }
     }
 
+    /// The defaults for `robot`'s joints (the other settings at their
+    /// defaults): a 6R arm's are [`PhysicsConfig::default`]'s. For any other
+    /// arm, the last three joints of an arm of more than three take the 6R
+    /// wrist's values (joints 4 to 6), every other revolute joint the 6R
+    /// arm's (joints 1 to 3), and a prismatic joint a ball-screw axis's:
+    /// stiffness 2e8 N/m, repeatability σ 2e-6 m, lost motion 5e-6 m.
+    pub fn for_robot(robot: &Robot) -> Self {
+        let mut c = PhysicsConfig::default();
+        for (_, defaults, v) in c.per_joint_mut() {
+            *v = default_per_joint(robot, defaults);
+        }
+        c
+    }
+
+    /// Checks the per-joint vectors against `robot`: each of `given` (the
+    /// keys a scenario sets) must have one value per joint, and each not
+    /// given takes `robot`'s default ([`PhysicsConfig::for_robot`]). Errors
+    /// name the key (`physics.lost_motion`), both lengths and the robot.
+    pub fn resolve(&mut self, robot: &Robot, given: &[&str]) -> Result<()> {
+        let n = robot.joints.len();
+        for (key, defaults, v) in self.per_joint_mut() {
+            if !given.contains(&key) {
+                *v = default_per_joint(robot, defaults);
+            } else if v.len() != n {
+                return Err(Error::input(format!(
+                    "expected {n} values (one per joint of robot `{}`), found {}",
+                    robot.name,
+                    v.len()
+                ))
+                .with_place(format!("physics.{key}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses per-joint vectors that have not one value per joint of
+    /// `robot` (as [`PhysicsConfig::resolve`] with every key given).
+    pub(crate) fn check_joints(&self, robot: &Robot) -> Result<()> {
+        self.clone().resolve(robot, &PhysicsConfig::PER_JOINT_KEYS)
+    }
+
+    /// The keys of `[physics]` that hold one value per joint.
+    pub(crate) const PER_JOINT_KEYS: [&'static str; 3] =
+        ["stiffness", "joint_repeatability", "lost_motion"];
+
+    /// The per-joint vectors by key, with their defaults.
+    fn per_joint_mut(&mut self) -> [(&'static str, Defaults, &mut Vec<f64>); 3] {
+        [
+            ("stiffness", STIFFNESS, &mut self.stiffness),
+            (
+                "joint_repeatability",
+                REPEATABILITY,
+                &mut self.joint_repeatability,
+            ),
+            ("lost_motion", LOST_MOTION, &mut self.lost_motion),
+        ]
+    }
+
     /// Joint stiffness in effect: the configured one, or rigid in ideal mode.
-    pub(crate) fn effective_stiffness(&self) -> [f64; JOINTS] {
+    pub(crate) fn effective_stiffness(&self) -> Vec<f64> {
         if self.ideal {
-            [IDEAL_STIFFNESS; JOINTS]
+            vec![IDEAL_STIFFNESS; self.stiffness.len()]
         } else {
-            self.stiffness
+            self.stiffness.clone()
         }
     }
 
     /// Joint repeatability σ in effect (zero in ideal mode), rad.
-    pub(crate) fn effective_joint_repeatability(&self) -> [f64; JOINTS] {
+    pub(crate) fn effective_joint_repeatability(&self) -> Vec<f64> {
         if self.ideal {
-            [0.0; JOINTS]
+            vec![0.0; self.joint_repeatability.len()]
         } else {
-            self.joint_repeatability
+            self.joint_repeatability.clone()
         }
     }
 
     /// Lost motion in effect (zero in ideal mode), rad.
-    pub(crate) fn effective_lost_motion(&self) -> [f64; JOINTS] {
+    pub(crate) fn effective_lost_motion(&self) -> Vec<f64> {
         if self.ideal {
-            [0.0; JOINTS]
+            vec![0.0; self.lost_motion.len()]
         } else {
-            self.lost_motion
+            self.lost_motion.clone()
         }
     }
 
@@ -240,7 +328,7 @@ impl PhysicsConfig {
             if !(k.is_finite() && *k > 0.0) {
                 return bad(
                     &format!("stiffness[{j}]"),
-                    "a positive stiffness in N·m/rad",
+                    "a positive stiffness in N·m/rad (N/m for a prismatic joint)",
                     *k,
                 );
             }
@@ -253,7 +341,7 @@ impl PhysicsConfig {
                 if !(v.is_finite() && *v >= 0.0) {
                     return bad(
                         &format!("{key}[{j}]"),
-                        "a finite non-negative angle in rad",
+                        "a finite non-negative angle in rad (m for a prismatic joint)",
                         *v,
                     );
                 }
@@ -395,4 +483,20 @@ impl PhysicsConfig {
         }
         self.sample_every().map(|_| ())
     }
+}
+
+/// `robot`'s values of a per-joint key from its `defaults` (the rule of
+/// [`PhysicsConfig::for_robot`]).
+fn default_per_joint(robot: &Robot, (arm, wrist, prismatic): Defaults) -> Vec<f64> {
+    let n = robot.joints.len();
+    robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| match joint.kind {
+            JointKind::Prismatic => prismatic,
+            JointKind::Revolute if n > 3 && j + 3 >= n => wrist,
+            JointKind::Revolute => arm,
+        })
+        .collect()
 }

@@ -1100,7 +1100,7 @@ mod tests {
         let clearance = 1e-3;
         let sensors = &model.rig.sensors;
         let (mut contacts, mut close, mut judged, mut pairs) = (0, 0, 0, 0);
-        let mut from = poses::Pose::from(model.rig.home);
+        let mut from = model.rig.home;
         // Random poses in draw order, each move sampled at 60 instants.
         for to in poses::uniform(&model.rig.workspace, 25, 3) {
             let mut slack = Slack::new();

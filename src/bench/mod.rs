@@ -227,7 +227,7 @@ pub struct Bench {
     /// Seed of each visit's own stream for its hold samples and its reading,
     /// so a reading does not depend on how many samples came before it.
     hold_seed: u64,
-    ranges: [(f64, f64); JOINTS],
+    ranges: Vec<(f64, f64)>,
     config: PhysicsConfig,
     sample_every: usize,
     /// Steps of `dt` in one step of a move (see [`PhysicsConfig::move_dt`]).
@@ -292,6 +292,8 @@ impl Bench {
     /// the nominal wire ends at home. `seed` drives the per-visit noise.
     pub fn new(model: &Model, truth: &Truth, config: &PhysicsConfig, seed: u64) -> Result<Bench> {
         config.validate()?;
+        model.robot.require_six("the Rapier bench")?;
+        config.check_joints(&model.robot)?;
         let n = model.n_sensors();
         if truth.params.len() != model.n_params()
             || truth.zero_error.len() != n
@@ -363,12 +365,12 @@ impl Bench {
             home: None,
             tracker: tracker::Sight::new(model, x),
         };
-        let home = bench.run(&model.rig.home.into(), &[], true, None)?;
+        let home = bench.run(&model.rig.home, &[], true, None)?;
         if let Some(why) = home.outcome.reasons() {
             return Err(Error::infeasible(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
                 model.rig.name,
-                degrees(&model.rig.home.into()),
+                degrees(&model.rig.home),
                 why.join("; ")
             )));
         }

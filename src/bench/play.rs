@@ -9,18 +9,17 @@
 //! band, which is what ISO 9283's multi-directional test (vAP) measures.
 
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 
 /// The dead bands of the six joints and where each link sits within its band.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Play {
-    width: [f64; JOINTS],
+    width: Vec<f64>,
     link: Pose,
 }
 
 impl Play {
     /// Bands of `width` (rad) with each link centred on the motor at `start`.
-    pub fn new(width: [f64; JOINTS], start: Pose) -> Play {
+    pub fn new(width: Vec<f64>, start: Pose) -> Play {
         Play { width, link: start }
     }
 
@@ -36,11 +35,12 @@ impl Play {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::robot::JOINTS;
 
     #[test]
     fn trails_by_half_the_band_after_a_long_motion_and_holds_inside_it() {
         let w = [0.01, 0.02, 0.0, 0.01, 0.01, 0.01];
-        let mut p = Play::new(w, Pose::zeros(JOINTS));
+        let mut p = Play::new(w.to_vec(), Pose::zeros(JOINTS));
         // Up by 0.1 rad: every link trails by w/2.
         let y = p.follow(&[0.1; JOINTS]);
         for j in 0..JOINTS {

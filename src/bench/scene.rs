@@ -94,9 +94,9 @@ pub(crate) struct Scene {
     gripper: Frame,
     robot: Robot,
     drive: Drive,
-    stiffness: [f64; JOINTS],
+    stiffness: Vec<f64>,
     damping_ratio: f64,
-    damping: [f64; JOINTS],
+    damping: Vec<f64>,
     shapes: Vec<(Owner, ColliderHandle)>,
 }
 
@@ -217,7 +217,7 @@ impl Scene {
             drive: cfg.drive,
             stiffness: cfg.effective_stiffness(),
             damping_ratio: cfg.damping_ratio,
-            damping: [0.0; JOINTS],
+            damping: vec![0.0; JOINTS],
             shapes,
         };
         scene.set_target(&Pose::zeros(JOINTS));

@@ -59,8 +59,8 @@ impl NoiseBudget {
             reading_sigma: hw.repeatability,
             resolution: hw.resolution(),
             compensation_residual,
-            joint_sigma: physics.joint_repeatability,
-            lost_motion: physics.lost_motion,
+            joint_sigma: std::array::from_fn(|j| physics.joint_repeatability[j]),
+            lost_motion: std::array::from_fn(|j| physics.lost_motion[j]),
         }
     }
 
@@ -828,7 +828,7 @@ pub fn error_map(
             b + 1
         )));
     }
-    let ws = model.rig.workspace;
+    let ws = &model.rig.workspace;
     let mut map = ErrorMap {
         joints: (a, b),
         ranges: (ws[a], ws[b]),
@@ -836,7 +836,7 @@ pub fn error_map(
         position: Vec::new(),
     };
     map.position = map
-        .joint_vectors(&model.rig.home.into())
+        .joint_vectors(&model.rig.home)
         .iter()
         .map(|q| prediction.at(model, q).position)
         .collect();

@@ -139,7 +139,7 @@ pub fn visit_bias(
     let lost = if which.lost_motion {
         physics.effective_lost_motion()
     } else {
-        [0.0; JOINTS]
+        vec![0.0; JOINTS]
     };
     let ranges = model.robot.ranges();
     // The bench's play starts centred on zero and first moves home.
@@ -175,7 +175,7 @@ pub fn visit_bias(
                 }),
         )
     };
-    let home = Pose::from(model.rig.home);
+    let home = model.rig.home;
     let home_offset = offset(&mut play, &home);
     let zero = lengths(&home, &home_offset);
     let mut readings = Vec::with_capacity(visits.len());

@@ -119,6 +119,6 @@ pub fn solve(
 }
 
 /// Whether `q` lies within `ranges`.
-pub fn within(q: &Pose, ranges: &[(f64, f64); JOINTS]) -> bool {
-    (0..JOINTS).all(|j| (ranges[j].0..=ranges[j].1).contains(&q[j]))
+pub fn within(q: &Pose, ranges: &[(f64, f64)]) -> bool {
+    q.len() == ranges.len() && q.iter().zip(ranges).all(|(v, r)| (r.0..=r.1).contains(v))
 }

@@ -302,7 +302,7 @@ pub(crate) fn import_command_with(
     let (robot_src, rig_src) = asset_sources(robot, rig)?;
     let full = Rig::parse(&rig_src)?;
     let n = sensors.unwrap_or(full.sensors.len());
-    let model = Model::new(Robot::from_source(&robot_src, urdf)?, full.with_sensors(n)?);
+    let model = Model::try_new(Robot::from_source(&robot_src, urdf)?, full.with_sensors(n)?)?;
     import_model(
         csv,
         out,

@@ -285,7 +285,8 @@ impl RunMetadata {
                     .with_underlying(e)
             })?,
         };
-        Ok(Model::new(robot, rig))
+        Model::try_new(robot, rig)
+            .map_err(|e| e.context_at(file, place("rig")).with_kind(ErrorKind::Log))
     }
 }
 

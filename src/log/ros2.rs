@@ -1010,7 +1010,7 @@ pub fn import_command(
         sensors.unwrap_or(full.sensors.len())
     };
     let rig = if tracker { full } else { full.with_sensors(n)? };
-    let model = Model::new(Robot::from_source(&robot_src, urdf)?, rig);
+    let model = Model::try_new(Robot::from_source(&robot_src, urdf)?, rig)?;
     let meta =
         RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(urdf);
     import_bag(bag, out, &model, &meta, topics, resolution, &|j| *j)

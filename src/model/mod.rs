@@ -298,16 +298,32 @@ pub struct Model {
 
 impl Model {
     /// Builds the model and its zeroing lengths from nominal assets: the
-    /// encoders are zeroed at the rig's home pose, or, for a robot whose
-    /// joint count is not the rig's (a rig asset's home is a 6R pose), at
-    /// `q = 0` ([`Model::new_at`] to choose).
+    /// encoders are zeroed at the rig's home pose.
+    ///
+    /// # Panics
+    /// If the rig's home and workspace do not have one value per joint of
+    /// the robot (a caller's bug: a model built from user input goes through
+    /// [`Model::try_new`], which refuses it).
     pub fn new(robot: Robot, rig: Rig) -> Model {
-        let home = if robot.joints.len() == JOINTS {
-            rig.home.to_vec()
-        } else {
-            vec![0.0; robot.joints.len()]
-        };
-        Model::new_at(robot, rig, home)
+        Model::try_new(robot, rig).unwrap_or_else(|e| panic!("{}", e.message()))
+    }
+
+    /// As [`Model::new`], a rig whose home pose or workspace has not one value
+    /// per joint of the robot refused, naming the rig, the robot and both
+    /// lengths (a 6R rig asset given a 7-joint arm).
+    pub fn try_new(robot: Robot, rig: Rig) -> crate::error::Result<Model> {
+        let n = robot.joints.len();
+        if rig.home.len() != n || rig.workspace.len() != n {
+            return Err(crate::error::Error::input(format!(
+                "rig `{}` has a home pose of {} joint values and a workspace of {}: expected {n}, one per joint of robot `{}`",
+                rig.name,
+                rig.home.len(),
+                rig.workspace.len(),
+                robot.name
+            )));
+        }
+        let home = rig.home.to_vec();
+        Ok(Model::new_at(robot, rig, home))
     }
 
     /// The nominal robot.
@@ -332,8 +348,10 @@ impl Model {
         &self.l0
     }
 
-    /// As [`Model::new`], the encoders zeroed at `home` (one angle per joint,
-    /// rad).
+    /// As [`Model::new`], the encoders zeroed at `home` (one value per joint,
+    /// rad or m), whatever the rig's home and workspace hold (a study of a
+    /// robot on a rig made for another arm; the bench and the planner read
+    /// the rig's).
     ///
     /// # Panics
     /// If `home`'s length is not the robot's joint count (a caller's bug).

@@ -3,7 +3,8 @@
 
 use crate::error::{Error, Result};
 use crate::model::assets::{self, Shape, Source};
-use crate::model::robot::JOINTS;
+use crate::model::poses::Pose;
+use crate::model::robot::MAX_JOINTS;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
@@ -62,10 +63,12 @@ pub struct Rig {
     pub description: String,
     /// Layout family.
     pub layout: Layout,
-    /// The pose at which the encoders are zeroed, radians.
-    pub home: [f64; JOINTS],
-    /// Joint sub-ranges in which the rig's wires can be used, radians (pose grids are drawn here).
-    pub workspace: [(f64, f64); JOINTS],
+    /// The pose at which the encoders are zeroed, one value per joint of the
+    /// robot the rig is for: radians (metres for a prismatic joint).
+    pub home: Pose,
+    /// Joint sub-ranges in which the rig's wires can be used, one per joint,
+    /// as [`Rig::home`] (pose grids are drawn here).
+    pub workspace: Vec<(f64, f64)>,
     /// Nozzle holes, world frame.
     pub ground: Vec<Point>,
     /// Wire ends, gripper frame.
@@ -246,7 +249,7 @@ struct RawRig {
     #[serde(default)]
     description: String,
     layout: Layout,
-    home_deg: [f64; JOINTS],
+    home_deg: Vec<f64>,
     workspace: RawWorkspace,
     ground: Vec<RawPoint>,
     gripper: Vec<RawPoint>,
@@ -261,20 +264,47 @@ struct RawRig {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawWorkspace {
-    min_deg: [f64; JOINTS],
-    max_deg: [f64; JOINTS],
+    min_deg: Vec<f64>,
+    max_deg: Vec<f64>,
 }
 
 impl RawWorkspace {
-    /// The joint sub-ranges in radians, each checked to be an interval.
-    pub(super) fn radians(&self, path: &std::path::Path) -> Result<[(f64, f64); JOINTS]> {
-        let mut workspace = [(0.0, 0.0); JOINTS];
-        for (j, w) in workspace.iter_mut().enumerate() {
-            let (lo, hi) = (self.min_deg[j], self.max_deg[j]);
-            assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-            *w = (lo.to_radians(), hi.to_radians());
+    /// The home pose and the joint sub-ranges in radians: `home_deg`,
+    /// `min_deg` and `max_deg` of one equal length in 1..=[`MAX_JOINTS`] (one
+    /// value per joint of the robot the rig is for), each range an interval.
+    pub(super) fn radians(
+        &self,
+        path: &std::path::Path,
+        home_deg: &[f64],
+    ) -> Result<(Pose, Vec<(f64, f64)>)> {
+        let n = home_deg.len();
+        if !(1..=MAX_JOINTS).contains(&n) {
+            return Err(Error::at(
+                path,
+                "home_deg",
+                format!("expected 1 to {MAX_JOINTS} angles (one per joint), found {n}"),
+            ));
         }
-        Ok(workspace)
+        assets::finite(path, "home_deg", home_deg)?;
+        for (key, v) in [("min_deg", &self.min_deg), ("max_deg", &self.max_deg)] {
+            if v.len() != n {
+                return Err(Error::at(
+                    path,
+                    format!("workspace.{key}"),
+                    format!(
+                        "expected {n} angles (one per joint, as home_deg has), found {}",
+                        v.len()
+                    ),
+                ));
+            }
+        }
+        let mut workspace = Vec::with_capacity(n);
+        for (j, (&lo, &hi)) in self.min_deg.iter().zip(&self.max_deg).enumerate() {
+            assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
+            workspace.push((lo.to_radians(), hi.to_radians()));
+        }
+        let home = Pose::from_fn(n, |j| home_deg[j].to_radians());
+        Ok((home, workspace))
     }
 }
 
@@ -335,8 +365,7 @@ impl Rig {
         }
         let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
         let path = &src.path;
-        assets::finite(path, "home_deg", &raw.home_deg)?;
-        let workspace = raw.workspace.radians(path)?;
+        let (home, workspace) = raw.workspace.radians(path, &raw.home_deg)?;
         let ground = points(src, "ground", &raw.ground)?;
         let gripper = points(src, "gripper", &raw.gripper)?;
         if raw.sensor.is_empty() {
@@ -418,7 +447,7 @@ impl Rig {
             name: raw.name,
             description: raw.description,
             layout: raw.layout,
-            home: raw.home_deg.map(f64::to_radians),
+            home,
             workspace,
             ground,
             gripper,

@@ -17,14 +17,14 @@ pub const JOINTS: usize = 6;
 /// ([`Robot::parse_serial`]).
 pub const MAX_JOINTS: usize = 12;
 
-/// A nominal 6R robot (paper §II, "second option").
+/// A nominal serial robot of 1 to [`MAX_JOINTS`] joints (paper §II, "second option").
 #[derive(Debug, Clone)]
 pub struct Robot {
     /// Name from the asset.
     pub name: String,
     /// Free text from the asset (where the numbers come from).
     pub description: String,
-    /// The six joints, base to wrist.
+    /// The joints, base to wrist.
     pub joints: Vec<Joint>,
     /// `N_7`: nominal transform from the last joint frame to the gripper frame.
     pub gripper: Frame,
@@ -190,7 +190,9 @@ impl Robot {
     }
 
     /// Loads a built-in robot by name, a robot TOML file by path, or a URDF
-    /// file (`.urdf`, tip the last link, meshes beside it; see [`crate::model::urdf`]).
+    /// file (`.urdf`, tip the last link, meshes beside it; see [`crate::model::urdf`]):
+    /// a serial arm of 1 to [`MAX_JOINTS`] revolute or prismatic joints, as
+    /// [`Robot::parse_serial`] and [`urdf::parse_serial`] read them.
     pub fn load(name_or_path: &str) -> Result<Robot> {
         Robot::load_with(name_or_path, &UrdfOptions::default())
     }
@@ -201,21 +203,37 @@ impl Robot {
     /// that is not a folder.
     pub fn load_with(name_or_path: &str, options: &UrdfOptions) -> Result<Robot> {
         if urdf::is_urdf(name_or_path) {
-            return urdf::load(Path::new(name_or_path), &check_options(options)?);
+            let path = Path::new(name_or_path);
+            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            return urdf::parse_serial(path, &text, &check_options(options)?);
         }
         let src = assets::source(name_or_path, assets::BUILTIN_ROBOTS, "robots")?;
-        not_urdf_options(&src, options)?;
-        Robot::parse(&src)
+        Robot::from_source(&src, options)
     }
 
     /// A robot from an asset's text already read: URDF when `src.path` says
-    /// so (read with `options`), wirecal's TOML otherwise.
+    /// so (read with `options`), wirecal's TOML otherwise; any serial arm
+    /// (as [`Robot::load`]).
     pub(crate) fn from_source(src: &Source, options: &UrdfOptions) -> Result<Robot> {
         if urdf::is_urdf(&src.path.to_string_lossy()) {
-            return urdf::parse(&src.path, &src.text, &check_options(options)?);
+            return urdf::parse_serial(&src.path, &src.text, &check_options(options)?);
         }
         not_urdf_options(src, options)?;
-        Robot::parse(src)
+        Robot::parse_serial(src)
+    }
+
+    /// Refuses a robot whose joint count is not six, for `what` (a stage that
+    /// still takes 6R arms only): the sentence names the robot, its joint
+    /// count and what needs six.
+    pub fn require_six(&self, what: &str) -> Result<()> {
+        if self.joints.len() == JOINTS {
+            return Ok(());
+        }
+        Err(Error::input(format!(
+            "robot `{}` has {} joints: {what} takes a 6R arm (six joints) only",
+            self.name,
+            self.joints.len()
+        )))
     }
 
     /// Parses and validates a robot asset: a 6R arm (what the bench, the
@@ -313,9 +331,9 @@ impl Robot {
         })
     }
 
-    /// Joint ranges: radians, metres for a prismatic joint.
-    pub fn ranges(&self) -> [(f64, f64); JOINTS] {
-        std::array::from_fn(|j| self.joints[j].range)
+    /// Joint ranges, one per joint: radians, metres for a prismatic joint.
+    pub fn ranges(&self) -> Vec<(f64, f64)> {
+        self.joints.iter().map(|j| j.range).collect()
     }
 }
 

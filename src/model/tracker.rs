@@ -10,7 +10,6 @@ use crate::error::{Error, Result};
 use crate::model::assets::{self, Shape, Source};
 use crate::model::frame::Frame;
 use crate::model::rig::{Layout, Point, RawWorkspace, Rig, SensorHardware};
-use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
@@ -141,7 +140,7 @@ struct RawTrackerRig {
     name: String,
     #[serde(default)]
     description: String,
-    home_deg: [f64; JOINTS],
+    home_deg: Vec<f64>,
     workspace: RawWorkspace,
     tracker: RawTracker,
     reflector: Vec<RawReflector>,
@@ -231,8 +230,7 @@ pub(crate) fn is_tracker_asset(text: &str) -> bool {
 pub(crate) fn parse(src: &Source) -> Result<Rig> {
     let raw: RawTrackerRig = assets::parse_toml(&src.path, &src.text)?;
     let path = &src.path;
-    assets::finite(path, "home_deg", &raw.home_deg)?;
-    let workspace = raw.workspace.radians(path)?;
+    let (home, workspace) = raw.workspace.radians(path, &raw.home_deg)?;
     let pose = raw.tracker.pose(path)?;
     raw.tracker.hardware.validate(path)?;
     if raw.reflector.is_empty() {
@@ -275,7 +273,7 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
         name: raw.name,
         description: raw.description,
         layout: Layout::Tracker,
-        home: raw.home_deg.map(f64::to_radians),
+        home,
         workspace,
         ground: Vec::new(),
         gripper,

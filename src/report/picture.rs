@@ -176,7 +176,7 @@ pub fn of_simulation(sim: &Simulation) -> String {
         .position(|v| wire_trouble(&v))
         .or_else(|| sim.visits.iter().position(|v| v.readings().is_none()))
         .or((!sim.visits.is_empty()).then_some(0));
-    let home = Pose::from(model.rig.home);
+    let home = model.rig.home;
     let mut poses = vec![Posed {
         label: "home (the encoders' zero)".into(),
         q: home,

@@ -522,7 +522,7 @@ fn analyse(
     options: &CompareOptions,
 ) -> Result<Analysed> {
     let t0 = Instant::now();
-    let model = Model::new(robot.clone(), l.rig.clone());
+    let model = Model::try_new(robot.clone(), l.rig.clone())?;
     let pose_seed = Seeds::from_master(options.seed).poses;
     let set = poses::uniform(&model.rig.workspace, options.poses, pose_seed);
     let a = identify::identifiable(&model, &set, &Settings::default())?;

@@ -56,7 +56,7 @@ pub fn model(loaded: &Loaded, rig: &RigSpec) -> Result<Model> {
     if let Some(overrides) = &rig.hardware {
         r.hardware = hardware_with(&r.hardware, overrides, &loaded.path)?;
     }
-    let model = Model::new(robot, r);
+    let model = Model::try_new(robot, r).map_err(|e| e.in_file(&loaded.path))?;
     loaded
         .scenario
         .identification
@@ -177,7 +177,7 @@ pub(crate) fn draw_poses(
     let homes: Vec<(&NominalRig, Pose)> = rigs
         .iter()
         .zip(models)
-        .map(|(r, m)| (r, m.rig.home.into()))
+        .map(|(r, m)| (r, m.rig.home))
         .collect();
     let approach = scenario.poses.one_sided();
     route::reachable(
@@ -255,7 +255,7 @@ pub fn route(
         return Ok(draw());
     }
     let rig = NominalRig::new(model, &scenario.physics)?;
-    let home = Pose::from(model.rig.home);
+    let home = model.rig.home;
     let first = first.min(poses.len());
     let approach = approach.as_ref();
     let mut out = route::plan(&rig, &home, &home, &poses[..first], approach);

@@ -544,7 +544,7 @@ fn rig_figure(replay: &Replay) -> crate::report::Figure {
         faint,
         reasons: Vec::new(),
     };
-    let mut poses = vec![posed("home (nominal)".into(), model.rig.home.into(), true)];
+    let mut poses = vec![posed("home (nominal)".into(), model.rig.home, true)];
     poses.extend(
         replay
             .poses
@@ -684,7 +684,7 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
         let rig = if tracker { full } else { full.with_sensors(n)? };
         let resolution = opts.resolution.unwrap_or(rig.hardware.resolution());
         let map = robot.joint_map.clone();
-        let model = crate::model::Model::new(robot, rig);
+        let model = crate::model::Model::try_new(robot, rig)?;
         let mut meta =
             RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(&urdf);
         meta.scenario = text;
@@ -696,7 +696,7 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
         .map(Imported::Bag);
     }
     if tracker {
-        let model = crate::model::Model::new(robot, full);
+        let model = crate::model::Model::try_new(robot, full)?;
         let job = crate::log::points_csv::PointsImport {
             model: &model,
             robot: &robot_src,
@@ -710,7 +710,7 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
     let n = opts.sensors.unwrap_or(full.sensors.len());
     let rig = full.with_sensors(n)?;
     let resolution = opts.resolution.unwrap_or(rig.hardware.resolution());
-    let model = crate::model::Model::new(robot, rig);
+    let model = crate::model::Model::try_new(robot, rig)?;
     let mut meta =
         RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(&urdf);
     meta.scenario = text;

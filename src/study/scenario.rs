@@ -752,7 +752,7 @@ pub fn load(path: Option<&Path>, overrides: &[String], seed: Option<u64>) -> Res
             DEFAULT.to_string(),
         ),
     };
-    load_with(path, text, overrides, seed)
+    load_resolved(path, text, overrides, seed, true)
 }
 
 /// As [`load`], from text already read (`path` names it in errors and
@@ -762,6 +762,20 @@ pub(crate) fn load_with(
     text: String,
     overrides: &[String],
     seed: Option<u64>,
+) -> Result<Loaded> {
+    load_resolved(path, text, overrides, seed, false)
+}
+
+/// As [`load_with`]; `resolve`: the per-joint physics checked against the
+/// scenario's robot and completed from its defaults
+/// ([`PhysicsConfig::resolve`]; a log's recorded scenario is not, as its
+/// robot is the log's and its bench has run).
+fn load_resolved(
+    path: PathBuf,
+    text: String,
+    overrides: &[String],
+    seed: Option<u64>,
+    resolve: bool,
 ) -> Result<Loaded> {
     // Parse once as a table, to report syntax errors with their line and column.
     let _: toml::Table = assets::parse_toml(&path, &text)?;
@@ -793,7 +807,12 @@ pub(crate) fn load_with(
         (scenario, merged)
     };
     resolve_grid(&mut scenario, &path, &final_text)?;
-    validate(&scenario).map_err(|e| {
+    let resolved = if resolve {
+        resolve_physics(&mut scenario, &path, &final_text)
+    } else {
+        Ok(())
+    };
+    resolved.and_then(|()| validate(&scenario)).map_err(|e| {
         let overridden = e.place().and_then(|p| {
             overrides
                 .iter()
@@ -828,7 +847,9 @@ fn written_by<'a>(text: &str, overrides: &'a [String], line: usize) -> Option<&'
 pub fn load_text(path: &Path, text: &str) -> Result<Loaded> {
     let mut scenario: Scenario = assets::parse_toml(path, text)?;
     resolve_grid(&mut scenario, path, text)?;
-    validate(&scenario).map_err(|e| e.in_file(path))?;
+    resolve_physics(&mut scenario, path, text)
+        .and_then(|()| validate(&scenario))
+        .map_err(|e| e.in_file(path))?;
     Ok(Loaded {
         scenario,
         text: text.to_string(),
@@ -855,6 +876,20 @@ fn resolve_grid(s: &mut Scenario, scenario_path: &Path, text: &str) -> Result<()
     s.poses.count = grid.len() + s.poses.control;
     s.poses.file = Some(p.display().to_string());
     Ok(())
+}
+
+/// Checks `[physics]`'s per-joint vectors against the scenario's robot, each
+/// not given set to the robot's defaults ([`PhysicsConfig::resolve`]): a 6R
+/// arm's are the scenario's defaults as they were.
+fn resolve_physics(s: &mut Scenario, scenario_path: &Path, text: &str) -> Result<()> {
+    let table: toml::Table = assets::parse_toml(scenario_path, text)?;
+    let physics = table.get("physics").and_then(toml::Value::as_table);
+    let given: Vec<&str> = PhysicsConfig::PER_JOINT_KEYS
+        .into_iter()
+        .filter(|k| physics.is_some_and(|p| p.contains_key(*k)))
+        .collect();
+    let robot = load_robot(scenario_path, text, &s.robot)?;
+    s.physics.resolve(&robot, &given)
 }
 
 /// Sets a dotted key (`physics.dt=0.002`, `identification.splits=[50,80]`).

@@ -61,7 +61,7 @@ pub fn record_error_map(
     let mut rec = Recording::create(path, model, options)?;
     rec.log_model(Variant::Nominal, &x, &Guide::designed(model, &x))?;
     rec.set_time(0, 0.0);
-    rec.log_robot(Variant::Nominal, &x, &model.rig.home.into())?;
+    rec.log_robot(Variant::Nominal, &x, &model.rig.home)?;
     for c in clouds {
         let pts: Vec<[f32; 3]> = c.points.iter().map(f32x3).collect();
         let colours: Vec<rerun::Color> = c

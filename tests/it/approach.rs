@@ -32,10 +32,10 @@ fn a_one_sided_approach_takes_up_every_joints_lost_motion_the_same_way() {
         10,
         &["poses.approach=\"one-sided\"", "poses.approach_deg=1.0"],
     );
-    let w = loaded.scenario.physics.lost_motion;
+    let w = &loaded.scenario.physics.lost_motion;
     let mut worst: f64 = 0.0;
     for v in &sim.visits {
-        for ((drive, q), w) in v.truth.q_drive.iter().zip(&v.q).zip(&w) {
+        for ((drive, q), w) in v.truth.q_drive.iter().zip(&v.q).zip(w) {
             worst = worst.max((drive - (q - 0.5 * w)).abs());
         }
     }

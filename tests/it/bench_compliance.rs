@@ -37,7 +37,7 @@ fn compliance_error(
 
 fn tight(stiffness: [f64; JOINTS]) -> PhysicsConfig {
     PhysicsConfig {
-        stiffness,
+        stiffness: stiffness.to_vec(),
         // Settled to far below the bound, so the test measures the drive, not the stop rule.
         settle_dq: 1e-13,
         settle_velocity: 1e-10,

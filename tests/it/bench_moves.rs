@@ -118,9 +118,9 @@ fn coarse_holds_give_the_reference_dwells() {
     // The default bench's compliant joints, and the rigid, repeatable robot
     // of the Figure-10 studies, each against its holds stepped at 1 kHz.
     let rigid = PhysicsConfig {
-        stiffness: [1e12; 6],
-        joint_repeatability: [0.0; 6],
-        lost_motion: [0.0; 6],
+        stiffness: vec![1e12; 6],
+        joint_repeatability: vec![0.0; 6],
+        lost_motion: vec![0.0; 6],
         ..PhysicsConfig::default()
     };
     for coarse in [PhysicsConfig::default(), rigid] {

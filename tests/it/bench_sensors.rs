@@ -90,7 +90,7 @@ fn repeated_visits_scatter_by_the_repeatability() {
     // the default 0.4–1 mrad it would dominate; the same pose leaves the lost
     // motion unchanged).
     let physics = PhysicsConfig {
-        joint_repeatability: [0.0; 6],
+        joint_repeatability: vec![0.0; 6],
         ..PhysicsConfig::default()
     };
     let mut bench = Bench::new(&model, &truth, &physics, 5).unwrap();
@@ -98,7 +98,7 @@ fn repeated_visits_scatter_by_the_repeatability() {
     let trials = 60;
     let mut readings: Vec<Vec<f64>> = Vec::new();
     for _ in 0..trials {
-        let v = bench.visit(&q.into()).unwrap();
+        let v = bench.visit(&q).unwrap();
         readings.push(v.readings().unwrap().to_vec());
     }
     let n = model.n_sensors();
@@ -199,7 +199,7 @@ fn infeasible_poses_are_reported_with_their_reason() {
     // Outside the joint range: refused, not moved.
     let mut q = model.rig().home;
     q[1] = 1.5;
-    let v = bench.visit(&q.into()).unwrap();
+    let v = bench.visit(&q).unwrap();
     match &v.outcome {
         Outcome::Infeasible(r) => {
             assert!(
@@ -404,7 +404,7 @@ fn bad_physics_settings_are_rejected_by_name() {
         ),
         (
             PhysicsConfig {
-                stiffness: [5e4, 5e4, f64::NAN, 5e4, 5e4, 5e4],
+                stiffness: vec![5e4, 5e4, f64::NAN, 5e4, 5e4, 5e4],
                 ..PhysicsConfig::default()
             },
             "physics.stiffness[2]",

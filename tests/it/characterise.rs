@@ -255,8 +255,8 @@ fn the_rig_bench_reads_with_the_same_play() {
     let m = model_with("isotropic", hw);
     let truth = Truth::draw(&m, &Perturbation::DEFAULT, 1);
     let physics = wirecal::bench::PhysicsConfig {
-        joint_repeatability: [0.0; 6],
-        lost_motion: [0.0; 6],
+        joint_repeatability: vec![0.0; 6],
+        lost_motion: vec![0.0; 6],
         ..Default::default()
     };
     let mut bench = wirecal::bench::Bench::new(&m, &truth, &physics, 1).unwrap();

@@ -93,7 +93,7 @@ fn model_log() -> Vec<u8> {
     .unwrap();
     let m = rec.model().clone();
     let (x, set, _) = drawn(&m, 4, 12, 4);
-    record_model_run(&mut rec, &x, &m.rig().home.into(), &set, (0.3, 0.4, 100.0)).unwrap();
+    record_model_run(&mut rec, &x, &m.rig().home, &set, (0.3, 0.4, 100.0)).unwrap();
     rec.finish().unwrap().into_inner()
 }
 
@@ -294,7 +294,7 @@ fn wires_closer_than_the_clearance_are_infeasible_at_their_segment_distance() {
         };
         Bench::new(&m, &truth, &PhysicsConfig::ideal(), 1).unwrap()
     };
-    let seen = bench_on(&rig).visit(&q.into()).unwrap();
+    let seen = bench_on(&rig).visit(&q).unwrap();
     assert!(seen.readings().is_some(), "{:?}", seen.outcome);
     let (wa, wb) = (&seen.truth.wires[a], &seen.truth.wires[b]);
     let mid = (wa.exit + wa.end) / 2.0;
@@ -313,7 +313,7 @@ fn wires_closer_than_the_clearance_are_infeasible_at_their_segment_distance() {
             xyz: nozzle,
         });
         moved.sensors[b].ground = moved.ground.len() - 1;
-        let v = bench_on(&moved).visit(&q.into()).unwrap();
+        let v = bench_on(&moved).visit(&q).unwrap();
         let (wa, wb) = (&v.truth.wires[a], &v.truth.wires[b]);
         let here = crate::fixtures::segment_distance(&wa.exit, &wa.end, &wb.exit, &wb.end);
         assert!(

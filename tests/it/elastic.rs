@@ -96,9 +96,9 @@ fn the_known_loads_are_what_the_bench_deflects_by() {
     let truth = Truth::draw(&m, &zero, 5);
     let k = [1e4, 2e4, 3e4, 4e4, 5e4, 6e4];
     let cfg = PhysicsConfig {
-        stiffness: k,
-        joint_repeatability: [0.0; JOINTS],
-        lost_motion: [0.0; JOINTS],
+        stiffness: k.to_vec(),
+        joint_repeatability: vec![0.0; JOINTS],
+        lost_motion: vec![0.0; JOINTS],
         moves: false,
         settle_dq: 1e-12,
         settle_velocity: 1e-9,
@@ -214,9 +214,9 @@ fn a_compliant_bench_is_identified_with_its_stiffness() {
     let truth = Truth::draw(&m, &Perturbation::DEFAULT, 11);
     let k = 1e4;
     let cfg = PhysicsConfig {
-        stiffness: [k; JOINTS],
-        joint_repeatability: [0.0; JOINTS],
-        lost_motion: [0.0; JOINTS],
+        stiffness: vec![k; JOINTS],
+        joint_repeatability: vec![0.0; JOINTS],
+        lost_motion: vec![0.0; JOINTS],
         moves: false,
         ..PhysicsConfig::default()
     };

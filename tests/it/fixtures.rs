@@ -210,7 +210,7 @@ pub fn csv_of(model: &Model, x: &DVector<f64>, set: &[Pose], res: f64) -> String
         s.push_str(&format!("{t:.2},{},{}\n", qs.join(","), cs.join(",")));
         t += 0.01;
     };
-    let mut from = Pose::from(model.rig().home);
+    let mut from = model.rig().home;
     for q in set {
         for k in 1..30 {
             let u = k as f64 / 30.0;

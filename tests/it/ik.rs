@@ -57,7 +57,7 @@ fn an_unreachable_target_is_an_error_not_a_panic() {
         &model,
         &x,
         &target,
-        &model.rig().home.into(),
+        &model.rig().home,
         &IkOptions::default(),
     )
     .unwrap_err();

@@ -142,16 +142,19 @@ fn the_procedure_measures_the_predicted_lost_motion() {
     let truth = Truth::draw(&model, &Perturbation::DEFAULT, 4);
     let physics = PhysicsConfig {
         gravity: false,
-        stiffness: [1e12; 6],
-        joint_repeatability: [0.0; 6],
-        lost_motion: [2e-3, 1e-3, 3e-3, 4e-3, 2e-3, 5e-3],
+        stiffness: vec![1e12; 6],
+        joint_repeatability: vec![0.0; 6],
+        lost_motion: vec![2e-3, 1e-3, 3e-3, 4e-3, 2e-3, 5e-3],
         ..PhysicsConfig::default()
     };
     let cycles = 2;
     let iso = iso9283::measure(&model, &truth, &physics, 9, cycles, 0.05).unwrap();
     let poses = &iso.test_poses;
     // The same sequence by hand: home (zeroing), RP's warm-up and cycles, then vAP's.
-    let mut play = Play::new(physics.lost_motion, wirecal::model::poses::Pose::zeros(6));
+    let mut play = Play::new(
+        physics.lost_motion.clone(),
+        wirecal::model::poses::Pose::zeros(6),
+    );
     play.follow(&model.rig().home);
     for _ in 0..=cycles {
         for k in (0..5).rev() {

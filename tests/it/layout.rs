@@ -84,7 +84,7 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
         let syn = isotropic::synthesise(&robot, &spec).unwrap();
         // The asset as written, read back, is what the model sees.
         let rig = asset::parse(std::path::Path::new("synth.toml"), &syn.text).unwrap();
-        let q = rig.home;
+        let q: [f64; 6] = rig.home.try_into().unwrap();
         let model = Model::new(robot.clone(), rig);
         let m = jtj_by_differences(&model, &q);
         let rho2 = spec.radius * spec.radius;

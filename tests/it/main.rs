@@ -36,6 +36,7 @@ mod layers;
 mod layout;
 mod mcap;
 mod mcap_bench;
+mod n_joints;
 mod on_the_way;
 mod picture;
 mod plan;

@@ -39,7 +39,7 @@ pub(crate) fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     let readings = record_model_run(
         &mut rec,
         &x,
-        &model.rig().home.into(),
+        &model.rig().home,
         &set,
         (move_s, dwell_s, 100.0),
     )

@@ -80,7 +80,7 @@ fn command(from: &Pose, to: &Pose, physics: &PhysicsConfig, t: f64) -> (Pose, f6
 
 /// Distance of S1's wire from the ball's centre at `t` into the move from home.
 fn distance(m: &Model, centre: &Vector3<f64>, physics: &PhysicsConfig, t: f64) -> f64 {
-    let (q, _) = command(&m.rig().home.into(), &end_pose(), physics, t);
+    let (q, _) = command(&m.rig().home, &end_pose(), physics, t);
     let (exit, end) = wire(m, &q);
     segment_distance(centre, centre, &exit, &end)
 }
@@ -103,7 +103,7 @@ fn a_wire_swept_through_a_link_refuses_the_pose_at_the_crossing_time() {
         check_moves: true,
         ..PhysicsConfig::ideal()
     };
-    let (_, duration) = command(&m.rig().home.into(), &end_pose(), &physics, 0.0);
+    let (_, duration) = command(&m.rig().home, &end_pose(), &physics, 0.0);
     // Both ends clear of the ball, the middle through its centre.
     assert!(distance(&m, &centre, &physics, 0.0) > 2.0 * RADIUS);
     assert!(distance(&m, &centre, &physics, duration) > 2.0 * RADIUS);
@@ -191,15 +191,15 @@ fn a_wire_swept_through_a_link_refuses_the_pose_at_the_crossing_time() {
     // The planner refuses the approach, at one of its instants after the
     // crossing, and judges both ends clear.
     let rig = NominalRig::new(&m, &physics).unwrap();
-    assert!(rig.check(&m.rig().home.into()).is_empty());
+    assert!(rig.check(&m.rig().home).is_empty());
     assert!(rig.check(&end_pose()).is_empty());
-    let refused = rig.check_move(&m.rig().home.into(), &end_pose());
+    let refused = rig.check_move(&m.rig().home, &end_pose());
     let [Infeasible::OnTheWay { clash, time, .. }] = &refused[..] else {
         panic!("the planner found {refused:?}");
     };
     assert_eq!(**clash, touch);
-    let step = duration
-        / (wirecal::design::plan::move_points(&m.rig().home.into(), &end_pose()) + 1) as f64;
+    let step =
+        duration / (wirecal::design::plan::move_points(&m.rig().home, &end_pose()) + 1) as f64;
     assert!(
         *time >= crossing && *time < crossing + step + 1e-9,
         "{time} s"
@@ -207,7 +207,7 @@ fn a_wire_swept_through_a_link_refuses_the_pose_at_the_crossing_time() {
     assert!(
         NominalRig::new(&m, &off)
             .unwrap()
-            .check_move(&m.rig().home.into(), &end_pose())
+            .check_move(&m.rig().home, &end_pose())
             .is_empty()
     );
 }
@@ -222,7 +222,7 @@ fn the_planner_defers_a_pose_whose_approach_clashes() {
         ..PhysicsConfig::ideal()
     };
     let rig = NominalRig::new(&m, &physics).unwrap();
-    let home = Pose::from(m.rig().home);
+    let home = m.rig().home;
     let target = end_pose();
     assert!(!rig.check_move(&home, &target).is_empty());
     // A detour pose whose moves from home and to the target are clear.
@@ -345,7 +345,7 @@ fn closest(m: &Model, centre: &Vector3<f64>, from: &Pose, to: &Pose) -> f64 {
 fn the_planned_route_detours_through_home_and_the_bench_finds_it_clear() {
     use wirecal::design::plan::route::{self, Step};
     let (m, centre) = rig_with_ball_midway();
-    let home = Pose::from(m.rig().home);
+    let home = m.rig().home;
     // The geometry, from the closed form: only the direct move and the
     // path home → BEYOND meet the ball.
     assert!(closest(&m, &centre, &home, &FIRST) > 1.5 * BALL);

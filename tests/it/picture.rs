@@ -225,8 +225,8 @@ fn the_html_report_holds_every_table_and_figure_and_loads_nothing() {
     let x = model.nominal_params();
     let home = picture::Posed {
         label: "home".into(),
-        q: model.rig().home.into(),
-        wires: picture::straight_wires(&model, &x, &model.rig().home.into()),
+        q: model.rig().home,
+        wires: picture::straight_wires(&model, &x, &model.rig().home),
         faint: true,
         reasons: Vec::new(),
     };

@@ -150,7 +150,7 @@ fn map_points_are_predictions_and_scale_with_noise() {
     assert!(p.held().is_empty());
     let map = predict::error_map(&model, &p, 1, 2, 5).unwrap();
     assert_eq!(map.position.len(), 25);
-    let mut q = poses::Pose::from(model.rig().home);
+    let mut q = model.rig().home;
     q[1] = model.rig().workspace[1].1;
     q[2] = model.rig().workspace[2].0;
     assert_eq!(map.position[4], p.at(&model, &q).position);

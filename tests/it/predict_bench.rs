@@ -19,7 +19,7 @@ use wirecal::truth::{self, Perturbation, Truth};
 /// No joint repeatability: what is left of a link's offset is systematic.
 fn quiet() -> PhysicsConfig {
     PhysicsConfig {
-        joint_repeatability: [0.0; JOINTS],
+        joint_repeatability: vec![0.0; JOINTS],
         ..PhysicsConfig::default()
     }
 }
@@ -73,7 +73,7 @@ fn bias_shift_matches_a_nonlinear_identification() {
         let bias = systematic::visit_bias(&model, &physics, &all, which).unwrap();
         let x_true = truth::draw(&model, &Perturbation::DEFAULT, 4);
         // Readings at the links' true angles, zeroed at home as the bench zeroes them.
-        let home = Pose::from(model.rig().home);
+        let home = model.rig().home;
         let home_d = bias.home;
         let at = |q: &Pose, d: &Pose| -> Vec<f64> {
             let qa = Pose::from_fn(JOINTS, |j| q[j] + d[j]);

@@ -31,7 +31,7 @@ fn the_reachable_draw_keeps_the_uniform_poses_whose_path_from_home_is_clear() {
     assert_eq!(drawn, pipeline::pose_set(s, &model, seed).unwrap());
 
     let rig = NominalRig::new(&model, &s.physics).unwrap();
-    let home = poses::Pose::from(model.rig().home);
+    let home = model.rig().home;
     let candidates = poses::uniform(&model.rig().workspace, 16 * 20, seed);
     let passing: Vec<usize> = (0..candidates.len())
         .filter(|&k| rig.check_move(&home, &candidates[k]).is_empty())
@@ -128,7 +128,7 @@ fn a_grid_is_routed_as_given_and_the_route_is_counted() {
     let model = pipeline::model(&l, &l.scenario.rig).unwrap();
     let grid = poses::uniform(&model.rig().workspace, 8, 5);
     let rig = NominalRig::new(&model, &l.scenario.physics).unwrap();
-    let home = poses::Pose::from(model.rig().home);
+    let home = model.rig().home;
     let unreachable = grid
         .iter()
         .filter(|q| !rig.check_move(&home, q).is_empty())

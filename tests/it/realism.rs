@@ -34,8 +34,8 @@ fn window_means_scatter_by_the_closed_form_of_white_noise_plus_repeatability() {
     let model = model_with("isotropic", hw);
     // The same arrival every time: no joint scatter or lost motion, steps not moves.
     let config = PhysicsConfig {
-        joint_repeatability: [0.0; 6],
-        lost_motion: [0.0; 6],
+        joint_repeatability: vec![0.0; 6],
+        lost_motion: vec![0.0; 6],
         moves: false,
         ..PhysicsConfig::default()
     };

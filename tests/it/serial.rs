@@ -13,6 +13,15 @@ use wirecal::model::Robot;
 use wirecal::model::Source;
 use wirecal::model::frame::Frame;
 
+/// `robot` on `rig`, a rig made for a 6R arm: the encoders zeroed at the
+/// rig's home for a 6R arm, at `q = 0` for any other.
+fn model_on(robot: Robot, rig: Rig) -> Model {
+    match robot.joints.len() {
+        6 => Model::new(robot, rig),
+        n => Model::new_at(robot, rig, vec![0.0; n]),
+    }
+}
+
 fn fr3() -> Robot {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/fr3.toml");
     let src = Source {
@@ -217,7 +226,7 @@ fn identifiable_counts_match_an_independent_svd_for_5_6_7_joints_and_prismatic_o
     for rig in ["portal", "isotropic", "tracker"] {
         for (name, robot) in &robots {
             let n = robot.joints.len();
-            let model = Model::new(robot.clone(), Rig::load(rig).unwrap());
+            let model = model_on(robot.clone(), Rig::load(rig).unwrap());
             assert_eq!(model.layout().robot_params(), 4 * n + 6);
             let set = poses(robot, 40);
             let analysis = identify::identifiable(&model, &set, &Settings::default()).unwrap();
@@ -297,7 +306,7 @@ fn serial_kinematics_and_jacobians_match_the_independent_forward_kinematics() {
         (doghi_p3(), "portal"),
         (doghi_p3(), "tracker"),
     ] {
-        kinematics_match(&Model::new(robot, Rig::load(rig).unwrap()));
+        kinematics_match(&model_on(robot, Rig::load(rig).unwrap()));
     }
 }
 
@@ -412,7 +421,7 @@ fn a_noise_free_seven_joint_identification_gives_the_true_readings_with_both_est
         ("ur5e-track", ur5e_track(), "isotropic"),
         ("ur5e-track", ur5e_track(), "portal"),
     ] {
-        let model = Model::new(robot, Rig::load(rig).unwrap());
+        let model = model_on(robot, Rig::load(rig).unwrap());
         let truth = draw(&model, &Perturbation::DEFAULT, 7);
         if name == "ur5e-track" {
             // The track's travel scale and offset are drawn too (1 mm/m, 1 mm).
@@ -463,7 +472,7 @@ fn a_noise_free_seven_joint_identification_gives_the_true_readings_with_both_est
 /// Poses of the wrong length are refused with the count expected.
 #[test]
 fn measurements_of_the_wrong_joint_count_are_refused() {
-    let model = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let model = model_on(fr3(), Rig::load("isotropic").unwrap());
     let six = vec![vec![0.1; 6]; 30];
     let r = vec![0.0; 30 * model.n_readings()];
     let e = identify::identify(&model, &six, &r, &Settings::default())
@@ -489,9 +498,9 @@ fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
     use wirecal::kinematics::correct::least_correction;
     use wirecal::model::calibrated;
     use wirecal::truth::{Perturbation, draw};
-    let nominal = Model::new(fr3(), Rig::load("isotropic").unwrap());
+    let nominal = model_on(fr3(), Rig::load("isotropic").unwrap());
     let truth = draw(&nominal, &Perturbation::DEFAULT, 11);
-    let cal = Model::new(calibrated::robot(&nominal, &truth), nominal.rig().clone());
+    let cal = model_on(calibrated::robot(&nominal, &truth), nominal.rig().clone());
     let (xc, x0) = (cal.nominal_params(), nominal.nominal_params());
     for target in poses(nominal.robot(), 6) {
         let goal = tool(&nominal, &x0, &target);
@@ -628,8 +637,8 @@ fn a_seven_joint_urdf_reads_as_the_asset_and_chains_the_model_cannot_take_are_na
     let asset = fr3();
     let rig = Rig::load("isotropic").unwrap();
     let (a, b) = (
-        Model::new(read.clone(), rig.clone()),
-        Model::new(asset.clone(), rig),
+        model_on(read.clone(), rig.clone()),
+        model_on(asset.clone(), rig),
     );
     for q in poses(&asset, 8) {
         let (fa, fb) = (
@@ -720,7 +729,7 @@ fn a_prismatic_joint_reads_from_urdf_and_toml_and_the_6r_readings_refuse_it() {
             .all(|j| j.kind == JointKind::Revolute)
     );
     assert!(track.warnings.is_empty(), "{:?}", track.warnings);
-    let model = Model::new(track.clone(), Rig::load("isotropic").unwrap());
+    let model = model_on(track.clone(), Rig::load("isotropic").unwrap());
     let names = &model.names()[..8];
     assert_eq!(
         names,

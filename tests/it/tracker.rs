@@ -229,7 +229,7 @@ fn ideal_bench_sights_the_reflectors_as_the_model_and_reports_the_cone() {
     assert!(worst <= 1e-10, "{worst:e} m");
     let mut q = model.rig().home;
     q[4] = 50f64.to_radians();
-    let v = bench.visit(&q.into()).unwrap();
+    let v = bench.visit(&q).unwrap();
     let Outcome::Infeasible(why) = &v.outcome else {
         panic!("a reflector 50° off the beam was read: {:?}", v.outcome);
     };

@@ -120,7 +120,7 @@ fn bad_calls_get_errors_that_say_what_was_expected() {
     let model = model("isotropic", None);
     let mut rec = Recording::create(&out("bad.rrd"), &model, &RecordingOptions::default()).unwrap();
     let short = DVector::zeros(3);
-    let q = wirecal::model::poses::Pose::from(model.rig().home);
+    let q = model.rig().home;
     let e = rec.log_robot(Variant::Nominal, &short, &q).unwrap_err();
     assert!(e.to_string().contains("expected"), "{e}");
     let nominal = model.nominal_params();

@@ -286,7 +286,7 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
     })
 }
 
-fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64); JOINTS]) -> Rig {
+fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64)]) -> Rig {
     let ground = numbered("B", &c.nozzles);
     let gripper = numbered("G", &c.gripper);
     let sensors = (0..6)
@@ -307,16 +307,18 @@ fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64); JOINTS]) -> 
             spec.distance
         ),
         layout: Layout::Isotropic,
-        home: spec.pose_deg.map(f64::to_radians),
+        home: spec.pose_deg.map(f64::to_radians).into(),
         // The shipped sub-ranges about the pose, not about zero: a robot whose
         // gripper faces the frame at another pose (a UR5e's at q1 = 180°)
         // would otherwise be sent to face away from it.
-        workspace: std::array::from_fn(|j| {
-            let (a, b) = DEFAULT_WORKSPACE_DEG[j];
-            let q = spec.pose_deg[j];
-            let (lo, hi) = ranges[j];
-            ((q + a).to_radians().max(lo), (q + b).to_radians().min(hi))
-        }),
+        workspace: (0..JOINTS)
+            .map(|j| {
+                let (a, b) = DEFAULT_WORKSPACE_DEG[j];
+                let q = spec.pose_deg[j];
+                let (lo, hi) = ranges[j];
+                ((q + a).to_radians().max(lo), (q + b).to_radians().min(hi))
+            })
+            .collect(),
         ground,
         gripper,
         sensors,

@@ -186,8 +186,10 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
             spec.sensors, spec.width, spec.height, spec.distance
         ),
         layout: Layout::Portal,
-        home,
-        workspace: DEFAULT_WORKSPACE_DEG.map(|(a, b)| (a.to_radians(), b.to_radians())),
+        home: home.into(),
+        workspace: DEFAULT_WORKSPACE_DEG
+            .map(|(a, b)| (a.to_radians(), b.to_radians()))
+            .to_vec(),
         ground,
         gripper,
         sensors,

@@ -36,7 +36,7 @@ pub struct NominalRig {
     sensors: Vec<Sensor>,
     limits: Vec<f64>,
     clearance: f64,
-    ranges: [(f64, f64); JOINTS],
+    ranges: Vec<(f64, f64)>,
     /// The rig's home pose, where the wires are hooked on.
     home: Pose,
     /// The bench's moves: speed and acceleration limits, and whether they are checked.
@@ -113,7 +113,7 @@ impl NominalRig {
             sensors: model.rig.sensors.clone(),
             clearance: physics.wire_clearance,
             ranges: model.robot.ranges(),
-            home: model.rig.home.into(),
+            home: model.rig.home,
             moves: (
                 physics.max_joint_speed,
                 physics.max_joint_accel,
@@ -172,7 +172,7 @@ impl NominalRig {
     }
 
     /// The robot's joint ranges.
-    pub fn ranges(&self) -> &[(f64, f64); JOINTS] {
+    pub fn ranges(&self) -> &[(f64, f64)] {
         &self.ranges
     }
 

@@ -36,7 +36,7 @@ struct Entry {
 }
 
 /// Reads a grid from `text` (reported as `path`); every pose must be inside `ranges` (rad).
-pub(crate) fn parse(path: &Path, text: &str, ranges: &[(f64, f64); JOINTS]) -> Result<Vec<Pose>> {
+pub(crate) fn parse(path: &Path, text: &str, ranges: &[(f64, f64)]) -> Result<Vec<Pose>> {
     let file: File = assets::parse_toml(path, text)?;
     if file.pose.is_empty() {
         return Err(Error::at(
@@ -83,7 +83,7 @@ pub(crate) fn parse(path: &Path, text: &str, ranges: &[(f64, f64); JOINTS]) -> R
 }
 
 /// Reads a grid file; every pose must be inside `ranges` (rad).
-pub(crate) fn read(path: &Path, ranges: &[(f64, f64); JOINTS]) -> Result<Vec<Pose>> {
+pub(crate) fn read(path: &Path, ranges: &[(f64, f64)]) -> Result<Vec<Pose>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse(path, &text, ranges)
 }

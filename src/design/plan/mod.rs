@@ -96,12 +96,7 @@ pub struct Screening {
 /// and, when it checks moves, reach from its home pose by the rule a
 /// planned route refuses by ([`route::plan`]), so a planned grid run with
 /// `route = "planned"` has no pose refused before the run.
-pub fn screen(
-    rig: &NominalRig,
-    ranges: &[(f64, f64); crate::model::robot::JOINTS],
-    count: usize,
-    seed: u64,
-) -> Screening {
+pub fn screen(rig: &NominalRig, ranges: &[(f64, f64)], count: usize, seed: u64) -> Screening {
     let drawn = poses::uniform(ranges, count, seed);
     let verdicts: Vec<Vec<Infeasible>> = drawn
         .par_iter()
@@ -397,7 +392,7 @@ pub fn plan_with_control(
     let ranges = if opts.full_range {
         model.robot.ranges()
     } else {
-        model.rig.workspace
+        model.rig.workspace.clone()
     };
     let s = screen(&rig, &ranges, opts.candidates, derived(opts.seed, 0));
     let screening_time = t0.elapsed();
@@ -450,7 +445,7 @@ pub fn plan_with_control(
     let score = |d: &[usize]| objective_value(&cand, ctx.as_ref(), d, opts.objective);
     let pick = |d: &[usize]| -> Vec<Pose> { d.iter().map(|&i| s.feasible[i]).collect() };
     let drawn = pick(&design);
-    let (visits, moves) = order::visit_order(&rig, &model.rig.home.into(), &drawn);
+    let (visits, moves) = order::visit_order(&rig, &model.rig.home, &drawn);
     let grid: Vec<Pose> = visits.iter().map(|&i| drawn[i]).collect();
     let randoms: Vec<Vec<usize>> = (0..opts.random_grids)
         .map(|r| exchange::random(cand.len(), opts.n, derived(opts.seed, 100 + r as u64)))

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use wirecal::kinematics::correct::{self, Bound};
 use wirecal::model::Model;
 use wirecal::model::Rig;
+use wirecal::model::Robot;
 
 /// `wirecal correct` arguments.
 #[derive(Args)]
@@ -56,10 +57,15 @@ impl Correct {
                 ));
             }
         }
-        // Tool poses need no rig: any shipped one completes the model.
+        // Tool poses need no rig: any shipped one completes the model (its
+        // encoders zeroed at q = 0 for an arm that is not 6R).
         let rig = Rig::load("isotropic")?;
-        let calibrated = Model::new(self.urdf.load(&self.robot)?, rig.clone());
-        let nominal = Model::new(self.urdf.load(&self.nominal)?, rig);
+        let model = |robot: Robot| match robot.joints.len() {
+            n if n == rig.home.len() => Model::new(robot, rig.clone()),
+            n => Model::new_at(robot, rig.clone(), vec![0.0; n]),
+        };
+        let calibrated = model(self.urdf.load(&self.robot)?);
+        let nominal = model(self.urdf.load(&self.nominal)?);
         for w in calibrated
             .robot()
             .warnings

@@ -47,7 +47,7 @@ impl Identifiability {
         if let Some(n) = self.sensors {
             rig = rig.with_sensors(n)?;
         }
-        let model = Model::new(robot, rig);
+        let model = Model::try_new(robot, rig)?;
         let settings = Settings {
             priority: self.priority,
             rtol: self.rtol,

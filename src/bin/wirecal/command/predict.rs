@@ -164,7 +164,7 @@ fn record(
         let model = wirecal::study::pipeline::model(loaded, spec)?;
         let x = model.nominal_params();
         let points = map
-            .joint_vectors(&model.rig().home.into())
+            .joint_vectors(&model.rig().home)
             .iter()
             .map(|q| wirecal::kinematics::tool_frame(&model, &x, q).p)
             .collect();
