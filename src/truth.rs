@@ -49,7 +49,7 @@ impl Perturbation {
             // A translation's σ per metre of travel (1 mm/m by default).
             ParamKind::JointScale => self.translation,
             // The bench's drives are the physics settings' stiffness.
-            ParamKind::Compliance => 0.0,
+            ParamKind::Compliance | ParamKind::LinearCompliance => 0.0,
         }
     }
 

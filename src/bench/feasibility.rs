@@ -5,7 +5,6 @@
 use super::reel::Wire;
 use super::scene::{Owner, to_vec};
 use crate::model::rig::Sensor;
-use crate::model::robot::JOINTS;
 use nalgebra::Vector3;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::{self, Ray};
@@ -409,18 +408,27 @@ fn clear_of(seg: &Segment, shape: &dyn Shape, pose: &Pose) -> bool {
 /// the wire is attached to it. A wire whose whole segment is proven clear of
 /// the shape ([`clear_of`]) is clear without trimming it (the trimmed part
 /// lies on the whole).
-fn contact_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
+///
+/// `gripper` is the owner of the gripper's shapes, where the wires end (the
+/// last link: [`gripper_link`]).
+fn contact_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose, gripper: Owner) -> Part {
     if clear_of(&segment(&w.exit, &w.end), shape, pose) {
         return Part::Clear;
     }
-    attached_part(owner, w, shape, pose)
+    attached_part(owner, w, shape, pose, gripper)
+}
+
+/// The owner of the shapes of the link that carries the gripper (the last
+/// of an arm of `joints` joints).
+pub(crate) fn gripper_link(joints: usize) -> Owner {
+    Owner::Link(joints.saturating_sub(1))
 }
 
 /// As [`contact_part`], without the bound.
-fn attached_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose) -> Part {
+fn attached_part(owner: &Owner, w: &Wire, shape: &dyn Shape, pose: &Pose, gripper: Owner) -> Part {
     match owner {
         // Anchored on the gripper: trim where the wire leaves its own link.
-        o if *o == Owner::Link(JOINTS - 1) => wire_part(&w.exit, &w.end, shape, pose, true),
+        o if *o == gripper => wire_part(&w.exit, &w.end, shape, pose, true),
         // Anchored at the nozzle on the structure: trim there.
         Owner::Structure(_) => wire_part(&w.end, &w.exit, shape, pose, true),
         _ => wire_part(&w.end, &w.exit, shape, pose, false),
@@ -543,6 +551,7 @@ pub(crate) fn clashes(
     wires: &[Wire],
     clearance: f64,
     slack: &mut [f64],
+    gripper: Owner,
 ) -> Vec<(Infeasible, f64)> {
     let mut out = Vec::new();
     let mut slack = slack.iter_mut();
@@ -556,7 +565,7 @@ pub(crate) fn clashes(
             if clear_of(&whole, *shape, pose) {
                 continue;
             }
-            let deep = match attached_part(owner, w, *shape, pose) {
+            let deep = match attached_part(owner, w, *shape, pose, gripper) {
                 Part::Inside => Some(depth(&whole, *shape, pose)),
                 Part::Clear => None,
                 Part::Check(seg) => meets(&seg, *shape, pose).then(|| depth(&seg, *shape, pose)),
@@ -768,6 +777,7 @@ pub(crate) fn check(
     wires: &[Wire],
     limits: &[f64],
     clearance: f64,
+    gripper: Owner,
 ) -> Vec<Infeasible> {
     let mut out: Vec<Infeasible> = Vec::new();
     let mut push = |r: Infeasible| {
@@ -793,7 +803,7 @@ pub(crate) fn check(
     }
     for (s, w) in sensors.iter().zip(wires) {
         for (owner, shape, pose) in shapes {
-            let hit = match contact_part(owner, w, *shape, pose) {
+            let hit = match contact_part(owner, w, *shape, pose, gripper) {
                 Part::Inside => true,
                 Part::Clear => false,
                 Part::Check(seg) => meets(&seg, *shape, pose),
@@ -842,7 +852,7 @@ mod tests {
     use crate::model::assets::Shape as AssetShape;
     use crate::model::poses;
     use crate::model::rig::Rig;
-    use crate::model::robot::Robot;
+    use crate::model::robot::{JOINTS, Robot};
     use parry3d_f64::shape::SharedShape;
     use rand::rngs::StdRng;
     use rand::{RngExt, SeedableRng};
@@ -976,6 +986,7 @@ mod tests {
         wires: &[Wire],
         clearance: f64,
     ) -> Vec<(Infeasible, f64)> {
+        let gripper = gripper_link(JOINTS);
         let mut out = Vec::new();
         for (s, w) in sensors.iter().zip(wires) {
             for (owner, shape, pose) in shapes {
@@ -984,7 +995,7 @@ mod tests {
                         .unwrap()
                         .intersecting
                 };
-                let deep = match attached_part(owner, w, *shape, pose) {
+                let deep = match attached_part(owner, w, *shape, pose, gripper) {
                     Part::Inside => Some(depth(&segment(&w.exit, &w.end), *shape, pose)),
                     Part::Clear => None,
                     Part::Check(seg) => parry_meets(&seg).then(|| depth(&seg, *shape, pose)),
@@ -1111,7 +1122,14 @@ mod tests {
                 let (shapes, wires) = (place(&q), wires_at(&q));
                 slack.advance(&shapes, sensors, &last, &wires);
                 let before = slack.gaps.clone();
-                let fast = clashes(&shapes, sensors, &wires, clearance, &mut slack.gaps);
+                let fast = clashes(
+                    &shapes,
+                    sensors,
+                    &wires,
+                    clearance,
+                    &mut slack.gaps,
+                    gripper_link(JOINTS),
+                );
                 let all = straightforward(&shapes, sensors, &wires, clearance);
                 assert_eq!(fast, all, "move to {to:?} at {s}");
                 judged += before.iter().filter(|g| **g <= SKIP_MARGIN).count();

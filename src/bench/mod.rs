@@ -61,7 +61,6 @@ use crate::model::Model;
 use crate::model::frame::Frame;
 use crate::model::poses::Pose;
 use crate::model::rig::Sensor;
-use crate::model::robot::JOINTS;
 use crate::truth::Truth;
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -292,7 +291,6 @@ impl Bench {
     /// the nominal wire ends at home. `seed` drives the per-visit noise.
     pub fn new(model: &Model, truth: &Truth, config: &PhysicsConfig, seed: u64) -> Result<Bench> {
         config.validate()?;
-        model.robot.require_six("the Rapier bench")?;
         config.check_joints(&model.robot)?;
         let n = model.n_sensors();
         if truth.params.len() != model.n_params()
@@ -338,7 +336,7 @@ impl Bench {
             ends.push(kinematics::wire_end(model, x, i));
         }
         let mut bench = Bench {
-            scene: Scene::new(&model.robot, &model.rig, x, config)?,
+            scene: Scene::new(&model.robot, &model.layout, &model.rig, x, config)?,
             limits: reels.iter().map(|r| r.guide_limit).collect(),
             repeatability: hw.repeatability,
             sample_noise: if config.ideal { 0.0 } else { hw.sample_noise },
@@ -354,8 +352,11 @@ impl Bench {
             hold_stride: config.hold_stride()?,
             rng: StdRng::seed_from_u64(seed),
             unit: Normal::new(0.0, 1.0).expect("unit normal is valid"),
-            q_cmd: Pose::zeros(JOINTS),
-            play: Play::new(config.effective_lost_motion(), Pose::zeros(JOINTS)),
+            q_cmd: Pose::zeros(model.n_joints()),
+            play: Play::new(
+                config.effective_lost_motion(),
+                Pose::zeros(model.n_joints()),
+            ),
             time: 0.0,
             steps: 0,
             visits: 0,
@@ -746,6 +747,7 @@ impl Bench {
                         &self.sensors,
                         &self.now,
                         self.config.wire_clearance,
+                        self.scene.gripper(),
                     );
                 }
             }
@@ -768,6 +770,7 @@ impl Bench {
             wires,
             &self.limits,
             self.config.wire_clearance,
+            self.scene.gripper(),
         );
         let tool = self.scene.tool();
         // A reflector the tracker cannot sight is left out of the pose's
@@ -775,7 +778,7 @@ impl Bench {
         // only when none is seen.
         let mut unseen: Vec<bool> = Vec::new();
         if let Some(t) = &self.tracker {
-            let sight = t.check(&tool, &shapes);
+            let sight = t.check(&tool, &shapes, self.scene.gripper());
             unseen = t
                 .names
                 .iter()

@@ -6,6 +6,7 @@
 
 use super::feasibility::{self, Infeasible, Placed, Slack};
 use super::reel::Wire;
+use super::scene::Owner;
 use crate::model::rig::Sensor;
 
 /// One clash seen on the way: what, its deepest sample, and when it began.
@@ -63,10 +64,17 @@ impl MoveClashes {
         sensors: &[Sensor],
         wires: &[Wire],
         clearance: f64,
+        gripper: Owner,
     ) {
         self.slack.advance(shapes, sensors, &self.last, wires);
-        let mut found =
-            feasibility::clashes(shapes, sensors, wires, clearance, &mut self.slack.gaps);
+        let mut found = feasibility::clashes(
+            shapes,
+            sensors,
+            wires,
+            clearance,
+            &mut self.slack.gaps,
+            gripper,
+        );
         let before = self.lines.get_or_insert_with(|| {
             let mut lines = Vec::new();
             feasibility::crossings(sensors, &self.last, &mut lines);

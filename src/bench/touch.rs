@@ -35,7 +35,7 @@ use crate::model::Model;
 use crate::model::frame::{Frame, rot_x, rot_y};
 use crate::model::poses::{self, Pose};
 use crate::model::robot::JOINTS;
-use nalgebra::{Matrix3, SMatrix, Vector3};
+use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
@@ -278,15 +278,33 @@ pub fn plan(model: &Model, spec: &TouchSpec, seed: u64) -> Result<Plan> {
 }
 
 /// The nominal model's joint Jacobian at `q` of the tool point `u` (tool
-/// frame, m): the TCP's velocity plus `ω × R·u`.
-fn position_jacobian(model: &Model, q: &Pose, u: &Vector3<f64>) -> SMatrix<f64, 3, JOINTS> {
+/// frame, m): the TCP's velocity plus `ω × R·u`, one column per joint.
+fn position_jacobian(model: &Model, q: &Pose, u: &Vector3<f64>) -> DMatrix<f64> {
     let x = model.nominal_params();
     let j = kinematics::pose_joint_jacobian(model, &x, q);
     let ru = kinematics::tool_frame(model, &x, q).r * u;
-    SMatrix::<f64, 3, JOINTS>::from_fn(|r, c| {
+    DMatrix::from_fn(3, model.n_joints(), |r, c| {
         let w = Vector3::new(j[(3, c)], j[(4, c)], j[(5, c)]);
         j[(r, c)] + w.cross(&ru)[r]
     })
+}
+
+/// The least joint motion that moves the tool point `u` by `off` at `q`
+/// (`J⁺·off`); `None` at a singularity. A 6R arm's in fixed-size
+/// arithmetic, as it always was (its bits unchanged).
+fn least_step(model: &Model, q: &Pose, u: &Vector3<f64>, off: &Vector3<f64>) -> Option<Vec<f64>> {
+    let j = position_jacobian(model, q, u);
+    if j.ncols() == JOINTS {
+        let j = SMatrix::<f64, 3, JOINTS>::from_fn(|r, c| j[(r, c)]);
+        let jjt = j * j.transpose();
+        return jjt
+            .try_inverse()
+            .map(|inv| (j.transpose() * (inv * off)).as_slice().to_vec());
+    }
+    let jjt = &j * j.transpose();
+    let off = DMatrix::from_column_slice(3, 1, off.as_slice());
+    jjt.try_inverse()
+        .map(|inv| (j.transpose() * (inv * off)).as_slice().to_vec())
 }
 
 /// Jogs the true robot on `bench` from the nominal angles `q0` until the
@@ -327,17 +345,12 @@ fn jog(
             });
         }
         // The least joint motion that moves the tool point by `off` (J⁺·off).
-        let j = position_jacobian(model, &q, u);
-        let jjt = j * j.transpose();
-        let step = jjt
-            .try_inverse()
-            .map(|inv| j.transpose() * (inv * off))
-            .ok_or_else(|| {
-                Error::infeasible(format!(
-                    "registration: the jog to {:?} m met a singularity",
-                    point.as_slice()
-                ))
-            })?;
+        let step = least_step(model, &q, u, &off).ok_or_else(|| {
+            Error::infeasible(format!(
+                "registration: the jog to {:?} m met a singularity",
+                point.as_slice()
+            ))
+        })?;
         for (a, d) in q.iter_mut().zip(step.iter()) {
             *a += d;
         }

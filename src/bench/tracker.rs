@@ -12,7 +12,6 @@ use crate::kinematics::gripper_point;
 use crate::kinematics::points::tracker_frame;
 use crate::model::Model;
 use crate::model::frame::Frame;
-use crate::model::robot::JOINTS;
 use crate::model::tracker::TrackerHardware;
 use nalgebra::{DVector, Vector3};
 
@@ -51,7 +50,13 @@ impl Sight {
 
     /// Every reason a reflector cannot be sighted with the gripper at `tool`
     /// among `shapes` (empty if all can).
-    pub(crate) fn check(&self, tool: &Frame, shapes: &[Placed<'_>]) -> Vec<Infeasible> {
+    /// `gripper`: the owner of the gripper link's shapes, which carry the reflectors.
+    pub(crate) fn check(
+        &self,
+        tool: &Frame,
+        shapes: &[Placed<'_>],
+        gripper: Owner,
+    ) -> Vec<Infeasible> {
         let mut out = Vec::new();
         let limit = self.hardware.acceptance_deg.to_radians();
         let [lo, hi] = self.hardware.range;
@@ -76,7 +81,7 @@ impl Sight {
                 });
             }
             for (owner, shape, pose) in shapes {
-                let own = *owner == Owner::Link(JOINTS - 1);
+                let own = *owner == gripper;
                 if wire_meets(&self.pose.p, &p, *shape, pose, own) {
                     out.push(Infeasible::BeamBlocked {
                         reflector: name.clone(),

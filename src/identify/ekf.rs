@@ -77,6 +77,8 @@ pub fn default_prior(model: &Model) -> DVector<f64> {
         ParamKind::JointScale => 5e-4,
         // A drive at least as stiff as 1e4 N·m/rad (Harmonic Drive order: 1e4–1e5).
         ParamKind::Compliance => 1e-4,
+        // An axis at least as stiff as 1e6 N/m (a ball-screw axis's is 1e8 order).
+        ParamKind::LinearCompliance => 1e-6,
     })
 }
 

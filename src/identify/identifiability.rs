@@ -34,7 +34,10 @@ pub(crate) const GROUPS: &[(&str, &str)] = &[
         "base",
         "joints 1 and 2's axis errors a1..beta2 (where the robot stands)",
     ),
-    ("arm", "joints 3 to 6's axis errors a3..beta6"),
+    (
+        "arm",
+        "joints 3 to N's axis errors a3..betaN, N the last joint (a3..beta6 on a 6R arm)",
+    ),
     (
         "tracker",
         "a tracker rig's pose errors T.x T.y T.z T.alpha T.beta T.gamma",
@@ -66,7 +69,8 @@ pub enum Group {
     /// what carries a rotation about it and a translation along it, the six
     /// directions of the world frame.
     Base,
-    /// `arm`: joints 3 to 6's axis errors `a3 … beta6`.
+    /// `arm`: joints 3 to N's axis errors `a3 … betaN`, N the last joint
+    /// (`a3 … beta6` on a 6R arm).
     Arm,
     /// `tracker`: a tracker rig's pose errors `T.x … T.gamma` (in `ground` too).
     Tracker,

@@ -28,7 +28,7 @@ use crate::kinematics;
 use crate::model::calibrated;
 use crate::model::frame::{Frame, log_rotation};
 use crate::model::poses::Pose;
-use crate::model::robot::{JOINTS, Robot};
+use crate::model::robot::Robot;
 use crate::model::{Model, ParamLayout};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
@@ -70,9 +70,9 @@ pub(crate) fn frame_json<S: serde::Serializer>(
     .serialize(s)
 }
 
-/// The model's flange frame at `q`: the frame of joint 6 after its rotation.
+/// The model's flange frame at `q`: the frame of the last joint after its motion.
 pub(crate) fn flange(model: &Model, x: &DVector<f64>, q: &Pose) -> Frame {
-    kinematics::link_frames(model, x, q)[JOINTS - 1]
+    kinematics::link_frames(model, x, q)[model.n_joints() - 1]
 }
 
 /// The tool centre point taught by the 4-point method from the encoder
@@ -184,7 +184,7 @@ pub fn register(
             (r, Some(skew))
         }
         None => (
-            ParamLayout::gripper_error(model.origin(JOINTS), x, JOINTS).r,
+            ParamLayout::gripper_error(model.origin(model.n_joints()), x, model.n_joints()).r,
             None,
         ),
     };

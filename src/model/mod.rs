@@ -57,6 +57,9 @@ pub enum ParamKind {
     Gain,
     /// A joint's compliance `c_j` (`δq_j = c_j·τ_j`), rad/(N·m).
     Compliance,
+    /// A prismatic joint's compliance `c_j` (`δq_j = c_j·F_j`, the force
+    /// along its axis), m/N.
+    LinearCompliance,
     /// A prismatic joint's travel scale error `scale_j` (its travel is
     /// `(1 + scale_j)·q_j`), relative (dimensionless).
     JointScale,
@@ -77,6 +80,7 @@ impl ParamKind {
         match self {
             ParamKind::Gain | ParamKind::JointScale => "1",
             ParamKind::Compliance => "rad/(N·m)",
+            ParamKind::LinearCompliance => "m/N",
             k if k.is_angle() => "rad",
             _ => "m",
         }
@@ -268,6 +272,8 @@ impl ParamLayout {
             ParamKind::ZeroOffset
         } else if idx < self.gains_end() {
             ParamKind::Gain
+        } else if self.is_prismatic(idx - self.gains_end()) {
+            ParamKind::LinearCompliance
         } else {
             ParamKind::Compliance
         }

@@ -21,13 +21,20 @@ pub(crate) fn markdown(splits: &[Split]) -> String {
          the reels' tension along the wires); joints not listed were not identifiable on \
          these poses. The stiffness `1/c` is given where `c` exceeds twice its σ.\n\n",
     );
-    let mut t = Table::new([
-        "Cal. set",
-        "Alg.",
-        "Joint",
-        "c [µrad/(N·m)]",
-        "Stiffness [N·m/rad]",
-    ]);
+    // A prismatic joint's are m/N and N/m: the headers say so when there is one.
+    let linear = runs
+        .iter()
+        .flat_map(|(_, r)| &r.joint_compliance)
+        .any(|c| c.kind == crate::model::JointKind::Prismatic);
+    let (c_head, k_head) = if linear {
+        (
+            "c [µrad/(N·m); µm/N prismatic]",
+            "Stiffness [N·m/rad; N/m prismatic]",
+        )
+    } else {
+        ("c [µrad/(N·m)]", "Stiffness [N·m/rad]")
+    };
+    let mut t = Table::new(["Cal. set", "Alg.", "Joint", c_head, k_head]);
     for (poses, r) in runs {
         for c in &r.joint_compliance {
             let stiffness = match (c.stiffness, c.stiffness_sigma) {

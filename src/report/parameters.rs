@@ -14,6 +14,7 @@ fn unit(kind: ParamKind) -> (f64, &'static str) {
     match kind {
         ParamKind::Gain | ParamKind::JointScale => (1e6, "ppm"),
         ParamKind::Compliance => (1e6, "µrad/(N·m)"),
+        ParamKind::LinearCompliance => (1e6, "µm/N"),
         k if k.is_angle() => (1e3, "mrad"),
         _ => (1e3, "mm"),
     }

@@ -283,11 +283,10 @@ fn unmeasured(log: &Log) -> Vec<crate::bench::InfeasiblePose> {
             let before = log.samples.partition_point(|s| s.t_ns <= t_ns);
             crate::bench::InfeasiblePose {
                 pose: m.pose,
-                q: before
-                    .checked_sub(1)
-                    .map_or(crate::model::poses::Pose::from([f64::NAN; 6]), |i| {
-                        log.samples[i].q
-                    }),
+                q: before.checked_sub(1).map_or(
+                    crate::model::poses::Pose::from_fn(log.model.n_joints(), |_| f64::NAN),
+                    |i| log.samples[i].q,
+                ),
                 reasons: m.reasons.clone(),
             }
         })

@@ -143,7 +143,14 @@ impl NominalRig {
             return out;
         }
         let (placed, wires) = self.place(q);
-        feasibility::check(&placed, &self.sensors, &wires, &self.limits, self.clearance)
+        feasibility::check(
+            &placed,
+            &self.sensors,
+            &wires,
+            &self.limits,
+            self.clearance,
+            feasibility::gripper_link(self.ranges.len()),
+        )
     }
 
     /// The shapes and wires at commanded pose `q`, nominal geometry.
@@ -195,7 +202,14 @@ impl NominalRig {
         for k in 1..=n + 1 {
             let t = path.duration * k as f64 / (n + 1) as f64;
             let (placed, wires) = self.place(&path.at(t));
-            sweep.sample(t, &placed, &self.sensors, &wires, self.clearance);
+            sweep.sample(
+                t,
+                &placed,
+                &self.sensors,
+                &wires,
+                self.clearance,
+                feasibility::gripper_link(self.ranges.len()),
+            );
         }
         sweep.reasons()
     }
