@@ -13,6 +13,7 @@ mod bench_compliance;
 mod bench_ideal;
 mod bench_moves;
 mod bench_sensors;
+mod bench_seven;
 mod calibrated_rig;
 mod characterise;
 mod cli;
