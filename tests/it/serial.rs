@@ -35,6 +35,19 @@ fn ur5e_track() -> Robot {
     .unwrap()
 }
 
+/// DENSO's HSR065 SCARA (assets/robots/hsr065.urdf): revolute, revolute,
+/// prismatic, revolute, every axis parallel.
+fn hsr065() -> Robot {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/hsr065.urdf");
+    let text = std::fs::read_to_string(path).unwrap();
+    wirecal::model::urdf::parse_serial(
+        std::path::Path::new(path),
+        &text,
+        &wirecal::model::urdf::UrdfOptions::default(),
+    )
+    .unwrap()
+}
+
 /// The DOGHI stand-in with its third joint sliding instead of turning
 /// (±0.2 m along the same axis): a prismatic joint mid-chain.
 fn doghi_p3() -> Robot {
@@ -213,6 +226,7 @@ fn identifiable_counts_match_an_independent_svd_for_5_6_7_joints_and_prismatic_o
         ("fr3", fr3()),
         ("ur5e-track", ur5e_track()),
         ("doghi-p3", doghi_p3()),
+        ("hsr065", hsr065()),
     ];
     for rig in ["portal", "isotropic", "tracker"] {
         for (name, robot) in &robots {
@@ -296,6 +310,8 @@ fn serial_kinematics_and_jacobians_match_the_independent_forward_kinematics() {
         (ur5e_track(), "tracker"),
         (doghi_p3(), "portal"),
         (doghi_p3(), "tracker"),
+        (hsr065(), "isotropic"),
+        (hsr065(), "tracker"),
     ] {
         kinematics_match(&Model::new(robot, Rig::load(rig).unwrap()));
     }
@@ -803,4 +819,135 @@ fn a_prismatic_joint_reads_from_urdf_and_toml_and_the_6r_readings_refuse_it() {
             && e.contains("expected the joint's range [min, max] in metres, found none"),
         "{e}"
     );
+}
+
+/// DENSO's SCARA reads with the figures its file cites: four joints
+/// (revolute, revolute, prismatic, revolute), their ranges, the 0.65 m
+/// reach at zero, the shaft sliding the tool along z metre for metre, and
+/// a warning that its masses are derived (the file gives none).
+#[test]
+#[allow(
+    clippy::approx_constant,
+    reason = "DENSO's file gives joint_4's range as ±6.283185 rad, six decimals, not 2π"
+)]
+fn the_denso_scara_reads_with_its_published_figures() {
+    let r = hsr065();
+    let kinds: Vec<JointKind> = r.joints.iter().map(|j| j.kind).collect();
+    assert_eq!(
+        kinds,
+        [
+            JointKind::Revolute,
+            JointKind::Revolute,
+            JointKind::Prismatic,
+            JointKind::Revolute
+        ]
+    );
+    let ranges: Vec<(f64, f64)> = r.joints.iter().map(|j| j.range).collect();
+    assert_eq!(
+        ranges,
+        [
+            (-2.268928, 2.268928),
+            (-2.617994, 2.617994),
+            (-0.1, 0.22),
+            (-6.283185, 6.283185)
+        ]
+    );
+    let at = |q: [f64; 4]| r.nominal_tool(&q).p;
+    assert!((at([0.0; 4]) - Vector3::new(0.65, 0.0, 0.0)).norm() < 1e-15);
+    // Arm 1 turned a right angle, arm 2 folded back a right angle.
+    let folded = at([
+        std::f64::consts::FRAC_PI_2,
+        -std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+    ]);
+    assert!(
+        (folded - Vector3::new(0.275, 0.375, 0.0)).norm() < 1e-15,
+        "{folded:?}"
+    );
+    let slid = at([0.3, 0.4, 0.2, 1.0]) - at([0.3, 0.4, -0.1, 1.0]);
+    assert!(
+        (slid - Vector3::new(0.0, 0.0, 0.3)).norm() < 1e-15,
+        "{slid:?}"
+    );
+    assert!(
+        r.warnings.iter().any(|w| w.contains("have no <inertial>")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+/// DENSO's SCARA, noise-free, through the front door (Newton–Raphson and
+/// the iterated EKF), readings of this file's forward kinematics. On the
+/// tracker every identifiable combination comes back exactly (≤ 1e-12 m on
+/// poses it never saw with Newton–Raphson; the iterated EKF's tolerance
+/// stops it near 1e-11 m). On the wire rigs it cannot: some of the directions
+/// the analysis finds unidentifiable at the nominal robot (its tool never
+/// tilts and every axis is vertical) are so to first order only, so the
+/// parameters held at nominal leave a residual that falls with the square
+/// of the truth's distance from nominal: measured here at the default
+/// perturbation, a tenth and a hundredth of it (ratios near 100).
+#[test]
+fn a_noise_free_scara_is_exact_on_a_tracker_and_second_order_on_wires() {
+    use wirecal::identify::Estimator;
+    use wirecal::truth::{Perturbation, draw};
+    for rig in ["tracker", "isotropic", "portal"] {
+        let model = Model::new(hsr065(), Rig::load(rig).unwrap());
+        let nominal = model.nominal_params();
+        let drawn = draw(&model, &Perturbation::DEFAULT, 7);
+        assert!(
+            drawn[model.index_of("scale3").unwrap()] != 0.0,
+            "scale3 drawn"
+        );
+        let all = poses(model.robot(), 80);
+        let (calibration, control) = all.split_at(60);
+        for estimator in [Estimator::NewtonRaphson, Estimator::IteratedEkf] {
+            let settings = Settings {
+                estimator,
+                ..Settings::default()
+            };
+            let mut worst = Vec::new();
+            for scale in [1.0, 0.1, 0.01] {
+                let truth = &nominal + (&drawn - &nominal) * scale;
+                let measured: Vec<f64> = calibration
+                    .iter()
+                    .flat_map(|q| readings(&model, &truth, q))
+                    .collect();
+                let found = identify::identify(&model, calibration, &measured, &settings).unwrap();
+                let unseen = control
+                    .iter()
+                    .flat_map(|q| {
+                        let a = wirecal::kinematics::readings(&model, &found.estimate.params, q);
+                        a.into_iter()
+                            .zip(readings(&model, &truth, q))
+                            .map(|(a, b)| (a - b).abs())
+                    })
+                    .fold(0.0, f64::max);
+                println!(
+                    "hsr065 on {rig}, {estimator:?}, perturbation ×{scale}: {} of {} parameters, worst unseen reading error {unseen:.1e} m",
+                    found.analysis.rank,
+                    model.n_params()
+                );
+                worst.push(unseen);
+            }
+            if rig == "tracker" {
+                // The iterated EKF stops at its own tolerance (9e-12 m here,
+                // as on the UR5e's track), Newton–Raphson at rounding.
+                let floor = match estimator {
+                    Estimator::NewtonRaphson => 1e-12,
+                    _ => 1e-10,
+                };
+                assert!(
+                    worst.iter().all(|&w| w <= floor),
+                    "{rig}, {estimator:?}: {worst:?}"
+                );
+            } else {
+                let ratios = [worst[0] / worst[1], worst[1] / worst[2]];
+                assert!(
+                    worst[0] > 1e-7 && ratios.iter().all(|r| (70.0..140.0).contains(r)),
+                    "{rig}, {estimator:?}: {worst:?} (ratios {ratios:?})"
+                );
+            }
+        }
+    }
 }
