@@ -193,10 +193,18 @@ impl Report {
             .find_map(|s| s.runs.first())
             .map_or(model.layout, |r| r.estimate.layout);
         let kinds = (0..layout.len()).map(|i| layout.kind(i)).collect();
+        let mut warnings = model.robot.warnings.clone();
         let (mut exports, dh) = match &exported {
             Some(e) => {
                 let run = &splits[e.split].runs[e.run];
                 let calibrated = export::exported_robot(model, run);
+                // What the exported robot cannot hold (a prismatic joint's
+                // travel scale) is said where the user reads the run.
+                for w in &calibrated.warnings {
+                    if !warnings.contains(w) {
+                        warnings.push(w.clone());
+                    }
+                }
                 (
                     export::files(model, run, &calibrated)?,
                     // The DH rows are written for revolute joints only.
@@ -231,7 +239,7 @@ impl Report {
             iso9283: None,
             registered: None,
             targets: None,
-            warnings: model.robot.warnings.clone(),
+            warnings,
             screen: None,
             instrument: if model.rig.tracker.is_some() {
                 "tracker"

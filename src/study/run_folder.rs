@@ -240,7 +240,11 @@ fn single_with(
         report.targets = u.targets;
     }
     wait.finish();
-    warn_all(show, &warnings);
+    // The log's warnings, then the report's own (the nominal robot's were
+    // said first): a pose measured twice, the exported robot's travel scale.
+    let said = &sim.model.robot.warnings;
+    let report_own = report.warnings.iter().filter(|w| !said.contains(w));
+    warn_all(show, &warnings.iter().chain(report_own).collect::<Vec<_>>());
     if s.outputs.mcap {
         std::fs::write(&log_path, &log).map_err(|e| Error::io(&log_path, e))?;
     }
