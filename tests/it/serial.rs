@@ -25,10 +25,15 @@ fn fr3() -> Robot {
 /// A UR5e on a linear track (assets/robots/ur5e-track.urdf): its first
 /// joint prismatic.
 fn ur5e_track() -> Robot {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/ur5e-track.urdf");
-    let text = std::fs::read_to_string(path).unwrap();
+    serial_urdf("ur5e-track.urdf")
+}
+
+/// A URDF asset of assets/robots read as a serial chain.
+fn serial_urdf(file: &str) -> Robot {
+    let path = format!("{}/assets/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
     wirecal::model::urdf::parse_serial(
-        std::path::Path::new(path),
+        std::path::Path::new(&path),
         &text,
         &wirecal::model::urdf::UrdfOptions::default(),
     )
@@ -38,14 +43,7 @@ fn ur5e_track() -> Robot {
 /// DENSO's HSR065 SCARA (assets/robots/hsr065.urdf): revolute, revolute,
 /// prismatic, revolute, every axis parallel.
 fn hsr065() -> Robot {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/hsr065.urdf");
-    let text = std::fs::read_to_string(path).unwrap();
-    wirecal::model::urdf::parse_serial(
-        std::path::Path::new(path),
-        &text,
-        &wirecal::model::urdf::UrdfOptions::default(),
-    )
-    .unwrap()
+    serial_urdf("hsr065.urdf")
 }
 
 /// The DOGHI stand-in with its third joint sliding instead of turning
