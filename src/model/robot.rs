@@ -222,20 +222,6 @@ impl Robot {
         Robot::parse_serial(src)
     }
 
-    /// Refuses a robot whose joint count is not six, for `what` (a stage that
-    /// still takes 6R arms only): the sentence names the robot, its joint
-    /// count and what needs six.
-    pub fn require_six(&self, what: &str) -> Result<()> {
-        if self.joints.len() == JOINTS {
-            return Ok(());
-        }
-        Err(Error::input(format!(
-            "robot `{}` has {} joints: {what} takes a 6R arm (six joints) only",
-            self.name,
-            self.joints.len()
-        )))
-    }
-
     /// Parses and validates a robot asset: a 6R arm (what the bench, the
     /// planner and the scenarios take; a prismatic joint is refused).
     pub fn parse(src: &Source) -> Result<Robot> {
