@@ -13,8 +13,7 @@ use crate::kinematics;
 use crate::model::Model;
 use crate::model::frame::{self, Frame};
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
-use nalgebra::{DVector, Matrix6, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 /// Settings of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,19 +77,16 @@ pub fn solve(
             return Ok(q);
         }
         let jd = kinematics::pose_joint_jacobian(model, x, &q);
-        let j = Matrix6::from_fn(|r, c| w[r] * jd[(r, c)]);
         let ew = e.component_mul(&w);
-        let jtj = j.transpose() * j;
-        let g = j.transpose() * ew;
+        let normal = Normal::of(&jd, &w, &ew);
         // Levenberg–Marquardt: raise the damping until a step lowers the error.
         let mut accepted = false;
         for _ in 0..30 {
-            let a = jtj + Matrix6::identity() * (lambda * lambda);
-            let Some(step) = a.cholesky().map(|c| c.solve(&g)) else {
+            let Some(step) = normal.damped_step(lambda) else {
                 lambda *= 10.0;
                 continue;
             };
-            let trial = Pose::from_fn(JOINTS, |k| q[k] + step[k]);
+            let trial = Pose::from_fn(q.len(), |k| q[k] + step[k]);
             let et = pose_error(target, &kinematics::tool_frame(model, x, &trial));
             let ct = weighted_norm(&et, options.scale);
             if ct < cost {
@@ -116,6 +112,44 @@ pub fn solve(
         "inverse kinematics of robot `{}`: no joint angles reach the target from {:?} rad (left {dp:.3e} m, {dr:.3e} rad off after {} iterations); is it outside the robot's reach?",
         model.robot.name, seed, options.max_iterations
     )))
+}
+
+/// The weighted normal equations `JᵀJ·s = Jᵀe` of one step: fixed-size for
+/// a six-joint arm (its arithmetic, and so its bits, as they always were),
+/// sized to the arm otherwise (for a redundant arm the damping picks the
+/// small step among the many that reach the target).
+enum Normal {
+    Six(Matrix6<f64>, Vector6<f64>),
+    Any(DMatrix<f64>, DVector<f64>),
+}
+
+impl Normal {
+    /// `jd` the 6×N pose Jacobian, `w` the row weights, `ew` the weighted error.
+    fn of(jd: &DMatrix<f64>, w: &Vector6<f64>, ew: &Vector6<f64>) -> Normal {
+        if jd.ncols() == 6 {
+            let j = Matrix6::from_fn(|r, c| w[r] * jd[(r, c)]);
+            Normal::Six(j.transpose() * j, j.transpose() * ew)
+        } else {
+            let j = DMatrix::from_fn(6, jd.ncols(), |r, c| w[r] * jd[(r, c)]);
+            let g = j.tr_mul(&DVector::from_column_slice(ew.as_slice()));
+            Normal::Any(j.tr_mul(&j), g)
+        }
+    }
+
+    /// The step `(JᵀJ + λ²I)⁻¹·Jᵀe`, `None` where the matrix is not positive definite.
+    fn damped_step(&self, lambda: f64) -> Option<Vec<f64>> {
+        match self {
+            Normal::Six(jtj, g) => {
+                let a = jtj + Matrix6::identity() * (lambda * lambda);
+                a.cholesky().map(|c| c.solve(g).as_slice().to_vec())
+            }
+            Normal::Any(jtj, g) => {
+                let n = jtj.nrows();
+                let a = jtj + DMatrix::identity(n, n) * (lambda * lambda);
+                a.cholesky().map(|c| c.solve(g).as_slice().to_vec())
+            }
+        }
+    }
 }
 
 /// Whether `q` lies within `ranges`.
