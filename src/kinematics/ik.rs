@@ -118,6 +118,10 @@ pub fn solve(
 /// a six-joint arm (its arithmetic, and so its bits, as they always were),
 /// sized to the arm otherwise (for a redundant arm the damping picks the
 /// small step among the many that reach the target).
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one lives on the stack per iteration; boxing the six-joint case would allocate where it never did"
+)]
 enum Normal {
     Six(Matrix6<f64>, Vector6<f64>),
     Any(DMatrix<f64>, DVector<f64>),

@@ -68,8 +68,9 @@ fn an_unreachable_target_is_an_error_not_a_panic() {
 /// prismatic), perturbed: the solver returns one value per joint that puts
 /// the tool on the target, and of the many that do (a redundant arm) one
 /// near the seed: within 1.5× the distance of the angles the target was made
-/// from (the damped steps are each the least; their sum is not the least
-/// motion overall: 9.4% more at worst over these 40 poses), so the self-motion does not drift).
+/// from: the self-motion does not drift. (Each damped step is the least;
+/// their sum is not the least motion overall: 9.4% more at worst over these
+/// 40 poses.)
 #[test]
 fn inverse_kinematics_of_seven_joint_arms_closes_the_loop() {
     use wirecal::model::{Model, Rig, Robot};
