@@ -11,11 +11,13 @@
 //! with the correction it would have made, unless the caller forces it.
 //!
 //! Targets CSV: a header, then one target a row (blank lines and `#`
-//! comment lines are skipped), either `q1..q6` (joint
-//! angles the nominal robot is given, rad; `q1_deg…` in degrees, `q1_rad…`)
+//! comment lines are skipped), either `q1..qN` (joint
+//! angles the nominal robot is given, one per joint of the robot, rad;
+//! `q1_deg…` in degrees, `q1_rad…`)
 //! or `x,y,z,roll,pitch,yaw` (a tool pose in the base frame: m and rad,
-//! `R = Rz(yaw)·Ry(pitch)·Rx(roll)`; `x_mm…`, `roll_deg…` likewise).
-//! Corrected CSV: `row,status,q1..q6,joint_deg,tool_mm,reason`, one line per
+//! `R = Rz(yaw)·Ry(pitch)·Rx(roll)`; `x_mm…`, `roll_deg…` likewise; a 6R
+//! arm only: a tool pose names no joint angles of another arm).
+//! Corrected CSV: `row,status,q1..qN,joint_deg,tool_mm,reason`, one line per
 //! target, in order; `status` is `ok`, `refused` (beyond the bound: no
 //! angles, `joint_deg` and `tool_mm` the correction it would have made) or
 //! `unreachable` (no angles; `reason` says why: outside a joint range, or
@@ -35,6 +37,12 @@
 //! it leaves. Where the damped correction is past the bound or leaves a
 //! joint range, the exact one is tried; a forced correction is the exact one
 //! where it exists.
+//!
+//! An arm of another joint count than six (a redundant arm of seven, one
+//! of five) is corrected by [`least_correction`]: the least joint motion
+//! from the target's angles that puts the tool where the nominal robot
+//! does, so that a redundant arm's self-motion does not drift; the same
+//! bound refuses it, and no correction is damped.
 
 use crate::csv_file::{self, records};
 use crate::error::{Error, Result};
@@ -57,9 +65,10 @@ pub enum Target {
     Tool(Frame),
 }
 
-/// Reads a targets CSV (see the module doc), each target with the line it is
-/// on; errors name the file, the line and the column.
-pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
+/// Reads a targets CSV (see the module doc) for a robot of `joints` joints,
+/// each target with the line it is on; errors name the file, the line and
+/// the column (a row of the wrong length: both counts).
+pub fn read_targets(path: &Path, text: &str, joints: usize) -> Result<Vec<(usize, Target)>> {
     let mut rows = records(path, text);
     let (hline, header): (usize, Vec<String>) = match rows.next() {
         Some(first) => {
@@ -68,7 +77,8 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
         }
         None => (1, Vec::new()),
     };
-    let joints = ["q1", "q2", "q3", "q4", "q5", "q6"];
+    let n = joints;
+    let joints: Vec<String> = (1..=n).map(|j| format!("q{j}")).collect();
     let pose = ["x", "y", "z", "roll", "pitch", "yaw"];
     // Each column's name and its factor to SI: a `_rad`/`_deg`, `_m`/`_mm`
     // suffix, or none (SI, as this format has always been read).
@@ -80,6 +90,17 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
         None => true,
         Some(u) => u.is_angle() == (is_joints || k >= 3),
     });
+    if n != JOINTS && !is_joints {
+        return Err(Error::at(
+            path,
+            format!("line {hline}"),
+            format!(
+                "expected the header `{}` (rad; or q1_deg…, q1_rad…), one angle per joint of the robot's {n}, found `{}` (a tool pose names no joint angles of an arm of {n} joints, and its correction is the least from the angles it is given)",
+                joints.join(","),
+                header.join(",")
+            ),
+        ));
+    }
     if (!is_joints && names != pose) || !units_fit {
         return Err(Error::at(
             path,
@@ -99,14 +120,14 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
     let mut out = Vec::new();
     for row in rows {
         let (line, rec) = row?;
-        if rec.len() != 6 {
+        if rec.len() != names.len() {
             return Err(Error::at(
                 path,
                 format!("line {line}"),
-                format!("expected 6 values, found {}", rec.len()),
+                format!("expected {} values, found {}", names.len(), rec.len()),
             ));
         }
-        let mut v = [0.0; 6];
+        let mut v = Pose::zeros(names.len());
         for (k, field) in rec.iter().enumerate() {
             let place = format!("line {line}, column {}", header[k]);
             v[k] = csv_file::number(path, place, field, "a finite number")? * factor[k];
@@ -114,7 +135,7 @@ pub fn read_targets(path: &Path, text: &str) -> Result<Vec<(usize, Target)>> {
         out.push((
             line,
             if is_joints {
-                Target::Joints(v.into())
+                Target::Joints(v)
             } else {
                 Target::Tool(Frame::from_xyz_rpy([v[0], v[1], v[2]], [v[3], v[4], v[5]]))
             },
@@ -279,13 +300,17 @@ pub fn correct_controller(
 /// The corrected joint angles for `target`: the nominal model's tool pose (for
 /// joint targets) reached by the calibrated model, seeded at the nominal
 /// angles (for a pose target, at the nominal model's solution from the middle
-/// of the ranges), refused past `bound` (`None`: forced, never refused).
+/// of the ranges), refused past `bound` (`None`: forced, never refused). An
+/// arm of other than six joints gets the least correction (the module doc).
 pub fn correct(
     calibrated: &Model,
     nominal: &Model,
     target: &Target,
     bound: Option<&Bound>,
 ) -> Corrected {
+    if calibrated.n_joints() != JOINTS || nominal.n_joints() != JOINTS {
+        return correct_least(calibrated, nominal, target, bound);
+    }
     let ranges = calibrated.robot.ranges();
     let x0 = nominal.nominal_params();
     let (goal, seed) = match target {
@@ -371,6 +396,41 @@ pub fn correct(
     }
 }
 
+/// [`correct`] for an arm of other than six joints: [`least_correction`],
+/// refused past `bound`; a tool pose target is unreachable (it names no
+/// joint angles to correct from).
+fn correct_least(
+    calibrated: &Model,
+    nominal: &Model,
+    target: &Target,
+    bound: Option<&Bound>,
+) -> Corrected {
+    let Target::Joints(q) = target else {
+        return Corrected::Unreachable(format!(
+            "a tool pose names no joint angles of `{}` ({} joints), and its correction is the least from the angles the nominal robot is given: give them (q1..q{})",
+            calibrated.robot.name,
+            calibrated.n_joints(),
+            calibrated.n_joints()
+        ));
+    };
+    let corrected = match least_correction(calibrated, nominal, q) {
+        Ok(v) => Pose::from_fn(v.len(), |j| v[j]),
+        Err(e) => return Corrected::Unreachable(e.message().to_string()),
+    };
+    let goal = kinematics::tool_frame(nominal, &nominal.nominal_params(), q);
+    let c = correction(
+        calibrated,
+        &calibrated.nominal_params(),
+        &goal,
+        q,
+        corrected,
+    );
+    match bound.and_then(|b| b.exceeded(&c, calibrated)) {
+        Some(why) => Corrected::Refused(c, why),
+        None => Corrected::Reached(c),
+    }
+}
+
 /// What a joint's turn costs in a damped correction against the tool's
 /// rotation error, m per rad (a rotation error θ counts as θ·0.1 m): 1° of
 /// joint motion weighs as 5.2 mrad of tool rotation, so a rotation only a
@@ -438,11 +498,11 @@ fn correction(model: &Model, x: &DVector<f64>, goal: &Frame, seed: &Pose, q: Pos
         kinematics::tool_frame(model, x, &q),
     );
     // By the shorter way round: a target given a turn off its range is the same target.
-    let turned = Pose::from_fn(JOINTS, |j| {
+    let turned = Pose::from_fn(q.len(), |j| {
         let d = (q[j] - seed[j]).rem_euclid(std::f64::consts::TAU);
         d.min(std::f64::consts::TAU - d)
     });
-    let worst_joint = (0..JOINTS)
+    let worst_joint = (0..q.len())
         .max_by(|&a, &b| turned[a].total_cmp(&turned[b]))
         .unwrap_or(0);
     let e = ik::pose_error(goal, &to);
@@ -603,9 +663,12 @@ pub fn summary(results: &[Corrected], list: &[(usize, Target)], model: &Model) -
     out
 }
 
-/// The corrected CSV (see the module doc).
-pub fn write_corrected(results: &[Corrected]) -> String {
-    let mut s = String::from("row,status,q1,q2,q3,q4,q5,q6,joint_deg,tool_mm,reason\n");
+/// The corrected CSV (see the module doc) for a robot of `joints` joints.
+pub fn write_corrected(results: &[Corrected], joints: usize) -> String {
+    let names: Vec<String> = (1..=joints).map(|j| format!("q{j}")).collect();
+    let mut s = format!("row,status,{},joint_deg,tool_mm,reason\n", names.join(","));
+    // No angles: an empty field for each joint.
+    let none = ",".repeat(joints);
     let size = |c: &Correction| format!("{:?},{:?}", c.joint.to_degrees(), c.tool * 1e3);
     let quote = |why: &str| format!("\"{}\"", why.replace('"', "'"));
     for (i, r) in results.iter().enumerate() {
@@ -616,10 +679,10 @@ pub fn write_corrected(results: &[Corrected]) -> String {
                 let _ = writeln!(s, "{},ok,{},{},{why}", i + 1, qs.join(","), size(c));
             }
             Corrected::Refused(c, why) => {
-                let _ = writeln!(s, "{},refused,,,,,,,{},{}", i + 1, size(c), quote(why));
+                let _ = writeln!(s, "{},refused{none},{},{}", i + 1, size(c), quote(why));
             }
             Corrected::Unreachable(why) => {
-                let _ = writeln!(s, "{},unreachable,,,,,,,,,{}", i + 1, quote(why));
+                let _ = writeln!(s, "{},unreachable{none},,,{}", i + 1, quote(why));
             }
         }
     }

@@ -500,7 +500,7 @@ fn item5_one_unit_rule_for_every_csv_and_values_that_cannot_be_what_the_header_s
     }
     // correct takes _deg targets as well as bare radians.
     let t = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n10,0,0,0,0,0\n";
-    let list = wirecal::kinematics::correct::read_targets(Path::new("t.csv"), t).unwrap();
+    let list = wirecal::kinematics::correct::read_targets(Path::new("t.csv"), t, 6).unwrap();
     match &list[0].1 {
         wirecal::kinematics::correct::Target::Joints(q) => {
             assert!((q[0] - 10f64.to_radians()).abs() < 1e-15)

@@ -475,17 +475,95 @@ fn measurements_of_the_wrong_joint_count_are_refused() {
     );
 }
 
+/// The tool's pose error `c(dq)` of `cal` (parameters `xc`) at
+/// `target + dq` against `goal` (six rows: position, then the rotation's
+/// skew part), by this file's forward kinematics.
+fn pose_gap(
+    cal: &Model,
+    xc: &DVector<f64>,
+    goal: &Matrix4<f64>,
+    target: &[f64],
+    dq: &nalgebra::SVector<f64, 7>,
+) -> nalgebra::SVector<f64, 6> {
+    let q: Vec<f64> = (0..7).map(|j| target[j] + dq[j]).collect();
+    let m = tool(cal, xc, &q);
+    let r: nalgebra::Matrix3<f64> =
+        goal.fixed_view::<3, 3>(0, 0).transpose() * m.fixed_view::<3, 3>(0, 0);
+    let p = m.fixed_view::<3, 1>(0, 3) - goal.fixed_view::<3, 1>(0, 3);
+    nalgebra::SVector::<f64, 6>::new(
+        p[0],
+        p[1],
+        p[2],
+        0.5 * (r[(2, 1)] - r[(1, 2)]),
+        0.5 * (r[(0, 2)] - r[(2, 0)]),
+        0.5 * (r[(1, 0)] - r[(0, 1)]),
+    )
+}
+
+/// The minimum-norm correction of a 7-joint `cal` for `target` (the tool
+/// where `nominal` puts it there), computed from its Lagrange condition
+/// written as a null-space projection: the tool's pose error `c(dq)`
+/// ([`pose_gap`]) is zero and `dq` is orthogonal to the self-motion
+/// direction `n` (the null vector of `∂c/∂dq`, central differences, by
+/// cofactors: `n_i = (−1)^i·det C_{−i}`), seven equations for seven angles
+/// solved by Newton steps on `[C; nᵀ]`. Returns `dq` and `n` at it.
+fn minimum_norm_correction(
+    cal: &Model,
+    nominal: &Model,
+    target: &[f64],
+) -> (nalgebra::SVector<f64, 7>, nalgebra::SVector<f64, 7>) {
+    use nalgebra::{SMatrix, SVector};
+    let (xc, x0) = (cal.nominal_params(), nominal.nominal_params());
+    let goal = tool(nominal, &x0, target);
+    let c = |dq: &SVector<f64, 7>| pose_gap(cal, &xc, &goal, target, dq);
+    let jac = |dq: &SVector<f64, 7>| -> SMatrix<f64, 6, 7> {
+        let h = 1e-6;
+        let mut j = SMatrix::<f64, 6, 7>::zeros();
+        for k in 0..7 {
+            let (mut up, mut down) = (*dq, *dq);
+            up[k] += h;
+            down[k] -= h;
+            j.set_column(k, &((c(&up) - c(&down)) / (2.0 * h)));
+        }
+        j
+    };
+    let null = |cm: &SMatrix<f64, 6, 7>| -> SVector<f64, 7> {
+        SVector::<f64, 7>::from_fn(|i, _| {
+            let minor =
+                SMatrix::<f64, 6, 6>::from_fn(|r, k| cm[(r, if k < i { k } else { k + 1 })]);
+            if i % 2 == 0 {
+                minor.determinant()
+            } else {
+                -minor.determinant()
+            }
+        })
+        .normalize()
+    };
+    let mut dq = SVector::<f64, 7>::zeros();
+    for _ in 0..40 {
+        let cm = jac(&dq);
+        let n = null(&cm);
+        let f = SVector::<f64, 7>::from_fn(|r, _| if r < 6 { c(&dq)[r] } else { n.dot(&dq) });
+        let mut m = SMatrix::<f64, 7, 7>::zeros();
+        m.fixed_view_mut::<6, 7>(0, 0).copy_from(&cm);
+        m.set_row(6, &n.transpose());
+        dq -= m.lu().solve(&f).unwrap();
+    }
+    assert!(
+        c(&dq).amax() < 1e-12,
+        "the test's solution reaches the goal: {}",
+        c(&dq).amax()
+    );
+    (dq, null(&jac(&dq)))
+}
+
 /// The least joint correction on a redundant arm: FR3 calibrated (the
-/// default perturbation folded into its frames) against its nominal model.
-/// The minimum-norm correction is computed here from its Lagrange condition
-/// written as a null-space projection: the tool's pose error `c(dq)` (six
-/// rows, this file's forward kinematics) is zero and `dq` is orthogonal to
-/// the self-motion direction `n` (the null vector of `∂c/∂dq`, central
-/// differences, by cofactors: `n_i = (−1)^i·det C_{−i}`), seven equations
-/// for seven angles solved by Newton steps on `[C; nᵀ]`.
+/// default perturbation folded into its frames) against its nominal model,
+/// against the test's own minimum-norm correction
+/// ([`minimum_norm_correction`]).
 #[test]
 fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
-    use nalgebra::{Matrix3, SMatrix, SVector};
+    use nalgebra::SVector;
     use wirecal::kinematics::correct::least_correction;
     use wirecal::model::calibrated;
     use wirecal::truth::{Perturbation, draw};
@@ -495,60 +573,7 @@ fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
     let (xc, x0) = (cal.nominal_params(), nominal.nominal_params());
     for target in poses(nominal.robot(), 6) {
         let goal = tool(&nominal, &x0, &target);
-        let at = |dq: &SVector<f64, 7>| -> Vec<f64> { (0..7).map(|j| target[j] + dq[j]).collect() };
-        let c = |dq: &SVector<f64, 7>| -> SVector<f64, 6> {
-            let m = tool(&cal, &xc, &at(dq));
-            let r: Matrix3<f64> =
-                goal.fixed_view::<3, 3>(0, 0).transpose() * m.fixed_view::<3, 3>(0, 0);
-            let p = m.fixed_view::<3, 1>(0, 3) - goal.fixed_view::<3, 1>(0, 3);
-            SVector::<f64, 6>::new(
-                p[0],
-                p[1],
-                p[2],
-                0.5 * (r[(2, 1)] - r[(1, 2)]),
-                0.5 * (r[(0, 2)] - r[(2, 0)]),
-                0.5 * (r[(1, 0)] - r[(0, 1)]),
-            )
-        };
-        let jac = |dq: &SVector<f64, 7>| -> SMatrix<f64, 6, 7> {
-            let h = 1e-6;
-            let mut j = SMatrix::<f64, 6, 7>::zeros();
-            for k in 0..7 {
-                let (mut up, mut down) = (*dq, *dq);
-                up[k] += h;
-                down[k] -= h;
-                j.set_column(k, &((c(&up) - c(&down)) / (2.0 * h)));
-            }
-            j
-        };
-        let null = |cm: &SMatrix<f64, 6, 7>| -> SVector<f64, 7> {
-            SVector::<f64, 7>::from_fn(|i, _| {
-                let minor =
-                    SMatrix::<f64, 6, 6>::from_fn(|r, k| cm[(r, if k < i { k } else { k + 1 })]);
-                if i % 2 == 0 {
-                    minor.determinant()
-                } else {
-                    -minor.determinant()
-                }
-            })
-            .normalize()
-        };
-        let mut dq = SVector::<f64, 7>::zeros();
-        for _ in 0..40 {
-            let cm = jac(&dq);
-            let n = null(&cm);
-            let f = SVector::<f64, 7>::from_fn(|r, _| if r < 6 { c(&dq)[r] } else { n.dot(&dq) });
-            let mut m = SMatrix::<f64, 7, 7>::zeros();
-            m.fixed_view_mut::<6, 7>(0, 0).copy_from(&cm);
-            m.set_row(6, &n.transpose());
-            dq -= m.lu().solve(&f).unwrap();
-        }
-        let n = null(&jac(&dq));
-        assert!(
-            c(&dq).amax() < 1e-12,
-            "the test's solution reaches the goal: {}",
-            c(&dq).amax()
-        );
+        let (dq, n) = minimum_norm_correction(&cal, &nominal, &target);
         let ours = least_correction(&cal, &nominal, &target).unwrap();
         let ours = SVector::<f64, 7>::from_fn(|j, _| ours[j] - target[j]);
         let off = (ours - dq).amax();
@@ -558,11 +583,8 @@ fn the_least_correction_of_a_seven_joint_arm_is_the_minimum_norm_one() {
             ours.dot(&n)
         );
         assert!(off < 1e-9, "{off:e} rad from the minimum-norm correction");
-        assert!(
-            c(&ours).amax() < 1e-10,
-            "ours reaches the goal: {}",
-            c(&ours).amax()
-        );
+        let left = pose_gap(&cal, &xc, &goal, &target, &ours).amax();
+        assert!(left < 1e-10, "ours reaches the goal: {left}");
         // Corrections of a degree or so: the self-motion had room to drift.
         assert!(dq.norm() > 1e-4, "a correction to compare: {}", dq.norm());
     }
@@ -803,4 +825,179 @@ fn a_prismatic_joint_reads_from_urdf_and_toml_and_the_6r_readings_refuse_it() {
             && e.contains("expected the joint's range [min, max] in metres, found none"),
         "{e}"
     );
+}
+
+/// `wirecal correct` on a calibrated FR3 (the default perturbation folded
+/// in, exported as TOML and as URDF), targets of seven angles: every row is
+/// the test's own minimum-norm correction ([`minimum_norm_correction`],
+/// for the robot as the file reads back) within 1e-9 rad and puts the tool
+/// where the nominal robot does (this file's forward kinematics); past the
+/// bound a target is refused with its figures, a correction leaving a joint
+/// range is unreachable; a row of six angles, a 6R header and a tool pose
+/// are refused, naming the file, the line and the counts.
+#[test]
+fn the_correct_command_gives_a_seven_joint_arm_its_least_correction() {
+    use crate::fixtures::{scratch, wirecal, wirecal_code};
+    use nalgebra::SVector;
+    use wirecal::model::calibrated;
+    use wirecal::report::export;
+    use wirecal::truth::{Perturbation, draw};
+    let dir = scratch("correct-seven");
+    let rig = Rig::load("isotropic").unwrap();
+    let nominal = Model::new(fr3(), rig.clone());
+    let truth = draw(&nominal, &Perturbation::DEFAULT, 11);
+    let robot = calibrated::robot(&nominal, &truth);
+    let toml = dir.join("fr3-calibrated.toml");
+    std::fs::write(
+        &toml,
+        export::robot_toml(&robot, "FR3, default perturbation"),
+    )
+    .unwrap();
+    let urdf = dir.join("fr3-calibrated.urdf");
+    std::fs::write(
+        &urdf,
+        export::robot_urdf(&robot, "FR3, default perturbation"),
+    )
+    .unwrap();
+    let fr3_path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/fr3.toml");
+    let header = "q1,q2,q3,q4,q5,q6,q7";
+    let row = |q: &[f64]| -> String {
+        let v: Vec<String> = q.iter().map(|v| format!("{v:?}")).collect();
+        v.join(",")
+    };
+    let targets = poses(nominal.robot(), 5);
+    let csv = dir.join("targets.csv");
+    let rows: Vec<String> = targets.iter().map(|t| row(t)).collect();
+    std::fs::write(&csv, format!("{header}\n{}\n", rows.join("\n"))).unwrap();
+    let out = dir.join("corrected.csv");
+    let (csv_s, out_s) = (csv.to_str().unwrap(), out.to_str().unwrap());
+    let correct = |robot: &std::path::Path, more: &[&str]| -> (String, String) {
+        let mut args = vec![
+            "correct",
+            csv_s,
+            "--robot",
+            robot.to_str().unwrap(),
+            "--nominal",
+            fr3_path,
+            "-o",
+            out_s,
+        ];
+        args.extend(more);
+        let (ok, _, err) = wirecal(&args);
+        assert!(ok, "{err}");
+        (err, std::fs::read_to_string(&out).unwrap())
+    };
+    let read_back = |path: &std::path::Path| -> Robot {
+        let text = std::fs::read_to_string(path).unwrap();
+        if path.extension().is_some_and(|e| e == "urdf") {
+            wirecal::model::urdf::parse_serial(path, &text, &Default::default()).unwrap()
+        } else {
+            Robot::parse_serial(&Source {
+                path: path.into(),
+                text,
+            })
+            .unwrap()
+        }
+    };
+    let x0 = nominal.nominal_params();
+    for file in [&toml, &urdf] {
+        let (err, written) = correct(file, &[]);
+        assert!(
+            err.contains("corrected 5 of 5 targets (0 refused, 0 unreachable)"),
+            "{err}"
+        );
+        let mut lines = written.lines();
+        assert_eq!(
+            lines.next(),
+            Some(format!("row,status,{header},joint_deg,tool_mm,reason").as_str())
+        );
+        let cal = Model::new(read_back(file), rig.clone());
+        let xc = cal.nominal_params();
+        for (k, (line, target)) in lines.zip(&targets).enumerate() {
+            let f: Vec<&str> = line.split(',').collect();
+            assert_eq!(
+                (f[0], f[1], f.len()),
+                (format!("{}", k + 1).as_str(), "ok", 12),
+                "{line}"
+            );
+            let ours =
+                SVector::<f64, 7>::from_fn(|j, _| f[2 + j].parse::<f64>().unwrap() - target[j]);
+            let (dq, _) = minimum_norm_correction(&cal, &nominal, target);
+            let off = (ours - dq).amax();
+            let goal = tool(&nominal, &x0, target);
+            let left = pose_gap(&cal, &xc, &goal, target, &ours).amax();
+            println!(
+                "{}: target {}, |dq| {:.4}°, {off:.1e} rad from the test's, tool left {left:.1e}",
+                file.display(),
+                k + 1,
+                dq.norm().to_degrees()
+            );
+            assert!(off < 1e-9, "{off:e} rad from the minimum-norm correction");
+            assert!(
+                left < 1e-10,
+                "the tool is left {left:e} off the nominal pose"
+            );
+            let joint_deg: f64 = f[9].parse().unwrap();
+            assert!((joint_deg - dq.amax().to_degrees()).abs() < 1e-7, "{line}");
+        }
+    }
+    // Past a bound of 0.001° every target is refused with its figures.
+    let (err, written) = correct(&toml, &["--max-joint-deg", "0.001"]);
+    assert!(
+        err.contains("target 1 (line 2): refused (--force") && err.contains("beyond the bound"),
+        "{err}"
+    );
+    assert!(err.contains("corrected 0 of 5 targets (5 refused"), "{err}");
+    let first = written.lines().nth(1).unwrap();
+    assert!(first.starts_with("1,refused,,,,,,,,"), "{written}");
+    let cal = Model::new(read_back(&toml), rig.clone());
+    let (dq, _) = minimum_norm_correction(&cal, &nominal, &targets[0]);
+    let joint_deg: f64 = first.split(',').nth(9).unwrap().parse().unwrap();
+    assert!((joint_deg - dq.amax().to_degrees()).abs() < 1e-7, "{first}");
+    // joint4's range is [-174.2995°, -8.6975°]: a target at -5° stays
+    // outside it after a correction of a fraction of a degree.
+    let mut outside = targets[0].clone();
+    outside[3] = (-5f64).to_radians();
+    std::fs::write(&csv, format!("{header}\n{}\n", row(&outside))).unwrap();
+    let (err, written) = correct(&toml, &[]);
+    let line = written.lines().nth(1).unwrap();
+    assert!(
+        line.starts_with("1,unreachable,,,,,,,,,,\"joint joint4 would be at -")
+            && line.contains("outside its range [-174.299°, -8.697°]"),
+        "{line}"
+    );
+    assert!(
+        err.contains("target 1 (line 2): unreachable: joint joint4"),
+        "{err}"
+    );
+    // Refused as input (exit 2), naming the file, the line and the counts.
+    for (text, expect) in [
+        (
+            format!("{header}\n{}\n{}\n", rows[0], row(&targets[1][..6])),
+            "line 3: expected 7 values, found 6",
+        ),
+        (
+            format!("q1,q2,q3,q4,q5,q6\n{}\n", row(&targets[1][..6])),
+            "line 1: expected the header `q1,q2,q3,q4,q5,q6,q7`",
+        ),
+        (
+            "x,y,z,roll,pitch,yaw\n0.4,0,0.5,0,0,0\n".to_string(),
+            "a tool pose names no joint angles of an arm of 7 joints",
+        ),
+    ] {
+        std::fs::write(&csv, text).unwrap();
+        let (code, _, err) = wirecal_code(&[
+            "correct",
+            csv_s,
+            "--robot",
+            toml.to_str().unwrap(),
+            "--nominal",
+            fr3_path,
+            "-o",
+            out_s,
+        ]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("targets.csv") && err.contains(expect), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -2,10 +2,10 @@
 //! URDF robot is read, an estimator.
 
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use wirecal::identify::Estimator;
-use wirecal::model::Robot;
-use wirecal::model::urdf::UrdfOptions;
+use wirecal::model::urdf::{self, UrdfOptions};
+use wirecal::model::{BUILTIN_ROBOTS, Robot, Source};
 use wirecal::study::scenario;
 
 /// The scenario a command works on, with its overrides.
@@ -59,6 +59,32 @@ impl UrdfArgs {
     /// The robot asset `robot` read with these options.
     pub fn load(&self, robot: &str) -> wirecal::Result<Robot> {
         Robot::load_with(robot, &self.options())
+    }
+
+    /// As [`UrdfArgs::load`], a serial arm of any joint count (1 to 12,
+    /// revolute or prismatic), as `correct` takes: a TOML or URDF file read
+    /// by `parse_serial`; a built-in, a file not there or options that
+    /// cannot apply go through [`UrdfArgs::load`] and its errors.
+    pub fn load_serial(&self, robot: &str) -> wirecal::Result<Robot> {
+        let path = Path::new(robot);
+        let is_urdf = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        let builtin = BUILTIN_ROBOTS.iter().any(|(n, _)| *n == robot);
+        let misfit = (!is_urdf && (self.tip.is_some() || !self.package_path.is_empty()))
+            || self.package_path.iter().any(|d| !d.is_dir());
+        if builtin || misfit || !path.is_file() {
+            return self.load(robot);
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| wirecal::Error::io(path, e))?;
+        if is_urdf {
+            urdf::parse_serial(path, &text, &self.options())
+        } else {
+            Robot::parse_serial(&Source {
+                path: path.into(),
+                text,
+            })
+        }
     }
 }
 

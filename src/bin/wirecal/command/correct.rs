@@ -11,7 +11,7 @@ use wirecal::model::Rig;
 /// `wirecal correct` arguments.
 #[derive(Args)]
 pub(crate) struct Correct {
-    /// Targets CSV: `q1..q6` (rad) or `x,y,z,roll,pitch,yaw` (m, rad).
+    /// Targets CSV: `q1..qN`, one per joint of the robot (rad), or `x,y,z,roll,pitch,yaw` (m, rad; a 6R arm).
     targets: PathBuf,
     /// The calibrated robot (`calibrated-robot.urdf` or `.toml` of a run).
     #[arg(long)]
@@ -42,7 +42,20 @@ impl Correct {
         let targets = &self.targets;
         let text = std::fs::read_to_string(targets).map_err(|e| wirecal::Error::io(targets, e))?;
         wirecal::study::staging::refuse_output_is_input(targets, &self.output)?;
-        let list = correct::read_targets(targets, &text)?;
+        // Tool poses need no rig: any shipped one completes the model.
+        let rig = Rig::load("isotropic")?;
+        let calibrated = Model::new(self.urdf.load_serial(&self.robot)?, rig.clone());
+        let nominal = Model::new(self.urdf.load_serial(&self.nominal)?, rig);
+        let joints = calibrated.n_joints();
+        if nominal.n_joints() != joints {
+            return Err(wirecal::Error::input(format!(
+                "the calibrated robot `{}` has {joints} joints and the nominal robot `{}` {}: expected the same arm",
+                calibrated.robot().name,
+                nominal.robot().name,
+                nominal.n_joints()
+            )));
+        }
+        let list = correct::read_targets(targets, &text, joints)?;
         // A joint target past sixteen turns is a unit slip, and the inverse
         // kinematics would spin on it.
         for (line, t) in &list {
@@ -56,10 +69,6 @@ impl Correct {
                 ));
             }
         }
-        // Tool poses need no rig: any shipped one completes the model.
-        let rig = Rig::load("isotropic")?;
-        let calibrated = Model::new(self.urdf.load(&self.robot)?, rig.clone());
-        let nominal = Model::new(self.urdf.load(&self.nominal)?, rig);
         for w in calibrated
             .robot()
             .warnings
@@ -83,7 +92,7 @@ impl Correct {
             eprintln!("wirecal: {line}");
         }
         let output = &self.output;
-        std::fs::write(output, correct::write_corrected(&results))
+        std::fs::write(output, correct::write_corrected(&results, joints))
             .map_err(|e| wirecal::Error::io(output, e))?;
         eprintln!(
             "wirecal: wrote {} ({})",
