@@ -35,7 +35,7 @@ use crate::model::Model;
 use crate::model::assets::Source;
 use crate::model::frame::Frame;
 use crate::model::rig::Rig;
-use crate::model::robot::{JOINTS, Robot};
+use crate::model::robot::Robot;
 use crate::model::urdf::UrdfOptions;
 use nalgebra::{DVector, Rotation3, UnitQuaternion};
 use schemars::transform::RecursiveTransform;
@@ -258,15 +258,16 @@ impl RunMetadata {
     /// Rebuilds the nominal model from the logged asset texts; errors name `file`.
     pub fn model(&self, file: &Path) -> Result<Model> {
         let place = |what: &str| format!("{} {what} asset `{}`", topic::METADATA, what);
-        // A URDF resolves its meshes against the path it was read from.
+        // A URDF resolves its meshes against the path it was read from; a
+        // serial arm of any joint count (its samples are checked against it).
         let robot = if crate::model::urdf::is_urdf(&self.robot.path) {
-            crate::model::urdf::parse(
+            crate::model::urdf::parse_serial(
                 Path::new(&self.robot.path),
                 &self.robot.text,
                 &self.urdf_options(),
             )
         } else {
-            Robot::parse(&Source {
+            Robot::parse_serial(&Source {
                 path: format!("{}#robot", file.display()).into(),
                 text: self.robot.text.clone(),
             })
@@ -498,11 +499,12 @@ pub struct FrameTransforms {
     transforms: Vec<FrameTransform>,
 }
 
-/// Frame names in the Foxglove tree: `world`, `link1`..`link6`, `gripper`.
-fn frame_name(j: usize) -> String {
+/// Frame names in the Foxglove tree: `world`, `link1`..`linkN` (`joints`
+/// of them), `gripper`.
+fn frame_name(j: usize, joints: usize) -> String {
     if j == 0 {
         "world".into()
-    } else if j <= JOINTS {
+    } else if j <= joints {
         format!("link{j}")
     } else {
         "gripper".into()
@@ -510,6 +512,8 @@ fn frame_name(j: usize) -> String {
 }
 
 pub(crate) fn frame_transforms(ns: u64, frames: &[Frame]) -> FrameTransforms {
+    // The links' frames, then the gripper's.
+    let joints = frames.len().saturating_sub(1);
     let mut parent = Frame::identity();
     let transforms = frames
         .iter()
@@ -520,8 +524,8 @@ pub(crate) fn frame_transforms(ns: u64, frames: &[Frame]) -> FrameTransforms {
             let (p, q) = pose_parts(&local);
             FrameTransform {
                 timestamp: stamp(ns),
-                parent_frame_id: frame_name(j),
-                child_frame_id: frame_name(j + 1),
+                parent_frame_id: frame_name(j, joints),
+                child_frame_id: frame_name(j + 1, joints),
                 translation: Vec3 {
                     x: p[0],
                     y: p[1],
@@ -791,6 +795,7 @@ pub fn schema_for(name: &str) -> String {
 mod tests {
     use super::*;
     use crate::log::asset_sources;
+    use crate::model::robot::JOINTS;
 
     /// Walks a message and its schema together: the schema lists exactly the
     /// message's fields, each with a description, all the way down.

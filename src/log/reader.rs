@@ -20,7 +20,7 @@ use crate::log::{
 };
 use crate::model::Model;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
+use crate::model::robot::MAX_JOINTS;
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use nalgebra::DVector;
@@ -242,10 +242,9 @@ impl ReadState {
             Message::Metadata(m) if self.metadata.is_none() => self.metadata = Some((*m).clone()),
             Message::Metadata(_) => self.bad_message(topic, t, "a second metadata message".into()),
             Message::JointState(j) if topic == topic::JOINT_ENCODER => {
-                match <Pose>::try_from(j.position_rad.as_slice())
-                    .map_err(|_| ())
-                    .and_then(|q| if q.len() == JOINTS { Ok(q) } else { Err(()) })
-                {
+                // Their count is checked against the robot's joints once
+                // the metadata has named it (`samples`).
+                match <Pose>::try_from(j.position_rad.as_slice()) {
                     Ok(q) if q.iter().all(|v| v.is_finite()) => {
                         if self.encoder.insert(t, q).is_some() {
                             *self.duplicates.entry(topic.into()).or_insert(0) += 1;
@@ -256,7 +255,7 @@ impl ReadState {
                         topic,
                         t,
                         format!(
-                            "expected {JOINTS} joint angles, found {}",
+                            "expected 1 to {MAX_JOINTS} joint angles, found {}",
                             j.position_rad.len()
                         ),
                     ),
@@ -1041,10 +1040,15 @@ fn samples(
     let n = model.n_sensors();
     let mut samples = Vec::with_capacity(st.encoder.len());
     let (mut unmatched, mut wrong_len, mut not_finite) = (0, 0, 0);
+    let mut wrong_joints = BTreeMap::new();
     let mut lengths_found = BTreeMap::new();
     let plausible = plausible_readings(model);
     let (mut beyond, mut first_beyond) = (0usize, None);
     for (t, q) in &st.encoder {
+        if q.len() != model.n_joints() {
+            *wrong_joints.entry(q.len()).or_insert(0usize) += 1;
+            continue;
+        }
         // A tracker rig's log has no wire channel: its samples are the joints'.
         if model.rig.tracker.is_some() {
             samples.push(LogSample {
@@ -1082,6 +1086,13 @@ fn samples(
             }),
             None => not_finite += 1,
         }
+    }
+    for (len, k) in wrong_joints {
+        warnings.push(format!(
+            "skipped {k} joint encoder samples of {len} joint angles: expected {} (one per joint of `{}`)",
+            model.n_joints(),
+            model.robot.name
+        ));
     }
     if unmatched > 0 {
         warnings.push(format!(
@@ -1184,7 +1195,7 @@ fn tracker_points(
     for (t_ns, m) in messages {
         let q = <Pose>::try_from(m.q_rad.as_slice())
             .ok()
-            .filter(|q| q.len() == JOINTS && q.iter().all(|v| v.is_finite()));
+            .filter(|q| q.len() == model.n_joints() && q.iter().all(|v| v.is_finite()));
         // The reflectors seen, in the rig's order, each once: their slots.
         let slots: Option<Vec<usize>> = m
             .reflectors
@@ -1203,7 +1214,7 @@ fn tracker_points(
                 m.points_m.len()
             ))
         } else if q.is_none() {
-            Some(format!("expected {JOINTS} finite joint angles"))
+            Some(format!("expected {} finite joint angles", model.n_joints()))
         } else if m.points_m.iter().flatten().any(|v| !v.is_finite()) {
             Some("a coordinate is not finite".into())
         } else {

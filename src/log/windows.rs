@@ -4,7 +4,6 @@
 use crate::error::{Error, Result};
 use crate::log::MarkerEvent;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use serde::Serialize;
 use std::ops::Range;
 use std::path::Path;
@@ -50,7 +49,7 @@ pub(crate) fn stationary_windows(samples: &[LogSample], opts: &WindowOptions) ->
     };
     for i in 1..=samples.len() {
         let moved = i == samples.len()
-            || (0..JOINTS)
+            || (0..samples[start].q.len())
                 .any(|j| (samples[i].q[j] - samples[start].q[j]).abs() > opts.joint_tolerance);
         if moved {
             keep(start..i, &mut out);

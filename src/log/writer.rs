@@ -8,7 +8,6 @@ use crate::model::Model;
 use crate::model::assets::{self, Source};
 use crate::model::frame::Frame;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use nalgebra::DVector;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -368,7 +367,12 @@ impl<S: Sink> Recorder<S> {
             let tf = frame_transforms(ns, &frames);
             self.put(topic::TF, ns, &Message::FrameTransforms(&tf))?;
             if wired {
-                let scene = wire_scene(ns, &self.model, &self.nominal, &frames[JOINTS]);
+                let scene = wire_scene(
+                    ns,
+                    &self.model,
+                    &self.nominal,
+                    &frames[self.model.n_joints()],
+                );
                 self.put(topic::WIRES_SCENE, ns, &Message::SceneUpdate(&scene))?;
             }
         }

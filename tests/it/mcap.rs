@@ -893,3 +893,86 @@ fn a_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_panic() {
         .join("tests/it/inputs/mcap-chunk-in-the-summary-section.mcap");
     assert!(read(&std::fs::read(&file).unwrap()).is_err());
 }
+
+/// A 7-joint arm's log (the FR3 on the isotropic rig, a drawn truth): the
+/// poses and readings read back are those written, bit for bit; encoder
+/// samples of another joint count are skipped, naming both counts.
+#[test]
+fn a_seven_joint_log_reads_back_bit_for_bit_and_other_joint_counts_are_named() {
+    let fr3 = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/fr3.toml");
+    let (robot, rig) = log::asset_sources(fr3, "isotropic").unwrap();
+    let meta = log::RunMetadata::new(Origin::Bench, &robot, &rig, 6, 100.0);
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), &meta, true).unwrap();
+    let model = rec.model().clone();
+    assert_eq!(model.n_joints(), 7);
+    // The middle half of each range.
+    let ranges: Vec<(f64, f64)> = model
+        .robot()
+        .joints
+        .iter()
+        .map(|j| {
+            let (lo, hi) = j.range;
+            (lo + (hi - lo) / 4.0, hi - (hi - lo) / 4.0)
+        })
+        .collect();
+    let set = poses::uniform(&ranges, 12, 5);
+    let x = wirecal::truth::draw(&model, &wirecal::truth::Perturbation::DEFAULT, 3);
+    rec.truth_params(&x).unwrap();
+    let home = Pose::from_slice(model.home()).unwrap();
+    let readings = record_model_run(&mut rec, &x, &home, &set, (0.5, 0.5, 100.0)).unwrap();
+    let bytes = rec.finish().unwrap().into_inner();
+    let r = read(&bytes).unwrap();
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    assert_eq!(r.log.model.n_joints(), 7);
+    assert_eq!(r.poses.len(), set.len());
+    for (a, b) in r.poses.iter().zip(&set) {
+        assert_eq!(a.len(), 7);
+        for j in 0..7 {
+            assert_eq!(a[j].to_bits(), b[j].to_bits());
+        }
+    }
+    assert_eq!(r.readings.len(), readings.len());
+    for (a, b) in r.readings.iter().zip(&readings) {
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+    assert_eq!(r.log.truth.as_ref().unwrap(), &x);
+    // Encoder samples of six and of thirteen angles among the seven-angle ones.
+    let q = set[0];
+    let wires = wirecal::kinematics::readings(&model, &model.nominal_params(), &q);
+    let mut messages = Vec::new();
+    for k in 0..40u64 {
+        let t = k * 10_000_000;
+        let angles = match k % 10 {
+            3 => q[..6].to_vec(),
+            7 => vec![0.1; 13],
+            _ => q.to_vec(),
+        };
+        let state = log::JointState {
+            t_s: t as f64 * 1e-9,
+            position_rad: angles,
+        };
+        messages.push((0, t, serde_json::to_string(&state).unwrap()));
+        messages.push((1, t, lengths(&wires)));
+    }
+    let bytes = raw_log_with(
+        &meta,
+        &[
+            (topic::JOINT_ENCODER, "wirecal.JointState"),
+            (topic::WIRE_LENGTH, "wirecal.WireLength"),
+        ],
+        &messages,
+    );
+    let l = log::read_log(&bytes, Path::new("seven.mcap")).unwrap();
+    assert_eq!(l.samples.len(), 32, "{:?}", l.warnings);
+    let all = l.warnings.join("\n");
+    assert!(
+        all.contains(
+            "skipped 4 joint encoder samples of 6 joint angles: expected 7 (one per joint of `fr3`)"
+        ),
+        "{all}"
+    );
+    assert!(
+        all.contains("expected 1 to 12 joint angles, found 13"),
+        "{all}"
+    );
+}
