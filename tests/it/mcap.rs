@@ -39,7 +39,7 @@ pub(crate) fn model_run(n: usize, move_s: f64, dwell_s: f64, seed: u64) -> Run {
     let readings = record_model_run(
         &mut rec,
         &x,
-        &model.rig().home.into(),
+        &model.rig().home,
         &set,
         (move_s, dwell_s, 100.0),
     )
@@ -901,6 +901,24 @@ fn a_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_panic() {
 fn a_seven_joint_log_reads_back_bit_for_bit_and_other_joint_counts_are_named() {
     let fr3 = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/fr3.toml");
     let (robot, rig) = log::asset_sources(fr3, "isotropic").unwrap();
+    // The isotropic rig with a home and workspace of seven angles.
+    let rig = wirecal::model::Source {
+        path: rig.path,
+        text: rig
+            .text
+            .replace(
+                "home_deg = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+                "home_deg = [0.0, 0.0, 0.0, -90.0, 0.0, 90.0, 0.0]",
+            )
+            .replace(
+                "min_deg = [-25.0, -15.0, -30.0, -40.0, -35.0, -60.0]",
+                "min_deg = [-25.0, -15.0, -30.0, -120.0, -35.0, 60.0, -60.0]",
+            )
+            .replace(
+                "max_deg = [25.0, 25.0, 15.0, 40.0, 35.0, 60.0]",
+                "max_deg = [25.0, 25.0, 15.0, -60.0, 35.0, 120.0, 60.0]",
+            ),
+    };
     let meta = log::RunMetadata::new(Origin::Bench, &robot, &rig, 6, 100.0);
     let mut rec = Recorder::new(Cursor::new(Vec::new()), &meta, true).unwrap();
     let model = rec.model().clone();
