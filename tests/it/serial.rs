@@ -1096,7 +1096,7 @@ fn a_noise_free_scara_is_exact_on_a_tracker_and_second_order_on_wires() {
     use wirecal::identify::Estimator;
     use wirecal::truth::{Perturbation, draw};
     for rig in ["tracker", "isotropic", "portal"] {
-        let model = Model::new(hsr065(), Rig::load(rig).unwrap());
+        let model = model_on(hsr065(), Rig::load(rig).unwrap());
         let nominal = model.nominal_params();
         let drawn = draw(&model, &Perturbation::DEFAULT, 7);
         assert!(
