@@ -7,23 +7,24 @@ use wirecal::design::layout::Isotropy;
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
 use wirecal::kinematics;
+use wirecal::model::Model;
 use wirecal::model::Rig;
 use wirecal::model::rig_toml as asset;
-use wirecal::model::{Model, ParamLayout};
 use wirecal::study::layout_comparison::{self, CompareOptions, LayoutSpec};
 
 /// `JᵀJ` of the wire lengths with respect to the gripper-frame errors
-/// `a7 b7 c7 α7 β7 γ7` at nominal (small translations and rotations of the
+/// (`a7 b7 c7 α7 β7 γ7` for a six-joint arm) at nominal (small translations and rotations of the
 /// gripper about its own origin, in its own axes), by central differences of
 /// the model's wire lengths: independent of the layout module's Jacobian.
-fn jtj_by_differences(model: &Model, q: &[f64; 6]) -> Matrix6<f64> {
+fn jtj_by_differences(model: &Model, q: &[f64]) -> Matrix6<f64> {
     let x0 = model.nominal_params();
+    let g = model.layout().gripper_frame();
     let n = model.n_sensors();
     let central = |c: usize, h: f64| {
         let mut xp = x0.clone();
         let mut xm = x0.clone();
-        xp[ParamLayout::GRIPPER_FRAME + c] += h;
-        xm[ParamLayout::GRIPPER_FRAME + c] -= h;
+        xp[g + c] += h;
+        xm[g + c] -= h;
         let (lp, lm) = (
             kinematics::distances(model, &xp, q),
             kinematics::distances(model, &xm, q),
@@ -69,13 +70,75 @@ fn assert_isotropic(m: &Matrix6<f64>, j: f64, jp: f64, tol: f64) {
     }
 }
 
+/// The isotropic synthesis for a seven-joint arm (the FR3 at the pose of
+/// assets/rigs/fr3-isotropic.toml): isotropic by the finite differences
+/// above, a home of seven angles and a workspace about it by the rule for
+/// arms of other than six joints; a pose of the wrong length is refused
+/// naming both counts, and so is a portal's.
+#[test]
+fn a_seven_joint_arm_gets_an_isotropic_layout_and_poses_of_its_length() {
+    let robot = wirecal::model::Robot::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/robots/fr3.toml"
+    ))
+    .unwrap();
+    let spec = IsotropicSpec {
+        name: "fr3-isotropic".into(),
+        pose_deg: vec![0.0, 0.0, 0.0, -120.0, 0.0, 210.0, 45.0],
+        distance: 1.0,
+        min_z: Some(0.0),
+        ..IsotropicSpec::default()
+    };
+    let syn = isotropic::synthesise(&robot, &spec).unwrap();
+    let rig = asset::parse(std::path::Path::new("fr3.toml"), &syn.text).unwrap();
+    assert_eq!(rig.home.len(), 7);
+    let deg: Vec<(f64, f64)> = rig
+        .workspace
+        .iter()
+        .map(|(a, b)| (a.to_degrees(), b.to_degrees()))
+        .collect();
+    for (j, (lo, hi)) in deg.iter().enumerate() {
+        let half = if j >= 4 { 35.0 } else { 20.0 };
+        let q = spec.pose_deg[j];
+        assert!(
+            (lo - (q - half)).abs() < 1e-9 && (hi - (q + half)).abs() < 1e-9,
+            "joint {}: {lo}..{hi}",
+            j + 1
+        );
+    }
+    let home = rig.home;
+    let model = Model::try_new(robot.clone(), rig).unwrap();
+    let rho2 = spec.radius * spec.radius;
+    assert_isotropic(&jtj_by_differences(&model, &home), 2.0, rho2, 1e-10);
+    // The committed asset is this synthesis, as generated.
+    let shipped = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/rigs/fr3-isotropic.toml"
+    ))
+    .unwrap();
+    assert!(shipped.ends_with(&syn.text));
+    let six = IsotropicSpec {
+        pose_deg: vec![0.0; 6],
+        ..spec.clone()
+    };
+    let e = isotropic::synthesise(&robot, &six).unwrap_err().to_string();
+    assert!(
+        e.contains("pose: expected 7 joint values (one per joint of robot `fr3`), found 6"),
+        "{e}"
+    );
+    let e = portal::generate(&robot, &PortalSpec::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected 7 joint values"), "{e}");
+}
+
 #[test]
 fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
     let robot = robot();
     for spec in [
         IsotropicSpec::default(),
         IsotropicSpec {
-            pose_deg: [8.0, 5.0, -5.0, 15.0, -8.0, 30.0],
+            pose_deg: vec![8.0, 5.0, -5.0, 15.0, -8.0, 30.0],
             distance: 1.35,
             radius: 0.12,
             ..IsotropicSpec::default()
@@ -84,7 +147,7 @@ fn synthesised_isotropic_layout_is_isotropic_by_finite_differences() {
         let syn = isotropic::synthesise(&robot, &spec).unwrap();
         // The asset as written, read back, is what the model sees.
         let rig = asset::parse(std::path::Path::new("synth.toml"), &syn.text).unwrap();
-        let q: [f64; 6] = rig.home.try_into().unwrap();
+        let q = rig.home;
         let model = Model::new(robot.clone(), rig);
         let m = jtj_by_differences(&model, &q);
         let rho2 = spec.radius * spec.radius;
@@ -436,12 +499,12 @@ fn isotropic_workspace_is_about_the_pose_and_the_ur5e_rig_is_its_synthesis() {
     let ur5e =
         wirecal::model::urdf::load(&dir.join("assets/robots/ur5e.urdf"), &Default::default())
             .unwrap();
-    let pose_deg = [180.0, -90.0, 90.0, -180.0, -90.0, 0.0];
+    let pose_deg: Vec<f64> = vec![180.0, -90.0, 90.0, -180.0, -90.0, 0.0];
     let syn = isotropic::synthesise(
         &ur5e,
         &IsotropicSpec {
             name: "ur5e-isotropic".into(),
-            pose_deg,
+            pose_deg: pose_deg.clone(),
             distance: 1.0,
             min_z: Some(0.0),
             ..IsotropicSpec::default()

@@ -4,8 +4,8 @@
 
 use wirecal::design::systematic::Systematics;
 use wirecal::identify::Priority;
-use wirecal::model::JOINTS;
 use wirecal::model::poses::MAX_POSES;
+use wirecal::model::{JOINTS, MAX_JOINTS};
 
 /// Most candidates `plan-poses` draws (their rows take ~2.5 kB each).
 pub const MAX_CANDIDATES: usize = 200_000;
@@ -120,15 +120,26 @@ pub fn joint_pair(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-/// Six joint angles in degrees, comma-separated.
-pub fn pose_deg(s: &str) -> Result<[f64; JOINTS], String> {
+/// One flag value holding a joint value per joint. An alias, not `Vec<f64>`
+/// written out: clap's derive reads a field typed `Vec` as a flag given
+/// many times.
+pub type JointValues = Vec<f64>;
+
+/// Joint values, comma-separated: degrees (metres for a prismatic joint),
+/// one per joint of the robot (the library checks the count against it).
+pub fn pose_deg(s: &str) -> Result<JointValues, String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|a| a.trim().parse::<f64>().ok().filter(|a| a.is_finite()))
         .collect::<Option<_>>()
-        .ok_or_else(|| format!("expected six joint angles in degrees, found `{s}`"))?;
-    v.try_into()
-        .map_err(|v: Vec<f64>| format!("expected six joint angles in degrees, found {}", v.len()))
+        .ok_or_else(|| format!("expected finite joint values in degrees, found `{s}`"))?;
+    if !(1..=MAX_JOINTS).contains(&v.len()) {
+        return Err(format!(
+            "expected 1 to {MAX_JOINTS} joint values in degrees, found {}",
+            v.len()
+        ));
+    }
+    Ok(v)
 }
 
 /// The library's error as clap's: its message, which clap puts after the flag and value.
@@ -186,9 +197,14 @@ mod tests {
         }
         assert_eq!(
             pose_deg("0,10,-20,0,0,5"),
-            Ok([0.0, 10.0, -20.0, 0.0, 0.0, 5.0])
+            Ok(vec![0.0, 10.0, -20.0, 0.0, 0.0, 5.0])
         );
-        assert!(pose_deg("0,0,0").unwrap_err().contains("found 3"));
+        assert_eq!(pose_deg("0,0,0,-120,0,210,45").map(|v| v.len()), Ok(7));
+        assert!(
+            pose_deg(&["0"; 13].join(","))
+                .unwrap_err()
+                .contains("found 13")
+        );
         assert!(pose_deg("0,0,0,0,0,nan").is_err());
         for bad in ["0", "-1e-6", "inf", "nan", "x"] {
             assert!(resolution(bad).is_err(), "{bad}");

@@ -25,13 +25,14 @@
 //! pattern's free rotation about `n` (the phase) and the handedness are chosen
 //! to give the smallest frame that meets the constraints.
 
-use super::{DEFAULT_WORKSPACE_DEG, Isotropy, numbered};
+use super::{Isotropy, numbered};
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
+use crate::model::poses::Pose;
 use crate::model::rig::{Layout, Rig, Sensor, SensorHardware};
 use crate::model::rig_toml as asset;
-use crate::model::robot::{JOINTS, Robot};
+use crate::model::robot::Robot;
 use nalgebra::Vector3;
 
 /// Phase steps searched over the pattern's 120° period.
@@ -42,8 +43,10 @@ const PHASE_STEPS: usize = 1200;
 pub struct IsotropicSpec {
     /// Asset name.
     pub name: String,
-    /// The workspace point: the joint pose (degrees) where the layout is isotropic; also the rig's home.
-    pub pose_deg: [f64; JOINTS],
+    /// The workspace point: the joint pose where the layout is isotropic,
+    /// one value per joint of the robot (degrees; metres for a prismatic
+    /// joint); also the rig's home.
+    pub pose_deg: Vec<f64>,
     /// The nozzle plane: `x = distance` in the robot base frame, m.
     pub distance: f64,
     /// Radius of the gripper-point circle, m.
@@ -66,7 +69,7 @@ impl Default for IsotropicSpec {
     fn default() -> Self {
         IsotropicSpec {
             name: "isotropic-synth".into(),
-            pose_deg: [0.0; JOINTS],
+            pose_deg: vec![0.0; 6],
             distance: 1.37,
             radius: 0.10,
             max_width: None,
@@ -219,7 +222,7 @@ fn check(spec: &IsotropicSpec) -> Result<()> {
 /// Synthesises the isotropic rig for `robot` under `spec`.
 pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
     check(spec)?;
-    let q: [f64; JOINTS] = spec.pose_deg.map(f64::to_radians);
+    let q = super::pose_of(robot, &spec.pose_deg, "isotropic layout")?;
     let tool = robot.nominal_tool(&q);
     let mut best: Option<(f64, Candidate)> = None;
     let mut reachable = 0usize;
@@ -268,7 +271,7 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
             )
         }));
     };
-    let rig = build(spec, &c, &robot.ranges());
+    let rig = build(spec, &c, robot, &q);
     let frame_size = c.frame_size(spec);
     let header = header(spec, &c, frame_size);
     // The figures are those of the rig as its asset reads back, and go into its header.
@@ -286,7 +289,7 @@ pub fn synthesise(robot: &Robot, spec: &IsotropicSpec) -> Result<Synthesis> {
     })
 }
 
-fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64)]) -> Rig {
+fn build(spec: &IsotropicSpec, c: &Candidate, robot: &Robot, home: &[f64]) -> Rig {
     let ground = numbered("B", &c.nozzles);
     let gripper = numbered("G", &c.gripper);
     let sensors = (0..6)
@@ -307,18 +310,11 @@ fn build(spec: &IsotropicSpec, c: &Candidate, ranges: &[(f64, f64)]) -> Rig {
             spec.distance
         ),
         layout: Layout::Isotropic,
-        home: spec.pose_deg.map(f64::to_radians).into(),
+        home: Pose::from_slice(home).expect("pose_of checked the joint count"),
         // The shipped sub-ranges about the pose, not about zero: a robot whose
         // gripper faces the frame at another pose (a UR5e's at q1 = 180°)
         // would otherwise be sent to face away from it.
-        workspace: (0..JOINTS)
-            .map(|j| {
-                let (a, b) = DEFAULT_WORKSPACE_DEG[j];
-                let q = spec.pose_deg[j];
-                let (lo, hi) = ranges[j];
-                ((q + a).to_radians().max(lo), (q + b).to_radians().min(hi))
-            })
-            .collect(),
+        workspace: super::workspace_about(robot, &spec.pose_deg),
         ground,
         gripper,
         sensors,

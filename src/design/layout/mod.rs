@@ -12,14 +12,16 @@
 pub mod isotropic;
 pub mod portal;
 
+use crate::error::{Error, Result};
+use crate::model::JointKind;
 use crate::model::frame::Frame;
 use crate::model::rig::{Point, Rig};
-use crate::model::robot::JOINTS;
+use crate::model::robot::{JOINTS, Robot};
 use nalgebra::{Matrix3, Matrix6, Vector3};
 use serde::Serialize;
 
 /// The joint sub-ranges the shipped rigs use (degrees): the gripper faces the frame in front.
-pub(crate) const DEFAULT_WORKSPACE_DEG: [(f64, f64); JOINTS] = [
+pub(super) const DEFAULT_WORKSPACE_DEG: [(f64, f64); JOINTS] = [
     (-25.0, 25.0),
     (-15.0, 25.0),
     (-30.0, 15.0),
@@ -27,6 +29,62 @@ pub(crate) const DEFAULT_WORKSPACE_DEG: [(f64, f64); JOINTS] = [
     (-35.0, 35.0),
     (-60.0, 60.0),
 ];
+
+/// A designed rig's home, radians (metres for a prismatic joint), from
+/// `pose` given in degrees (metres): one value per joint of `robot`.
+pub(crate) fn pose_of(robot: &Robot, pose: &[f64], what: &str) -> Result<Vec<f64>> {
+    if pose.len() != robot.joints.len() {
+        return Err(Error::input(format!(
+            "{what}: pose: expected {} joint values (one per joint of robot `{}`), found {}",
+            robot.joints.len(),
+            robot.name,
+            pose.len()
+        )));
+    }
+    Ok(robot
+        .joints
+        .iter()
+        .zip(pose)
+        .map(|(j, &v)| match j.kind {
+            JointKind::Revolute => v.to_radians(),
+            JointKind::Prismatic => v,
+        })
+        .collect())
+}
+
+/// A designed rig's workspace about its home `pose` (degrees; metres for a
+/// prismatic joint), within the robot's ranges: a six-joint arm's joints get
+/// the shipped rigs' sub-ranges; on another arm a revolute joint gets ±20°
+/// (±35° for the last three of more than three, the wrist), a prismatic
+/// joint a quarter of its travel either way.
+pub(crate) fn workspace_about(robot: &Robot, pose: &[f64]) -> Vec<(f64, f64)> {
+    let n = robot.joints.len();
+    robot
+        .joints
+        .iter()
+        .zip(pose)
+        .enumerate()
+        .map(|(j, (joint, &q))| {
+            let (lo, hi) = joint.range;
+            match joint.kind {
+                JointKind::Prismatic => {
+                    let r = 0.25 * (hi - lo);
+                    ((q - r).max(lo), (q + r).min(hi))
+                }
+                JointKind::Revolute => {
+                    let (a, b) = if n == JOINTS {
+                        DEFAULT_WORKSPACE_DEG[j]
+                    } else if n > 3 && j + 3 >= n {
+                        (-35.0, 35.0)
+                    } else {
+                        (-20.0, 20.0)
+                    };
+                    ((q + a).to_radians().max(lo), (q + b).to_radians().min(hi))
+                }
+            }
+        })
+        .collect()
+}
 
 /// Points named `{prefix}1`, `{prefix}2`, … in order.
 fn numbered(prefix: &str, points: &[Vector3<f64>]) -> Vec<Point> {

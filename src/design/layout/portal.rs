@@ -12,6 +12,7 @@
 use super::{DEFAULT_WORKSPACE_DEG, numbered};
 use crate::error::{Error, Result};
 use crate::model::assets::Shape;
+use crate::model::poses::Pose;
 use crate::model::rig::{Layout, Point, Rig, Sensor, SensorHardware};
 use crate::model::rig_toml as asset;
 use crate::model::robot::{JOINTS, Robot};
@@ -45,8 +46,9 @@ pub struct PortalSpec {
     pub cross: f64,
     /// Half size of the portal's square profile, m.
     pub profile: f64,
-    /// The home pose (encoders zeroed; the cross is oriented here), degrees.
-    pub home_deg: [f64; JOINTS],
+    /// The home pose (encoders zeroed; the cross is oriented here), one
+    /// value per joint of the robot: degrees (metres for a prismatic joint).
+    pub home_deg: Vec<f64>,
     /// Usable wire extension of the sensors, m.
     pub range: (f64, f64),
 }
@@ -61,7 +63,7 @@ impl Default for PortalSpec {
             sensors: 6,
             cross: 0.10,
             profile: 0.04,
-            home_deg: [0.0; JOINTS],
+            home_deg: vec![0.0; 6],
             range: (0.05, 2.0),
         }
     }
@@ -134,7 +136,7 @@ pub(crate) fn nozzles(spec: &PortalSpec) -> Vec<Vector3<f64>> {
 /// Generates the portal rig for `robot`; returns the rig (parsed back from its text) and the text.
 pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
     check(spec)?;
-    let home = spec.home_deg.map(f64::to_radians);
+    let home = super::pose_of(robot, &spec.home_deg, "portal layout")?;
     let tool = robot.nominal_tool(&home);
     let nozzles = nozzles(spec);
     let mut gripper = Vec::with_capacity(nozzles.len());
@@ -186,10 +188,16 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
             spec.sensors, spec.width, spec.height, spec.distance
         ),
         layout: Layout::Portal,
-        home: home.into(),
-        workspace: DEFAULT_WORKSPACE_DEG
-            .map(|(a, b)| (a.to_radians(), b.to_radians()))
-            .to_vec(),
+        home: Pose::from_slice(&home).expect("pose_of checked the joint count"),
+        // A six-joint arm's shipped sub-ranges about zero (the portal's
+        // robots face it there); another arm's about its home.
+        workspace: if robot.joints.len() == JOINTS {
+            DEFAULT_WORKSPACE_DEG
+                .map(|(a, b)| (a.to_radians(), b.to_radians()))
+                .to_vec()
+        } else {
+            super::workspace_about(robot, &spec.home_deg)
+        },
         ground,
         gripper,
         sensors,

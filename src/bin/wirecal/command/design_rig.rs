@@ -6,7 +6,6 @@ use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 use wirecal::design::layout::isotropic::{self, IsotropicSpec};
 use wirecal::design::layout::portal::{self, PortalSpec};
-use wirecal::model::JOINTS;
 use wirecal::study::Show;
 use wirecal::study::layout_comparison::{self, CompareOptions, LayoutSpec};
 use wirecal::{Error, Result};
@@ -53,9 +52,9 @@ struct Isotropic {
     /// Radius of the gripper-point circle, m.
     #[arg(long, default_value_t = 0.10)]
     radius: f64,
-    /// The workspace point (and home): six joint angles in degrees, comma-separated (default: all 0).
+    /// The workspace point (and home): one value per joint in degrees (metres for a prismatic joint), comma-separated (default: all 0).
     #[arg(long, value_parser = crate::bounds::pose_deg, allow_hyphen_values = true)]
-    pose: Option<[f64; JOINTS]>,
+    pose: Option<crate::bounds::JointValues>,
     /// Largest outer frame width (y), m.
     #[arg(long)]
     max_width: Option<f64>,
@@ -158,9 +157,10 @@ impl DesignRig {
 impl Isotropic {
     fn run(self) -> Result<()> {
         let (name, radius, distance) = (self.name, self.radius, self.distance);
+        let robot = self.urdf.load(&self.robot)?;
         let spec = IsotropicSpec {
             name: name.clone(),
-            pose_deg: self.pose.unwrap_or([0.0; JOINTS]),
+            pose_deg: self.pose.unwrap_or_else(|| vec![0.0; robot.joints.len()]),
             distance,
             radius,
             max_width: self.max_width,
@@ -168,7 +168,7 @@ impl Isotropic {
             min_z: self.min_z,
             ..IsotropicSpec::default()
         };
-        let syn = isotropic::synthesise(&self.urdf.load(&self.robot)?, &spec)?;
+        let syn = isotropic::synthesise(&robot, &spec)?;
         let iso = &syn.isotropy;
         outln!("isotropic layout `{name}`: nozzles on x = {distance} m, gripper circle {radius} m");
         outln!("JᵀJ at the workspace point (translations, rotations about the gripper origin):");
@@ -197,8 +197,10 @@ impl Isotropic {
 
 impl Portal {
     fn run(self) -> Result<()> {
+        let robot = self.urdf.load(&self.robot)?;
         let spec = PortalSpec {
             name: self.name.clone(),
+            home_deg: vec![0.0; robot.joints.len()],
             distance: self.distance,
             width: self.width,
             height: self.height,
@@ -206,7 +208,7 @@ impl Portal {
             cross: self.cross,
             ..PortalSpec::default()
         };
-        let (rig, text) = portal::generate(&self.urdf.load(&self.robot)?, &spec)?;
+        let (rig, text) = portal::generate(&robot, &spec)?;
         outln!(
             "portal layout `{}`: {} sensors on a {} × {} m portal at x = {} m",
             self.name,
