@@ -12,7 +12,6 @@ use crate::model::Model;
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use nalgebra::{DVector, Vector3};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt::Write as _;
@@ -612,7 +611,7 @@ fn scene_shapes<'m>(
     for p in order {
         let frames = kinematics::link_frames(model, x, &p.q);
         let paint = if p.faint { Paint::Faint } else { Paint::Robot };
-        for (j, joint) in model.robot.joints.iter().enumerate().take(JOINTS) {
+        for (j, joint) in model.robot.joints.iter().enumerate() {
             shapes.extend(joint.link.shapes.iter().map(|s| (paint, s, frames[j])));
         }
     }

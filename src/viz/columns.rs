@@ -10,7 +10,6 @@
 
 use super::{Recording, Rigid, Variant, WireRows, paths};
 use crate::error::{Error, Result};
-use crate::model::robot::JOINTS;
 use rerun::log::TimeColumn;
 use std::time::Duration;
 
@@ -24,7 +23,7 @@ const BATCH: usize = 1024;
 pub(super) struct SampleColumns {
     pose: Vec<i64>,
     sim_time_ns: Vec<i64>,
-    placement: Vec<[Rigid; JOINTS + 1]>,
+    placement: Vec<Vec<Rigid>>,
     wires: WireRows,
     tension: Vec<Vec<f64>>,
     reading: Vec<Vec<f64>>,
@@ -55,7 +54,7 @@ impl Recording {
         &self,
         visit: usize,
         t: f64,
-        placement: [Rigid; JOINTS + 1],
+        placement: Vec<Rigid>,
         wires: impl FnOnce(&mut WireRows) -> Result<()>,
         tension: &[f64],
         reading: &[f64],
@@ -96,8 +95,9 @@ impl Recording {
             TimeColumn::new_duration_nanos(paths::SIM_TIME, p.sim_time_ns),
         ];
         let root = Variant::Truth.root();
-        for j in 0..=JOINTS {
-            let entity = if j < JOINTS {
+        let joints = self.model.n_joints();
+        for j in 0..=joints {
+            let entity = if j < joints {
                 format!("{root}/link{}", j + 1)
             } else {
                 format!("{root}/gripper")

@@ -49,7 +49,6 @@ use crate::model::Model;
 use crate::model::assets::Shape;
 use crate::model::frame::Frame;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use colour::Rgba;
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 use rerun::RecordingStream;
@@ -403,7 +402,7 @@ impl Recording {
         let root = variant.root();
         for (j, (t, r)) in self.robot_placement(x, q, tool)?.into_iter().enumerate() {
             let what = rerun::Transform3D::from_translation_rotation(t, r);
-            if j < JOINTS {
+            if j < self.model.n_joints() {
                 self.log(&format!("{root}/link{}", j + 1), &what)?;
             } else {
                 self.log(&format!("{root}/gripper"), &what)?;
@@ -419,13 +418,13 @@ impl Recording {
         x: &DVector<f64>,
         q: &Pose,
         tool: Option<&Frame>,
-    ) -> Result<[Rigid; JOINTS + 1]> {
+    ) -> Result<Vec<Rigid>> {
         self.check_params(x)?;
-        let frames = kinematics::link_frames(&self.model, x, q);
-        Ok(std::array::from_fn(|j| match (j, tool) {
-            (JOINTS, Some(tool)) => rigid(tool),
-            _ => rigid(&frames[j]),
-        }))
+        let mut frames = kinematics::link_frames(&self.model, x, q);
+        if let (Some(tool), Some(last)) = (tool, frames.last_mut()) {
+            *last = tool.clone();
+        }
+        Ok(frames.iter().map(rigid).collect())
     }
 
     /// A ghost: logs the static parts of `variant` on first use, then places
