@@ -422,7 +422,7 @@ impl Recording {
         self.check_params(x)?;
         let mut frames = kinematics::link_frames(&self.model, x, q);
         if let (Some(tool), Some(last)) = (tool, frames.last_mut()) {
-            *last = tool.clone();
+            *last = *tool;
         }
         Ok(frames.iter().map(rigid).collect())
     }
