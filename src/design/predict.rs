@@ -233,6 +233,14 @@ pub fn predict_biased(
     bias: &Bias,
 ) -> Result<Prediction> {
     budget.validate()?;
+    if model.n_joints() != JOINTS {
+        // The budget's per-joint figures are a six-joint arm's (NoiseBudget's arrays).
+        return Err(Error::input(format!(
+            "prediction: robot `{}` has {} joints: the prediction takes a six-joint arm only for now (its noise budget holds six joints' figures); run the scenario instead",
+            model.robot.name,
+            model.n_joints()
+        )));
+    }
     if model.layout.tracker {
         // Its noise budget and bias are the wire sensors' (one reading per sensor).
         return Err(Error::input(

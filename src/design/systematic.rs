@@ -14,11 +14,10 @@
 
 use crate::bench::{PhysicsConfig, Play, Reel};
 use crate::error::{Error, Result};
-use crate::kinematics::compliance::{axis_torques, link_weights};
+use crate::kinematics::compliance::{joint_loads, link_weights};
 use crate::kinematics::{self, link_frames, wire_end};
 use crate::model::Model;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -108,17 +107,18 @@ pub fn static_torques(
     gravity: bool,
 ) -> Vec<f64> {
     let frames = link_frames(model, x, q);
-    let tool = frames[JOINTS];
+    let n = model.n_joints();
+    let tool = frames[n];
     let mut forces = if gravity {
-        link_weights(model, &frames[..JOINTS])
+        link_weights(model, &frames[..n])
     } else {
         Vec::new()
     };
     for (i, reel) in reels.iter().enumerate() {
         let end = tool.point(&wire_end(model, x, i));
-        forces.push((JOINTS - 1, end, reel.wire(&end).force()));
+        forces.push((n - 1, end, reel.wire(&end).force()));
     }
-    axis_torques(&frames[..JOINTS], &forces)
+    joint_loads(model, &frames[..n], &forces)
 }
 
 /// The systematic errors of visiting `visits` in order after the bench's
@@ -139,17 +139,17 @@ pub fn visit_bias(
     let lost = if which.lost_motion {
         physics.effective_lost_motion()
     } else {
-        vec![0.0; JOINTS]
+        vec![0.0; model.n_joints()]
     };
     let ranges = model.robot.ranges();
     // The bench's play starts centred on zero and first moves home.
-    let mut play = Play::new(lost, Pose::zeros(JOINTS));
+    let mut play = Play::new(lost, Pose::zeros(model.n_joints()));
     let offset = |play: &mut Play, q: &Pose| -> Pose {
         let link = play.follow(q);
         let tau = if which.compliance && !physics.ideal {
             static_torques(model, &x, reels, q, gravity)
         } else {
-            vec![0.0; JOINTS]
+            vec![0.0; q.len()]
         };
         Pose::from_fn(q.len(), |j| link[j] - q[j] + tau[j] / stiffness[j])
     };

@@ -88,9 +88,15 @@ pub fn load_torques(model: &Model, q: &[f64]) -> Vec<f64> {
             forces.push((frames.len() - 1, end, d * (tension / length)));
         }
     }
-    let mut tau = axis_torques(&frames, &forces);
-    // A prismatic joint's drive holds the force along its axis (its
-    // compliance in m/N).
+    joint_loads(model, &frames, &forces)
+}
+
+/// The static load on each joint of `model` with the joint frames `frames`
+/// under `forces`: the torque about a revolute joint's axis, N·m, and the
+/// force along a prismatic joint's, N (what its drive holds; its
+/// compliance is in m/N).
+pub(crate) fn joint_loads(model: &Model, frames: &[Frame], forces: &[PointForce]) -> Vec<f64> {
+    let mut tau = axis_torques(frames, forces);
     for (j, joint) in model.robot.joints.iter().enumerate() {
         if joint.kind == JointKind::Prismatic {
             let axis: Vector3<f64> = frames[j].r.column(2).into();

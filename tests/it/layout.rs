@@ -541,3 +541,17 @@ fn isotropic_workspace_is_about_the_pose_and_the_ur5e_rig_is_its_synthesis() {
     assert_eq!(xyz(&shipped), xyz(&syn.rig));
     assert_eq!(shipped.structure, syn.rig.structure);
 }
+
+/// The prediction still takes a six-joint arm only: on the seven-joint FR3
+/// scenario `predict` says so (exit 2) instead of failing inside, after the
+/// visits' systematic errors (which take any joint count) were computed.
+#[test]
+fn predict_on_a_seven_joint_arm_says_it_takes_six_joints() {
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fr3.toml");
+    let (code, _, stderr) = fixtures::wirecal_code(&["predict", scenario]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("robot `fr3` has 7 joints: the prediction takes a six-joint arm only"),
+        "{stderr}"
+    );
+}
