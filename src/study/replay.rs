@@ -649,6 +649,14 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
     let urdf = opts.urdf.clone().unwrap_or_else(|| loaded.urdf_options());
     let (robot_src, rig_src) = asset_sources(&robot_name, &rig_name)?;
     let mut robot = crate::model::robot::Robot::from_source(&robot_src, &urdf)?;
+    if robot.joints.len() != crate::model::robot::JOINTS {
+        // The CSV layouts, the bag's joint names and the joint map are six joints'.
+        return Err(Error::input(format!(
+            "robot `{}` has {} joints: import reads a six-joint arm's angles only for now (q1..q6, six joint names); a log of another arm comes from `wirecal run`",
+            robot.name,
+            robot.joints.len()
+        )));
+    }
     if let Some(m) = &s.robot.joint_map {
         robot.joint_map = Some(m.clone());
     }

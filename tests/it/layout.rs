@@ -542,16 +542,56 @@ fn isotropic_workspace_is_about_the_pose_and_the_ur5e_rig_is_its_synthesis() {
     assert_eq!(shipped.structure, syn.rig.structure);
 }
 
-/// The prediction still takes a six-joint arm only: on the seven-joint FR3
-/// scenario `predict` says so (exit 2) instead of failing inside, after the
-/// visits' systematic errors (which take any joint count) were computed.
+/// What still takes a six-joint arm only says so on the seven-joint FR3
+/// (exit 2, naming the robot) instead of failing inside: `predict` (after
+/// the visits' systematic errors, which take any joint count, were
+/// computed) and `import` of a CSV, of six angles or of seven.
 #[test]
-fn predict_on_a_seven_joint_arm_says_it_takes_six_joints() {
-    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fr3.toml");
-    let (code, _, stderr) = fixtures::wirecal_code(&["predict", scenario]);
+fn six_joint_only_commands_refuse_a_seven_joint_arm_naming_it() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let scenario = format!("{root}/scenarios/fr3.toml");
+    let (code, _, stderr) = fixtures::wirecal_code(&["predict", &scenario]);
     assert_eq!(code, 2, "{stderr}");
     assert!(
         stderr.contains("robot `fr3` has 7 joints: the prediction takes a six-joint arm only"),
         "{stderr}"
     );
+    let dir = scratch("import-fr3");
+    for (name, header, row) in [
+        (
+            "six",
+            "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg",
+            "0,0,0,-120,0,210",
+        ),
+        (
+            "seven",
+            "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,q7_deg",
+            "0,0,0,-120,0,210,45",
+        ),
+    ] {
+        let csv = dir.join(format!("{name}.csv"));
+        std::fs::write(
+            &csv,
+            format!("t_s,{header},c1,c2,c3,c4,c5,c6\n0,{row},0,0,0,0,0,0\n"),
+        )
+        .unwrap();
+        let out = dir.join(format!("{name}.mcap"));
+        let (code, _, stderr) = fixtures::wirecal_code(&[
+            "import",
+            csv.to_str().unwrap(),
+            "--robot",
+            &format!("{root}/assets/robots/fr3.toml"),
+            "--rig",
+            &format!("{root}/assets/rigs/fr3-isotropic.toml"),
+            "--output",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{name}: {stderr}");
+        assert!(
+            stderr.contains("robot `fr3` has 7 joints: import reads a six-joint arm's angles only"),
+            "{name}: {stderr}"
+        );
+        assert!(!out.exists(), "{name}: no log written");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
