@@ -284,6 +284,19 @@ fn the_correct_command_refuses_past_its_bound_and_corrects_with_force() {
 /// stays within half a degree, puts the tool's position where the nominal
 /// robot's is, and reports the rotation it leaves, as the forward
 /// kinematics measure it.
+/// The correction of joint target `q` within `bound`, which must be reached.
+fn reached(
+    calibrated: &Model,
+    nominal: &Model,
+    q: [f64; 6],
+    bound: &correct::Bound,
+) -> correct::Correction {
+    match correct::correct(calibrated, nominal, &Target::Joints(q.into()), Some(bound)) {
+        Corrected::Reached(c) => c,
+        other => panic!("not corrected: {other:?}"),
+    }
+}
+
 #[test]
 fn at_a_wrist_singularity_the_correction_is_damped_and_says_what_it_leaves() {
     let nominal = model("isotropic", None);
@@ -297,14 +310,7 @@ fn at_a_wrist_singularity_the_correction_is_damped_and_says_what_it_leaves() {
     println!("forced: {exact:?}");
     assert!(exact.joint > 10f64.to_radians(), "{exact:?}");
     let bound = correct::Bound::default();
-    let Corrected::Reached(c) = correct::correct(
-        &calibrated,
-        &nominal,
-        &Target::Joints(q.into()),
-        Some(&bound),
-    ) else {
-        panic!("not corrected");
-    };
+    let c = reached(&calibrated, &nominal, q, &bound);
     println!("damped: {c:?}");
     assert!(c.joint < 0.5f64.to_radians(), "{c:?}");
     // Independent check: the calibrated geometry (nominal + x) at the angles.
@@ -361,14 +367,7 @@ fn away_from_a_singularity_the_damped_correction_is_nearly_the_exact_one() {
         joint: exact.joint * 3.9,
         tool: 1.0,
     };
-    let Corrected::Reached(c) = correct::correct(
-        &calibrated,
-        &nominal,
-        &Target::Joints(q.into()),
-        Some(&bound),
-    ) else {
-        panic!("not corrected");
-    };
+    let c = reached(&calibrated, &nominal, q, &bound);
     let angle = |a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>| {
         nalgebra::Rotation3::from_matrix_unchecked(a.transpose() * b).angle()
     };
