@@ -6,7 +6,6 @@ use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::{Array1, Array2, Array3, ArrayViewD};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLikeDyn};
 use pyo3::prelude::*;
-use wirecal::model::JOINTS;
 use wirecal::model::Model;
 use wirecal::model::poses::Pose;
 
@@ -14,7 +13,8 @@ use wirecal::model::poses::Pose;
 /// are converted, as `numpy.asarray(x, float)` would).
 pub type Floats<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
-/// Joint vectors: one (shape `(6,)`) or many (`(n, 6)`), rad.
+/// Joint vectors: one (shape `(N,)`) or many (`(n, N)`) for a model of
+/// `N` joints, rad (m for a prismatic joint).
 pub struct Poses {
     /// The joint vectors.
     pub poses: Vec<Pose>,
@@ -22,25 +22,27 @@ pub struct Poses {
     pub single: bool,
 }
 
-/// The joint vectors of argument `name`.
-pub fn poses(name: &str, a: &Floats<'_>) -> Res<Poses> {
+/// The joint vectors of argument `name`, one value per joint of `model`.
+pub fn poses(name: &str, a: &Floats<'_>, model: &Model) -> Res<Poses> {
     let v = a.as_array();
     let shape = v.shape().to_vec();
+    let joints = model.n_joints();
     let (single, n) = match shape[..] {
-        [JOINTS] => (true, 1),
-        [n, JOINTS] => (false, n),
+        [w] if w == joints => (true, 1),
+        [n, w] if w == joints => (false, n),
         _ => {
             return Err(argument(
                 name,
                 format!(
-                    "expected joint angles of shape (6,) or (n, 6), rad, found shape {shape:?}"
+                    "expected joint angles of shape ({joints},) or (n, {joints}) (one per joint of robot `{}`), rad, found shape {shape:?}",
+                    model.robot().name
                 ),
             ));
         }
     };
     let flat: Vec<f64> = v.iter().copied().collect();
     let poses = (0..n)
-        .map(|k| Pose::from_fn(JOINTS, |j| flat[k * JOINTS + j]))
+        .map(|k| Pose::from_fn(joints, |j| flat[k * joints + j]))
         .collect();
     Ok(Poses { poses, single })
 }
@@ -116,9 +118,9 @@ pub fn out_rows<'py>(py: Python<'py>, rows: Vec<f64>, width: usize) -> Bound<'py
         .into_pyarray(py)
 }
 
-/// Joint vectors out, `(n, 6)`.
-pub fn out_poses<'py>(py: Python<'py>, poses: &[Pose]) -> Bound<'py, PyArray2<f64>> {
-    out_rows(py, poses.iter().flatten().copied().collect(), JOINTS)
+/// Joint vectors of `joints` values out, `(n, joints)`.
+pub fn out_poses<'py>(py: Python<'py>, poses: &[Pose], joints: usize) -> Bound<'py, PyArray2<f64>> {
+    out_rows(py, poses.iter().flatten().copied().collect(), joints)
 }
 
 /// One matrix per pose out: `(n, r, c)`, or `(r, c)` for a single pose.

@@ -13,7 +13,6 @@ use wirecal::identify::{
     self as front_door, Analysis, Estimator, Identification, Priority, Settings, Summary,
 };
 use wirecal::kinematics;
-use wirecal::model::JOINTS;
 use wirecal::model::poses::Pose;
 
 /// The settings of the keyword arguments every identification takes.
@@ -207,7 +206,7 @@ impl PyAnalysis {
     }
 }
 
-/// What `poses` (shape (n, 6), rad) can identify of `model`: the
+/// What `poses` (shape (n, N), rad) can identify of `model`: the
 /// identifiability analysis at nominal (rank, named null space, the
 /// identifiable subset by `priority`, observability). Needs no readings.
 #[pyfunction]
@@ -220,7 +219,7 @@ pub fn identifiability(
     rtol: Option<f64>,
 ) -> Res<PyAnalysis> {
     let m = &model.inner;
-    let p = arrays::poses("poses", &poses)?;
+    let p = arrays::poses("poses", &poses, m)?;
     let s = settings(m, "nr", priority, rtol, None, None, None)?;
     let inner = py.detach(|| front_door::identifiable(m, &p.poses, &s))?;
     Ok(PyAnalysis { inner })
@@ -443,10 +442,10 @@ impl PyIdentification {
     }
 
     /// The readings the identified model predicts at joint angles `q`
-    /// (shape (6,) or (n, 6)), m.
+    /// (shape (N,) or (n, N)), m.
     fn predict<'py>(&self, py: Python<'py>, q: Floats<'py>) -> Res<Bound<'py, PyAny>> {
         let model = &self.model.get().inner;
-        let p = arrays::poses("q", &q)?;
+        let p = arrays::poses("q", &q, model)?;
         let x = &self.inner.estimate.params;
         let r = p
             .poses
@@ -476,7 +475,7 @@ impl PyIdentification {
 
 /// Identifies `model`'s parameters from `readings` (shape (n, n_readings)
 /// or flat, m: wire readings, or a tracker's reflector points x y z) taken
-/// at `poses` (shape (n, 6), commanded joint angles, rad), through wirecal's
+/// at `poses` (shape (n, N), commanded joint angles, rad), through wirecal's
 /// front door: the identifiability analysis of the poses chooses the subset
 /// (`priority`, `rtol`), `estimator` (`nr` Newton–Raphson, `ekf` the
 /// iterated EKF, `ekf1` the one-pass EKF) estimates it from nominal, the
@@ -500,7 +499,7 @@ pub fn identify(
     max_iterations: Option<usize>,
 ) -> Res<PyIdentification> {
     let m = &model.get().inner;
-    let p = arrays::poses("poses", &poses)?.poses;
+    let p = arrays::poses("poses", &poses, m)?.poses;
     let r = arrays::readings("readings", &readings, p.len(), m)?;
     let s = settings(
         m,
@@ -573,38 +572,50 @@ impl PyPrediction {
         arrays::to_py(py, &self.inner.control())
     }
 
-    /// The predicted errors at joint angles `q` (shape (6,)), m and rad:
+    /// The predicted errors at joint angles `q` (shape (N,)), m and rad:
     /// position, rotation, and the robot's own floor_position, floor_rotation.
     fn at<'py>(&self, py: Python<'py>, q: Floats<'py>) -> Res<Bound<'py, PyAny>> {
-        let p = arrays::poses("q", &q)?;
+        let model = &self.model.get().inner;
+        let p = arrays::poses("q", &q, model)?;
         if !p.single {
             return Err(argument(
                 "q",
-                "expected one joint vector, shape (6,): use over() for many",
+                format!(
+                    "expected one joint vector, shape ({},): use over() for many",
+                    model.n_joints()
+                ),
             ));
         }
         arrays::to_py(py, &self.inner.at(&self.model.get().inner, &p.poses[0]))
     }
 
-    /// The RMS of the predicted errors over `poses` (shape (n, 6)).
+    /// The RMS of the predicted errors over `poses` (shape (n, N)).
     fn over<'py>(&self, py: Python<'py>, poses: Floats<'py>) -> Res<Bound<'py, PyAny>> {
-        let p = arrays::poses("poses", &poses)?;
+        let p = arrays::poses("poses", &poses, &self.model.get().inner)?;
         arrays::to_py(py, &self.inner.over(&self.model.get().inner, &p.poses))
     }
 }
 
-/// A joint figure: a float for every joint, or six.
-fn per_joint(name: &str, v: Option<Floats<'_>>, default: [f64; JOINTS]) -> Res<[f64; JOINTS]> {
+/// A joint figure of `model`: a float for every joint, or one per joint
+/// (rad; m for a prismatic joint).
+fn per_joint(
+    name: &str,
+    v: Option<Floats<'_>>,
+    default: Vec<f64>,
+    model: &wirecal::model::Model,
+) -> Res<Vec<f64>> {
     let Some(v) = v else { return Ok(default) };
     let a = v.as_array();
+    let n = model.n_joints();
     match a.shape() {
-        [] => Ok([a.iter().copied().next().unwrap_or_default(); JOINTS]),
-        [JOINTS] => Ok(std::array::from_fn(|j| {
-            a.iter().copied().nth(j).unwrap_or_default()
-        })),
+        [] => Ok(vec![a.iter().copied().next().unwrap_or_default(); n]),
+        [k] if *k == n => Ok(a.iter().copied().collect()),
         s => Err(argument(
             name,
-            format!("expected one figure or six (one per joint), rad, found shape {s:?}"),
+            format!(
+                "expected one figure or {n} (one per joint of robot `{}`), rad (m for a prismatic joint), found shape {s:?}",
+                model.robot().name
+            ),
         )),
     }
 }
@@ -615,7 +626,8 @@ fn per_joint(name: &str, v: Option<Floats<'_>>, default: [f64; JOINTS]) -> Res<[
 /// budget, propagated to the gripper after the evaluation's alignment.
 /// The budget defaults to the rig's sensors and the bench's default
 /// physics: `reading_sigma` (m), `resolution` (m), `compensation_residual`
-/// (m), `joint_sigma` and `lost_motion` (rad, one figure or six).
+/// (m), `joint_sigma` and `lost_motion` (rad, m for a prismatic joint; one
+/// figure or one per joint of the model).
 #[pyfunction]
 #[pyo3(signature = (model, calibration, control=None, *, reading_sigma=None, resolution=None, compensation_residual=0.0, joint_sigma=None, lost_motion=None, priority=None, rtol=None))]
 #[allow(clippy::too_many_arguments)]
@@ -633,21 +645,21 @@ pub fn predict(
     rtol: Option<f64>,
 ) -> Res<PyPrediction> {
     let m = &model.get().inner;
-    let cal = arrays::poses("calibration", &calibration)?.poses;
+    let cal = arrays::poses("calibration", &calibration, m)?.poses;
     let ctl = match &control {
-        Some(c) => arrays::poses("control", c)?.poses,
+        Some(c) => arrays::poses("control", c, m)?.poses,
         None => Vec::new(),
     };
     let base = NoiseBudget::from_bench(
         &m.rig().hardware,
-        &PhysicsConfig::default(),
+        &PhysicsConfig::for_robot(m.robot()),
         compensation_residual,
     );
     let budget = NoiseBudget {
         reading_sigma: reading_sigma.unwrap_or(base.reading_sigma),
         resolution: resolution.unwrap_or(base.resolution),
-        joint_sigma: per_joint("joint_sigma", joint_sigma, base.joint_sigma)?,
-        lost_motion: per_joint("lost_motion", lost_motion, base.lost_motion)?,
+        joint_sigma: per_joint("joint_sigma", joint_sigma, base.joint_sigma.clone(), m)?,
+        lost_motion: per_joint("lost_motion", lost_motion, base.lost_motion.clone(), m)?,
         ..base
     };
     let s = settings(m, "nr", priority, rtol, None, None, None)?;

@@ -22,7 +22,7 @@ fn name_or_path(p: &Path) -> String {
     p.to_string_lossy().into_owned()
 }
 
-/// A nominal 6R robot, from a built-in name (`doghi`) or a TOML or URDF file.
+/// A nominal serial robot of 1 to 12 joints (revolute or prismatic), from a built-in name (`doghi`) or a TOML or URDF file.
 #[pyclass(name = "Robot", module = "wirecal", frozen)]
 #[derive(Clone)]
 pub struct PyRobot {
@@ -60,13 +60,13 @@ impl PyRobot {
         &self.inner.description
     }
 
-    /// The six joints' names, base to wrist.
+    /// The joints' names, base to wrist.
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.inner.joints.iter().map(|j| j.name.clone()).collect()
     }
 
-    /// The joint ranges, shape (6, 2): min and max, rad.
+    /// The joint ranges, shape (N, 2): min and max, rad.
     #[getter]
     fn ranges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let r = self.inner.ranges();
@@ -178,13 +178,13 @@ impl PyRig {
         self.inner.gripper.iter().map(|p| p.name.clone()).collect()
     }
 
-    /// The home (zeroing) pose, shape (6,), rad.
+    /// The home (zeroing) pose, shape (N,), rad.
     #[getter]
     fn home<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         arrays::out_slice(py, &self.inner.home)
     }
 
-    /// The joint ranges poses are drawn in, shape (6, 2), rad.
+    /// The joint ranges poses are drawn in, shape (N, 2), rad.
     #[getter]
     fn workspace<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let w = &self.inner.workspace;
@@ -225,7 +225,7 @@ fn at_poses<'py, T>(
     x: Option<&Floats<'py>>,
     f: impl Fn(&Model, &nalgebra::DVector<f64>, &poses::Pose) -> T,
 ) -> Res<(Vec<T>, bool)> {
-    let p = arrays::poses("q", q)?;
+    let p = arrays::poses("q", q, model)?;
     let x = arrays::params("x", x, model)?;
     Ok((p.poses.iter().map(|q| f(model, &x, q)).collect(), p.single))
 }
@@ -335,7 +335,7 @@ impl PyModel {
         arrays::out_vector(py, &self.inner.nominal_params())
     }
 
-    /// `n` joint vectors drawn uniformly in the rig's workspace, shape (n, 6), rad.
+    /// `n` joint vectors drawn uniformly in the rig's workspace, shape (n, N), rad.
     #[pyo3(signature = (n, seed=1))]
     fn uniform_poses<'py>(
         &self,
@@ -352,10 +352,11 @@ impl PyModel {
         Ok(arrays::out_poses(
             py,
             &poses::uniform(&self.inner.rig().workspace, n, seed),
+            self.inner.n_joints(),
         ))
     }
 
-    /// The readings at joint angles `q` (shape (6,) or (n, 6), rad) with
+    /// The readings at joint angles `q` (shape (N,) or (n, N), rad) with
     /// parameters `x` (default nominal), m: shape (n_readings,) or (n, n_readings).
     #[pyo3(signature = (q, x=None))]
     fn readings<'py>(
@@ -387,7 +388,7 @@ impl PyModel {
     }
 
     /// The readings' Jacobian with respect to the joint angles: shape
-    /// (n_readings, 6), or (n, n_readings, 6).
+    /// (n_readings, N), or (n, n_readings, N).
     #[pyo3(signature = (q, x=None))]
     fn joint_jacobian<'py>(
         &self,

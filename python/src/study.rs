@@ -285,10 +285,10 @@ impl PyLog {
         self.model.clone_ref(py)
     }
 
-    /// One joint vector per pose (each window's mean), shape (n, 6), rad.
+    /// One joint vector per pose (each window's mean), shape (n, N), rad.
     #[getter]
     fn poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        arrays::out_poses(py, &self.replay.poses)
+        arrays::out_poses(py, &self.replay.poses, self.replay.log.model.n_joints())
     }
 
     /// The readings of each pose (window means, compensated if asked),
@@ -324,7 +324,10 @@ impl PyLog {
         let t: Vec<f64> = s.iter().map(|x| x.t_ns as f64 * 1e-9).collect();
         d.set_item("t_s", arrays::out_slice(py, &t))?;
         let q: Vec<_> = s.iter().map(|x| x.q).collect();
-        d.set_item("q", arrays::out_poses(py, &q))?;
+        d.set_item(
+            "q",
+            arrays::out_poses(py, &q, self.replay.log.model.n_joints()),
+        )?;
         let m = s.first().map_or(0, |x| x.readings.len());
         let r: Vec<f64> = s.iter().flat_map(|x| x.readings.iter().copied()).collect();
         d.set_item("readings", arrays::out_rows(py, r, m))?;

@@ -1,6 +1,8 @@
 """Identifiability, identification and prediction from Python, against
 what the model itself says (noise-free readings of a drawn truth)."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -120,3 +122,27 @@ def test_predicted_accuracy(model):
     quieter = wirecal.predict(model, cal, ctl, joint_sigma=0.0, lost_motion=0.0, reading_sigma=2.5e-5, resolution=0.0)
     assert quieter.over(ctl)["position"] < quiet.over(ctl)["position"]
     assert p.over(ctl)["position"] == pytest.approx(p.control["e_spos"], rel=1e-12)
+
+
+def test_a_seven_joint_arm_takes_poses_and_budget_figures_of_its_joint_count():
+    # The FR3 on the rig synthesised for it: joint vectors are (n, 7), a
+    # budget figure one value or seven, and either of another width is
+    # refused naming both counts.
+    root = pathlib.Path(__file__).resolve().parents[2]
+    fr3 = wirecal.Model(root / "assets/robots/fr3.toml", root / "assets/rigs/fr3-isotropic.toml")
+    cal, ctl = fr3.uniform_poses(60, seed=1), fr3.uniform_poses(20, seed=2)
+    assert cal.shape == (60, 7) and fr3.rig.home.shape == (7,) and fr3.robot.ranges.shape == (7, 2)
+    p = wirecal.predict(fr3, cal, ctl)
+    assert p.calibration["poses"] == 60 and p.control["poses"] == 20
+    assert p.over(ctl)["position"] == pytest.approx(p.control["e_spos"], rel=1e-12)
+    assert set(p.at(ctl[0])) == {"position", "rotation", "floor_position", "floor_rotation"}
+    # One figure per joint equals the same figure given once.
+    once = wirecal.predict(fr3, cal, ctl, joint_sigma=1e-4, lost_motion=0.0)
+    each = wirecal.predict(fr3, cal, ctl, joint_sigma=[1e-4] * 7, lost_motion=np.zeros(7))
+    assert once.control["e_spos"] == each.control["e_spos"]
+    with pytest.raises(wirecal.errors.InputError, match=r"^calibration: expected joint angles of shape \(7,\) or \(n, 7\) \(one per joint of robot `fr3`\), rad, found shape \[60, 6\]"):
+        wirecal.predict(fr3, cal[:, :6])
+    with pytest.raises(wirecal.errors.InputError, match=r"^joint_sigma: expected one figure or 7 \(one per joint of robot `fr3`\)"):
+        wirecal.predict(fr3, cal, ctl, joint_sigma=[1e-4] * 6)
+    with pytest.raises(wirecal.errors.InputError, match=r"^q: expected joint angles of shape \(7,\)"):
+        fr3.readings(np.zeros(6))

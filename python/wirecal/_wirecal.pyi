@@ -1,6 +1,8 @@
 """Type stubs of wirecal's native module (src/*.rs); ``help()`` on each
 object gives its full docstring. Arrays are float64 numpy arrays in SI
-units (m, rad); array-like arguments (lists, integer arrays) are converted."""
+units (m, rad; a prismatic joint's value in m); array-like arguments (lists,
+integer arrays) are converted. N is the model's joint count: joint vectors are
+(N,) or (n, N), refused with both counts otherwise."""
 
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ Array = npt.NDArray[np.float64]
 PathLike = Union[str, os.PathLike[str]]
 
 class Robot:
-    """A nominal 6R robot, from a built-in name (``doghi``) or a TOML or URDF file."""
+    """A nominal serial robot of 1 to 12 joints (revolute or prismatic), from a built-in name (``doghi``) or a TOML or URDF file."""
 
     @staticmethod
     def load(
@@ -35,7 +37,7 @@ class Robot:
     def joint_names(self) -> list[str]: ...
     @property
     def ranges(self) -> Array:
-        """Joint ranges, shape (6, 2): min and max, rad."""
+        """Joint ranges, shape (N, 2): min and max, rad."""
     @property
     def warnings(self) -> list[str]: ...
 
@@ -64,10 +66,10 @@ class Rig:
     def gripper_names(self) -> list[str]: ...
     @property
     def home(self) -> Array:
-        """The zeroing pose, shape (6,), rad."""
+        """The zeroing pose, shape (N,), rad."""
     @property
     def workspace(self) -> Array:
-        """Joint ranges poses are drawn in, shape (6, 2), rad."""
+        """Joint ranges poses are drawn in, shape (N, 2), rad."""
 
 class Model:
     """A nominal robot on a nominal rig: the named parameter vector and its kinematics."""
@@ -101,14 +103,14 @@ class Model:
     def nominal(self) -> Array:
         """The nominal parameter vector, shape (n_params,)."""
     def uniform_poses(self, n: int, seed: int = 1) -> Array:
-        """``n`` joint vectors drawn uniformly in the rig's workspace, shape (n, 6)."""
+        """``n`` joint vectors drawn uniformly in the rig's workspace, shape (n, N)."""
     def readings(self, q: ArrayLike, x: Optional[ArrayLike] = None) -> Array:
-        """Readings at ``q`` ((6,) or (n, 6)) with parameters ``x`` (default
+        """Readings at ``q`` ((N,) or (n, N)) with parameters ``x`` (default
         nominal): (n_readings,) or (n, n_readings), m."""
     def jacobian(self, q: ArrayLike, x: Optional[ArrayLike] = None) -> Array:
         """d readings / d parameters: (n_readings, n_params) or (n, n_readings, n_params)."""
     def joint_jacobian(self, q: ArrayLike, x: Optional[ArrayLike] = None) -> Array:
-        """d readings / d joint angles: (n_readings, 6) or (n, n_readings, 6)."""
+        """d readings / d joint angles: (n_readings, N) or (n, n_readings, N)."""
     def tool(self, q: ArrayLike, x: Optional[ArrayLike] = None) -> Array:
         """The gripper frame as a 4 × 4 homogeneous transform: (4, 4) or (n, 4, 4)."""
 
@@ -250,7 +252,7 @@ class Log:
     def model(self) -> Model: ...
     @property
     def poses(self) -> Array:
-        """(n, 6), rad."""
+        """(n, N), rad."""
     @property
     def readings(self) -> Array:
         """(n, n_readings), m."""
@@ -291,7 +293,7 @@ def identify(
     prior_sigma: Optional[ArrayLike] = None,
     max_iterations: Optional[int] = None,
 ) -> Identification:
-    """Identifies from joint angles (n, 6) and readings (n, n_readings):
+    """Identifies from joint angles (n, N) and readings (n, n_readings):
     ``estimator`` ``nr`` (Newton-Raphson), ``ekf`` (iterated EKF) or ``ekf1``.
     A NaN reading is one not taken (it weighs nothing); every pose needs one."""
 

@@ -5,7 +5,8 @@
 //! Noise: per visit, every reading gets the sensors' repeatability,
 //! quantisation and compensation residual; the joints' repeatability and
 //! lost motion (a ±half-band offset of random sign) move the gripper and so
-//! every reading of the visit together, through the joint Jacobian. The
+//! every reading of the visit together, through the joint Jacobian (a
+//! prismatic joint's figures are metres, a revolute one's radians). The
 //! estimator is unweighted least squares on the identifiable subset, so the
 //! covariance is the sandwich `(JᵀJ)⁻¹ JᵀΣJ (JᵀJ)⁻¹`.
 
@@ -18,13 +19,15 @@ use crate::kinematics::{
 };
 use crate::model::poses::Pose;
 use crate::model::rig::SensorHardware;
-use crate::model::robot::JOINTS;
-use crate::model::{Model, ROBOT_PARAMS};
+use crate::model::{JointKind, Model, ROBOT_PARAMS};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
 use serde::Serialize;
 
-/// The noise a prediction assumes, one standard deviation unless said otherwise.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// The noise a prediction assumes, one standard deviation unless said
+/// otherwise. The per-joint figures hold one value per joint of the model
+/// predicted (refused otherwise): rad for a revolute joint, m for a
+/// prismatic one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NoiseBudget {
     /// Sensor repeatability per reading, m.
     pub reading_sigma: f64,
@@ -32,15 +35,17 @@ pub struct NoiseBudget {
     pub resolution: f64,
     /// What the sensors' curve compensation leaves, per reading, m.
     pub compensation_residual: f64,
-    /// Joint repeatability per joint, rad.
-    pub joint_sigma: [f64; JOINTS],
-    /// Lost motion per joint (dead band width), rad: an offset of ±half of it.
-    pub lost_motion: [f64; JOINTS],
+    /// Joint repeatability per joint, rad (m for a prismatic joint).
+    pub joint_sigma: Vec<f64>,
+    /// Lost motion per joint (dead band width), rad (m for a prismatic
+    /// joint): an offset of ±half of it.
+    pub lost_motion: Vec<f64>,
 }
 
 impl NoiseBudget {
     /// The bench's noise for this hardware and physics (none in ideal mode),
-    /// with `compensation_residual` (m) for the sensor curves.
+    /// with `compensation_residual` (m) for the sensor curves: the joint
+    /// figures are the physics' per-joint vectors, of its robot's length.
     pub fn from_bench(
         hw: &SensorHardware,
         physics: &PhysicsConfig,
@@ -51,21 +56,35 @@ impl NoiseBudget {
                 reading_sigma: 0.0,
                 resolution: 0.0,
                 compensation_residual: 0.0,
-                joint_sigma: [0.0; JOINTS],
-                lost_motion: [0.0; JOINTS],
+                joint_sigma: vec![0.0; physics.joint_repeatability.len()],
+                lost_motion: vec![0.0; physics.lost_motion.len()],
             };
         }
         NoiseBudget {
             reading_sigma: hw.repeatability,
             resolution: hw.resolution(),
             compensation_residual,
-            joint_sigma: std::array::from_fn(|j| physics.joint_repeatability[j]),
-            lost_motion: std::array::from_fn(|j| physics.lost_motion[j]),
+            joint_sigma: physics.joint_repeatability.clone(),
+            lost_motion: physics.lost_motion.clone(),
         }
     }
 
-    /// Checks every figure is finite and non-negative.
-    pub(crate) fn validate(&self) -> Result<()> {
+    /// Checks every figure is finite and non-negative, and that the
+    /// per-joint figures hold one value per joint of `model`'s robot.
+    pub(crate) fn validate(&self, model: &Model) -> Result<()> {
+        let n = model.n_joints();
+        for (key, v) in [
+            ("joint_sigma", &self.joint_sigma),
+            ("lost_motion", &self.lost_motion),
+        ] {
+            if v.len() != n {
+                return Err(Error::input(format!(
+                    "noise budget: {key}: expected {n} values (one per joint of robot `{}`), found {}",
+                    model.robot.name,
+                    v.len()
+                )));
+            }
+        }
         let scalars = [
             ("reading_sigma", self.reading_sigma),
             ("resolution", self.resolution),
@@ -83,7 +102,7 @@ impl NoiseBudget {
         // its square would drown every figure (and overflow past 1e154).
         if scalars.iter().any(|(_, v)| *v > 1.0) || joints.clone().any(|v| *v > 1.0) {
             return Err(Error::input(format!(
-                "noise budget: expected reading figures of at most 1 m and joint ones of at most 1 rad, found {self:?}"
+                "noise budget: expected reading figures of at most 1 m and joint ones of at most 1 rad (1 m for a prismatic joint), found {self:?}"
             )));
         }
         Ok(())
@@ -96,9 +115,13 @@ impl NoiseBudget {
             + self.compensation_residual.powi(2)
     }
 
-    /// Variance of each joint's offset at a visit, rad².
-    pub(crate) fn joint_variance(&self) -> [f64; JOINTS] {
-        std::array::from_fn(|j| self.joint_sigma[j].powi(2) + (self.lost_motion[j] / 2.0).powi(2))
+    /// Variance of each joint's offset at a visit, rad² (m² for a prismatic joint).
+    pub(crate) fn joint_variance(&self) -> Vec<f64> {
+        self.joint_sigma
+            .iter()
+            .zip(&self.lost_motion)
+            .map(|(s, l)| s.powi(2) + (l / 2.0).powi(2))
+            .collect()
     }
 }
 
@@ -192,8 +215,8 @@ pub struct Prediction {
     world: DMatrix<f64>,
     /// Gripper-alignment twist (ω; v), gripper frame, likewise.
     gripper: DMatrix<f64>,
-    /// Joint offset covariance (diagonal), rad².
-    joint_variance: [f64; JOINTS],
+    /// Joint offset covariance (diagonal), one per joint, rad² (m² for a prismatic joint).
+    joint_variance: Vec<f64>,
 }
 
 /// Cross-product matrix `[p]×`.
@@ -232,15 +255,7 @@ pub fn predict_biased(
     settings: &Settings,
     bias: &Bias,
 ) -> Result<Prediction> {
-    budget.validate()?;
-    if model.n_joints() != JOINTS {
-        // The budget's per-joint figures are a six-joint arm's (NoiseBudget's arrays).
-        return Err(Error::input(format!(
-            "prediction: robot `{}` has {} joints: the prediction takes a six-joint arm only for now (its noise budget holds six joints' figures); run the scenario instead",
-            model.robot.name,
-            model.n_joints()
-        )));
-    }
+    budget.validate(model)?;
     if model.layout.tracker {
         // Its noise budget and bias are the wire sensors' (one reading per sensor).
         return Err(Error::input(
@@ -255,10 +270,10 @@ pub fn predict_biased(
     let rv = budget.reading_variance();
     let jv = budget.joint_variance();
     // Lost motion in the bias is no longer noise (the floor keeps it).
-    let noise_jv: [f64; JOINTS] = if bias.lost_motion {
-        std::array::from_fn(|j| budget.joint_sigma[j].powi(2))
+    let noise_jv: Vec<f64> = if bias.lost_motion {
+        budget.joint_sigma.iter().map(|s| s.powi(2)).collect()
     } else {
-        jv
+        jv.clone()
     };
     let m = model.n_sensors();
     // Per pose: every parameter's reading Jacobian and the readings' covariance.
@@ -465,7 +480,7 @@ pub(crate) fn reading_covariance(
     x: &DVector<f64>,
     q: &Pose,
     rv: f64,
-    jv: &[f64; JOINTS],
+    jv: &[f64],
 ) -> DMatrix<f64> {
     let m = model.n_sensors();
     let d = DMatrix::from_diagonal(&DVector::from_row_slice(jv));
@@ -759,10 +774,9 @@ impl Prediction {
         let x = model.nominal_params();
         let jq = pose_joint_jacobian(model, &x, q);
         let (mut fp, mut fr) = (0.0, 0.0);
-        for j in 0..JOINTS {
-            let c = jq.column(j);
-            fp += self.joint_variance[j] * c.rows(0, 3).norm_squared();
-            fr += self.joint_variance[j] * c.rows(3, 3).norm_squared();
+        for (c, v) in jq.column_iter().zip(&self.joint_variance) {
+            fp += v * c.rows(0, 3).norm_squared();
+            fr += v * c.rows(3, 3).norm_squared();
         }
         PointPrediction {
             position: e.rows(0, 3).norm().hypot(b.rows(0, 3).norm()),
@@ -812,8 +826,11 @@ impl Prediction {
 pub struct ErrorMap {
     /// The two joints swept (0-based).
     pub joints: (usize, usize),
-    /// Their ranges, rad.
+    /// Their ranges, rad (m for a prismatic joint).
     pub ranges: ((f64, f64), (f64, f64)),
+    /// Their kinds (in the JSON only when one of them is prismatic).
+    #[serde(skip_serializing_if = "both_revolute")]
+    pub kinds: (JointKind, JointKind),
     /// Grid points per axis.
     pub n: usize,
     /// Predicted RMS position error of the calibrated model, m, row-major
@@ -829,9 +846,11 @@ pub fn error_map(
     b: usize,
     n: usize,
 ) -> Result<ErrorMap> {
-    if a >= JOINTS || b >= JOINTS || a == b || n < 2 {
+    let joints = model.n_joints();
+    if a >= joints || b >= joints || a == b || n < 2 {
         return Err(Error::input(format!(
-            "prediction map: expected two different joints in 1..={JOINTS} and at least 2 points per axis, found joints {} and {} with {n}",
+            "prediction map: expected two different joints in 1..={joints} (the joints of robot `{}`) and at least 2 points per axis, found joints {} and {} with {n}",
+            model.robot.name,
             a + 1,
             b + 1
         )));
@@ -840,6 +859,7 @@ pub fn error_map(
     let mut map = ErrorMap {
         joints: (a, b),
         ranges: (ws[a], ws[b]),
+        kinds: (model.robot.joints[a].kind, model.robot.joints[b].kind),
         n,
         position: Vec::new(),
     };
@@ -849,6 +869,11 @@ pub fn error_map(
         .map(|q| prediction.at(model, q).position)
         .collect();
     Ok(map)
+}
+
+/// Whether both of a map's joints are revolute (its ranges are angles).
+fn both_revolute(kinds: &(JointKind, JointKind)) -> bool {
+    *kinds == (JointKind::Revolute, JointKind::Revolute)
 }
 
 impl ErrorMap {

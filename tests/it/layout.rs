@@ -543,19 +543,12 @@ fn isotropic_workspace_is_about_the_pose_and_the_ur5e_rig_is_its_synthesis() {
 }
 
 /// What still takes a six-joint arm only says so on the seven-joint FR3
-/// (exit 2, naming the robot) instead of failing inside: `predict` (after
-/// the visits' systematic errors, which take any joint count, were
-/// computed) and `import` of a CSV, of six angles or of seven.
+/// (exit 2, naming the robot) instead of failing inside: `import` of a
+/// CSV, of six angles or of seven (`predict` and `plan-poses` take any
+/// joint count: tests/it/predict.rs, tests/it/plan.rs).
 #[test]
 fn six_joint_only_commands_refuse_a_seven_joint_arm_naming_it() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let scenario = format!("{root}/scenarios/fr3.toml");
-    let (code, _, stderr) = fixtures::wirecal_code(&["predict", &scenario]);
-    assert_eq!(code, 2, "{stderr}");
-    assert!(
-        stderr.contains("robot `fr3` has 7 joints: the prediction takes a six-joint arm only"),
-        "{stderr}"
-    );
     let dir = scratch("import-fr3");
     for (name, header, row) in [
         (

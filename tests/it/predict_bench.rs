@@ -102,8 +102,8 @@ fn bias_shift_matches_a_nonlinear_identification() {
             reading_sigma: 0.0,
             resolution: 0.0,
             compensation_residual: 0.0,
-            joint_sigma: [0.0; JOINTS],
-            lost_motion: [0.0; JOINTS],
+            joint_sigma: vec![0.0; JOINTS],
+            lost_motion: vec![0.0; JOINTS],
         };
         let b = Bias {
             calibration: bias.readings.clone(),

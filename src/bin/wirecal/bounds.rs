@@ -4,8 +4,8 @@
 
 use wirecal::design::systematic::Systematics;
 use wirecal::identify::Priority;
+use wirecal::model::MAX_JOINTS;
 use wirecal::model::poses::MAX_POSES;
-use wirecal::model::{JOINTS, MAX_JOINTS};
 
 /// Most candidates `plan-poses` draws (their rows take ~2.5 kB each).
 pub const MAX_CANDIDATES: usize = 200_000;
@@ -107,15 +107,18 @@ pub fn map_points(s: &str) -> Result<usize, String> {
     count_in(s, 2, 1000).map_err(|e| format!("{e} (at least 2 points per axis)"))
 }
 
-/// Two different joints, 1-based, such as `2,3`: their 0-based indices.
+/// Two different joints, 1-based, such as `2,3`: their 0-based indices
+/// (at most [`MAX_JOINTS`]; the library checks them against the robot).
 pub fn joint_pair(s: &str) -> Result<(usize, usize), String> {
     let joints: Option<Vec<usize>> = s.split(',').map(|j| j.trim().parse().ok()).collect();
     match joints.as_deref() {
-        Some(&[x, y]) if (1..=JOINTS).contains(&x) && (1..=JOINTS).contains(&y) && x != y => {
+        Some(&[x, y])
+            if (1..=MAX_JOINTS).contains(&x) && (1..=MAX_JOINTS).contains(&y) && x != y =>
+        {
             Ok((x - 1, y - 1))
         }
         _ => Err(format!(
-            "expected two different joints in 1..={JOINTS} such as 2,3, found `{s}`"
+            "expected two different joints in 1..={MAX_JOINTS} such as 2,3, found `{s}`"
         )),
     }
 }

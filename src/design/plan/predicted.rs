@@ -95,7 +95,7 @@ impl Context {
         budget: &NoiseBudget,
         control: &[Pose],
     ) -> Result<Context> {
-        budget.validate()?;
+        budget.validate(model)?;
         let rv = budget.reading_variance();
         let jv = budget.joint_variance();
         if rv == 0.0 && jv.iter().all(|v| *v == 0.0) {

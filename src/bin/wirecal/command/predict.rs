@@ -6,6 +6,7 @@ use crate::command::plan_poses::write;
 use crate::terminal::Terminal;
 use std::path::{Path, PathBuf};
 use wirecal::design::systematic::Systematics;
+use wirecal::model::JointKind;
 use wirecal::report::heatmap::{self, HeatMap};
 use wirecal::study::Show;
 use wirecal::study::prediction::{self, PredictOptions};
@@ -105,18 +106,23 @@ fn write_outputs(out: &Path, p: &prediction::ScenarioPrediction) -> Result<Strin
             "Predicted E_Spos: {} ({} sensors){split}",
             cfg.rig, cfg.sensors
         );
-        let (xl, yl) = (
-            format!("q{} [°]", map.joints.0 + 1),
-            format!("q{} [°]", map.joints.1 + 1),
-        );
-        let deg = |r: (f64, f64)| (r.0.to_degrees(), r.1.to_degrees());
+        // A revolute joint's axis in degrees, a prismatic one's in mm.
+        let axis = |j: usize, kind: JointKind, r: (f64, f64)| match kind {
+            JointKind::Prismatic => (format!("q{} [mm]", j + 1), (r.0 * 1e3, r.1 * 1e3)),
+            JointKind::Revolute => (
+                format!("q{} [°]", j + 1),
+                (r.0.to_degrees(), r.1.to_degrees()),
+            ),
+        };
+        let (xl, x) = axis(map.joints.0, map.kinds.0, map.ranges.0);
+        let (yl, y) = axis(map.joints.1, map.kinds.1, map.ranges.1);
         let svg = heatmap::heat_map(&HeatMap {
             title: &title,
             xlabel: &xl,
             ylabel: &yl,
             unit: "mm",
-            x: deg(map.ranges.0),
-            y: deg(map.ranges.1),
+            x,
+            y,
             n: map.n,
             values: &mm,
         });
