@@ -500,3 +500,86 @@ fn the_predicted_objective_is_the_prediction_of_the_chosen_grid() {
         "{out}"
     );
 }
+
+/// The predicted objective on the seven-joint FR3 (assets/rigs/fr3-isotropic.toml,
+/// the bench's physics for seven joints): the chosen grid's objective is
+/// `predict`'s E_Spos of that grid, as for the 6R arm above; physics of six
+/// joints' figures is refused naming the robot. Then `wirecal plan-poses`
+/// on scenarios/fr3.toml runs to the end (draw, feasibility, the exchange on
+/// the prediction, the grids' prediction, the outputs) with a small
+/// candidate count.
+#[test]
+fn the_predicted_objective_plans_a_seven_joint_arm() {
+    use wirecal::design::predict::{self, NoiseBudget};
+    let root = env!("CARGO_MANIFEST_DIR");
+    let robot = wirecal::model::Robot::load(&format!("{root}/assets/robots/fr3.toml")).unwrap();
+    let rig = wirecal::model::Rig::load(&format!("{root}/assets/rigs/fr3-isotropic.toml")).unwrap();
+    let model = wirecal::model::Model::try_new(robot, rig).unwrap();
+    let physics = PhysicsConfig::for_robot(model.robot());
+    let control = poses::uniform(&model.rig().workspace, 12, 5);
+    let opts = plan::GridOptions {
+        n: 20,
+        candidates: 300,
+        objective: Objective::Predicted,
+        full_range: false,
+        seed: 3,
+        random_grids: 4,
+        priority: Default::default(),
+        rtol: wirecal::identify::RTOL,
+    };
+    let p = plan::plan_with_control(&model, &physics, &opts, &control).unwrap();
+    let r = &p.report;
+    assert_eq!(p.grid.len(), 20);
+    assert!(p.grid.iter().all(|q| q.len() == 7));
+    let budget = NoiseBudget::from_bench(&model.rig().hardware, &physics, 0.0);
+    assert_eq!(budget.joint_sigma.len(), 7);
+    let settings = wirecal::identify::Settings {
+        priority: opts.priority.clone(),
+        rtol: opts.rtol,
+        noise_sigma: Some(0.0),
+        ..Default::default()
+    };
+    let pred = predict::predict(&model, &p.grid, &control, &budget, &settings).unwrap();
+    assert_eq!(pred.subset().len(), r.subset.len());
+    let e = pred.control().unwrap().e_spos;
+    let rel = (r.optimised.objective.powi(2) - e * e).abs() / (e * e);
+    println!("fr3: objective² against predict's E_Spos²: relative {rel:e} (E_Spos {e:e} m)");
+    assert!(rel < 1e-9, "{} vs {e}: {rel:e}", r.optimised.objective);
+    assert!(r.optimised.objective < r.random.indices["objective"].min);
+    let e = plan::plan_with_control(&model, &PhysicsConfig::default(), &opts, &control)
+        .err()
+        .expect("six joints' physics refused")
+        .to_string();
+    assert!(e.contains("(one per joint of robot `fr3`), found 6"), "{e}");
+    // Through the binary.
+    let out = scratch("plan-fr3");
+    let (code, _, stderr) = crate::fixtures::wirecal_code(&[
+        "plan-poses",
+        &format!("{root}/scenarios/fr3.toml"),
+        "-n",
+        "20",
+        "--candidates",
+        "300",
+        "--random-grids",
+        "3",
+        "--control",
+        "10",
+        "--objective",
+        "predicted",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(json["predicted"]["grid"]["calibration_poses"], 20);
+    assert_eq!(
+        json["predicted"]["random_e_spos"].as_array().unwrap().len(),
+        3
+    );
+    let grid = std::fs::read_to_string(out.join("grid.toml")).unwrap();
+    assert_eq!(grid.matches("[[pose]]").count(), 20);
+    let first = grid.lines().find(|l| l.starts_with("q_deg")).unwrap();
+    assert_eq!(first.matches(',').count(), 6, "seven angles: {first}");
+    std::fs::remove_dir_all(&out).unwrap();
+}

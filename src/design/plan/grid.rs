@@ -1,5 +1,5 @@
 //! Pose-grid files: the poses a scenario visits, in order, one `[[pose]]`
-//! table each with `q_deg = [q1, …, q6]`, after an optional `[plan]` table
+//! table each with `q_deg = [q1, …, qN]` (one angle per joint of the robot), after an optional `[plan]` table
 //! that says how the grid was made (`wirecal plan-poses` writes it; readers
 //! ignore it).
 //!
@@ -14,7 +14,6 @@
 use crate::error::{Error, Result};
 use crate::model::assets;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
 use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -35,14 +34,16 @@ struct Entry {
     q_deg: Vec<f64>,
 }
 
-/// Reads a grid from `text` (reported as `path`); every pose must be inside `ranges` (rad).
+/// Reads a grid from `text` (reported as `path`); every pose must hold one
+/// angle per joint of `ranges` (the robot's, rad) and be inside them.
 pub(crate) fn parse(path: &Path, text: &str, ranges: &[(f64, f64)]) -> Result<Vec<Pose>> {
     let file: File = assets::parse_toml(path, text)?;
+    let joints = ranges.len();
     if file.pose.is_empty() {
         return Err(Error::at(
             path,
             "pose",
-            "expected at least one [[pose]] table with q_deg = [6 angles]",
+            format!("expected at least one [[pose]] table with q_deg = [{joints} angles]"),
         ));
     }
     let located =
@@ -51,16 +52,16 @@ pub(crate) fn parse(path: &Path, text: &str, ranges: &[(f64, f64)]) -> Result<Ve
         .iter()
         .enumerate()
         .map(|(i, e)| {
-            if e.q_deg.len() != JOINTS {
+            if e.q_deg.len() != joints {
                 return Err(located(
                     format!("pose[{i}].q_deg"),
                     format!(
-                        "expected {JOINTS} joint angles in degrees, found {}",
+                        "expected {joints} joint angles in degrees, found {}",
                         e.q_deg.len()
                     ),
                 ));
             }
-            let mut q = Pose::zeros(JOINTS);
+            let mut q = Pose::zeros(joints);
             for (j, d) in e.q_deg.iter().enumerate() {
                 let a = d.to_radians();
                 let (lo, hi) = ranges[j];
@@ -106,6 +107,7 @@ pub fn render(header: &[(&str, String)], poses: &[Pose]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::robot::JOINTS;
 
     const RANGES: [(f64, f64); JOINTS] = [(-3.0, 3.0); JOINTS];
 
@@ -146,5 +148,24 @@ mod tests {
             .to_string();
         assert!(msg.contains("line 2"), "{msg}");
         assert!(parse(Path::new("g.toml"), "[plan]\n", &RANGES).is_err());
+    }
+
+    /// A seven-joint robot's grid holds seven angles a pose, and six are refused.
+    #[test]
+    fn a_grid_takes_the_robot_s_joint_count() {
+        let seven = [(-3.0, 3.0); 7];
+        let poses = vec![Pose::from([0.1, -0.2, 0.3, 1.0, -1.5, 2.0, 0.5])];
+        let text = render(&[], &poses);
+        let back = parse(Path::new("g.toml"), &text, &seven).unwrap();
+        assert_eq!(back.len(), 1);
+        assert!((0..7).all(|j| (poses[0][j] - back[0][j]).abs() < 1e-15));
+        let six = "[[pose]]\nq_deg = [0, 0, 0, 0, 0, 0]\n";
+        let msg = parse(Path::new("g.toml"), six, &seven)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("expected 7 joint angles in degrees, found 6"),
+            "{msg}"
+        );
     }
 }
