@@ -128,7 +128,7 @@ pub(crate) fn pose_set_for(scenario: &Scenario, models: &[&Model], seed: u64) ->
     match &spec.file {
         Some(file) => {
             let mut poses =
-                crate::design::plan::grid::read(std::path::Path::new(file), &first.robot.ranges())?;
+                crate::design::plan::grid::read(std::path::Path::new(file), &first.robot)?;
             poses.extend(draw_poses(
                 scenario,
                 models,

@@ -872,7 +872,7 @@ fn resolve_grid(s: &mut Scenario, scenario_path: &Path, text: &str) -> Result<()
         p = dir.join(p);
     }
     let robot = load_robot(scenario_path, text, &s.robot)?;
-    let grid = crate::design::plan::grid::read(&p, &robot.ranges())?;
+    let grid = crate::design::plan::grid::read(&p, &robot)?;
     s.poses.count = grid.len() + s.poses.control;
     s.poses.file = Some(p.display().to_string());
     Ok(())

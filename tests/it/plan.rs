@@ -397,7 +397,7 @@ fn scenarios_visit_a_grid_file_then_control_poses() {
         [0.0, 0.1, 0.2, 0.0, 0.3, 0.0],
     ]
     .map(wirecal::model::poses::Pose::from);
-    std::fs::write(dir.join("grid.toml"), plan::grid::render(&[], &grid)).unwrap();
+    std::fs::write(dir.join("grid.toml"), plan::grid::render(&[], &grid, &[])).unwrap();
     std::fs::write(
         dir.join("s.toml"),
         "name = \"g\"\n[poses]\nfile = \"grid.toml\"\ncontrol = 3\n[identification]\nsplits = [2]\n",

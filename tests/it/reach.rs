@@ -91,7 +91,11 @@ fn too_few_reachable_poses_is_an_error_naming_the_key() {
     let dir = scratch("reach-control");
     std::fs::write(
         dir.join("grid.toml"),
-        plan::grid::render(&[], &[poses::Pose::from([0.0, 0.1, 0.2, 0.0, 0.3, 0.0])]),
+        plan::grid::render(
+            &[],
+            &[poses::Pose::from([0.0, 0.1, 0.2, 0.0, 0.3, 0.0])],
+            &[],
+        ),
     )
     .unwrap();
     std::fs::write(
@@ -136,7 +140,7 @@ fn a_grid_is_routed_as_given_and_the_route_is_counted() {
     assert!(unreachable > 0, "the test needs a pose to refuse");
 
     let dir = scratch("reach-grid");
-    std::fs::write(dir.join("grid.toml"), plan::grid::render(&[], &grid)).unwrap();
+    std::fs::write(dir.join("grid.toml"), plan::grid::render(&[], &grid, &[])).unwrap();
     std::fs::write(
         dir.join("s.toml"),
         "name = \"g\"\n[poses]\nfile = \"grid.toml\"\ncontrol = 3\n[identification]\nsplits = [5]\n",

@@ -106,13 +106,14 @@ impl Outputs {
     ) -> Result<Outputs> {
         let json = serde_json::to_string_pretty(output)
             .map_err(|e| Error::output("JSON encoding failed", e))?;
+        let kinds: Vec<_> = model.robot().joints.iter().map(|j| j.kind).collect();
         let mut markdown = output.plan.markdown();
         markdown.push_str(&output.predicted.markdown());
         if let Some(c) = output.accuracy {
             markdown.push_str(&c.markdown());
         }
         Ok(Outputs {
-            grid: plan::grid::render(&output.plan.header(), grid),
+            grid: plan::grid::render(&output.plan.header(), grid, &kinds),
             json: json + "\n",
             markdown,
             model,
