@@ -309,7 +309,12 @@ def predict(
     lost_motion: Optional[ArrayLike] = None,
     priority: Optional[str] = None,
     rtol: Optional[float] = None,
-) -> Prediction: ...
+) -> Prediction:
+    """The predicted accuracy of calibrating on ``calibration`` (n, N). The
+    budget defaults to the rig's sensors and the bench's default physics for
+    the robot; ``joint_sigma`` and ``lost_motion`` are one figure or N (one per
+    joint), rad, m for a prismatic joint."""
+
 def run(
     scenario: Optional[PathLike] = None,
     *,
