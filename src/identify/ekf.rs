@@ -38,6 +38,14 @@ pub struct EkfOptions {
     pub noise_sigma: f64,
     /// Floor on σ: readings are never trusted beyond this, m (keeps R invertible on noise-free data).
     pub noise_floor: f64,
+    /// Floor on σ in the first, sequential pass alone, m (at least
+    /// `noise_floor`). Each of its updates is linearised at its own iterate:
+    /// trusted too far, one takes its linearised readings for exact and the
+    /// pass diverges where the readings are far from linear (a tracker's,
+    /// metres from its rotation errors). The later passes relinearise the
+    /// whole set at once and take `noise_floor`, so that a prior the
+    /// readings outweigh does not bias noise-free data.
+    pub first_pass_floor: f64,
     /// Gauss–Newton iterations per update of the first pass (iterated
     /// variant), fewer when an update has converged.
     pub update_iterations: usize,
@@ -53,6 +61,7 @@ impl Default for EkfOptions {
             iterated: true,
             noise_sigma: 1e-4,
             noise_floor: 1e-9,
+            first_pass_floor: 1e-9,
             update_iterations: 2,
             max_passes: 20,
             pass_tolerance: 1e-10,
@@ -119,6 +128,7 @@ pub(crate) fn ekf_from<Q: AsRef<[f64]>>(
     let p = subset.len();
     let sigma = options.noise_sigma.max(options.noise_floor);
     let r_var = sigma * sigma;
+    let first_sigma = sigma.max(options.first_pass_floor);
     let x0 = start.clone();
     let p0 = DMatrix::from_diagonal(&DVector::from_fn(p, |k, _| prior_sigma[subset[k]].powi(2)));
     let prior_scale = DVector::from_fn(p, |k, _| prior_sigma[subset[k]]);
@@ -142,7 +152,7 @@ pub(crate) fn ekf_from<Q: AsRef<[f64]>>(
         w,
         &measured,
         (&x0, &p0, &prior_scale),
-        r_var,
+        first_sigma * first_sigma,
         options,
     )?;
     // Readings and Jacobian at the estimate: its cost, and the next pass's linearisation.

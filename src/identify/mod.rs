@@ -41,8 +41,9 @@ use crate::model::Model;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-/// The least reading σ the EKFs assume for a tracker's points, m: trusted
-/// below 0.1 µm, their first pass diverged on noise-free readings.
+/// The least reading σ the EKFs' first, sequential pass assumes for a
+/// tracker's points, m: trusted below 0.1 µm, it diverged on noise-free
+/// readings ([`ekf::EkfOptions::first_pass_floor`]).
 pub(crate) const TRACKER_NOISE_FLOOR: f64 = 1e-7;
 
 /// An estimator. Written `nr`, `ekf` and `ekf1` in scenario files, on the
@@ -277,12 +278,14 @@ pub(crate) fn estimate<Q: AsRef<[f64]>>(
                 // A tracker's points are read at metres from its rotation
                 // errors: trusted below 0.1 µm, the first pass takes its
                 // linearised readings for exact and diverges on noise-free
-                // ones (measured: 1e-8 m diverges, 1e-7 m converges to E_T
-                // 3e-12 m). Wires keep the filter's own floor (1e-9 m).
-                noise_floor: if model.rig.tracker.is_some() {
+                // ones (measured: 1e-8 m diverges, 1e-7 m converges). The
+                // later passes keep the filter's own floor (1e-9 m): at 1e-7
+                // m their prior held an ideal FR3 bench 1.2e-10 m off its
+                // readings (1.2e-14 m at 1e-9 m: tests/it/bench_seven.rs).
+                first_pass_floor: if model.rig.tracker.is_some() {
                     TRACKER_NOISE_FLOOR
                 } else {
-                    defaults.noise_floor
+                    defaults.first_pass_floor
                 },
                 ..defaults
             };

@@ -100,16 +100,10 @@ fn a_noise_free_seven_joint_bench_is_identified_to_its_readings_by_both_estimato
             found.analysis.rank,
             model.n_params()
         );
-        // The bench reads the model to 1.3e-15 m and N-R comes within 1e-14
-        // m. The iterated EKF stops short on this tracker rig (measured
-        // 1.2e-10 m calibration, 8.4e-11 m unseen; prism's model-only test
-        // saw the same on the tracker rig, 1.3e-12 m): its own stopping rule,
-        // not the bench; held to 10× its measured floor, not to 1e-12.
-        let bound = match estimator {
-            Estimator::NewtonRaphson => 1e-12,
-            _ => 1e-9,
-        };
-        assert!(fit <= bound, "{estimator:?}: calibration {fit:e} m");
-        assert!(unseen <= bound, "{estimator:?}: unseen {unseen:e} m");
+        // The bench reads the model to 1.3e-15 m; measured: N-R 7.5e-15 m,
+        // the iterated EKF 1.2e-14 m (1.2e-10 m while its later passes
+        // assumed the tracker's 0.1 µm first-pass floor: the prior's pull).
+        assert!(fit <= 1e-12, "{estimator:?}: calibration {fit:e} m");
+        assert!(unseen <= 1e-12, "{estimator:?}: unseen {unseen:e} m");
     }
 }

@@ -1084,8 +1084,7 @@ fn the_denso_scara_reads_with_its_published_figures() {
 /// DENSO's SCARA, noise-free, through the front door (Newton–Raphson and
 /// the iterated EKF), readings of this file's forward kinematics. On the
 /// tracker every identifiable combination comes back exactly (≤ 1e-12 m on
-/// poses it never saw with Newton–Raphson; the iterated EKF's tolerance
-/// stops it near 1e-11 m). On the wire rigs it cannot: some of the directions
+/// poses it never saw, both estimators). On the wire rigs it cannot: some of the directions
 /// the analysis finds unidentifiable at the nominal robot (its tool never
 /// tilts and every axis is vertical) are so to first order only, so the
 /// parameters held at nominal leave a residual that falls with the square
@@ -1135,14 +1134,9 @@ fn a_noise_free_scara_is_exact_on_a_tracker_and_second_order_on_wires() {
                 worst.push(unseen);
             }
             if rig == "tracker" {
-                // The iterated EKF stops at its own tolerance (9e-12 m here,
-                // as on the UR5e's track), Newton–Raphson at rounding.
-                let floor = match estimator {
-                    Estimator::NewtonRaphson => 1e-12,
-                    _ => 1e-10,
-                };
+                // Measured: N-R 1.3e-15 m, the iterated EKF 1.0e-15 m.
                 assert!(
-                    worst.iter().all(|&w| w <= floor),
+                    worst.iter().all(|&w| w <= 1e-12),
                     "{rig}, {estimator:?}: {worst:?}"
                 );
             } else {
