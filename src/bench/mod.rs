@@ -227,6 +227,8 @@ pub struct Bench {
     /// so a reading does not depend on how many samples came before it.
     hold_seed: u64,
     ranges: Vec<(f64, f64)>,
+    /// The robot's prismatic joints (0-based), for messages.
+    prismatic: Vec<usize>,
     config: PhysicsConfig,
     sample_every: usize,
     /// Steps of `dt` in one step of a move (see [`PhysicsConfig::move_dt`]).
@@ -279,9 +281,25 @@ fn hold_mean(taken: &[Reading]) -> Reading {
     }
 }
 
-fn degrees(q: &Pose) -> String {
-    let v: Vec<String> = q.iter().map(|a| format!("{:.3}", a.to_degrees())).collect();
-    format!("[{}]°", v.join(", "))
+/// A pose for a message: degrees, a `prismatic` joint's travel in metres
+/// (then each value carries its unit).
+fn joint_values(q: &[f64], prismatic: &[usize]) -> String {
+    if prismatic.is_empty() {
+        let v: Vec<String> = q.iter().map(|a| format!("{:.3}", a.to_degrees())).collect();
+        return format!("[{}]°", v.join(", "));
+    }
+    let v: Vec<String> = q
+        .iter()
+        .enumerate()
+        .map(|(j, a)| {
+            if prismatic.contains(&j) {
+                format!("{a:.4} m")
+            } else {
+                format!("{:.3}°", a.to_degrees())
+            }
+        })
+        .collect();
+    format!("[{}]", v.join(", "))
 }
 
 impl Bench {
@@ -346,6 +364,7 @@ impl Bench {
             sensors: model.rig.sensors.clone(),
             ends,
             ranges: model.robot.ranges(),
+            prismatic: model.robot.prismatic_joints(),
             config: config.clone(),
             sample_every: config.sample_every()?,
             move_stride: config.move_stride()?,
@@ -371,7 +390,7 @@ impl Bench {
             return Err(Error::infeasible(format!(
                 "rig `{}`: the home pose {}, where the encoders are zeroed, cannot be measured: {}",
                 model.rig.name,
-                degrees(&model.rig.home),
+                joint_values(&model.rig.home, &bench.prismatic),
                 why.join("; ")
             )));
         }
@@ -666,8 +685,8 @@ impl Bench {
             {
                 return Err(Error::input(format!(
                     "visit {index}: the via pose {} on the way to {} is not a finite pose inside the joint ranges",
-                    degrees(v),
-                    degrees(q)
+                    joint_values(v, &self.prismatic),
+                    joint_values(q, &self.prismatic)
                 )));
             }
         }
@@ -885,7 +904,7 @@ impl Bench {
         }
         Err(Error::infeasible(format!(
             "visit {index}: pose {} did not settle within {} steps ({:.3} s): the joints still moved {dq:.3e} rad in the last step (thresholds {:e} rad, {:e} rad/s); raise physics.max_settle_steps or check the stiffness and damping",
-            degrees(q),
+            joint_values(q, &self.prismatic),
             self.config.max_settle_steps,
             self.config.max_settle_steps as f64 * dt,
             self.config.settle_dq,

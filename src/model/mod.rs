@@ -316,7 +316,9 @@ impl Model {
 
     /// As [`Model::new`], a rig whose home pose or workspace has not one value
     /// per joint of the robot refused, naming the rig, the robot and both
-    /// lengths (a 6R rig asset given a 7-joint arm).
+    /// lengths (a 6R rig asset given a 7-joint arm), and one whose
+    /// [`Rig::prismatic_joints`] (the joints its values give in metres) are
+    /// not the robot's prismatic joints.
     pub fn try_new(robot: Robot, rig: Rig) -> crate::error::Result<Model> {
         let n = robot.joints.len();
         if rig.home.len() != n || rig.workspace.len() != n {
@@ -325,6 +327,20 @@ impl Model {
                 rig.name,
                 rig.home.len(),
                 rig.workspace.len(),
+                robot.name
+            )));
+        }
+        let prismatic = robot.prismatic_joints();
+        if rig.prismatic_joints != prismatic {
+            let numbers = |v: &[usize]| {
+                let v: Vec<String> = v.iter().map(|j| (j + 1).to_string()).collect();
+                format!("[{}]", v.join(", "))
+            };
+            return Err(crate::error::Error::input(format!(
+                "rig `{}` gives joints {} in metres (`prismatic_joints`): expected {}, the prismatic joints of robot `{}` (their home_deg/min_deg/max_deg in metres, the others in degrees)",
+                rig.name,
+                numbers(&rig.prismatic_joints),
+                numbers(&prismatic),
                 robot.name
             )));
         }

@@ -66,6 +66,13 @@ pub struct Rig {
     /// The pose at which the encoders are zeroed, one value per joint of the
     /// robot the rig is for: radians (metres for a prismatic joint).
     pub home: Pose,
+    /// The joints (0-based, ascending) whose [`Rig::home`] and
+    /// [`Rig::workspace`] values are metres: the prismatic joints of the
+    /// robot the rig is for (asset key `prismatic_joints`, 1-based; those
+    /// joints' `home_deg`/`min_deg`/`max_deg` are metres, the others
+    /// degrees). [`crate::model::Model::try_new`] refuses a rig whose list
+    /// is not the robot's.
+    pub prismatic_joints: Vec<usize>,
     /// Joint sub-ranges in which the rig's wires can be used, one per joint,
     /// as [`Rig::home`] (pose grids are drawn here).
     pub workspace: Vec<(f64, f64)>,
@@ -250,6 +257,8 @@ struct RawRig {
     description: String,
     layout: Layout,
     home_deg: Vec<f64>,
+    #[serde(default)]
+    prismatic_joints: Vec<usize>,
     workspace: RawWorkspace,
     ground: Vec<RawPoint>,
     gripper: Vec<RawPoint>,
@@ -269,14 +278,17 @@ pub(super) struct RawWorkspace {
 }
 
 impl RawWorkspace {
-    /// The home pose and the joint sub-ranges in radians: `home_deg`,
-    /// `min_deg` and `max_deg` of one equal length in 1..=[`MAX_JOINTS`] (one
-    /// value per joint of the robot the rig is for), each range an interval.
+    /// The home pose and the joint sub-ranges in radians (metres for the
+    /// 1-based `prismatic` joints, as written): `home_deg`, `min_deg` and
+    /// `max_deg` of one equal length in 1..=[`MAX_JOINTS`] (one value per
+    /// joint of the robot the rig is for), each range an interval; and
+    /// `prismatic` 0-based.
     pub(super) fn radians(
         &self,
         path: &std::path::Path,
         home_deg: &[f64],
-    ) -> Result<(Pose, Vec<(f64, f64)>)> {
+        prismatic: &[usize],
+    ) -> Result<(Pose, Vec<(f64, f64)>, Vec<usize>)> {
         let n = home_deg.len();
         if !(1..=MAX_JOINTS).contains(&n) {
             return Err(Error::at(
@@ -298,13 +310,39 @@ impl RawWorkspace {
                 ));
             }
         }
+        if let Some(w) = prismatic.windows(2).find(|w| w[0] >= w[1]) {
+            return Err(Error::at(
+                path,
+                "prismatic_joints",
+                format!(
+                    "expected joint numbers in ascending order, each once, found {} then {}",
+                    w[0], w[1]
+                ),
+            ));
+        }
+        if let Some(j) = prismatic.iter().find(|&&j| !(1..=n).contains(&j)) {
+            return Err(Error::at(
+                path,
+                "prismatic_joints",
+                format!("expected joint numbers in 1..={n} (home_deg has {n} values), found {j}"),
+            ));
+        }
+        let prismatic: Vec<usize> = prismatic.iter().map(|j| j - 1).collect();
+        // A prismatic joint's values are metres as written.
+        let si = |j: usize, v: f64| {
+            if prismatic.contains(&j) {
+                v
+            } else {
+                v.to_radians()
+            }
+        };
         let mut workspace = Vec::with_capacity(n);
         for (j, (&lo, &hi)) in self.min_deg.iter().zip(&self.max_deg).enumerate() {
             assets::interval(path, &format!("workspace.min_deg/max_deg[{j}]"), lo, hi)?;
-            workspace.push((lo.to_radians(), hi.to_radians()));
+            workspace.push((si(j, lo), si(j, hi)));
         }
-        let home = Pose::from_fn(n, |j| home_deg[j].to_radians());
-        Ok((home, workspace))
+        let home = Pose::from_fn(n, |j| si(j, home_deg[j]));
+        Ok((home, workspace, prismatic))
     }
 }
 
@@ -365,7 +403,9 @@ impl Rig {
         }
         let raw: RawRig = assets::parse_toml(&src.path, &src.text)?;
         let path = &src.path;
-        let (home, workspace) = raw.workspace.radians(path, &raw.home_deg)?;
+        let (home, workspace, prismatic_joints) =
+            raw.workspace
+                .radians(path, &raw.home_deg, &raw.prismatic_joints)?;
         let ground = points(src, "ground", &raw.ground)?;
         let gripper = points(src, "gripper", &raw.gripper)?;
         if raw.sensor.is_empty() {
@@ -448,6 +488,7 @@ impl Rig {
             description: raw.description,
             layout: raw.layout,
             home,
+            prismatic_joints,
             workspace,
             ground,
             gripper,

@@ -14,9 +14,20 @@ fn quoted(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
-/// Angles (rad) as a TOML list in degrees.
-fn list(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|a| degrees(*a)).collect();
+/// Joint values as a TOML list: angles (rad) in degrees, the `prismatic`
+/// joints' travel (m) as it is.
+fn list(v: &[f64], prismatic: &[usize]) -> String {
+    let parts: Vec<String> = v
+        .iter()
+        .enumerate()
+        .map(|(j, a)| {
+            if prismatic.contains(&j) {
+                toml_num(*a)
+            } else {
+                degrees(*a)
+            }
+        })
+        .collect();
     format!("[{}]", parts.join(", "))
 }
 
@@ -28,14 +39,19 @@ fn head(s: &mut String, rig: &Rig, layout: Option<&str>) {
     if let Some(layout) = layout {
         let _ = writeln!(s, "layout = \"{layout}\"");
     }
-    let _ = writeln!(s, "home_deg = {}", list(&rig.home));
+    let p = &rig.prismatic_joints;
+    if !p.is_empty() {
+        let numbers: Vec<String> = p.iter().map(|j| (j + 1).to_string()).collect();
+        let _ = writeln!(s, "prismatic_joints = [{}]", numbers.join(", "));
+    }
+    let _ = writeln!(s, "home_deg = {}", list(&rig.home, p));
     let lo: Vec<f64> = rig.workspace.iter().map(|w| w.0).collect();
     let hi: Vec<f64> = rig.workspace.iter().map(|w| w.1).collect();
     let _ = writeln!(
         s,
         "\n[workspace]\nmin_deg = {}\nmax_deg = {}",
-        list(&lo),
-        list(&hi)
+        list(&lo, p),
+        list(&hi, p)
     );
 }
 
@@ -109,7 +125,7 @@ fn tracker_toml(rig: &Rig, mut s: String) -> Result<String> {
         s,
         "\n[tracker]\nxyz = {}\nrpy_deg = {}",
         triple(t.pose.p.as_slice()),
-        list(&rpy)
+        list(&rpy, &[])
     );
     let hardware = toml::to_string(&t.hardware)
         .map_err(|e| Error::output(&format!("rig `{}`: tracker.hardware", rig.name), e))?;

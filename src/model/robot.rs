@@ -321,6 +321,14 @@ impl Robot {
     pub fn ranges(&self) -> Vec<(f64, f64)> {
         self.joints.iter().map(|j| j.range).collect()
     }
+
+    /// The prismatic joints, 0-based, ascending (what a rig for this robot
+    /// lists in [`crate::model::Rig::prismatic_joints`]).
+    pub fn prismatic_joints(&self) -> Vec<usize> {
+        (0..self.joints.len())
+            .filter(|&j| self.joints[j].kind == JointKind::Prismatic)
+            .collect()
+    }
 }
 
 /// Joint `rj`'s range in the model's units (rad, or m for a prismatic

@@ -141,6 +141,8 @@ struct RawTrackerRig {
     #[serde(default)]
     description: String,
     home_deg: Vec<f64>,
+    #[serde(default)]
+    prismatic_joints: Vec<usize>,
     workspace: RawWorkspace,
     tracker: RawTracker,
     reflector: Vec<RawReflector>,
@@ -230,7 +232,9 @@ pub(crate) fn is_tracker_asset(text: &str) -> bool {
 pub(crate) fn parse(src: &Source) -> Result<Rig> {
     let raw: RawTrackerRig = assets::parse_toml(&src.path, &src.text)?;
     let path = &src.path;
-    let (home, workspace) = raw.workspace.radians(path, &raw.home_deg)?;
+    let (home, workspace, prismatic_joints) =
+        raw.workspace
+            .radians(path, &raw.home_deg, &raw.prismatic_joints)?;
     let pose = raw.tracker.pose(path)?;
     raw.tracker.hardware.validate(path)?;
     if raw.reflector.is_empty() {
@@ -274,6 +278,7 @@ pub(crate) fn parse(src: &Source) -> Result<Rig> {
         description: raw.description,
         layout: Layout::Tracker,
         home,
+        prismatic_joints,
         workspace,
         ground: Vec::new(),
         gripper,

@@ -149,3 +149,112 @@ fn a_scenario_resolves_its_per_joint_physics_against_its_robot() {
         assert!(e.contains(want), "{want}: {e}");
     }
 }
+
+fn ur5e_track() -> Robot {
+    Robot::load(&format!("{ROOT}/assets/robots/ur5e-track.urdf")).unwrap()
+}
+
+/// A rig asset's `prismatic_joints` values are metres as written, the
+/// others degrees; the asset writer writes them back the same way; a rig
+/// whose list is not the robot's prismatic joints is refused naming both.
+#[test]
+fn a_rig_gives_a_prismatic_joints_home_and_workspace_in_metres_and_must_match_the_robot() {
+    let text =
+        std::fs::read_to_string(format!("{ROOT}/assets/rigs/ur5e-track-isotropic.toml")).unwrap();
+    let src = |text: String| Source {
+        path: "track.toml".into(),
+        text,
+    };
+    let rig = Rig::parse(&src(text.clone())).unwrap();
+    assert_eq!(rig.prismatic_joints, vec![0]);
+    assert_eq!(rig.home[0], 0.75);
+    assert_eq!(rig.workspace[0], (0.375, 1.125));
+    assert_eq!(rig.home[1], 180f64.to_radians());
+    assert_eq!(rig.workspace[1], (160f64.to_radians(), 200f64.to_radians()));
+    // Written back: the same numbers, metres and degrees as read.
+    let again = wirecal::model::rig_toml::to_toml(&rig, "").unwrap();
+    assert!(
+        again.contains("prismatic_joints = [1]\nhome_deg = [0.75, 180.0,"),
+        "{again}"
+    );
+    let back = Rig::parse(&src(again)).unwrap();
+    assert_eq!(
+        (back.home, back.workspace),
+        (rig.home, rig.workspace.clone())
+    );
+    let model = Model::try_new(ur5e_track(), rig).unwrap();
+    assert_eq!(model.home()[0], 0.75);
+
+    // Without the list the track's 0.75 would be degrees: refused, not read as 0.013 m.
+    let bare = Rig::parse(&src(text.replace("prismatic_joints = [1]\n", ""))).unwrap();
+    let e = Model::try_new(ur5e_track(), bare).unwrap_err().to_string();
+    println!("{e}");
+    for want in [
+        "rig `ur5e-track-isotropic`",
+        "joints []",
+        "expected [1]",
+        "`ur5e-track`",
+    ] {
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    // A list on a rig for an all-revolute arm, and one out of range.
+    let seven = text.replace("ur5e-track-isotropic", "seven");
+    let e = Model::try_new(fr3(), Rig::parse(&src(seven)).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("joints [1]") && e.contains("expected []"), "{e}");
+    for (list, want) in [
+        ("[8]", "expected joint numbers in 1..=7"),
+        ("[2, 1]", "ascending"),
+    ] {
+        let e = Rig::parse(&src(text.replace(
+            "prismatic_joints = [1]",
+            &format!("prismatic_joints = {list}"),
+        )))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("prismatic_joints") && e.contains(want),
+            "{list}: {e}"
+        );
+    }
+}
+
+/// The planner's nominal checks place a seven-joint arm's wires at its
+/// tool: with each sensor's range narrowed to ±5 mm about the distance the
+/// test computes from the tool frame, the pose is clear (the seventh
+/// joint's frame, 0.107 m short of the FR3's flange, is not); and an arm with
+/// link shapes (the UR5e on its track) is checked along its links.
+#[test]
+fn the_planner_checks_a_seven_joint_arms_wires_at_its_tool() {
+    use wirecal::design::plan::NominalRig;
+    use wirecal::kinematics;
+    let rig = Rig::load(&format!("{ROOT}/assets/rigs/fr3-isotropic.toml")).unwrap();
+    let model = Model::try_new(fr3(), rig.clone()).unwrap();
+    let x = model.nominal_params();
+    let q = wirecal::model::poses::uniform(&model.rig().workspace, 1, 3)[0];
+    let tool = kinematics::tool_frame(&model, &x, &q);
+    let mut narrowed = rig;
+    for s in &mut narrowed.sensors {
+        let d =
+            (tool.point(&narrowed.gripper[s.gripper].xyz) - narrowed.ground[s.ground].xyz).norm();
+        s.range = (d - 0.005, d + 0.005);
+    }
+    let model = Model::try_new(fr3(), narrowed).unwrap();
+    let physics = PhysicsConfig::for_robot(model.robot());
+    let planner = NominalRig::new(&model, &physics).unwrap();
+    let found = planner.check(&q);
+    assert!(found.is_empty(), "{found:?}");
+
+    let track = Model::try_new(
+        ur5e_track(),
+        Rig::load(&format!("{ROOT}/assets/rigs/ur5e-track-isotropic.toml")).unwrap(),
+    )
+    .unwrap();
+    let planner = NominalRig::new(&track, &PhysicsConfig::for_robot(track.robot())).unwrap();
+    assert!(planner.check(&track.rig().home).is_empty());
+    let poses = wirecal::model::poses::uniform(&track.rig().workspace, 30, 4);
+    let clear = poses.iter().filter(|q| planner.check(q).is_empty()).count();
+    println!("ur5e-track: {clear} of 30 poses clear on the nominal rig");
+    assert!(clear > 0);
+}

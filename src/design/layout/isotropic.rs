@@ -311,6 +311,7 @@ fn build(spec: &IsotropicSpec, c: &Candidate, robot: &Robot, home: &[f64]) -> Ri
         ),
         layout: Layout::Isotropic,
         home: Pose::from_slice(home).expect("pose_of checked the joint count"),
+        prismatic_joints: robot.prismatic_joints(),
         // The shipped sub-ranges about the pose, not about zero: a robot whose
         // gripper faces the frame at another pose (a UR5e's at q1 = 180°)
         // would otherwise be sent to face away from it.

@@ -189,6 +189,7 @@ pub fn generate(robot: &Robot, spec: &PortalSpec) -> Result<(Rig, String)> {
         ),
         layout: Layout::Portal,
         home: Pose::from_slice(&home).expect("pose_of checked the joint count"),
+        prismatic_joints: robot.prismatic_joints(),
         // A six-joint arm's shipped sub-ranges about zero (the portal's
         // robots face it there); another arm's about its home.
         workspace: if robot.joints.len() == JOINTS {

@@ -21,7 +21,6 @@ use crate::model::Model;
 use crate::model::assets::Shape as AssetShape;
 use crate::model::poses::Pose;
 use crate::model::rig::Sensor;
-use crate::model::robot::JOINTS;
 use crate::truth::Truth;
 use nalgebra::{DVector, Vector3};
 use parry3d_f64::math::Pose as Iso;
@@ -156,7 +155,8 @@ impl NominalRig {
     /// The shapes and wires at commanded pose `q`, nominal geometry.
     fn place(&self, q: &Pose) -> (Vec<Placed<'_>>, Vec<Wire>) {
         let frames = kinematics::link_frames(&self.model, &self.x, q);
-        let links: [Iso; JOINTS] = std::array::from_fn(|j| to_pose(&frames[j]));
+        let n = self.ranges.len();
+        let links: Vec<Iso> = frames[..n].iter().map(to_pose).collect();
         let placed: Vec<Placed<'_>> = self
             .shapes
             .iter()
@@ -168,7 +168,7 @@ impl NominalRig {
                 (*owner, shape.as_ref(), pose)
             })
             .collect();
-        let tool = frames[JOINTS];
+        let tool = frames[n];
         let wires: Vec<_> = self
             .reels
             .iter()
@@ -226,10 +226,13 @@ pub(crate) const MOVE_STEP: f64 = 0.05;
 
 /// Instants at which the planner checks a move from `from` to `to`: enough
 /// that the minimum-jerk path, whose fastest stretch covers 1.875 times its
-/// mean, turns no joint more than `MOVE_STEP` between two, at least three.
+/// mean, turns no joint more than `MOVE_STEP` between two (a prismatic
+/// joint: moves it no more than that many metres), at least three.
 pub fn move_points(from: &Pose, to: &Pose) -> usize {
-    let span = (0..JOINTS)
-        .map(|j| (to[j] - from[j]).abs())
+    let span = from
+        .iter()
+        .zip(to.iter())
+        .map(|(a, b)| (b - a).abs())
         .fold(0.0, f64::max);
     ((1.875 * span / MOVE_STEP).ceil() as usize).max(4) - 1
 }
