@@ -269,6 +269,9 @@ struct RawRig {
     sensor_hardware: SensorHardware,
 }
 
+/// A rig asset's home pose, joint sub-ranges and prismatic joints (0-based), in SI.
+pub(super) type HomeAndWorkspace = (Pose, Vec<(f64, f64)>, Vec<usize>);
+
 /// A rig asset's `[workspace]`, degrees (wire and tracker rigs alike).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -288,7 +291,7 @@ impl RawWorkspace {
         path: &std::path::Path,
         home_deg: &[f64],
         prismatic: &[usize],
-    ) -> Result<(Pose, Vec<(f64, f64)>, Vec<usize>)> {
+    ) -> Result<HomeAndWorkspace> {
         let n = home_deg.len();
         if !(1..=MAX_JOINTS).contains(&n) {
             return Err(Error::at(

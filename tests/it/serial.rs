@@ -14,10 +14,11 @@ use wirecal::model::Source;
 use wirecal::model::frame::Frame;
 
 /// `robot` on `rig`, a rig made for a 6R arm: the encoders zeroed at the
-/// rig's home for a 6R arm, at `q = 0` for any other.
+/// rig's home for a 6R arm, at `q = 0` for any other (a six-joint arm with a
+/// prismatic joint too: the rig's home gives that joint in degrees).
 fn model_on(robot: Robot, rig: Rig) -> Model {
     match robot.joints.len() {
-        6 => Model::new(robot, rig),
+        6 if robot.prismatic_joints().is_empty() => Model::new(robot, rig),
         n => Model::new_at(robot, rig, vec![0.0; n]),
     }
 }

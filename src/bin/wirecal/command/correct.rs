@@ -47,7 +47,9 @@ impl Correct {
         // encoders zeroed at q = 0 for an arm that is not 6R).
         let rig = Rig::load("isotropic")?;
         let model = |robot: Robot| match robot.joints.len() {
-            n if n == rig.home.len() => Model::new(robot, rig.clone()),
+            n if n == rig.home.len() && robot.prismatic_joints().is_empty() => {
+                Model::new(robot, rig.clone())
+            }
             n => Model::new_at(robot, rig.clone(), vec![0.0; n]),
         };
         let calibrated = model(self.urdf.load(&self.robot)?);
