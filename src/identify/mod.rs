@@ -280,8 +280,8 @@ pub(crate) fn estimate<Q: AsRef<[f64]>>(
                 // linearised readings for exact and diverges on noise-free
                 // ones (measured: 1e-8 m diverges, 1e-7 m converges). The
                 // later passes keep the filter's own floor (1e-9 m): at 1e-7
-                // m their prior held an ideal FR3 bench 1.2e-10 m off its
-                // readings (1.2e-14 m at 1e-9 m: tests/it/bench_seven.rs).
+                // m their prior held an ideal FR3 bench 1e-10 m off its
+                // readings (1e-14 m at 1e-9 m: tests/it/bench_seven.rs).
                 first_pass_floor: if model.rig.tracker.is_some() {
                     TRACKER_NOISE_FLOOR
                 } else {

@@ -10,47 +10,49 @@ use wirecal::model::poses::{self, Pose};
 use wirecal::model::{Model, Rig, Robot};
 use wirecal::truth::{Perturbation, Truth};
 
-/// The shipped tracker rig with a home and workspace for the FR3: a pose
-/// whose reflectors face the tracker (the gripper's z within 15° of +x, the
-/// tracker 2.8 m along it), ±8° about it.
-fn fr3_on_the_tracker() -> Model {
+/// The shipped tracker rig with a home and workspace for the FR3, ±8° about
+/// the home: the first pose whose reflectors face the tracker (the
+/// gripper's z within 15° of +x, the tracker 2.8 m along it) and where the
+/// bench can zero (its links clear of one another): the model, the truth
+/// and the bench in ideal mode.
+fn fr3_on_the_tracker() -> (Model, Truth, Bench) {
     let robot = Robot::load(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/assets/robots/fr3.toml"
     ))
     .unwrap();
     let ranges = robot.ranges();
-    let home = poses::uniform(&ranges, 4000, 5)
+    let physics = PhysicsConfig {
+        check_moves: false,
+        ideal: true,
+        ..PhysicsConfig::for_robot(&robot)
+    };
+    let half = 8f64.to_radians();
+    poses::uniform(&ranges, 4000, 5)
         .into_iter()
-        .find(|q| {
+        .filter(|q| {
             let tool = robot.nominal_tool(q);
             tool.r[(0, 2)] > 15f64.to_radians().cos() && tool.p.x > 0.3 && tool.p.z > 0.2
         })
-        .expect("a pose facing the tracker");
-    let mut rig = Rig::load("tracker").unwrap();
-    let half = 8f64.to_radians();
-    rig.workspace = home
-        .iter()
-        .zip(&ranges)
-        .map(|(q, (lo, hi))| ((q - half).max(*lo), (q + half).min(*hi)))
-        .collect();
-    rig.home = home;
-    Model::try_new(robot, rig).unwrap()
+        .find_map(|home| {
+            let mut rig = Rig::load("tracker").unwrap();
+            rig.workspace = home
+                .iter()
+                .zip(&ranges)
+                .map(|(q, (lo, hi))| ((q - half).max(*lo), (q + half).min(*hi)))
+                .collect();
+            rig.home = home;
+            let model = Model::try_new(robot.clone(), rig).unwrap();
+            let truth = Truth::draw(&model, &Perturbation::DEFAULT, 11);
+            let bench = Bench::new(&model, &truth, &physics, 3).ok()?;
+            Some((model, truth, bench))
+        })
+        .expect("a pose facing the tracker, its links clear")
 }
 
 #[test]
 fn a_noise_free_seven_joint_bench_is_identified_to_its_readings_by_both_estimators() {
-    let model = fr3_on_the_tracker();
-    let truth = Truth::draw(&model, &Perturbation::DEFAULT, 11);
-    let physics = PhysicsConfig {
-        check_moves: false,
-        ..PhysicsConfig::for_robot(model.robot())
-    };
-    let physics = PhysicsConfig {
-        ideal: true,
-        ..physics
-    };
-    let mut bench = Bench::new(&model, &truth, &physics, 3).unwrap();
+    let (model, truth, mut bench) = fr3_on_the_tracker();
     let (mut visited, mut measured): (Vec<Pose>, Vec<Vec<f64>>) = (Vec::new(), Vec::new());
     let mut worst_bench: f64 = 0.0;
     for q in poses::uniform(&model.rig().workspace, 300, 8) {
@@ -100,9 +102,10 @@ fn a_noise_free_seven_joint_bench_is_identified_to_its_readings_by_both_estimato
             found.analysis.rank,
             model.n_params()
         );
-        // The bench reads the model to 1.3e-15 m; measured: N-R 7.5e-15 m,
-        // the iterated EKF 1.2e-14 m (1.2e-10 m while its later passes
-        // assumed the tracker's 0.1 µm first-pass floor: the prior's pull).
+        // The bench reads the model to 1.3e-15 m; measured: N-R 2.3e-14 m,
+        // the iterated EKF 2.5e-14 m (1.2e-10 m, at another home, while its
+        // later passes assumed the tracker's 0.1 µm first-pass floor: the
+        // prior's pull).
         assert!(fit <= 1e-12, "{estimator:?}: calibration {fit:e} m");
         assert!(unseen <= 1e-12, "{estimator:?}: unseen {unseen:e} m");
     }

@@ -258,3 +258,48 @@ fn the_planner_checks_a_seven_joint_arms_wires_at_its_tool() {
     println!("ur5e-track: {clear} of 30 poses clear on the nominal rig");
     assert!(clear > 0);
 }
+
+/// The FR3's collision capsules are Franka's self-collision model as
+/// published (franka_arm.xacro): at the zero pose link 1's runs from the
+/// floor to 0.283 m up the first axis, and link 7's knob sits 0.06 m off its
+/// axis at 45° (its `_sc` frame's yaw).
+#[test]
+fn the_fr3_carries_frankas_self_collision_capsules() {
+    use wirecal::model::Shape;
+    let robot = fr3();
+    let counts: Vec<usize> = robot.joints.iter().map(|j| j.link.shapes.len()).collect();
+    assert_eq!(counts, [1, 1, 1, 1, 2, 1, 2]);
+    assert_eq!(robot.base_shapes.len(), 1);
+    let model = Model::try_new(
+        robot,
+        Rig::load(&format!("{ROOT}/assets/rigs/fr3-isotropic.toml")).unwrap(),
+    )
+    .unwrap();
+    let frames = wirecal::kinematics::link_frames(&model, &model.nominal_params(), &[0.0; 7]);
+    let ends = |j: usize, k: usize| match &model.robot().joints[j].link.shapes[k] {
+        Shape::Capsule { a, b, radius } => (
+            frames[j].point(&(*a).into()),
+            frames[j].point(&(*b).into()),
+            *radius,
+        ),
+        other => panic!("{other:?}"),
+    };
+    let (a, b, r) = ends(0, 0);
+    assert!((a - nalgebra::Vector3::zeros()).norm() < 1e-12, "{a}");
+    assert!(
+        (b - nalgebra::Vector3::new(0.0, 0.0, 0.283)).norm() < 1e-12,
+        "{b}"
+    );
+    assert_eq!(r, 0.06);
+    // Back in link 7's frame: 0.055 and 0.065 m off the axis, at 45°.
+    let (a, b, r) = ends(6, 1);
+    let back = frames[6].inverse();
+    for (p, off) in [(back.point(&a), 0.055), (back.point(&b), 0.065)] {
+        assert!(
+            (p.x.hypot(p.y) - off).abs() < 1e-6
+                && (p.y.atan2(p.x) - std::f64::consts::FRAC_PI_4).abs() < 1e-5,
+            "{p}"
+        );
+    }
+    assert_eq!(r, 0.03);
+}
