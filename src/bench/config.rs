@@ -106,9 +106,11 @@ pub struct PhysicsConfig {
     /// Move along a minimum-jerk trajectory between poses; false steps the
     /// drive targets to the next pose at once (for settling studies).
     pub moves: bool,
-    /// Peak joint speed of the moves between poses, rad/s.
+    /// Peak joint speed of the moves between poses, rad/s (a prismatic
+    /// joint's: the same number in m/s).
     pub max_joint_speed: f64,
-    /// Peak joint acceleration of the moves between poses, rad/s².
+    /// Peak joint acceleration of the moves between poses, rad/s² (m/s² for
+    /// a prismatic joint).
     pub max_joint_accel: f64,
     /// Time step while moving between poses, s, taken down to a whole number
     /// of `dt` that divides the sample period (so every sample instant ends a
