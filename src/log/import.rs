@@ -12,10 +12,13 @@
 //! ```
 //!
 //! - `t_s`: time in seconds, finite, non-negative and strictly increasing.
-//! - `q1_deg`..`q6_deg` (degrees) or `q1_rad`..`q6_rad` (radians): the joint
-//!   encoder angles; all six columns in the same unit, which the header states.
-//! - `c1`..`cN`: wire encoder counts since zeroing at the rig's home pose, one
-//!   integer column per sensor in the rig's order (N sensors used).
+//! - `q1_deg`..`qN_deg` (degrees) or `q1_rad`..`qN_rad` (radians), one per
+//!   joint of the robot (N = 1 to 12, six above): the joint encoder angles;
+//!   every revolute joint's column in the same unit, which the header states.
+//!   A prismatic joint's column is `qK_m`, its travel in metres whatever the
+//!   angles' unit (`t_s,q1_deg,q2_deg,q3_m,q4_deg,…` for a SCARA).
+//! - `c1`..`cS`: wire encoder counts since zeroing at the rig's home pose, one
+//!   integer column per sensor in the rig's order (S sensors used).
 //!
 //! Readings are `counts × resolution` (metres per count). The joint command
 //! channel repeats the encoder angles: a motor encoder reports the command.
@@ -27,7 +30,7 @@ use crate::log::{Origin, Recorder, RunMetadata, SampleRecord, asset_sources};
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::rig::Rig;
-use crate::model::robot::{JOINTS, Robot};
+use crate::model::robot::{JointKind, Robot};
 use crate::model::urdf::UrdfOptions;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -40,7 +43,7 @@ const MAX_T_S: f64 = 1.8e10;
 pub struct Row {
     /// Time, s.
     pub t: f64,
-    /// Joint angles, rad.
+    /// Joint angles, rad (a prismatic joint's travel, m).
     pub q: Pose,
     /// Wire counts.
     pub counts: Vec<i64>,
@@ -48,32 +51,106 @@ pub struct Row {
     pub line: usize,
 }
 
-/// Parses the CSV `text` (from `file`) for a rig with `sensors` sensors.
-pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
+/// The joint columns of `robot` with its revolute joints in `unit` (`deg`
+/// or `rad`): `qK_deg` or `qK_rad`, and `qK_m` for a prismatic joint.
+fn joint_columns(robot: &Robot, unit: &str) -> Vec<String> {
+    (robot.joints.iter().enumerate())
+        .map(|(j, joint)| match joint.kind {
+            JointKind::Revolute => format!("q{}_{unit}", j + 1),
+            JointKind::Prismatic => format!("q{}_m", j + 1),
+        })
+        .collect()
+}
+
+/// The joint columns `robot` takes, for a message: `q1_deg..q6_deg or
+/// q1_rad..q6_rad` (each listed when a joint is prismatic).
+fn joint_columns_text(robot: &Robot) -> String {
+    let (deg, rad) = (joint_columns(robot, "deg"), joint_columns(robot, "rad"));
+    let range = |c: &[String]| match c {
+        [one] => one.clone(),
+        [first, .., last] => format!("{first}..{last}"),
+        [] => String::new(),
+    };
+    if robot.joints.iter().all(|j| j.kind == JointKind::Revolute) {
+        format!("{} or {}", range(&deg), range(&rad))
+    } else if robot.joints.iter().all(|j| j.kind == JointKind::Prismatic) {
+        deg.join(", ")
+    } else {
+        format!(
+            "{} (or `_rad` for the angles; a prismatic joint's `_m`, its travel in metres, always)",
+            deg.join(", ")
+        )
+    }
+}
+
+/// Parses the CSV `text` (from `file`) for `robot`'s joints and a rig with
+/// `sensors` sensors.
+pub fn parse_csv(file: &Path, text: &str, robot: &Robot, sensors: usize) -> Result<Vec<Row>> {
+    let joints = robot.joints.len();
     let mut lines = records(file, text);
     let Some(first) = lines.next() else {
         return Err(Error::at(
             file,
             "line 1",
-            "the file is empty: expected a header line `t_s,q1_deg,…,q6_deg,c1,…`",
+            format!(
+                "the file is empty: expected a header line `t_s,{},c1,…`",
+                joint_columns(robot, "deg").join(",")
+            ),
         ));
     };
     let (hline, cols) = first?;
-    let unit = match cols.get(1) {
+    // The angles' unit is the first revolute joint's column's.
+    let revolute = robot
+        .joints
+        .iter()
+        .position(|j| j.kind == JointKind::Revolute);
+    let unit = match revolute.and_then(|r| cols.get(1 + r)) {
         Some(c) if c.ends_with("_rad") => "rad",
         _ => "deg",
     };
     let mut want = vec!["t_s".to_string()];
-    want.extend((1..=JOINTS).map(|j| format!("q{j}_{unit}")));
+    want.extend(joint_columns(robot, unit));
     want.extend((1..=sensors).map(|i| format!("c{i}")));
+    // The header's joint columns: those after `t_s` named as one (`q7_deg`).
+    let is_joint = |c: &str| {
+        c.strip_prefix('q')
+            .and_then(|r| r.split_once('_'))
+            .is_some_and(|(k, u)| k.parse::<usize>().is_ok() && ["deg", "rad", "m"].contains(&u))
+    };
+    let found_joints = (1..cols.len())
+        .take_while(|&c| cols.get(c).is_some_and(is_joint))
+        .count();
+    let count = if found_joints == joints {
+        String::new()
+    } else {
+        format!(
+            "; robot `{}` has {joints} joints, the header {found_joints} joint column{}",
+            robot.name,
+            if found_joints == 1 { "" } else { "s" }
+        )
+    };
     for (c, w) in want.iter().enumerate() {
         let found = cols.get(c).unwrap_or("<nothing>");
         if found != w {
+            let prismatic = c >= 1
+                && robot
+                    .joints
+                    .get(c - 1)
+                    .is_some_and(|j| j.kind == JointKind::Prismatic);
+            let why = if prismatic {
+                format!(
+                    "; joint {c} of robot `{}` is prismatic: its column is its travel in metres, `{w}`, whatever the angles' unit",
+                    robot.name
+                )
+            } else {
+                String::new()
+            };
             return Err(Error::at(
                 file,
                 format!("line {hline}, column {}", c + 1),
                 format!(
-                    "expected header column `{w}`, found `{found}` (header: t_s, q1_deg..q6_deg or q1_rad..q6_rad, c1..c{sensors})"
+                    "expected header column `{w}`, found `{found}` (header: t_s, {}, c1..c{sensors}){count}{why}",
+                    joint_columns_text(robot)
                 ),
             ));
         }
@@ -102,7 +179,7 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
                 file,
                 format!("line {line}"),
                 format!(
-                    "expected {} comma-separated fields, found {}",
+                    "expected {} comma-separated fields, found {} (t_s, {joints} joint values, {sensors} counts)",
                     want.len(),
                     fields.len()
                 ),
@@ -130,13 +207,18 @@ pub fn parse_csv(file: &Path, text: &str, sensors: usize) -> Result<Vec<Row>> {
                 ),
             ));
         }
-        let mut q = Pose::zeros(JOINTS);
-        for (j, qj) in q.iter_mut().enumerate() {
-            *qj = to_rad(number(1 + j, &format!("a finite joint angle in {unit}"))?);
+        let mut q = Pose::zeros(joints);
+        for (j, (qj, joint)) in q.iter_mut().zip(&robot.joints).enumerate() {
+            *qj = match joint.kind {
+                JointKind::Revolute => {
+                    to_rad(number(1 + j, &format!("a finite joint angle in {unit}"))?)
+                }
+                JointKind::Prismatic => number(1 + j, "a finite joint travel in m")?,
+            };
         }
         let mut counts = Vec::with_capacity(sensors);
         for i in 0..sensors {
-            let c = 1 + JOINTS + i;
+            let c = 1 + joints + i;
             counts.push(fields[c].parse::<i64>().map_err(|_| {
                 Error::at(
                     file,
@@ -227,6 +309,7 @@ pub(crate) const READING_SLACK_M: f64 = 0.05;
 pub fn check_ranges(file: &Path, rows: &[Row], model: &Model, resolution: f64) -> Result<()> {
     let (robot, rig) = (&model.robot, &model.rig);
     let ranges = robot.ranges();
+    let joints = robot.joints.len();
     for r in rows {
         for (j, (&q, &(lo, hi))) in r.q.iter().zip(&ranges).enumerate() {
             if !(lo - ANGLE_SLACK..=hi + ANGLE_SLACK).contains(&q) {
@@ -234,12 +317,11 @@ pub fn check_ranges(file: &Path, rows: &[Row], model: &Model, resolution: f64) -
                     file,
                     format!("line {}, column {} (q{})", r.line, j + 2, j + 1),
                     format!(
-                        "joint {} at {:.3}° is outside robot `{}`'s range [{:.3}°, {:.3}°]",
+                        "joint {} at {} is outside robot `{}`'s range {}",
                         j + 1,
-                        q.to_degrees(),
+                        robot.joints[j].kind.show(q),
                         robot.name,
-                        lo.to_degrees(),
-                        hi.to_degrees()
+                        robot.joints[j].kind.show_range((lo, hi))
                     ),
                 ));
             }
@@ -250,7 +332,7 @@ pub fn check_ranges(file: &Path, rows: &[Row], model: &Model, resolution: f64) -
             if !(lo - READING_SLACK_M..=hi + READING_SLACK_M).contains(&m) {
                 return Err(Error::at(
                     file,
-                    format!("line {}, column {} (c{})", r.line, JOINTS + 2 + i, i + 1),
+                    format!("line {}, column {} (c{})", r.line, joints + 2 + i, i + 1),
                     format!(
                         "count {c} × {resolution} m puts wire {} at {m:.4} m, outside its range [{lo}, {hi}] m (±{READING_SLACK_M} m); check the count and --resolution",
                         s.name
@@ -331,7 +413,7 @@ pub(crate) fn import_model(
     }
     let n = model.n_sensors();
     let text = std::fs::read_to_string(csv).map_err(|e| Error::io(csv, e))?;
-    let mut rows = parse_csv(csv, &csv_file::squeezed(&text), n)?;
+    let mut rows = parse_csv(csv, &csv_file::squeezed(&text), &model.robot, n)?;
     if let Some(map) = &model.robot.joint_map {
         for r in rows.iter_mut() {
             r.q = map.to_model(&r.q);
@@ -356,6 +438,10 @@ mod tests {
 
     const HEAD: &str = "t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2";
 
+    fn doghi() -> Robot {
+        Robot::load("doghi").unwrap()
+    }
+
     #[test]
     fn a_spreadsheet_export_parses_bom_crlf_quotes_and_comments() {
         let f = Path::new("export.csv");
@@ -364,11 +450,39 @@ mod tests {
              \r\n   \r\n  # an indented comment\r\n\
              0.0,90,0,0,0,0,0,\"10\",-20\r\n\
              0.01, 90 ,0,0,0,0,0,11,-21\r\n";
-        let rows = parse_csv(f, text, 2).unwrap();
+        let rows = parse_csv(f, text, &doghi(), 2).unwrap();
         assert_eq!(rows.len(), 2);
         assert_eq!(rows[0].q[0], std::f64::consts::FRAC_PI_2);
         assert_eq!(rows[1].t, 0.01);
         assert_eq!(rows[1].counts, vec![11, -21]);
+    }
+
+    /// A prismatic joint's column is its travel in metres, whatever the angles' unit.
+    #[test]
+    fn a_prismatic_joint_column_is_in_metres_and_a_wrong_unit_is_named() {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+        let scara = Robot::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/assets/robots/hsr065.urdf"
+        ))
+        .unwrap();
+        let f = Path::new("scara.csv");
+        let deg = "t_s,q1_deg,q2_deg,q3_m,q4_deg,c1\n0,90,0,0.125,45,3\n";
+        let rows = parse_csv(f, deg, &scara, 1).unwrap();
+        assert_eq!(rows[0].q, [FRAC_PI_2, 0.0, 0.125, FRAC_PI_4]);
+        let rad = "t_s,q1_rad,q2_rad,q3_m,q4_rad,c1\n0,1,0,0.125,0.5,3\n";
+        assert_eq!(
+            parse_csv(f, rad, &scara, 1).unwrap()[0].q,
+            [1.0, 0.0, 0.125, 0.5]
+        );
+        let e = parse_csv(f, &deg.replace("q3_m", "q3_deg"), &scara, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("scara.csv: line 1, column 4: expected header column `q3_m`, found `q3_deg` (header: t_s, q1_deg, q2_deg, q3_m, q4_deg (or `_rad` for the angles; a prismatic joint's `_m`, its travel in metres, always), c1..c1); joint 3 of robot"),
+            "{e}"
+        );
+        assert!(e.ends_with("is prismatic: its column is its travel in metres, `q3_m`, whatever the angles' unit"), "{e}");
     }
 
     #[test]
@@ -376,15 +490,15 @@ mod tests {
         let f = Path::new("data.csv");
         // Comment and blank lines count: the bad row is line 6.
         let text = format!("# c\n\n{HEAD}\n0.0,1,2,3,4,5,6,10,20\n# c\n0.1,1,2,3,4,5,6,10,x\n");
-        let e = parse_csv(f, &text, 2).unwrap_err().to_string();
+        let e = parse_csv(f, &text, &doghi(), 2).unwrap_err().to_string();
         assert!(
             e.starts_with("data.csv: line 6, column 9 (c2): expected an integer count, found `x`"),
             "{e}"
         );
         let text = format!("{HEAD}\r\n\r\n  \r\n0.0,1,2,3,4,5,6,10,x\r\n");
-        let e = parse_csv(f, &text, 2).unwrap_err().to_string();
+        let e = parse_csv(f, &text, &doghi(), 2).unwrap_err().to_string();
         assert!(e.starts_with("data.csv: line 4, column 9 (c2)"), "{e}");
-        let e = parse_csv(f, &format!("\u{feff}{HEAD}\n"), 2)
+        let e = parse_csv(f, &format!("\u{feff}{HEAD}\n"), &doghi(), 2)
             .unwrap_err()
             .to_string();
         assert!(

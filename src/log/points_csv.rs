@@ -10,8 +10,11 @@
 //!
 //! - `pose`: the pose index, non-negative, one block of rows per pose, blocks
 //!   in increasing order (poses the tracker did not see are simply absent).
-//! - `q1_rad`..`q6_rad` (or `q1_deg`..`q6_deg`): the joint encoder angles,
-//!   all six in the unit the header states, the same on every row of a pose.
+//! - `q1_rad`..`qN_rad` (or `q1_deg`..`qN_deg`), one per joint of the robot
+//!   (N = 1 to 12, six above): the joint encoder angles, every revolute
+//!   joint's in the unit the header states, the same on every row of a pose.
+//!   A prismatic joint's column is `qK_m`, its travel in metres whatever the
+//!   angles' unit.
 //! - `reflector`: the rig's reflector name (`R1`, …); at most once per pose.
 //!   A reflector the tracker did not see has no row (or empty coordinates):
 //!   the pose keeps the others.
@@ -56,13 +59,28 @@ use crate::log::{Origin, Recorder, RunMetadata, SampleRecord};
 use crate::model::Model;
 use crate::model::assets::Source;
 use crate::model::poses::Pose;
-use crate::model::robot::JOINTS;
+use crate::model::robot::{JointKind, Robot};
 use crate::model::urdf::UrdfOptions;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The header line.
+/// The header line (a six-joint arm's; [`header_of`] for any robot).
 pub const HEADER: &str = "pose,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,reflector,x_m,y_m,z_m";
+
+/// The header line [`to_csv`] writes for `robot`: [`HEADER`] for a 6R arm,
+/// `q1_rad..qN_rad` for N revolute joints, `qK_m` for a prismatic joint.
+pub fn header_of(robot: &Robot) -> String {
+    let q: Vec<String> = robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| match joint.kind {
+            JointKind::Revolute => format!("q{}_rad", j + 1),
+            JointKind::Prismatic => format!("q{}_m", j + 1),
+        })
+        .collect();
+    format!("pose,{},reflector,x_m,y_m,z_m", q.join(","))
+}
 
 /// The points of a tracker rig as CSV: `poses[k]` with `readings` pose-major
 /// (x y z per reflector, the rig's order), pose indices `index[k]`.
@@ -85,7 +103,7 @@ pub fn to_csv(model: &Model, index: &[usize], poses: &[Pose], readings: &[f64]) 
             readings.len()
         )));
     }
-    let mut s = format!("{HEADER}\n");
+    let mut s = format!("{}\n", header_of(&model.robot));
     for ((k, q), r) in index.iter().zip(poses).zip(readings.chunks(n)) {
         let qs: Vec<String> = q.iter().map(|a| a.to_string()).collect();
         // A reflector not seen (NaN) has no row.
@@ -176,35 +194,41 @@ pub fn import(csv: &Path, out: &Path, job: &PointsImport) -> Result<PointsSummar
         }
     }
     let ranges = model.robot.ranges();
+    let joints = &model.robot.joints;
     for (k, (i, q)) in points.index.iter().zip(&points.poses).enumerate() {
         // As the wire import: a degree figure's rounding, not an excursion.
         if let Some(j) =
-            (0..JOINTS).find(|&j| !(ranges[j].0 - 1e-6..=ranges[j].1 + 1e-6).contains(&q[j]))
+            (0..joints.len()).find(|&j| !(ranges[j].0 - 1e-6..=ranges[j].1 + 1e-6).contains(&q[j]))
         {
             let mapped = if model.robot.joint_map.is_some() {
                 " (after the robot's joint map)"
             } else {
                 ""
             };
-            let hint = if points.angle_unit == Unit::Rad
+            let revolute = joints[j].kind == JointKind::Revolute;
+            let hint = if revolute
+                && points.angle_unit == Unit::Rad
                 && (ranges[j].0..=ranges[j].1).contains(&q[j].to_radians())
             {
-                "; read as degrees it would be in range: name the columns q1_deg..q6_deg"
-            } else if model.robot.joint_map.is_none() && points.angle_unit == Unit::Deg {
-                "; if the controller reports a joint relative to another (FANUC's J3 from the horizontal), give the robot a joint map (robot.joint_map, docs/real-data.md)"
+                format!(
+                    "; read as degrees it would be in range: name the columns q1_deg..q{}_deg",
+                    joints.len()
+                )
+            } else if revolute && model.robot.joint_map.is_none() && points.angle_unit == Unit::Deg
+            {
+                "; if the controller reports a joint relative to another (FANUC's J3 from the horizontal), give the robot a joint map (robot.joint_map, docs/real-data.md)".into()
             } else {
-                ""
+                String::new()
             };
             return Err(Error::at(
                 csv,
                 format!("pose {i} (line {}), q{}", points.lines[k], j + 1),
                 format!(
-                    "joint {} at {:.3}°{mapped} is outside robot `{}`'s range [{:.3}°, {:.3}°]{hint}",
+                    "joint {} at {}{mapped} is outside robot `{}`'s range {}{hint}",
                     j + 1,
-                    q[j].to_degrees(),
+                    joints[j].kind.show(q[j]),
                     model.robot.name,
-                    ranges[j].0.to_degrees(),
-                    ranges[j].1.to_degrees()
+                    joints[j].kind.show_range(ranges[j])
                 ),
             ));
         }
@@ -344,8 +368,22 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
             format!("line {line}, column {}", c + 1)
         }
     };
+    let robot = &model.robot;
+    let n = robot.joints.len();
+    let prismatic = robot.joints.iter().any(|j| j.kind == JointKind::Prismatic);
+    let q = if n == 1 {
+        "q1_rad".to_string()
+    } else {
+        format!("q1_rad..q{n}_rad")
+    };
     let expected = format!(
-        "the header `{HEADER}` (one row per reflector; q1_deg… for degrees, x_mm… for millimetres) or q1_rad..q6_rad and {}.x_m,… for each of {} (one row per pose), or q1_rad..q6_rad, x_m,y_m,z_m and qw,qx,qy,qz or rx_rad,ry_rad,rz_rad (a 6-D reading, one row per pose), optional pose, measured and reason, `-` to skip a column",
+        "the header `{}` (one row per reflector; q1_deg… for degrees, x_mm… for millimetres{}) or {q} and {}.x_m,… for each of {} (one row per pose), or {q}, x_m,y_m,z_m and qw,qx,qy,qz or rx_rad,ry_rad,rz_rad (a 6-D reading, one row per pose), optional pose, measured and reason, `-` to skip a column",
+        header_of(robot),
+        if prismatic {
+            "; a prismatic joint's column qK_m, its travel in metres, always"
+        } else {
+            ""
+        },
         reflectors.first().unwrap_or(&"R1"),
         reflectors.join(", ")
     );
@@ -389,14 +427,43 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
                 unit_of(&mut rot, u, c, "rotation")?;
                 Col::RotVec(usize::from(base.as_bytes()[1] - b'x'))
             }
-            (b, Some(u)) if u.is_angle() && b.len() == 2 && b.starts_with('q') => {
-                match b[1..].parse::<usize>() {
-                    Ok(j) if (1..=JOINTS).contains(&j) => {
-                        unit_of(&mut angle, u, c, "joint")?;
-                        Col::Joint(j - 1)
+            (b, Some(u)) if b.starts_with('q') && b[1..].parse::<usize>().is_ok() => {
+                let j = b[1..].parse::<usize>().unwrap_or(0);
+                let Some(joint) = j.checked_sub(1).and_then(|j| robot.joints.get(j)) else {
+                    return Err(Error::at(
+                        file,
+                        at(c),
+                        format!(
+                            "column `{name}` names joint {j}: robot `{}` has {n} joints, expected q1..q{n}",
+                            robot.name
+                        ),
+                    ));
+                };
+                match (joint.kind, u.is_angle()) {
+                    (JointKind::Revolute, true) => unit_of(&mut angle, u, c, "joint")?,
+                    (JointKind::Prismatic, false) if u == Unit::M => {}
+                    (kind, _) => {
+                        let want = match kind {
+                            JointKind::Revolute => format!("an angle, q{j}_rad or q{j}_deg"),
+                            JointKind::Prismatic => {
+                                format!("its travel in metres, q{j}_m, whatever the angles' unit")
+                            }
+                        };
+                        return Err(Error::at(
+                            file,
+                            at(c),
+                            format!(
+                                "column `{name}`: joint {j} of robot `{}` is {}: expected {want}",
+                                robot.name,
+                                match kind {
+                                    JointKind::Revolute => "revolute",
+                                    JointKind::Prismatic => "prismatic",
+                                }
+                            ),
+                        ));
                     }
-                    _ => Col::Skip,
                 }
+                Col::Joint(j - 1)
             }
             (b, Some(u)) if !u.is_angle() => {
                 let axis = |a: &str| ["x", "y", "z"].iter().position(|x| *x == a);
@@ -446,7 +513,7 @@ fn header(file: &Path, line: usize, names: &[String], model: &Model) -> Result<H
         && cols
             .iter()
             .any(|c| matches!(c, Col::Reflector | Col::Coord(_)));
-    let mut missing: Vec<String> = (0..JOINTS)
+    let mut missing: Vec<String> = (0..n)
         .filter(|j| !cols.contains(&Col::Joint(*j)))
         .map(|j| format!("q{}", j + 1))
         .collect();
@@ -586,7 +653,8 @@ pub(crate) fn parse_csv_with(
                     file,
                     "line 1",
                     format!(
-                        "expected the header `{HEADER}` (or give --columns), found an empty file"
+                        "expected the header `{}` (or give --columns), found an empty file",
+                        header_of(&model.robot)
                     ),
                 )
             })??;
@@ -626,7 +694,7 @@ pub(crate) fn parse_csv_with(
         let mut out = Row {
             line,
             pose: None,
-            q: Pose::from([f64::NAN; JOINTS]),
+            q: Pose::from_fn(model.n_joints(), |_| f64::NAN),
             reflector: None,
             points: vec![None; names.len()],
             measured: true,
@@ -663,6 +731,9 @@ pub(crate) fn parse_csv_with(
                         )
                     })?)
                 }
+                Col::Joint(j) if model.robot.joints[j].kind == JointKind::Prismatic => {
+                    out.q[j] = num("a finite joint travel in m")?;
+                }
                 Col::Joint(j) => {
                     let v = num(&format!("a finite joint angle in {}", head.angle.suffix()))?;
                     if head.angle == Unit::Rad && v.abs() > 2.0 * std::f64::consts::PI + 1e-9 {
@@ -670,8 +741,9 @@ pub(crate) fn parse_csv_with(
                             file,
                             place(c),
                             format!(
-                                "joint {} at {v} rad is past a full turn: the header says radians; if the file holds degrees, name the columns q1_deg..q6_deg",
-                                j + 1
+                                "joint {} at {v} rad is past a full turn: the header says radians; if the file holds degrees, name the columns q1_deg..q{}_deg",
+                                j + 1,
+                                model.n_joints()
                             ),
                         ));
                     }

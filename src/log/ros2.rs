@@ -36,7 +36,7 @@ use crate::log::import::READING_SLACK_M;
 use crate::model::Model;
 use crate::model::poses::Pose;
 use crate::model::rig::Rig;
-use crate::model::robot::{JOINTS, Robot};
+use crate::model::robot::Robot;
 use crate::model::urdf::UrdfOptions;
 use byteorder::{BigEndian, LittleEndian};
 use mcap::records::Record;
@@ -542,7 +542,7 @@ struct BagState<'a> {
     latest: u64,
     joints: Vec<(Stamp, Pose)>,
     /// The names found in the last joint message, and where the robot's joints are among them.
-    name_cache: Option<(Vec<String>, Option<[usize; JOINTS]>)>,
+    name_cache: Option<(Vec<String>, Option<Vec<usize>>)>,
     /// Names of the first joint message that lacked one of the robot's joints.
     unmatched: Option<Vec<String>>,
     wires: Vec<(Stamp, Vec<f64>)>,
@@ -655,7 +655,6 @@ impl BagState<'_> {
                 .iter()
                 .map(|n| m.name.iter().position(|x| x == n))
                 .collect();
-            let at = at.map(|v| std::array::from_fn(|j| v[j]));
             self.name_cache = Some((m.name.clone(), at));
         }
         let Some((_, Some(at))) = &self.name_cache else {
@@ -935,8 +934,8 @@ fn unsettled(samples: &[LogSample], windows: &[Range<usize>], opts: &WindowOptio
         let mut start = gap.start;
         for i in gap.start + 1..=gap.end {
             let moved = i == gap.end
-                || (0..JOINTS)
-                    .any(|j| (samples[i].q[j] - samples[start].q[j]).abs() > UNSETTLED_TOLERANCE);
+                || (samples[i].q.iter().zip(samples[start].q.iter()))
+                    .any(|(a, b)| (a - b).abs() > UNSETTLED_TOLERANCE);
             if !moved {
                 continue;
             }
@@ -960,7 +959,7 @@ fn unsettled(samples: &[LogSample], windows: &[Range<usize>], opts: &WindowOptio
     }
     for s in &mut out {
         let w = &samples[s.range.clone()];
-        let (j, moved) = (0..JOINTS)
+        let (j, moved) = (0..w[0].q.len())
             .map(|j| {
                 let (lo, hi) = w
                     .iter()
@@ -1039,12 +1038,15 @@ pub(crate) fn import_bag(
     }
     let tracker = model.rig.tracker.is_some();
     let joint_names: Vec<String> = match &topics.joint_names {
-        Some(n) if n.len() != JOINTS => {
+        Some(n) if n.len() != model.n_joints() => {
             return Err(Error::input(format!(
-                "expected {JOINTS} joint names, base to wrist, found {} ({})",
+                "expected {} joint names, base to wrist, found {} ({}): one per joint of robot `{}`",
+                model.n_joints(),
                 n.len(),
-                n.join(", ")
+                n.join(", "),
+                model.robot.name
             ))
+            .in_file(bag)
             .with_place("joint_names"));
         }
         Some(n) => n.clone(),
@@ -1058,6 +1060,7 @@ pub(crate) fn import_bag(
                 w.len(),
                 w.join(", ")
             ))
+            .in_file(bag)
             .with_place("wire_names"));
         }
         Some(w) => w.clone(),
@@ -1453,7 +1456,7 @@ impl Writing {
                         samples.get(stop.range.end).map_or(u64::MAX, |s| s.t_ns),
                     );
                     let inner = if w.len() >= 3 { &w[1..w.len() - 1] } else { w };
-                    let q = Pose::from_fn(JOINTS, |j| mean(inner.iter().map(|x| x.q[j])));
+                    let q = Pose::from_fn(model.n_joints(), |j| mean(inner.iter().map(|x| x.q[j])));
                     self.points_in(span, model)
                         .map(|(points, last)| (last, q, points))
                         .map_err(|why| stop.why = Some(why))
@@ -1596,13 +1599,12 @@ fn check_ranges(
                     bag,
                     format!("topic {} at {:.3} s", topics.joints, *t as f64 * 1e-9),
                     format!(
-                        "joint {} (`{}` in the bag) at {:.3}° is outside robot `{}`'s range [{:.3}°, {:.3}°]: expected radians, and the robot's joints mapped to the bag's names",
+                        "joint {} (`{}` in the bag) at {} is outside robot `{}`'s range {}: expected radians (metres for a prismatic joint), and the robot's joints mapped to the bag's names",
                         j + 1,
                         joint_names[j],
-                        v.to_degrees(),
+                        model.robot.joints[j].kind.show(v),
                         model.robot.name,
-                        lo.to_degrees(),
-                        hi.to_degrees()
+                        model.robot.joints[j].kind.show_range((lo, hi))
                     ),
                 ));
             }
@@ -1769,9 +1771,7 @@ uint32 nanosec
     #[test]
     fn a_window_is_cut_short_when_a_lost_stretch_lies_beside_or_inside_it() {
         let w = |lost: Vec<(u64, u64)>| Writing {
-            joints: (0..10)
-                .map(|k| (k * 10, Pose::zeros(JOINTS), k * 10))
-                .collect(),
+            joints: (0..10).map(|k| (k * 10, Pose::zeros(6), k * 10)).collect(),
             wires: Vec::new(),
             sightings: Vec::new(),
             lost,

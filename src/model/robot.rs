@@ -68,6 +68,19 @@ impl JointKind {
             JointKind::Prismatic => "m",
         }
     }
+
+    /// A joint value as a message shows it: degrees (`12.500°`) or metres (`0.2500 m`).
+    pub(crate) fn show(self, v: f64) -> String {
+        match self {
+            JointKind::Revolute => format!("{:.3}°", v.to_degrees()),
+            JointKind::Prismatic => format!("{v:.4} m"),
+        }
+    }
+
+    /// A joint range as a message shows it: `[-170.000°, 170.000°]` or `[-0.1000 m, 0.2200 m]`.
+    pub(crate) fn show_range(self, (lo, hi): (f64, f64)) -> String {
+        format!("[{}, {}]", self.show(lo), self.show(hi))
+    }
 }
 
 /// One joint (revolute or prismatic) and the link it moves.
@@ -299,6 +312,10 @@ impl Robot {
                     shapes: l.shapes.clone(),
                 },
             });
+        }
+        if let Some(m) = &raw.joint_map {
+            m.check_count(&raw.name, joints.len())
+                .map_err(|e| e.in_file(&src.path).with_place("joint_map"))?;
         }
         let gripper = raw.gripper.origin.frame(src, "gripper.origin")?;
         let base_shapes = raw.base.map(|b| b.shapes).unwrap_or_default();

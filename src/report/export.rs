@@ -68,8 +68,9 @@ pub fn robot_toml(robot: &Robot, header: &str) -> String {
         let e: Vec<String> = m.entries().iter().map(|e| quoted(e)).collect();
         let _ = writeln!(
             s,
-            "# The controller's joints j1..j6 to this model's q1..q6 (docs/real-data.md).\njoint_map = [{}]",
-            e.join(", ")
+            "# The controller's joints j1..j{n} to this model's q1..q{n} (docs/real-data.md).\njoint_map = [{}]",
+            e.join(", "),
+            n = e.len()
         );
     }
     for j in &robot.joints {

@@ -370,10 +370,16 @@ pub fn replay(log: &Path, out: &Path, opts: &ReplayOptions) -> Result<(Report, R
     refuse_unreplayable(opts.set, &replay.log)?;
     let recorded = loaded_of(&replay.log, log, &[])?;
     let loaded = match opts.scenario {
-        Some(path) => scenario::load(Some(path), opts.set, None)?,
+        // Its settings, for the log's robot and rig (as the log's own scenario is read).
+        Some(path) => scenario::load_with(
+            path.to_path_buf(),
+            std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?,
+            opts.set,
+            None,
+        )?,
         None => loaded_of(&replay.log, log, opts.set)?,
     };
-    remap_joints(&mut replay, &recorded.scenario, &loaded.scenario)?;
+    remap_joints(&mut replay, &recorded, &loaded, opts.set)?;
     let scenario = &loaded.scenario;
     let compensated = recorded
         .scenario
@@ -509,10 +515,24 @@ fn refuse_unreplayable(overrides: &[String], log: &Log) -> Result<()> {
 /// (its recorded scenario's, else the robot asset's); a replay whose
 /// scenario names another map gets the poses through that one instead, and
 /// the calibrated robot records it.
-fn remap_joints(replay: &mut Replay, recorded: &Scenario, wanted: &Scenario) -> Result<()> {
+/// A map of another joint count than the log's robot is refused, named
+/// where it was given (`overrides` on `wanted`).
+fn remap_joints(
+    replay: &mut Replay,
+    recorded: &scenario::Loaded,
+    wanted: &scenario::Loaded,
+    overrides: &[String],
+) -> Result<()> {
+    let robot = &replay.log.model.robot;
+    for (loaded, set) in [(recorded, &[] as &[String]), (wanted, overrides)] {
+        if let Some(m) = &loaded.scenario.robot.joint_map {
+            m.check_joints(robot)
+                .map_err(|e| joint_map_error(e, loaded, set))?;
+        }
+    }
     let asset = replay.log.model.robot.joint_map.clone();
-    let used = recorded.robot.joint_map.clone().or(asset);
-    let want = wanted.robot.joint_map.clone().or(used.clone());
+    let used = recorded.scenario.robot.joint_map.clone().or(asset);
+    let want = wanted.scenario.robot.joint_map.clone().or(used.clone());
     if used != want {
         for q in replay.poses.iter_mut() {
             let j = used.as_ref().map_or(*q, |m| m.to_controller(q));
@@ -631,7 +651,15 @@ pub fn import(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> 
 /// [`import`] into `out` as it is named.
 fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported> {
     let loaded = match opts.scenario {
-        Some(p) => scenario::load(Some(p), opts.set, None)?,
+        // The scenario's robot is the import's: its bench settings are checked against it.
+        Some(p) if opts.robot.is_none() => scenario::load(Some(p), opts.set, None)?,
+        // Another robot is imported: the scenario gives settings only, as a log's does.
+        Some(p) => scenario::load_with(
+            p.to_path_buf(),
+            std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?,
+            opts.set,
+            None,
+        )?,
         None => scenario::load_with(
             PathBuf::from("<import>"),
             "name = \"import\"\n".into(),
@@ -649,15 +677,9 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
     let urdf = opts.urdf.clone().unwrap_or_else(|| loaded.urdf_options());
     let (robot_src, rig_src) = asset_sources(&robot_name, &rig_name)?;
     let mut robot = crate::model::robot::Robot::from_source(&robot_src, &urdf)?;
-    if robot.joints.len() != crate::model::robot::JOINTS {
-        // The CSV layouts, the bag's joint names and the joint map are six joints'.
-        return Err(Error::input(format!(
-            "robot `{}` has {} joints: import reads a six-joint arm's angles only for now (q1..q6, six joint names); a log of another arm comes from `wirecal run`",
-            robot.name,
-            robot.joints.len()
-        )));
-    }
     if let Some(m) = &s.robot.joint_map {
+        m.check_joints(&robot)
+            .map_err(|e| joint_map_error(e, &loaded, opts.set))?;
         robot.joint_map = Some(m.clone());
     }
     let full = crate::model::rig::Rig::parse(&rig_src)?;
@@ -722,6 +744,20 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
         RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(&urdf);
     meta.scenario = text;
     crate::log::import::import_model(csv, out, &model, &meta, resolution).map(Imported::Wires)
+}
+
+/// A scenario's `robot.joint_map` refused for its robot, named where it was
+/// given: the override that set it (`overrides`), else the scenario file's key.
+fn joint_map_error(e: Error, loaded: &scenario::Loaded, overrides: &[String]) -> Error {
+    let key = "robot.joint_map";
+    let set = overrides
+        .iter()
+        .rev()
+        .find(|o| o.split_once('=').is_some_and(|(k, _)| k.trim() == key));
+    match set {
+        Some(o) => e.with_place(format!("override `{o}`")),
+        None => crate::model::assets::with_location(e.context_at(&loaded.path, key), &loaded.text),
+    }
 }
 
 /// The scenario `text` with `robot.asset` and `rig.asset` set to what was imported.

@@ -701,23 +701,25 @@ fn load_robot(
     spec: &RobotSpec,
 ) -> Result<crate::model::robot::Robot> {
     let options = urdf_options(scenario_path, spec);
-    crate::model::robot::Robot::load_with(&resolve_asset(scenario_path, &spec.asset), &options)
-        .map(|mut r| {
-            if let Some(m) = &spec.joint_map {
-                r.joint_map = Some(m.clone());
-            }
-            r
-        })
-        .map_err(|e| {
-            // The error is about the scenario's key when it names the option itself.
-            let key = match e.place() {
-                Some("tip") => "robot.tip",
-                Some("package_path") => "robot.package_path",
-                Some(p) if p.starts_with("tip link") => "robot.tip",
-                _ => return e,
-            };
-            assets::with_location(e.context_at(scenario_path, key), text)
-        })
+    let mut robot =
+        crate::model::robot::Robot::load_with(&resolve_asset(scenario_path, &spec.asset), &options)
+            .map_err(|e| {
+                // The error is about the scenario's key when it names the option itself.
+                let key = match e.place() {
+                    Some("tip") => "robot.tip",
+                    Some("package_path") => "robot.package_path",
+                    Some(p) if p.starts_with("tip link") => "robot.tip",
+                    _ => return e,
+                };
+                assets::with_location(e.context_at(scenario_path, key), text)
+            })?;
+    if let Some(m) = &spec.joint_map {
+        m.check_joints(&robot).map_err(|e| {
+            assets::with_location(e.context_at(scenario_path, "robot.joint_map"), text)
+        })?;
+        robot.joint_map = Some(m.clone());
+    }
+    Ok(robot)
 }
 
 /// An asset's built-in name, or its path relative to the scenario file at `scenario_path`.

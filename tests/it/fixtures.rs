@@ -197,15 +197,28 @@ pub fn import_code(csv: &Path, rig: &str, more: &[&str], out: &Path) -> (i32, St
 }
 
 /// A real rig's CSV export of `set` at parameters `x`: a 30-sample approach and
-/// a 40-sample dwell per pose, counts at resolution `res` m.
+/// a 40-sample dwell per pose, the angles in degrees (a prismatic joint's
+/// travel in metres), counts at resolution `res` m.
 pub fn csv_of(model: &Model, x: &DVector<f64>, set: &[Pose], res: f64) -> String {
-    let mut s = String::from(
-        "# a real rig's log\nt_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1,c2,c3,c4,c5,c6\n",
-    );
+    let joints = &model.robot().joints;
+    let prismatic = |j: usize| joints[j].kind == wirecal::model::JointKind::Prismatic;
+    let q: Vec<String> = (0..joints.len())
+        .map(|j| format!("q{}_{}", j + 1, if prismatic(j) { "m" } else { "deg" }))
+        .collect();
+    let c: Vec<String> = (1..=model.n_sensors()).map(|i| format!("c{i}")).collect();
+    let mut s = format!("# a real rig's log\nt_s,{},{}\n", q.join(","), c.join(","));
     let mut t = 0.0;
     let mut row = |q: &Pose, s: &mut String| {
         let r = wirecal::kinematics::readings(model, x, q);
-        let qs: Vec<String> = q.iter().map(|v| format!("{}", v.to_degrees())).collect();
+        let qs: Vec<String> = (q.iter().enumerate())
+            .map(|(j, v)| {
+                if prismatic(j) {
+                    format!("{v}")
+                } else {
+                    format!("{}", v.to_degrees())
+                }
+            })
+            .collect();
         let cs: Vec<String> = r.iter().map(|v| format!("{}", (v / res).round())).collect();
         s.push_str(&format!("{t:.2},{},{}\n", qs.join(","), cs.join(",")));
         t += 0.01;
@@ -214,7 +227,7 @@ pub fn csv_of(model: &Model, x: &DVector<f64>, set: &[Pose], res: f64) -> String
     for q in set {
         for k in 1..30 {
             let u = k as f64 / 30.0;
-            let m = Pose::from_fn(6, |j| from[j] + (q[j] - from[j]) * u);
+            let m = Pose::from_fn(q.len(), |j| from[j] + (q[j] - from[j]) * u);
             row(&m, &mut s);
         }
         for _ in 0..40 {

@@ -252,7 +252,9 @@ fn a_seed_beyond_toml_integers_is_refused_by_the_parser() {
 fn an_imported_time_beyond_the_log_range_names_its_line() {
     let f = std::path::Path::new("data.csv");
     let text = "t_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,c1\n1e300,0,0,0,0,0,0,1\n";
-    let e = import::parse_csv(f, text, 1).unwrap_err().to_string();
+    let e = import::parse_csv(f, text, &crate::fixtures::robot(), 1)
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("data.csv: line 2, column 1 (t_s)"), "{e}");
     assert!(e.contains("1e300") && e.len() < 200, "{e}");
 }

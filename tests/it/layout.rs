@@ -586,9 +586,17 @@ fn six_joint_only_commands_refuse_a_seven_joint_arm_naming_it() {
             "--output",
             out.to_str().unwrap(),
         ]);
+        // Import reads the robot's seven angles; six are refused naming the file and column.
+        if name == "seven" {
+            assert_eq!(code, 0, "{name}: {stderr}");
+            assert!(out.exists(), "{name}: the log written");
+            continue;
+        }
         assert_eq!(code, 2, "{name}: {stderr}");
         assert!(
-            stderr.contains("robot `fr3` has 7 joints: import reads a six-joint arm's angles only"),
+            stderr
+                .contains("six.csv: line 1, column 8: expected header column `q7_deg`, found `c1`")
+                && stderr.contains("robot `fr3` has 7 joints, the header 6 joint columns"),
             "{name}: {stderr}"
         );
         assert!(!out.exists(), "{name}: no log written");

@@ -31,6 +31,7 @@ mod hostile_urdf;
 mod identifiability;
 mod identify;
 mod ik;
+mod import_seven;
 mod iso9283;
 mod kinematics;
 mod layers;

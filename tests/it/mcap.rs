@@ -748,12 +748,14 @@ fn bad_csv_rows_name_the_line_the_column_and_what_was_expected() {
         ),
     ];
     for (text, want) in cases {
-        let e = import::parse_csv(f, &text, 2).unwrap_err().to_string();
+        let e = import::parse_csv(f, &text, &crate::fixtures::robot(), 2)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with(want), "got: {e}\nwanted: {want}");
     }
     let rad =
         "t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,c1,c2\n0.5,0.1,0.2,0.3,0.4,0.5,0.6,-3,4\n";
-    let rows = import::parse_csv(f, rad, 2).unwrap();
+    let rows = import::parse_csv(f, rad, &crate::fixtures::robot(), 2).unwrap();
     assert_eq!(rows[0].q, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
     assert_eq!(rows[0].counts, vec![-3, 4]);
 }
