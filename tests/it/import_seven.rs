@@ -512,6 +512,20 @@ fn a_seven_entry_joint_map_with_a_coupling_is_applied_and_another_count_refused(
         stderr.contains("expected 7 entries, one per joint of robot `fr3`"),
         "{stderr}"
     );
+    // A robot asset whose own map has six entries for its seven joints.
+    let text = std::fs::read_to_string(fr3()).unwrap().replacen(
+        "\nname = \"fr3\"\n",
+        "\nname = \"fr3\"\njoint_map = [\"j1\", \"j2\", \"j3\", \"j4\", \"j5\", \"j6\"]\n",
+        1,
+    );
+    let robot = dir.join("fr3-mapped.toml");
+    std::fs::write(&robot, text).unwrap();
+    let e = Robot::load(s(&robot)).unwrap_err().to_string();
+    assert!(
+        e.contains("fr3-mapped.toml: joint_map (line ")
+            && e.contains("expected 7 entries, one per joint of robot `fr3`"),
+        "{e}"
+    );
     assert!(!dir.join("bad.mcap").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
