@@ -538,6 +538,7 @@ fn a_points_csv_takes_a_prismatic_joint_in_metres() {
     let mut rig = Rig::load("tracker").unwrap();
     rig.home = Pose::zeros(4);
     rig.workspace = scara.ranges();
+    rig.prismatic_joints = scara.prismatic_joints();
     let model = Model::try_new(scara, rig).unwrap();
     let q = Pose::from([0.5, -0.25, 0.1, 0.75]);
     let y = wirecal::kinematics::readings(&model, &model.nominal_params(), &q);
