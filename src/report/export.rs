@@ -15,7 +15,7 @@ use crate::identify::calibrate::{Run, Split};
 use crate::identify::gauge::Gauge;
 use crate::model::assets::{Shape, toml_degrees};
 use crate::model::frame::{Frame, rot_z};
-use crate::model::robot::Robot;
+use crate::model::robot::{JointKind, Robot};
 use crate::model::{Model, ParamLayout, calibrated, rig_toml};
 use nalgebra::{DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -77,12 +77,21 @@ pub fn robot_toml(robot: &Robot, header: &str) -> String {
         let l = &j.link;
         let _ = writeln!(s, "\n[[joint]]\nname = {}", quoted(&j.name));
         let _ = writeln!(s, "origin = {}", origin_toml(&j.origin));
-        let _ = writeln!(
-            s,
-            "range_deg = [{}, {}]",
-            toml_degrees(j.range.0),
-            toml_degrees(j.range.1)
-        );
+        // A prismatic joint's range is metres, under the key its kind takes.
+        let _ = match j.kind {
+            JointKind::Revolute => writeln!(
+                s,
+                "range_deg = [{}, {}]",
+                toml_degrees(j.range.0),
+                toml_degrees(j.range.1)
+            ),
+            JointKind::Prismatic => writeln!(
+                s,
+                "kind = \"prismatic\"\nrange_m = [{}, {}]",
+                num(j.range.0),
+                num(j.range.1)
+            ),
+        };
         let _ = writeln!(s, "[joint.link]\nmass = {}", num(l.mass));
         let _ = writeln!(s, "com = {}", triple(l.com.as_slice()));
         let _ = writeln!(s, "inertia = {}", triple(l.inertia.as_slice()));

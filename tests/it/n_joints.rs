@@ -303,3 +303,33 @@ fn the_fr3_carries_frankas_self_collision_capsules() {
     }
     assert_eq!(r, 0.03);
 }
+
+/// The robot TOML export of an arm with a prismatic joint reads back as
+/// that arm: the joint prismatic, its range in metres, the same tool at any
+/// pose (a revolute `range_deg` of 0 … 85.9° stood for the track's 1.5 m).
+#[test]
+fn a_prismatic_arm_exported_as_toml_reads_back_as_the_same_arm() {
+    use wirecal::model::JointKind;
+    let track = ur5e_track();
+    let text = wirecal::report::export::robot_toml(&track, "exported");
+    assert!(
+        text.contains("kind = \"prismatic\"\nrange_m = [0.0, 1.5]"),
+        "{text}"
+    );
+    let back = Robot::parse_serial(&Source {
+        path: "exported.toml".into(),
+        text,
+    })
+    .unwrap();
+    let kinds: Vec<JointKind> = back.joints.iter().map(|j| j.kind).collect();
+    assert_eq!(kinds[0], JointKind::Prismatic);
+    assert!(kinds[1..].iter().all(|k| *k == JointKind::Revolute));
+    assert_eq!(back.ranges(), track.ranges());
+    for q in wirecal::model::poses::uniform(&track.ranges(), 20, 9) {
+        let (a, b) = (track.nominal_tool(&q), back.nominal_tool(&q));
+        assert!(
+            (a.p - b.p).norm() < 1e-12 && (a.r - b.r).norm() < 1e-12,
+            "{q:?}"
+        );
+    }
+}

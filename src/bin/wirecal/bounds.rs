@@ -191,7 +191,7 @@ mod tests {
     #[test]
     fn parsed_strings_are_refused_with_what_was_expected() {
         assert_eq!(joint_pair("2,3"), Ok((1, 2)));
-        for bad in ["2,2", "0,1", "1,7", "2", "1,2,3", "a,b"] {
+        for bad in ["2,2", "0,1", "1,13", "2", "1,2,3", "a,b"] {
             assert!(
                 joint_pair(bad)
                     .unwrap_err()
