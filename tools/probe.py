@@ -140,8 +140,9 @@ def urdf_cases(scratch):
             t = mutate_joint(base, j, r'lower="[^"]*"', f'lower="{lo}"')
             add(f"{j}-limit-{lo}-{hi}", mutate_joint(t, j, r'upper="[^"]*"', f'upper="{hi}"'), e)
         add(f"{j}-mimic", mutate_joint(base, j, r"<axis", '<mimic joint="q1"/><axis'), "refuse")
-        # Any serial chain reads since issue 32: a prismatic joint (its limits in metres) too.
-        add(f"{j}-prismatic", mutate_joint(base, j, r'type="revolute"', 'type="prismatic"'), "ok")
+        # Any serial chain reads since issue 32, a prismatic joint too; but the probe's 6R rig
+        # gives that joint's home and workspace in degrees: refused, naming `prismatic_joints`.
+        add(f"{j}-prismatic", mutate_joint(base, j, r'type="revolute"', 'type="prismatic"'), "refuse")
     for l in ["link1", "link2", "link3", "link4", "link5", "link6"]:
         for m, e in [("1e308", "refuse"), ("1e300", "refuse"), ("-1", "refuse"), ("NaN", "refuse"),
                      ("inf", "refuse"), ("0", "any"), ("500", "ok")]:
