@@ -14,7 +14,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let file = Path::new("fuzz.csv");
     let model = common::model();
-    if let Ok(rows) = import::parse_csv(file, text, model.n_sensors()) {
+    if let Ok(rows) = import::parse_csv(file, text, model.robot(), model.n_sensors()) {
         let _ = import::check_ranges(file, &rows, model, model.rig().hardware.resolution());
     }
 });
