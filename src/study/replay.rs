@@ -371,12 +371,7 @@ pub fn replay(log: &Path, out: &Path, opts: &ReplayOptions) -> Result<(Report, R
     let recorded = loaded_of(&replay.log, log, &[])?;
     let loaded = match opts.scenario {
         // Its settings, for the log's robot and rig (as the log's own scenario is read).
-        Some(path) => scenario::load_with(
-            path.to_path_buf(),
-            std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?,
-            opts.set,
-            None,
-        )?,
+        Some(path) => settings_of(path, opts.set)?,
         None => loaded_of(&replay.log, log, opts.set)?,
     };
     remap_joints(&mut replay, &recorded, &loaded, opts.set)?;
@@ -654,12 +649,7 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
         // The scenario's robot is the import's: its bench settings are checked against it.
         Some(p) if opts.robot.is_none() => scenario::load(Some(p), opts.set, None)?,
         // Another robot is imported: the scenario gives settings only, as a log's does.
-        Some(p) => scenario::load_with(
-            p.to_path_buf(),
-            std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?,
-            opts.set,
-            None,
-        )?,
+        Some(p) => settings_of(p, opts.set)?,
         None => scenario::load_with(
             PathBuf::from("<import>"),
             "name = \"import\"\n".into(),
@@ -744,6 +734,14 @@ fn import_into(csv: &Path, out: &Path, opts: &ImportOptions) -> Result<Imported>
         RunMetadata::new(Origin::Import, &robot_src, &rig_src, n, 1.0).with_urdf_options(&urdf);
     meta.scenario = text;
     crate::log::import::import_model(csv, out, &model, &meta, resolution).map(Imported::Wires)
+}
+
+/// The scenario file at `path` with `overrides`, for its settings only: its
+/// per-joint physics are not resolved against its own robot (another's
+/// poses are read with it).
+fn settings_of(path: &Path, overrides: &[String]) -> Result<scenario::Loaded> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    scenario::load_with(path.to_path_buf(), text, overrides, None)
 }
 
 /// A scenario's `robot.joint_map` refused for its robot, named where it was
